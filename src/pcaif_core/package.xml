@@ -1,0 +1,21 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>pcaif_core</name>
+  <version>0.1.0</version>
+  <description>Numerical core (pure numpy) of the PC-RNN active-inference visuomotor architecture: PC-RNN, planar arm, controller, data, training, experiments, and the pcaif command.</description>
+  <maintainer email="pcaif@example.org">pcaif maintainers</maintainer>
+  <license>GPL-3.0-only</license>
+
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-tqdm</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

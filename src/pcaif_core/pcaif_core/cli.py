@@ -1,0 +1,247 @@
+"""The ``pcaif`` command: training, inference and figures (the graph and bag commands live in the
+ROS packages and are added here when those are installed)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from pathlib import Path
+from typing import Callable, Optional, Sequence
+
+import numpy as np
+
+from pcaif_core.validation import check_finite_scalar
+
+__all__ = ["main", "build_parser", "write_json", "register"]
+
+# name -> (add_arguments, run): extra subcommands registered by other packages (graph, bag, experiment)
+_EXTRA: dict[str, tuple[str, Callable[[argparse.ArgumentParser], None], Callable[[argparse.Namespace], int]]] = {}
+
+
+def register(name: str, help: str, add_arguments: Callable, run: Callable) -> None:
+    """Add a subcommand (used by packages that extend ``pcaif``)."""
+    _EXTRA[name] = (help, add_arguments, run)
+
+
+def write_json(path: Optional[str | os.PathLike], payload: dict) -> None:
+    """Write ``payload`` as JSON atomically (no half-written metrics file)."""
+    if not path:
+        return
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(payload, indent=2, default=_json_default) + "\n")
+    os.replace(tmp, path)
+
+
+def _json_default(o):
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, (np.floating, np.integer, np.bool_)):
+        return o.item()
+    if isinstance(o, Path):
+        return str(o)
+    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
+
+
+def _letters(text: str) -> tuple[str, ...]:
+    parts = [p.strip() for p in text.replace(" ", "").split(",") if p.strip()]
+    if len(parts) == 1 and len(parts[0]) > 1:
+        parts = list(parts[0])
+    if not parts or any(len(p) != 1 for p in parts):
+        raise argparse.ArgumentTypeError(f"letters must be single characters separated by commas, got {text!r}")
+    return tuple(parts)
+
+
+def _float(text: str) -> float:
+    try:
+        return check_finite_scalar("value", text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def _split_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--data", help="Character Trajectories .mat file (UCI mixoutALL_shifted.mat or the labelled half); "
+                   "default: $PCAIF_DATA or the project's shared data")
+    p.add_argument("--n-train", type=int, default=20, help="training trajectories per letter (20)")
+    p.add_argument("--n-test", type=int, default=20, help="test trajectories per letter (20)")
+    p.add_argument("--split-seed", type=int, default=None,
+                   help="shuffle each letter's samples with this seed (default: file order, as the notebook)")
+
+
+def _load_split(args, letters):
+    from pcaif_core.data import letter_split, load_character_trajectories
+
+    return letter_split(load_character_trajectories(args.data), letters, args.n_train, args.n_test, args.split_seed)
+
+
+def cmd_train_visual(args) -> int:
+    from pcaif_core.models import save_model
+    from pcaif_core.training import VisualTrainingConfig, train_visual
+
+    cfg = VisualTrainingConfig(
+        iterations=args.iterations, n_hidden=args.hidden, n_factors=args.factors, tau=args.tau,
+        alpha_h=args.alpha_h, lr_out=args.lr_out, lr_rec=args.lr_rec, halve_every=args.halve_every,
+        seed=args.seed, schedule=args.schedule,
+    )
+    split = _load_split(args, args.letters)
+    mf, metrics = train_visual(split, cfg, progress=not args.quiet)
+    mf.info["command"] = " ".join(["pcaif"] + sys.argv[1:])
+    save_model(args.out, mf)
+    metrics["model"] = str(args.out)
+    write_json(args.metrics, metrics)
+    print(f"visual model {args.out}: final MSE {metrics['final_mse']:.4f}, "
+          f"{metrics['iterations_per_second']:.1f} it/s")
+    return 0
+
+
+def cmd_train_motor(args) -> int:
+    from pcaif_core.models import load_model, save_model
+    from pcaif_core.training import MotorTrainingConfig, train_motor
+
+    visual = load_model(args.visual, kind="visual")
+    cfg = MotorTrainingConfig(
+        iterations=args.iterations, n_hidden=args.hidden, n_factors=args.factors, tau=args.tau,
+        alpha_h=args.alpha_h, alpha_m=args.alpha_m, threshold=args.threshold, lr_out=args.lr_out,
+        lr_rec=args.lr_rec, seed=args.seed, copies=args.copies, eval_every=args.eval_every,
+        schedule=args.schedule,
+    )
+    split = _load_split(args, visual.letters)
+    mf, metrics = train_motor(visual, split, cfg, progress=not args.quiet)
+    mf.info["command"] = " ".join(["pcaif"] + sys.argv[1:])
+    mf.info["visual_model"] = str(args.visual)
+    save_model(args.out, mf)
+    metrics["model"] = str(args.out)
+    write_json(args.metrics, metrics)
+    print(f"motor model {args.out}: tracking {metrics['tracking_distance']:.3f}, test {metrics['test_distance']:.3f} "
+          f"(visual prediction to test: {metrics['visual_test_distance']:.3f}), {metrics['iterations_per_second']:.1f} it/s")
+    return 0
+
+
+def cmd_infer(args) -> int:
+    from pcaif_core.models import load_model
+    from pcaif_core.training import classify, infer_causes
+
+    visual = load_model(args.visual, kind="visual")
+    split = _load_split(args, visual.letters)
+    trajs, labels = (split.test, split.test_labels) if args.split == "test" else (split.train, split.train_labels)
+    hist = infer_causes(visual.model, trajs, args.alpha_h, args.alpha_c, args.presentations)
+    res = classify(hist, labels, len(visual.letters))
+    res.update({"letters": list(visual.letters), "split": args.split, "alpha_h": args.alpha_h, "alpha_c": args.alpha_c,
+                "presentations": args.presentations, "trajectories": int(len(labels))})
+    write_json(args.metrics, res)
+    print(f"hidden-cause inference on {len(labels)} {args.split} trajectories of {''.join(visual.letters)}: "
+          f"accuracy {res['accuracy']:.3f}")
+    return 0
+
+
+def cmd_plot(args) -> int:
+    from pcaif_core import plots
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    written = plots.plot_models(args.visual, args.motor, out, metrics=args.metrics, data=args.data)
+    for w in written:
+        print(w)
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="pcaif", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("train-visual", help="train the visual PC-RNN on letters of the data set")
+    p.add_argument("--letters", type=_letters, default=("a", "b", "c"), help="letters, e.g. a,b,c")
+    p.add_argument("--out", required=True, help="model file to write (.npz)")
+    p.add_argument("--metrics", help="metrics JSON to write")
+    p.add_argument("--iterations", type=int, default=2000)
+    p.add_argument("--hidden", type=int, default=100, help="n, hidden state size")
+    p.add_argument("--factors", type=int, default=0, help="d, factor size (0: n/2)")
+    p.add_argument("--tau", type=_float, default=7.0)
+    p.add_argument("--alpha-h", type=_float, default=0.001, help="α_h while training")
+    p.add_argument("--lr-out", type=_float, default=0.1, help="λ_out")
+    p.add_argument("--lr-rec", type=_float, default=3.0, help="λ_r for W_p, W_f, W_c")
+    p.add_argument("--halve-every", type=int, default=1000, help="halve λ_out every N iterations")
+    p.add_argument("--schedule", choices=("episode", "online"), default="episode")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    _split_args(p)
+    p.set_defaults(func=cmd_train_visual)
+
+    p = sub.add_parser("train-motor", help="train the motor PC-RNN through the controller, supervised by a visual model")
+    p.add_argument("--visual", required=True, help="trained visual model (.npz)")
+    p.add_argument("--out", required=True)
+    p.add_argument("--metrics")
+    p.add_argument("--iterations", type=int, default=10000)
+    p.add_argument("--hidden", type=int, default=100)
+    p.add_argument("--factors", type=int, default=0)
+    p.add_argument("--tau", type=_float, default=7.0)
+    p.add_argument("--alpha-h", type=_float, default=1e-4, help="α_hᵐ, motor posterior gain towards m*")
+    p.add_argument("--alpha-m", type=_float, default=1.0 / 24.0, help="α_m per trajectory (notebook: 5/(2·60))")
+    p.add_argument("--threshold", type=_float, default=0.0, help="intermittent-control threshold on ‖e‖²/2")
+    p.add_argument("--lr-out", type=_float, default=0.3)
+    p.add_argument("--lr-rec", type=_float, default=100.0)
+    p.add_argument("--copies", type=int, default=1, help="rows per letter in the batch (the notebook: 20)")
+    p.add_argument("--eval-every", type=int, default=500)
+    p.add_argument("--schedule", choices=("episode", "online"), default="episode")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--quiet", action="store_true")
+    _split_args(p)
+    p.set_defaults(func=cmd_train_motor)
+
+    p = sub.add_parser("infer", help="classify trajectories by hidden-cause inference")
+    p.add_argument("--visual", required=True)
+    p.add_argument("--split", choices=("test", "train"), default="test")
+    p.add_argument("--presentations", type=int, default=5)
+    p.add_argument("--alpha-h", type=_float, default=0.01)
+    p.add_argument("--alpha-c", type=_float, default=0.1)
+    p.add_argument("--metrics")
+    _split_args(p)
+    p.set_defaults(func=cmd_infer)
+
+    p = sub.add_parser("plot", help="figures of the visual prediction, the motor trajectories drawn by the arm, training curves")
+    p.add_argument("--visual", required=True)
+    p.add_argument("--motor", help="trained motor model: adds what the arm writes")
+    p.add_argument("--metrics", nargs="*", default=[], help="training metrics JSON files: adds their curves")
+    p.add_argument("--data", help="data file, to draw the test letters")
+    p.add_argument("--out", required=True, help="folder for the PNG files")
+    p.set_defaults(func=cmd_plot)
+
+    for name, (help_, add_arguments, run) in _EXTRA.items():
+        p = sub.add_parser(name, help=help_)
+        add_arguments(p)
+        p.set_defaults(func=run)
+    return parser
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    _load_extensions()
+    args = build_parser().parse_args(argv)
+    from pcaif_core.data import DataError
+    from pcaif_core.models import ModelFileError
+
+    try:
+        return int(args.func(args) or 0)
+    except (DataError, ModelFileError, ValueError, FileExistsError, FileNotFoundError, PermissionError) as exc:
+        print(f"pcaif {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"pcaif {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+def _load_extensions() -> None:
+    """Subcommands of other packages, found through the ``pcaif.commands`` entry point group."""
+    from importlib.metadata import entry_points
+
+    for ep in entry_points(group="pcaif.commands"):
+        try:
+            ep.load()(register)
+        except ImportError as exc:  # e.g. the graph commands without rclpy
+            print(f"pcaif: command group {ep.name!r} unavailable: {exc}", file=sys.stderr)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

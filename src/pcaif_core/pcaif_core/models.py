@@ -1,0 +1,122 @@
+"""Model files: one ``.npz`` holding a PC-RNN's weights, its config, the letters its causes stand
+for, the data preprocessing, the arm (motor models) and a format version.
+
+Writes are atomic (a temporary file renamed into place), so an interrupted save never leaves a
+half-written model behind.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Optional
+
+import numpy as np
+
+from pcaif_core.arm import ArmConfig
+from pcaif_core.data import Preprocessing
+from pcaif_core.pcrnn import PCRNN, PCRNNConfig, PCRNNWeights
+
+__all__ = ["FORMAT_VERSION", "ModelFile", "ModelFileError", "save_model", "load_model"]
+
+FORMAT_VERSION = 1
+MAGIC = "pcaif-model"
+
+
+class ModelFileError(ValueError):
+    """A model file is missing, corrupt, of another format version or inconsistent."""
+
+
+@dataclass
+class ModelFile:
+    """A PC-RNN with what is needed to use it: kind ("visual" or "motor"), letters, preprocessing."""
+
+    model: PCRNN
+    kind: str
+    letters: tuple[str, ...]
+    preprocessing: Preprocessing = field(default_factory=Preprocessing)
+    arm: Optional[ArmConfig] = None
+    info: dict = field(default_factory=dict)  # training metadata (command, seed, metrics)
+
+    def label(self, letter: str) -> int:
+        """Index of ``letter`` among the model's causes."""
+        try:
+            return self.letters.index(letter)
+        except ValueError:
+            raise ValueError(f"letter {letter!r} is not one of this {self.kind} model's {''.join(self.letters)}") from None
+
+
+def save_model(path: str | os.PathLike, mf: ModelFile) -> Path:
+    path = Path(path)
+    if mf.kind not in ("visual", "motor"):
+        raise ValueError(f"model kind must be 'visual' or 'motor', got {mf.kind!r}")
+    if len(mf.letters) != mf.model.config.n_causes:
+        raise ValueError(f"{len(mf.letters)} letters for {mf.model.config.n_causes} hidden causes")
+    meta = {
+        "magic": MAGIC,
+        "format_version": FORMAT_VERSION,
+        "kind": mf.kind,
+        "letters": list(mf.letters),
+        "config": mf.model.config.to_dict(),
+        "preprocessing": mf.preprocessing.to_dict(),
+        "arm": mf.arm.to_dict() if mf.arm else None,
+        "info": mf.info,
+    }
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            np.savez(fh, meta=np.array(json.dumps(meta)), **mf.model.weights.as_dict())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def load_model(path: str | os.PathLike, kind: Optional[str] = None) -> ModelFile:
+    """Read a model file; ``kind`` checks it is a visual or a motor model."""
+    path = Path(path)
+    if not path.is_file():
+        raise ModelFileError(f"model file not found: {path}")
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            arrays = {k: z[k] for k in z.files}
+    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
+        raise ModelFileError(f"{path} is not a readable model file ({type(exc).__name__}: {exc})") from None
+    if "meta" not in arrays:
+        raise ModelFileError(f"{path} has no 'meta' entry: not a pcaif model file (entries: {sorted(arrays)})")
+    try:
+        meta = json.loads(str(arrays["meta"]))
+    except json.JSONDecodeError as exc:
+        raise ModelFileError(f"{path}: corrupt metadata ({exc})") from None
+    if meta.get("magic") != MAGIC:
+        raise ModelFileError(f"{path} is not a pcaif model file")
+    if meta.get("format_version") != FORMAT_VERSION:
+        raise ModelFileError(
+            f"{path} has model format version {meta.get('format_version')}, this pcaif reads version "
+            f"{FORMAT_VERSION}: retrain it or use the pcaif that wrote it"
+        )
+    if kind is not None and meta.get("kind") != kind:
+        raise ModelFileError(f"{path} holds a {meta.get('kind')} model, expected a {kind} model")
+    try:
+        config = PCRNNConfig(**meta["config"])
+        missing = [n for n in PCRNNWeights.NAMES if n not in arrays]
+        if missing:
+            raise ModelFileError(f"{path} lacks weights {missing}")
+        weights = PCRNNWeights(**{n: np.array(arrays[n], dtype=np.float64) for n in PCRNNWeights.NAMES})
+        model = PCRNN(config, weights)
+        pre = Preprocessing(**meta["preprocessing"])
+        arm = ArmConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in meta["arm"].items()}) if meta.get("arm") else None
+        letters = tuple(meta["letters"])
+    except ModelFileError:
+        raise
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ModelFileError(f"{path}: inconsistent model file: {exc}") from None
+    if len(letters) != config.n_causes:
+        raise ModelFileError(f"{path}: {len(letters)} letters for {config.n_causes} hidden causes")
+    return ModelFile(model=model, kind=meta["kind"], letters=letters, preprocessing=pre, arm=arm, info=meta.get("info", {}))

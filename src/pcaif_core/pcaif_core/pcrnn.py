@@ -1,0 +1,327 @@
+"""Predictive-coding RNN (PC-RNN) of the paper, section "Predictive coding recurrent neural network".
+
+One class serves both the visual model (output oᵛ, k = 2) and the motor model (output m, k = 3).
+Every array has a leading batch axis B (one row per trajectory).
+
+Symbols (paper → code):
+
+===========  ===============  ==========================================================
+paper        code             meaning
+===========  ===============  ==========================================================
+hₜ           ``Prior.h``      prior (top-down) hidden state, (B, n)
+xₜ           ``Prior.x``      prediction W_outᵀ·tanh hₜ, (B, k); oᵛₜ or mₜ
+x*ₜ          ``target``       the target the posterior is pulled towards, (B, k)
+εₜ           ``Posterior.eps``    output prediction error xₜ − x*ₜ, (B, k)
+h*ₜ          ``Posterior.h``      posterior (bottom-up) hidden state, (B, n)
+ε'ₜ          ``Posterior.eps_h``  hidden-state error hₜ − h*ₜ, (B, n)
+cₜ           ``Posterior.c``      hidden causes after the update, (B, p)
+W_out        ``w_out``        (n, k) output weights
+W_p, W_f     ``w_p, w_f``     (n, d) past-state and future-state factor weights
+W_c          ``w_c``          (p, d) cause factor weights
+===========  ===============  ==========================================================
+
+Equations as implemented (per row of the batch)::
+
+    hₜ  = (1 − 1/τ)·h*ₜ₋₁ + (1/τ)·W_f·[(W_pᵀ tanh h*ₜ₋₁) ⊙ (W_cᵀ cₜ₋₁)]
+    xₜ  = W_outᵀ tanh hₜ
+    εₜ  = xₜ − x*ₜ
+    h*ₜ = hₜ − α_h·(1 − tanh² hₜ) ⊙ (W_out εₜ)        # tanh derivative: notebook, not paper eq. 5
+    ε'ₜ = hₜ − h*ₜ
+    cₜ  = cₜ₋₁ − α_c·W_c·[(W_fᵀ ε'ₜ) ⊙ (W_pᵀ tanh h*ₜ₋₁)]
+
+At the first step of a trajectory (t = 0) there is no previous posterior: h₀ is the initial
+hidden state itself (as in the authors' notebook), so the first prediction is W_outᵀ tanh h_init,
+and the causes and the recurrent weights are not updated at that step.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+
+from pcaif_core.validation import check_array, check_finite_scalar, check_positive_int
+
+__all__ = [
+    "PCRNNConfig",
+    "PCRNNWeights",
+    "PCRNNState",
+    "Prior",
+    "Posterior",
+    "PCRNN",
+    "project_causes",
+]
+
+
+@dataclass(frozen=True)
+class PCRNNConfig:
+    """Sizes and time constant of a PC-RNN.
+
+    n_hidden: n, dimension of the hidden state h.
+    n_causes: p, dimension of the hidden causes c (number of letters).
+    n_out: k, output dimension (2 for oᵛ, number of joints for m).
+    n_factors: d, factor dimension of the gain-field recurrence; 0 means n // 2 (the paper's choice).
+    tau: τ, time constant of the leaky hidden-state dynamics (τ ≥ 1; τ = 1 is a plain RNN).
+    """
+
+    n_hidden: int = 100
+    n_causes: int = 3
+    n_out: int = 2
+    n_factors: int = 0
+    tau: float = 7.0
+
+    def __post_init__(self) -> None:
+        check_positive_int("n_hidden", self.n_hidden)
+        check_positive_int("n_causes", self.n_causes)
+        check_positive_int("n_out", self.n_out)
+        if isinstance(self.n_factors, bool) or not isinstance(self.n_factors, (int, np.integer)):
+            raise ValueError(f"n_factors (d) must be an integer, got {self.n_factors!r}")
+        if self.n_factors < 0:
+            raise ValueError(f"n_factors (d) must be > 0 (or 0 for n // 2), got {self.n_factors}")
+        if self.n_factors == 0 and self.n_hidden < 2:
+            raise ValueError("n_factors (d) = n // 2 would be 0: give n_hidden ≥ 2 or an explicit d")
+        check_finite_scalar("tau", self.tau)
+        if self.tau < 1.0:
+            raise ValueError(f"tau (τ) must be ≥ 1 (the leak 1 − 1/τ must be in [0, 1)), got {self.tau}")
+
+    @property
+    def d(self) -> int:
+        """The factor dimension d actually used."""
+        return int(self.n_factors) if self.n_factors else self.n_hidden // 2
+
+    def to_dict(self) -> dict:
+        return {
+            "n_hidden": int(self.n_hidden),
+            "n_causes": int(self.n_causes),
+            "n_out": int(self.n_out),
+            "n_factors": int(self.d),
+            "tau": float(self.tau),
+        }
+
+
+@dataclass
+class PCRNNWeights:
+    """The learnable parameters, plus the initial hidden state shared by every trajectory."""
+
+    w_out: np.ndarray  # (n, k)
+    w_p: np.ndarray  # (n, d)
+    w_f: np.ndarray  # (n, d)
+    w_c: np.ndarray  # (p, d)
+    h_init: np.ndarray  # (n,)
+
+    NAMES = ("w_out", "w_p", "w_f", "w_c", "h_init")
+
+    def __setattr__(self, name: str, value) -> None:
+        # Weights are replaced, never edited in place (read-only arrays): caches keyed on the
+        # array object, like the PC-RNN's W_fᵀ/τ, stay valid.
+        arr = np.array(value, dtype=np.float64, copy=True) if name in self.NAMES else value
+        if name in self.NAMES:
+            arr.flags.writeable = False
+        object.__setattr__(self, name, arr)
+
+    @classmethod
+    def initialise(cls, config: PCRNNConfig, rng: np.random.Generator) -> "PCRNNWeights":
+        """The notebook's initialisation (see docs): W_out ~ N(0,1)·5/n; W_p ~ N(0,1)·0.2/√d;
+        W_f a copy of W_p; each of W_p, W_f then + N(0,1)/√d; W_c = d·softmax_d(0.5·N(0,1));
+        h_init ~ N(0, 1)."""
+        n, p, k, d = config.n_hidden, config.n_causes, config.n_out, config.d
+        w_out = rng.standard_normal((n, k)) * 5.0 / n
+        w_p = rng.standard_normal((n, d)) * 0.2 / np.sqrt(d)
+        w_f = w_p.copy()
+        w_p = w_p + rng.standard_normal((n, d)) / np.sqrt(d)
+        w_f = w_f + rng.standard_normal((n, d)) / np.sqrt(d)
+        logits = 0.5 * rng.standard_normal((p, d))
+        e = np.exp(logits - logits.max(axis=1, keepdims=True))
+        w_c = d * e / e.sum(axis=1, keepdims=True)
+        h_init = rng.standard_normal(n)
+        return cls(w_out=w_out, w_p=w_p, w_f=w_f, w_c=w_c, h_init=h_init)
+
+    def check(self, config: PCRNNConfig) -> None:
+        """Raise ValueError if a weight has the wrong shape for ``config`` or is not finite."""
+        n, p, k, d = config.n_hidden, config.n_causes, config.n_out, config.d
+        shapes = {"w_out": (n, k), "w_p": (n, d), "w_f": (n, d), "w_c": (p, d), "h_init": (n,)}
+        for name, shape in shapes.items():
+            check_array(name, getattr(self, name), shape)
+
+    def copy(self) -> "PCRNNWeights":
+        return PCRNNWeights(**{name: getattr(self, name) for name in self.NAMES})
+
+    def as_dict(self) -> dict[str, np.ndarray]:
+        return {name: getattr(self, name) for name in self.NAMES}
+
+
+@dataclass
+class PCRNNState:
+    """What carries over from one step to the next: h*ₜ₋₁ (B, n), cₜ₋₁ (B, p) and the step index."""
+
+    h: np.ndarray
+    c: np.ndarray
+    t: int = 0
+
+    @property
+    def batch(self) -> int:
+        return self.h.shape[0]
+
+
+@dataclass
+class Prior:
+    """Top-down pass of step t. ``tanh_h_prev``, ``a_prev`` are None at t = 0."""
+
+    t: int
+    h: np.ndarray  # hₜ (B, n)
+    tanh_h: np.ndarray  # tanh hₜ
+    x: np.ndarray  # xₜ = W_outᵀ tanh hₜ (B, k)
+    c_prev: np.ndarray  # cₜ₋₁ (B, p)
+    g_prev: np.ndarray  # W_cᵀ cₜ₋₁ (B, d), the cause gain of the factors
+    tanh_h_prev: Optional[np.ndarray]  # tanh h*ₜ₋₁ (B, n)
+    a_prev: Optional[np.ndarray]  # W_pᵀ tanh h*ₜ₋₁ (B, d)
+
+
+@dataclass
+class Posterior:
+    """Bottom-up pass of step t. ``eps`` is None when there was no target (free run)."""
+
+    eps: Optional[np.ndarray]  # εₜ (B, k)
+    h: np.ndarray  # h*ₜ (B, n)
+    eps_h: np.ndarray  # ε'ₜ = hₜ − h*ₜ (B, n)
+    c: np.ndarray  # cₜ (B, p)
+
+
+def project_causes(c: np.ndarray) -> np.ndarray:
+    """Causes as a categorical belief: clip to [0, 1], renormalise each row to sum to 1.
+    A row that clips to all zeros becomes uniform."""
+    c = np.clip(c, 0.0, 1.0)
+    s = c.sum(axis=-1, keepdims=True)
+    uniform = np.full_like(c, 1.0 / c.shape[-1])
+    return np.where(s > 0, c / np.where(s > 0, s, 1.0), uniform)
+
+
+class PCRNN:
+    """A PC-RNN: its config and weights, and the three operations of one step.
+
+    The state is passed in and out (functional style), so one model object can run several
+    independent batches, in-process or inside a ROS node. The weights are the only mutable part,
+    changed by :mod:`pcaif_core.learning`.
+    """
+
+    def __init__(self, config: PCRNNConfig, weights: PCRNNWeights) -> None:
+        weights.check(config)
+        self.config = config
+        self.weights = weights
+        self._wf_cache: tuple[Optional[np.ndarray], Optional[np.ndarray]] = (None, None)
+        self._wc_cache: tuple[Optional[np.ndarray], Optional[np.ndarray], Optional[np.ndarray]] = (None, None, None)
+
+    def _recurrence_matrix(self) -> np.ndarray:
+        """W_fᵀ/τ as a contiguous (d, n) array, recomputed when W_f is replaced."""
+        w_f = self.weights.w_f
+        if self._wf_cache[0] is not w_f:
+            self._wf_cache = (w_f, np.ascontiguousarray(w_f.T) / self.config.tau)
+        return self._wf_cache[1]  # type: ignore[return-value]
+
+    def _cause_gain(self, c: np.ndarray) -> np.ndarray:
+        """W_cᵀ c (B, d), reused while neither the causes nor W_c change (α_c = 0)."""
+        w_c = self.weights.w_c
+        if self._wc_cache[0] is not c or self._wc_cache[1] is not w_c:
+            self._wc_cache = (c, w_c, c @ w_c)
+        return self._wc_cache[2]  # type: ignore[return-value]
+
+    @classmethod
+    def random(cls, config: PCRNNConfig, seed: int | np.random.Generator = 0) -> "PCRNN":
+        rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
+        return cls(config, PCRNNWeights.initialise(config, rng))
+
+    # -- states -------------------------------------------------------------------------------
+    def reset(self, causes: np.ndarray) -> PCRNNState:
+        """The state before step 0: h_init for every row, causes c₋₁ given as (B, p)."""
+        causes = check_array("causes", causes, (None, self.config.n_causes))
+        batch = causes.shape[0]
+        h = np.broadcast_to(self.weights.h_init, (batch, self.config.n_hidden)).copy()
+        return PCRNNState(h=h, c=causes.copy(), t=0)
+
+    def one_hot(self, labels: np.ndarray | list[int]) -> np.ndarray:
+        """One-hot causes (B, p) for integer class indices in [0, p)."""
+        labels = np.asarray(labels, dtype=int).reshape(-1)
+        p = self.config.n_causes
+        if labels.size and (labels.min() < 0 or labels.max() >= p):
+            raise ValueError(f"cause index out of range [0, {p}): {labels.tolist()}")
+        return np.eye(p)[labels]
+
+    def uniform_causes(self, batch: int) -> np.ndarray:
+        return np.full((batch, self.config.n_causes), 1.0 / self.config.n_causes)
+
+    # -- one step -----------------------------------------------------------------------------
+    def prior(self, state: PCRNNState) -> Prior:
+        """Top-down prediction of step ``state.t``: hₜ from h*ₜ₋₁ and cₜ₋₁, then xₜ."""
+        w = self.weights
+        g_prev = self._cause_gain(state.c)
+        if state.t == 0:
+            h = state.h
+            tanh_h_prev = a_prev = None
+        else:
+            tanh_h_prev = np.tanh(state.h)
+            a_prev = tanh_h_prev @ w.w_p
+            h = (a_prev * g_prev) @ self._recurrence_matrix()
+            h += (1.0 - 1.0 / self.config.tau) * state.h
+        tanh_h = np.tanh(h)
+        return Prior(
+            t=state.t,
+            h=h,
+            tanh_h=tanh_h,
+            x=tanh_h @ w.w_out,
+            c_prev=state.c,
+            g_prev=g_prev,
+            tanh_h_prev=tanh_h_prev,
+            a_prev=a_prev,
+        )
+
+    def posterior(
+        self,
+        prior: Prior,
+        target: Optional[np.ndarray],
+        alpha_h: float,
+        alpha_c: float = 0.0,
+        project: bool = False,
+    ) -> Posterior:
+        """Bottom-up correction of step t towards ``target`` x*ₜ (B, k), with rates α_h, α_c.
+
+        ``target=None`` is a free run: h*ₜ = hₜ, cₜ = cₜ₋₁ and no error. ``project`` clips and
+        renormalises the causes after their update (inference as classification).
+        """
+        alpha_h = check_rate("alpha_h", alpha_h)
+        alpha_c = check_rate("alpha_c", alpha_c)
+        if target is None:
+            return Posterior(eps=None, h=prior.h, eps_h=np.zeros_like(prior.h), c=prior.c_prev)
+        target = check_array("target", target, prior.x.shape)
+        w = self.weights
+        eps = prior.x - target
+        if alpha_h:
+            # ε'ₜ = α_h·(1 − tanh² hₜ) ⊙ (W_out εₜ), then h*ₜ = hₜ − ε'ₜ
+            eps_h = eps @ w.w_out.T
+            sech2 = prior.tanh_h * prior.tanh_h
+            np.subtract(1.0, sech2, out=sech2)
+            eps_h *= sech2
+            eps_h *= alpha_h
+            h_post = prior.h - eps_h
+        else:
+            h_post = prior.h
+            eps_h = np.zeros_like(prior.h)
+        c = prior.c_prev
+        if alpha_c and prior.a_prev is not None:
+            c = c - alpha_c * (((eps_h @ w.w_f) * prior.a_prev) @ w.w_c.T)
+            if project:
+                c = project_causes(c)
+        return Posterior(eps=eps, h=h_post, eps_h=eps_h, c=c)
+
+    @staticmethod
+    def advance(prior: Prior, post: Posterior) -> PCRNNState:
+        """The state that step t + 1 starts from: (h*ₜ, cₜ)."""
+        return PCRNNState(h=post.h, c=post.c, t=prior.t + 1)
+
+
+def check_rate(name: str, value: float) -> float:
+    """A rate (α_h, α_c, α_m, λ): finite and ≥ 0."""
+    value = check_finite_scalar(name, value)
+    if value < 0:
+        raise ValueError(f"{name} must be ≥ 0, got {value}")
+    return value

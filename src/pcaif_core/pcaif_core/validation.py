@@ -1,0 +1,54 @@
+"""Input checks shared by the core: every error names the quantity and what was wrong with it."""
+
+from __future__ import annotations
+
+import math
+from typing import Optional, Sequence
+
+import numpy as np
+
+__all__ = ["check_array", "check_finite_scalar", "check_positive_int"]
+
+
+def check_array(name: str, value, shape: Optional[Sequence[Optional[int]]] = None) -> np.ndarray:
+    """``value`` as a float64 array of ``shape`` (None entries match any size), all finite."""
+    if type(value) is np.ndarray and value.dtype == np.float64:
+        arr = value
+    else:
+        try:
+            arr = np.asarray(value, dtype=np.float64)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"{name} must be numeric: {exc}") from None
+    if shape is not None:
+        shape = tuple(shape)
+        if arr.ndim != len(shape) or any(s is not None and s != a for s, a in zip(shape, arr.shape)):
+            want = "(" + ", ".join("any" if s is None else str(s) for s in shape) + ")"
+            raise ValueError(f"{name} has shape {arr.shape}, expected {want}")
+    if not np.isfinite(arr).all():
+        bad = int(np.size(arr) - np.count_nonzero(np.isfinite(arr)))
+        raise ValueError(f"{name} contains {bad} non-finite value(s) (NaN or inf)")
+    return arr
+
+
+def check_finite_scalar(name: str, value) -> float:
+    """``value`` as a finite float."""
+    if type(value) is float and math.isfinite(value):
+        return value
+    if isinstance(value, bool):
+        raise ValueError(f"{name} must be a number, got {value!r}")
+    try:
+        out = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number, got {value!r}") from None
+    if not math.isfinite(out):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    return out
+
+
+def check_positive_int(name: str, value) -> int:
+    """``value`` as an int > 0."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise ValueError(f"{name} must be a positive integer, got {value!r}")
+    if value <= 0:
+        raise ValueError(f"{name} must be > 0, got {value}")
+    return int(value)
