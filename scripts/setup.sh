@@ -1,0 +1,37 @@
+#!/usr/bin/env bash
+# Idempotent set-up: .venv with pinned dependencies (ROS 2 Jazzy wheels included), pcaif_core
+# installed editable, and the colcon workspace ros_ws/ built. Safe to run again: steps whose
+# inputs did not change are skipped.
+set -euo pipefail
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$ROOT"
+PY="${PYTHON:-python3}"
+VENV="$ROOT/.venv"
+
+log() { printf '[setup] %s\n' "$*" >&2; }
+
+if ! "$PY" -c 'import sys; sys.exit(0 if (3, 10) <= sys.version_info[:2] <= (3, 13) else 1)'; then
+  log "Python 3.10 to 3.13 is needed (the ROS 2 Jazzy wheels); $PY is $("$PY" --version 2>&1)"
+  exit 1
+fi
+if [ ! -x "$VENV/bin/python" ]; then
+  log "creating $VENV"
+  "$PY" -m venv "$VENV"
+fi
+PIP=("$VENV/bin/python" -m pip --disable-pip-version-check -q)
+
+stamp="$VENV/.pcaif-requirements.sha256"
+want=$(cat requirements.txt constraints.txt | sha256sum | cut -d' ' -f1)
+if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then
+  log "installing pinned dependencies"
+  "${PIP[@]}" install -r requirements.txt -c constraints.txt 2> >(grep -v "^WARNING: Location" >&2)
+  echo "$want" > "$stamp"
+fi
+if ! "$VENV/bin/python" -c 'import pcaif_core' 2>/dev/null; then
+  log "installing pcaif_core (editable)"
+  "${PIP[@]}" install --no-deps --no-build-isolation -e src/pcaif_core 2> >(grep -v "^WARNING: Location" >&2)
+fi
+if [ -x scripts/build_ws.sh ]; then
+  scripts/build_ws.sh
+fi
+log "ready: $VENV"
