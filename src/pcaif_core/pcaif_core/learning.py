@@ -61,23 +61,25 @@ def local_gradients(
     model: PCRNN,
     tanh_h: np.ndarray,
     eps: np.ndarray,
-    rec: Optional[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]],
+    rec: Optional[tuple[np.ndarray, ...]],
 ) -> tuple[dict[str, np.ndarray], int, int]:
     """Sums over rows of the four rules' terms (before the −λ factor), and the row counts.
 
     tanh_h (N, n) and eps (N, k) are rows of (tanh hₜ, εₜ); ``rec`` is None or rows
-    (tanh h*ₜ₋₁, W_pᵀ tanh h*ₜ₋₁, cₜ₋₁, W_cᵀ cₜ₋₁, ε'ₜ) of steps that have a previous step.
+    (tanh h*ₜ₋₁, a = W_pᵀ tanh h*ₜ₋₁, cₜ₋₁, g = W_cᵀ cₜ₋₁, ε'ₜ[, a ⊙ g]) of steps that have a
+    previous step (a ⊙ g, if given, saves recomputing it).
     Returns (sums, rows of the output rule, rows of the recurrent rules).
     """
     w = model.weights
     sums = {"w_out": tanh_h.T @ eps}
     n_rec = 0
     if rec is not None and rec[0].shape[0]:
-        tanh_prev, a_prev, c_prev, g_prev, eps_h = rec
+        tanh_prev, a_prev, c_prev, g_prev, eps_h = rec[:5]
+        u_prev = rec[5] if len(rec) > 5 and rec[5] is not None else a_prev * g_prev
         n_rec = tanh_prev.shape[0]
         back = eps_h @ w.w_f  # W_fᵀ ε'ₜ, (N, d)
         sums["w_p"] = tanh_prev.T @ (back * g_prev)
-        sums["w_f"] = eps_h.T @ (a_prev * g_prev)
+        sums["w_f"] = eps_h.T @ u_prev
         sums["w_c"] = c_prev.T @ (back * a_prev)
     return sums, tanh_h.shape[0], n_rec
 
@@ -105,7 +107,7 @@ class LocalLearner:
             return
         rec = None
         if prior.tanh_h_prev is not None:
-            rec = (prior.tanh_h_prev, prior.a_prev, prior.c_prev, prior.g_prev, post.eps_h)
+            rec = (prior.tanh_h_prev, prior.a_prev, prior.c_prev, prior.g_prev, post.eps_h, prior.u_prev)
         sums, n_out, n_rec = local_gradients(self.model, prior.tanh_h, post.eps, rec)
         if self.schedule == "online":
             self._apply(sums, n_out, n_rec)

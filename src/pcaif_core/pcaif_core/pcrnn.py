@@ -79,16 +79,18 @@ class PCRNNConfig:
             raise ValueError(f"n_factors (d) must be an integer, got {self.n_factors!r}")
         if self.n_factors < 0:
             raise ValueError(f"n_factors (d) must be > 0 (or 0 for n // 2), got {self.n_factors}")
-        if self.n_factors == 0 and self.n_hidden < 2:
-            raise ValueError("n_factors (d) = n // 2 would be 0: give n_hidden ≥ 2 or an explicit d")
+        if self.n_factors == 0:
+            if self.n_hidden < 2:
+                raise ValueError("n_factors (d) = n // 2 would be 0: give n_hidden ≥ 2 or an explicit d")
+            object.__setattr__(self, "n_factors", self.n_hidden // 2)
         check_finite_scalar("tau", self.tau)
         if self.tau < 1.0:
             raise ValueError(f"tau (τ) must be ≥ 1 (the leak 1 − 1/τ must be in [0, 1)), got {self.tau}")
 
     @property
     def d(self) -> int:
-        """The factor dimension d actually used."""
-        return int(self.n_factors) if self.n_factors else self.n_hidden // 2
+        """The factor dimension d (n_factors, after 0 was replaced by n // 2)."""
+        return int(self.n_factors)
 
     def to_dict(self) -> dict:
         return {
@@ -176,6 +178,7 @@ class Prior:
     g_prev: np.ndarray  # W_cᵀ cₜ₋₁ (B, d), the cause gain of the factors
     tanh_h_prev: Optional[np.ndarray]  # tanh h*ₜ₋₁ (B, n)
     a_prev: Optional[np.ndarray]  # W_pᵀ tanh h*ₜ₋₁ (B, d)
+    u_prev: Optional[np.ndarray] = None  # (W_pᵀ tanh h*ₜ₋₁) ⊙ (W_cᵀ cₜ₋₁), the factors' input (B, d)
 
 
 @dataclass
@@ -257,11 +260,12 @@ class PCRNN:
         g_prev = self._cause_gain(state.c)
         if state.t == 0:
             h = state.h
-            tanh_h_prev = a_prev = None
+            tanh_h_prev = a_prev = u_prev = None
         else:
             tanh_h_prev = np.tanh(state.h)
             a_prev = tanh_h_prev @ w.w_p
-            h = (a_prev * g_prev) @ self._recurrence_matrix()
+            u_prev = a_prev * g_prev
+            h = u_prev @ self._recurrence_matrix()
             h += (1.0 - 1.0 / self.config.tau) * state.h
         tanh_h = np.tanh(h)
         return Prior(
@@ -273,6 +277,7 @@ class PCRNN:
             g_prev=g_prev,
             tanh_h_prev=tanh_h_prev,
             a_prev=a_prev,
+            u_prev=u_prev,
         )
 
     def posterior(

@@ -118,10 +118,10 @@ def train_visual(
             sq = 0.0
             for t in range(targets.shape[1]):
                 unit.predict()
-                post = unit.correct(targets[:, t])
-                sq += float(np.mean(post.eps**2))
+                eps = unit.correct(targets[:, t]).eps.ravel()
+                sq += eps @ eps
             unit.end_episode()
-            mse = sq / targets.shape[1]
+            mse = float(sq) / targets.size
             if not np.isfinite(mse):
                 raise FloatingPointError(f"visual training diverged at iteration {it} (MSE {mse})")
             curve.append((it + 1, mse))

@@ -19,7 +19,7 @@ def check_array(name: str, value, shape: Optional[Sequence[Optional[int]]] = Non
             arr = np.asarray(value, dtype=np.float64)
         except (TypeError, ValueError) as exc:
             raise ValueError(f"{name} must be numeric: {exc}") from None
-    if shape is not None:
+    if shape is not None and arr.shape != shape:
         shape = tuple(shape)
         if arr.ndim != len(shape) or any(s is not None and s != a for s, a in zip(shape, arr.shape)):
             want = "(" + ", ".join("any" if s is None else str(s) for s in shape) + ")"

@@ -1,0 +1,385 @@
+"""The recorder node: raw subscriptions -> a rosbag2 directory (MCAP by default, sqlite3 on request).
+
+Run alone or from ``pcaif graph run --bag DIR``::
+
+    ros2 run pcaif_bag recorder --ros-args -p output:=BAG [-p storage:=sqlite3] \\
+        [-p topics:="['/pcaif/o_v', ...]"] [-p regex:='^/pcaif/'] [-p stamp:=header]
+    python -m pcaif_bag.recorder --ros-args -p output:=BAG
+
+Parameters:
+
+- ``output`` (string, required): the bag directory; it must not exist (never overwritten).
+- ``storage``: ``mcap`` (default) or ``sqlite3``.
+- ``topics`` (string array): fully resolved topic names; empty with no ``regex``: every topic
+  (except ``/rosout``, ``/parameter_events`` and hidden ones), discovered for as long as it runs.
+- ``regex``: also record topics whose name matches (``re.search``).
+- ``exclude``: regex of topic names never recorded.
+- ``stamp``: ``receive`` (default: the time the message arrived) or ``header`` (the message's
+  header stamp where its type starts with a std_msgs/Header, the receive time otherwise).
+- ``qos_depth``: subscription history depth (keep-last), default 10000.
+- ``discovery_period``: seconds between topic discoveries, default 0.1.
+
+Messages are written unchanged (the serialized CDR bytes), with their type, definition, type
+hash and the QoS profiles their publishers offered (rosbag2's ``offered_qos_profiles``). Reception
+and writing are decoupled by a queue and a writer thread. SIGINT or SIGTERM: the subscriptions are
+drained, the queue flushed and the bag finalised (``metadata.yaml``, MCAP summary), exit code 0.
+Refusing to overwrite, an unwritable directory or a full disk: a clear error, exit code 2.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import queue
+import re
+import signal
+import sys
+import threading
+import time
+from pathlib import Path
+from typing import Optional
+
+from pcaif_bag.errors import RecorderError, UnknownTypeError
+from pcaif_bag.typesupport import ensure_type, has_header, header_stamp_ns, msg_class, qos_to_rosbags, typestore
+
+__all__ = ["BagSink", "Recorder", "main", "STORAGES", "DEFAULT_EXCLUDE"]
+
+STORAGES = ("mcap", "sqlite3")
+DEFAULT_EXCLUDE = r"^/(rosout|parameter_events)$"
+_STOP = object()
+
+
+class BagSink:
+    """Owns the rosbags ``Writer``; a thread writes what the queue brings, in order.
+
+    ``add_topic`` and ``put`` may be called from any thread. Write failures (full disk, I/O
+    errors) stop the writing and are kept in ``error``; ``close()`` finalises the bag."""
+
+    def __init__(self, output: str | os.PathLike, storage: str = "mcap", custom: Optional[dict] = None) -> None:
+        from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
+
+        if storage not in STORAGES:
+            raise RecorderError(f"storage must be one of {', '.join(STORAGES)}, got {storage!r}")
+        self.path = Path(output).absolute()
+        if self.path.exists() or self.path.is_symlink():
+            raise RecorderError(f"{self.path} exists already: refusing to overwrite a bag (choose a new output)")
+        parent = self.path.parent
+        try:
+            parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise RecorderError(f"cannot create the directory {parent} for the bag: {exc.strerror or exc}") from None
+        if not os.access(parent, os.W_OK | os.X_OK):
+            raise RecorderError(f"cannot write the bag {self.path}: the directory {parent} is not writable")
+        plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
+        self.storage = storage
+        self.writer = Writer(self.path, version=9, storage_plugin=plugin)
+        try:
+            self.writer.open()
+        except (OSError, WriterError) as exc:
+            raise RecorderError(f"cannot open the bag {self.path} for writing: {getattr(exc, 'strerror', None) or exc}") from None
+        self.custom = dict(custom or {})
+        self.queue: queue.SimpleQueue = queue.SimpleQueue()
+        self.connections: dict[int, object] = {}
+        self.counts: dict[str, int] = {}
+        self.received = 0
+        self.written = 0
+        self.dropped = 0
+        self.error: Optional[RecorderError] = None
+        self.closed = False
+        self._keys = 0
+        self._lock = threading.Lock()
+        self._thread = threading.Thread(target=self._run, name="bag-writer", daemon=True)
+        self._thread.start()
+
+    # -- producers ---------------------------------------------------------------------------
+    def add_topic(self, topic: str, msgtype: str, offered_qos: list) -> int:
+        """Register a connection; returns the key to ``put`` its messages with."""
+        ensure_type(msgtype, where=f"topic {topic}: ")
+        store = typestore()
+        msgdef, _ = store.generate_msgdef(msgtype, ros_version=2)
+        rihs01 = store.hash_rihs01(msgtype)
+        with self._lock:
+            self._keys += 1
+            key = self._keys
+        self.queue.put(("topic", key, topic, msgtype, msgdef, rihs01, list(offered_qos)))
+        return key
+
+    def put(self, key: int, timestamp: int, data) -> None:
+        self.received += 1
+        self.queue.put((key, timestamp, data))
+
+    # -- the writer thread -------------------------------------------------------------------
+    def _run(self) -> None:
+        get = self.queue.get
+        writer = self.writer
+        conns = self.connections
+        while True:
+            item = get()
+            if item is _STOP:
+                return
+            if self.error is not None:
+                if item[0] != "topic":
+                    self.dropped += 1
+                continue
+            try:
+                if item[0] == "topic":
+                    _, key, topic, msgtype, msgdef, rihs01, qos = item
+                    conns[key] = writer.add_connection(
+                        topic, msgtype, msgdef=msgdef, rihs01=rihs01, offered_qos_profiles=qos
+                    )
+                    self.counts.setdefault(topic, 0)
+                    continue
+                key, ts, data = item
+                conn = conns[key]
+                writer.write(conn, ts, data)
+                self.written += 1
+                self.counts[conn.topic] += 1
+            except OSError as exc:
+                self.dropped += 1
+                self.error = RecorderError(self._describe_oserror(exc))
+            except Exception as exc:  # rosbags WriterError, sqlite errors: keep the reason
+                self.dropped += 1
+                self.error = RecorderError(f"writing the bag {self.path} failed: {type(exc).__name__}: {exc}")
+
+    def _describe_oserror(self, exc: OSError) -> str:
+        import errno
+
+        what = {errno.ENOSPC: "the disk is full", errno.EDQUOT: "the disk quota is exceeded",
+                errno.EFBIG: "the file size limit is reached"}.get(exc.errno, exc.strerror or str(exc))
+        return f"writing the bag {self.path} failed: {what} ({errno.errorcode.get(exc.errno, exc.errno)})"
+
+    def pending(self) -> int:
+        return self.queue.qsize()
+
+    def close(self) -> None:
+        """Write what is queued, then finalise the bag (metadata.yaml, storage summary)."""
+        if self.closed:
+            return
+        self.closed = True
+        self.queue.put(_STOP)
+        self._thread.join()
+        for k, v in self.custom.items():
+            self.writer.set_custom_data(str(k), str(v))
+        self.writer.set_custom_data("pcaif_bag.received", str(self.received))
+        self.writer.set_custom_data("pcaif_bag.written", str(self.written))
+        self.writer.set_custom_data("pcaif_bag.dropped", str(self.dropped))
+        try:
+            self.writer.close()
+        except OSError as exc:
+            err = RecorderError(self._describe_oserror(exc) + "; the bag is not finalised")
+            self.error = self.error or err
+            try:
+                self.writer.abort()
+            except Exception:
+                pass
+
+
+class Recorder:
+    """Discovery and raw subscriptions of one rclpy node, feeding a :class:`BagSink`."""
+
+    def __init__(self, node, sink: BagSink, topics=(), regex: str = "", exclude: str = DEFAULT_EXCLUDE,
+                 stamp: str = "receive", qos_depth: int = 10000) -> None:
+        if stamp not in ("receive", "header"):
+            raise RecorderError(f"stamp must be 'receive' or 'header', got {stamp!r}")
+        if int(qos_depth) < 1:
+            raise RecorderError(f"qos_depth must be ≥ 1, got {qos_depth}")
+        bad = [t for t in topics if not t.startswith("/")]
+        if bad:
+            raise RecorderError(f"topics must be fully resolved names (starting with '/'): {bad}")
+        try:
+            self.regex = re.compile(regex) if regex else None
+            self.exclude = re.compile(exclude) if exclude else None
+        except re.error as exc:
+            raise RecorderError(f"bad regular expression: {exc}") from None
+        self.node = node
+        self.sink = sink
+        self.wanted = list(dict.fromkeys(topics))
+        self.all_topics = not self.wanted and self.regex is None
+        self.stamp = stamp
+        self.qos_depth = int(qos_depth)
+        self.subs: dict[str, tuple] = {}  # topic -> (subscription, key, msgtype)
+        self.skipped: dict[str, str] = {}
+        self.log = node.get_logger()
+
+    def wants(self, name: str) -> bool:
+        if name in self.wanted:
+            return True
+        if self.exclude is not None and self.exclude.search(name):
+            return False
+        if self.all_topics:
+            return not any(part.startswith("_") for part in name.split("/"))
+        return self.regex is not None and self.regex.search(name) is not None
+
+    def discover(self) -> None:
+        for name, types in self.node.get_topic_names_and_types():
+            if name in self.subs or name in self.skipped or not self.wants(name):
+                continue
+            if len(types) > 1:
+                self.log.warning(f"topic {name} has several types {types}: recording {types[0]}")
+            self._subscribe(name, types[0])
+
+    def missing(self) -> list[str]:
+        return [t for t in self.wanted if t not in self.subs]
+
+    def _subscribe(self, topic: str, msgtype: str) -> None:
+        from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+        try:
+            cls = msg_class(msgtype)
+            infos = self.node.get_publishers_info_by_topic(topic)
+            offered = [qos_to_rosbags(i.qos_profile) for i in infos]
+            key = self.sink.add_topic(topic, msgtype, offered)
+        except UnknownTypeError as exc:
+            if topic in self.wanted:
+                raise
+            self.skipped[topic] = str(exc)
+            self.log.warning(f"not recording {topic}: {exc}")
+            return
+        reliable = all(int(i.qos_profile.reliability) == int(ReliabilityPolicy.RELIABLE) for i in infos)
+        latched = bool(infos) and all(
+            int(i.qos_profile.durability) == int(DurabilityPolicy.TRANSIENT_LOCAL) for i in infos
+        )
+        qos = QoSProfile(
+            history=HistoryPolicy.KEEP_LAST,
+            depth=self.qos_depth,
+            reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
+        )
+        put = self.sink.put
+        use_header = self.stamp == "header" and has_header(msgtype)
+        holder: list = []
+
+        def take_all(data, info) -> None:
+            put(key, header_stamp_ns(data) if use_header else info["received_timestamp"], data)
+            # drain what else is waiting on this subscription: one executor wake-up for many messages
+            sub = holder[0]
+            take = sub.handle.take_message
+            with sub.handle:
+                while True:
+                    r = take(cls, True)
+                    if r is None:
+                        return
+                    d, i = r
+                    put(key, header_stamp_ns(d) if use_header else i["received_timestamp"], d)
+
+        sub = self.node.create_subscription(cls, topic, take_all, qos, raw=True)
+        holder.append(sub)
+        self.subs[topic] = (sub, key, msgtype, cls, use_header)
+        self.log.info(f"recording {topic} [{msgtype}] ({len(infos)} publisher(s), "
+                      f"{'reliable' if reliable else 'best effort'}{', transient local' if latched else ''})")
+
+    def drain(self) -> int:
+        """Take whatever is still waiting in the subscriptions (called before closing)."""
+        n = 0
+        for topic, (sub, key, _, cls, use_header) in self.subs.items():
+            with sub.handle:
+                while True:
+                    r = sub.handle.take_message(cls, True)
+                    if r is None:
+                        break
+                    d, i = r
+                    self.sink.put(key, header_stamp_ns(d) if use_header else i["received_timestamp"], d)
+                    n += 1
+        return n
+
+
+def _string_list(value) -> list[str]:
+    if value is None:
+        return []
+    if isinstance(value, str):
+        return [t.strip() for t in value.split(",") if t.strip()]
+    return [str(t).strip() for t in value if str(t).strip()]
+
+
+def run(args: Optional[list[str]] = None) -> int:
+    import rclpy
+    from rcl_interfaces.msg import ParameterDescriptor, ParameterType
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+    from rclpy.signals import SignalHandlerOptions
+
+    stop = threading.Event()
+
+    def on_signal(signum, frame):
+        stop.set()
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    node = Node("pcaif_bag_recorder", automatically_declare_parameters_from_overrides=False)
+    log = node.get_logger()
+    sink: Optional[BagSink] = None
+    code = 0
+    try:
+        def declare(name, default, desc, ptype=None, dynamic=False):
+            d = ParameterDescriptor(description=desc, dynamic_typing=dynamic)
+            if ptype is not None:
+                d.type = ptype
+            return node.declare_parameter(name, default, d).value
+
+        output = declare("output", "", "bag directory to create (must not exist)")
+        storage = declare("storage", "mcap", "storage plug-in: mcap or sqlite3")
+        topics = _string_list(declare("topics", None, "fully resolved topic names (empty: all topics)", dynamic=True))
+        regex = declare("regex", "", "also record topics matching this regular expression")
+        exclude = declare("exclude", DEFAULT_EXCLUDE, "never record topics matching this regular expression")
+        stamp = declare("stamp", "receive", "timestamps: 'receive' (arrival time) or 'header' (header stamp)")
+        depth = declare("qos_depth", 10000, "subscription history depth")
+        period = declare("discovery_period", 0.1, "seconds between topic discoveries")
+        if not output:
+            raise RecorderError("parameter 'output' (the bag directory) is required")
+        if not (0.001 <= float(period) <= 60.0):
+            raise RecorderError(f"discovery_period must be in [0.001, 60] s, got {period}")
+        sink = BagSink(output, storage, custom={
+            "pcaif_bag.stamp": stamp,
+            "pcaif_bag.topics": json.dumps(topics),
+            "pcaif_bag.regex": regex,
+        })
+        rec = Recorder(node, sink, topics, regex, exclude, stamp, depth)
+        log.info(f"recording into {sink.path} ({storage}); "
+                 + (f"topics {topics}" if topics else "") + (f" regex {regex!r}" if regex else "")
+                 + ("all topics" if rec.all_topics else ""))
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        t_start = time.monotonic()
+        next_discovery = 0.0
+        warned_missing = False
+        while not stop.is_set() and sink.error is None:
+            now = time.monotonic()
+            if now >= next_discovery:
+                rec.discover()
+                next_discovery = now + float(period)
+                if rec.wanted and not warned_missing and now - t_start > 5.0 and rec.missing():
+                    log.warning(f"still waiting for topics {rec.missing()}")
+                    warned_missing = True
+            executor.spin_once(timeout_sec=min(0.05, float(period)))
+        rec.drain()
+        if sink.error is not None:
+            raise sink.error
+    except RecorderError as exc:
+        log.error(str(exc))
+        print(f"pcaif_bag recorder: error: {exc}", file=sys.stderr)
+        code = 2
+    finally:
+        if sink is not None:
+            sink.close()
+            if sink.error is not None and code == 0:
+                print(f"pcaif_bag recorder: error: {sink.error}", file=sys.stderr)
+                code = 2
+            summary = ", ".join(f"{t}: {n}" for t, n in sorted(sink.counts.items()))
+            msg = (f"bag {sink.path}: {sink.written} messages written of {sink.received} received"
+                   f"{f', {sink.dropped} NOT written' if sink.dropped else ''} ({summary})")
+            print(f"pcaif_bag recorder: {msg}", file=sys.stderr)
+        try:
+            node.destroy_node()
+            rclpy.try_shutdown()
+        except Exception:
+            pass
+    return code
+
+
+def main(args: Optional[list[str]] = None) -> int:
+    return run(sys.argv if args is None else args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

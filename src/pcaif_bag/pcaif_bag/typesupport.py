@@ -1,0 +1,240 @@
+"""Message types and QoS between rclpy and rosbags.
+
+- the rosbags type store (ROS 2 Jazzy definitions), extended from a bag's own message definitions
+  or from the ``.msg`` files of installed interface packages for types it does not know;
+- the rclpy message class of a type name (needed to create raw publishers and subscriptions);
+- rclpy ``QoSProfile`` <-> rosbags ``Qos`` (what rosbag2 stores as ``offered_qos_profiles``);
+- the header stamp of a serialized message, read from the CDR bytes without deserialising.
+"""
+
+from __future__ import annotations
+
+import importlib
+import struct
+from functools import lru_cache
+from pathlib import Path
+from typing import Optional
+
+from pcaif_bag.errors import UnknownTypeError
+
+__all__ = [
+    "typestore",
+    "ensure_type",
+    "msg_class",
+    "qos_to_rosbags",
+    "qos_from_rosbags",
+    "has_header",
+    "header_stamp_ns",
+    "NS_PER_S",
+]
+
+NS_PER_S = 1_000_000_000
+_INFINITE_NS = 2**63 - 1
+
+
+@lru_cache(maxsize=1)
+def typestore():
+    """The process-wide rosbags type store (Jazzy), extended on demand by :func:`ensure_type`."""
+    from rosbags.typesys import Stores, get_typestore
+
+    return get_typestore(Stores.ROS2_JAZZY)
+
+
+def _register_from_text(store, msgtype: str, text: str, fmt: str = "msg") -> None:
+    from rosbags.typesys import get_types_from_idl, get_types_from_msg
+
+    if fmt == "idl":
+        types = get_types_from_idl(text)
+    elif "=" * 80 in text:  # rosbag2 concatenated definition: main type, then "MSG: pkg/Name" blocks
+        types = {}
+        blocks = text.split("=" * 80 + "\n")
+        types.update(get_types_from_msg(blocks[0], msgtype))
+        for block in blocks[1:]:
+            head, _, body = block.partition("\n")
+            name = head.removeprefix("MSG: ").strip()
+            if "/" in name and "/msg/" not in name:
+                name = name.replace("/", "/msg/", 1)
+            types.update(get_types_from_msg(body, name))
+    else:
+        types = get_types_from_msg(text, msgtype)
+    store.register(types)
+
+
+def _installed_msg_file(msgtype: str) -> Optional[Path]:
+    pkg, _, name = msgtype.partition("/msg/")
+    if not name:
+        return None
+    try:
+        from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+
+        try:
+            share = Path(get_package_share_directory(pkg))
+        except PackageNotFoundError:
+            share = None
+    except ImportError:  # pragma: no cover - ament_index_python ships with rclpy
+        share = None
+    candidates = [share / "msg" / f"{name}.msg"] if share else []
+    try:  # the PyPI wheels ship the interface files inside the Python package
+        mod = importlib.import_module(f"{pkg}")
+        for base in getattr(mod, "__path__", []):
+            candidates.append(Path(base) / "msg" / f"{name}.msg")
+    except ImportError:
+        pass
+    for c in candidates:
+        if c.is_file():
+            return c
+    return None
+
+
+def ensure_type(msgtype: str, msgdef: Optional[str] = None, fmt: str = "msg", where: str = "") -> None:
+    """Make ``msgtype`` known to the type store: already known, or from ``msgdef`` (a bag's stored
+    definition), or from the installed interface package. Raises :class:`UnknownTypeError`."""
+    store = typestore()
+    if msgtype in store.fielddefs:
+        return
+    problems = []
+    if msgdef:
+        try:
+            _register_from_text(store, msgtype, msgdef, fmt)
+        except Exception as exc:  # rosbags raises several parser errors
+            problems.append(f"its stored definition does not parse ({type(exc).__name__}: {exc})")
+    if msgtype not in store.fielddefs:
+        path = _installed_msg_file(msgtype)
+        if path is not None:
+            try:
+                _register_from_text(store, msgtype, path.read_text())
+            except Exception as exc:
+                problems.append(f"{path} does not parse ({type(exc).__name__}: {exc})")
+    if msgtype not in store.fielddefs:
+        detail = "; ".join(problems) if problems else "no definition stored and no interface package installed"
+        raise UnknownTypeError(f"{where}unknown message type {msgtype!r}: {detail}")
+    # the dependencies must be known too
+    for _, (kind, spec) in store.fielddefs[msgtype][1]:
+        for dep in _names_in(kind, spec):
+            ensure_type(dep, where=where)
+
+
+def _names_in(kind, spec) -> list[str]:
+    from rosbags.interfaces import Nodetype
+
+    if kind == Nodetype.NAME:
+        return [spec]
+    if kind in (Nodetype.ARRAY, Nodetype.SEQUENCE):
+        (k2, s2), _ = spec
+        return _names_in(k2, s2)
+    return []
+
+
+@lru_cache(maxsize=None)
+def msg_class(msgtype: str):
+    """The rclpy (rosidl Python) class of ``pkg/msg/Name``; :class:`UnknownTypeError` if absent."""
+    parts = msgtype.split("/")
+    if len(parts) == 2:
+        parts = [parts[0], "msg", parts[1]]
+    if len(parts) != 3 or not all(parts):
+        raise UnknownTypeError(f"{msgtype!r} is not a message type name (pkg/msg/Name)")
+    pkg, kind, name = parts
+    try:
+        mod = importlib.import_module(f"{pkg}.{kind}")
+        return getattr(mod, name)
+    except (ImportError, AttributeError):
+        raise UnknownTypeError(
+            f"unknown message type {msgtype!r}: no Python interface package {pkg!r} with {kind}/{name} is installed"
+        ) from None
+
+
+def _ns_to_time(ns: int):
+    from rosbags.interfaces import QosTime
+
+    ns = int(ns)
+    if ns >= _INFINITE_NS or ns < 0:
+        return QosTime(9223372036, 854775807)  # RMW_DURATION_INFINITE, as rosbag2 writes it
+    return QosTime(*divmod(ns, NS_PER_S))
+
+
+def _time_to_ns(t) -> int:
+    ns = int(t.sec) * NS_PER_S + int(t.nsec)
+    return min(ns, _INFINITE_NS)
+
+
+def qos_to_rosbags(profile):
+    """rclpy ``QoSProfile`` (as offered by a publisher) -> rosbags ``Qos``."""
+    from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability
+
+    def enum(cls, value):
+        try:
+            return cls(int(value))
+        except ValueError:
+            return cls.UNKNOWN
+
+    return Qos(
+        enum(QosHistory, profile.history),
+        int(profile.depth),
+        enum(QosReliability, profile.reliability),
+        enum(QosDurability, profile.durability),
+        _ns_to_time(profile.deadline.nanoseconds),
+        _ns_to_time(profile.lifespan.nanoseconds),
+        enum(QosLiveliness, profile.liveliness),
+        _ns_to_time(profile.liveliness_lease_duration.nanoseconds),
+        bool(profile.avoid_ros_namespace_conventions),
+    )
+
+
+def qos_from_rosbags(qos, min_depth: int = 0):
+    """rosbags ``Qos`` (a recorded offered profile) -> rclpy ``QoSProfile`` for a publisher.
+    Unknown / system-default policies become reliable, volatile, keep-last; the depth is at least
+    ``min_depth`` (a replay publishes faster than the original, so it keeps more)."""
+    from rclpy.duration import Duration
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
+
+    def pick(cls, value, default):
+        v = int(value.value)
+        try:
+            p = cls(v)
+        except ValueError:
+            return default
+        return default if p.name in ("UNKNOWN", "SYSTEM_DEFAULT", "BEST_AVAILABLE") else p
+
+    def dur(t):
+        ns = _time_to_ns(t)
+        return Duration(nanoseconds=0) if ns >= _INFINITE_NS else Duration(nanoseconds=ns)
+
+    history = pick(HistoryPolicy, qos.history, HistoryPolicy.KEEP_LAST)
+    depth = max(int(qos.depth), int(min_depth), 1)
+    return QoSProfile(
+        history=history,
+        depth=depth,
+        reliability=pick(ReliabilityPolicy, qos.reliability, ReliabilityPolicy.RELIABLE),
+        durability=pick(DurabilityPolicy, qos.durability, DurabilityPolicy.VOLATILE),
+        deadline=dur(qos.deadline),
+        lifespan=dur(qos.lifespan),
+        liveliness=pick(LivelinessPolicy, qos.liveliness, LivelinessPolicy.AUTOMATIC),
+        liveliness_lease_duration=dur(qos.liveliness_lease_duration),
+    )
+
+
+def has_header(msgtype: str) -> bool:
+    """True if the type's first field is a ``std_msgs/msg/Header`` (its stamp then starts the CDR
+    payload)."""
+    try:
+        ensure_type(msgtype)
+    except UnknownTypeError:
+        return False
+    fields = typestore().fielddefs[msgtype][1]
+    if not fields:
+        return False
+    _, (kind, spec) = fields[0]
+    return spec == "std_msgs/msg/Header"
+
+
+_STAMP_LE = struct.Struct("<iI")
+_STAMP_BE = struct.Struct(">iI")
+
+
+def header_stamp_ns(data: bytes | memoryview) -> int:
+    """Header stamp (ns) of a CDR-serialized message whose first field is a std_msgs/Header."""
+    if len(data) < 12:
+        raise ValueError(f"a {len(data)}-byte message cannot hold a header")
+    little = data[1] & 1  # encapsulation kind: 0x0001 CDR_LE, 0x0000 CDR_BE
+    sec, nsec = (_STAMP_LE if little else _STAMP_BE).unpack_from(data, 4)
+    return sec * NS_PER_S + nsec

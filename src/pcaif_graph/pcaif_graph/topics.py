@@ -1,0 +1,154 @@
+"""The graph's topic table: the single source of truth for the nodes, the README table, the
+``pcaif graph`` launcher and the bag tools.
+
+Names are relative (no leading slash): they resolve under the nodes' namespace (``/pcaif`` by
+default with ``pcaif graph run``), so ``--ros-args -r __ns:=/left`` or per-topic remapping works.
+
+Message types are standard ones only (std_msgs, geometry_msgs, sensor_msgs, visualization_msgs):
+
+- planar quantities (points and differences in the visual plane) are ``geometry_msgs/PointStamped``
+  with z = 0 and ``header.frame_id`` = :data:`FRAME_ID`;
+- joint-space vectors, hidden causes and stamped scalars are ``sensor_msgs/JointState``: the
+  header stamp, one ``name`` per component (joint names, the model's letters, or the scalar's
+  name) and the float64 values in ``position`` (``velocity`` and ``effort`` stay empty). It is the
+  standard stamped, named float64 vector that PlotJuggler and Foxglove plot per name;
+- episode control and status are ``std_msgs/String`` (status and begin carry one JSON object).
+
+Lockstep: every message of step t of an episode carries the same ``header.stamp``, chosen by the
+arm simulator when it ticks the step (the tick is ``arm/disturbance``, pₜ).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Optional
+
+__all__ = [
+    "Topic",
+    "TOPICS",
+    "BY_KEY",
+    "FRAME_ID",
+    "DEFAULT_NAMESPACE",
+    "JOINT_NAMES",
+    "topic",
+    "resolve",
+    "graph_topics",
+    "step_topics",
+    "markdown_table",
+]
+
+FRAME_ID = "canvas"  # the visual plane in which letters are written (arm base at (−6, −6))
+DEFAULT_NAMESPACE = "/pcaif"
+JOINT_NAMES = ("shoulder", "elbow", "wrist")  # the 3-DoF arm; more links → joint3, joint4, …
+
+
+@dataclass(frozen=True)
+class Topic:
+    key: str  # short identifier used in code and in traces
+    name: str  # relative topic name
+    type: str  # ROS type, "pkg/msg/Name"
+    publisher: str  # node that publishes it
+    subscribers: tuple[str, ...]  # nodes (and tools) that subscribe
+    symbol: str  # the paper's symbol
+    meaning: str
+    trace: Optional[str] = None  # the signal's name in pcaif_core.episode.TRACE_SIGNALS, if any
+    per_step: bool = True  # one message per step of an episode (False: per episode / event)
+
+    @property
+    def pkg(self) -> str:
+        return self.type.split("/")[0]
+
+    @property
+    def msg(self) -> str:
+        return self.type.split("/")[-1]
+
+
+POINT = "geometry_msgs/msg/PointStamped"
+JSTATE = "sensor_msgs/msg/JointState"
+STRING = "std_msgs/msg/String"
+MARKER = "visualization_msgs/msg/Marker"
+
+V, M, A, C, R = "visual_pcrnn", "motor_pcrnn", "arm_sim", "aif_controller", "graph runner"
+
+TOPICS: tuple[Topic, ...] = (
+    # -- episodes --------------------------------------------------------------------------------
+    Topic("start", "episode/start", STRING, R, (A,), "",
+          "starts an episode: the letter, optionally followed by the episode index (\"b\" or \"b 4\"); "
+          "the index seeds the perturbation", per_step=False),
+    Topic("begin", "episode/begin", STRING, A, (V, M, R), "",
+          "the arm announces the episode it starts: JSON {episode, letter, steps, stamp0 (ns)}", per_step=False),
+    Topic("status", "episode/status", STRING, f"{A}, {V}, {M}, {C}", (R,), "",
+          "JSON events: begin / done / aborted (with the reason) / error / rejected-message counts", per_step=False),
+    # -- visual PC-RNN ------------------------------------------------------------------------------
+    Topic("o_v", "visual/prediction", POINT, V, (C,), "oᵛₜ",
+          "visual prediction, prior of the visual PC-RNN (the visual→motor pathway starts here)", "o_v"),
+    Topic("eps_v", "visual/error", POINT, V, (), "εᵛₜ", "visual prediction error oᵛₜ − target", "eps_v"),
+    Topic("c_v", "visual/causes", JSTATE, V, (), "cᵛₜ",
+          "visual hidden causes after the posterior, one name per letter", "c_v"),
+    Topic("visual_marker", "visual/prediction_marker", MARKER, V, (), "oᵛ₀..ₜ",
+          "LINE_STRIP of the visual prediction so far in the episode (RViz / Foxglove)"),
+    Topic("teacher", "visual/teacher", POINT, "bag / teacher", (V,), "x*ₜ",
+          "demonstration used as the visual target when visual_pcrnn's target_source is 'teacher'"),
+    # -- motor PC-RNN -------------------------------------------------------------------------------
+    Topic("m", "motor/prediction", JSTATE, M, (C,), "mₜ", "motor prediction, prior of the motor PC-RNN", "m"),
+    Topic("m_star", "motor/target", JSTATE, C, (M, A), "m*ₜ",
+          "corrected motor command: the motor PC-RNN's target and the command the arm executes "
+          "(end of the visual→motor pathway)", "m_star"),
+    Topic("eps_m", "motor/error", JSTATE, M, (), "εᵐₜ", "motor prediction error mₜ − m*ₜ", "eps_m"),
+    Topic("c_m", "motor/causes", JSTATE, M, (), "cᵐₜ", "motor hidden causes after the posterior", "c_m"),
+    # -- controller ---------------------------------------------------------------------------------
+    Topic("o_m", "controller/motor_prediction", POINT, C, (), "oᵐₜ",
+          "motor prediction seen through the forward model, f(mₜ + pₜ)", "o_m"),
+    Topic("visual_target", "visual/target", POINT, C, (V,), "T⁻¹(oᵐₜ)",
+          "oᵐₜ in the visual model's frame: the visual PC-RNN's target (the motor→visual pathway)"),
+    Topic("goal", "controller/goal", POINT, C, (R,), "T(oᵛₜ)",
+          "visual prediction after the scaling / rotation of the experiments: the controller's goal", "goal"),
+    Topic("error", "controller/sensory_error", POINT, C, (), "eₜ", "sensory prediction error oᵐₜ − T(oᵛₜ)", "error"),
+    Topic("error_sq", "controller/sensory_error_sq", JSTATE, C, (R,), "‖eₜ‖²",
+          "squared norm of the sensory error (free-energy proxy); name 'error_sq'", "error_sq"),
+    Topic("active", "controller/control_active", JSTATE, C, (), "",
+          "intermittent control fired this step (1) or not (0); name 'active'", "active"),
+    # -- arm ----------------------------------------------------------------------------------------
+    Topic("p", "arm/disturbance", JSTATE, A, (V, M, C), "pₜ",
+          "disturbance added to the motor output (0 for t ≤ t₀); doubles as the step tick", "p"),
+    Topic("joints", "arm/joint_states", JSTATE, A, (), "θₜ", "executed joint angles (rad)", "joints"),
+    Topic("pen", "arm/pen", POINT, A, (R,), "f(uₜ)", "pen position of the executed command", "pen"),
+    Topic("pen_marker", "arm/pen_trace", MARKER, A, (), "f(u₀..ₜ)", "LINE_STRIP of what the arm wrote so far"),
+)
+
+BY_KEY: dict[str, Topic] = {t.key: t for t in TOPICS}
+assert len(BY_KEY) == len(TOPICS), "duplicate topic keys"
+
+
+def topic(key: str) -> Topic:
+    try:
+        return BY_KEY[key]
+    except KeyError:
+        raise KeyError(f"unknown topic key {key!r}; known: {', '.join(BY_KEY)}") from None
+
+
+def resolve(name: str, namespace: str = DEFAULT_NAMESPACE) -> str:
+    """Absolute name of a relative topic under ``namespace`` ('/pcaif' + 'arm/pen' → '/pcaif/arm/pen')."""
+    if name.startswith("/"):
+        return name
+    ns = "/" + namespace.strip("/") if namespace.strip("/") else ""
+    return f"{ns}/{name}"
+
+
+def graph_topics(namespace: str = DEFAULT_NAMESPACE, include_teacher: bool = False) -> list[tuple[str, str]]:
+    """(absolute name, type) of every topic the graph publishes (the teacher stream is an input
+    published by a bag or a teacher, left out unless asked)."""
+    return [(resolve(t.name, namespace), t.type) for t in TOPICS if include_teacher or t.key != "teacher"]
+
+
+def step_topics() -> list[Topic]:
+    """Topics with one message per step whose stamps are the step's stamp."""
+    return [t for t in TOPICS if t.per_step and t.key != "teacher"]
+
+
+def markdown_table() -> str:
+    rows = ["| topic | type | publisher → subscribers | symbol | meaning |", "|---|---|---|---|---|"]
+    for t in TOPICS:
+        subs = ", ".join(t.subscribers) if t.subscribers else "(observers)"
+        rows.append(f"| `{t.name}` | `{t.type}` | {t.publisher} → {subs} | {t.symbol} | {t.meaning} |")
+    return "\n".join(rows)

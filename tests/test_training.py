@@ -1,0 +1,75 @@
+"""Training and inference reproduce the notebook's numbers (README, Results)."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from pcaif_core.training import (
+    MotorTrainingConfig,
+    VisualTrainingConfig,
+    classify,
+    infer_causes,
+    train_motor,
+    train_visual,
+)
+
+
+@pytest.fixture(scope="module")
+def visual_run(split_abc):
+    """The notebook's visual training: n = 100, 2,000 iterations, batch 60."""
+    return train_visual(split_abc, VisualTrainingConfig(), progress=False)
+
+
+def test_visual_training_reaches_the_notebooks_error(visual_run):
+    mf, metrics = visual_run
+    assert metrics["batch"] == 60 and metrics["iterations"] == 2000
+    assert metrics["final_mse"] <= 0.16  # the notebook: 0.144–0.156 depending on the seed
+    curve = metrics["curve"]["mse"]
+    assert curve[-1] < 0.1 * curve[0]
+
+
+def test_visual_training_is_reproducible(split_abc):
+    a, ma = train_visual(split_abc, VisualTrainingConfig(iterations=20, seed=3), progress=False)
+    b, mb = train_visual(split_abc, VisualTrainingConfig(iterations=20, seed=3), progress=False)
+    c, _ = train_visual(split_abc, VisualTrainingConfig(iterations=20, seed=4), progress=False)
+    np.testing.assert_array_equal(a.model.weights.w_f, b.model.weights.w_f)
+    assert ma["curve"]["mse"] == mb["curve"]["mse"]
+    assert not np.array_equal(a.model.weights.w_f, c.model.weights.w_f)
+
+
+def test_motor_training_learns_to_write_through_the_arm(visual_run, split_abc):
+    """10,000 iterations supervised only by the visual model: the notebook reached tracking 0.135
+    and test 0.482 (its visual prediction is 0.440 from the test letters)."""
+    visual, _ = visual_run
+    mf, m = train_motor(visual, split_abc, MotorTrainingConfig(iterations=10000, eval_every=2000), progress=False)
+    curve = dict(zip(m["curve"]["iteration"], zip(m["curve"]["tracking_distance"], m["curve"]["test_distance"])))
+    assert curve[0][0] > 2.0  # an untrained motor model does not write the letters
+    assert curve[2000][0] <= 0.5 and curve[2000][1] <= 0.75  # notebook at 2,000: 0.388 / 0.653
+    assert m["tracking_distance"] <= 0.135 and m["test_distance"] <= 0.482
+    assert m["visual_test_distance"] == pytest.approx(0.44, abs=0.02)
+    assert m["tracking_distance"] < curve[2000][0]
+
+
+def test_hidden_cause_inference_classifies_held_out_letters(shipped_visual, split_abc):
+    hist = infer_causes(shipped_visual.model, split_abc.test, alpha_h=0.01, alpha_c=0.1, presentations=5)
+    res = classify(hist, split_abc.test_labels, 3)
+    assert res["accuracy"] >= 0.95  # the notebook: 1.00 at these rates
+    assert np.array(res["confusion"]).sum() == 60
+    np.testing.assert_allclose(hist.sum(-1), 1.0)  # causes stay a categorical belief
+    # far too large a cause rate spoils it, as the notebook found
+    bad = classify(infer_causes(shipped_visual.model, split_abc.test, 0.01, 100.0, 5), split_abc.test_labels, 3)
+    assert bad["accuracy"] < res["accuracy"]
+
+
+def test_bad_training_settings_are_refused():
+    with pytest.raises(ValueError, match="iterations must be > 0"):
+        VisualTrainingConfig(iterations=0)
+    with pytest.raises(ValueError, match="lr_rec|lr_p"):
+        VisualTrainingConfig(lr_rec=-1.0)
+    with pytest.raises(ValueError, match="tau"):
+        MotorTrainingConfig(tau=0.0)
+    with pytest.raises(ValueError, match="alpha_m"):
+        MotorTrainingConfig(alpha_m=-0.1)
