@@ -122,13 +122,19 @@ def cmd_train_motor(args) -> int:
 
 def cmd_infer(args) -> int:
     from pcaif_core.models import load_model
-    from pcaif_core.training import classify, infer_causes
+    from pcaif_core.training import classify, infer_causes, select_inference_rates
 
     visual = load_model(args.visual, kind="visual")
     split = _load_split(args, visual.letters)
+    selection = None
+    if args.select_rates:
+        selection = select_inference_rates(visual.model, split.train, split.train_labels, args.presentations)
+        args.alpha_h, args.alpha_c = selection["alpha_h"], selection["alpha_c"]
+        print(f"rates chosen on the training split: alpha_h={args.alpha_h}, alpha_c={args.alpha_c}")
     trajs, labels = (split.test, split.test_labels) if args.split == "test" else (split.train, split.train_labels)
     hist = infer_causes(visual.model, trajs, args.alpha_h, args.alpha_c, args.presentations)
     res = classify(hist, labels, len(visual.letters))
+    res["rate_selection"] = selection
     res.update({"letters": list(visual.letters), "split": args.split, "alpha_h": args.alpha_h, "alpha_c": args.alpha_c,
                 "presentations": args.presentations, "trajectories": int(len(labels))})
     write_json(args.metrics, res)
@@ -197,6 +203,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--presentations", type=int, default=5)
     p.add_argument("--alpha-h", type=_float, default=0.01)
     p.add_argument("--alpha-c", type=_float, default=0.1)
+    p.add_argument("--select-rates", action="store_true",
+                   help="choose alpha_h, alpha_c on the training split (grid search) before classifying")
     p.add_argument("--metrics")
     _split_args(p)
     p.set_defaults(func=cmd_infer)

@@ -36,6 +36,8 @@ __all__ = [
     "motor_distances",
     "infer_causes",
     "classify",
+    "select_inference_rates",
+    "INFERENCE_GRID",
 ]
 
 
@@ -299,3 +301,26 @@ def classify(history: np.ndarray, labels: np.ndarray, n_classes: int) -> dict:
     np.add.at(conf, (labels, pred), 1)
     per_presentation = [float(np.mean(history[k, :, -1].argmax(-1) == labels)) for k in range(history.shape[0])]
     return {"accuracy": float(np.mean(pred == labels)), "confusion": conf.tolist(), "accuracy_per_presentation": per_presentation}
+
+
+INFERENCE_GRID = {"alpha_h": (0.001, 0.01, 0.1), "alpha_c": (0.01, 0.1, 1.0, 10.0)}
+
+
+def select_inference_rates(
+    visual: PCRNN,
+    trajectories: np.ndarray,
+    labels: np.ndarray,
+    presentations: int = 5,
+    grid: dict = INFERENCE_GRID,
+) -> dict:
+    """Choose (α_h, α_c) for hidden-cause inference on *training* trajectories: the best accuracy
+    of the grid, ties broken by the larger mean final belief in the true letter."""
+    results = []
+    for ah in grid["alpha_h"]:
+        for ac in grid["alpha_c"]:
+            hist = infer_causes(visual, trajectories, ah, ac, presentations)
+            acc = classify(hist, labels, visual.config.n_causes)["accuracy"]
+            belief = float(np.mean(hist[-1, np.arange(len(labels)), -1, labels]))
+            results.append({"alpha_h": ah, "alpha_c": ac, "accuracy": acc, "belief": belief})
+    best = max(results, key=lambda r: (r["accuracy"], r["belief"]))
+    return {"alpha_h": best["alpha_h"], "alpha_c": best["alpha_c"], "grid": results}

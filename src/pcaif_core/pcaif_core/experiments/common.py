@@ -265,8 +265,8 @@ def free_causes_run(model: PCRNN, causes: np.ndarray, steps: int) -> np.ndarray:
     return np.stack(out, axis=1)
 
 
-ALPHA_M_GRID = (1 / 480, 1 / 240, 1 / 120, 1 / 60, NOTEBOOK_ALPHA_M)
-ALPHA_H_M_GRID = (0.0, 1e-4, 1e-3, 1e-2, 1e-1)
+ALPHA_M_GRID = (1 / 240, 1 / 120, 1 / 90, 1 / 60, 1 / 45, 1 / 30, NOTEBOOK_ALPHA_M)
+ALPHA_H_M_GRID = (0.0, 1e-3, 1e-2, 3e-2, 1e-1)
 TUNING_SIGMA2 = (0.2, 0.6, 1.0)
 TUNING_SEED = 10_000  # perturbation seed of the gain selection: never the evaluation seeds
 
@@ -304,7 +304,7 @@ def control_gains(ctx: Context) -> dict:
     return res
 
 
-ALPHA_H_V_GRID = (1e-3, 3e-3, 1e-2, 3e-2, 1e-1, 3e-1)
+ALPHA_H_V_GRID = (1e-2, 3e-2, 1e-1, 3e-1, 1.0, 3.0)
 TUNING_SIGMA_I2 = (0.04, 0.1)
 
 

@@ -1,0 +1,89 @@
+"""Fig. 12 and appendix fig. 16: the visual RNN's W_out, W_p, W_f, W_c are multiplied entry-wise
+by N(1, σᵢ²) noise; its prediction is corrected by the motor RNN through the motor→visual pathway
+(the visual PC-RNN's posterior takes f(m) as target with gain α_hᵛ, chosen on the training
+letters by :func:`common.correction_gain`; no visual→motor control, α_m = 0, the motor RNN runs
+free). Error: mean distance of the visual prediction oᵛ to the test letters, with and without
+correction; the motor RNN's own drawing is reported as the reference the correction pulls to."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from pcaif_core.experiments.common import (Context, correction_gain, figure, impair, mean_distance, run_architecture,
+                                           save_figure)
+from pcaif_core.experiments.perturbation import examples_grid
+
+SIGMA_I2 = (0.0, 0.02, 0.04, 0.06, 0.08, 0.1)
+
+
+def run(ctx: Context) -> dict:
+    started = time.perf_counter()
+    visual, motor, prov = ctx.models()
+    split = ctx.split(visual.letters)
+    arm = ctx.arm(motor)
+    gain = correction_gain(ctx)
+    p = len(visual.letters)
+    labels = np.arange(p)
+    reps = ctx.n_seeds(3, 20)  # impaired models per σᵢ²
+    curves = {"corrected": [], "uncorrected": []}
+    spread = {"corrected": [], "uncorrected": []}
+    ex = {"corrected": [], "uncorrected": [], "motor": []}
+    motor_err = None
+    for s2 in SIGMA_I2:
+        errs = {"corrected": [], "uncorrected": []}
+        for k in range(reps if s2 > 0 else 1):
+            vm = impair(visual.model, s2, np.random.default_rng([k, int(round(s2 * 1000))]))
+            for name, ah in (("corrected", gain["alpha_h_v"]), ("uncorrected", 0.0)):
+                tr = run_architecture(vm, motor.model, arm, labels, alpha_h_v=ah)
+                ov = tr["o_v"]
+                errs[name].append(mean_distance(ov, labels, split)["mean"] if np.isfinite(ov).all() else float("inf"))
+                if k == 0:
+                    ex[name].append(ov)
+                    if name == "corrected":
+                        ex["motor"].append(tr["o_m"])
+                        if motor_err is None:
+                            motor_err = mean_distance(tr["o_m"], labels, split)["mean"]
+        for name in errs:
+            curves[name].append(float(np.mean(errs[name])))
+            spread[name].append(float(np.std(errs[name])))
+    figures = []
+    k01 = SIGMA_I2.index(0.1)
+    fig, axes = figure(3, size=3.0)
+    for col, li in enumerate(range(min(2, p))):
+        ax = axes[0, col]
+        m, u, c = ex["motor"][k01][li], ex["uncorrected"][k01][li], ex["corrected"][k01][li]
+        ax.plot(m[:, 0], m[:, 1], color="tab:blue", lw=1, label="motor RNN through f")
+        ax.plot(u[:, 0], u[:, 1], color="tab:green", lw=1, label="impaired visual, uncorrected")
+        ax.plot(c[:, 0], c[:, 1], color="0.35", lw=1.4, label="impaired visual, corrected")
+        ax.set_title(f"{visual.letters[li]}, σᵢ² = 0.1")
+        ax.set_aspect("equal")
+        ax.legend(fontsize=6)
+    ax = axes[0, 2]
+    for name, style in (("uncorrected", "o-"), ("corrected", "s-")):
+        m, sd = np.array(curves[name]), np.array(spread[name])
+        ax.plot(SIGMA_I2, m, style, label=f"{name}")
+        ax.fill_between(SIGMA_I2, m - sd, m + sd, alpha=0.2)
+    ax.axhline(motor_err, color="tab:blue", ls=":", label="motor RNN drawing")
+    ax.set_xlabel("σᵢ²")
+    ax.set_ylabel("mean distance to test letters")
+    ax.legend(fontsize=7)
+    ax.grid(alpha=0.3)
+    figures.append(save_figure(fig, ctx.path("fig12_impairment.png")))
+    fig, axes = figure(p, len(SIGMA_I2), size=1.6)
+    examples_grid(axes, SIGMA_I2, lambda v: f"σᵢ²={v:.2f}", visual.letters, ex["motor"], ex["corrected"],
+                  ex["uncorrected"])
+    figures.append(save_figure(fig, ctx.path("fig16_impairment_examples.png")))
+    numbers = {
+        "sigma_i2": list(SIGMA_I2),
+        "impaired_models_per_sigma": reps,
+        "gain": {k: v for k, v in gain.items() if k != "grid"},
+        "gain_grid": gain["grid"],
+        "curves": curves,
+        "std_over_models": spread,
+        "motor_drawing_error": motor_err,
+        "correction_reduces_error": {str(s): bool(c < u) for s, c, u in zip(SIGMA_I2, curves["corrected"], curves["uncorrected"])},
+    }
+    ctx.write_result("impairment", {"numbers": numbers, "figures": figures, "models": prov}, started)
+    return numbers

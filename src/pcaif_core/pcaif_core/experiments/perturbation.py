@@ -1,0 +1,117 @@
+"""Fig. 8 and appendix fig. 13: noise N(0, σ²·I₃) added to the motor output for t > 10, with the
+visual→motor control (gains chosen on the training letters) and without (the motor RNN runs
+free, the noise still reaches the arm). Error: mean distance of what the arm drew to the test
+letters. The notebook's gains (α_m = 1/24, α_hᵐ = 1e-4) are reported as a third curve."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from pcaif_core.controller import NOTEBOOK_ALPHA_M
+from pcaif_core.episode import PerturbationConfig
+from pcaif_core.experiments.common import Context, control_gains, figure, mean_distance, run_architecture, save_figure
+
+SIGMA2 = (0.0, 0.2, 0.4, 0.6, 0.8, 1.0)
+T0 = 10
+
+
+def examples_grid(ax_rows, values, label_fmt, letters, free, ctrl, goal, extra=None) -> None:
+    """Appendix grids: one row per value, one column per letter; blue uncontrolled, green the
+    visual trajectory (goal), grey the corrected one."""
+    for r, v in enumerate(values):
+        for i, c in enumerate(letters):
+            ax = ax_rows[r, i]
+            ax.plot(goal[r][i, :, 0], goal[r][i, :, 1], color="tab:green", lw=1.2)
+            ax.plot(free[r][i, :, 0], free[r][i, :, 1], color="tab:blue", lw=1.0)
+            ax.plot(ctrl[r][i, :, 0], ctrl[r][i, :, 1], color="0.4", lw=1.2)
+            ax.set_aspect("equal")
+            ax.set_xticks([])
+            ax.set_yticks([])
+            if i == 0:
+                ax.set_ylabel(label_fmt(v), fontsize=8)
+            if r == 0:
+                ax.set_title(c, fontsize=9)
+
+
+def run(ctx: Context) -> dict:
+    started = time.perf_counter()
+    visual, motor, prov = ctx.models()
+    split = ctx.split(visual.letters)
+    arm = ctx.arm(motor)
+    gains = control_gains(ctx)
+    p = len(visual.letters)
+    reps = ctx.size(4, 20)
+    seeds = ctx.n_seeds(1, 3)
+    labels = np.repeat(np.arange(p), reps)
+    settings = {
+        "controlled": (gains["alpha_m"], gains["alpha_h_m"]),
+        "uncontrolled": (0.0, 0.0),
+        "controlled_notebook_gains": (NOTEBOOK_ALPHA_M, 1e-4),
+    }
+    curves = {k: {"mean": [], "std_over_seeds": [], "per_letter": []} for k in settings}
+    examples = {k: [] for k in settings}
+    goal_ex = []
+    for s2 in SIGMA2:
+        for name, (am, ah) in settings.items():
+            errs, per = [], []
+            for seed in range(seeds):
+                tr = run_architecture(visual.model, motor.model, arm, labels, am, ah,
+                                      perturbation=PerturbationConfig(sigma2=s2, t0=T0, seed=seed))
+                d = mean_distance(tr["pen"], labels, split)
+                errs.append(d["mean"])
+                per.append(d["per_letter"])
+                if seed == 0:
+                    examples[name].append(tr["pen"][::reps])
+                    if name == "controlled":
+                        goal_ex.append(tr["goal"][::reps])
+            curves[name]["mean"].append(float(np.mean(errs)))
+            curves[name]["std_over_seeds"].append(float(np.std(errs)))
+            curves[name]["per_letter"].append({c: float(np.mean([q[c] for q in per])) for c in per[0]})
+    figures = []
+    # fig. 8: letters a and b at σ² = 0.6, and the error curve
+    k06 = SIGMA2.index(0.6)
+    fig, axes = figure(3, size=3.0)
+    for col, li in enumerate((0, 1)[: min(2, p)]):
+        ax = axes[0, col]
+        g = goal_ex[k06][li]
+        ax.plot(g[:, 0], g[:, 1], "k--", lw=1, label="visual prediction")
+        f = examples["uncontrolled"][k06][li]
+        c = examples["controlled"][k06][li]
+        ax.plot(f[:, 0], f[:, 1], color="tab:blue", lw=1, label="without control")
+        ax.plot(c[:, 0], c[:, 1], color="0.35", lw=1.4, label="with control")
+        ax.plot(f[T0:T0 + 2, 0], f[T0:T0 + 2, 1], color="red", lw=3, label="perturbation starts")
+        ax.set_title(f"{visual.letters[li]}, σ² = 0.6")
+        ax.set_aspect("equal")
+        ax.legend(fontsize=6)
+    ax = axes[0, 2]
+    for name, style in (("uncontrolled", "o-"), ("controlled", "s-"), ("controlled_notebook_gains", "^:")):
+        m = np.array(curves[name]["mean"])
+        sd = np.array(curves[name]["std_over_seeds"])
+        ax.plot(SIGMA2, m, style, label=name.replace("_", " "))
+        ax.fill_between(SIGMA2, m - sd, m + sd, alpha=0.2)
+    ax.set_xlabel("σ²ₚ")
+    ax.set_ylabel("mean distance to test letters")
+    ax.legend(fontsize=7)
+    ax.grid(alpha=0.3)
+    figures.append(save_figure(fig, ctx.path("fig08_perturbation.png")))
+    # fig. 13: examples for every σ²
+    fig, axes = figure(p, len(SIGMA2), size=1.6)
+    examples_grid(axes, SIGMA2, lambda v: f"σ²={v:.1f}", visual.letters, examples["uncontrolled"],
+                  examples["controlled"], goal_ex)
+    figures.append(save_figure(fig, ctx.path("fig13_perturbation_examples.png")))
+    ctrl = np.array(curves["controlled"]["mean"])
+    free = np.array(curves["uncontrolled"]["mean"])
+    numbers = {
+        "sigma2": list(SIGMA2),
+        "t0": T0,
+        "episodes_per_letter": reps,
+        "seeds": seeds,
+        "gains": {k: v for k, v in gains.items() if k != "grid"},
+        "gain_grid": gains["grid"],
+        "curves": curves,
+        "control_reduces_error": {str(s): bool(c < f) for s, c, f in zip(SIGMA2, ctrl, free)},
+    }
+    ctx.write_result("perturbation", {"numbers": numbers, "figures": figures, "models": prov}, started)
+    return numbers
