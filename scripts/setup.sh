@@ -27,9 +27,28 @@ if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then
   "${PIP[@]}" install -r requirements.txt -c constraints.txt 2> >(grep -v "^WARNING: Location" >&2)
   echo "$want" > "$stamp"
 fi
-if ! "$VENV/bin/python" -c 'import pcaif_core' 2>/dev/null; then
-  log "installing pcaif_core (editable)"
-  "${PIP[@]}" install --no-deps --no-build-isolation -e src/pcaif_core 2> >(grep -v "^WARNING: Location" >&2)
+# Every package under src/ installed editable into the venv (so `pcaif graph ...`, `pcaif bag ...`
+# are found through their entry points). Re-installed only when its setup.py / setup.cfg changed.
+for pkg_dir in src/*/; do
+  pkg=$(basename "$pkg_dir")
+  [ -f "$pkg_dir/setup.py" ] || continue
+  pstamp="$VENV/.pcaif-editable-$pkg.sha256"
+  pwant=$(cat "$pkg_dir/setup.py" "$pkg_dir"/setup.cfg 2>/dev/null | sha256sum | cut -d' ' -f1)
+  if [ ! -f "$pstamp" ] || [ "$(cat "$pstamp")" != "$pwant" ] || ! "$VENV/bin/python" -c "import $pkg" 2>/dev/null; then
+    log "installing $pkg (editable)"
+    # --no-build-isolation needs the `wheel` package with this setuptools; without it, fall back to
+    # an isolated build (pip then takes setuptools/wheel from its configured indexes / wheelhouse)
+    if ! "${PIP[@]}" install --no-deps --no-build-isolation -e "$pkg_dir" >/dev/null 2>&1; then
+      "${PIP[@]}" install --no-deps -e "$pkg_dir" 2> >(grep -v "^WARNING: Location" >&2)
+    fi
+    echo "$pwant" > "$pstamp"
+  fi
+done
+# pcaif_bag (the recorder node and `pcaif bag ...`): editable in the venv too, so that its
+# `pcaif.commands` entry point is found by the `pcaif` command without sourcing the workspace.
+if ! "$VENV/bin/python" -c 'import importlib.metadata as m, pcaif_bag; m.distribution("pcaif_bag")' 2>/dev/null; then
+  log "installing pcaif_bag (editable)"
+  "${PIP[@]}" install --no-deps -e src/pcaif_bag 2> >(grep -v "^WARNING: Location" >&2)
 fi
 if [ -x scripts/build_ws.sh ]; then
   scripts/build_ws.sh

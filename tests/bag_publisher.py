@@ -56,6 +56,7 @@ def main() -> int:
     ap.add_argument("--count", type=int, default=100, help="messages per topic")
     ap.add_argument("--rate", type=float, default=1000.0, help="messages per second per topic (0: as fast as possible)")
     ap.add_argument("--wait-subscribers", type=int, default=1)
+    ap.add_argument("--wait-only", type=int, default=None, help="wait for subscribers on the first N topics only")
     ap.add_argument("--timeout", type=float, default=30.0)
     ap.add_argument("--transient-local", action="store_true", help="offer transient-local durability")
     ap.add_argument("--depth", type=int, default=1000)
@@ -74,12 +75,14 @@ def main() -> int:
                      durability=DurabilityPolicy.TRANSIENT_LOCAL if args.transient_local else DurabilityPolicy.VOLATILE)
     pubs = [node.create_publisher(msg_class(topic_type(j)), topic_name(j), qos) for j in range(args.topics)]
     deadline = time.monotonic() + args.timeout
-    while any(p.get_subscription_count() < args.wait_subscribers for p in pubs):
+    watched = pubs[: args.wait_only] if args.wait_only is not None else pubs
+    while any(p.get_subscription_count() < args.wait_subscribers for p in watched):
         if time.monotonic() > deadline:
             print(json.dumps({"error": "no subscribers"}), flush=True)
             return 1
         rclpy.spin_once(node, timeout_sec=0.02)
-    msgs = [[make_message(j, i) for i in range(args.count)] for j in range(args.topics)]
+    prebuilt = args.count * args.topics <= 50_000  # else build each message when it is sent
+    msgs = [[make_message(j, i) for i in range(args.count)] for j in range(args.topics)] if prebuilt else None
     t0 = time.perf_counter()
     period = 1.0 / args.rate if args.rate > 0 else 0.0
     for i in range(args.count):
@@ -88,9 +91,9 @@ def main() -> int:
             if wait > 0:
                 time.sleep(wait)
         for j, p in enumerate(pubs):
-            p.publish(msgs[j][i])
+            p.publish(msgs[j][i] if prebuilt else make_message(j, i))
     seconds = time.perf_counter() - t0
-    for p in pubs:  # reliable: wait until every subscriber has everything
+    for p in watched:  # reliable: wait until every subscriber has everything
         p.wait_for_all_acked(rclpy.duration.Duration(seconds=args.timeout))
     print(json.dumps({"published": {topic_name(j): args.count for j in range(args.topics)},
                       "seconds": seconds, "rate": args.topics * args.count / max(seconds, 1e-9)}), flush=True)

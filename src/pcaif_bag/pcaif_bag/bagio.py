@@ -246,6 +246,10 @@ def episodes(bag: Bag, namespace: Optional[str] = None) -> list[dict]:
                 info = json.loads(text)
             except json.JSONDecodeError:
                 raise BagError(f"{bag.path}: message {m.index} on {begin} is not JSON: {text[:80]!r}") from None
+            if not isinstance(info, dict):
+                raise BagError(f"{bag.path}: message {m.index} on {begin} is not a JSON object: {text[:80]!r}")
+            if "stamp0_ns" in info:  # the arm's announcement: {episode, letter, steps, stamp0_ns, dt_ns}
+                info["stamp0"] = int(info["stamp0_ns"])
             info["time"] = m.timestamp
             out.append(info)
         if out:

@@ -56,7 +56,7 @@ class BagSink:
     errors) stop the writing and are kept in ``error``; ``close()`` finalises the bag."""
 
     def __init__(self, output: str | os.PathLike, storage: str = "mcap", custom: Optional[dict] = None) -> None:
-        from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
+        from rosbags.rosbag2 import StoragePlugin
 
         if storage not in STORAGES:
             raise RecorderError(f"storage must be one of {', '.join(STORAGES)}, got {storage!r}")
@@ -70,13 +70,8 @@ class BagSink:
             raise RecorderError(f"cannot create the directory {parent} for the bag: {exc.strerror or exc}") from None
         if not os.access(parent, os.W_OK | os.X_OK):
             raise RecorderError(f"cannot write the bag {self.path}: the directory {parent} is not writable")
-        plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
+        self.plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
         self.storage = storage
-        self.writer = Writer(self.path, version=9, storage_plugin=plugin)
-        try:
-            self.writer.open()
-        except (OSError, WriterError) as exc:
-            raise RecorderError(f"cannot open the bag {self.path} for writing: {getattr(exc, 'strerror', None) or exc}") from None
         self.custom = dict(custom or {})
         self.queue: queue.SimpleQueue = queue.SimpleQueue()
         self.connections: dict[int, object] = {}
@@ -84,12 +79,21 @@ class BagSink:
         self.received = 0
         self.written = 0
         self.dropped = 0
+        self.first_ns: Optional[int] = None  # wall-clock time of the first and (about) the last message
+        self.last_ns = 0
         self.error: Optional[RecorderError] = None
         self.closed = False
         self._keys = 0
         self._lock = threading.Lock()
+        self._opened = threading.Event()
+        # the storage (sqlite3 in particular) is opened, written and closed in the writer thread
         self._thread = threading.Thread(target=self._run, name="bag-writer", daemon=True)
         self._thread.start()
+        self._opened.wait()
+        if self.error is not None:
+            self._thread.join()
+            self.closed = True
+            raise self.error
 
     # -- producers ---------------------------------------------------------------------------
     def add_topic(self, topic: str, msgtype: str, offered_qos: list) -> int:
@@ -106,29 +110,44 @@ class BagSink:
 
     def put(self, key: int, timestamp: int, data) -> None:
         self.received += 1
+        self.last_ns = time.time_ns()
+        if self.first_ns is None:
+            self.first_ns = self.last_ns
         self.queue.put((key, timestamp, data))
 
     # -- the writer thread -------------------------------------------------------------------
     def _run(self) -> None:
+        from rosbags.rosbag2 import Writer, WriterError
+
+        try:
+            writer = Writer(self.path, version=9, storage_plugin=self.plugin)
+            writer.open()
+        except (OSError, WriterError) as exc:
+            self.error = RecorderError(
+                f"cannot open the bag {self.path} for writing: {getattr(exc, 'strerror', None) or exc}")
+            self._opened.set()
+            return
+        self._opened.set()
         get = self.queue.get
-        writer = self.writer
         conns = self.connections
         while True:
             item = get()
             if item is _STOP:
-                return
+                break
+            if item[0] == "topic":
+                _, key, topic, msgtype, msgdef, rihs01, qos = item
+                if self.error is None:
+                    try:
+                        conns[key] = writer.add_connection(
+                            topic, msgtype, msgdef=msgdef, rihs01=rihs01, offered_qos_profiles=qos)
+                        self.counts.setdefault(topic, 0)
+                    except Exception as exc:
+                        self.error = RecorderError(f"writing the bag {self.path} failed: {type(exc).__name__}: {exc}")
+                continue
             if self.error is not None:
-                if item[0] != "topic":
-                    self.dropped += 1
+                self.dropped += 1
                 continue
             try:
-                if item[0] == "topic":
-                    _, key, topic, msgtype, msgdef, rihs01, qos = item
-                    conns[key] = writer.add_connection(
-                        topic, msgtype, msgdef=msgdef, rihs01=rihs01, offered_qos_profiles=qos
-                    )
-                    self.counts.setdefault(topic, 0)
-                    continue
                 key, ts, data = item
                 conn = conns[key]
                 writer.write(conn, ts, data)
@@ -140,6 +159,24 @@ class BagSink:
             except Exception as exc:  # rosbags WriterError, sqlite errors: keep the reason
                 self.dropped += 1
                 self.error = RecorderError(f"writing the bag {self.path} failed: {type(exc).__name__}: {exc}")
+        self._finalise(writer)
+
+    def _finalise(self, writer) -> None:
+        for k, v in self.custom.items():
+            writer.set_custom_data(str(k), str(v))
+        writer.set_custom_data("pcaif_bag.received", str(self.received))
+        writer.set_custom_data("pcaif_bag.written", str(self.written))
+        writer.set_custom_data("pcaif_bag.dropped", str(self.dropped))
+        try:
+            writer.close()
+        except Exception as exc:
+            reason = self._describe_oserror(exc) if isinstance(exc, OSError) else \
+                f"finalising the bag {self.path} failed: {type(exc).__name__}: {exc}"
+            self.error = self.error or RecorderError(reason + "; the bag is not finalised")
+            try:
+                writer.abort()
+            except Exception:
+                pass
 
     def _describe_oserror(self, exc: OSError) -> str:
         import errno
@@ -158,20 +195,6 @@ class BagSink:
         self.closed = True
         self.queue.put(_STOP)
         self._thread.join()
-        for k, v in self.custom.items():
-            self.writer.set_custom_data(str(k), str(v))
-        self.writer.set_custom_data("pcaif_bag.received", str(self.received))
-        self.writer.set_custom_data("pcaif_bag.written", str(self.written))
-        self.writer.set_custom_data("pcaif_bag.dropped", str(self.dropped))
-        try:
-            self.writer.close()
-        except OSError as exc:
-            err = RecorderError(self._describe_oserror(exc) + "; the bag is not finalised")
-            self.error = self.error or err
-            try:
-                self.writer.abort()
-            except Exception:
-                pass
 
 
 class Recorder:
@@ -366,6 +389,9 @@ def run(args: Optional[list[str]] = None) -> int:
                 print(f"pcaif_bag recorder: error: {sink.error}", file=sys.stderr)
                 code = 2
             summary = ", ".join(f"{t}: {n}" for t, n in sorted(sink.counts.items()))
+            if sink.first_ns is not None and sink.last_ns > sink.first_ns:
+                span = (sink.last_ns - sink.first_ns) / 1e9
+                summary += f"; {span:.2f} s, {(sink.received - 1) / span:.0f} msgs/s"
             msg = (f"bag {sink.path}: {sink.written} messages written of {sink.received} received"
                    f"{f', {sink.dropped} NOT written' if sink.dropped else ''} ({summary})")
             print(f"pcaif_bag recorder: {msg}", file=sys.stderr)

@@ -69,7 +69,7 @@ def _installed_msg_file(msgtype: str) -> Optional[Path]:
 
         try:
             share = Path(get_package_share_directory(pkg))
-        except PackageNotFoundError:
+        except (PackageNotFoundError, OSError, ValueError):  # OSError: no AMENT_PREFIX_PATH at all
             share = None
     except ImportError:  # pragma: no cover - ament_index_python ships with rclpy
         share = None
@@ -111,7 +111,11 @@ def ensure_type(msgtype: str, msgdef: Optional[str] = None, fmt: str = "msg", wh
     # the dependencies must be known too
     for _, (kind, spec) in store.fielddefs[msgtype][1]:
         for dep in _names_in(kind, spec):
-            ensure_type(dep, where=where)
+            try:
+                ensure_type(dep)
+            except UnknownTypeError as exc:
+                raise UnknownTypeError(f"{where}unknown message type {msgtype!r}: its definition uses "
+                                       f"{dep!r}, which is unknown ({exc})") from None
 
 
 def _names_in(kind, spec) -> list[str]:

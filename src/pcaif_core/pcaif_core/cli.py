@@ -154,6 +154,37 @@ def cmd_plot(args) -> int:
     return 0
 
 
+def _experiment_names() -> dict:
+    from pcaif_core.experiments import REGISTRY
+
+    return {k: v[0] for k, v in REGISTRY.items()}
+
+
+def cmd_experiment(args) -> int:
+    import time
+
+    from pcaif_core.experiments import REGISTRY, Context, run_experiment
+
+    if args.name != "all" and args.name not in REGISTRY:
+        raise ValueError(f"unknown experiment {args.name!r}; choose from {', '.join(list(REGISTRY) + ['all'])}")
+    if args.seeds is not None and args.seeds < 1:
+        raise ValueError(f"--seeds must be ≥ 1, got {args.seeds}")
+    counts = None
+    if args.letter_counts:
+        try:
+            counts = [int(v) for v in args.letter_counts.split(",") if v.strip()]
+        except ValueError:
+            raise ValueError(f"--letter-counts must be integers separated by commas, got {args.letter_counts!r}") from None
+        if not counts or min(counts) < 1 or max(counts) > 20:
+            raise ValueError(f"--letter-counts must be between 1 and 20, got {counts}")
+    ctx = Context(out=Path(args.out), quick=args.quick, visual=args.visual, motor=args.motor, seeds=args.seeds,
+                  data=args.data, progress=args.progress, letter_counts=counts)
+    t0 = time.perf_counter()
+    run_experiment(args.name, ctx)
+    print(f"experiment {args.name}: {time.perf_counter() - t0:.1f} s, results in {args.out}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="pcaif", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -216,6 +247,21 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--data", help="data file, to draw the test letters")
     p.add_argument("--out", required=True, help="folder for the PNG files")
     p.set_defaults(func=cmd_plot)
+
+    p = sub.add_parser("experiment", help="run a paper experiment in-process: figures (PNG) and numbers (JSON)",
+                       description="Experiments: " + "; ".join(f"{k}: {v}" for k, v in _experiment_names().items())
+                       + "; all: every experiment once.")
+    p.add_argument("name", help="experiment name, or 'all'")
+    p.add_argument("--out", required=True, help="folder for the figures and NAME.json")
+    p.add_argument("--quick", action="store_true",
+                   help="small sizes for CI; trains small models itself unless --visual/--motor are given")
+    p.add_argument("--visual", help="visual model (default, full runs: models/visual_abc.npz)")
+    p.add_argument("--motor", help="motor model (default, full runs: models/motor_abc.npz)")
+    p.add_argument("--seeds", type=int, help="seeds / repetitions (default: the experiment's, per --quick)")
+    p.add_argument("--letter-counts", help="capacity only: comma-separated letter counts, e.g. 1,2,4,8,16")
+    p.add_argument("--progress", action="store_true", help="progress bars while training models")
+    p.add_argument("--data", help="Character Trajectories .mat file (default: $PCAIF_DATA or the shared data)")
+    p.set_defaults(func=cmd_experiment)
 
     for name, (help_, add_arguments, run) in _EXTRA.items():
         p = sub.add_parser(name, help=help_)

@@ -14,8 +14,9 @@ Message types are standard ones only (std_msgs, geometry_msgs, sensor_msgs, visu
   standard stamped, named float64 vector that PlotJuggler and Foxglove plot per name;
 - episode control and status are ``std_msgs/String`` (status and begin carry one JSON object).
 
-Lockstep: every message of step t of an episode carries the same ``header.stamp``, chosen by the
-arm simulator when it ticks the step (the tick is ``arm/disturbance``, pₜ).
+Lockstep: every message of step t of an episode carries the same ``header.stamp``,
+stamp0 + t·dt, where the arm simulator (the owner of time) chose stamp0 and dt and announced them
+on ``episode/begin``. The arm's ``arm/disturbance`` (pₜ) is the tick that gates step t.
 """
 
 from __future__ import annotations
@@ -75,8 +76,9 @@ TOPICS: tuple[Topic, ...] = (
     Topic("start", "episode/start", STRING, R, (A,), "",
           "starts an episode: the letter, optionally followed by the episode index (\"b\" or \"b 4\"); "
           "the index seeds the perturbation", per_step=False),
-    Topic("begin", "episode/begin", STRING, A, (V, M, R), "",
-          "the arm announces the episode it starts: JSON {episode, letter, steps, stamp0 (ns)}", per_step=False),
+    Topic("begin", "episode/begin", STRING, A, (V, M, C, R), "",
+          "the arm announces the episode it starts: JSON {episode, letter, steps, stamp0_ns, dt_ns}; "
+          "step t of the episode is stamped stamp0 + t·dt", per_step=False),
     Topic("status", "episode/status", STRING, f"{A}, {V}, {M}, {C}", (R,), "",
           "JSON events: begin / done / aborted (with the reason) / error / rejected-message counts", per_step=False),
     # -- visual PC-RNN ------------------------------------------------------------------------------
@@ -109,8 +111,9 @@ TOPICS: tuple[Topic, ...] = (
     Topic("active", "controller/control_active", JSTATE, C, (), "",
           "intermittent control fired this step (1) or not (0); name 'active'", "active"),
     # -- arm ----------------------------------------------------------------------------------------
-    Topic("p", "arm/disturbance", JSTATE, A, (V, M, C), "pₜ",
-          "disturbance added to the motor output (0 for t ≤ t₀); doubles as the step tick", "p"),
+    Topic("p", "arm/disturbance", JSTATE, A, (C,), "pₜ",
+          "disturbance added to the motor output (0 for t ≤ t₀); the step tick: the arm sends p_t+1 "
+          "once it has executed m*ₜ", "p"),
     Topic("joints", "arm/joint_states", JSTATE, A, (), "θₜ", "executed joint angles (rad)", "joints"),
     Topic("pen", "arm/pen", POINT, A, (R,), "f(uₜ)", "pen position of the executed command", "pen"),
     Topic("pen_marker", "arm/pen_trace", MARKER, A, (), "f(u₀..ₜ)", "LINE_STRIP of what the arm wrote so far"),

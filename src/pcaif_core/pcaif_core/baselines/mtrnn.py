@@ -25,7 +25,8 @@ Choices the appendix leaves open, made here and recorded in ``MTRNNConfig``:
 - the p letters of one imitation iteration are processed as one batch (one weight update with the
   mean gradient) instead of p sequential updates;
 - BPTT gradients are applied with Adam (weights: lr_w; initial states: lr_u0, K steps per
-  iteration); the inference acts on the whole initial state (fast and slow units).
+  iteration); the inference acts on the whole initial state (fast and slow units), starting
+  from the best of ``init_pool`` random initial states (by the visual error of their prediction).
 
 Evaluation: the drawn trajectory f(m) generated from the inferred u₀ₖ, against the test letters.
 """
@@ -52,12 +53,14 @@ class MTRNNConfig:
     babbling_iterations: int = 3000  # I₁
     imitation_iterations: int = 2000  # I₂
     babbling_batch: int = 16
-    babbling_init_std: float = 1.0  # σ₀
+    babbling_init_std: float = 0.3  # σ₀
     babbling_noise: float = 0.05  # σ_b, per-step std of the exploration random walk
     inference_steps: int = 10  # K BPTT steps on u₀ per imitation iteration
-    lr_weights: float = 1e-3
+    lr_weights: float = 3e-3
     lr_u0: float = 0.05
     motor_weight: float = 1.0  # weight of the motor part of the visuomotor loss
+    recurrent_scale: float = 1.0  # W ~ N(0, g²/n) at initialisation
+    init_pool: int = 256  # initial guess of each u₀ₖ: the best of this many babbling-like draws (0: u₀ = 0)
     clip: float = 10.0
     seed: int = 0
 
@@ -73,7 +76,8 @@ class MTRNN:
         n_fast = cfg.n_hidden // 2
         n_slow = cfg.n_hidden - n_fast
         tau = np.concatenate([np.full(n_fast, cfg.tau_fast), np.full(n_slow, cfg.tau_slow)])
-        self.rnn = LeakyRNN(tau, n_read=n_fast, n_out=n_joints + 2, rng=rng or np.random.default_rng(cfg.seed))
+        self.rnn = LeakyRNN(tau, n_read=n_fast, n_out=n_joints + 2, rng=rng or np.random.default_rng(cfg.seed),
+                             w_scale=cfg.recurrent_scale)
 
     @property
     def n(self) -> int:
@@ -136,6 +140,11 @@ def train_mtrnn(targets: np.ndarray, cfg: MTRNNConfig = MTRNNConfig(), arm: Opti
         if progress:
             progress(1)
     u0 = np.zeros((p, model.n))
+    if cfg.init_pool:
+        pool = rng.standard_normal((cfg.init_pool, model.n)) * cfg.babbling_init_std
+        _, _, o_pool = model.generate(pool, steps)
+        cost = np.linalg.norm(o_pool[:, None] - targets[None], axis=-1).mean(axis=-1)  # (pool, p)
+        u0 = pool[cost.argmin(axis=0)].copy()
     u_opt = Adam({"u0": u0}, lr=cfg.lr_u0)
     imit_curve = []
     for it in range(cfg.imitation_iterations):

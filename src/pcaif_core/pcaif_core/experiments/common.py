@@ -37,7 +37,7 @@ __all__ = [
     "DEFAULT_VISUAL",
     "DEFAULT_MOTOR",
     "Context",
-    "Gains",
+    "impair",
     "mean_distance",
     "run_architecture",
     "control_gains",
@@ -63,7 +63,7 @@ DEFAULT_MOTOR = REPO / "models" / "motor_abc.npz"
 LETTER_COLORS = ["tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown", "tab:pink", "tab:gray"]
 
 # the quick models: small, trained in seconds, so CI needs no model file
-QUICK_VISUAL = VisualTrainingConfig(iterations=600, n_hidden=50, halve_every=300, seed=0)
+QUICK_VISUAL = VisualTrainingConfig(iterations=1000, n_hidden=100, halve_every=500, seed=0)
 QUICK_MOTOR = MotorTrainingConfig(iterations=2500, n_hidden=50, seed=0, eval_every=2500)
 
 _CACHE: dict[Any, Any] = {}
@@ -82,6 +82,7 @@ class Context:
     seeds: Optional[int] = None
     data: Optional[str] = None
     progress: bool = False
+    letter_counts: Optional[Sequence[int]] = None  # capacity: the letter counts to run (default: its grid)
     log: Callable[[str], None] = field(default=lambda s: print(s, file=sys.stderr, flush=True))
 
     def __post_init__(self) -> None:
@@ -227,28 +228,33 @@ def mean_distance(produced: np.ndarray, labels: np.ndarray, split: LetterSplit, 
 
 
 # -- the architecture, in-process ---------------------------------------------------------------
-@dataclass(frozen=True)
-class Gains:
-    alpha_m: float  # visual→motor control gain per trajectory
-    alpha_h_m: float  # motor posterior gain towards m*
-    alpha_h_v: float = 0.0  # visual posterior gain towards f(m) (motor→visual pathway)
+class OffsetArmSimulator(ArmSimulator):
+    """The other reading of the paper's perturbation: one draw N(0, σ²·I) per episode (the draw of
+    step t₀ + 1), held as a constant offset for every t > t₀, instead of a fresh draw every step."""
+
+    def begin(self, episodes, steps: int) -> None:
+        super().begin(episodes, steps)
+        start = max(int(self.perturbation.t0) + 1, 0)
+        if start < steps:
+            self._noise[:, start:] = self._noise[:, start:start + 1]
 
 
 def run_architecture(visual: PCRNN, motor: PCRNN, arm: Arm, labels: np.ndarray, alpha_m: float = 0.0,
                      alpha_h_m: float = 0.0, alpha_h_v: float = 0.0, threshold: float = 0.0, scale: float = 1.0,
                      rotation: float = 0.0, perturbation: PerturbationConfig = PerturbationConfig(),
-                     steps: int = 60, episodes: Optional[Sequence[int]] = None) -> Trace:
+                     steps: int = 60, episodes: Optional[Sequence[int]] = None, offset: bool = False) -> Trace:
     """One batch of episodes through :class:`EpisodeRunner` (the step protocol of the nodes).
 
     alpha_m = alpha_h_m = 0 is the uncontrolled motor RNN (free run, disturbance still added to
-    its output); alpha_h_v = 0 is the free-running visual RNN."""
+    its output); alpha_h_v = 0 is the free-running visual RNN. ``offset``: the disturbance is a
+    constant offset for t > t₀ (:class:`OffsetArmSimulator`) instead of white noise."""
     labels = np.asarray(labels, dtype=int)
     runner = EpisodeRunner(
         visual=PCRNNUnit(visual, alpha_h=alpha_h_v),
         motor=PCRNNUnit(motor, alpha_h=alpha_h_m),
         controller=ActiveInferenceController(arm, ControllerConfig(alpha_m=alpha_m, threshold=threshold,
                                                                    scale=scale, rotation=rotation)),
-        plant=ArmSimulator(arm, perturbation),
+        plant=(OffsetArmSimulator if offset else ArmSimulator)(arm, perturbation),
     )
     return runner.run(visual.one_hot(labels), motor.one_hot(labels), steps,
                       episodes=list(episodes) if episodes is not None else None)

@@ -74,7 +74,7 @@ def run(ctx: Context) -> dict:
     fig, axes = figure(p, len(SIGMA_I2), size=1.6)
     examples_grid(axes, SIGMA_I2, lambda v: f"σᵢ²={v:.2f}", visual.letters, ex["motor"], ex["corrected"],
                   ex["uncorrected"])
-    figures.append(save_figure(fig, ctx.path("fig16_impairment_examples.png")))
+    figures.append(save_figure(fig, ctx.path("fig16_impairment_examples.png"), dpi=65))
     numbers = {
         "sigma_i2": list(SIGMA_I2),
         "impaired_models_per_sigma": reps,

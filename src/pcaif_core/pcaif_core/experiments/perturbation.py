@@ -1,7 +1,15 @@
 """Fig. 8 and appendix fig. 13: noise N(0, σ²·I₃) added to the motor output for t > 10, with the
 visual→motor control (gains chosen on the training letters) and without (the motor RNN runs
 free, the noise still reaches the arm). Error: mean distance of what the arm drew to the test
-letters. The notebook's gains (α_m = 1/24, α_hᵐ = 1e-4) are reported as a third curve."""
+letters. The notebook's gains (α_m = 1/24, α_hᵐ = 1e-4) are reported as a third curve.
+
+The paper's text ("added to the motor output for all timesteps t > 10") and its caption ("at the
+10th time step, we apply a random perturbation, represented in red") allow two readings; both
+are run with the same gains and seeds:
+
+- ``white`` (figs. 8 and 13, the core's :class:`PerturbationConfig`, as the node graph): a fresh
+  draw at every step t > 10;
+- ``offset`` (fig. 8b): one draw per episode, held as a constant offset for t > 10."""
 
 from __future__ import annotations
 
@@ -53,54 +61,62 @@ def run(ctx: Context) -> dict:
     curves = {k: {"mean": [], "std_over_seeds": [], "per_letter": []} for k in settings}
     examples = {k: [] for k in settings}
     goal_ex = []
+    offset_curves = {k: {"mean": [], "std_over_seeds": []} for k in settings}
+    offset_examples = {k: [] for k in settings}
     for s2 in SIGMA2:
         for name, (am, ah) in settings.items():
-            errs, per = [], []
+            errs, per, oerrs = [], [], []
             for seed in range(seeds):
-                tr = run_architecture(visual.model, motor.model, arm, labels, am, ah,
-                                      perturbation=PerturbationConfig(sigma2=s2, t0=T0, seed=seed))
+                pcfg = PerturbationConfig(sigma2=s2, t0=T0, seed=seed)
+                tr = run_architecture(visual.model, motor.model, arm, labels, am, ah, perturbation=pcfg)
                 d = mean_distance(tr["pen"], labels, split)
                 errs.append(d["mean"])
                 per.append(d["per_letter"])
+                otr = run_architecture(visual.model, motor.model, arm, labels, am, ah, perturbation=pcfg, offset=True)
+                oerrs.append(mean_distance(otr["pen"], labels, split)["mean"])
                 if seed == 0:
                     examples[name].append(tr["pen"][::reps])
+                    offset_examples[name].append(otr["pen"][::reps])
                     if name == "controlled":
                         goal_ex.append(tr["goal"][::reps])
             curves[name]["mean"].append(float(np.mean(errs)))
             curves[name]["std_over_seeds"].append(float(np.std(errs)))
             curves[name]["per_letter"].append({c: float(np.mean([q[c] for q in per])) for c in per[0]})
+            offset_curves[name]["mean"].append(float(np.mean(oerrs)))
+            offset_curves[name]["std_over_seeds"].append(float(np.std(oerrs)))
     figures = []
-    # fig. 8: letters a and b at σ² = 0.6, and the error curve
     k06 = SIGMA2.index(0.6)
-    fig, axes = figure(3, size=3.0)
-    for col, li in enumerate((0, 1)[: min(2, p)]):
-        ax = axes[0, col]
-        g = goal_ex[k06][li]
-        ax.plot(g[:, 0], g[:, 1], "k--", lw=1, label="visual prediction")
-        f = examples["uncontrolled"][k06][li]
-        c = examples["controlled"][k06][li]
-        ax.plot(f[:, 0], f[:, 1], color="tab:blue", lw=1, label="without control")
-        ax.plot(c[:, 0], c[:, 1], color="0.35", lw=1.4, label="with control")
-        ax.plot(f[T0:T0 + 2, 0], f[T0:T0 + 2, 1], color="red", lw=3, label="perturbation starts")
-        ax.set_title(f"{visual.letters[li]}, σ² = 0.6")
-        ax.set_aspect("equal")
-        ax.legend(fontsize=6)
-    ax = axes[0, 2]
-    for name, style in (("uncontrolled", "o-"), ("controlled", "s-"), ("controlled_notebook_gains", "^:")):
-        m = np.array(curves[name]["mean"])
-        sd = np.array(curves[name]["std_over_seeds"])
-        ax.plot(SIGMA2, m, style, label=name.replace("_", " "))
-        ax.fill_between(SIGMA2, m - sd, m + sd, alpha=0.2)
-    ax.set_xlabel("σ²ₚ")
-    ax.set_ylabel("mean distance to test letters")
-    ax.legend(fontsize=7)
-    ax.grid(alpha=0.3)
-    figures.append(save_figure(fig, ctx.path("fig08_perturbation.png")))
+    for suffix, cv, ex in (("", curves, examples), ("b_offset", offset_curves, offset_examples)):
+        # fig. 8: letters a and b at σ² = 0.6, and the error curve
+        fig, axes = figure(3, size=3.0)
+        for col, li in enumerate((0, 1)[: min(2, p)]):
+            ax = axes[0, col]
+            g = goal_ex[k06][li]
+            ax.plot(g[:, 0], g[:, 1], "k--", lw=1, label="visual prediction")
+            f = ex["uncontrolled"][k06][li]
+            c = ex["controlled"][k06][li]
+            ax.plot(f[:, 0], f[:, 1], color="tab:blue", lw=1, label="without control")
+            ax.plot(c[:, 0], c[:, 1], color="0.35", lw=1.4, label="with control")
+            ax.plot(f[T0:T0 + 2, 0], f[T0:T0 + 2, 1], color="red", lw=3, label="perturbation starts")
+            ax.set_title(f"{visual.letters[li]}, σ² = 0.6 ({'offset' if suffix else 'white noise'})", fontsize=9)
+            ax.set_aspect("equal")
+            ax.legend(fontsize=6)
+        ax = axes[0, 2]
+        for name, style in (("uncontrolled", "o-"), ("controlled", "s-"), ("controlled_notebook_gains", "^:")):
+            m = np.array(cv[name]["mean"])
+            sd = np.array(cv[name]["std_over_seeds"])
+            ax.plot(SIGMA2, m, style, label=name.replace("_", " "))
+            ax.fill_between(SIGMA2, m - sd, m + sd, alpha=0.2)
+        ax.set_xlabel("σ²ₚ")
+        ax.set_ylabel("mean distance to test letters")
+        ax.legend(fontsize=7)
+        ax.grid(alpha=0.3)
+        figures.append(save_figure(fig, ctx.path(f"fig08{suffix}_perturbation.png")))
     # fig. 13: examples for every σ²
     fig, axes = figure(p, len(SIGMA2), size=1.6)
     examples_grid(axes, SIGMA2, lambda v: f"σ²={v:.1f}", visual.letters, examples["uncontrolled"],
                   examples["controlled"], goal_ex)
-    figures.append(save_figure(fig, ctx.path("fig13_perturbation_examples.png")))
+    figures.append(save_figure(fig, ctx.path("fig13_perturbation_examples.png"), dpi=65))
     ctrl = np.array(curves["controlled"]["mean"])
     free = np.array(curves["uncontrolled"]["mean"])
     numbers = {
@@ -112,6 +128,9 @@ def run(ctx: Context) -> dict:
         "gain_grid": gains["grid"],
         "curves": curves,
         "control_reduces_error": {str(s): bool(c < f) for s, c, f in zip(SIGMA2, ctrl, free)},
+        "offset_curves": offset_curves,
+        "offset_control_reduces_error": {str(s): bool(c < f) for s, c, f in zip(
+            SIGMA2, offset_curves["controlled"]["mean"], offset_curves["uncontrolled"]["mean"])},
     }
     ctx.write_result("perturbation", {"numbers": numbers, "figures": figures, "models": prov}, started)
     return numbers

@@ -67,7 +67,7 @@ def _sweep(ctx: Context, kind: str) -> dict:
     fmt = (lambda v: f"s={v:.1f}") if kind == "scaling" else (lambda v: f"θ={ANGLE_NAMES[ANGLES.index(v)]}")
     examples_grid(axes, values, fmt, visual.letters, ex["uncontrolled"], ex["controlled"], ex["goal"])
     anum = "14" if kind == "scaling" else "15"
-    figures.append(save_figure(fig, ctx.path(f"fig{anum}_{kind}_examples.png")))
+    figures.append(save_figure(fig, ctx.path(f"fig{anum}_{kind}_examples.png"), dpi=65))
     key = "scale" if kind == "scaling" else "rotation"
     numbers = {
         key: list(values),

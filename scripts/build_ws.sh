@@ -1,0 +1,30 @@
+#!/usr/bin/env bash
+# Idempotent colcon build of ros_ws/ (every package under src/, pcaif_core included) with the
+# venv's Python. Skipped when no file of src/ changed since the last successful build (a hash of
+# the sources, without build artefacts, is kept in ros_ws/install/.pcaif-src.sha256).
+set -euo pipefail
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+VENV="$ROOT/.venv"
+WS="$ROOT/ros_ws"
+log() { printf '[build_ws] %s\n' "$*" >&2; }
+
+[ -e "$WS/src" ] || ln -s ../src "$WS/src"
+hash_src() {
+  (cd "$ROOT/src" && find -L . \( -name __pycache__ -o -name '*.egg-info' -o -name build -o -name .pytest_cache \) -prune \
+      -o -type f \( -name '*.py' -o -name '*.xml' -o -name '*.cfg' -o -name '*.yaml' -o -name '*.txt' -o -path '*/resource/*' \) -print \
+    | LC_ALL=C sort | xargs sha256sum | sha256sum | cut -d' ' -f1)
+}
+stamp="$WS/install/.pcaif-src.sha256"
+want=$(hash_src)
+if [ "${1:-}" != "--force" ] && [ -f "$stamp" ] && [ "$(cat "$stamp")" = "$want" ]; then
+  log "ros_ws up to date"
+  exit 0
+fi
+log "colcon build in $WS"
+cd "$WS"
+export PATH="$VENV/bin:$PATH"
+# colcon-ros builds ament_python packages with the Python that runs colcon: the venv's
+"$VENV/bin/python" -m colcon build --base-paths src --event-handlers console_direct- summary- \
+  > "$WS/build.log" 2>&1 || { tail -n 40 "$WS/build.log" >&2; log "colcon build failed (log: $WS/build.log)"; exit 1; }
+echo "$want" > "$stamp"
+log "built: $(ls "$WS/install" | grep -v -E '^(setup|local_setup|_local_setup|COLCON_IGNORE)' | tr '\n' ' ')"

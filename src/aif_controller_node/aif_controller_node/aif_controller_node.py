@@ -1,0 +1,158 @@
+"""aif_controller node: the active-inference controller of the paper (a thin adapter over
+``pcaif_core.controller.ActiveInferenceController``, batch 1).
+
+Joins, by exact stamp, the three inputs of step t: visual/prediction (oᵛₜ), motor/prediction (mₜ)
+and arm/disturbance (pₜ, the arm's tick). Then, exactly as ``EpisodeRunner``: step(mₜ + pₜ, oᵛₜ)
+and publishes
+  motor/target (m*ₜ: visual→motor pathway, to the motor node and the arm),
+  visual/target (T⁻¹(oᵐₜ): motor→visual pathway, to the visual node),
+  controller/motor_prediction (oᵐₜ), controller/goal (T(oᵛₜ)), controller/sensory_error (eₜ),
+  controller/sensory_error_sq (‖eₜ‖²), controller/control_active (intermittent control fired).
+The gain of the visual→motor pathway is alpha_m; the motor→visual gain is the visual node's α_h.
+A step whose inputs do not all arrive within ``timeout`` is reported on episode/status, naming
+the missing inputs and the nodes that publish them.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from geometry_msgs.msg import PointStamped
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+
+from pcaif_graph import topics
+from pcaif_graph.convert import PointOut, Rejected, VectorOut, joint_names, point_in, stamp_ns, vector_in
+from pcaif_graph.episodes import EpisodeInfo
+from pcaif_graph.join import StampJoin
+from pcaif_graph.node_base import GraphNode, declare_arm, run_node
+from pcaif_graph.qos import EVENT_QOS, STEP_QOS
+
+
+class AIFControllerNode(GraphNode):
+    node_name = "aif_controller"
+
+    def __init__(self) -> None:
+        super().__init__(self.node_name)
+        from pcaif_core.controller import NOTEBOOK_ALPHA_M, ActiveInferenceController, ControllerConfig
+
+        P = self.params
+        alpha_m = P.float("alpha_m", NOTEBOOK_ALPHA_M, 0.0, 100.0, "α_m: gain of the visual→motor pathway, gradient "
+                          "step on ‖f(m) − T(oᵛ)‖² per trajectory (0: no control)")
+        threshold = P.float("threshold", 0.0, 0.0, 1e6, "intermittent control: correct only where ‖e‖²/2 > threshold")
+        iterations = P.int("iterations", 1, 1, 1000, "gradient steps per time step")
+        scale = P.float("scale", 1.0, 0.0, 100.0, "s: scaling of the visual prediction about (0, 0)", open_low=True)
+        rotation = P.float("rotation", 0.0, -math.pi, math.pi, "θ: rotation of the visual prediction about (0, 0) (rad)")
+        self.timeout = P.float("timeout", 1.5, 0.0, 3600.0, "seconds to wait for the missing inputs of a step "
+                               "before reporting them", open_low=True)
+        arm = declare_arm(P)
+        cfg = None
+        try:
+            cfg = ControllerConfig(alpha_m=alpha_m, threshold=threshold, iterations=iterations, scale=scale,
+                                   rotation=rotation)
+        except ValueError as exc:
+            P.fail("controller", str(exc))
+        P.check()
+        self.controller = ActiveInferenceController(arm=arm, config=cfg)
+        self.n_joints = arm.n_joints
+        self.names = joint_names(arm.n_joints)
+        self.join = StampJoin(("o_v", "m", "p"))
+        self.info = None
+        self.steps = 0
+
+        def pub(key, msg_type):
+            return self.create_publisher(msg_type, topics.topic(key).name, STEP_QOS)
+
+        self.pub_m_star, self.out_m_star = pub("m_star", JointState), VectorOut(self.names)
+        self.pub_vtarget, self.out_vtarget = pub("visual_target", PointStamped), PointOut()
+        self.pub_o_m, self.out_o_m = pub("o_m", PointStamped), PointOut()
+        self.pub_goal, self.out_goal = pub("goal", PointStamped), PointOut()
+        self.pub_error, self.out_error = pub("error", PointStamped), PointOut()
+        self.pub_error_sq, self.out_error_sq = pub("error_sq", JointState), VectorOut(["error_sq"])
+        self.pub_active, self.out_active = pub("active", JointState), VectorOut(["active"])
+        self.create_subscription(PointStamped, topics.topic("o_v").name, self._on_o_v, STEP_QOS)
+        self.create_subscription(JointState, topics.topic("m").name, self._on_m, STEP_QOS)
+        self.create_subscription(JointState, topics.topic("p").name, self._on_p, STEP_QOS)
+        self.create_subscription(String, topics.topic("begin").name, self._on_begin, EVENT_QOS)
+        self.create_timer(min(0.1, self.timeout / 4.0), self._check_timeout)
+        self.get_logger().info(f"controller ready: α_m={alpha_m}, threshold={threshold}, iterations={iterations}, "
+                               f"scale={scale}, rotation={rotation}, {arm.n_joints} joints")
+
+    # -- inputs -------------------------------------------------------------------------------
+    def _on_begin(self, msg: String) -> None:
+        try:
+            self.info = EpisodeInfo.from_json(msg.data)
+        except ValueError as exc:
+            self.get_logger().error(str(exc))
+            return
+        self.join.drop_before(self.info.stamp0_ns)
+
+    def _on_o_v(self, msg: PointStamped) -> None:
+        try:
+            value = point_in(msg, topics.topic("o_v").name)
+        except Rejected as exc:
+            self.rejected("o_v", exc)
+            return
+        self._add("o_v", msg, value)
+
+    def _on_m(self, msg: JointState) -> None:
+        try:
+            value = vector_in(msg, self.n_joints, topics.topic("m").name, self.names)
+        except Rejected as exc:
+            self.rejected("m", exc)
+            return
+        self._add("m", msg, value)
+
+    def _on_p(self, msg: JointState) -> None:
+        try:
+            value = vector_in(msg, self.n_joints, topics.topic("p").name, self.names)
+        except Rejected as exc:
+            self.rejected("p", exc)
+            return
+        self._add("p", msg, value)
+
+    def _add(self, key: str, msg, value: np.ndarray) -> None:
+        stamp = stamp_ns(msg.header.stamp)
+        if self.info is not None and stamp < self.info.stamp0_ns:
+            self.stale(key, stamp)
+            return
+        try:
+            done = self.join.add(key, stamp, value)
+        except ValueError as exc:
+            self.rejected(key, Rejected(str(exc)))
+            return
+        if done is not None:
+            self._step(msg.header.stamp, done)
+
+    # -- one control step ---------------------------------------------------------------------
+    def _step(self, stamp, x: dict) -> None:
+        ctrl = self.controller.step((x["m"] + x["p"])[None, :], x["o_v"][None, :])
+        self.pub_m_star.publish(self.out_m_star.fill(stamp, ctrl.m_star[0]))
+        self.pub_vtarget.publish(self.out_vtarget.fill(stamp, ctrl.visual_target[0]))
+        self.pub_o_m.publish(self.out_o_m.fill(stamp, ctrl.o_m[0]))
+        self.pub_goal.publish(self.out_goal.fill(stamp, ctrl.o_v[0]))
+        self.pub_error.publish(self.out_error.fill(stamp, ctrl.error[0]))
+        self.pub_error_sq.publish(self.out_error_sq.fill(stamp, ctrl.error_sq))
+        self.pub_active.publish(self.out_active.fill(stamp, ctrl.active.astype(np.float64)))
+        self.steps += 1
+
+    def _check_timeout(self) -> None:
+        publishers = {"o_v": "visual_pcrnn", "m": "motor_pcrnn", "p": "arm_sim"}
+        for stamp, have, missing in self.join.expired(self.timeout):
+            step = self.info.step_of(stamp) if self.info else None
+            where = f"step {step} of episode {self.info.episode}" if step is not None else f"stamp {stamp}"
+            reason = (f"{where}: have {', '.join(topics.topic(k).name for k in have)} but no "
+                      + ", ".join(f"{topics.topic(k).name} (from {publishers[k]})" for k in missing)
+                      + f" within {self.timeout} s")
+            self.get_logger().error(reason)
+            self.status("error", episode=self.info.episode if self.info else None, step=step, reason=reason,
+                        missing=[topics.topic(k).name for k in missing])
+
+
+def main(args=None) -> int:
+    return run_node(AIFControllerNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,13 @@
+# Parameters of the active-inference controller node
+/**/aif_controller:
+  ros__parameters:
+    alpha_m: 0.041666666666666664   # visual→motor gain per trajectory (the notebook's 5/(2·60))
+    threshold: 0.0                  # intermittent control on ‖e‖²/2 (0: always)
+    iterations: 1
+    scale: 1.0                      # scaling of the visual prediction
+    rotation: 0.0                   # rotation of the visual prediction (rad)
+    timeout: 1.5
+    link_lengths: [6.0, 4.0, 2.0]
+    base: [-6.0, -6.0]
+    joint_offsets: [0.0, 1.5707963267948966, 0.0]
+    joint_scale: 0.7853981633974483

@@ -1,0 +1,179 @@
+"""arm_sim node: the 3-DoF planar arm (a thin adapter over ``pcaif_core.episode.ArmSimulator``).
+
+It owns time and episodes. On episode/start ("b" or "b 4") it draws the episode's disturbances
+(the paper's N(0, σ²·I) added to the motor output for t > t₀, seeded by [seed, episode]), chooses
+the episode's stamps (stamp0 + t·dt) and announces them on episode/begin, then ticks step 0 by
+publishing arm/disturbance p₀. Each motor/target m*ₜ with step t's stamp is executed: it publishes
+arm/disturbance pₜ₊₁ (the tick of the next step; optionally paced at ``rate`` Hz), then
+arm/joint_states, arm/pen and arm/pen_trace. After the last step: a ``done`` status with the
+per-step latencies. No m*ₜ within ``timeout``: the episode is aborted (``aborted`` status, error log).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from geometry_msgs.msg import PointStamped
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+
+from pcaif_graph import topics
+from pcaif_graph.convert import LineStripOut, PointOut, Rejected, VectorOut, joint_names, stamp_ns, to_time, vector_in
+from pcaif_graph.episodes import EpisodeInfo, parse_start
+from pcaif_graph.node_base import GraphNode, declare_arm, run_node
+from pcaif_graph.params import StartupError
+from pcaif_graph.qos import EVENT_QOS, STEP_QOS
+
+
+class ArmSimNode(GraphNode):
+    node_name = "arm_sim"
+
+    def __init__(self) -> None:
+        super().__init__(self.node_name)
+        from pcaif_core.episode import ArmSimulator, PerturbationConfig
+
+        P = self.params
+        self.steps = P.int("steps", 60, 1, 1_000_000, "T, steps per episode")
+        sigma2 = P.float("sigma2", 0.0, 0.0, 100.0, "σ² of the perturbation N(0, σ²·I) added to the motor output")
+        t0 = P.int("t0", 10, -1, 1_000_000, "the perturbation applies for t > t₀")
+        seed = P.int("seed", 0, 0, 2**31 - 1, "seed of the perturbation (with the episode index)")
+        self.rate = P.float("rate", 0.0, 0.0, 100000.0, "real-time pacing: ticks per second (0: as fast as the "
+                            "lockstep allows)")
+        step_period = P.float("step_period", 1.0 / 60.0, 0.0, 3600.0, "dt: stamp increment per step (s); "
+                              "with rate = 1/dt the stamps follow the wall clock", open_low=True)
+        self.timeout = P.float("timeout", 2.0, 0.0, 3600.0, "seconds to wait for m*ₜ before aborting the episode",
+                               open_low=True)
+        self.markers = P.bool("publish_markers", True, "publish arm/pen_trace")
+        arm = declare_arm(P)
+        pert = None
+        try:
+            pert = PerturbationConfig(sigma2=sigma2, t0=t0, seed=seed)
+        except ValueError as exc:
+            P.fail("sigma2/t0/seed", str(exc))
+        P.check()
+        self.dt_ns = int(round(step_period * 1e9))
+        if self.dt_ns <= 0:
+            raise StartupError(f"bad parameters: step_period: {step_period} s is below 1 ns")
+        self.plant = ArmSimulator(arm, pert)
+        self.names = joint_names(arm.n_joints)
+        self.out_p, self.out_joints, self.out_pen = VectorOut(self.names), VectorOut(self.names), PointOut()
+        self.marker = LineStripOut("pen_trace", 1, (0.9, 0.2, 0.1))
+        self.pub_p = self.create_publisher(JointState, topics.topic("p").name, STEP_QOS)
+        self.pub_joints = self.create_publisher(JointState, topics.topic("joints").name, STEP_QOS)
+        self.pub_pen = self.create_publisher(PointStamped, topics.topic("pen").name, STEP_QOS)
+        self.pub_marker = self.create_publisher(type(self.marker.msg), topics.topic("pen_marker").name, STEP_QOS)
+        self.pub_begin = self.create_publisher(String, topics.topic("begin").name, EVENT_QOS)
+        self.create_subscription(String, topics.topic("start").name, self._on_start, EVENT_QOS)
+        self.create_subscription(JointState, topics.topic("m_star").name, self._on_m_star, STEP_QOS)
+        self.create_timer(min(0.1, self.timeout / 4.0), self._check_timeout)
+        self.info = None
+        self.t = 0
+        self.counter = 0
+        self.last_end_ns = 0
+        self._pace_timer = None
+        self.get_logger().info(f"arm ready: {arm.n_joints} joints, T={self.steps}, σ²={sigma2}, t₀={t0}, seed={seed}, "
+                               f"rate={self.rate or 'free'}, dt={step_period} s")
+
+    # -- episodes -----------------------------------------------------------------------------
+    def _on_start(self, msg: String) -> None:
+        try:
+            letter, index = parse_start(msg.data)
+        except ValueError as exc:
+            self.get_logger().error(str(exc))
+            self.status("error", reason=str(exc))
+            return
+        if self.info is not None:
+            self._abort(f"superseded by a new start ({msg.data!r})")
+        episode = self.counter if index is None else index
+        self.counter = episode + 1
+        stamp0 = max(self.get_clock().now().nanoseconds, self.last_end_ns)
+        info = EpisodeInfo(episode=episode, letter=letter, steps=self.steps, stamp0_ns=stamp0, dt_ns=self.dt_ns)
+        self.plant.begin([episode], self.steps)
+        self.info, self.t = info, 0
+        self.last_end_ns = info.end_ns
+        self.marker.reset()
+        self.latency_us: list[int] = []
+        self.pub_begin.publish(String(data=info.to_json()))
+        self.status("begin", episode=episode, letter=letter, steps=self.steps, stamp0_ns=stamp0, dt_ns=self.dt_ns)
+        self.get_logger().info(f"episode {episode}: letter '{letter}', {self.steps} steps")
+        self.wall0 = time.monotonic()
+        self._tick()
+
+    def _tick(self) -> None:
+        """Publish pₜ, the tick of step t."""
+        if self._pace_timer is not None:
+            self._pace_timer.cancel()
+            self.destroy_timer(self._pace_timer)
+            self._pace_timer = None
+        info = self.info
+        if info is None:
+            return
+        p = self.plant.disturbance(self.t)[0]
+        self.pub_p.publish(self.out_p.fill(to_time(info.stamp_of(self.t)), p))
+        self.last_progress = time.monotonic()
+        if self.t == 0:
+            self.step_start = self.last_progress
+
+    def _on_m_star(self, msg: JointState) -> None:
+        try:
+            m_star = vector_in(msg, len(self.names), topics.topic("m_star").name, self.names)
+        except Rejected as exc:
+            self.rejected("m_star", exc)
+            return
+        info = self.info
+        stamp = stamp_ns(msg.header.stamp)
+        if info is None or stamp != info.stamp_of(self.t):
+            self.stale("m_star", stamp)
+            return
+        now = time.monotonic()
+        self.latency_us.append(int((now - self.step_start) * 1e6))
+        self.step_start = now
+        joints, pen = self.plant.execute(m_star[None, :])
+        t = self.t
+        self.t = t + 1
+        if self.t < info.steps:
+            if self.rate > 0:
+                delay = self.wall0 + self.t / self.rate - time.monotonic()
+                if delay > 0:
+                    self._pace_timer = self.create_timer(delay, self._tick)
+                else:
+                    self._tick()
+            else:
+                self._tick()
+        here = msg.header.stamp
+        self.pub_joints.publish(self.out_joints.fill(here, joints[0]))
+        self.pub_pen.publish(self.out_pen.fill(here, pen[0]))
+        if self.markers:
+            self.pub_marker.publish(self.marker.append(here, pen[0]))
+        self.last_progress = time.monotonic()
+        if self.t == info.steps:
+            self.info = None
+            wall = time.monotonic() - self.wall0
+            self.status("done", episode=info.episode, letter=info.letter, steps=info.steps, wall_s=wall,
+                        latency_us=self.latency_us, **self.counts.as_dict())
+
+    def _abort(self, reason: str) -> None:
+        info = self.info
+        self.info = None
+        if self._pace_timer is not None:
+            self._pace_timer.cancel()
+        msg = f"episode {info.episode} ('{info.letter}') aborted at step {self.t}: {reason}"
+        self.get_logger().error(msg)
+        self.status("aborted", episode=info.episode, letter=info.letter, step=self.t, reason=msg)
+
+    def _check_timeout(self) -> None:
+        if self.info is None or self._pace_timer is not None:
+            return
+        if time.monotonic() - self.last_progress > self.timeout:
+            self._abort(f"no {topics.topic('m_star').name} (m*) for step {self.t} within {self.timeout} s "
+                        "(the controller waits for visual/prediction, motor/prediction and arm/disturbance; "
+                        "see its report on episode/status)")
+
+
+def main(args=None) -> int:
+    return run_node(ArmSimNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

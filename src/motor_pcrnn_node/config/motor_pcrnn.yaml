@@ -1,0 +1,11 @@
+# Parameters of the motor PC-RNN node
+/**/motor_pcrnn:
+  ros__parameters:
+    model: ""                 # empty: the shipped models/motor_abc.npz
+    alpha_h: 0.0001           # posterior gain towards m*
+    learn: false              # online learning from m* with the local rules
+    schedule: online          # online | episode
+    lr_out: 0.3
+    lr_rec: 100.0
+    timeout: 2.0
+    save_model: ""

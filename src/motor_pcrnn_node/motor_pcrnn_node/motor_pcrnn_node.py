@@ -1,0 +1,70 @@
+"""motor_pcrnn node: the motor PC-RNN of the paper as a ROS 2 node (a thin adapter over
+``pcaif_core.episode.PCRNNUnit``, batch 1).
+
+Publishes, per step t: motor/prediction (mₜ, prior), motor/error (εᵐₜ = mₜ − m*ₜ),
+motor/causes (cᵐₜ). Subscribes: episode/begin, motor/target (m*ₜ from the controller: the end of
+the visual→motor pathway). With ``learn`` true it learns with the paper's local rules while it
+writes (online after every step, or once per episode).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from sensor_msgs.msg import JointState
+
+from pcaif_graph import topics
+from pcaif_graph.convert import VectorOut, joint_names, vector_in
+from pcaif_graph.node_base import run_node
+from pcaif_graph.rnn_node import PCRNNNodeBase, require
+
+
+class MotorPCRNNNode(PCRNNNodeBase):
+    kind = "motor"
+    prior_key, error_key, causes_key = "m", "eps_m", "c_m"
+    prior_type = error_type = JointState
+    target_type = JointState
+    target_key = "m_star"
+
+    def __init__(self) -> None:
+        super().__init__("motor_pcrnn")
+        P = self.params
+        path = P.str("model", "", "motor model file (.npz); empty: the shipped models/motor_abc.npz")
+        alpha_h = P.float("alpha_h", 1e-4, 0.0, 10.0, "α_h: posterior gain of the hidden state towards m*")
+        self.learning = P.bool("learn", False, "learn online from the targets m* with the local rules")
+        schedule = P.str("schedule", "online", "learning schedule: online (every step) or episode",
+                         ("online", "episode"))
+        lr_out = P.float("lr_out", 0.3, 0.0, 100.0, "λ_out, learning rate of W_out")
+        lr_rec = P.float("lr_rec", 100.0, 0.0, 10000.0, "λ_r, learning rate of W_p, W_f, W_c")
+        self.timeout = P.float("timeout", 2.0, 0.0, 3600.0, "seconds to wait for a step's m* before aborting "
+                               "the episode", open_low=True)
+        self.save_path = P.str("save_model", "", "write the learned model here on shutdown (when learning)")
+        self.mf = self._load(path)
+        model = self.mf.model if self.mf else None
+        learner = self._learner(self.learning, schedule, lr_out, lr_rec, model)
+        self.unit = self._build_unit(model, alpha_h, 0.0, False, learner) if model else None
+        require(self)
+        self.names = joint_names(model.config.n_out)
+        self.prior_out, self.error_out = VectorOut(self.names), VectorOut(self.names)
+        self._common_io(topics.topic(self.target_key).name)
+        self.get_logger().info(f"α_h={alpha_h}" + (f", learning {schedule} λ_out={lr_out} λ_r={lr_rec}"
+                                                   if self.learning else ", not learning"))
+
+    def target_in(self, msg: JointState) -> np.ndarray:
+        return vector_in(msg, len(self.names), topics.topic("m_star").name, self.names)
+
+    def publish_prior(self, stamp, x: np.ndarray) -> None:
+        self.prior_pub.publish(self.prior_out.fill(stamp, x))
+
+    def publish_error(self, stamp, eps: np.ndarray) -> None:
+        self.error_pub.publish(self.error_out.fill(stamp, eps))
+
+
+MotorPCRNNNode.node_name = "motor_pcrnn"
+
+
+def main(args=None) -> int:
+    return run_node(MotorPCRNNNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

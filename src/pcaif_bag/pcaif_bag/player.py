@@ -1,0 +1,382 @@
+"""Replay of a bag into a running graph: ``pcaif bag play DIR`` (or the ``player`` executable).
+
+Modes:
+
+- timed (default): the original timing, scaled by ``--rate`` (2: twice as fast);
+- ``--fast``: as fast as the publishers go (reliable QoS keeps every message);
+- ``--step``: one group of messages (those sharing a log time) per line read on stdin;
+- ``--lockstep``: the graph's clock drives the replay. The bag's episodes are replayed one after
+  the other: its ``episode/start`` request is published, the live arm announces the episode
+  (``episode/begin``) and ticks every step (``arm/disturbance``); at live step k the player
+  publishes the messages recorded at step k of the recorded episode, with their header stamp
+  set to the live step's stamp (the graph joins by exact stamp), then waits for the episode's
+  ``done`` before the next one. This is how a recorded oᵛ stream stands in for the visual node,
+  or a demonstration bag (``pcaif bag from-dataset``) teaches it.
+
+Messages are published unchanged (raw CDR) with the QoS their publishers offered (reliability,
+durability; the depth is raised to ``--qos-depth``). ``--topics`` selects topics (absolute
+names, names relative to the bag's graph namespace, or keys of ``pcaif_graph.topics``),
+``--remap FROM:=TO`` renames them.
+"""
+
+from __future__ import annotations
+
+import json
+import struct
+import sys
+import time
+from dataclasses import dataclass, field
+from typing import Optional
+
+from pcaif_bag.bagio import Bag, BagMessage, episodes
+from pcaif_bag.errors import BagError
+from pcaif_bag.typesupport import NS_PER_S, has_header, msg_class, qos_from_rosbags
+
+__all__ = ["PlayOptions", "play", "select_topics", "add_arguments", "run_cli", "main"]
+
+
+@dataclass
+class PlayOptions:
+    topics: list[str] = field(default_factory=list)
+    remap: list[str] = field(default_factory=list)
+    rate: float = 1.0
+    fast: bool = False
+    step: bool = False
+    lockstep: bool = False
+    namespace: Optional[str] = None  # of the bag's graph topics (default: detected)
+    live_namespace: Optional[str] = None  # of the running graph, in lockstep (default: the bag's)
+    wait_subscribers: float = 5.0
+    step_timeout: float = 10.0
+    qos_depth: int = 1000
+    keep_stamps: bool = False
+    quiet: bool = False
+
+
+def _resolve_name(bag: Bag, name: str, namespace: Optional[str]) -> str:
+    from pcaif_graph.topics import BY_KEY, resolve
+
+    if name in bag.topics or name.startswith("/"):
+        return name
+    if name in BY_KEY:
+        name = BY_KEY[name].name
+    ns = namespace if namespace is not None else (bag.namespaces() or ["/pcaif"])[0]
+    return resolve(name, ns)
+
+
+def select_topics(bag: Bag, opts: PlayOptions) -> dict[str, str]:
+    """bag topic -> published name."""
+    chosen = [_resolve_name(bag, t, opts.namespace) for t in opts.topics] if opts.topics else list(bag.topics)
+    missing = [t for t in chosen if t not in bag.topics]
+    if missing:
+        raise BagError(f"{bag.path}: no topic(s) {missing} in the bag; it has {sorted(bag.topics)}")
+    remap: dict[str, str] = {}
+    for r in opts.remap:
+        src, sep, dst = r.partition(":=")
+        if not sep or not src or not dst:
+            raise BagError(f"--remap takes FROM:=TO, got {r!r}")
+        src = _resolve_name(bag, src, opts.namespace)
+        if src not in bag.topics:
+            raise BagError(f"{bag.path}: cannot remap {src}: no such topic in the bag")
+        remap[src] = dst if dst.startswith("/") else "/" + dst
+    return {t: remap.get(t, t) for t in chosen}
+
+
+_STAMP = struct.Struct("<iI")
+GRAPH_NODES = ("arm_sim", "motor_pcrnn", "visual_pcrnn")  # the nodes that report "done" per episode
+
+
+def _restamp(data, stamp_ns: int) -> bytes:
+    """The CDR bytes with the header stamp (first field) replaced."""
+    buf = bytearray(data)
+    if not buf[1] & 1:
+        raise BagError("big-endian CDR cannot be re-stamped")
+    _STAMP.pack_into(buf, 4, *divmod(int(stamp_ns), NS_PER_S))
+    return bytes(buf)
+
+
+def _stamp_of(data) -> int:
+    sec, nsec = _STAMP.unpack_from(data, 4)
+    return sec * NS_PER_S + nsec
+
+
+class _Player:
+    def __init__(self, bag: Bag, opts: PlayOptions) -> None:
+        import rclpy
+        from rclpy.node import Node
+
+        self.bag = bag
+        self.opts = opts
+        self.mapping = select_topics(bag, opts)
+        for t in self.mapping:
+            msg_class(bag.topics[t])  # UnknownTypeError names the type
+        self.node = Node("pcaif_bag_player")
+        self.log = self.node.get_logger()
+        self.pubs = {}
+        for src, dst in self.mapping.items():
+            offered = bag.offered_qos(src)
+            if offered:
+                qos = qos_from_rosbags(offered[0], opts.qos_depth)
+            else:
+                from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+                qos = QoSProfile(depth=opts.qos_depth, reliability=ReliabilityPolicy.RELIABLE)
+            self.pubs[src] = self.node.create_publisher(msg_class(bag.topics[src]), dst, qos)
+        self.published = {t: 0 for t in self.mapping}
+        self.rclpy = rclpy
+
+    def spin(self, seconds: float = 0.0) -> None:
+        self.rclpy.spin_once(self.node, timeout_sec=seconds)
+
+    def wait_for_subscribers(self, timeout: float) -> None:
+        deadline = time.monotonic() + timeout
+        while True:
+            lonely = [self.mapping[t] for t, p in self.pubs.items() if p.get_subscription_count() == 0]
+            if not lonely or time.monotonic() >= deadline:
+                break
+            self.spin(0.02)
+        if lonely and timeout > 0 and not self.opts.quiet:
+            self.log.warning(f"no subscriber yet on {lonely}: publishing anyway")
+
+    def publish(self, m: BagMessage, data=None) -> None:
+        self.pubs[m.topic].publish(bytes(m.data) if data is None else data)
+        self.published[m.topic] += 1
+
+    # -- timed, fast, step -------------------------------------------------------------------------
+    def play_timed(self) -> None:
+        rate = float("inf") if self.opts.fast else float(self.opts.rate)
+        t0_wall = None
+        t0_bag = None
+        group_time = None
+        for m in self.bag.messages(list(self.mapping)):
+            if self.opts.step:
+                if m.timestamp != group_time:
+                    group_time = m.timestamp
+                    line = sys.stdin.readline()
+                    if not line:  # end of input: stop
+                        return
+            elif rate != float("inf"):
+                if t0_wall is None:
+                    t0_wall, t0_bag = time.monotonic(), m.timestamp
+                due = t0_wall + (m.timestamp - t0_bag) / NS_PER_S / rate
+                while True:
+                    wait = due - time.monotonic()
+                    if wait <= 0:
+                        break
+                    self.spin(min(wait, 0.05))
+            self.publish(m)
+
+    # -- lockstep ------------------------------------------------------------------------------------
+    def play_lockstep(self) -> None:
+        from pcaif_graph.topics import resolve, topic
+        from sensor_msgs.msg import JointState
+        from std_msgs.msg import String
+        from rclpy.qos import QoSProfile, ReliabilityPolicy, HistoryPolicy
+
+        bag, ns = self.bag, self.opts.namespace
+        start_topic = bag.graph_topic("start", ns, required=False)
+        live_ns = self.opts.live_namespace or (bag.namespaces() or ["/pcaif"])[0]
+        if start_topic is None or start_topic not in self.mapping:
+            raise BagError(f"{bag.path}: lockstep replay needs the episode/start topic among the replayed topics")
+        stepped = {t for t in self.mapping if t != start_topic and has_header(bag.topics[t])}
+        others = set(self.mapping) - stepped - {start_topic}
+        if others:
+            raise BagError(f"lockstep replay publishes per-step stamped topics and episode/start only; "
+                           f"not {sorted(others)}")
+        # the bag's episodes and, per episode, the distinct stamps of its steps
+        recorded = self._recorded_episodes(start_topic, stepped)
+        qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+        events: list = []
+        self.node.create_subscription(String, resolve(topic("begin").name, live_ns),
+                                      lambda msg: events.append(("begin", msg.data)), qos)
+        self.node.create_subscription(JointState, resolve(topic("p").name, live_ns),
+                                      lambda msg: events.append(("tick", msg.header.stamp.sec * NS_PER_S
+                                                                 + msg.header.stamp.nanosec)), qos)
+        self.node.create_subscription(String, resolve(topic("status").name, live_ns),
+                                      lambda msg: events.append(("status", msg.data)), qos)
+        # the live graph: which of its nodes report the end of an episode
+        deadline = time.monotonic() + max(self.opts.wait_subscribers, 0.0)
+        while True:
+            live_nodes = {n for n, nsp in self.node.get_node_names_and_namespaces() if nsp == live_ns}
+            ready = all(p.get_subscription_count() > 0 for p in self.pubs.values())
+            if ("arm_sim" in live_nodes and ready) or time.monotonic() > deadline:
+                break
+            self.spin(0.02)
+        if "arm_sim" not in live_nodes:
+            raise BagError(f"lockstep replay of {bag.path}: no arm_sim node in {live_ns} (the arm owns the steps)")
+        need = {n for n in GRAPH_NODES if n in live_nodes}
+        self.wait_for_subscribers(0.0)
+        self.aborted: list[str] = []
+        for ep in recorded:
+            self.publish(ep["start"])
+            begin = json.loads(self._wait(events, "begin", f"the graph did not begin the episode {ep['label']!r}")[1])
+            episode, stamp0, dt = int(begin["episode"]), int(begin["stamp0_ns"]), int(begin["dt_ns"])
+            steps = ep["steps"]
+            done: set[str] = set()
+            aborted = None
+            ran = 0
+            while aborted is None and not need <= done:
+                ev = self._wait(events, ("tick", "status"),
+                                f"the graph stopped after step {ran} of episode {ep['label']!r}")
+                if ev[0] == "status":
+                    st = self._status(ev[1])
+                    if st is None or st.get("episode") != episode:
+                        continue
+                    if st["event"] == "done" and st.get("node") in need:
+                        done.add(st["node"])
+                    elif st["event"] == "aborted" and st.get("node") == "arm_sim":
+                        aborted = st.get("reason", "aborted")
+                    continue
+                stamp = ev[1]
+                k, r = divmod(stamp - stamp0, dt)
+                if r or k < 0:
+                    continue  # not a step of this episode
+                for m in steps[k] if k < len(steps) else []:
+                    data = m.data if self.opts.keep_stamps else _restamp(m.data, stamp)
+                    self.publish(m, data)
+                ran = k + 1
+            if aborted is not None:
+                self.aborted.append(ep["label"])
+                self.log.error(f"episode {ep['label']!r} aborted by the graph: {aborted}")
+            elif ran != len(steps):
+                self.log.warning(f"episode {ep['label']!r}: the graph ran {ran} steps, the bag has {len(steps)}")
+        if self.aborted:
+            raise BagError(f"the graph aborted episode(s) {self.aborted} during the replay of {bag.path}")
+
+    @staticmethod
+    def _status(text: str) -> Optional[dict]:
+        try:
+            ev = json.loads(text)
+        except json.JSONDecodeError:
+            return None
+        return ev if isinstance(ev, dict) and ev.get("event") in ("done", "aborted") else None
+
+    def _wait(self, events: list, kinds, what: str):
+        """The first event of one of ``kinds`` (removed from ``events``; others stay)."""
+        kinds = (kinds,) if isinstance(kinds, str) else kinds
+        deadline = time.monotonic() + self.opts.step_timeout
+        while True:
+            for i, ev in enumerate(events):
+                if ev[0] in kinds:
+                    del events[i]
+                    return ev
+            if time.monotonic() > deadline:
+                raise BagError(f"lockstep replay of {self.bag.path}: {what} within {self.opts.step_timeout} s")
+            self.spin(0.01)
+
+    def _recorded_episodes(self, start_topic: str, stepped: set[str]) -> list[dict]:
+        """[{start: BagMessage, label, steps: [[BagMessage, ...] per step]}] in bag order.
+
+        With the arm's ``episode/begin`` announcements in the bag, the k-th start request goes with
+        the k-th announced episode and a message belongs to the episode whose stamps
+        [stamp0, stamp0 + steps·dt) hold its header stamp. Without them (a demonstration bag),
+        the messages logged between two start requests belong to the first one. Within an
+        episode, step k is the k-th distinct header stamp."""
+        bag = self.bag
+        starts = [m for m in bag.messages([start_topic])]
+        if not starts:
+            raise BagError(f"{bag.path}: no episode/start message to replay")
+        out = [{"start": m, "label": bag.deserialize(m).data, "steps": {}} for m in starts]
+        announced = [e for e in episodes(bag, self.opts.namespace) if "stamp0" in e and "dt_ns" in e]
+        if bag.graph_topic("begin", self.opts.namespace, required=False) and announced:
+            if len(announced) != len(starts):
+                self.log.warning(f"{bag.path}: {len(starts)} episode starts but {len(announced)} begins: "
+                                 f"replaying the first {min(len(starts), len(announced))}")
+                out = out[: len(announced)]
+            spans = [(int(e["stamp0"]), int(e["stamp0"]) + int(e["steps"]) * int(e["dt_ns"])) for e in announced]
+            for m in bag.messages(sorted(stepped)):
+                s = _stamp_of(m.data)
+                for i, (lo, hi) in enumerate(spans[: len(out)]):
+                    if lo <= s < hi:
+                        out[i]["steps"].setdefault(s, []).append(m)
+                        break
+        else:
+            times = [m.timestamp for m in starts]
+            import bisect
+
+            for m in bag.messages(sorted(stepped)):
+                i = bisect.bisect_right(times, m.timestamp) - 1
+                if i >= 0:
+                    out[i]["steps"].setdefault(_stamp_of(m.data), []).append(m)
+        for e in out:
+            e["steps"] = [e["steps"][s] for s in sorted(e["steps"])]
+        return out
+
+
+def play(path: str, opts: PlayOptions, args: Optional[list[str]] = None) -> dict:
+    """Replay the bag; returns {topic: messages published}."""
+    import rclpy
+
+    own = not rclpy.ok()
+    if own:
+        rclpy.init(args=args)
+    try:
+        with Bag(path) as bag:
+            p = _Player(bag, opts)
+            try:
+                if not opts.lockstep:
+                    p.wait_for_subscribers(opts.wait_subscribers)
+                    p.play_timed()
+                else:
+                    p.play_lockstep()
+                for pub in p.pubs.values():  # reliable: let every subscriber take everything
+                    pub.wait_for_all_acked(rclpy.duration.Duration(seconds=5.0))
+                return {p.mapping[t]: n for t, n in p.published.items()}
+            finally:
+                p.node.destroy_node()
+    finally:
+        if own:
+            rclpy.try_shutdown()
+
+
+def add_arguments(ap) -> None:
+    ap.add_argument("bag", help="bag directory")
+    ap.add_argument("--topics", nargs="+", default=[], metavar="TOPIC",
+                    help="topics to publish (absolute, relative to the graph namespace, or keys such as o_v); default all")
+    ap.add_argument("--remap", action="append", default=[], metavar="FROM:=TO", help="publish FROM under the name TO")
+    mode = ap.add_mutually_exclusive_group()
+    mode.add_argument("--rate", type=float, default=1.0, help="speed factor of the original timing (default 1)")
+    mode.add_argument("--fast", action="store_true", help="as fast as possible")
+    mode.add_argument("--step", action="store_true", help="one message group per line read on stdin")
+    mode.add_argument("--lockstep", action="store_true", help="driven by the running graph's episodes and step ticks")
+    ap.add_argument("--namespace", help="namespace of the graph topics in the bag (default: detected)")
+    ap.add_argument("--live-namespace", help="namespace of the running graph, for --lockstep (default: the bag's)")
+    ap.add_argument("--wait-subscribers", type=float, default=5.0, help="seconds to wait for subscribers (5)")
+    ap.add_argument("--step-timeout", type=float, default=10.0, help="lockstep: seconds to wait for the graph (10)")
+    ap.add_argument("--qos-depth", type=int, default=1000, help="publisher history depth (1000)")
+    ap.add_argument("--keep-stamps", action="store_true", help="lockstep: keep the recorded header stamps")
+    ap.add_argument("--quiet", action="store_true")
+
+
+def run_cli(args) -> int:
+    if not (args.rate > 0):
+        raise BagError(f"--rate must be > 0, got {args.rate}")
+    opts = PlayOptions(topics=args.topics, remap=args.remap, rate=args.rate, fast=args.fast, step=args.step,
+                       lockstep=args.lockstep, namespace=args.namespace, live_namespace=args.live_namespace,
+                       wait_subscribers=args.wait_subscribers, step_timeout=args.step_timeout,
+                       qos_depth=args.qos_depth, keep_stamps=args.keep_stamps, quiet=args.quiet)
+    counts = play(args.bag, opts)
+    total = sum(counts.values())
+    print(json.dumps({"published": counts, "messages": total}))
+    return 0
+
+
+def main(argv: Optional[list[str]] = None) -> int:
+    import argparse
+
+    ap = argparse.ArgumentParser(prog="player", description=__doc__.split("\n")[0])
+    add_arguments(ap)
+    argv = sys.argv[1:] if argv is None else argv
+    if "--ros-args" in argv:
+        argv = argv[: argv.index("--ros-args")]
+    args = ap.parse_args(argv)
+    try:
+        return run_cli(args)
+    except BagError as exc:
+        print(f"player: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

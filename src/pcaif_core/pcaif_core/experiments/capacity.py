@@ -1,0 +1,191 @@
+"""Fig. 6: test reconstruction error against the number of letters, for
+
+- this architecture (n = 50): a visual PC-RNN trained on the letters, then a motor PC-RNN trained
+  through the controller with the visual prediction as only supervision (local rules, no BPTT);
+- MTRNN with n = 50 and n = 100, trained as in appendix A (:mod:`pcaif_core.baselines.mtrnn`);
+- RNN+FM (n = 50), trained by BPTT through the forward model (:mod:`pcaif_core.baselines.rnn_fm`).
+
+The letters are the first p of the data set's alphabet (a, b, c, d, e, g, h, l, m, n, o, p, q, r,
+s, u), the split is the file-order one (20 training, 20 test per letter). Reconstruction error:
+the mean distance between what the arm draws (free run, no control) and the test letters. Mean
+and 95 % t confidence interval over seeds (model initialisation, babbling).
+
+Results are written after every trained model (the JSON can be read while the run goes on); a run
+with the same training settings resumes from the models already in the JSON (letter counts and
+seeds may differ: the models already trained for the requested ones are kept).
+
+"Competitive" (the paper's word) is judged as: our mean error, averaged over the letter counts,
+is at most 1.25 times the MTRNN (n = 50)'s, and at no letter count worse than twice it.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import asdict
+
+import numpy as np
+
+from pcaif_core.arm import Arm
+from pcaif_core.baselines.mtrnn import MTRNNConfig, train_mtrnn
+from pcaif_core.baselines.rnn_fm import RNNFMConfig, train_rnn_fm
+from pcaif_core.experiments.common import Context, figure, mean_distance, save_figure
+from pcaif_core.training import MotorTrainingConfig, VisualTrainingConfig, free_run_motor, train_motor, train_visual
+
+MODELS = ("ours_n50", "mtrnn_n50", "mtrnn_n100", "rnn_fm_n50")
+COMPETITIVE_MEAN_RATIO = 1.25
+COMPETITIVE_MAX_RATIO = 2.0
+
+
+def settings(ctx: Context) -> dict:
+    quick = ctx.quick
+    return {
+        "letter_counts": [int(p) for p in (ctx.letter_counts or ctx.size((1, 3), (1, 2, 4, 8, 12, 16)))],
+        "seeds": ctx.n_seeds(1, 3),
+        "visual": asdict(VisualTrainingConfig(n_hidden=50, iterations=300 if quick else 2000,
+                                              halve_every=150 if quick else 1000)),
+        "motor": asdict(MotorTrainingConfig(n_hidden=50, iterations=1500 if quick else 10000,
+                                            eval_every=10**9)),
+        "mtrnn": asdict(MTRNNConfig(babbling_iterations=300 if quick else 3000,
+                                    imitation_iterations=200 if quick else 2000,
+                                    inference_steps=5 if quick else 10)),
+        "rnn_fm": asdict(RNNFMConfig(iterations=500 if quick else 5000)),
+    }
+
+
+def _ci95(values: list[float]) -> tuple[float, float]:
+    v = np.asarray(values, dtype=float)
+    if v.size < 2:
+        return float(v.mean()), 0.0
+    from scipy import stats
+
+    half = float(stats.t.ppf(0.975, v.size - 1) * v.std(ddof=1) / np.sqrt(v.size))
+    return float(v.mean()), half
+
+
+def train_one(model: str, split, seed: int, st: dict, arm: Arm) -> dict:
+    p = len(split.letters)
+    targets = np.stack([split.train[split.train_labels == i].mean(axis=0) for i in range(p)])
+    labels = np.arange(p)
+    t0 = time.perf_counter()
+    if model == "ours_n50":
+        vcfg = VisualTrainingConfig(**{**st["visual"], "seed": seed})
+        mcfg = MotorTrainingConfig(**{**st["motor"], "seed": seed})
+        visual, _ = train_visual(split, vcfg, progress=False)
+        motor, _ = train_motor(visual, split, mcfg, progress=False)
+        _, drawn = free_run_motor(motor.model, labels, split.preprocessing.steps, arm)
+        params = sum(v.size for k, v in motor.model.weights.as_dict().items() if k != "h_init")
+    elif model.startswith("mtrnn"):
+        n = int(model.split("_n")[1])
+        res = train_mtrnn(targets, MTRNNConfig(**{**st["mtrnn"], "n_hidden": n, "seed": seed}), arm)
+        drawn, params = res["drawn"], res["parameters"]
+    elif model == "rnn_fm_n50":
+        res = train_rnn_fm(targets, RNNFMConfig(**{**st["rnn_fm"], "seed": seed}), arm)
+        drawn, params = res["drawn"], res["parameters"]
+    else:
+        raise ValueError(f"unknown model {model!r}")
+    err = mean_distance(drawn, labels, split)
+    return {"model": model, "letters": p, "seed": seed, "test_error": err["mean"], "per_letter": err["per_letter"],
+            "train_error": mean_distance(drawn, labels, split, which="train")["mean"],
+            "parameters": int(params), "seconds": time.perf_counter() - t0}
+
+
+def summarise(runs: list[dict], counts: list[int]) -> dict:
+    out = {}
+    for m in MODELS:
+        rows = {"letters": [], "mean": [], "ci95": [], "n": []}
+        for p in counts:
+            vals = [r["test_error"] for r in runs if r["model"] == m and r["letters"] == p]
+            if vals:
+                mean, half = _ci95(vals)
+                rows["letters"].append(p)
+                rows["mean"].append(mean)
+                rows["ci95"].append(half)
+                rows["n"].append(len(vals))
+        out[m] = rows
+    return out
+
+
+def competitiveness(summary: dict) -> dict:
+    ours, mt = summary["ours_n50"], summary["mtrnn_n50"]
+    common = [p for p in ours["letters"] if p in mt["letters"]]
+    if not common:
+        return {"compared_letter_counts": [], "competitive": None}
+    o = np.array([ours["mean"][ours["letters"].index(p)] for p in common])
+    m = np.array([mt["mean"][mt["letters"].index(p)] for p in common])
+    ratio = o / m
+    extra = {}
+    for name in ("mtrnn_n100", "rnn_fm_n50"):
+        other = summary[name]
+        if all(p in other["letters"] for p in common):
+            ref = np.array([other["mean"][other["letters"].index(p)] for p in common])
+            extra[f"ratio_ours_over_{name}"] = (o / ref).tolist()
+    return {"compared_letter_counts": common, "ratio_ours_over_mtrnn50": ratio.tolist(), **extra,
+            "mean_ratio": float(o.mean() / m.mean()), "max_ratio": float(ratio.max()),
+            "definition": f"mean(ours)/mean(MTRNN n=50) <= {COMPETITIVE_MEAN_RATIO} and ours <= "
+                          f"{COMPETITIVE_MAX_RATIO} x MTRNN n=50 at every letter count",
+            "competitive": bool(o.mean() / m.mean() <= COMPETITIVE_MEAN_RATIO and ratio.max() <= COMPETITIVE_MAX_RATIO)}
+
+
+def plot(ctx: Context, summary: dict) -> str:
+    fig, axes = figure(1, size=4.2, aspect=0.8)
+    ax = axes[0, 0]
+    names = {"ours_n50": "ours (n=50)", "mtrnn_n50": "MTRNN (n=50)", "mtrnn_n100": "MTRNN (n=100)",
+             "rnn_fm_n50": "RNN+FM (n=50)"}
+    for m in MODELS:
+        s = summary[m]
+        if not s["letters"]:
+            continue
+        mean, ci = np.array(s["mean"]), np.array(s["ci95"])
+        ax.plot(s["letters"], mean, "o-", label=names[m])
+        ax.fill_between(s["letters"], mean - ci, mean + ci, alpha=0.2)
+    ax.set_xlabel("number of letters")
+    ax.set_ylabel("test reconstruction error")
+    ax.set_yscale("log")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    return save_figure(fig, ctx.path("fig06_capacity.png"))
+
+
+def run(ctx: Context) -> dict:
+    started = time.perf_counter()
+    st = settings(ctx)
+    ds = ctx.dataset()
+    arm = Arm()
+    path = ctx.path("capacity.json")
+    runs: list[dict] = []
+    if path.is_file():
+        try:
+            old = json.loads(path.read_text())
+            same = {k: v for k, v in json.loads(json.dumps(st)).items() if k not in ("letter_counts", "seeds")}
+            prev = {k: v for k, v in old.get("numbers", {}).get("settings", {}).items() if k not in ("letter_counts", "seeds")}
+            if same == prev and old.get("quick") == ctx.quick:
+                runs = [r for r in old["numbers"]["runs"] if r["letters"] in st["letter_counts"] and r["seed"] < st["seeds"]]
+                ctx.log(f"capacity: resuming with {len(runs)} trained models from {path}")
+        except (json.JSONDecodeError, KeyError):
+            runs = []
+    done = {(r["model"], r["letters"], r["seed"]) for r in runs}
+    figures: list[str] = []
+    numbers: dict = {}
+
+    def write() -> None:
+        nonlocal numbers
+        summary = summarise(runs, st["letter_counts"])
+        numbers = {"settings": st, "runs": runs, "summary": summary, "competitiveness": competitiveness(summary),
+                   "complete": len(runs) == len(MODELS) * len(st["letter_counts"]) * st["seeds"],
+                   "training_seconds_total": float(sum(r["seconds"] for r in runs))}
+        ctx.write_result("capacity", {"numbers": numbers, "figures": figures}, started)
+
+    for seed in range(st["seeds"]):  # seeds outermost: a partial run already has every letter count
+        for p in st["letter_counts"]:
+            split = ctx.split(tuple(ds.alphabet[:p]))
+            for m in MODELS:
+                if (m, p, seed) in done:
+                    continue
+                r = train_one(m, split, seed, st, arm)
+                runs.append(r)
+                ctx.log(f"capacity: {m} p={p} seed={seed}: test error {r['test_error']:.3f} ({r['seconds']:.0f} s)")
+                write()
+    figures = [plot(ctx, summarise(runs, st["letter_counts"]))]
+    write()
+    return numbers

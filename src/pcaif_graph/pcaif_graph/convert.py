@@ -1,0 +1,157 @@
+"""Message <-> numpy conversion with validation.
+
+Incoming messages are checked before anything uses them: a NaN / inf value, a wrong number of
+components, or (for JointState) names that do not match are a :class:`Rejected` error; the node
+counts it, logs it and never lets the value into the computation. Outgoing messages are
+pre-allocated once per topic and refilled (publishing serialises immediately), which keeps the
+per-step cost low.
+"""
+
+from __future__ import annotations
+
+import array
+import math
+from typing import Sequence
+
+import numpy as np
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import Point, PointStamped
+from sensor_msgs.msg import JointState
+from visualization_msgs.msg import Marker
+
+from pcaif_graph.topics import FRAME_ID, JOINT_NAMES
+
+__all__ = [
+    "Rejected",
+    "stamp_ns",
+    "to_time",
+    "PointOut",
+    "VectorOut",
+    "LineStripOut",
+    "point_in",
+    "vector_in",
+    "joint_names",
+    "RejectCounter",
+]
+
+NS = 1_000_000_000
+
+
+class Rejected(ValueError):
+    """An incoming message that must not be used (the reason says why)."""
+
+
+def stamp_ns(stamp: Time) -> int:
+    return int(stamp.sec) * NS + int(stamp.nanosec)
+
+
+def to_time(ns: int) -> Time:
+    return Time(sec=int(ns // NS), nanosec=int(ns % NS))
+
+
+def joint_names(n: int) -> list[str]:
+    return list(JOINT_NAMES) if n == len(JOINT_NAMES) else [f"joint{i + 1}" for i in range(n)]
+
+
+class PointOut:
+    """A reusable PointStamped (z = 0) for a planar quantity."""
+
+    def __init__(self, frame_id: str = FRAME_ID) -> None:
+        self.msg = PointStamped()
+        self.msg.header.frame_id = frame_id
+
+    def fill(self, stamp: Time, xy: np.ndarray) -> PointStamped:
+        self.msg.header.stamp = stamp
+        p = self.msg.point
+        p.x = float(xy[0])
+        p.y = float(xy[1])
+        return self.msg
+
+
+class VectorOut:
+    """A reusable JointState carrying a named float64 vector in ``position``."""
+
+    def __init__(self, names: Sequence[str], frame_id: str = "") -> None:
+        self.msg = JointState()
+        self.msg.header.frame_id = frame_id
+        self.msg.name = list(names)
+        self.n = len(names)
+
+    def fill(self, stamp: Time, values: np.ndarray) -> JointState:
+        self.msg.header.stamp = stamp
+        v = np.ascontiguousarray(values, dtype=np.float64).reshape(-1)
+        self.msg.position = array.array("d", v.tobytes())
+        return self.msg
+
+
+class LineStripOut:
+    """A reusable visualization_msgs/Marker LINE_STRIP that grows by one point per step."""
+
+    def __init__(self, ns: str, marker_id: int, rgb: tuple[float, float, float], width: float = 0.08,
+                 frame_id: str = FRAME_ID) -> None:
+        m = Marker()
+        m.header.frame_id = frame_id
+        m.ns = ns
+        m.id = marker_id
+        m.type = Marker.LINE_STRIP
+        m.action = Marker.ADD
+        m.pose.orientation.w = 1.0
+        m.scale.x = width
+        m.color.r, m.color.g, m.color.b, m.color.a = float(rgb[0]), float(rgb[1]), float(rgb[2]), 1.0
+        self.msg = m
+
+    def reset(self) -> None:
+        self.msg.points = []
+
+    def append(self, stamp: Time, xy: np.ndarray) -> Marker:
+        self.msg.header.stamp = stamp
+        self.msg.points.append(Point(x=float(xy[0]), y=float(xy[1]), z=0.0))
+        return self.msg
+
+
+def _finite(values: Sequence[float], what: str) -> None:
+    for v in values:
+        if not math.isfinite(v):
+            raise Rejected(f"{what} contains a non-finite value ({v})")
+
+
+def point_in(msg: PointStamped, what: str) -> np.ndarray:
+    """(2,) array of a planar PointStamped; rejects non-finite coordinates and z ≠ 0."""
+    p = msg.point
+    _finite((p.x, p.y, p.z), what)
+    if p.z != 0.0:
+        raise Rejected(f"{what} has z = {p.z}: points of the visual plane have z = 0")
+    return np.array([p.x, p.y])
+
+
+def vector_in(msg: JointState, n: int, what: str, names: Sequence[str] | None = None) -> np.ndarray:
+    """(n,) array of a JointState's ``position``; rejects a wrong length, non-finite values, and
+    (when ``names`` is given and the message names its components) other names."""
+    pos = msg.position
+    if len(pos) != n:
+        raise Rejected(f"{what} has {len(pos)} values, expected {n}")
+    arr = np.frombuffer(pos, dtype=np.float64).copy() if isinstance(pos, array.array) else np.array(pos, dtype=np.float64)
+    if not np.isfinite(arr).all():
+        raise Rejected(f"{what} contains {int((~np.isfinite(arr)).sum())} non-finite value(s)")
+    if names is not None and len(msg.name) and list(msg.name) != list(names):
+        raise Rejected(f"{what} names {list(msg.name)}, expected {list(names)}")
+    return arr
+
+
+class RejectCounter:
+    """Counts of rejected (invalid) and stale (wrong stamp) messages per input topic."""
+
+    def __init__(self) -> None:
+        self.rejected: dict[str, int] = {}
+        self.stale: dict[str, int] = {}
+
+    def reject(self, topic: str) -> int:
+        self.rejected[topic] = self.rejected.get(topic, 0) + 1
+        return self.rejected[topic]
+
+    def stale_msg(self, topic: str) -> int:
+        self.stale[topic] = self.stale.get(topic, 0) + 1
+        return self.stale[topic]
+
+    def as_dict(self) -> dict:
+        return {"rejected": dict(self.rejected), "stale": dict(self.stale)}

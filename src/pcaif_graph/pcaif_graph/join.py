@@ -1,0 +1,52 @@
+"""Exact-stamp join of several input streams: a step is complete when every input carries the
+same stamp. Partial steps remember when their first input arrived, for timeouts."""
+
+from __future__ import annotations
+
+import time
+from typing import Any, Optional, Sequence
+
+__all__ = ["StampJoin"]
+
+
+class StampJoin:
+    def __init__(self, keys: Sequence[str]) -> None:
+        self.keys = tuple(keys)
+        self._pending: dict[int, dict[str, Any]] = {}
+        self._since: dict[int, float] = {}
+
+    def add(self, key: str, stamp: int, value: Any) -> Optional[dict[str, Any]]:
+        """Store one input; returns all inputs of the stamp once complete (and forgets them)."""
+        if key not in self.keys:
+            raise KeyError(key)
+        slot = self._pending.get(stamp)
+        if slot is None:
+            slot = self._pending[stamp] = {}
+            self._since[stamp] = time.monotonic()
+        if key in slot:
+            raise ValueError(f"two '{key}' messages with stamp {stamp}")
+        slot[key] = value
+        if len(slot) == len(self.keys):
+            del self._pending[stamp], self._since[stamp]
+            return slot
+        return None
+
+    def drop_before(self, stamp: int) -> int:
+        """Forget partial steps older than ``stamp``; returns how many."""
+        old = [s for s in self._pending if s < stamp]
+        for s in old:
+            del self._pending[s], self._since[s]
+        return len(old)
+
+    def expired(self, timeout: float) -> list[tuple[int, list[str], list[str]]]:
+        """Remove and return partial steps waiting longer than ``timeout`` s: (stamp, have, missing)."""
+        now = time.monotonic()
+        out = []
+        for s in [s for s, t0 in self._since.items() if now - t0 > timeout]:
+            have = sorted(self._pending[s])
+            out.append((s, have, [k for k in self.keys if k not in have]))
+            del self._pending[s], self._since[s]
+        return out
+
+    def __len__(self) -> int:
+        return len(self._pending)

@@ -1,0 +1,433 @@
+"""Start the graph's nodes as separate processes, run episodes through it, stop it cleanly.
+
+:class:`GraphProcesses` starts each node from the colcon install space (``ros_ws/install``) when
+it is built, else with ``python -m <package>.<package>``; :class:`GraphClient` is the runner's own
+node: it sends ``episode/start``, follows ``episode/begin`` / ``episode/status`` and the signals
+the metrics need. Used by ``pcaif graph run``, ``scripts/bench_graph.py`` and the tests.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Optional, Sequence
+
+import numpy as np
+import yaml
+
+from pcaif_graph import topics
+
+__all__ = ["NODES", "project_root", "install_dir", "node_command", "GraphProcesses", "GraphClient",
+           "EpisodeResult", "GraphError", "NodeDied", "write_params"]
+
+# node name -> (package, executable)
+NODES = {
+    "visual_pcrnn": ("visual_pcrnn_node", "visual_pcrnn_node"),
+    "motor_pcrnn": ("motor_pcrnn_node", "motor_pcrnn_node"),
+    "aif_controller": ("aif_controller_node", "aif_controller_node"),
+    "arm_sim": ("arm_sim_node", "arm_sim_node"),
+}
+RECORDER = ("pcaif_bag", "recorder", "pcaif_bag.recorder")
+
+
+class GraphError(RuntimeError):
+    """The graph could not start or run (the message says which node and why)."""
+
+
+class NodeDied(GraphError):
+    pass
+
+
+def project_root() -> Path:
+    env = os.environ.get("PCAIF_ROOT")
+    if env:
+        return Path(env)
+    here = Path(__file__).resolve()
+    for d in (Path.cwd(), *Path.cwd().parents, *here.parents):
+        if (d / "ros_ws").is_dir() and (d / "src" / "pcaif_core").is_dir():
+            return d
+    return Path.cwd()
+
+
+def install_dir() -> Path:
+    return Path(os.environ.get("PCAIF_INSTALL", project_root() / "ros_ws" / "install"))
+
+
+def _site_packages(prefix: Path) -> list[str]:
+    return [str(p) for p in sorted(prefix.glob("lib/python3*/site-packages"))]
+
+
+def install_env(env: Optional[dict] = None) -> dict:
+    """The environment of a sourced install space: AMENT_PREFIX_PATH and PYTHONPATH of every package."""
+    env = dict(os.environ if env is None else env)
+    inst = install_dir()
+    if not inst.is_dir():
+        return env
+    prefixes = [p for p in sorted(inst.iterdir()) if (p / "share" / p.name / "package.xml").is_file()]
+    py = [sp for p in prefixes for sp in _site_packages(p)]
+    env["AMENT_PREFIX_PATH"] = os.pathsep.join([str(p) for p in prefixes] + [v for v in [env.get("AMENT_PREFIX_PATH")] if v])
+    env["PYTHONPATH"] = os.pathsep.join(py + [v for v in [env.get("PYTHONPATH")] if v])
+    return env
+
+
+def node_command(package: str, executable: str, module: Optional[str] = None, prefer_install: bool = True) -> tuple[list[str], str]:
+    """(argv, where) to start an executable: the install space's lib/<package>/<executable>, else
+    ``python -m``."""
+    exe = install_dir() / package / "lib" / package / executable
+    if prefer_install and exe.is_file() and os.access(exe, os.X_OK):
+        return [str(exe)], "install"
+    return [sys.executable, "-m", module or f"{package}.{executable}"], "python -m"
+
+
+def write_params(path: Path, per_node: dict[str, dict], namespace: str) -> Path:
+    """A ROS params file with one section per node (fully qualified names)."""
+    ns = "/" + namespace.strip("/") if namespace.strip("/") else ""
+    doc = {f"{ns}/{name}": {"ros__parameters": params} for name, params in per_node.items() if params}
+    path.write_text(yaml.safe_dump(doc, sort_keys=True))
+    return path
+
+
+def merge_user_params(path: Optional[str], names: Sequence[str]) -> dict[str, dict]:
+    """Sections of a user params file applying to each node: '/**', then 'name', '/**/name',
+    '/<ns>/name' (later ones win)."""
+    out: dict[str, dict] = {n: {} for n in names}
+    if not path:
+        return out
+    try:
+        doc = yaml.safe_load(Path(path).read_text()) or {}
+    except (OSError, yaml.YAMLError) as exc:
+        raise ValueError(f"cannot read params file {path}: {exc}") from None
+    if not isinstance(doc, dict):
+        raise ValueError(f"params file {path}: expected a mapping of node names to ros__parameters")
+    for key, section in doc.items():
+        if not isinstance(section, dict) or "ros__parameters" not in section:
+            raise ValueError(f"params file {path}: section {key!r} has no ros__parameters")
+        last = str(key).rstrip("/").split("/")[-1]
+        for n in names:
+            if key in ("/**", "**") or last == n:
+                out[n].update(section["ros__parameters"] or {})
+    return out
+
+
+class GraphProcesses:
+    """The four nodes as child processes (own session each, so Ctrl-C reaches the runner first and
+    it shuts the graph down in order). Output goes to ``log_dir/<node>.log``."""
+
+    def __init__(self, params: dict[str, dict], namespace: str = topics.DEFAULT_NAMESPACE,
+                 log_dir: Optional[Path] = None, prefer_install: bool = True, env: Optional[dict] = None,
+                 nodes: Optional[Sequence[str]] = None, domain_id: Optional[int] = None) -> None:
+        self.namespace = "/" + namespace.strip("/")
+        self.log_dir = Path(log_dir or tempfile.mkdtemp(prefix="pcaif_graph_"))
+        self.log_dir.mkdir(parents=True, exist_ok=True)
+        self.params_file = write_params(self.log_dir / "params.yaml", params, self.namespace)
+        self.prefer_install = prefer_install
+        self.env = install_env(env) if prefer_install else dict(os.environ if env is None else env)
+        if domain_id is not None:
+            self.env["ROS_DOMAIN_ID"] = str(int(domain_id))
+        self.env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        self.names = list(nodes or NODES)
+        self.procs: dict[str, subprocess.Popen] = {}
+        self.where: dict[str, str] = {}
+        self._logs = {}
+
+    def start(self) -> None:
+        for name in self.names:
+            pkg, exe = NODES[name]
+            argv, where = node_command(pkg, exe, prefer_install=self.prefer_install)
+            self.start_process(name, argv + ["--ros-args", "-r", f"__ns:={self.namespace}",
+                                             "--params-file", str(self.params_file)], where)
+
+    def start_process(self, name: str, argv: list[str], where: str = "") -> subprocess.Popen:
+        log = open(self.log_dir / f"{name}.log", "wb")
+        self._logs[name] = log
+        p = subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT, env=self.env, start_new_session=True)
+        self.procs[name] = p
+        self.where[name] = where
+        return p
+
+    def log_tail(self, name: str, lines: int = 8) -> str:
+        try:
+            text = (self.log_dir / f"{name}.log").read_text(errors="replace").strip().splitlines()
+        except OSError:
+            return ""
+        return "\n".join(text[-lines:])
+
+    def dead(self) -> dict[str, int]:
+        return {n: p.returncode for n, p in self.procs.items() if p.poll() is not None}
+
+    def check_alive(self) -> None:
+        dead = self.dead()
+        if dead:
+            parts = []
+            for n, code in dead.items():
+                why = "refused to start (bad parameter or model)" if code == 2 else f"exited with status {code}"
+                parts.append(f"node {n} {why}; its log ({self.log_dir / (n + '.log')}) ends:\n{self.log_tail(n)}")
+            raise NodeDied("\n".join(parts))
+
+    def stop_one(self, name: str, timeout: float = 10.0) -> int:
+        p = self.procs[name]
+        if p.poll() is None:
+            try:
+                p.send_signal(signal.SIGINT)
+                p.wait(timeout)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait(5)
+        log = self._logs.pop(name, None)
+        if log:
+            log.close()
+        return p.returncode
+
+    def stop(self, timeout: float = 10.0) -> dict[str, int]:
+        """SIGINT every node (they shut down cleanly), SIGKILL after ``timeout``; exit codes."""
+        for p in self.procs.values():
+            if p.poll() is None:
+                p.send_signal(signal.SIGINT)
+        deadline = time.monotonic() + timeout
+        for name, p in self.procs.items():
+            try:
+                p.wait(max(0.1, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait(5)
+        for log in self._logs.values():
+            log.close()
+        self._logs.clear()
+        return {n: p.returncode for n, p in self.procs.items()}
+
+    def __enter__(self):
+        self.start()
+        return self
+
+    def __exit__(self, *exc):
+        self.stop()
+
+
+@dataclass
+class EpisodeResult:
+    episode: int
+    letter: str
+    ok: bool
+    steps: int = 0
+    wall_s: float = 0.0
+    latency_us: list = field(default_factory=list)
+    reason: str = ""
+    events: list = field(default_factory=list)
+    signals: dict = field(default_factory=dict)  # key -> (T, k) arrays the client listened to
+    lost: int = 0
+
+    def tracking_error(self) -> Optional[float]:
+        """Mean ‖eₜ‖ = mean ‖oᵐₜ − T(oᵛₜ)‖: how far the motor prediction is from the visual goal."""
+        e = self.signals.get("error_sq")
+        return float(np.mean(np.sqrt(e[:, 0]))) if e is not None and len(e) else None
+
+    def pen_error(self) -> Optional[float]:
+        """Mean ‖pen − T(oᵛₜ)‖: what the arm wrote against the goal."""
+        pen, goal = self.signals.get("pen"), self.signals.get("goal")
+        if pen is None or goal is None or len(pen) != len(goal) or not len(pen):
+            return None
+        return float(np.mean(np.linalg.norm(pen - goal, axis=1)))
+
+
+def _node_class():
+    from rclpy.node import Node
+
+    return Node
+
+
+class GraphClient:
+    """The runner's node: starts episodes and listens to the graph.
+
+    ``listen``: topic keys whose messages are collected per step (by exact stamp) into
+    :attr:`EpisodeResult.signals` (default: what the metrics need)."""
+
+    def __init__(self, namespace: str = topics.DEFAULT_NAMESPACE, listen: Sequence[str] = ("error_sq", "pen", "goal"),
+                 name: str = "pcaif_graph_runner", domain_id: Optional[int] = None) -> None:
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        from std_msgs.msg import String
+
+        from pcaif_graph.qos import EVENT_QOS, STEP_QOS
+
+        if not rclpy.ok():
+            rclpy.init(domain_id=domain_id)
+            self._owns_context = True
+        else:
+            self._owns_context = False
+        Node = _node_class()
+        self.node = Node(name, namespace="/" + namespace.strip("/"))
+        self.executor = SingleThreadedExecutor()
+        self.executor.add_node(self.node)
+        self.namespace = "/" + namespace.strip("/")
+        self.pub_start = self.node.create_publisher(String, topics.topic("start").name, EVENT_QOS)
+        self.events: list[dict] = []
+        self.begins: list[dict] = []
+        self.node.create_subscription(String, topics.topic("status").name, self._on_status, EVENT_QOS)
+        self.node.create_subscription(String, topics.topic("begin").name, self._on_begin, EVENT_QOS)
+        self.listen = tuple(listen)
+        self._buf: dict[str, dict[int, np.ndarray]] = {k: {} for k in self.listen}
+        for key in self.listen:
+            t = topics.topic(key)
+            self.node.create_subscription(_msg_class(t.type), t.name, self._collector(key, t.type), STEP_QOS)
+
+    # -- callbacks ---------------------------------------------------------------------------
+    def _on_status(self, msg) -> None:
+        try:
+            ev = json.loads(msg.data)
+        except ValueError:
+            ev = {"node": "?", "event": "malformed", "reason": msg.data}
+        ev["_t"] = time.monotonic()
+        self.events.append(ev)
+
+    def _on_begin(self, msg) -> None:
+        try:
+            self.begins.append(json.loads(msg.data))
+        except ValueError:
+            pass
+
+    def _collector(self, key: str, type_: str):
+        from pcaif_graph.convert import stamp_ns
+
+        buf = self._buf[key]
+        if type_.endswith("PointStamped"):
+            def cb(msg):
+                buf[stamp_ns(msg.header.stamp)] = np.array([msg.point.x, msg.point.y])
+        elif type_.endswith("JointState"):
+            def cb(msg):
+                buf[stamp_ns(msg.header.stamp)] = np.array(msg.position, dtype=np.float64)
+        else:
+            def cb(msg):
+                buf[stamp_ns(msg.header.stamp)] = msg
+        return cb
+
+    # -- helpers -------------------------------------------------------------------------------
+    def spin_for(self, seconds: float) -> None:
+        end = time.monotonic() + seconds
+        while True:
+            left = end - time.monotonic()
+            if left <= 0:
+                return
+            self.executor.spin_once(timeout_sec=min(left, 0.05))
+
+    def wait_for_graph(self, procs: Optional[GraphProcesses], timeout: float = 30.0,
+                       nodes: Sequence[str] = tuple(NODES)) -> None:
+        """Wait until every node is up and every topic between them is matched."""
+        need_pub: dict[str, int] = {}
+        need_sub: dict[str, int] = {}
+        short = {"visual_pcrnn": "visual_pcrnn", "motor_pcrnn": "motor_pcrnn", "arm_sim": "arm_sim",
+                 "aif_controller": "aif_controller"}
+        for t in topics.TOPICS:
+            if t.key == "teacher":
+                continue
+            pubs = [n for n in short if n in t.publisher and n in nodes]
+            subs = [n for n in t.subscribers if n in nodes]
+            if pubs:
+                need_pub[t.name] = 1
+            if subs:
+                need_sub[t.name] = len(subs)
+        deadline = time.monotonic() + timeout
+        while True:
+            if procs is not None:
+                procs.check_alive()
+            names = {n for n, ns in self.node.get_node_names_and_namespaces() if ns == self.namespace}
+            missing = [n for n in nodes if n not in names]
+            full = lambda name: topics.resolve(name, self.namespace)  # noqa: E731
+            unmatched = [n for n, k in need_sub.items() if self.node.count_subscribers(full(n)) < k]
+            unmatched += [n for n in need_pub if self.node.count_publishers(full(n)) < 1]
+            if not missing and not unmatched and self.pub_start.get_subscription_count() >= 1:
+                self.spin_for(0.3)  # let the nodes' own endpoints match each other
+                return
+            if time.monotonic() > deadline:
+                raise GraphError(f"the graph did not come up within {timeout} s: nodes missing {missing}, "
+                                 f"topics not matched {unmatched}")
+            self.spin_for(0.05)
+
+    def run_episode(self, letter: str, index: int, procs: Optional[GraphProcesses] = None,
+                    timeout: float = 30.0, need: Sequence[str] = ("arm_sim", "visual_pcrnn", "motor_pcrnn")) -> EpisodeResult:
+        from std_msgs.msg import String
+
+        for buf in self._buf.values():
+            buf.clear()
+        first_event = len(self.events)
+        self.pub_start.publish(String(data=f"{letter} {index}"))
+        t0 = time.monotonic()
+        done: dict[str, dict] = {}
+        res = EpisodeResult(episode=index, letter=letter, ok=False)
+        info = None
+        while True:
+            self.executor.spin_once(timeout_sec=0.02)
+            if procs is not None:
+                dead = procs.dead()
+                if dead:
+                    res.events = self.events[first_event:]
+                    try:
+                        procs.check_alive()
+                    except NodeDied as exc:
+                        res.reason = f"episode {index} ('{letter}') failed: {exc}"
+                    return res
+            for ev in self.events[first_event:]:
+                if ev.get("episode") not in (index, None):
+                    continue
+                node, kind = ev.get("node"), ev.get("event")
+                if kind == "done" and node in need:
+                    done[node] = ev
+                elif kind == "aborted" and node == "arm_sim":
+                    res.events = self.events[first_event:]
+                    res.reason = ev.get("reason", "aborted")
+                    others = [e.get("reason") for e in res.events if e.get("event") in ("error", "aborted")
+                              and e is not ev and e.get("reason")]
+                    if others:
+                        res.reason += " | " + " | ".join(others)
+                    return res
+            if len(done) == len(need):
+                break
+            if time.monotonic() - t0 > timeout:
+                res.events = self.events[first_event:]
+                res.reason = (f"episode {index} ('{letter}') did not finish within {timeout} s; done so far: "
+                              f"{sorted(done)}; events: {[e.get('reason') or e.get('event') for e in res.events]}")
+                return res
+        arm = done["arm_sim"]
+        res.ok = True
+        res.steps = int(arm["steps"])
+        res.wall_s = float(arm["wall_s"])
+        res.latency_us = list(arm.get("latency_us", []))
+        res.events = self.events[first_event:]
+        for b in self.begins:
+            if b.get("episode") == index:
+                info = b
+        # collect what we listened to, in step order; count what did not arrive
+        self.spin_for(0.0)
+        if info is not None:
+            stamps = [info["stamp0_ns"] + t * info["dt_ns"] for t in range(info["steps"])]
+            deadline = time.monotonic() + 2.0
+            while any(len([s for s in stamps if s in self._buf[k]]) < len(stamps) for k in self.listen) \
+                    and time.monotonic() < deadline:
+                self.executor.spin_once(timeout_sec=0.01)
+            for k in self.listen:
+                rows = [self._buf[k][s] for s in stamps if s in self._buf[k]]
+                res.lost += len(stamps) - len(rows)
+                res.signals[k] = np.array(rows) if rows else np.zeros((0,))
+        return res
+
+    def close(self) -> None:
+        import rclpy
+
+        self.executor.remove_node(self.node)
+        self.node.destroy_node()
+        self.executor.shutdown()
+        if self._owns_context:
+            rclpy.try_shutdown()
+
+
+def _msg_class(type_: str):
+    import importlib
+
+    pkg, _, name = type_.split("/")
+    return getattr(importlib.import_module(f"{pkg}.msg"), name)

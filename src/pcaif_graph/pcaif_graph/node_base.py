@@ -1,0 +1,97 @@
+"""What every node of the graph shares: parameters, the status topic, rejection accounting,
+arm geometry parameters, and the ``main()`` skeleton (rclpy.init / spin / shutdown, Jazzy style,
+as in ros2/demos demo_nodes_py)."""
+
+from __future__ import annotations
+
+import sys
+from typing import Callable, Optional
+
+import numpy as np
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from std_msgs.msg import String
+
+from pcaif_graph import topics
+from pcaif_graph.convert import Rejected, RejectCounter
+from pcaif_graph.episodes import status_json
+from pcaif_graph.params import Params, StartupError
+from pcaif_graph.qos import EVENT_QOS
+
+__all__ = ["GraphNode", "run_node", "StartupError", "declare_arm"]
+
+
+class GraphNode(Node):
+    """A node of the graph: Params helper ``self.params``, ``status()``, ``rejected()``."""
+
+    def __init__(self, name: str) -> None:
+        super().__init__(name)
+        self.params = Params(self)
+        self.counts = RejectCounter()
+        self._status_pub = self.create_publisher(String, topics.topic("status").name, EVENT_QOS)
+        self._status_msg = String()
+
+    def status(self, event: str, **fields) -> None:
+        self._status_msg.data = status_json(self.get_name(), event, **fields)
+        self._status_pub.publish(self._status_msg)
+
+    def rejected(self, key: str, exc: Rejected) -> None:
+        """An invalid input message: count it, log it, report it; it is not used."""
+        n = self.counts.reject(key)
+        self.get_logger().warning(f"rejected a message on {topics.topic(key).name}: {exc} (rejected so far: {n})",
+                                  throttle_duration_sec=1.0)
+        self.status("rejected", topic=topics.topic(key).name, reason=str(exc), count=n)
+
+    def stale(self, key: str, stamp: int) -> None:
+        """A valid message whose stamp is not a step this node waits for (an old or aborted episode)."""
+        n = self.counts.stale_msg(key)
+        self.get_logger().debug(f"ignored {topics.topic(key).name} with stamp {stamp} (stale so far: {n})")
+
+    def shutdown_hook(self) -> None:
+        """Called once before the node is destroyed (e.g. to save a learned model)."""
+
+
+def declare_arm(params: Params):
+    """The arm geometry parameters (controller and simulator must agree with the motor model)."""
+    from pcaif_core.arm import Arm, ArmConfig
+
+    d = ArmConfig()
+    lengths = params.floats("link_lengths", d.link_lengths, "arm link lengths (canvas units), one per joint")
+    base = params.floats("base", d.base, "arm base position (x, y) in the canvas frame", length=2)
+    offsets = params.floats("joint_offsets", d.joint_offsets, "joint angle offsets (rad): θⱼ = offsetⱼ + s·tanh(mⱼ)")
+    scale = params.float("joint_scale", d.joint_scale, 0.0, 10.0, "s in θⱼ = offsetⱼ + s·tanh(mⱼ) (rad)", open_low=True)
+    try:
+        return Arm(ArmConfig(link_lengths=tuple(lengths), base=tuple(base), joint_offsets=tuple(offsets),
+                             joint_scale=scale))
+    except (ValueError, TypeError) as exc:
+        params.fail("link_lengths/base/joint_offsets/joint_scale", str(exc))
+        return None
+
+
+def run_node(factory: Callable[[], GraphNode], args: Optional[list[str]] = None) -> int:
+    """rclpy.init, build the node, spin until Ctrl-C / SIGTERM / external shutdown, clean up.
+    Returns the exit status: 0, or 2 when the node refused to start (the reason is logged)."""
+    rclpy.init(args=args)
+    node: Optional[GraphNode] = None
+    code = 0
+    try:
+        node = factory()
+        rclpy.spin(node)
+    except StartupError as exc:
+        rclpy.logging.get_logger(getattr(factory, "node_name", "pcaif_graph")).error(f"refusing to start: {exc}")
+        code = 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            try:
+                node.shutdown_hook()
+            finally:
+                node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+def exit_with(code: int) -> None:
+    sys.exit(code)

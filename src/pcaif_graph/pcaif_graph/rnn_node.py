@@ -1,0 +1,180 @@
+"""The part the visual and the motor PC-RNN nodes share: one :class:`pcaif_core.episode.PCRNNUnit`
+(batch 1) driven by messages.
+
+Per episode (announced by the arm on ``episode/begin``): reset the unit with the letter's causes,
+publish the prior of step 0. Then, for each target message stamped with the current step:
+posterior (``PCRNNUnit.correct``, local learning inside it when enabled), publish the prior of the
+next step first (it is on the critical path of the lockstep), then the step's error and causes.
+After the last step: ``end_episode()`` (episode-schedule learning) and a ``done`` status.
+A target that does not come within ``timeout`` aborts the episode (learning of the aborted
+episode is discarded) with an ``aborted`` status naming the step.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Optional
+
+import numpy as np
+from std_msgs.msg import String
+
+from pcaif_graph import topics
+from pcaif_graph.convert import Rejected, VectorOut, stamp_ns, to_time
+from pcaif_graph.episodes import EpisodeInfo
+from pcaif_graph.node_base import GraphNode
+from pcaif_graph.params import StartupError
+from pcaif_graph.qos import EVENT_QOS, STEP_QOS
+
+__all__ = ["PCRNNNodeBase"]
+
+
+class PCRNNNodeBase(GraphNode):
+    kind = ""  # "visual" or "motor"
+    target_key = ""  # topic key of the target stream
+    target_type = None  # message class of the target
+    prior_key = ""
+    error_key = ""
+    causes_key = ""
+
+    # -- set-up ------------------------------------------------------------------------------
+    def _load(self, path: str):
+        from pcaif_core.models import ModelFileError, load_model
+
+        if not path:
+            from pcaif_graph.paths import default_model
+
+            path = str(default_model(self.kind))
+        try:
+            return load_model(path, kind=self.kind)
+        except ModelFileError as exc:
+            self.params.fail("model", str(exc))
+            return None
+
+    def _learner(self, enabled: bool, schedule: str, lr_out: float, lr_rec: float, model):
+        if not enabled or model is None:
+            return None
+        from pcaif_core.learning import LearningRates, LocalLearner
+
+        return LocalLearner(model, LearningRates.uniform(lr_out, lr_rec), schedule)
+
+    def _build_unit(self, model, alpha_h: float, alpha_c: float, project: bool, learner):
+        from pcaif_core.episode import PCRNNUnit
+
+        try:
+            return PCRNNUnit(model, alpha_h=alpha_h, alpha_c=alpha_c, project=project, learner=learner)
+        except ValueError as exc:
+            self.params.fail("alpha_h/alpha_c", str(exc))
+            return None
+
+    def _common_io(self, target_topic: str) -> None:
+        n = self.mf.model.config.n_out
+        self.timeout = float(self.timeout)
+        self.causes_out = VectorOut(list(self.mf.letters))
+        self.info: Optional[EpisodeInfo] = None
+        self.t = 0
+        self.waiting_since = 0.0
+        self.episodes_done = 0
+        self.prior_pub = self.create_publisher(self.prior_type, topics.topic(self.prior_key).name, STEP_QOS)
+        self.error_pub = self.create_publisher(self.error_type, topics.topic(self.error_key).name, STEP_QOS)
+        self.causes_pub = self.create_publisher(type(self.causes_out.msg), topics.topic(self.causes_key).name, STEP_QOS)
+        self.create_subscription(String, topics.topic("begin").name, self._on_begin, EVENT_QOS)
+        self.create_subscription(self.target_type, target_topic, self._on_target, STEP_QOS)
+        self.create_timer(min(0.1, self.timeout / 4.0), self._check_timeout)
+        self.get_logger().info(
+            f"{self.kind} PC-RNN ready: n={self.mf.model.config.n_hidden}, outputs={n}, letters="
+            f"{''.join(self.mf.letters)}, target from {target_topic}, timeout {self.timeout} s")
+
+    # -- hooks of the subclasses ---------------------------------------------------------------
+    def causes_for(self, letter: str) -> np.ndarray:
+        return self.mf.model.one_hot([self.mf.label(letter)])
+
+    def target_in(self, msg) -> np.ndarray:
+        raise NotImplementedError
+
+    def publish_prior(self, stamp, x: np.ndarray) -> None:
+        raise NotImplementedError
+
+    def publish_error(self, stamp, eps: np.ndarray) -> None:
+        raise NotImplementedError
+
+    def on_reset(self) -> None:
+        pass
+
+    # -- episode -------------------------------------------------------------------------------
+    def _on_begin(self, msg: String) -> None:
+        try:
+            info = EpisodeInfo.from_json(msg.data)
+        except ValueError as exc:
+            self.get_logger().error(str(exc))
+            self.status("error", reason=str(exc))
+            return
+        if self.info is not None:
+            self.get_logger().warning(f"episode {self.info.episode} abandoned at step {self.t}: "
+                                      f"episode {info.episode} begins")
+        self.info = None
+        try:
+            causes = self.causes_for(info.letter)
+        except ValueError as exc:
+            reason = f"cannot take part in episode {info.episode}: {exc}"
+            self.get_logger().error(reason)
+            self.status("error", episode=info.episode, letter=info.letter, reason=reason)
+            return
+        self.unit.reset(causes)
+        self.on_reset()
+        self.info, self.t = info, 0
+        x = self.unit.predict()
+        self.publish_prior(to_time(info.stamp0_ns), x[0])
+        self.waiting_since = time.monotonic()
+
+    def _on_target(self, msg) -> None:
+        try:
+            target = self.target_in(msg)
+        except Rejected as exc:
+            self.rejected(self.target_key, exc)
+            return
+        stamp = stamp_ns(msg.header.stamp)
+        info = self.info
+        if info is None or stamp != info.stamp_of(self.t):
+            self.stale(self.target_key, stamp)
+            return
+        post = self.unit.correct(target[None, :])
+        t = self.t
+        if t + 1 < info.steps:
+            x = self.unit.predict()
+            self.publish_prior(to_time(info.stamp_of(t + 1)), x[0])
+        here = msg.header.stamp
+        self.publish_error(here, post.eps[0])
+        self.causes_pub.publish(self.causes_out.fill(here, post.c[0]))
+        self.t = t + 1
+        self.waiting_since = time.monotonic()
+        if self.t == info.steps:
+            self.unit.end_episode()
+            self.info = None
+            self.episodes_done += 1
+            self.status("done", episode=info.episode, letter=info.letter, steps=info.steps, **self.counts.as_dict())
+
+    def _check_timeout(self) -> None:
+        info = self.info
+        if info is None or time.monotonic() - self.waiting_since <= self.timeout:
+            return
+        reason = (f"no {topics.topic(self.target_key).name} message for step {self.t} of episode {info.episode} "
+                  f"('{info.letter}') within {self.timeout} s: episode aborted")
+        self.get_logger().error(reason)
+        self.unit.reset(self.unit.model.uniform_causes(1))  # drops the aborted episode's learning
+        self.info = None
+        self.status("aborted", episode=info.episode, letter=info.letter, step=self.t, reason=reason)
+
+    def shutdown_hook(self) -> None:
+        path = getattr(self, "save_path", "")
+        if path and getattr(self, "learning", False) and self.episodes_done:
+            from pcaif_core.models import save_model
+
+            self.mf.info.setdefault("graph_learning", {})["episodes"] = self.episodes_done
+            save_model(path, self.mf)
+            self.get_logger().info(f"saved the learned {self.kind} model to {path} after {self.episodes_done} episodes")
+
+
+def require(node: PCRNNNodeBase) -> None:
+    node.params.check()
+    if node.mf is None or node.unit is None:
+        raise StartupError("model could not be loaded")

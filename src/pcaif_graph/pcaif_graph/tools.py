@@ -1,0 +1,113 @@
+"""Small stand-ins for the ros2 CLI verbs this project needs (the ros2 CLI is not in the PyPI
+wheels): ``topic list`` and ``topic echo``. Used by ``scripts/ros2``."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from typing import Optional, Sequence
+
+__all__ = ["list_main", "echo_main"]
+
+
+def _init(args: Sequence[str]):
+    import rclpy
+    from rclpy.node import Node
+
+    rclpy.init(args=list(args))
+    return rclpy, Node(f"pcaif_topic_tool_{int(time.time() * 1000) % 100000}")
+
+
+def list_main(argv: Optional[Sequence[str]] = None) -> int:
+    p = argparse.ArgumentParser(prog="ros2 topic list", description="list the topics of the ROS graph")
+    p.add_argument("-t", "--show-types", action="store_true")
+    p.add_argument("--wait", type=float, default=1.0, help="seconds of discovery before listing (1.0)")
+    a, ros_args = p.parse_known_args(argv)
+    rclpy, node = _init(ros_args)
+    try:
+        end = time.monotonic() + a.wait
+        while time.monotonic() < end:
+            rclpy.spin_once(node, timeout_sec=0.05)
+        for name, types in sorted(node.get_topic_names_and_types()):
+            print(f"{name} [{', '.join(types)}]" if a.show_types else name)
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+def _to_yaml(msg) -> str:
+    """YAML of a message (what ``ros2 topic echo`` prints)."""
+    import array
+
+    import yaml
+
+    def conv(v):
+        if hasattr(v, "get_fields_and_field_types"):
+            return {k: conv(getattr(v, k)) for k in v.get_fields_and_field_types()}
+        if isinstance(v, (list, tuple)):
+            return [conv(x) for x in v]
+        if isinstance(v, array.array):
+            return v.tolist()
+        if hasattr(v, "tolist"):
+            return v.tolist()
+        return v
+
+    return yaml.safe_dump(conv(msg), sort_keys=False, allow_unicode=True)
+
+
+def echo_main(argv: Optional[Sequence[str]] = None) -> int:
+    import importlib
+
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+    p = argparse.ArgumentParser(prog="ros2 topic echo", description="print the messages of a topic")
+    p.add_argument("topic")
+    p.add_argument("type", nargs="?", help="message type, e.g. geometry_msgs/msg/PointStamped (default: discovered)")
+    p.add_argument("--once", action="store_true", help="print one message and exit")
+    p.add_argument("-n", "--count", type=int, default=0, help="exit after N messages")
+    p.add_argument("--timeout", type=float, default=0.0, help="give up after this many seconds (0: never)")
+    p.add_argument("--best-effort", action="store_true", help="best-effort subscription (default reliable)")
+    a, ros_args = p.parse_known_args(argv)
+    rclpy, node = _init(ros_args)
+    count = 1 if a.once else a.count
+    seen = 0
+    t0 = time.monotonic()
+    try:
+        type_ = a.type
+        while type_ is None:
+            for name, types in node.get_topic_names_and_types():
+                if name == a.topic and types:
+                    type_ = types[0]
+            if type_ is None:
+                if a.timeout and time.monotonic() - t0 > a.timeout:
+                    print(f"ros2 topic echo: topic {a.topic} not found within {a.timeout} s", file=sys.stderr)
+                    return 1
+                rclpy.spin_once(node, timeout_sec=0.1)
+        pkg, _, name = type_.replace("/msg/", "//").partition("//")
+        try:
+            cls = getattr(importlib.import_module(f"{pkg}.msg"), name)
+        except (ImportError, AttributeError):
+            print(f"ros2 topic echo: unknown message type {type_}", file=sys.stderr)
+            return 1
+        qos = QoSProfile(depth=100)
+        qos.reliability = ReliabilityPolicy.BEST_EFFORT if a.best_effort else ReliabilityPolicy.RELIABLE
+
+        def cb(msg):
+            nonlocal seen
+            seen += 1
+            sys.stdout.write(_to_yaml(msg) + "---\n")
+            sys.stdout.flush()
+
+        node.create_subscription(cls, a.topic, cb, qos)
+        while rclpy.ok() and not (count and seen >= count):
+            if a.timeout and time.monotonic() - t0 > a.timeout:
+                break
+            rclpy.spin_once(node, timeout_sec=0.1)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0 if (not count or seen >= count) else 1

@@ -1,0 +1,23 @@
+from setuptools import setup
+
+package_name = "pcaif_graph"
+
+setup(
+    name=package_name,
+    version="0.1.0",
+    packages=[package_name],
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
+        ("share/" + package_name, ["package.xml"]),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    maintainer="pcaif maintainers",
+    maintainer_email="pcaif@example.org",
+    description="Shared parts and launcher of the PC-RNN active-inference ROS 2 graph",
+    license="GPL-3.0-only",
+    entry_points={
+        "pcaif.commands": ["graph = pcaif_graph.cli:register_commands"],
+        "console_scripts": ["topic_echo = pcaif_graph.tools:echo_main", "topic_list = pcaif_graph.tools:list_main"],
+    },
+)

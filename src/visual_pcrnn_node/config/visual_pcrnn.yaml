@@ -1,0 +1,14 @@
+# Parameters of the visual PC-RNN node (ros2 run visual_pcrnn_node visual_pcrnn_node --ros-args --params-file THIS)
+/**/visual_pcrnn:
+  ros__parameters:
+    model: ""                 # empty: the shipped models/visual_abc.npz
+    mode: predict             # predict | infer | learn
+    alpha_h: 0.0              # motor→visual pathway gain (0: the visual model runs free)
+    alpha_c: 0.0              # cause update rate (mode infer only)
+    schedule: online          # learning schedule (mode learn): online | episode
+    lr_out: 0.1
+    lr_rec: 3.0
+    target_source: controller # controller (visual/target) | teacher (visual/teacher)
+    timeout: 2.0
+    save_model: ""
+    publish_markers: true

@@ -1,0 +1,96 @@
+"""visual_pcrnn node: the visual PC-RNN of the paper as a ROS 2 node (a thin adapter over
+``pcaif_core.episode.PCRNNUnit``, batch 1).
+
+Publishes, per step t (all stamped with step t's stamp):
+  visual/prediction (oᵛₜ, prior)   visual/error (εᵛₜ)   visual/causes (cᵛₜ)
+  visual/prediction_marker (LINE_STRIP of oᵛ₀..ₜ)
+Subscribes: episode/begin, and its target: visual/target (T⁻¹(oᵐₜ) from the controller, the
+motor→visual pathway) or visual/teacher (a demonstration) when target_source is 'teacher'.
+
+Modes: predict (causes clamped to the letter, α_c = 0), infer (causes start uniform, updated with
+α_c, clipped and renormalised), learn (causes clamped, the paper's local rules, online or per
+episode). α_h is the gain of the motor→visual pathway (0: the visual model runs free).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from geometry_msgs.msg import PointStamped
+
+from pcaif_graph import topics
+from pcaif_graph.convert import LineStripOut, PointOut, point_in
+from pcaif_graph.node_base import run_node
+from pcaif_graph.qos import STEP_QOS
+from pcaif_graph.rnn_node import PCRNNNodeBase, require
+
+MODES = ("predict", "infer", "learn")
+
+
+class VisualPCRNNNode(PCRNNNodeBase):
+    kind = "visual"
+    prior_key, error_key, causes_key = "o_v", "eps_v", "c_v"
+    prior_type = error_type = PointStamped
+    target_type = PointStamped
+
+    def __init__(self) -> None:
+        super().__init__("visual_pcrnn")
+        P = self.params
+        path = P.str("model", "", "visual model file (.npz); empty: the shipped models/visual_abc.npz")
+        self.mode = P.str("mode", "predict", "predict | infer (causes free, projected) | learn (local rules)", MODES)
+        alpha_h = P.float("alpha_h", 0.0, 0.0, 10.0, "α_h: posterior gain of the hidden state towards the target "
+                          "(the motor→visual pathway gain; 0: the visual model runs free)")
+        alpha_c = P.float("alpha_c", 0.0, 0.0, 1000.0, "α_c: hidden-cause update rate (mode 'infer' only)")
+        schedule = P.str("schedule", "online", "learning schedule in mode 'learn': online (every step) or episode",
+                         ("online", "episode"))
+        lr_out = P.float("lr_out", 0.1, 0.0, 100.0, "λ_out, learning rate of W_out (mode 'learn')")
+        lr_rec = P.float("lr_rec", 3.0, 0.0, 10000.0, "λ_r, learning rate of W_p, W_f, W_c (mode 'learn')")
+        source = P.str("target_source", "controller", "controller: visual/target (oᵐ, motor→visual pathway); "
+                       "teacher: visual/teacher (a demonstration)", ("controller", "teacher"))
+        self.timeout = P.float("timeout", 2.0, 0.0, 3600.0, "seconds to wait for a step's target before "
+                               "aborting the episode", open_low=True)
+        self.save_path = P.str("save_model", "", "write the learned model here on shutdown (mode 'learn')")
+        self.markers = P.bool("publish_markers", True, "publish visual/prediction_marker")
+        if self.mode != "infer" and alpha_c != 0.0:
+            P.fail("alpha_c", f"is only used in mode 'infer' (causes are clamped in mode {self.mode!r}), got {alpha_c}")
+        self.mf = self._load(path)
+        self.learning = self.mode == "learn"
+        model = self.mf.model if self.mf else None
+        learner = self._learner(self.learning, schedule, lr_out, lr_rec, model)
+        self.unit = self._build_unit(model, alpha_h, alpha_c, self.mode == "infer", learner) if model else None
+        require(self)
+        self.prior_out, self.error_out = PointOut(), PointOut()
+        self.marker = LineStripOut("visual_prediction", 0, (0.1, 0.4, 0.9))
+        self.marker_pub = self.create_publisher(type(self.marker.msg), topics.topic("visual_marker").name, STEP_QOS)
+        self.target_key = "visual_target" if source == "controller" else "teacher"
+        self._common_io(topics.topic(self.target_key).name)
+        self.get_logger().info(f"mode {self.mode}, α_h={alpha_h}, α_c={alpha_c}"
+                               + (f", learning {schedule} λ_out={lr_out} λ_r={lr_rec}" if self.learning else ""))
+
+    def causes_for(self, letter: str) -> np.ndarray:
+        if self.mode == "infer":
+            return self.mf.model.uniform_causes(1)
+        return super().causes_for(letter)
+
+    def target_in(self, msg: PointStamped) -> np.ndarray:
+        return point_in(msg, topics.topic(self.target_key).name)
+
+    def on_reset(self) -> None:
+        self.marker.reset()
+
+    def publish_prior(self, stamp, x: np.ndarray) -> None:
+        self.prior_pub.publish(self.prior_out.fill(stamp, x))
+        if self.markers:
+            self.marker_pub.publish(self.marker.append(stamp, x))
+
+    def publish_error(self, stamp, eps: np.ndarray) -> None:
+        self.error_pub.publish(self.error_out.fill(stamp, eps))
+
+
+def main(args=None) -> int:
+    return run_node(VisualPCRNNNode, args)
+
+
+VisualPCRNNNode.node_name = "visual_pcrnn"
+
+if __name__ == "__main__":
+    raise SystemExit(main())

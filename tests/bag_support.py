@@ -1,0 +1,66 @@
+"""Helpers of the bag tests: isolated ROS environments, the recorder and publisher processes."""
+
+from __future__ import annotations
+
+import itertools
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+PY = sys.executable
+PUBLISHER = str(Path(__file__).with_name("bag_publisher.py"))
+_counter = itertools.count()
+
+
+def ros_env(**extra) -> dict:
+    """A unique ROS_DOMAIN_ID per call (140..229) and localhost-only discovery."""
+    env = dict(os.environ)
+    env["ROS_DOMAIN_ID"] = str(140 + (os.getpid() * 7 + next(_counter)) % 90)
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    env.pop("ROS_STATIC_PEERS", None)
+    env["PYTHONUNBUFFERED"] = "1"
+    env.update({k: str(v) for k, v in extra.items()})
+    return env
+
+
+def start_recorder(env, output, *params, preexec_fn=None) -> subprocess.Popen:
+    cmd = [PY, "-m", "pcaif_bag.recorder", "--ros-args", "-p", f"output:={output}"]
+    for p in params:
+        cmd += ["-p", p]
+    return subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=preexec_fn, cwd=ROOT)
+
+
+def publish(env, *args, timeout: float = 60.0) -> dict:
+    """Run the publisher to completion; its JSON summary."""
+    r = subprocess.run([PY, PUBLISHER, *map(str, args)], env=env, capture_output=True, text=True, timeout=timeout,
+                       cwd=ROOT)
+    assert r.returncode == 0, f"publisher failed ({r.returncode}): {r.stdout}\n{r.stderr}"
+    return json.loads(r.stdout.strip().splitlines()[-1])
+
+
+def stop(proc: subprocess.Popen, sig=signal.SIGINT, timeout: float = 30.0) -> tuple[int, str, str]:
+    if proc.poll() is None:
+        proc.send_signal(sig)
+    out, err = proc.communicate(timeout=timeout)
+    return proc.returncode, out, err
+
+
+def pcaif(*args, env=None, timeout: float = 60.0, input=None) -> subprocess.CompletedProcess:
+    return subprocess.run([PY, "-m", "pcaif_core.cli", *map(str, args)], env=env or ros_env(), capture_output=True,
+                          text=True, timeout=timeout, cwd=ROOT, input=input)
+
+
+def wait_until(pred, timeout: float, what: str, interval: float = 0.05):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        v = pred()
+        if v:
+            return v
+        time.sleep(interval)
+    raise AssertionError(f"timed out after {timeout} s waiting for {what}")

@@ -1,0 +1,97 @@
+"""Helpers of the graph tests: isolated ROS domains, small random-weight models, a graph with a
+listener on every per-step topic, and the in-process reference run of the same episodes."""
+
+from __future__ import annotations
+
+import itertools
+import os
+from contextlib import contextmanager
+from pathlib import Path
+
+import numpy as np
+
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"  # never talk to graphs of other hosts
+
+from pcaif_core.arm import Arm, ArmConfig  # noqa: E402
+from pcaif_core.controller import ActiveInferenceController, ControllerConfig  # noqa: E402
+from pcaif_core.episode import ArmSimulator, EpisodeRunner, PCRNNUnit, PerturbationConfig  # noqa: E402
+from pcaif_core.learning import LearningRates, LocalLearner  # noqa: E402
+from pcaif_core.models import ModelFile, load_model, save_model  # noqa: E402
+from pcaif_core.pcrnn import PCRNN, PCRNNConfig  # noqa: E402
+
+from pcaif_graph import topics  # noqa: E402
+
+_ids = itertools.count()
+
+
+def domain_id() -> int:
+    """A ROS domain of its own for each graph of this test run (10..209; per process offset)."""
+    return 10 + (os.getpid() * 7 + next(_ids)) % 200
+
+
+def make_models(tmp: Path, n_hidden: int = 40, seed: int = 0, letters=("a", "b", "c")) -> tuple[Path, Path]:
+    """Random-weight visual and motor models (parity does not need trained weights)."""
+    v = PCRNN.random(PCRNNConfig(n_hidden=n_hidden, n_causes=len(letters), n_out=2), seed)
+    m = PCRNN.random(PCRNNConfig(n_hidden=n_hidden, n_causes=len(letters), n_out=3), seed + 1)
+    vp, mp = tmp / "visual.npz", tmp / "motor.npz"
+    save_model(vp, ModelFile(model=v, kind="visual", letters=tuple(letters)))
+    save_model(mp, ModelFile(model=m, kind="motor", letters=tuple(letters), arm=ArmConfig()))
+    return vp, mp
+
+
+STEP_KEYS = [t.key for t in topics.step_topics() if t.trace or t.key == "visual_target"]
+
+
+@contextmanager
+def running_graph(params: dict, tmp: Path, listen=STEP_KEYS, prefer_install: bool = False, nodes=None):
+    """The four nodes as processes plus a listening client; yields (procs, client)."""
+    from pcaif_graph.launcher import GraphClient, GraphProcesses, NODES
+
+    dom = domain_id()
+    procs = GraphProcesses(params, log_dir=tmp / "logs", prefer_install=prefer_install, domain_id=dom, nodes=nodes)
+    procs.start()
+    client = None
+    try:
+        client = GraphClient(listen=listen, domain_id=dom)
+        client.wait_for_graph(procs, 60.0, nodes=tuple(nodes or NODES))
+        yield procs, client
+    finally:
+        if client is not None:
+            client.close()
+        procs.exit_codes = procs.stop()
+
+
+def reference(params: dict, letters, steps: int) -> list[dict[str, np.ndarray]]:
+    """The same episodes in-process with EpisodeRunner (batch 1, episode index i for letter i)."""
+    vp, mp = params["visual_pcrnn"], params["motor_pcrnn"]
+    vmf, mmf = load_model(vp["model"], "visual"), load_model(mp["model"], "motor")
+    mode = vp.get("mode", "predict")
+    v_learner = (LocalLearner(vmf.model, LearningRates.uniform(vp.get("lr_out", 0.1), vp.get("lr_rec", 3.0)),
+                              vp.get("schedule", "online")) if mode == "learn" else None)
+    m_learner = (LocalLearner(mmf.model, LearningRates.uniform(mp.get("lr_out", 0.3), mp.get("lr_rec", 100.0)),
+                              mp.get("schedule", "online")) if mp.get("learn") else None)
+    visual = PCRNNUnit(vmf.model, vp.get("alpha_h", 0.0), vp.get("alpha_c", 0.0), mode == "infer", v_learner)
+    motor = PCRNNUnit(mmf.model, mp.get("alpha_h", 1e-4), 0.0, False, m_learner)
+    c = params["aif_controller"]
+    arm = Arm(mmf.arm or ArmConfig())
+    ctrl = ActiveInferenceController(arm, ControllerConfig(
+        alpha_m=c.get("alpha_m", 1 / 24), threshold=c.get("threshold", 0.0), iterations=c.get("iterations", 1),
+        scale=c.get("scale", 1.0), rotation=c.get("rotation", 0.0)))
+    a = params["arm_sim"]
+    plant = ArmSimulator(arm, PerturbationConfig(a.get("sigma2", 0.0), a.get("t0", 10), a.get("seed", 0)))
+    runner = EpisodeRunner(visual, motor, ctrl, plant)
+    out = []
+    for i, letter in enumerate(letters):
+        cv = vmf.model.uniform_causes(1) if mode == "infer" else vmf.model.one_hot([vmf.label(letter)])
+        cm = mmf.model.one_hot([mmf.label(letter)])
+        tr = runner.run(cv, cm, steps=steps, episodes=[i])
+        out.append({k: v[0] for k, v in tr.signals.items()})
+    return out
+
+
+def graph_signal(result, key: str) -> np.ndarray:
+    """A per-step signal the client collected, shaped like the trace: (T,) for scalars, else (T, k)."""
+    arr = result.signals[key]
+    if key in ("error_sq", "active"):
+        return arr[:, 0]
+    return arr

@@ -1,0 +1,141 @@
+"""Bags of the real graph: `pcaif graph run --bag` records every graph topic with nothing lost,
+and replaying the recorded oᵛ stream (and the episode starts) into the motor side of the graph
+(motor node, controller, arm; visual node absent) reproduces the recorded m, m*, oᵐ and pen
+trajectory to 1e-9."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+
+import numpy as np
+import pytest
+import yaml
+
+from bag_support import PY, ROOT, pcaif, ros_env, start_recorder, stop
+
+pytestmark = pytest.mark.graph
+
+LETTERS = "a,c,b"
+# perturbation on (seeded per episode) and online motor learning: the replay must reproduce both
+SETTINGS = ["--set", "arm_sim.sigma2=0.2", "--learn", "motor"]
+
+
+@pytest.fixture(scope="module")
+def graph_bag(tmp_path_factory):
+    d = tmp_path_factory.mktemp("graph")
+    env = ros_env()
+    bag = d / "run"
+    r = subprocess.run([PY, "-m", "pcaif_core.cli", "graph", "run", "--letters", LETTERS, "--bag", str(bag),
+                        "--metrics", str(d / "metrics.json"), "--log-dir", str(d / "log"), *SETTINGS],
+                       env=env, capture_output=True, text=True, timeout=180, cwd=ROOT)
+    assert r.returncode == 0, r.stdout + r.stderr
+    metrics = json.loads((d / "metrics.json").read_text())
+    return {"bag": bag, "metrics": metrics, "params": d / "log" / "params.yaml", "dir": d,
+            "recorder_log": (d / "log" / "pcaif_recorder.log").read_text()}
+
+
+def test_graph_bag_has_every_topic_with_nothing_lost(graph_bag):
+    from pcaif_graph import topics
+
+    from pcaif_bag.bagio import Bag, episodes
+    from pcaif_bag.inspection import episode_series
+
+    m = graph_bag["metrics"]
+    n_ep, steps = m["episodes"], m["steps"]
+    assert m["episodes_ok"] == n_ep == 3 and m["lost_messages"] == 0
+    with Bag(graph_bag["bag"]) as bag:
+        counts = bag.verify()  # every message read back and deserialised
+        expected = dict(topics.graph_topics())
+        assert bag.topics == expected  # every graph topic, with its type
+        eps = episodes(bag)
+        assert [e["letter"] for e in eps] == LETTERS.split(",")
+        for t in topics.TOPICS:
+            if t.key == "teacher":
+                continue
+            name = topics.resolve(t.name)
+            if t.per_step:
+                # one message per step of every episode, each stamp exactly once
+                assert counts[name] == steps, (name, counts[name])
+                stamps = [bag.deserialize(x).header.stamp for x in bag.messages([name])]
+                got = sorted(s.sec * 10**9 + s.nanosec for s in stamps)
+                want = sorted(e["stamp0"] + k * e["dt_ns"] for e in eps for k in range(e["steps"]))
+                assert got == want, name
+            elif t.key in ("start", "begin"):
+                assert counts[name] == n_ep
+        status = [json.loads(bag.deserialize(x).data) for x in bag.messages([topics.resolve("episode/status")])]
+        for e in eps:
+            done = {s["node"] for s in status if s.get("event") == "done" and s.get("episode") == e["episode"]}
+            assert done == {"arm_sim", "visual_pcrnn", "motor_pcrnn"}
+        # what the runner measured is what the bag holds: tracking error from the recorded ‖e‖²
+        series = episode_series(bag, ["error_sq"])
+        for e, pe in zip(series, m["per_episode"]):
+            assert float(np.mean(np.sqrt(e["error_sq"][:, 0]))) == pytest.approx(pe["tracking_error"], abs=1e-12)
+    assert "NOT written" not in graph_bag["recorder_log"]
+    written = int(graph_bag["recorder_log"].rsplit("messages written of", 1)[1].split()[0])
+    assert written == sum(counts.values())
+
+
+def test_replayed_visual_stream_drives_the_motor_side_to_1e_9(graph_bag, tmp_path):
+    from pcaif_graph import topics
+    from pcaif_graph.launcher import GraphClient, GraphProcesses
+
+    from pcaif_bag.bagio import Bag
+    from pcaif_bag.inspection import episode_series
+
+    doc = yaml.safe_load(graph_bag["params"].read_text())
+    params = {k.rsplit("/", 1)[-1]: v["ros__parameters"] for k, v in doc.items()}  # the run's own parameters
+    env = ros_env()
+    dom = int(env["ROS_DOMAIN_ID"])
+    side = ["motor_pcrnn", "aif_controller", "arm_sim"]
+    procs = GraphProcesses({n: params[n] for n in side}, log_dir=tmp_path / "logs", nodes=side, domain_id=dom,
+                           env=env)
+    replay = tmp_path / "replay"
+    keys = ("m", "m_star", "o_m", "pen", "eps_m", "c_m", "joints", "p", "error_sq", "goal")
+    names = [topics.resolve(topics.topic(k).name) for k in keys] + [topics.resolve("episode/begin")]
+    rec = None
+    client = None
+    try:
+        procs.start()
+        client = GraphClient(listen=(), domain_id=dom, name="bag_test_client")
+        client.wait_for_graph(procs, 60.0, nodes=tuple(side))
+        rec = start_recorder(env, replay, "topics:=[" + ",".join(f"'{n}'" for n in names) + "]")
+
+        def recorder_ready():
+            return all(any(i.node_name == "pcaif_bag_recorder" for i in client.node.get_subscriptions_info_by_topic(n))
+                       for n in names)
+
+        client.spin_for(0.1)
+        import time
+
+        deadline = time.monotonic() + 30
+        while not recorder_ready():
+            assert time.monotonic() < deadline, "the recorder did not subscribe"
+            client.spin_for(0.05)
+        client.spin_for(0.3)
+        r = pcaif("bag", "play", graph_bag["bag"], "--lockstep", "--topics", "episode/start", "visual/prediction",
+                  env=env, timeout=120)
+        assert r.returncode == 0, r.stdout + r.stderr
+        published = json.loads(r.stdout)["published"]
+        assert published == {"/pcaif/episode/start": 3, "/pcaif/visual/prediction": graph_bag["metrics"]["steps"]}
+        client.spin_for(0.5)
+        code, _, err = stop(rec)
+        rec = None
+        assert code == 0, err
+    finally:
+        if rec is not None:
+            stop(rec)
+        if client is not None:
+            client.close()
+        procs.stop()
+    with Bag(graph_bag["bag"]) as a, Bag(replay) as b:
+        orig, again = episode_series(a, keys), episode_series(b, keys)
+    assert [e["letter"] for e in again] == [e["letter"] for e in orig] == LETTERS.split(",")
+    worst = {}
+    for eo, er in zip(orig, again):
+        for k in keys:
+            assert eo[k].shape == er[k].shape == (graph_bag["metrics"]["per_episode"][0]["steps"], eo[k].shape[1]), k
+            worst[k] = max(worst.get(k, 0.0), float(np.max(np.abs(eo[k] - er[k]))))
+    print("replay max |difference| per signal:", worst)
+    assert max(worst[k] for k in ("m", "m_star", "o_m", "pen")) <= 1e-9, worst
+    assert all(v <= 1e-9 for v in worst.values()), worst

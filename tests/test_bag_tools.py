@@ -1,0 +1,225 @@
+"""`pcaif bag` from-dataset, info, export, plot, play, and the errors on bad bags: real files,
+real processes."""
+
+from __future__ import annotations
+
+import csv
+import json
+import shutil
+import time
+
+import numpy as np
+import pytest
+
+from bag_support import pcaif, publish, ros_env, start_recorder, stop
+
+
+@pytest.fixture(scope="module")
+def demo_bag(tmp_path_factory, data_path):
+    out = tmp_path_factory.mktemp("demo") / "abc"
+    r = pcaif("bag", "from-dataset", "--letters", "a,b,c", "--per-letter", "2", "--out", out, "--data", data_path)
+    assert r.returncode == 0, r.stderr
+    assert "6 episodes" in r.stdout
+    return out
+
+
+@pytest.fixture(scope="module")
+def recorded_bag(tmp_path_factory):
+    """A bag recorded from a publisher process (4 topics × 200 messages)."""
+    env = ros_env()
+    out = tmp_path_factory.mktemp("rec") / "pub"
+    rec = start_recorder(env, out, "regex:=^/bagtest/")
+    publish(env, "--topics", 4, "--count", 200, "--rate", 400)
+    code, _, err = stop(rec)
+    assert code == 0, err
+    return out
+
+
+def test_from_dataset_round_trip(demo_bag, data_path):
+    from pcaif_bag.bagio import Bag, episodes
+    from pcaif_bag.dataset import dataset_trajectories
+    from pcaif_bag.inspection import episode_series
+
+    want = dataset_trajectories(("a", "b", "c"), data_path, per_letter=2)
+    with Bag(demo_bag) as bag:
+        assert bag.topics == {"/pcaif/episode/start": "std_msgs/msg/String",
+                              "/pcaif/visual/teacher": "geometry_msgs/msg/PointStamped"}
+        eps = episodes(bag)
+        assert [e["letter"] for e in eps] == ["a", "a", "b", "b", "c", "c"]
+        assert [e["episode"] for e in eps] == list(range(6))
+        series = episode_series(bag, ["teacher"])
+    for (letter, traj), e in zip(want, series):
+        assert e["letter"] == letter
+        assert e["teacher"].shape == (60, 2)
+        np.testing.assert_array_equal(e["teacher"], traj)  # exact: float64 through CDR
+        assert np.all(np.diff(e["stamps"]) > 0)
+
+
+def test_info_reports_topics_counts_episodes_letters(demo_bag, recorded_bag):
+    r = pcaif("bag", "info", demo_bag, "--json")
+    assert r.returncode == 0, r.stderr
+    info = json.loads(r.stdout)
+    assert info["letters"] == ["a", "b", "c"] and len(info["episodes"]) == 6
+    counts = {t["topic"]: t["count"] for t in info["topics"]}
+    assert counts == {"/pcaif/episode/start": 6, "/pcaif/visual/teacher": 360}
+    assert info["messages"] == 366 and info["duration_s"] > 0 and info["storage"] == "mcap"
+    r = pcaif("bag", "info", recorded_bag)
+    assert r.returncode == 0, r.stderr
+    assert "messages:  800" in r.stdout and "/bagtest/t3" in r.stdout and "visualization_msgs/msg/Marker" in r.stdout
+
+
+@pytest.mark.parametrize("fmt", ["csv", "npz"])
+def test_export_matches_the_bag(demo_bag, recorded_bag, tmp_path, fmt, data_path):
+    from pcaif_bag.dataset import dataset_trajectories
+
+    out = tmp_path / "export"
+    r = pcaif("bag", "export", demo_bag, "--format", fmt, "--out", out)
+    assert r.returncode == 0, r.stderr
+    index = json.loads((out / "index.json").read_text())["topics"]
+    teacher = out / index["/pcaif/visual/teacher"]["file"]
+    if fmt == "csv":
+        with teacher.open() as f:
+            rows = list(csv.DictReader(f))
+        xy = np.array([[float(r["point.x"]), float(r["point.y"])] for r in rows])
+        stamps = np.array([int(r["stamp_ns"]) for r in rows])
+    else:
+        d = np.load(teacher)
+        xy = np.stack([d["point.x"], d["point.y"]], axis=1)
+        stamps = d["stamp_ns"]
+    want = np.concatenate([t for _, t in dataset_trajectories(("a", "b", "c"), data_path, per_letter=2)])
+    np.testing.assert_array_equal(xy, want)
+    assert np.all(np.diff(stamps) > 0)
+    # variable-length fields (Marker points) are padded; a second export into the same place is refused
+    r = pcaif("bag", "export", recorded_bag, "--format", fmt, "--out", tmp_path / "rec")
+    assert r.returncode == 0, r.stderr
+    idx = json.loads((tmp_path / "rec" / "index.json").read_text())["topics"]
+    assert idx["/bagtest/t3"]["messages"] == 200 and "points[4].x" in idx["/bagtest/t3"]["columns"]
+    r = pcaif("bag", "export", recorded_bag, "--format", fmt, "--out", tmp_path / "rec")
+    assert r.returncode == 2 and "refusing to overwrite" in r.stderr
+
+
+def test_plot_writes_a_figure(demo_bag, tmp_path):
+    fig = tmp_path / "fig.png"
+    r = pcaif("bag", "plot", demo_bag, "--out", fig)
+    assert r.returncode == 0, r.stderr
+    assert fig.stat().st_size > 10_000 and fig.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+# -- errors ---------------------------------------------------------------------------------------------
+def _fails_clearly(r, *needles):
+    assert r.returncode == 2, (r.returncode, r.stdout, r.stderr)
+    assert "Traceback" not in r.stderr, r.stderr
+    for n in needles:
+        assert str(n) in r.stderr, (n, r.stderr)
+
+
+def test_truncated_bag(demo_bag, tmp_path):
+    bag = tmp_path / "cut"
+    shutil.copytree(demo_bag, bag)
+    f = bag / "abc.mcap"
+    data = f.read_bytes()
+    f.write_bytes(data[: len(data) // 2])
+    for cmd in ("info", "export", "plot", "play"):
+        extra = ["--out", tmp_path / f"o_{cmd}"] if cmd in ("export", "plot") else []
+        _fails_clearly(pcaif("bag", cmd, bag, *extra), f, "truncated")
+
+
+def test_corrupt_bag(demo_bag, tmp_path):
+    bag = tmp_path / "corrupt"
+    shutil.copytree(demo_bag, bag)
+    f = bag / "abc.mcap"
+    data = bytearray(f.read_bytes())
+    data[200:4000] = b"\xff" * 3800  # inside the first chunk, footer intact
+    f.write_bytes(bytes(data))
+    _fails_clearly(pcaif("bag", "info", bag), f)
+    (bag / "metadata.yaml").write_text("rosbag2_bagfile_information: [not, a, mapping")
+    _fails_clearly(pcaif("bag", "info", bag), bag / "metadata.yaml")
+    (bag / "metadata.yaml").unlink()
+    _fails_clearly(pcaif("bag", "info", bag), "metadata.yaml", "never finalised")
+
+
+def test_bag_without_the_expected_topics(recorded_bag, tmp_path):
+    _fails_clearly(pcaif("bag", "plot", recorded_bag, "--out", tmp_path / "f.png"), recorded_bag, "no episodes")
+    _fails_clearly(pcaif("bag", "play", recorded_bag, "--topics", "/nope"), recorded_bag, "/nope")
+    _fails_clearly(pcaif("bag", "play", recorded_bag, "--lockstep"), recorded_bag, "episode/start")
+
+
+def test_unknown_message_type(tmp_path):
+    from rosbags.rosbag2 import Writer
+
+    bad = tmp_path / "unknown"
+    with Writer(bad, version=9) as w:  # sqlite3, a type nobody defines, with a broken definition
+        c = w.add_connection("/x", "nosuch_msgs/msg/Thing", msgdef="this is not ; a definition [", rihs01="RIHS01_00")
+        w.write(c, 1, b"\x00\x01\x00\x00\x01\x02\x03\x04")
+    _fails_clearly(pcaif("bag", "info", bad), "unknown message type", "nosuch_msgs/msg/Thing", bad)
+    # a type that the bag defines but no Python package provides: readable, but cannot be replayed
+    good_def = tmp_path / "defined"
+    with Writer(good_def, version=9) as w:
+        c = w.add_connection("/y", "mine_msgs/msg/Pair", msgdef="float64 a\nfloat64 b\n", rihs01="RIHS01_00")
+        import struct
+
+        w.write(c, 1, b"\x00\x01\x00\x00" + struct.pack("<dd", 1.5, -2.0))
+    r = pcaif("bag", "export", good_def, "--format", "csv", "--out", tmp_path / "e")
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "e" / "y.csv").read_text().splitlines()[1] == "1,1.5,-2.0"
+    _fails_clearly(pcaif("bag", "play", good_def), "unknown message type", "mine_msgs/msg/Pair")
+
+
+# -- play -----------------------------------------------------------------------------------------------
+def _bag_bytes(path):
+    from rosbags.rosbag2 import Reader
+
+    out: dict[str, list[bytes]] = {}
+    with Reader(path) as r:
+        for c, ts, d in r.messages():
+            out.setdefault(c.topic, []).append(bytes(d))
+    return out
+
+
+def test_play_fast_with_selection_and_remap_rerecorded(recorded_bag, tmp_path):
+    """play → a recorder in another process: the selected topics arrive unchanged, remapped."""
+    env = ros_env()
+    again = tmp_path / "again"
+    rec = start_recorder(env, again, "regex:=^/(bagtest|moved)/")
+    r = pcaif("bag", "play", recorded_bag, "--fast", "--topics", "/bagtest/t0", "/bagtest/t3",
+              "--remap", "/bagtest/t3:=/moved/t3", env=env)
+    code, _, err = stop(rec)
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout)["published"] == {"/bagtest/t0": 200, "/moved/t3": 200}
+    assert code == 0, err
+    orig, replay = _bag_bytes(recorded_bag), _bag_bytes(again)
+    assert sorted(replay) == ["/bagtest/t0", "/moved/t3"]
+    assert replay["/bagtest/t0"] == orig["/bagtest/t0"] and replay["/moved/t3"] == orig["/bagtest/t3"]
+
+
+def test_play_keeps_the_original_timing_scaled_by_rate(recorded_bag, tmp_path):
+    from pcaif_bag.bagio import Bag
+
+    with Bag(recorded_bag) as b:
+        span = b.duration / 1e9
+    assert span > 0.4
+    env = ros_env()
+    again = tmp_path / "timed"
+    rec = start_recorder(env, again, "topics:=['/bagtest/t1']")
+    t0 = time.monotonic()
+    r = pcaif("bag", "play", recorded_bag, "--rate", "2", "--topics", "/bagtest/t1", env=env)
+    elapsed = time.monotonic() - t0
+    code, _, err = stop(rec)
+    assert span / 2 * 0.9 < elapsed < span / 2 + 8.0, (span, elapsed)  # plus start-up and discovery
+    assert r.returncode == 0 and code == 0, (r.stderr, err)
+    with Bag(recorded_bag) as a, Bag(again) as b:
+        ta = np.array([m.timestamp for m in a.messages(["/bagtest/t1"])]) / 1e9
+        tb = np.array([m.timestamp for m in b.messages(["/bagtest/t1"])]) / 1e9
+    assert len(tb) == len(ta)
+    np.testing.assert_allclose(tb - tb[0], (ta - ta[0]) / 2, atol=0.05)  # the timing, halved
+
+
+def test_play_step_by_step(recorded_bag, tmp_path):
+    env = ros_env()
+    again = tmp_path / "steps"
+    rec = start_recorder(env, again, "topics:=['/bagtest/t2']")
+    r = pcaif("bag", "play", recorded_bag, "--step", "--topics", "/bagtest/t2", env=env, input="\n" * 7)
+    code, _, err = stop(rec)
+    assert r.returncode == 0 and code == 0, (r.stderr, err)
+    assert json.loads(r.stdout)["messages"] == 7
+    assert _bag_bytes(again)["/bagtest/t2"] == _bag_bytes(recorded_bag)["/bagtest/t2"][:7]

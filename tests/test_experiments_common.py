@@ -1,0 +1,60 @@
+"""Helpers shared by the experiments: the error measure, the impairment, the gain selection."""
+
+import numpy as np
+import pytest
+
+from pcaif_core.data import LetterSplit, Preprocessing
+from pcaif_core.experiments.capacity import _ci95, competitiveness
+from pcaif_core.experiments.common import impair, mean_distance
+from pcaif_core.pcrnn import PCRNN, PCRNNConfig
+
+
+def toy_split():
+    t = np.linspace(0, 1, 5)[:, None]
+    line = np.hstack([t, 0 * t])  # (5, 2) along x
+    test = np.stack([line, line + [0, 1.0], line * 2])  # letter 0: two rows, letter 1: one row
+    return LetterSplit(letters=("a", "b"), train=test.copy(), train_labels=np.array([0, 0, 1]), test=test,
+                       test_labels=np.array([0, 0, 1]), preprocessing=Preprocessing(steps=5))
+
+
+def test_mean_distance_is_the_mean_pointwise_distance_to_the_same_letter():
+    split = toy_split()
+    produced = np.stack([split.test[0], split.test[2]])  # a: on the first a; b: on the b
+    d = mean_distance(produced, np.array([0, 1]), split)
+    assert d["per_letter"]["a"] == pytest.approx(0.5)  # 0 to the first a, 1 to the second
+    assert d["per_letter"]["b"] == pytest.approx(0.0)
+    assert d["mean"] == pytest.approx(0.25)
+
+
+def test_mean_distance_transforms_the_references():
+    split = toy_split()
+    produced = split.test[2:3] * 0.5  # the b scaled by 0.5 about the origin
+    assert mean_distance(produced, np.array([1]), split, scale=0.5)["mean"] == pytest.approx(0.0)
+    rotated = split.test[2:3][..., ::-1] * [1, 1]  # (x, 0) -> (0, x): a rotation by +90°
+    assert mean_distance(rotated, np.array([1]), split, rotation=np.pi / 2)["mean"] == pytest.approx(0.0, abs=1e-12)
+    assert mean_distance(rotated, np.array([1]), split, rotation=-np.pi / 2)["mean"] > 1.0
+
+
+def test_impairment_noise_is_multiplicative_and_leaves_the_original_alone():
+    model = PCRNN.random(PCRNNConfig(n_hidden=20, n_causes=2), 0)
+    same = impair(model, 0.0, np.random.default_rng(0))
+    for name in ("w_out", "w_p", "w_f", "w_c", "h_init"):
+        np.testing.assert_array_equal(getattr(same.weights, name), getattr(model.weights, name))
+    hurt = impair(model, 0.1, np.random.default_rng(0))
+    ratio = hurt.weights.w_p / model.weights.w_p
+    assert abs(ratio.mean() - 1) < 0.05 and abs(ratio.var() - 0.1) < 0.03
+    np.testing.assert_array_equal(hurt.weights.h_init, model.weights.h_init)
+    assert not np.allclose(hurt.weights.w_out, model.weights.w_out)
+
+
+def test_confidence_interval_and_competitiveness_rule():
+    mean, half = _ci95([1.0, 2.0, 3.0])
+    assert mean == 2.0 and half == pytest.approx(2.4841, rel=1e-3)  # t(0.975, 2) · 1 / √3
+    assert _ci95([1.5]) == (1.5, 0.0)
+    summ = lambda v: {"letters": [1, 2], "mean": v, "ci95": [0, 0], "n": [1, 1]}  # noqa: E731
+    ok = competitiveness({"ours_n50": summ([1.0, 1.2]), "mtrnn_n50": summ([1.0, 1.0]), "mtrnn_n100": summ([1, 1]),
+                          "rnn_fm_n50": summ([1, 1])})
+    assert ok["competitive"] and ok["mean_ratio"] == pytest.approx(1.1)
+    bad = competitiveness({"ours_n50": summ([1.0, 2.5]), "mtrnn_n50": summ([1.0, 1.0]), "mtrnn_n100": summ([1, 1]),
+                           "rnn_fm_n50": summ([1, 1])})
+    assert not bad["competitive"]
