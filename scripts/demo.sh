@@ -14,4 +14,15 @@ echo "== 1. the shipped models write a, b, c (in-process core)"
   --metrics models/visual_abc.json models/motor_abc.json --out "$OUT/models"
 "$PCAIF" infer --visual models/visual_abc.npz --metrics "$OUT/models/inference.json"
 
+echo "== bags: record the graph writing a, b, c to a rosbag2 bag (MCAP), inspect it, plot it"
+# a bag is never overwritten: the demo's own previous bag is removed first
+rm -rf "$OUT/bag"
+mkdir -p "$OUT/bag"
+ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}" \
+  "$PCAIF" graph run --letters a,b,c --bag "$OUT/bag/abc" --metrics "$OUT/bag/graph_metrics.json" --quiet
+"$PCAIF" bag info "$OUT/bag/abc" | tee "$OUT/bag/info.txt"
+"$PCAIF" bag plot "$OUT/bag/abc" --out "$OUT/bag/abc.png"
+"$PCAIF" bag export "$OUT/bag/abc" --format csv --out "$OUT/bag/csv" > /dev/null
+echo "   bag: $OUT/bag/abc   figure: $OUT/bag/abc.png   CSV per topic: $OUT/bag/csv"
+
 echo "== done: figures and metrics in $OUT"

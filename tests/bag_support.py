@@ -18,9 +18,11 @@ _counter = itertools.count()
 
 
 def ros_env(**extra) -> dict:
-    """A unique ROS_DOMAIN_ID per call (140..229) and localhost-only discovery."""
+    """A ROS_DOMAIN_ID per call (210..232: apart from the graph tests' 10..209, so that bag tests and
+    graph tests running at the same time on this machine never share a domain) and localhost-only
+    discovery."""
     env = dict(os.environ)
-    env["ROS_DOMAIN_ID"] = str(140 + (os.getpid() * 7 + next(_counter)) % 90)
+    env["ROS_DOMAIN_ID"] = str(210 + (os.getpid() * 7 + next(_counter)) % 23)
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     env.pop("ROS_STATIC_PEERS", None)
     env["PYTHONUNBUFFERED"] = "1"
@@ -28,12 +30,35 @@ def ros_env(**extra) -> dict:
     return env
 
 
+_started: list[subprocess.Popen] = []
+
+
+def spawn(cmd, env, **kw) -> subprocess.Popen:
+    """A child process that :func:`cleanup` ends if the test did not."""
+    p = subprocess.Popen([str(c) for c in cmd], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         cwd=ROOT, **kw)
+    _started.append(p)
+    return p
+
+
+def cleanup() -> None:
+    """SIGINT, then SIGKILL, every process a test started and left running."""
+    while _started:
+        p = _started.pop()
+        if p.poll() is None:
+            p.send_signal(signal.SIGINT)
+            try:
+                p.communicate(timeout=10)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.communicate()
+
+
 def start_recorder(env, output, *params, preexec_fn=None) -> subprocess.Popen:
     cmd = [PY, "-m", "pcaif_bag.recorder", "--ros-args", "-p", f"output:={output}"]
     for p in params:
         cmd += ["-p", p]
-    return subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            preexec_fn=preexec_fn, cwd=ROOT)
+    return spawn(cmd, env, preexec_fn=preexec_fn)
 
 
 def publish(env, *args, timeout: float = 60.0) -> dict:

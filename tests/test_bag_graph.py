@@ -7,14 +7,21 @@ from __future__ import annotations
 
 import json
 import subprocess
+import time
 
 import numpy as np
 import pytest
 import yaml
 
-from bag_support import PY, ROOT, pcaif, ros_env, start_recorder, stop
+from bag_support import cleanup, PY, ROOT, pcaif, ros_env, start_recorder, stop
 
 pytestmark = pytest.mark.graph
+
+
+@pytest.fixture(autouse=True)
+def _end_processes():
+    yield
+    cleanup()
 
 LETTERS = "a,c,b"
 # perturbation on (seeded per episode) and online motor learning: the replay must reproduce both
@@ -54,6 +61,8 @@ def test_graph_bag_has_every_topic_with_nothing_lost(graph_bag):
             if t.key == "teacher":
                 continue
             name = topics.resolve(t.name)
+            qos = bag.offered_qos(name)  # what the graph's publishers offered: reliable, volatile
+            assert qos and all(q.reliability.name == "RELIABLE" and q.durability.name == "VOLATILE" for q in qos), name
             if t.per_step:
                 # one message per step of every episode, each stamp exactly once
                 assert counts[name] == steps, (name, counts[name])
@@ -106,15 +115,13 @@ def test_replayed_visual_stream_drives_the_motor_side_to_1e_9(graph_bag, tmp_pat
                        for n in names)
 
         client.spin_for(0.1)
-        import time
-
         deadline = time.monotonic() + 30
         while not recorder_ready():
             assert time.monotonic() < deadline, "the recorder did not subscribe"
             client.spin_for(0.05)
         client.spin_for(0.3)
         r = pcaif("bag", "play", graph_bag["bag"], "--lockstep", "--topics", "episode/start", "visual/prediction",
-                  env=env, timeout=120)
+                  "--wait-subscribers", "30", env=env, timeout=120)
         assert r.returncode == 0, r.stdout + r.stderr
         published = json.loads(r.stdout)["published"]
         assert published == {"/pcaif/episode/start": 3, "/pcaif/visual/prediction": graph_bag["metrics"]["steps"]}
@@ -139,3 +146,99 @@ def test_replayed_visual_stream_drives_the_motor_side_to_1e_9(graph_bag, tmp_pat
     print("replay max |difference| per signal:", worst)
     assert max(worst[k] for k in ("m", "m_star", "o_m", "pen")) <= 1e-9, worst
     assert all(v <= 1e-9 for v in worst.values()), worst
+
+
+def _free_run_error(model, trajs) -> float:
+    """Mean distance between the free-running prediction of ``model`` (causes = the letter) and
+    the demonstrations [(label, (T, 2))]."""
+    from pcaif_core.episode import PCRNNUnit
+
+    errs = []
+    for label, traj in trajs:
+        unit = PCRNNUnit(model)
+        unit.reset(model.one_hot([label]))
+        for t in range(len(traj)):
+            x = unit.predict()[0]
+            unit.correct(None)
+            errs.append(np.linalg.norm(x - traj[t]))
+    return float(np.mean(errs))
+
+
+def _learn_in_process(model, trajs):
+    """What the visual node does with the demonstrations, in-process: target = the demonstration,
+    the local rules applied once per episode (λ_out 0.1, λ_r 3: the node's defaults)."""
+    from pcaif_core.episode import PCRNNUnit
+    from pcaif_core.learning import LearningRates, LocalLearner
+
+    unit = PCRNNUnit(model, learner=LocalLearner(model, LearningRates.uniform(0.1, 3.0), "episode"))
+    for label, traj in trajs:
+        unit.reset(model.one_hot([label]))
+        for t in range(len(traj)):
+            unit.predict()
+            unit.correct(traj[t][None, :])
+        unit.end_episode()
+    return model
+
+
+def test_demonstration_bag_trains_the_visual_node_in_the_graph(tmp_path, data_path):
+    """from-dataset → play --lockstep into the four-node graph whose visual node learns from
+    visual/teacher (per-episode schedule): the model it saves is the one in-process learning from
+    the same demonstrations gives (to 1e-9), and it predicts the letters better than before."""
+    from pcaif_core.models import ModelFile, load_model, save_model
+    from pcaif_core.pcrnn import PCRNN, PCRNNConfig
+    from pcaif_graph.launcher import GraphClient, GraphProcesses
+    from pcaif_graph.paths import default_model
+
+    from pcaif_bag.dataset import dataset_trajectories
+
+    letters = ("a", "b", "c")
+    start = tmp_path / "visual_random.npz"
+    save_model(start, ModelFile(model=PCRNN.random(PCRNNConfig(n_hidden=40, n_causes=3, n_out=2), 3), kind="visual",
+                                letters=letters))
+    learned = tmp_path / "visual_learned.npz"
+    demo = tmp_path / "demo"
+    r = pcaif("bag", "from-dataset", "--letters", "a,b,c", "--per-letter", "3", "--out", demo, "--data", data_path)
+    assert r.returncode == 0, r.stderr
+    env = ros_env()
+    dom = int(env["ROS_DOMAIN_ID"])
+    params = {
+        "visual_pcrnn": {"model": str(start), "mode": "learn", "schedule": "episode", "target_source": "teacher",
+                         "save_model": str(learned)},
+        "motor_pcrnn": {"model": str(default_model("motor"))},
+        "aif_controller": {}, "arm_sim": {},
+    }
+    procs = GraphProcesses(params, log_dir=tmp_path / "logs", domain_id=dom, env=env)
+    client = None
+    try:
+        procs.start()
+        client = GraphClient(listen=(), domain_id=dom, name="bag_test_client")
+        # (the runner's check expects visual/target to be subscribed; here the visual node takes visual/teacher)
+        client.wait_for_graph(procs, 60.0, nodes=("motor_pcrnn", "aif_controller", "arm_sim"))
+        deadline = time.monotonic() + 30
+        while not (client.node.count_publishers("/pcaif/visual/prediction") >= 1
+                   and client.node.count_subscribers("/pcaif/visual/teacher") >= 1
+                   and client.node.count_subscribers("/pcaif/episode/begin") >= 3):
+            assert time.monotonic() < deadline, procs.log_tail("visual_pcrnn")
+            client.spin_for(0.05)
+        client.spin_for(0.5)
+        client.close()
+        client = None
+        r = pcaif("bag", "play", demo, "--lockstep", "--wait-subscribers", "30", env=env, timeout=120)
+        assert r.returncode == 0, r.stdout + r.stderr
+        assert json.loads(r.stdout)["published"] == {"/pcaif/episode/start": 9, "/pcaif/visual/teacher": 540}
+    finally:
+        if client is not None:
+            client.close()
+        codes = procs.stop()
+    assert codes["visual_pcrnn"] in (0, -2), procs.log_tail("visual_pcrnn")
+    trajs = [(letters.index(c), t) for c, t in dataset_trajectories(letters, data_path, per_letter=3)]
+    graph_model = load_model(learned).model
+    ref = _learn_in_process(load_model(start).model, trajs)
+    diff = max(float(np.max(np.abs(getattr(graph_model.weights, n) - getattr(ref.weights, n))))
+               for n in ("w_out", "w_p", "w_f", "w_c"))
+    before = _free_run_error(load_model(start).model, trajs)
+    after = _free_run_error(graph_model, trajs)
+    print(f"visual prediction error on the demonstrations: {before:.3f} before, {after:.3f} after learning in "
+          f"the graph; graph vs in-process weights max |difference| {diff:.1e}")
+    assert diff <= 1e-9
+    assert after < 0.8 * before, (before, after)

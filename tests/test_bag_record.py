@@ -12,9 +12,15 @@ import time
 import numpy as np
 import pytest
 
-from bag_support import PUBLISHER, PY, ROOT, publish, ros_env, start_recorder, stop
+from bag_support import cleanup, spawn, PUBLISHER, PY, ROOT, publish, ros_env, start_recorder, stop
 
 pytestmark = pytest.mark.graph
+
+
+@pytest.fixture(autouse=True)
+def _end_processes():
+    yield
+    cleanup()
 
 
 def _expected(j: int, i: int):
@@ -110,8 +116,7 @@ def test_signal_mid_stream_leaves_a_complete_valid_bag(tmp_path, sig):
     env = ros_env()
     bag = tmp_path / "cut"
     rec = start_recorder(env, bag, "regex:=^/bagtest/")
-    pub = subprocess.Popen([PY, PUBLISHER, "--topics", "3", "--count", "100000", "--rate", "1000"], env=env,
-                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
+    pub = spawn([PY, PUBLISHER, "--topics", "3", "--count", "100000", "--rate", "1000"], env)
     try:
         time.sleep(3.5)  # start-up and discovery (about 2 s), then publishing at 3 × 1 kHz
         code, _, err = stop(rec, sig)
@@ -160,8 +165,7 @@ def test_full_disk_is_a_clear_error(tmp_path):
     env = ros_env()
     bag = tmp_path / "full"
     rec = start_recorder(env, bag, "regex:=^/bagtest/", preexec_fn=small_disk)
-    pub = subprocess.Popen([PY, PUBLISHER, "--topics", "4", "--count", "20000", "--rate", "2000"], env=env,
-                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
+    pub = spawn([PY, PUBLISHER, "--topics", "4", "--count", "20000", "--rate", "2000"], env)
     try:
         rec.wait(timeout=60)
     finally:

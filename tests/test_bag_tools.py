@@ -6,12 +6,22 @@ from __future__ import annotations
 import csv
 import json
 import shutil
+import subprocess
 import time
 
 import numpy as np
 import pytest
 
-from bag_support import pcaif, publish, ros_env, start_recorder, stop
+from bag_support import ROOT, cleanup, pcaif, spawn, publish, ros_env, start_recorder, stop
+
+pytestmark = pytest.mark.graph  # several of these start ROS 2 processes
+
+
+
+@pytest.fixture(autouse=True)
+def _end_processes():
+    yield
+    cleanup()
 
 
 @pytest.fixture(scope="module")
@@ -217,9 +227,12 @@ def test_play_keeps_the_original_timing_scaled_by_rate(recorded_bag, tmp_path):
 def test_play_step_by_step(recorded_bag, tmp_path):
     env = ros_env()
     again = tmp_path / "steps"
-    rec = start_recorder(env, again, "topics:=['/bagtest/t2']")
+    # through the project's ros2 shim: `ros2 bag record` starts the recorder node
+    rec = spawn([ROOT / "scripts" / "ros2", "bag", "record", "-o", again, "-s", "sqlite3", "/bagtest/t2"], env)
     r = pcaif("bag", "play", recorded_bag, "--step", "--topics", "/bagtest/t2", env=env, input="\n" * 7)
     code, _, err = stop(rec)
     assert r.returncode == 0 and code == 0, (r.stderr, err)
     assert json.loads(r.stdout)["messages"] == 7
     assert _bag_bytes(again)["/bagtest/t2"] == _bag_bytes(recorded_bag)["/bagtest/t2"][:7]
+    r = subprocess.run([ROOT / "scripts" / "ros2", "bag", "info", again], capture_output=True, text=True, env=env)
+    assert r.returncode == 0 and "sqlite3" in r.stdout and "messages:  7" in r.stdout, r.stdout + r.stderr

@@ -60,6 +60,8 @@ class AIFControllerNode(GraphNode):
         self.join = StampJoin(("o_v", "m", "p"))
         self.info = None
         self.steps = 0
+        self._ep = {"steps": 0, "error_norm": 0.0, "error_sq": 0.0, "active": 0}
+        self._unassigned: list = []
 
         def pub(key, msg_type):
             return self.create_publisher(msg_type, topics.topic(key).name, STEP_QOS)
@@ -87,6 +89,10 @@ class AIFControllerNode(GraphNode):
             self.get_logger().error(str(exc))
             return
         self.join.drop_before(self.info.stamp0_ns)
+        self._ep = {"steps": 0, "error_norm": 0.0, "error_sq": 0.0, "active": 0}
+        early, self._unassigned = self._unassigned, []
+        for stamp, e2, active in early:  # steps of this episode controlled before its begin arrived
+            self._account(stamp, e2, active)
 
     def _on_o_v(self, msg: PointStamped) -> None:
         try:
@@ -136,6 +142,27 @@ class AIFControllerNode(GraphNode):
         self.pub_error_sq.publish(self.out_error_sq.fill(stamp, ctrl.error_sq))
         self.pub_active.publish(self.out_active.fill(stamp, ctrl.active.astype(np.float64)))
         self.steps += 1
+        self._account(stamp_ns(stamp), float(ctrl.error_sq[0]), bool(ctrl.active[0]))
+
+    def _account(self, stamp: int, e2: float, active: bool) -> None:
+        """Per-episode tracking statistics; a step of an episode whose begin has not arrived yet
+        (begin and the step's inputs come from different writers) is kept until it does."""
+        info, ep = self.info, self._ep
+        if info is None or stamp >= info.end_ns:
+            self._unassigned.append((stamp, e2, active))
+            del self._unassigned[:-10000]
+            return
+        if info.step_of(stamp) is not None:
+            ep["steps"] += 1
+            ep["error_norm"] += math.sqrt(e2)
+            ep["error_sq"] += e2
+            ep["active"] += int(active)
+            if ep["steps"] == info.steps:
+                # the episode's summary: tracking error = mean ‖eₜ‖ = mean ‖oᵐₜ − T(oᵛₜ)‖
+                n = ep["steps"]
+                self.status("summary", episode=info.episode, letter=info.letter, steps=n,
+                            tracking_error=ep["error_norm"] / n, mean_error_sq=ep["error_sq"] / n,
+                            active_fraction=ep["active"] / n, **self.counts.as_dict())
 
     def _check_timeout(self) -> None:
         publishers = {"o_v": "visual_pcrnn", "m": "motor_pcrnn", "p": "arm_sim"}

@@ -137,6 +137,9 @@ def run(args) -> int:
     except KeyboardInterrupt:
         print(f"pcaif bag {args.bag_command}: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # e.g. `pcaif bag info BAG | head`: the reader left
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
     except Exception as exc:  # anything a broken file can still provoke: say which file
         if os.environ.get("PCAIF_DEBUG"):
             raise

@@ -45,7 +45,7 @@ class PlayOptions:
     lockstep: bool = False
     namespace: Optional[str] = None  # of the bag's graph topics (default: detected)
     live_namespace: Optional[str] = None  # of the running graph, in lockstep (default: the bag's)
-    wait_subscribers: float = 5.0
+    wait_subscribers: float = 10.0
     step_timeout: float = 10.0
     qos_depth: int = 1000
     keep_stamps: bool = False
@@ -202,7 +202,12 @@ class _Player:
                 break
             self.spin(0.02)
         if "arm_sim" not in live_nodes:
-            raise BagError(f"lockstep replay of {bag.path}: no arm_sim node in {live_ns} (the arm owns the steps)")
+            raise BagError(f"lockstep replay of {bag.path}: no arm_sim node in {live_ns} after "
+                           f"{self.opts.wait_subscribers} s (the arm owns the steps)")
+        lonely = [self.mapping[t] for t, p in self.pubs.items() if p.get_subscription_count() == 0]
+        if lonely:
+            raise BagError(f"lockstep replay of {bag.path}: nobody subscribes to {lonely} after "
+                           f"{self.opts.wait_subscribers} s")
         need = {n for n in GRAPH_NODES if n in live_nodes}
         self.wait_for_subscribers(0.0)
         self.aborted: list[str] = []
@@ -340,7 +345,8 @@ def add_arguments(ap) -> None:
     mode.add_argument("--lockstep", action="store_true", help="driven by the running graph's episodes and step ticks")
     ap.add_argument("--namespace", help="namespace of the graph topics in the bag (default: detected)")
     ap.add_argument("--live-namespace", help="namespace of the running graph, for --lockstep (default: the bag's)")
-    ap.add_argument("--wait-subscribers", type=float, default=5.0, help="seconds to wait for subscribers (5)")
+    ap.add_argument("--wait-subscribers", type=float, default=10.0,
+                    help="seconds to wait for subscribers (10; with --lockstep also for the graph's arm_sim)")
     ap.add_argument("--step-timeout", type=float, default=10.0, help="lockstep: seconds to wait for the graph (10)")
     ap.add_argument("--qos-depth", type=int, default=1000, help="publisher history depth (1000)")
     ap.add_argument("--keep-stamps", action="store_true", help="lockstep: keep the recorded header stamps")

@@ -12,6 +12,8 @@ Parameters:
 - ``storage``: ``mcap`` (default) or ``sqlite3``.
 - ``topics`` (string array): fully resolved topic names; empty with no ``regex``: every topic
   (except ``/rosout``, ``/parameter_events`` and hidden ones), discovered for as long as it runs.
+  A topic is subscribed once it has a publisher: the publishers' QoS decides the subscription's
+  (reliable if all are, transient-local if all are) and is stored as its offered QoS.
 - ``regex``: also record topics whose name matches (``re.search``).
 - ``exclude``: regex of topic names never recorded.
 - ``stamp``: ``receive`` (default: the time the message arrived) or ``header`` (the message's
@@ -237,19 +239,21 @@ class Recorder:
         for name, types in self.node.get_topic_names_and_types():
             if name in self.subs or name in self.skipped or not self.wants(name):
                 continue
+            infos = self.node.get_publishers_info_by_topic(name)
+            if not infos:
+                continue  # known only from subscriptions: wait for a publisher (its QoS decides ours)
             if len(types) > 1:
                 self.log.warning(f"topic {name} has several types {types}: recording {types[0]}")
-            self._subscribe(name, types[0])
+            self._subscribe(name, types[0], infos)
 
     def missing(self) -> list[str]:
         return [t for t in self.wanted if t not in self.subs]
 
-    def _subscribe(self, topic: str, msgtype: str) -> None:
+    def _subscribe(self, topic: str, msgtype: str, infos: list) -> None:
         from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
         try:
             cls = msg_class(msgtype)
-            infos = self.node.get_publishers_info_by_topic(topic)
             offered = [qos_to_rosbags(i.qos_profile) for i in infos]
             key = self.sink.add_topic(topic, msgtype, offered)
         except UnknownTypeError as exc:
@@ -270,38 +274,29 @@ class Recorder:
         )
         put = self.sink.put
         use_header = self.stamp == "header" and has_header(msgtype)
-        holder: list = []
 
-        def take_all(data, info) -> None:
+        def on_message(data, info) -> None:
             put(key, header_stamp_ns(data) if use_header else info["received_timestamp"], data)
-            # drain what else is waiting on this subscription: one executor wake-up for many messages
-            sub = holder[0]
-            take = sub.handle.take_message
-            with sub.handle:
-                while True:
-                    r = take(cls, True)
-                    if r is None:
-                        return
-                    d, i = r
-                    put(key, header_stamp_ns(d) if use_header else i["received_timestamp"], d)
 
-        sub = self.node.create_subscription(cls, topic, take_all, qos, raw=True)
-        holder.append(sub)
+        sub = self.node.create_subscription(cls, topic, on_message, qos, raw=True)
         self.subs[topic] = (sub, key, msgtype, cls, use_header)
         self.log.info(f"recording {topic} [{msgtype}] ({len(infos)} publisher(s), "
                       f"{'reliable' if reliable else 'best effort'}{', transient local' if latched else ''})")
 
     def drain(self) -> int:
-        """Take whatever is still waiting in the subscriptions (called before closing)."""
+        """Take whatever is still waiting in the subscriptions (after the executor stopped, before
+        closing: nothing received is left behind)."""
         n = 0
-        for topic, (sub, key, _, cls, use_header) in self.subs.items():
+        put = self.sink.put
+        for sub, key, _, cls, use_header in self.subs.values():
+            take = sub.handle.take_message
             with sub.handle:
                 while True:
-                    r = sub.handle.take_message(cls, True)
+                    r = take(cls, True)
                     if r is None:
                         break
                     d, i = r
-                    self.sink.put(key, header_stamp_ns(d) if use_header else i["received_timestamp"], d)
+                    put(key, header_stamp_ns(d) if use_header else i["received_timestamp"], d)
                     n += 1
         return n
 

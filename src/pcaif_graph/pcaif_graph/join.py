@@ -14,6 +14,7 @@ class StampJoin:
         self.keys = tuple(keys)
         self._pending: dict[int, dict[str, Any]] = {}
         self._since: dict[int, float] = {}
+        self._reported: set[int] = set()
 
     def add(self, key: str, stamp: int, value: Any) -> Optional[dict[str, Any]]:
         """Store one input; returns all inputs of the stamp once complete (and forgets them)."""
@@ -28,6 +29,7 @@ class StampJoin:
         slot[key] = value
         if len(slot) == len(self.keys):
             del self._pending[stamp], self._since[stamp]
+            self._reported.discard(stamp)
             return slot
         return None
 
@@ -36,16 +38,21 @@ class StampJoin:
         old = [s for s in self._pending if s < stamp]
         for s in old:
             del self._pending[s], self._since[s]
+        self._reported = {s for s in self._reported if s >= stamp}
         return len(old)
 
-    def expired(self, timeout: float) -> list[tuple[int, list[str], list[str]]]:
-        """Remove and return partial steps waiting longer than ``timeout`` s: (stamp, have, missing)."""
+    def expired(self, timeout: float, remove: bool = False) -> list[tuple[int, list[str], list[str]]]:
+        """Partial steps waiting longer than ``timeout`` s, each reported once: (stamp, have, missing).
+        They are kept (a late input still completes the step) unless ``remove``."""
         now = time.monotonic()
         out = []
-        for s in [s for s, t0 in self._since.items() if now - t0 > timeout]:
+        for s in [s for s, t0 in self._since.items() if now - t0 > timeout and s not in self._reported]:
             have = sorted(self._pending[s])
             out.append((s, have, [k for k in self.keys if k not in have]))
-            del self._pending[s], self._since[s]
+            if remove:
+                del self._pending[s], self._since[s]
+            else:
+                self._reported.add(s)
         return out
 
     def __len__(self) -> int:

@@ -222,9 +222,13 @@ class EpisodeResult:
     events: list = field(default_factory=list)
     signals: dict = field(default_factory=dict)  # key -> (T, k) arrays the client listened to
     lost: int = 0
+    summary: dict = field(default_factory=dict)  # the controller's episode summary
 
     def tracking_error(self) -> Optional[float]:
-        """Mean ‖eₜ‖ = mean ‖oᵐₜ − T(oᵛₜ)‖: how far the motor prediction is from the visual goal."""
+        """Mean ‖eₜ‖ = mean ‖oᵐₜ − T(oᵛₜ)‖: how far the motor prediction is from the visual goal
+        (the controller's summary; or from the listened error_sq stream)."""
+        if "tracking_error" in self.summary:
+            return float(self.summary["tracking_error"])
         e = self.signals.get("error_sq")
         return float(np.mean(np.sqrt(e[:, 0]))) if e is not None and len(e) else None
 
@@ -248,7 +252,7 @@ class GraphClient:
     ``listen``: topic keys whose messages are collected per step (by exact stamp) into
     :attr:`EpisodeResult.signals` (default: what the metrics need)."""
 
-    def __init__(self, namespace: str = topics.DEFAULT_NAMESPACE, listen: Sequence[str] = ("error_sq", "pen", "goal"),
+    def __init__(self, namespace: str = topics.DEFAULT_NAMESPACE, listen: Sequence[str] = (),
                  name: str = "pcaif_graph_runner", domain_id: Optional[int] = None) -> None:
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
@@ -350,7 +354,7 @@ class GraphClient:
             self.spin_for(0.05)
 
     def run_episode(self, letter: str, index: int, procs: Optional[GraphProcesses] = None,
-                    timeout: float = 30.0, need: Sequence[str] = ("arm_sim", "visual_pcrnn", "motor_pcrnn")) -> EpisodeResult:
+                    timeout: float = 30.0, need: Sequence[str] = ("arm_sim", "visual_pcrnn", "motor_pcrnn", "aif_controller")) -> EpisodeResult:
         from std_msgs.msg import String
 
         for buf in self._buf.values():
@@ -376,7 +380,7 @@ class GraphClient:
                 if ev.get("episode") not in (index, None):
                     continue
                 node, kind = ev.get("node"), ev.get("event")
-                if kind == "done" and node in need:
+                if kind in ("done", "summary") and node in need:
                     done[node] = ev
                 elif kind == "aborted" and node == "arm_sim":
                     res.events = self.events[first_event:]
@@ -399,6 +403,7 @@ class GraphClient:
         res.wall_s = float(arm["wall_s"])
         res.latency_us = list(arm.get("latency_us", []))
         res.events = self.events[first_event:]
+        res.summary = done.get("aif_controller", {})
         for b in self.begins:
             if b.get("episode") == index:
                 info = b

@@ -4,6 +4,7 @@ as in ros2/demos demo_nodes_py)."""
 
 from __future__ import annotations
 
+import os
 import sys
 from typing import Callable, Optional
 
@@ -26,11 +27,39 @@ class GraphNode(Node):
     """A node of the graph: Params helper ``self.params``, ``status()``, ``rejected()``."""
 
     def __init__(self, name: str) -> None:
-        super().__init__(name)
+        import os
+        fast = os.environ.get("PCAIF_NO_PARAM_SERVICES") == "1"
+        super().__init__(name, start_parameter_services=not fast)
         self.params = Params(self)
         self.counts = RejectCounter()
         self._status_pub = self.create_publisher(String, topics.topic("status").name, EVENT_QOS)
         self._status_msg = String()
+
+    def create_publisher(self, msg_type, topic, qos_profile, **kwargs):
+        """Publishers without rclpy's default QoS-event handlers: each is a waitable the executor
+        walks on every wake-up, and the graph's ~8 publishers per node made that a large part of a
+        step's cost. Incompatible QoS is still reported on the subscriber's side."""
+        if "event_callbacks" not in kwargs and os.environ.get("PCAIF_PUBLISHER_EVENTS") != "1":
+            from rclpy.event_handler import PublisherEventCallbacks
+
+            kwargs["event_callbacks"] = PublisherEventCallbacks(use_default_callbacks=False)
+        return super().create_publisher(msg_type, topic, qos_profile, **kwargs)
+
+    def create_subscription(self, msg_type, topic, callback, qos_profile, **kwargs):
+        """Subscriptions keep one default QoS-event handler: incompatible QoS is logged (the useful
+        one for users who subscribe with other QoS); the others are dropped like the publishers'."""
+        if "event_callbacks" not in kwargs and os.environ.get("PCAIF_PUBLISHER_EVENTS") != "1":
+            from rclpy.event_handler import SubscriptionEventCallbacks, QoSRequestedIncompatibleQoSInfo
+
+            log = self.get_logger()
+
+            def incompatible(info: QoSRequestedIncompatibleQoSInfo) -> None:
+                log.warning(f"{topic}: a publisher offers a QoS incompatible with this subscription "
+                            f"(policy {info.last_policy_kind}); its messages are not received")
+
+            kwargs["event_callbacks"] = SubscriptionEventCallbacks(incompatible_qos=incompatible,
+                                                                   use_default_callbacks=False)
+        return super().create_subscription(msg_type, topic, callback, qos_profile, **kwargs)
 
     def status(self, event: str, **fields) -> None:
         self._status_msg.data = status_json(self.get_name(), event, **fields)
@@ -77,7 +106,17 @@ def run_node(factory: Callable[[], GraphNode], args: Optional[list[str]] = None)
     code = 0
     try:
         node = factory()
-        rclpy.spin(node)
+        prof_dir = os.environ.get("PCAIF_PROFILE_DIR")
+        if prof_dir:  # profile the node's spin (scripts/bench_graph.py --profile)
+            import cProfile
+
+            prof = cProfile.Profile()
+            try:
+                prof.runcall(rclpy.spin, node)
+            finally:
+                prof.dump_stats(os.path.join(prof_dir, f"{node.get_name()}.prof"))
+        else:
+            rclpy.spin(node)
     except StartupError as exc:
         rclpy.logging.get_logger(getattr(factory, "node_name", "pcaif_graph")).error(f"refusing to start: {exc}")
         code = 2

@@ -43,14 +43,21 @@ class Params:
 
     def float(self, name: str, default: float, lo: float, hi: float, description: str,
               open_low: bool = False) -> float:
+        """A double in [lo, hi] (or (lo, hi]); an integer value (e.g. ``-p rate:=300``) is accepted
+        as the same double."""
         rng = FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)
         extra = f"{'>' if open_low else '≥'} {lo} and ≤ {hi}"
         d = ParameterDescriptor(name=name, type=ParameterType.PARAMETER_DOUBLE, description=description,
-                                additional_constraints=extra, floating_point_range=[rng], read_only=True)
+                                additional_constraints=extra, floating_point_range=[rng], read_only=True,
+                                dynamic_typing=True)
         value = self._declare(name, float(default), d)
-        if isinstance(value, int) and not isinstance(value, bool):
-            value = float(value)
-        if open_low and value is not None and value <= lo:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            self.errors.append(f"{name}: wrong type (expected a number, got {value!r})")
+            return float(default)
+        value = float(value)
+        if not (lo <= value <= hi) or value != value:
+            self.errors.append(f"{name}: {value} is outside [{lo}, {hi}]")
+        elif open_low and value <= lo:
             self.errors.append(f"{name}: must be > {lo}, got {value}")
         return value
 

@@ -1,0 +1,120 @@
+"""The shared parts of the graph without processes: the topic table, message validation, the
+exact-stamp join, episode stamps."""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pcaif_graph import topics
+
+ROOT = Path(__file__).resolve().parents[1]
+STANDARD = ("std_msgs/", "geometry_msgs/", "sensor_msgs/", "visualization_msgs/")
+
+
+def test_topic_table_covers_every_signal_with_standard_relative_topics():
+    from pcaif_core.episode import TRACE_SIGNALS
+
+    traced = {t.trace for t in topics.TOPICS if t.trace}
+    assert traced == set(TRACE_SIGNALS), set(TRACE_SIGNALS) ^ traced
+    names = [t.name for t in topics.TOPICS]
+    assert len(set(names)) == len(names)
+    for t in topics.TOPICS:
+        assert not t.name.startswith("/") and t.type.startswith(STANDARD), t
+        assert t.type.count("/") == 2 and t.pkg and t.msg
+    assert topics.resolve("arm/pen", "/pcaif") == "/pcaif/arm/pen" == topics.resolve("arm/pen", "pcaif/")
+    assert topics.resolve("arm/pen", "") == "/arm/pen"
+    full = dict(topics.graph_topics("/left"))
+    assert full["/left/visual/prediction"] == "geometry_msgs/msg/PointStamped"
+    assert "/left/visual/teacher" not in full
+    assert {"visual_marker", "pen_marker"} <= set(topics.BY_KEY)
+
+
+def test_readme_table_is_the_generated_one():
+    readme = (ROOT / "src" / "pcaif_graph" / "README.md").read_text()
+    assert topics.markdown_table() in readme, "regenerate the table: pcaif graph topics"
+
+
+def test_messages_are_validated_before_use():
+    from geometry_msgs.msg import PointStamped
+    from sensor_msgs.msg import JointState
+
+    from pcaif_graph.convert import PointOut, Rejected, VectorOut, point_in, stamp_ns, to_time, vector_in
+
+    names = ["shoulder", "elbow", "wrist"]
+    out = VectorOut(names).fill(to_time(123_000_000_456), np.array([0.1, -0.2, 0.3]))
+    np.testing.assert_array_equal(vector_in(out, 3, "m", names), [0.1, -0.2, 0.3])
+    assert stamp_ns(out.header.stamp) == 123_000_000_456
+    with pytest.raises(Rejected, match="has 2 values, expected 3"):
+        vector_in(JointState(position=[1.0, 2.0]), 3, "m")
+    with pytest.raises(Rejected, match="non-finite"):
+        vector_in(JointState(position=[1.0, math.nan, 2.0]), 3, "m")
+    with pytest.raises(Rejected, match="names"):
+        vector_in(JointState(name=["a", "b", "c"], position=[1.0, 2.0, 3.0]), 3, "m", names)
+    p = PointOut().fill(to_time(5), np.array([1.5, -2.0]))
+    np.testing.assert_array_equal(point_in(p, "o_v"), [1.5, -2.0])
+    bad = PointStamped()
+    bad.point.y = math.inf
+    with pytest.raises(Rejected, match="non-finite"):
+        point_in(bad, "o_v")
+    bad = PointStamped()
+    bad.point.z = 1.0
+    with pytest.raises(Rejected, match="z = 1.0"):
+        point_in(bad, "o_v")
+
+
+def test_exact_stamp_join_and_timeouts():
+    from pcaif_graph.join import StampJoin
+
+    j = StampJoin(("o_v", "m", "p"))
+    assert j.add("p", 10, "p10") is None
+    assert j.add("o_v", 20, "v20") is None  # another step: no mix-up
+    assert j.add("m", 10, "m10") is None
+    assert j.add("o_v", 10, "v10") == {"p": "p10", "m": "m10", "o_v": "v10"}
+    with pytest.raises(ValueError, match="two 'o_v' messages"):
+        j.add("o_v", 20, "again")
+    assert len(j) == 1
+    time.sleep(0.02)
+    (stamp, have, missing), = j.expired(0.01)
+    assert stamp == 20 and have == ["o_v"] and missing == ["m", "p"]
+    assert j.expired(0.01) == []  # reported once
+    j.add("m", 20, "m20")
+    assert j.add("p", 20, "p20") == {"o_v": "v20", "m": "m20", "p": "p20"}  # late inputs still complete it
+    j.add("m", 5, 1)
+    assert j.drop_before(6) == 1 and len(j) == 0
+    j.add("m", 7, 1)
+    time.sleep(0.02)
+    assert j.expired(0.01, remove=True) and len(j) == 0
+
+
+def test_episode_stamps_and_start_messages():
+    from pcaif_graph.episodes import EpisodeInfo, parse_start
+
+    info = EpisodeInfo(episode=3, letter="b", steps=60, stamp0_ns=1_000, dt_ns=10)
+    assert info.stamp_of(0) == 1_000 and info.stamp_of(59) == 1_590 and info.end_ns == 1_600
+    assert info.step_of(1_590) == 59 and info.step_of(1_600) is None and info.step_of(1_005) is None
+    assert EpisodeInfo.from_json(info.to_json()) == info
+    with pytest.raises(ValueError, match="malformed"):
+        EpisodeInfo.from_json('{"episode": 1}')
+    assert parse_start("a") == ("a", None) and parse_start(" c 12 ") == ("c", 12)
+    for bad in ("", "ab", "a b", "a -1", "a 1 2"):
+        with pytest.raises(ValueError):
+            parse_start(bad)
+
+
+def test_user_params_files_are_merged_per_node(tmp_path):
+    from pcaif_graph.launcher import merge_user_params
+
+    f = tmp_path / "p.yaml"
+    f.write_text("/**:\n  ros__parameters:\n    timeout: 3.0\n/pcaif/arm_sim:\n  ros__parameters:\n    sigma2: 0.4\n"
+                 "visual_pcrnn:\n  ros__parameters:\n    mode: infer\n")
+    per = merge_user_params(str(f), ["arm_sim", "visual_pcrnn", "motor_pcrnn"])
+    assert per["arm_sim"] == {"timeout": 3.0, "sigma2": 0.4}
+    assert per["visual_pcrnn"] == {"timeout": 3.0, "mode": "infer"} and per["motor_pcrnn"] == {"timeout": 3.0}
+    f.write_text("arm_sim: {steps: 3}\n")
+    with pytest.raises(ValueError, match="no ros__parameters"):
+        merge_user_params(str(f), ["arm_sim"])
