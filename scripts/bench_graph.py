@@ -64,6 +64,9 @@ def main(argv=None) -> int:
     p.add_argument("--no-markers", action="store_true", help="do not publish the Marker line strips")
     p.add_argument("--python", action="store_true", help="nodes with python -m instead of the install space")
     p.add_argument("--domain-id", type=int, default=int(os.environ.get("ROS_DOMAIN_ID", "73")))
+    p.add_argument("--listen", action="store_true",
+                   help="subscribe to every per-step topic and count every message that did not arrive "
+                        "(costs a delivery per topic and step)")
     p.add_argument("--no-param-services", action="store_true",
                    help="start the nodes without parameter services (PCAIF_NO_PARAM_SERVICES=1)")
     p.add_argument("--profile", help="folder: profile each node's spin with cProfile (<node>.prof)")
@@ -83,7 +86,10 @@ def main(argv=None) -> int:
     procs = GraphProcesses(params, log_dir=Path(tempfile.mkdtemp(prefix="pcaif_bench_")), domain_id=a.domain_id,
                            prefer_install=not a.python, env=env)
     procs.start()
-    client = GraphClient(domain_id=a.domain_id)
+    from pcaif_graph import topics
+
+    listen = tuple(t.key for t in topics.step_topics()) if a.listen else ()
+    client = GraphClient(domain_id=a.domain_id, listen=listen)
     results = []
     try:
         client.wait_for_graph(procs, 60)
@@ -115,7 +121,7 @@ def main(argv=None) -> int:
         "graph_steps_per_second_incl_episode_start": steps / wall if wall else 0.0,
         "latency_ms": {q: float(np.percentile(lat, int(q[1:]))) for q in ("p50", "p90", "p99")} | {"max": float(lat.max())},
         "in_process_step_ms": inproc * 1000.0,
-        "lost_messages": sum(r.lost for r in ok), "rejected_messages": rejected, "stale_messages": stale,
+        "lost_messages": sum(r.lost for r in ok), "lost_checked_topics": len(listen), "rejected_messages": rejected, "stale_messages": stale,
         "cpu_ms_per_step": {n: 1000.0 * c / steps for n, c in cpu.items()},
         "wall_ms_per_step": 1000.0 * busy / steps if steps else None,
         "markers": not a.no_markers, "parameter_services": not a.no_param_services,
@@ -128,7 +134,9 @@ def main(argv=None) -> int:
     for r in results:
         if not r.ok:
             print(f"episode {r.episode} '{r.letter}' FAILED: {r.reason}")
-    print(f"lost messages: {out['lost_messages']}, rejected: {rejected}, stale: {stale}")
+    print(f"lost messages: {out['lost_messages']} (checked on {len(listen)} topics"
+          f"{'' if listen else '; every episode completing means no lockstep message was lost'}), "
+          f"rejected: {rejected}, stale: {stale}")
     print(f"where a graph step's {out['wall_ms_per_step']:.3f} ms go (CPU ms per step per process; 2 cores shared):")
     for n, c in out["cpu_ms_per_step"].items():
         print(f"  {n:24s} {c:.3f}")

@@ -22,9 +22,10 @@ if [ "${1:-}" != "--force" ] && [ -f "$stamp" ] && [ "$(cat "$stamp")" = "$want"
 fi
 log "colcon build in $WS"
 cd "$WS"
+mkdir -p "$WS/log"
 export PATH="$VENV/bin:$PATH"
 # colcon-ros builds ament_python packages with the Python that runs colcon: the venv's
 "$VENV/bin/python" -m colcon build --base-paths src --event-handlers console_direct- summary- \
-  > "$WS/build.log" 2>&1 || { tail -n 40 "$WS/build.log" >&2; log "colcon build failed (log: $WS/build.log)"; exit 1; }
+  > "$WS/log/build_ws.log" 2>&1 || { tail -n 40 "$WS/log/build_ws.log" >&2; log "colcon build failed (log: $WS/log/build_ws.log)"; exit 1; }
 echo "$want" > "$stamp"
 log "built: $(ls "$WS/install" | grep -v -E '^(setup|local_setup|_local_setup|COLCON_IGNORE)' | tr '\n' ' ')"

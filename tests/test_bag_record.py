@@ -3,10 +3,8 @@ back with the rosbags reader, every message compared with what was published."""
 
 from __future__ import annotations
 
-import json
 import resource
 import signal
-import subprocess
 import time
 
 import numpy as np
@@ -109,7 +107,7 @@ def test_record_full_speed_every_message_deserialises_to_what_was_published(tmp_
     print(f"{storage}: offered {summary['rate']:.0f} msgs/s over {topics} topics; recorded {total} of {listed * count}")
 
 
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_signal_mid_stream_leaves_a_complete_valid_bag(tmp_path, sig):
     from pcaif_bag.bagio import Bag
 

@@ -28,7 +28,7 @@ def test_online_motor_learning_in_the_graph_lowers_the_tracking_error(tmp_path):
     params = {"visual_pcrnn": {"model": str(visual)},
               "motor_pcrnn": {"model": str(motor), "learn": True, "schedule": "online", "alpha_h": 1e-4,
                               "lr_out": 0.01, "lr_rec": 1.0, "save_model": str(tmp_path / "learned.npz")},
-              "aif_controller": {}, "arm_sim": {"steps": 60}}
+              "aif_controller": {"timeout": 8.0}, "arm_sim": {"steps": 60, "timeout": 10.0}}
     letters = list("abc" * 4)
     with running_graph(params, tmp_path, listen=("error_sq",)) as (procs, client):
         results = [client.run_episode(letter, i, procs) for i, letter in enumerate(letters)]

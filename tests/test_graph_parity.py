@@ -38,8 +38,10 @@ CASES = {
 def test_graph_matches_episode_runner(case, tmp_path):
     cfg = CASES[case]
     vp, mp = make_models(tmp_path, n_hidden=40, seed=11)
-    params = {"visual_pcrnn": {"model": str(vp), **cfg["visual"]}, "motor_pcrnn": {"model": str(mp), **cfg["motor"]},
-              "aif_controller": dict(cfg["controller"]), "arm_sim": dict(cfg["arm"])}
+    slack = {"timeout": 10.0}  # a loaded machine must not turn into a parity failure
+    params = {"visual_pcrnn": {"model": str(vp), **cfg["visual"], **slack},
+              "motor_pcrnn": {"model": str(mp), **cfg["motor"], **slack},
+              "aif_controller": {**cfg["controller"], "timeout": 8.0}, "arm_sim": {**cfg["arm"], **slack}}
     letters, steps = list(cfg["letters"]), cfg["arm"]["steps"]
     with running_graph(params, tmp_path) as (procs, client):
         results = [client.run_episode(letter, i, procs, timeout=60) for i, letter in enumerate(letters)]

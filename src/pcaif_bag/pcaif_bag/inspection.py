@@ -263,6 +263,7 @@ def plot_bag(path: str | Path, out: str | Path, namespace: Optional[str] = None)
             offset += T
         ax.set_yscale("log")
         ax.set_xlabel("step (episodes one after the other)")
+        ax.set_ylabel("error (log scale)")
         ax.legend(fontsize=8, loc="upper right")
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)

@@ -186,32 +186,38 @@ class _Player:
         recorded = self._recorded_episodes(start_topic, stepped)
         qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
         events: list = []
-        self.node.create_subscription(String, resolve(topic("begin").name, live_ns),
-                                      lambda msg: events.append(("begin", msg.data)), qos)
-        self.node.create_subscription(JointState, resolve(topic("p").name, live_ns),
-                                      lambda msg: events.append(("tick", msg.header.stamp.sec * NS_PER_S
-                                                                 + msg.header.stamp.nanosec)), qos)
-        self.node.create_subscription(String, resolve(topic("status").name, live_ns),
-                                      lambda msg: events.append(("status", msg.data)), qos)
-        # the live graph: which of its nodes report the end of an episode
+        listeners = [
+            self.node.create_subscription(String, resolve(topic("begin").name, live_ns),
+                                          lambda msg: events.append(("begin", msg.data)), qos),
+            self.node.create_subscription(JointState, resolve(topic("p").name, live_ns),
+                                          lambda msg: events.append(("tick", msg.header.stamp.sec * NS_PER_S
+                                                                     + msg.header.stamp.nanosec)), qos),
+            self.node.create_subscription(String, resolve(topic("status").name, live_ns),
+                                          lambda msg: events.append(("status", msg.data)), qos),
+        ]
+        # the live graph is there when the arm's begin / tick / status publishers matched ours and
+        # every replayed topic has a subscriber (endpoint matching: volatile messages sent before it
+        # would be lost)
         deadline = time.monotonic() + max(self.opts.wait_subscribers, 0.0)
         while True:
-            live_nodes = {n for n, nsp in self.node.get_node_names_and_namespaces() if nsp == live_ns}
+            heard = all(s.get_publisher_count() > 0 for s in listeners)
             ready = all(p.get_subscription_count() > 0 for p in self.pubs.values())
-            if ("arm_sim" in live_nodes and ready) or time.monotonic() > deadline:
+            if (heard and ready) or time.monotonic() > deadline:
                 break
             self.spin(0.02)
-        if "arm_sim" not in live_nodes:
-            raise BagError(f"lockstep replay of {bag.path}: no arm_sim node in {live_ns} after "
-                           f"{self.opts.wait_subscribers} s (the arm owns the steps)")
+        if not heard:
+            raise BagError(f"lockstep replay of {bag.path}: no arm_sim in {live_ns} after "
+                           f"{self.opts.wait_subscribers} s (its episode/begin, arm/disturbance and "
+                           f"episode/status drive the replay)")
+        self.spin(0.2)  # the other side of each match
         lonely = [self.mapping[t] for t, p in self.pubs.items() if p.get_subscription_count() == 0]
         if lonely:
             raise BagError(f"lockstep replay of {bag.path}: nobody subscribes to {lonely} after "
                            f"{self.opts.wait_subscribers} s")
-        need = {n for n in GRAPH_NODES if n in live_nodes}
         self.wait_for_subscribers(0.0)
         self.aborted: list[str] = []
         for ep in recorded:
+            need = self._reporting_nodes(live_ns)  # the episode is over when these reported "done"
             self.publish(ep["start"])
             begin = json.loads(self._wait(events, "begin", f"the graph did not begin the episode {ep['label']!r}")[1])
             episode, stamp0, dt = int(begin["episode"]), int(begin["stamp0_ns"]), int(begin["dt_ns"])
@@ -246,6 +252,18 @@ class _Player:
                 self.log.warning(f"episode {ep['label']!r}: the graph ran {ran} steps, the bag has {len(steps)}")
         if self.aborted:
             raise BagError(f"the graph aborted episode(s) {self.aborted} during the replay of {bag.path}")
+
+    def _reporting_nodes(self, live_ns: str) -> set[str]:
+        """The nodes whose ``done`` ends an episode: the arm, and the PC-RNN nodes that are running,
+        recognised by their publishers of visual/error and motor/error (endpoint discovery; node
+        names arrive later and are "_NODE_NAME_UNKNOWN_" until then)."""
+        from pcaif_graph.topics import resolve, topic
+
+        need = {"arm_sim"}
+        for node, key in (("visual_pcrnn", "eps_v"), ("motor_pcrnn", "eps_m")):
+            if self.node.count_publishers(resolve(topic(key).name, live_ns)) > 0:
+                need.add(node)
+        return need
 
     @staticmethod
     def _status(text: str) -> Optional[dict]:

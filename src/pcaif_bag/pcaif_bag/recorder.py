@@ -41,7 +41,7 @@ import time
 from pathlib import Path
 from typing import Optional
 
-from pcaif_bag.errors import RecorderError, UnknownTypeError
+from pcaif_bag.errors import BagError, RecorderError, UnknownTypeError
 from pcaif_bag.typesupport import ensure_type, has_header, header_stamp_ns, msg_class, qos_to_rosbags, typestore
 
 __all__ = ["BagSink", "Recorder", "main", "STORAGES", "DEFAULT_EXCLUDE"]
@@ -311,7 +311,7 @@ def _string_list(value) -> list[str]:
 
 def run(args: Optional[list[str]] = None) -> int:
     import rclpy
-    from rcl_interfaces.msg import ParameterDescriptor, ParameterType
+    from rcl_interfaces.msg import ParameterDescriptor
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
     from rclpy.signals import SignalHandlerOptions
@@ -373,15 +373,17 @@ def run(args: Optional[list[str]] = None) -> int:
         rec.drain()
         if sink.error is not None:
             raise sink.error
-    except RecorderError as exc:
-        log.error(str(exc))
-        print(f"pcaif_bag recorder: error: {exc}", file=sys.stderr)
+    except BagError as exc:  # RecorderError, UnknownTypeError of a requested topic
+        log.error(str(exc))  # the node logger writes to stderr (and /rosout)
         code = 2
+    except Exception as exc:  # still finalise what was written (finally), and say what happened
+        log.error(f"recorder failed: {type(exc).__name__}: {exc}")
+        code = 1
     finally:
         if sink is not None:
             sink.close()
             if sink.error is not None and code == 0:
-                print(f"pcaif_bag recorder: error: {sink.error}", file=sys.stderr)
+                log.error(str(sink.error))
                 code = 2
             summary = ", ".join(f"{t}: {n}" for t, n in sorted(sink.counts.items()))
             if sink.first_ns is not None and sink.last_ns > sink.first_ns:

@@ -53,6 +53,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     r.add_argument("--startup-timeout", type=float, default=60.0, help="seconds for the nodes to come up")
     r.add_argument("--python", action="store_true", help="start the nodes with python -m even when built")
     r.add_argument("--log-dir", help="folder for the nodes' logs and the generated params file")
+    r.add_argument("--listen", choices=("none", "metrics", "all"), default="metrics",
+                   help="topics the runner subscribes to, to count lost messages: metrics (arm/pen, "
+                        "controller/goal: also gives the pen error), all (every per-step topic), none (fastest)")
     r.add_argument("--quiet", action="store_true")
     t = sub.add_parser("topics", help="print the topic table (markdown)")
     t.add_argument("--namespace", default="", help="resolve names under this namespace")
@@ -154,6 +157,7 @@ def summarise(results, wall_total: float, extra: dict | None = None) -> dict:
         "tracking_error_curve": [r.tracking_error() for r in results],
         "pen_error_curve": [r.pen_error() for r in results],
         "lost_messages": sum(r.lost for r in ok),
+        "lost_messages_checked_on": sorted(next((r.signals for r in ok), {})),
         "rejected_messages": rejected,
         "per_episode": [
             {"episode": r.episode, "letter": r.letter, "ok": r.ok, "steps": r.steps, "wall_s": r.wall_s,
@@ -204,6 +208,12 @@ def run_graph(args) -> int:
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     params = build_params(args)
     log = (lambda *a: None) if args.quiet else (lambda *a: print(*a, file=sys.stderr, flush=True))
+    from pcaif_graph.launcher import stale_install
+
+    stale = [] if args.python else stale_install()
+    if stale:
+        log(f"pcaif graph: warning: ros_ws/install is older than src/ for {', '.join(stale)}: the nodes run the "
+            "code of the last build (scripts/build_ws.sh rebuilds; --python runs src/)")
     procs = GraphProcesses(params, namespace=args.namespace, log_dir=args.log_dir, prefer_install=not args.python)
     results = []
     code = 0
@@ -217,7 +227,11 @@ def run_graph(args) -> int:
         procs.start()
         log(f"pcaif graph: nodes starting ({', '.join(f'{n} from {w}' for n, w in procs.where.items())}); "
             f"logs in {procs.log_dir}")
-        client = GraphClient(args.namespace)
+        from pcaif_graph import topics as _topics
+
+        listen = {"none": (), "metrics": ("pen", "goal"),
+                  "all": tuple(t.key for t in _topics.step_topics())}[args.listen]
+        client = GraphClient(args.namespace, listen=listen)
         client.wait_for_graph(procs, args.startup_timeout)
         if args.bag:
             _start_recorder(procs, client, args.bag, args.namespace, not args.python)

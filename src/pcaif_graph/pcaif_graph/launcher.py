@@ -86,6 +86,22 @@ def node_command(package: str, executable: str, module: Optional[str] = None, pr
     return [sys.executable, "-m", module or f"{package}.{executable}"], "python -m"
 
 
+def stale_install() -> list[str]:
+    """Packages whose sources under src/ changed after the last build of ros_ws (the install space
+    holds copies of the code: a stale one would run old code)."""
+    stamp = install_dir() / ".pcaif-src.sha256"
+    src = project_root() / "src"
+    if not stamp.is_file() or not src.is_dir():
+        return []
+    built = stamp.stat().st_mtime
+    out = []
+    for pkg in sorted(p.name for p in src.iterdir() if (p / "package.xml").is_file()):
+        if (install_dir() / pkg).is_dir() and any(f.stat().st_mtime > built for f in (src / pkg).rglob("*.py")
+                                                  if "__pycache__" not in f.parts):
+            out.append(pkg)
+    return out
+
+
 def write_params(path: Path, per_node: dict[str, dict], namespace: str) -> Path:
     """A ROS params file with one section per node (fully qualified names)."""
     ns = "/" + namespace.strip("/") if namespace.strip("/") else ""
@@ -322,36 +338,47 @@ class GraphClient:
 
     def wait_for_graph(self, procs: Optional[GraphProcesses], timeout: float = 30.0,
                        nodes: Sequence[str] = tuple(NODES)) -> None:
-        """Wait until every node is up and every topic between them is matched."""
-        need_pub: dict[str, int] = {}
-        need_sub: dict[str, int] = {}
-        short = {"visual_pcrnn": "visual_pcrnn", "motor_pcrnn": "motor_pcrnn", "arm_sim": "arm_sim",
-                 "aif_controller": "aif_controller"}
-        for t in topics.TOPICS:
-            if t.key == "teacher":
-                continue
-            pubs = [n for n in short if n in t.publisher and n in nodes]
-            subs = [n for n in t.subscribers if n in nodes]
-            if pubs:
-                need_pub[t.name] = 1
-            if subs:
-                need_sub[t.name] = len(subs)
+        """Wait until every node is up and has matched, on its own writers and readers, every peer
+        of the graph (the nodes' ``endpoints`` reports; see GraphNode._report_endpoints)."""
+        need = self._endpoint_needs(nodes)
         deadline = time.monotonic() + timeout
         while True:
             if procs is not None:
                 procs.check_alive()
-            names = {n for n, ns in self.node.get_node_names_and_namespaces() if ns == self.namespace}
-            missing = [n for n in nodes if n not in names]
-            full = lambda name: topics.resolve(name, self.namespace)  # noqa: E731
-            unmatched = [n for n, k in need_sub.items() if self.node.count_subscribers(full(n)) < k]
-            unmatched += [n for n in need_pub if self.node.count_publishers(full(n)) < 1]
-            if not missing and not unmatched and self.pub_start.get_subscription_count() >= 1:
-                self.spin_for(0.3)  # let the nodes' own endpoints match each other
+            latest: dict[str, dict] = {}
+            for ev in self.events:
+                if ev.get("event") == "endpoints":
+                    latest[ev.get("node")] = ev
+            unmatched = []
+            for node, (pubs, subs) in need.items():
+                ev = latest.get(node)
+                if ev is None:
+                    unmatched.append(f"{node}: no report yet")
+                    continue
+                unmatched += [f"{node} writes {n} to {ev['publishers'].get(n, 0)} of {k} readers"
+                              for n, k in pubs.items() if ev["publishers"].get(n, 0) < k]
+                unmatched += [f"{node} reads {n} from no writer" for n in subs if ev["subscriptions"].get(n, 0) < 1]
+            if not unmatched and self.pub_start.get_subscription_count() >= 1:
                 return
             if time.monotonic() > deadline:
-                raise GraphError(f"the graph did not come up within {timeout} s: nodes missing {missing}, "
-                                 f"topics not matched {unmatched}")
+                raise GraphError(f"the graph did not come up within {timeout} s: {'; '.join(unmatched)}")
             self.spin_for(0.05)
+
+    def _endpoint_needs(self, nodes: Sequence[str]) -> dict[str, tuple[dict[str, int], list[str]]]:
+        """Per node of ``nodes``: {topic: readers its writer must have}, [topics its readers need a writer on],
+        from the topic table, counting only the nodes that take part."""
+        full = lambda name: topics.resolve(name, self.namespace)  # noqa: E731
+        need: dict[str, tuple[dict[str, int], list[str]]] = {n: ({}, []) for n in nodes}
+        for t in topics.TOPICS:
+            writers = [n for n in nodes if n in t.publisher]
+            readers = [n for n in t.subscribers if n in nodes]
+            for w in writers:
+                if readers:
+                    need[w][0][full(t.name)] = len(readers)
+            if writers:
+                for r in readers:
+                    need[r][1].append(full(t.name))
+        return need
 
     def run_episode(self, letter: str, index: int, procs: Optional[GraphProcesses] = None,
                     timeout: float = 30.0, need: Sequence[str] = ("arm_sim", "visual_pcrnn", "motor_pcrnn", "aif_controller")) -> EpisodeResult:

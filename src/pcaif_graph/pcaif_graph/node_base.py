@@ -32,8 +32,23 @@ class GraphNode(Node):
         super().__init__(name, start_parameter_services=not fast)
         self.params = Params(self)
         self.counts = RejectCounter()
+        self._endpoints: list = []  # every publisher and subscription, for the readiness report
+        self._matched: Optional[tuple] = None
         self._status_pub = self.create_publisher(String, topics.topic("status").name, EVENT_QOS)
         self._status_msg = String()
+        self.create_timer(0.1, self._report_endpoints)
+
+    def _report_endpoints(self) -> None:
+        """Readiness handshake: whenever the number of peers matched on any of this node's
+        endpoints changes, publish an ``endpoints`` status with the counts. The runner starts the
+        first episode only when every node's own writers and readers have matched their peers
+        (a step message written before its reader matched would be lost: volatile QoS)."""
+        pubs = {e.topic_name: e.get_subscription_count() for e in self._endpoints if hasattr(e, "get_subscription_count")}
+        subs = {e.topic_name: e.get_publisher_count() for e in self._endpoints if hasattr(e, "get_publisher_count")}
+        key = (tuple(sorted(pubs.items())), tuple(sorted(subs.items())))
+        if key != self._matched:
+            self._matched = key
+            self.status("endpoints", publishers=pubs, subscriptions=subs)
 
     def create_publisher(self, msg_type, topic, qos_profile, **kwargs):
         """Publishers without rclpy's default QoS-event handlers: each is a waitable the executor
@@ -43,7 +58,9 @@ class GraphNode(Node):
             from rclpy.event_handler import PublisherEventCallbacks
 
             kwargs["event_callbacks"] = PublisherEventCallbacks(use_default_callbacks=False)
-        return super().create_publisher(msg_type, topic, qos_profile, **kwargs)
+        pub = super().create_publisher(msg_type, topic, qos_profile, **kwargs)
+        self._track(pub)
+        return pub
 
     def create_subscription(self, msg_type, topic, callback, qos_profile, **kwargs):
         """Subscriptions keep one default QoS-event handler: incompatible QoS is logged (the useful
@@ -59,7 +76,14 @@ class GraphNode(Node):
 
             kwargs["event_callbacks"] = SubscriptionEventCallbacks(incompatible_qos=incompatible,
                                                                    use_default_callbacks=False)
-        return super().create_subscription(msg_type, topic, callback, qos_profile, **kwargs)
+        sub = super().create_subscription(msg_type, topic, callback, qos_profile, **kwargs)
+        self._track(sub)
+        return sub
+
+    def _track(self, endpoint) -> None:
+        # rclpy's own endpoints (parameter events, made inside Node.__init__) are not the graph's
+        if "_endpoints" in self.__dict__:
+            self._endpoints.append(endpoint)
 
     def status(self, event: str, **fields) -> None:
         self._status_msg.data = status_json(self.get_name(), event, **fields)
@@ -100,27 +124,46 @@ def declare_arm(params: Params):
 
 def run_node(factory: Callable[[], GraphNode], args: Optional[list[str]] = None) -> int:
     """rclpy.init, build the node, spin until Ctrl-C / SIGTERM / external shutdown, clean up.
-    Returns the exit status: 0, or 2 when the node refused to start (the reason is logged)."""
-    rclpy.init(args=args)
+    Returns the exit status: 0, or 2 when the node refused to start (the reason is logged).
+
+    SIGINT and SIGTERM only set a flag that the spin loop checks (at most 0.1 s later): rclpy's
+    own handler would raise KeyboardInterrupt wherever the main thread is, and raised inside
+    rclpy's C++ message conversion it surfaces as a RuntimeError and a non-zero exit."""
+    import signal
+
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.signals import SignalHandlerOptions
+
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop: list[int] = []
+    previous = {sig: signal.signal(sig, lambda signum, frame: stop.append(signum))
+                for sig in (signal.SIGINT, signal.SIGTERM)}
     node: Optional[GraphNode] = None
     code = 0
     try:
         node = factory()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+
+        def spin() -> None:
+            while not stop and rclpy.ok():
+                executor.spin_once(timeout_sec=0.1)
+
         prof_dir = os.environ.get("PCAIF_PROFILE_DIR")
         if prof_dir:  # profile the node's spin (scripts/bench_graph.py --profile)
             import cProfile
 
             prof = cProfile.Profile()
             try:
-                prof.runcall(rclpy.spin, node)
+                prof.runcall(spin)
             finally:
                 prof.dump_stats(os.path.join(prof_dir, f"{node.get_name()}.prof"))
         else:
-            rclpy.spin(node)
+            spin()
     except StartupError as exc:
         rclpy.logging.get_logger(getattr(factory, "node_name", "pcaif_graph")).error(f"refusing to start: {exc}")
         code = 2
-    except (KeyboardInterrupt, ExternalShutdownException):
+    except ExternalShutdownException:
         pass
     finally:
         if node is not None:
@@ -129,6 +172,8 @@ def run_node(factory: Callable[[], GraphNode], args: Optional[list[str]] = None)
             finally:
                 node.destroy_node()
         rclpy.try_shutdown()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
     return code
 
 

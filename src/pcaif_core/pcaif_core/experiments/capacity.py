@@ -165,12 +165,12 @@ def run(ctx: Context) -> dict:
         except (json.JSONDecodeError, KeyError):
             runs = []
     done = {(r["model"], r["letters"], r["seed"]) for r in runs}
-    figures: list[str] = []
     numbers: dict = {}
 
     def write() -> None:
         nonlocal numbers
         summary = summarise(runs, st["letter_counts"])
+        figures = [plot(ctx, summary)]  # redrawn after every model: a partial run has its figure
         numbers = {"settings": st, "runs": runs, "summary": summary, "competitiveness": competitiveness(summary),
                    "complete": len(runs) == len(MODELS) * len(st["letter_counts"]) * st["seeds"],
                    "training_seconds_total": float(sum(r["seconds"] for r in runs))}
@@ -186,6 +186,5 @@ def run(ctx: Context) -> dict:
                 runs.append(r)
                 ctx.log(f"capacity: {m} p={p} seed={seed}: test error {r['test_error']:.3f} ({r['seconds']:.0f} s)")
                 write()
-    figures = [plot(ctx, summarise(runs, st["letter_counts"]))]
     write()
     return numbers
