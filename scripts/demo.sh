@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# The main job: set up (idempotent), then write a, b and c with the shipped models and save the
-# figures and numbers in demo_out/ (override with DEMO_OUT=DIR).
+# The main job: set up (idempotent), then write a, b and c with the shipped models, in-process and
+# through the ROS 2 node graph recorded to a bag, and save the figures and numbers in demo_out/
+# (override with DEMO_OUT=DIR).
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 "$ROOT/scripts/setup.sh"
@@ -14,7 +15,7 @@ echo "== 1. the shipped models write a, b, c (in-process core)"
   --metrics models/visual_abc.json models/motor_abc.json --out "$OUT/models"
 "$PCAIF" infer --visual models/visual_abc.npz --metrics "$OUT/models/inference.json"
 
-echo "== bags: record the graph writing a, b, c to a rosbag2 bag (MCAP), inspect it, plot it"
+echo "== 2. the ROS 2 node graph (four processes) writes a, b, c, recorded to a rosbag2 bag (MCAP); inspect and plot the bag"
 # a bag is never overwritten: the demo's own previous bag is removed first
 rm -rf "$OUT/bag"
 mkdir -p "$OUT/bag"

@@ -36,20 +36,11 @@ for pkg_dir in src/*/; do
   pwant=$(cat "$pkg_dir/setup.py" "$pkg_dir"/setup.cfg 2>/dev/null | sha256sum | cut -d' ' -f1)
   if [ ! -f "$pstamp" ] || [ "$(cat "$pstamp")" != "$pwant" ] || ! "$VENV/bin/python" -c "import $pkg" 2>/dev/null; then
     log "installing $pkg (editable)"
-    # --no-build-isolation needs the `wheel` package with this setuptools; without it, fall back to
-    # an isolated build (pip then takes setuptools/wheel from its configured indexes / wheelhouse)
-    if ! "${PIP[@]}" install --no-deps --no-build-isolation -e "$pkg_dir" >/dev/null 2>&1; then
-      "${PIP[@]}" install --no-deps -e "$pkg_dir" 2> >(grep -v "^WARNING: Location" >&2)
-    fi
+    # built with the venv's own setuptools and wheel (pinned in requirements.txt)
+    "${PIP[@]}" install --no-deps --no-build-isolation -e "$pkg_dir" 2> >(grep -v "^WARNING: Location" >&2)
     echo "$pwant" > "$pstamp"
   fi
 done
-# pcaif_bag (the recorder node and `pcaif bag ...`): editable in the venv too, so that its
-# `pcaif.commands` entry point is found by the `pcaif` command without sourcing the workspace.
-if ! "$VENV/bin/python" -c 'import importlib.metadata as m, pcaif_bag; m.distribution("pcaif_bag")' 2>/dev/null; then
-  log "installing pcaif_bag (editable)"
-  "${PIP[@]}" install --no-deps -e src/pcaif_bag 2> >(grep -v "^WARNING: Location" >&2)
-fi
 if [ -x scripts/build_ws.sh ]; then
   scripts/build_ws.sh
 fi

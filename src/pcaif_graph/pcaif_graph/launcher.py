@@ -338,47 +338,48 @@ class GraphClient:
 
     def wait_for_graph(self, procs: Optional[GraphProcesses], timeout: float = 30.0,
                        nodes: Sequence[str] = tuple(NODES)) -> None:
-        """Wait until every node is up and has matched, on its own writers and readers, every peer
-        of the graph (the nodes' ``endpoints`` reports; see GraphNode._report_endpoints)."""
-        need = self._endpoint_needs(nodes)
+        """Wait until every node of ``nodes`` is up and has matched, on its own writers and
+        readers, every peer among them: each node reports its endpoints' matched counts
+        (GraphNode._report_endpoints); a writer must see every reader the other nodes created on
+        its topic, a reader every writer. (A step message written before its reader matched would
+        be lost with volatile QoS.)"""
         deadline = time.monotonic() + timeout
         while True:
             if procs is not None:
                 procs.check_alive()
-            latest: dict[str, dict] = {}
-            for ev in self.events:
-                if ev.get("event") == "endpoints":
-                    latest[ev.get("node")] = ev
-            unmatched = []
-            for node, (pubs, subs) in need.items():
-                ev = latest.get(node)
-                if ev is None:
-                    unmatched.append(f"{node}: no report yet")
-                    continue
-                unmatched += [f"{node} writes {n} to {ev['publishers'].get(n, 0)} of {k} readers"
-                              for n, k in pubs.items() if ev["publishers"].get(n, 0) < k]
-                unmatched += [f"{node} reads {n} from no writer" for n in subs if ev["subscriptions"].get(n, 0) < 1]
+            unmatched = self._unmatched_endpoints(nodes)
             if not unmatched and self.pub_start.get_subscription_count() >= 1:
                 return
             if time.monotonic() > deadline:
                 raise GraphError(f"the graph did not come up within {timeout} s: {'; '.join(unmatched)}")
             self.spin_for(0.05)
 
-    def _endpoint_needs(self, nodes: Sequence[str]) -> dict[str, tuple[dict[str, int], list[str]]]:
-        """Per node of ``nodes``: {topic: readers its writer must have}, [topics its readers need a writer on],
-        from the topic table, counting only the nodes that take part."""
-        full = lambda name: topics.resolve(name, self.namespace)  # noqa: E731
-        need: dict[str, tuple[dict[str, int], list[str]]] = {n: ({}, []) for n in nodes}
-        for t in topics.TOPICS:
-            writers = [n for n in nodes if n in t.publisher]
-            readers = [n for n in t.subscribers if n in nodes]
-            for w in writers:
-                if readers:
-                    need[w][0][full(t.name)] = len(readers)
-            if writers:
-                for r in readers:
-                    need[r][1].append(full(t.name))
-        return need
+    def _unmatched_endpoints(self, nodes: Sequence[str]) -> list[str]:
+        latest: dict[str, dict] = {}
+        for ev in self.events:
+            if ev.get("event") == "endpoints" and ev.get("node") in nodes:
+                latest[ev["node"]] = ev
+        missing = [f"{n}: no endpoint report yet" for n in nodes if n not in latest]
+        if missing:
+            return missing
+        readers: dict[str, set] = {}
+        writers: dict[str, set] = {}
+        for n, ev in latest.items():
+            for name in ev["subscriptions"]:
+                readers.setdefault(name, set()).add(n)
+            for name in ev["publishers"]:
+                writers.setdefault(name, set()).add(n)
+        out = []
+        for n, ev in latest.items():
+            for name, count in ev["publishers"].items():
+                want = len(readers.get(name, set()) - {n})
+                if count < want:
+                    out.append(f"{n} writes {name} to {count} of {want} readers")
+            for name, count in ev["subscriptions"].items():
+                want = len(writers.get(name, set()) - {n})
+                if count < want:
+                    out.append(f"{n} reads {name} from {count} of {want} writers")
+        return out
 
     def run_episode(self, letter: str, index: int, procs: Optional[GraphProcesses] = None,
                     timeout: float = 30.0, need: Sequence[str] = ("arm_sim", "visual_pcrnn", "motor_pcrnn", "aif_controller")) -> EpisodeResult:
