@@ -21,17 +21,9 @@ import os
 import sys
 
 from pcaif_bag.errors import BagError
+from pcaif_core.cli import letters_argument
 
 __all__ = ["register_commands", "add_arguments", "run"]
-
-
-def _letters(text: str) -> tuple[str, ...]:
-    parts = [p.strip() for p in text.replace(" ", "").split(",") if p.strip()]
-    if len(parts) == 1 and len(parts[0]) > 1:
-        parts = list(parts[0])
-    if not parts or any(len(p) != 1 for p in parts):
-        raise argparse.ArgumentTypeError(f"letters must be single characters separated by commas, got {text!r}")
-    return tuple(parts)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -66,7 +58,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     q.add_argument("--topics", nargs="+", default=None)
 
     q = sub.add_parser("from-dataset", help="letters of the data set as a bag of demonstrations (visual/teacher)")
-    q.add_argument("--letters", type=_letters, default=("a", "b", "c"))
+    q.add_argument("--letters", type=letters_argument, default=("a", "b", "c"))
     q.add_argument("--out", required=True, help="bag directory to create")
     q.add_argument("--data", help="Character Trajectories file (default: $PCAIF_DATA or the shared data)")
     q.add_argument("--per-letter", type=int, default=20, help="trajectories per letter (20)")

@@ -14,7 +14,7 @@ import numpy as np
 
 from pcaif_core.validation import check_finite_scalar
 
-__all__ = ["main", "build_parser", "write_json", "register"]
+__all__ = ["main", "build_parser", "write_json", "register", "letters_argument"]
 
 # name -> (add_arguments, run): extra subcommands registered by other packages (graph, bag, experiment)
 _EXTRA: dict[str, tuple[str, Callable[[argparse.ArgumentParser], None], Callable[[argparse.Namespace], int]]] = {}
@@ -46,7 +46,8 @@ def _json_default(o):
     raise TypeError(f"not JSON serialisable: {type(o).__name__}")
 
 
-def _letters(text: str) -> tuple[str, ...]:
+def letters_argument(text: str) -> tuple[str, ...]:
+    """argparse type for letters: "a,b,c" or "abc"."""
     parts = [p.strip() for p in text.replace(" ", "").split(",") if p.strip()]
     if len(parts) == 1 and len(parts[0]) > 1:
         parts = list(parts[0])
@@ -190,7 +191,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("train-visual", help="train the visual PC-RNN on letters of the data set")
-    p.add_argument("--letters", type=_letters, default=("a", "b", "c"), help="letters, e.g. a,b,c")
+    p.add_argument("--letters", type=letters_argument, default=("a", "b", "c"), help="letters, e.g. a,b,c")
     p.add_argument("--out", required=True, help="model file to write (.npz)")
     p.add_argument("--metrics", help="metrics JSON to write")
     p.add_argument("--iterations", type=int, default=2000)

@@ -18,6 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
+from pcaif_core.cli import letters_argument
+
 __all__ = ["register_commands", "build_params", "run_graph"]
 
 
@@ -25,16 +27,10 @@ def register_commands(register) -> None:
     register("graph", "run the ROS 2 node graph (four processes), print its topic table", add_arguments, run)
 
 
-def _letters(text: str):
-    from pcaif_core.cli import _letters as parse
-
-    return parse(text)
-
-
 def add_arguments(p: argparse.ArgumentParser) -> None:
     sub = p.add_subparsers(dest="graph_command", required=True)
     r = sub.add_parser("run", help="run episodes through the four-node graph")
-    r.add_argument("--letters", type=_letters, required=True, help="letters to write in order, e.g. a,b,c (repeats allowed)")
+    r.add_argument("--letters", type=letters_argument, required=True, help="letters to write in order, e.g. a,b,c (repeats allowed)")
     r.add_argument("--visual", help="visual model (.npz); default models/visual_abc.npz")
     r.add_argument("--motor", help="motor model (.npz); default models/motor_abc.npz")
     r.add_argument("--params", help="ROS params file (sections per node name, or /**) applied before the options")
