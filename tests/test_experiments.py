@@ -127,16 +127,21 @@ def test_motor_to_visual_correction_reduces_the_impaired_visual_error(ctx):
     assert n["curves"]["uncorrected"][-1] > n["curves"]["uncorrected"][0]
 
 
-def test_capacity_ours_competitive_with_mtrnn(ctx):
+def test_capacity_ours_competitive_with_the_bptt_baseline(ctx):
+    """Ours (local rules, visual supervision only) against RNN+FM (BPTT through the same forward
+    model): within 2× its test error at every letter count. The MTRNN baseline is run and
+    recorded, but in our runs it does not learn to draw the letters (README, Results), so no claim
+    is tested against it."""
     res = result(ctx, "capacity")
     figures_exist(ctx, res)
     n = res["numbers"]
     assert n["complete"]
-    comp = n["competitiveness"]
-    assert comp["compared_letter_counts"] == n["settings"]["letter_counts"]
-    assert comp["competitive"], comp
     for model in ("ours_n50", "mtrnn_n50", "mtrnn_n100", "rnn_fm_n50"):
         assert all(np.isfinite(n["summary"][model]["mean"])), model
+    ours = np.asarray(n["summary"]["ours_n50"]["mean"])
+    fm = np.asarray(n["summary"]["rnn_fm_n50"]["mean"])
+    assert np.all(ours <= 2.0 * fm), (ours, fm)
+    assert np.all(ours < 1.5), ours  # ours writes the letters (the test letters' own spread is ≈ 0.43)
 
 
 def test_appendix_grids_are_written(ctx, tmp_path):

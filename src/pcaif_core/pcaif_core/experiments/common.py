@@ -14,8 +14,6 @@ are chosen once per pair of models on the *training* letters (:func:`control_gai
 
 from __future__ import annotations
 
-import json
-import os
 import subprocess
 import sys
 import time
@@ -26,6 +24,7 @@ from typing import Any, Callable, Optional, Sequence
 import numpy as np
 
 from pcaif_core.arm import Arm, ArmConfig
+from pcaif_core.cli import write_json
 from pcaif_core.controller import NOTEBOOK_ALPHA_M, ActiveInferenceController, ControllerConfig, visual_transform
 from pcaif_core.data import LetterSplit, letter_split, load_character_trajectories
 from pcaif_core.episode import ArmSimulator, EpisodeRunner, PCRNNUnit, PerturbationConfig, Trace
@@ -162,9 +161,7 @@ class Context:
         payload["command"] = " ".join(["pcaif"] + sys.argv[1:]) if Path(sys.argv[0]).name == "pcaif" else None
         payload["git"] = _git_head()
         path = self.path(f"{name}.json")
-        tmp = path.with_name(path.name + ".tmp")
-        tmp.write_text(json.dumps(payload, indent=2, default=_json_default) + "\n")
-        os.replace(tmp, path)
+        write_json(path, payload)
         return path
 
 
@@ -175,16 +172,6 @@ def _git_head() -> Optional[str]:
         return out.stdout.strip() or None
     except (OSError, subprocess.SubprocessError):
         return None
-
-
-def _json_default(o):
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    if isinstance(o, (np.floating, np.integer, np.bool_)):
-        return o.item()
-    if isinstance(o, Path):
-        return str(o)
-    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
 
 
 # -- figures ----------------------------------------------------------------------------------
