@@ -15,8 +15,8 @@ from pcaif_core.experiments import REGISTRY, Context, run_experiment
 
 try:
     resolve_data_path()
-except DataError:  # pragma: no cover - the data set is part of the project's set-up
-    pytest.skip("Character Trajectories data set not found", allow_module_level=True)
+except DataError as exc:  # the data set is part of the project's set-up: its absence is a failure
+    pytest.fail(f"Character Trajectories data set not found: {exc}", pytrace=False)
 
 
 @pytest.fixture(scope="module")
