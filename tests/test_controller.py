@@ -79,6 +79,11 @@ def test_perturbation_is_zero_up_to_t0_and_reproducible():
     assert abs(np.var(perturbation_noise(PerturbationConfig(0.4, -1, 1), 0, 20000, 3)) - 0.4) < 0.02
     with pytest.raises(ValueError, match="sigma2"):
         PerturbationConfig(sigma2=-0.1)
+    held = perturbation_noise(PerturbationConfig(sigma2=0.4, t0=10, seed=7, kind="offset"), 3, 60, 3)
+    assert np.all(held[:11] == 0)
+    np.testing.assert_array_equal(held[11:], np.broadcast_to(a[11], (49, 3)))  # the draw of t₀ + 1, held
+    with pytest.raises(ValueError, match="kind"):
+        PerturbationConfig(kind="pink")
 
 
 def small_models():

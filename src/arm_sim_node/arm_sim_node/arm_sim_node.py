@@ -38,6 +38,8 @@ class ArmSimNode(GraphNode):
         sigma2 = P.float("sigma2", 0.0, 0.0, 100.0, "σ² of the perturbation N(0, σ²·I) added to the motor output")
         t0 = P.int("t0", 10, -1, 1_000_000, "the perturbation applies for t > t₀")
         seed = P.int("seed", 0, 0, 2**31 - 1, "seed of the perturbation (with the episode index)")
+        kind = P.str("perturbation", "white", "'white': a fresh draw N(0, σ²·I) every step t > t₀; "
+                     "'offset': one draw held for every t > t₀", choices=("white", "offset"))
         self.rate = P.float("rate", 0.0, 0.0, 100000.0, "real-time pacing: ticks per second (0: as fast as the "
                             "lockstep allows)")
         step_period = P.float("step_period", 1.0 / 60.0, 0.0, 3600.0, "dt: stamp increment per step (s); "
@@ -48,7 +50,7 @@ class ArmSimNode(GraphNode):
         arm = declare_arm(P)
         pert = None
         try:
-            pert = PerturbationConfig(sigma2=sigma2, t0=t0, seed=seed)
+            pert = PerturbationConfig(sigma2=sigma2, t0=t0, seed=seed, kind=kind)
         except ValueError as exc:
             P.fail("sigma2/t0/seed", str(exc))
         P.check()

@@ -4,6 +4,7 @@
     steps: 60                       # T, steps per episode
     sigma2: 0.0                     # perturbation variance (the paper: 0 .. 1.0)
     t0: 10                          # perturbation for t > t0
+    perturbation: white             # white: a fresh draw every step; offset: one draw held for t > t0
     seed: 0
     rate: 0.0                       # real-time pacing in Hz (0: as fast as the lockstep allows)
     step_period: 0.016666666666666666

@@ -43,14 +43,19 @@ __all__ = [
 class PerturbationConfig:
     """The paper's perturbation: pₜ ~ N(0, σ²·I) added to the motor output for t > t₀.
     Noise is drawn from ``numpy.random.default_rng([seed, episode])``, so every episode, in the
-    graph or in-process, gets the same disturbance."""
+    graph or in-process, gets the same disturbance. ``kind``: ``"white"``, a fresh draw every
+    step, or ``"offset"``, the draw of step t₀ + 1 held for every t > t₀ (the two readings of the
+    paper's text)."""
 
     sigma2: float = 0.0
     t0: int = 10
     seed: int = 0
+    kind: str = "white"
 
     def __post_init__(self) -> None:
         check_rate("sigma2", self.sigma2)
+        if self.kind not in ("white", "offset"):
+            raise ValueError(f"perturbation kind must be 'white' or 'offset', got {self.kind!r}")
         if int(self.t0) != self.t0 or self.t0 < -1:
             raise ValueError(f"t0 must be an integer ≥ −1, got {self.t0}")
         if int(self.seed) != self.seed or self.seed < 0:
@@ -64,7 +69,7 @@ def perturbation_noise(cfg: PerturbationConfig, episode: int, steps: int, n_join
         rng = np.random.default_rng([int(cfg.seed), int(episode)])
         draw = rng.standard_normal((steps, n_joints)) * np.sqrt(cfg.sigma2)
         start = max(int(cfg.t0) + 1, 0)
-        noise[start:] = draw[start:]
+        noise[start:] = draw[start:] if cfg.kind == "white" else draw[start : start + 1]
     return noise
 
 

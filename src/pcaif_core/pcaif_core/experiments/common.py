@@ -17,7 +17,7 @@ from __future__ import annotations
 import subprocess
 import sys
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any, Callable, Optional, Sequence
 
@@ -215,17 +215,6 @@ def mean_distance(produced: np.ndarray, labels: np.ndarray, split: LetterSplit, 
 
 
 # -- the architecture, in-process ---------------------------------------------------------------
-class OffsetArmSimulator(ArmSimulator):
-    """The other reading of the paper's perturbation: one draw N(0, σ²·I) per episode (the draw of
-    step t₀ + 1), held as a constant offset for every t > t₀, instead of a fresh draw every step."""
-
-    def begin(self, episodes, steps: int) -> None:
-        super().begin(episodes, steps)
-        start = max(int(self.perturbation.t0) + 1, 0)
-        if start < steps:
-            self._noise[:, start:] = self._noise[:, start:start + 1]
-
-
 def run_architecture(visual: PCRNN, motor: PCRNN, arm: Arm, labels: np.ndarray, alpha_m: float = 0.0,
                      alpha_h_m: float = 0.0, alpha_h_v: float = 0.0, threshold: float = 0.0, scale: float = 1.0,
                      rotation: float = 0.0, perturbation: PerturbationConfig = PerturbationConfig(),
@@ -234,14 +223,14 @@ def run_architecture(visual: PCRNN, motor: PCRNN, arm: Arm, labels: np.ndarray, 
 
     alpha_m = alpha_h_m = 0 is the uncontrolled motor RNN (free run, disturbance still added to
     its output); alpha_h_v = 0 is the free-running visual RNN. ``offset``: the disturbance is a
-    constant offset for t > t₀ (:class:`OffsetArmSimulator`) instead of white noise."""
+    constant offset for t > t₀ (``PerturbationConfig(kind="offset")``) instead of white noise."""
     labels = np.asarray(labels, dtype=int)
     runner = EpisodeRunner(
         visual=PCRNNUnit(visual, alpha_h=alpha_h_v),
         motor=PCRNNUnit(motor, alpha_h=alpha_h_m),
         controller=ActiveInferenceController(arm, ControllerConfig(alpha_m=alpha_m, threshold=threshold,
                                                                    scale=scale, rotation=rotation)),
-        plant=(OffsetArmSimulator if offset else ArmSimulator)(arm, perturbation),
+        plant=ArmSimulator(arm, replace(perturbation, kind="offset") if offset else perturbation),
     )
     return runner.run(visual.one_hot(labels), motor.one_hot(labels), steps,
                       episodes=list(episodes) if episodes is not None else None)
