@@ -67,3 +67,11 @@ def test_bad_model_and_parameters_are_clear_errors(tmp_path, data_path):
     assert r.returncode == 2 and "finite" in r.stderr
     r = run("train-motor", "--visual", MODELS / "motor_abc.npz", "--out", tmp_path / "m.npz", "--data", data_path)
     assert r.returncode == 2 and "expected a visual model" in r.stderr
+
+
+def test_the_pcaif_command_is_installed_in_the_venv():
+    """The README's commands call .venv/bin/pcaif: it must be where pip puts console scripts."""
+    exe = Path(sys.executable).parent / "pcaif"
+    assert exe.is_file(), f"{exe} is missing: pcaif_core's console script went elsewhere"
+    r = subprocess.run([str(exe), "--help"], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0 and "train-visual" in r.stdout and "graph" in r.stdout and "bag" in r.stdout
