@@ -33,7 +33,7 @@ for pkg_dir in src/*/; do
   pkg=$(basename "$pkg_dir")
   [ -f "$pkg_dir/setup.py" ] || continue
   pstamp="$VENV/.pcaif-editable-$pkg.sha256"
-  pwant=$(cat "$pkg_dir/setup.py" "$pkg_dir"/setup.cfg 2>/dev/null | sha256sum | cut -d' ' -f1)
+  pwant=$(find "$pkg_dir" -maxdepth 1 \( -name setup.py -o -name setup.cfg \) -exec cat {} + | sha256sum | cut -d' ' -f1)
   if [ ! -f "$pstamp" ] || [ "$(cat "$pstamp")" != "$pwant" ] || ! "$VENV/bin/python" -c "import $pkg" 2>/dev/null; then
     log "installing $pkg (editable)"
     # built with the venv's own setuptools and wheel (pinned in requirements.txt)
