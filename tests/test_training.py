@@ -1,8 +1,5 @@
 """Training and inference reproduce the notebook's numbers (README, Results)."""
 
-import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest

@@ -13,6 +13,7 @@ episode is discarded) with an ``aborted`` status naming the step.
 from __future__ import annotations
 
 import time
+from abc import ABCMeta, abstractmethod
 from typing import Optional
 
 import numpy as np
@@ -28,7 +29,7 @@ from pcaif_graph.qos import EVENT_QOS, STEP_QOS
 __all__ = ["PCRNNNodeBase"]
 
 
-class PCRNNNodeBase(GraphNode):
+class PCRNNNodeBase(GraphNode, metaclass=ABCMeta):
     kind = ""  # "visual" or "motor"
     target_key = ""  # topic key of the target stream
     target_type = None  # message class of the target
@@ -88,14 +89,17 @@ class PCRNNNodeBase(GraphNode):
     def causes_for(self, letter: str) -> np.ndarray:
         return self.mf.model.one_hot([self.mf.label(letter)])
 
+    @abstractmethod
     def target_in(self, msg) -> np.ndarray:
-        raise NotImplementedError
+        """The target x*ₜ carried by a target message, validated (raises Rejected)."""
 
+    @abstractmethod
     def publish_prior(self, stamp, x: np.ndarray) -> None:
-        raise NotImplementedError
+        """Publish the prior prediction xₜ (oᵛₜ or mₜ) with the step's stamp."""
 
+    @abstractmethod
     def publish_error(self, stamp, eps: np.ndarray) -> None:
-        raise NotImplementedError
+        """Publish the prediction error εₜ with the step's stamp."""
 
     def on_reset(self) -> None:
         pass
