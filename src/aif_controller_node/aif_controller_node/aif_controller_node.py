@@ -9,6 +9,7 @@ and publishes
   controller/motor_prediction (oᵐₜ), controller/goal (T(oᵛₜ)), controller/sensory_error (eₜ),
   controller/sensory_error_sq (‖eₜ‖²), controller/control_active (intermittent control fired).
 The gain of the visual→motor pathway is alpha_m; the motor→visual gain is the visual node's α_h.
+The gains, the threshold and the transformation can be set between episodes (``ros2 param set``).
 A step whose inputs do not all arrive within ``timeout`` is reported on episode/status, naming
 the missing inputs and the nodes that publish them.
 """
@@ -39,11 +40,14 @@ class AIFControllerNode(GraphNode):
 
         P = self.params
         alpha_m = P.float("alpha_m", NOTEBOOK_ALPHA_M, 0.0, 100.0, "α_m: gain of the visual→motor pathway, gradient "
-                          "step on ‖f(m) − T(oᵛ)‖² per trajectory (0: no control)")
-        threshold = P.float("threshold", 0.0, 0.0, 1e6, "intermittent control: correct only where ‖e‖²/2 > threshold")
-        iterations = P.int("iterations", 1, 1, 1000, "gradient steps per time step")
-        scale = P.float("scale", 1.0, 0.0, 100.0, "s: scaling of the visual prediction about (0, 0)", open_low=True)
-        rotation = P.float("rotation", 0.0, -math.pi, math.pi, "θ: rotation of the visual prediction about (0, 0) (rad)")
+                          "step on ‖f(m) − T(oᵛ)‖² per trajectory (0: no control)", dynamic=True)
+        threshold = P.float("threshold", 0.0, 0.0, 1e6, "intermittent control: correct only where ‖e‖²/2 > threshold",
+                            dynamic=True)
+        iterations = P.int("iterations", 1, 1, 1000, "gradient steps per time step", dynamic=True)
+        scale = P.float("scale", 1.0, 0.0, 100.0, "s: scaling of the visual prediction about (0, 0)", open_low=True,
+                        dynamic=True)
+        rotation = P.float("rotation", 0.0, -math.pi, math.pi, "θ: rotation of the visual prediction about (0, 0) (rad)",
+                           dynamic=True)
         self.timeout = P.float("timeout", 1.5, 0.0, 3600.0, "seconds to wait for the missing inputs of a step "
                                "before reporting them", open_low=True)
         arm = declare_arm(P)
@@ -80,6 +84,22 @@ class AIFControllerNode(GraphNode):
         self.create_timer(min(0.1, self.timeout / 4.0), self._check_timeout)
         self.get_logger().info(f"controller ready: α_m={alpha_m}, threshold={threshold}, iterations={iterations}, "
                                f"scale={scale}, rotation={rotation}, {arm.n_joints} joints")
+        self.allow_dynamic()
+
+    # -- run-time parameters (between episodes) ----------------------------------------------------
+    def busy(self):
+        info = self.info
+        if info is not None and self._ep["steps"] < info.steps:
+            return f"episode {info.episode} is running (step {self._ep['steps']} of {info.steps})"
+        return None
+
+    def reconfigure(self, values: dict) -> None:
+        from pcaif_core.controller import ActiveInferenceController, ControllerConfig
+
+        v = self.current(("alpha_m", "threshold", "iterations", "scale", "rotation"), values)
+        cfg = ControllerConfig(alpha_m=float(v["alpha_m"]), threshold=float(v["threshold"]),
+                               iterations=int(v["iterations"]), scale=float(v["scale"]), rotation=float(v["rotation"]))
+        self.controller = ActiveInferenceController(arm=self.controller.arm, config=cfg)
 
     # -- inputs -------------------------------------------------------------------------------
     def _on_begin(self, msg: String) -> None:

@@ -1,7 +1,8 @@
 """arm_sim node: the 3-DoF planar arm (a thin adapter over ``pcaif_core.episode.ArmSimulator``).
 
 It owns time and episodes. On episode/start ("b" or "b 4") it draws the episode's disturbances
-(the paper's N(0, σ²·I) added to the motor output for t > t₀, seeded by [seed, episode]), chooses
+(the paper's N(0, σ²·I) added to the motor output for t > t₀, seeded by [seed, episode]; σ², t₀,
+seed, the kind and T can be set between episodes), chooses
 the episode's stamps (stamp0 + t·dt) and announces them on episode/begin, then ticks step 0 by
 publishing arm/disturbance p₀. Each motor/target m*ₜ with step t's stamp is executed: it publishes
 arm/disturbance pₜ₊₁ (the tick of the next step; optionally paced at ``rate`` Hz), then
@@ -34,12 +35,13 @@ class ArmSimNode(GraphNode):
         from pcaif_core.episode import ArmSimulator, PerturbationConfig
 
         P = self.params
-        self.steps = P.int("steps", 60, 1, 1_000_000, "T, steps per episode")
-        sigma2 = P.float("sigma2", 0.0, 0.0, 100.0, "σ² of the perturbation N(0, σ²·I) added to the motor output")
-        t0 = P.int("t0", 10, -1, 1_000_000, "the perturbation applies for t > t₀")
-        seed = P.int("seed", 0, 0, 2**31 - 1, "seed of the perturbation (with the episode index)")
+        self.steps = P.int("steps", 60, 1, 1_000_000, "T, steps per episode", dynamic=True)
+        sigma2 = P.float("sigma2", 0.0, 0.0, 100.0, "σ² of the perturbation N(0, σ²·I) added to the motor output",
+                         dynamic=True)
+        t0 = P.int("t0", 10, -1, 1_000_000, "the perturbation applies for t > t₀", dynamic=True)
+        seed = P.int("seed", 0, 0, 2**31 - 1, "seed of the perturbation (with the episode index)", dynamic=True)
         kind = P.str("perturbation", "white", "'white': a fresh draw N(0, σ²·I) every step t > t₀; "
-                     "'offset': one draw held for every t > t₀", choices=("white", "offset"))
+                     "'offset': one draw held for every t > t₀", choices=("white", "offset"), dynamic=True)
         self.rate = P.float("rate", 0.0, 0.0, 100000.0, "real-time pacing: ticks per second (0: as fast as the "
                             "lockstep allows)")
         step_period = P.float("step_period", 1.0 / 60.0, 0.0, 3600.0, "dt: stamp increment per step (s); "
@@ -76,6 +78,20 @@ class ArmSimNode(GraphNode):
         self._pace_timer = None
         self.get_logger().info(f"arm ready: {arm.n_joints} joints, T={self.steps}, σ²={sigma2}, t₀={t0}, seed={seed}, "
                                f"rate={self.rate or 'free'}, dt={step_period} s")
+        self.allow_dynamic()
+
+    # -- run-time parameters (between episodes) ----------------------------------------------------
+    def busy(self):
+        return f"episode {self.info.episode} is running" if self.info is not None else None
+
+    def reconfigure(self, values: dict) -> None:
+        from pcaif_core.episode import PerturbationConfig
+
+        v = self.current(("steps", "sigma2", "t0", "seed", "perturbation"), values)
+        pert = PerturbationConfig(sigma2=float(v["sigma2"]), t0=int(v["t0"]), seed=int(v["seed"]),
+                                  kind=str(v["perturbation"]))
+        self.plant.perturbation = pert
+        self.steps = int(v["steps"])
 
     # -- episodes -----------------------------------------------------------------------------
     def _on_start(self, msg: String) -> None:

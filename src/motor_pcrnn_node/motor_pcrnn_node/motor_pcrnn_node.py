@@ -28,8 +28,9 @@ class MotorPCRNNNode(PCRNNNodeBase):
     def __init__(self) -> None:
         super().__init__("motor_pcrnn")
         P = self.params
-        path = P.str("model", "", "motor model file (.npz); empty: the shipped models/motor_abc.npz")
-        alpha_h = P.float("alpha_h", 1e-4, 0.0, 10.0, "α_h: posterior gain of the hidden state towards m*")
+        path = P.str("model", "", "motor model file (.npz); empty: the shipped models/motor_abc.npz", dynamic=True)
+        alpha_h = P.float("alpha_h", 1e-4, 0.0, 10.0, "α_h: posterior gain of the hidden state towards m*",
+                          dynamic=True)
         self.learning = P.bool("learn", False, "learn online from the targets m* with the local rules")
         schedule = P.str("schedule", "online", "learning schedule: online (every step) or episode",
                          ("online", "episode"))
@@ -48,6 +49,7 @@ class MotorPCRNNNode(PCRNNNodeBase):
         self._common_io(topics.topic(self.target_key).name)
         self.get_logger().info(f"α_h={alpha_h}" + (f", learning {schedule} λ_out={lr_out} λ_r={lr_rec}"
                                                    if self.learning else ", not learning"))
+        self.allow_dynamic()
 
     def target_in(self, msg: JointState) -> np.ndarray:
         return vector_in(msg, len(self.names), topics.topic("m_star").name, self.names)

@@ -1,5 +1,9 @@
 """``pcaif graph``: run the four-node graph (``run``), print the topic table (``topics``).
 
+``pcaif graph experiment perturbation|impairment`` runs a paper experiment in-process, through the
+graph (recorded to a bag) and from the bag, and checks they give the same numbers
+(:mod:`pcaif_graph.experiment`).
+
 ``pcaif graph run --letters a,b,c`` starts visual_pcrnn, motor_pcrnn, aif_controller and arm_sim as
 separate processes (from ros_ws/install when built, else ``python -m``), waits until every topic
 between them is matched, runs one episode per letter in order, writes the metrics JSON, and stops
@@ -53,6 +57,19 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="topics the runner subscribes to, to count lost messages: metrics (arm/pen, "
                         "controller/goal: also gives the pen error), all (every per-step topic), none (fastest)")
     r.add_argument("--quiet", action="store_true")
+    e = sub.add_parser("experiment", help="run a paper experiment in-process, through the graph (recorded to a bag) "
+                       "and from the bag, and check the three give the same numbers")
+    e.add_argument("name", choices=("perturbation", "impairment"), help="the experiment (fig. 8 / fig. 12)")
+    e.add_argument("--out", required=True, help="output folder: inprocess/, graph/ (with the bag), from_bag/, "
+                   "NAME_graph_check.json")
+    e.add_argument("--quick", action="store_true", help="small sizes (CI), same code path")
+    e.add_argument("--bag", help="the bag to record (default OUT/graph/bag)")
+    e.add_argument("--visual", help="visual model (.npz); default: shipped (full) or trained here (--quick)")
+    e.add_argument("--motor", help="motor model (.npz)")
+    e.add_argument("--seeds", type=int, help="seeds / repetitions (default: the experiment's)")
+    e.add_argument("--data", help="data set file (default: ../shared/data or $PCAIF_DATA)")
+    e.add_argument("--tolerance", type=float, default=1e-9, help="largest accepted |difference| of any number")
+    e.add_argument("--python", action="store_true", help="start the nodes with python -m even when built")
     t = sub.add_parser("topics", help="print the topic table (markdown)")
     t.add_argument("--namespace", default="", help="resolve names under this namespace")
 
@@ -67,7 +84,35 @@ def run(args) -> int:
         else:
             print(topics.markdown_table())
         return 0
+    if args.graph_command == "experiment":
+        return run_graph_experiment(args)
     return run_graph(args)
+
+
+def run_graph_experiment(args) -> int:
+    """``pcaif graph experiment NAME``: exit 0 when the graph, the bag and the in-process run give
+    the same numbers (within --tolerance), 1 when they differ."""
+    from pcaif_core.experiments import Context
+
+    from pcaif_graph.experiment import run_experiment_through_graph
+
+    if args.seeds is not None and args.seeds < 1:
+        raise ValueError(f"--seeds must be ≥ 1, got {args.seeds}")
+
+    def context(out: Path) -> Context:
+        return Context(out=out, quick=args.quick, visual=args.visual, motor=args.motor, seeds=args.seeds,
+                       data=args.data)
+
+    log = lambda s: print(f"pcaif graph experiment: {s}", file=sys.stderr, flush=True)  # noqa: E731
+    report = run_experiment_through_graph(args.name, context, Path(args.out), bag=Path(args.bag) if args.bag else None,
+                                          tolerance=args.tolerance, prefer_install=not args.python, log=log)
+    g, b = report["graph_vs_inprocess"], report["bag_vs_graph"]
+    print(f"{args.name}: {report['graph_episodes']} episodes through the graph in {report['graph_seconds']:.0f} s; "
+          f"max |graph − in-process| = {g['max_abs_difference']:.3e} over {g['leaves']} numbers, "
+          f"max |bag − graph| = {b['max_abs_difference']:.3e}; "
+          + ("they agree" if report["agree"] else f"they DIFFER (mismatched: {g['mismatched'] + b['mismatched']})")
+          + f"; bag {report['bag']}")
+    return 0 if report["agree"] else 1
 
 
 def _yaml_value(text: str):
@@ -166,40 +211,10 @@ def summarise(results, wall_total: float, extra: dict | None = None) -> dict:
     return out
 
 
-def _start_recorder(procs, client, bag: str, namespace: str, prefer_install: bool) -> None:
-    import importlib.util
-
-    from pcaif_graph import topics
-    from pcaif_graph.launcher import RECORDER, GraphError, node_command, write_params
-
-    pkg, exe, module = RECORDER
-    argv, where = node_command(pkg, exe, module, prefer_install=prefer_install)
-    if where != "install" and importlib.util.find_spec(pkg) is None:
-        raise GraphError("--bag needs the pcaif_bag package (its 'recorder' executable), which is not installed: "
-                         "build ros_ws (scripts/build_ws.sh) or pip install -e src/pcaif_bag")
-    if Path(bag).exists():
-        raise GraphError(f"--bag {bag}: exists already; the recorder never overwrites a bag")
-    names = [n for n, _ in topics.graph_topics(namespace)]
-    pfile = write_params(procs.log_dir / "recorder_params.yaml",
-                         {"pcaif_recorder": {"output": str(Path(bag).resolve()), "storage": "mcap", "topics": names}}, "")
-    procs.start_process("pcaif_recorder", argv + ["--ros-args", "-r", "__node:=pcaif_recorder",
-                                                  "--params-file", str(pfile)], where)
-    deadline = time.monotonic() + 30.0
-    while True:
-        procs.check_alive()
-        unmatched = [n for n in names if not any(i.node_name == "pcaif_recorder"
-                                                 for i in client.node.get_subscriptions_info_by_topic(n))]
-        if not unmatched:
-            return
-        if time.monotonic() > deadline:
-            raise GraphError(f"the recorder did not subscribe within 30 s to: {', '.join(unmatched)}")
-        client.spin_for(0.05)
-
-
 def run_graph(args) -> int:
     from pcaif_core.cli import write_json
 
-    from pcaif_graph.launcher import GraphClient, GraphError, GraphProcesses, NodeDied
+    from pcaif_graph.launcher import GraphClient, GraphError, GraphProcesses, NodeDied, start_recorder
 
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     params = build_params(args)
@@ -230,7 +245,7 @@ def run_graph(args) -> int:
         client = GraphClient(args.namespace, listen=listen)
         client.wait_for_graph(procs, args.startup_timeout)
         if args.bag:
-            _start_recorder(procs, client, args.bag, args.namespace, not args.python)
+            start_recorder(procs, client, args.bag, args.namespace, not args.python)
             log(f"pcaif graph: recording to {args.bag}")
         for i, letter in enumerate(args.letters):
             r = client.run_episode(letter, i, procs, timeout=args.episode_timeout)

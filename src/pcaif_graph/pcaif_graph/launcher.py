@@ -25,7 +25,7 @@ import yaml
 from pcaif_graph import topics
 
 __all__ = ["NODES", "project_root", "install_dir", "node_command", "GraphProcesses", "GraphClient",
-           "EpisodeResult", "GraphError", "NodeDied", "write_params"]
+           "EpisodeResult", "GraphError", "NodeDied", "write_params", "start_recorder"]
 
 # node name -> (package, executable)
 NODES = {
@@ -106,8 +106,15 @@ def write_params(path: Path, per_node: dict[str, dict], namespace: str) -> Path:
     """A ROS params file with one section per node (fully qualified names)."""
     ns = "/" + namespace.strip("/") if namespace.strip("/") else ""
     doc = {f"{ns}/{name}": {"ros__parameters": params} for name, params in per_node.items() if params}
-    path.write_text(yaml.safe_dump(doc, sort_keys=True))
+    path.write_text(yaml.dump(doc, Dumper=_NoAliasDumper, sort_keys=True))
     return path
+
+
+class _NoAliasDumper(yaml.SafeDumper):
+    """rcl's params parser refuses YAML aliases, which PyYAML writes for values shared by nodes."""
+
+    def ignore_aliases(self, data) -> bool:
+        return True
 
 
 def merge_user_params(path: Optional[str], names: Sequence[str]) -> dict[str, dict]:
@@ -291,6 +298,7 @@ class GraphClient:
         self.begins: list[dict] = []
         self.node.create_subscription(String, topics.topic("status").name, self._on_status, EVENT_QOS)
         self.node.create_subscription(String, topics.topic("begin").name, self._on_begin, EVENT_QOS)
+        self._param_clients: dict = {}
         self.listen = tuple(listen)
         self._buf: dict[str, dict[int, np.ndarray]] = {k: {} for k in self.listen}
         for key in self.listen:
@@ -381,6 +389,34 @@ class GraphClient:
                     out.append(f"{n} reads {name} from {count} of {want} writers")
         return out
 
+    def set_parameters(self, node: str, values: dict, timeout: float = 15.0) -> None:
+        """Set run-time (``dynamic``) parameters of one graph node, atomically, through its
+        SetParametersAtomically service (what ``ros2 param set`` calls); only between episodes.
+        GraphError with the node's reason when it refuses."""
+        from rclpy.parameter import Parameter
+        from rclpy.parameter_client import AsyncParameterClient
+
+        if not values:
+            return
+        client = self._param_clients.get(node)
+        if client is None:
+            client = AsyncParameterClient(self.node, f"{self.namespace}/{node}")
+            self._param_clients[node] = client
+        deadline = time.monotonic() + timeout
+        while not client.services_are_ready():
+            if time.monotonic() > deadline:
+                raise GraphError(f"{self.namespace}/{node}: its parameter services are not available "
+                                 f"(started with PCAIF_NO_PARAM_SERVICES=1?)")
+            self.spin_for(0.02)
+        future = client.set_parameters_atomically([Parameter(k, value=v) for k, v in values.items()])
+        while not future.done():
+            if time.monotonic() > deadline:
+                raise GraphError(f"{self.namespace}/{node}: no reply to setting {values} within {timeout} s")
+            self.executor.spin_once(timeout_sec=0.02)
+        result = future.result().result
+        if not result.successful:
+            raise GraphError(f"{self.namespace}/{node} refused {values}: {result.reason}")
+
     def run_episode(self, letter: str, index: int, procs: Optional[GraphProcesses] = None,
                     timeout: float = 30.0, need: Sequence[str] = ("arm_sim", "visual_pcrnn", "motor_pcrnn", "aif_controller")) -> EpisodeResult:
         from std_msgs.msg import String
@@ -457,6 +493,40 @@ class GraphClient:
         self.executor.shutdown()
         if self._owns_context:
             rclpy.try_shutdown()
+
+
+def start_recorder(procs: GraphProcesses, client: "GraphClient", bag: str, namespace: str, prefer_install: bool,
+                   keys: Optional[Sequence[str]] = None) -> None:
+    """Start the pcaif_bag recorder as one more process of the graph, recording the graph's topics
+    (``keys``: only these topic keys) into the new rosbag2 folder ``bag`` (MCAP), and wait until
+    it has subscribed to all of them."""
+    import importlib.util
+
+    pkg, exe, module = RECORDER
+    argv, where = node_command(pkg, exe, module, prefer_install=prefer_install)
+    if where != "install" and importlib.util.find_spec(pkg) is None:
+        raise GraphError("--bag needs the pcaif_bag package (its 'recorder' executable), which is not installed: "
+                         "build ros_ws (scripts/build_ws.sh) or pip install -e src/pcaif_bag")
+    if Path(bag).exists():
+        raise GraphError(f"--bag {bag}: exists already; the recorder never overwrites a bag")
+    if keys is None:
+        names = [n for n, _ in topics.graph_topics(namespace)]
+    else:
+        names = [topics.resolve(topics.topic(k).name, namespace) for k in keys]
+    pfile = write_params(procs.log_dir / "recorder_params.yaml",
+                         {"pcaif_recorder": {"output": str(Path(bag).resolve()), "storage": "mcap", "topics": names}}, "")
+    procs.start_process("pcaif_recorder", argv + ["--ros-args", "-r", "__node:=pcaif_recorder",
+                                                  "--params-file", str(pfile)], where)
+    deadline = time.monotonic() + 30.0
+    while True:
+        procs.check_alive()
+        unmatched = [n for n in names if not any(i.node_name == "pcaif_recorder"
+                                                 for i in client.node.get_subscriptions_info_by_topic(n))]
+        if not unmatched:
+            return
+        if time.monotonic() > deadline:
+            raise GraphError(f"the recorder did not subscribe within 30 s to: {', '.join(unmatched)}")
+        client.spin_for(0.05)
 
 
 def _msg_class(type_: str):

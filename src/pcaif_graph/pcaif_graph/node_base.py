@@ -50,6 +50,49 @@ class GraphNode(Node):
             self._matched = key
             self.status("endpoints", publishers=pubs, subscriptions=subs)
 
+    # -- parameters set at run time -------------------------------------------------------------
+    def allow_dynamic(self) -> None:
+        """Accept run-time changes of the parameters declared ``dynamic=True`` (call at the end
+        of ``__init__``). A change is refused while :meth:`busy` names a running episode, and
+        validated as at start-up by :meth:`reconfigure`; refused changes leave the node as it was
+        and the SetParameters reply carries the reason."""
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+
+    def busy(self) -> Optional[str]:
+        """Why parameters cannot change now (an episode is running), or None."""
+        return None
+
+    def reconfigure(self, values: dict) -> None:
+        """Apply validated run-time values {name: value} of dynamic parameters, all or nothing;
+        raise ValueError with the reason to refuse them."""
+        raise ValueError(f"{self.get_name()} has no run-time parameters")
+
+    def current(self, names, values: dict) -> dict:
+        """{name: value} of ``names``: the new ``values`` where given, else the current ones."""
+        return {n: values[n] if n in values else self.get_parameter(n).value for n in names}
+
+    def _on_set_parameters(self, params):
+        from rcl_interfaces.msg import SetParametersResult
+
+        changes = {p.name: p.value for p in params}
+        fixed = sorted(n for n in changes if n not in self.params.dynamic)
+        if fixed:
+            return SetParametersResult(successful=False, reason=f"{', '.join(fixed)}: read-only after start-up "
+                                                                "(restart the node to change it)")
+        why = self.busy()
+        if why:
+            return SetParametersResult(successful=False,
+                                       reason=f"{why}: set {', '.join(sorted(changes))} between episodes")
+        try:
+            values = {n: self.params.runtime_value(n, v) for n, v in changes.items()}
+            self.reconfigure(values)
+        except (ValueError, StartupError) as exc:
+            self.get_logger().warning(f"refused parameter change {changes}: {exc}")
+            return SetParametersResult(successful=False, reason=str(exc))
+        self.get_logger().info("parameters changed: " + ", ".join(f"{k}={v!r}" for k, v in sorted(changes.items())))
+        self.status("parameters", values={k: v for k, v in changes.items()})
+        return SetParametersResult(successful=True)
+
     def create_publisher(self, msg_type, topic, qos_profile, **kwargs):
         """Publishers without rclpy's default QoS-event handlers: each is a waitable the executor
         walks on every wake-up, and the graph's ~8 publishers per node made that a large part of a

@@ -2,9 +2,13 @@
 
 Every value is checked at start-up: a wrong type, a value outside its range or a value a core
 class refuses is collected with its reason, and :meth:`Params.check` raises :class:`StartupError`
-naming every bad parameter; the node then logs it and exits with status 2. Parameters are
-read-only after start-up (restart the node to change them): a running episode never sees a
-half-changed configuration.
+naming every bad parameter; the node then logs it and exits with status 2.
+
+Most parameters are read-only after start-up (restart the node to change them). Those declared
+``dynamic=True`` (the gains, the perturbation, the model files: what an experiment sweeps) can be
+set while the node runs (``ros2 param set``, or a SetParameters service call) *between* episodes:
+the node validates the new values as at start-up and refuses a change while an episode runs, so an
+episode never sees a half-changed configuration (:meth:`GraphNode.allow_dynamic`).
 """
 
 from __future__ import annotations
@@ -29,8 +33,13 @@ class Params:
     def __init__(self, node) -> None:
         self.node = node
         self.errors: list[str] = []
+        self.dynamic: set[str] = set()  # names of the parameters that may be set at run time
+        self._bounds: dict[str, tuple] = {}  # float parameters: (lo, hi, open_low)
+        self._choices: dict[str, tuple] = {}  # string parameters with a fixed set of values
 
     def _declare(self, name: str, default, desc: ParameterDescriptor):
+        if not desc.read_only:
+            self.dynamic.add(name)
         try:
             return self.node.declare_parameter(name, default, desc).value
         except InvalidParameterValueException as exc:
@@ -42,13 +51,13 @@ class Params:
         return default
 
     def float(self, name: str, default: float, lo: float, hi: float, description: str,
-              open_low: bool = False) -> float:
+              open_low: bool = False, dynamic: bool = False) -> float:
         """A double in [lo, hi] (or (lo, hi]); an integer value (e.g. ``-p rate:=300``) is accepted
         as the same double."""
         rng = FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)
         extra = f"{'>' if open_low else '≥'} {lo} and ≤ {hi}"
         d = ParameterDescriptor(name=name, type=ParameterType.PARAMETER_DOUBLE, description=description,
-                                additional_constraints=extra, floating_point_range=[rng], read_only=True,
+                                additional_constraints=extra, floating_point_range=[rng], read_only=not dynamic,
                                 dynamic_typing=True)
         value = self._declare(name, float(default), d)
         if isinstance(value, bool) or not isinstance(value, (int, float)):
@@ -59,22 +68,27 @@ class Params:
             self.errors.append(f"{name}: {value} is outside [{lo}, {hi}]")
         elif open_low and value <= lo:
             self.errors.append(f"{name}: must be > {lo}, got {value}")
+        self._bounds[name] = (float(lo), float(hi), open_low)
         return value
 
-    def int(self, name: str, default: int, lo: int, hi: int, description: str) -> int:
+    def int(self, name: str, default: int, lo: int, hi: int, description: str, dynamic: bool = False) -> int:
         rng = IntegerRange(from_value=int(lo), to_value=int(hi), step=1)
         d = ParameterDescriptor(name=name, type=ParameterType.PARAMETER_INTEGER, description=description,
-                                additional_constraints=f"integer in [{lo}, {hi}]", integer_range=[rng], read_only=True)
+                                additional_constraints=f"integer in [{lo}, {hi}]", integer_range=[rng],
+                                read_only=not dynamic)
         return self._declare(name, int(default), d)
 
     def bool(self, name: str, default: bool, description: str) -> bool:
         d = ParameterDescriptor(name=name, type=ParameterType.PARAMETER_BOOL, description=description, read_only=True)
         return self._declare(name, bool(default), d)
 
-    def str(self, name: str, default: str, description: str, choices: Optional[Sequence[str]] = None) -> str:
+    def str(self, name: str, default: str, description: str, choices: Optional[Sequence[str]] = None,
+            dynamic: bool = False) -> str:
         d = ParameterDescriptor(name=name, type=ParameterType.PARAMETER_STRING, description=description,
                                 additional_constraints=f"one of {', '.join(choices)}" if choices else "",
-                                read_only=True)
+                                read_only=not dynamic)
+        if choices:
+            self._choices[name] = tuple(choices)
         value = self._declare(name, str(default), d)
         if choices and value not in choices:
             self.errors.append(f"{name}: must be one of {', '.join(choices)}, got {value!r}")
@@ -87,6 +101,22 @@ class Params:
         value = [float(v) for v in value]
         if length is not None and len(value) != length:
             self.errors.append(f"{name}: needs {length} values, got {len(value)}")
+        return value
+
+    def runtime_value(self, name: str, value):
+        """A run-time value of a dynamic parameter, checked as at start-up (type, range, choices);
+        raises ValueError naming the parameter. rclpy checks the descriptor's range too; this
+        also covers open ranges, NaN and choices, and turns integers of double parameters into
+        floats."""
+        if name in self._bounds:
+            lo, hi, open_low = self._bounds[name]
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ValueError(f"{name}: wrong type (expected a number, got {value!r})")
+            value = float(value)
+            if not (lo <= value <= hi) or value != value or (open_low and value <= lo):
+                raise ValueError(f"{name}: {value} is outside {'(' if open_low else '['}{lo}, {hi}]")
+        if name in self._choices and value not in self._choices[name]:
+            raise ValueError(f"{name}: must be one of {', '.join(self._choices[name])}, got {value!r}")
         return value
 
     def fail(self, name: str, reason: str) -> None:

@@ -6,6 +6,7 @@ publish the prior of step 0. Then, for each target message stamped with the curr
 posterior (``PCRNNUnit.correct``, local learning inside it when enabled), publish the prior of the
 next step first (it is on the critical path of the lockstep), then the step's error and causes.
 After the last step: ``end_episode()`` (episode-schedule learning) and a ``done`` status.
+``model`` and the gains (``dynamic_names``) can be set between episodes.
 A target that does not come within ``timeout`` aborts the episode (learning of the aborted
 episode is discarded) with an ``aborted`` status naming the step.
 """
@@ -37,8 +38,11 @@ class PCRNNNodeBase(GraphNode, metaclass=ABCMeta):
     error_key = ""
     causes_key = ""
 
+    dynamic_names: tuple[str, ...] = ("model", "alpha_h")  # parameters that may be set between episodes
+
     # -- set-up ------------------------------------------------------------------------------
-    def _load(self, path: str):
+    def _read_model(self, path: str):
+        """The model file at ``path`` (empty: the shipped one); ValueError naming the problem."""
         from pcaif_core.models import ModelFileError, load_model
 
         if not path:
@@ -48,6 +52,12 @@ class PCRNNNodeBase(GraphNode, metaclass=ABCMeta):
         try:
             return load_model(path, kind=self.kind)
         except ModelFileError as exc:
+            raise ValueError(str(exc)) from None
+
+    def _load(self, path: str):
+        try:
+            return self._read_model(path)
+        except ValueError as exc:
             self.params.fail("model", str(exc))
             return None
 
@@ -84,6 +94,35 @@ class PCRNNNodeBase(GraphNode, metaclass=ABCMeta):
         self.get_logger().info(
             f"{self.kind} PC-RNN ready: n={self.mf.model.config.n_hidden}, outputs={n}, letters="
             f"{''.join(self.mf.letters)}, target from {target_topic}, timeout {self.timeout} s")
+
+    # -- run-time parameters (between episodes) ------------------------------------------------
+    def busy(self):
+        return f"episode {self.info.episode} is running (step {self.t})" if self.info is not None else None
+
+    def check_gains(self, alpha_h: float, alpha_c: float) -> None:
+        """Subclasses refuse gain combinations their mode does not allow (ValueError)."""
+
+    def reconfigure(self, values: dict) -> None:
+        """New gains and/or a new model file (reloaded whenever ``model`` is set; it must be for
+        the same letters and outputs). Learning goes on with the same rates; a new model gets a
+        new learner."""
+        from pcaif_core.episode import PCRNNUnit
+
+        v = self.current(self.dynamic_names, values)
+        alpha_h, alpha_c = float(v["alpha_h"]), float(v.get("alpha_c", 0.0))
+        self.check_gains(alpha_h, alpha_c)
+        mf, learner = self.mf, self.unit.learner
+        if "model" in values:
+            mf = self._read_model(str(values["model"]))
+            old = self.mf.model.config
+            if mf.letters != self.mf.letters or mf.model.config.n_out != old.n_out:
+                raise ValueError(f"model {values['model']}: letters {''.join(mf.letters)} with {mf.model.config.n_out} "
+                                 f"outputs, but this node runs letters {''.join(self.mf.letters)} with {old.n_out}")
+            P = self.get_parameter
+            learner = self._learner(self.learning, P("schedule").value, P("lr_out").value, P("lr_rec").value,
+                                    mf.model)
+        self.unit = PCRNNUnit(mf.model, alpha_h=alpha_h, alpha_c=alpha_c, project=self.unit.project, learner=learner)
+        self.mf = mf
 
     # -- hooks of the subclasses ---------------------------------------------------------------
     def causes_for(self, letter: str) -> np.ndarray:

@@ -35,11 +35,12 @@ class VisualPCRNNNode(PCRNNNodeBase):
     def __init__(self) -> None:
         super().__init__("visual_pcrnn")
         P = self.params
-        path = P.str("model", "", "visual model file (.npz); empty: the shipped models/visual_abc.npz")
+        path = P.str("model", "", "visual model file (.npz); empty: the shipped models/visual_abc.npz", dynamic=True)
         self.mode = P.str("mode", "predict", "predict | infer (causes free, projected) | learn (local rules)", MODES)
         alpha_h = P.float("alpha_h", 0.0, 0.0, 10.0, "α_h: posterior gain of the hidden state towards the target "
-                          "(the motor→visual pathway gain; 0: the visual model runs free)")
-        alpha_c = P.float("alpha_c", 0.0, 0.0, 1000.0, "α_c: hidden-cause update rate (mode 'infer' only)")
+                          "(the motor→visual pathway gain; 0: the visual model runs free)", dynamic=True)
+        alpha_c = P.float("alpha_c", 0.0, 0.0, 1000.0, "α_c: hidden-cause update rate (mode 'infer' only)",
+                          dynamic=True)
         schedule = P.str("schedule", "online", "learning schedule in mode 'learn': online (every step) or episode",
                          ("online", "episode"))
         lr_out = P.float("lr_out", 0.1, 0.0, 100.0, "λ_out, learning rate of W_out (mode 'learn')")
@@ -50,8 +51,10 @@ class VisualPCRNNNode(PCRNNNodeBase):
                                "aborting the episode", open_low=True)
         self.save_path = P.str("save_model", "", "write the learned model here on shutdown (mode 'learn')")
         self.markers = P.bool("publish_markers", True, "publish visual/prediction_marker")
-        if self.mode != "infer" and alpha_c != 0.0:
-            P.fail("alpha_c", f"is only used in mode 'infer' (causes are clamped in mode {self.mode!r}), got {alpha_c}")
+        try:
+            self.check_gains(alpha_h, alpha_c)
+        except ValueError as exc:
+            P.fail("alpha_c", str(exc))
         self.mf = self._load(path)
         self.learning = self.mode == "learn"
         model = self.mf.model if self.mf else None
@@ -65,6 +68,14 @@ class VisualPCRNNNode(PCRNNNodeBase):
         self._common_io(topics.topic(self.target_key).name)
         self.get_logger().info(f"mode {self.mode}, α_h={alpha_h}, α_c={alpha_c}"
                                + (f", learning {schedule} λ_out={lr_out} λ_r={lr_rec}" if self.learning else ""))
+        self.allow_dynamic()
+
+    dynamic_names = ("model", "alpha_h", "alpha_c")
+
+    def check_gains(self, alpha_h: float, alpha_c: float) -> None:
+        if self.mode != "infer" and alpha_c != 0.0:
+            raise ValueError(f"alpha_c is only used in mode 'infer' (causes are clamped in mode {self.mode!r}), "
+                             f"got {alpha_c}")
 
     def causes_for(self, letter: str) -> np.ndarray:
         if self.mode == "infer":

@@ -83,9 +83,17 @@ class Context:
     progress: bool = False
     letter_counts: Optional[Sequence[int]] = None  # capacity: the letter counts to run (default: its grid)
     log: Callable[[str], None] = field(default=lambda s: print(s, file=sys.stderr, flush=True))
+    # what runs the evaluation episodes of the perturbation and impairment experiments: None is
+    # run_architecture (in-process); pcaif_graph.experiment gives the node graph and a bag replay
+    runner: Optional[Callable[..., Trace]] = None
 
     def __post_init__(self) -> None:
         self.out = Path(self.out)
+
+    def run(self, *args, **kwargs) -> Trace:
+        """Episodes of the architecture: :func:`run_architecture`'s signature and result, through
+        ``self.runner`` when one is set (the node graph, a recorded bag)."""
+        return (self.runner or run_architecture)(*args, **kwargs)
 
     def size(self, quick, full):
         return quick if self.quick else full

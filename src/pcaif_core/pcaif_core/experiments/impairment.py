@@ -3,7 +3,10 @@ by N(1, σᵢ²) noise; its prediction is corrected by the motor RNN through the
 (the visual PC-RNN's posterior takes f(m) as target with gain α_hᵛ, chosen on the training
 letters by :func:`common.correction_gain`; no visual→motor control, α_m = 0, the motor RNN runs
 free). Error: mean distance of the visual prediction oᵛ to the test letters, with and without
-correction; the motor RNN's own drawing is reported as the reference the correction pulls to."""
+correction; the motor RNN's own drawing is reported as the reference the correction pulls to.
+
+The evaluation episodes run through ``ctx.run`` (in-process, or the node graph with a bag:
+``pcaif graph experiment impairment``)."""
 
 from __future__ import annotations
 
@@ -11,8 +14,7 @@ import time
 
 import numpy as np
 
-from pcaif_core.experiments.common import (Context, correction_gain, figure, impair, mean_distance, run_architecture,
-                                           save_figure)
+from pcaif_core.experiments.common import Context, correction_gain, figure, impair, mean_distance, save_figure
 from pcaif_core.experiments.perturbation import examples_grid
 
 SIGMA_I2 = (0.0, 0.02, 0.04, 0.06, 0.08, 0.1)
@@ -36,7 +38,7 @@ def run(ctx: Context) -> dict:
         for k in range(reps if s2 > 0 else 1):
             vm = impair(visual.model, s2, np.random.default_rng([k, int(round(s2 * 1000))]))
             for name, ah in (("corrected", gain["alpha_h_v"]), ("uncorrected", 0.0)):
-                tr = run_architecture(vm, motor.model, arm, labels, alpha_h_v=ah)
+                tr = ctx.run(vm, motor.model, arm, labels, alpha_h_v=ah)
                 ov = tr["o_v"]
                 errs[name].append(mean_distance(ov, labels, split)["mean"] if np.isfinite(ov).all() else float("inf"))
                 if k == 0:

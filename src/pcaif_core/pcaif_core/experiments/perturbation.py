@@ -9,7 +9,10 @@ are run with the same gains and seeds:
 
 - ``white`` (figs. 8 and 13, the core's :class:`PerturbationConfig`, as the node graph): a fresh
   draw at every step t > 10;
-- ``offset`` (fig. 8b): one draw per episode, held as a constant offset for t > 10."""
+- ``offset`` (fig. 8b): one draw per episode, held as a constant offset for t > 10.
+
+The evaluation episodes run through ``ctx.run`` (in-process, or the node graph with a bag:
+``pcaif graph experiment perturbation``)."""
 
 from __future__ import annotations
 
@@ -19,7 +22,7 @@ import numpy as np
 
 from pcaif_core.controller import NOTEBOOK_ALPHA_M
 from pcaif_core.episode import PerturbationConfig
-from pcaif_core.experiments.common import Context, control_gains, figure, mean_distance, run_architecture, save_figure
+from pcaif_core.experiments.common import Context, control_gains, figure, mean_distance, save_figure
 
 SIGMA2 = (0.0, 0.2, 0.4, 0.6, 0.8, 1.0)
 T0 = 10
@@ -68,11 +71,11 @@ def run(ctx: Context) -> dict:
             errs, per, oerrs = [], [], []
             for seed in range(seeds):
                 pcfg = PerturbationConfig(sigma2=s2, t0=T0, seed=seed)
-                tr = run_architecture(visual.model, motor.model, arm, labels, am, ah, perturbation=pcfg)
+                tr = ctx.run(visual.model, motor.model, arm, labels, am, ah, perturbation=pcfg)
                 d = mean_distance(tr["pen"], labels, split)
                 errs.append(d["mean"])
                 per.append(d["per_letter"])
-                otr = run_architecture(visual.model, motor.model, arm, labels, am, ah, perturbation=pcfg, offset=True)
+                otr = ctx.run(visual.model, motor.model, arm, labels, am, ah, perturbation=pcfg, offset=True)
                 oerrs.append(mean_distance(otr["pen"], labels, split)["mean"])
                 if seed == 0:
                     examples[name].append(tr["pen"][::reps])

@@ -1,0 +1,131 @@
+"""The perturbation and impairment experiments through the node graph, recorded to a bag, give the
+same numbers as in-process (`pcaif graph experiment`); the run-time parameters that make that
+possible (set between episodes, validated, refused while an episode runs)."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from graph_util import domain_id, make_models, running_graph
+
+pytestmark = pytest.mark.graph
+ROOT = Path(__file__).resolve().parents[1]
+MODELS = ROOT / "models"
+
+
+def test_parameters_set_between_episodes_change_the_next_episode_and_bad_ones_are_refused(tmp_path):
+    from std_msgs.msg import String
+
+    from pcaif_graph.launcher import GraphError
+
+    vp, mp = make_models(tmp_path, n_hidden=30, seed=5)
+    (tmp_path / "ab").mkdir()
+    other_letters, _ = make_models(tmp_path / "ab", n_hidden=30, seed=5, letters=("a", "b"))
+    params = {"visual_pcrnn": {"model": str(vp)}, "motor_pcrnn": {"model": str(mp)},
+              "aif_controller": {"alpha_m": 0.05}, "arm_sim": {"steps": 15}}
+    with running_graph(params, tmp_path, listen=("p", "m", "m_star", "o_v")) as (procs, client):
+        before = client.run_episode("b", 0, procs, timeout=60)
+        assert before.ok and np.all(before.signals["p"] == 0.0)
+        client.set_parameters("arm_sim", {"sigma2": 0.5, "seed": 3, "t0": 4})
+        client.set_parameters("aif_controller", {"alpha_m": 0.0})
+        after = client.run_episode("b", 0, procs, timeout=60)
+        assert after.ok, after.reason
+        p = after.signals["p"]
+        assert np.all(p[:5] == 0.0) and np.all(p[5:] != 0.0)  # σ² = 0.5 for t > t₀ = 4
+        # α_m = 0: no correction, m* = m + p exactly
+        assert np.array_equal(after.signals["m_star"], after.signals["m"] + p)
+        events = [e for e in client.events if e.get("event") == "parameters"]
+        assert {e["node"] for e in events} == {"arm_sim", "aif_controller"}
+
+        refused = {
+            ("arm_sim", "sigma2", -1.0): "out of range",
+            ("arm_sim", "perturbation", "pink"): "must be one of white, offset",
+            ("aif_controller", "timeout", 3.0): "read-only",
+            ("aif_controller", "scale", 0.0): "outside (0.0",
+            ("visual_pcrnn", "alpha_c", 0.3): "only used in mode 'infer'",
+            ("visual_pcrnn", "model", str(tmp_path / "missing.npz")): "not found",
+            ("motor_pcrnn", "model", str(vp)): "holds a visual model",
+            ("visual_pcrnn", "model", str(other_letters)): "letters ab",
+        }
+        for (node, name, value), reason in refused.items():
+            with pytest.raises(GraphError, match="refused") as err:
+                client.set_parameters(node, {name: value})
+            assert reason in str(err.value), (node, name, value, str(err.value))
+        # refused while an episode runs (the arm paced at 20 steps/s: the episode takes 0.75 s)
+        client.set_parameters("arm_sim", {"sigma2": 0.0})
+        with pytest.raises(GraphError, match="refused"):
+            client.set_parameters("arm_sim", {"rate": 20.0})  # read-only: pacing is set at start-up
+        slow_params = dict(params, arm_sim={"steps": 15, "rate": 20.0})
+    with running_graph(slow_params, tmp_path / "slow", listen=()) as (procs, client):
+        n0 = len(client.events)
+        client.pub_start.publish(String(data="a 0"))
+        deadline = time.monotonic() + 30
+        while not any(e.get("event") == "begin" for e in client.events[n0:]) and time.monotonic() < deadline:
+            client.spin_for(0.02)
+        for node, values in (("arm_sim", {"sigma2": 0.2}), ("aif_controller", {"alpha_m": 0.1}),
+                             ("motor_pcrnn", {"alpha_h": 0.01})):
+            with pytest.raises(GraphError, match="is running") as err:
+                client.set_parameters(node, values)
+            assert "between episodes" in str(err.value)
+        while not any(e.get("event") == "done" and e.get("node") == "arm_sim" for e in client.events[n0:]) \
+                and time.monotonic() < deadline:
+            client.spin_for(0.02)
+        client.spin_for(0.3)
+        client.set_parameters("motor_pcrnn", {"alpha_h": 0.01})  # idle again: accepted
+
+
+def _graph_experiment(name: str, out: Path) -> dict:
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id()), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    cmd = [sys.executable, "-m", "pcaif_core.cli", "graph", "experiment", name, "--quick", "--out", str(out),
+           "--visual", str(MODELS / "visual_abc.npz"), "--motor", str(MODELS / "motor_abc.npz")]
+    p = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=900)
+    assert p.returncode == 0, p.stdout + p.stderr[-4000:]
+    assert "they agree" in p.stdout
+    report = json.loads((out / f"{name}_graph_check.json").read_text())
+    for part in ("inprocess", "graph", "from_bag"):
+        assert (out / part / f"{name}.json").is_file()
+        assert list((out / part).glob("*.png")), part
+    assert all(code == 0 for code in report["node_exit_codes"].values()), report["node_exit_codes"]
+    return report
+
+
+def _bag_counts(bag: Path) -> dict:
+    from pcaif_bag.inspection import bag_info
+
+    return {t["topic"]: t["count"] for t in bag_info(bag)["topics"]}
+
+
+def test_impairment_through_the_graph_and_its_bag_gives_the_in_process_numbers(tmp_path):
+    report = _graph_experiment("impairment", tmp_path)
+    assert report["agree"]
+    assert report["graph_vs_inprocess"]["max_abs_difference"] <= 1e-9
+    assert report["bag_vs_graph"]["max_abs_difference"] <= 1e-9
+    assert report["graph_vs_inprocess"]["leaves"] > 40 and not report["graph_vs_inprocess"]["mismatched"]
+    graph = json.loads((tmp_path / "graph" / "impairment.json").read_text())["numbers"]
+    # the paper's claim, on the graph's own numbers: correction from the motor RNN helps the impaired model
+    k = graph["sigma_i2"].index(0.1)
+    assert graph["curves"]["corrected"][k] < graph["curves"]["uncorrected"][k]
+    # the bag holds every step of every episode, readable by the rosbag2 readers
+    counts = _bag_counts(Path(report["bag"]))
+    steps = report["graph_steps"]
+    assert counts["/pcaif/visual/prediction"] == steps and counts["/pcaif/controller/motor_prediction"] == steps
+    assert counts["/pcaif/episode/begin"] == report["graph_episodes"]
+
+
+def test_perturbation_through_the_graph_and_its_bag_gives_the_in_process_numbers(tmp_path):
+    report = _graph_experiment("perturbation", tmp_path)
+    assert report["agree"]
+    assert report["graph_vs_inprocess"]["max_abs_difference"] <= 1e-9
+    assert report["bag_vs_graph"]["max_abs_difference"] <= 1e-9
+    graph = json.loads((tmp_path / "graph" / "perturbation.json").read_text())["numbers"]
+    assert all(graph["control_reduces_error"][str(s)] for s in graph["sigma2"] if s >= 0.2)
+    counts = _bag_counts(Path(report["bag"]))
+    assert counts["/pcaif/arm/pen"] == report["graph_steps"] == 60 * report["graph_episodes"]
