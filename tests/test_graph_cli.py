@@ -91,6 +91,37 @@ def test_ros2_shim_runs_a_node_from_the_install_space_and_echoes_its_topic(built
     assert arm.returncode == 0, arm_out  # SIGTERM: clean shutdown
 
 
+def test_ros2_param_shim_sets_gets_and_describes_a_running_nodes_parameters(built):
+    env = _env()
+    ros2 = str(ROOT / "scripts" / "ros2")
+    ctl = subprocess.Popen([ros2, "run", "aif_controller_node", "aif_controller_node", "--ros-args", "-r",
+                            "__ns:=/pcaif"], env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+    def param(*args):
+        return subprocess.run([ros2, "param", *args, "--timeout", "20"], env=env, capture_output=True, text=True,
+                              timeout=60)
+
+    try:
+        node = "/pcaif/aif_controller"
+        listed = param("list", node)
+        assert listed.returncode == 0 and "  alpha_m" in listed.stdout.splitlines(), listed.stdout + listed.stderr
+        ok = param("set", node, "alpha_m", "0.02")
+        assert ok.returncode == 0 and "Set parameter successful" in ok.stdout, ok.stderr
+        assert "Double value is: 0.02" in param("get", node, "alpha_m").stdout
+        bad = param("set", node, "alpha_m", "-3")
+        assert bad.returncode == 1 and "alpha_m: -3.0 is outside [0.0, 100.0]" in bad.stderr
+        fixed = param("set", node, "timeout", "3.0")
+        assert fixed.returncode == 1 and "read-only" in fixed.stderr
+        described = param("describe", node, "alpha_m")
+        assert "Type: double" in described.stdout and "Read only: false" in described.stdout, described.stdout
+        assert "Read only: true" in param("describe", node, "timeout").stdout
+        assert param("get", "/pcaif/no_such_node", "x").returncode == 2
+    finally:
+        ctl.terminate()
+        out = ctl.communicate(timeout=20)[0]
+    assert "parameters changed: alpha_m=0.02" in out and ctl.returncode == 0, out
+
+
 def test_graph_run_from_install_writes_metrics(built, tmp_path):
     metrics = tmp_path / "m.json"
     p = subprocess.run([sys.executable, "-m", "pcaif_core.cli", "graph", "run", "--letters", "a,b,a",

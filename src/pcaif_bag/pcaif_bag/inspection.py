@@ -3,6 +3,7 @@ per-episode arrays (what the tests compare and the plots draw)."""
 
 from __future__ import annotations
 
+import bisect
 import csv
 import json
 import math
@@ -12,6 +13,7 @@ from typing import Optional
 import numpy as np
 
 from pcaif_bag.bagio import Bag, episodes
+from pcaif_bag.cdr import stamp_and_values
 from pcaif_bag.errors import BagError
 from pcaif_bag.typesupport import NS_PER_S
 
@@ -102,14 +104,17 @@ def episode_series(bag: Bag, keys, namespace: Optional[str] = None) -> list[dict
     out = [{"episode": e.get("episode"), "letter": e.get("letter"), "_rows": {k: [] for k in names.values()},
             "_stamps": {k: [] for k in names.values()}} for e in eps]
     for m in bag.messages(list(names)):
-        msg = bag.deserialize(m)
-        s = _stamp(msg) if by_stamp else m.timestamp
-        i = int(np.searchsorted(bounds, s, side="right")) - 1
+        fast = stamp_and_values(m.data, m.msgtype)
+        if fast is None:
+            msg = bag.deserialize(m)
+            fast = _stamp(msg), values_of(msg)
+        stamp, values = fast
+        i = bisect.bisect_right(bounds, stamp if by_stamp else m.timestamp) - 1
         if i < 0:
             continue
         k = names[m.topic]
-        out[i]["_rows"][k].append(values_of(msg))
-        out[i]["_stamps"][k].append(_stamp(msg))
+        out[i]["_rows"][k].append(values)
+        out[i]["_stamps"][k].append(stamp)
     for e in out:
         rows, stamps = e.pop("_rows"), e.pop("_stamps")
         for k, r in rows.items():
