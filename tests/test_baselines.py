@@ -121,3 +121,41 @@ def test_mtrnn_babbling_learns_the_visual_consequence_of_its_motor_output():
     after = explained(res["model"])
     assert before < 0.2 and after > 0.6, (before, after)
     assert np.isfinite(res["drawn"]).all() and res["drawn"].shape == (1, 30, 2)
+
+
+def _two_strokes():
+    """Two letter-like targets starting at (0, 0), where the pen is at m = 0: a loop and a stroke."""
+    t = np.linspace(0, 1, 60)
+    return np.stack([np.stack([-2 * np.sin(2 * np.pi * t), 2 * (np.cos(2 * np.pi * t) - 1)], -1),
+                     np.stack([-3 * t, -1.5 * t], -1)])
+
+
+def test_mtrnn_learns_to_draw_its_targets():
+    """Babbling, then imitation with inference of u₀, draws the targets: far better than the best
+    babbled drawing (babbling only, no inference) and than the pen left at the start (2.09 here).
+    Measured: 1.48 babbled, 0.59 drawn. The former implementation (its own outputs as babbling
+    targets, exploration noise, unbounded inference) failed it: 3.77 babbled, 5.79 drawn."""
+    targets = _two_strokes()
+    kw = dict(babbling_iterations=300, imitation_iterations=200, inference_steps=5, seed=1)
+    dist = lambda res: float(np.linalg.norm(res["drawn"] - targets, axis=-1).mean())  # noqa: E731
+    babbled = dist(train_mtrnn(targets, MTRNNConfig(**{**kw, "imitation_iterations": 0, "inference_steps": 0})))
+    res = train_mtrnn(targets, MTRNNConfig(**kw))
+    drawn = dist(res)
+    assert drawn < 0.6 * babbled and drawn < 1.0, (babbled, drawn)
+    # the visual prediction agrees with what the arm draws (the model stays coherent)
+    assert float(np.linalg.norm(res["o_hat"] - res["drawn"], axis=-1).mean()) < 0.5
+    assert res["imitation_curve"][-1][2] < res["imitation_curve"][0][2]
+
+
+def test_mtrnn_babbling_keeps_its_repertoire():
+    """Literal babbling (the MTRNN generating its own motor targets) collapses every initial state
+    onto one trajectory; the frozen-generator babbling keeps the trajectories apart (measured:
+    end-point spread 4.2 against 0.96)."""
+    u0 = np.random.default_rng(4).standard_normal((64, 20)) * 2.0
+    spread = {}
+    for gen in ("initial", "current"):
+        cfg = MTRNNConfig(n_hidden=20, babbling_iterations=300, imitation_iterations=0, inference_steps=0,
+                          babbling_generator=gen, seed=0)
+        _, m, _ = train_mtrnn(np.zeros((1, 30, 2)), cfg)["model"].generate(u0, 30)
+        spread[gen] = float(Arm().forward(m[:, -1]).std(axis=0).sum())  # spread of the end points
+    assert spread["initial"] > 3 * spread["current"], spread
