@@ -3,7 +3,13 @@
 (batch 60, n = 100, T = 60), beside the machine's float64 matmul throughput measured in the same
 run, the FLOPs an iteration needs, and the resulting fraction of the machine's limit.
 
-    .venv/bin/python scripts/bench_training.py [--visual-iterations 200] [--motor-iterations 100] [--json FILE]
+    .venv/bin/python scripts/bench_training.py [--visual-iterations 200] [--motor-iterations 100]
+                                               [--repeats 3] [--json FILE]
+
+The machine is shared, so one run's wall-clock speed mostly measures the load of the moment: each
+training is repeated (visual and motor alternately) and the median and best wall-clock it/s are
+reported, with the iterations per CPU-second of this process (less sensitive to other processes
+taking turns on the cores) and the load average before and after.
 
 The authors' notebook (PyTorch CPU) on this machine: 13.0 visual it/s (2 threads), 3.4–3.9 motor
 it/s; the project's goal is ≥ 10× both.
@@ -13,6 +19,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
+import statistics
 import sys
 import time
 from pathlib import Path
@@ -59,51 +67,85 @@ def flops_per_iteration(B: int, n: int, d: int, k: int, p: int, T: int, arm_join
     return float(T * (prior + posterior + rules + ctrl))
 
 
+def timed(run) -> tuple[dict, float]:
+    """Run ``run()`` (a training), return its metrics and the CPU seconds this process spent."""
+    cpu = time.process_time()
+    _, metrics = run()
+    return metrics, time.process_time() - cpu
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--visual-iterations", type=int, default=200)
     ap.add_argument("--motor-iterations", type=int, default=100)
+    ap.add_argument("--repeats", type=int, default=3, help="trainings of each kind (median and best reported)")
     ap.add_argument("--data", default=None)
     ap.add_argument("--visual-model", default=str(ROOT / "models" / "visual_abc.npz"))
     ap.add_argument("--json", help="write the numbers here")
     args = ap.parse_args()
 
+    load_before = os.getloadavg()[0]
     big = matmul_gflops(1024)
     small = small_matmul_gflops(60, 100, 50)
     split = letter_split(load_character_trajectories(args.data), ("a", "b", "c"))
+    visual_model = load_model(args.visual_model, kind="visual")
     B, n, d, T = 60, 100, 50, 60
 
-    _, mv = train_visual(split, VisualTrainingConfig(iterations=args.visual_iterations), progress=False)
-    visual_model = load_model(args.visual_model, kind="visual")
-    _, mm = train_motor(visual_model, split, MotorTrainingConfig(iterations=args.motor_iterations, copies=20,
-                                                                 eval_every=10**9), progress=False)
-    assert mv["batch"] == B and mm["batch"] == B
+    runs = {
+        "visual": (args.visual_iterations, lambda: train_visual(
+            split, VisualTrainingConfig(iterations=args.visual_iterations), progress=False)),
+        "motor": (args.motor_iterations, lambda: train_motor(
+            visual_model, split, MotorTrainingConfig(iterations=args.motor_iterations, copies=20, eval_every=10**9),
+            progress=False)),
+    }
+    wall: dict[str, list[float]] = {name: [] for name in runs}
+    cpu: dict[str, list[float]] = {name: [] for name in runs}
+    for _ in range(args.repeats):
+        for name, (iterations, run) in runs.items():
+            m, cpu_seconds = timed(run)
+            assert m["batch"] == B
+            wall[name].append(m["iterations_per_second"])
+            cpu[name].append(iterations / cpu_seconds)
+    load_after = os.getloadavg()[0]
 
     rows = []
-    for name, m, k, joints in (("visual", mv, 2, 0), ("motor", mm, 3, 3)):
+    for name, k, joints in (("visual", 2, 0), ("motor", 3, 3)):
         flops = flops_per_iteration(B, n, d, k, 3, T, joints)
-        ips = m["iterations_per_second"]
+        ips = statistics.median(wall[name])
         rows.append({
             "training": name,
             "iterations_per_second": ips,
+            "iterations_per_second_runs": wall[name],
+            "iterations_per_second_best": max(wall[name]),
+            "iterations_per_cpu_second": statistics.median(cpu[name]),
             "notebook_iterations_per_second": NOTEBOOK[name],
             "speedup_vs_notebook": ips / NOTEBOOK[name],
+            "speedup_vs_notebook_best": max(wall[name]) / NOTEBOOK[name],
             "mflop_per_iteration": flops / 1e6,
             "gflops_achieved": ips * flops / 1e9,
             "fraction_of_peak_matmul": ips * flops / 1e9 / big,
             "fraction_of_small_matmul": ips * flops / 1e9 / small,
             "limit_iterations_per_second_at_peak": big * 1e9 / flops,
+            "limit_iterations_per_second_at_small": small * 1e9 / flops,
         })
     print(f"float64 matmul throughput: {big:.1f} GFLOP/s (1024³), {small:.1f} GFLOP/s at the step's size (60×100 · 100×50)")
-    print(f"{'training':8} {'it/s':>8} {'notebook':>9} {'speed-up':>9} {'MFLOP/it':>9} {'GFLOP/s':>8} {'of peak':>8} {'of small':>9}")
+    print(f"load average {load_before:.2f} before, {load_after:.2f} after (2 cores); "
+          f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS', 'unset')}; "
+          f"{args.repeats} runs of each training, it/s is their median")
+    print(f"{'training':8} {'it/s':>8} {'best':>7} {'it/cpu-s':>9} {'notebook':>9} {'speed-up':>9} {'best':>7} "
+          f"{'MFLOP/it':>9} {'GFLOP/s':>8} {'of peak':>8} {'of small':>9}")
     for r in rows:
-        print(f"{r['training']:8} {r['iterations_per_second']:8.1f} {r['notebook_iterations_per_second']:9.1f} "
-              f"{r['speedup_vs_notebook']:8.1f}× {r['mflop_per_iteration']:9.1f} {r['gflops_achieved']:8.2f} "
-              f"{r['fraction_of_peak_matmul']:7.1%} {r['fraction_of_small_matmul']:8.1%}")
+        print(f"{r['training']:8} {r['iterations_per_second']:8.1f} {r['iterations_per_second_best']:7.1f} "
+              f"{r['iterations_per_cpu_second']:9.1f} {r['notebook_iterations_per_second']:9.1f} "
+              f"{r['speedup_vs_notebook']:8.1f}× {r['speedup_vs_notebook_best']:6.1f}× {r['mflop_per_iteration']:9.1f} "
+              f"{r['gflops_achieved']:8.2f} {r['fraction_of_peak_matmul']:7.1%} {r['fraction_of_small_matmul']:8.1%}")
     print("batch 60, n = 100, d = 50, T = 60; motor training with 20 copies per letter, as the notebook. "
-          "The training commands' default motor batch is one copy per letter (same mean update), 20× cheaper.")
+          "The training commands' default motor batch is one copy per letter (same mean update), 20× cheaper. "
+          "it/cpu-s: iterations per CPU-second of this process (for motor, including two free-run evaluations).")
     if args.json:
-        Path(args.json).write_text(json.dumps({"matmul_gflops": big, "small_matmul_gflops": small, "results": rows}, indent=2))
+        Path(args.json).write_text(json.dumps({
+            "matmul_gflops": big, "small_matmul_gflops": small, "load_average": [load_before, load_after],
+            "repeats": args.repeats, "results": rows}, indent=2))
     return 0
 
 

@@ -177,6 +177,24 @@ def test_weights_are_read_only_so_they_are_replaced_not_edited(model):
         model.weights.w_f[0, 0] = 1.0
 
 
+def test_matrices_derived_from_the_weights_follow_replaced_weights(model):
+    """W_fᵀ/τ and W_outᵀ are cached per weight array: replacing W_f or W_out must be seen by the
+    next prior and posterior, and the cached products equal those of the transposed views bit for bit."""
+    s = step_state(model)
+    target = np.array([[0.3, -0.2]] * s.batch)
+    model.posterior(model.prior(s), target, alpha_h=0.05)  # fill the caches
+    rng = np.random.default_rng(7)
+    w = model.weights
+    w.w_f = w.w_f + rng.normal(size=w.w_f.shape)
+    w.w_out = w.w_out + rng.normal(size=w.w_out.shape)
+    pr = model.prior(s)
+    post = model.posterior(pr, target, alpha_h=0.05)
+    h = (pr.u_prev @ w.w_f.T) / model.config.tau + (1 - 1 / model.config.tau) * s.h
+    np.testing.assert_allclose(pr.h, h, rtol=1e-13, atol=1e-13)
+    eps_h = ((pr.x - target) @ w.w_out.T) * (1 - pr.tanh_h * pr.tanh_h) * 0.05  # the code's order
+    np.testing.assert_array_equal(post.eps_h, eps_h)
+
+
 def test_project_causes_clips_and_renormalises():
     c = project_causes(np.array([[1.5, -0.2, 0.5], [-1.0, -1.0, -1.0]]))
     np.testing.assert_allclose(c, [[2 / 3, 0, 1 / 3], [1 / 3, 1 / 3, 1 / 3]])

@@ -80,7 +80,8 @@ def local_gradients(
         back = eps_h @ w.w_f  # W_fᵀ ε'ₜ, (N, d)
         sums["w_p"] = tanh_prev.T @ (back * g_prev)
         sums["w_f"] = eps_h.T @ u_prev
-        sums["w_c"] = c_prev.T @ (back * a_prev)
+        back *= a_prev  # (W_fᵀ ε'ₜ) ⊙ (W_pᵀ tanh h*ₜ₋₁), in place: W_fᵀ ε'ₜ is not needed any more
+        sums["w_c"] = c_prev.T @ back
     return sums, tanh_h.shape[0], n_rec
 
 

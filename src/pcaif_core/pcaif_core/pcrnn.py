@@ -212,15 +212,23 @@ class PCRNN:
         weights.check(config)
         self.config = config
         self.weights = weights
-        self._wf_cache: tuple[Optional[np.ndarray], Optional[np.ndarray]] = (None, None)
+        self._derived_cache: dict[str, tuple[np.ndarray, np.ndarray]] = {}
         self._wc_cache: tuple[Optional[np.ndarray], Optional[np.ndarray], Optional[np.ndarray]] = (None, None, None)
 
-    def _recurrence_matrix(self) -> np.ndarray:
-        """W_fᵀ/τ as a contiguous (d, n) array, recomputed when W_f is replaced."""
-        w_f = self.weights.w_f
-        if self._wf_cache[0] is not w_f:
-            self._wf_cache = (w_f, np.ascontiguousarray(w_f.T) / self.config.tau)
-        return self._wf_cache[1]  # type: ignore[return-value]
+    def _derived(self, name: str) -> np.ndarray:
+        """A contiguous matrix derived from one weight, recomputed only when that weight is
+        replaced (weights are read-only and replaced, never edited): ``"w_f"`` gives W_fᵀ/τ (d, n),
+        the recurrence; ``"w_out"`` gives W_outᵀ (k, n), the error's way back to the hidden state.
+        The same products as with the transposed views, bit for bit, but cheaper for BLAS."""
+        source = getattr(self.weights, name)
+        cached = self._derived_cache.get(name)
+        if cached is None or cached[0] is not source:
+            derived = np.ascontiguousarray(source.T)
+            if name == "w_f":
+                derived = derived / self.config.tau
+            derived.flags.writeable = False
+            cached = self._derived_cache[name] = (source, derived)
+        return cached[1]
 
     def _cause_gain(self, c: np.ndarray) -> np.ndarray:
         """W_cᵀ c (B, d), reused while neither the causes nor W_c change (α_c = 0)."""
@@ -265,7 +273,7 @@ class PCRNN:
             tanh_h_prev = np.tanh(state.h)
             a_prev = tanh_h_prev @ w.w_p
             u_prev = a_prev * g_prev
-            h = u_prev @ self._recurrence_matrix()
+            h = u_prev @ self._derived("w_f")
             h += (1.0 - 1.0 / self.config.tau) * state.h
         tanh_h = np.tanh(h)
         return Prior(
@@ -302,7 +310,7 @@ class PCRNN:
         eps = prior.x - target
         if alpha_h:
             # ε'ₜ = α_h·(1 − tanh² hₜ) ⊙ (W_out εₜ), then h*ₜ = hₜ − ε'ₜ
-            eps_h = eps @ w.w_out.T
+            eps_h = eps @ self._derived("w_out")
             sech2 = prior.tanh_h * prior.tanh_h
             np.subtract(1.0, sech2, out=sech2)
             eps_h *= sech2

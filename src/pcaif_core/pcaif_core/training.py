@@ -111,6 +111,7 @@ def train_visual(
     unit = PCRNNUnit(model, alpha_h=cfg.alpha_h, alpha_c=0.0, learner=learner)
     causes = model.one_hot(split.train_labels)
     targets = split.train
+    targets_by_step = np.ascontiguousarray(targets.transpose(1, 0, 2))  # x*ₜ (B, 2), contiguous per step
     curve: list[tuple[int, float]] = []
     t0 = time.perf_counter()
     with _progress(cfg.iterations, "visual", progress) as bar:
@@ -118,9 +119,9 @@ def train_visual(
             learner.rates = rates.scaled(out_factor=0.5 ** (it // cfg.halve_every))
             unit.reset(causes)
             sq = 0.0
-            for t in range(targets.shape[1]):
+            for target in targets_by_step:
                 unit.predict()
-                eps = unit.correct(targets[:, t]).eps.ravel()
+                eps = unit.correct(target).eps.ravel()
                 sq += eps @ eps
             unit.end_episode()
             mse = float(sq) / targets.size
