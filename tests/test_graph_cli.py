@@ -109,7 +109,9 @@ def test_ros2_param_shim_sets_gets_and_describes_a_running_nodes_parameters(buil
         assert ok.returncode == 0 and "Set parameter successful" in ok.stdout, ok.stderr
         assert "Double value is: 0.02" in param("get", node, "alpha_m").stdout
         bad = param("set", node, "alpha_m", "-3")
-        assert bad.returncode == 1 and "alpha_m: -3.0 is outside [0.0, 100.0]" in bad.stderr
+        assert bad.returncode == 1 and "out of range" in bad.stderr and "alpha_m" in bad.stderr, bad.stderr
+        assert param("set", node, "alpha_m", "1").returncode == 0  # an integer, stored as the double it means
+        assert "Double value is: 1.0" in param("get", node, "alpha_m").stdout
         fixed = param("set", node, "timeout", "3.0")
         assert fixed.returncode == 1 and "read-only" in fixed.stderr
         described = param("describe", node, "alpha_m")
@@ -120,6 +122,7 @@ def test_ros2_param_shim_sets_gets_and_describes_a_running_nodes_parameters(buil
         ctl.terminate()
         out = ctl.communicate(timeout=20)[0]
     assert "parameters changed: alpha_m=0.02" in out and ctl.returncode == 0, out
+    assert "refused parameter change" not in out  # rclpy refused the out-of-range double itself
 
 
 def test_graph_run_from_install_writes_metrics(built, tmp_path):

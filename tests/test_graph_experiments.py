@@ -53,26 +53,35 @@ def test_parameters_set_between_episodes_change_the_next_episode_and_bad_ones_ar
             ("visual_pcrnn", "alpha_c", 0.3): "only used in mode 'infer'",
             ("visual_pcrnn", "model", str(tmp_path / "missing.npz")): "not found",
             ("motor_pcrnn", "model", str(vp)): "holds a visual model",
-            ("visual_pcrnn", "model", str(other_letters)): "letters ab",
+            ("visual_pcrnn", "model", str(other_letters)): "letters ab with 2 outputs",
+            ("aif_controller", "alpha_m", -2): "out of range",  # an integer: taken as the double it means
+            ("arm_sim", "rate", 20.0): "read-only",  # pacing is set at start-up
         }
         for (node, name, value), reason in refused.items():
             with pytest.raises(GraphError, match="refused") as err:
                 client.set_parameters(node, {name: value})
             assert reason in str(err.value), (node, name, value, str(err.value))
-        # refused while an episode runs (the arm paced at 20 steps/s: the episode takes 0.75 s)
-        client.set_parameters("arm_sim", {"sigma2": 0.0})
+        # all or nothing: a valid and an invalid value together change nothing
         with pytest.raises(GraphError, match="refused"):
-            client.set_parameters("arm_sim", {"rate": 20.0})  # read-only: pacing is set at start-up
-        slow_params = dict(params, arm_sim={"steps": 15, "rate": 20.0})
+            client.set_parameters("arm_sim", {"sigma2": 0.1, "perturbation": "pink"})
+        again = client.run_episode("b", 0, procs, timeout=60)  # the refused changes left every node as it was
+        assert again.ok and all(np.array_equal(again.signals[k], after.signals[k]) for k in after.signals)
+        client.set_parameters("aif_controller", {"alpha_m": 1})
+        assert [e["values"] for e in client.events if e.get("event") == "parameters"][-1] == {"alpha_m": 1.0}
+    # refused while an episode runs: the arm paced at 20 steps/s, 60 steps take 3 s
+    slow_params = dict(params, arm_sim={"steps": 60, "rate": 20.0})
     with running_graph(slow_params, tmp_path / "slow", listen=()) as (procs, client):
+        running = {"arm_sim": {"sigma2": 0.2}, "aif_controller": {"alpha_m": 0.1}, "motor_pcrnn": {"alpha_h": 0.01}}
+        for node in running:  # idle: accepted (and the parameter clients are ready before the episode)
+            client.set_parameters(node, {k: v * 2 for k, v in running[node].items()})
         n0 = len(client.events)
         client.pub_start.publish(String(data="a 0"))
         deadline = time.monotonic() + 30
         while not any(e.get("event") == "begin" for e in client.events[n0:]) and time.monotonic() < deadline:
             client.spin_for(0.02)
-        for node, values in (("arm_sim", {"sigma2": 0.2}), ("aif_controller", {"alpha_m": 0.1}),
-                             ("motor_pcrnn", {"alpha_h": 0.01})):
-            with pytest.raises(GraphError, match="is running") as err:
+        client.spin_for(0.5)  # ten steps in: every node is inside the episode
+        for node, values in running.items():
+            with pytest.raises(GraphError, match="is running|in progress") as err:
                 client.set_parameters(node, values)
             assert "between episodes" in str(err.value)
         while not any(e.get("event") == "done" and e.get("node") == "arm_sim" for e in client.events[n0:]) \

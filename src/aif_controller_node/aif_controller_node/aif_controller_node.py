@@ -17,6 +17,7 @@ the missing inputs and the nodes that publish them.
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 from geometry_msgs.msg import PointStamped
@@ -66,6 +67,7 @@ class AIFControllerNode(GraphNode):
         self.steps = 0
         self._ep = {"steps": 0, "error_norm": 0.0, "error_sq": 0.0, "active": 0}
         self._unassigned: list = []
+        self._last_input = float("-inf")
 
         def pub(key, msg_type):
             return self.create_publisher(msg_type, topics.topic(key).name, STEP_QOS)
@@ -88,7 +90,14 @@ class AIFControllerNode(GraphNode):
 
     # -- run-time parameters (between episodes) ----------------------------------------------------
     def busy(self):
+        """An episode is running when an input came within ``timeout`` and its steps are not all
+        done, or when steps wait for inputs or for their episode's begin. Inputs silent for longer
+        than ``timeout`` (an aborted episode's leftovers) do not hold a change back."""
+        if time.monotonic() - self._last_input > self.timeout:
+            return None
         info = self.info
+        if len(self.join) or self._unassigned:
+            return "a step is in progress" + (f" (episode {info.episode} or the next)" if info else "")
         if info is not None and self._ep["steps"] < info.steps:
             return f"episode {info.episode} is running (step {self._ep['steps']} of {info.steps})"
         return None
@@ -139,6 +148,7 @@ class AIFControllerNode(GraphNode):
         self._add("p", msg, value)
 
     def _add(self, key: str, msg, value: np.ndarray) -> None:
+        self._last_input = time.monotonic()
         stamp = stamp_ns(msg.header.stamp)
         if self.info is not None and stamp < self.info.stamp0_ns:
             self.stale(key, stamp)

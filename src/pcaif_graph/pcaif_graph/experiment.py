@@ -7,7 +7,7 @@ with the same signature and the same result (a :class:`~pcaif_core.episode.Trace
 
 - :class:`GraphArchitecture`: the four nodes as processes, started once, plus the bag recorder.
   Each call sets the call's gains, perturbation and model files as run-time parameters of the
-  nodes (their SetParameters services, between episodes), then runs one episode per row of
+  nodes (their SetParametersAtomically services, between episodes), then runs one episode per row of
   ``labels`` (episode index = row, so the arm draws the same disturbances as the in-process
   batch) and returns what the graph published, collected by the runner's listener.
 - :class:`BagArchitecture`: the same calls answered from the recorded bag, in call order (each
@@ -21,6 +21,7 @@ letters (``control_gains`` / ``correction_gain``) stays in-process: it is the sa
 from __future__ import annotations
 
 import math
+import numbers
 import os
 import time
 from pathlib import Path
@@ -52,6 +53,14 @@ def _as_trace_signal(key: str, rows: np.ndarray) -> np.ndarray:
         rows = rows[:, 0]
         return rows.astype(bool) if key == "active" else rows
     return rows
+
+
+def _episode_indices(labels: np.ndarray, episodes: Optional[Sequence[int]]) -> list[int]:
+    if episodes is None:
+        return list(range(len(labels)))
+    if len(episodes) != len(labels):
+        raise ValueError(f"{len(labels)} labels but {len(episodes)} episode indices")
+    return [int(e) for e in episodes]
 
 
 def _stack(episodes: list[dict], keys: Sequence[str]) -> Trace:
@@ -166,7 +175,7 @@ class GraphArchitecture:
         if expected is not None and arm.config.to_dict() != expected:
             raise ValueError("the experiment's arm differs from the motor model's, which the graph's arm runs")
         labels = np.asarray(labels, dtype=int)
-        index = list(range(len(labels))) if episodes is None else [int(e) for e in episodes]
+        index = _episode_indices(labels, episodes)
         self._set("visual_pcrnn", {"model": self._model_file(visual, "visual"), "alpha_h": float(alpha_h_v)})
         self._set("motor_pcrnn", {"model": self._model_file(motor, "motor"), "alpha_h": float(alpha_h_m)})
         self._set("aif_controller", {"alpha_m": float(alpha_m), "threshold": float(threshold), "scale": float(scale),
@@ -212,7 +221,7 @@ class BagArchitecture:
         from pcaif_bag.errors import BagError
 
         labels = np.asarray(labels, dtype=int)
-        index = list(range(len(labels))) if episodes is None else [int(e) for e in episodes]
+        index = _episode_indices(labels, episodes)
         block = self.series[self.next:self.next + len(labels)]
         if len(block) < len(labels):
             raise BagError(f"{self.path}: call {self.calls} needs {len(labels)} episodes, the bag has "
@@ -237,36 +246,50 @@ class BagArchitecture:
 
 
 # -- comparing results ------------------------------------------------------------------------------------
+_EMPTY = "<empty>"
+
+
 def _leaves(x: Any, prefix: str = ""):
+    """(path, value) of every leaf; empty containers are leaves too, arrays become lists."""
+    if isinstance(x, np.ndarray):
+        x = x.tolist()
     if isinstance(x, dict):
-        for k in sorted(x):
+        if not x:
+            yield prefix, (_EMPTY, "dict")
+        for k in sorted(x, key=str):
             yield from _leaves(x[k], f"{prefix}.{k}" if prefix else str(k))
     elif isinstance(x, (list, tuple)):
+        if not x:
+            yield prefix, (_EMPTY, "list")
         for i, v in enumerate(x):
             yield from _leaves(v, f"{prefix}[{i}]")
     else:
         yield prefix, x
 
 
+def _is_number(x: Any) -> bool:
+    return isinstance(x, numbers.Real) and not isinstance(x, (bool, np.bool_))
+
+
 def compare_numbers(a: dict, b: dict) -> dict:
-    """Max |a − b| over every numeric leaf of two results' numbers, and the leaves that differ in
-    structure or non-numeric value."""
+    """Max |a − b| over the numeric leaves two results share, and the leaves that are missing on
+    one side or differ in type or non-numeric value (booleans, strings, None, inf/NaN)."""
+    missing = object()
     la, lb = dict(_leaves(a)), dict(_leaves(b))
     worst, where, mismatched = 0.0, None, []
     for key in sorted(set(la) | set(lb)):
-        x, y = la.get(key), lb.get(key)
-        if isinstance(x, bool) or isinstance(y, bool) or not isinstance(x, (int, float)) \
-                or not isinstance(y, (int, float)):
-            if x != y:
-                mismatched.append(key)
-            continue
-        if math.isinf(x) or math.isinf(y) or math.isnan(x) or math.isnan(y):
+        x, y = la.get(key, missing), lb.get(key, missing)
+        if _is_number(x) and _is_number(y) and math.isfinite(x) and math.isfinite(y):
+            d = abs(float(x) - float(y))
+            if d > worst:
+                worst, where = d, key
+        elif x is missing or y is missing or type(x) is not type(y) and not (_is_number(x) and _is_number(y)):
+            mismatched.append(key)
+        elif _is_number(x) and _is_number(y):  # inf / NaN: equal only to themselves
             if not (x == y or (math.isnan(x) and math.isnan(y))):
                 mismatched.append(key)
-            continue
-        d = abs(float(x) - float(y))
-        if d > worst:
-            worst, where = d, key
+        elif x != y:
+            mismatched.append(key)
     return {"max_abs_difference": worst, "at": where, "mismatched": mismatched, "leaves": len(la)}
 
 

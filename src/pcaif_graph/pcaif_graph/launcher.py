@@ -423,7 +423,7 @@ class GraphClient:
 
         for buf in self._buf.values():
             buf.clear()
-        first_event = len(self.events)
+        first_event, first_begin = len(self.events), len(self.begins)
         self.pub_start.publish(String(data=f"{letter} {index}"))
         t0 = time.monotonic()
         done: dict[str, dict] = {}
@@ -468,16 +468,30 @@ class GraphClient:
         res.latency_us = list(arm.get("latency_us", []))
         res.events = self.events[first_event:]
         res.summary = done.get("aif_controller", {})
-        for b in self.begins:
-            if b.get("episode") == index:
-                info = b
+        # this start's begin (episode indices repeat across runs; begin and the done reports come
+        # from different writers, so the begin may arrive after them)
+        deadline = time.monotonic() + (5.0 if self.listen else 0.0)
+        while True:
+            info = next((b for b in self.begins[first_begin:] if b.get("episode") == index), None)
+            if info is not None or time.monotonic() >= deadline:
+                break
+            self.executor.spin_once(timeout_sec=0.01)
         # collect what we listened to, in step order; count what did not arrive
         self.spin_for(0.0)
-        if info is not None:
+        if info is None:
+            res.lost = res.steps * len(self.listen)  # without its stamps nothing can be assigned
+        else:
             stamps = [info["stamp0_ns"] + t * info["dt_ns"] for t in range(info["steps"])]
-            deadline = time.monotonic() + 2.0
-            while any(len([s for s in stamps if s in self._buf[k]]) < len(stamps) for k in self.listen) \
-                    and time.monotonic() < deadline:
+            # wait for the rest while it keeps coming (a loaded machine delivers late, not never)
+            have, deadline = -1, 0.0
+            while True:
+                now_have = sum(len([s for s in stamps if s in self._buf[k]]) for k in self.listen)
+                if now_have == len(stamps) * len(self.listen):
+                    break
+                if now_have > have:
+                    have, deadline = now_have, time.monotonic() + 2.0
+                elif time.monotonic() > deadline:
+                    break
                 self.executor.spin_once(timeout_sec=0.01)
             for k in self.listen:
                 rows = [self._buf[k][s] for s in stamps if s in self._buf[k]]

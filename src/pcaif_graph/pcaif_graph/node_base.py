@@ -56,6 +56,7 @@ class GraphNode(Node):
         of ``__init__``). A change is refused while :meth:`busy` names a running episode, and
         validated as at start-up by :meth:`reconfigure`; refused changes leave the node as it was
         and the SetParameters reply carries the reason."""
+        self.add_pre_set_parameters_callback(self._integers_as_doubles)
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
     def busy(self) -> Optional[str]:
@@ -70,6 +71,14 @@ class GraphNode(Node):
     def current(self, names, values: dict) -> dict:
         """{name: value} of ``names``: the new ``values`` where given, else the current ones."""
         return {n: values[n] if n in values else self.get_parameter(n).value for n in names}
+
+    def _integers_as_doubles(self, params):
+        """``ros2 param set … alpha_m 1`` sends an integer: store it as the double it means (so the
+        declared range applies and ``get`` reports a double)."""
+        from rclpy.parameter import Parameter
+
+        return [Parameter(p.name, Parameter.Type.DOUBLE, float(p.value))
+                if p.type_ == Parameter.Type.INTEGER and self.params.is_double(p.name) else p for p in params]
 
     def _on_set_parameters(self, params):
         from rcl_interfaces.msg import SetParametersResult
@@ -89,8 +98,11 @@ class GraphNode(Node):
         except (ValueError, StartupError) as exc:
             self.get_logger().warning(f"refused parameter change {changes}: {exc}")
             return SetParametersResult(successful=False, reason=str(exc))
+        except Exception as exc:  # a bug must not take the node down through rclpy's service callback
+            self.get_logger().error(f"parameter change {changes} failed: {type(exc).__name__}: {exc}")
+            return SetParametersResult(successful=False, reason=f"{type(exc).__name__}: {exc}")
         self.get_logger().info("parameters changed: " + ", ".join(f"{k}={v!r}" for k, v in sorted(changes.items())))
-        self.status("parameters", values={k: v for k, v in changes.items()})
+        self.status("parameters", values=dict(changes))
         return SetParametersResult(successful=True)
 
     def create_publisher(self, msg_type, topic, qos_profile, **kwargs):

@@ -7,8 +7,9 @@ naming every bad parameter; the node then logs it and exits with status 2.
 Most parameters are read-only after start-up (restart the node to change them). Those declared
 ``dynamic=True`` (the gains, the perturbation, the model files: what an experiment sweeps) can be
 set while the node runs (``ros2 param set``, or a SetParameters service call) *between* episodes:
-the node validates the new values as at start-up and refuses a change while an episode runs, so an
-episode never sees a half-changed configuration (:meth:`GraphNode.allow_dynamic`).
+the node validates the new values as at start-up and refuses a change while an episode runs
+(:meth:`GraphNode.allow_dynamic`); a change of several parameters of one node is applied at once,
+all or nothing.
 """
 
 from __future__ import annotations
@@ -103,6 +104,9 @@ class Params:
             self.errors.append(f"{name}: needs {length} values, got {len(value)}")
         return value
 
+    def is_double(self, name: str) -> bool:
+        return name in self._bounds
+
     def runtime_value(self, name: str, value):
         """A run-time value of a dynamic parameter, checked as at start-up (type, range, choices);
         raises ValueError naming the parameter. rclpy checks the descriptor's range too; this
@@ -113,7 +117,7 @@ class Params:
             if isinstance(value, bool) or not isinstance(value, (int, float)):
                 raise ValueError(f"{name}: wrong type (expected a number, got {value!r})")
             value = float(value)
-            if not (lo <= value <= hi) or value != value or (open_low and value <= lo):
+            if not lo <= value <= hi or (open_low and value <= lo):  # (NaN fails both comparisons)
                 raise ValueError(f"{name}: {value} is outside {'(' if open_low else '['}{lo}, {hi}]")
         if name in self._choices and value not in self._choices[name]:
             raise ValueError(f"{name}: must be one of {', '.join(self._choices[name])}, got {value!r}")
