@@ -127,6 +127,17 @@ def test_impairment_through_the_graph_and_its_bag_gives_the_in_process_numbers(t
     steps = report["graph_steps"]
     assert counts["/pcaif/visual/prediction"] == steps and counts["/pcaif/controller/motor_prediction"] == steps
     assert counts["/pcaif/episode/begin"] == report["graph_episodes"]
+    # a replay checks the settings recorded with each episode: the first batch (σᵢ² = 0, corrected)
+    # asked for without the correction gain is refused
+    from pcaif_bag.errors import BagError
+
+    from pcaif_graph.experiment import BagArchitecture
+
+    gain = graph["gain"]["alpha_h_v"]
+    with pytest.raises(BagError, match="other settings.*visual_pcrnn.alpha_h"):
+        BagArchitecture(Path(report["bag"]), ("a", "b", "c"))(None, None, None, np.arange(3), alpha_h_v=0.0)
+    first = BagArchitecture(Path(report["bag"]), ("a", "b", "c"))(None, None, None, np.arange(3), alpha_h_v=gain)
+    assert first["o_v"].shape == (3, 60, 2) and first["active"].dtype == bool
 
 
 def test_perturbation_through_the_graph_and_its_bag_gives_the_in_process_numbers(tmp_path):

@@ -20,6 +20,7 @@ letters (``control_gains`` / ``correction_gain``) stays in-process: it is the sa
 
 from __future__ import annotations
 
+import json
 import math
 import numbers
 import os
@@ -53,6 +54,20 @@ def _as_trace_signal(key: str, rows: np.ndarray) -> np.ndarray:
         rows = rows[:, 0]
         return rows.astype(bool) if key == "active" else rows
     return rows
+
+
+def node_settings(alpha_m: float = 0.0, alpha_h_m: float = 0.0, alpha_h_v: float = 0.0, threshold: float = 0.0,
+                  scale: float = 1.0, rotation: float = 0.0, perturbation: PerturbationConfig = PerturbationConfig(),
+                  steps: int = 60, offset: bool = False) -> dict[str, dict]:
+    """The nodes' run-time parameters for one ``run_architecture`` call (model files aside)."""
+    return {
+        "visual_pcrnn": {"alpha_h": float(alpha_h_v)},
+        "motor_pcrnn": {"alpha_h": float(alpha_h_m)},
+        "aif_controller": {"alpha_m": float(alpha_m), "threshold": float(threshold), "scale": float(scale),
+                           "rotation": float(rotation)},
+        "arm_sim": {"sigma2": float(perturbation.sigma2), "t0": int(perturbation.t0), "seed": int(perturbation.seed),
+                    "perturbation": "offset" if offset else perturbation.kind, "steps": int(steps)},
+    }
 
 
 def _episode_indices(labels: np.ndarray, episodes: Optional[Sequence[int]]) -> list[int]:
@@ -120,6 +135,9 @@ class GraphArchitecture:
             start_recorder(self.procs, self.client, str(self.bag), self.namespace, self.prefer_install,
                            keys=RECORDED_KEYS)
         self._current = {n: dict(v) for n, v in params.items()}
+        for node, values in node_settings().items():  # the complete starting point, into the bag's status
+            self.client.set_parameters(node, values)
+            self._current[node].update(values)
         self.log(f"graph up ({', '.join(f'{n} from {w}' for n, w in self.procs.where.items())}), logs in "
                  f"{self.procs.log_dir}" + (f", recording to {self.bag}" if self.bag else ""))
         return self
@@ -176,13 +194,11 @@ class GraphArchitecture:
             raise ValueError("the experiment's arm differs from the motor model's, which the graph's arm runs")
         labels = np.asarray(labels, dtype=int)
         index = _episode_indices(labels, episodes)
-        self._set("visual_pcrnn", {"model": self._model_file(visual, "visual"), "alpha_h": float(alpha_h_v)})
-        self._set("motor_pcrnn", {"model": self._model_file(motor, "motor"), "alpha_h": float(alpha_h_m)})
-        self._set("aif_controller", {"alpha_m": float(alpha_m), "threshold": float(threshold), "scale": float(scale),
-                                     "rotation": float(rotation)})
-        self._set("arm_sim", {"sigma2": float(perturbation.sigma2), "t0": int(perturbation.t0),
-                              "seed": int(perturbation.seed), "perturbation": "offset" if offset else perturbation.kind,
-                              "steps": int(steps)})
+        settings = node_settings(alpha_m, alpha_h_m, alpha_h_v, threshold, scale, rotation, perturbation, steps, offset)
+        settings["visual_pcrnn"]["model"] = self._model_file(visual, "visual")
+        settings["motor_pcrnn"]["model"] = self._model_file(motor, "motor")
+        for node, values in settings.items():
+            self._set(node, values)
         out = []
         for label, idx in zip(labels, index):
             letter = self.visual.letters[label]
@@ -202,36 +218,64 @@ class GraphArchitecture:
 
 class BagArchitecture:
     """``run_architecture`` answered from a bag recorded by :class:`GraphArchitecture`: call k
-    returns the episodes the graph ran for call k (checked: same letters, same episode indices,
-    same number of steps)."""
+    returns the episodes the graph ran for call k, checked against the call: the same letters,
+    episode indices and number of steps, and the nodes' run-time parameters in force at each
+    episode (rebuilt from the ``parameters`` events the nodes announced on ``episode/status``)
+    equal to the call's gains and perturbation."""
 
     def __init__(self, bag: Path, letters: Sequence[str]) -> None:
-        from pcaif_bag.bagio import Bag
+        from pcaif_bag.bagio import Bag, episodes
         from pcaif_bag.inspection import episode_series
 
         self.path = Path(bag)
         self.letters = tuple(letters)
         with Bag(self.path) as b:
             self.series = episode_series(b, TRACE_KEYS)
+            begins = [e["time"] for e in episodes(b)]
+            status = b.graph_topic("status", required=False)
+            changes = []
+            for m in b.messages([status]) if status else ():
+                ev = json.loads(b.deserialize(m).data)
+                if ev.get("event") == "parameters":
+                    changes.append((m.timestamp, ev["node"], ev["values"]))
+        # the settings in force at each episode's begin
+        state: dict[str, dict] = {}
+        self.settings, k = [], 0
+        for t in begins:
+            while k < len(changes) and changes[k][0] < t:
+                state.setdefault(changes[k][1], {}).update(changes[k][2])
+                k += 1
+            self.settings.append({n: dict(v) for n, v in state.items()})
         self.next = 0
         self.calls = 0
 
-    def __call__(self, visual: PCRNN, motor: PCRNN, arm: Arm, labels: np.ndarray, *args: Any,
-                 steps: int = 60, episodes: Optional[Sequence[int]] = None, **kwargs: Any) -> Trace:
+    def __call__(self, visual: PCRNN, motor: PCRNN, arm: Arm, labels: np.ndarray, alpha_m: float = 0.0,
+                 alpha_h_m: float = 0.0, alpha_h_v: float = 0.0, threshold: float = 0.0, scale: float = 1.0,
+                 rotation: float = 0.0, perturbation: PerturbationConfig = PerturbationConfig(),
+                 steps: int = 60, episodes: Optional[Sequence[int]] = None, offset: bool = False) -> Trace:
         from pcaif_bag.errors import BagError
 
         labels = np.asarray(labels, dtype=int)
         index = _episode_indices(labels, episodes)
-        block = self.series[self.next:self.next + len(labels)]
+        want_settings = node_settings(alpha_m, alpha_h_m, alpha_h_v, threshold, scale, rotation, perturbation, steps,
+                                      offset)
+        first = self.next
+        block = self.series[first:first + len(labels)]
         if len(block) < len(labels):
             raise BagError(f"{self.path}: call {self.calls} needs {len(labels)} episodes, the bag has "
                            f"{len(block)} left (was it recorded by this experiment with these settings?)")
         out = []
-        for e, label, idx in zip(block, labels, index):
+        for j, (e, label, idx) in enumerate(zip(block, labels, index)):
             want = self.letters[label]
             if e.get("letter") != want or e.get("episode") != idx:
                 raise BagError(f"{self.path}: call {self.calls}: expected episode {idx} '{want}', the bag has episode "
                                f"{e.get('episode')} '{e.get('letter')}'")
+            had = self.settings[first + j]
+            wrong = {f"{n}.{k}": (had.get(n, {}).get(k), v) for n, vals in want_settings.items()
+                     for k, v in vals.items() if had.get(n, {}).get(k) != v}
+            if wrong:
+                raise BagError(f"{self.path}: call {self.calls}, episode {idx} '{want}' was recorded with other "
+                               "settings (recorded, asked): " + ", ".join(f"{k} {a!r} vs {b!r}" for k, (a, b) in wrong.items()))
             missing = [k for k in TRACE_KEYS if k not in e or len(e[k]) != steps]
             if missing:
                 raise BagError(f"{self.path}: episode {idx} '{want}' of call {self.calls}: topics "

@@ -362,11 +362,17 @@ class GraphClient:
                 raise GraphError(f"the graph did not come up within {timeout} s: {'; '.join(unmatched)}")
             self.spin_for(0.05)
 
-    def _unmatched_endpoints(self, nodes: Sequence[str]) -> list[str]:
+    def endpoint_reports(self, nodes: Sequence[str] = tuple(NODES)) -> dict[str, dict]:
+        """The latest ``endpoints`` report of each node: matched readers per publisher topic and
+        matched writers per subscription topic."""
         latest: dict[str, dict] = {}
         for ev in self.events:
             if ev.get("event") == "endpoints" and ev.get("node") in nodes:
                 latest[ev["node"]] = ev
+        return latest
+
+    def _unmatched_endpoints(self, nodes: Sequence[str]) -> list[str]:
+        latest = self.endpoint_reports(nodes)
         missing = [f"{n}: no endpoint report yet" for n in nodes if n not in latest]
         if missing:
             return missing
@@ -529,13 +535,20 @@ def start_recorder(procs: GraphProcesses, client: "GraphClient", bag: str, names
         names = [topics.resolve(topics.topic(k).name, namespace) for k in keys]
     pfile = write_params(procs.log_dir / "recorder_params.yaml",
                          {"pcaif_recorder": {"output": str(Path(bag).resolve()), "storage": "mcap", "topics": names}}, "")
+    before = client.endpoint_reports()
     procs.start_process("pcaif_recorder", argv + ["--ros-args", "-r", "__node:=pcaif_recorder",
                                                   "--params-file", str(pfile)], where)
     deadline = time.monotonic() + 30.0
+    recorded = set(names)
     while True:
         procs.check_alive()
         unmatched = [n for n in names if not any(i.node_name == "pcaif_recorder"
                                                  for i in client.node.get_subscriptions_info_by_topic(n))]
+        # and every node's writer of a recorded topic has matched the recorder (its endpoint
+        # report counts one reader more), so the first messages are recorded too
+        now = client.endpoint_reports()
+        unmatched += [f"{node}: {topic}" for node, ev in before.items() for topic, count in ev["publishers"].items()
+                      if topic in recorded and now.get(node, ev)["publishers"].get(topic, 0) < count + 1]
         if not unmatched:
             return
         if time.monotonic() > deadline:
