@@ -54,7 +54,7 @@ class VisualPCRNNNode(PCRNNNodeBase):
         try:
             self.check_gains(alpha_h, alpha_c)
         except ValueError as exc:
-            P.fail("alpha_c", str(exc))
+            P.errors.append(str(exc))
         self.mf = self._load(path)
         self.learning = self.mode == "learn"
         model = self.mf.model if self.mf else None
@@ -74,7 +74,7 @@ class VisualPCRNNNode(PCRNNNodeBase):
 
     def check_gains(self, alpha_h: float, alpha_c: float) -> None:
         if self.mode != "infer" and alpha_c != 0.0:
-            raise ValueError(f"alpha_c is only used in mode 'infer' (causes are clamped in mode {self.mode!r}), "
+            raise ValueError(f"alpha_c: is only used in mode 'infer' (causes are clamped in mode {self.mode!r}), "
                              f"got {alpha_c}")
 
     def causes_for(self, letter: str) -> np.ndarray:
