@@ -38,7 +38,7 @@ class LeakyRNN:
     NAMES = ("W", "U", "b", "W_o", "b_o")
 
     def __init__(self, tau: np.ndarray, n_read: int, n_out: int, n_in: int = 0,
-                 rng: Optional[np.random.Generator] = None, w_scale: float = 1.0) -> None:
+                 rng: Optional[np.random.Generator] = None, w_scale: float = 1.0, out_scale: float = 0.5) -> None:
         rng = rng or np.random.default_rng(0)
         self.tau = np.asarray(tau, dtype=np.float64).reshape(-1)
         if np.any(self.tau < 1):
@@ -51,7 +51,7 @@ class LeakyRNN:
             "W": rng.standard_normal((n, n)) * w_scale / np.sqrt(n),
             "U": rng.standard_normal((self.q, n)) * 1.0 if self.q else np.zeros((0, n)),
             "b": np.zeros(n),
-            "W_o": rng.standard_normal((self.r, self.k)) * 0.5 / np.sqrt(self.r),
+            "W_o": rng.standard_normal((self.r, self.k)) * out_scale / np.sqrt(self.r),
             "b_o": np.zeros(self.k),
         }
 

@@ -104,8 +104,7 @@ class MTRNN:
         n_slow = cfg.n_hidden - n_fast
         tau = np.concatenate([np.full(n_fast, cfg.tau_fast), np.full(n_slow, cfg.tau_slow)])
         self.rnn = LeakyRNN(tau, n_read=n_fast, n_out=n_joints + 2, rng=rng or np.random.default_rng(cfg.seed),
-                             w_scale=cfg.recurrent_scale)
-        self.rnn.params["W_o"] *= cfg.readout_scale / 0.5  # LeakyRNN draws W_o with s = 0.5
+                             w_scale=cfg.recurrent_scale, out_scale=cfg.readout_scale)
 
     @property
     def n(self) -> int:
