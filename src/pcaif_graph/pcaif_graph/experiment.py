@@ -207,7 +207,7 @@ class GraphArchitecture:
                 raise GraphError(f"call {self.calls}, episode {idx} ('{letter}'): {r.reason}")
             if r.lost:
                 raise GraphError(f"call {self.calls}, episode {idx} ('{letter}'): {r.lost} messages did not reach the "
-                                 "runner's listener")
+                                 f"runner's listener ({r.lost_by_topic})")
             self.busy_seconds += r.wall_s
             self.steps += r.steps
             out.append({k: _as_trace_signal(k, r.signals[k]) for k in TRACE_KEYS})

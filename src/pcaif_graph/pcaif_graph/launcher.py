@@ -245,6 +245,7 @@ class EpisodeResult:
     events: list = field(default_factory=list)
     signals: dict = field(default_factory=dict)  # key -> (T, k) arrays the client listened to
     lost: int = 0
+    lost_by_topic: dict = field(default_factory=dict)  # listened key -> messages that did not arrive
     summary: dict = field(default_factory=dict)  # the controller's episode summary
 
     def tracking_error(self) -> Optional[float]:
@@ -488,19 +489,23 @@ class GraphClient:
             res.lost = res.steps * len(self.listen)  # without its stamps nothing can be assigned
         else:
             stamps = [info["stamp0_ns"] + t * info["dt_ns"] for t in range(info["steps"])]
-            # wait for the rest while it keeps coming (a loaded machine delivers late, not never)
+            # wait for the rest while it keeps coming: a loaded machine delivers late, not never; a
+            # sample dropped by a full socket buffer is resent after the writer's next heartbeat
+            # (Fast DDS: every 3 s), so give up only after 10 s without any progress
             have, deadline = -1, 0.0
             while True:
                 now_have = sum(len([s for s in stamps if s in self._buf[k]]) for k in self.listen)
                 if now_have == len(stamps) * len(self.listen):
                     break
                 if now_have > have:
-                    have, deadline = now_have, time.monotonic() + 2.0
+                    have, deadline = now_have, time.monotonic() + 10.0
                 elif time.monotonic() > deadline:
                     break
                 self.executor.spin_once(timeout_sec=0.01)
             for k in self.listen:
                 rows = [self._buf[k][s] for s in stamps if s in self._buf[k]]
+                if len(rows) < len(stamps):
+                    res.lost_by_topic[k] = len(stamps) - len(rows)
                 res.lost += len(stamps) - len(rows)
                 res.signals[k] = np.array(rows) if rows else np.zeros((0,))
         return res
