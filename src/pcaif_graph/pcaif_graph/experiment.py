@@ -147,6 +147,11 @@ class GraphArchitecture:
         codes: dict = {}
         if self.procs is None:
             return codes
+        import signal
+        import threading
+
+        # a second Ctrl-C must not leave the nodes running (they have sessions of their own)
+        old = signal.signal(signal.SIGINT, signal.SIG_IGN) if threading.current_thread() is threading.main_thread() else None
         try:
             if self.client is not None and "pcaif_recorder" in self.procs.procs:
                 self.client.spin_for(0.5)
@@ -157,6 +162,8 @@ class GraphArchitecture:
             codes.update(self.procs.stop())
             self.procs = self.client = None
             self.exit_codes = codes
+            if old is not None:
+                signal.signal(signal.SIGINT, old)
         return codes
 
     def __enter__(self) -> "GraphArchitecture":
