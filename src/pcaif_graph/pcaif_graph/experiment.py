@@ -129,15 +129,19 @@ class GraphArchitecture:
         self.procs = GraphProcesses(params, namespace=self.namespace, log_dir=self.work_dir / "logs",
                                     prefer_install=self.prefer_install, domain_id=self.domain_id)
         self.procs.start()
-        self.client = GraphClient(self.namespace, listen=TRACE_KEYS, domain_id=self.domain_id)
-        self.client.wait_for_graph(self.procs, 60.0)
-        if self.bag is not None:
-            start_recorder(self.procs, self.client, str(self.bag), self.namespace, self.prefer_install,
-                           keys=RECORDED_KEYS)
-        self._current = {n: dict(v) for n, v in params.items()}
-        for node, values in node_settings().items():  # the complete starting point, into the bag's status
-            self.client.set_parameters(node, values)
-            self._current[node].update(values)
+        try:
+            self.client = GraphClient(self.namespace, listen=TRACE_KEYS, domain_id=self.domain_id)
+            self.client.wait_for_graph(self.procs, 60.0)
+            if self.bag is not None:
+                start_recorder(self.procs, self.client, str(self.bag), self.namespace, self.prefer_install,
+                               keys=RECORDED_KEYS)
+            self._current = {n: dict(v) for n, v in params.items()}
+            for node, values in node_settings().items():  # the complete starting point, into the bag's status
+                self.client.set_parameters(node, values)
+                self._current[node].update(values)
+        except BaseException:
+            self.stop()  # a graph that did not come up is not left running
+            raise
         self.log(f"graph up ({', '.join(f'{n} from {w}' for n, w in self.procs.where.items())}), logs in "
                  f"{self.procs.log_dir}" + (f", recording to {self.bag}" if self.bag else ""))
         return self
