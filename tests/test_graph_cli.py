@@ -49,39 +49,46 @@ def test_build_is_idempotent_and_installs_what_ros2_run_needs(built):
 
 
 def test_ros2_shim_runs_a_node_from_the_install_space_and_echoes_its_topic(built, tmp_path):
-    from rclpy.qos import QoSProfile
-
     env = _env()
     ros2 = str(ROOT / "scripts" / "ros2")
     arm = subprocess.Popen([ros2, "run", "arm_sim_node", "arm_sim_node", "--ros-args", "-p", "steps:=5",
                             "-p", "timeout:=30.0"], env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     echo = None
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from std_msgs.msg import String
+
+    from pcaif_graph.qos import EVENT_QOS
+
+    context = rclpy.Context()  # its own: a failure here must not leave a default context to later tests
+    rclpy.init(context=context, domain_id=int(env["ROS_DOMAIN_ID"]))
+    node = rclpy.create_node("test_starter", context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
     try:
-        import rclpy
-        from std_msgs.msg import String
-
-        from pcaif_graph.qos import EVENT_QOS
-
-        rclpy.init(domain_id=int(env["ROS_DOMAIN_ID"]))
-        node = rclpy.create_node("test_starter")
         pub = node.create_publisher(String, "/episode/start", EVENT_QOS)
         deadline = time.monotonic() + 30
         while pub.get_subscription_count() < 1:
             assert time.monotonic() < deadline and arm.poll() is None, "arm_sim did not come up"
-            rclpy.spin_once(node, timeout_sec=0.1)
-        listing = subprocess.run([ros2, "topic", "list", "-t"], env=env, capture_output=True, text=True, timeout=60)
+            executor.spin_once(timeout_sec=0.1)
+        for _ in range(10):  # discovery takes longer on a loaded machine
+            listing = subprocess.run([ros2, "topic", "list", "-t", "--wait", "2"], env=env, capture_output=True,
+                                     text=True, timeout=60)
+            if "/arm/disturbance [sensor_msgs/msg/JointState]" in listing.stdout:
+                break
         assert "/arm/disturbance [sensor_msgs/msg/JointState]" in listing.stdout, listing.stdout + listing.stderr
         assert "/episode/start [std_msgs/msg/String]" in listing.stdout
         echo = subprocess.Popen([ros2, "topic", "echo", "/arm/disturbance", "--once", "--timeout", "30"], env=env,
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         while node.count_subscribers("/arm/disturbance") < 1:
             assert time.monotonic() < deadline and echo.poll() is None, "echo did not subscribe"
-            rclpy.spin_once(node, timeout_sec=0.1)
+            executor.spin_once(timeout_sec=0.1)
         pub.publish(String(data="a 0"))
         out, err = echo.communicate(timeout=40)
-        node.destroy_node()
-        rclpy.try_shutdown()
     finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
         arm.terminate()
         arm_out = arm.communicate(timeout=20)[0]
         if echo and echo.poll() is None:

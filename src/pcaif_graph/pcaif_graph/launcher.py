@@ -284,14 +284,13 @@ class GraphClient:
 
         from pcaif_graph.qos import EVENT_QOS, STEP_QOS
 
-        if not rclpy.ok():
-            rclpy.init(domain_id=domain_id)
-            self._owns_context = True
-        else:
-            self._owns_context = False
+        # a context of its own: its ROS domain is the one asked for, whatever else this process
+        # has initialised (a leftover default context would silently put the runner elsewhere)
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=domain_id)
         Node = _node_class()
-        self.node = Node(name, namespace="/" + namespace.strip("/"))
-        self.executor = SingleThreadedExecutor()
+        self.node = Node(name, namespace="/" + namespace.strip("/"), context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.namespace = "/" + namespace.strip("/")
         self.pub_start = self.node.create_publisher(String, topics.topic("start").name, EVENT_QOS)
@@ -516,8 +515,7 @@ class GraphClient:
         self.executor.remove_node(self.node)
         self.node.destroy_node()
         self.executor.shutdown()
-        if self._owns_context:
-            rclpy.try_shutdown()
+        rclpy.try_shutdown(context=self.context)
 
 
 def start_recorder(procs: GraphProcesses, client: "GraphClient", bag: str, namespace: str, prefer_install: bool,
