@@ -8,7 +8,6 @@ import os
 import sys
 from typing import Callable, Optional
 
-import numpy as np
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
