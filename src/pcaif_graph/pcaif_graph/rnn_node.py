@@ -122,6 +122,8 @@ class PCRNNNodeBase(GraphNode, metaclass=ABCMeta):
             learner = self._learner(self.learning, P("schedule").value, P("lr_out").value, P("lr_rec").value,
                                     mf.model)
         self.unit = PCRNNUnit(mf.model, alpha_h=alpha_h, alpha_c=alpha_c, project=self.unit.project, learner=learner)
+        if mf is not self.mf:
+            self.episodes_done = 0  # what a saved model records: the episodes it learned from
         self.mf = mf
 
     # -- hooks of the subclasses ---------------------------------------------------------------
