@@ -149,3 +149,63 @@ def test_perturbation_through_the_graph_and_its_bag_gives_the_in_process_numbers
     assert all(graph["control_reduces_error"][str(s)] for s in graph["sigma2"] if s >= 0.2)
     counts = _bag_counts(Path(report["bag"]))
     assert counts["/pcaif/arm/pen"] == report["graph_steps"] == 60 * report["graph_episodes"]
+
+
+def _settings_bag(path: Path, arrival_after_begin: bool, with_wall: bool = True) -> None:
+    """A two-episode bag as the recorder writes it: arm_sim changes its perturbation between the
+    episodes. The change's event is made before the second begin (its wall_ns) but, with
+    ``arrival_after_begin``, logged after it, as a recorder can receive it over another writer."""
+    from rosbags.rosbag2 import StoragePlugin, Writer
+
+    from pcaif_bag.typesupport import typestore
+    from pcaif_graph.episodes import EpisodeInfo
+    from pcaif_graph.topics import FRAME_ID, resolve, topic
+
+    store = typestore()
+    String = store.types["std_msgs/msg/String"]
+    Point, PointStamped = store.types["geometry_msgs/msg/Point"], store.types["geometry_msgs/msg/PointStamped"]
+    Header, Time = store.types["std_msgs/msg/Header"], store.types["builtin_interfaces/msg/Time"]
+
+    def text(conn, t, data):
+        w.write(conn, t, bytes(store.serialize_cdr(String(data=data), "std_msgs/msg/String")))
+
+    def status(t, wall, **ev):
+        text(c_status, t, json.dumps({**ev, **({"wall_ns": wall} if with_wall else {})}))
+
+    with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as w:
+        c_begin = w.add_connection(resolve(topic("begin").name), "std_msgs/msg/String", typestore=store)
+        c_status = w.add_connection(resolve(topic("status").name), "std_msgs/msg/String", typestore=store)
+        c_pen = w.add_connection(resolve(topic("pen").name), "geometry_msgs/msg/PointStamped", typestore=store)
+        status(900, 900, node="arm_sim", event="parameters", values={"perturbation": "white"})
+        for e, t0 in enumerate((1_000, 5_000)):
+            if e == 1 and not arrival_after_begin:
+                status(t0 - 10, t0 - 10, node="arm_sim", event="parameters", values={"perturbation": "offset"})
+            info = EpisodeInfo(episode=0, letter="a", steps=2, stamp0_ns=t0, dt_ns=10)
+            text(c_begin, t0, info.to_json())
+            status(t0 + 1, t0 + 1, node="arm_sim", event="begin", stamp0_ns=t0, episode=0, letter="a")
+            if e == 1 and arrival_after_begin:  # made before the begin, received after it
+                status(t0 + 2, t0 - 10, node="arm_sim", event="parameters", values={"perturbation": "offset"})
+            for k in range(2):
+                stamp = t0 + 10 * k
+                msg = PointStamped(header=Header(stamp=Time(sec=0, nanosec=stamp), frame_id=FRAME_ID),
+                                   point=Point(x=float(k), y=0.0, z=0.0))
+                w.write(c_pen, stamp + 5, bytes(store.serialize_cdr(msg, "geometry_msgs/msg/PointStamped")))
+
+
+@pytest.mark.parametrize("arrival_after_begin", [False, True])
+def test_bag_replay_orders_parameter_changes_by_when_the_nodes_made_them(tmp_path, arrival_after_begin):
+    from pcaif_graph.experiment import BagArchitecture
+
+    _settings_bag(tmp_path / "bag", arrival_after_begin)
+    replay = BagArchitecture(tmp_path / "bag", ("a",))
+    assert [s["arm_sim"]["perturbation"] for s in replay.settings] == ["white", "offset"]
+
+
+def test_bag_replay_without_wall_clocks_falls_back_to_arrival_order(tmp_path):
+    """Bags recorded before events carried wall_ns: the log time decides, so a late change is
+    taken for the next episode's and the replay's settings check refuses the episode."""
+    from pcaif_graph.experiment import BagArchitecture
+
+    _settings_bag(tmp_path / "bag", arrival_after_begin=True, with_wall=False)
+    assert [s["arm_sim"]["perturbation"] for s in BagArchitecture(tmp_path / "bag", ("a",)).settings] == \
+        ["white", "white"]

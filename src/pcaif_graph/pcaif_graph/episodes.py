@@ -4,6 +4,7 @@ of each of its steps (step t is stamped stamp0 + t·dt: every node computes the 
 from __future__ import annotations
 
 import json
+import time
 from dataclasses import asdict, dataclass
 from typing import Optional
 
@@ -63,4 +64,8 @@ def parse_start(text: str) -> tuple[str, Optional[int]]:
 
 
 def status_json(node: str, event: str, **fields) -> str:
-    return json.dumps({"node": node, "event": event, **fields}, default=str)
+    """An ``episode/status`` event: JSON {node, event, wall_ns, ...fields}. ``wall_ns`` is the
+    node's system clock when it made the event; it orders events of different nodes by cause
+    (e.g. a parameter change against the next episode's begin) where the arrival order at a
+    recorder, over separate DDS writers, need not. Nodes on several machines need synced clocks."""
+    return json.dumps({"node": node, "event": event, "wall_ns": time.time_ns(), **fields}, default=str)

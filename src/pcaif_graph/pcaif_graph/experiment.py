@@ -242,17 +242,26 @@ class BagArchitecture:
         self.letters = tuple(letters)
         with Bag(self.path) as b:
             self.series = episode_series(b, TRACE_KEYS)
-            begins = [e["time"] for e in episodes(b)]
+            begins = episodes(b)
             status = b.graph_topic("status", required=False)
-            changes = []
+            changes, begun_wall = [], {}
             for m in b.messages([status]) if status else ():
                 ev = json.loads(b.deserialize(m).data)
                 if ev.get("event") == "parameters":
-                    changes.append((m.timestamp, ev["node"], ev["values"]))
+                    changes.append((ev.get("wall_ns"), m.timestamp, ev["node"], ev["values"]))
+                elif ev.get("event") == "begin" and "stamp0_ns" in ev:
+                    begun_wall[int(ev["stamp0_ns"])] = ev.get("wall_ns")
+        # Order changes against begins by the nodes' clocks when they made them: the arrival order
+        # at the recorder, over different writers, can put a change just after the begin it caused.
+        # Bags from before events carried wall_ns fall back to arrival times.
+        begin_wall = [begun_wall.get(e.get("stamp0")) for e in begins]
+        by_wall = all(w is not None for w in begin_wall) and all(c[0] is not None for c in changes)
+        times = begin_wall if by_wall else [e["time"] for e in begins]
+        changes = sorted([(c[0] if by_wall else c[1], c[2], c[3]) for c in changes], key=lambda c: c[0])
         # the settings in force at each episode's begin
         state: dict[str, dict] = {}
         self.settings, k = [], 0
-        for t in begins:
+        for t in times:
             while k < len(changes) and changes[k][0] < t:
                 state.setdefault(changes[k][1], {}).update(changes[k][2])
                 k += 1
