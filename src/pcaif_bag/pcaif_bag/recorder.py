@@ -312,7 +312,6 @@ def _string_list(value) -> list[str]:
 def run(args: Optional[list[str]] = None) -> int:
     import rclpy
     from rcl_interfaces.msg import ParameterDescriptor
-    from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
     from rclpy.signals import SignalHandlerOptions
 
@@ -327,6 +326,7 @@ def run(args: Optional[list[str]] = None) -> int:
     node = Node("pcaif_bag_recorder", automatically_declare_parameters_from_overrides=False)
     log = node.get_logger()
     sink: Optional[BagSink] = None
+    executor = None
     code = 0
     try:
         def declare(name, default, desc, ptype=None, dynamic=False):
@@ -356,7 +356,9 @@ def run(args: Optional[list[str]] = None) -> int:
         log.info(f"recording into {sink.path} ({storage}); "
                  + (f"topics {topics}" if topics else "") + (f" regex {regex!r}" if regex else "")
                  + ("all topics" if rec.all_topics else ""))
-        executor = SingleThreadedExecutor()
+        from pcaif_graph.executor import make_executor
+
+        executor = make_executor()
         executor.add_node(node)
         t_start = time.monotonic()
         next_discovery = 0.0
@@ -393,6 +395,8 @@ def run(args: Optional[list[str]] = None) -> int:
                    f"{f', {sink.dropped} NOT written' if sink.dropped else ''} ({summary})")
             print(f"pcaif_bag recorder: {msg}", file=sys.stderr)
         try:
+            if executor is not None:
+                executor.shutdown()  # lets go of the subscriptions' handles before they are destroyed
             node.destroy_node()
             rclpy.try_shutdown()
         except Exception:

@@ -279,9 +279,9 @@ class GraphClient:
     def __init__(self, namespace: str = topics.DEFAULT_NAMESPACE, listen: Sequence[str] = (),
                  name: str = "pcaif_graph_runner", domain_id: Optional[int] = None) -> None:
         import rclpy
-        from rclpy.executors import SingleThreadedExecutor
         from std_msgs.msg import String
 
+        from pcaif_graph.executor import make_executor
         from pcaif_graph.qos import EVENT_QOS, STEP_QOS
 
         # a context of its own: its ROS domain is the one asked for, whatever else this process
@@ -290,7 +290,7 @@ class GraphClient:
         rclpy.init(context=self.context, domain_id=domain_id)
         Node = _node_class()
         self.node = Node(name, namespace="/" + namespace.strip("/"), context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor = make_executor(self.context)
         self.executor.add_node(self.node)
         self.namespace = "/" + namespace.strip("/")
         self.pub_start = self.node.create_publisher(String, topics.topic("start").name, EVENT_QOS)

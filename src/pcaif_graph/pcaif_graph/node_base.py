@@ -185,18 +185,20 @@ def run_node(factory: Callable[[], GraphNode], args: Optional[list[str]] = None)
     rclpy's C++ message conversion it surfaces as a RuntimeError and a non-zero exit."""
     import signal
 
-    from rclpy.executors import SingleThreadedExecutor
     from rclpy.signals import SignalHandlerOptions
+
+    from pcaif_graph.executor import make_executor
 
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop: list[int] = []
     previous = {sig: signal.signal(sig, lambda signum, frame: stop.append(signum))
                 for sig in (signal.SIGINT, signal.SIGTERM)}
     node: Optional[GraphNode] = None
+    executor = None
     code = 0
     try:
         node = factory()
-        executor = SingleThreadedExecutor()
+        executor = make_executor()
         executor.add_node(node)
 
         def spin() -> None:
@@ -220,6 +222,8 @@ def run_node(factory: Callable[[], GraphNode], args: Optional[list[str]] = None)
     except ExternalShutdownException:
         pass
     finally:
+        if executor is not None:
+            executor.shutdown()  # lets go of the node's handles before the node is destroyed
         if node is not None:
             try:
                 node.shutdown_hook()

@@ -1,0 +1,168 @@
+"""The executor the graph's nodes spin with: rclpy's single-threaded executor with a fast path
+for subscriptions.
+
+A lockstep step is a handful of small messages per node, so the executor's own cost matters:
+rclpy's :class:`~rclpy.executors.SingleThreadedExecutor` rebuilds its wait set on every wake-up
+(entering every handle through an ``ExitStack``), creates an rcl timer for every timed
+``spin_once``, runs each callback as a :class:`~rclpy.task.Task` and then triggers its own guard
+condition, which wakes the next wait at once: two wake-ups per message. Measured with
+``scripts/bench_graph.py`` that was about a third of a node's CPU per step.
+
+:class:`LockstepExecutor` keeps one wait set for as long as the nodes' entities stay the same
+(holding their handles, as rclpy does for the length of one wait), passes the timeout to the
+wait itself, and takes and calls ready subscriptions directly, in the order the nodes created
+them. Everything else that becomes ready (services such as the parameter services, timers,
+clients, guard conditions, QoS events, and tasks) is left to the base class's
+:meth:`~rclpy.executors.SingleThreadedExecutor.spin_once`, unchanged. It is single-threaded and
+ignores callback groups for subscriptions (every callback runs in the spinning thread, one at a
+time, which is what a mutually exclusive group would give).
+
+Set ``PCAIF_EXECUTOR=rclpy`` to run the nodes with rclpy's own executor instead (for comparison).
+"""
+
+from __future__ import annotations
+
+import os
+from contextlib import ExitStack
+from typing import Optional
+
+from rclpy.exceptions import InvalidHandle
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.subscription import Subscription
+
+__all__ = ["LockstepExecutor", "make_executor"]
+
+
+class LockstepExecutor(SingleThreadedExecutor):
+    """Single-threaded executor: subscriptions on a cached wait set, the rest through rclpy."""
+
+    def __init__(self, *, context=None) -> None:
+        super().__init__(context=context)
+        self._key: Optional[tuple] = None
+        self._held: Optional[ExitStack] = None
+        self._ws = None
+        self._subs: list[Subscription] = []
+        self._sub_handles: list = []
+        self._others: list = []  # (kind, handle) of everything the fast path does not run
+        self._waitables: list = []
+        self._waiting = False
+
+    # -- wait set ------------------------------------------------------------------------------
+    def _entities_key(self, nodes) -> tuple:
+        return tuple((id(n), tuple(map(id, n.subscriptions)), tuple(map(id, n.timers)), tuple(map(id, n.clients)),
+                      tuple(map(id, n.services)), tuple(map(id, n.guards)), tuple(map(id, n.waitables)))
+                     for n in nodes)
+
+    def _release(self) -> None:
+        if self._held is not None:
+            self._held.close()
+        self._held, self._ws, self._key = None, None, None
+        self._subs, self._sub_handles, self._others, self._waitables = [], [], [], []
+
+    def _rebuild(self, nodes, key: tuple) -> bool:
+        """A wait set for the nodes' current entities; False when one was destroyed meanwhile."""
+        self._release()
+        stack = ExitStack()
+        try:
+            subs = [s for n in nodes for s in n.subscriptions]
+            def hold(handle):
+                stack.enter_context(handle)  # its __enter__ returns None
+                return handle
+
+            sub_handles = [hold(s.handle) for s in subs]
+            others = []
+            for kind, entities in (("timer", [t for n in nodes for t in n.timers]),
+                                   ("client", [c for n in nodes for c in n.clients]),
+                                   ("service", [s for n in nodes for s in n.services]),
+                                   ("guard_condition", [g for n in nodes for g in n.guards]
+                                    + [self._guard, self._sigint_gc])):
+                others += [(kind, hold(e.handle)) for e in entities]
+            waitables = [w for n in nodes for w in n.waitables]
+            for w in waitables:
+                stack.enter_context(w)
+            stack.enter_context(self._context.handle)
+        except InvalidHandle:
+            stack.close()
+            return False
+        counts = {k: sum(1 for kind, _ in others if kind == k) for k in ("timer", "client", "service", "guard_condition")}
+        events = sum(w.get_num_entities().num_events for w in waitables)
+        extra = [w.get_num_entities() for w in waitables]
+        self._ws = _rclpy.WaitSet(len(subs) + sum(e.num_subscriptions for e in extra),
+                                  counts["guard_condition"] + sum(e.num_guard_conditions for e in extra),
+                                  counts["timer"] + sum(e.num_timers for e in extra),
+                                  counts["client"] + sum(e.num_clients for e in extra),
+                                  counts["service"] + sum(e.num_services for e in extra),
+                                  events, self._context.handle)
+        self._held, self._key = stack, key
+        self._subs, self._sub_handles, self._others, self._waitables = subs, sub_handles, others, waitables
+        return True
+
+    # -- spinning ------------------------------------------------------------------------------
+    def spin_once(self, timeout_sec: Optional[float] = None) -> None:
+        if self._tasks:  # rclpy keeps its handlers' finished tasks until its next wait: drop them here
+            with self._tasks_lock:
+                self._tasks = [t for t in self._tasks if not t[0].done()]
+        if self._tasks or self._is_shutdown:
+            return super().spin_once(timeout_sec)
+        nodes = self.get_nodes()
+        key = self._entities_key(nodes)
+        if key != self._key and not self._rebuild(nodes, key):
+            return super().spin_once(timeout_sec)
+        ws = self._ws
+        ws.clear_entities()
+        for h in self._sub_handles:
+            ws.add_subscription(h)
+        for kind, h in self._others:
+            getattr(ws, "add_" + kind)(h)
+        for w in self._waitables:
+            w.add_to_wait_set(ws)
+        timeout_ns = -1 if timeout_sec is None or timeout_sec < 0 else int(timeout_sec * 1e9)
+        self._waiting = True
+        try:
+            ws.wait(timeout_ns)
+        finally:
+            self._waiting = False
+        if self._is_shutdown:
+            self._release()
+            return
+        if not self._context.ok():
+            raise ExternalShutdownException()
+        ready = set(ws.get_ready_entities("subscription"))
+        for sub, h in zip(self._subs, self._sub_handles):
+            if h.pointer in ready:
+                info = h.take_message(sub.msg_type, sub.raw)
+                if info is not None:
+                    if sub._callback_type is Subscription.CallbackType.MessageOnly:
+                        sub.callback(info[0])
+                    else:
+                        sub.callback(*info)
+        guards = set(ws.get_ready_entities("guard_condition"))
+        node_guards = [g for n in nodes for g in n.guards]
+        if guards:
+            # guard conditions are taken by the wait: mark them for rclpy to re-trigger, as its own
+            # wait does; the executor's own guard (nodes added, a handler done) needs no callback
+            for g in node_guards:
+                if g.handle.pointer in guards:
+                    g._executor_triggered = True
+        if (any(g._executor_triggered for g in node_guards)
+                or any(ws.get_ready_entities(kind) for kind in ("timer", "client", "service"))
+                or any(w.is_ready(ws) for w in self._waitables)):
+            super().spin_once(0)  # level-triggered entities are still ready for rclpy's own wait
+
+    def remove_node(self, node) -> None:
+        self._release()
+        super().remove_node(node)
+
+    def shutdown(self, timeout_sec: Optional[float] = None) -> bool:
+        done = super().shutdown(timeout_sec)  # wakes a wait in another thread, which then releases
+        if not self._waiting:
+            self._release()
+        return done
+
+
+def make_executor(context=None):
+    """The executor the graph's processes spin with (``PCAIF_EXECUTOR=rclpy``: rclpy's own)."""
+    if os.environ.get("PCAIF_EXECUTOR", "lockstep") == "rclpy":
+        return SingleThreadedExecutor(context=context)
+    return LockstepExecutor(context=context)
