@@ -1,7 +1,9 @@
 #!/usr/bin/env python3
 """Benchmark of offline training: iterations/s of visual and motor training at the notebook's size
-(batch 60, n = 100, T = 60), beside the machine's float64 matmul throughput measured in the same
-run, the FLOPs an iteration needs, and the resulting fraction of the machine's limit.
+(batch 60, n = 100, T = 60), beside the machine's matmul throughput measured in the same run (in
+the training's precision), the FLOPs an iteration needs, and the resulting fraction of the
+machine's limit. Visual training is timed in float64 and in float32 (PyTorch's default, so the
+notebook's precision; ``pcaif train-visual --precision``); motor training in float64.
 
     .venv/bin/python scripts/bench_training.py [--visual-iterations 200] [--motor-iterations 100]
                                                [--repeats 3] [--json FILE]
@@ -37,9 +39,9 @@ from pcaif_core.training import MotorTrainingConfig, VisualTrainingConfig, train
 NOTEBOOK = {"visual": 13.0, "motor": 3.65}  # it/s, midpoint of 3.4–3.9 for motor
 
 
-def matmul_gflops(n: int, repeat: int = 20) -> float:
+def matmul_gflops(n: int, repeat: int = 20, dtype=np.float64) -> float:
     rng = np.random.default_rng(0)
-    a, b = rng.random((n, n)), rng.random((n, n))
+    a, b = rng.random((n, n)).astype(dtype), rng.random((n, n)).astype(dtype)
     a @ b
     t = time.perf_counter()
     for _ in range(repeat):
@@ -47,9 +49,9 @@ def matmul_gflops(n: int, repeat: int = 20) -> float:
     return 2 * n**3 * repeat / (time.perf_counter() - t) / 1e9
 
 
-def small_matmul_gflops(rows: int, inner: int, cols: int, repeat: int = 20000) -> float:
+def small_matmul_gflops(rows: int, inner: int, cols: int, repeat: int = 20000, dtype=np.float64) -> float:
     rng = np.random.default_rng(0)
-    a, b = rng.random((rows, inner)), rng.random((inner, cols))
+    a, b = rng.random((rows, inner)).astype(dtype), rng.random((inner, cols)).astype(dtype)
     a @ b
     t = time.perf_counter()
     for _ in range(repeat):
@@ -85,15 +87,19 @@ def main() -> int:
     args = ap.parse_args()
 
     load_before = os.getloadavg()[0]
-    big = matmul_gflops(1024)
-    small = small_matmul_gflops(60, 100, 50)
+    big = {dt: matmul_gflops(1024, dtype=dt) for dt in ("float64", "float32")}
+    small = {dt: small_matmul_gflops(60, 100, 50, dtype=dt) for dt in ("float64", "float32")}
     split = letter_split(load_character_trajectories(args.data), ("a", "b", "c"))
     visual_model = load_model(args.visual_model, kind="visual")
     B, n, d, T = 60, 100, 50, 60
 
+    def visual(precision):
+        return lambda: train_visual(split, VisualTrainingConfig(iterations=args.visual_iterations,
+                                                                precision=precision), progress=False)
+
     runs = {
-        "visual": (args.visual_iterations, lambda: train_visual(
-            split, VisualTrainingConfig(iterations=args.visual_iterations), progress=False)),
+        "visual": (args.visual_iterations, visual("float64")),
+        "visual32": (args.visual_iterations, visual("float32")),
         "motor": (args.motor_iterations, lambda: train_motor(
             visual_model, split, MotorTrainingConfig(iterations=args.motor_iterations, copies=20, eval_every=10**9),
             progress=False)),
@@ -109,33 +115,37 @@ def main() -> int:
     load_after = os.getloadavg()[0]
 
     rows = []
-    for name, k, joints in (("visual", 2, 0), ("motor", 3, 3)):
+    for name, base, k, joints, dt in (("visual", "visual", 2, 0, "float64"), ("visual32", "visual", 2, 0, "float32"),
+                                      ("motor", "motor", 3, 3, "float64")):
         flops = flops_per_iteration(B, n, d, k, 3, T, joints)
         ips = statistics.median(wall[name])
         rows.append({
             "training": name,
+            "precision": dt,
             "iterations_per_second": ips,
             "iterations_per_second_runs": wall[name],
             "iterations_per_second_best": max(wall[name]),
             "iterations_per_cpu_second": statistics.median(cpu[name]),
-            "notebook_iterations_per_second": NOTEBOOK[name],
-            "speedup_vs_notebook": ips / NOTEBOOK[name],
-            "speedup_vs_notebook_best": max(wall[name]) / NOTEBOOK[name],
+            "notebook_iterations_per_second": NOTEBOOK[base],
+            "speedup_vs_notebook": ips / NOTEBOOK[base],
+            "speedup_vs_notebook_best": max(wall[name]) / NOTEBOOK[base],
             "mflop_per_iteration": flops / 1e6,
             "gflops_achieved": ips * flops / 1e9,
-            "fraction_of_peak_matmul": ips * flops / 1e9 / big,
-            "fraction_of_small_matmul": ips * flops / 1e9 / small,
-            "limit_iterations_per_second_at_peak": big * 1e9 / flops,
-            "limit_iterations_per_second_at_small": small * 1e9 / flops,
+            "fraction_of_peak_matmul": ips * flops / 1e9 / big[dt],
+            "fraction_of_small_matmul": ips * flops / 1e9 / small[dt],
+            "limit_iterations_per_second_at_peak": big[dt] * 1e9 / flops,
+            "limit_iterations_per_second_at_small": small[dt] * 1e9 / flops,
         })
-    print(f"float64 matmul throughput: {big:.1f} GFLOP/s (1024³), {small:.1f} GFLOP/s at the step's size (60×100 · 100×50)")
+    for dt in big:
+        print(f"{dt} matmul throughput: {big[dt]:.1f} GFLOP/s (1024³), {small[dt]:.1f} GFLOP/s at the step's size "
+              "(60×100 · 100×50)")
     print(f"load average {load_before:.2f} before, {load_after:.2f} after (2 cores); "
           f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS', 'unset')}; "
           f"{args.repeats} runs of each training, it/s is their median")
-    print(f"{'training':8} {'it/s':>8} {'best':>7} {'it/cpu-s':>9} {'notebook':>9} {'speed-up':>9} {'best':>7} "
+    print(f"{'training':8} {'float':>7} {'it/s':>8} {'best':>7} {'it/cpu-s':>9} {'notebook':>9} {'speed-up':>9} {'best':>7} "
           f"{'MFLOP/it':>9} {'GFLOP/s':>8} {'of peak':>8} {'of small':>9}")
     for r in rows:
-        print(f"{r['training']:8} {r['iterations_per_second']:8.1f} {r['iterations_per_second_best']:7.1f} "
+        print(f"{r['training']:8} {r['precision']:>7} {r['iterations_per_second']:8.1f} {r['iterations_per_second_best']:7.1f} "
               f"{r['iterations_per_cpu_second']:9.1f} {r['notebook_iterations_per_second']:9.1f} "
               f"{r['speedup_vs_notebook']:8.1f}× {r['speedup_vs_notebook_best']:6.1f}× {r['mflop_per_iteration']:9.1f} "
               f"{r['gflops_achieved']:8.2f} {r['fraction_of_peak_matmul']:7.1%} {r['fraction_of_small_matmul']:8.1%}")

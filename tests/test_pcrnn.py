@@ -232,3 +232,33 @@ def test_bad_targets_and_rates_are_refused(model):
         LocalLearner(model, LearningRates(), "sometimes")
     with pytest.raises(ValueError, match=r"causes has shape \(2, 4\)"):
         model.reset(np.zeros((2, 4)))
+
+
+def test_a_float32_copy_computes_the_same_step_in_float32(model):
+    m32 = model.astype(np.float32)
+    assert m32.dtype == np.float32 and model.dtype == np.float64
+    s64 = model.reset(model.one_hot([0, 1, 2]))
+    s32 = m32.reset(m32.one_hot([0, 1, 2]))
+    target = np.random.default_rng(1).normal(size=(3, 2))  # float64 targets are cast to the model's precision
+    for _ in range(5):
+        p64, p32 = model.prior(s64), m32.prior(s32)
+        q64, q32 = model.posterior(p64, target, 0.1, 0.01), m32.posterior(p32, target, 0.1, 0.01)
+        for a, b in ((p64.h, p32.h), (p64.x, p32.x), (q64.h, q32.h), (q64.c, q32.c), (q64.eps, q32.eps)):
+            assert b.dtype == np.float32
+            np.testing.assert_allclose(b, a, rtol=1e-4, atol=1e-5)
+        s64, s32 = model.advance(p64, q64), m32.advance(p32, q32)
+    learner = LocalLearner(m32, LearningRates(), "online")
+    learner.observe(p32, q32)
+    assert all(w.dtype == np.float32 for w in m32.weights.as_dict().values())
+    assert model.astype(np.float64) is not model and model.astype(np.float64).weights.w_f.base is None
+
+
+def test_mixed_or_unsupported_precisions_are_refused(model):
+    from pcaif_core.pcrnn import PCRNNWeights
+
+    w = model.weights.as_dict()
+    w["w_f"] = w["w_f"].astype(np.float32)
+    with pytest.raises(ValueError, match="mix precisions"):
+        PCRNN(model.config, PCRNNWeights(**w))
+    with pytest.raises(ValueError, match="float32 or float64"):
+        model.astype(np.float16)

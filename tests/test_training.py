@@ -28,6 +28,21 @@ def test_visual_training_reaches_the_notebooks_error(visual_run):
     assert curve[-1] < 0.1 * curve[0]
 
 
+def test_visual_training_saves_float64_and_float32_tracks_float64(visual_run, split_abc):
+    """The default (the notebook's float32) and float64 learn the same: same initial weights,
+    MSE curves within 1 % over 150 iterations; the model comes out in float64 either way."""
+    mf, _ = visual_run
+    assert mf.model.dtype == np.float64
+    _, m32 = train_visual(split_abc, VisualTrainingConfig(iterations=150, seed=1), progress=False)
+    _, m64 = train_visual(split_abc, VisualTrainingConfig(iterations=150, seed=1, precision="float64"),
+                          progress=False)
+    assert m32["config"]["precision"] == "float32" and m64["config"]["precision"] == "float64"
+    np.testing.assert_allclose(m32["curve"]["mse"], m64["curve"]["mse"], rtol=1e-2)
+    assert m32["curve"]["mse"] != m64["curve"]["mse"]  # really two precisions
+    with pytest.raises(ValueError, match="precision"):
+        VisualTrainingConfig(precision="float16")
+
+
 def test_visual_training_is_reproducible(split_abc):
     a, ma = train_visual(split_abc, VisualTrainingConfig(iterations=20, seed=3), progress=False)
     b, mb = train_visual(split_abc, VisualTrainingConfig(iterations=20, seed=3), progress=False)

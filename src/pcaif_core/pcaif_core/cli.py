@@ -85,7 +85,7 @@ def cmd_train_visual(args) -> int:
     cfg = VisualTrainingConfig(
         iterations=args.iterations, n_hidden=args.hidden, n_factors=args.factors, tau=args.tau,
         alpha_h=args.alpha_h, lr_out=args.lr_out, lr_rec=args.lr_rec, halve_every=args.halve_every,
-        seed=args.seed, schedule=args.schedule,
+        seed=args.seed, schedule=args.schedule, precision=args.precision,
     )
     split = _load_split(args, args.letters)
     mf, metrics = train_visual(split, cfg, progress=not args.quiet)
@@ -187,6 +187,8 @@ def cmd_experiment(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from pcaif_core.training import PRECISIONS, VisualTrainingConfig
+
     parser = argparse.ArgumentParser(prog="pcaif", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
 
@@ -203,6 +205,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--lr-rec", type=_float, default=3.0, help="λ_r for W_p, W_f, W_c")
     p.add_argument("--halve-every", type=int, default=1000, help="halve λ_out every N iterations")
     p.add_argument("--schedule", choices=("episode", "online"), default="episode")
+    p.add_argument("--precision", choices=PRECISIONS, default=VisualTrainingConfig.precision,
+                   help="float type the training computes in (float32: the notebook's PyTorch default); "
+                        "the model is saved as float64")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     _split_args(p)

@@ -116,10 +116,14 @@ class PCRNNWeights:
 
     def __setattr__(self, name: str, value) -> None:
         # Weights are replaced, never edited in place (read-only arrays): caches keyed on the
-        # array object, like the PC-RNN's W_fᵀ/τ, stay valid.
-        arr = np.array(value, dtype=np.float64, copy=True) if name in self.NAMES else value
+        # array object, like the PC-RNN's W_fᵀ/τ, stay valid. float32 arrays stay float32 (see
+        # PCRNN.astype), anything else becomes float64.
         if name in self.NAMES:
+            dtype = np.float32 if getattr(value, "dtype", None) == np.float32 else np.float64
+            arr = np.array(value, dtype=dtype, copy=True)
             arr.flags.writeable = False
+        else:
+            arr = value
         object.__setattr__(self, name, arr)
 
     @classmethod
@@ -144,10 +148,17 @@ class PCRNNWeights:
         n, p, k, d = config.n_hidden, config.n_causes, config.n_out, config.d
         shapes = {"w_out": (n, k), "w_p": (n, d), "w_f": (n, d), "w_c": (p, d), "h_init": (n,)}
         for name, shape in shapes.items():
-            check_array(name, getattr(self, name), shape)
+            check_array(name, getattr(self, name), shape, self.w_out.dtype)
+        dtypes = {str(getattr(self, name).dtype) for name in self.NAMES}
+        if len(dtypes) > 1:
+            raise ValueError(f"the weights mix precisions ({', '.join(sorted(dtypes))}): give them one dtype")
 
     def copy(self) -> "PCRNNWeights":
         return PCRNNWeights(**{name: getattr(self, name) for name in self.NAMES})
+
+    def astype(self, dtype: np.dtype | type) -> "PCRNNWeights":
+        """A copy in float32 or float64."""
+        return PCRNNWeights(**{name: getattr(self, name).astype(dtype) for name in self.NAMES})
 
     def as_dict(self) -> dict[str, np.ndarray]:
         return {name: getattr(self, name) for name in self.NAMES}
@@ -237,6 +248,18 @@ class PCRNN:
             self._wc_cache = (c, w_c, c @ w_c)
         return self._wc_cache[2]  # type: ignore[return-value]
 
+    @property
+    def dtype(self) -> np.dtype:
+        """The precision every step computes in: that of the weights (float64 unless cast)."""
+        return self.weights.w_out.dtype
+
+    def astype(self, dtype: np.dtype | type) -> "PCRNN":
+        """A copy of this PC-RNN computing in ``dtype`` (np.float32 or np.float64). States,
+        causes and targets given to it are cast to that precision."""
+        if np.dtype(dtype) not in (np.dtype(np.float32), np.dtype(np.float64)):
+            raise ValueError(f"a PC-RNN computes in float32 or float64, not {np.dtype(dtype)}")
+        return PCRNN(self.config, self.weights.astype(dtype))
+
     @classmethod
     def random(cls, config: PCRNNConfig, seed: int | np.random.Generator = 0) -> "PCRNN":
         rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
@@ -245,7 +268,7 @@ class PCRNN:
     # -- states -------------------------------------------------------------------------------
     def reset(self, causes: np.ndarray) -> PCRNNState:
         """The state before step 0: h_init for every row, causes c₋₁ given as (B, p)."""
-        causes = check_array("causes", causes, (None, self.config.n_causes))
+        causes = check_array("causes", causes, (None, self.config.n_causes), self.dtype)
         batch = causes.shape[0]
         h = np.broadcast_to(self.weights.h_init, (batch, self.config.n_hidden)).copy()
         return PCRNNState(h=h, c=causes.copy(), t=0)
@@ -256,10 +279,10 @@ class PCRNN:
         p = self.config.n_causes
         if labels.size and (labels.min() < 0 or labels.max() >= p):
             raise ValueError(f"cause index out of range [0, {p}): {labels.tolist()}")
-        return np.eye(p)[labels]
+        return np.eye(p, dtype=self.dtype)[labels]
 
     def uniform_causes(self, batch: int) -> np.ndarray:
-        return np.full((batch, self.config.n_causes), 1.0 / self.config.n_causes)
+        return np.full((batch, self.config.n_causes), 1.0 / self.config.n_causes, dtype=self.dtype)
 
     # -- one step -----------------------------------------------------------------------------
     def prior(self, state: PCRNNState) -> Prior:
@@ -305,7 +328,7 @@ class PCRNN:
         alpha_c = check_rate("alpha_c", alpha_c)
         if target is None:
             return Posterior(eps=None, h=prior.h, eps_h=np.zeros_like(prior.h), c=prior.c_prev)
-        target = check_array("target", target, prior.x.shape)
+        target = check_array("target", target, prior.x.shape, prior.x.dtype)
         w = self.weights
         eps = prior.x - target
         if alpha_h:

@@ -43,7 +43,10 @@ __all__ = [
 
 @dataclass(frozen=True)
 class VisualTrainingConfig:
-    """Defaults: the authors' notebook (n = 100, 2,000 iterations, λ_out halved every 1,000)."""
+    """Defaults: the authors' notebook (n = 100, 2,000 iterations, λ_out halved every 1,000,
+    float32 as PyTorch computes by default). ``precision``: the float type training computes in;
+    float32 is about twice as fast and reaches the same error to about 1e-4 (float64 reproduces
+    the shipped models and the experiments' documented numbers); the result is saved as float64."""
 
     iterations: int = 2000
     n_hidden: int = 100
@@ -55,10 +58,13 @@ class VisualTrainingConfig:
     halve_every: int = 1000
     seed: int = 0
     schedule: str = "episode"
+    precision: str = "float32"
 
     def __post_init__(self) -> None:
         check_positive_int("iterations", self.iterations)
         check_positive_int("halve_every", self.halve_every)
+        if self.precision not in PRECISIONS:
+            raise ValueError(f"precision must be one of {', '.join(PRECISIONS)}, got {self.precision!r}")
         LearningRates.uniform(self.lr_out, self.lr_rec)  # validates the rates
         PCRNNConfig(n_hidden=self.n_hidden, n_factors=self.n_factors, tau=self.tau)
 
@@ -92,6 +98,9 @@ class MotorTrainingConfig:
         PCRNNConfig(n_hidden=self.n_hidden, n_factors=self.n_factors, tau=self.tau, n_out=3)
 
 
+PRECISIONS = ("float64", "float32")  # float32: PyTorch's default, the notebook's precision
+
+
 def _progress(total: int, desc: str, enabled: bool):
     return tqdm(total=total, desc=desc, disable=not enabled, unit="it", mininterval=1.0, dynamic_ncols=True)
 
@@ -105,13 +114,15 @@ def train_visual(
     """Train a visual PC-RNN on ``split.train``; returns the model file and metrics."""
     rng = np.random.default_rng(cfg.seed)
     pcfg = PCRNNConfig(n_hidden=cfg.n_hidden, n_causes=len(split.letters), n_out=2, n_factors=cfg.n_factors, tau=cfg.tau)
-    model = PCRNN.random(pcfg, rng)
+    # the same initial weights in either precision; the saved model is float64
+    model = PCRNN.random(pcfg, rng).astype(np.dtype(cfg.precision))
     rates = LearningRates.uniform(cfg.lr_out, cfg.lr_rec)
     learner = LocalLearner(model, rates, cfg.schedule)  # type: ignore[arg-type]
     unit = PCRNNUnit(model, alpha_h=cfg.alpha_h, alpha_c=0.0, learner=learner)
     causes = model.one_hot(split.train_labels)
     targets = split.train
-    targets_by_step = np.ascontiguousarray(targets.transpose(1, 0, 2))  # x*ₜ (B, 2), contiguous per step
+    # x*ₜ (B, 2), contiguous per step, in the model's precision
+    targets_by_step = np.ascontiguousarray(targets.transpose(1, 0, 2), dtype=model.dtype)
     curve: list[tuple[int, float]] = []
     t0 = time.perf_counter()
     with _progress(cfg.iterations, "visual", progress) as bar:
@@ -122,7 +133,7 @@ def train_visual(
             for target in targets_by_step:
                 unit.predict()
                 eps = unit.correct(target).eps.ravel()
-                sq += eps @ eps
+                sq += float(eps @ eps)
             unit.end_episode()
             mse = float(sq) / targets.size
             if not np.isfinite(mse):
@@ -144,6 +155,8 @@ def train_visual(
         "curve": {"iteration": [c[0] for c in curve], "mse": [c[1] for c in curve]},
         "config": asdict(cfg),
     }
+    if model.dtype != np.float64:
+        model = model.astype(np.float64)
     mf = ModelFile(model=model, kind="visual", letters=split.letters, preprocessing=split.preprocessing,
                    info={"training": asdict(cfg), "final_mse": metrics["final_mse"]})
     return mf, metrics

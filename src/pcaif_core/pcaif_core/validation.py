@@ -10,13 +10,14 @@ import numpy as np
 __all__ = ["check_array", "check_finite_scalar", "check_positive_int"]
 
 
-def check_array(name: str, value, shape: Optional[Sequence[Optional[int]]] = None) -> np.ndarray:
-    """``value`` as a float64 array of ``shape`` (None entries match any size), all finite."""
-    if type(value) is np.ndarray and value.dtype == np.float64:
+def check_array(name: str, value, shape: Optional[Sequence[Optional[int]]] = None,
+                dtype: np.dtype | type = np.float64) -> np.ndarray:
+    """``value`` as a ``dtype`` (float64) array of ``shape`` (None entries match any size), all finite."""
+    if type(value) is np.ndarray and value.dtype == dtype:
         arr = value
     else:
         try:
-            arr = np.asarray(value, dtype=np.float64)
+            arr = np.asarray(value, dtype=dtype)
         except (TypeError, ValueError) as exc:
             raise ValueError(f"{name} must be numeric: {exc}") from None
     if shape is not None and arr.shape != shape:

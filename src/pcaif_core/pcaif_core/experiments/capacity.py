@@ -43,7 +43,7 @@ def settings(ctx: Context) -> dict:
         "letter_counts": [int(p) for p in (ctx.letter_counts or ctx.size((1, 3), (1, 2, 4, 8, 12, 16)))],
         "seeds": ctx.n_seeds(1, 3),
         "visual": asdict(VisualTrainingConfig(n_hidden=50, iterations=300 if quick else 2000,
-                                              halve_every=150 if quick else 1000)),
+                                              halve_every=150 if quick else 1000, precision="float64")),
         "motor": asdict(MotorTrainingConfig(n_hidden=50, iterations=1500 if quick else 10000,
                                             eval_every=10**9)),
         "mtrnn": asdict(MTRNNConfig(babbling_iterations=300 if quick else 3000,

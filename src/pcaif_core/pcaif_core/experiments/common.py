@@ -62,7 +62,10 @@ DEFAULT_MOTOR = REPO / "models" / "motor_abc.npz"
 LETTER_COLORS = ["tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown", "tab:pink", "tab:gray"]
 
 # the quick models: small, trained in seconds, so CI needs no model file
-QUICK_VISUAL = VisualTrainingConfig(iterations=1000, n_hidden=100, halve_every=500, seed=0)
+# the experiments train in float64: their documented numbers were made so (float32 is faster and
+# as good, but motor training amplifies the last digits of the visual model it learns from)
+QUICK_VISUAL = VisualTrainingConfig(iterations=1000, n_hidden=100, halve_every=500, seed=0, precision="float64")
+FULL_VISUAL = VisualTrainingConfig(precision="float64")
 QUICK_MOTOR = MotorTrainingConfig(iterations=2500, n_hidden=50, seed=0, eval_every=2500)
 
 _CACHE: dict[Any, Any] = {}

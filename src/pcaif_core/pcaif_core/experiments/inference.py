@@ -12,8 +12,8 @@ from dataclasses import asdict
 
 import numpy as np
 
-from pcaif_core.experiments.common import QUICK_VISUAL, Context, _CACHE, figure, free_causes_run, save_figure
-from pcaif_core.training import VisualTrainingConfig, classify, infer_causes, select_inference_rates, train_visual
+from pcaif_core.experiments.common import FULL_VISUAL, QUICK_VISUAL, Context, _CACHE, figure, free_causes_run, save_figure
+from pcaif_core.training import classify, infer_causes, select_inference_rates, train_visual
 
 ALPHA_H = (0.001, 0.01, 0.1, 0.3, 1.0)
 ALPHA_C = (0.01, 0.1, 1.0, 10.0)
@@ -33,7 +33,7 @@ def visual_model_for(ctx: Context, letters: tuple[str, ...]):
     visual3, _, prov = ctx.models()
     if tuple(letters) == tuple(visual3.letters):
         return visual3.model, {"source": prov["visual"]}
-    cfg = QUICK_VISUAL if ctx.quick else VisualTrainingConfig()
+    cfg = QUICK_VISUAL if ctx.quick else FULL_VISUAL
     key = ("visual_for", ctx.quick, ctx.data, tuple(letters))
     if key not in _CACHE:
         t0 = time.perf_counter()
