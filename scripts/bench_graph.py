@@ -25,11 +25,20 @@ import numpy as np
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
 
-def cpu_seconds(pid: int) -> float:
-    """user + system CPU time of a process (s)."""
+def cpu_times(pid: int) -> tuple[float, float]:
+    """(user, system) CPU time of a process (s), all its threads (the DDS ones too)."""
     with open(f"/proc/{pid}/stat") as fh:
         fields = fh.read().rsplit(")", 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    tick = os.sysconf("SC_CLK_TCK")
+    return int(fields[11]) / tick, int(fields[12]) / tick
+
+
+def machine_times() -> dict[str, float]:
+    """The machine's CPU time by kind since boot (s): busy, idle and steal (taken by the host)."""
+    with open("/proc/stat") as fh:
+        v = [int(x) for x in fh.readline().split()[1:]]
+    tick = os.sysconf("SC_CLK_TCK")
+    return {"busy": (v[0] + v[1] + v[2] + v[5] + v[6]) / tick, "idle": (v[3] + v[4]) / tick, "steal": v[7] / tick}
 
 
 def in_process_step_time(vpath: str, mpath: str, letters, steps: int, repeats: int = 5) -> float:
@@ -94,14 +103,17 @@ def main(argv=None) -> int:
     try:
         client.wait_for_graph(procs, 60)
         client.run_episode(letters[0], 0, procs)  # warm-up (first-call costs), not counted
-        cpu0 = {n: cpu_seconds(pr.pid) for n, pr in procs.procs.items()}
-        me0 = time.process_time()
+        cpu0 = {n: cpu_times(pr.pid) for n, pr in procs.procs.items()}
+        me0, mach0 = os.times(), machine_times()
         t0 = time.perf_counter()
         for i, letter in enumerate(letters, start=1):
             results.append(client.run_episode(letter, i, procs))
         wall = time.perf_counter() - t0
-        cpu = {n: cpu_seconds(pr.pid) - cpu0[n] for n, pr in procs.procs.items()}
-        cpu["runner (this process)"] = time.process_time() - me0
+        me1, mach1 = os.times(), machine_times()
+        split = {n: tuple(b - a for a, b in zip(cpu0[n], cpu_times(pr.pid))) for n, pr in procs.procs.items()}
+        split["runner (this process)"] = (me1.user - me0.user, me1.system - me0.system)
+        cpu = {n: u + s for n, (u, s) in split.items()}
+        machine = {k: mach1[k] - mach0[k] for k in mach0}
     finally:
         client.close()
         procs.stop()
@@ -123,6 +135,8 @@ def main(argv=None) -> int:
         "in_process_step_ms": inproc * 1000.0,
         "lost_messages": sum(r.lost for r in ok), "lost_checked_topics": len(listen), "rejected_messages": rejected, "stale_messages": stale,
         "cpu_ms_per_step": {n: 1000.0 * c / steps for n, c in cpu.items()},
+        "system_cpu_ms_per_step": {n: 1000.0 * s / steps for n, (_, s) in split.items()},
+        "machine_seconds": machine, "steal_fraction": machine["steal"] / max(1e-9, sum(machine.values())),
         "wall_ms_per_step": 1000.0 * busy / steps if steps else None,
         "markers": not a.no_markers, "parameter_services": not a.no_param_services,
     }
@@ -139,9 +153,11 @@ def main(argv=None) -> int:
           f"rejected: {rejected}, stale: {stale}")
     print(f"where a graph step's {out['wall_ms_per_step']:.3f} ms go (CPU ms per step per process; 2 cores shared):")
     for n, c in out["cpu_ms_per_step"].items():
-        print(f"  {n:24s} {c:.3f}")
+        print(f"  {n:24s} {c:.3f}  (of which in the kernel {out['system_cpu_ms_per_step'][n]:.3f})")
     total = sum(out["cpu_ms_per_step"].values())
     print(f"  {'total CPU':24s} {total:.3f}  (= {total / out['wall_ms_per_step']:.2f} cores busy on average)")
+    print(f"machine while running: {machine['busy']:.1f} s busy, {machine['idle']:.1f} s idle, {machine['steal']:.1f} s "
+          f"stolen by the host ({out['steal_fraction']:.0%}: a virtual machine's cores are shared)")
     if a.json:
         Path(a.json).write_text(json.dumps(out, indent=2) + "\n")
     return 0 if len(ok) == len(results) and out["lost_messages"] == 0 else 1

@@ -64,12 +64,13 @@ class LockstepExecutor(SingleThreadedExecutor):
         """A wait set for the nodes' current entities; False when one was destroyed meanwhile."""
         self._release()
         stack = ExitStack()
+
+        def hold(handle):
+            stack.enter_context(handle)  # in use while held: not destroyed under the wait set
+            return handle
+
         try:
             subs = [s for n in nodes for s in n.subscriptions]
-            def hold(handle):
-                stack.enter_context(handle)  # its __enter__ returns None
-                return handle
-
             sub_handles = [hold(s.handle) for s in subs]
             others = []
             for kind, entities in (("timer", [t for n in nodes for t in n.timers]),
@@ -81,19 +82,18 @@ class LockstepExecutor(SingleThreadedExecutor):
             waitables = [w for n in nodes for w in n.waitables]
             for w in waitables:
                 stack.enter_context(w)
-            stack.enter_context(self._context.handle)
+            hold(self._context.handle)
         except InvalidHandle:
             stack.close()
             return False
         counts = {k: sum(1 for kind, _ in others if kind == k) for k in ("timer", "client", "service", "guard_condition")}
-        events = sum(w.get_num_entities().num_events for w in waitables)
-        extra = [w.get_num_entities() for w in waitables]
-        self._ws = _rclpy.WaitSet(len(subs) + sum(e.num_subscriptions for e in extra),
-                                  counts["guard_condition"] + sum(e.num_guard_conditions for e in extra),
-                                  counts["timer"] + sum(e.num_timers for e in extra),
-                                  counts["client"] + sum(e.num_clients for e in extra),
-                                  counts["service"] + sum(e.num_services for e in extra),
-                                  events, self._context.handle)
+        counts.update(subscription=len(subs), event=0)
+        for w in waitables:  # a waitable (e.g. a QoS event handler) adds its own entities
+            e = w.get_num_entities()
+            for k in counts:
+                counts[k] += getattr(e, "num_" + ("guard_conditions" if k == "guard_condition" else k + "s"))
+        self._ws = _rclpy.WaitSet(counts["subscription"], counts["guard_condition"], counts["timer"], counts["client"],
+                                  counts["service"], counts["event"], self._context.handle)
         self._held, self._key = stack, key
         self._subs, self._sub_handles, self._others, self._waitables = subs, sub_handles, others, waitables
         return True

@@ -110,6 +110,7 @@ class GraphArchitecture:
         self.steps = 0
         self.busy_seconds = 0.0
         self.exit_codes: dict = {}
+        self.progress = None  # a tqdm bar counting episodes, if set
 
     # -- graph lifetime ---------------------------------------------------------------------------
     def start(self) -> "GraphArchitecture":
@@ -222,6 +223,8 @@ class GraphArchitecture:
             self.busy_seconds += r.wall_s
             self.steps += r.steps
             out.append({k: _as_trace_signal(k, r.signals[k]) for k in TRACE_KEYS})
+            if self.progress is not None:
+                self.progress.update(1)
         self.calls += 1
         self.episodes += len(out)
         return _stack(out, TRACE_KEYS)
@@ -357,6 +360,15 @@ def compare_numbers(a: dict, b: dict) -> dict:
     return {"max_abs_difference": worst, "at": where, "mismatched": mismatched, "leaves": len(la)}
 
 
+def _progress(total: int, desc: str):
+    from tqdm import tqdm
+
+    import sys
+
+    return tqdm(total=total, desc=desc, unit="episode", dynamic_ncols=True,
+                mininterval=2.0 if sys.stderr.isatty() else 30.0)
+
+
 def run_experiment_through_graph(name: str, ctx_factory: Callable[[Path], Any], out: Path, *,
                                  bag: Optional[Path] = None, tolerance: float = 1e-9, prefer_install: bool = True,
                                  domain_id: Optional[int] = None, log: Callable[[str], None] = print) -> dict:
@@ -366,6 +378,7 @@ def run_experiment_through_graph(name: str, ctx_factory: Callable[[Path], Any], 
     makes the experiment's Context writing into ``dir``."""
     from pcaif_core.cli import write_json
     from pcaif_core.experiments import run_experiment
+    from pcaif_core.experiments.common import run_architecture
 
     if name not in GRAPH_EXPERIMENTS:
         raise ValueError(f"experiment {name!r} does not run through the graph; choose from {', '.join(GRAPH_EXPERIMENTS)}")
@@ -376,16 +389,26 @@ def run_experiment_through_graph(name: str, ctx_factory: Callable[[Path], Any], 
     timings = {}
     t = time.perf_counter()
     ctx = ctx_factory(out / "inprocess")
+    counted = []  # episodes per run_architecture call, for the progress of the other two passes
+
+    def counting(*args, **kwargs):
+        trace = run_architecture(*args, **kwargs)
+        counted.append(int(trace["o_v"].shape[0]))
+        return trace
+
+    ctx.runner = counting
     inproc = run_experiment(name, ctx)
     timings["inprocess_seconds"] = time.perf_counter() - t
-    log(f"{name}: in-process done in {timings['inprocess_seconds']:.1f} s")
+    log(f"{name}: in-process done in {timings['inprocess_seconds']:.1f} s ({len(counted)} calls, "
+        f"{sum(counted)} episodes)")
 
     t = time.perf_counter()
     gctx = ctx_factory(out / "graph")
     visual, motor, _ = gctx.models()
     graph = GraphArchitecture(visual, motor, out / "graph" / "work", bag=bag, prefer_install=prefer_install,
                               domain_id=domain_id, log=log)
-    with graph:
+    with graph, _progress(sum(counted), f"{name} through the graph") as bar:
+        graph.progress = bar
         gctx.runner = graph
         through_graph = run_experiment(name, gctx)
     exits = graph.exit_codes

@@ -80,7 +80,8 @@ TOPICS: tuple[Topic, ...] = (
           "the arm announces the episode it starts: JSON {episode, letter, steps, stamp0_ns, dt_ns}; "
           "step t of the episode is stamped stamp0 + t·dt", per_step=False),
     Topic("status", "episode/status", STRING, f"{A}, {V}, {M}, {C}", (R,), "",
-          "JSON events: begin / done / aborted (with the reason) / error / rejected-message counts", per_step=False),
+          "JSON events {node, event, wall_ns, ...}: begin / done / summary / aborted (with the reason) / "
+          "error / rejected / parameters (run-time changes); wall_ns: the node's system clock", per_step=False),
     # -- visual PC-RNN ------------------------------------------------------------------------------
     Topic("o_v", "visual/prediction", POINT, V, (C,), "oᵛₜ",
           "visual prediction, prior of the visual PC-RNN (the visual→motor pathway starts here)", "o_v"),
