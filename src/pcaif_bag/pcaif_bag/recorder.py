@@ -25,7 +25,10 @@ Messages are written unchanged (the serialized CDR bytes), with their type, defi
 hash and the QoS profiles their publishers offered (rosbag2's ``offered_qos_profiles``). Reception
 and writing are decoupled by a queue and a writer thread. SIGINT or SIGTERM: the subscriptions are
 drained, the queue flushed and the bag finalised (``metadata.yaml``, MCAP summary), exit code 0.
-Refusing to overwrite, an unwritable directory or a full disk: a clear error, exit code 2.
+Refusing to overwrite, an unwritable directory or a full disk: a clear error, exit code 2. Messages
+DDS reports lost on the way to the recorder (``message_lost`` events: a writer no longer had them
+when they were asked for again) are logged as they happen; the bag is finalised and the exit
+code is 2.
 """
 
 from __future__ import annotations
@@ -224,6 +227,7 @@ class Recorder:
         self.qos_depth = int(qos_depth)
         self.subs: dict[str, tuple] = {}  # topic -> (subscription, key, msgtype)
         self.skipped: dict[str, str] = {}
+        self.lost: dict[str, int] = {}  # topic -> messages DDS reported lost on the way here
         self.log = node.get_logger()
 
     def wants(self, name: str) -> bool:
@@ -250,6 +254,7 @@ class Recorder:
         return [t for t in self.wanted if t not in self.subs]
 
     def _subscribe(self, topic: str, msgtype: str, infos: list) -> None:
+        from rclpy.event_handler import SubscriptionEventCallbacks
         from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
         try:
@@ -278,7 +283,18 @@ class Recorder:
         def on_message(data, info) -> None:
             put(key, header_stamp_ns(data) if use_header else info["received_timestamp"], data)
 
-        sub = self.node.create_subscription(cls, topic, on_message, qos, raw=True)
+        def on_lost(info) -> None:  # DDS knows a sample will never come (the writer no longer has it)
+            self.lost[topic] = self.lost.get(topic, 0) + int(info.total_count_change)
+            self.log.error(f"{topic}: {info.total_count_change} message(s) lost before reaching the recorder "
+                           f"({self.lost[topic]} so far): the bag misses them")
+
+        def on_incompatible(info) -> None:
+            self.log.warning(f"{topic}: a publisher offers a QoS incompatible with the recorder's "
+                             f"(policy {info.last_policy_kind}); its messages are not recorded")
+
+        events = SubscriptionEventCallbacks(message_lost=on_lost, incompatible_qos=on_incompatible,
+                                            use_default_callbacks=False)
+        sub = self.node.create_subscription(cls, topic, on_message, qos, raw=True, event_callbacks=events)
         self.subs[topic] = (sub, key, msgtype, cls, use_header)
         self.log.info(f"recording {topic} [{msgtype}] ({len(infos)} publisher(s), "
                       f"{'reliable' if reliable else 'best effort'}{', transient local' if latched else ''})")
@@ -326,6 +342,7 @@ def run(args: Optional[list[str]] = None) -> int:
     node = Node("pcaif_bag_recorder", automatically_declare_parameters_from_overrides=False)
     log = node.get_logger()
     sink: Optional[BagSink] = None
+    rec: Optional[Recorder] = None
     executor = None
     code = 0
     try:
@@ -375,6 +392,9 @@ def run(args: Optional[list[str]] = None) -> int:
         rec.drain()
         if sink.error is not None:
             raise sink.error
+        if rec.lost:
+            raise RecorderError(f"{sum(rec.lost.values())} message(s) never reached the recorder (DDS reported them "
+                                f"lost: {rec.lost}); the bag is complete but for them")
     except BagError as exc:  # RecorderError, UnknownTypeError of a requested topic
         log.error(str(exc))  # the node logger writes to stderr (and /rosout)
         code = 2
@@ -391,8 +411,10 @@ def run(args: Optional[list[str]] = None) -> int:
             if sink.first_ns is not None and sink.last_ns > sink.first_ns:
                 span = (sink.last_ns - sink.first_ns) / 1e9
                 summary += f"; {span:.2f} s, {(sink.received - 1) / span:.0f} msgs/s"
+            lost = sum(rec.lost.values()) if rec is not None else 0
             msg = (f"bag {sink.path}: {sink.written} messages written of {sink.received} received"
-                   f"{f', {sink.dropped} NOT written' if sink.dropped else ''} ({summary})")
+                   f"{f', {sink.dropped} NOT written' if sink.dropped else ''}"
+                   f"{f', {lost} LOST before the recorder' if lost else ''} ({summary})")
             print(f"pcaif_bag recorder: {msg}", file=sys.stderr)
         try:
             if executor is not None:

@@ -1,19 +1,22 @@
 """QoS profiles of the graph, chosen for lockstep: nothing may be dropped.
 
-- STEP: reliable, keep-last 1000, volatile. On the lockstep's own paths at most one message per
+- STEP: reliable, keep-last 10000, volatile. On the lockstep's own paths at most one message per
   topic is in flight (the arm does not tick step t + 1 before m*ₜ came back). Observers (the bag
   recorder, a listener, PlotJuggler) get every step topic without holding the lockstep back, so a
-  slow one falls behind; a writer keeps its last 1000 messages per topic (≈ 16 episodes of 60
-  steps) for it, and reliable makes it resend what it missed. (With 100, a runner listening to all
-  15 step topics on a machine at load 8 lost messages in a long experiment.) Volatile: late
-  joiners do not get old steps.
+  slow one falls behind; a writer keeps its last 10000 messages per topic (≈ 166 episodes of 60
+  steps, ≈ 2 MB) for it, and reliable makes it resend what it missed. A sample dropped on the way
+  (e.g. a full shared-memory queue at a busy recorder) is asked for again only after the writer's
+  next heartbeat (Fast DDS: every 3 s), so the history must outlast a few seconds of the graph's
+  fastest rate: with 100, a runner listening to all 15 step topics at load 8 lost messages in a
+  long experiment; with 1000 (3 s at 330 messages/s), the recorder lost 4 of 388,800 on one topic
+  in the 6,480-episode perturbation experiment. Volatile: late joiners do not get old steps.
 - EVENT: episode start / begin / status: reliable, keep-last 100, volatile.
 """
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 STEP_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST, depth=1000,
+    history=HistoryPolicy.KEEP_LAST, depth=10000,
     reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
 )
 EVENT_QOS = QoSProfile(
