@@ -262,3 +262,13 @@ def test_mixed_or_unsupported_precisions_are_refused(model):
         PCRNN(model.config, PCRNNWeights(**w))
     with pytest.raises(ValueError, match="float32 or float64"):
         model.astype(np.float16)
+
+
+def test_numpy_scalars_in_configs_do_not_turn_a_float32_model_into_float64():
+    m32 = PCRNN.random(PCRNNConfig(n_hidden=12, n_causes=3, n_out=2, tau=np.float64(5.0)), seed=3).astype(np.float32)
+    s = m32.reset(m32.one_hot([0, 1]))
+    pr = m32.prior(m32.advance(m32.prior(s), m32.posterior(m32.prior(s), np.zeros((2, 2)), 0.1)))
+    assert pr.h.dtype == np.float32 and type(m32.config.tau) is float
+    learner = LocalLearner(m32, LearningRates(lr_out=np.float64(0.1), lr_p=np.float64(3.0)), "online")
+    learner.observe(pr, m32.posterior(pr, np.ones((2, 2)), 0.1))
+    assert {w.dtype for w in m32.weights.as_dict().values()} == {np.dtype(np.float32)}

@@ -26,9 +26,10 @@ hash and the QoS profiles their publishers offered (rosbag2's ``offered_qos_prof
 and writing are decoupled by a queue and a writer thread. SIGINT or SIGTERM: the subscriptions are
 drained, the queue flushed and the bag finalised (``metadata.yaml``, MCAP summary), exit code 0.
 Refusing to overwrite, an unwritable directory or a full disk: a clear error, exit code 2. Messages
-DDS reports lost on the way to the recorder (``message_lost`` events: a writer no longer had them
-when they were asked for again) are logged as they happen; the bag is finalised and the exit
-code is 2.
+DDS reports lost on the way to the recorder from a reliable publisher (``message_lost`` events: a
+writer no longer had them when they were asked for again) are logged as they happen; the bag is
+finalised and the exit code is 4. (A loss DDS learns of only after the recorder stopped, at the
+writer's next heartbeat, is not seen.)
 """
 
 from __future__ import annotations
@@ -202,6 +203,9 @@ class BagSink:
         self._thread.join()
 
 
+LOST_EXIT_CODE = 4  # the bag is finalised but misses messages DDS reported lost
+
+
 class Recorder:
     """Discovery and raw subscriptions of one rclpy node, feeding a :class:`BagSink`."""
 
@@ -254,7 +258,7 @@ class Recorder:
         return [t for t in self.wanted if t not in self.subs]
 
     def _subscribe(self, topic: str, msgtype: str, infos: list) -> None:
-        from rclpy.event_handler import SubscriptionEventCallbacks
+        from rclpy.event_handler import SubscriptionEventCallbacks, UnsupportedEventTypeError
         from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
         try:
@@ -284,6 +288,10 @@ class Recorder:
             put(key, header_stamp_ns(data) if use_header else info["received_timestamp"], data)
 
         def on_lost(info) -> None:  # DDS knows a sample will never come (the writer no longer has it)
+            if not reliable:  # best effort: gaps are what the publisher chose
+                self.log.warning(f"{topic} (best effort): {info.total_count_change} message(s) lost",
+                                 throttle_duration_sec=5.0)
+                return
             self.lost[topic] = self.lost.get(topic, 0) + int(info.total_count_change)
             self.log.error(f"{topic}: {info.total_count_change} message(s) lost before reaching the recorder "
                            f"({self.lost[topic]} so far): the bag misses them")
@@ -294,7 +302,12 @@ class Recorder:
 
         events = SubscriptionEventCallbacks(message_lost=on_lost, incompatible_qos=on_incompatible,
                                             use_default_callbacks=False)
-        sub = self.node.create_subscription(cls, topic, on_message, qos, raw=True, event_callbacks=events)
+        try:
+            sub = self.node.create_subscription(cls, topic, on_message, qos, raw=True, event_callbacks=events)
+        except UnsupportedEventTypeError:  # an RMW without message-lost events: record without them
+            self.log.warning(f"{topic}: this RMW does not report lost messages; recording without that check")
+            events = SubscriptionEventCallbacks(incompatible_qos=on_incompatible, use_default_callbacks=False)
+            sub = self.node.create_subscription(cls, topic, on_message, qos, raw=True, event_callbacks=events)
         self.subs[topic] = (sub, key, msgtype, cls, use_header)
         self.log.info(f"recording {topic} [{msgtype}] ({len(infos)} publisher(s), "
                       f"{'reliable' if reliable else 'best effort'}{', transient local' if latched else ''})")
@@ -393,8 +406,9 @@ def run(args: Optional[list[str]] = None) -> int:
         if sink.error is not None:
             raise sink.error
         if rec.lost:
-            raise RecorderError(f"{sum(rec.lost.values())} message(s) never reached the recorder (DDS reported them "
-                                f"lost: {rec.lost}); the bag is complete but for them")
+            log.error(f"{sum(rec.lost.values())} message(s) never reached the recorder (DDS reported them lost: "
+                      f"{rec.lost}); the bag holds everything else")
+            code = LOST_EXIT_CODE
     except BagError as exc:  # RecorderError, UnknownTypeError of a requested topic
         log.error(str(exc))  # the node logger writes to stderr (and /rosout)
         code = 2

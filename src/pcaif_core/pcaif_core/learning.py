@@ -40,8 +40,8 @@ class LearningRates:
     lr_c: float = 3.0
 
     def __post_init__(self) -> None:
-        for name in ("lr_out", "lr_p", "lr_f", "lr_c"):
-            check_rate(name, getattr(self, name))
+        for name in ("lr_out", "lr_p", "lr_f", "lr_c"):  # stored as Python floats (see PCRNNConfig.tau)
+            object.__setattr__(self, name, check_rate(name, getattr(self, name)))
 
     @classmethod
     def uniform(cls, lr_out: float, lr_rec: float) -> "LearningRates":

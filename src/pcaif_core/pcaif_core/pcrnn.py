@@ -83,7 +83,8 @@ class PCRNNConfig:
             if self.n_hidden < 2:
                 raise ValueError("n_factors (d) = n // 2 would be 0: give n_hidden ≥ 2 or an explicit d")
             object.__setattr__(self, "n_factors", self.n_hidden // 2)
-        check_finite_scalar("tau", self.tau)
+        # a Python float: a numpy float64 τ would turn a float32 model's steps into float64
+        object.__setattr__(self, "tau", check_finite_scalar("tau", self.tau))
         if self.tau < 1.0:
             raise ValueError(f"tau (τ) must be ≥ 1 (the leak 1 − 1/τ must be in [0, 1)), got {self.tau}")
 
@@ -116,10 +117,15 @@ class PCRNNWeights:
 
     def __setattr__(self, name: str, value) -> None:
         # Weights are replaced, never edited in place (read-only arrays): caches keyed on the
-        # array object, like the PC-RNN's W_fᵀ/τ, stay valid. float32 arrays stay float32 (see
-        # PCRNN.astype), anything else becomes float64.
+        # array object, like the PC-RNN's W_fᵀ/τ, stay valid. A replaced weight keeps its
+        # precision (a float64 scalar in an update does not turn a float32 model into float64);
+        # a new one is float32 if given so (see PCRNN.astype), float64 otherwise.
         if name in self.NAMES:
-            dtype = np.float32 if getattr(value, "dtype", None) == np.float32 else np.float64
+            old = self.__dict__.get(name)
+            if old is not None:
+                dtype = old.dtype
+            else:
+                dtype = np.float32 if getattr(value, "dtype", None) == np.float32 else np.float64
             arr = np.array(value, dtype=dtype, copy=True)
             arr.flags.writeable = False
         else:

@@ -22,7 +22,9 @@ Set ``PCAIF_EXECUTOR=rclpy`` to run the nodes with rclpy's own executor instead 
 
 from __future__ import annotations
 
+import inspect
 import os
+import threading
 from contextlib import ExitStack
 from typing import Optional
 
@@ -46,23 +48,37 @@ class LockstepExecutor(SingleThreadedExecutor):
         self._sub_handles: list = []
         self._others: list = []  # (kind, handle) of everything the fast path does not run
         self._waitables: list = []
+        self._lock = threading.Lock()  # shutdown() / remove_node() may come from another thread
         self._waiting = False
+        self._release_pending = False
 
     # -- wait set ------------------------------------------------------------------------------
-    def _entities_key(self, nodes) -> tuple:
-        return tuple((id(n), tuple(map(id, n.subscriptions)), tuple(map(id, n.timers)), tuple(map(id, n.clients)),
-                      tuple(map(id, n.services)), tuple(map(id, n.guards)), tuple(map(id, n.waitables)))
-                     for n in nodes)
+    @staticmethod
+    def _entities_key(nodes) -> tuple:
+        # the entities themselves, not their ids: holding them keeps an id from being reused by a
+        # new entity made after one was destroyed (a one-shot timer re-armed, say)
+        return tuple((n, tuple(n.subscriptions), tuple(n.timers), tuple(n.clients), tuple(n.services),
+                      tuple(n.guards), tuple(n.waitables)) for n in nodes)
 
     def _release(self) -> None:
+        """Let go of the held handles; while another thread waits on them, only once it returns."""
+        with self._lock:
+            if self._waiting:
+                self._release_pending = True
+                return
+            self._release_now()
+
+    def _release_now(self) -> None:
         if self._held is not None:
             self._held.close()
         self._held, self._ws, self._key = None, None, None
         self._subs, self._sub_handles, self._others, self._waitables = [], [], [], []
+        self._release_pending = False
 
     def _rebuild(self, nodes, key: tuple) -> bool:
-        """A wait set for the nodes' current entities; False when one was destroyed meanwhile."""
-        self._release()
+        """A wait set for the nodes' current entities; False when one was destroyed meanwhile.
+        Called with the lock held."""
+        self._release_now()
         stack = ExitStack()
 
         def hold(handle):
@@ -107,57 +123,68 @@ class LockstepExecutor(SingleThreadedExecutor):
             return super().spin_once(timeout_sec)
         nodes = self.get_nodes()
         key = self._entities_key(nodes)
-        if key != self._key and not self._rebuild(nodes, key):
+        with self._lock:
+            if key != self._key and not self._rebuild(nodes, key):
+                ws = None
+            else:
+                ws = self._ws
+                ws.clear_entities()
+                for h in self._sub_handles:
+                    ws.add_subscription(h)
+                for kind, h in self._others:
+                    getattr(ws, "add_" + kind)(h)
+                for w in self._waitables:
+                    w.add_to_wait_set(ws)
+                self._waiting = True
+        if ws is None:
             return super().spin_once(timeout_sec)
-        ws = self._ws
-        ws.clear_entities()
-        for h in self._sub_handles:
-            ws.add_subscription(h)
-        for kind, h in self._others:
-            getattr(ws, "add_" + kind)(h)
-        for w in self._waitables:
-            w.add_to_wait_set(ws)
         timeout_ns = -1 if timeout_sec is None or timeout_sec < 0 else int(timeout_sec * 1e9)
-        self._waiting = True
         try:
             ws.wait(timeout_ns)
         finally:
-            self._waiting = False
-        if self._is_shutdown:
+            with self._lock:
+                self._waiting = False
+                if self._release_pending:
+                    self._release_now()
+        if self._is_shutdown or self._key != key:  # shut down or a node removed meanwhile
             self._release()
             return
         if not self._context.ok():
             raise ExternalShutdownException()
-        ready = set(ws.get_ready_entities("subscription"))
-        for sub, h in zip(self._subs, self._sub_handles):
-            if h.pointer in ready:
-                info = h.take_message(sub.msg_type, sub.raw)
-                if info is not None:
-                    if sub._callback_type is Subscription.CallbackType.MessageOnly:
-                        sub.callback(info[0])
-                    else:
-                        sub.callback(*info)
+        # guard conditions are taken by the wait: mark them for rclpy to re-trigger, as its own wait
+        # does (before any callback runs, so that one raising does not lose them); the executor's
+        # own guard (nodes added, a handler done) needs no callback
         guards = set(ws.get_ready_entities("guard_condition"))
         node_guards = [g for n in nodes for g in n.guards]
-        if guards:
-            # guard conditions are taken by the wait: mark them for rclpy to re-trigger, as its own
-            # wait does; the executor's own guard (nodes added, a handler done) needs no callback
-            for g in node_guards:
-                if g.handle.pointer in guards:
-                    g._executor_triggered = True
-        if (any(g._executor_triggered for g in node_guards)
-                or any(ws.get_ready_entities(kind) for kind in ("timer", "client", "service"))
-                or any(w.is_ready(ws) for w in self._waitables)):
+        for g in node_guards:
+            if g.handle.pointer in guards:
+                g._executor_triggered = True
+        ready = set(ws.get_ready_entities("subscription"))
+        others = (any(ws.get_ready_entities(kind) for kind in ("timer", "client", "service"))
+                  or any(w.is_ready(ws) for w in self._waitables))
+        due = [(sub, h) for sub, h in zip(self._subs, self._sub_handles) if h.pointer in ready]
+        for k, (sub, h) in enumerate(due):
+            if k and self._entities_key(nodes) != key:
+                break  # a callback changed the entities: the rest are still ready for the next wait
+            if inspect.iscoroutinefunction(sub.callback):
+                others = True  # an async callback: rclpy's executor runs it as a task
+                continue
+            info = h.take_message(sub.msg_type, sub.raw)
+            if info is not None:
+                if sub._callback_type is Subscription.CallbackType.MessageOnly:
+                    sub.callback(info[0])
+                else:
+                    sub.callback(*info)
+        if others or any(g._executor_triggered for g in node_guards):
             super().spin_once(0)  # level-triggered entities are still ready for rclpy's own wait
 
     def remove_node(self, node) -> None:
+        super().remove_node(node)  # wakes a wait in another thread
         self._release()
-        super().remove_node(node)
 
     def shutdown(self, timeout_sec: Optional[float] = None) -> bool:
-        done = super().shutdown(timeout_sec)  # wakes a wait in another thread, which then releases
-        if not self._waiting:
-            self._release()
+        done = super().shutdown(timeout_sec)  # wakes a wait in another thread, which then lets go
+        self._release()
         return done
 
 

@@ -260,6 +260,7 @@ class BagArchitecture:
         begin_wall = [begun_wall.get(e.get("stamp0")) for e in begins]
         by_wall = all(w is not None for w in begin_wall) and all(c[0] is not None for c in changes)
         times = begin_wall if by_wall else [e["time"] for e in begins]
+        self.ordering = "wall clock" if by_wall else "arrival"  # how settings were matched to episodes
         changes = sorted([(c[0] if by_wall else c[1], c[2], c[3]) for c in changes], key=lambda c: c[0])
         # the settings in force at each episode's begin
         state: dict[str, dict] = {}
@@ -423,6 +424,9 @@ def run_experiment_through_graph(name: str, ctx_factory: Callable[[Path], Any], 
     t = time.perf_counter()
     bctx = ctx_factory(out / "from_bag")
     replay = BagArchitecture(bag, visual.letters)
+    if replay.ordering != "wall clock":
+        log(f"{name}: the bag's events carry no wall_ns (recorded before they did): settings are matched to "
+            "episodes in arrival order")
     bctx.runner = replay
     from_bag = run_experiment(name, bctx)
     timings["from_bag_seconds"] = time.perf_counter() - t
