@@ -48,6 +48,7 @@ class LockstepExecutor(SingleThreadedExecutor):
         self._sub_handles: list = []
         self._others: list = []  # (kind, handle) of everything the fast path does not run
         self._waitables: list = []
+        self._node_guards: list = []  # the nodes' guard conditions in the wait set
         self._lock = threading.Lock()  # shutdown() / remove_node() may come from another thread
         self._waiting = False
         self._release_pending = False
@@ -73,6 +74,7 @@ class LockstepExecutor(SingleThreadedExecutor):
             self._held.close()
         self._held, self._ws, self._key = None, None, None
         self._subs, self._sub_handles, self._others, self._waitables = [], [], [], []
+        self._node_guards: list = []
         self._release_pending = False
 
     def _rebuild(self, nodes, key: tuple) -> bool:
@@ -112,6 +114,7 @@ class LockstepExecutor(SingleThreadedExecutor):
                                   counts["service"], counts["event"], self._context.handle)
         self._held, self._key = stack, key
         self._subs, self._sub_handles, self._others, self._waitables = subs, sub_handles, others, waitables
+        self._node_guards = [g for n in nodes for g in n.guards]
         return True
 
     # -- spinning ------------------------------------------------------------------------------
@@ -155,7 +158,7 @@ class LockstepExecutor(SingleThreadedExecutor):
         # does (before any callback runs, so that one raising does not lose them); the executor's
         # own guard (nodes added, a handler done) needs no callback
         guards = set(ws.get_ready_entities("guard_condition"))
-        node_guards = [g for n in nodes for g in n.guards]
+        node_guards = self._node_guards
         for g in node_guards:
             if g.handle.pointer in guards:
                 g._executor_triggered = True
