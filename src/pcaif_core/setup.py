@@ -17,5 +17,8 @@ setup(
     description="Numerical core of the PC-RNN active-inference visuomotor architecture",
     license="GPL-3.0-only",
     python_requires=">=3.10",
-    entry_points={"console_scripts": ["pcaif = pcaif_core.cli:main"]},
+    entry_points={
+        "console_scripts": ["pcaif = pcaif_core.cli:main"],
+        "pcaif.commands": ["data = pcaif_core.fetch:register_commands"],
+    },
 )

@@ -22,11 +22,13 @@ import numpy as np
 
 __all__ = [
     "DATA_ENV",
+    "DATA_FILE",
     "UCI_URL",
     "Preprocessing",
     "CharacterDataset",
     "LetterSplit",
     "DataError",
+    "user_cache_file",
     "default_data_candidates",
     "resolve_data_path",
     "load_character_trajectories",
@@ -35,10 +37,12 @@ __all__ = [
 ]
 
 DATA_ENV = "PCAIF_DATA"
+DATA_FILE = "mixoutALL_shifted.mat"
 UCI_URL = "https://archive.ics.uci.edu/dataset/175/character+trajectories"
 FETCH_HELP = (
-    f"Download the UCI 'Character Trajectories' data set from {UCI_URL} , unzip it and pass "
-    f"mixoutALL_shifted.mat with --data FILE or set {DATA_ENV}=FILE."
+    f"To download the UCI 'Character Trajectories' data set ({UCI_URL}) run: pcaif data fetch "
+    f"(it goes to ${DATA_ENV} if set, else the user cache); or pass {DATA_FILE} with --data FILE "
+    f"or set {DATA_ENV}=FILE."
 )
 
 
@@ -97,14 +101,22 @@ def _repo_root() -> Optional[Path]:
     return None
 
 
+def user_cache_file() -> Path:
+    """Where ``pcaif data fetch`` puts the data set by default: $XDG_CACHE_HOME/pcaif (else ~/.cache/pcaif)."""
+    xdg = os.environ.get("XDG_CACHE_HOME")
+    base = Path(xdg) if xdg and Path(xdg).is_absolute() else Path.home() / ".cache"
+    return base / "pcaif" / DATA_FILE
+
+
 def default_data_candidates() -> list[Path]:
-    """Where the data set is looked for when neither --data nor $PCAIF_DATA is given."""
+    """Where the data set is looked for when neither --data nor $PCAIF_DATA is given: the project's
+    data, the shared course data beside the clone or the working directory, then the user cache."""
     out = []
     root = _repo_root()
     for base in ([root, root.parent / "shared"] if root else []) + [Path.cwd(), Path.cwd().parent / "shared"]:
         out.append(base / "data" / "character_trajectories" / "trajectories_train.mat")
-        out.append(base / "data" / "mixoutALL_shifted.mat")
-    out.append(Path.home() / ".cache" / "pcaif" / "mixoutALL_shifted.mat")
+        out.append(base / "data" / DATA_FILE)
+    out += [user_cache_file(), Path.home() / ".cache" / "pcaif" / DATA_FILE]
     seen, unique = set(), []
     for p in out:
         if p not in seen:
