@@ -126,6 +126,9 @@ def test_fetch_installs_the_file_where_every_data_default_finds_it(server, home,
     assert f"{target}: installed from {server}/good.zip (9 trajectories of 3 letters)" in out
     assert f"archive {len(GOOD)} bytes" in out and "not checked" in out and "note:" not in out
     assert listing(target.parent) == ["mixoutALL_shifted.mat"]
+    umask = os.umask(0o022)
+    os.umask(umask)
+    assert target.stat().st_mode & 0o777 == 0o666 & ~umask  # an ordinary file, not a private temporary one
     assert data.resolve_data_path() == target
     ds = data.load_character_trajectories()
     assert ds.layout == "uci" and ds.path == target and "".join(ds.alphabet) == LETTERS

@@ -22,9 +22,9 @@ import argparse
 import hashlib
 import http.client
 import os
+import secrets
 import shutil
 import sys
-import tempfile
 import urllib.error
 import urllib.parse
 import urllib.request
@@ -174,11 +174,11 @@ def fetch(target: str | os.PathLike, url: str = OFFICIAL_URL, sha256: Optional[s
     created = _make_dirs(target.parent)
     temps: list[Path] = []
 
-    def temp(suffix: str) -> Path:
-        fd, name = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=suffix)
-        os.close(fd)
-        temps.append(Path(name))
-        return temps[-1]
+    def temp(suffix: str) -> Path:  # a new file beside the target, mode 0666 less the umask (as the installed file)
+        path = target.parent / f".{target.name}.{secrets.token_hex(6)}{suffix}"
+        os.close(os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))
+        temps.append(path)
+        return path
 
     done = False
     try:
