@@ -13,7 +13,10 @@ PCAIF="$ROOT/.venv/bin/pcaif"
 echo "== 1. the shipped models write a, b, c (in-process core)"
 "$PCAIF" plot --visual models/visual_abc.npz --motor models/motor_abc.npz \
   --metrics models/visual_abc.json models/motor_abc.json --out "$OUT/models"
-"$PCAIF" infer --visual models/visual_abc.npz --metrics "$OUT/models/inference.json"
+# the visual network recognises what the arm writes (no data set needed); with the data set
+# (pcaif data fetch), `pcaif infer --visual models/visual_abc.npz` recognises its test letters
+"$PCAIF" infer --visual models/visual_abc.npz --source arm --motor models/motor_abc.npz \
+  --metrics "$OUT/models/recognition.json"
 
 echo "== 2. the ROS 2 node graph (four processes) writes a, b, c, recorded to a rosbag2 bag (MCAP); inspect and plot the bag"
 # a bag is never overwritten: the demo's own previous bag is removed first

@@ -35,11 +35,14 @@ def test_train_infer_plot_round_trip(tmp_path, data_path):
     assert r.returncode == 0, r.stderr
     mi = json.loads((tmp_path / "i.json").read_text())
     assert mi["accuracy"] >= 0.95 and np.array(mi["confusion"]).shape == (3, 3)
-    r = run("infer", "--visual", MODELS / "visual_abc.npz", "--select-rates", "--metrics", tmp_path / "s.json", "--data", data_path)
+    assert mi["method"] == "hypotheses" and mi["settings"]["precision"] == "learned"
+    r = run("infer", "--visual", MODELS / "visual_abc.npz", "--method", "gradient", "--select-rates",
+            "--metrics", tmp_path / "s.json", "--data", data_path)
     assert r.returncode == 0, r.stderr
     ms = json.loads((tmp_path / "s.json").read_text())
     sel = ms["rate_selection"]
-    assert len(sel["grid"]) == 12 and (ms["alpha_h"], ms["alpha_c"]) == (sel["alpha_h"], sel["alpha_c"])
+    assert len(sel["grid"]) == 12
+    assert (ms["settings"]["alpha_h"], ms["settings"]["alpha_c"]) == (sel["alpha_h"], sel["alpha_c"])
     assert ms["accuracy"] >= 0.9
     r = run("plot", "--visual", tmp_path / "v.npz", "--motor", tmp_path / "m.npz", "--metrics", tmp_path / "v.json",
             tmp_path / "m.json", "--data", data_path, "--out", tmp_path / "fig")

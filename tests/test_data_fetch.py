@@ -133,9 +133,8 @@ def test_fetch_installs_the_file_where_every_data_default_finds_it(server, home,
     ds = data.load_character_trajectories()
     assert ds.layout == "uci" and ds.path == target and "".join(ds.alphabet) == LETTERS
 
-    rc = main(["infer", "--visual", str(MODELS / "visual_abc.npz"), "--n-train", "1", "--n-test", "2",
-               "--presentations", "1"])
-    assert rc == 0 and "inference on 6 test trajectories of abc" in capsys.readouterr().out
+    rc = main(["infer", "--visual", str(MODELS / "visual_abc.npz"), "--n-train", "1", "--n-test", "2"])
+    assert rc == 0 and "of 6 test trajectories, letters abc" in capsys.readouterr().out
 
     rc, out, err = cli(capsys, "fetch", "--url", f"{server}/good.zip", "--quiet")
     assert rc == 0 and out.strip() == f"{target}: already present (9 trajectories of 3 letters); --force downloads it again"

@@ -80,6 +80,7 @@ def _load_split(args, letters):
 
 def cmd_train_visual(args) -> int:
     from pcaif_core.models import save_model
+    from pcaif_core.recognition import calibrate
     from pcaif_core.training import VisualTrainingConfig, train_visual
 
     cfg = VisualTrainingConfig(
@@ -90,6 +91,8 @@ def cmd_train_visual(args) -> int:
     split = _load_split(args, args.letters)
     mf, metrics = train_visual(split, cfg, progress=not args.quiet)
     mf.info["command"] = " ".join(["pcaif"] + sys.argv[1:])
+    mf.recognition = calibrate(mf.model, split.train, split.train_labels)
+    metrics["recognition"] = mf.recognition.info
     save_model(args.out, mf)
     metrics["model"] = str(args.out)
     write_json(args.metrics, metrics)
@@ -122,25 +125,57 @@ def cmd_train_motor(args) -> int:
 
 
 def cmd_infer(args) -> int:
+    from pcaif_core.infer import GradientSettings, InferMethod, arm_writing, run_inference
     from pcaif_core.models import load_model
-    from pcaif_core.training import classify, infer_causes, select_inference_rates
+    from pcaif_core.training import select_inference_rates
+
+    visual = load_model(args.visual, kind="visual")
+    method = InferMethod(args.method)
+    gradient = GradientSettings(args.alpha_h, args.alpha_c, args.presentations)
+    if args.select_rates and (method is not InferMethod.GRADIENT or args.source != "data"):
+        raise ValueError("--select-rates chooses the rates of --method gradient on the data set's training split")
+    selection = None
+    if args.source == "arm":
+        if not args.motor:
+            raise ValueError("--source arm needs --motor MODEL (the motor network whose writing is recognised)")
+        motor = load_model(args.motor, kind="motor")
+        trajs, labels = arm_writing(visual, motor, args.letters)
+        what = f"what the motor model {args.motor} writes through the arm"
+    else:
+        split = _load_split(args, visual.letters)
+        trajs, labels = (split.test, split.test_labels) if args.split == "test" else (split.train, split.train_labels)
+        what = f"{len(labels)} {args.split} trajectories"
+        if args.select_rates:
+            selection = select_inference_rates(visual.model, split.train, split.train_labels, args.presentations)
+            gradient = GradientSettings(selection["alpha_h"], selection["alpha_c"], args.presentations)
+            print(f"rates chosen on the training split: alpha_h={gradient.alpha_h}, alpha_c={gradient.alpha_c}")
+    _, res = run_inference(visual, trajs, labels, method, gradient)
+    res.update({"source": args.source, "split": args.split if args.source == "data" else None,
+                "rate_selection": selection})
+    write_json(args.metrics, res)
+    early = ", ".join(f"{float(k):.0%}: {v:.3f}" for k, v in res["accuracy_at"].items())
+    print(f"recognition ({method.value}) of {what}, letters {''.join(visual.letters)}: "
+          f"accuracy {res['accuracy']:.3f} (after {early} of each trajectory)")
+    if args.source == "arm":
+        for c, r, prob in zip((visual.letters[i] for i in labels), res["recognized"], res["recognized_prob"]):
+            print(f"  wrote {c}: recognised {r} (p = {prob:.2f})")
+    return 0
+
+
+def cmd_calibrate_recognition(args) -> int:
+    from pcaif_core.models import load_model, save_model
+    from pcaif_core.recognition import calibrate
 
     visual = load_model(args.visual, kind="visual")
     split = _load_split(args, visual.letters)
-    selection = None
-    if args.select_rates:
-        selection = select_inference_rates(visual.model, split.train, split.train_labels, args.presentations)
-        args.alpha_h, args.alpha_c = selection["alpha_h"], selection["alpha_c"]
-        print(f"rates chosen on the training split: alpha_h={args.alpha_h}, alpha_c={args.alpha_c}")
-    trajs, labels = (split.test, split.test_labels) if args.split == "test" else (split.train, split.train_labels)
-    hist = infer_causes(visual.model, trajs, args.alpha_h, args.alpha_c, args.presentations)
-    res = classify(hist, labels, len(visual.letters))
-    res["rate_selection"] = selection
-    res.update({"letters": list(visual.letters), "split": args.split, "alpha_h": args.alpha_h, "alpha_c": args.alpha_c,
-                "presentations": args.presentations, "trajectories": int(len(labels))})
-    write_json(args.metrics, res)
-    print(f"hidden-cause inference on {len(labels)} {args.split} trajectories of {''.join(visual.letters)}: "
-          f"accuracy {res['accuracy']:.3f}")
+    visual.recognition = calibrate(visual.model, split.train, split.train_labels)
+    visual.info["recognition_command"] = " ".join(["pcaif"] + sys.argv[1:])
+    out = args.out or args.visual
+    save_model(out, visual)
+    write_json(args.metrics, visual.recognition.info)
+    sel = visual.recognition.info["selected"]
+    print(f"{out}: recognition alpha_h={sel['alpha_h']}, shrinkage {sel['shrinkage']}, temperature "
+          f"{sel['temperature']:.3g}; cross-fitted training accuracy {sel['accuracy']}")
     return 0
 
 
@@ -187,6 +222,7 @@ def cmd_experiment(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from pcaif_core.infer import GradientSettings, InferMethod
     from pcaif_core.training import PRECISIONS, VisualTrainingConfig
 
     parser = argparse.ArgumentParser(prog="pcaif", description=__doc__)
@@ -234,17 +270,35 @@ def build_parser() -> argparse.ArgumentParser:
     _split_args(p)
     p.set_defaults(func=cmd_train_motor)
 
-    p = sub.add_parser("infer", help="classify trajectories by hidden-cause inference")
+    p = sub.add_parser("infer", help="recognise letters by hidden-cause inference (data-set trajectories or what the arm writes)")
     p.add_argument("--visual", required=True)
+    p.add_argument("--method", choices=[m.value for m in InferMethod], default=InferMethod.HYPOTHESES.value,
+                   help="hypotheses: Bayesian model selection over the letters with the model's learned precisions "
+                        "(default); gradient: the paper's gradient descent on the causes from uniform")
+    p.add_argument("--source", choices=("data", "arm"), default="data",
+                   help="data: the data set's trajectories (--split); arm: what the free-running motor model "
+                        "(--motor) writes through the arm, no data set needed")
+    p.add_argument("--motor", default=None, help="motor model whose writing is recognised (--source arm)")
+    p.add_argument("--letters", type=letters_argument, default=None,
+                   help="letters the motor model writes (--source arm; default: all it knows)")
     p.add_argument("--split", choices=("test", "train"), default="test")
-    p.add_argument("--presentations", type=int, default=5)
-    p.add_argument("--alpha-h", type=_float, default=0.01)
-    p.add_argument("--alpha-c", type=_float, default=0.1)
+    p.add_argument("--presentations", type=int, default=GradientSettings.presentations, help="--method gradient")
+    p.add_argument("--alpha-h", type=_float, default=GradientSettings.alpha_h, help="--method gradient")
+    p.add_argument("--alpha-c", type=_float, default=GradientSettings.alpha_c, help="--method gradient")
     p.add_argument("--select-rates", action="store_true",
-                   help="choose alpha_h, alpha_c on the training split (grid search) before classifying")
+                   help="--method gradient: choose alpha_h, alpha_c on the training split (grid search) first")
     p.add_argument("--metrics")
     _split_args(p)
     p.set_defaults(func=cmd_infer)
+
+    p = sub.add_parser("calibrate-recognition",
+                       help="choose a visual model's recognition settings (alpha_h, precisions, temperature) on the "
+                            "training split and store them in the model file")
+    p.add_argument("--visual", required=True)
+    p.add_argument("--out", help="model file to write (default: replace --visual)")
+    p.add_argument("--metrics", help="JSON of the search")
+    _split_args(p)
+    p.set_defaults(func=cmd_calibrate_recognition)
 
     p = sub.add_parser("plot", help="figures of the visual prediction, the motor trajectories drawn by the arm, training curves")
     p.add_argument("--visual", required=True)

@@ -1,5 +1,6 @@
 """Model files: one ``.npz`` holding a PC-RNN's weights, its config, the letters its causes stand
-for, the data preprocessing, the arm (motor models) and a format version.
+for, the data preprocessing, the arm (motor models), how a visual model recognises letters
+(:class:`pcaif_core.recognition.RecognitionCalibration`, optional) and a format version.
 
 Writes are atomic (a temporary file renamed into place), so an interrupted save never leaves a
 half-written model behind.
@@ -20,6 +21,7 @@ import numpy as np
 from pcaif_core.arm import ArmConfig
 from pcaif_core.data import Preprocessing
 from pcaif_core.pcrnn import PCRNN, PCRNNConfig, PCRNNWeights
+from pcaif_core.recognition import RecognitionCalibration
 
 __all__ = ["FORMAT_VERSION", "ModelFile", "ModelFileError", "save_model", "load_model"]
 
@@ -41,6 +43,7 @@ class ModelFile:
     preprocessing: Preprocessing = field(default_factory=Preprocessing)
     arm: Optional[ArmConfig] = None
     info: dict = field(default_factory=dict)  # training metadata (command, seed, metrics)
+    recognition: Optional[RecognitionCalibration] = None  # visual models: how they recognise letters
 
     def label(self, letter: str) -> int:
         """Index of ``letter`` among the model's causes."""
@@ -65,12 +68,17 @@ def save_model(path: str | os.PathLike, mf: ModelFile) -> Path:
         "preprocessing": mf.preprocessing.to_dict(),
         "arm": mf.arm.to_dict() if mf.arm else None,
         "info": mf.info,
+        "recognition": mf.recognition.to_meta() if mf.recognition else None,
     }
+    arrays = mf.model.weights.as_dict()
+    if mf.recognition is not None:
+        mf.recognition.check(mf.model)
+        arrays["recognition_variance"] = mf.recognition.variance
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
     try:
         with os.fdopen(fd, "wb") as fh:
-            np.savez(fh, meta=np.array(json.dumps(meta)), **mf.model.weights.as_dict())
+            np.savez(fh, meta=np.array(json.dumps(meta)), **arrays)
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
@@ -113,10 +121,19 @@ def load_model(path: str | os.PathLike, kind: Optional[str] = None) -> ModelFile
         pre = Preprocessing(**meta["preprocessing"])
         arm = ArmConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in meta["arm"].items()}) if meta.get("arm") else None
         letters = tuple(meta["letters"])
+        recognition = None
+        if meta.get("recognition"):
+            if "recognition_variance" not in arrays:
+                raise ModelFileError(f"{path} has recognition settings but no 'recognition_variance'")
+            rec = meta["recognition"]
+            recognition = RecognitionCalibration(alpha_h=rec["alpha_h"], temperature=rec["temperature"],
+                                                 variance=arrays["recognition_variance"], info=rec.get("info", {}))
+            recognition.check(model)
     except ModelFileError:
         raise
     except (KeyError, TypeError, ValueError) as exc:
         raise ModelFileError(f"{path}: inconsistent model file: {exc}") from None
     if len(letters) != config.n_causes:
         raise ModelFileError(f"{path}: {len(letters)} letters for {config.n_causes} hidden causes")
-    return ModelFile(model=model, kind=meta["kind"], letters=letters, preprocessing=pre, arm=arm, info=meta.get("info", {}))
+    return ModelFile(model=model, kind=meta["kind"], letters=letters, preprocessing=pre, arm=arm, info=meta.get("info", {}),
+                     recognition=recognition)
