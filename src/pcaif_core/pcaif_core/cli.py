@@ -12,6 +12,7 @@ from typing import Callable, Optional, Sequence
 
 import numpy as np
 
+from pcaif_core.data import ALPHABET
 from pcaif_core.validation import check_finite_scalar
 
 __all__ = ["main", "build_parser", "write_json", "register", "letters_argument"]
@@ -47,7 +48,9 @@ def _json_default(o):
 
 
 def letters_argument(text: str) -> tuple[str, ...]:
-    """argparse type for letters: "a,b,c" or "abc"."""
+    """argparse type for letters: "a,b,c", "abc", or "all" (the data set's 20 letters)."""
+    if text.strip() == "all":
+        return tuple(ALPHABET)
     parts = [p.strip() for p in text.replace(" ", "").split(",") if p.strip()]
     if len(parts) == 1 and len(parts[0]) > 1:
         parts = list(parts[0])
@@ -229,7 +232,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("train-visual", help="train the visual PC-RNN on letters of the data set")
-    p.add_argument("--letters", type=letters_argument, default=("a", "b", "c"), help="letters, e.g. a,b,c")
+    p.add_argument("--letters", type=letters_argument, default=("a", "b", "c"), help="letters, e.g. a,b,c, or all")
     p.add_argument("--out", required=True, help="model file to write (.npz)")
     p.add_argument("--metrics", help="metrics JSON to write")
     p.add_argument("--iterations", type=int, default=2000)

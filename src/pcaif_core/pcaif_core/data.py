@@ -21,6 +21,7 @@ from typing import Optional, Sequence
 import numpy as np
 
 __all__ = [
+    "ALPHABET",
     "DATA_ENV",
     "DATA_FILE",
     "UCI_URL",
@@ -37,6 +38,8 @@ __all__ = [
 ]
 
 DATA_ENV = "PCAIF_DATA"
+# the 20 letters of the data set (single strokes: no f, i, j, k, t, x), in its key order
+ALPHABET = "abcdeghlmnopqrsuvwyz"
 DATA_FILE = "mixoutALL_shifted.mat"
 UCI_URL = "https://archive.ics.uci.edu/dataset/175/character+trajectories"
 FETCH_HELP = (

@@ -103,12 +103,14 @@ class HypothesisUnit:
 
     learner = None
 
-    def __init__(self, model: PCRNN, calibration: RecognitionCalibration) -> None:
+    def __init__(self, model: PCRNN, calibration: RecognitionCalibration, alpha_c: float = 0.0) -> None:
         calibration.check(model)
         self.model = model
         self.calibration = calibration
         self.alpha_h = calibration.alpha_h
-        self.alpha_c = 0.0
+        # α_c > 0 lets each copy's causes move from its one-hot by the paper's gradient (a variant
+        # measured in docs/recognition.md: it blurs the hypotheses and costs accuracy)
+        self.alpha_c = check_rate("alpha_c", alpha_c)
         self.project = True
         p = model.config.n_causes
         self._eye = np.eye(p, dtype=model.dtype)
@@ -162,7 +164,7 @@ class HypothesisUnit:
             eps = None
         else:
             target = check_array("target", target, x_mix.shape, prior.x.dtype)
-            post = self.model.posterior(prior, np.repeat(target, p, axis=0), self.alpha_h)
+            post = self.model.posterior(prior, np.repeat(target, p, axis=0), self.alpha_h, self.alpha_c, project=True)
             log_pi = self.calibration.log_precision(prior.t)  # (p, k)
             err = post.eps.reshape(batch, p, -1)
             self.free_energy += 0.5 * np.sum(err * err * np.exp(log_pi) - log_pi, axis=-1)
@@ -184,6 +186,7 @@ def recognize(
     trajectories: np.ndarray,
     calibration: RecognitionCalibration,
     prior: Optional[np.ndarray] = None,
+    alpha_c: float = 0.0,
 ) -> np.ndarray:
     """Beliefs over the letters after every step of each trajectory, (B, T, p); one presentation,
     online (the belief at step t has seen steps 0..t only)."""
@@ -191,7 +194,7 @@ def recognize(
     batch, steps, _ = trajectories.shape
     if steps == 0:
         raise ValueError("trajectories have no steps")
-    unit = HypothesisUnit(model, calibration)
+    unit = HypothesisUnit(model, calibration, alpha_c)
     unit.reset(model.uniform_causes(batch) if prior is None else prior)
     out = np.empty((batch, steps, model.config.n_causes))
     for t in range(steps):

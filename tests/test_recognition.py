@@ -1,0 +1,127 @@
+"""Recognition by Bayesian model selection over the letter hypotheses (pcaif_core.recognition)."""
+
+from __future__ import annotations
+
+import json
+import zipfile
+
+import numpy as np
+import pytest
+
+from pcaif_core.arm import Arm
+from pcaif_core.controller import ActiveInferenceController, ControllerConfig
+from pcaif_core.episode import EpisodeRunner, PCRNNUnit
+from pcaif_core.infer import InferMethod, arm_writing, first_right_step, run_inference
+from pcaif_core.models import ModelFileError, load_model, save_model
+from pcaif_core.recognition import HypothesisUnit, RecognitionCalibration, calibrate, recognize
+
+
+def test_shipped_model_carries_its_calibration(shipped_visual):
+    cal = shipped_visual.recognition
+    assert cal is not None and cal.variance.shape == (3, 60, 2)
+    assert cal.info["selection"].startswith("2-fold cross-fit on the training split")
+    assert cal.info["selected"]["accuracy"]["1"] >= 0.95
+
+
+def test_free_energy_is_the_precision_weighted_error_of_each_hypothesis(shipped_visual, split_abc):
+    """Fₖ(t) recomputed from each clamped copy run on its own equals what the unit accumulates,
+    and the belief is the tempered softmax of −F."""
+    model, cal = shipped_visual.model, shipped_visual.recognition
+    traj = split_abc.test[[0, 25]]
+    unit = HypothesisUnit(model, cal)
+    unit.reset(model.uniform_causes(2))
+    for t in range(traj.shape[1]):
+        unit.predict()
+        post = unit.correct(traj[:, t])
+    expected = np.zeros((2, 3))
+    for k in range(3):
+        copy = PCRNNUnit(model, alpha_h=cal.alpha_h)
+        copy.reset(model.one_hot([k, k]))
+        for t in range(traj.shape[1]):
+            copy.predict()
+            eps = copy.correct(traj[:, t]).eps
+            var = cal.variance[k, t]
+            expected[:, k] += 0.5 * np.sum(eps ** 2 / var + np.log(var), axis=1)
+    np.testing.assert_allclose(unit.free_energy, expected, rtol=1e-12)
+    logits = -expected / cal.temperature
+    belief = np.exp(logits - logits.max(1, keepdims=True))
+    np.testing.assert_allclose(post.c, belief / belief.sum(1, keepdims=True), rtol=1e-10)
+    assert post.c.argmax(1).tolist() == [split_abc.test_labels[0], split_abc.test_labels[25]]
+
+
+def test_hypotheses_recognise_the_three_test_letters_early(shipped_visual, split_abc):
+    beliefs, res = run_inference(shipped_visual, split_abc.test, split_abc.test_labels, InferMethod.HYPOTHESES)
+    assert beliefs.shape == (60, 60, 3)
+    np.testing.assert_allclose(beliefs.sum(-1), 1.0)
+    assert res["accuracy"] == 1.0 and res["accuracy_at"]["0.5"] == 1.0
+    assert res["mean_true_belief"] > 0.9
+    assert all(0 <= s <= 59 for s in res["first_right_step"])
+
+
+def test_the_visual_network_recognises_what_the_arm_writes(shipped_visual, shipped_motor):
+    """No data set: the motor network writes a, b, c through the arm, the visual network tells which."""
+    drawn, labels = arm_writing(shipped_visual, shipped_motor)
+    _, res = run_inference(shipped_visual, drawn, labels, InferMethod.HYPOTHESES)
+    assert res["recognized"] == ["a", "b", "c"] and min(res["recognized_prob"]) > 0.9
+
+
+def test_hypothesis_unit_runs_in_the_step_protocol(shipped_visual, shipped_motor, split_abc):
+    """In an EpisodeRunner with a teacher, the unit gives the same beliefs as recognize()."""
+    visual, motor = shipped_visual.model, shipped_motor.model
+    teacher = split_abc.test[[3, 30, 45]]
+    runner = EpisodeRunner(HypothesisUnit(visual, shipped_visual.recognition), PCRNNUnit(motor),
+                           ActiveInferenceController(Arm(shipped_motor.arm), ControllerConfig(alpha_m=0.0)))
+    trace = runner.run(visual.uniform_causes(3), motor.one_hot([0, 1, 2]), steps=60, teacher=teacher)
+    np.testing.assert_allclose(trace["c_v"], recognize(visual, teacher, shipped_visual.recognition), rtol=0, atol=1e-12)
+    # the prediction is the belief-weighted mixture: once sure, it is the recognised letter's prior
+    assert trace["o_v"].shape == (3, 60, 2) and np.isfinite(trace["o_v"]).all()
+
+
+def test_calibration_round_trips_through_the_model_file(shipped_visual, tmp_path):
+    path = save_model(tmp_path / "v.npz", shipped_visual)
+    back = load_model(path, kind="visual")
+    np.testing.assert_array_equal(back.recognition.variance, shipped_visual.recognition.variance)
+    assert (back.recognition.alpha_h, back.recognition.temperature) == (
+        shipped_visual.recognition.alpha_h, shipped_visual.recognition.temperature)
+
+
+def test_calibration_search_is_recorded_and_choices_come_from_it(shipped_visual, split_abc):
+    cal = calibrate(shipped_visual.model, split_abc.train, split_abc.train_labels, alpha_h=(0.0, 0.01), shrinkage=(0.5,))
+    assert [r["alpha_h"] for r in cal.info["search"]] == [0.0, 0.01]
+    best = max(cal.info["search"], key=lambda r: (r["mean_accuracy"], -r["nll"]))
+    assert (cal.alpha_h, cal.temperature) == (best["alpha_h"], best["temperature"])
+
+
+def test_first_right_step():
+    beliefs = np.zeros((3, 4, 2))
+    beliefs[0, :, 0] = 1  # right from the start
+    beliefs[1, :, 1] = 1
+    beliefs[1, 2:, :] = [1, 0]  # right from step 2
+    beliefs[2, :, 1] = 1  # never right
+    assert first_right_step(beliefs, np.array([0, 0, 0])).tolist() == [0, 2, -1]
+
+
+def test_bad_input_is_refused(shipped_visual, tmp_path):
+    model, cal = shipped_visual.model, shipped_visual.recognition
+    with pytest.raises(ValueError, match="non-finite"):
+        recognize(model, np.full((1, 60, 2), np.nan), cal)
+    with pytest.raises(ValueError, match="shape"):
+        recognize(model, np.zeros((1, 60, 3)), cal)
+    with pytest.raises(ValueError, match="no steps"):
+        recognize(model, np.zeros((1, 0, 2)), cal)
+    unit = HypothesisUnit(model, cal)
+    with pytest.raises(ValueError, match="sum to 1"):
+        unit.reset(np.full((1, 3), 0.5))
+    with pytest.raises(ValueError, match="variance"):
+        RecognitionCalibration(alpha_h=0.0, variance=np.zeros((3, 60, 2)))
+    with pytest.raises(ValueError, match="causes"):
+        HypothesisUnit(model, RecognitionCalibration.unit(n_causes=4))
+    # a model file whose calibration lost its variances is refused with the reason
+    path = save_model(tmp_path / "v.npz", shipped_visual)
+    with np.load(path) as z:
+        arrays = {k: z[k] for k in z.files if k != "recognition_variance"}
+    np.savez(tmp_path / "broken.npz", **arrays)
+    assert json.loads(str(arrays["meta"]))["recognition"] is not None
+    with pytest.raises(ModelFileError, match="recognition_variance"):
+        load_model(tmp_path / "broken.npz")
+    assert zipfile.is_zipfile(tmp_path / "broken.npz")
