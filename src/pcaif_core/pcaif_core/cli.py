@@ -4,17 +4,30 @@ ROS packages and are added here when those are installed)."""
 from __future__ import annotations
 
 import argparse
-import json
-import os
 import sys
+import time
+from importlib.metadata import entry_points
 from pathlib import Path
 from typing import Callable, Optional, Sequence
 
-import numpy as np
-
+from pcaif_core import plots
+from pcaif_core.data import DataError, letter_split, load_character_trajectories
+from pcaif_core.experiments import REGISTRY, Context, run_experiment
+from pcaif_core.jsonio import write_json
+from pcaif_core.models import ModelFileError, load_model, save_model
+from pcaif_core.training import (
+    PRECISIONS,
+    MotorTrainingConfig,
+    VisualTrainingConfig,
+    classify,
+    infer_causes,
+    select_inference_rates,
+    train_motor,
+    train_visual,
+)
 from pcaif_core.validation import check_finite_scalar
 
-__all__ = ["main", "build_parser", "write_json", "register", "letters_argument"]
+__all__ = ["main", "build_parser", "register", "letters_argument"]
 
 # name -> (add_arguments, run): extra subcommands registered by other packages (graph, bag, experiment)
 _EXTRA: dict[str, tuple[str, Callable[[argparse.ArgumentParser], None], Callable[[argparse.Namespace], int]]] = {}
@@ -23,27 +36,6 @@ _EXTRA: dict[str, tuple[str, Callable[[argparse.ArgumentParser], None], Callable
 def register(name: str, help: str, add_arguments: Callable, run: Callable) -> None:
     """Add a subcommand (used by packages that extend ``pcaif``)."""
     _EXTRA[name] = (help, add_arguments, run)
-
-
-def write_json(path: Optional[str | os.PathLike], payload: dict) -> None:
-    """Write ``payload`` as JSON atomically (no half-written metrics file)."""
-    if not path:
-        return
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(payload, indent=2, default=_json_default) + "\n")
-    os.replace(tmp, path)
-
-
-def _json_default(o):
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    if isinstance(o, (np.floating, np.integer, np.bool_)):
-        return o.item()
-    if isinstance(o, Path):
-        return str(o)
-    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
 
 
 def letters_argument(text: str) -> tuple[str, ...]:
@@ -73,15 +65,10 @@ def _split_args(p: argparse.ArgumentParser) -> None:
 
 
 def _load_split(args, letters):
-    from pcaif_core.data import letter_split, load_character_trajectories
-
     return letter_split(load_character_trajectories(args.data), letters, args.n_train, args.n_test, args.split_seed)
 
 
 def cmd_train_visual(args) -> int:
-    from pcaif_core.models import save_model
-    from pcaif_core.training import VisualTrainingConfig, train_visual
-
     cfg = VisualTrainingConfig(
         iterations=args.iterations, n_hidden=args.hidden, n_factors=args.factors, tau=args.tau,
         alpha_h=args.alpha_h, lr_out=args.lr_out, lr_rec=args.lr_rec, halve_every=args.halve_every,
@@ -99,9 +86,6 @@ def cmd_train_visual(args) -> int:
 
 
 def cmd_train_motor(args) -> int:
-    from pcaif_core.models import load_model, save_model
-    from pcaif_core.training import MotorTrainingConfig, train_motor
-
     visual = load_model(args.visual, kind="visual")
     cfg = MotorTrainingConfig(
         iterations=args.iterations, n_hidden=args.hidden, n_factors=args.factors, tau=args.tau,
@@ -122,9 +106,6 @@ def cmd_train_motor(args) -> int:
 
 
 def cmd_infer(args) -> int:
-    from pcaif_core.models import load_model
-    from pcaif_core.training import classify, infer_causes, select_inference_rates
-
     visual = load_model(args.visual, kind="visual")
     split = _load_split(args, visual.letters)
     selection = None
@@ -145,8 +126,6 @@ def cmd_infer(args) -> int:
 
 
 def cmd_plot(args) -> int:
-    from pcaif_core import plots
-
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     written = plots.plot_models(args.visual, args.motor, out, metrics=args.metrics, data=args.data)
@@ -156,16 +135,10 @@ def cmd_plot(args) -> int:
 
 
 def _experiment_names() -> dict:
-    from pcaif_core.experiments import REGISTRY
-
     return {k: v[0] for k, v in REGISTRY.items()}
 
 
 def cmd_experiment(args) -> int:
-    import time
-
-    from pcaif_core.experiments import REGISTRY, Context, run_experiment
-
     if args.name != "all" and args.name not in REGISTRY:
         raise ValueError(f"unknown experiment {args.name!r}; choose from {', '.join(list(REGISTRY) + ['all'])}")
     if args.seeds is not None and args.seeds < 1:
@@ -187,8 +160,6 @@ def cmd_experiment(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from pcaif_core.training import PRECISIONS, VisualTrainingConfig
-
     parser = argparse.ArgumentParser(prog="pcaif", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
 
@@ -279,9 +250,6 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Optional[Sequence[str]] = None) -> int:
     _load_extensions()
     args = build_parser().parse_args(argv)
-    from pcaif_core.data import DataError
-    from pcaif_core.models import ModelFileError
-
     try:
         return int(args.func(args) or 0)
     except (DataError, ModelFileError, ValueError, FileExistsError, FileNotFoundError, PermissionError) as exc:
@@ -294,8 +262,6 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
 
 def _load_extensions() -> None:
     """Subcommands of other packages, found through the ``pcaif.commands`` entry point group."""
-    from importlib.metadata import entry_points
-
     for ep in entry_points(group="pcaif.commands"):
         try:
             ep.load()(register)

@@ -8,6 +8,11 @@ from typing import Optional, Sequence
 
 import numpy as np
 
+from pcaif_core.arm import Arm, ArmConfig
+from pcaif_core.data import DataError, letter_split, load_character_trajectories
+from pcaif_core.models import load_model
+from pcaif_core.training import free_run_motor, predict_visual
+
 __all__ = ["plot_models", "plot_letters", "plot_training_curves", "draw_arm", "figure"]
 
 
@@ -96,11 +101,6 @@ def plot_models(
     data: Optional[str] = None,
 ) -> list[Path]:
     """The figures of ``pcaif plot``; returns the files written."""
-    from pcaif_core.arm import Arm, ArmConfig
-    from pcaif_core.data import DataError, letter_split, load_character_trajectories
-    from pcaif_core.models import load_model
-    from pcaif_core.training import free_run_motor, predict_visual
-
     visual = load_model(visual_path, kind="visual")
     letters = visual.letters
     steps = visual.preprocessing.steps

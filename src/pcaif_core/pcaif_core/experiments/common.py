@@ -24,10 +24,10 @@ from typing import Any, Callable, Optional, Sequence
 import numpy as np
 
 from pcaif_core.arm import Arm, ArmConfig
-from pcaif_core.cli import write_json
 from pcaif_core.controller import NOTEBOOK_ALPHA_M, ActiveInferenceController, ControllerConfig, visual_transform
 from pcaif_core.data import LetterSplit, letter_split, load_character_trajectories
 from pcaif_core.episode import ArmSimulator, EpisodeRunner, PCRNNUnit, PerturbationConfig, Trace
+from pcaif_core.jsonio import write_json
 from pcaif_core.models import ModelFile, load_model
 from pcaif_core.pcrnn import PCRNN
 from pcaif_core.training import MotorTrainingConfig, VisualTrainingConfig, train_motor, train_visual
