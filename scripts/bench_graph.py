@@ -62,7 +62,7 @@ def in_process_step_time(vpath: str, mpath: str, letters, steps: int, repeats: i
 
 def main(argv=None) -> int:
     from pcaif_graph.launcher import GraphClient, GraphProcesses
-    from pcaif_graph.paths import default_model
+    from pcaif_ros.paths import default_model
 
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--visual", default=str(default_model("visual")))
@@ -95,7 +95,7 @@ def main(argv=None) -> int:
     procs = GraphProcesses(params, log_dir=Path(tempfile.mkdtemp(prefix="pcaif_bench_")), domain_id=a.domain_id,
                            prefer_install=not a.python, env=env)
     procs.start()
-    from pcaif_graph import topics
+    from pcaif_ros import topics
 
     listen = tuple(t.key for t in topics.step_topics()) if a.listen else ()
     client = GraphClient(domain_id=a.domain_id, listen=listen)

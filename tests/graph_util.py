@@ -19,7 +19,7 @@ from pcaif_core.learning import LearningRates, LocalLearner  # noqa: E402
 from pcaif_core.models import ModelFile, load_model, save_model  # noqa: E402
 from pcaif_core.pcrnn import PCRNN, PCRNNConfig  # noqa: E402
 
-from pcaif_graph import topics  # noqa: E402
+from pcaif_ros import topics  # noqa: E402
 
 _ids = itertools.count()
 

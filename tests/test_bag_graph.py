@@ -43,7 +43,7 @@ def graph_bag(tmp_path_factory):
 
 
 def test_graph_bag_has_every_topic_with_nothing_lost(graph_bag):
-    from pcaif_graph import topics
+    from pcaif_ros import topics
 
     from pcaif_bag.bagio import Bag, episodes
     from pcaif_bag.inspection import episode_series
@@ -86,7 +86,7 @@ def test_graph_bag_has_every_topic_with_nothing_lost(graph_bag):
 
 
 def test_replayed_visual_stream_drives_the_motor_side_to_1e_9(graph_bag, tmp_path):
-    from pcaif_graph import topics
+    from pcaif_ros import topics
     from pcaif_graph.launcher import GraphClient, GraphProcesses
 
     from pcaif_bag.bagio import Bag
@@ -187,7 +187,7 @@ def test_demonstration_bag_trains_the_visual_node_in_the_graph(tmp_path, data_pa
     from pcaif_core.models import ModelFile, load_model, save_model
     from pcaif_core.pcrnn import PCRNN, PCRNNConfig
     from pcaif_graph.launcher import GraphClient, GraphProcesses
-    from pcaif_graph.paths import default_model
+    from pcaif_ros.paths import default_model
 
     from pcaif_bag.dataset import dataset_trajectories
 

@@ -1,4 +1,4 @@
-"""The graph's LockstepExecutor (pcaif_graph/executor.py) behaves as rclpy's single-threaded
+"""The graph's LockstepExecutor (pcaif_ros/executor.py) behaves as rclpy's single-threaded
 executor does for what the nodes use: subscriptions in order, services, timers, entities
 created and destroyed while spinning, shutdown. In one process, on a ROS domain of its own."""
 
@@ -17,7 +17,7 @@ pytestmark = pytest.mark.graph
 def ros():
     import rclpy
 
-    from pcaif_graph.executor import LockstepExecutor
+    from pcaif_ros.executor import LockstepExecutor
 
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=domain_id())
@@ -102,7 +102,7 @@ def test_a_callback_error_surfaces_from_spin_once(ros):
 def test_the_nodes_spin_with_it_and_rclpys_executor_on_request(ros, monkeypatch):
     from rclpy.executors import SingleThreadedExecutor
 
-    from pcaif_graph.executor import LockstepExecutor, make_executor
+    from pcaif_ros.executor import LockstepExecutor, make_executor
 
     node, _ = ros
     monkeypatch.delenv("PCAIF_EXECUTOR", raising=False)

@@ -58,7 +58,7 @@ def test_ros2_shim_runs_a_node_from_the_install_space_and_echoes_its_topic(built
     from rclpy.executors import SingleThreadedExecutor
     from std_msgs.msg import String
 
-    from pcaif_graph.qos import EVENT_QOS
+    from pcaif_ros.qos import EVENT_QOS
 
     context = rclpy.Context()  # its own: a failure here must not leave a default context to later tests
     rclpy.init(context=context, domain_id=int(env["ROS_DOMAIN_ID"]))

@@ -158,8 +158,8 @@ def _settings_bag(path: Path, arrival_after_begin: bool, with_wall: bool = True)
     from rosbags.rosbag2 import StoragePlugin, Writer
 
     from pcaif_bag.typesupport import typestore
-    from pcaif_graph.episodes import EpisodeInfo
-    from pcaif_graph.topics import FRAME_ID, resolve, topic
+    from pcaif_ros.episodes import EpisodeInfo
+    from pcaif_ros.topics import FRAME_ID, resolve, topic
 
     store = typestore()
     String = store.types["std_msgs/msg/String"]

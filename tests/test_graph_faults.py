@@ -32,7 +32,7 @@ def test_invalid_messages_are_rejected_counted_and_not_propagated(tmp_path):
     from geometry_msgs.msg import PointStamped
     from sensor_msgs.msg import JointState
 
-    from pcaif_graph.qos import STEP_QOS
+    from pcaif_ros.qos import STEP_QOS
 
     vp, mp = make_models(tmp_path)
     with running_graph(_params(vp, mp), tmp_path, listen=STEP_KEYS) as (procs, client):

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pcaif_graph import topics
+from pcaif_ros import topics
 
 ROOT = Path(__file__).resolve().parents[1]
 STANDARD = ("std_msgs/", "geometry_msgs/", "sensor_msgs/", "visualization_msgs/")
@@ -43,7 +43,7 @@ def test_messages_are_validated_before_use():
     from geometry_msgs.msg import PointStamped
     from sensor_msgs.msg import JointState
 
-    from pcaif_graph.convert import PointOut, Rejected, VectorOut, point_in, stamp_ns, to_time, vector_in
+    from pcaif_ros.convert import PointOut, Rejected, VectorOut, point_in, stamp_ns, to_time, vector_in
 
     names = ["shoulder", "elbow", "wrist"]
     out = VectorOut(names).fill(to_time(123_000_000_456), np.array([0.1, -0.2, 0.3]))
@@ -68,7 +68,7 @@ def test_messages_are_validated_before_use():
 
 
 def test_exact_stamp_join_and_timeouts():
-    from pcaif_graph.join import StampJoin
+    from pcaif_ros.join import StampJoin
 
     j = StampJoin(("o_v", "m", "p"))
     assert j.add("p", 10, "p10") is None
@@ -92,7 +92,7 @@ def test_exact_stamp_join_and_timeouts():
 
 
 def test_episode_stamps_and_start_messages():
-    from pcaif_graph.episodes import EpisodeInfo, parse_start
+    from pcaif_ros.episodes import EpisodeInfo, parse_start
 
     info = EpisodeInfo(episode=3, letter="b", steps=60, stamp0_ns=1_000, dt_ns=10)
     assert info.stamp_of(0) == 1_000 and info.stamp_of(59) == 1_590 and info.end_ns == 1_600

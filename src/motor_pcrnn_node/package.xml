@@ -11,7 +11,7 @@
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>pcaif_core</exec_depend>
-  <exec_depend>pcaif_graph</exec_depend>
+  <exec_depend>pcaif_ros</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
 
   <test_depend>python3-pytest</test_depend>

@@ -14,7 +14,7 @@
   <depend>visualization_msgs</depend>
   <depend>builtin_interfaces</depend>
   <exec_depend>pcaif_core</exec_depend>
-  <exec_depend>pcaif_graph</exec_depend>
+  <exec_depend>pcaif_ros</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-yaml</exec_depend>

@@ -3,7 +3,7 @@
 <package format="3">
   <name>pcaif_graph</name>
   <version>0.1.0</version>
-  <description>What the nodes of the PC-RNN active-inference graph share (topic table, QoS, message conversion with validation, exact-stamp join, parameters) and the `pcaif graph` launcher.</description>
+  <description>The graph runner of the PC-RNN active-inference graph: the `pcaif graph` commands (launcher of the four nodes and the recorder, the runner's client node, experiments through the graph and from their bags) and the ros2 CLI stand-ins.</description>
   <maintainer email="pcaif@example.org">pcaif maintainers</maintainer>
   <license>GPL-3.0-only</license>
 
@@ -15,6 +15,13 @@
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>pcaif_core</exec_depend>
+  <exec_depend>pcaif_ros</exec_depend>
+  <exec_depend>pcaif_bag</exec_depend>
+  <exec_depend>visual_pcrnn_node</exec_depend>
+  <exec_depend>motor_pcrnn_node</exec_depend>
+  <exec_depend>aif_controller_node</exec_depend>
+  <exec_depend>arm_sim_node</exec_depend>
+  <exec_depend>python3-tqdm</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
 

@@ -14,7 +14,7 @@ setup(
     zip_safe=True,
     maintainer="pcaif maintainers",
     maintainer_email="pcaif@example.org",
-    description="Shared parts and launcher of the PC-RNN active-inference ROS 2 graph",
+    description="The graph runner of the PC-RNN active-inference ROS 2 graph: pcaif graph run / experiment",
     license="GPL-3.0-only",
     entry_points={
         "pcaif.commands": ["graph = pcaif_graph.cli:register_commands"],

@@ -24,12 +24,12 @@ from geometry_msgs.msg import PointStamped
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-from pcaif_graph import topics
-from pcaif_graph.convert import PointOut, Rejected, VectorOut, joint_names, point_in, stamp_ns, vector_in
-from pcaif_graph.episodes import EpisodeInfo
-from pcaif_graph.join import StampJoin
-from pcaif_graph.node_base import GraphNode, declare_arm, run_node
-from pcaif_graph.qos import EVENT_QOS, STEP_QOS
+from pcaif_ros import topics
+from pcaif_ros.convert import PointOut, Rejected, VectorOut, joint_names, point_in, stamp_ns, vector_in
+from pcaif_ros.episodes import EpisodeInfo
+from pcaif_ros.join import StampJoin
+from pcaif_ros.node_base import GraphNode, declare_arm, run_node
+from pcaif_ros.qos import EVENT_QOS, STEP_QOS
 
 
 class AIFControllerNode(GraphNode):

@@ -18,12 +18,12 @@ from geometry_msgs.msg import PointStamped
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-from pcaif_graph import topics
-from pcaif_graph.convert import LineStripOut, PointOut, Rejected, VectorOut, joint_names, stamp_ns, to_time, vector_in
-from pcaif_graph.episodes import EpisodeInfo, parse_start
-from pcaif_graph.node_base import GraphNode, declare_arm, run_node
-from pcaif_graph.params import StartupError
-from pcaif_graph.qos import EVENT_QOS, STEP_QOS
+from pcaif_ros import topics
+from pcaif_ros.convert import LineStripOut, PointOut, Rejected, VectorOut, joint_names, stamp_ns, to_time, vector_in
+from pcaif_ros.episodes import EpisodeInfo, parse_start
+from pcaif_ros.node_base import GraphNode, declare_arm, run_node
+from pcaif_ros.params import StartupError
+from pcaif_ros.qos import EVENT_QOS, STEP_QOS
 
 
 class ArmSimNode(GraphNode):

@@ -12,10 +12,10 @@ from __future__ import annotations
 import numpy as np
 from sensor_msgs.msg import JointState
 
-from pcaif_graph import topics
-from pcaif_graph.convert import VectorOut, joint_names, vector_in
-from pcaif_graph.node_base import run_node
-from pcaif_graph.rnn_node import PCRNNNodeBase, require
+from pcaif_ros import topics
+from pcaif_ros.convert import VectorOut, joint_names, vector_in
+from pcaif_ros.node_base import run_node
+from pcaif_ros.rnn_node import PCRNNNodeBase, require
 
 
 class MotorPCRNNNode(PCRNNNodeBase):

@@ -6,7 +6,7 @@ footer), and that every message type is known (from the type store, the bag's ow
 definitions or an installed interface package). :class:`Bag` then iterates messages, wrapping
 any storage failure in a :class:`BagError`, and deserialises them with clear errors.
 
-The graph's topics are found by their relative names (``pcaif_graph.topics``) under whatever
+The graph's topics are found by their relative names (``pcaif_ros.topics``) under whatever
 namespace the bag was recorded with (:meth:`Bag.graph_topic`).
 """
 
@@ -141,7 +141,7 @@ class Bag:
     # -- the graph's topics ----------------------------------------------------------------------
     def namespaces(self) -> list[str]:
         """Namespaces under which the bag holds graph topics."""
-        from pcaif_graph.topics import TOPICS
+        from pcaif_ros.topics import TOPICS
 
         found = set()
         for name, typ in self.topics.items():
@@ -151,8 +151,8 @@ class Bag:
         return sorted(found)
 
     def graph_topic(self, key: str, namespace: Optional[str] = None, required: bool = True) -> Optional[str]:
-        """The bag's absolute name of the graph topic ``key`` (see ``pcaif_graph.topics``)."""
-        from pcaif_graph.topics import resolve, topic
+        """The bag's absolute name of the graph topic ``key`` (see ``pcaif_ros.topics``)."""
+        from pcaif_ros.topics import resolve, topic
 
         t = topic(key)
         if namespace is None:

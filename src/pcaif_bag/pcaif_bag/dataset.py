@@ -54,7 +54,7 @@ def write_demonstrations(out: str | Path, trajectories: list[tuple[str, np.ndarr
                          custom: Optional[dict] = None) -> dict:
     """Write the bag; returns {episodes, steps, messages}. Step t of episode e is stamped
     ``start_time + (e·(T+1) + t + 1)·period`` s; its start request is logged one period earlier."""
-    from pcaif_graph.topics import FRAME_ID, resolve, topic
+    from pcaif_ros.topics import FRAME_ID, resolve, topic
     from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
 
     out = Path(out)

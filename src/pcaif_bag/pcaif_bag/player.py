@@ -15,7 +15,7 @@ Modes:
 
 Messages are published unchanged (raw CDR) with the QoS their publishers offered (reliability,
 durability; the depth is raised to ``--qos-depth``). ``--topics`` selects topics (absolute
-names, names relative to the bag's graph namespace, or keys of ``pcaif_graph.topics``),
+names, names relative to the bag's graph namespace, or keys of ``pcaif_ros.topics``),
 ``--remap FROM:=TO`` renames them.
 """
 
@@ -53,7 +53,7 @@ class PlayOptions:
 
 
 def _resolve_name(bag: Bag, name: str, namespace: Optional[str]) -> str:
-    from pcaif_graph.topics import BY_KEY, resolve
+    from pcaif_ros.topics import BY_KEY, resolve
 
     if name in bag.topics or name.startswith("/"):
         return name
@@ -167,7 +167,7 @@ class _Player:
 
     # -- lockstep ------------------------------------------------------------------------------------
     def play_lockstep(self) -> None:
-        from pcaif_graph.topics import resolve, topic
+        from pcaif_ros.topics import resolve, topic
         from sensor_msgs.msg import JointState
         from std_msgs.msg import String
         from rclpy.qos import QoSProfile, ReliabilityPolicy, HistoryPolicy
@@ -257,7 +257,7 @@ class _Player:
         """The nodes whose ``done`` ends an episode: the arm, and the PC-RNN nodes that are running,
         recognised by their publishers of visual/error and motor/error (endpoint discovery; node
         names arrive later and are "_NODE_NAME_UNKNOWN_" until then)."""
-        from pcaif_graph.topics import resolve, topic
+        from pcaif_ros.topics import resolve, topic
 
         need = {"arm_sim"}
         for node, key in (("visual_pcrnn", "eps_v"), ("motor_pcrnn", "eps_m")):

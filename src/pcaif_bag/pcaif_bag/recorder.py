@@ -386,7 +386,7 @@ def run(args: Optional[list[str]] = None) -> int:
         log.info(f"recording into {sink.path} ({storage}); "
                  + (f"topics {topics}" if topics else "") + (f" regex {regex!r}" if regex else "")
                  + ("all topics" if rec.all_topics else ""))
-        from pcaif_graph.executor import make_executor
+        from pcaif_ros.executor import make_executor
 
         executor = make_executor()
         executor.add_node(node)

@@ -78,7 +78,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args) -> int:
     if args.graph_command == "topics":
-        from pcaif_graph import topics
+        from pcaif_ros import topics
 
         if args.namespace:
             for name, type_ in topics.graph_topics(args.namespace, include_teacher=True):
@@ -128,7 +128,7 @@ def build_params(args) -> dict[str, dict]:
     from pcaif_core.models import load_model
 
     from pcaif_graph.launcher import NODES, merge_user_params
-    from pcaif_graph.paths import default_model
+    from pcaif_ros.paths import default_model
 
     per = merge_user_params(args.params, list(NODES))
     for kind, opt, node in (("visual", args.visual, "visual_pcrnn"), ("motor", args.motor, "motor_pcrnn")):
@@ -240,7 +240,7 @@ def run_graph(args) -> int:
         procs.start()
         log(f"pcaif graph: nodes starting ({', '.join(f'{n} from {w}' for n, w in procs.where.items())}); "
             f"logs in {procs.log_dir}")
-        from pcaif_graph import topics as _topics
+        from pcaif_ros import topics as _topics
 
         listen = {"none": (), "metrics": ("pen", "goal"),
                   "all": tuple(t.key for t in _topics.step_topics())}[args.listen]

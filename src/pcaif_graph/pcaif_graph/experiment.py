@@ -35,7 +35,7 @@ from pcaif_core.episode import TRACE_SIGNALS, PerturbationConfig, Trace
 from pcaif_core.models import ModelFile, save_model
 from pcaif_core.pcrnn import PCRNN
 
-from pcaif_graph import topics
+from pcaif_ros import topics
 
 __all__ = ["GRAPH_EXPERIMENTS", "GraphArchitecture", "BagArchitecture", "compare_numbers",
            "run_experiment_through_graph"]

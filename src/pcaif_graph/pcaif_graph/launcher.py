@@ -22,7 +22,7 @@ from typing import Optional, Sequence
 import numpy as np
 import yaml
 
-from pcaif_graph import topics
+from pcaif_ros import topics
 
 __all__ = ["NODES", "project_root", "install_dir", "node_command", "GraphProcesses", "GraphClient",
            "EpisodeResult", "GraphError", "NodeDied", "write_params", "start_recorder"]
@@ -281,8 +281,8 @@ class GraphClient:
         import rclpy
         from std_msgs.msg import String
 
-        from pcaif_graph.executor import make_executor
-        from pcaif_graph.qos import EVENT_QOS, STEP_QOS
+        from pcaif_ros.executor import make_executor
+        from pcaif_ros.qos import EVENT_QOS, STEP_QOS
 
         # a context of its own: its ROS domain is the one asked for, whatever else this process
         # has initialised (a leftover default context would silently put the runner elsewhere)
@@ -321,7 +321,7 @@ class GraphClient:
             pass
 
     def _collector(self, key: str, type_: str):
-        from pcaif_graph.convert import stamp_ns
+        from pcaif_ros.convert import stamp_ns
 
         buf = self._buf[key]
         if type_.endswith("PointStamped"):

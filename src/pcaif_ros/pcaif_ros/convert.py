@@ -19,7 +19,7 @@ from geometry_msgs.msg import Point, PointStamped
 from sensor_msgs.msg import JointState
 from visualization_msgs.msg import Marker
 
-from pcaif_graph.topics import FRAME_ID, JOINT_NAMES
+from pcaif_ros.topics import FRAME_ID, JOINT_NAMES
 
 __all__ = [
     "Rejected",

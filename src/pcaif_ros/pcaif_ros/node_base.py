@@ -13,11 +13,11 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from std_msgs.msg import String
 
-from pcaif_graph import topics
-from pcaif_graph.convert import Rejected, RejectCounter
-from pcaif_graph.episodes import status_json
-from pcaif_graph.params import Params, StartupError
-from pcaif_graph.qos import EVENT_QOS
+from pcaif_ros import topics
+from pcaif_ros.convert import Rejected, RejectCounter
+from pcaif_ros.episodes import status_json
+from pcaif_ros.params import Params, StartupError
+from pcaif_ros.qos import EVENT_QOS
 
 __all__ = ["GraphNode", "run_node", "StartupError", "declare_arm"]
 
@@ -187,7 +187,7 @@ def run_node(factory: Callable[[], GraphNode], args: Optional[list[str]] = None)
 
     from rclpy.signals import SignalHandlerOptions
 
-    from pcaif_graph.executor import make_executor
+    from pcaif_ros.executor import make_executor
 
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop: list[int] = []

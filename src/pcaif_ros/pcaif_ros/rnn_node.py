@@ -20,12 +20,12 @@ from typing import Optional
 import numpy as np
 from std_msgs.msg import String
 
-from pcaif_graph import topics
-from pcaif_graph.convert import Rejected, VectorOut, stamp_ns, to_time
-from pcaif_graph.episodes import EpisodeInfo
-from pcaif_graph.node_base import GraphNode
-from pcaif_graph.params import StartupError
-from pcaif_graph.qos import EVENT_QOS, STEP_QOS
+from pcaif_ros import topics
+from pcaif_ros.convert import Rejected, VectorOut, stamp_ns, to_time
+from pcaif_ros.episodes import EpisodeInfo
+from pcaif_ros.node_base import GraphNode
+from pcaif_ros.params import StartupError
+from pcaif_ros.qos import EVENT_QOS, STEP_QOS
 
 __all__ = ["PCRNNNodeBase"]
 
@@ -46,7 +46,7 @@ class PCRNNNodeBase(GraphNode, metaclass=ABCMeta):
         from pcaif_core.models import ModelFileError, load_model
 
         if not path:
-            from pcaif_graph.paths import default_model
+            from pcaif_ros.paths import default_model
 
             path = str(default_model(self.kind))
         try:

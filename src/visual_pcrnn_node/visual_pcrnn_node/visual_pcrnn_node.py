@@ -17,11 +17,11 @@ from __future__ import annotations
 import numpy as np
 from geometry_msgs.msg import PointStamped
 
-from pcaif_graph import topics
-from pcaif_graph.convert import LineStripOut, PointOut, point_in
-from pcaif_graph.node_base import run_node
-from pcaif_graph.qos import STEP_QOS
-from pcaif_graph.rnn_node import PCRNNNodeBase, require
+from pcaif_ros import topics
+from pcaif_ros.convert import LineStripOut, PointOut, point_in
+from pcaif_ros.node_base import run_node
+from pcaif_ros.qos import STEP_QOS
+from pcaif_ros.rnn_node import PCRNNNodeBase, require
 
 MODES = ("predict", "infer", "learn")
 
