@@ -61,7 +61,8 @@ def in_process_step_time(vpath: str, mpath: str, letters, steps: int, repeats: i
 
 
 def main(argv=None) -> int:
-    from pcaif_graph.launcher import GraphClient, GraphProcesses
+    from pcaif_graph.client import GraphClient
+    from pcaif_graph.processes import GraphProcesses
     from pcaif_ros.paths import default_model
 
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)

@@ -45,7 +45,8 @@ STEP_KEYS = [t.key for t in topics.step_topics() if t.trace or t.key == "visual_
 @contextmanager
 def running_graph(params: dict, tmp: Path, listen=STEP_KEYS, prefer_install: bool = False, nodes=None):
     """The four nodes as processes plus a listening client; yields (procs, client)."""
-    from pcaif_graph.launcher import GraphClient, GraphProcesses, NODES
+    from pcaif_graph.client import GraphClient
+    from pcaif_graph.processes import NODES, GraphProcesses
 
     dom = domain_id()
     procs = GraphProcesses(params, log_dir=tmp / "logs", prefer_install=prefer_install, domain_id=dom, nodes=nodes)

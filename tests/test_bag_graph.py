@@ -87,7 +87,8 @@ def test_graph_bag_has_every_topic_with_nothing_lost(graph_bag):
 
 def test_replayed_visual_stream_drives_the_motor_side_to_1e_9(graph_bag, tmp_path):
     from pcaif_ros import topics
-    from pcaif_graph.launcher import GraphClient, GraphProcesses
+    from pcaif_graph.client import GraphClient
+    from pcaif_graph.processes import GraphProcesses
 
     from pcaif_bag.bagio import Bag
     from pcaif_bag.inspection import episode_series
@@ -186,7 +187,8 @@ def test_demonstration_bag_trains_the_visual_node_in_the_graph(tmp_path, data_pa
     the same demonstrations gives (to 1e-9), and it predicts the letters better than before."""
     from pcaif_core.models import ModelFile, load_model, save_model
     from pcaif_core.pcrnn import PCRNN, PCRNNConfig
-    from pcaif_graph.launcher import GraphClient, GraphProcesses
+    from pcaif_graph.client import GraphClient
+    from pcaif_graph.processes import GraphProcesses
     from pcaif_ros.paths import default_model
 
     from pcaif_bag.dataset import dataset_trajectories

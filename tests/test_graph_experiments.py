@@ -24,7 +24,7 @@ MODELS = ROOT / "models"
 def test_parameters_set_between_episodes_change_the_next_episode_and_bad_ones_are_refused(tmp_path):
     from std_msgs.msg import String
 
-    from pcaif_graph.launcher import GraphError
+    from pcaif_graph.processes import GraphError
 
     vp, mp = make_models(tmp_path, n_hidden=30, seed=5)
     (tmp_path / "ab").mkdir()
@@ -131,7 +131,7 @@ def test_impairment_through_the_graph_and_its_bag_gives_the_in_process_numbers(t
     # asked for without the correction gain is refused
     from pcaif_bag.errors import BagError
 
-    from pcaif_graph.experiment import BagArchitecture
+    from pcaif_graph.bag_architecture import BagArchitecture
 
     gain = graph["gain"]["alpha_h_v"]
     with pytest.raises(BagError, match="other settings.*visual_pcrnn.alpha_h"):
@@ -194,7 +194,7 @@ def _settings_bag(path: Path, arrival_after_begin: bool, with_wall: bool = True)
 
 @pytest.mark.parametrize("arrival_after_begin", [False, True])
 def test_bag_replay_orders_parameter_changes_by_when_the_nodes_made_them(tmp_path, arrival_after_begin):
-    from pcaif_graph.experiment import BagArchitecture
+    from pcaif_graph.bag_architecture import BagArchitecture
 
     _settings_bag(tmp_path / "bag", arrival_after_begin)
     replay = BagArchitecture(tmp_path / "bag", ("a",))
@@ -204,7 +204,7 @@ def test_bag_replay_orders_parameter_changes_by_when_the_nodes_made_them(tmp_pat
 def test_bag_replay_without_wall_clocks_falls_back_to_arrival_order(tmp_path):
     """Bags recorded before events carried wall_ns: the log time decides, so a late change is
     taken for the next episode's and the replay's settings check refuses the episode."""
-    from pcaif_graph.experiment import BagArchitecture
+    from pcaif_graph.bag_architecture import BagArchitecture
 
     _settings_bag(tmp_path / "bag", arrival_after_begin=True, with_wall=False)
     assert [s["arm_sim"]["perturbation"] for s in BagArchitecture(tmp_path / "bag", ("a",)).settings] == \

@@ -107,7 +107,7 @@ def test_episode_stamps_and_start_messages():
 
 
 def test_user_params_files_are_merged_per_node(tmp_path):
-    from pcaif_graph.launcher import merge_user_params
+    from pcaif_graph.params_file import merge_user_params
 
     f = tmp_path / "p.yaml"
     f.write_text("/**:\n  ros__parameters:\n    timeout: 3.0\n/pcaif/arm_sim:\n  ros__parameters:\n    sigma2: 0.4\n"

@@ -24,11 +24,12 @@ from geometry_msgs.msg import PointStamped
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
+from pcaif_core.controller import NOTEBOOK_ALPHA_M, ActiveInferenceController, ControllerConfig
 from pcaif_ros import topics
-from pcaif_ros.convert import PointOut, Rejected, VectorOut, joint_names, point_in, stamp_ns, vector_in
+from pcaif_ros.convert import joint_names, point_in, stamp_ns, vector_in, PointOut, Rejected, VectorOut
 from pcaif_ros.episodes import EpisodeInfo
 from pcaif_ros.join import StampJoin
-from pcaif_ros.node_base import GraphNode, declare_arm, run_node
+from pcaif_ros.node_base import declare_arm, run_node, GraphNode
 from pcaif_ros.qos import EVENT_QOS, STEP_QOS
 
 
@@ -37,7 +38,6 @@ class AIFControllerNode(GraphNode):
 
     def __init__(self) -> None:
         super().__init__(self.node_name)
-        from pcaif_core.controller import NOTEBOOK_ALPHA_M, ActiveInferenceController, ControllerConfig
 
         P = self.params
         alpha_m = P.float("alpha_m", NOTEBOOK_ALPHA_M, 0.0, 100.0, "α_m: gain of the visual→motor pathway, gradient "
@@ -103,8 +103,6 @@ class AIFControllerNode(GraphNode):
         return None
 
     def reconfigure(self, values: dict) -> None:
-        from pcaif_core.controller import ActiveInferenceController, ControllerConfig
-
         v = self.current(("alpha_m", "threshold", "iterations", "scale", "rotation"), values)
         cfg = ControllerConfig(alpha_m=float(v["alpha_m"]), threshold=float(v["threshold"]),
                                iterations=int(v["iterations"]), scale=float(v["scale"]), rotation=float(v["rotation"]))

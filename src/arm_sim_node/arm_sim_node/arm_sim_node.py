@@ -18,10 +18,11 @@ from geometry_msgs.msg import PointStamped
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
+from pcaif_core.episode import ArmSimulator, PerturbationConfig
 from pcaif_ros import topics
-from pcaif_ros.convert import LineStripOut, PointOut, Rejected, VectorOut, joint_names, stamp_ns, to_time, vector_in
+from pcaif_ros.convert import joint_names, stamp_ns, to_time, vector_in, LineStripOut, PointOut, Rejected, VectorOut
 from pcaif_ros.episodes import EpisodeInfo, parse_start
-from pcaif_ros.node_base import GraphNode, declare_arm, run_node
+from pcaif_ros.node_base import declare_arm, run_node, GraphNode
 from pcaif_ros.params import StartupError
 from pcaif_ros.qos import EVENT_QOS, STEP_QOS
 
@@ -31,7 +32,6 @@ class ArmSimNode(GraphNode):
 
     def __init__(self) -> None:
         super().__init__(self.node_name)
-        from pcaif_core.episode import ArmSimulator, PerturbationConfig
 
         P = self.params
         self.steps = P.int("steps", 60, 1, 1_000_000, "T, steps per episode", dynamic=True)
@@ -84,8 +84,6 @@ class ArmSimNode(GraphNode):
         return f"episode {self.info.episode} is running" if self.info is not None else None
 
     def reconfigure(self, values: dict) -> None:
-        from pcaif_core.episode import PerturbationConfig
-
         v = self.current(("steps", "sigma2", "t0", "seed", "perturbation"), values)
         pert = PerturbationConfig(sigma2=float(v["sigma2"]), t0=int(v["t0"]), seed=int(v["seed"]),
                                   kind=str(v["perturbation"]))

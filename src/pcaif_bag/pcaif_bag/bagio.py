@@ -17,8 +17,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterator, Optional
 
+import yaml
+from rosbags.rosbag2 import Reader
+
 from pcaif_bag.errors import BagError
 from pcaif_bag.typesupport import ensure_type, typestore
+from pcaif_ros.topics import TOPICS, resolve, topic
 
 __all__ = ["Bag", "open_bag", "BagMessage", "MCAP_MAGIC"]
 
@@ -62,8 +66,6 @@ class Bag:
     """An opened, checked bag. Use as a context manager or call :meth:`close`."""
 
     def __init__(self, path: str | Path) -> None:
-        from rosbags.rosbag2 import Reader
-
         self.path = Path(path)
         if not self.path.exists():
             raise BagError(f"{self.path}: no such bag")
@@ -73,8 +75,6 @@ class Bag:
         if not meta.is_file():
             raise BagError(f"{meta}: missing: not a rosbag2 bag, or a recording that was never finalised")
         try:
-            import yaml
-
             doc = yaml.safe_load(meta.read_text())
             self.metadata = doc["rosbag2_bagfile_information"]
             rel = list(self.metadata["relative_file_paths"])
@@ -141,8 +141,6 @@ class Bag:
     # -- the graph's topics ----------------------------------------------------------------------
     def namespaces(self) -> list[str]:
         """Namespaces under which the bag holds graph topics."""
-        from pcaif_ros.topics import TOPICS
-
         found = set()
         for name, typ in self.topics.items():
             for t in TOPICS:
@@ -152,8 +150,6 @@ class Bag:
 
     def graph_topic(self, key: str, namespace: Optional[str] = None, required: bool = True) -> Optional[str]:
         """The bag's absolute name of the graph topic ``key`` (see ``pcaif_ros.topics``)."""
-        from pcaif_ros.topics import resolve, topic
-
         t = topic(key)
         if namespace is None:
             ns = self.namespaces()

@@ -21,14 +21,13 @@ import os
 import sys
 
 from pcaif_bag.errors import BagError
+from pcaif_bag.play_options import add_arguments as add_play_arguments
 from pcaif_core.cli import letters_argument
 
 __all__ = ["register_commands", "add_arguments", "run"]
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    from pcaif_bag import player
-
     sub = p.add_subparsers(dest="bag_command", required=True)
 
     q = sub.add_parser("record", help="record topics into a new bag (runs the recorder node until Ctrl-C)")
@@ -39,7 +38,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     q.add_argument("--stamp", choices=("receive", "header"), default="receive")
 
     q = sub.add_parser("play", help="publish a bag into a running graph")
-    player.add_arguments(q)
+    add_play_arguments(q)
 
     q = sub.add_parser("info", help="topics, types, counts, duration, episodes and letters of a bag")
     q.add_argument("bag")
@@ -72,7 +71,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def _run(args) -> int:
     cmd = args.bag_command
     if cmd == "record":
-        from pcaif_bag.recorder import main as record
+        from pcaif_bag.recorder import main as record  # lazy: every pcaif command loads this module; rclpy/rosbags only when used
 
         ros = ["pcaif-bag-record", "--ros-args", "-p", f"output:={args.out}", "-p", f"storage:={args.storage}",
                "-p", f"stamp:={args.stamp}"]
@@ -82,29 +81,29 @@ def _run(args) -> int:
             ros += ["-p", f"regex:={args.regex}"]
         return record(ros)
     if cmd == "play":
-        from pcaif_bag.player import run_cli
+        from pcaif_bag.player import run_cli  # lazy: every pcaif command loads this module; rclpy/rosbags only when used
 
         return run_cli(args)
     if cmd == "info":
-        from pcaif_bag.inspection import bag_info, format_info
+        from pcaif_bag.inspection import bag_info, format_info  # lazy: every pcaif command loads this module; rclpy/rosbags only when used
 
         info = bag_info(args.bag, verify=not args.no_verify)
         print(json.dumps(info, indent=2) if args.json else format_info(info))
         return 0
     if cmd == "plot":
-        from pcaif_bag.inspection import plot_bag
+        from pcaif_bag.inspection import plot_bag  # lazy: every pcaif command loads this module; rclpy/rosbags only when used
 
         print(plot_bag(args.bag, args.out, args.namespace))
         return 0
     if cmd == "export":
-        from pcaif_bag.inspection import export_bag
+        from pcaif_bag.inspection import export_bag  # lazy: every pcaif command loads this module; rclpy/rosbags only when used
 
         index = export_bag(args.bag, args.out, args.format, args.topics)
         for t, v in index.items():
             print(f"{t}: {v['messages']} messages -> {v['file']}")
         return 0
     if cmd == "from-dataset":
-        from pcaif_bag.dataset import dataset_trajectories, write_demonstrations
+        from pcaif_bag.dataset import dataset_trajectories, write_demonstrations  # lazy: every pcaif command loads this module; rclpy/rosbags only when used
 
         if args.per_letter < 1 or args.skip < 0 or args.steps < 2:
             raise BagError("need --per-letter ≥ 1, --skip ≥ 0 and --steps ≥ 2")

@@ -14,9 +14,13 @@ from pathlib import Path
 from typing import Optional, Sequence
 
 import numpy as np
+from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
 
 from pcaif_bag.errors import BagError
 from pcaif_bag.typesupport import NS_PER_S, typestore
+from pcaif_core.data import load_character_trajectories, preprocess, Preprocessing
+from pcaif_ros.topics import FRAME_ID, resolve, topic
 
 __all__ = ["dataset_trajectories", "write_demonstrations"]
 
@@ -25,8 +29,6 @@ def dataset_trajectories(letters: Sequence[str], data: Optional[str] = None, per
                          skip: int = 0, steps: int = 60) -> list[tuple[str, np.ndarray]]:
     """[(letter, (T, 2) positions)] in order: per letter, samples skip .. skip+per_letter−1 in
     file order (skip=0, per_letter=20: the notebook's training set)."""
-    from pcaif_core.data import Preprocessing, load_character_trajectories, preprocess
-
     ds = load_character_trajectories(data)
     pre = Preprocessing(steps=steps)
     out = []
@@ -42,8 +44,6 @@ def dataset_trajectories(letters: Sequence[str], data: Optional[str] = None, per
 
 
 def _qos():
-    from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
-
     inf = QosTime(9223372036, 854775807)
     return [Qos(QosHistory.KEEP_LAST, 1000, QosReliability.RELIABLE, QosDurability.VOLATILE, inf, inf,
                 QosLiveliness.AUTOMATIC, inf, False)]
@@ -54,9 +54,6 @@ def write_demonstrations(out: str | Path, trajectories: list[tuple[str, np.ndarr
                          custom: Optional[dict] = None) -> dict:
     """Write the bag; returns {episodes, steps, messages}. Step t of episode e is stamped
     ``start_time + (e·(T+1) + t + 1)·period`` s; its start request is logged one period earlier."""
-    from pcaif_ros.topics import FRAME_ID, resolve, topic
-    from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
-
     out = Path(out)
     if out.exists():
         raise BagError(f"{out} exists already: refusing to overwrite a bag")

@@ -220,10 +220,10 @@ def _csv_value(v):
 def plot_bag(path: str | Path, out: str | Path, namespace: Optional[str] = None) -> Path:
     """What the arm wrote (pen) against the visual prediction (oᵛ, and the controller's goal T(oᵛ)
     when recorded), one panel per episode, and the error topics over time."""
-    import matplotlib
+    import matplotlib  # lazy: matplotlib only for plots
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # lazy: matplotlib only for plots
 
     keys = ("pen", "o_v", "goal", "teacher", "error_sq", "eps_v", "eps_m")
     with Bag(path) as bag:

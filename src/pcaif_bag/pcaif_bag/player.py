@@ -21,40 +21,30 @@ names, names relative to the bag's graph namespace, or keys of ``pcaif_ros.topic
 
 from __future__ import annotations
 
+import argparse
+import bisect
 import json
 import struct
 import sys
 import time
-from dataclasses import dataclass, field
 from typing import Optional
+
+import rclpy
+from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
 
 from pcaif_bag.bagio import Bag, BagMessage, episodes
 from pcaif_bag.errors import BagError
+from pcaif_bag.play_options import PlayOptions, add_arguments
 from pcaif_bag.typesupport import NS_PER_S, has_header, msg_class, qos_from_rosbags
+from pcaif_ros.topics import BY_KEY, resolve, topic
 
 __all__ = ["PlayOptions", "play", "select_topics", "add_arguments", "run_cli", "main"]
 
 
-@dataclass
-class PlayOptions:
-    topics: list[str] = field(default_factory=list)
-    remap: list[str] = field(default_factory=list)
-    rate: float = 1.0
-    fast: bool = False
-    step: bool = False
-    lockstep: bool = False
-    namespace: Optional[str] = None  # of the bag's graph topics (default: detected)
-    live_namespace: Optional[str] = None  # of the running graph, in lockstep (default: the bag's)
-    wait_subscribers: float = 10.0
-    step_timeout: float = 10.0
-    qos_depth: int = 1000
-    keep_stamps: bool = False
-    quiet: bool = False
-
-
 def _resolve_name(bag: Bag, name: str, namespace: Optional[str]) -> str:
-    from pcaif_ros.topics import BY_KEY, resolve
-
     if name in bag.topics or name.startswith("/"):
         return name
     if name in BY_KEY:
@@ -101,9 +91,6 @@ def _stamp_of(data) -> int:
 
 class _Player:
     def __init__(self, bag: Bag, opts: PlayOptions) -> None:
-        import rclpy
-        from rclpy.node import Node
-
         self.bag = bag
         self.opts = opts
         self.mapping = select_topics(bag, opts)
@@ -117,8 +104,6 @@ class _Player:
             if offered:
                 qos = qos_from_rosbags(offered[0], opts.qos_depth)
             else:
-                from rclpy.qos import QoSProfile, ReliabilityPolicy
-
                 qos = QoSProfile(depth=opts.qos_depth, reliability=ReliabilityPolicy.RELIABLE)
             self.pubs[src] = self.node.create_publisher(msg_class(bag.topics[src]), dst, qos)
         self.published = {t: 0 for t in self.mapping}
@@ -167,11 +152,6 @@ class _Player:
 
     # -- lockstep ------------------------------------------------------------------------------------
     def play_lockstep(self) -> None:
-        from pcaif_ros.topics import resolve, topic
-        from sensor_msgs.msg import JointState
-        from std_msgs.msg import String
-        from rclpy.qos import QoSProfile, ReliabilityPolicy, HistoryPolicy
-
         bag, ns = self.bag, self.opts.namespace
         start_topic = bag.graph_topic("start", ns, required=False)
         live_ns = self.opts.live_namespace or (bag.namespaces() or ["/pcaif"])[0]
@@ -257,8 +237,6 @@ class _Player:
         """The nodes whose ``done`` ends an episode: the arm, and the PC-RNN nodes that are running,
         recognised by their publishers of visual/error and motor/error (endpoint discovery; node
         names arrive later and are "_NODE_NAME_UNKNOWN_" until then)."""
-        from pcaif_ros.topics import resolve, topic
-
         need = {"arm_sim"}
         for node, key in (("visual_pcrnn", "eps_v"), ("motor_pcrnn", "eps_m")):
             if self.node.count_publishers(resolve(topic(key).name, live_ns)) > 0:
@@ -314,7 +292,6 @@ class _Player:
                         break
         else:
             times = [m.timestamp for m in starts]
-            import bisect
 
             for m in bag.messages(sorted(stepped)):
                 i = bisect.bisect_right(times, m.timestamp) - 1
@@ -327,8 +304,6 @@ class _Player:
 
 def play(path: str, opts: PlayOptions, args: Optional[list[str]] = None) -> dict:
     """Replay the bag; returns {topic: messages published}."""
-    import rclpy
-
     own = not rclpy.ok()
     if own:
         rclpy.init(args=args)
@@ -351,42 +326,16 @@ def play(path: str, opts: PlayOptions, args: Optional[list[str]] = None) -> dict
             rclpy.try_shutdown()
 
 
-def add_arguments(ap) -> None:
-    ap.add_argument("bag", help="bag directory")
-    ap.add_argument("--topics", nargs="+", default=[], metavar="TOPIC",
-                    help="topics to publish (absolute, relative to the graph namespace, or keys such as o_v); default all")
-    ap.add_argument("--remap", action="append", default=[], metavar="FROM:=TO", help="publish FROM under the name TO")
-    mode = ap.add_mutually_exclusive_group()
-    mode.add_argument("--rate", type=float, default=1.0, help="speed factor of the original timing (default 1)")
-    mode.add_argument("--fast", action="store_true", help="as fast as possible")
-    mode.add_argument("--step", action="store_true", help="one message group per line read on stdin")
-    mode.add_argument("--lockstep", action="store_true", help="driven by the running graph's episodes and step ticks")
-    ap.add_argument("--namespace", help="namespace of the graph topics in the bag (default: detected)")
-    ap.add_argument("--live-namespace", help="namespace of the running graph, for --lockstep (default: the bag's)")
-    ap.add_argument("--wait-subscribers", type=float, default=10.0,
-                    help="seconds to wait for subscribers (10; with --lockstep also for the graph's arm_sim)")
-    ap.add_argument("--step-timeout", type=float, default=10.0, help="lockstep: seconds to wait for the graph (10)")
-    ap.add_argument("--qos-depth", type=int, default=1000, help="publisher history depth (1000)")
-    ap.add_argument("--keep-stamps", action="store_true", help="lockstep: keep the recorded header stamps")
-    ap.add_argument("--quiet", action="store_true")
-
-
 def run_cli(args) -> int:
     if not (args.rate > 0):
         raise BagError(f"--rate must be > 0, got {args.rate}")
-    opts = PlayOptions(topics=args.topics, remap=args.remap, rate=args.rate, fast=args.fast, step=args.step,
-                       lockstep=args.lockstep, namespace=args.namespace, live_namespace=args.live_namespace,
-                       wait_subscribers=args.wait_subscribers, step_timeout=args.step_timeout,
-                       qos_depth=args.qos_depth, keep_stamps=args.keep_stamps, quiet=args.quiet)
-    counts = play(args.bag, opts)
+    counts = play(args.bag, PlayOptions.from_args(args))
     total = sum(counts.values())
     print(json.dumps({"published": counts, "messages": total}))
     return 0
 
 
 def main(argv: Optional[list[str]] = None) -> int:
-    import argparse
-
     ap = argparse.ArgumentParser(prog="player", description=__doc__.split("\n")[0])
     add_arguments(ap)
     argv = sys.argv[1:] if argv is None else argv

@@ -34,6 +34,7 @@ writer's next heartbeat, is not seen.)
 
 from __future__ import annotations
 
+import errno
 import json
 import os
 import queue
@@ -45,8 +46,17 @@ import time
 from pathlib import Path
 from typing import Optional
 
+import rclpy
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.event_handler import SubscriptionEventCallbacks, UnsupportedEventTypeError
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
+
 from pcaif_bag.errors import BagError, RecorderError, UnknownTypeError
 from pcaif_bag.typesupport import ensure_type, has_header, header_stamp_ns, msg_class, qos_to_rosbags, typestore
+from pcaif_ros.executor import make_executor
 
 __all__ = ["BagSink", "Recorder", "main", "STORAGES", "DEFAULT_EXCLUDE"]
 
@@ -62,8 +72,6 @@ class BagSink:
     errors) stop the writing and are kept in ``error``; ``close()`` finalises the bag."""
 
     def __init__(self, output: str | os.PathLike, storage: str = "mcap", custom: Optional[dict] = None) -> None:
-        from rosbags.rosbag2 import StoragePlugin
-
         if storage not in STORAGES:
             raise RecorderError(f"storage must be one of {', '.join(STORAGES)}, got {storage!r}")
         self.path = Path(output).absolute()
@@ -123,8 +131,6 @@ class BagSink:
 
     # -- the writer thread -------------------------------------------------------------------
     def _run(self) -> None:
-        from rosbags.rosbag2 import Writer, WriterError
-
         try:
             writer = Writer(self.path, version=9, storage_plugin=self.plugin)
             writer.open()
@@ -185,8 +191,6 @@ class BagSink:
                 pass
 
     def _describe_oserror(self, exc: OSError) -> str:
-        import errno
-
         what = {errno.ENOSPC: "the disk is full", errno.EDQUOT: "the disk quota is exceeded",
                 errno.EFBIG: "the file size limit is reached"}.get(exc.errno, exc.strerror or str(exc))
         return f"writing the bag {self.path} failed: {what} ({errno.errorcode.get(exc.errno, exc.errno)})"
@@ -258,9 +262,6 @@ class Recorder:
         return [t for t in self.wanted if t not in self.subs]
 
     def _subscribe(self, topic: str, msgtype: str, infos: list) -> None:
-        from rclpy.event_handler import SubscriptionEventCallbacks, UnsupportedEventTypeError
-        from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-
         try:
             cls = msg_class(msgtype)
             offered = [qos_to_rosbags(i.qos_profile) for i in infos]
@@ -339,11 +340,6 @@ def _string_list(value) -> list[str]:
 
 
 def run(args: Optional[list[str]] = None) -> int:
-    import rclpy
-    from rcl_interfaces.msg import ParameterDescriptor
-    from rclpy.node import Node
-    from rclpy.signals import SignalHandlerOptions
-
     stop = threading.Event()
 
     def on_signal(signum, frame):
@@ -386,7 +382,6 @@ def run(args: Optional[list[str]] = None) -> int:
         log.info(f"recording into {sink.path} ({storage}); "
                  + (f"topics {topics}" if topics else "") + (f" regex {regex!r}" if regex else "")
                  + ("all topics" if rec.all_topics else ""))
-        from pcaif_ros.executor import make_executor
 
         executor = make_executor()
         executor.add_node(node)

@@ -15,6 +15,9 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Optional
 
+from rosbags.interfaces import Nodetype, Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+from rosbags.typesys import get_types_from_idl, get_types_from_msg, get_typestore, Stores
+
 from pcaif_bag.errors import UnknownTypeError
 
 __all__ = [
@@ -35,14 +38,10 @@ _INFINITE_NS = 2**63 - 1
 @lru_cache(maxsize=1)
 def typestore():
     """The process-wide rosbags type store (Jazzy), extended on demand by :func:`ensure_type`."""
-    from rosbags.typesys import Stores, get_typestore
-
     return get_typestore(Stores.ROS2_JAZZY)
 
 
 def _register_from_text(store, msgtype: str, text: str, fmt: str = "msg") -> None:
-    from rosbags.typesys import get_types_from_idl, get_types_from_msg
-
     if fmt == "idl":
         types = get_types_from_idl(text)
     elif "=" * 80 in text:  # rosbag2 concatenated definition: main type, then "MSG: pkg/Name" blocks
@@ -65,7 +64,7 @@ def _installed_msg_file(msgtype: str) -> Optional[Path]:
     if not name:
         return None
     try:
-        from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+        from ament_index_python.packages import PackageNotFoundError, get_package_share_directory  # lazy: ROS only where the bag meets a live graph; info/export run without
 
         try:
             share = Path(get_package_share_directory(pkg))
@@ -119,8 +118,6 @@ def ensure_type(msgtype: str, msgdef: Optional[str] = None, fmt: str = "msg", wh
 
 
 def _names_in(kind, spec) -> list[str]:
-    from rosbags.interfaces import Nodetype
-
     if kind == Nodetype.NAME:
         return [spec]
     if kind in (Nodetype.ARRAY, Nodetype.SEQUENCE):
@@ -148,8 +145,6 @@ def msg_class(msgtype: str):
 
 
 def _ns_to_time(ns: int):
-    from rosbags.interfaces import QosTime
-
     ns = int(ns)
     if ns >= _INFINITE_NS or ns < 0:
         return QosTime(9223372036, 854775807)  # RMW_DURATION_INFINITE, as rosbag2 writes it
@@ -163,8 +158,6 @@ def _time_to_ns(t) -> int:
 
 def qos_to_rosbags(profile):
     """rclpy ``QoSProfile`` (as offered by a publisher) -> rosbags ``Qos``."""
-    from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability
-
     def enum(cls, value):
         try:
             return cls(int(value))
@@ -188,8 +181,8 @@ def qos_from_rosbags(qos, min_depth: int = 0):
     """rosbags ``Qos`` (a recorded offered profile) -> rclpy ``QoSProfile`` for a publisher.
     Unknown / system-default policies become reliable, volatile, keep-last; the depth is at least
     ``min_depth`` (a replay publishes faster than the original, so it keeps more)."""
-    from rclpy.duration import Duration
-    from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
+    from rclpy.duration import Duration  # lazy: ROS only where the bag meets a live graph; info/export run without
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy  # lazy: ROS only where the bag meets a live graph; info/export run without
 
     def pick(cls, value, default):
         v = int(value.value)

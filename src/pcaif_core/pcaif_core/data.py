@@ -147,7 +147,7 @@ def _cells(x) -> list[np.ndarray]:
 
 def load_character_trajectories(path: Optional[str | os.PathLike] = None) -> CharacterDataset:
     """Read the data set (either layout); errors name the file and what is wrong with it."""
-    import scipy.io
+    import scipy.io  # lazy: scipy only for the .mat file layout
 
     p = resolve_data_path(path)
     try:

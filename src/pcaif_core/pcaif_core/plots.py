@@ -17,17 +17,17 @@ __all__ = ["plot_models", "plot_letters", "plot_training_curves", "draw_arm", "f
 
 
 def figure(ncols: int, nrows: int = 1, size: float = 3.2):
-    import matplotlib
+    import matplotlib  # lazy: matplotlib only when a figure is drawn
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # lazy: matplotlib only when a figure is drawn
 
     fig, axes = plt.subplots(nrows, ncols, figsize=(size * ncols, size * nrows), squeeze=False)
     return fig, axes
 
 
 def save(fig, path: Path) -> Path:
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # lazy: matplotlib only when a figure is drawn
 
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()

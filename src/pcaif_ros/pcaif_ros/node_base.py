@@ -4,18 +4,26 @@ as in ros2/demos demo_nodes_py)."""
 
 from __future__ import annotations
 
+import cProfile
 import os
+import signal
 import sys
 from typing import Callable, Optional
 
 import rclpy
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.event_handler import PublisherEventCallbacks, QoSRequestedIncompatibleQoSInfo, SubscriptionEventCallbacks
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import String
 
+from pcaif_core.arm import Arm, ArmConfig
 from pcaif_ros import topics
-from pcaif_ros.convert import Rejected, RejectCounter
+from pcaif_ros.convert import RejectCounter, Rejected
 from pcaif_ros.episodes import status_json
+from pcaif_ros.executor import make_executor
 from pcaif_ros.params import Params, StartupError
 from pcaif_ros.qos import EVENT_QOS
 
@@ -26,7 +34,6 @@ class GraphNode(Node):
     """A node of the graph: Params helper ``self.params``, ``status()``, ``rejected()``."""
 
     def __init__(self, name: str) -> None:
-        import os
         fast = os.environ.get("PCAIF_NO_PARAM_SERVICES") == "1"
         super().__init__(name, start_parameter_services=not fast)
         self.params = Params(self)
@@ -74,14 +81,10 @@ class GraphNode(Node):
     def _integers_as_doubles(self, params):
         """``ros2 param set … alpha_m 1`` sends an integer: store it as the double it means (so the
         declared range applies and ``get`` reports a double)."""
-        from rclpy.parameter import Parameter
-
         return [Parameter(p.name, Parameter.Type.DOUBLE, float(p.value))
                 if p.type_ == Parameter.Type.INTEGER and self.params.is_double(p.name) else p for p in params]
 
     def _on_set_parameters(self, params):
-        from rcl_interfaces.msg import SetParametersResult
-
         changes = {p.name: p.value for p in params}
         fixed = sorted(n for n in changes if n not in self.params.dynamic)
         if fixed:
@@ -109,8 +112,6 @@ class GraphNode(Node):
         walks on every wake-up, and the graph's ~8 publishers per node made that a large part of a
         step's cost. Incompatible QoS is still reported on the subscriber's side."""
         if "event_callbacks" not in kwargs and os.environ.get("PCAIF_PUBLISHER_EVENTS") != "1":
-            from rclpy.event_handler import PublisherEventCallbacks
-
             kwargs["event_callbacks"] = PublisherEventCallbacks(use_default_callbacks=False)
         pub = super().create_publisher(msg_type, topic, qos_profile, **kwargs)
         self._track(pub)
@@ -120,8 +121,6 @@ class GraphNode(Node):
         """Subscriptions keep one default QoS-event handler: incompatible QoS is logged (the useful
         one for users who subscribe with other QoS); the others are dropped like the publishers'."""
         if "event_callbacks" not in kwargs and os.environ.get("PCAIF_PUBLISHER_EVENTS") != "1":
-            from rclpy.event_handler import SubscriptionEventCallbacks, QoSRequestedIncompatibleQoSInfo
-
             log = self.get_logger()
 
             def incompatible(info: QoSRequestedIncompatibleQoSInfo) -> None:
@@ -161,8 +160,6 @@ class GraphNode(Node):
 
 def declare_arm(params: Params):
     """The arm geometry parameters (controller and simulator must agree with the motor model)."""
-    from pcaif_core.arm import Arm, ArmConfig
-
     d = ArmConfig()
     lengths = params.floats("link_lengths", d.link_lengths, "arm link lengths (canvas units), one per joint")
     base = params.floats("base", d.base, "arm base position (x, y) in the canvas frame", length=2)
@@ -183,12 +180,6 @@ def run_node(factory: Callable[[], GraphNode], args: Optional[list[str]] = None)
     SIGINT and SIGTERM only set a flag that the spin loop checks (at most 0.1 s later): rclpy's
     own handler would raise KeyboardInterrupt wherever the main thread is, and raised inside
     rclpy's C++ message conversion it surfaces as a RuntimeError and a non-zero exit."""
-    import signal
-
-    from rclpy.signals import SignalHandlerOptions
-
-    from pcaif_ros.executor import make_executor
-
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop: list[int] = []
     previous = {sig: signal.signal(sig, lambda signum, frame: stop.append(signum))
@@ -207,7 +198,6 @@ def run_node(factory: Callable[[], GraphNode], args: Optional[list[str]] = None)
 
         prof_dir = os.environ.get("PCAIF_PROFILE_DIR")
         if prof_dir:  # profile the node's spin (scripts/bench_graph.py --profile)
-            import cProfile
 
             prof = cProfile.Profile()
             try:

@@ -20,11 +20,15 @@ from typing import Optional
 import numpy as np
 from std_msgs.msg import String
 
+from pcaif_core.episode import PCRNNUnit
+from pcaif_core.learning import LearningRates, LocalLearner
+from pcaif_core.models import load_model, save_model, ModelFileError
 from pcaif_ros import topics
-from pcaif_ros.convert import Rejected, VectorOut, stamp_ns, to_time
+from pcaif_ros.convert import stamp_ns, to_time, Rejected, VectorOut
 from pcaif_ros.episodes import EpisodeInfo
 from pcaif_ros.node_base import GraphNode
 from pcaif_ros.params import StartupError
+from pcaif_ros.paths import default_model
 from pcaif_ros.qos import EVENT_QOS, STEP_QOS
 
 __all__ = ["PCRNNNodeBase"]
@@ -43,11 +47,7 @@ class PCRNNNodeBase(GraphNode, metaclass=ABCMeta):
     # -- set-up ------------------------------------------------------------------------------
     def _read_model(self, path: str):
         """The model file at ``path`` (empty: the shipped one); ValueError naming the problem."""
-        from pcaif_core.models import ModelFileError, load_model
-
         if not path:
-            from pcaif_ros.paths import default_model
-
             path = str(default_model(self.kind))
         try:
             return load_model(path, kind=self.kind)
@@ -64,13 +64,10 @@ class PCRNNNodeBase(GraphNode, metaclass=ABCMeta):
     def _learner(self, enabled: bool, schedule: str, lr_out: float, lr_rec: float, model):
         if not enabled or model is None:
             return None
-        from pcaif_core.learning import LearningRates, LocalLearner
 
         return LocalLearner(model, LearningRates.uniform(lr_out, lr_rec), schedule)
 
     def _build_unit(self, model, alpha_h: float, alpha_c: float, project: bool, learner):
-        from pcaif_core.episode import PCRNNUnit
-
         try:
             return PCRNNUnit(model, alpha_h=alpha_h, alpha_c=alpha_c, project=project, learner=learner)
         except ValueError as exc:
@@ -106,8 +103,6 @@ class PCRNNNodeBase(GraphNode, metaclass=ABCMeta):
         """New gains and/or a new model file (reloaded whenever ``model`` is set; it must be for
         the same letters and outputs). Learning goes on with the same rates; a new model gets a
         new learner."""
-        from pcaif_core.episode import PCRNNUnit
-
         v = self.current(self.dynamic_names, values)
         alpha_h, alpha_c = float(v["alpha_h"]), float(v.get("alpha_c", 0.0))
         self.check_gains(alpha_h, alpha_c)
@@ -212,8 +207,6 @@ class PCRNNNodeBase(GraphNode, metaclass=ABCMeta):
     def shutdown_hook(self) -> None:
         path = getattr(self, "save_path", "")
         if path and getattr(self, "learning", False) and self.episodes_done:
-            from pcaif_core.models import save_model
-
             self.mf.info.setdefault("graph_learning", {})["episodes"] = self.episodes_done
             save_model(path, self.mf)
             self.get_logger().info(f"saved the learned {self.kind} model to {path} after {self.episodes_done} episodes")

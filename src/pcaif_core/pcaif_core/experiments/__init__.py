@@ -7,18 +7,17 @@ Each experiment is a module with a ``run(ctx)`` that writes PNG figures like the
 
 from __future__ import annotations
 
+import importlib
 import time
 from typing import Callable
 
 from pcaif_core.experiments.common import Context
 
-__all__ = ["REGISTRY", "ORDER", "run_experiment", "Context"]
+__all__ = ["REGISTRY", "ORDER", "RUNNER_EXPERIMENTS", "run_experiment", "Context"]
 
 
 def _lazy(module: str, func: str = "run") -> Callable[[Context], dict]:
     def runner(ctx: Context) -> dict:
-        import importlib
-
         return getattr(importlib.import_module(f"pcaif_core.experiments.{module}"), func)(ctx)
 
     return runner
@@ -43,6 +42,8 @@ REGISTRY: dict[str, tuple[str, Callable[[Context], dict]]] = {
     "impairment": ("fig. 12 (+16): impaired visual RNN, with and without motor→visual correction", _lazy("impairment")),
     "appendix": ("figs. 13-16: example grids (runs perturbation, scaling, rotation, impairment)", _appendix),
 }
+# the experiments whose evaluation episodes go through ``ctx.run`` (in-process, the graph, a bag)
+RUNNER_EXPERIMENTS = ("perturbation", "impairment")
 ORDER = ("heatmaps", "inference", "sandbox", "motor", "intermittent", "perturbation", "scaling", "rotation",
          "impairment", "capacity")  # `all`: every figure once (the appendix grids come with their experiments)
 

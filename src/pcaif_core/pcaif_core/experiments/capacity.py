@@ -57,7 +57,7 @@ def _ci95(values: list[float]) -> tuple[float, float]:
     v = np.asarray(values, dtype=float)
     if v.size < 2:
         return float(v.mean()), 0.0
-    from scipy import stats
+    from scipy import stats  # lazy: scipy only for this experiment's test
 
     half = float(stats.t.ppf(0.975, v.size - 1) * v.std(ddof=1) / np.sqrt(v.size))
     return float(v.mean()), half

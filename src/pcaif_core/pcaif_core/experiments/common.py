@@ -187,17 +187,17 @@ def _git_head() -> Optional[str]:
 
 # -- figures ----------------------------------------------------------------------------------
 def figure(ncols: int, nrows: int = 1, size: float = 2.8, aspect: float = 1.0):
-    import matplotlib
+    import matplotlib  # lazy: matplotlib only when a figure is drawn
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # lazy: matplotlib only when a figure is drawn
 
     fig, axes = plt.subplots(nrows, ncols, figsize=(size * ncols, size * aspect * nrows), squeeze=False)
     return fig, axes
 
 
 def save_figure(fig, path: Path, dpi: int = 90) -> str:
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # lazy: matplotlib only when a figure is drawn
 
     fig.tight_layout()
     fig.savefig(path, dpi=dpi)

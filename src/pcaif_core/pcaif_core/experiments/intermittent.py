@@ -39,7 +39,7 @@ def run(ctx: Context) -> dict:
     free_row = {"test_error": mean_distance(free["pen"], labels, split)["mean"],
                 "tracking_error": float(np.linalg.norm(free["pen"] - free["goal"], axis=-1).mean())}
     figures = []
-    import matplotlib.cm as cm
+    import matplotlib.cm as cm  # lazy: matplotlib only when a figure is drawn
 
     for li in range(min(p, 3)):
         fig, axes = figure(len(THRESHOLDS), size=2.6)

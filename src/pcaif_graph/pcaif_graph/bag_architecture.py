@@ -1,0 +1,99 @@
+"""``run_architecture`` answered from a bag the graph recorded: :class:`BagArchitecture` (see
+:mod:`pcaif_graph.experiment`)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Optional, Sequence
+
+import numpy as np
+
+from pcaif_bag.bagio import Bag, episodes
+from pcaif_bag.errors import BagError
+from pcaif_bag.inspection import episode_series
+from pcaif_core.arm import Arm
+from pcaif_core.episode import PerturbationConfig, Trace
+from pcaif_core.pcrnn import PCRNN
+
+from pcaif_graph.episode_signals import TRACE_KEYS, as_trace_signal, episode_indices, node_settings, stack_episodes
+
+__all__ = ["BagArchitecture"]
+
+
+class BagArchitecture:
+    """``run_architecture`` answered from a bag recorded by :class:`GraphArchitecture`: call k
+    returns the episodes the graph ran for call k, checked against the call: the same letters,
+    episode indices and number of steps, and the nodes' run-time parameters in force at each
+    episode (rebuilt from the ``parameters`` events the nodes announced on ``episode/status``)
+    equal to the call's gains and perturbation."""
+
+    def __init__(self, bag: Path, letters: Sequence[str]) -> None:
+        self.path = Path(bag)
+        self.letters = tuple(letters)
+        with Bag(self.path) as b:
+            self.series = episode_series(b, TRACE_KEYS)
+            begins = episodes(b)
+            status = b.graph_topic("status", required=False)
+            changes, begun_wall = [], {}
+            for m in b.messages([status]) if status else ():
+                ev = json.loads(b.deserialize(m).data)
+                if ev.get("event") == "parameters":
+                    changes.append((ev.get("wall_ns"), m.timestamp, ev["node"], ev["values"]))
+                elif ev.get("event") == "begin" and "stamp0_ns" in ev:
+                    begun_wall[int(ev["stamp0_ns"])] = ev.get("wall_ns")
+        # Order changes against begins by the nodes' clocks when they made them: the arrival order
+        # at the recorder, over different writers, can put a change just after the begin it caused.
+        # Bags from before events carried wall_ns fall back to arrival times.
+        begin_wall = [begun_wall.get(e.get("stamp0")) for e in begins]
+        by_wall = all(w is not None for w in begin_wall) and all(c[0] is not None for c in changes)
+        times = begin_wall if by_wall else [e["time"] for e in begins]
+        self.ordering = "wall clock" if by_wall else "arrival"  # how settings were matched to episodes
+        changes = sorted([(c[0] if by_wall else c[1], c[2], c[3]) for c in changes], key=lambda c: c[0])
+        # the settings in force at each episode's begin
+        state: dict[str, dict] = {}
+        self.settings, k = [], 0
+        for t in times:
+            while k < len(changes) and changes[k][0] < t:
+                state.setdefault(changes[k][1], {}).update(changes[k][2])
+                k += 1
+            self.settings.append({n: dict(v) for n, v in state.items()})
+        self.next = 0
+        self.calls = 0
+
+    def __call__(self, visual: PCRNN, motor: PCRNN, arm: Arm, labels: np.ndarray, alpha_m: float = 0.0,
+                 alpha_h_m: float = 0.0, alpha_h_v: float = 0.0, threshold: float = 0.0, scale: float = 1.0,
+                 rotation: float = 0.0, perturbation: PerturbationConfig = PerturbationConfig(),
+                 steps: int = 60, episodes: Optional[Sequence[int]] = None, offset: bool = False) -> Trace:
+        labels = np.asarray(labels, dtype=int)
+        index = episode_indices(labels, episodes)
+        want_settings = node_settings(alpha_m, alpha_h_m, alpha_h_v, threshold, scale, rotation, perturbation, steps,
+                                      offset)
+        first = self.next
+        block = self.series[first:first + len(labels)]
+        if len(block) < len(labels):
+            raise BagError(f"{self.path}: call {self.calls} needs {len(labels)} episodes, the bag has "
+                           f"{len(block)} left (was it recorded by this experiment with these settings?)")
+        out = []
+        for j, (e, label, idx) in enumerate(zip(block, labels, index)):
+            want = self.letters[label]
+            if e.get("letter") != want or e.get("episode") != idx:
+                raise BagError(f"{self.path}: call {self.calls}: expected episode {idx} '{want}', the bag has episode "
+                               f"{e.get('episode')} '{e.get('letter')}'")
+            had = self.settings[first + j]
+            wrong = {f"{n}.{k}": (had.get(n, {}).get(k), v) for n, vals in want_settings.items()
+                     for k, v in vals.items() if had.get(n, {}).get(k) != v}
+            if wrong:
+                raise BagError(f"{self.path}: call {self.calls}, episode {idx} '{want}' was recorded with other "
+                               "settings (recorded, asked): " + ", ".join(f"{k} {a!r} vs {b!r}" for k, (a, b) in wrong.items()))
+            missing = [k for k in TRACE_KEYS if k not in e or len(e[k]) != steps]
+            if missing:
+                raise BagError(f"{self.path}: episode {idx} '{want}' of call {self.calls}: topics "
+                               f"{', '.join(missing)} do not have {steps} messages")
+            out.append({k: as_trace_signal(k, e[k]) for k in TRACE_KEYS})
+        self.next += len(labels)
+        self.calls += 1
+        return stack_episodes(out, TRACE_KEYS)
+
+    def left_over(self) -> int:
+        return len(self.series) - self.next

@@ -1,0 +1,57 @@
+"""What an experiment's episodes look like on the graph: the topics a :class:`~pcaif_core.episode.Trace`
+is made of, the nodes' run-time parameters for one batch of episodes, and the conversion of the
+received rows into the trace's signals."""
+
+from __future__ import annotations
+
+from typing import Optional, Sequence
+
+import numpy as np
+
+from pcaif_core.episode import TRACE_SIGNALS, PerturbationConfig, Trace
+
+
+__all__ = ["TRACE_KEYS", "SCALAR_KEYS", "RECORDED_KEYS", "as_trace_signal", "node_settings", "episode_indices",
+           "stack_episodes"]
+
+TRACE_KEYS = tuple(TRACE_SIGNALS)  # graph topic keys equal the trace's signal names
+
+
+SCALAR_KEYS = ("error_sq", "active")  # one-value JointStates; (T,) in the trace
+
+
+RECORDED_KEYS = ("start", "begin", "status") + TRACE_KEYS  # what the experiment's bag holds
+
+
+def as_trace_signal(key: str, rows: np.ndarray) -> np.ndarray:
+    rows = np.asarray(rows, dtype=np.float64)
+    if key in SCALAR_KEYS:
+        rows = rows[:, 0]
+        return rows.astype(bool) if key == "active" else rows
+    return rows
+
+
+def node_settings(alpha_m: float = 0.0, alpha_h_m: float = 0.0, alpha_h_v: float = 0.0, threshold: float = 0.0,
+                  scale: float = 1.0, rotation: float = 0.0, perturbation: PerturbationConfig = PerturbationConfig(),
+                  steps: int = 60, offset: bool = False) -> dict[str, dict]:
+    """The nodes' run-time parameters for one ``run_architecture`` call (model files aside)."""
+    return {
+        "visual_pcrnn": {"alpha_h": float(alpha_h_v)},
+        "motor_pcrnn": {"alpha_h": float(alpha_h_m)},
+        "aif_controller": {"alpha_m": float(alpha_m), "threshold": float(threshold), "scale": float(scale),
+                           "rotation": float(rotation)},
+        "arm_sim": {"sigma2": float(perturbation.sigma2), "t0": int(perturbation.t0), "seed": int(perturbation.seed),
+                    "perturbation": "offset" if offset else perturbation.kind, "steps": int(steps)},
+    }
+
+
+def episode_indices(labels: np.ndarray, episodes: Optional[Sequence[int]]) -> list[int]:
+    if episodes is None:
+        return list(range(len(labels)))
+    if len(episodes) != len(labels):
+        raise ValueError(f"{len(labels)} labels but {len(episodes)} episode indices")
+    return [int(e) for e in episodes]
+
+
+def stack_episodes(episodes: list[dict], keys: Sequence[str]) -> Trace:
+    return Trace({k: np.stack([e[k] for e in episodes]) for k in keys})

@@ -1,0 +1,174 @@
+"""``run_architecture`` through the live four-node graph: :class:`GraphArchitecture` (see
+:mod:`pcaif_graph.experiment`)."""
+
+from __future__ import annotations
+
+import os
+import signal
+import threading
+from pathlib import Path
+from typing import Callable, Optional, Sequence
+
+import numpy as np
+
+from pcaif_core.arm import Arm
+from pcaif_core.episode import PerturbationConfig, Trace
+from pcaif_core.models import ModelFile, save_model
+from pcaif_core.pcrnn import PCRNN
+from pcaif_ros import topics
+
+from pcaif_graph.client import GraphClient
+from pcaif_graph.episode_signals import (
+    RECORDED_KEYS,
+    TRACE_KEYS,
+    as_trace_signal,
+    episode_indices,
+    node_settings,
+    stack_episodes,
+)
+from pcaif_graph.processes import GraphError, GraphProcesses
+from pcaif_graph.recording import start_recorder
+
+__all__ = ["GraphArchitecture"]
+
+
+class GraphArchitecture:
+    """``run_architecture`` through the live four-node graph (see the module docstring).
+
+    ``visual`` / ``motor``: the experiment's model files (their letters and arm); PC-RNNs the
+    experiment passes that are not these (e.g. impaired copies) are written to ``work_dir`` and
+    loaded by the node through its ``model`` parameter."""
+
+    def __init__(self, visual: ModelFile, motor: ModelFile, work_dir: Path, bag: Optional[Path] = None,
+                 namespace: str = topics.DEFAULT_NAMESPACE, prefer_install: bool = True,
+                 domain_id: Optional[int] = None, episode_timeout: float = 60.0,
+                 log: Callable[[str], None] = lambda s: None) -> None:
+        self.visual, self.motor = visual, motor
+        self.work_dir = Path(work_dir)
+        self.work_dir.mkdir(parents=True, exist_ok=True)
+        self.bag = Path(bag) if bag else None
+        self.namespace = namespace
+        self.prefer_install = prefer_install
+        self.domain_id = domain_id
+        self.episode_timeout = episode_timeout
+        self.log = log
+        self._files: dict[int, tuple[PCRNN, str]] = {}  # id(model) -> (model kept alive, file)
+        self._current: dict[str, dict] = {}
+        self.procs = self.client = None
+        self.calls = 0
+        self.episodes = 0
+        self.steps = 0
+        self.busy_seconds = 0.0
+        self.exit_codes: dict = {}
+        self.progress = None  # a tqdm bar counting episodes, if set
+
+    # -- graph lifetime ---------------------------------------------------------------------------
+    def start(self) -> "GraphArchitecture":
+        os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        vfile = self._model_file(self.visual.model, "visual")
+        mfile = self._model_file(self.motor.model, "motor")
+        arm = {k: ([float(x) for x in v] if isinstance(v, (list, tuple)) else float(v))
+               for k, v in (self.motor.arm.to_dict().items() if self.motor.arm else ())}
+        timeout = {"timeout": 10.0}  # a loaded machine is slow, not broken
+        params = {"visual_pcrnn": {"model": vfile, "mode": "predict", "alpha_h": 0.0, "publish_markers": False,
+                                   **timeout},
+                  "motor_pcrnn": {"model": mfile, "alpha_h": 0.0, **timeout},
+                  "aif_controller": {"alpha_m": 0.0, **arm, "timeout": 8.0},
+                  "arm_sim": {"publish_markers": False, **arm, **timeout}}
+        self.procs = GraphProcesses(params, namespace=self.namespace, log_dir=self.work_dir / "logs",
+                                    prefer_install=self.prefer_install, domain_id=self.domain_id)
+        self.procs.start()
+        try:
+            self.client = GraphClient(self.namespace, listen=TRACE_KEYS, domain_id=self.domain_id)
+            self.client.wait_for_graph(self.procs, 60.0)
+            if self.bag is not None:
+                start_recorder(self.procs, self.client, str(self.bag), self.namespace, self.prefer_install,
+                               keys=RECORDED_KEYS)
+            self._current = {n: dict(v) for n, v in params.items()}
+            for node, values in node_settings().items():  # the complete starting point, into the bag's status
+                self.client.set_parameters(node, values)
+                self._current[node].update(values)
+        except BaseException:
+            self.stop()  # a graph that did not come up is not left running
+            raise
+        self.log(f"graph up ({', '.join(f'{n} from {w}' for n, w in self.procs.where.items())}), logs in "
+                 f"{self.procs.log_dir}" + (f", recording to {self.bag}" if self.bag else ""))
+        return self
+
+    def stop(self) -> dict:
+        """Stop the recorder (the bag is finalised) and the nodes; their exit codes."""
+        codes: dict = {}
+        if self.procs is None:
+            return codes
+
+        # a second Ctrl-C must not leave the nodes running (they have sessions of their own)
+        old = signal.signal(signal.SIGINT, signal.SIG_IGN) if threading.current_thread() is threading.main_thread() else None
+        try:
+            if self.client is not None and "pcaif_recorder" in self.procs.procs:
+                self.client.spin_for(0.5)
+                codes["pcaif_recorder"] = self.procs.stop_one("pcaif_recorder", timeout=60.0)
+        finally:
+            if self.client is not None:
+                self.client.close()
+            codes.update(self.procs.stop())
+            self.procs = self.client = None
+            self.exit_codes = codes
+            if old is not None:
+                signal.signal(signal.SIGINT, old)
+        return codes
+
+    def __enter__(self) -> "GraphArchitecture":
+        return self.start()
+
+    def __exit__(self, *exc) -> None:
+        self.stop()
+
+    # -- one call = one batch of episodes -----------------------------------------------------------
+    def _model_file(self, model: PCRNN, kind: str) -> str:
+        if id(model) in self._files:
+            return self._files[id(model)][1]
+        base = self.visual if kind == "visual" else self.motor
+        path = self.work_dir / f"{kind}_{len(self._files):04d}.npz"
+        info = {"written_by": "pcaif graph experiment", "base_letters": list(base.letters)}
+        save_model(path, ModelFile(model=model, kind=kind, letters=base.letters, arm=base.arm, info=info))
+        self._files[id(model)] = (model, str(path))
+        return str(path)
+
+    def _set(self, node: str, values: dict) -> None:
+        changed = {k: v for k, v in values.items() if self._current[node].get(k) != v}
+        self.client.set_parameters(node, changed)
+        self._current[node].update(changed)
+
+    def __call__(self, visual: PCRNN, motor: PCRNN, arm: Arm, labels: np.ndarray, alpha_m: float = 0.0,
+                 alpha_h_m: float = 0.0, alpha_h_v: float = 0.0, threshold: float = 0.0, scale: float = 1.0,
+                 rotation: float = 0.0, perturbation: PerturbationConfig = PerturbationConfig(),
+                 steps: int = 60, episodes: Optional[Sequence[int]] = None, offset: bool = False) -> Trace:
+        if self.client is None:
+            raise RuntimeError("start() the graph before running episodes through it")
+        expected = self.motor.arm.to_dict() if self.motor.arm else None
+        if expected is not None and arm.config.to_dict() != expected:
+            raise ValueError("the experiment's arm differs from the motor model's, which the graph's arm runs")
+        labels = np.asarray(labels, dtype=int)
+        index = episode_indices(labels, episodes)
+        settings = node_settings(alpha_m, alpha_h_m, alpha_h_v, threshold, scale, rotation, perturbation, steps, offset)
+        settings["visual_pcrnn"]["model"] = self._model_file(visual, "visual")
+        settings["motor_pcrnn"]["model"] = self._model_file(motor, "motor")
+        for node, values in settings.items():
+            self._set(node, values)
+        out = []
+        for label, idx in zip(labels, index):
+            letter = self.visual.letters[label]
+            r = self.client.run_episode(letter, idx, self.procs, timeout=self.episode_timeout)
+            if not r.ok:
+                raise GraphError(f"call {self.calls}, episode {idx} ('{letter}'): {r.reason}")
+            if r.lost:
+                raise GraphError(f"call {self.calls}, episode {idx} ('{letter}'): {r.lost} messages did not reach the "
+                                 f"runner's listener ({r.lost_by_topic})")
+            self.busy_seconds += r.wall_s
+            self.steps += r.steps
+            out.append({k: as_trace_signal(k, r.signals[k]) for k in TRACE_KEYS})
+            if self.progress is not None:
+                self.progress.update(1)
+        self.calls += 1
+        self.episodes += len(out)
+        return stack_episodes(out, TRACE_KEYS)

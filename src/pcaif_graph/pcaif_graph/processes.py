@@ -1,0 +1,192 @@
+"""The graph's nodes as child processes: where each is started from (the colcon install space
+``ros_ws/install`` when built, else ``python -m <package>.<package>``), their environment, logs,
+liveness and clean shutdown.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Optional, Sequence
+
+from pcaif_ros import topics
+
+from pcaif_graph.params_file import write_params
+
+__all__ = ["NODES", "RECORDER", "GraphError", "NodeDied", "project_root", "install_dir", "install_env", "node_command",
+           "stale_install", "GraphProcesses"]
+
+# node name -> (package, executable)
+NODES = {
+    "visual_pcrnn": ("visual_pcrnn_node", "visual_pcrnn_node"),
+    "motor_pcrnn": ("motor_pcrnn_node", "motor_pcrnn_node"),
+    "aif_controller": ("aif_controller_node", "aif_controller_node"),
+    "arm_sim": ("arm_sim_node", "arm_sim_node"),
+}
+
+
+RECORDER = ("pcaif_bag", "recorder", "pcaif_bag.recorder")
+
+
+class GraphError(RuntimeError):
+    """The graph could not start or run (the message says which node and why)."""
+
+
+class NodeDied(GraphError):
+    pass
+
+
+def project_root() -> Path:
+    env = os.environ.get("PCAIF_ROOT")
+    if env:
+        return Path(env)
+    here = Path(__file__).resolve()
+    for d in (Path.cwd(), *Path.cwd().parents, *here.parents):
+        if (d / "ros_ws").is_dir() and (d / "src" / "pcaif_core").is_dir():
+            return d
+    return Path.cwd()
+
+
+def install_dir() -> Path:
+    return Path(os.environ.get("PCAIF_INSTALL", project_root() / "ros_ws" / "install"))
+
+
+def _site_packages(prefix: Path) -> list[str]:
+    return [str(p) for p in sorted(prefix.glob("lib/python3*/site-packages"))]
+
+
+def install_env(env: Optional[dict] = None) -> dict:
+    """The environment of a sourced install space: AMENT_PREFIX_PATH and PYTHONPATH of every package."""
+    env = dict(os.environ if env is None else env)
+    inst = install_dir()
+    if not inst.is_dir():
+        return env
+    prefixes = [p for p in sorted(inst.iterdir()) if (p / "share" / p.name / "package.xml").is_file()]
+    py = [sp for p in prefixes for sp in _site_packages(p)]
+    env["AMENT_PREFIX_PATH"] = os.pathsep.join([str(p) for p in prefixes] + [v for v in [env.get("AMENT_PREFIX_PATH")] if v])
+    env["PYTHONPATH"] = os.pathsep.join(py + [v for v in [env.get("PYTHONPATH")] if v])
+    return env
+
+
+def node_command(package: str, executable: str, module: Optional[str] = None, prefer_install: bool = True) -> tuple[list[str], str]:
+    """(argv, where) to start an executable: the install space's lib/<package>/<executable>, else
+    ``python -m``."""
+    exe = install_dir() / package / "lib" / package / executable
+    if prefer_install and exe.is_file() and os.access(exe, os.X_OK):
+        return [str(exe)], "install"
+    return [sys.executable, "-m", module or f"{package}.{executable}"], "python -m"
+
+
+def stale_install() -> list[str]:
+    """Packages whose sources under src/ changed after the last build of ros_ws (the install space
+    holds copies of the code: a stale one would run old code)."""
+    stamp = install_dir() / ".pcaif-src.sha256"
+    src = project_root() / "src"
+    if not stamp.is_file() or not src.is_dir():
+        return []
+    built = stamp.stat().st_mtime
+    out = []
+    for pkg in sorted(p.name for p in src.iterdir() if (p / "package.xml").is_file()):
+        if (install_dir() / pkg).is_dir() and any(f.stat().st_mtime > built for f in (src / pkg).rglob("*.py")
+                                                  if "__pycache__" not in f.parts):
+            out.append(pkg)
+    return out
+
+
+class GraphProcesses:
+    """The four nodes as child processes (own session each, so Ctrl-C reaches the runner first and
+    it shuts the graph down in order). Output goes to ``log_dir/<node>.log``."""
+
+    def __init__(self, params: dict[str, dict], namespace: str = topics.DEFAULT_NAMESPACE,
+                 log_dir: Optional[Path] = None, prefer_install: bool = True, env: Optional[dict] = None,
+                 nodes: Optional[Sequence[str]] = None, domain_id: Optional[int] = None) -> None:
+        self.namespace = "/" + namespace.strip("/")
+        self.log_dir = Path(log_dir or tempfile.mkdtemp(prefix="pcaif_graph_"))
+        self.log_dir.mkdir(parents=True, exist_ok=True)
+        self.params_file = write_params(self.log_dir / "params.yaml", params, self.namespace)
+        self.prefer_install = prefer_install
+        self.env = install_env(env) if prefer_install else dict(os.environ if env is None else env)
+        if domain_id is not None:
+            self.env["ROS_DOMAIN_ID"] = str(int(domain_id))
+        self.env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        self.names = list(nodes or NODES)
+        self.procs: dict[str, subprocess.Popen] = {}
+        self.where: dict[str, str] = {}
+        self._logs = {}
+
+    def start(self) -> None:
+        for name in self.names:
+            pkg, exe = NODES[name]
+            argv, where = node_command(pkg, exe, prefer_install=self.prefer_install)
+            self.start_process(name, argv + ["--ros-args", "-r", f"__ns:={self.namespace}",
+                                             "--params-file", str(self.params_file)], where)
+
+    def start_process(self, name: str, argv: list[str], where: str = "") -> subprocess.Popen:
+        log = open(self.log_dir / f"{name}.log", "wb")
+        self._logs[name] = log
+        p = subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT, env=self.env, start_new_session=True)
+        self.procs[name] = p
+        self.where[name] = where
+        return p
+
+    def log_tail(self, name: str, lines: int = 8) -> str:
+        try:
+            text = (self.log_dir / f"{name}.log").read_text(errors="replace").strip().splitlines()
+        except OSError:
+            return ""
+        return "\n".join(text[-lines:])
+
+    def dead(self) -> dict[str, int]:
+        return {n: p.returncode for n, p in self.procs.items() if p.poll() is not None}
+
+    def check_alive(self) -> None:
+        dead = self.dead()
+        if dead:
+            parts = []
+            for n, code in dead.items():
+                why = "refused to start (bad parameter or model)" if code == 2 else f"exited with status {code}"
+                parts.append(f"node {n} {why}; its log ({self.log_dir / (n + '.log')}) ends:\n{self.log_tail(n)}")
+            raise NodeDied("\n".join(parts))
+
+    def stop_one(self, name: str, timeout: float = 10.0) -> int:
+        p = self.procs[name]
+        if p.poll() is None:
+            try:
+                p.send_signal(signal.SIGINT)
+                p.wait(timeout)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait(5)
+        log = self._logs.pop(name, None)
+        if log:
+            log.close()
+        return p.returncode
+
+    def stop(self, timeout: float = 10.0) -> dict[str, int]:
+        """SIGINT every node (they shut down cleanly), SIGKILL after ``timeout``; exit codes."""
+        for p in self.procs.values():
+            if p.poll() is None:
+                p.send_signal(signal.SIGINT)
+        deadline = time.monotonic() + timeout
+        for name, p in self.procs.items():
+            try:
+                p.wait(max(0.1, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait(5)
+        for log in self._logs.values():
+            log.close()
+        self._logs.clear()
+        return {n: p.returncode for n, p in self.procs.items()}
+
+    def __enter__(self):
+        self.start()
+        return self
+
+    def __exit__(self, *exc):
+        self.stop()

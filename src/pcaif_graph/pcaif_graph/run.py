@@ -1,0 +1,197 @@
+"""``pcaif graph run``: the node parameters from the options and params files, the graph started,
+one episode per letter, the metrics of the run (exit status: see :mod:`pcaif_graph.cli`)."""
+
+from __future__ import annotations
+
+import os
+import signal
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from pcaif_core.jsonio import write_json
+from pcaif_core.models import load_model
+from pcaif_ros import topics
+from pcaif_ros.paths import default_model
+
+from pcaif_graph.client import GraphClient
+from pcaif_graph.params_file import merge_user_params
+from pcaif_graph.processes import NODES, GraphError, GraphProcesses, NodeDied, stale_install
+from pcaif_graph.recording import start_recorder
+
+
+__all__ = ["build_params", "summarise", "run_graph"]
+
+
+def _yaml_value(text: str):
+    return yaml.safe_load(text)
+
+
+def build_params(args) -> dict[str, dict]:
+    """Per-node parameters: the --params file, then the options (options win)."""
+
+    per = merge_user_params(args.params, list(NODES))
+    for kind, opt, node in (("visual", args.visual, "visual_pcrnn"), ("motor", args.motor, "motor_pcrnn")):
+        if opt:
+            per[node]["model"] = str(Path(opt).resolve())
+        elif not per[node].get("model"):
+            per[node]["model"] = str(default_model(kind))
+        path = per[node]["model"]
+        load_model(path, kind=kind)  # a clear error now, not a node refusing to start later
+    motor = load_model(per["motor_pcrnn"]["model"], kind="motor")
+    if motor.arm is not None:
+        for node in ("aif_controller", "arm_sim"):
+            for k, v in motor.arm.to_dict().items():
+                per[node].setdefault(k, [float(x) for x in v] if isinstance(v, (list, tuple)) else float(v))
+    if args.learn in ("motor", "both"):
+        per["motor_pcrnn"]["learn"] = True
+    if args.learn in ("visual", "both"):
+        per["visual_pcrnn"]["mode"] = "learn"
+    if args.schedule:
+        for n in ("motor_pcrnn", "visual_pcrnn"):
+            per[n]["schedule"] = args.schedule
+    if args.save_motor:
+        per["motor_pcrnn"]["save_model"] = str(Path(args.save_motor).resolve())
+    if args.save_visual:
+        per["visual_pcrnn"]["save_model"] = str(Path(args.save_visual).resolve())
+    if args.steps is not None:
+        if args.steps <= 0:
+            raise ValueError(f"--steps must be > 0, got {args.steps}")
+        per["arm_sim"]["steps"] = int(args.steps)
+    for item in args.set:
+        key, sep, value = item.partition("=")
+        node, dot, name = key.partition(".")
+        if not sep or not dot or node not in per:
+            raise ValueError(f"--set wants NODE.PARAM=VALUE with NODE one of {', '.join(per)}, got {item!r}")
+        per[node][name] = _yaml_value(value)
+    return per
+
+
+def _percentiles(values) -> dict:
+    if not len(values):
+        return {}
+    a = np.asarray(values, dtype=float) / 1000.0
+    return {"p50": float(np.percentile(a, 50)), "p90": float(np.percentile(a, 90)),
+            "p99": float(np.percentile(a, 99)), "max": float(a.max()), "mean": float(a.mean())}
+
+
+def summarise(results, wall_total: float, extra: dict | None = None) -> dict:
+    ok = [r for r in results if r.ok]
+    steps = sum(r.steps for r in ok)
+    busy = sum(r.wall_s for r in ok)
+    lat = [x for r in ok for x in r.latency_us]
+    per_letter: dict[str, list[float]] = {}
+    for r in ok:
+        if r.tracking_error() is not None:
+            per_letter.setdefault(r.letter, []).append(r.tracking_error())
+    rejected = 0
+    for r in results:
+        for ev in r.events:
+            if ev.get("event") == "rejected":
+                rejected += 1
+    out = {
+        "episodes": len(results),
+        "episodes_ok": len(ok),
+        "steps": steps,
+        "steps_per_second": steps / busy if busy else 0.0,
+        "wall_seconds": wall_total,
+        "latency_ms": _percentiles(lat),
+        "tracking_error": {k: float(np.mean(v)) for k, v in per_letter.items()},
+        "tracking_error_curve": [r.tracking_error() for r in results],
+        "pen_error_curve": [r.pen_error() for r in results],
+        "lost_messages": sum(r.lost for r in ok),
+        "lost_messages_checked_on": sorted(next((r.signals for r in ok), {})),
+        "rejected_messages": rejected,
+        "per_episode": [
+            {"episode": r.episode, "letter": r.letter, "ok": r.ok, "steps": r.steps, "wall_s": r.wall_s,
+             "steps_per_second": r.steps / r.wall_s if r.wall_s else 0.0, "tracking_error": r.tracking_error(),
+             "pen_error": r.pen_error(), "lost": r.lost, "error": r.reason or None}
+            for r in results
+        ],
+    }
+    out.update(extra or {})
+    return out
+
+
+def run_graph(args) -> int:
+
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    params = build_params(args)
+    log = (lambda *a: None) if args.quiet else (lambda *a: print(*a, file=sys.stderr, flush=True))
+
+    stale = [] if args.python else stale_install()
+    if stale:
+        log(f"pcaif graph: warning: ros_ws/install is older than src/ for {', '.join(stale)}: the nodes run the "
+            "code of the last build (scripts/build_ws.sh rebuilds; --python runs src/)")
+    procs = GraphProcesses(params, namespace=args.namespace, log_dir=args.log_dir, prefer_install=not args.python)
+    results = []
+    code = 0
+    client = None
+    t_start = time.monotonic()
+    interrupted = False
+    old = signal.getsignal(signal.SIGTERM)
+    signal.signal(signal.SIGTERM, lambda *a: (_ for _ in ()).throw(KeyboardInterrupt()))
+    recorder_code = None
+    try:
+        procs.start()
+        log(f"pcaif graph: nodes starting ({', '.join(f'{n} from {w}' for n, w in procs.where.items())}); "
+            f"logs in {procs.log_dir}")
+
+        listen = {"none": (), "metrics": ("pen", "goal"),
+                  "all": tuple(t.key for t in topics.step_topics())}[args.listen]
+        client = GraphClient(args.namespace, listen=listen)
+        client.wait_for_graph(procs, args.startup_timeout)
+        if args.bag:
+            start_recorder(procs, client, args.bag, args.namespace, not args.python)
+            log(f"pcaif graph: recording to {args.bag}")
+        for i, letter in enumerate(args.letters):
+            r = client.run_episode(letter, i, procs, timeout=args.episode_timeout)
+            results.append(r)
+            if r.ok:
+                log(f"episode {i} '{letter}': {r.steps} steps in {r.wall_s * 1000:.0f} ms "
+                    f"({r.steps / r.wall_s:.0f} steps/s), tracking error {r.tracking_error():.4f}")
+            else:
+                log(f"episode {i} '{letter}' FAILED: {r.reason}")
+                code = max(code, 1)
+                if procs.dead():
+                    code = 3
+                    break
+        if args.bag and "pcaif_recorder" in procs.procs:
+            client.spin_for(0.5)
+            recorder_code = procs.stop_one("pcaif_recorder", timeout=30.0)
+            if recorder_code != 0:
+                log(f"pcaif graph: the recorder exited with status {recorder_code}; its log ends:\n"
+                    f"{procs.log_tail('pcaif_recorder')}")
+                code = max(code, 3)
+    except NodeDied as exc:
+        log(f"pcaif graph: {exc}")
+        code = 3
+    except GraphError as exc:
+        log(f"pcaif graph: {exc}")
+        code = 3
+    except KeyboardInterrupt:
+        log("pcaif graph: interrupted, stopping the nodes")
+        interrupted = True
+        code = 130
+    finally:
+        signal.signal(signal.SIGTERM, old)
+        if client is not None:
+            client.close()
+        exits = procs.stop()
+        bad = {n: c for n, c in exits.items() if c not in (0, -2, 130) and n != "pcaif_recorder"}
+        if bad and code == 0:
+            log(f"pcaif graph: nodes exited with {bad}")
+            code = 3
+    metrics = summarise(results, time.monotonic() - t_start, {
+        "letters": list(args.letters), "exit_code": code, "interrupted": interrupted,
+        "node_exit_codes": exits, "nodes_started_from": procs.where, "params": params,
+        "bag": args.bag, "recorder_exit_code": recorder_code})
+    write_json(args.metrics, metrics)
+    if results and not args.quiet:
+        log(f"pcaif graph: {metrics['episodes_ok']}/{metrics['episodes']} episodes, {metrics['steps']} steps, "
+            f"{metrics['steps_per_second']:.0f} steps/s, latency p50 {metrics['latency_ms'].get('p50', float('nan')):.2f} ms, "
+            f"lost {metrics['lost_messages']}")
+    return code
