@@ -72,7 +72,6 @@ def select_topics(bag: Bag, opts: PlayOptions) -> dict[str, str]:
 
 
 _STAMP = struct.Struct("<iI")
-GRAPH_NODES = ("arm_sim", "motor_pcrnn", "visual_pcrnn")  # the nodes that report "done" per episode
 
 
 def _restamp(data, stamp_ns: int) -> bytes:

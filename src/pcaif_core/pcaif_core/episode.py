@@ -25,7 +25,7 @@ from pcaif_core.arm import Arm
 from pcaif_core.controller import ActiveInferenceController
 from pcaif_core.learning import LocalLearner
 from pcaif_core.pcrnn import PCRNN, Posterior, Prior, PCRNNState, check_rate
-from pcaif_core.validation import check_array, check_finite_scalar
+from pcaif_core.validation import check_array
 
 __all__ = [
     "PerturbationConfig",

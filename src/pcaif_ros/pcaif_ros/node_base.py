@@ -7,7 +7,6 @@ from __future__ import annotations
 import cProfile
 import os
 import signal
-import sys
 from typing import Callable, Optional
 
 import rclpy
@@ -223,7 +222,3 @@ def run_node(factory: Callable[[], GraphNode], args: Optional[list[str]] = None)
         for sig, handler in previous.items():
             signal.signal(sig, handler)
     return code
-
-
-def exit_with(code: int) -> None:
-    sys.exit(code)

@@ -44,7 +44,6 @@ __all__ = [
     "free_causes_run",
     "figure",
     "save_figure",
-    "LETTER_COLORS",
 ]
 
 
@@ -59,7 +58,6 @@ def _repo_root() -> Path:
 REPO = _repo_root()
 DEFAULT_VISUAL = REPO / "models" / "visual_abc.npz"
 DEFAULT_MOTOR = REPO / "models" / "motor_abc.npz"
-LETTER_COLORS = ["tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown", "tab:pink", "tab:gray"]
 
 # the quick models: small, trained in seconds, so CI needs no model file
 # the experiments train in float64: their documented numbers were made so (float32 is faster and
