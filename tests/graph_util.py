@@ -19,7 +19,7 @@ from pcaif_core.learning import LearningRates, LocalLearner  # noqa: E402
 from pcaif_core.models import ModelFile, load_model, save_model  # noqa: E402
 from pcaif_core.pcrnn import PCRNN, PCRNNConfig  # noqa: E402
 
-from pcaif_graph import topics  # noqa: E402
+from pcaif_ros import topics  # noqa: E402
 
 _ids = itertools.count()
 
@@ -45,7 +45,8 @@ STEP_KEYS = [t.key for t in topics.step_topics() if t.trace or t.key == "visual_
 @contextmanager
 def running_graph(params: dict, tmp: Path, listen=STEP_KEYS, prefer_install: bool = False, nodes=None):
     """The four nodes as processes plus a listening client; yields (procs, client)."""
-    from pcaif_graph.launcher import GraphClient, GraphProcesses, NODES
+    from pcaif_graph.client import GraphClient
+    from pcaif_graph.processes import NODES, GraphProcesses
 
     dom = domain_id()
     procs = GraphProcesses(params, log_dir=tmp / "logs", prefer_install=prefer_install, domain_id=dom, nodes=nodes)

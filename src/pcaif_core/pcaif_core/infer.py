@@ -13,7 +13,7 @@ import numpy as np
 from pcaif_core.arm import Arm
 from pcaif_core.models import ModelFile
 from pcaif_core.recognition import EARLY_FRACTIONS, RecognitionCalibration, accuracy_at, recognize
-from pcaif_core.training import free_run_motor
+from pcaif_core.training import free_run_motor, infer_causes
 
 __all__ = ["InferMethod", "GradientSettings", "recognition_metrics", "arm_writing", "calibration_of", "run_inference"]
 
@@ -93,8 +93,6 @@ def run_inference(visual: ModelFile, trajectories: np.ndarray, labels: np.ndarra
         settings = {"alpha_h": cal.alpha_h, "temperature": cal.temperature,
                     "precision": "learned" if visual.recognition is not None else "unit (the model has no calibration)"}
     else:
-        from pcaif_core.training import infer_causes
-
         history = infer_causes(visual.model, trajectories, gradient.alpha_h, gradient.alpha_c, gradient.presentations)
         beliefs = history[-1]
         settings = {"alpha_h": gradient.alpha_h, "alpha_c": gradient.alpha_c, "presentations": gradient.presentations,

@@ -8,21 +8,26 @@ from typing import Optional, Sequence
 
 import numpy as np
 
+from pcaif_core.arm import Arm, ArmConfig
+from pcaif_core.data import DataError, letter_split, load_character_trajectories
+from pcaif_core.models import load_model
+from pcaif_core.training import free_run_motor, predict_visual
+
 __all__ = ["plot_models", "plot_letters", "plot_training_curves", "draw_arm", "figure"]
 
 
 def figure(ncols: int, nrows: int = 1, size: float = 3.2):
-    import matplotlib
+    import matplotlib  # lazy: matplotlib only when a figure is drawn
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # lazy: matplotlib only when a figure is drawn
 
     fig, axes = plt.subplots(nrows, ncols, figsize=(size * ncols, size * nrows), squeeze=False)
     return fig, axes
 
 
 def save(fig, path: Path) -> Path:
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # lazy: matplotlib only when a figure is drawn
 
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()
@@ -96,11 +101,6 @@ def plot_models(
     data: Optional[str] = None,
 ) -> list[Path]:
     """The figures of ``pcaif plot``; returns the files written."""
-    from pcaif_core.arm import Arm, ArmConfig
-    from pcaif_core.data import DataError, letter_split, load_character_trajectories
-    from pcaif_core.models import load_model
-    from pcaif_core.training import free_run_motor, predict_visual
-
     visual = load_model(visual_path, kind="visual")
     letters = visual.letters
     steps = visual.preprocessing.steps

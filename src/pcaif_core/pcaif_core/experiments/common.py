@@ -24,10 +24,10 @@ from typing import Any, Callable, Optional, Sequence
 import numpy as np
 
 from pcaif_core.arm import Arm, ArmConfig
-from pcaif_core.cli import write_json
 from pcaif_core.controller import NOTEBOOK_ALPHA_M, ActiveInferenceController, ControllerConfig, visual_transform
 from pcaif_core.data import LetterSplit, letter_split, load_character_trajectories
 from pcaif_core.episode import ArmSimulator, EpisodeRunner, PCRNNUnit, PerturbationConfig, Trace
+from pcaif_core.jsonio import write_json
 from pcaif_core.models import ModelFile, load_model
 from pcaif_core.pcrnn import PCRNN
 from pcaif_core.training import MotorTrainingConfig, VisualTrainingConfig, train_motor, train_visual
@@ -44,7 +44,6 @@ __all__ = [
     "free_causes_run",
     "figure",
     "save_figure",
-    "LETTER_COLORS",
 ]
 
 
@@ -59,7 +58,6 @@ def _repo_root() -> Path:
 REPO = _repo_root()
 DEFAULT_VISUAL = REPO / "models" / "visual_abc.npz"
 DEFAULT_MOTOR = REPO / "models" / "motor_abc.npz"
-LETTER_COLORS = ["tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown", "tab:pink", "tab:gray"]
 
 # the quick models: small, trained in seconds, so CI needs no model file
 # the experiments train in float64: their documented numbers were made so (float32 is faster and
@@ -187,17 +185,17 @@ def _git_head() -> Optional[str]:
 
 # -- figures ----------------------------------------------------------------------------------
 def figure(ncols: int, nrows: int = 1, size: float = 2.8, aspect: float = 1.0):
-    import matplotlib
+    import matplotlib  # lazy: matplotlib only when a figure is drawn
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # lazy: matplotlib only when a figure is drawn
 
     fig, axes = plt.subplots(nrows, ncols, figsize=(size * ncols, size * aspect * nrows), squeeze=False)
     return fig, axes
 
 
 def save_figure(fig, path: Path, dpi: int = 90) -> str:
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # lazy: matplotlib only when a figure is drawn
 
     fig.tight_layout()
     fig.savefig(path, dpi=dpi)
