@@ -15,9 +15,11 @@ os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"  # never talk to graph
 from pcaif_core.arm import Arm, ArmConfig  # noqa: E402
 from pcaif_core.controller import ActiveInferenceController, ControllerConfig  # noqa: E402
 from pcaif_core.episode import ArmSimulator, EpisodeRunner, PCRNNUnit, PerturbationConfig  # noqa: E402
+from pcaif_core.infer import calibration_of  # noqa: E402
 from pcaif_core.learning import LearningRates, LocalLearner  # noqa: E402
 from pcaif_core.models import ModelFile, load_model, save_model  # noqa: E402
 from pcaif_core.pcrnn import PCRNN, PCRNNConfig  # noqa: E402
+from pcaif_core.recognition import HypothesisUnit  # noqa: E402
 
 from pcaif_ros import topics  # noqa: E402
 
@@ -71,7 +73,10 @@ def reference(params: dict, letters, steps: int) -> list[dict[str, np.ndarray]]:
                               vp.get("schedule", "online")) if mode == "learn" else None)
     m_learner = (LocalLearner(mmf.model, LearningRates.uniform(mp.get("lr_out", 0.3), mp.get("lr_rec", 100.0)),
                               mp.get("schedule", "online")) if mp.get("learn") else None)
-    visual = PCRNNUnit(vmf.model, vp.get("alpha_h", 0.0), vp.get("alpha_c", 0.0), mode == "infer", v_learner)
+    if mode == "infer" and vp.get("inference", "hypotheses") == "hypotheses":
+        visual = HypothesisUnit(vmf.model, calibration_of(vmf))
+    else:
+        visual = PCRNNUnit(vmf.model, vp.get("alpha_h", 0.0), vp.get("alpha_c", 0.0), mode == "infer", v_learner)
     motor = PCRNNUnit(mmf.model, mp.get("alpha_h", 1e-4), 0.0, False, m_learner)
     c = params["aif_controller"]
     arm = Arm(mmf.arm or ArmConfig())

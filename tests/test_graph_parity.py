@@ -20,10 +20,14 @@ CASES = {
                     controller={"alpha_m": 1 / 24}, arm={"steps": 30}, letters="abc"),
     # both pathways: visual→motor (α_m > 0, intermittent threshold, scaling + rotation) and
     # motor→visual (visual α_h > 0, causes inferred), with the perturbation on
-    "both_pathways": dict(visual={"mode": "infer", "alpha_h": 0.05, "alpha_c": 0.5},
+    "both_pathways": dict(visual={"mode": "infer", "inference": "gradient", "alpha_h": 0.05, "alpha_c": 0.5},
                           motor={"alpha_h": 0.01},
                           controller={"alpha_m": 0.03, "threshold": 5.0, "scale": 0.8, "rotation": 0.3},
                           arm={"steps": 30, "sigma2": 0.4, "t0": 5, "seed": 7}, letters="abc"),
+    # recognition (pcaif graph run --recognize): the motor network writes freely, the visual node's
+    # letter hypotheses infer which letter it sees from what the arm writes
+    "recognition": dict(visual={"mode": "infer"}, motor={"alpha_h": 1e-4}, controller={"alpha_m": 0.0},
+                        arm={"steps": 30}, letters="abc"),
     # online motor learning over several episodes (letters repeat), visual learning per episode too
     "online_learning": dict(visual={"mode": "learn", "alpha_h": 0.01, "schedule": "episode", "lr_out": 0.05,
                                     "lr_rec": 1.0},

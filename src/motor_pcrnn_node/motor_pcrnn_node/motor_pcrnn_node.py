@@ -42,7 +42,7 @@ class MotorPCRNNNode(PCRNNNodeBase):
         self.mf = self._load(path)
         model = self.mf.model if self.mf else None
         learner = self._learner(self.learning, schedule, lr_out, lr_rec, model)
-        self.unit = self._build_unit(model, alpha_h, 0.0, False, learner) if model else None
+        self.unit = self._build_unit(self.mf, alpha_h, 0.0, learner) if model else None
         require(self)
         self.names = joint_names(model.config.n_out)
         self.prior_out, self.error_out = VectorOut(self.names), VectorOut(self.names)

@@ -32,8 +32,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     sub = p.add_subparsers(dest="graph_command", required=True)
     r = sub.add_parser("run", help="run episodes through the four-node graph")
     r.add_argument("--letters", type=letters_argument, required=True, help="letters to write in order, e.g. a,b,c (repeats allowed)")
-    r.add_argument("--visual", help="visual model (.npz); default models/visual_abc.npz")
-    r.add_argument("--motor", help="motor model (.npz); default models/motor_abc.npz")
+    r.add_argument("--visual", help="visual model (.npz); default models/visual_abc.npz, or models/visual_all.npz "
+                   "when the letters are not all among a, b, c")
+    r.add_argument("--motor", help="motor model (.npz); default models/motor_abc.npz, or models/motor_all.npz "
+                   "when the letters are not all among a, b, c")
+    r.add_argument("--recognize", action="store_true",
+                   help="the visual node recognises what the arm writes (mode infer) while the motor network "
+                        "writes freely (no visual→motor correction); recognition metrics per episode")
     r.add_argument("--params", help="ROS params file (sections per node name, or /**) applied before the options")
     r.add_argument("--learn", choices=("none", "motor", "visual", "both"), default="none",
                    help="online learning in the graph: motor node, visual node (mode learn), or both")

@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from pcaif_core.infer import first_right_step
 from pcaif_core.jsonio import write_json
 from pcaif_core.models import load_model
 from pcaif_ros import topics
@@ -38,7 +39,7 @@ def build_params(args) -> dict[str, dict]:
         if opt:
             per[node]["model"] = str(Path(opt).resolve())
         elif not per[node].get("model"):
-            per[node]["model"] = str(default_model(kind))
+            per[node]["model"] = str(default_model(kind, args.letters))
         path = per[node]["model"]
         load_model(path, kind=kind)  # a clear error now, not a node refusing to start later
     motor = load_model(per["motor_pcrnn"]["model"], kind="motor")
@@ -46,6 +47,11 @@ def build_params(args) -> dict[str, dict]:
         for node in ("aif_controller", "arm_sim"):
             for k, v in motor.arm.to_dict().items():
                 per[node].setdefault(k, [float(x) for x in v] if isinstance(v, (list, tuple)) else float(v))
+    if args.recognize:
+        if args.learn in ("visual", "both"):
+            raise ValueError("--recognize runs the visual node in mode infer; it cannot also --learn visual")
+        per["visual_pcrnn"]["mode"] = "infer"
+        per["aif_controller"]["alpha_m"] = 0.0  # the writing is the motor network's own
     if args.learn in ("motor", "both"):
         per["motor_pcrnn"]["learn"] = True
     if args.learn in ("visual", "both"):
@@ -67,7 +73,22 @@ def build_params(args) -> dict[str, dict]:
         if not sep or not dot or node not in per:
             raise ValueError(f"--set wants NODE.PARAM=VALUE with NODE one of {', '.join(per)}, got {item!r}")
         per[node][name] = _yaml_value(value)
+    _check_letters(args.letters, per)
     return per
+
+
+def _check_letters(letters, per: dict[str, dict]) -> None:
+    """Every letter asked for is one the models know (in mode infer the visual model need not
+    know it: it tells which of its letters it sees)."""
+    checks = [("motor", "motor_pcrnn")]
+    if per["visual_pcrnn"].get("mode", "predict") != "infer":
+        checks.append(("visual", "visual_pcrnn"))
+    for kind, node in checks:
+        mf = load_model(per[node]["model"], kind=kind)
+        missing = sorted(set(letters) - set(mf.letters))
+        if missing:
+            raise ValueError(f"letters {''.join(missing)} are not among the {kind} model's {''.join(mf.letters)} "
+                             f"({per[node]['model']}); pass --{kind} MODEL")
 
 
 def _percentiles(values) -> dict:
@@ -76,6 +97,25 @@ def _percentiles(values) -> dict:
     a = np.asarray(values, dtype=float) / 1000.0
     return {"p50": float(np.percentile(a, 50)), "p90": float(np.percentile(a, 90)),
             "p99": float(np.percentile(a, 99)), "max": float(a.max()), "mean": float(a.mean())}
+
+
+def recognition(results, letters: tuple[str, ...]) -> dict:
+    """From each episode's visual causes (the listened ``c_v``): the letter recognised at the last
+    step, its probability, the first step from which the answer stayed right; the accuracy."""
+    per = []
+    for r in results:
+        c = r.signals.get("c_v")
+        if not r.ok or c is None or not len(c):
+            per.append({"episode": r.episode, "letter": r.letter, "recognized": None})
+            continue
+        label = letters.index(r.letter) if r.letter in letters else -1
+        k = int(np.argmax(c[-1]))
+        per.append({"episode": r.episode, "letter": r.letter, "recognized": letters[k],
+                    "recognized_prob": float(c[-1, k]),
+                    "first_right_step": int(first_right_step(c[None], np.array([label]))[0])})
+    done = [p for p in per if p["recognized"] is not None]
+    return {"recognition_accuracy": float(np.mean([p["recognized"] == p["letter"] for p in done])) if done else None,
+            "recognition": per}
 
 
 def summarise(results, wall_total: float, extra: dict | None = None) -> dict:
@@ -120,6 +160,8 @@ def run_graph(args) -> int:
 
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     params = build_params(args)
+    visual_letters = load_model(params["visual_pcrnn"]["model"], kind="visual").letters
+    recognizing = False
     log = (lambda *a: None) if args.quiet else (lambda *a: print(*a, file=sys.stderr, flush=True))
 
     stale = [] if args.python else stale_install()
@@ -142,6 +184,9 @@ def run_graph(args) -> int:
 
         listen = {"none": (), "metrics": ("pen", "goal"),
                   "all": tuple(t.key for t in topics.step_topics())}[args.listen]
+        recognizing = params["visual_pcrnn"].get("mode") == "infer"
+        if recognizing and "c_v" not in listen:
+            listen = (*listen, "c_v")
         client = GraphClient(args.namespace, listen=listen)
         client.wait_for_graph(procs, args.startup_timeout)
         if args.bag:
@@ -151,8 +196,12 @@ def run_graph(args) -> int:
             r = client.run_episode(letter, i, procs, timeout=args.episode_timeout)
             results.append(r)
             if r.ok:
+                seen = ""
+                if recognizing:
+                    rec = recognition([r], visual_letters)["recognition"][0]
+                    seen = f", recognised '{rec['recognized']}' (p = {rec.get('recognized_prob', float('nan')):.2f})"
                 log(f"episode {i} '{letter}': {r.steps} steps in {r.wall_s * 1000:.0f} ms "
-                    f"({r.steps / r.wall_s:.0f} steps/s), tracking error {r.tracking_error():.4f}")
+                    f"({r.steps / r.wall_s:.0f} steps/s), tracking error {r.tracking_error():.4f}{seen}")
             else:
                 log(f"episode {i} '{letter}' FAILED: {r.reason}")
                 code = max(code, 1)
@@ -189,6 +238,8 @@ def run_graph(args) -> int:
         "letters": list(args.letters), "exit_code": code, "interrupted": interrupted,
         "node_exit_codes": exits, "nodes_started_from": procs.where, "params": params,
         "bag": args.bag, "recorder_exit_code": recorder_code})
+    if recognizing:
+        metrics.update(recognition(results, visual_letters))
     write_json(args.metrics, metrics)
     if results and not args.quiet:
         log(f"pcaif graph: {metrics['episodes_ok']}/{metrics['episodes']} episodes, {metrics['steps']} steps, "

@@ -43,6 +43,7 @@ class PCRNNNodeBase(GraphNode, metaclass=ABCMeta):
     causes_key = ""
 
     dynamic_names: tuple[str, ...] = ("model", "alpha_h")  # parameters that may be set between episodes
+    project = False  # causes clipped and renormalised after their update (the paper's inference)
 
     # -- set-up ------------------------------------------------------------------------------
     def _read_model(self, path: str):
@@ -67,9 +68,13 @@ class PCRNNNodeBase(GraphNode, metaclass=ABCMeta):
 
         return LocalLearner(model, LearningRates.uniform(lr_out, lr_rec), schedule)
 
-    def _build_unit(self, model, alpha_h: float, alpha_c: float, project: bool, learner):
+    def make_unit(self, mf, alpha_h: float, alpha_c: float, learner):
+        """The step-protocol unit this node wraps (the visual node's recognition replaces it)."""
+        return PCRNNUnit(mf.model, alpha_h=alpha_h, alpha_c=alpha_c, project=self.project, learner=learner)
+
+    def _build_unit(self, mf, alpha_h: float, alpha_c: float, learner):
         try:
-            return PCRNNUnit(model, alpha_h=alpha_h, alpha_c=alpha_c, project=project, learner=learner)
+            return self.make_unit(mf, alpha_h, alpha_c, learner)
         except ValueError as exc:
             self.params.fail("alpha_h/alpha_c", str(exc))
             return None
@@ -116,7 +121,7 @@ class PCRNNNodeBase(GraphNode, metaclass=ABCMeta):
             P = self.get_parameter
             learner = self._learner(self.learning, P("schedule").value, P("lr_out").value, P("lr_rec").value,
                                     mf.model)
-        self.unit = PCRNNUnit(mf.model, alpha_h=alpha_h, alpha_c=alpha_c, project=self.unit.project, learner=learner)
+        self.unit = self.make_unit(mf, alpha_h, alpha_c, learner)
         if mf is not self.mf:
             self.episodes_done = 0  # what a saved model records: the episodes it learned from
         self.mf = mf
@@ -139,6 +144,9 @@ class PCRNNNodeBase(GraphNode, metaclass=ABCMeta):
 
     def on_reset(self) -> None:
         pass
+
+    def on_posterior(self, stamp, post) -> None:
+        """After a step's posterior was published (stamp: the step's)."""
 
     # -- episode -------------------------------------------------------------------------------
     def _on_begin(self, msg: String) -> None:
@@ -185,6 +193,7 @@ class PCRNNNodeBase(GraphNode, metaclass=ABCMeta):
         here = msg.header.stamp
         self.publish_error(here, post.eps[0])
         self.causes_pub.publish(self.causes_out.fill(here, post.c[0]))
+        self.on_posterior(here, post)
         self.t = t + 1
         self.waiting_since = time.monotonic()
         if self.t == info.steps:

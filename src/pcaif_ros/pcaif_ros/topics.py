@@ -88,6 +88,9 @@ TOPICS: tuple[Topic, ...] = (
     Topic("eps_v", "visual/error", POINT, V, (), "εᵛₜ", "visual prediction error oᵛₜ − target", "eps_v"),
     Topic("c_v", "visual/causes", JSTATE, V, (), "cᵛₜ",
           "visual hidden causes after the posterior, one name per letter", "c_v"),
+    Topic("recognized", "visual/recognized", JSTATE, V, (), "argmax cᵛₜ",
+          "the letter the visual PC-RNN believes it sees: name = the letter of the largest cause, "
+          "position = that cause (its probability in mode 'infer')"),
     Topic("visual_marker", "visual/prediction_marker", MARKER, V, (), "oᵛ₀..ₜ",
           "LINE_STRIP of the visual prediction so far in the episode (RViz / Foxglove)"),
     Topic("teacher", "visual/teacher", POINT, "bag / teacher", (V,), "x*ₜ",

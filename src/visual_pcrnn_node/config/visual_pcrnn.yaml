@@ -3,6 +3,7 @@
   ros__parameters:
     model: ""                 # empty: the shipped models/visual_abc.npz
     mode: predict             # predict | infer | learn
+    inference: hypotheses     # mode infer: hypotheses (calibrated, the default) | gradient (the paper's)
     alpha_h: 0.0              # motor→visual pathway gain (0: the visual model runs free)
     alpha_c: 0.0              # cause update rate (mode infer only)
     schedule: online          # learning schedule (mode learn): online | episode

@@ -3,13 +3,17 @@
 
 Publishes, per step t (all stamped with step t's stamp):
   visual/prediction (oᵛₜ, prior)   visual/error (εᵛₜ)   visual/causes (cᵛₜ)
+  visual/recognized (the letter of the largest cause and its value)
   visual/prediction_marker (LINE_STRIP of oᵛ₀..ₜ)
 Subscribes: episode/begin, and its target: visual/target (T⁻¹(oᵐₜ) from the controller, the
 motor→visual pathway) or visual/teacher (a demonstration) when target_source is 'teacher'.
 
-Modes: predict (causes clamped to the letter, α_c = 0), infer (causes start uniform, updated with
-α_c, clipped and renormalised), learn (causes clamped, the paper's local rules, online or per
-episode). α_h is the gain of the motor→visual pathway (0: the visual model runs free).
+Modes: predict (causes clamped to the letter, α_c = 0), infer (recognition: causes start uniform;
+with ``inference`` 'hypotheses', the default, they are the belief of
+``pcaif_core.recognition.HypothesisUnit`` over the letters, with the model file's calibrated α_h;
+with 'gradient', the paper's update with α_h, α_c, clipped and renormalised), learn (causes
+clamped, the paper's local rules, online or per episode). α_h is the gain of the motor→visual
+pathway (0: the visual model runs free).
 """
 
 from __future__ import annotations
@@ -17,8 +21,11 @@ from __future__ import annotations
 import numpy as np
 from geometry_msgs.msg import PointStamped
 
+from pcaif_core.episode import PCRNNUnit
+from pcaif_core.infer import InferMethod, calibration_of
+from pcaif_core.recognition import HypothesisUnit
 from pcaif_ros import topics
-from pcaif_ros.convert import LineStripOut, PointOut, point_in
+from pcaif_ros.convert import LineStripOut, PointOut, VectorOut, point_in
 from pcaif_ros.node_base import run_node
 from pcaif_ros.qos import STEP_QOS
 from pcaif_ros.rnn_node import PCRNNNodeBase, require
@@ -36,7 +43,12 @@ class VisualPCRNNNode(PCRNNNodeBase):
         super().__init__("visual_pcrnn")
         P = self.params
         path = P.str("model", "", "visual model file (.npz); empty: the shipped models/visual_abc.npz", dynamic=True)
-        self.mode = P.str("mode", "predict", "predict | infer (causes free, projected) | learn (local rules)", MODES)
+        self.mode = P.str("mode", "predict", "predict | infer (recognition: causes start uniform) | learn (local rules)",
+                          MODES)
+        self.inference = P.str("inference", InferMethod.HYPOTHESES.value, "mode 'infer': hypotheses (one clamped copy "
+                               "per letter, belief from their free energies, the model's calibrated α_h) | gradient "
+                               "(the paper's gradient descent on the causes with alpha_h, alpha_c)",
+                               tuple(m.value for m in InferMethod))
         alpha_h = P.float("alpha_h", 0.0, 0.0, 10.0, "α_h: posterior gain of the hidden state towards the target "
                           "(the motor→visual pathway gain; 0: the visual model runs free)", dynamic=True)
         alpha_c = P.float("alpha_c", 0.0, 0.0, 1000.0, "α_c: hidden-cause update rate (mode 'infer' only)",
@@ -59,14 +71,19 @@ class VisualPCRNNNode(PCRNNNodeBase):
         self.learning = self.mode == "learn"
         model = self.mf.model if self.mf else None
         learner = self._learner(self.learning, schedule, lr_out, lr_rec, model)
-        self.unit = self._build_unit(model, alpha_h, alpha_c, self.mode == "infer", learner) if model else None
+        self.project = self.mode == "infer"
+        self.unit = self._build_unit(self.mf, alpha_h, alpha_c, learner) if model else None
         require(self)
         self.prior_out, self.error_out = PointOut(), PointOut()
         self.marker = LineStripOut("visual_prediction", 0, (0.1, 0.4, 0.9))
         self.marker_pub = self.create_publisher(type(self.marker.msg), topics.topic("visual_marker").name, STEP_QOS)
+        self.recognized_out = VectorOut([""])
+        self.recognized_pub = self.create_publisher(type(self.recognized_out.msg), topics.topic("recognized").name,
+                                                    STEP_QOS)
         self.target_key = "visual_target" if source == "controller" else "teacher"
         self._common_io(topics.topic(self.target_key).name)
-        self.get_logger().info(f"mode {self.mode}, α_h={alpha_h}, α_c={alpha_c}"
+        self.get_logger().info(f"mode {self.mode}" + (f" ({self.inference})" if self.mode == "infer" else "")
+                               + f", α_h={alpha_h}, α_c={alpha_c}"
                                + (f", learning {schedule} λ_out={lr_out} λ_r={lr_rec}" if self.learning else ""))
         self.allow_dynamic()
 
@@ -76,6 +93,24 @@ class VisualPCRNNNode(PCRNNNodeBase):
         if self.mode != "infer" and alpha_c != 0.0:
             raise ValueError(f"alpha_c: is only used in mode 'infer' (causes are clamped in mode {self.mode!r}), "
                              f"got {alpha_c}")
+        if self.hypotheses and (alpha_h != 0.0 or alpha_c != 0.0):
+            raise ValueError(f"alpha_h/alpha_c: inference 'hypotheses' uses the model file's calibrated α_h and no "
+                             f"cause gradient; leave both at 0 (got {alpha_h}, {alpha_c}) or set inference:=gradient")
+
+    @property
+    def hypotheses(self) -> bool:
+        return self.mode == "infer" and self.inference == InferMethod.HYPOTHESES.value
+
+    def make_unit(self, mf, alpha_h: float, alpha_c: float, learner):
+        if self.hypotheses:
+            return HypothesisUnit(mf.model, calibration_of(mf))
+        return PCRNNUnit(mf.model, alpha_h=alpha_h, alpha_c=alpha_c, project=self.project, learner=learner)
+
+    def on_posterior(self, stamp, post) -> None:
+        c = post.c[0]
+        k = int(np.argmax(c))
+        self.recognized_out.msg.name = [self.mf.letters[k]]
+        self.recognized_pub.publish(self.recognized_out.fill(stamp, c[k : k + 1]))
 
     def causes_for(self, letter: str) -> np.ndarray:
         if self.mode == "infer":
