@@ -50,6 +50,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     q.add_argument("--out", required=True, help="figure file (.png)")
     q.add_argument("--namespace", help="namespace of the graph topics (default: detected)")
 
+    q = sub.add_parser("plot-recognition", help="per episode, the written letter, the letter the visual network "
+                       "recognised and the letters' probabilities over time")
+    q.add_argument("bag")
+    q.add_argument("--out", required=True, help="figure file (.png)")
+    q.add_argument("--namespace", help="namespace of the graph topics (default: detected)")
+
     q = sub.add_parser("export", help="every topic to CSV or numpy (.npz) files")
     q.add_argument("bag")
     q.add_argument("--format", choices=("csv", "npz"), default="csv")
@@ -94,6 +100,11 @@ def _run(args) -> int:
         from pcaif_bag.inspection import plot_bag  # lazy: every pcaif command loads this module; rclpy/rosbags only when used
 
         print(plot_bag(args.bag, args.out, args.namespace))
+        return 0
+    if cmd == "plot-recognition":
+        from pcaif_bag.recognition_plot import plot_recognition  # lazy: every pcaif command loads this module; rosbags only when used
+
+        print(plot_recognition(args.bag, args.out, args.namespace))
         return 0
     if cmd == "export":
         from pcaif_bag.inspection import export_bag  # lazy: every pcaif command loads this module; rclpy/rosbags only when used
