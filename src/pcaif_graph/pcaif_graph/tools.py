@@ -5,6 +5,7 @@ wheels): ``topic list``, ``topic echo`` and ``param list|get|set|describe``. Use
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from typing import Optional, Sequence
@@ -17,7 +18,7 @@ def _init(args: Sequence[str]):
     from rclpy.node import Node
 
     rclpy.init(args=list(args))
-    return rclpy, Node(f"pcaif_topic_tool_{int(time.time() * 1000) % 100000}")
+    return rclpy, Node(f"_ros2cli_{os.getpid()}")  # hidden, as the real CLI's node: not in `ros2 node list`
 
 
 def list_main(argv: Optional[Sequence[str]] = None) -> int:

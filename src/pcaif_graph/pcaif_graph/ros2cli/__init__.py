@@ -1,0 +1,64 @@
+"""The verbs of the ros2 CLI (Jazzy) a user reaches for while the nodes run, for the PyPI wheels
+that lack the CLI: ``topic pub|hz|info|list|echo``, ``node list|info``, ``interface show``, with
+the real verbs' options and output. ``python -m pcaif_graph.ros2cli topic pub ...`` (what
+``scripts/ros2`` runs). A verb's failure is one line on stderr and exit status 1; bad usage is
+argparse's message and status 2, as with the real CLI."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Optional, Sequence
+
+__all__ = ["main"]
+
+COMMANDS = {"topic": "Various topic related sub-commands", "node": "Various node related sub-commands",
+            "interface": "Show information about ROS interfaces"}
+
+
+def _parser() -> argparse.ArgumentParser:
+    from pcaif_graph.ros2cli import interface, node, topic
+
+    parser = argparse.ArgumentParser(prog="ros2", description="ros2 is an extensible command-line tool for ROS 2.")
+    commands = parser.add_subparsers(dest="command", metavar="Commands")
+    for name, module in (("topic", topic), ("node", node), ("interface", interface)):
+        p = commands.add_parser(name, help=COMMANDS[name], description=COMMANDS[name])
+        verbs = p.add_subparsers(dest="verb", metavar="Commands",
+                                 title=f"Call `ros2 {name} <command> -h` for more detailed usage.")
+        module.add_verbs(verbs)
+        p.set_defaults(command_parser=p)
+    return parser
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    from pcaif_graph.ros2cli.direct import CliError, split_ros_args
+    from pcaif_graph.ros2cli.topic import TOOLS
+
+    argv = list(sys.argv[1:] if argv is None else argv)
+    try:
+        sys.stdout.reconfigure(line_buffering=True)  # as ros2cli: output line by line, also into a pipe
+    except AttributeError:
+        pass
+    if len(argv) >= 2 and argv[0] == "topic" and argv[1] in TOOLS:
+        from pcaif_graph import tools
+
+        return getattr(tools, TOOLS[argv[1]][0])(argv[2:])
+    own, ros_args = split_ros_args(argv)
+    parser = _parser()
+    args = parser.parse_args(own)
+    if args.command is None:
+        parser.print_help()
+        return 0
+    if getattr(args, "main", None) is None:
+        args.command_parser.print_help()
+        return 0
+    try:
+        return args.main(args, ros_args)
+    except CliError as exc:
+        print(exc, file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        return 2  # signal.SIGINT, as ros2cli
+    except BrokenPipeError:  # the reader went away (`| head`): nothing left to say
+        sys.stdout = None
+        return 0

@@ -1,0 +1,115 @@
+"""What every verb of the stand-in shares, as ros2cli's ``DirectNode`` (there is no daemon): a
+hidden node ``_ros2cli_<pid>`` that spins ``--spin-time`` seconds for discovery before the verb
+looks at the graph, the ``--ros-args`` split, message classes from their names, and the error a
+verb ends with (one line on stderr, exit 1, as ros2cli does with a verb's returned message)."""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import os
+import time
+from typing import Optional, Sequence
+
+__all__ = ["CliError", "DirectNode", "add_direct_node_arguments", "split_ros_args", "get_message",
+           "message_class_of_topic", "discover"]
+
+DEFAULT_SPIN_TIME = 0.5  # ros2cli.node.direct.DEFAULT_TIMEOUT
+# There is no daemon holding the graph: a verb looking for a named node or topic goes on
+# discovering this long after --spin-time before it calls the name unknown.
+LOOKUP_TIMEOUT = 3.0
+NODE_NAME_PREFIX = "_ros2cli"  # rclpy's HIDDEN_NODE_PREFIX + 'ros2cli', as ros2cli names its node
+
+
+class CliError(Exception):
+    """A verb's failure: its message is printed on one line to stderr and the exit status is 1."""
+
+
+def split_ros_args(argv: Sequence[str]) -> tuple[list[str], list[str]]:
+    """(the verb's arguments, ``--ros-args ...`` for rclpy.init)."""
+    argv = list(argv)
+    if "--ros-args" in argv:
+        i = argv.index("--ros-args")
+        return argv[:i], argv[i:]
+    return argv, []
+
+
+def add_direct_node_arguments(parser: argparse.ArgumentParser, daemon: bool = True) -> None:
+    parser.add_argument("--spin-time", type=float, default=DEFAULT_SPIN_TIME,
+                        help="Spin time in seconds to wait for discovery (only applies when not using an "
+                             "already running daemon)")
+    parser.add_argument("-s", "--use-sim-time", action="store_true", help="Enable ROS simulation time")
+    if daemon:  # this stand-in never has a daemon: accepted for compatibility
+        parser.add_argument("--no-daemon", action="store_true", help="Do not spawn nor use an already running daemon")
+
+
+class DirectNode:
+    """``with DirectNode(args, ros_args) as node:`` a hidden node, after ``args.spin_time`` s of
+    discovery; shut down on exit."""
+
+    def __init__(self, args, ros_args: Sequence[str] = (), node_name: Optional[str] = None) -> None:
+        import rclpy
+        from rclpy.parameter import Parameter
+
+        self._rclpy = rclpy
+        rclpy.init(args=["ros2", *ros_args])
+        self.node = rclpy.create_node(
+            node_name or f"{NODE_NAME_PREFIX}_{os.getpid()}", start_parameter_services=False,
+            parameter_overrides=[Parameter("use_sim_time", value=bool(getattr(args, "use_sim_time", False)))])
+        end = time.monotonic() + max(0.0, float(getattr(args, "spin_time", DEFAULT_SPIN_TIME)))
+        while time.monotonic() < end:
+            rclpy.spin_once(self.node, timeout_sec=max(0.0, min(0.05, end - time.monotonic())))
+
+    def __enter__(self):
+        return self.node
+
+    def __exit__(self, *exc) -> None:
+        self.node.destroy_node()
+        self._rclpy.try_shutdown()
+
+
+def discover(node, found, timeout: float = LOOKUP_TIMEOUT):
+    """Spin ``node`` until ``found()`` returns something true (returned) or ``timeout`` s passed (None)."""
+    import rclpy
+
+    end = time.monotonic() + timeout
+    while True:
+        result = found()
+        if result or time.monotonic() >= end:
+            return result or None
+        rclpy.spin_once(node, timeout_sec=0.05)
+
+
+def get_message(identifier: str):
+    """The message class of 'pkg/msg/Name' (or 'pkg/Name'), as rosidl_runtime_py.utilities.get_message."""
+    parts = identifier.split("/")
+    if len(parts) == 2:
+        parts = [parts[0], "msg", parts[1]]
+    if len(parts) != 3 or not all(parts) or parts[1] != "msg":
+        raise ValueError(f"Invalid message type '{identifier}'")
+    try:
+        cls = getattr(importlib.import_module(f"{parts[0]}.msg"), parts[2])
+    except (ImportError, AttributeError):
+        raise ValueError(f"Unknown message type '{identifier}'") from None
+    if not hasattr(cls, "get_fields_and_field_types"):
+        raise ValueError(f"Expected the full name of a message, got '{identifier}'")
+    return cls
+
+
+def message_class_of_topic(node, topic: str):
+    """The message class of a topic the graph knows, None if it is not known (yet)."""
+    from rclpy.expand_topic_name import expand_topic_name
+
+    try:
+        name = expand_topic_name(topic, node.get_name(), node.get_namespace())
+    except ValueError as exc:
+        raise CliError(str(exc)) from None
+    for n, types in node.get_topic_names_and_types():
+        if n == name:
+            if len(types) > 1:
+                raise CliError(f"Cannot echo topic '{topic}', as it contains more than one type: [{', '.join(types)}]")
+            try:
+                return get_message(types[0])
+            except ValueError:
+                raise CliError(f"The message type '{types[0]}' is invalid") from None
+    return None
