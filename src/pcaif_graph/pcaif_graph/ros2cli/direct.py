@@ -15,8 +15,10 @@ __all__ = ["CliError", "DirectNode", "add_direct_node_arguments", "split_ros_arg
            "message_class_of_topic", "discover"]
 
 DEFAULT_SPIN_TIME = 0.5  # ros2cli.node.direct.DEFAULT_TIMEOUT
-# There is no daemon holding the graph: a verb looking for a named node or topic goes on
-# discovering this long after --spin-time before it calls the name unknown.
+# There is no daemon holding the graph: after --spin-time the node goes on discovering until the
+# graph (nodes, topics) stayed the same SETTLE_TIME s, for at most LOOKUP_TIMEOUT s more; a verb
+# looking for a named node or topic also waits up to LOOKUP_TIMEOUT s before it calls it unknown.
+SETTLE_TIME = 0.3
 LOOKUP_TIMEOUT = 3.0
 NODE_NAME_PREFIX = "_ros2cli"  # rclpy's HIDDEN_NODE_PREFIX + 'ros2cli', as ros2cli names its node
 
@@ -59,6 +61,19 @@ class DirectNode:
         end = time.monotonic() + max(0.0, float(getattr(args, "spin_time", DEFAULT_SPIN_TIME)))
         while time.monotonic() < end:
             rclpy.spin_once(self.node, timeout_sec=max(0.0, min(0.05, end - time.monotonic())))
+        self._settle()
+
+    def _graph(self):
+        return (sorted(self.node.get_node_names_and_namespaces()),
+                sorted((n, tuple(t)) for n, t in self.node.get_topic_names_and_types()))
+
+    def _settle(self) -> None:
+        last, since, cap = self._graph(), time.monotonic(), time.monotonic() + LOOKUP_TIMEOUT
+        while time.monotonic() - since < SETTLE_TIME and time.monotonic() < cap:
+            self._rclpy.spin_once(self.node, timeout_sec=0.05)
+            now = self._graph()
+            if now != last:
+                last, since = now, time.monotonic()
 
     def __enter__(self):
         return self.node

@@ -1,0 +1,308 @@
+"""The ros2 CLI stand-in (scripts/ros2) used as a ROS user would while the nodes run: the four
+nodes started with `ros2 run`, an episode started with `ros2 topic pub --once`, its sensory error
+read with `ros2 topic echo` and compared with the in-process core; `topic hz`, `topic info -v`,
+`node list`, `node info`, `interface show` against the running graph; bad input."""
+
+from __future__ import annotations
+
+import os
+import re
+import signal
+import subprocess
+import time
+from contextlib import contextmanager
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from graph_util import domain_id, reference
+
+ROOT = Path(__file__).resolve().parents[1]
+ROS2 = str(ROOT / "scripts" / "ros2")
+INSTALL = ROOT / "ros_ws" / "install"
+MODELS = ROOT / "models"
+NS = "/pcaif"
+STEPS, RATE = 100, 40.0  # the arm paces the episode at 40 Hz: 2.5 s, long enough for `topic hz`
+NODES = ("visual_pcrnn", "motor_pcrnn", "aif_controller", "arm_sim")
+SLACK = {"timeout": 10.0}  # a loaded machine must not abort the episode
+PARAMS = {  # both pathways, causes inferred, scaling, rotation, perturbation: every number matters
+    "visual_pcrnn": {"model": str(MODELS / "visual_abc.npz"), "mode": "infer", "alpha_h": 0.05, "alpha_c": 0.5,
+                     **SLACK},
+    "motor_pcrnn": {"model": str(MODELS / "motor_abc.npz"), "alpha_h": 0.01, **SLACK},
+    "aif_controller": {"alpha_m": 0.03, "scale": 0.8, "rotation": 0.3, "timeout": 8.0},
+    "arm_sim": {"steps": STEPS, "sigma2": 0.4, "t0": 5, "seed": 7, "rate": RATE, **SLACK},
+}
+
+
+def ros2(env, *args, timeout=60) -> subprocess.CompletedProcess:
+    return subprocess.run([ROS2, *args], env=env, capture_output=True, text=True, timeout=timeout)
+
+
+def _stop(proc: subprocess.Popen, sig=signal.SIGINT, wait=10.0) -> None:
+    """Signal the process group (its own session), then kill what is left."""
+    if proc.poll() is None:
+        try:
+            os.killpg(proc.pid, sig)
+            proc.wait(timeout=wait)
+        except (ProcessLookupError, subprocess.TimeoutExpired):
+            pass
+    if proc.poll() is None:
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+        proc.wait(timeout=10)
+
+
+@contextmanager
+def background(env, *args):
+    """A `scripts/ros2 ...` process in its own session, stopped whatever happens."""
+    proc = subprocess.Popen([ROS2, *args], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    try:
+        yield proc
+    finally:
+        _stop(proc)
+
+
+def poll(what, check, timeout=60.0):
+    """Call check() until it returns something true; fail with `what` and the last value."""
+    deadline = time.monotonic() + timeout
+    while True:
+        got = check()
+        if got:
+            return got
+        assert time.monotonic() < deadline, f"{what}: {got!r}"
+        time.sleep(0.3)
+
+
+def _arg(value) -> str:
+    return repr(value) if isinstance(value, float) else str(value).lower() if isinstance(value, bool) else str(value)
+
+
+@pytest.fixture(scope="module")
+def graph(tmp_path_factory):
+    """The four nodes started as a user would: `ros2 run <pkg> <exe> --ros-args -r __ns:=/pcaif
+    --params-file <installed config> -p name:=value ...`, up when `ros2 node list` names them."""
+    built = subprocess.run([str(ROOT / "scripts" / "build_ws.sh")], capture_output=True, text=True, timeout=300)
+    assert built.returncode == 0, built.stderr
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id()), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    logs = tmp_path_factory.mktemp("ros2_cli_logs")
+    procs = {}
+    try:
+        for name in NODES:
+            pkg = f"{name}_node"
+            argv = [ROS2, "run", pkg, pkg, "--ros-args", "-r", f"__ns:={NS}",
+                    "--params-file", str(INSTALL / pkg / "share" / pkg / "config" / f"{name}.yaml")]
+            for key, value in PARAMS[name].items():
+                argv += ["-p", f"{key}:={_arg(value)}"]
+            with open(logs / f"{name}.log", "w") as log:
+                procs[name] = subprocess.Popen(argv, env=env, stdout=log, stderr=subprocess.STDOUT,
+                                               start_new_session=True)
+
+        def up():
+            dead = {n: p.returncode for n, p in procs.items() if p.poll() is not None}
+            assert not dead, f"nodes died: {dead}; {[(logs / f'{n}.log').read_text() for n in dead]}"
+            listed = ros2(env, "node", "list").stdout.split()
+            return listed if listed == sorted(f"{NS}/{n}" for n in NODES) else None
+
+        poll("the four nodes in `ros2 node list`", up)
+        yield env
+    finally:
+        for proc in procs.values():
+            _stop(proc)
+
+
+@pytest.mark.graph
+def test_an_episode_started_with_topic_pub_matches_the_core(graph):
+    env = graph
+    errors_topic, tick_topic = f"{NS}/controller/sensory_error_sq", f"{NS}/arm/disturbance"
+    with background(env, "topic", "echo", errors_topic, "-n", str(STEPS), "--timeout", "90") as echo, \
+            background(env, "topic", "hz", tick_topic) as hz:
+        # both listeners subscribed before the episode starts (the controller also subscribes the tick)
+        poll("echo subscribed", lambda: "Subscription count: 1" in ros2(env, "topic", "info", errors_topic).stdout)
+        poll("hz subscribed", lambda: "Subscription count: 2" in ros2(env, "topic", "info", tick_topic).stdout)
+        pub = ros2(env, "topic", "pub", "--once", f"{NS}/episode/start", "std_msgs/msg/String", "{data: a}")
+        assert pub.returncode == 0, pub.stderr
+        assert pub.stdout.splitlines()[-3:] == ["publisher: beginning loop",
+                                                "publishing #1: std_msgs.msg.String(data='a')", ""], pub.stdout
+        out, err = echo.communicate(timeout=90)
+        assert echo.returncode == 0, err
+        time.sleep(0.3)
+        _stop(hz)
+        rates = hz.stdout.read()
+    docs = [yaml.safe_load(d) for d in out.split("---\n") if d.strip()]
+    assert len(docs) == STEPS and all(d["name"] == ["error_sq"] for d in docs)
+    stamps = [d["header"]["stamp"]["sec"] * 10**9 + d["header"]["stamp"]["nanosec"] for d in docs]
+    assert stamps == sorted(stamps) and len(set(stamps)) == STEPS  # one message per step, in order
+    got = np.array([d["position"][0] for d in docs])
+    want = reference(PARAMS, ["a"], STEPS)[0]["error_sq"].astype(np.float64)  # episode 0: the first start
+    assert float(np.max(np.abs(got - want))) <= 1e-9, np.max(np.abs(got - want))
+    assert hz.returncode == int(signal.SIGINT)  # Ctrl-C, as ros2cli returns it
+    reports = re.findall(r"average rate: (\d+\.\d{3})\n\tmin: \d+\.\d{3}s max: \d+\.\d{3}s std dev: \d+\.\d{5}s "
+                         r"window: (\d+)\n", rates)
+    assert reports, rates
+    for rate, window in reports:  # the arm's pacing; a loaded machine may run a little slow, never fast
+        assert 0.6 * RATE < float(rate) < 1.1 * RATE and 0 < int(window) < STEPS, rates
+
+
+def _sections(text: str) -> dict[str, list[str]]:
+    """`ros2 node info` output: section title -> its '    name: type' lines."""
+    out, current = {}, None
+    for line in text.splitlines()[1:]:
+        if line.startswith("  ") and line.endswith(":") and not line.startswith("    "):
+            current = out.setdefault(line.strip()[:-1], [])
+        elif line.strip():
+            current.append(line.strip())
+    return out
+
+
+@pytest.mark.graph
+def test_node_topic_and_interface_verbs_describe_the_running_graph(graph):
+    from pcaif_graph import topics
+
+    env = graph
+    poll("node list -c", lambda: ros2(env, "node", "list", "-c").stdout.strip() == "4")
+    # node info: exactly the controller's topics of the project's topic table, plus the parameter services
+    ctl = f"{NS}/aif_controller"
+    table = {f"{NS}/{t.name}: {t.type}" for t in topics.TOPICS if "aif_controller" in t.publisher.split(", ")}
+
+    def node_info():
+        r = ros2(env, "node", "info", ctl)
+        s = _sections(r.stdout)
+        return s if r.returncode == 0 and table <= set(s.get("Publishers", [])) else None
+
+    s = poll("node info lists the controller's publishers", node_info)
+    assert list(s) == ["Subscribers", "Publishers", "Service Servers", "Service Clients", "Action Servers",
+                       "Action Clients"]
+    subs = {f"{NS}/{t.name}: {t.type}" for t in topics.TOPICS if "aif_controller" in t.subscribers}
+    assert set(s["Subscribers"]) == subs
+    assert set(s["Publishers"]) - table == {"/parameter_events: rcl_interfaces/msg/ParameterEvent",
+                                            "/rosout: rcl_interfaces/msg/Log"}
+    assert f"{ctl}/set_parameters: rcl_interfaces/srv/SetParameters" in s["Service Servers"]
+    assert s["Action Servers"] == [] and s["Action Clients"] == []
+
+    # topic info: m* from the controller to the motor RNN and the arm, on the step QoS
+    target = f"{NS}/motor/target"
+    assert ros2(env, "topic", "info", target).stdout.splitlines() == [
+        "Type: sensor_msgs/msg/JointState", "Publisher count: 1", "Subscription count: 2"]
+    v = ros2(env, "topic", "info", "-v", target).stdout
+    blocks = [b for b in v.split("\n\n") if b.startswith("Node name:")]
+    ends = {(re.search(r"Node name: (\S+)", b)[1], re.search(r"Endpoint type: (\S+)", b)[1]) for b in blocks}
+    assert ends == {("aif_controller", "PUBLISHER"), ("motor_pcrnn", "SUBSCRIPTION"), ("arm_sim", "SUBSCRIPTION")}
+    for b in blocks:
+        assert f"Node namespace: {NS}\nTopic type: sensor_msgs/msg/JointState\n" in b
+        assert re.search(r"Topic type hash: RIHS01_[0-9a-f]{64}\n", b) and re.search(r"GID: ([0-9a-f]{2}\.){15}[0-9a-f]{2}\n", b)
+        assert "  Reliability: RELIABLE\n" in b and "  Durability: VOLATILE\n" in b and "  Liveliness: AUTOMATIC" in b
+        # Fast DDS does not announce a remote endpoint's history: UNKNOWN, as with the real CLI
+        assert re.search(r"  History \(Depth\): (UNKNOWN|KEEP_LAST \(10000\))\n", b), b
+
+    # topic pub with QoS options and a node name, seen by topic info -v; its rate by topic hz --window
+    test_topic = "/cli_test/qos"
+    with background(env, "topic", "pub", "-r", "10", "-n", "cli_pub", "--qos-reliability", "best_effort",
+                    "--qos-durability", "transient_local", "--qos-depth", "7", test_topic, "std_msgs/msg/String",
+                    "data: hello") as pub, background(env, "topic", "hz", test_topic, "--window", "5") as hz:
+        def pub_endpoint():
+            r = ros2(env, "topic", "info", "-v", test_topic)
+            return r.stdout if "Node name: cli_pub" in r.stdout else None
+
+        info = poll("the publisher in topic info -v", pub_endpoint)
+        assert "Endpoint type: PUBLISHER" in info and "Reliability: BEST_EFFORT" in info
+        assert "Durability: TRANSIENT_LOCAL" in info
+        time.sleep(3.5)  # hz reports about once a second
+        assert hz.poll() is None and pub.poll() is None
+        _stop(hz)
+        _stop(pub)
+        rates = hz.stdout.read()
+        published = pub.stdout.read()
+    assert "publisher: beginning loop\npublishing #1: std_msgs.msg.String(data='hello')\n" in published
+    reports = re.findall(r"average rate: (\d+\.\d{3})\n.*window: (\d+)\n", rates)
+    assert reports and all(6.0 < float(r) < 11.0 and w == "5" for r, w in reports[-1:]), rates
+
+    # interface show: the .msg text, nested types expanded with tabs, comments at the top level only
+    s = ros2(env, "interface", "show", "std_msgs/msg/String").stdout
+    assert s.startswith("# This was originally provided as an example message.\n") and s.endswith("\nstring data\n")
+    assert ros2(env, "interface", "show", "--no-comments", "std_msgs/msg/String").stdout == "string data\n"
+    p = ros2(env, "interface", "show", "geometry_msgs/msg/PointStamped").stdout
+    assert "std_msgs/Header header\n\tbuiltin_interfaces/Time stamp\n\t\tint32 sec\n\t\tuint32 nanosec\n" \
+           "\tstring frame_id\nPoint point\n\tfloat64 x\n\tfloat64 y\n\tfloat64 z\n" in p
+
+
+@pytest.mark.graph
+def test_topic_pub_times_fills_nested_fields_and_stamps(graph):
+    """`-t 3 -r 10` waits for the echo's subscription, sends three messages; arrays, `header: auto`."""
+    env = graph
+    topic = "/cli_test/joints"
+    with background(env, "topic", "echo", topic, "sensor_msgs/msg/JointState", "-n", "3", "--timeout", "60") as echo:
+        t0 = time.time()
+        pub = ros2(env, "topic", "pub", "-t", "3", "-r", "10", topic, "sensor_msgs/msg/JointState",
+                   "{header: auto, name: [shoulder, elbow], position: [1, 2.5]}")
+        out, err = echo.communicate(timeout=60)
+    assert pub.returncode == 0 and echo.returncode == 0, pub.stderr + err
+    assert re.findall(r"^publishing #(\d+): sensor_msgs\.msg\.JointState\(header=std_msgs\.msg\.Header\("
+                      r"stamp=builtin_interfaces\.msg\.Time\(sec=[1-9]", pub.stdout, re.M) == ["1", "2", "3"], pub.stdout
+    docs = [yaml.safe_load(d) for d in out.split("---\n") if d.strip()]
+    assert len(docs) == 3 and all(d["name"] == ["shoulder", "elbow"] and d["position"] == [1.0, 2.5] for d in docs)
+    stamps = [d["header"]["stamp"]["sec"] + d["header"]["stamp"]["nanosec"] * 1e-9 for d in docs]
+    assert all(t0 - 5 < s < time.time() + 5 for s in stamps) and stamps == sorted(stamps) and stamps[0] < stamps[2]
+
+
+ERRORS = [  # (arguments, exit status, the one line on stderr)
+    (["topic", "pub", "--once", "/x", "std_msgs/msg/Nope", "{}"], 1, "The passed message type is invalid"),
+    (["topic", "pub", "--once", "/x", "std_msgs/msg/String", "{data: [a"], 1,
+     "The passed value is not valid YAML: expected ',' or ']', but got '<stream end>' (line 1, column 10)"),
+    (["topic", "pub", "--once", "/x", "std_msgs/msg/String", "{foo: 1}"], 1,
+     "Failed to populate field: 'String' object has no attribute 'foo'"),
+    (["topic", "pub", "--once", "/x", "geometry_msgs/msg/Point", "{x: abc}"], 1,
+     "Failed to populate field: could not convert string to float: 'abc'"),
+    (["topic", "pub", "--once", "/x", "std_msgs/msg/String", "[1, 2]"], 1,
+     "The passed value needs to be a dictionary in YAML format"),
+    (["topic", "pub", "-t", "1", "--max-wait-time-secs", "0.3", "/x", "std_msgs/msg/String"], 1,
+     "Timed out waiting for subscribers: Expected 1 subscribers but only got 0 subscribers"),
+    (["topic", "info", "/no/such/topic"], 1, "Unknown topic '/no/such/topic'"),
+    (["node", "info", "/pcaif/no_such_node"], 1, "Unable to find node '/pcaif/no_such_node'"),
+    (["interface", "show", "nope_msgs/msg/X"], 1, "Unknown package 'nope_msgs'"),
+    (["interface", "show", "std_msgs/String"], 1, "Invalid name 'std_msgs/String'. Expected three parts separated by '/'"),
+]
+
+
+@pytest.mark.graph
+def test_bad_input_is_one_clear_line_and_a_nonzero_exit():
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id()), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    procs = [subprocess.Popen([ROS2, *args], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                              start_new_session=True) for args, _, _ in ERRORS]
+    try:
+        results = [p.communicate(timeout=60) for p in procs]
+    finally:
+        for p in procs:
+            _stop(p, signal.SIGKILL)
+    for (args, code, line), p, (out, err) in zip(ERRORS, procs, results):
+        assert (p.returncode, err.splitlines()[-1:]) == (code, [line]), (args, out, err)
+        assert "Traceback" not in err and len(err.splitlines()) == 1, (args, err)
+    bad = ros2(env, "topic", "bogus")
+    assert bad.returncode == 2 and "invalid choice: 'bogus'" in bad.stderr
+
+
+def test_set_message_fields_follows_rosidl_runtime_py():
+    from geometry_msgs.msg import PointStamped
+    from visualization_msgs.msg import Marker
+
+    from pcaif_graph.ros2cli.message import parse_values, set_message_fields
+
+    p = PointStamped()
+    assert set_message_fields(p, parse_values("{header: {frame_id: canvas, stamp: {sec: 3}}, point: {x: 1}}")) == []
+    assert (p.header.frame_id, p.header.stamp.sec, p.point.x, p.point.y) == ("canvas", 3, 1.0, 0.0)
+    m = Marker()
+    setters = set_message_fields(m, parse_values("{header: auto, points: [{x: 1}, {y: 2}], action: 2}"),
+                                 expand_header_auto=True)
+    assert [(q.x, q.y) for q in m.points] == [(1.0, 0.0), (0.0, 2.0)] and m.action == 2 and len(setters) == 1
+    from builtin_interfaces.msg import Time
+
+    setters[0](Time(sec=5))
+    assert m.header.stamp.sec == 5
+    with pytest.raises(AttributeError):
+        set_message_fields(Marker(), {"no_such_field": 1})
+    with pytest.raises(TypeError):  # a nested message wants a mapping
+        set_message_fields(PointStamped(), {"point": 3})
