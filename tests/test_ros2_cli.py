@@ -10,6 +10,7 @@ import re
 import signal
 import subprocess
 import time
+from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -82,6 +83,28 @@ def _arg(value) -> str:
     return repr(value) if isinstance(value, float) else str(value).lower() if isinstance(value, bool) else str(value)
 
 
+class Observer:
+    """A participant of the test's domain that lives as long as the graph (what the ros2 daemon is to
+    the real CLI): the test waits for the CLI's listeners through it, as a fresh CLI process may
+    need seconds on a loaded machine to discover another fresh one."""
+
+    def __init__(self, domain: int) -> None:
+        import rclpy
+
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=domain)
+        self.node = rclpy.create_node("_test_observer", context=self.context)
+
+    def subscribers(self, topic: str) -> int:
+        return self.node.count_subscribers(topic)
+
+    def close(self) -> None:
+        import rclpy
+
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
 @pytest.fixture(scope="module")
 def graph(tmp_path_factory):
     """The four nodes started as a user would: `ros2 run <pkg> <exe> --ros-args -r __ns:=/pcaif
@@ -91,6 +114,7 @@ def graph(tmp_path_factory):
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id()), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     logs = tmp_path_factory.mktemp("ros2_cli_logs")
     procs = {}
+    observer = Observer(int(env["ROS_DOMAIN_ID"]))
     try:
         for name in NODES:
             pkg = f"{name}_node"
@@ -109,21 +133,22 @@ def graph(tmp_path_factory):
             return listed if listed == sorted(f"{NS}/{n}" for n in NODES) else None
 
         poll("the four nodes in `ros2 node list`", up)
-        yield env
+        yield env, observer
     finally:
+        observer.close()
         for proc in procs.values():
             _stop(proc)
 
 
 @pytest.mark.graph
 def test_an_episode_started_with_topic_pub_matches_the_core(graph):
-    env = graph
+    env, observer = graph
     errors_topic, tick_topic = f"{NS}/controller/sensory_error_sq", f"{NS}/arm/disturbance"
     with background(env, "topic", "echo", errors_topic, "-n", str(STEPS), "--timeout", "90") as echo, \
             background(env, "topic", "hz", tick_topic) as hz:
         # both listeners subscribed before the episode starts (the controller also subscribes the tick)
-        poll("echo subscribed", lambda: "Subscription count: 1" in ros2(env, "topic", "info", errors_topic).stdout)
-        poll("hz subscribed", lambda: "Subscription count: 2" in ros2(env, "topic", "info", tick_topic).stdout)
+        poll("echo subscribed", lambda: observer.subscribers(errors_topic) == 1)
+        poll("hz subscribed", lambda: observer.subscribers(tick_topic) == 2)
         pub = ros2(env, "topic", "pub", "--once", f"{NS}/episode/start", "std_msgs/msg/String", "{data: a}")
         assert pub.returncode == 0, pub.stderr
         assert pub.stdout.splitlines()[-3:] == ["publisher: beginning loop",
@@ -163,55 +188,85 @@ def _sections(text: str) -> dict[str, list[str]]:
 def test_node_topic_and_interface_verbs_describe_the_running_graph(graph):
     from pcaif_graph import topics
 
-    env = graph
-    poll("node list -c", lambda: ros2(env, "node", "list", "-c").stdout.strip() == "4")
-    # node info: exactly the controller's topics of the project's topic table, plus the parameter services
-    ctl = f"{NS}/aif_controller"
-    table = {f"{NS}/{t.name}: {t.type}" for t in topics.TOPICS if "aif_controller" in t.publisher.split(", ")}
-
-    def node_info():
-        r = ros2(env, "node", "info", ctl)
-        s = _sections(r.stdout)
-        return s if r.returncode == 0 and table <= set(s.get("Publishers", [])) else None
-
-    s = poll("node info lists the controller's publishers", node_info)
-    assert list(s) == ["Subscribers", "Publishers", "Service Servers", "Service Clients", "Action Servers",
-                       "Action Clients"]
-    subs = {f"{NS}/{t.name}: {t.type}" for t in topics.TOPICS if "aif_controller" in t.subscribers}
-    assert set(s["Subscribers"]) == subs
-    assert set(s["Publishers"]) - table == {"/parameter_events: rcl_interfaces/msg/ParameterEvent",
-                                            "/rosout: rcl_interfaces/msg/Log"}
-    assert f"{ctl}/set_parameters: rcl_interfaces/srv/SetParameters" in s["Service Servers"]
-    assert s["Action Servers"] == [] and s["Action Clients"] == []
-
-    # topic info: m* from the controller to the motor RNN and the arm, on the step QoS
-    target = f"{NS}/motor/target"
-    assert ros2(env, "topic", "info", target).stdout.splitlines() == [
-        "Type: sensor_msgs/msg/JointState", "Publisher count: 1", "Subscription count: 2"]
-    v = ros2(env, "topic", "info", "-v", target).stdout
-    blocks = [b for b in v.split("\n\n") if b.startswith("Node name:")]
-    ends = {(re.search(r"Node name: (\S+)", b)[1], re.search(r"Endpoint type: (\S+)", b)[1]) for b in blocks}
-    assert ends == {("aif_controller", "PUBLISHER"), ("motor_pcrnn", "SUBSCRIPTION"), ("arm_sim", "SUBSCRIPTION")}
-    for b in blocks:
-        assert f"Node namespace: {NS}\nTopic type: sensor_msgs/msg/JointState\n" in b
-        assert re.search(r"Topic type hash: RIHS01_[0-9a-f]{64}\n", b) and re.search(r"GID: ([0-9a-f]{2}\.){15}[0-9a-f]{2}\n", b)
-        assert "  Reliability: RELIABLE\n" in b and "  Durability: VOLATILE\n" in b and "  Liveliness: AUTOMATIC" in b
-        # Fast DDS does not announce a remote endpoint's history: UNKNOWN, as with the real CLI
-        assert re.search(r"  History \(Depth\): (UNKNOWN|KEEP_LAST \(10000\))\n", b), b
-
-    # topic pub with QoS options and a node name, seen by topic info -v; its rate by topic hz --window
+    env, _ = graph
+    # a publisher with QoS options and a node name (seen by topic info -v), its rate by topic hz --window,
+    # running while the graph is looked at
     test_topic = "/cli_test/qos"
+    t0 = time.monotonic()
     with background(env, "topic", "pub", "-r", "10", "-n", "cli_pub", "--qos-reliability", "best_effort",
                     "--qos-durability", "transient_local", "--qos-depth", "7", test_topic, "std_msgs/msg/String",
                     "data: hello") as pub, background(env, "topic", "hz", test_topic, "--window", "5") as hz:
+        # node list: the four nodes and the named publisher (the CLI's own nodes are hidden), -c counts them
+        names = sorted([f"{NS}/{n}" for n in NODES] + ["/cli_pub"])
+        # node info: exactly the controller's topics of the project's topic table, plus the parameter services
+        ctl = f"{NS}/aif_controller"
+        table = {f"{NS}/{t.name}: {t.type}" for t in topics.TOPICS if "aif_controller" in t.publisher.split(", ")}
+        subs = {f"{NS}/{t.name}: {t.type}" for t in topics.TOPICS if "aif_controller" in t.subscribers}
+        service = f"{ctl}/set_parameters: rcl_interfaces/srv/SetParameters"
+
+        def node_info():  # the node's endpoints are discovered one by one: until all are there
+            r = ros2(env, "node", "info", ctl)
+            s = _sections(r.stdout)
+            complete = (r.returncode == 0 and table <= set(s.get("Publishers", []))
+                        and subs <= set(s.get("Subscribers", [])) and service in s.get("Service Servers", []))
+            return (r.stdout.splitlines()[0], s) if complete else None
+
+        # topic info: m* from the controller to the motor RNN and the arm, on the step QoS
+        target = f"{NS}/motor/target"
+        want = ["Type: sensor_msgs/msg/JointState", "Publisher count: 1", "Subscription count: 2"]
+        ends = {("aif_controller", "PUBLISHER"), ("motor_pcrnn", "SUBSCRIPTION"), ("arm_sim", "SUBSCRIPTION")}
+
+        def verbose():
+            v = ros2(env, "topic", "info", "-v", target).stdout
+            blocks = [b for b in v.split("\n\n") if b.startswith("Node name:")]
+            got = {(re.search(r"Node name: (\S+)", b)[1], re.search(r"Endpoint type: (\S+)", b)[1]) for b in blocks}
+            counts = re.findall(r"^(Publisher|Subscription) count: (\d+)$", v, re.M)
+            return blocks if got == ends and counts == [("Publisher", "1"), ("Subscription", "2")] else None
+
+        def hidden_ones(listed):  # -a adds the hidden nodes: at least the CLI's own
+            extra = [n for n in listed if n not in names]
+            return extra if set(names) <= set(listed) and any(n.startswith("/_ros2cli_") for n in extra) else None
+
         def pub_endpoint():
             r = ros2(env, "topic", "info", "-v", test_topic)
             return r.stdout if "Node name: cli_pub" in r.stdout else None
 
-        info = poll("the publisher in topic info -v", pub_endpoint)
+        # no daemon: a call shows what it discovered in --spin-time, which may be less on a loaded
+        # machine; so each is polled, all at once
+        checks = {
+            "node list": lambda: ros2(env, "node", "list").stdout.split() == names,
+            "node list -c": lambda: ros2(env, "node", "list", "-c").stdout.strip() == "5",
+            "node list -a": lambda: hidden_ones(ros2(env, "node", "list", "-a").stdout.split()),
+            "node info": node_info,
+            "topic info": lambda: ros2(env, "topic", "info", target).stdout.splitlines() == want,
+            "topic info -v": verbose,
+            "topic info -v of the CLI's publisher": pub_endpoint,
+        }
+        with ThreadPoolExecutor(len(checks)) as pool:
+            futures = {what: pool.submit(poll, what, check) for what, check in checks.items()}
+            got = {what: f.result() for what, f in futures.items()}
+
+        assert all(n.rsplit("/", 1)[1].startswith("_") for n in got["node list -a"]), got["node list -a"]
+        first, s = got["node info"]
+        assert first == ctl
+        assert list(s) == ["Subscribers", "Publishers", "Service Servers", "Service Clients", "Action Servers",
+                           "Action Clients"]
+        assert set(s["Subscribers"]) == subs
+        assert set(s["Publishers"]) - table == {"/parameter_events: rcl_interfaces/msg/ParameterEvent",
+                                                "/rosout: rcl_interfaces/msg/Log"}
+        assert s["Action Servers"] == [] and s["Action Clients"] == []
+        for b in got["topic info -v"]:
+            assert f"Node namespace: {NS}\nTopic type: sensor_msgs/msg/JointState\n" in b
+            assert re.search(r"Topic type hash: RIHS01_[0-9a-f]{64}\n", b), b
+            assert re.search(r"GID: ([0-9a-f]{2}\.){15}[0-9a-f]{2}\n", b), b
+            assert "  Reliability: RELIABLE\n" in b and "  Durability: VOLATILE\n" in b
+            assert "  Liveliness: AUTOMATIC\n" in b and "  Lifespan: Infinite\n" in b, b
+            # Fast DDS does not announce a remote endpoint's history: UNKNOWN, as with the real CLI
+            assert re.search(r"  History \(Depth\): (UNKNOWN|KEEP_LAST \(10000\))\n", b), b
+        info = got["topic info -v of the CLI's publisher"]
         assert "Endpoint type: PUBLISHER" in info and "Reliability: BEST_EFFORT" in info
         assert "Durability: TRANSIENT_LOCAL" in info
-        time.sleep(3.5)  # hz reports about once a second
+        time.sleep(max(0.0, 5.0 - (time.monotonic() - t0)))  # hz reports about once a second
         assert hz.poll() is None and pub.poll() is None
         _stop(hz)
         _stop(pub)
@@ -219,7 +274,7 @@ def test_node_topic_and_interface_verbs_describe_the_running_graph(graph):
         published = pub.stdout.read()
     assert "publisher: beginning loop\npublishing #1: std_msgs.msg.String(data='hello')\n" in published
     reports = re.findall(r"average rate: (\d+\.\d{3})\n.*window: (\d+)\n", rates)
-    assert reports and all(6.0 < float(r) < 11.0 and w == "5" for r, w in reports[-1:]), rates
+    assert reports and all(6.0 < float(r) < 11.0 and w == "5" for r, w in reports), rates
 
     # interface show: the .msg text, nested types expanded with tabs, comments at the top level only
     s = ros2(env, "interface", "show", "std_msgs/msg/String").stdout
@@ -233,7 +288,7 @@ def test_node_topic_and_interface_verbs_describe_the_running_graph(graph):
 @pytest.mark.graph
 def test_topic_pub_times_fills_nested_fields_and_stamps(graph):
     """`-t 3 -r 10` waits for the echo's subscription, sends three messages; arrays, `header: auto`."""
-    env = graph
+    env, _ = graph
     topic = "/cli_test/joints"
     with background(env, "topic", "echo", topic, "sensor_msgs/msg/JointState", "-n", "3", "--timeout", "60") as echo:
         t0 = time.time()
@@ -241,8 +296,9 @@ def test_topic_pub_times_fills_nested_fields_and_stamps(graph):
                    "{header: auto, name: [shoulder, elbow], position: [1, 2.5]}")
         out, err = echo.communicate(timeout=60)
     assert pub.returncode == 0 and echo.returncode == 0, pub.stderr + err
-    assert re.findall(r"^publishing #(\d+): sensor_msgs\.msg\.JointState\(header=std_msgs\.msg\.Header\("
-                      r"stamp=builtin_interfaces\.msg\.Time\(sec=[1-9]", pub.stdout, re.M) == ["1", "2", "3"], pub.stdout
+    printed = re.findall(r"^publishing #(\d+): sensor_msgs\.msg\.JointState\(header=std_msgs\.msg\.Header\("
+                         r"stamp=builtin_interfaces\.msg\.Time\(sec=[1-9]", pub.stdout, re.M)
+    assert printed == ["1", "2", "3"], pub.stdout
     docs = [yaml.safe_load(d) for d in out.split("---\n") if d.strip()]
     assert len(docs) == 3 and all(d["name"] == ["shoulder", "elbow"] and d["position"] == [1.0, 2.5] for d in docs)
     stamps = [d["header"]["stamp"]["sec"] + d["header"]["stamp"]["nanosec"] * 1e-9 for d in docs]
@@ -264,7 +320,8 @@ ERRORS = [  # (arguments, exit status, the one line on stderr)
     (["topic", "info", "/no/such/topic"], 1, "Unknown topic '/no/such/topic'"),
     (["node", "info", "/pcaif/no_such_node"], 1, "Unable to find node '/pcaif/no_such_node'"),
     (["interface", "show", "nope_msgs/msg/X"], 1, "Unknown package 'nope_msgs'"),
-    (["interface", "show", "std_msgs/String"], 1, "Invalid name 'std_msgs/String'. Expected three parts separated by '/'"),
+    (["interface", "show", "std_msgs/String"], 1,
+     "Invalid name 'std_msgs/String'. Expected three parts separated by '/'"),
 ]
 
 

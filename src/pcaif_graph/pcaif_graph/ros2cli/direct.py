@@ -12,14 +12,13 @@ import time
 from typing import Optional, Sequence
 
 __all__ = ["CliError", "DirectNode", "add_direct_node_arguments", "split_ros_args", "get_message",
-           "message_class_of_topic", "discover"]
+           "message_class_of_topic"]
 
 DEFAULT_SPIN_TIME = 0.5  # ros2cli.node.direct.DEFAULT_TIMEOUT
-# There is no daemon holding the graph: after --spin-time the node goes on discovering until the
-# graph (nodes, topics) stayed the same SETTLE_TIME s, for at most LOOKUP_TIMEOUT s more; a verb
-# looking for a named node or topic also waits up to LOOKUP_TIMEOUT s before it calls it unknown.
-SETTLE_TIME = 0.3
-LOOKUP_TIMEOUT = 3.0
+# There is no daemon holding the graph, so what a verb sees is what this node discovered in
+# --spin-time (as the real CLI with --no-daemon); a verb looking for a named node or topic goes on
+# discovering until it is there, for at most LOOKUP_TIMEOUT s more, before it calls it unknown.
+LOOKUP_TIMEOUT = 5.0
 NODE_NAME_PREFIX = "_ros2cli"  # rclpy's HIDDEN_NODE_PREFIX + 'ros2cli', as ros2cli names its node
 
 
@@ -61,19 +60,15 @@ class DirectNode:
         end = time.monotonic() + max(0.0, float(getattr(args, "spin_time", DEFAULT_SPIN_TIME)))
         while time.monotonic() < end:
             rclpy.spin_once(self.node, timeout_sec=max(0.0, min(0.05, end - time.monotonic())))
-        self._settle()
+        self.deadline = time.monotonic() + LOOKUP_TIMEOUT
 
-    def _graph(self):
-        return (sorted(self.node.get_node_names_and_namespaces()),
-                sorted((n, tuple(t)) for n, t in self.node.get_topic_names_and_types()))
-
-    def _settle(self) -> None:
-        last, since, cap = self._graph(), time.monotonic(), time.monotonic() + LOOKUP_TIMEOUT
-        while time.monotonic() - since < SETTLE_TIME and time.monotonic() < cap:
+    def discover(self, found):
+        """Spin until ``found()`` returns something true (returned), or None at the deadline."""
+        while True:
+            result = found()
+            if result or time.monotonic() >= self.deadline:
+                return result or None
             self._rclpy.spin_once(self.node, timeout_sec=0.05)
-            now = self._graph()
-            if now != last:
-                last, since = now, time.monotonic()
 
     def __enter__(self):
         return self.node
@@ -81,18 +76,6 @@ class DirectNode:
     def __exit__(self, *exc) -> None:
         self.node.destroy_node()
         self._rclpy.try_shutdown()
-
-
-def discover(node, found, timeout: float = LOOKUP_TIMEOUT):
-    """Spin ``node`` until ``found()`` returns something true (returned) or ``timeout`` s passed (None)."""
-    import rclpy
-
-    end = time.monotonic() + timeout
-    while True:
-        result = found()
-        if result or time.monotonic() >= end:
-            return result or None
-        rclpy.spin_once(node, timeout_sec=0.05)
 
 
 def get_message(identifier: str):

@@ -118,8 +118,9 @@ def add_verbs(sub) -> None:
     comments.add_argument("--all-comments", action="store_true",
                           help="Show all comments, including for nested interface definitions")
     comments.add_argument("--no-comments", action="store_true", help="Show no comments or whitespace")
-    p.add_argument("type", help="Show an interface definition (e.g. 'example_interfaces/msg/String'). Passing '-' "
-                                "reads the argument from stdin (e.g. 'ros2 topic type /chatter | ros2 interface show -').")
+    p.add_argument("type", help="Show an interface definition (e.g. 'example_interfaces/msg/String'). Passing "
+                                "'-' reads the argument from stdin (e.g. 'ros2 topic type /chatter | ros2 "
+                                "interface show -').")
     p.set_defaults(main=show_main)
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import sys
 
-from pcaif_graph.ros2cli.direct import CliError, DirectNode, add_direct_node_arguments, discover
+from pcaif_graph.ros2cli.direct import CliError, DirectNode, add_direct_node_arguments
 
 __all__ = ["add_verbs", "node_names", "list_main", "info_main"]
 
@@ -47,8 +47,9 @@ def info_main(args, ros_args) -> int:
     full = args.node_name if args.node_name.startswith("/") else "/" + args.node_name
     ns, name = full.rsplit("/", 1)
     ns = ns or "/"
-    with DirectNode(args, ros_args) as node:
-        count = discover(node, lambda: node_names(node, args.include_hidden).count(full)) or 0
+    cli = DirectNode(args, ros_args)
+    with cli as node:
+        count = cli.discover(lambda: node_names(node, args.include_hidden).count(full)) or 0
         if count == 0:
             raise CliError(f"Unable to find node '{args.node_name}'")
         if count > 1:

@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 
 from pcaif_graph.ros2cli import hz, pub
-from pcaif_graph.ros2cli.direct import CliError, DirectNode, add_direct_node_arguments, discover
+from pcaif_graph.ros2cli.direct import CliError, DirectNode, add_direct_node_arguments
 
 __all__ = ["add_verbs", "info_main", "TOOLS"]
 
@@ -24,9 +24,10 @@ def _add_info_arguments(p: argparse.ArgumentParser) -> None:
 def info_main(args, ros_args) -> int:
     """Type, Publisher count, Subscription count; with -v every endpoint (rclpy's TopicEndpointInfo
     text: node, type, type hash, endpoint type, GID, QoS profile)."""
-    with DirectNode(args, ros_args) as node:
+    cli = DirectNode(args, ros_args)
+    with cli as node:
         name = args.topic_name
-        types = discover(node, lambda: dict(node.get_topic_names_and_types()).get(name))
+        types = cli.discover(lambda: dict(node.get_topic_names_and_types()).get(name))
         if types is None:
             raise CliError(f"Unknown topic '{name}'")
         if not args.verbose:
@@ -41,7 +42,7 @@ def info_main(args, ros_args) -> int:
             pubs, subs = node.get_publishers_info_by_topic(name), node.get_subscriptions_info_by_topic(name)
             return None if any(e.node_name == UNKNOWN_NODE for e in pubs + subs) else (pubs, subs)
 
-        pubs, subs = discover(node, endpoints) or (node.get_publishers_info_by_topic(name),
+        pubs, subs = cli.discover(endpoints) or (node.get_publishers_info_by_topic(name),
                                                    node.get_subscriptions_info_by_topic(name))
         print(f"Type: {types[0] if len(types) == 1 else types}", end="\n\n")
         for title, infos in (("Publisher", pubs), ("Subscription", subs)):
