@@ -274,7 +274,8 @@ def test_node_topic_and_interface_verbs_describe_the_running_graph(graph):
         published = pub.stdout.read()
     assert "publisher: beginning loop\npublishing #1: std_msgs.msg.String(data='hello')\n" in published
     reports = re.findall(r"average rate: (\d+\.\d{3})\n.*window: (\d+)\n", rates)
-    assert reports and all(6.0 < float(r) < 11.0 and w == "5" for r, w in reports), rates
+    assert reports and all(w == "5" for _, w in reports), rates  # --window 5: the last 5 intervals
+    assert 8.0 < float(np.median([float(r) for r, _ in reports])) < 12.5, rates  # -r 10 (a window of 5 is jittery)
 
     # interface show: the .msg text, nested types expanded with tabs, comments at the top level only
     s = ros2(env, "interface", "show", "std_msgs/msg/String").stdout

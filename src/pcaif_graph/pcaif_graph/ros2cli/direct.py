@@ -12,7 +12,7 @@ import time
 from typing import Optional, Sequence
 
 __all__ = ["CliError", "DirectNode", "add_direct_node_arguments", "split_ros_args", "get_message",
-           "message_class_of_topic"]
+           "message_class_of_topic", "positive_int", "positive_float", "nonnegative_int"]
 
 DEFAULT_SPIN_TIME = 0.5  # ros2cli.node.direct.DEFAULT_TIMEOUT
 # There is no daemon holding the graph, so what a verb sees is what this node discovered in
@@ -33,6 +33,21 @@ def split_ros_args(argv: Sequence[str]) -> tuple[list[str], list[str]]:
         i = argv.index("--ros-args")
         return argv[:i], argv[i:]
     return argv, []
+
+
+def _checked(convert, ok, message: str):
+    """An argparse type: ``convert`` the text, refuse values ``ok`` rejects with ``message``."""
+    def parse(text: str):
+        value = convert(text)
+        if not ok(value):
+            raise argparse.ArgumentTypeError(message)
+        return value
+    return parse
+
+
+positive_int = _checked(int, lambda v: v > 0, "Value must be positive")
+positive_float = _checked(float, lambda v: v > 0, "Value must be positive")
+nonnegative_int = _checked(int, lambda v: v >= 0, "Value must be positive or zero")
 
 
 def add_direct_node_arguments(parser: argparse.ArgumentParser, daemon: bool = True) -> None:

@@ -9,23 +9,17 @@ import argparse
 import math
 import signal
 
-from pcaif_graph.ros2cli.direct import CliError, DirectNode, add_direct_node_arguments, message_class_of_topic
+from pcaif_graph.ros2cli.direct import (CliError, DirectNode, add_direct_node_arguments, message_class_of_topic,
+                                        positive_int)
 
 __all__ = ["add_arguments", "main", "RateMeter"]
 
 DEFAULT_WINDOW_SIZE = 10000
 
 
-def _positive_int(text: str) -> int:
-    value = int(text)
-    if value <= 0:
-        raise argparse.ArgumentTypeError("Value must be positive")
-    return value
-
-
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("topic_name", help="Name of the ROS topic to listen to (e.g. '/chatter')")
-    p.add_argument("--window", "-w", dest="window_size", type=_positive_int, default=DEFAULT_WINDOW_SIZE,
+    p.add_argument("--window", "-w", dest="window_size", type=positive_int, default=DEFAULT_WINDOW_SIZE,
                    metavar="WINDOW",
                    help=f"window size, in # of messages, for calculating rate (default: {DEFAULT_WINDOW_SIZE})")
     p.add_argument("--filter", dest="filter_expr", default=None, metavar="EXPR",

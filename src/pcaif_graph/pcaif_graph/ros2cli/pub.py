@@ -9,27 +9,14 @@ import argparse
 import sys
 import time
 
-from pcaif_graph.ros2cli.direct import CliError, DirectNode, add_direct_node_arguments, get_message
+from pcaif_graph.ros2cli.direct import (CliError, DirectNode, add_direct_node_arguments, get_message, nonnegative_int,
+                                        positive_float)
 from pcaif_graph.ros2cli.message import parse_values, set_message_fields
 from pcaif_graph.ros2cli.qos import add_qos_arguments, qos_profile_from_args
 
 __all__ = ["add_arguments", "main"]
 
 WAIT_STEP = 0.1  # seconds between checks for matching subscriptions
-
-
-def _nonnegative_int(text: str) -> int:
-    value = int(text)
-    if value < 0:
-        raise argparse.ArgumentTypeError("Value must be positive or zero")
-    return value
-
-
-def _positive_float(text: str) -> float:
-    value = float(text)
-    if value <= 0:
-        raise argparse.ArgumentTypeError("Value must be positive")
-    return value
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -40,20 +27,20 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         help="Values to fill the message with in YAML format (e.g. 'data: Hello World'), "
                              "otherwise the message will be published with default values")
     values.add_argument("--stdin", action="store_true", help="Read values from standard input")
-    p.add_argument("-r", "--rate", metavar="N", type=_positive_float, default=1.0,
+    p.add_argument("-r", "--rate", metavar="N", type=positive_float, default=1.0,
                    help="Publishing rate in Hz (default: 1)")
     p.add_argument("-p", "--print", metavar="N", type=int, default=1,
                    help="Only print every N-th published message (default: 1)")
     times = p.add_mutually_exclusive_group()
     times.add_argument("-1", "--once", action="store_true", help="Publish one message and exit")
-    times.add_argument("-t", "--times", type=_nonnegative_int, default=0,
+    times.add_argument("-t", "--times", type=nonnegative_int, default=0,
                        help="Publish this number of times and then exit")
-    p.add_argument("-w", "--wait-matching-subscriptions", type=_nonnegative_int, default=None,
+    p.add_argument("-w", "--wait-matching-subscriptions", type=nonnegative_int, default=None,
                    help='Wait until finding the specified number of matching subscriptions. Defaults to 1 when '
                         'using "-1"/"--once"/"--times", otherwise defaults to 0.')
-    p.add_argument("--max-wait-time-secs", type=_positive_float, default=None,
+    p.add_argument("--max-wait-time-secs", type=positive_float, default=None,
                    help="The maximum wait time in seconds for the matching subscriptions (default: forever)")
-    p.add_argument("--keep-alive", metavar="N", type=_positive_float, default=0.1,
+    p.add_argument("--keep-alive", metavar="N", type=positive_float, default=0.1,
                    help="Keep publishing node alive for N seconds after the last msg (default: 0.1)")
     p.add_argument("-n", "--node-name", help="Name of the created publishing node")
     add_qos_arguments(p, "publish", "default")
