@@ -38,6 +38,8 @@ __all__ = [
     "classify",
     "select_inference_rates",
     "INFERENCE_GRID",
+    "ALPHABET_VISUAL",
+    "ALPHABET_MOTOR",
 ]
 
 
@@ -99,6 +101,13 @@ class MotorTrainingConfig:
 
 
 PRECISIONS = ("float64", "float32")  # float32: PyTorch's default, the notebook's precision
+
+# The recipes of the shipped 20-letter models (models/visual_all.npz, models/motor_all.npz), chosen
+# on the training split; docs/alphabet.md records the search. The motor rates are the notebook's
+# scaled by 20/3: the local rules average over the batch, so each of 20 letters would otherwise get
+# a sixth of the update each of 3 letters gets.
+ALPHABET_VISUAL = VisualTrainingConfig(iterations=4000, n_hidden=200, halve_every=1000, seed=0)
+ALPHABET_MOTOR = MotorTrainingConfig(iterations=10000, lr_out=2.0, lr_rec=667.0, eval_every=1000, seed=0)
 
 
 def _progress(total: int, desc: str, enabled: bool):

@@ -39,13 +39,15 @@ REGISTRY: dict[str, tuple[str, Callable[[Context], dict]]] = {
     "perturbation": ("fig. 8 (+13): motor-output noise, with and without control", _lazy("perturbation")),
     "scaling": ("fig. 9 (+14): scaled visual prediction, with and without control", _lazy("transforms", "run_scaling")),
     "rotation": ("fig. 10 (+15): rotated visual prediction, with and without control", _lazy("transforms", "run_rotation")),
+    "recognition": ("the whole alphabet: recognition accuracy vs letters and fraction seen, variants, DTW / Euclidean 1-NN",
+                    _lazy("recognition")),
     "impairment": ("fig. 12 (+16): impaired visual RNN, with and without motor→visual correction", _lazy("impairment")),
     "appendix": ("figs. 13-16: example grids (runs perturbation, scaling, rotation, impairment)", _appendix),
 }
 # the experiments whose evaluation episodes go through ``ctx.run`` (in-process, the graph, a bag)
 RUNNER_EXPERIMENTS = ("perturbation", "impairment")
 ORDER = ("heatmaps", "inference", "sandbox", "motor", "intermittent", "perturbation", "scaling", "rotation",
-         "impairment", "capacity")  # `all`: every figure once (the appendix grids come with their experiments)
+         "impairment", "recognition", "capacity")  # `all`: every figure once (the appendix grids come with their experiments)
 
 
 def run_experiment(name: str, ctx: Context) -> dict:

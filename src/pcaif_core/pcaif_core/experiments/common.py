@@ -58,6 +58,8 @@ def _repo_root() -> Path:
 REPO = _repo_root()
 DEFAULT_VISUAL = REPO / "models" / "visual_abc.npz"
 DEFAULT_MOTOR = REPO / "models" / "motor_abc.npz"
+ALPHABET_VISUAL_FILE = REPO / "models" / "visual_all.npz"  # the shipped 20-letter models
+ALPHABET_MOTOR_FILE = REPO / "models" / "motor_all.npz"
 
 # the quick models: small, trained in seconds, so CI needs no model file
 # the experiments train in float64: their documented numbers were made so (float32 is faster and

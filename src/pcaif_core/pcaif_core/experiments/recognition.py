@@ -24,12 +24,12 @@ from dataclasses import asdict
 import numpy as np
 from dtaidistance import dtw_ndim
 
-from pcaif_core.data import letter_split
-from pcaif_core.experiments.common import Context, _CACHE, figure, save_figure
+from pcaif_core.data import ALPHABET, letter_split
+from pcaif_core.experiments.common import ALPHABET_VISUAL_FILE, DEFAULT_VISUAL, Context, _CACHE, figure, save_figure
 from pcaif_core.infer import recognition_metrics
 from pcaif_core.models import ModelFile, load_model
 from pcaif_core.recognition import EARLY_FRACTIONS, RecognitionCalibration, accuracy_at, calibrate, recognize
-from pcaif_core.training import ALPHABET, VisualTrainingConfig, infer_causes, select_inference_rates, train_visual
+from pcaif_core.training import ALPHABET_VISUAL, VisualTrainingConfig, infer_causes, select_inference_rates, train_visual
 
 LETTER_SETS = {3: "abc", 8: "abcdeghl", 20: ALPHABET}
 QUICK_RECOGNITION_VISUAL = VisualTrainingConfig(iterations=600, n_hidden=100, halve_every=300, seed=0, precision="float32")
@@ -42,15 +42,14 @@ def _visual(ctx: Context, letters: str, split_seed) -> tuple[ModelFile, dict]:
     """The visual model for ``letters``: full runs use the shipped model when one has exactly these
     letters and the file-order split; otherwise one is trained here with the shipped alphabet
     model's recipe (quick runs: a small recipe), calibrated on its training split."""
-    shipped = {3: ctx.visual_path("abc"), 20: ctx.visual_path(ALPHABET)}
-    path = shipped.get(len(letters))
+    path = {"abc": DEFAULT_VISUAL, ALPHABET: ALPHABET_VISUAL_FILE}.get(letters)
     if not ctx.quick and split_seed is None and path is not None and path.is_file():
         mf = load_model(path, kind="visual")
         if "".join(mf.letters) == letters and mf.recognition is not None:
             return mf, {"source": str(path)}
     key = ("recognition_visual", ctx.quick, ctx.data, letters, split_seed)
     if key not in _CACHE:
-        cfg = QUICK_RECOGNITION_VISUAL if ctx.quick else ctx.alphabet_recipe()
+        cfg = QUICK_RECOGNITION_VISUAL if ctx.quick else ALPHABET_VISUAL
         split = letter_split(ctx.dataset(), tuple(letters), seed=split_seed)
         t0 = time.perf_counter()
         mf, met = train_visual(split, cfg, progress=ctx.progress)
@@ -141,7 +140,6 @@ def _figures(ctx: Context, rows: list[dict]) -> list[str]:
     axes[0, 0].plot(counts, [1.0 / c for c in counts], color="grey", lw=0.8, label="chance")
     axes[0, 0].set_xlabel("letters")
     axes[0, 0].set_ylabel("test accuracy (whole letter seen)")
-    axes[0, 0].set_xscale("log")
     axes[0, 0].set_xticks(counts, [str(c) for c in counts])
     last = rows[-1]
     fr = [float(k) for k in last["variants"][names[0]]["accuracy_at"]]
