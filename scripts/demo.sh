@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The main job: set up (idempotent), then write a, b and c with the shipped models, in-process and
-# through the ROS 2 node graph recorded to a bag, and save the figures and numbers in demo_out/
-# (override with DEMO_OUT=DIR).
+# through the ROS 2 node graph recorded to a bag; then the whole alphabet: the motor network writes
+# all 20 letters of the data set through the graph and the visual network recognises each from what
+# the arm wrote. Figures and numbers in demo_out/ (override with DEMO_OUT=DIR). No data set needed.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 "$ROOT/scripts/setup.sh"
@@ -28,5 +29,13 @@ ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}" \
 "$PCAIF" bag plot "$OUT/bag/abc" --out "$OUT/bag/abc.png"
 "$PCAIF" bag export "$OUT/bag/abc" --format csv --out "$OUT/bag/csv" > /dev/null
 echo "   bag: $OUT/bag/abc   figure: $OUT/bag/abc.png   CSV per topic: $OUT/bag/csv"
+
+echo "== 3. the whole alphabet through the graph: the motor network writes each letter freely, the visual network recognises it from what the arm wrote"
+rm -rf "$OUT/alphabet"
+mkdir -p "$OUT/alphabet"
+ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}" \
+  "$PCAIF" graph run --letters all --recognize --bag "$OUT/alphabet/bag" --metrics "$OUT/alphabet/metrics.json"
+"$PCAIF" bag plot-recognition "$OUT/alphabet/bag" --out "$OUT/alphabet/recognition.png"
+echo "   figure: $OUT/alphabet/recognition.png"
 
 echo "== done: figures and metrics in $OUT"

@@ -95,7 +95,7 @@ def cmd_train_motor(args) -> int:
         iterations=args.iterations, n_hidden=args.hidden, n_factors=args.factors, tau=args.tau,
         alpha_h=args.alpha_h, alpha_m=args.alpha_m, threshold=args.threshold, lr_out=args.lr_out,
         lr_rec=args.lr_rec, seed=args.seed, copies=args.copies, eval_every=args.eval_every,
-        schedule=args.schedule,
+        schedule=args.schedule, halve_every=args.halve_every,
     )
     split = _load_split(args, visual.letters)
     mf, metrics = train_motor(visual, split, cfg, progress=not args.quiet)
@@ -230,6 +230,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--lr-out", type=_float, default=0.3)
     p.add_argument("--lr-rec", type=_float, default=100.0)
     p.add_argument("--copies", type=int, default=1, help="rows per letter in the batch (the notebook: 20)")
+    p.add_argument("--halve-every", type=int, default=MotorTrainingConfig.halve_every,
+                   help="halve λ_out and λ_r every N iterations (0: constant, the notebook's)")
     p.add_argument("--eval-every", type=int, default=500)
     p.add_argument("--schedule", choices=("episode", "online"), default="episode")
     p.add_argument("--seed", type=int, default=0)

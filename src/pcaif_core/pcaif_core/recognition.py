@@ -49,7 +49,12 @@ __all__ = [
 ]
 
 EARLY_FRACTIONS = (0.25, 0.5, 0.75, 1.0)
-VARIANCE_FLOOR = 1e-4  # σ² never below this (units²: 1 unit = 10 data-set units of pen position)
+# σ² never below this: a floor on the pen's sensing noise (σ = 0.1 units; a letter spans about 6).
+# Without it the first steps, where every letter of the data set sits at the origin, get a nearly
+# infinite precision, and a writer that starts a little off (the arm) is recognised as whichever
+# letter has the widest start. Floors 1e-3, 3e-3 and 1e-2 score the same on the training split
+# (cross-fitted); 1e-4 loses what the arm writes (docs/recognition.md).
+VARIANCE_FLOOR = 1e-2
 
 
 @dataclass(frozen=True)

@@ -90,10 +90,13 @@ class MotorTrainingConfig:
     copies: int = 1
     eval_every: int = 500
     schedule: str = "episode"
+    halve_every: int = 0  # halve λ_out and λ_r every N iterations (0: constant rates, the notebook's)
 
     def __post_init__(self) -> None:
         check_positive_int("iterations", self.iterations)
         check_positive_int("copies", self.copies)
+        if int(self.halve_every) != self.halve_every or self.halve_every < 0:
+            raise ValueError(f"halve_every must be an integer ≥ 0, got {self.halve_every}")
         check_positive_int("eval_every", self.eval_every)
         LearningRates.uniform(self.lr_out, self.lr_rec)
         ControllerConfig(alpha_m=self.alpha_m, threshold=self.threshold)
@@ -107,7 +110,8 @@ PRECISIONS = ("float64", "float32")  # float32: PyTorch's default, the notebook'
 # scaled by 20/3: the local rules average over the batch, so each of 20 letters would otherwise get
 # a sixth of the update each of 3 letters gets.
 ALPHABET_VISUAL = VisualTrainingConfig(iterations=4000, n_hidden=200, halve_every=1000, seed=0)
-ALPHABET_MOTOR = MotorTrainingConfig(iterations=10000, lr_out=2.0, lr_rec=667.0, eval_every=1000, seed=0)
+ALPHABET_MOTOR = MotorTrainingConfig(iterations=20000, alpha_m=1.0 / 60.0, lr_out=2.0, lr_rec=667.0, halve_every=5000,
+                                     eval_every=1000, seed=0)
 
 
 def _progress(total: int, desc: str, enabled: bool):
@@ -228,7 +232,8 @@ def train_motor(
     p = len(visual.letters)
     pcfg = PCRNNConfig(n_hidden=cfg.n_hidden, n_causes=p, n_out=arm.n_joints, n_factors=cfg.n_factors, tau=cfg.tau)
     motor = PCRNN.random(pcfg, rng)
-    learner = LocalLearner(motor, LearningRates.uniform(cfg.lr_out, cfg.lr_rec), cfg.schedule)  # type: ignore[arg-type]
+    rates = LearningRates.uniform(cfg.lr_out, cfg.lr_rec)
+    learner = LocalLearner(motor, rates, cfg.schedule)  # type: ignore[arg-type]
     labels = np.repeat(np.arange(p), cfg.copies)
     # the visual model runs free and does not learn: its prediction is the same every iteration
     o_v_letters = predict_visual(visual.model, np.arange(p), steps)
@@ -252,6 +257,9 @@ def train_motor(
     train_seconds = 0.0
     with _progress(cfg.iterations, "motor", progress) as bar:
         for it in range(cfg.iterations):
+            if cfg.halve_every:
+                factor = 0.5 ** (it // cfg.halve_every)
+                learner.rates = rates.scaled(out_factor=factor, rec_factor=factor)
             ts = time.perf_counter()
             trace = runner.run(causes, causes, steps, record=False)
             train_seconds += time.perf_counter() - ts

@@ -240,6 +240,10 @@ def run_graph(args) -> int:
         "bag": args.bag, "recorder_exit_code": recorder_code})
     if recognizing:
         metrics.update(recognition(results, visual_letters))
+        if metrics["recognition_accuracy"] is not None:
+            right = sum(p["recognized"] == p["letter"] for p in metrics["recognition"])
+            log(f"pcaif graph: the visual network recognised {right} of {len(metrics['recognition'])} letters "
+                f"from what the arm wrote ({metrics['recognition_accuracy']:.0%})")
     write_json(args.metrics, metrics)
     if results and not args.quiet:
         log(f"pcaif graph: {metrics['episodes_ok']}/{metrics['episodes']} episodes, {metrics['steps']} steps, "
