@@ -8,7 +8,9 @@ import zipfile
 import numpy as np
 import pytest
 
+from conftest import MODELS
 from pcaif_core.arm import Arm
+from pcaif_core.data import ALPHABET, letter_split
 from pcaif_core.controller import ActiveInferenceController, ControllerConfig
 from pcaif_core.episode import EpisodeRunner, PCRNNUnit
 from pcaif_core.infer import InferMethod, arm_writing, first_right_step, run_inference
@@ -125,3 +127,20 @@ def test_bad_input_is_refused(shipped_visual, tmp_path):
     with pytest.raises(ModelFileError, match="recognition_variance"):
         load_model(tmp_path / "broken.npz")
     assert zipfile.is_zipfile(tmp_path / "broken.npz")
+
+
+def test_the_shipped_alphabet_model_recognises_the_20_test_letters(dataset):
+    """All 20 letters of the data set, 400 test trajectories, one presentation, online: at least
+    the accuracy of DTW 1-NN on the same split (0.965), and the recognition improves as more of
+    each letter is seen."""
+    mf = load_model(MODELS / "visual_all.npz", kind="visual")
+    split = letter_split(dataset, mf.letters)
+    assert "".join(mf.letters) == ALPHABET and mf.recognition is not None
+    _, res = run_inference(mf, split.test, split.test_labels, InferMethod.HYPOTHESES)
+    acc = res["accuracy_at"]
+    assert res["accuracy"] >= 0.965, res["accuracy"]
+    assert acc["0.25"] < acc["0.5"] < acc["0.75"] <= acc["1"]
+    assert acc["0.5"] >= 0.8
+    # the paper's gradient descent on the causes from uniform is near chance at 20 letters
+    _, paper = run_inference(mf, split.test, split.test_labels, InferMethod.GRADIENT)
+    assert paper["accuracy"] < 0.3
