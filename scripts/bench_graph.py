@@ -99,7 +99,7 @@ def main(argv=None) -> int:
     from pcaif_ros import topics
 
     listen = tuple(t.key for t in topics.step_topics()) if a.listen else ()
-    client = GraphClient(domain_id=a.domain_id, listen=listen)
+    client = GraphClient(domain_id=a.domain_id, listen=listen, run_id=procs.run_id)
     results = []
     try:
         client.wait_for_graph(procs, 60)

@@ -53,7 +53,7 @@ def running_graph(params: dict, tmp: Path, listen=STEP_KEYS, prefer_install: boo
     procs.start()
     client = None
     try:
-        client = GraphClient(listen=listen, domain_id=dom)
+        client = GraphClient(listen=listen, domain_id=dom, run_id=procs.run_id)
         client.wait_for_graph(procs, 60.0, nodes=tuple(nodes or NODES))
         yield procs, client
     finally:

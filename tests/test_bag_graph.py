@@ -99,7 +99,7 @@ def test_replayed_visual_stream_drives_the_motor_side_to_1e_9(graph_bag, tmp_pat
     dom = int(env["ROS_DOMAIN_ID"])
     side = ["motor_pcrnn", "aif_controller", "arm_sim"]
     procs = GraphProcesses({n: params[n] for n in side}, log_dir=tmp_path / "logs", nodes=side, domain_id=dom,
-                           env=env)
+                           env=env, run_id="")  # no run id: driven by the bag player's starts
     replay = tmp_path / "replay"
     keys = ("m", "m_star", "o_m", "pen", "eps_m", "c_m", "joints", "p", "error_sq", "goal")
     names = [topics.resolve(topics.topic(k).name) for k in keys] + [topics.resolve("episode/begin")]
@@ -209,7 +209,7 @@ def test_demonstration_bag_trains_the_visual_node_in_the_graph(tmp_path, data_pa
         "motor_pcrnn": {"model": str(default_model("motor"))},
         "aif_controller": {}, "arm_sim": {},
     }
-    procs = GraphProcesses(params, log_dir=tmp_path / "logs", domain_id=dom, env=env)
+    procs = GraphProcesses(params, log_dir=tmp_path / "logs", domain_id=dom, env=env, run_id="")  # bag-driven
     client = None
     try:
         procs.start()

@@ -22,8 +22,6 @@ MODELS = ROOT / "models"
 
 
 def test_parameters_set_between_episodes_change_the_next_episode_and_bad_ones_are_refused(tmp_path):
-    from std_msgs.msg import String
-
     from pcaif_graph.processes import GraphError
 
     vp, mp = make_models(tmp_path, n_hidden=30, seed=5)
@@ -75,7 +73,7 @@ def test_parameters_set_between_episodes_change_the_next_episode_and_bad_ones_ar
         for node in running:  # idle: accepted (and the parameter clients are ready before the episode)
             client.set_parameters(node, {k: v * 2 for k, v in running[node].items()})
         n0 = len(client.events)
-        client.pub_start.publish(String(data="a 0"))
+        client.start("a", 0)
         deadline = time.monotonic() + 30
         while not any(e.get("event") == "begin" for e in client.events[n0:]) and time.monotonic() < deadline:
             client.spin_for(0.02)

@@ -100,10 +100,8 @@ def test_stopped_node_times_out_and_graph_recovers(tmp_path):
     params = _params(vp, mp, rate=200.0)
     params["arm_sim"]["steps"] = 200
     with running_graph(params, tmp_path, listen=()) as (procs, client):
-        from std_msgs.msg import String
-
         visual = procs.procs["visual_pcrnn"]
-        client.pub_start.publish(String(data="a 0"))
+        client.start("a", 0)
         client.spin_for(0.3)  # ~60 steps in
         os.kill(visual.pid, signal.SIGSTOP)
         try:

@@ -92,7 +92,7 @@ def test_exact_stamp_join_and_timeouts():
 
 
 def test_episode_stamps_and_start_messages():
-    from pcaif_ros.episodes import EpisodeInfo, parse_start
+    from pcaif_ros.episodes import EpisodeInfo, EpisodeStamps, StartRequest
 
     info = EpisodeInfo(episode=3, letter="b", steps=60, stamp0_ns=1_000, dt_ns=10)
     assert info.stamp_of(0) == 1_000 and info.stamp_of(59) == 1_590 and info.end_ns == 1_600
@@ -100,10 +100,25 @@ def test_episode_stamps_and_start_messages():
     assert EpisodeInfo.from_json(info.to_json()) == info
     with pytest.raises(ValueError, match="malformed"):
         EpisodeInfo.from_json('{"episode": 1}')
-    assert parse_start("a") == ("a", None) and parse_start(" c 12 ") == ("c", 12)
-    for bad in ("", "ab", "a b", "a -1", "a 1 2"):
+    assert StartRequest.parse("a") == StartRequest("a") and StartRequest.parse(" c 12 ") == StartRequest("c", 12)
+    assert StartRequest.parse("b 4 run=3f2a") == StartRequest("b", 4, "3f2a") == StartRequest.parse("b run=3f2a 4")
+    for req in (StartRequest("a"), StartRequest("b", 4), StartRequest("c", 0, "ab_12-x")):
+        assert StartRequest.parse(req.to_text()) == req
+    for bad in ("", "ab", "a b", "a -1", "a 1 2", "a 1 run=", "a run=x run=y", "a run=bad/id"):
         with pytest.raises(ValueError):
-            parse_start(bad)
+            StartRequest.parse(bad)
+    owned = EpisodeInfo(episode=0, letter="a", steps=3, stamp0_ns=0, dt_ns=1, run_id="r1")
+    assert EpisodeInfo.from_json(owned.to_json()).run_id == "r1"
+    # stamps a lockstep node may see: leftovers of its episodes are stale, anything else is foreign
+    stamps = EpisodeStamps()
+    assert stamps.foreign(1_000, None, 0)  # before any episode
+    stamps.begin(info)
+    assert not stamps.foreign(1_010, info, 3)  # an earlier step of the current episode
+    assert stamps.foreign(1_050, info, 3) and stamps.foreign(1_015, info, 3)  # ahead of the lockstep; off the grid
+    assert stamps.foreign(0, info, 3) and stamps.foreign(2_000, info, 3)
+    later = EpisodeInfo(episode=4, letter="a", steps=60, stamp0_ns=5_000, dt_ns=10)
+    stamps.begin(later)
+    assert not stamps.foreign(1_590, later, 0) and stamps.foreign(1_595, later, 0)
 
 
 def test_user_params_files_are_merged_per_node(tmp_path):

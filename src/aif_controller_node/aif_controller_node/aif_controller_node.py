@@ -10,6 +10,10 @@ and publishes
   controller/sensory_error_sq (‖eₜ‖²), controller/control_active (intermittent control fired).
 The gain of the visual→motor pathway is alpha_m; the motor→visual gain is the visual node's α_h.
 The gains, the threshold and the transformation can be set between episodes (``ros2 param set``).
+Inputs are checked against the episodes the arm announces: a begin of another run (``run_id``)
+is rejected; an input whose stamp is no step of the current episode (off its grid, or a step
+already controlled) and not later than it is foreign and rejected; inputs later than the current
+episode wait for the next begin, which rejects those off its grid.
 A step whose inputs do not all arrive within ``timeout`` is reported on episode/status, naming
 the missing inputs and the nodes that publish them.
 """
@@ -27,7 +31,7 @@ from std_msgs.msg import String
 from pcaif_core.controller import NOTEBOOK_ALPHA_M, ActiveInferenceController, ControllerConfig
 from pcaif_ros import topics
 from pcaif_ros.convert import joint_names, point_in, stamp_ns, vector_in, PointOut, Rejected, VectorOut
-from pcaif_ros.episodes import EpisodeInfo
+from pcaif_ros.episodes import EpisodeInfo, EpisodeStamps
 from pcaif_ros.join import StampJoin
 from pcaif_ros.node_base import declare_arm, run_node, GraphNode
 from pcaif_ros.qos import EVENT_QOS, STEP_QOS
@@ -65,6 +69,8 @@ class AIFControllerNode(GraphNode):
         self.join = StampJoin(("o_v", "m", "p"))
         self.info = None
         self.steps = 0
+        self._done_stamp = -1  # stamp of the last controlled step
+        self.stamps = EpisodeStamps()
         self._ep = {"steps": 0, "error_norm": 0.0, "error_sq": 0.0, "active": 0}
         self._unassigned: list = []
         self._last_input = float("-inf")
@@ -111,11 +117,21 @@ class AIFControllerNode(GraphNode):
     # -- inputs -------------------------------------------------------------------------------
     def _on_begin(self, msg: String) -> None:
         try:
-            self.info = EpisodeInfo.from_json(msg.data)
+            info = EpisodeInfo.from_json(msg.data)
         except ValueError as exc:
             self.get_logger().error(str(exc))
             return
-        self.join.drop_before(self.info.stamp0_ns)
+        if not self.owns("begin", info.run_id):
+            return
+        self.info = info
+        for stamp in [s for s in self.join.pending() if s < info.end_ns and info.step_of(s) is None]:
+            foreign = stamp >= info.stamp0_ns or self.stamps.foreign(stamp, None, 0)
+            for key in self.join.discard(stamp):  # held before this begin, but not a step of it
+                if foreign:
+                    self.rejected(key, Rejected(f"stamp {stamp} is no step of episode {info.episode} or before"))
+                else:
+                    self.stale(key, stamp)
+        self.stamps.begin(info)
         self._ep = {"steps": 0, "error_norm": 0.0, "error_sq": 0.0, "active": 0}
         early, self._unassigned = self._unassigned, []
         for stamp, e2, active in early:  # steps of this episode controlled before its begin arrived
@@ -146,11 +162,16 @@ class AIFControllerNode(GraphNode):
         self._add("p", msg, value)
 
     def _add(self, key: str, msg, value: np.ndarray) -> None:
-        self._last_input = time.monotonic()
         stamp = stamp_ns(msg.header.stamp)
-        if self.info is not None and stamp < self.info.stamp0_ns:
-            self.stale(key, stamp)
-            return
+        info = self.info
+        if info is not None and stamp < info.end_ns:
+            if stamp < info.stamp0_ns and not self.stamps.foreign(stamp, None, 0):
+                self.stale(key, stamp)  # a late input of an earlier episode
+                return
+            if info.step_of(stamp) is None or stamp <= self._done_stamp:
+                self.rejected(key, Rejected(f"stamp {stamp} is no step of episode {info.episode} still to control"))
+                return
+        self._last_input = time.monotonic()
         try:
             done = self.join.add(key, stamp, value)
         except ValueError as exc:
@@ -170,6 +191,7 @@ class AIFControllerNode(GraphNode):
         self.pub_error_sq.publish(self.out_error_sq.fill(stamp, ctrl.error_sq))
         self.pub_active.publish(self.out_active.fill(stamp, ctrl.active.astype(np.float64)))
         self.steps += 1
+        self._done_stamp = max(self._done_stamp, stamp_ns(stamp))
         self._account(stamp_ns(stamp), float(ctrl.error_sq[0]), bool(ctrl.active[0]))
 
     def _account(self, stamp: int, e2: float, active: bool) -> None:

@@ -1,13 +1,15 @@
 """arm_sim node: the 3-DoF planar arm (a thin adapter over ``pcaif_core.episode.ArmSimulator``).
 
-It owns time and episodes. On episode/start ("b" or "b 4") it draws the episode's disturbances
+It owns time and episodes. On episode/start ("b", "b 4" or "b 4 run=ID"; with a ``run_id``
+parameter set, only a start carrying that id is acted on, any other is rejected) it draws the episode's disturbances
 (the paper's N(0, σ²·I) added to the motor output for t > t₀, seeded by [seed, episode]; σ², t₀,
 seed, the kind and T can be set between episodes), chooses
 the episode's stamps (stamp0 + t·dt) and announces them on episode/begin, then ticks step 0 by
 publishing arm/disturbance p₀. Each motor/target m*ₜ with step t's stamp is executed: it publishes
 arm/disturbance pₜ₊₁ (the tick of the next step; optionally paced at ``rate`` Hz), then
 arm/joint_states, arm/pen and arm/pen_trace. After the last step: a ``done`` status with the
-per-step latencies. No m*ₜ within ``timeout``: the episode is aborted (``aborted`` status, error log).
+per-step latencies. An m*ₜ with a stamp of no step of its episodes (or of a step ahead of the
+lockstep) is foreign and rejected. No m*ₜ within ``timeout``: the episode is aborted (``aborted`` status, error log).
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ from std_msgs.msg import String
 from pcaif_core.episode import ArmSimulator, PerturbationConfig
 from pcaif_ros import topics
 from pcaif_ros.convert import joint_names, stamp_ns, to_time, vector_in, LineStripOut, PointOut, Rejected, VectorOut
-from pcaif_ros.episodes import EpisodeInfo, parse_start
+from pcaif_ros.episodes import EpisodeInfo, EpisodeStamps, StartRequest
 from pcaif_ros.node_base import declare_arm, run_node, GraphNode
 from pcaif_ros.params import StartupError
 from pcaif_ros.qos import EVENT_QOS, STEP_QOS
@@ -71,6 +73,7 @@ class ArmSimNode(GraphNode):
         self.create_subscription(JointState, topics.topic("m_star").name, self._on_m_star, STEP_QOS)
         self.create_timer(min(0.1, self.timeout / 4.0), self._check_timeout)
         self.info = None
+        self.stamps = EpisodeStamps()
         self.t = 0
         self.counter = 0
         self.last_end_ns = 0
@@ -93,17 +96,22 @@ class ArmSimNode(GraphNode):
     # -- episodes -----------------------------------------------------------------------------
     def _on_start(self, msg: String) -> None:
         try:
-            letter, index = parse_start(msg.data)
+            start = StartRequest.parse(msg.data)
         except ValueError as exc:
             self.get_logger().error(str(exc))
             self.status("error", reason=str(exc))
             return
+        if not self.owns("start", start.run_id):
+            return
+        letter, index = start.letter, start.episode
         if self.info is not None:
             self._abort(f"superseded by a new start ({msg.data!r})")
         episode = self.counter if index is None else index
         self.counter = episode + 1
         stamp0 = max(self.get_clock().now().nanoseconds, self.last_end_ns)
-        info = EpisodeInfo(episode=episode, letter=letter, steps=self.steps, stamp0_ns=stamp0, dt_ns=self.dt_ns)
+        info = EpisodeInfo(episode=episode, letter=letter, steps=self.steps, stamp0_ns=stamp0, dt_ns=self.dt_ns,
+                           run_id=self.run_id)
+        self.stamps.begin(info)
         self.plant.begin([episode], self.steps)
         self.info, self.t = info, 0
         self.last_end_ns = info.end_ns
@@ -139,7 +147,10 @@ class ArmSimNode(GraphNode):
         info = self.info
         stamp = stamp_ns(msg.header.stamp)
         if info is None or stamp != info.stamp_of(self.t):
-            self.stale("m_star", stamp)
+            if self.stamps.foreign(stamp, info, self.t):
+                self.rejected("m_star", Rejected(f"stamp {stamp} is no step of this node's episodes so far"))
+            else:
+                self.stale("m_star", stamp)
             return
         now = time.monotonic()
         self.latency_us.append(int((now - self.step_start) * 1e6))

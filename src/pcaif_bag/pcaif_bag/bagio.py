@@ -22,6 +22,7 @@ from rosbags.rosbag2 import Reader
 
 from pcaif_bag.errors import BagError
 from pcaif_bag.typesupport import ensure_type, typestore
+from pcaif_ros.episodes import StartRequest
 from pcaif_ros.topics import TOPICS, resolve, topic
 
 __all__ = ["Bag", "open_bag", "BagMessage", "MCAP_MAGIC"]
@@ -252,8 +253,10 @@ def episodes(bag: Bag, namespace: Optional[str] = None) -> list[dict]:
             return out
     if start is not None:
         for k, m in enumerate(bag.messages([start])):
-            parts = bag.deserialize(m).data.split()
-            if not parts:
+            try:
+                req = StartRequest.parse(bag.deserialize(m).data)
+            except ValueError:
                 continue
-            out.append({"episode": int(parts[1]) if len(parts) > 1 else k, "letter": parts[0], "time": m.timestamp})
+            out.append({"episode": k if req.episode is None else req.episode, "letter": req.letter,
+                        "time": m.timestamp})
     return out

@@ -8,7 +8,8 @@ graph (recorded to a bag) and from the bag, and checks they give the same number
 separate processes (from ros_ws/install when built, else ``python -m``), waits until every topic
 between them is matched, runs one episode per letter in order, writes the metrics JSON, and stops
 the nodes with SIGINT. Exit status: 0 all episodes done; 1 an episode failed (timeout, abort) but
-the graph stayed up; 3 a node died or refused to start; 2 bad arguments; 130 interrupted.
+the graph stayed up; 3 a node died or refused to start; 2 bad arguments; 5 another graph already
+uses the namespace in this ROS domain (nothing was started; use ``--namespace``); 130 interrupted.
 """
 
 from __future__ import annotations
@@ -46,6 +47,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     r.add_argument("--metrics", help="metrics JSON to write")
     r.add_argument("--bag", help="record the run into this rosbag2 directory (the pcaif_bag recorder)")
     r.add_argument("--namespace", default="/pcaif", help="namespace of the graph's nodes and topics (/pcaif)")
+    r.add_argument("--discovery-wait", type=float, default=2.0,
+                   help="seconds of ROS discovery to find another graph in the namespace before starting (exit 5 "
+                        "if there is one; 0: no check)")
     r.add_argument("--episode-timeout", type=float, default=60.0, help="seconds an episode may take at most")
     r.add_argument("--startup-timeout", type=float, default=60.0, help="seconds for the nodes to come up")
     r.add_argument("--python", action="store_true", help="start the nodes with python -m even when built")

@@ -1,5 +1,7 @@
 """The runner's own node: it sends ``episode/start``, follows ``episode/begin`` / ``episode/status``,
-collects the signals the metrics need, and sets the nodes' run-time parameters.
+collects the signals the metrics need, and sets the nodes' run-time parameters. Its starts carry
+its run id; status events and begins of other runs (another graph in the same ROS domain and
+namespace) are set aside, not used.
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ from std_msgs.msg import String
 
 from pcaif_ros import topics
 from pcaif_ros.convert import stamp_ns
+from pcaif_ros.episodes import StartRequest
 from pcaif_ros.executor import make_executor
 from pcaif_ros.qos import EVENT_QOS, STEP_QOS
 
@@ -62,10 +65,12 @@ class GraphClient:
     """The runner's node: starts episodes and listens to the graph.
 
     ``listen``: topic keys whose messages are collected per step (by exact stamp) into
-    :attr:`EpisodeResult.signals` (default: what the metrics need)."""
+    :attr:`EpisodeResult.signals` (default: what the metrics need). ``run_id``: the nodes' run id
+    (:attr:`GraphProcesses.run_id`), carried by every start; events and begins of another run
+    are counted in :attr:`foreign` and otherwise ignored."""
 
     def __init__(self, namespace: str = topics.DEFAULT_NAMESPACE, listen: Sequence[str] = (),
-                 name: str = "pcaif_graph_runner", domain_id: Optional[int] = None) -> None:
+                 name: str = "pcaif_graph_runner", domain_id: Optional[int] = None, run_id: str = "") -> None:
         # a context of its own: its ROS domain is the one asked for, whatever else this process
         # has initialised (a leftover default context would silently put the runner elsewhere)
         self.context = rclpy.Context()
@@ -74,6 +79,8 @@ class GraphClient:
         self.executor = make_executor(self.context)
         self.executor.add_node(self.node)
         self.namespace = "/" + namespace.strip("/")
+        self.run_id = run_id
+        self.foreign = 0  # status events and begins of other runs, ignored
         self.pub_start = self.node.create_publisher(String, topics.topic("start").name, EVENT_QOS)
         self.events: list[dict] = []
         self.begins: list[dict] = []
@@ -92,14 +99,29 @@ class GraphClient:
             ev = json.loads(msg.data)
         except ValueError:
             ev = {"node": "?", "event": "malformed", "reason": msg.data}
+        if self._foreign(ev):
+            return
         ev["_t"] = time.monotonic()
         self.events.append(ev)
 
     def _on_begin(self, msg) -> None:
         try:
-            self.begins.append(json.loads(msg.data))
+            begin = json.loads(msg.data)
         except ValueError:
-            pass
+            return
+        if not self._foreign(begin):
+            self.begins.append(begin)
+
+    def _foreign(self, message: dict) -> bool:
+        """Whether a status event or begin comes from a node of another run (counted)."""
+        if not self.run_id or not isinstance(message, dict) or message.get("run_id", self.run_id) == self.run_id:
+            return False
+        self.foreign += 1
+        return True
+
+    def start(self, letter: str, index: Optional[int] = None) -> None:
+        """Publish ``episode/start`` for ``letter`` (episode ``index``) with this runner's run id."""
+        self.pub_start.publish(String(data=StartRequest(letter, index, self.run_id).to_text()))
 
     def _collector(self, key: str, type_: str):
         buf = self._buf[key]
@@ -204,7 +226,7 @@ class GraphClient:
         for buf in self._buf.values():
             buf.clear()
         first_event, first_begin = len(self.events), len(self.begins)
-        self.pub_start.publish(String(data=f"{letter} {index}"))
+        self.start(letter, index)
         t0 = time.monotonic()
         done: dict[str, dict] = {}
         res = EpisodeResult(episode=index, letter=letter, ok=False)

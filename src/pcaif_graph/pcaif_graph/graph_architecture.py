@@ -18,6 +18,7 @@ from pcaif_core.pcrnn import PCRNN
 from pcaif_ros import topics
 
 from pcaif_graph.client import GraphClient
+from pcaif_graph.namespace_guard import refuse_if_in_use
 from pcaif_graph.episode_signals import (
     RECORDED_KEYS,
     TRACE_KEYS,
@@ -77,9 +78,11 @@ class GraphArchitecture:
                   "arm_sim": {"publish_markers": False, **arm, **timeout}}
         self.procs = GraphProcesses(params, namespace=self.namespace, log_dir=self.work_dir / "logs",
                                     prefer_install=self.prefer_install, domain_id=self.domain_id)
-        self.procs.start()
         try:
-            self.client = GraphClient(self.namespace, listen=TRACE_KEYS, domain_id=self.domain_id)
+            self.client = GraphClient(self.namespace, listen=TRACE_KEYS, domain_id=self.domain_id,
+                                      run_id=self.procs.run_id)
+            refuse_if_in_use(self.client, 2.0)
+            self.procs.start()
             self.client.wait_for_graph(self.procs, 60.0)
             if self.bag is not None:
                 start_recorder(self.procs, self.client, str(self.bag), self.namespace, self.prefer_install,

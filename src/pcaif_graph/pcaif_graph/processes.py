@@ -11,6 +11,7 @@ import subprocess
 import sys
 import tempfile
 import time
+import uuid
 from pathlib import Path
 from typing import Optional, Sequence
 
@@ -100,15 +101,22 @@ def stale_install() -> list[str]:
 
 class GraphProcesses:
     """The four nodes as child processes (own session each, so Ctrl-C reaches the runner first and
-    it shuts the graph down in order). Output goes to ``log_dir/<node>.log``."""
+    it shuts the graph down in order). Output goes to ``log_dir/<node>.log``.
+
+    ``run_id`` (default: a fresh uuid4 hex) is written into every node's parameters: the nodes act
+    only on ``episode/start`` / ``episode/begin`` messages carrying it (give the same id to the
+    :class:`~pcaif_graph.client.GraphClient`); "" makes nodes that accept any runner."""
 
     def __init__(self, params: dict[str, dict], namespace: str = topics.DEFAULT_NAMESPACE,
                  log_dir: Optional[Path] = None, prefer_install: bool = True, env: Optional[dict] = None,
-                 nodes: Optional[Sequence[str]] = None, domain_id: Optional[int] = None) -> None:
+                 nodes: Optional[Sequence[str]] = None, domain_id: Optional[int] = None,
+                 run_id: Optional[str] = None) -> None:
         self.namespace = "/" + namespace.strip("/")
         self.log_dir = Path(log_dir or tempfile.mkdtemp(prefix="pcaif_graph_"))
         self.log_dir.mkdir(parents=True, exist_ok=True)
-        self.params_file = write_params(self.log_dir / "params.yaml", params, self.namespace)
+        self.run_id = uuid.uuid4().hex if run_id is None else run_id
+        per_node = {n: {**v, "run_id": self.run_id} if n in NODES else v for n, v in params.items()}
+        self.params_file = write_params(self.log_dir / "params.yaml", per_node, self.namespace)
         self.prefer_install = prefer_install
         self.env = install_env(env) if prefer_install else dict(os.environ if env is None else env)
         if domain_id is not None:

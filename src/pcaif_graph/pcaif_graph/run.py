@@ -18,6 +18,7 @@ from pcaif_ros import topics
 from pcaif_ros.paths import default_model
 
 from pcaif_graph.client import GraphClient
+from pcaif_graph.namespace_guard import NAMESPACE_IN_USE, NamespaceInUse, refuse_if_in_use
 from pcaif_graph.params_file import merge_user_params
 from pcaif_graph.processes import NODES, GraphError, GraphProcesses, NodeDied, stale_install
 from pcaif_graph.recording import start_recorder
@@ -136,13 +137,13 @@ def run_graph(args) -> int:
     signal.signal(signal.SIGTERM, lambda *a: (_ for _ in ()).throw(KeyboardInterrupt()))
     recorder_code = None
     try:
+        listen = {"none": (), "metrics": ("pen", "goal"),
+                  "all": tuple(t.key for t in topics.step_topics())}[args.listen]
+        client = GraphClient(args.namespace, listen=listen, run_id=procs.run_id)
+        refuse_if_in_use(client, args.discovery_wait)
         procs.start()
         log(f"pcaif graph: nodes starting ({', '.join(f'{n} from {w}' for n, w in procs.where.items())}); "
             f"logs in {procs.log_dir}")
-
-        listen = {"none": (), "metrics": ("pen", "goal"),
-                  "all": tuple(t.key for t in topics.step_topics())}[args.listen]
-        client = GraphClient(args.namespace, listen=listen)
         client.wait_for_graph(procs, args.startup_timeout)
         if args.bag:
             start_recorder(procs, client, args.bag, args.namespace, not args.python)
@@ -166,6 +167,9 @@ def run_graph(args) -> int:
                 log(f"pcaif graph: the recorder exited with status {recorder_code}; its log ends:\n"
                     f"{procs.log_tail('pcaif_recorder')}")
                 code = max(code, 3)
+    except NamespaceInUse as exc:
+        log(f"pcaif graph: refusing to start: {exc}")
+        code = NAMESPACE_IN_USE
     except NodeDied as exc:
         log(f"pcaif graph: {exc}")
         code = 3
@@ -188,7 +192,7 @@ def run_graph(args) -> int:
     metrics = summarise(results, time.monotonic() - t_start, {
         "letters": list(args.letters), "exit_code": code, "interrupted": interrupted,
         "node_exit_codes": exits, "nodes_started_from": procs.where, "params": params,
-        "bag": args.bag, "recorder_exit_code": recorder_code})
+        "bag": args.bag, "recorder_exit_code": recorder_code, "run_id": procs.run_id})
     write_json(args.metrics, metrics)
     if results and not args.quiet:
         log(f"pcaif graph: {metrics['episodes_ok']}/{metrics['episodes']} episodes, {metrics['steps']} steps, "

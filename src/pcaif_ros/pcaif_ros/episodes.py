@@ -1,14 +1,26 @@
 """Episode bookkeeping shared by the nodes: the arm's announcement of an episode and the stamp
-of each of its steps (step t is stamped stamp0 + t·dt: every node computes the same stamp)."""
+of each of its steps (step t is stamped stamp0 + t·dt: every node computes the same stamp), the
+``episode/start`` request, and the run identity that ties both to the runner that owns the nodes."""
 
 from __future__ import annotations
 
 import json
+import re
 import time
+from collections import deque
 from dataclasses import asdict, dataclass
 from typing import Optional
 
-__all__ = ["EpisodeInfo", "parse_start", "status_json"]
+__all__ = ["EpisodeInfo", "StartRequest", "EpisodeStamps", "check_run_id", "status_json"]
+
+_RUN_ID = re.compile(r"[0-9A-Za-z_-]{1,64}")
+
+
+def check_run_id(run_id: str) -> str:
+    """A run id: empty (accept any runner) or 1..64 of [0-9A-Za-z_-]; ValueError otherwise."""
+    if run_id and not _RUN_ID.fullmatch(run_id):
+        raise ValueError(f"a run id is empty or 1..64 characters of [0-9A-Za-z_-], got {run_id!r}")
+    return run_id
 
 
 @dataclass(frozen=True)
@@ -18,6 +30,7 @@ class EpisodeInfo:
     steps: int
     stamp0_ns: int
     dt_ns: int
+    run_id: str = ""  # the arm's run id ("" for an arm started without one)
 
     def stamp_of(self, t: int) -> int:
         return self.stamp0_ns + t * self.dt_ns
@@ -39,28 +52,71 @@ class EpisodeInfo:
         try:
             d = json.loads(text)
             info = cls(episode=int(d["episode"]), letter=str(d["letter"]), steps=int(d["steps"]),
-                       stamp0_ns=int(d["stamp0_ns"]), dt_ns=int(d["dt_ns"]))
-        except (ValueError, KeyError, TypeError) as exc:
+                       stamp0_ns=int(d["stamp0_ns"]), dt_ns=int(d["dt_ns"]),
+                       run_id=check_run_id(str(d.get("run_id", ""))))
+        except (ValueError, KeyError, TypeError, AttributeError) as exc:
             raise ValueError(f"malformed episode/begin message {text!r}: {exc}") from None
         if info.steps <= 0 or info.dt_ns <= 0 or info.stamp0_ns < 0 or info.episode < 0 or len(info.letter) != 1:
             raise ValueError(f"invalid episode/begin message {text!r}")
         return info
 
 
-def parse_start(text: str) -> tuple[str, Optional[int]]:
-    """'a' → ('a', None); 'b 4' → ('b', 4). Raises ValueError with the reason."""
-    parts = text.split()
-    if not parts or len(parts) > 2 or len(parts[0]) != 1:
-        raise ValueError(f"episode/start wants a letter and optionally an episode index ('b' or 'b 4'), got {text!r}")
-    index = None
-    if len(parts) == 2:
-        try:
-            index = int(parts[1])
-        except ValueError:
-            raise ValueError(f"episode index must be an integer, got {parts[1]!r}") from None
-        if index < 0:
-            raise ValueError(f"episode index must be ≥ 0, got {index}")
-    return parts[0], index
+@dataclass(frozen=True)
+class StartRequest:
+    """An ``episode/start`` request: ``"b"``, ``"b 4"`` (episode index 4, which seeds the
+    perturbation) or ``"b 4 run=<run id>"`` (from the runner whose nodes have that run id)."""
+
+    letter: str
+    episode: Optional[int] = None
+    run_id: str = ""
+
+    def to_text(self) -> str:
+        parts = [self.letter] + ([str(self.episode)] if self.episode is not None else [])
+        return " ".join(parts + ([f"run={self.run_id}"] if self.run_id else []))
+
+    @classmethod
+    def parse(cls, text: str) -> "StartRequest":
+        """Raises ValueError with the reason."""
+        words = text.split()
+        runs = [w for w in words if w.startswith("run=")]
+        parts = [w for w in words if not w.startswith("run=")]
+        if not parts or len(parts) > 2 or len(parts[0]) != 1 or len(runs) > 1:
+            raise ValueError("episode/start wants a letter, optionally an episode index and a run id "
+                             f"('b', 'b 4' or 'b 4 run=ID'), got {text!r}")
+        index = None
+        if len(parts) == 2:
+            try:
+                index = int(parts[1])
+            except ValueError:
+                raise ValueError(f"episode index must be an integer, got {parts[1]!r}") from None
+            if index < 0:
+                raise ValueError(f"episode index must be ≥ 0, got {index}")
+        run_id = check_run_id(runs[0][4:]) if runs else ""
+        if runs and not run_id:
+            raise ValueError(f"episode/start: empty run id in {text!r}")
+        return cls(parts[0], index, run_id)
+
+
+class EpisodeStamps:
+    """Which stamps a node that waits for one step at a time (the arm, the PC-RNN nodes) may see.
+    A stamp of a step of the current or a recent episode that is not the awaited one is *stale*
+    (an aborted episode's leftovers, a late duplicate); any other stamp — off the episodes' grids,
+    before the first episode, or a step the lockstep has not reached — cannot come from the
+    graph's own publishers and is *foreign* (the node rejects and counts it)."""
+
+    def __init__(self, keep: int = 64) -> None:
+        self._past: deque = deque(maxlen=keep)
+
+    def begin(self, info: EpisodeInfo) -> None:
+        self._past.append(info)
+
+    def foreign(self, stamp: int, current: Optional[EpisodeInfo], step: int) -> bool:
+        """Whether ``stamp`` (not the awaited one, step ``step`` of ``current``) is foreign."""
+        if current is not None:
+            k = current.step_of(stamp)
+            if k is not None:
+                return k > step
+        return not any(e.step_of(stamp) is not None for e in self._past)
 
 
 def status_json(node: str, event: str, **fields) -> str:

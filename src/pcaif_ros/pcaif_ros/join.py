@@ -33,6 +33,16 @@ class StampJoin:
             return slot
         return None
 
+    def pending(self) -> dict[int, list[str]]:
+        """{stamp: keys received} of the partial steps."""
+        return {s: sorted(slot) for s, slot in self._pending.items()}
+
+    def discard(self, stamp: int) -> list[str]:
+        """Forget the partial step ``stamp``; the keys it had."""
+        self._since.pop(stamp, None)
+        self._reported.discard(stamp)
+        return sorted(self._pending.pop(stamp, {}))
+
     def drop_before(self, stamp: int) -> int:
         """Forget partial steps older than ``stamp``; returns how many."""
         old = [s for s in self._pending if s < stamp]

@@ -21,7 +21,7 @@ from std_msgs.msg import String
 from pcaif_core.arm import Arm, ArmConfig
 from pcaif_ros import topics
 from pcaif_ros.convert import RejectCounter, Rejected
-from pcaif_ros.episodes import status_json
+from pcaif_ros.episodes import check_run_id, status_json
 from pcaif_ros.executor import make_executor
 from pcaif_ros.params import Params, StartupError
 from pcaif_ros.qos import EVENT_QOS
@@ -36,6 +36,13 @@ class GraphNode(Node):
         fast = os.environ.get("PCAIF_NO_PARAM_SERVICES") == "1"
         super().__init__(name, start_parameter_services=not fast)
         self.params = Params(self)
+        self.run_id = self.params.str("run_id", "", "the run this node belongs to: it acts only on episode/start "
+                                      "and episode/begin messages carrying this id (set by pcaif graph run); "
+                                      "empty: accept any")
+        try:
+            check_run_id(self.run_id)
+        except ValueError as exc:
+            self.params.fail("run_id", str(exc))
         self.counts = RejectCounter()
         self._endpoints: list = []  # every publisher and subscription, for the readiness report
         self._matched: Optional[tuple] = None
@@ -138,6 +145,8 @@ class GraphNode(Node):
             self._endpoints.append(endpoint)
 
     def status(self, event: str, **fields) -> None:
+        if self.run_id:
+            fields["run_id"] = self.run_id
         self._status_msg.data = status_json(self.get_name(), event, **fields)
         self._status_pub.publish(self._status_msg)
 
@@ -147,6 +156,15 @@ class GraphNode(Node):
         self.get_logger().warning(f"rejected a message on {topics.topic(key).name}: {exc} (rejected so far: {n})",
                                   throttle_duration_sec=1.0)
         self.status("rejected", topic=topics.topic(key).name, reason=str(exc), count=n)
+
+    def owns(self, key: str, run_id: str) -> bool:
+        """Whether an episode/start or episode/begin with ``run_id`` is for this node; a message of
+        another run is rejected (counted, reported) and not acted on."""
+        if not self.run_id or run_id == self.run_id:
+            return True
+        self.rejected(key, Rejected(f"run id {run_id or '(none)'!r} is not this node's run {self.run_id!r} "
+                                    "(another runner in the same ROS domain and namespace?)"))
+        return False
 
     def stale(self, key: str, stamp: int) -> None:
         """A valid message whose stamp is not a step this node waits for (an old or aborted episode)."""

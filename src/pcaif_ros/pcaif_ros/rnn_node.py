@@ -7,6 +7,8 @@ posterior (``PCRNNUnit.correct``, local learning inside it when enabled), publis
 next step first (it is on the critical path of the lockstep), then the step's error and causes.
 After the last step: ``end_episode()`` (episode-schedule learning) and a ``done`` status.
 ``model`` and the gains (``dynamic_names``) can be set between episodes.
+A begin of another run (``run_id``) is rejected; a target with a stamp of no step of the
+episodes so far (or ahead of the lockstep) is foreign and rejected.
 A target that does not come within ``timeout`` aborts the episode (learning of the aborted
 episode is discarded) with an ``aborted`` status naming the step.
 """
@@ -25,7 +27,7 @@ from pcaif_core.learning import LearningRates, LocalLearner
 from pcaif_core.models import load_model, save_model, ModelFileError
 from pcaif_ros import topics
 from pcaif_ros.convert import stamp_ns, to_time, Rejected, VectorOut
-from pcaif_ros.episodes import EpisodeInfo
+from pcaif_ros.episodes import EpisodeInfo, EpisodeStamps
 from pcaif_ros.node_base import GraphNode
 from pcaif_ros.params import StartupError
 from pcaif_ros.paths import default_model
@@ -79,6 +81,7 @@ class PCRNNNodeBase(GraphNode, metaclass=ABCMeta):
         self.timeout = float(self.timeout)
         self.causes_out = VectorOut(list(self.mf.letters))
         self.info: Optional[EpisodeInfo] = None
+        self.stamps = EpisodeStamps()
         self.t = 0
         self.waiting_since = 0.0
         self.episodes_done = 0
@@ -148,6 +151,8 @@ class PCRNNNodeBase(GraphNode, metaclass=ABCMeta):
             self.get_logger().error(str(exc))
             self.status("error", reason=str(exc))
             return
+        if not self.owns("begin", info.run_id):
+            return
         if self.info is not None:
             self.get_logger().warning(f"episode {self.info.episode} abandoned at step {self.t}: "
                                       f"episode {info.episode} begins")
@@ -160,6 +165,7 @@ class PCRNNNodeBase(GraphNode, metaclass=ABCMeta):
             self.status("error", episode=info.episode, letter=info.letter, reason=reason)
             return
         self.unit.reset(causes)
+        self.stamps.begin(info)
         self.on_reset()
         self.info, self.t = info, 0
         x = self.unit.predict()
@@ -175,7 +181,10 @@ class PCRNNNodeBase(GraphNode, metaclass=ABCMeta):
         stamp = stamp_ns(msg.header.stamp)
         info = self.info
         if info is None or stamp != info.stamp_of(self.t):
-            self.stale(self.target_key, stamp)
+            if self.stamps.foreign(stamp, info, self.t):
+                self.rejected(self.target_key, Rejected(f"stamp {stamp} is no step of this node's episodes so far"))
+            else:
+                self.stale(self.target_key, stamp)
             return
         post = self.unit.correct(target[None, :])
         t = self.t

@@ -74,13 +74,14 @@ V, M, A, C, R = "visual_pcrnn", "motor_pcrnn", "arm_sim", "aif_controller", "gra
 TOPICS: tuple[Topic, ...] = (
     # -- episodes --------------------------------------------------------------------------------
     Topic("start", "episode/start", STRING, R, (A,), "",
-          "starts an episode: the letter, optionally followed by the episode index (\"b\" or \"b 4\"); "
-          "the index seeds the perturbation", per_step=False),
+          "starts an episode: the letter, optionally followed by the episode index and the runner's run id "
+          "(\"b\", \"b 4\" or \"b 4 run=ID\"); the index seeds the perturbation; an arm with a run_id acts "
+          "only on starts carrying it", per_step=False),
     Topic("begin", "episode/begin", STRING, A, (V, M, C, R), "",
-          "the arm announces the episode it starts: JSON {episode, letter, steps, stamp0_ns, dt_ns}; "
+          "the arm announces the episode it starts: JSON {episode, letter, steps, stamp0_ns, dt_ns, run_id}; "
           "step t of the episode is stamped stamp0 + t·dt", per_step=False),
     Topic("status", "episode/status", STRING, f"{A}, {V}, {M}, {C}", (R,), "",
-          "JSON events {node, event, wall_ns, ...}: begin / done / summary / aborted (with the reason) / "
+          "JSON events {node, event, wall_ns, run_id, ...}: begin / done / summary / aborted (with the reason) / "
           "error / rejected / parameters (run-time changes); wall_ns: the node's system clock", per_step=False),
     # -- visual PC-RNN ------------------------------------------------------------------------------
     Topic("o_v", "visual/prediction", POINT, V, (C,), "oᵛₜ",

@@ -1,0 +1,59 @@
+"""Before a graph starts: is its namespace already used by another graph of the same ROS domain?
+Two graphs in one namespace would share ``episode/start`` and every step topic, so ``pcaif graph
+run`` refuses to start (exit status 5) and names ``--namespace``."""
+
+from __future__ import annotations
+
+import os
+import time
+
+from pcaif_ros import topics
+
+from pcaif_graph.client import GraphClient
+from pcaif_graph.processes import GraphError
+
+__all__ = ["NAMESPACE_IN_USE", "NamespaceInUse", "graph_in_namespace", "refuse_if_in_use"]
+
+NAMESPACE_IN_USE = 5  # exit status of pcaif graph run when its namespace is taken
+
+
+def graph_in_namespace(client: GraphClient, wait: float) -> list[str]:
+    """What of a graph already uses ``client``'s namespace in its ROS domain, after up to ``wait``
+    seconds of discovery (it returns as soon as something is seen): nodes in the namespace other
+    than the client, publishers of ``episode/begin`` (an arm), subscribers of ``episode/start``,
+    another publisher of ``episode/start`` (a runner). [] when there is none."""
+    ns = client.namespace.rstrip("/")
+    start, begin = (f"{ns}/{topics.topic(k).name}" for k in ("start", "begin"))
+    node = client.node
+    me = f"{ns}/{node.get_name()}"
+    deadline = time.monotonic() + wait
+    while True:
+        names = sorted(f"{n_ns.rstrip('/')}/{n}" for n, n_ns in node.get_node_names_and_namespaces()
+                       if n_ns == client.namespace)
+        if me in names:
+            names.remove(me)  # this runner (another runner of the same name stays listed)
+        found = [f"node {n}" for n in names]
+        if node.count_publishers(begin):
+            found.append(f"{node.count_publishers(begin)} publisher(s) of {begin}")
+        if node.count_subscribers(start):
+            found.append(f"{node.count_subscribers(start)} subscriber(s) of {start}")
+        if node.count_publishers(start) > 1:
+            found.append(f"{node.count_publishers(start) - 1} other publisher(s) of {start}")
+        if found or time.monotonic() >= deadline:
+            return found
+        client.spin_for(0.05)
+
+
+class NamespaceInUse(GraphError):
+    """Another graph uses the namespace (the message names what was seen and ``--namespace``)."""
+
+
+def refuse_if_in_use(client: GraphClient, wait: float) -> None:
+    """Raise :class:`NamespaceInUse` when :func:`graph_in_namespace` finds a graph (``wait`` ≤ 0:
+    no check)."""
+    found = graph_in_namespace(client, wait) if wait > 0 else []
+    if found:
+        raise NamespaceInUse(
+            f"a graph already runs in the namespace {client.namespace} of this ROS domain "
+            f"(ROS_DOMAIN_ID={os.environ.get('ROS_DOMAIN_ID', '0')}): {'; '.join(found)}. Start this one beside "
+            "it with --namespace /OTHER (or in another ROS_DOMAIN_ID), or stop the other one first")
