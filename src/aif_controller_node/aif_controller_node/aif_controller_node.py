@@ -186,7 +186,7 @@ class AIFControllerNode(GraphNode):
         self.pub_m_star.publish(self.out_m_star.fill(stamp, ctrl.m_star[0]))
         self.pub_vtarget.publish(self.out_vtarget.fill(stamp, ctrl.visual_target[0]))
         self.pub_o_m.publish(self.out_o_m.fill(stamp, ctrl.o_m[0]))
-        self.pub_goal.publish(self.out_goal.fill(stamp, ctrl.o_v[0]))
+        self.pub_goal.publish(self.out_goal.fill(stamp, ctrl.goal[0]))
         self.pub_error.publish(self.out_error.fill(stamp, ctrl.error[0]))
         self.pub_error_sq.publish(self.out_error_sq.fill(stamp, ctrl.error_sq))
         self.pub_active.publish(self.out_active.fill(stamp, ctrl.active.astype(np.float64)))

@@ -64,7 +64,7 @@ class ControllerConfig:
 class ControlOutput:
     """Everything the controller computes in one step (B rows)."""
 
-    o_v: np.ndarray  # T(oᵛₜ), the (transformed) visual prediction used as goal (B, 2)
+    goal: np.ndarray  # T(oᵛₜ), the (transformed) visual prediction: the goal (B, 2)
     o_m: np.ndarray  # oᵐₜ = f(mₜ) (B, 2)
     error: np.ndarray  # eₜ = oᵐₜ − T(oᵛₜ) (B, 2)
     error_sq: np.ndarray  # ‖eₜ‖² (B,)
@@ -113,7 +113,7 @@ class ActiveInferenceController:
                     pos, j = self.arm.forward_and_jacobian(m_star)
                     e = pos - goal
         return ControlOutput(
-            o_v=goal,
+            goal=goal,
             o_m=o_m,
             error=error,
             error_sq=error_sq,

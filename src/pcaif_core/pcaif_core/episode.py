@@ -273,7 +273,7 @@ class EpisodeRunner:
                 for name, value in (
                     ("o_v", o_v), ("eps_v", post_v.eps), ("c_v", post_v.c), ("m", m), ("p", p),
                     ("m_star", ctrl.m_star), ("eps_m", post_m.eps), ("c_m", post_m.c),
-                    ("o_m", ctrl.o_m), ("goal", ctrl.o_v), ("error", ctrl.error),
+                    ("o_m", ctrl.o_m), ("goal", ctrl.goal), ("error", ctrl.error),
                     ("error_sq", ctrl.error_sq), ("active", ctrl.active), ("joints", joints), ("pen", pen),
                 ):
                     rec[name].append(value)
