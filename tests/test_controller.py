@@ -49,7 +49,7 @@ def test_scaling_and_rotation_of_the_visual_prediction():
     np.testing.assert_allclose(inverse_visual_transform(visual_transform(o, 0.6, 0.3), 0.6, 0.3), o, atol=1e-12)
     ctrl = ActiveInferenceController(Arm(), ControllerConfig(scale=0.5, rotation=np.pi / 6))
     out = ctrl.step(np.zeros((2, 3)), o)
-    np.testing.assert_allclose(out.o_v, visual_transform(o, 0.5, np.pi / 6))
+    np.testing.assert_allclose(out.goal, visual_transform(o, 0.5, np.pi / 6))
     np.testing.assert_allclose(visual_transform(out.visual_target, 0.5, np.pi / 6), out.o_m, atol=1e-12)
 
 
