@@ -75,7 +75,7 @@ def test_demonstrations_replayed_from_a_bag_are_recognised_as_in_the_core(tmp_pa
     params = {"visual_pcrnn": {"model": str(visual_path), "mode": "infer", "target_source": "teacher"},
               "motor_pcrnn": {"model": str(default_model("motor", ALPHABET))}, "aif_controller": {"alpha_m": 0.0},
               "arm_sim": {}}
-    procs = GraphProcesses(params, log_dir=tmp_path / "logs", domain_id=dom, env=env)
+    procs = GraphProcesses(params, log_dir=tmp_path / "logs", domain_id=dom, env=env, run_id="")  # bag-driven
     client = recorder = None
     try:
         procs.start()
