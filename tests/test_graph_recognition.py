@@ -81,10 +81,9 @@ def test_demonstrations_replayed_from_a_bag_are_recognised_as_in_the_core(tmp_pa
         procs.start()
         client = GraphClient(listen=(), domain_id=dom, name="recognition_test_client")
         client.wait_for_graph(procs, 60.0, nodes=("motor_pcrnn", "aif_controller", "arm_sim"))
-        recorder = start_recorder(env, tmp_path / "rec", "topics:=['/pcaif/visual/causes','/pcaif/episode/begin',"
-                                  "'/pcaif/visual/teacher']")
+        recorder = start_recorder(env, tmp_path / "rec", "topics:=['/pcaif/visual/causes','/pcaif/episode/begin']")
         deadline = time.monotonic() + 30
-        while not (client.node.count_subscribers("/pcaif/visual/teacher") >= 2
+        while not (client.node.count_subscribers("/pcaif/visual/teacher") >= 1
                    and client.node.count_subscribers("/pcaif/visual/causes") >= 1
                    and client.node.count_subscribers("/pcaif/episode/begin") >= 4):
             assert time.monotonic() < deadline, procs.log_tail("visual_pcrnn")
