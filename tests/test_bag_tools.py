@@ -181,7 +181,7 @@ def _bag_bytes(path):
 
     out: dict[str, list[bytes]] = {}
     with Reader(path) as r:
-        for c, ts, d in r.messages():
+        for c, _ts, d in r.messages():
             out.setdefault(c.topic, []).append(bytes(d))
     return out
 

@@ -21,7 +21,7 @@ def test_correction_is_a_gradient_step_on_the_squared_sensory_error():
         for j in range(3):
             d = np.zeros(3)
             d[j] = 1e-6
-            e = lambda mm: np.sum((arm.forward(mm[None])[0] - goal[b]) ** 2)
+            e = lambda mm, b=b: np.sum((arm.forward(mm[None])[0] - goal[b]) ** 2)
             grad[j] = (e(m[b] + d) - e(m[b] - d)) / 2e-6
         np.testing.assert_allclose(out.m_star[b], m[b] - 0.003 * grad, atol=1e-8)
     np.testing.assert_allclose(out.o_m, arm.forward(m))

@@ -175,7 +175,7 @@ def test_failures_are_one_line_and_leave_nothing(server, home, capsys, route, me
     out_dir = home / "new" / "folder"
     rc, out, err = cli(capsys, "fetch", "--url", f"{server}/{route}", "--out", out_dir, "--quiet")
     assert rc == 2 and out == ""
-    assert err.startswith(f"pcaif data fetch: error: ") and message in err and err.count("\n") == 1, err
+    assert err.startswith("pcaif data fetch: error: ") and message in err and err.count("\n") == 1, err
     assert f"{server}/{route}" in err
     assert not (home / "new").exists()  # not even the folders it made
 

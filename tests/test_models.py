@@ -1,7 +1,6 @@
 """Model files: round trip, versions, shapes, corruption."""
 
 import json
-import zipfile
 
 import numpy as np
 import pytest
