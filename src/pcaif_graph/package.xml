@@ -21,6 +21,7 @@
   <exec_depend>motor_pcrnn_node</exec_depend>
   <exec_depend>aif_controller_node</exec_depend>
   <exec_depend>arm_sim_node</exec_depend>
+  <exec_depend>ros2launch</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>

@@ -24,7 +24,7 @@ from geometry_msgs.msg import PointStamped
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-from pcaif_core.controller import NOTEBOOK_ALPHA_M, ActiveInferenceController, ControllerConfig
+from pcaif_core.controller import ActiveInferenceController, ControllerConfig
 from pcaif_ros import topics
 from pcaif_ros.convert import joint_names, point_in, stamp_ns, vector_in, PointOut, Rejected, VectorOut
 from pcaif_ros.episodes import EpisodeInfo
@@ -40,14 +40,15 @@ class AIFControllerNode(GraphNode):
         super().__init__(self.node_name)
 
         P = self.params
-        alpha_m = P.float("alpha_m", NOTEBOOK_ALPHA_M, 0.0, 100.0, "α_m: gain of the visual→motor pathway, gradient "
+        D = ControllerConfig()  # the defaults: the in-process runner's
+        alpha_m = P.float("alpha_m", D.alpha_m, 0.0, 100.0, "α_m: gain of the visual→motor pathway, gradient "
                           "step on ‖f(m) − T(oᵛ)‖² per trajectory (0: no control)", dynamic=True)
-        threshold = P.float("threshold", 0.0, 0.0, 1e6, "intermittent control: correct only where ‖e‖²/2 > threshold",
+        threshold = P.float("threshold", D.threshold, 0.0, 1e6, "intermittent control: correct only where ‖e‖²/2 > threshold",
                             dynamic=True)
-        iterations = P.int("iterations", 1, 1, 1000, "gradient steps per time step", dynamic=True)
-        scale = P.float("scale", 1.0, 0.0, 100.0, "s: scaling of the visual prediction about (0, 0)", open_low=True,
+        iterations = P.int("iterations", D.iterations, 1, 1000, "gradient steps per time step", dynamic=True)
+        scale = P.float("scale", D.scale, 0.0, 100.0, "s: scaling of the visual prediction about (0, 0)", open_low=True,
                         dynamic=True)
-        rotation = P.float("rotation", 0.0, -math.pi, math.pi, "θ: rotation of the visual prediction about (0, 0) (rad)",
+        rotation = P.float("rotation", D.rotation, -math.pi, math.pi, "θ: rotation of the visual prediction about (0, 0) (rad)",
                            dynamic=True)
         self.timeout = P.float("timeout", 1.5, 0.0, 3600.0, "seconds to wait for the missing inputs of a step "
                                "before reporting them", open_low=True)

@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 from sensor_msgs.msg import JointState
 
+from pcaif_core.training import MotorTrainingConfig
 from pcaif_ros import topics
 from pcaif_ros.convert import VectorOut, joint_names, vector_in
 from pcaif_ros.node_base import run_node
@@ -28,14 +29,15 @@ class MotorPCRNNNode(PCRNNNodeBase):
     def __init__(self) -> None:
         super().__init__("motor_pcrnn")
         P = self.params
+        D = MotorTrainingConfig()  # the notebook's gain and rates, as `pcaif train-motor`
         path = P.str("model", "", "motor model file (.npz); empty: the shipped models/motor_abc.npz", dynamic=True)
-        alpha_h = P.float("alpha_h", 1e-4, 0.0, 10.0, "α_h: posterior gain of the hidden state towards m*",
+        alpha_h = P.float("alpha_h", D.alpha_h, 0.0, 10.0, "α_h: posterior gain of the hidden state towards m*",
                           dynamic=True)
         self.learning = P.bool("learn", False, "learn online from the targets m* with the local rules")
         schedule = P.str("schedule", "online", "learning schedule: online (every step) or episode",
                          ("online", "episode"))
-        lr_out = P.float("lr_out", 0.3, 0.0, 100.0, "λ_out, learning rate of W_out")
-        lr_rec = P.float("lr_rec", 100.0, 0.0, 10000.0, "λ_r, learning rate of W_p, W_f, W_c")
+        lr_out = P.float("lr_out", D.lr_out, 0.0, 100.0, "λ_out, learning rate of W_out")
+        lr_rec = P.float("lr_rec", D.lr_rec, 0.0, 10000.0, "λ_r, learning rate of W_p, W_f, W_c")
         self.timeout = P.float("timeout", 2.0, 0.0, 3600.0, "seconds to wait for a step's m* before aborting "
                                "the episode", open_low=True)
         self.save_path = P.str("save_model", "", "write the learned model here on shutdown (when learning)")
