@@ -15,9 +15,10 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterator, Optional
+from typing import Iterator, Optional, cast
 
 import yaml
+from rosbags.interfaces import ConnectionExtRosbag2
 from rosbags.rosbag2 import Reader
 
 from pcaif_bag.errors import BagError
@@ -135,7 +136,7 @@ class Bag:
     def offered_qos(self, topic: str) -> list:
         for c in self.connections:
             if c.topic == topic:
-                return list(c.ext.offered_qos_profiles)
+                return list(cast(ConnectionExtRosbag2, c.ext).offered_qos_profiles)  # a rosbag2 bag
         return []
 
     # -- the graph's topics ----------------------------------------------------------------------

@@ -23,13 +23,13 @@ def _align(off: int, n: int) -> int:
     return off + (-off) % n
 
 
-def _skip_string(buf: bytes, off: int) -> int:
+def _skip_string(buf: bytes | memoryview, off: int) -> int:
     off = _align(off, 4)
     (length,) = _U32.unpack_from(buf, off)
     return off + 4 + length
 
 
-def _header(buf: bytes) -> tuple[int, int]:
+def _header(buf: bytes | memoryview) -> tuple[int, int]:
     """(stamp in ns, offset after std_msgs/Header) of a little-endian CDR payload."""
     sec, nsec = _STAMP.unpack_from(buf, 0)
     return sec * NS_PER_S + nsec, _skip_string(buf, 8)

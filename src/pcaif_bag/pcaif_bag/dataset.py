@@ -31,7 +31,7 @@ def dataset_trajectories(letters: Sequence[str], data: Optional[str] = None, per
     file order (skip=0, per_letter=20: the notebook's training set)."""
     ds = load_character_trajectories(data)
     pre = Preprocessing(steps=steps)
-    out = []
+    out: list[tuple[str, np.ndarray]] = []
     for c in letters:
         idx = np.flatnonzero(ds.letters == c)
         if idx.size == 0:

@@ -8,7 +8,7 @@ import csv
 import json
 import math
 from pathlib import Path
-from typing import Optional
+from typing import Any, Optional
 
 import numpy as np
 
@@ -101,7 +101,7 @@ def episode_series(bag: Bag, keys, namespace: Optional[str] = None) -> list[dict
             names[name] = k
     if not names:
         raise BagError(f"{bag.path}: none of the topics {list(keys)} is in the bag")
-    out = [{"episode": e.get("episode"), "letter": e.get("letter"), "_rows": {k: [] for k in names.values()},
+    out: list[dict[str, Any]] = [{"episode": e.get("episode"), "letter": e.get("letter"), "_rows": {k: [] for k in names.values()},
             "_stamps": {k: [] for k in names.values()}} for e in eps]
     for m in bag.messages(list(names)):
         fast = stamp_and_values(m.data, m.msgtype)
@@ -191,7 +191,7 @@ def export_bag(path: str | Path, out: str | Path, fmt: str = "csv", topics: Opti
                 for r in rs:
                     w.writerow([_csv_value(r.get(c)) for c in columns])
         else:
-            arrays = {}
+            arrays: dict[str, Any] = {}  # np.savez(**arrays): Any, as savez has keyword parameters too
             for c in columns:
                 vals = [r.get(c) for r in rs]
                 if all(isinstance(v, (bool, int, float, np.number)) or v is None for v in vals) and \

@@ -27,7 +27,7 @@ import json
 import struct
 import sys
 import time
-from typing import Optional
+from typing import Any, Callable, Optional
 
 import rclpy
 from rclpy.node import Node
@@ -139,7 +139,7 @@ class _Player:
                     if not line:  # end of input: stop
                         return
             elif rate != float("inf"):
-                if t0_wall is None:
+                if t0_wall is None or t0_bag is None:
                     t0_wall, t0_bag = time.monotonic(), m.timestamp
                 due = t0_wall + (m.timestamp - t0_bag) / NS_PER_S / rate
                 while True:
@@ -165,14 +165,18 @@ class _Player:
         recorded = self._recorded_episodes(start_topic, stepped)
         qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
         events: list = []
+
+        def on(kind: str, value: Callable[[Any], object]) -> Callable[[Any], None]:
+            return lambda msg: events.append((kind, value(msg)))
+
         listeners = [
             self.node.create_subscription(String, resolve(topic("begin").name, live_ns),
-                                          lambda msg: events.append(("begin", msg.data)), qos),
+                                          on("begin", lambda msg: msg.data), qos),
             self.node.create_subscription(JointState, resolve(topic("p").name, live_ns),
-                                          lambda msg: events.append(("tick", msg.header.stamp.sec * NS_PER_S
-                                                                     + msg.header.stamp.nanosec)), qos),
+                                          on("tick", lambda msg: msg.header.stamp.sec * NS_PER_S
+                                             + msg.header.stamp.nanosec), qos),
             self.node.create_subscription(String, resolve(topic("status").name, live_ns),
-                                          lambda msg: events.append(("status", msg.data)), qos),
+                                          on("status", lambda msg: msg.data), qos),
         ]
         # the live graph is there when the arm's begin / tick / status publishers matched ours and
         # every replayed topic has a subscriber (endpoint matching: volatile messages sent before it

@@ -52,6 +52,7 @@ from rclpy.event_handler import SubscriptionEventCallbacks, UnsupportedEventType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
+from rosbags.interfaces import Connection
 from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
 
 from pcaif_bag.errors import BagError, RecorderError, UnknownTypeError
@@ -88,7 +89,7 @@ class BagSink:
         self.storage = storage
         self.custom = dict(custom or {})
         self.queue: queue.SimpleQueue = queue.SimpleQueue()
-        self.connections: dict[int, object] = {}
+        self.connections: dict[int, Connection] = {}
         self.counts: dict[str, int] = {}
         self.received = 0
         self.written = 0
@@ -191,9 +192,12 @@ class BagSink:
                 pass
 
     def _describe_oserror(self, exc: OSError) -> str:
-        what = {errno.ENOSPC: "the disk is full", errno.EDQUOT: "the disk quota is exceeded",
-                errno.EFBIG: "the file size limit is reached"}.get(exc.errno, exc.strerror or str(exc))
-        return f"writing the bag {self.path} failed: {what} ({errno.errorcode.get(exc.errno, exc.errno)})"
+        code = exc.errno
+        what = exc.strerror or str(exc)
+        if code is not None:
+            what = {errno.ENOSPC: "the disk is full", errno.EDQUOT: "the disk quota is exceeded",
+                    errno.EFBIG: "the file size limit is reached"}.get(code, what)
+        return f"writing the bag {self.path} failed: {what} ({errno.errorcode.get(code, code) if code is not None else None})"
 
     def pending(self) -> int:
         return self.queue.qsize()

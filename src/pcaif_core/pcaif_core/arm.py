@@ -11,6 +11,8 @@ f(0) = (0, 0), where every letter starts. (The paper's text gives the base as (�
 
 from __future__ import annotations
 
+from typing import Any, Literal, Optional, cast, overload
+
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -52,7 +54,7 @@ class ArmConfig:
     def n_joints(self) -> int:
         return len(self.link_lengths)
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         return {
             "link_lengths": list(self.link_lengths),
             "base": list(self.base),
@@ -81,7 +83,7 @@ class Arm:
     def joint_angles(self, m: np.ndarray) -> np.ndarray:
         """θ (B, J): the relative joint angles for motor commands m."""
         m = check_array("motor command m", m, (None, self.n_joints))
-        return self._offsets + self.config.joint_scale * np.tanh(m)
+        return cast(np.ndarray, self._offsets + self.config.joint_scale * np.tanh(m))
 
     def link_points(self, m: np.ndarray) -> np.ndarray:
         """(B, J + 1, 2): the base, every joint and the pen, for drawing the arm."""
@@ -96,7 +98,13 @@ class Arm:
         pos, _ = self.forward_and_jacobian(m, jacobian=False)
         return pos
 
-    def forward_and_jacobian(self, m: np.ndarray, jacobian: bool = True):
+    @overload
+    def forward_and_jacobian(self, m: np.ndarray, jacobian: Literal[True] = ...) -> tuple[np.ndarray, np.ndarray]: ...
+
+    @overload
+    def forward_and_jacobian(self, m: np.ndarray, jacobian: Literal[False]) -> tuple[np.ndarray, None]: ...
+
+    def forward_and_jacobian(self, m: np.ndarray, jacobian: bool = True) -> tuple[np.ndarray, Optional[np.ndarray]]:
         """f(m) (B, 2) and, if asked, ∂f/∂m (B, 2, J)."""
         m = check_array("motor command m", m, (None, self.n_joints))
         th = np.tanh(m)

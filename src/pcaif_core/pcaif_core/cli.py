@@ -8,7 +8,7 @@ import sys
 import time
 from importlib.metadata import entry_points
 from pathlib import Path
-from typing import Callable, Optional, Sequence
+from typing import Any, Callable, Optional, Sequence
 
 from pcaif_core import plots
 from pcaif_core.data import ALPHABET, DataError, letter_split, load_character_trajectories
@@ -33,7 +33,7 @@ __all__ = ["main", "build_parser", "register", "letters_argument"]
 _EXTRA: dict[str, tuple[str, Callable[[argparse.ArgumentParser], None], Callable[[argparse.Namespace], int]]] = {}
 
 
-def register(name: str, help: str, add_arguments: Callable, run: Callable) -> None:
+def register(name: str, help: str, add_arguments: Callable[..., Any], run: Callable[..., Any]) -> None:
     """Add a subcommand (used by packages that extend ``pcaif``)."""
     _EXTRA[name] = (help, add_arguments, run)
 
@@ -166,7 +166,7 @@ def cmd_plot(args) -> int:
     return 0
 
 
-def _experiment_names() -> dict:
+def _experiment_names() -> dict[str, Any]:
     return {k: v[0] for k, v in REGISTRY.items()}
 
 

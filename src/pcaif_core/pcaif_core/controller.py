@@ -17,6 +17,8 @@ target (its own α_h, α_c set the gain), see :mod:`pcaif_core.episode`.
 
 from __future__ import annotations
 
+from typing import cast
+
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -79,7 +81,7 @@ def visual_transform(o_v: np.ndarray, scale: float = 1.0, rotation: float = 0.0)
         return o_v
     c, s = np.cos(rotation), np.sin(rotation)
     rot = np.array([[c, -s], [s, c]])
-    return scale * (o_v @ rot.T)
+    return cast(np.ndarray, scale * (o_v @ rot.T))
 
 
 def inverse_visual_transform(o: np.ndarray, scale: float = 1.0, rotation: float = 0.0) -> np.ndarray:

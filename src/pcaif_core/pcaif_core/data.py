@@ -16,7 +16,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Optional, Sequence
+from typing import Any, Optional, Sequence, cast
 
 import numpy as np
 
@@ -66,7 +66,7 @@ class Preprocessing:
         if not np.isfinite(self.divisor) or self.divisor <= 0:
             raise ValueError(f"preprocessing divisor must be > 0, got {self.divisor}")
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         return {"steps": int(self.steps), "divisor": float(self.divisor)}
 
 
@@ -128,7 +128,7 @@ def default_data_candidates() -> list[Path]:
     return unique
 
 
-def resolve_data_path(path: Optional[str | os.PathLike] = None) -> Path:
+def resolve_data_path(path: Optional[str | os.PathLike[str]] = None) -> Path:
     """The data file: ``path``, else $PCAIF_DATA, else the first default candidate that exists."""
     if path is not None:
         p = Path(path)
@@ -149,18 +149,18 @@ def resolve_data_path(path: Optional[str | os.PathLike] = None) -> Path:
     raise DataError(f"no Character Trajectories file given and none found; looked in:\n  {looked}\n{FETCH_HELP}")
 
 
-def _as_str(x) -> str:
+def _as_str(x: Any) -> str:
     while isinstance(x, np.ndarray):
         x = x.reshape(-1)[0] if x.size else ""
     return str(x)
 
 
-def _cells(x) -> list[np.ndarray]:
+def _cells(x: Any) -> list[np.ndarray]:
     arr = np.asarray(x, dtype=object).reshape(-1)
     return [np.asarray(a, dtype=np.float64) for a in arr]
 
 
-def load_character_trajectories(path: Optional[str | os.PathLike] = None) -> CharacterDataset:
+def load_character_trajectories(path: Optional[str | os.PathLike[str]] = None) -> CharacterDataset:
     """Read the data set (either layout); errors name the file and what is wrong with it."""
     import scipy.io  # lazy: scipy only for the .mat file layout
 
@@ -213,7 +213,7 @@ def preprocess(raw: np.ndarray, pre: Preprocessing = Preprocessing()) -> np.ndar
     pos = np.cumsum(vel[:2], axis=1)
     length = pos.shape[1]
     idx = (np.arange(pre.steps) * length) // pre.steps
-    return (pos[:, idx] / pre.divisor).T
+    return cast(np.ndarray, (pos[:, idx] / pre.divisor).T)
 
 
 def letter_split(
@@ -240,7 +240,7 @@ def letter_split(
     if n_train < 1 or n_test < 0:
         raise ValueError(f"need n_train ≥ 1 and n_test ≥ 0, got {n_train}, {n_test}")
     rng = None if seed is None else np.random.default_rng(seed)
-    parts: dict[str, list] = {"train": [], "train_labels": [], "test": [], "test_labels": []}
+    parts: dict[str, list[Any]] = {"train": [], "train_labels": [], "test": [], "test_labels": []}
     for li, c in enumerate(letters):
         idx = np.flatnonzero(dataset.letters == c)
         if len(idx) < n_train + n_test:

@@ -17,7 +17,7 @@ ROS nodes wrap; :class:`EpisodeRunner` is the same protocol as an in-process loo
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Optional
+from typing import Any, Optional
 
 import numpy as np
 
@@ -231,7 +231,7 @@ class EpisodeRunner:
 
     def __init__(
         self,
-        visual: PCRNNUnit,
+        visual: PCRNNUnit | ReplayUnit,
         motor: PCRNNUnit,
         controller: ActiveInferenceController,
         plant: Optional[ArmSimulator] = None,
@@ -260,7 +260,7 @@ class EpisodeRunner:
         self.visual.reset(causes_v)
         self.motor.reset(causes_m)
         self.plant.begin(list(range(batch)) if episodes is None else episodes, steps)
-        rec: dict[str, list[np.ndarray]] = {k: [] for k in TRACE_SIGNALS} if record else {}
+        rec: dict[str, list[Any]] = {k: [] for k in TRACE_SIGNALS} if record else {}  # arrays (eps: not None with a target)
         for t in range(steps):
             o_v = self.visual.predict()
             m = self.motor.predict()

@@ -63,7 +63,7 @@ class FetchResult:
     checked: bool = False  # the archive's SHA-256 was compared with an expected value
 
 
-def default_target(out: Optional[str | os.PathLike] = None) -> Path:
+def default_target(out: Optional[str | os.PathLike[str]] = None) -> Path:
     """DIR/mixoutALL_shifted.mat, else $PCAIF_DATA (a file path), else the user cache."""
     if out:
         return Path(out) / DATA_FILE
@@ -155,7 +155,7 @@ def _make_dirs(folder: Path) -> list[Path]:
     return missing
 
 
-def fetch(target: str | os.PathLike, url: str = OFFICIAL_URL, sha256: Optional[str] = None, timeout: float = 30.0,
+def fetch(target: str | os.PathLike[str], url: str = OFFICIAL_URL, sha256: Optional[str] = None, timeout: float = 30.0,
           force: bool = False, progress: bool = True, counts: Optional[tuple[int, int]] = None) -> FetchResult:
     """Download ``url``, check it, install its mixoutALL_shifted.mat as ``target`` (see the module doc).
 

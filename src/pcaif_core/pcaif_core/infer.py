@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import enum
 from dataclasses import dataclass
-from typing import Optional
+from typing import Any, Optional
 
 import numpy as np
 
@@ -50,7 +50,7 @@ def first_right_step(beliefs: np.ndarray, labels: np.ndarray) -> np.ndarray:
     return np.where(right[:, -1], last_wrong + 1, -1)
 
 
-def recognition_metrics(beliefs: np.ndarray, labels: np.ndarray, letters: tuple[str, ...]) -> dict:
+def recognition_metrics(beliefs: np.ndarray, labels: np.ndarray, letters: tuple[str, ...]) -> dict[str, Any]:
     """Accuracy (last step), accuracy after each fraction seen, confusion (rows: true letter,
     columns: recognised), mean belief in the true letter, first step from which it stayed right."""
     labels = np.asarray(labels, dtype=int)
@@ -85,7 +85,7 @@ def arm_writing(visual: ModelFile, motor: ModelFile, letters: Optional[tuple[str
 
 
 def run_inference(visual: ModelFile, trajectories: np.ndarray, labels: np.ndarray, method: InferMethod,
-                  gradient: GradientSettings = GradientSettings()) -> tuple[np.ndarray, dict]:
+                  gradient: GradientSettings = GradientSettings()) -> tuple[np.ndarray, dict[str, Any]]:
     """Beliefs (B, T, p) after every step of the last presentation, and the metrics."""
     if method is InferMethod.HYPOTHESES:
         cal = calibration_of(visual)

@@ -5,14 +5,14 @@ from __future__ import annotations
 import json
 import os
 from pathlib import Path
-from typing import Optional
+from typing import Any, Optional
 
 import numpy as np
 
 __all__ = ["write_json"]
 
 
-def write_json(path: Optional[str | os.PathLike], payload: dict) -> None:
+def write_json(path: Optional[str | os.PathLike[str]], payload: dict[str, Any]) -> None:
     """Write ``payload`` as JSON atomically (no half-written metrics file)."""
     if not path:
         return
@@ -23,7 +23,7 @@ def write_json(path: Optional[str | os.PathLike], payload: dict) -> None:
     os.replace(tmp, path)
 
 
-def _json_default(o):
+def _json_default(o: Any) -> Any:
     if isinstance(o, np.ndarray):
         return o.tolist()
     if isinstance(o, (np.floating, np.integer, np.bool_)):

@@ -19,7 +19,7 @@ Both call :func:`local_gradients` on rows of per-step terms: one code path.
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
-from typing import Literal, Optional
+from typing import Any, Literal, Optional
 
 import numpy as np
 
@@ -61,7 +61,7 @@ def local_gradients(
     model: PCRNN,
     tanh_h: np.ndarray,
     eps: np.ndarray,
-    rec: Optional[tuple[np.ndarray, ...]],
+    rec: Optional[tuple[Any, ...]],  # arrays; the last (a ⊙ g) may be None
 ) -> tuple[dict[str, np.ndarray], int, int]:
     """Sums over rows of the four rules' terms (before the −λ factor), and the row counts.
 

@@ -14,7 +14,7 @@ import tempfile
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Optional
+from typing import Any, Optional
 
 import numpy as np
 
@@ -42,7 +42,7 @@ class ModelFile:
     letters: tuple[str, ...]
     preprocessing: Preprocessing = field(default_factory=Preprocessing)
     arm: Optional[ArmConfig] = None
-    info: dict = field(default_factory=dict)  # training metadata (command, seed, metrics)
+    info: dict[str, Any] = field(default_factory=dict[str, Any])  # training metadata (command, seed, metrics)
     recognition: Optional[RecognitionCalibration] = None  # visual models: how they recognise letters
 
     def label(self, letter: str) -> int:
@@ -53,7 +53,7 @@ class ModelFile:
             raise ValueError(f"letter {letter!r} is not one of this {self.kind} model's {''.join(self.letters)}") from None
 
 
-def save_model(path: str | os.PathLike, mf: ModelFile) -> Path:
+def save_model(path: str | os.PathLike[str], mf: ModelFile) -> Path:
     path = Path(path)
     if mf.kind not in ("visual", "motor"):
         raise ValueError(f"model kind must be 'visual' or 'motor', got {mf.kind!r}")
@@ -70,7 +70,7 @@ def save_model(path: str | os.PathLike, mf: ModelFile) -> Path:
         "info": mf.info,
         "recognition": mf.recognition.to_meta() if mf.recognition else None,
     }
-    arrays = mf.model.weights.as_dict()
+    arrays: dict[str, Any] = mf.model.weights.as_dict()  # np.savez(**arrays): Any, savez has keyword parameters too
     if mf.recognition is not None:
         mf.recognition.check(mf.model)
         arrays["recognition_variance"] = mf.recognition.variance
@@ -86,7 +86,7 @@ def save_model(path: str | os.PathLike, mf: ModelFile) -> Path:
     return path
 
 
-def load_model(path: str | os.PathLike, kind: Optional[str] = None) -> ModelFile:
+def load_model(path: str | os.PathLike[str], kind: Optional[str] = None) -> ModelFile:
     """Read a model file; ``kind`` checks it is a visual or a motor model."""
     path = Path(path)
     if not path.is_file():
@@ -119,7 +119,8 @@ def load_model(path: str | os.PathLike, kind: Optional[str] = None) -> ModelFile
         weights = PCRNNWeights(**{n: np.array(arrays[n], dtype=np.float64) for n in PCRNNWeights.NAMES})
         model = PCRNN(config, weights)
         pre = Preprocessing(**meta["preprocessing"])
-        arm = ArmConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in meta["arm"].items()}) if meta.get("arm") else None
+        arm_meta: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in meta["arm"].items()} if meta.get("arm") else {}
+        arm = ArmConfig(**arm_meta) if meta.get("arm") else None
         letters = tuple(meta["letters"])
         recognition = None
         if meta.get("recognition"):

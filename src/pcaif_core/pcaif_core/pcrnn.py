@@ -37,7 +37,7 @@ and the causes and the recurrent weights are not updated at that step.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Optional
+from typing import Any, Optional, cast
 
 import numpy as np
 
@@ -93,7 +93,7 @@ class PCRNNConfig:
         """The factor dimension d (n_factors, after 0 was replaced by n // 2)."""
         return int(self.n_factors)
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         return {
             "n_hidden": int(self.n_hidden),
             "n_causes": int(self.n_causes),
@@ -115,7 +115,7 @@ class PCRNNWeights:
 
     NAMES = ("w_out", "w_p", "w_f", "w_c", "h_init")
 
-    def __setattr__(self, name: str, value) -> None:
+    def __setattr__(self, name: str, value: Any) -> None:
         # Weights are replaced, never edited in place (read-only arrays): caches keyed on the
         # array object, like the PC-RNN's W_fᵀ/τ, stay valid. A replaced weight keeps its
         # precision (a float64 scalar in an update does not turn a float32 model into float64);
@@ -180,7 +180,7 @@ class PCRNNState:
 
     @property
     def batch(self) -> int:
-        return self.h.shape[0]
+        return int(self.h.shape[0])
 
 
 @dataclass
@@ -285,7 +285,7 @@ class PCRNN:
         p = self.config.n_causes
         if labels.size and (labels.min() < 0 or labels.max() >= p):
             raise ValueError(f"cause index out of range [0, {p}): {labels.tolist()}")
-        return np.eye(p, dtype=self.dtype)[labels]
+        return cast(np.ndarray, np.eye(p, dtype=self.dtype)[labels])
 
     def uniform_causes(self, batch: int) -> np.ndarray:
         return np.full((batch, self.config.n_causes), 1.0 / self.config.n_causes, dtype=self.dtype)

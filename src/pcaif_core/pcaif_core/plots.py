@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Optional, Sequence
+from typing import Any, Optional, Sequence
 
 import numpy as np
 
@@ -72,7 +72,7 @@ def plot_letters(
     return save(fig, path)
 
 
-def plot_training_curves(path: Path, metrics: list[dict]) -> Path:
+def plot_training_curves(path: Path, metrics: list[dict[str, Any]]) -> Path:
     """Visual MSE and motor tracking / test distance against iterations."""
     fig, axes = figure(max(len(metrics), 1), size=4.0)
     for ax, m in zip(axes[0], metrics):

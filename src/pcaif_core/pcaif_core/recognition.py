@@ -32,7 +32,7 @@ the visual ROS node alike; its prediction is the belief-weighted mixture of the 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Optional, Sequence
+from typing import Any, Optional, Sequence
 
 import numpy as np
 
@@ -60,7 +60,7 @@ class RecognitionCalibration:
     alpha_h: float
     variance: np.ndarray
     temperature: float = 1.0
-    info: dict = field(default_factory=dict, compare=False)
+    info: dict[str, Any] = field(default_factory=dict[str, Any], compare=False)
 
     def __post_init__(self) -> None:
         check_rate("recognition alpha_h", self.alpha_h)
@@ -88,7 +88,7 @@ class RecognitionCalibration:
         """log Πₜ (p, k); steps past the calibrated length use the last one."""
         return -np.log(self.variance[:, min(t, self.variance.shape[1] - 1)])
 
-    def to_meta(self) -> dict:
+    def to_meta(self) -> dict[str, Any]:
         return {"alpha_h": float(self.alpha_h), "temperature": float(self.temperature), "info": self.info}
 
 
@@ -203,7 +203,7 @@ def recognize(
     return out
 
 
-def accuracy_at(beliefs: np.ndarray, labels: np.ndarray, fractions: Sequence[float] = EARLY_FRACTIONS) -> dict:
+def accuracy_at(beliefs: np.ndarray, labels: np.ndarray, fractions: Sequence[float] = EARLY_FRACTIONS) -> dict[str, Any]:
     """Accuracy of the belief's argmax after each fraction of the trajectory has been seen."""
     steps = beliefs.shape[1]
     out = {}

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import asdict, dataclass
-from typing import Callable, Optional
+from typing import Any, Callable, Optional, cast
 
 import numpy as np
 from tqdm import tqdm
@@ -101,7 +101,7 @@ class MotorTrainingConfig:
 PRECISIONS = ("float64", "float32")  # float32: PyTorch's default, the notebook's precision
 
 
-def _progress(total: int, desc: str, enabled: bool):
+def _progress(total: int, desc: str, enabled: bool) -> Any:
     return tqdm(total=total, desc=desc, disable=not enabled, unit="it", mininterval=1.0, dynamic_ncols=True)
 
 
@@ -110,7 +110,7 @@ def train_visual(
     cfg: VisualTrainingConfig = VisualTrainingConfig(),
     progress: bool = True,
     callback: Optional[Callable[[int, float], None]] = None,
-) -> tuple[ModelFile, dict]:
+) -> tuple[ModelFile, dict[str, Any]]:
     """Train a visual PC-RNN on ``split.train``; returns the model file and metrics."""
     rng = np.random.default_rng(cfg.seed)
     pcfg = PCRNNConfig(n_hidden=cfg.n_hidden, n_causes=len(split.letters), n_out=2, n_factors=cfg.n_factors, tau=cfg.tau)
@@ -132,7 +132,7 @@ def train_visual(
             sq = 0.0
             for target in targets_by_step:
                 unit.predict()
-                eps = unit.correct(target).eps.ravel()
+                eps = cast(np.ndarray, unit.correct(target).eps).ravel()  # not None: a target was given
                 sq += float(eps @ eps)
             unit.end_episode()
             mse = float(sq) / targets.size
@@ -185,7 +185,7 @@ def free_run_motor(motor: PCRNN, labels: np.ndarray, steps: int, arm: Arm) -> tu
     return m, arm.forward(m.reshape(-1, m.shape[-1])).reshape(m.shape[0], steps, 2)
 
 
-def motor_distances(drawn: np.ndarray, o_v: np.ndarray, split: LetterSplit) -> dict:
+def motor_distances(drawn: np.ndarray, o_v: np.ndarray, split: LetterSplit) -> dict[str, Any]:
     """tracking: mean ‖f(m) − oᵛ‖ per letter; test: mean ‖f(m) − test letter‖; visual_test: the
     visual prediction's own distance to the test letters. ``drawn``, ``o_v`` are (p, T, 2),
     one row per letter of ``split``."""
@@ -209,7 +209,7 @@ def train_motor(
     cfg: MotorTrainingConfig = MotorTrainingConfig(),
     arm_config: ArmConfig = ArmConfig(),
     progress: bool = True,
-) -> tuple[ModelFile, dict]:
+) -> tuple[ModelFile, dict[str, Any]]:
     """Train a motor PC-RNN through the controller, supervised only by the visual model."""
     if tuple(split.letters) != tuple(visual.letters):
         raise ValueError(f"the split's letters {split.letters} differ from the visual model's {visual.letters}")
@@ -229,9 +229,9 @@ def train_motor(
         controller=ActiveInferenceController(arm, ControllerConfig(alpha_m=cfg.alpha_m, threshold=cfg.threshold)),
     )
     causes = motor.one_hot(labels)
-    evals: list[dict] = []
+    evals: list[dict[str, Any]] = []
 
-    def evaluate(iteration: int) -> dict:
+    def evaluate(iteration: int) -> dict[str, Any]:
         _, drawn = free_run_motor(motor, np.arange(p), steps, arm)
         d = motor_distances(drawn, o_v_letters, split)
         d["iteration"] = iteration
@@ -281,7 +281,7 @@ def train_motor(
 def runner_mse(motor: PCRNN, labels: np.ndarray, o_v: np.ndarray, steps: int, arm: Arm) -> np.ndarray:
     """Mean squared distance, per trajectory, between the free-running motor drawing and oᵛ."""
     _, drawn = free_run_motor(motor, labels, steps, arm)
-    return np.mean((drawn - o_v) ** 2, axis=(1, 2))
+    return cast(np.ndarray, np.mean((drawn - o_v) ** 2, axis=(1, 2)))
 
 
 def infer_causes(
@@ -304,11 +304,12 @@ def infer_causes(
             unit.predict()
             post = unit.correct(trajectories[:, t])
             history[k, :, t] = post.c
+        assert unit.state is not None  # set by reset()
         causes = unit.state.c
     return history
 
 
-def classify(history: np.ndarray, labels: np.ndarray, n_classes: int) -> dict:
+def classify(history: np.ndarray, labels: np.ndarray, n_classes: int) -> dict[str, Any]:
     """Accuracy and confusion matrix (rows: true letter, columns: inferred) of the final causes."""
     pred = history[-1, :, -1].argmax(axis=-1)
     conf = np.zeros((n_classes, n_classes), dtype=int)
@@ -325,8 +326,8 @@ def select_inference_rates(
     trajectories: np.ndarray,
     labels: np.ndarray,
     presentations: int = 5,
-    grid: dict = INFERENCE_GRID,
-) -> dict:
+    grid: dict[str, Any] = INFERENCE_GRID,
+) -> dict[str, Any]:
     """Choose (α_h, α_c) for hidden-cause inference on *training* trajectories: the best accuracy
     of the grid, ties broken by the larger mean final belief in the true letter."""
     results = []

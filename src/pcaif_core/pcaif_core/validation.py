@@ -3,14 +3,14 @@
 from __future__ import annotations
 
 import math
-from typing import Optional, Sequence
+from typing import Any, Optional, Sequence
 
 import numpy as np
 
 __all__ = ["check_array", "check_finite_scalar", "check_positive_int"]
 
 
-def check_array(name: str, value, shape: Optional[Sequence[Optional[int]]] = None,
+def check_array(name: str, value: Any, shape: Optional[Sequence[Optional[int]]] = None,
                 dtype: np.dtype | type = np.float64) -> np.ndarray:
     """``value`` as a ``dtype`` (float64) array of ``shape`` (None entries match any size), all finite."""
     if type(value) is np.ndarray and value.dtype == dtype:
@@ -31,7 +31,7 @@ def check_array(name: str, value, shape: Optional[Sequence[Optional[int]]] = Non
     return arr
 
 
-def check_finite_scalar(name: str, value) -> float:
+def check_finite_scalar(name: str, value: Any) -> float:
     """``value`` as a finite float."""
     if type(value) is float and math.isfinite(value):
         return value
@@ -46,7 +46,7 @@ def check_finite_scalar(name: str, value) -> float:
     return out
 
 
-def check_positive_int(name: str, value) -> int:
+def check_positive_int(name: str, value: Any) -> int:
     """``value`` as an int > 0."""
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
         raise ValueError(f"{name} must be a positive integer, got {value!r}")

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Optional, Sequence
+from typing import Any, Optional, Sequence
 
 import numpy as np
 
@@ -35,7 +35,9 @@ class BagArchitecture:
             self.series = episode_series(b, TRACE_KEYS)
             begins = episodes(b)
             status = b.graph_topic("status", required=False)
-            changes, begun_wall = [], {}
+            # (wall_ns, bag time, node, values) of each parameter change; begin stamp -> wall_ns
+            changes: list[tuple[Any, int, str, dict]] = []
+            begun_wall: dict[Any, Any] = {}
             for m in b.messages([status]) if status else ():
                 ev = json.loads(b.deserialize(m).data)
                 if ev.get("event") == "parameters":
@@ -45,17 +47,17 @@ class BagArchitecture:
         # Order changes against begins by the nodes' clocks when they made them: the arrival order
         # at the recorder, over different writers, can put a change just after the begin it caused.
         # Bags from before events carried wall_ns fall back to arrival times.
-        begin_wall = [begun_wall.get(e.get("stamp0")) for e in begins]
+        begin_wall: list[Any] = [begun_wall.get(e.get("stamp0")) for e in begins]
         by_wall = all(w is not None for w in begin_wall) and all(c[0] is not None for c in changes)
         times = begin_wall if by_wall else [e["time"] for e in begins]
         self.ordering = "wall clock" if by_wall else "arrival"  # how settings were matched to episodes
-        changes = sorted([(c[0] if by_wall else c[1], c[2], c[3]) for c in changes], key=lambda c: c[0])
+        ordered = sorted([(c[0] if by_wall else c[1], c[2], c[3]) for c in changes], key=lambda c: c[0])
         # the settings in force at each episode's begin
         state: dict[str, dict] = {}
         self.settings, k = [], 0
         for t in times:
-            while k < len(changes) and changes[k][0] < t:
-                state.setdefault(changes[k][1], {}).update(changes[k][2])
+            while k < len(ordered) and ordered[k][0] < t:
+                state.setdefault(ordered[k][1], {}).update(ordered[k][2])
                 k += 1
             self.settings.append({n: dict(v) for n, v in state.items()})
         self.next = 0

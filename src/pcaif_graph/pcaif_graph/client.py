@@ -225,11 +225,11 @@ class GraphClient:
                     continue
                 node, kind = ev.get("node"), ev.get("event")
                 if kind in ("done", "summary") and node in need:
-                    done[node] = ev
+                    done[ev["node"]] = ev
                 elif kind == "aborted" and node == "arm_sim":
                     res.events = self.events[first_event:]
                     res.reason = ev.get("reason", "aborted")
-                    others = [e.get("reason") for e in res.events if e.get("event") in ("error", "aborted")
+                    others = [e["reason"] for e in res.events if e.get("event") in ("error", "aborted")
                               and e is not ev and e.get("reason")]
                     if others:
                         res.reason += " | " + " | ".join(others)

@@ -54,7 +54,8 @@ class GraphArchitecture:
         self.log = log
         self._files: dict[int, tuple[PCRNN, str]] = {}  # id(model) -> (model kept alive, file)
         self._current: dict[str, dict] = {}
-        self.procs = self.client = None
+        self.procs: Optional[GraphProcesses] = None
+        self.client: Optional[GraphClient] = None
         self.calls = 0
         self.episodes = 0
         self.steps = 0
@@ -70,29 +71,29 @@ class GraphArchitecture:
         arm = {k: ([float(x) for x in v] if isinstance(v, (list, tuple)) else float(v))
                for k, v in (self.motor.arm.to_dict().items() if self.motor.arm else ())}
         timeout = {"timeout": 10.0}  # a loaded machine is slow, not broken
-        params = {"visual_pcrnn": {"model": vfile, "mode": "predict", "alpha_h": 0.0, "publish_markers": False,
+        params: dict[str, dict] = {"visual_pcrnn": {"model": vfile, "mode": "predict", "alpha_h": 0.0, "publish_markers": False,
                                    **timeout},
                   "motor_pcrnn": {"model": mfile, "alpha_h": 0.0, **timeout},
                   "aif_controller": {"alpha_m": 0.0, **arm, "timeout": 8.0},
                   "arm_sim": {"publish_markers": False, **arm, **timeout}}
-        self.procs = GraphProcesses(params, namespace=self.namespace, log_dir=self.work_dir / "logs",
-                                    prefer_install=self.prefer_install, domain_id=self.domain_id)
-        self.procs.start()
+        procs = self.procs = GraphProcesses(params, namespace=self.namespace, log_dir=self.work_dir / "logs",
+                                            prefer_install=self.prefer_install, domain_id=self.domain_id)
+        procs.start()
         try:
-            self.client = GraphClient(self.namespace, listen=TRACE_KEYS, domain_id=self.domain_id)
-            self.client.wait_for_graph(self.procs, 60.0)
+            client = self.client = GraphClient(self.namespace, listen=TRACE_KEYS, domain_id=self.domain_id)
+            client.wait_for_graph(procs, 60.0)
             if self.bag is not None:
-                start_recorder(self.procs, self.client, str(self.bag), self.namespace, self.prefer_install,
+                start_recorder(procs, client, str(self.bag), self.namespace, self.prefer_install,
                                keys=RECORDED_KEYS)
             self._current = {n: dict(v) for n, v in params.items()}
             for node, values in node_settings().items():  # the complete starting point, into the bag's status
-                self.client.set_parameters(node, values)
+                client.set_parameters(node, values)
                 self._current[node].update(values)
         except BaseException:
             self.stop()  # a graph that did not come up is not left running
             raise
-        self.log(f"graph up ({', '.join(f'{n} from {w}' for n, w in self.procs.where.items())}), logs in "
-                 f"{self.procs.log_dir}" + (f", recording to {self.bag}" if self.bag else ""))
+        self.log(f"graph up ({', '.join(f'{n} from {w}' for n, w in procs.where.items())}), logs in "
+                 f"{procs.log_dir}" + (f", recording to {self.bag}" if self.bag else ""))
         return self
 
     def stop(self) -> dict:
@@ -136,6 +137,7 @@ class GraphArchitecture:
 
     def _set(self, node: str, values: dict) -> None:
         changed = {k: v for k, v in values.items() if self._current[node].get(k) != v}
+        assert self.client is not None, "the graph is not started"
         self.client.set_parameters(node, changed)
         self._current[node].update(changed)
 

@@ -12,7 +12,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
-from typing import Optional, Sequence
+from typing import IO, Optional, Sequence
 
 from pcaif_ros import topics
 
@@ -117,7 +117,7 @@ class GraphProcesses:
         self.names = list(nodes or NODES)
         self.procs: dict[str, subprocess.Popen] = {}
         self.where: dict[str, str] = {}
-        self._logs = {}
+        self._logs: dict[str, IO[bytes]] = {}
 
     def start(self) -> None:
         for name in self.names:

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import array
 import math
-from typing import Sequence
+from typing import Any, Sequence
 
 import numpy as np
 from builtin_interfaces.msg import Time
@@ -153,5 +153,5 @@ class RejectCounter:
         self.stale[topic] = self.stale.get(topic, 0) + 1
         return self.stale[topic]
 
-    def as_dict(self) -> dict:
+    def as_dict(self) -> dict[str, Any]:
         return {"rejected": dict(self.rejected), "stale": dict(self.stale)}

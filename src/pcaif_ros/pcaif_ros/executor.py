@@ -26,7 +26,7 @@ import inspect
 import os
 import threading
 from contextlib import ExitStack
-from typing import Optional
+from typing import Any, Optional
 
 from rclpy.exceptions import InvalidHandle
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -41,21 +41,21 @@ class LockstepExecutor(SingleThreadedExecutor):
 
     def __init__(self, *, context=None) -> None:
         super().__init__(context=context)
-        self._key: Optional[tuple] = None
+        self._key: Optional[tuple[Any, ...]] = None
         self._held: Optional[ExitStack] = None
         self._ws = None
         self._subs: list[Subscription] = []
-        self._sub_handles: list = []
-        self._others: list = []  # (kind, handle) of everything the fast path does not run
-        self._waitables: list = []
-        self._node_guards: list = []  # the nodes' guard conditions in the wait set
+        self._sub_handles: list[Any] = []
+        self._others: list[Any] = []  # (kind, handle) of everything the fast path does not run
+        self._waitables: list[Any] = []
+        self._node_guards: list[Any] = []  # the nodes' guard conditions in the wait set
         self._lock = threading.Lock()  # shutdown() / remove_node() may come from another thread
         self._waiting = False
         self._release_pending = False
 
     # -- wait set ------------------------------------------------------------------------------
     @staticmethod
-    def _entities_key(nodes) -> tuple:
+    def _entities_key(nodes) -> tuple[Any, ...]:
         # the entities themselves, not their ids: holding them keeps an id from being reused by a
         # new entity made after one was destroyed (a one-shot timer re-armed, say)
         return tuple((n, tuple(n.subscriptions), tuple(n.timers), tuple(n.clients), tuple(n.services),
@@ -74,10 +74,10 @@ class LockstepExecutor(SingleThreadedExecutor):
             self._held.close()
         self._held, self._ws, self._key = None, None, None
         self._subs, self._sub_handles, self._others, self._waitables = [], [], [], []
-        self._node_guards: list = []
+        self._node_guards: list[Any] = []
         self._release_pending = False
 
-    def _rebuild(self, nodes, key: tuple) -> bool:
+    def _rebuild(self, nodes, key: tuple[Any, ...]) -> bool:
         """A wait set for the nodes' current entities; False when one was destroyed meanwhile.
         Called with the lock held."""
         self._release_now()

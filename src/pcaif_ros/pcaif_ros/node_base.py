@@ -7,7 +7,7 @@ from __future__ import annotations
 import cProfile
 import os
 import signal
-from typing import Callable, Optional
+from typing import Any, Callable, Optional
 
 import rclpy
 from rcl_interfaces.msg import SetParametersResult
@@ -37,8 +37,8 @@ class GraphNode(Node):
         super().__init__(name, start_parameter_services=not fast)
         self.params = Params(self)
         self.counts = RejectCounter()
-        self._endpoints: list = []  # every publisher and subscription, for the readiness report
-        self._matched: Optional[tuple] = None
+        self._endpoints: list[Any] = []  # every publisher and subscription, for the readiness report
+        self._matched: Optional[tuple[Any, ...]] = None
         self._status_pub = self.create_publisher(String, topics.topic("status").name, EVENT_QOS)
         self._status_msg = String()
         self.create_timer(0.1, self._report_endpoints)
@@ -68,12 +68,12 @@ class GraphNode(Node):
         """Why parameters cannot change now (an episode is running), or None."""
         return None
 
-    def reconfigure(self, values: dict) -> None:
+    def reconfigure(self, values: dict[str, Any]) -> None:
         """Apply validated run-time values {name: value} of dynamic parameters, all or nothing;
         raise ValueError with the reason to refuse them."""
         raise ValueError(f"{self.get_name()} has no run-time parameters")
 
-    def current(self, names, values: dict) -> dict:
+    def current(self, names, values: dict[str, Any]) -> dict[str, Any]:
         """{name: value} of ``names``: the new ``values`` where given, else the current ones."""
         return {n: values[n] if n in values else self.get_parameter(n).value for n in names}
 

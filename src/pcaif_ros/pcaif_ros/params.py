@@ -14,7 +14,7 @@ all or nothing.
 
 from __future__ import annotations
 
-from typing import Optional, Sequence
+from typing import Any, Optional, Sequence
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
 from rclpy.exceptions import (
@@ -35,8 +35,8 @@ class Params:
         self.node = node
         self.errors: list[str] = []
         self.dynamic: set[str] = set()  # names of the parameters that may be set at run time
-        self._bounds: dict[str, tuple] = {}  # float parameters: (lo, hi, open_low)
-        self._choices: dict[str, tuple] = {}  # string parameters with a fixed set of values
+        self._bounds: dict[str, tuple[Any, ...]] = {}  # float parameters: (lo, hi, open_low)
+        self._choices: dict[str, tuple[Any, ...]] = {}  # string parameters with a fixed set of values
 
     def _declare(self, name: str, default, desc: ParameterDescriptor):
         if not desc.read_only:

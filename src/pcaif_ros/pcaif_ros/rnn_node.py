@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import time
 from abc import ABCMeta, abstractmethod
-from typing import Optional
+from typing import Any, Optional
 
 import numpy as np
 from std_msgs.msg import String
@@ -99,7 +99,7 @@ class PCRNNNodeBase(GraphNode, metaclass=ABCMeta):
     def check_gains(self, alpha_h: float, alpha_c: float) -> None:
         """Subclasses refuse gain combinations their mode does not allow (ValueError)."""
 
-    def reconfigure(self, values: dict) -> None:
+    def reconfigure(self, values: dict[str, Any]) -> None:
         """New gains and/or a new model file (reloaded whenever ``model`` is set; it must be for
         the same letters and outputs). Learning goes on with the same rates; a new model gets a
         new learner."""

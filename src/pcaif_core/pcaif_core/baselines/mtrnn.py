@@ -57,7 +57,7 @@ from __future__ import annotations
 import copy
 import time
 from dataclasses import asdict, dataclass
-from typing import Optional
+from typing import Any, Optional
 
 import numpy as np
 
@@ -141,7 +141,7 @@ def _smooth_noise(rng: np.random.Generator, batch: int, steps: int, dim: int, st
 
 
 def train_mtrnn(targets: np.ndarray, cfg: MTRNNConfig = MTRNNConfig(), arm: Optional[Arm] = None,
-                progress=None) -> dict:
+                progress=None) -> dict[str, Any]:
     """Train on target visual trajectories ``targets`` (p, T, 2). Returns a dict with the model,
     the inferred initial states u0 (p, n), the drawn trajectories f(m) (p, T, 2) and curves."""
     arm = arm or Arm()

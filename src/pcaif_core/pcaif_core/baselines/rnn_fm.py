@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import asdict, dataclass
-from typing import Optional
+from typing import Any, Optional
 
 import numpy as np
 
@@ -67,7 +67,7 @@ def rnn_fm_loss(model: RNNFM, labels: np.ndarray, targets: np.ndarray, arm: Arm)
 
 
 def train_rnn_fm(targets: np.ndarray, cfg: RNNFMConfig = RNNFMConfig(), arm: Optional[Arm] = None,
-                 progress=None) -> dict:
+                 progress=None) -> dict[str, Any]:
     """Train on target visual trajectories ``targets`` (p, T, 2), one per letter."""
     arm = arm or Arm()
     p = targets.shape[0]

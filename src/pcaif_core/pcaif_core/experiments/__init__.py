@@ -9,27 +9,27 @@ from __future__ import annotations
 
 import importlib
 import time
-from typing import Callable
+from typing import Any, Callable
 
 from pcaif_core.experiments.common import Context
 
 __all__ = ["REGISTRY", "ORDER", "RUNNER_EXPERIMENTS", "run_experiment", "Context"]
 
 
-def _lazy(module: str, func: str = "run") -> Callable[[Context], dict]:
-    def runner(ctx: Context) -> dict:
+def _lazy(module: str, func: str = "run") -> Callable[[Context], dict[str, Any]]:
+    def runner(ctx: Context) -> dict[str, Any]:
         return getattr(importlib.import_module(f"pcaif_core.experiments.{module}"), func)(ctx)
 
     return runner
 
 
-def _appendix(ctx: Context) -> dict:
+def _appendix(ctx: Context) -> dict[str, Any]:
     """Figs. 13-16: the example grids, written by the four experiments they belong to."""
     return {name: REGISTRY[name][1](ctx) for name in ("perturbation", "scaling", "rotation", "impairment")}
 
 
 # name -> (paper figure and description, runner)
-REGISTRY: dict[str, tuple[str, Callable[[Context], dict]]] = {
+REGISTRY: dict[str, tuple[str, Callable[[Context], dict[str, Any]]]] = {
     "heatmaps": ("fig. 2: visual predictions as Gaussian heatmaps", _lazy("heatmaps")),
     "inference": ("fig. 3: hidden-cause inference, accuracy on the test split (3, 4, 8 letters)", _lazy("inference")),
     "sandbox": ("fig. 4: 2-D motor sandbox: control, learning, hidden-state perturbation", _lazy("sandbox")),
@@ -48,7 +48,7 @@ ORDER = ("heatmaps", "inference", "sandbox", "motor", "intermittent", "perturbat
          "impairment", "capacity")  # `all`: every figure once (the appendix grids come with their experiments)
 
 
-def run_experiment(name: str, ctx: Context) -> dict:
+def run_experiment(name: str, ctx: Context) -> dict[str, Any]:
     if name == "all":
         out = {}
         for n in ORDER:

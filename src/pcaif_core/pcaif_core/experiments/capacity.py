@@ -20,6 +20,8 @@ is at most 1.25 times the MTRNN (n = 50)'s, and at no letter count worse than tw
 
 from __future__ import annotations
 
+from typing import Any
+
 import json
 import time
 from dataclasses import asdict
@@ -37,7 +39,7 @@ COMPETITIVE_MEAN_RATIO = 1.25
 COMPETITIVE_MAX_RATIO = 2.0
 
 
-def settings(ctx: Context) -> dict:
+def settings(ctx: Context) -> dict[str, Any]:
     quick = ctx.quick
     return {
         "letter_counts": [int(p) for p in (ctx.letter_counts or ctx.size((1, 3), (1, 2, 4, 8, 12, 16)))],
@@ -63,7 +65,7 @@ def _ci95(values: list[float]) -> tuple[float, float]:
     return float(v.mean()), half
 
 
-def train_one(model: str, split, seed: int, st: dict, arm: Arm) -> dict:
+def train_one(model: str, split, seed: int, st: dict[str, Any], arm: Arm) -> dict[str, Any]:
     p = len(split.letters)
     targets = np.stack([split.train[split.train_labels == i].mean(axis=0) for i in range(p)])
     labels = np.arange(p)
@@ -90,7 +92,7 @@ def train_one(model: str, split, seed: int, st: dict, arm: Arm) -> dict:
             "parameters": int(params), "seconds": time.perf_counter() - t0}
 
 
-def summarise(runs: list[dict], counts: list[int]) -> dict:
+def summarise(runs: list[dict[str, Any]], counts: list[int]) -> dict[str, Any]:
     out = {}
     for m in MODELS:
         rows = {"letters": [], "mean": [], "ci95": [], "n": []}
@@ -106,7 +108,7 @@ def summarise(runs: list[dict], counts: list[int]) -> dict:
     return out
 
 
-def competitiveness(summary: dict) -> dict:
+def competitiveness(summary: dict[str, Any]) -> dict[str, Any]:
     ours, mt = summary["ours_n50"], summary["mtrnn_n50"]
     common = [p for p in ours["letters"] if p in mt["letters"]]
     if not common:
@@ -127,7 +129,7 @@ def competitiveness(summary: dict) -> dict:
             "competitive": bool(o.mean() / m.mean() <= COMPETITIVE_MEAN_RATIO and ratio.max() <= COMPETITIVE_MAX_RATIO)}
 
 
-def plot(ctx: Context, summary: dict) -> str:
+def plot(ctx: Context, summary: dict[str, Any]) -> str:
     fig, axes = figure(1, size=4.2, aspect=0.8)
     ax = axes[0, 0]
     names = {"ours_n50": "ours (n=50)", "mtrnn_n50": "MTRNN (n=50)", "mtrnn_n100": "MTRNN (n=100)",
@@ -147,13 +149,13 @@ def plot(ctx: Context, summary: dict) -> str:
     return save_figure(fig, ctx.path("fig06_capacity.png"))
 
 
-def run(ctx: Context) -> dict:
+def run(ctx: Context) -> dict[str, Any]:
     started = time.perf_counter()
     st = settings(ctx)
     ds = ctx.dataset()
     arm = Arm()
     path = ctx.path("capacity.json")
-    runs: list[dict] = []
+    runs: list[dict[str, Any]] = []
     if path.is_file():
         try:
             old = json.loads(path.read_text())
@@ -165,7 +167,7 @@ def run(ctx: Context) -> dict:
         except (json.JSONDecodeError, KeyError):
             runs = []
     done = {(r["model"], r["letters"], r["seed"]) for r in runs}
-    numbers: dict = {}
+    numbers: dict[str, Any] = {}
 
     def write() -> None:
         nonlocal numbers

@@ -116,7 +116,7 @@ class Context:
         return _CACHE[key]
 
     # -- models -------------------------------------------------------------------------------
-    def models(self) -> tuple[ModelFile, ModelFile, dict]:
+    def models(self) -> tuple[ModelFile, ModelFile, dict[str, Any]]:
         """(visual, motor, provenance) for the three letters a, b, c."""
         key = ("models", self.quick, self.visual, self.motor, self.data)
         if key in _CACHE:
@@ -140,7 +140,7 @@ class Context:
         _CACHE[key] = (visual, motor, prov)
         return _CACHE[key]
 
-    def quick_models(self, letters: Sequence[str]) -> tuple[ModelFile, ModelFile, dict]:
+    def quick_models(self, letters: Sequence[str]) -> tuple[ModelFile, ModelFile, dict[str, Any]]:
         key = ("quick_models", self.data, tuple(letters))
         if key not in _CACHE:
             split = self.split(letters)
@@ -162,7 +162,7 @@ class Context:
         self.out.mkdir(parents=True, exist_ok=True)
         return self.out / name
 
-    def write_result(self, name: str, payload: dict, started: float) -> Path:
+    def write_result(self, name: str, payload: dict[str, Any], started: float) -> Path:
         payload = dict(payload)
         payload.setdefault("experiment", name)
         payload["quick"] = self.quick
@@ -205,7 +205,7 @@ def save_figure(fig, path: Path, dpi: int = 90) -> str:
 
 # -- errors -----------------------------------------------------------------------------------
 def mean_distance(produced: np.ndarray, labels: np.ndarray, split: LetterSplit, scale: float = 1.0,
-                  rotation: float = 0.0, which: str = "test") -> dict:
+                  rotation: float = 0.0, which: str = "test") -> dict[str, Any]:
     """Mean distance of ``produced`` (B, T, 2) to the ``which`` trajectories of the same letter,
     transformed by (scale, rotation) about the start (0, 0). Returns the mean over letters and
     the per-letter means."""
@@ -262,7 +262,7 @@ TUNING_SIGMA2 = (0.2, 0.6, 1.0)
 TUNING_SEED = 10_000  # perturbation seed of the gain selection: never the evaluation seeds
 
 
-def control_gains(ctx: Context) -> dict:
+def control_gains(ctx: Context) -> dict[str, Any]:
     """(α_m, α_hᵐ) minimising the mean distance of the controlled, perturbed drawing to the
     *training* letters, averaged over σ² ∈ {0.2, 0.6, 1.0}; noise seeds disjoint from the
     evaluation's. Returns the choice and the whole grid."""
@@ -308,7 +308,7 @@ def impair(model: PCRNN, sigma2: float, rng: np.random.Generator) -> PCRNN:
     return PCRNN(model.config, w)
 
 
-def correction_gain(ctx: Context) -> dict:
+def correction_gain(ctx: Context) -> dict[str, Any]:
     """α_hᵛ of the motor→visual correction, chosen on the training letters: mean distance of the
     corrected visual prediction to the training letters, σᵢ² ∈ {0.04, 0.1}, impairment seeds
     disjoint from the evaluation's."""

@@ -4,6 +4,8 @@ test letters."""
 
 from __future__ import annotations
 
+from typing import Any, cast
+
 import time
 
 import numpy as np
@@ -17,10 +19,10 @@ SIGMA = 0.25  # width of each Gaussian, in data units (the letters span about 6)
 def heatmap(traj: np.ndarray, xs: np.ndarray, ys: np.ndarray, sigma: float = SIGMA) -> np.ndarray:
     gx = np.exp(-((xs[None, :] - traj[:, 0:1]) ** 2) / (2 * sigma**2))  # (T, X)
     gy = np.exp(-((ys[None, :] - traj[:, 1:2]) ** 2) / (2 * sigma**2))  # (T, Y)
-    return gy.T @ gx  # (Y, X)
+    return cast(np.ndarray, gy.T @ gx)  # (Y, X)
 
 
-def run(ctx: Context) -> dict:
+def run(ctx: Context) -> dict[str, Any]:
     started = time.perf_counter()
     visual, _, prov = ctx.models()
     split = ctx.split(visual.letters)

@@ -10,6 +10,8 @@ The evaluation episodes run through ``ctx.run`` (in-process, or the node graph w
 
 from __future__ import annotations
 
+from typing import Any
+
 import time
 
 import numpy as np
@@ -20,7 +22,7 @@ from pcaif_core.experiments.perturbation import examples_grid
 SIGMA_I2 = (0.0, 0.02, 0.04, 0.06, 0.08, 0.1)
 
 
-def run(ctx: Context) -> dict:
+def run(ctx: Context) -> dict[str, Any]:
     started = time.perf_counter()
     visual, motor, prov = ctx.models()
     split = ctx.split(visual.letters)

@@ -7,6 +7,8 @@ probability of the true letter); accuracy is then measured on the whole test spl
 
 from __future__ import annotations
 
+from typing import Any
+
 import time
 from dataclasses import asdict
 
@@ -20,7 +22,7 @@ ALPHA_C = (0.01, 0.1, 1.0, 10.0)
 PRESENTATIONS = 5
 
 
-def choose_rates(model, split) -> dict:
+def choose_rates(model, split) -> dict[str, Any]:
     """(α_h, α_c) by :func:`pcaif_core.training.select_inference_rates` on the training split."""
     sel = select_inference_rates(model, split.train, split.train_labels, PRESENTATIONS,
                                  grid={"alpha_h": ALPHA_H, "alpha_c": ALPHA_C})
@@ -43,7 +45,7 @@ def visual_model_for(ctx: Context, letters: tuple[str, ...]):
     return _CACHE[key]
 
 
-def run(ctx: Context) -> dict:
+def run(ctx: Context) -> dict[str, Any]:
     started = time.perf_counter()
     ds = ctx.dataset()
     alphabet = ds.alphabet

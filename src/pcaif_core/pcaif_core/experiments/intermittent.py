@@ -5,6 +5,8 @@ the error of the drawing (to the test letters, and to the visual prediction it t
 
 from __future__ import annotations
 
+from typing import Any
+
 import time
 
 import numpy as np
@@ -14,7 +16,7 @@ from pcaif_core.experiments.common import Context, control_gains, figure, mean_d
 THRESHOLDS = (3e-4, 1e-3, 3e-3, 1e-2, 3e-2)
 
 
-def run(ctx: Context) -> dict:
+def run(ctx: Context) -> dict[str, Any]:
     started = time.perf_counter()
     visual, motor, prov = ctx.models()
     split = ctx.split(visual.letters)

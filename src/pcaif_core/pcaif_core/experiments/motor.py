@@ -4,6 +4,8 @@ visual prediction), test distance (drawing to test letters), visual prediction t
 
 from __future__ import annotations
 
+from typing import Any
+
 import time
 
 import numpy as np
@@ -13,7 +15,7 @@ from pcaif_core.plots import draw_arm
 from pcaif_core.training import free_run_motor, motor_distances, predict_visual
 
 
-def run(ctx: Context) -> dict:
+def run(ctx: Context) -> dict[str, Any]:
     started = time.perf_counter()
     visual, motor, prov = ctx.models()
     split = ctx.split(visual.letters)

@@ -16,6 +16,8 @@ The evaluation episodes run through ``ctx.run`` (in-process, or the node graph w
 
 from __future__ import annotations
 
+from typing import Any
+
 import time
 
 import numpy as np
@@ -46,7 +48,7 @@ def examples_grid(ax_rows, values, label_fmt, letters, free, ctrl, goal, extra=N
                 ax.set_title(c, fontsize=9)
 
 
-def run(ctx: Context) -> dict:
+def run(ctx: Context) -> dict[str, Any]:
     started = time.perf_counter()
     visual, motor, prov = ctx.models()
     split = ctx.split(visual.letters)

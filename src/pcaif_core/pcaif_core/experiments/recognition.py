@@ -18,6 +18,8 @@ are only classified.
 
 from __future__ import annotations
 
+from typing import Any
+
 import time
 from dataclasses import asdict
 
@@ -38,7 +40,7 @@ CAUSE_GRADIENT_ALPHA_C = 0.1
 SHUFFLED_SPLIT_SEED = 1
 
 
-def _visual(ctx: Context, letters: str, split_seed) -> tuple[ModelFile, dict]:
+def _visual(ctx: Context, letters: str, split_seed) -> tuple[ModelFile, dict[str, Any]]:
     """The visual model for ``letters``: full runs use the shipped model when one has exactly these
     letters and the file-order split; otherwise one is trained here with the shipped alphabet
     model's recipe (quick runs: a small recipe), calibrated on its training split."""
@@ -60,10 +62,10 @@ def _visual(ctx: Context, letters: str, split_seed) -> tuple[ModelFile, dict]:
     return _CACHE[key]
 
 
-def nearest_neighbour(split, fractions=EARLY_FRACTIONS) -> dict:
+def nearest_neighbour(split, fractions=EARLY_FRACTIONS) -> dict[str, Any]:
     """1-NN accuracy of the test prefixes among the training prefixes of the same length: DTW
     (dtaidistance, 2-D) and Euclidean."""
-    out: dict = {"dtw": {}, "euclidean": {}}
+    out: dict[str, Any] = {"dtw": {}, "euclidean": {}}
     steps = split.train.shape[1]
     for f in fractions:
         t = max(int(round(f * steps)), 1)
@@ -76,7 +78,7 @@ def nearest_neighbour(split, fractions=EARLY_FRACTIONS) -> dict:
     return out
 
 
-def variants(mf: ModelFile, split) -> dict:
+def variants(mf: ModelFile, split) -> dict[str, Any]:
     """Every variant's test metrics and its training-split accuracy (its selection score)."""
     model, cal = mf.model, mf.recognition
     assert cal is not None
@@ -99,12 +101,12 @@ def variants(mf: ModelFile, split) -> dict:
     return out
 
 
-def _row(res: dict, train_accuracy: float, settings: dict) -> dict:
+def _row(res: dict[str, Any], train_accuracy: float, settings: dict[str, Any]) -> dict[str, Any]:
     return {"accuracy": res["accuracy"], "accuracy_at": res["accuracy_at"], "train_accuracy": train_accuracy,
             "mean_true_belief": res["mean_true_belief"], "settings": settings, "confusion": res["confusion"]}
 
 
-def run(ctx: Context) -> dict:
+def run(ctx: Context) -> dict[str, Any]:
     started = time.perf_counter()
     counts = ctx.size((3, 8), (3, 8, 20))
     rows, figures = [], []
@@ -128,7 +130,7 @@ def run(ctx: Context) -> dict:
     return numbers
 
 
-def _figures(ctx: Context, rows: list[dict]) -> list[str]:
+def _figures(ctx: Context, rows: list[dict[str, Any]]) -> list[str]:
     out = []
     fig, axes = figure(2, size=3.4)
     names = list(rows[0]["variants"])

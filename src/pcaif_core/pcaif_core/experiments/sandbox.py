@@ -12,6 +12,8 @@ Numbers: the final distance to the target (mean over the last 10 steps) for each
 
 from __future__ import annotations
 
+from typing import Any
+
 import time
 
 import numpy as np
@@ -51,7 +53,7 @@ def final_distance(xs: np.ndarray) -> float:
     return float(np.linalg.norm(xs[-10:] - TARGET, axis=-1).mean())
 
 
-def run(ctx: Context) -> dict:
+def run(ctx: Context) -> dict[str, Any]:
     started = time.perf_counter()
     cfg = PCRNNConfig(n_hidden=50, n_causes=1, n_out=2, tau=7.0)
     model = PCRNN.random(cfg, 0)

@@ -6,6 +6,8 @@ with control and without (the motor RNN's free drawing)."""
 
 from __future__ import annotations
 
+from typing import Any
+
 import time
 
 import numpy as np
@@ -18,7 +20,7 @@ ANGLES = (-np.pi / 4, -np.pi / 6, -np.pi / 12, 0.0, np.pi / 12, np.pi / 6, np.pi
 ANGLE_NAMES = ("-π/4", "-π/6", "-π/12", "0", "π/12", "π/6", "π/4")
 
 
-def _sweep(ctx: Context, kind: str) -> dict:
+def _sweep(ctx: Context, kind: str) -> dict[str, Any]:
     started = time.perf_counter()
     visual, motor, prov = ctx.models()
     split = ctx.split(visual.letters)
@@ -82,9 +84,9 @@ def _sweep(ctx: Context, kind: str) -> dict:
     return numbers
 
 
-def run_scaling(ctx: Context) -> dict:
+def run_scaling(ctx: Context) -> dict[str, Any]:
     return _sweep(ctx, "scaling")
 
 
-def run_rotation(ctx: Context) -> dict:
+def run_rotation(ctx: Context) -> dict[str, Any]:
     return _sweep(ctx, "rotation")
