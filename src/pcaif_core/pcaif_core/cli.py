@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import Any, Callable, Optional, Sequence
 
 from pcaif_core import plots
-from pcaif_core.data import ALPHABET, DataError, letter_split, load_character_trajectories
+from pcaif_core.data import ALPHABET, DataError, LetterSplit, letter_split, load_character_trajectories
 from pcaif_core.experiments import REGISTRY, Context, run_experiment
 from pcaif_core.infer import GradientSettings, InferMethod, arm_writing, run_inference
 from pcaif_core.jsonio import write_json
@@ -66,11 +66,11 @@ def _split_args(p: argparse.ArgumentParser) -> None:
                    help="shuffle each letter's samples with this seed (default: file order, as the notebook)")
 
 
-def _load_split(args, letters):
+def _load_split(args: argparse.Namespace, letters: Sequence[str]) -> LetterSplit:
     return letter_split(load_character_trajectories(args.data), letters, args.n_train, args.n_test, args.split_seed)
 
 
-def cmd_train_visual(args) -> int:
+def cmd_train_visual(args: argparse.Namespace) -> int:
     cfg = VisualTrainingConfig(
         iterations=args.iterations, n_hidden=args.hidden, n_factors=args.factors, tau=args.tau,
         alpha_h=args.alpha_h, lr_out=args.lr_out, lr_rec=args.lr_rec, halve_every=args.halve_every,
@@ -89,7 +89,7 @@ def cmd_train_visual(args) -> int:
     return 0
 
 
-def cmd_train_motor(args) -> int:
+def cmd_train_motor(args: argparse.Namespace) -> int:
     visual = load_model(args.visual, kind="visual")
     cfg = MotorTrainingConfig(
         iterations=args.iterations, n_hidden=args.hidden, n_factors=args.factors, tau=args.tau,
@@ -109,7 +109,7 @@ def cmd_train_motor(args) -> int:
     return 0
 
 
-def cmd_infer(args) -> int:
+def cmd_infer(args: argparse.Namespace) -> int:
     visual = load_model(args.visual, kind="visual")
     method = InferMethod(args.method)
     gradient = GradientSettings(args.alpha_h, args.alpha_c, args.presentations)
@@ -143,7 +143,7 @@ def cmd_infer(args) -> int:
     return 0
 
 
-def cmd_calibrate_recognition(args) -> int:
+def cmd_calibrate_recognition(args: argparse.Namespace) -> int:
     visual = load_model(args.visual, kind="visual")
     split = _load_split(args, visual.letters)
     visual.recognition = calibrate(visual.model, split.train, split.train_labels)
@@ -157,7 +157,7 @@ def cmd_calibrate_recognition(args) -> int:
     return 0
 
 
-def cmd_plot(args) -> int:
+def cmd_plot(args: argparse.Namespace) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     written = plots.plot_models(args.visual, args.motor, out, metrics=args.metrics, data=args.data)
@@ -170,7 +170,7 @@ def _experiment_names() -> dict[str, Any]:
     return {k: v[0] for k, v in REGISTRY.items()}
 
 
-def cmd_experiment(args) -> int:
+def cmd_experiment(args: argparse.Namespace) -> int:
     if args.name != "all" and args.name not in REGISTRY:
         raise ValueError(f"unknown experiment {args.name!r}; choose from {', '.join(list(REGISTRY) + ['all'])}")
     if args.seeds is not None and args.seeds < 1:

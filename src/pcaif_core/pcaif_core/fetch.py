@@ -32,7 +32,7 @@ import zipfile
 import zlib
 from dataclasses import dataclass
 from pathlib import Path, PurePosixPath
-from typing import Optional
+from typing import IO, Callable, Optional
 
 from pcaif_core.data import (DATA_ENV, DATA_FILE, DataError, default_data_candidates, load_character_trajectories,
                              resolve_data_path, user_cache_file)
@@ -94,7 +94,7 @@ def check_dataset(path: Path, counts: Optional[tuple[int, int]] = None, label: O
     return found
 
 
-def _download(url: str, out, timeout: float, progress: bool) -> tuple[str, int]:
+def _download(url: str, out: IO[bytes], timeout: float, progress: bool) -> tuple[str, int]:
     """Stream ``url`` into the open file ``out``; (SHA-256, bytes). Truncation is an error."""
     from tqdm import tqdm
 
@@ -248,7 +248,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     sub.add_parser("where", help="which file the --data default resolves to, and where it is looked for")
 
 
-def _run_fetch(args) -> int:
+def _run_fetch(args: argparse.Namespace) -> int:
     target = default_target(args.out)
     res = fetch(target, args.url, args.sha256, args.timeout, args.force, progress=not args.quiet)
     what = f"{res.trajectories} trajectories of {res.letters} letters"
@@ -282,7 +282,7 @@ def _run_where() -> int:
     return 0 if found else 1
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
     """Errors are one line on stderr and exit code 2 (Ctrl-C: ``pcaif``'s main says so, exit 130)."""
     try:
         return _run_fetch(args) if args.data_command == "fetch" else _run_where()
@@ -291,5 +291,5 @@ def run(args) -> int:
         return 2
 
 
-def register_commands(register) -> None:
+def register_commands(register: Callable[..., None]) -> None:
     register("data", "the data set: download it (fetch), show which file is used (where)", add_arguments, run)

@@ -90,7 +90,7 @@ def run_inference(visual: ModelFile, trajectories: np.ndarray, labels: np.ndarra
     if method is InferMethod.HYPOTHESES:
         cal = calibration_of(visual)
         beliefs = recognize(visual.model, trajectories, cal)
-        settings = {"alpha_h": cal.alpha_h, "temperature": cal.temperature,
+        settings: dict[str, Any] = {"alpha_h": cal.alpha_h, "temperature": cal.temperature,
                     "precision": "learned" if visual.recognition is not None else "unit (the model has no calibration)"}
     else:
         history = infer_causes(visual.model, trajectories, gradient.alpha_h, gradient.alpha_c, gradient.presentations)

@@ -16,7 +16,7 @@ from pcaif_core.training import free_run_motor, predict_visual
 __all__ = ["plot_models", "plot_letters", "plot_training_curves", "draw_arm", "figure"]
 
 
-def figure(ncols: int, nrows: int = 1, size: float = 3.2):
+def figure(ncols: int, nrows: int = 1, size: float = 3.2) -> tuple[Any, Any]:
     import matplotlib  # lazy: matplotlib only when a figure is drawn
 
     matplotlib.use("Agg")
@@ -26,7 +26,7 @@ def figure(ncols: int, nrows: int = 1, size: float = 3.2):
     return fig, axes
 
 
-def save(fig, path: Path) -> Path:
+def save(fig: Any, path: Path) -> Path:
     import matplotlib.pyplot as plt  # lazy: matplotlib only when a figure is drawn
 
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -36,7 +36,7 @@ def save(fig, path: Path) -> Path:
     return path
 
 
-def draw_arm(ax, points: np.ndarray, **kw) -> None:
+def draw_arm(ax: Any, points: np.ndarray, **kw: Any) -> None:
     """Draw one arm configuration, ``points`` (J + 1, 2) from Arm.link_points."""
     ax.plot(points[:, 0], points[:, 1], "-o", color=kw.get("color", "0.55"), lw=kw.get("lw", 1.5), ms=3, alpha=kw.get("alpha", 0.6))
 

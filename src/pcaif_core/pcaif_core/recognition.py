@@ -32,7 +32,7 @@ the visual ROS node alike; its prediction is the belief-weighted mixture of the 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Optional, Sequence
+from typing import Any, Optional, Sequence, cast
 
 import numpy as np
 
@@ -86,7 +86,7 @@ class RecognitionCalibration:
 
     def log_precision(self, t: int) -> np.ndarray:
         """log Πₜ (p, k); steps past the calibrated length use the last one."""
-        return -np.log(self.variance[:, min(t, self.variance.shape[1] - 1)])
+        return cast(np.ndarray, -np.log(self.variance[:, min(t, self.variance.shape[1] - 1)]))
 
     def to_meta(self) -> dict[str, Any]:
         return {"alpha_h": float(self.alpha_h), "temperature": float(self.temperature), "info": self.info}
@@ -151,22 +151,24 @@ class HypothesisUnit:
         """Belief-weighted mixture over the hypotheses: (B·p, m) → (B, m)."""
         p = self.model.config.n_causes
         per = rows.reshape(-1, p, rows.shape[-1])
-        return np.einsum("bp,bpm->bm", self.belief, per)
+        assert self.belief is not None, "reset() the unit before stepping it"
+        return cast(np.ndarray, np.einsum("bp,bpm->bm", self.belief, per))
 
     def correct(self, target: Optional[np.ndarray]) -> Posterior:
-        if self.prior_ is None or self.state is None:
+        if (self.prior_ is None or self.state is None or self.belief is None or self._log_prior is None
+                or self.free_energy is None):  # (all but prior_ are set together by reset())
             raise RuntimeError("correct() before predict()")
         prior, p = self.prior_, self.model.config.n_causes
         batch = self.belief.shape[0]
         x_mix = self._mix(prior.x)
         if target is None:
             post = self.model.posterior(prior, None, 0.0)
-            eps = None
+            eps: Optional[np.ndarray] = None
         else:
             target = check_array("target", target, x_mix.shape, prior.x.dtype)
             post = self.model.posterior(prior, np.repeat(target, p, axis=0), self.alpha_h, self.alpha_c, project=True)
             log_pi = self.calibration.log_precision(prior.t)  # (p, k)
-            err = post.eps.reshape(batch, p, -1)
+            err = cast(np.ndarray, post.eps).reshape(batch, p, -1)  # not None: a target was given
             self.free_energy += 0.5 * np.sum(err * err * np.exp(log_pi) - log_pi, axis=-1)
             logits = self._log_prior - self.free_energy / self.calibration.temperature
             logits -= logits.max(axis=1, keepdims=True)
@@ -233,7 +235,7 @@ def _variance(errors: np.ndarray, labels: np.ndarray, p: int, shrinkage: float) 
     own = errors[np.arange(len(labels)), labels] ** 2  # (B, T, k)
     pooled = own.mean(axis=0)
     per = np.stack([own[labels == c].mean(axis=0) if np.any(labels == c) else pooled for c in range(p)])
-    return np.maximum((1.0 - shrinkage) * per + shrinkage * pooled, VARIANCE_FLOOR)
+    return cast(np.ndarray, np.maximum((1.0 - shrinkage) * per + shrinkage * pooled, VARIANCE_FLOOR))
 
 
 def _free_energy(errors: np.ndarray, variance: np.ndarray) -> np.ndarray:
@@ -288,7 +290,7 @@ def calibrate(
                     for f in EARLY_FRACTIONS}
             nlls = [_nll(fe, lab, temp) for temp in TEMPERATURES]
             i = int(np.argmin(nlls))
-            row = {"alpha_h": float(ah), "shrinkage": float(lam), "accuracy": accs,
+            row: dict[str, Any] = {"alpha_h": float(ah), "shrinkage": float(lam), "accuracy": accs,
                    "mean_accuracy": float(np.mean(list(accs.values()))),
                    "temperature": TEMPERATURES[i], "nll": nlls[i]}
             search.append(row)

@@ -57,12 +57,12 @@ from __future__ import annotations
 import copy
 import time
 from dataclasses import asdict, dataclass
-from typing import Any, Optional
+from typing import Any, Callable, Optional
 
 import numpy as np
 
 from pcaif_core.arm import Arm
-from pcaif_core.baselines.bptt import Adam, LeakyRNN
+from pcaif_core.baselines.bptt import Adam, ForwardCache, LeakyRNN
 
 __all__ = ["MTRNNConfig", "MTRNN", "mtrnn_loss", "train_mtrnn"]
 
@@ -110,13 +110,13 @@ class MTRNN:
     def n(self) -> int:
         return self.rnn.n
 
-    def generate(self, u0: np.ndarray, steps: int):
+    def generate(self, u0: np.ndarray, steps: int) -> tuple[ForwardCache, np.ndarray, np.ndarray]:
         cache = self.rnn.forward(u0, steps)
         return cache, cache.y[..., : self.n_joints], cache.y[..., self.n_joints :]
 
 
 def mtrnn_loss(model: MTRNN, u0: np.ndarray, m_target: Optional[np.ndarray], o_target: np.ndarray,
-               motor_weight: float = 1.0):
+               motor_weight: float = 1.0) -> tuple[float, dict[str, np.ndarray], np.ndarray]:
     """L = mean over rows and steps of ½·(w_m·‖m̂ − m*‖² + ‖ô − o*‖²); ``m_target`` None drops the
     motor term (inference of u₀ from a visual target). Returns (L, parameter grads, ∂L/∂u₀)."""
     batch, steps, _ = o_target.shape
@@ -141,7 +141,7 @@ def _smooth_noise(rng: np.random.Generator, batch: int, steps: int, dim: int, st
 
 
 def train_mtrnn(targets: np.ndarray, cfg: MTRNNConfig = MTRNNConfig(), arm: Optional[Arm] = None,
-                progress=None) -> dict[str, Any]:
+                progress: Optional[Callable[[int], object]] = None) -> dict[str, Any]:
     """Train on target visual trajectories ``targets`` (p, T, 2). Returns a dict with the model,
     the inferred initial states u0 (p, n), the drawn trajectories f(m) (p, T, 2) and curves."""
     arm = arm or Arm()
@@ -158,7 +158,7 @@ def train_mtrnn(targets: np.ndarray, cfg: MTRNNConfig = MTRNNConfig(), arm: Opti
         raise ValueError(f"babbling_generator must be 'initial' or 'current', got {cfg.babbling_generator!r}")
     generator = model if cfg.babbling_generator == "current" else copy.deepcopy(model)
 
-    def babble(rows: int):
+    def babble(rows: int) -> tuple[float, dict[str, np.ndarray]]:
         u0 = rng.standard_normal((rows, model.n)) * cfg.babbling_init_std
         _, m_gen, _ = generator.generate(u0, steps)
         m_exec = m_gen + _smooth_noise(rng, rows, steps, arm.n_joints, cfg.babbling_noise)

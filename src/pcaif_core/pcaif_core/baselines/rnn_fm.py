@@ -14,12 +14,12 @@ from __future__ import annotations
 
 import time
 from dataclasses import asdict, dataclass
-from typing import Any, Optional
+from typing import Any, Callable, Optional
 
 import numpy as np
 
 from pcaif_core.arm import Arm
-from pcaif_core.baselines.bptt import Adam, LeakyRNN
+from pcaif_core.baselines.bptt import Adam, ForwardCache, LeakyRNN
 
 __all__ = ["RNNFMConfig", "RNNFM", "rnn_fm_loss", "train_rnn_fm"]
 
@@ -44,13 +44,14 @@ class RNNFM:
                             n_in=n_classes, rng=rng)
         self.rnn.params["u0"] = rng.standard_normal(cfg.n_hidden) * 0.5
 
-    def generate(self, labels: np.ndarray, steps: int):
+    def generate(self, labels: np.ndarray, steps: int) -> ForwardCache:
         c = np.eye(self.n_classes)[np.asarray(labels, dtype=int)]
         u0 = np.broadcast_to(self.rnn.params["u0"], (c.shape[0], self.rnn.n)).copy()
         return self.rnn.forward(u0, steps, c)
 
 
-def rnn_fm_loss(model: RNNFM, labels: np.ndarray, targets: np.ndarray, arm: Arm):
+def rnn_fm_loss(model: RNNFM, labels: np.ndarray, targets: np.ndarray, arm: Arm
+                ) -> tuple[float, dict[str, np.ndarray], np.ndarray]:
     """(L, gradients of every parameter including u0, drawn trajectories (B, T, 2))."""
     batch, steps, _ = targets.shape
     cache = model.generate(labels, steps)
@@ -67,7 +68,7 @@ def rnn_fm_loss(model: RNNFM, labels: np.ndarray, targets: np.ndarray, arm: Arm)
 
 
 def train_rnn_fm(targets: np.ndarray, cfg: RNNFMConfig = RNNFMConfig(), arm: Optional[Arm] = None,
-                 progress=None) -> dict[str, Any]:
+                 progress: Optional[Callable[[int], object]] = None) -> dict[str, Any]:
     """Train on target visual trajectories ``targets`` (p, T, 2), one per letter."""
     arm = arm or Arm()
     p = targets.shape[0]

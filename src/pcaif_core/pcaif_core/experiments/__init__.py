@@ -18,7 +18,8 @@ __all__ = ["REGISTRY", "ORDER", "RUNNER_EXPERIMENTS", "run_experiment", "Context
 
 def _lazy(module: str, func: str = "run") -> Callable[[Context], dict[str, Any]]:
     def runner(ctx: Context) -> dict[str, Any]:
-        return getattr(importlib.import_module(f"pcaif_core.experiments.{module}"), func)(ctx)
+        result: dict[str, Any] = getattr(importlib.import_module(f"pcaif_core.experiments.{module}"), func)(ctx)
+        return result
 
     return runner
 

@@ -31,6 +31,7 @@ import numpy as np
 from pcaif_core.arm import Arm
 from pcaif_core.baselines.mtrnn import MTRNNConfig, train_mtrnn
 from pcaif_core.baselines.rnn_fm import RNNFMConfig, train_rnn_fm
+from pcaif_core.data import LetterSplit
 from pcaif_core.experiments.common import Context, figure, mean_distance, save_figure
 from pcaif_core.training import MotorTrainingConfig, VisualTrainingConfig, free_run_motor, train_motor, train_visual
 
@@ -65,7 +66,7 @@ def _ci95(values: list[float]) -> tuple[float, float]:
     return float(v.mean()), half
 
 
-def train_one(model: str, split, seed: int, st: dict[str, Any], arm: Arm) -> dict[str, Any]:
+def train_one(model: str, split: LetterSplit, seed: int, st: dict[str, Any], arm: Arm) -> dict[str, Any]:
     p = len(split.letters)
     targets = np.stack([split.train[split.train_labels == i].mean(axis=0) for i in range(p)])
     labels = np.arange(p)
@@ -95,7 +96,7 @@ def train_one(model: str, split, seed: int, st: dict[str, Any], arm: Arm) -> dic
 def summarise(runs: list[dict[str, Any]], counts: list[int]) -> dict[str, Any]:
     out = {}
     for m in MODELS:
-        rows = {"letters": [], "mean": [], "ci95": [], "n": []}
+        rows: dict[str, list[Any]] = {"letters": [], "mean": [], "ci95": [], "n": []}
         for p in counts:
             vals = [r["test_error"] for r in runs if r["model"] == m and r["letters"] == p]
             if vals:

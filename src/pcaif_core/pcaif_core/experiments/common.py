@@ -19,13 +19,13 @@ import sys
 import time
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
-from typing import Any, Callable, Optional, Sequence
+from typing import Any, Callable, Optional, Sequence, TypeVar, cast
 
 import numpy as np
 
 from pcaif_core.arm import Arm, ArmConfig
 from pcaif_core.controller import NOTEBOOK_ALPHA_M, ActiveInferenceController, ControllerConfig, visual_transform
-from pcaif_core.data import LetterSplit, letter_split, load_character_trajectories
+from pcaif_core.data import CharacterDataset, LetterSplit, letter_split, load_character_trajectories
 from pcaif_core.episode import ArmSimulator, EpisodeRunner, PCRNNUnit, PerturbationConfig, Trace
 from pcaif_core.jsonio import write_json
 from pcaif_core.models import ModelFile, load_model
@@ -67,6 +67,8 @@ FULL_VISUAL = VisualTrainingConfig(precision="float64")
 QUICK_MOTOR = MotorTrainingConfig(iterations=2500, n_hidden=50, seed=0, eval_every=2500)
 
 _CACHE: dict[Any, Any] = {}
+_T = TypeVar("_T")
+_Models = tuple[ModelFile, ModelFile, dict[str, Any]]  # (visual, motor, provenance)
 
 
 @dataclass
@@ -91,36 +93,36 @@ class Context:
     def __post_init__(self) -> None:
         self.out = Path(self.out)
 
-    def run(self, *args, **kwargs) -> Trace:
+    def run(self, *args: Any, **kwargs: Any) -> Trace:
         """Episodes of the architecture: :func:`run_architecture`'s signature and result, through
         ``self.runner`` when one is set (the node graph, a recorded bag)."""
         return (self.runner or run_architecture)(*args, **kwargs)
 
-    def size(self, quick, full):
+    def size(self, quick: _T, full: _T) -> _T:
         return quick if self.quick else full
 
     def n_seeds(self, quick: int, full: int) -> int:
         return int(self.seeds) if self.seeds else self.size(quick, full)
 
     # -- data ---------------------------------------------------------------------------------
-    def dataset(self):
+    def dataset(self) -> CharacterDataset:
         key = ("dataset", self.data)
         if key not in _CACHE:
             _CACHE[key] = load_character_trajectories(self.data)
-        return _CACHE[key]
+        return cast(CharacterDataset, _CACHE[key])
 
     def split(self, letters: Sequence[str]) -> LetterSplit:
         key = ("split", self.data, tuple(letters))
         if key not in _CACHE:
             _CACHE[key] = letter_split(self.dataset(), tuple(letters))
-        return _CACHE[key]
+        return cast(LetterSplit, _CACHE[key])
 
     # -- models -------------------------------------------------------------------------------
     def models(self) -> tuple[ModelFile, ModelFile, dict[str, Any]]:
         """(visual, motor, provenance) for the three letters a, b, c."""
         key = ("models", self.quick, self.visual, self.motor, self.data)
         if key in _CACHE:
-            return _CACHE[key]
+            return cast(_Models, _CACHE[key])
         if self.visual or self.motor or not self.quick:
             vpath = Path(self.visual) if self.visual else DEFAULT_VISUAL
             mpath = Path(self.motor) if self.motor else DEFAULT_MOTOR
@@ -138,7 +140,7 @@ class Context:
         prov.update({"letters": list(visual.letters), "visual_config": visual.model.config.to_dict(),
                      "motor_config": motor.model.config.to_dict()})
         _CACHE[key] = (visual, motor, prov)
-        return _CACHE[key]
+        return cast(_Models, _CACHE[key])
 
     def quick_models(self, letters: Sequence[str]) -> tuple[ModelFile, ModelFile, dict[str, Any]]:
         key = ("quick_models", self.data, tuple(letters))
@@ -152,7 +154,7 @@ class Context:
                     "visual_final_mse": vm["final_mse"], "motor_test_distance": mm["test_distance"],
                     "training_seconds": time.perf_counter() - t0}
             _CACHE[key] = (visual, motor, prov)
-        return _CACHE[key]
+        return cast(_Models, _CACHE[key])
 
     def arm(self, motor: ModelFile) -> Arm:
         return Arm(motor.arm or ArmConfig())
@@ -184,7 +186,7 @@ def _git_head() -> Optional[str]:
 
 
 # -- figures ----------------------------------------------------------------------------------
-def figure(ncols: int, nrows: int = 1, size: float = 2.8, aspect: float = 1.0):
+def figure(ncols: int, nrows: int = 1, size: float = 2.8, aspect: float = 1.0) -> tuple[Any, Any]:
     import matplotlib  # lazy: matplotlib only when a figure is drawn
 
     matplotlib.use("Agg")
@@ -194,7 +196,7 @@ def figure(ncols: int, nrows: int = 1, size: float = 2.8, aspect: float = 1.0):
     return fig, axes
 
 
-def save_figure(fig, path: Path, dpi: int = 90) -> str:
+def save_figure(fig: Any, path: Path, dpi: int = 90) -> str:
     import matplotlib.pyplot as plt  # lazy: matplotlib only when a figure is drawn
 
     fig.tight_layout()
@@ -269,7 +271,7 @@ def control_gains(ctx: Context) -> dict[str, Any]:
     visual, motor, _ = ctx.models()
     key = ("gains", id(visual), id(motor), ctx.quick)
     if key in _CACHE:
-        return _CACHE[key]
+        return cast(dict[str, Any], _CACHE[key])
     split = ctx.split(visual.letters)
     arm = ctx.arm(motor)
     p = len(visual.letters)
@@ -315,7 +317,7 @@ def correction_gain(ctx: Context) -> dict[str, Any]:
     visual, motor, _ = ctx.models()
     key = ("vgain", id(visual), id(motor), ctx.quick)
     if key in _CACHE:
-        return _CACHE[key]
+        return cast(dict[str, Any], _CACHE[key])
     split = ctx.split(visual.letters)
     arm = ctx.arm(motor)
     p = len(visual.letters)

@@ -31,12 +31,12 @@ def run(ctx: Context) -> dict[str, Any]:
     p = len(visual.letters)
     labels = np.arange(p)
     reps = ctx.n_seeds(3, 20)  # impaired models per σᵢ²
-    curves = {"corrected": [], "uncorrected": []}
-    spread = {"corrected": [], "uncorrected": []}
-    ex = {"corrected": [], "uncorrected": [], "motor": []}
+    curves: dict[str, list[Any]] = {"corrected": [], "uncorrected": []}
+    spread: dict[str, list[Any]] = {"corrected": [], "uncorrected": []}
+    ex: dict[str, list[Any]] = {"corrected": [], "uncorrected": [], "motor": []}
     motor_err = None
     for s2 in SIGMA_I2:
-        errs = {"corrected": [], "uncorrected": []}
+        errs: dict[str, list[Any]] = {"corrected": [], "uncorrected": []}
         for k in range(reps if s2 > 0 else 1):
             vm = impair(visual.model, s2, np.random.default_rng([k, int(round(s2 * 1000))]))
             for name, ah in (("corrected", gain["alpha_h_v"]), ("uncorrected", 0.0)):

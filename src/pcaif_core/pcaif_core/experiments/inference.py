@@ -7,7 +7,7 @@ probability of the true letter); accuracy is then measured on the whole test spl
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, cast
 
 import time
 from dataclasses import asdict
@@ -15,6 +15,8 @@ from dataclasses import asdict
 import numpy as np
 
 from pcaif_core.experiments.common import FULL_VISUAL, QUICK_VISUAL, Context, _CACHE, figure, free_causes_run, save_figure
+from pcaif_core.data import LetterSplit
+from pcaif_core.pcrnn import PCRNN
 from pcaif_core.training import classify, infer_causes, select_inference_rates, train_visual
 
 ALPHA_H = (0.001, 0.01, 0.1, 0.3, 1.0)
@@ -22,7 +24,7 @@ ALPHA_C = (0.01, 0.1, 1.0, 10.0)
 PRESENTATIONS = 5
 
 
-def choose_rates(model, split) -> dict[str, Any]:
+def choose_rates(model: PCRNN, split: LetterSplit) -> dict[str, Any]:
     """(α_h, α_c) by :func:`pcaif_core.training.select_inference_rates` on the training split."""
     sel = select_inference_rates(model, split.train, split.train_labels, PRESENTATIONS,
                                  grid={"alpha_h": ALPHA_H, "alpha_c": ALPHA_C})
@@ -31,7 +33,7 @@ def choose_rates(model, split) -> dict[str, Any]:
     return {"alpha_h": sel["alpha_h"], "alpha_c": sel["alpha_c"], "grid": grid}
 
 
-def visual_model_for(ctx: Context, letters: tuple[str, ...]):
+def visual_model_for(ctx: Context, letters: tuple[str, ...]) -> tuple[PCRNN, dict[str, Any]]:
     visual3, _, prov = ctx.models()
     if tuple(letters) == tuple(visual3.letters):
         return visual3.model, {"source": prov["visual"]}
@@ -42,7 +44,7 @@ def visual_model_for(ctx: Context, letters: tuple[str, ...]):
         mf, met = train_visual(ctx.split(letters), cfg, progress=ctx.progress)
         _CACHE[key] = (mf.model, {"source": "trained here", "training": asdict(cfg), "final_mse": met["final_mse"],
                                   "training_seconds": time.perf_counter() - t0})
-    return _CACHE[key]
+    return cast(tuple[PCRNN, dict[str, Any]], _CACHE[key])
 
 
 def run(ctx: Context) -> dict[str, Any]:

@@ -16,7 +16,7 @@ The evaluation episodes run through ``ctx.run`` (in-process, or the node graph w
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Callable
 
 import time
 
@@ -30,7 +30,8 @@ SIGMA2 = (0.0, 0.2, 0.4, 0.6, 0.8, 1.0)
 T0 = 10
 
 
-def examples_grid(ax_rows, values, label_fmt, letters, free, ctrl, goal, extra=None) -> None:
+def examples_grid(ax_rows: Any, values: Any, label_fmt: Callable[[Any], str], letters: Any, free: Any, ctrl: Any, goal: Any,
+                  extra: Any = None) -> None:
     """Appendix grids: one row per value, one column per letter; blue uncontrolled, green the
     visual trajectory (goal), grey the corrected one."""
     for r, v in enumerate(values):
@@ -63,11 +64,11 @@ def run(ctx: Context) -> dict[str, Any]:
         "uncontrolled": (0.0, 0.0),
         "controlled_notebook_gains": (NOTEBOOK_ALPHA_M, 1e-4),
     }
-    curves = {k: {"mean": [], "std_over_seeds": [], "per_letter": []} for k in settings}
-    examples = {k: [] for k in settings}
+    curves: dict[str, dict[str, list[Any]]] = {k: {"mean": [], "std_over_seeds": [], "per_letter": []} for k in settings}
+    examples: dict[str, list[Any]] = {k: [] for k in settings}
     goal_ex = []
-    offset_curves = {k: {"mean": [], "std_over_seeds": []} for k in settings}
-    offset_examples = {k: [] for k in settings}
+    offset_curves: dict[str, dict[str, list[Any]]] = {k: {"mean": [], "std_over_seeds": []} for k in settings}
+    offset_examples: dict[str, list[Any]] = {k: [] for k in settings}
     for s2 in SIGMA2:
         for name, (am, ah) in settings.items():
             errs, per, oerrs = [], [], []

@@ -31,7 +31,7 @@ PERTURB_STEP = 20
 PERTURB_STD = 1.0
 
 
-def trajectory(model: PCRNN, alpha_h: float, perturb: np.ndarray | None = None, learner: LocalLearner | None = None):
+def trajectory(model: PCRNN, alpha_h: float, perturb: np.ndarray | None = None, learner: LocalLearner | None = None) -> np.ndarray:
     state = model.reset(np.ones((1, 1)))
     xs = []
     target = TARGET[None]

@@ -29,11 +29,11 @@ def _sweep(ctx: Context, kind: str) -> dict[str, Any]:
     p = len(visual.letters)
     labels = np.arange(p)  # no noise: the runs are deterministic, one episode per letter
     values = SCALES if kind == "scaling" else ANGLES
-    curves = {"controlled": [], "uncontrolled": []}
-    per_letter = {"controlled": [], "uncontrolled": []}
-    ex = {"controlled": [], "uncontrolled": [], "goal": []}
+    curves: dict[str, list[Any]] = {"controlled": [], "uncontrolled": []}
+    per_letter: dict[str, list[Any]] = {"controlled": [], "uncontrolled": []}
+    ex: dict[str, list[Any]] = {"controlled": [], "uncontrolled": [], "goal": []}
     for v in values:
-        kw = {"scale": v} if kind == "scaling" else {"rotation": v}
+        kw: dict[str, Any] = {"scale": v} if kind == "scaling" else {"rotation": v}
         for name, (am, ah) in (("controlled", (gains["alpha_m"], gains["alpha_h_m"])), ("uncontrolled", (0.0, 0.0))):
             tr = run_architecture(visual.model, motor.model, arm, labels, am, ah, **kw)
             d = mean_distance(tr["pen"], labels, split, **kw)
