@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 import time
+from typing import Optional
 
 import numpy as np
 from geometry_msgs.msg import PointStamped
@@ -60,11 +61,12 @@ class AIFControllerNode(GraphNode):
         except ValueError as exc:
             P.fail("controller", str(exc))
         P.check()
+        assert arm is not None and cfg is not None  # P.check() refused the start otherwise
         self.controller = ActiveInferenceController(arm=arm, config=cfg)
         self.n_joints = arm.n_joints
         self.names = joint_names(arm.n_joints)
         self.join = StampJoin(("o_v", "m", "p"))
-        self.info = None
+        self.info: Optional[EpisodeInfo] = None
         self.steps = 0
         self._ep = {"steps": 0, "error_norm": 0.0, "error_sq": 0.0, "active": 0}
         self._unassigned: list = []
@@ -197,7 +199,7 @@ class AIFControllerNode(GraphNode):
         publishers = {"o_v": "visual_pcrnn", "m": "motor_pcrnn", "p": "arm_sim"}
         for stamp, have, missing in self.join.expired(self.timeout):
             step = self.info.step_of(stamp) if self.info else None
-            where = f"step {step} of episode {self.info.episode}" if step is not None else f"stamp {stamp}"
+            where = f"step {step} of episode {self.info.episode}" if step is not None and self.info else f"stamp {stamp}"
             reason = (f"{where}: have {', '.join(topics.topic(k).name for k in have)} but no "
                       + ", ".join(f"{topics.topic(k).name} (from {publishers[k]})" for k in missing)
                       + f" within {self.timeout} s")

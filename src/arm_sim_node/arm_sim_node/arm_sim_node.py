@@ -13,8 +13,10 @@ per-step latencies. No m*ₜ within ``timeout``: the episode is aborted (``abort
 from __future__ import annotations
 
 import time
+from typing import Optional
 
 from geometry_msgs.msg import PointStamped
+from rclpy.timer import Timer
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
@@ -55,6 +57,7 @@ class ArmSimNode(GraphNode):
         except ValueError as exc:
             P.fail("sigma2/t0/seed", str(exc))
         P.check()
+        assert arm is not None and pert is not None  # P.check() refused the start otherwise
         self.dt_ns = int(round(step_period * 1e9))
         if self.dt_ns <= 0:
             raise StartupError(f"bad parameters: step_period: {step_period} s is below 1 ns")
@@ -70,11 +73,11 @@ class ArmSimNode(GraphNode):
         self.create_subscription(String, topics.topic("start").name, self._on_start, EVENT_QOS)
         self.create_subscription(JointState, topics.topic("m_star").name, self._on_m_star, STEP_QOS)
         self.create_timer(min(0.1, self.timeout / 4.0), self._check_timeout)
-        self.info = None
+        self.info: Optional[EpisodeInfo] = None
         self.t = 0
         self.counter = 0
         self.last_end_ns = 0
-        self._pace_timer = None
+        self._pace_timer: Optional[Timer] = None
         self.get_logger().info(f"arm ready: {arm.n_joints} joints, T={self.steps}, σ²={sigma2}, t₀={t0}, seed={seed}, "
                                f"rate={self.rate or 'free'}, dt={step_period} s")
         self.allow_dynamic()
@@ -170,6 +173,7 @@ class ArmSimNode(GraphNode):
 
     def _abort(self, reason: str) -> None:
         info = self.info
+        assert info is not None  # aborts happen during an episode
         self.info = None
         if self._pace_timer is not None:
             self._pace_timer.cancel()

@@ -41,12 +41,12 @@ class MotorPCRNNNode(PCRNNNodeBase):
         self.timeout = P.float("timeout", 2.0, 0.0, 3600.0, "seconds to wait for a step's m* before aborting "
                                "the episode", open_low=True)
         self.save_path = P.str("save_model", "", "write the learned model here on shutdown (when learning)")
-        self.mf = self._load(path)
-        model = self.mf.model if self.mf else None
+        mf = self._load(path)
+        model = mf.model if mf else None
         learner = self._learner(self.learning, schedule, lr_out, lr_rec, model)
-        self.unit = self._build_unit(model, alpha_h, 0.0, False, learner) if model else None
-        require(self)
-        self.names = joint_names(model.config.n_out)
+        unit = self._build_unit(model, alpha_h, 0.0, False, learner) if model else None
+        self.mf, self.unit = require(self, mf, unit)
+        self.names = joint_names(self.mf.model.config.n_out)
         self.prior_out, self.error_out = VectorOut(self.names), VectorOut(self.names)
         self._common_io(topics.topic(self.target_key).name)
         self.get_logger().info(f"α_h={alpha_h}" + (f", learning {schedule} λ_out={lr_out} λ_r={lr_rec}"

@@ -6,7 +6,7 @@ from __future__ import annotations
 import json
 import time
 from dataclasses import asdict, dataclass
-from typing import Optional
+from typing import Any, Optional
 
 __all__ = ["EpisodeInfo", "parse_start", "status_json"]
 
@@ -63,7 +63,7 @@ def parse_start(text: str) -> tuple[str, Optional[int]]:
     return parts[0], index
 
 
-def status_json(node: str, event: str, **fields) -> str:
+def status_json(node: str, event: str, **fields: Any) -> str:
     """An ``episode/status`` event: JSON {node, event, wall_ns, ...fields}. ``wall_ns`` is the
     node's system clock when it made the event; it orders events of different nodes by cause
     (e.g. a parameter change against the next episode's begin) where the arrival order at a

@@ -31,6 +31,8 @@ from typing import Any, Optional
 from rclpy.exceptions import InvalidHandle
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.context import Context
+from rclpy.node import Node
 from rclpy.subscription import Subscription
 
 __all__ = ["LockstepExecutor", "make_executor"]
@@ -39,11 +41,11 @@ __all__ = ["LockstepExecutor", "make_executor"]
 class LockstepExecutor(SingleThreadedExecutor):
     """Single-threaded executor: subscriptions on a cached wait set, the rest through rclpy."""
 
-    def __init__(self, *, context=None) -> None:
+    def __init__(self, *, context: Optional[Context] = None) -> None:
         super().__init__(context=context)
         self._key: Optional[tuple[Any, ...]] = None
         self._held: Optional[ExitStack] = None
-        self._ws = None
+        self._ws: Any = None  # an rclpy WaitSet (the C extension's, untyped)
         self._subs: list[Subscription] = []
         self._sub_handles: list[Any] = []
         self._others: list[Any] = []  # (kind, handle) of everything the fast path does not run
@@ -55,7 +57,7 @@ class LockstepExecutor(SingleThreadedExecutor):
 
     # -- wait set ------------------------------------------------------------------------------
     @staticmethod
-    def _entities_key(nodes) -> tuple[Any, ...]:
+    def _entities_key(nodes: list[Node]) -> tuple[Any, ...]:
         # the entities themselves, not their ids: holding them keeps an id from being reused by a
         # new entity made after one was destroyed (a one-shot timer re-armed, say)
         return tuple((n, tuple(n.subscriptions), tuple(n.timers), tuple(n.clients), tuple(n.services),
@@ -74,16 +76,16 @@ class LockstepExecutor(SingleThreadedExecutor):
             self._held.close()
         self._held, self._ws, self._key = None, None, None
         self._subs, self._sub_handles, self._others, self._waitables = [], [], [], []
-        self._node_guards: list[Any] = []
+        self._node_guards = []
         self._release_pending = False
 
-    def _rebuild(self, nodes, key: tuple[Any, ...]) -> bool:
+    def _rebuild(self, nodes: list[Node], key: tuple[Any, ...]) -> bool:
         """A wait set for the nodes' current entities; False when one was destroyed meanwhile.
         Called with the lock held."""
         self._release_now()
         stack = ExitStack()
 
-        def hold(handle):
+        def hold(handle: Any) -> Any:
             stack.enter_context(handle)  # in use while held: not destroyed under the wait set
             return handle
 
@@ -181,7 +183,7 @@ class LockstepExecutor(SingleThreadedExecutor):
         if others or any(g._executor_triggered for g in node_guards):
             super().spin_once(0)  # level-triggered entities are still ready for rclpy's own wait
 
-    def remove_node(self, node) -> None:
+    def remove_node(self, node: Node) -> None:
         super().remove_node(node)  # wakes a wait in another thread
         self._release()
 
@@ -191,7 +193,7 @@ class LockstepExecutor(SingleThreadedExecutor):
         return done
 
 
-def make_executor(context=None):
+def make_executor(context: Optional[Context] = None) -> SingleThreadedExecutor:
     """The executor the graph's processes spin with (``PCAIF_EXECUTOR=rclpy``: rclpy's own)."""
     if os.environ.get("PCAIF_EXECUTOR", "lockstep") == "rclpy":
         return SingleThreadedExecutor(context=context)

@@ -7,7 +7,7 @@ from __future__ import annotations
 import cProfile
 import os
 import signal
-from typing import Any, Callable, Optional
+from typing import Any, Callable, Iterable, Optional, cast
 
 import rclpy
 from rcl_interfaces.msg import SetParametersResult
@@ -15,6 +15,8 @@ from rclpy.event_handler import PublisherEventCallbacks, QoSRequestedIncompatibl
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.publisher import Publisher
+from rclpy.subscription import Subscription
 from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import String
 
@@ -73,17 +75,17 @@ class GraphNode(Node):
         raise ValueError with the reason to refuse them."""
         raise ValueError(f"{self.get_name()} has no run-time parameters")
 
-    def current(self, names, values: dict[str, Any]) -> dict[str, Any]:
+    def current(self, names: Iterable[str], values: dict[str, Any]) -> dict[str, Any]:
         """{name: value} of ``names``: the new ``values`` where given, else the current ones."""
         return {n: values[n] if n in values else self.get_parameter(n).value for n in names}
 
-    def _integers_as_doubles(self, params):
+    def _integers_as_doubles(self, params: list[Parameter]) -> list[Parameter]:
         """``ros2 param set … alpha_m 1`` sends an integer: store it as the double it means (so the
         declared range applies and ``get`` reports a double)."""
         return [Parameter(p.name, Parameter.Type.DOUBLE, float(p.value))
                 if p.type_ == Parameter.Type.INTEGER and self.params.is_double(p.name) else p for p in params]
 
-    def _on_set_parameters(self, params):
+    def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
         changes = {p.name: p.value for p in params}
         fixed = sorted(n for n in changes if n not in self.params.dynamic)
         if fixed:
@@ -106,7 +108,7 @@ class GraphNode(Node):
         self.status("parameters", values=dict(changes))
         return SetParametersResult(successful=True)
 
-    def create_publisher(self, msg_type, topic, qos_profile, **kwargs):
+    def create_publisher(self, msg_type: Any, topic: str, qos_profile: Any, **kwargs: Any) -> Publisher:
         """Publishers without rclpy's default QoS-event handlers: each is a waitable the executor
         walks on every wake-up, and the graph's ~8 publishers per node made that a large part of a
         step's cost. Incompatible QoS is still reported on the subscriber's side."""
@@ -116,7 +118,8 @@ class GraphNode(Node):
         self._track(pub)
         return pub
 
-    def create_subscription(self, msg_type, topic, callback, qos_profile, **kwargs):
+    def create_subscription(self, msg_type: Any, topic: str, callback: Callable[[Any], None], qos_profile: Any,
+                            **kwargs: Any) -> Subscription:
         """Subscriptions keep one default QoS-event handler: incompatible QoS is logged (the useful
         one for users who subscribe with other QoS); the others are dropped like the publishers'."""
         if "event_callbacks" not in kwargs and os.environ.get("PCAIF_PUBLISHER_EVENTS") != "1":
@@ -132,12 +135,12 @@ class GraphNode(Node):
         self._track(sub)
         return sub
 
-    def _track(self, endpoint) -> None:
+    def _track(self, endpoint: Publisher | Subscription) -> None:
         # rclpy's own endpoints (parameter events, made inside Node.__init__) are not the graph's
         if "_endpoints" in self.__dict__:
             self._endpoints.append(endpoint)
 
-    def status(self, event: str, **fields) -> None:
+    def status(self, event: str, **fields: Any) -> None:
         self._status_msg.data = status_json(self.get_name(), event, **fields)
         self._status_pub.publish(self._status_msg)
 
@@ -157,7 +160,7 @@ class GraphNode(Node):
         """Called once before the node is destroyed (e.g. to save a learned model)."""
 
 
-def declare_arm(params: Params):
+def declare_arm(params: Params) -> Optional[Arm]:
     """The arm geometry parameters (controller and simulator must agree with the motor model)."""
     d = ArmConfig()
     lengths = params.floats("link_lengths", d.link_lengths, "arm link lengths (canvas units), one per joint")
@@ -165,7 +168,7 @@ def declare_arm(params: Params):
     offsets = params.floats("joint_offsets", d.joint_offsets, "joint angle offsets (rad): θⱼ = offsetⱼ + s·tanh(mⱼ)")
     scale = params.float("joint_scale", d.joint_scale, 0.0, 10.0, "s in θⱼ = offsetⱼ + s·tanh(mⱼ) (rad)", open_low=True)
     try:
-        return Arm(ArmConfig(link_lengths=tuple(lengths), base=tuple(base), joint_offsets=tuple(offsets),
+        return Arm(ArmConfig(link_lengths=tuple(lengths), base=cast(tuple[float, float], tuple(base)), joint_offsets=tuple(offsets),
                              joint_scale=scale))
     except (ValueError, TypeError) as exc:
         params.fail("link_lengths/base/joint_offsets/joint_scale", str(exc))

@@ -14,7 +14,8 @@ all or nothing.
 
 from __future__ import annotations
 
-from typing import Any, Optional, Sequence
+import builtins
+from typing import TYPE_CHECKING, Any, Optional, Sequence, cast
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
 from rclpy.exceptions import (
@@ -22,6 +23,9 @@ from rclpy.exceptions import (
     InvalidParameterValueException,
     ParameterException,
 )
+
+if TYPE_CHECKING:
+    from rclpy.node import Node
 
 __all__ = ["StartupError", "Params"]
 
@@ -31,14 +35,14 @@ class StartupError(RuntimeError):
 
 
 class Params:
-    def __init__(self, node) -> None:
+    def __init__(self, node: Node) -> None:
         self.node = node
         self.errors: list[str] = []
         self.dynamic: set[str] = set()  # names of the parameters that may be set at run time
         self._bounds: dict[str, tuple[Any, ...]] = {}  # float parameters: (lo, hi, open_low)
         self._choices: dict[str, tuple[Any, ...]] = {}  # string parameters with a fixed set of values
 
-    def _declare(self, name: str, default, desc: ParameterDescriptor):
+    def _declare(self, name: str, default: Any, desc: ParameterDescriptor) -> Any:
         if not desc.read_only:
             self.dynamic.add(name)
         try:
@@ -77,14 +81,14 @@ class Params:
         d = ParameterDescriptor(name=name, type=ParameterType.PARAMETER_INTEGER, description=description,
                                 additional_constraints=f"integer in [{lo}, {hi}]", integer_range=[rng],
                                 read_only=not dynamic)
-        return self._declare(name, int(default), d)
+        return cast(builtins.int, self._declare(name, int(default), d))
 
     def bool(self, name: str, default: bool, description: str) -> bool:
         d = ParameterDescriptor(name=name, type=ParameterType.PARAMETER_BOOL, description=description, read_only=True)
-        return self._declare(name, bool(default), d)
+        return cast(builtins.bool, self._declare(name, bool(default), d))
 
     def str(self, name: str, default: str, description: str, choices: Optional[Sequence[str]] = None,
-            dynamic: bool = False) -> str:
+            dynamic: builtins.bool = False) -> builtins.str:
         d = ParameterDescriptor(name=name, type=ParameterType.PARAMETER_STRING, description=description,
                                 additional_constraints=f"one of {', '.join(choices)}" if choices else "",
                                 read_only=not dynamic)
@@ -93,9 +97,9 @@ class Params:
         value = self._declare(name, str(default), d)
         if choices and value not in choices:
             self.errors.append(f"{name}: must be one of {', '.join(choices)}, got {value!r}")
-        return value
+        return cast(builtins.str, value)
 
-    def floats(self, name: str, default: Sequence[float], description: str, length: Optional[int] = None) -> list[float]:
+    def floats(self, name: builtins.str, default: Sequence[builtins.float], description: builtins.str, length: Optional[builtins.int] = None) -> list[builtins.float]:
         d = ParameterDescriptor(name=name, type=ParameterType.PARAMETER_DOUBLE_ARRAY, description=description,
                                 read_only=True)
         value = self._declare(name, [float(v) for v in default], d)
@@ -104,10 +108,10 @@ class Params:
             self.errors.append(f"{name}: needs {length} values, got {len(value)}")
         return value
 
-    def is_double(self, name: str) -> bool:
+    def is_double(self, name: builtins.str) -> builtins.bool:
         return name in self._bounds
 
-    def runtime_value(self, name: str, value):
+    def runtime_value(self, name: builtins.str, value: Any) -> Any:
         """A run-time value of a dynamic parameter, checked as at start-up (type, range, choices);
         raises ValueError naming the parameter. rclpy checks the descriptor's range too; this
         also covers open ranges, NaN and choices, and turns integers of double parameters into
@@ -123,7 +127,7 @@ class Params:
             raise ValueError(f"{name}: must be one of {', '.join(self._choices[name])}, got {value!r}")
         return value
 
-    def fail(self, name: str, reason: str) -> None:
+    def fail(self, name: builtins.str, reason: builtins.str) -> None:
         self.errors.append(f"{name}: {reason}")
 
     def check(self) -> None:

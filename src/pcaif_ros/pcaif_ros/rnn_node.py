@@ -15,14 +15,16 @@ from __future__ import annotations
 
 import time
 from abc import ABCMeta, abstractmethod
-from typing import Any, Optional
+from typing import Any, Optional, cast
 
 import numpy as np
+from builtin_interfaces.msg import Time
 from std_msgs.msg import String
 
 from pcaif_core.episode import PCRNNUnit
-from pcaif_core.learning import LearningRates, LocalLearner
-from pcaif_core.models import load_model, save_model, ModelFileError
+from pcaif_core.learning import LearningRates, LocalLearner, Schedule
+from pcaif_core.models import ModelFile, load_model, save_model, ModelFileError
+from pcaif_core.pcrnn import PCRNN
 from pcaif_ros import topics
 from pcaif_ros.convert import stamp_ns, to_time, Rejected, VectorOut
 from pcaif_ros.episodes import EpisodeInfo
@@ -37,7 +39,15 @@ __all__ = ["PCRNNNodeBase"]
 class PCRNNNodeBase(GraphNode, metaclass=ABCMeta):
     kind = ""  # "visual" or "motor"
     target_key = ""  # topic key of the target stream
-    target_type = None  # message class of the target
+    target_type: Any = None  # message class of the target
+    prior_type: Any  # message classes of the prior and error streams
+    error_type: Any
+    node_name: str
+    # set by the subclasses' __init__ (through require())
+    mf: ModelFile
+    unit: PCRNNUnit
+    timeout: float
+    learning: bool
     prior_key = ""
     error_key = ""
     causes_key = ""
@@ -45,7 +55,7 @@ class PCRNNNodeBase(GraphNode, metaclass=ABCMeta):
     dynamic_names: tuple[str, ...] = ("model", "alpha_h")  # parameters that may be set between episodes
 
     # -- set-up ------------------------------------------------------------------------------
-    def _read_model(self, path: str):
+    def _read_model(self, path: str) -> ModelFile:
         """The model file at ``path`` (empty: the shipped one); ValueError naming the problem."""
         if not path:
             path = str(default_model(self.kind))
@@ -54,20 +64,22 @@ class PCRNNNodeBase(GraphNode, metaclass=ABCMeta):
         except ModelFileError as exc:
             raise ValueError(str(exc)) from None
 
-    def _load(self, path: str):
+    def _load(self, path: str) -> Optional[ModelFile]:
         try:
             return self._read_model(path)
         except ValueError as exc:
             self.params.fail("model", str(exc))
             return None
 
-    def _learner(self, enabled: bool, schedule: str, lr_out: float, lr_rec: float, model):
+    def _learner(self, enabled: bool, schedule: str, lr_out: float, lr_rec: float,
+                 model: Optional[PCRNN]) -> Optional[LocalLearner]:
         if not enabled or model is None:
             return None
 
-        return LocalLearner(model, LearningRates.uniform(lr_out, lr_rec), schedule)
+        return LocalLearner(model, LearningRates.uniform(lr_out, lr_rec), cast(Schedule, schedule))  # a declared choice
 
-    def _build_unit(self, model, alpha_h: float, alpha_c: float, project: bool, learner):
+    def _build_unit(self, model: PCRNN, alpha_h: float, alpha_c: float, project: bool,
+                    learner: Optional[LocalLearner]) -> Optional[PCRNNUnit]:
         try:
             return PCRNNUnit(model, alpha_h=alpha_h, alpha_c=alpha_c, project=project, learner=learner)
         except ValueError as exc:
@@ -93,7 +105,7 @@ class PCRNNNodeBase(GraphNode, metaclass=ABCMeta):
             f"{''.join(self.mf.letters)}, target from {target_topic}, timeout {self.timeout} s")
 
     # -- run-time parameters (between episodes) ------------------------------------------------
-    def busy(self):
+    def busy(self) -> Optional[str]:
         return f"episode {self.info.episode} is running (step {self.t})" if self.info is not None else None
 
     def check_gains(self, alpha_h: float, alpha_c: float) -> None:
@@ -126,15 +138,15 @@ class PCRNNNodeBase(GraphNode, metaclass=ABCMeta):
         return self.mf.model.one_hot([self.mf.label(letter)])
 
     @abstractmethod
-    def target_in(self, msg) -> np.ndarray:
+    def target_in(self, msg: Any) -> np.ndarray:
         """The target x*ₜ carried by a target message, validated (raises Rejected)."""
 
     @abstractmethod
-    def publish_prior(self, stamp, x: np.ndarray) -> None:
+    def publish_prior(self, stamp: Time, x: np.ndarray) -> None:
         """Publish the prior prediction xₜ (oᵛₜ or mₜ) with the step's stamp."""
 
     @abstractmethod
-    def publish_error(self, stamp, eps: np.ndarray) -> None:
+    def publish_error(self, stamp: Time, eps: np.ndarray) -> None:
         """Publish the prediction error εₜ with the step's stamp."""
 
     def on_reset(self) -> None:
@@ -166,7 +178,7 @@ class PCRNNNodeBase(GraphNode, metaclass=ABCMeta):
         self.publish_prior(to_time(info.stamp0_ns), x[0])
         self.waiting_since = time.monotonic()
 
-    def _on_target(self, msg) -> None:
+    def _on_target(self, msg: Any) -> None:
         try:
             target = self.target_in(msg)
         except Rejected as exc:
@@ -183,7 +195,7 @@ class PCRNNNodeBase(GraphNode, metaclass=ABCMeta):
             x = self.unit.predict()
             self.publish_prior(to_time(info.stamp_of(t + 1)), x[0])
         here = msg.header.stamp
-        self.publish_error(here, post.eps[0])
+        self.publish_error(here, cast(np.ndarray, post.eps)[0])  # not None: a target was given
         self.causes_pub.publish(self.causes_out.fill(here, post.c[0]))
         self.t = t + 1
         self.waiting_since = time.monotonic()
@@ -212,7 +224,10 @@ class PCRNNNodeBase(GraphNode, metaclass=ABCMeta):
             self.get_logger().info(f"saved the learned {self.kind} model to {path} after {self.episodes_done} episodes")
 
 
-def require(node: PCRNNNodeBase) -> None:
+def require(node: PCRNNNodeBase, mf: Optional[ModelFile], unit: Optional[PCRNNUnit]) -> tuple[ModelFile, PCRNNUnit]:
+    """The node's model file and unit, once every parameter is valid and both could be made
+    (else StartupError: the node refuses to start)."""
     node.params.check()
-    if node.mf is None or node.unit is None:
+    if mf is None or unit is None:
         raise StartupError("model could not be loaded")
+    return mf, unit

@@ -55,12 +55,12 @@ class VisualPCRNNNode(PCRNNNodeBase):
             self.check_gains(alpha_h, alpha_c)
         except ValueError as exc:
             P.errors.append(str(exc))
-        self.mf = self._load(path)
+        mf = self._load(path)
         self.learning = self.mode == "learn"
-        model = self.mf.model if self.mf else None
+        model = mf.model if mf else None
         learner = self._learner(self.learning, schedule, lr_out, lr_rec, model)
-        self.unit = self._build_unit(model, alpha_h, alpha_c, self.mode == "infer", learner) if model else None
-        require(self)
+        unit = self._build_unit(model, alpha_h, alpha_c, self.mode == "infer", learner) if model else None
+        self.mf, self.unit = require(self, mf, unit)
         self.prior_out, self.error_out = PointOut(), PointOut()
         self.marker = LineStripOut("visual_prediction", 0, (0.1, 0.4, 0.9))
         self.marker_pub = self.create_publisher(type(self.marker.msg), topics.topic("visual_marker").name, STEP_QOS)
