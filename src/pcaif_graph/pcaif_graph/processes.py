@@ -13,7 +13,7 @@ import tempfile
 import time
 import uuid
 from pathlib import Path
-from typing import Optional, Sequence
+from typing import IO, Optional, Sequence
 
 from pcaif_ros import topics
 
@@ -125,7 +125,7 @@ class GraphProcesses:
         self.names = list(nodes or NODES)
         self.procs: dict[str, subprocess.Popen] = {}
         self.where: dict[str, str] = {}
-        self._logs = {}
+        self._logs: dict[str, IO[bytes]] = {}
 
     def start(self) -> None:
         for name in self.names:
@@ -181,7 +181,7 @@ class GraphProcesses:
             if p.poll() is None:
                 p.send_signal(signal.SIGINT)
         deadline = time.monotonic() + timeout
-        for name, p in self.procs.items():
+        for p in self.procs.values():
             try:
                 p.wait(max(0.1, deadline - time.monotonic()))
             except subprocess.TimeoutExpired:

@@ -9,7 +9,7 @@ import re
 import time
 from collections import deque
 from dataclasses import asdict, dataclass
-from typing import Optional
+from typing import Any, Optional
 
 __all__ = ["EpisodeInfo", "StartRequest", "EpisodeStamps", "check_run_id", "status_json"]
 
@@ -119,7 +119,7 @@ class EpisodeStamps:
         return not any(e.step_of(stamp) is not None for e in self._past)
 
 
-def status_json(node: str, event: str, **fields) -> str:
+def status_json(node: str, event: str, **fields: Any) -> str:
     """An ``episode/status`` event: JSON {node, event, wall_ns, ...fields}. ``wall_ns`` is the
     node's system clock when it made the event; it orders events of different nodes by cause
     (e.g. a parameter change against the next episode's begin) where the arrival order at a

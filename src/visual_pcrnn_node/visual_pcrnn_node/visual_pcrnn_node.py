@@ -18,17 +18,23 @@ pathway (0: the visual model runs free).
 
 from __future__ import annotations
 
+from typing import Optional
+
 import numpy as np
+from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PointStamped
 
 from pcaif_core.episode import PCRNNUnit
+from pcaif_core.learning import LocalLearner
+from pcaif_core.models import ModelFile
+from pcaif_core.pcrnn import Posterior
 from pcaif_core.infer import InferMethod, calibration_of
 from pcaif_core.recognition import HypothesisUnit
 from pcaif_ros import topics
 from pcaif_ros.convert import LineStripOut, PointOut, VectorOut, point_in
 from pcaif_ros.node_base import run_node
 from pcaif_ros.qos import STEP_QOS
-from pcaif_ros.rnn_node import PCRNNNodeBase, require
+from pcaif_ros.rnn_node import PCRNNNodeBase, StepUnit, require
 
 MODES = ("predict", "infer", "learn")
 
@@ -67,13 +73,13 @@ class VisualPCRNNNode(PCRNNNodeBase):
             self.check_gains(alpha_h, alpha_c)
         except ValueError as exc:
             P.errors.append(str(exc))
-        self.mf = self._load(path)
+        mf = self._load(path)
         self.learning = self.mode == "learn"
-        model = self.mf.model if self.mf else None
+        model = mf.model if mf else None
         learner = self._learner(self.learning, schedule, lr_out, lr_rec, model)
         self.project = self.mode == "infer"
-        self.unit = self._build_unit(self.mf, alpha_h, alpha_c, learner) if model else None
-        require(self)
+        unit = self._build_unit(mf, alpha_h, alpha_c, learner) if mf else None
+        self.mf, self.unit = require(self, mf, unit)
         self.prior_out, self.error_out = PointOut(), PointOut()
         self.marker = LineStripOut("visual_prediction", 0, (0.1, 0.4, 0.9))
         self.marker_pub = self.create_publisher(type(self.marker.msg), topics.topic("visual_marker").name, STEP_QOS)
@@ -101,12 +107,12 @@ class VisualPCRNNNode(PCRNNNodeBase):
     def hypotheses(self) -> bool:
         return self.mode == "infer" and self.inference == InferMethod.HYPOTHESES.value
 
-    def make_unit(self, mf, alpha_h: float, alpha_c: float, learner):
+    def make_unit(self, mf: ModelFile, alpha_h: float, alpha_c: float, learner: Optional[LocalLearner]) -> StepUnit:
         if self.hypotheses:
             return HypothesisUnit(mf.model, calibration_of(mf))
         return PCRNNUnit(mf.model, alpha_h=alpha_h, alpha_c=alpha_c, project=self.project, learner=learner)
 
-    def on_posterior(self, stamp, post) -> None:
+    def on_posterior(self, stamp: Time, post: Posterior) -> None:
         c = post.c[0]
         k = int(np.argmax(c))
         self.recognized_out.msg.name = [self.mf.letters[k]]

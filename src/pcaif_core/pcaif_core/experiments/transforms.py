@@ -6,6 +6,8 @@ with control and without (the motor RNN's free drawing)."""
 
 from __future__ import annotations
 
+from typing import Any
+
 import time
 
 import numpy as np
@@ -18,7 +20,7 @@ ANGLES = (-np.pi / 4, -np.pi / 6, -np.pi / 12, 0.0, np.pi / 12, np.pi / 6, np.pi
 ANGLE_NAMES = ("-π/4", "-π/6", "-π/12", "0", "π/12", "π/6", "π/4")
 
 
-def _sweep(ctx: Context, kind: str) -> dict:
+def _sweep(ctx: Context, kind: str) -> dict[str, Any]:
     started = time.perf_counter()
     visual, motor, prov = ctx.models()
     split = ctx.split(visual.letters)
@@ -27,11 +29,11 @@ def _sweep(ctx: Context, kind: str) -> dict:
     p = len(visual.letters)
     labels = np.arange(p)  # no noise: the runs are deterministic, one episode per letter
     values = SCALES if kind == "scaling" else ANGLES
-    curves = {"controlled": [], "uncontrolled": []}
-    per_letter = {"controlled": [], "uncontrolled": []}
-    ex = {"controlled": [], "uncontrolled": [], "goal": []}
+    curves: dict[str, list[Any]] = {"controlled": [], "uncontrolled": []}
+    per_letter: dict[str, list[Any]] = {"controlled": [], "uncontrolled": []}
+    ex: dict[str, list[Any]] = {"controlled": [], "uncontrolled": [], "goal": []}
     for v in values:
-        kw = {"scale": v} if kind == "scaling" else {"rotation": v}
+        kw: dict[str, Any] = {"scale": v} if kind == "scaling" else {"rotation": v}
         for name, (am, ah) in (("controlled", (gains["alpha_m"], gains["alpha_h_m"])), ("uncontrolled", (0.0, 0.0))):
             tr = run_architecture(visual.model, motor.model, arm, labels, am, ah, **kw)
             d = mean_distance(tr["pen"], labels, split, **kw)
@@ -82,9 +84,9 @@ def _sweep(ctx: Context, kind: str) -> dict:
     return numbers
 
 
-def run_scaling(ctx: Context) -> dict:
+def run_scaling(ctx: Context) -> dict[str, Any]:
     return _sweep(ctx, "scaling")
 
 
-def run_rotation(ctx: Context) -> dict:
+def run_rotation(ctx: Context) -> dict[str, Any]:
     return _sweep(ctx, "rotation")
