@@ -14,3 +14,4 @@
     base: [-6.0, -6.0]
     joint_offsets: [0.0, 1.5707963267948966, 0.0]
     joint_scale: 0.7853981633974483
+    run_id: ""                # empty: act on any start; pcaif graph run sets its run id

@@ -9,3 +9,4 @@
     lr_rec: 100.0
     timeout: 2.0
     save_model: ""
+    run_id: ""                # empty: act on any start; pcaif graph run sets its run id

@@ -22,8 +22,9 @@ __all__ = ["recognition_series", "plot_recognition"]
 def _cause_names(bag: Bag, namespace: Optional[str]) -> list[str]:
     """The letters the visual causes stand for: the ``name`` field of a ``visual/causes`` message."""
     topic = bag.graph_topic("c_v", namespace, required=True)
+    assert topic is not None  # required=True raises when it is missing
     for m in bag.messages([topic]):
-        return list(bag.deserialize(m).name)
+        return [str(n) for n in bag.deserialize(m).name]
     raise BagError(f"{bag.path}: {topic} holds no message")
 
 
@@ -77,10 +78,10 @@ def plot_recognition(path: str | Path, out: str | Path, namespace: Optional[str]
         steps = np.arange(len(b))
         true = letters.index(e["letter"]) if e["letter"] in letters else None
         for k in np.argsort(b.max(axis=0))[::-1][:3]:
-            style = dict(color="tab:green", lw=1.6) if k == true else dict(color="0.55", lw=0.9)
-            ax.plot(steps, b[:, k], **style)
+            color, lw = ("tab:green", 1.6) if k == true else ("0.55", 0.9)
+            ax.plot(steps, b[:, k], color=color, lw=lw)
             t = int(np.argmax(b[:, k]))
-            ax.text(t, b[t, k], letters[k], fontsize=7, va="bottom", ha="center", color=style["color"])
+            ax.text(t, b[t, k], letters[k], fontsize=7, va="bottom", ha="center", color=color)
         ax.set_ylim(-0.02, 1.08)
         ax.set_xlabel("step", fontsize=7)
         if c == 0:

@@ -105,7 +105,7 @@ class EpisodeStamps:
     graph's own publishers and is *foreign* (the node rejects and counts it)."""
 
     def __init__(self, keep: int = 64) -> None:
-        self._past: deque = deque(maxlen=keep)
+        self._past: deque[EpisodeInfo] = deque(maxlen=keep)
 
     def begin(self, info: EpisodeInfo) -> None:
         self._past.append(info)

@@ -13,3 +13,4 @@
     timeout: 2.0
     save_model: ""
     publish_markers: true
+    run_id: ""                # empty: act on any start; pcaif graph run sets its run id

@@ -18,15 +18,14 @@ are only classified.
 
 from __future__ import annotations
 
-from typing import Any
-
 import time
 from dataclasses import asdict
+from typing import Any, Optional, cast
 
 import numpy as np
 from dtaidistance import dtw_ndim
 
-from pcaif_core.data import ALPHABET, letter_split
+from pcaif_core.data import ALPHABET, LetterSplit, letter_split
 from pcaif_core.experiments.common import ALPHABET_VISUAL_FILE, DEFAULT_VISUAL, Context, _CACHE, figure, save_figure
 from pcaif_core.infer import recognition_metrics
 from pcaif_core.models import ModelFile, load_model
@@ -40,7 +39,7 @@ CAUSE_GRADIENT_ALPHA_C = 0.1
 SHUFFLED_SPLIT_SEED = 1
 
 
-def _visual(ctx: Context, letters: str, split_seed) -> tuple[ModelFile, dict[str, Any]]:
+def _visual(ctx: Context, letters: str, split_seed: Optional[int]) -> tuple[ModelFile, dict[str, Any]]:
     """The visual model for ``letters``: full runs use the shipped model when one has exactly these
     letters and the file-order split; otherwise one is trained here with the shipped alphabet
     model's recipe (quick runs: a small recipe), calibrated on its training split."""
@@ -58,10 +57,10 @@ def _visual(ctx: Context, letters: str, split_seed) -> tuple[ModelFile, dict[str
         mf.recognition = calibrate(mf.model, split.train, split.train_labels)
         _CACHE[key] = (mf, {"source": "trained here", "training": asdict(cfg), "final_mse": met["final_mse"],
                             "seconds": time.perf_counter() - t0})
-    return _CACHE[key]
+    return cast(tuple[ModelFile, dict[str, Any]], _CACHE[key])
 
 
-def nearest_neighbour(split, fractions=EARLY_FRACTIONS) -> dict[str, Any]:
+def nearest_neighbour(split: LetterSplit, fractions: tuple[float, ...] = EARLY_FRACTIONS) -> dict[str, Any]:
     """1-NN accuracy of the test prefixes among the training prefixes of the same length: DTW
     (dtaidistance, 2-D) and Euclidean."""
     out: dict[str, Any] = {"dtw": {}, "euclidean": {}}
@@ -77,7 +76,7 @@ def nearest_neighbour(split, fractions=EARLY_FRACTIONS) -> dict[str, Any]:
     return out
 
 
-def variants(mf: ModelFile, split) -> dict[str, Any]:
+def variants(mf: ModelFile, split: LetterSplit) -> dict[str, Any]:
     """Every variant's test metrics and its training-split accuracy (its selection score)."""
     model, cal = mf.model, mf.recognition
     assert cal is not None
@@ -108,7 +107,8 @@ def _row(res: dict[str, Any], train_accuracy: float, settings: dict[str, Any]) -
 def run(ctx: Context) -> dict[str, Any]:
     started = time.perf_counter()
     counts = ctx.size((3, 8), (3, 8, 20))
-    rows, figures = [], []
+    rows: list[dict[str, Any]] = []
+    figures: list[str] = []
     for n in counts:
         letters = LETTER_SETS[n]
         split = ctx.split(tuple(letters))
@@ -116,11 +116,13 @@ def run(ctx: Context) -> dict[str, Any]:
         ctx.log(f"recognition: {n} letters")
         rows.append({"letters": letters, "model": src, "variants": variants(mf, split), "references": nearest_neighbour(split)})
     largest = rows[-1]
-    shuffled_split = letter_split(ctx.dataset(), tuple(largest["letters"]), seed=SHUFFLED_SPLIT_SEED)
-    mf_s, src_s = _visual(ctx, largest["letters"], SHUFFLED_SPLIT_SEED)
+    letters_l = str(largest["letters"])
+    shuffled_split = letter_split(ctx.dataset(), tuple(letters_l), seed=SHUFFLED_SPLIT_SEED)
+    mf_s, src_s = _visual(ctx, letters_l, SHUFFLED_SPLIT_SEED)
+    assert mf_s.recognition is not None  # _visual calibrates every model it trains
     acc_s = accuracy_at(recognize(mf_s.model, shuffled_split.test, mf_s.recognition), shuffled_split.test_labels)
     default = largest["variants"]["hypotheses, learned precision"]
-    shuffled = {"split_seed": SHUFFLED_SPLIT_SEED, "letters": largest["letters"], "model": src_s, "accuracy_at": acc_s,
+    shuffled = {"split_seed": SHUFFLED_SPLIT_SEED, "letters": letters_l, "model": src_s, "accuracy_at": acc_s,
                 "file_order_accuracy": default["accuracy"],
                 "difference": abs(acc_s["1"] - default["accuracy"])}
     figures += _figures(ctx, rows)

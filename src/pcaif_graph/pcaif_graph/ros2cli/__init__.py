@@ -36,7 +36,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
 
     argv = list(sys.argv[1:] if argv is None else argv)
     try:
-        sys.stdout.reconfigure(line_buffering=True)  # as ros2cli: output line by line, also into a pipe
+        sys.stdout.reconfigure(line_buffering=True)  # type: ignore[union-attr]  # as ros2cli: output line by line, also into a pipe
     except AttributeError:
         pass
     if len(argv) >= 2 and argv[0] == "topic" and argv[1] in TOOLS:

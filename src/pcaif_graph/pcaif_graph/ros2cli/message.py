@@ -63,6 +63,7 @@ def set_message_fields(msg: Any, values: dict, expand_header_auto: bool = False,
             current = getattr(target, name)  # AttributeError: the message has no such field
             kind = type(current)
             qualified = _qualified(kind)
+            new: Any
             if kind is array.array:
                 new = array.array(current.typecode, value)
             elif kind.__module__ == "numpy" and kind.__name__ == "ndarray":
