@@ -19,7 +19,7 @@ from pcaif_graph.namespace_guard import NAMESPACE_IN_USE
 
 pytestmark = pytest.mark.graph
 
-SETTINGS = ["visual_pcrnn.mode=infer", "visual_pcrnn.alpha_h=0.05", "visual_pcrnn.alpha_c=0.5",
+SETTINGS = ["visual_pcrnn.mode=infer", "visual_pcrnn.inference=gradient", "visual_pcrnn.alpha_h=0.05", "visual_pcrnn.alpha_c=0.5",
             "motor_pcrnn.alpha_h=0.01", "aif_controller.alpha_m=0.03", "aif_controller.scale=0.8",
             "arm_sim.sigma2=0.4", "arm_sim.t0=5", "arm_sim.seed=7", "visual_pcrnn.timeout=10.0",
             "motor_pcrnn.timeout=10.0", "arm_sim.timeout=10.0", "aif_controller.timeout=8.0"]

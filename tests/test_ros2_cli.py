@@ -29,7 +29,7 @@ STEPS, RATE = 100, 40.0  # the arm paces the episode at 40 Hz: 2.5 s, long enoug
 NODES = ("visual_pcrnn", "motor_pcrnn", "aif_controller", "arm_sim")
 SLACK = {"timeout": 10.0}  # a loaded machine must not abort the episode
 PARAMS = {  # both pathways, causes inferred, scaling, rotation, perturbation: every number matters
-    "visual_pcrnn": {"model": str(MODELS / "visual_abc.npz"), "mode": "infer", "alpha_h": 0.05, "alpha_c": 0.5,
+    "visual_pcrnn": {"model": str(MODELS / "visual_abc.npz"), "mode": "infer", "inference": "gradient", "alpha_h": 0.05, "alpha_c": 0.5,
                      **SLACK},
     "motor_pcrnn": {"model": str(MODELS / "motor_abc.npz"), "alpha_h": 0.01, **SLACK},
     "aif_controller": {"alpha_m": 0.03, "scale": 0.8, "rotation": 0.3, "timeout": 8.0},
