@@ -5,18 +5,24 @@ wheels): ``topic list``, ``topic echo`` and ``param list|get|set|describe``. Use
 from __future__ import annotations
 
 import argparse
+import array
+import importlib
 import os
 import sys
 import time
 from typing import Optional, Sequence
 
+import rclpy
+import yaml
+from rclpy.node import Node
+from rclpy.parameter import Parameter, parameter_value_to_python
+from rclpy.parameter_client import AsyncParameterClient
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+
 __all__ = ["list_main", "echo_main", "param_main"]
 
 
 def _init(args: Sequence[str]):
-    import rclpy
-    from rclpy.node import Node
-
     rclpy.init(args=list(args))
     return rclpy, Node(f"_ros2cli_{os.getpid()}")  # hidden, as the real CLI's node: not in `ros2 node list`
 
@@ -41,9 +47,6 @@ def list_main(argv: Optional[Sequence[str]] = None) -> int:
 
 def _to_yaml(msg) -> str:
     """YAML of a message (what ``ros2 topic echo`` prints)."""
-    import array
-
-    import yaml
 
     def conv(v):
         if hasattr(v, "get_fields_and_field_types"):
@@ -60,10 +63,6 @@ def _to_yaml(msg) -> str:
 
 
 def echo_main(argv: Optional[Sequence[str]] = None) -> int:
-    import importlib
-
-    from rclpy.qos import QoSProfile, ReliabilityPolicy
-
     p = argparse.ArgumentParser(prog="ros2 topic echo", description="print the messages of a topic")
     p.add_argument("topic")
     p.add_argument("type", nargs="?", help="message type, e.g. geometry_msgs/msg/PointStamped (default: discovered)")
@@ -123,7 +122,6 @@ def param_main(argv: Optional[Sequence[str]] = None) -> int:
     """``ros2 param list NODE | get NODE NAME | set NODE NAME VALUE | describe NODE NAME``, through
     the node's parameter services; VALUE is YAML (as ``ros2 param set``). Exit 1 when the node
     refuses (the reason is printed), 2 on bad usage or when the node is not found."""
-    import yaml
 
     p = argparse.ArgumentParser(prog="ros2 param", description="parameters of a running node")
     sub = p.add_subparsers(dest="verb", required=True)
@@ -138,8 +136,6 @@ def param_main(argv: Optional[Sequence[str]] = None) -> int:
     a, ros_args = p.parse_known_args(argv)
     rclpy, node = _init(ros_args)
     try:
-        from rclpy.parameter import Parameter, parameter_value_to_python
-        from rclpy.parameter_client import AsyncParameterClient
 
         client = AsyncParameterClient(node, a.node)
         if not client.wait_for_services(timeout_sec=a.timeout):

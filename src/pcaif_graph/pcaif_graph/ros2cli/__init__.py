@@ -10,6 +10,11 @@ import argparse
 import sys
 from typing import Optional, Sequence
 
+from pcaif_graph import tools
+from pcaif_graph.ros2cli import interface, node, topic
+from pcaif_graph.ros2cli.direct import CliError, split_ros_args
+from pcaif_graph.ros2cli.topic import TOOLS
+
 __all__ = ["main"]
 
 COMMANDS = {"topic": "Various topic related sub-commands", "node": "Various node related sub-commands",
@@ -17,8 +22,6 @@ COMMANDS = {"topic": "Various topic related sub-commands", "node": "Various node
 
 
 def _parser() -> argparse.ArgumentParser:
-    from pcaif_graph.ros2cli import interface, node, topic
-
     parser = argparse.ArgumentParser(prog="ros2", description="ros2 is an extensible command-line tool for ROS 2.")
     commands = parser.add_subparsers(dest="command", metavar="Commands")
     for name, module in (("topic", topic), ("node", node), ("interface", interface)):
@@ -31,16 +34,12 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
-    from pcaif_graph.ros2cli.direct import CliError, split_ros_args
-    from pcaif_graph.ros2cli.topic import TOOLS
-
     argv = list(sys.argv[1:] if argv is None else argv)
     try:
         sys.stdout.reconfigure(line_buffering=True)  # type: ignore[union-attr]  # as ros2cli: output line by line, also into a pipe
     except AttributeError:
         pass
     if len(argv) >= 2 and argv[0] == "topic" and argv[1] in TOOLS:
-        from pcaif_graph import tools
 
         return getattr(tools, TOOLS[argv[1]][0])(argv[2:])
     own, ros_args = split_ros_args(argv)

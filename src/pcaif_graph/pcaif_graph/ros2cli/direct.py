@@ -11,6 +11,10 @@ import os
 import time
 from typing import Optional, Sequence
 
+import rclpy
+from rclpy.expand_topic_name import expand_topic_name
+from rclpy.parameter import Parameter
+
 __all__ = ["CliError", "DirectNode", "add_direct_node_arguments", "split_ros_args", "get_message",
            "message_class_of_topic", "positive_int", "positive_float", "nonnegative_int"]
 
@@ -64,9 +68,6 @@ class DirectNode:
     discovery; shut down on exit."""
 
     def __init__(self, args, ros_args: Sequence[str] = (), node_name: Optional[str] = None) -> None:
-        import rclpy
-        from rclpy.parameter import Parameter
-
         self._rclpy = rclpy
         rclpy.init(args=["ros2", *ros_args])
         self.node = rclpy.create_node(
@@ -111,7 +112,6 @@ def get_message(identifier: str):
 
 def message_class_of_topic(node, topic: str):
     """The message class of a topic the graph knows, None if it is not known (yet)."""
-    from rclpy.expand_topic_name import expand_topic_name
 
     try:
         name = expand_topic_name(topic, node.get_name(), node.get_namespace())

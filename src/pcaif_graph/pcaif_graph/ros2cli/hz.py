@@ -9,8 +9,12 @@ import argparse
 import math
 import signal
 
-from pcaif_graph.ros2cli.direct import (CliError, DirectNode, add_direct_node_arguments, message_class_of_topic,
-                                        positive_int)
+import rclpy
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException
+from rclpy.qos import qos_profile_sensor_data
+
+from pcaif_graph.ros2cli.direct import (CliError, DirectNode, add_direct_node_arguments, message_class_of_topic, positive_int)
 
 __all__ = ["add_arguments", "main", "RateMeter"]
 
@@ -73,11 +77,6 @@ class RateMeter:
 
 
 def main(args, ros_args) -> int:
-    import rclpy
-    from rclpy.clock import Clock, ClockType
-    from rclpy.executors import ExternalShutdownException
-    from rclpy.qos import qos_profile_sensor_data
-
     test = None
     if args.filter_expr:
         try:

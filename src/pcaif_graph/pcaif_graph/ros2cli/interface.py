@@ -11,6 +11,8 @@ import sys
 from pathlib import Path
 from typing import Iterator, Optional
 
+from rosidl_adapter.parser import (ACTION_REQUEST_RESPONSE_SEPARATOR, SERVICE_REQUEST_RESPONSE_SEPARATOR, parse_message_string)
+
 from pcaif_graph.ros2cli.direct import CliError
 
 __all__ = ["add_verbs", "interface_path", "show_main"]
@@ -43,9 +45,6 @@ class _Line:
     """One line of a definition, parsed alone by rosidl_adapter (comment, field, constant)."""
 
     def __init__(self, pkg: str, msg: str, text: str) -> None:
-        from rosidl_adapter.parser import (ACTION_REQUEST_RESPONSE_SEPARATOR, SERVICE_REQUEST_RESPONSE_SEPARATOR,
-                                           parse_message_string)
-
         self.text = text
         self.spec = None
         if text not in (SERVICE_REQUEST_RESPONSE_SEPARATOR, ACTION_REQUEST_RESPONSE_SEPARATOR):

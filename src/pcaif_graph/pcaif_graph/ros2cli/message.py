@@ -11,12 +11,15 @@ import importlib
 from functools import partial
 from typing import Any, Callable
 
+import numpy
+import yaml
+from rosidl_parser.definition import AbstractNestedType, NamespacedType
+
 __all__ = ["parse_values", "set_message_fields"]
 
 
 def parse_values(text: str) -> dict:
     """The YAML argument of ``ros2 topic pub`` as a mapping (ValueError with the reason if not)."""
-    import yaml
 
     try:
         values = yaml.safe_load(text)
@@ -38,7 +41,6 @@ def _slot_types(msg) -> dict:
 
 def _element_class(rosidl_type):
     """The message class of the elements of a sequence / array of messages, else None."""
-    from rosidl_parser.definition import AbstractNestedType, NamespacedType
 
     if isinstance(rosidl_type, AbstractNestedType) and isinstance(rosidl_type.value_type, NamespacedType):
         t = rosidl_type.value_type
@@ -67,7 +69,6 @@ def set_message_fields(msg: Any, values: dict, expand_header_auto: bool = False,
             if kind is array.array:
                 new = array.array(current.typecode, value)
             elif kind.__module__ == "numpy" and kind.__name__ == "ndarray":
-                import numpy
 
                 new = numpy.array(value, dtype=current.dtype)
             elif type(value) is kind:

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import sys
 
+from rclpy.action import get_action_client_names_and_types_by_node, get_action_server_names_and_types_by_node
+
 from pcaif_graph.ros2cli.direct import CliError, DirectNode, add_direct_node_arguments
 
 __all__ = ["add_verbs", "node_names", "list_main", "info_main"]
@@ -42,7 +44,6 @@ def _section(title: str, names_and_types, include_hidden: bool) -> None:
 
 def info_main(args, ros_args) -> int:
     """The node's subscribers, publishers, service servers and clients, action servers and clients."""
-    from rclpy.action import get_action_client_names_and_types_by_node, get_action_server_names_and_types_by_node
 
     full = args.node_name if args.node_name.startswith("/") else "/" + args.node_name
     ns, name = full.rsplit("/", 1)

@@ -9,8 +9,9 @@ import argparse
 import sys
 import time
 
-from pcaif_graph.ros2cli.direct import (CliError, DirectNode, add_direct_node_arguments, get_message, nonnegative_int,
-                                        positive_float)
+import rclpy
+
+from pcaif_graph.ros2cli.direct import (CliError, DirectNode, add_direct_node_arguments, get_message, nonnegative_int, positive_float)
 from pcaif_graph.ros2cli.message import parse_values, set_message_fields
 from pcaif_graph.ros2cli.qos import add_qos_arguments, qos_profile_from_args
 
@@ -69,8 +70,6 @@ def main(args, ros_args) -> int:
     except Exception as exc:  # noqa: BLE001 - what the real verb reports: any failure to fill the message
         raise CliError(f"Failed to populate field: {exc}") from None
     qos = qos_profile_from_args(args)
-
-    import rclpy
 
     with DirectNode(args, ros_args, node_name=args.node_name) as node:
         pub = node.create_publisher(cls, args.topic_name, qos)

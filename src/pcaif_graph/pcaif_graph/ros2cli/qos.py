@@ -6,13 +6,13 @@ from __future__ import annotations
 import argparse
 import copy
 
+from rclpy.duration import Duration
+from rclpy.qos import (QoSDurabilityPolicy, QoSHistoryPolicy, QoSLivelinessPolicy, QoSPresetProfiles, QoSReliabilityPolicy)
+
 __all__ = ["add_qos_arguments", "qos_profile_from_args"]
 
 
 def add_qos_arguments(parser: argparse.ArgumentParser, verb: str, default_profile: str) -> None:
-    from rclpy.qos import (QoSDurabilityPolicy, QoSHistoryPolicy, QoSLivelinessPolicy, QoSPresetProfiles,
-                           QoSReliabilityPolicy)
-
     parser.add_argument("--qos-profile", choices=QoSPresetProfiles.short_keys(), default=default_profile,
                         help=f"Quality of service preset profile to {verb} with (default: {default_profile})")
     parser.add_argument("--qos-depth", metavar="N", type=int,
@@ -31,9 +31,6 @@ def add_qos_arguments(parser: argparse.ArgumentParser, verb: str, default_profil
 
 def qos_profile_from_args(args):
     """The preset of ``--qos-profile`` (a copy) with the overrides applied, as ros2topic does."""
-    from rclpy.duration import Duration
-    from rclpy.qos import (QoSDurabilityPolicy, QoSHistoryPolicy, QoSLivelinessPolicy, QoSPresetProfiles,
-                           QoSReliabilityPolicy)
 
     profile = copy.copy(QoSPresetProfiles.get_from_short_key(args.qos_profile))
     if args.qos_history:
