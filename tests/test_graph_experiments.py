@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from graph_util import domain_id, make_models, running_graph
+from pcaif_core.settings import EpisodeSettings
 
 pytestmark = pytest.mark.graph
 ROOT = Path(__file__).resolve().parents[1]
@@ -133,8 +134,10 @@ def test_impairment_through_the_graph_and_its_bag_gives_the_in_process_numbers(t
 
     gain = graph["gain"]["alpha_h_v"]
     with pytest.raises(BagError, match="other settings.*visual_pcrnn.alpha_h"):
-        BagArchitecture(Path(report["bag"]), ("a", "b", "c"))(None, None, None, np.arange(3), alpha_h_v=0.0)
-    first = BagArchitecture(Path(report["bag"]), ("a", "b", "c"))(None, None, None, np.arange(3), alpha_h_v=gain)
+        BagArchitecture(Path(report["bag"]), ("a", "b", "c")).run(None, None, None, np.arange(3),
+                                                                 EpisodeSettings(alpha_h_v=0.0))
+    first = BagArchitecture(Path(report["bag"]), ("a", "b", "c")).run(None, None, None, np.arange(3),
+                                                                      EpisodeSettings(alpha_h_v=gain))
     assert first["o_v"].shape == (3, 60, 2) and first["active"].dtype == bool
 
 

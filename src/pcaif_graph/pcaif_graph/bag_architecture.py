@@ -1,5 +1,5 @@
-"""``run_architecture`` answered from a bag the graph recorded: :class:`BagArchitecture` (see
-:mod:`pcaif_graph.experiment`)."""
+"""An :class:`~pcaif_core.settings.EpisodeBatchRunner` answered from a bag the graph recorded:
+:class:`BagArchitecture` (see :mod:`pcaif_graph.experiment`)."""
 
 from __future__ import annotations
 
@@ -13,8 +13,9 @@ from pcaif_bag.bagio import Bag, episodes
 from pcaif_bag.errors import BagError
 from pcaif_bag.inspection import episode_series
 from pcaif_core.arm import Arm
-from pcaif_core.episode import PerturbationConfig, Trace
+from pcaif_core.episode import Trace
 from pcaif_core.pcrnn import PCRNN
+from pcaif_core.settings import EpisodeSettings
 
 from pcaif_graph.episode_signals import TRACE_KEYS, as_trace_signal, episode_indices, node_settings, stack_episodes
 
@@ -22,7 +23,7 @@ __all__ = ["BagArchitecture"]
 
 
 class BagArchitecture:
-    """``run_architecture`` answered from a bag recorded by :class:`GraphArchitecture`: call k
+    """Batches of episodes answered from a bag recorded by :class:`GraphArchitecture`: call k
     returns the episodes the graph ran for call k, checked against the call: the same letters,
     episode indices and number of steps, and the nodes' run-time parameters in force at each
     episode (rebuilt from the ``parameters`` events the nodes announced on ``episode/status``)
@@ -63,14 +64,11 @@ class BagArchitecture:
         self.next = 0
         self.calls = 0
 
-    def __call__(self, visual: PCRNN, motor: PCRNN, arm: Arm, labels: np.ndarray, alpha_m: float = 0.0,
-                 alpha_h_m: float = 0.0, alpha_h_v: float = 0.0, threshold: float = 0.0, scale: float = 1.0,
-                 rotation: float = 0.0, perturbation: PerturbationConfig = PerturbationConfig(),
-                 steps: int = 60, episodes: Optional[Sequence[int]] = None, offset: bool = False) -> Trace:
+    def run(self, visual: PCRNN, motor: PCRNN, arm: Arm, labels: np.ndarray, settings: EpisodeSettings,
+            episodes: Optional[Sequence[int]] = None) -> Trace:
         labels = np.asarray(labels, dtype=int)
         index = episode_indices(labels, episodes)
-        want_settings = node_settings(alpha_m, alpha_h_m, alpha_h_v, threshold, scale, rotation, perturbation, steps,
-                                      offset)
+        want_settings = node_settings(settings)
         first = self.next
         block = self.series[first:first + len(labels)]
         if len(block) < len(labels):
@@ -88,10 +86,10 @@ class BagArchitecture:
             if wrong:
                 raise BagError(f"{self.path}: call {self.calls}, episode {idx} '{want}' was recorded with other "
                                "settings (recorded, asked): " + ", ".join(f"{k} {a!r} vs {b!r}" for k, (a, b) in wrong.items()))
-            missing = [k for k in TRACE_KEYS if k not in e or len(e[k]) != steps]
+            missing = [k for k in TRACE_KEYS if k not in e or len(e[k]) != settings.steps]
             if missing:
                 raise BagError(f"{self.path}: episode {idx} '{want}' of call {self.calls}: topics "
-                               f"{', '.join(missing)} do not have {steps} messages")
+                               f"{', '.join(missing)} do not have {settings.steps} messages")
             out.append({k: as_trace_signal(k, e[k]) for k in TRACE_KEYS})
         self.next += len(labels)
         self.calls += 1

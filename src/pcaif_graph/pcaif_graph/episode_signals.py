@@ -8,7 +8,8 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-from pcaif_core.episode import TRACE_SIGNALS, PerturbationConfig, Trace
+from pcaif_core.episode import TRACE_SIGNALS, Trace
+from pcaif_core.settings import EpisodeSettings
 
 
 __all__ = ["TRACE_KEYS", "SCALAR_KEYS", "RECORDED_KEYS", "as_trace_signal", "node_settings", "episode_indices",
@@ -31,17 +32,17 @@ def as_trace_signal(key: str, rows: np.ndarray) -> np.ndarray:
     return rows
 
 
-def node_settings(alpha_m: float = 0.0, alpha_h_m: float = 0.0, alpha_h_v: float = 0.0, threshold: float = 0.0,
-                  scale: float = 1.0, rotation: float = 0.0, perturbation: PerturbationConfig = PerturbationConfig(),
-                  steps: int = 60, offset: bool = False) -> dict[str, dict]:
-    """The nodes' run-time parameters for one ``run_architecture`` call (model files aside)."""
+def node_settings(settings: EpisodeSettings) -> dict[str, dict]:
+    """The nodes' run-time parameters for one batch of episodes with ``settings`` (model files
+    aside): the one place where the settings' fields become node parameters."""
+    p = settings.perturbation
     return {
-        "visual_pcrnn": {"alpha_h": float(alpha_h_v)},
-        "motor_pcrnn": {"alpha_h": float(alpha_h_m)},
-        "aif_controller": {"alpha_m": float(alpha_m), "threshold": float(threshold), "scale": float(scale),
-                           "rotation": float(rotation)},
-        "arm_sim": {"sigma2": float(perturbation.sigma2), "t0": int(perturbation.t0), "seed": int(perturbation.seed),
-                    "perturbation": "offset" if offset else perturbation.kind, "steps": int(steps)},
+        "visual_pcrnn": {"alpha_h": settings.alpha_h_v},
+        "motor_pcrnn": {"alpha_h": settings.alpha_h_m},
+        "aif_controller": {"alpha_m": settings.alpha_m, "threshold": settings.threshold, "scale": settings.scale,
+                           "rotation": settings.rotation},
+        "arm_sim": {"sigma2": float(p.sigma2), "t0": int(p.t0), "seed": int(p.seed), "perturbation": p.kind,
+                    "steps": settings.steps},
     }
 
 

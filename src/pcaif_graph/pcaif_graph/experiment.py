@@ -1,14 +1,15 @@
 """The paper's experiments through the node graph, recorded to a bag, and again from the bag.
 
-An experiment of :mod:`pcaif_core.experiments` runs its episodes through ``ctx.run(...)``, whose
-in-process implementation is :func:`pcaif_core.experiments.common.run_architecture` (the
+An experiment of :mod:`pcaif_core.experiments` runs its episodes through ``ctx.run(...)``, that
+is through the context's :class:`~pcaif_core.settings.EpisodeBatchRunner`, whose in-process
+implementation is :class:`pcaif_core.experiments.common.InProcessRunner` (the
 :class:`~pcaif_core.episode.EpisodeRunner` loop). This module gives it two more implementations
-with the same signature and the same result (a :class:`~pcaif_core.episode.Trace`):
+with the same ``run`` and the same result (a :class:`~pcaif_core.episode.Trace`):
 
 - :class:`GraphArchitecture`: the four nodes as processes, started once, plus the bag recorder.
-  Each call sets the call's gains, perturbation and model files as run-time parameters of the
-  nodes (their SetParametersAtomically services, between episodes), then runs one episode per row of
-  ``labels`` (episode index = row, so the arm draws the same disturbances as the in-process
+  Each call sets the call's :class:`~pcaif_core.settings.EpisodeSettings` and model files as
+  run-time parameters of the nodes (their SetParametersAtomically services, between episodes),
+  then runs one episode per row of ``labels`` (episode index = row, so the arm draws the same disturbances as the in-process
   batch) and returns what the graph published, collected by the runner's listener.
 - :class:`BagArchitecture`: the same calls answered from the recorded bag, in call order (each
   call takes the next ``len(labels)`` episodes, checked against the letters and indices asked for).
@@ -23,13 +24,19 @@ from __future__ import annotations
 import sys
 import time
 from pathlib import Path
-from typing import Any, Callable, Optional
+from typing import Any, Callable, Optional, Sequence
+
+import numpy as np
 
 from tqdm import tqdm
 
 from pcaif_core.experiments import RUNNER_EXPERIMENTS, run_experiment
-from pcaif_core.experiments.common import run_architecture
+from pcaif_core.arm import Arm
+from pcaif_core.episode import Trace
+from pcaif_core.experiments.common import InProcessRunner
 from pcaif_core.jsonio import write_json
+from pcaif_core.pcrnn import PCRNN
+from pcaif_core.settings import EpisodeSettings
 
 from pcaif_graph.bag_architecture import BagArchitecture
 from pcaif_graph.compare import compare_numbers
@@ -44,6 +51,19 @@ GRAPH_EXPERIMENTS = RUNNER_EXPERIMENTS  # the experiments whose episodes can run
 def _progress(total: int, desc: str):
     return tqdm(total=total, desc=desc, unit="episode", dynamic_ncols=True,
                 mininterval=2.0 if sys.stderr.isatty() else 30.0)
+
+
+class _CountingRunner(InProcessRunner):
+    """In-process, counting the episodes of each call (for the progress of the other two passes)."""
+
+    def __init__(self) -> None:
+        self.counted: list[int] = []
+
+    def run(self, visual: PCRNN, motor: PCRNN, arm: Arm, labels: np.ndarray, settings: EpisodeSettings,
+            episodes: Optional[Sequence[int]] = None) -> Trace:
+        trace = super().run(visual, motor, arm, labels, settings, episodes)
+        self.counted.append(int(trace["o_v"].shape[0]))
+        return trace
 
 
 def run_experiment_through_graph(name: str, ctx_factory: Callable[[Path], Any], out: Path, *,
@@ -62,15 +82,9 @@ def run_experiment_through_graph(name: str, ctx_factory: Callable[[Path], Any], 
     timings = {}
     t = time.perf_counter()
     ctx = ctx_factory(out / "inprocess")
-    counted = []  # episodes per run_architecture call, for the progress of the other two passes
-
-    def counting(*args, **kwargs):
-        trace = run_architecture(*args, **kwargs)
-        counted.append(int(trace["o_v"].shape[0]))
-        return trace
-
-    ctx.runner = counting
+    ctx.runner = counting = _CountingRunner()
     inproc = run_experiment(name, ctx)
+    counted = counting.counted  # episodes per call
     timings["inprocess_seconds"] = time.perf_counter() - t
     log(f"{name}: in-process done in {timings['inprocess_seconds']:.1f} s ({len(counted)} calls, "
         f"{sum(counted)} episodes)")

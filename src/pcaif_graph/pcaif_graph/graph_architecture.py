@@ -1,5 +1,5 @@
-"""``run_architecture`` through the live four-node graph: :class:`GraphArchitecture` (see
-:mod:`pcaif_graph.experiment`)."""
+"""An :class:`~pcaif_core.settings.EpisodeBatchRunner` through the live four-node graph:
+:class:`GraphArchitecture` (see :mod:`pcaif_graph.experiment`)."""
 
 from __future__ import annotations
 
@@ -12,9 +12,10 @@ from typing import Callable, Optional, Sequence
 import numpy as np
 
 from pcaif_core.arm import Arm
-from pcaif_core.episode import PerturbationConfig, Trace
+from pcaif_core.episode import Trace
 from pcaif_core.models import ModelFile, save_model
 from pcaif_core.pcrnn import PCRNN
+from pcaif_core.settings import EpisodeSettings
 from pcaif_ros import topics
 
 from pcaif_graph.client import GraphClient
@@ -34,7 +35,7 @@ __all__ = ["GraphArchitecture"]
 
 
 class GraphArchitecture:
-    """``run_architecture`` through the live four-node graph (see the module docstring).
+    """Batches of episodes through the live four-node graph (see the module docstring).
 
     ``visual`` / ``motor``: the experiment's model files (their letters and arm); PC-RNNs the
     experiment passes that are not these (e.g. impaired copies) are written to ``work_dir`` and
@@ -89,7 +90,7 @@ class GraphArchitecture:
                 start_recorder(procs, client, str(self.bag), self.namespace, self.prefer_install,
                                keys=RECORDED_KEYS)
             self._current = {n: dict(v) for n, v in params.items()}
-            for node, values in node_settings().items():  # the complete starting point, into the bag's status
+            for node, values in node_settings(EpisodeSettings()).items():  # the complete starting point, into the bag's status
                 client.set_parameters(node, values)
                 self._current[node].update(values)
         except BaseException:
@@ -144,10 +145,8 @@ class GraphArchitecture:
         self.client.set_parameters(node, changed)
         self._current[node].update(changed)
 
-    def __call__(self, visual: PCRNN, motor: PCRNN, arm: Arm, labels: np.ndarray, alpha_m: float = 0.0,
-                 alpha_h_m: float = 0.0, alpha_h_v: float = 0.0, threshold: float = 0.0, scale: float = 1.0,
-                 rotation: float = 0.0, perturbation: PerturbationConfig = PerturbationConfig(),
-                 steps: int = 60, episodes: Optional[Sequence[int]] = None, offset: bool = False) -> Trace:
+    def run(self, visual: PCRNN, motor: PCRNN, arm: Arm, labels: np.ndarray, settings: EpisodeSettings,
+            episodes: Optional[Sequence[int]] = None) -> Trace:
         if self.client is None:
             raise RuntimeError("start() the graph before running episodes through it")
         expected = self.motor.arm.to_dict() if self.motor.arm else None
@@ -155,10 +154,10 @@ class GraphArchitecture:
             raise ValueError("the experiment's arm differs from the motor model's, which the graph's arm runs")
         labels = np.asarray(labels, dtype=int)
         index = episode_indices(labels, episodes)
-        settings = node_settings(alpha_m, alpha_h_m, alpha_h_v, threshold, scale, rotation, perturbation, steps, offset)
-        settings["visual_pcrnn"]["model"] = self._model_file(visual, "visual")
-        settings["motor_pcrnn"]["model"] = self._model_file(motor, "motor")
-        for node, values in settings.items():
+        params = node_settings(settings)
+        params["visual_pcrnn"]["model"] = self._model_file(visual, "visual")
+        params["motor_pcrnn"]["model"] = self._model_file(motor, "motor")
+        for node, values in params.items():
             self._set(node, values)
         out = []
         for label, idx in zip(labels, index):

@@ -17,19 +17,20 @@ from __future__ import annotations
 import subprocess
 import sys
 import time
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Optional, Sequence, TypeVar, cast
 
 import numpy as np
 
 from pcaif_core.arm import Arm, ArmConfig
-from pcaif_core.controller import NOTEBOOK_ALPHA_M, ActiveInferenceController, ControllerConfig, visual_transform
+from pcaif_core.controller import NOTEBOOK_ALPHA_M, ActiveInferenceController, visual_transform
 from pcaif_core.data import CharacterDataset, LetterSplit, letter_split, load_character_trajectories
 from pcaif_core.episode import ArmSimulator, EpisodeRunner, PCRNNUnit, PerturbationConfig, Trace
 from pcaif_core.jsonio import write_json
 from pcaif_core.models import ModelFile, load_model
 from pcaif_core.pcrnn import PCRNN
+from pcaif_core.settings import EpisodeBatchRunner, EpisodeSettings
 from pcaif_core.training import MotorTrainingConfig, VisualTrainingConfig, train_motor, train_visual
 
 __all__ = [
@@ -39,6 +40,7 @@ __all__ = [
     "impair",
     "mean_distance",
     "run_architecture",
+    "InProcessRunner",
     "control_gains",
     "correction_gain",
     "free_causes_run",
@@ -73,6 +75,32 @@ _T = TypeVar("_T")
 _Models = tuple[ModelFile, ModelFile, dict[str, Any]]  # (visual, motor, provenance)
 
 
+# -- the architecture, in-process ---------------------------------------------------------------
+def run_architecture(visual: PCRNN, motor: PCRNN, arm: Arm, labels: np.ndarray, settings: EpisodeSettings,
+                     episodes: Optional[Sequence[int]] = None) -> Trace:
+    """One batch of episodes through :class:`EpisodeRunner` (the step protocol of the nodes).
+
+    alpha_m = alpha_h_m = 0 is the uncontrolled motor RNN (free run, disturbance still added to
+    its output); alpha_h_v = 0 is the free-running visual RNN."""
+    labels = np.asarray(labels, dtype=int)
+    runner = EpisodeRunner(
+        visual=PCRNNUnit(visual, alpha_h=settings.alpha_h_v),
+        motor=PCRNNUnit(motor, alpha_h=settings.alpha_h_m),
+        controller=ActiveInferenceController(arm, settings.controller_config()),
+        plant=ArmSimulator(arm, settings.perturbation),
+    )
+    return runner.run(visual.one_hot(labels), motor.one_hot(labels), settings.steps,
+                      episodes=list(episodes) if episodes is not None else None)
+
+
+class InProcessRunner:
+    """The :class:`~pcaif_core.settings.EpisodeBatchRunner` of this process: :func:`run_architecture`."""
+
+    def run(self, visual: PCRNN, motor: PCRNN, arm: Arm, labels: np.ndarray, settings: EpisodeSettings,
+            episodes: Optional[Sequence[int]] = None) -> Trace:
+        return run_architecture(visual, motor, arm, labels, settings, episodes)
+
+
 @dataclass
 class Context:
     """One experiment run. ``quick`` and full share every code path; only sizes differ
@@ -88,17 +116,17 @@ class Context:
     progress: bool = False
     letter_counts: Optional[Sequence[int]] = None  # capacity: the letter counts to run (default: its grid)
     log: Callable[[str], None] = field(default=lambda s: print(s, file=sys.stderr, flush=True))
-    # what runs the evaluation episodes of the perturbation and impairment experiments: None is
-    # run_architecture (in-process); pcaif_graph.experiment gives the node graph and a bag replay
-    runner: Optional[Callable[..., Trace]] = None
+    # what runs the evaluation episodes of the perturbation and impairment experiments: in-process
+    # by default; pcaif_graph.experiment gives the node graph and a bag replay
+    runner: EpisodeBatchRunner = field(default_factory=InProcessRunner)
 
     def __post_init__(self) -> None:
         self.out = Path(self.out)
 
-    def run(self, *args: Any, **kwargs: Any) -> Trace:
-        """Episodes of the architecture: :func:`run_architecture`'s signature and result, through
-        ``self.runner`` when one is set (the node graph, a recorded bag)."""
-        return (self.runner or run_architecture)(*args, **kwargs)
+    def run(self, visual: PCRNN, motor: PCRNN, arm: Arm, labels: np.ndarray, settings: EpisodeSettings,
+            episodes: Optional[Sequence[int]] = None) -> Trace:
+        """One batch of episodes through ``self.runner`` (in-process, the node graph, a recorded bag)."""
+        return self.runner.run(visual, motor, arm, labels, settings, episodes)
 
     def size(self, quick: _T, full: _T) -> _T:
         return quick if self.quick else full
@@ -227,28 +255,6 @@ def mean_distance(produced: np.ndarray, labels: np.ndarray, split: LetterSplit, 
     return {"mean": float(np.mean(list(per.values()))), "per_letter": per}
 
 
-# -- the architecture, in-process ---------------------------------------------------------------
-def run_architecture(visual: PCRNN, motor: PCRNN, arm: Arm, labels: np.ndarray, alpha_m: float = 0.0,
-                     alpha_h_m: float = 0.0, alpha_h_v: float = 0.0, threshold: float = 0.0, scale: float = 1.0,
-                     rotation: float = 0.0, perturbation: PerturbationConfig = PerturbationConfig(),
-                     steps: int = 60, episodes: Optional[Sequence[int]] = None, offset: bool = False) -> Trace:
-    """One batch of episodes through :class:`EpisodeRunner` (the step protocol of the nodes).
-
-    alpha_m = alpha_h_m = 0 is the uncontrolled motor RNN (free run, disturbance still added to
-    its output); alpha_h_v = 0 is the free-running visual RNN. ``offset``: the disturbance is a
-    constant offset for t > t₀ (``PerturbationConfig(kind="offset")``) instead of white noise."""
-    labels = np.asarray(labels, dtype=int)
-    runner = EpisodeRunner(
-        visual=PCRNNUnit(visual, alpha_h=alpha_h_v),
-        motor=PCRNNUnit(motor, alpha_h=alpha_h_m),
-        controller=ActiveInferenceController(arm, ControllerConfig(alpha_m=alpha_m, threshold=threshold,
-                                                                   scale=scale, rotation=rotation)),
-        plant=ArmSimulator(arm, replace(perturbation, kind="offset") if offset else perturbation),
-    )
-    return runner.run(visual.one_hot(labels), motor.one_hot(labels), steps,
-                      episodes=list(episodes) if episodes is not None else None)
-
-
 def free_causes_run(model: PCRNN, causes: np.ndarray, steps: int) -> np.ndarray:
     """Free-running prediction (B, T, k) of a PC-RNN from given causes (B, p)."""
     unit = PCRNNUnit(model)
@@ -284,8 +290,8 @@ def control_gains(ctx: Context) -> dict[str, Any]:
         for ah in ALPHA_H_M_GRID:
             errs = []
             for s2 in TUNING_SIGMA2:
-                tr = run_architecture(visual.model, motor.model, arm, labels, am, ah,
-                                      perturbation=PerturbationConfig(sigma2=s2, t0=10, seed=TUNING_SEED))
+                settings = EpisodeSettings(am, ah, perturbation=PerturbationConfig(sigma2=s2, t0=10, seed=TUNING_SEED))
+                tr = run_architecture(visual.model, motor.model, arm, labels, settings)
                 pen = tr["pen"]
                 errs.append(mean_distance(pen, labels, split, which="train")["mean"] if np.isfinite(pen).all()
                             else float("inf"))
@@ -331,7 +337,7 @@ def correction_gain(ctx: Context) -> dict[str, Any]:
     for ah in ALPHA_H_V_GRID:
         errs = []
         for vm in impaired:
-            tr = run_architecture(vm, motor.model, arm, labels, alpha_h_v=ah)
+            tr = run_architecture(vm, motor.model, arm, labels, EpisodeSettings(alpha_h_v=ah))
             ov = tr["o_v"]
             errs.append(mean_distance(ov, labels, split, which="train")["mean"] if np.isfinite(ov).all() else float("inf"))
         grid.append({"alpha_h_v": ah, "train_error": float(np.mean(errs))})

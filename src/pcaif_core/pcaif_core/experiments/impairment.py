@@ -17,6 +17,7 @@ import time
 import numpy as np
 
 from pcaif_core.experiments.common import Context, correction_gain, figure, impair, mean_distance, save_figure
+from pcaif_core.settings import EpisodeSettings
 from pcaif_core.experiments.perturbation import examples_grid
 
 SIGMA_I2 = (0.0, 0.02, 0.04, 0.06, 0.08, 0.1)
@@ -40,7 +41,7 @@ def run(ctx: Context) -> dict[str, Any]:
         for k in range(reps if s2 > 0 else 1):
             vm = impair(visual.model, s2, np.random.default_rng([k, int(round(s2 * 1000))]))
             for name, ah in (("corrected", gain["alpha_h_v"]), ("uncorrected", 0.0)):
-                tr = ctx.run(vm, motor.model, arm, labels, alpha_h_v=ah)
+                tr = ctx.run(vm, motor.model, arm, labels, EpisodeSettings(alpha_h_v=ah))
                 ov = tr["o_v"]
                 errs[name].append(mean_distance(ov, labels, split)["mean"] if np.isfinite(ov).all() else float("inf"))
                 if k == 0:

@@ -12,6 +12,7 @@ import time
 import numpy as np
 
 from pcaif_core.experiments.common import Context, control_gains, figure, mean_distance, run_architecture, save_figure
+from pcaif_core.settings import EpisodeSettings
 
 THRESHOLDS = (3e-4, 1e-3, 3e-3, 1e-2, 3e-2)
 
@@ -27,7 +28,8 @@ def run(ctx: Context) -> dict[str, Any]:
     rows = []
     traces = []
     for th in (0.0,) + THRESHOLDS:
-        tr = run_architecture(visual.model, motor.model, arm, labels, gains["alpha_m"], gains["alpha_h_m"], threshold=th)
+        settings = EpisodeSettings(gains["alpha_m"], gains["alpha_h_m"], threshold=th)
+        tr = run_architecture(visual.model, motor.model, arm, labels, settings)
         traces.append(tr)
         active = tr["active"]
         rows.append({
@@ -37,7 +39,7 @@ def run(ctx: Context) -> dict[str, Any]:
             "test_error": mean_distance(tr["pen"], labels, split)["mean"],
             "tracking_error": float(np.linalg.norm(tr["pen"] - tr["goal"], axis=-1).mean()),
         })
-    free = run_architecture(visual.model, motor.model, arm, labels)
+    free = run_architecture(visual.model, motor.model, arm, labels, EpisodeSettings())
     free_row = {"test_error": mean_distance(free["pen"], labels, split)["mean"],
                 "tracking_error": float(np.linalg.norm(free["pen"] - free["goal"], axis=-1).mean())}
     figures = []

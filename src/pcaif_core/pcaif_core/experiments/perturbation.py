@@ -19,12 +19,14 @@ from __future__ import annotations
 from typing import Any, Callable
 
 import time
+from dataclasses import replace
 
 import numpy as np
 
 from pcaif_core.controller import NOTEBOOK_ALPHA_M
 from pcaif_core.episode import PerturbationConfig
 from pcaif_core.experiments.common import Context, control_gains, figure, mean_distance, save_figure
+from pcaif_core.settings import EpisodeSettings
 
 SIGMA2 = (0.0, 0.2, 0.4, 0.6, 0.8, 1.0)
 T0 = 10
@@ -74,11 +76,12 @@ def run(ctx: Context) -> dict[str, Any]:
             errs, per, oerrs = [], [], []
             for seed in range(seeds):
                 pcfg = PerturbationConfig(sigma2=s2, t0=T0, seed=seed)
-                tr = ctx.run(visual.model, motor.model, arm, labels, am, ah, perturbation=pcfg)
+                tr = ctx.run(visual.model, motor.model, arm, labels, EpisodeSettings(am, ah, perturbation=pcfg))
                 d = mean_distance(tr["pen"], labels, split)
                 errs.append(d["mean"])
                 per.append(d["per_letter"])
-                otr = ctx.run(visual.model, motor.model, arm, labels, am, ah, perturbation=pcfg, offset=True)
+                offset = EpisodeSettings(am, ah, perturbation=replace(pcfg, kind="offset"))
+                otr = ctx.run(visual.model, motor.model, arm, labels, offset)
                 oerrs.append(mean_distance(otr["pen"], labels, split)["mean"])
                 if seed == 0:
                     examples[name].append(tr["pen"][::reps])

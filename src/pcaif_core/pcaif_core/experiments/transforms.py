@@ -13,6 +13,7 @@ import time
 import numpy as np
 
 from pcaif_core.experiments.common import Context, control_gains, figure, mean_distance, run_architecture, save_figure
+from pcaif_core.settings import EpisodeSettings
 from pcaif_core.experiments.perturbation import examples_grid
 
 SCALES = (0.2, 0.4, 0.6, 0.8, 1.0, 1.2, 1.4, 1.6, 1.8, 2.0)
@@ -35,7 +36,7 @@ def _sweep(ctx: Context, kind: str) -> dict[str, Any]:
     for v in values:
         kw: dict[str, Any] = {"scale": v} if kind == "scaling" else {"rotation": v}
         for name, (am, ah) in (("controlled", (gains["alpha_m"], gains["alpha_h_m"])), ("uncontrolled", (0.0, 0.0))):
-            tr = run_architecture(visual.model, motor.model, arm, labels, am, ah, **kw)
+            tr = run_architecture(visual.model, motor.model, arm, labels, EpisodeSettings(am, ah, **kw))
             d = mean_distance(tr["pen"], labels, split, **kw)
             curves[name].append(d["mean"])
             per_letter[name].append(d["per_letter"])
