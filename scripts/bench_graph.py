@@ -22,6 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
+from pcaif_ros.status import StatusEvent
+
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
 
@@ -125,7 +127,7 @@ def main(argv=None) -> int:
     stale = rejected = 0
     for r in results:
         for ev in r.events:
-            if ev.get("event") == "done":
+            if ev.event is StatusEvent.DONE:
                 rejected += sum(ev.get("rejected", {}).values())
                 stale += sum(ev.get("stale", {}).values())
     out = {

@@ -36,6 +36,7 @@ from pcaif_ros.episodes import EpisodeInfo, EpisodeStamps
 from pcaif_ros.join import StampJoin
 from pcaif_ros.node_base import declare_arm, run_node, GraphNode
 from pcaif_ros.qos import EVENT_QOS, STEP_QOS
+from pcaif_ros.status import StatusEvent
 
 
 class AIFControllerNode(GraphNode):
@@ -213,7 +214,7 @@ class AIFControllerNode(GraphNode):
             if ep["steps"] == info.steps:
                 # the episode's summary: tracking error = mean ‖eₜ‖ = mean ‖oᵐₜ − T(oᵛₜ)‖
                 n = ep["steps"]
-                self.status("summary", episode=info.episode, letter=info.letter, steps=n,
+                self.status(StatusEvent.SUMMARY, episode=info.episode, letter=info.letter, steps=n,
                             tracking_error=ep["error_norm"] / n, mean_error_sq=ep["error_sq"] / n,
                             active_fraction=ep["active"] / n, **self.counts.as_dict())
 
@@ -226,7 +227,7 @@ class AIFControllerNode(GraphNode):
                       + ", ".join(f"{topics.topic(k).name} (from {publishers[k]})" for k in missing)
                       + f" within {self.timeout} s")
             self.get_logger().error(reason)
-            self.status("error", episode=self.info.episode if self.info else None, step=step, reason=reason,
+            self.status(StatusEvent.ERROR, episode=self.info.episode if self.info else None, step=step, reason=reason,
                         missing=[topics.topic(k).name for k in missing])
 
 

@@ -29,6 +29,7 @@ from pcaif_ros.episodes import EpisodeInfo, EpisodeStamps, StartRequest
 from pcaif_ros.node_base import declare_arm, run_node, GraphNode
 from pcaif_ros.params import StartupError
 from pcaif_ros.qos import EVENT_QOS, STEP_QOS
+from pcaif_ros.status import StatusEvent
 
 
 class ArmSimNode(GraphNode):
@@ -102,7 +103,7 @@ class ArmSimNode(GraphNode):
             start = StartRequest.parse(msg.data)
         except ValueError as exc:
             self.get_logger().error(str(exc))
-            self.status("error", reason=str(exc))
+            self.status(StatusEvent.ERROR, reason=str(exc))
             return
         if not self.owns("start", start.run_id):
             return
@@ -121,7 +122,7 @@ class ArmSimNode(GraphNode):
         self.marker.reset()
         self.latency_us: list[int] = []
         self.pub_begin.publish(String(data=info.to_json()))
-        self.status("begin", episode=episode, letter=letter, steps=self.steps, stamp0_ns=stamp0, dt_ns=self.dt_ns)
+        self.status(StatusEvent.BEGIN, episode=episode, letter=letter, steps=self.steps, stamp0_ns=stamp0, dt_ns=self.dt_ns)
         self.get_logger().info(f"episode {episode}: letter '{letter}', {self.steps} steps")
         self.wall0 = time.monotonic()
         self._tick()
@@ -179,7 +180,7 @@ class ArmSimNode(GraphNode):
         if self.t == info.steps:
             self.info = None
             wall = time.monotonic() - self.wall0
-            self.status("done", episode=info.episode, letter=info.letter, steps=info.steps, wall_s=wall,
+            self.status(StatusEvent.DONE, episode=info.episode, letter=info.letter, steps=info.steps, wall_s=wall,
                         latency_us=self.latency_us, **self.counts.as_dict())
 
     def _abort(self, reason: str) -> None:
@@ -190,7 +191,7 @@ class ArmSimNode(GraphNode):
             self._pace_timer.cancel()
         msg = f"episode {info.episode} ('{info.letter}') aborted at step {self.t}: {reason}"
         self.get_logger().error(msg)
-        self.status("aborted", episode=info.episode, letter=info.letter, step=self.t, reason=msg)
+        self.status(StatusEvent.ABORTED, episode=info.episode, letter=info.letter, step=self.t, reason=msg)
 
     def _check_timeout(self) -> None:
         if self.info is None or self._pace_timer is not None:

@@ -39,6 +39,7 @@ from pcaif_bag.bagio import Bag, BagMessage, episodes
 from pcaif_bag.errors import BagError
 from pcaif_bag.play_options import PlayOptions, add_arguments
 from pcaif_bag.typesupport import NS_PER_S, has_header, msg_class, qos_from_rosbags
+from pcaif_ros.status import StatusError, StatusEvent, StatusMessage
 from pcaif_ros.topics import BY_KEY, resolve, topic
 
 __all__ = ["PlayOptions", "play", "select_topics", "add_arguments", "run_cli", "main"]
@@ -213,12 +214,12 @@ class _Player:
                                 f"the graph stopped after step {ran} of episode {ep['label']!r}")
                 if ev[0] == "status":
                     st = self._status(ev[1])
-                    if st is None or st.get("episode") != episode:
+                    if st is None or st.episode != episode:
                         continue
-                    if st["event"] == "done" and st.get("node") in need:
-                        done.add(st["node"])
-                    elif st["event"] == "aborted" and st.get("node") == "arm_sim":
-                        aborted = st.get("reason", "aborted")
+                    if st.event is StatusEvent.DONE and st.node in need:
+                        done.add(st.node)
+                    elif st.event is StatusEvent.ABORTED and st.node == "arm_sim":
+                        aborted = st["reason"]
                     continue
                 stamp = ev[1]
                 k, r = divmod(stamp - stamp0, dt)
@@ -247,12 +248,13 @@ class _Player:
         return need
 
     @staticmethod
-    def _status(text: str) -> Optional[dict]:
+    def _status(text: str) -> Optional[StatusMessage]:
+        """A ``done`` or ``aborted`` event; None for any other, malformed ones included."""
         try:
-            ev = json.loads(text)
-        except json.JSONDecodeError:
+            ev = StatusMessage.from_json(text)
+        except StatusError:
             return None
-        return ev if isinstance(ev, dict) and ev.get("event") in ("done", "aborted") else None
+        return ev if ev.event in (StatusEvent.DONE, StatusEvent.ABORTED) else None
 
     def _wait(self, events: list, kinds, what: str):
         """The first event of one of ``kinds`` (removed from ``events``; others stay)."""

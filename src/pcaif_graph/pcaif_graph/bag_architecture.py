@@ -3,7 +3,6 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any, Optional, Sequence
 
@@ -16,6 +15,7 @@ from pcaif_core.arm import Arm
 from pcaif_core.episode import Trace
 from pcaif_core.pcrnn import PCRNN
 from pcaif_core.settings import EpisodeSettings
+from pcaif_ros.status import StatusError, StatusEvent, StatusMessage
 
 from pcaif_graph.episode_signals import TRACE_KEYS, as_trace_signal, episode_indices, node_settings, stack_episodes
 
@@ -40,11 +40,14 @@ class BagArchitecture:
             changes: list[tuple[Any, int, str, dict]] = []
             begun_wall: dict[Any, Any] = {}
             for m in b.messages([status]) if status else ():
-                ev = json.loads(b.deserialize(m).data)
-                if ev.get("event") == "parameters":
-                    changes.append((ev.get("wall_ns"), m.timestamp, ev["node"], ev["values"]))
-                elif ev.get("event") == "begin" and "stamp0_ns" in ev:
-                    begun_wall[int(ev["stamp0_ns"])] = ev.get("wall_ns")
+                try:
+                    ev = StatusMessage.from_json(b.deserialize(m).data)
+                except StatusError as exc:
+                    raise BagError(f"{self.path}: message {m.index} on {status}: {exc}") from None
+                if ev.event is StatusEvent.PARAMETERS:
+                    changes.append((ev.wall_ns, m.timestamp, ev.node, ev["values"]))
+                elif ev.event is StatusEvent.BEGIN and "stamp0_ns" in ev:
+                    begun_wall[int(ev["stamp0_ns"])] = ev.wall_ns
         # Order changes against begins by the nodes' clocks when they made them: the arrival order
         # at the recorder, over different writers, can put a change just after the begin it caused.
         # Bags from before events carried wall_ns fall back to arrival times.

@@ -10,7 +10,7 @@ import importlib
 import json
 import time
 from dataclasses import dataclass, field
-from typing import Optional, Sequence
+from typing import Any, Mapping, Optional, Sequence
 
 import numpy as np
 import rclpy
@@ -24,6 +24,7 @@ from pcaif_ros.convert import stamp_ns
 from pcaif_ros.episodes import StartRequest
 from pcaif_ros.executor import make_executor
 from pcaif_ros.qos import EVENT_QOS, STEP_QOS
+from pcaif_ros.status import StatusError, StatusEvent, StatusMessage
 
 from pcaif_graph.processes import NODES, GraphError, GraphProcesses, NodeDied
 
@@ -39,11 +40,11 @@ class EpisodeResult:
     wall_s: float = 0.0
     latency_us: list = field(default_factory=list)
     reason: str = ""
-    events: list = field(default_factory=list)
+    events: list[StatusMessage] = field(default_factory=list)
     signals: dict = field(default_factory=dict)  # key -> (T, k) arrays the client listened to
     lost: int = 0
     lost_by_topic: dict = field(default_factory=dict)  # listened key -> messages that did not arrive
-    summary: dict = field(default_factory=dict)  # the controller's episode summary
+    summary: Mapping[str, Any] = field(default_factory=dict)  # the controller's episode summary
 
     def tracking_error(self) -> Optional[float]:
         """Mean ‖eₜ‖ = mean ‖oᵐₜ − T(oᵛₜ)‖: how far the motor prediction is from the visual goal
@@ -82,7 +83,7 @@ class GraphClient:
         self.run_id = run_id
         self.foreign = 0  # status events and begins of other runs, ignored
         self.pub_start = self.node.create_publisher(String, topics.topic("start").name, EVENT_QOS)
-        self.events: list[dict] = []
+        self.events: list[StatusMessage] = []  # status events of this run, malformed ones included
         self.begins: list[dict] = []
         self.node.create_subscription(String, topics.topic("status").name, self._on_status, EVENT_QOS)
         self.node.create_subscription(String, topics.topic("begin").name, self._on_begin, EVENT_QOS)
@@ -96,13 +97,11 @@ class GraphClient:
     # -- callbacks ---------------------------------------------------------------------------
     def _on_status(self, msg) -> None:
         try:
-            ev = json.loads(msg.data)
-        except ValueError:
-            ev = {"node": "?", "event": "malformed", "reason": msg.data}
-        if self._foreign(ev):
-            return
-        ev["_t"] = time.monotonic()
-        self.events.append(ev)
+            ev = StatusMessage.from_json(msg.data)
+        except StatusError as exc:
+            ev = StatusMessage.malformed(str(exc))
+        if not self._foreign(ev):
+            self.events.append(ev)
 
     def _on_begin(self, msg) -> None:
         try:
@@ -112,7 +111,7 @@ class GraphClient:
         if not self._foreign(begin):
             self.begins.append(begin)
 
-    def _foreign(self, message: dict) -> bool:
+    def _foreign(self, message: Mapping[str, Any]) -> bool:
         """Whether a status event or begin comes from a node of another run (counted)."""
         if not self.run_id or not isinstance(message, dict) or message.get("run_id", self.run_id) == self.run_id:
             return False
@@ -163,13 +162,13 @@ class GraphClient:
                 raise GraphError(f"the graph did not come up within {timeout} s: {'; '.join(unmatched)}")
             self.spin_for(0.05)
 
-    def endpoint_reports(self, nodes: Sequence[str] = tuple(NODES)) -> dict[str, dict]:
+    def endpoint_reports(self, nodes: Sequence[str] = tuple(NODES)) -> dict[str, StatusMessage]:
         """The latest ``endpoints`` report of each node: matched readers per publisher topic and
         matched writers per subscription topic."""
-        latest: dict[str, dict] = {}
+        latest: dict[str, StatusMessage] = {}
         for ev in self.events:
-            if ev.get("event") == "endpoints" and ev.get("node") in nodes:
-                latest[ev["node"]] = ev
+            if ev.event is StatusEvent.ENDPOINTS and ev.node in nodes:
+                latest[ev.node] = ev
         return latest
 
     def _unmatched_endpoints(self, nodes: Sequence[str]) -> list[str]:
@@ -228,7 +227,7 @@ class GraphClient:
         first_event, first_begin = len(self.events), len(self.begins)
         self.start(letter, index)
         t0 = time.monotonic()
-        done: dict[str, dict] = {}
+        done: dict[str, StatusMessage] = {}
         res = EpisodeResult(episode=index, letter=letter, ok=False)
         info = None
         while True:
@@ -243,16 +242,15 @@ class GraphClient:
                         res.reason = f"episode {index} ('{letter}') failed: {exc}"
                     return res
             for ev in self.events[first_event:]:
-                if ev.get("episode") not in (index, None):
+                if ev.episode not in (index, None):
                     continue
-                node, kind = ev.get("node"), ev.get("event")
-                if kind in ("done", "summary") and node in need:
-                    done[ev["node"]] = ev
-                elif kind == "aborted" and node == "arm_sim":
+                if ev.event in (StatusEvent.DONE, StatusEvent.SUMMARY) and ev.node in need:
+                    done[ev.node] = ev
+                elif ev.event is StatusEvent.ABORTED and ev.node == "arm_sim":
                     res.events = self.events[first_event:]
-                    res.reason = ev.get("reason", "aborted")
-                    others = [e["reason"] for e in res.events if e.get("event") in ("error", "aborted")
-                              and e is not ev and e.get("reason")]
+                    res.reason = ev["reason"]
+                    others = [e["reason"] for e in res.events if e.event in (StatusEvent.ERROR, StatusEvent.ABORTED)
+                              and e is not ev and e["reason"]]
                     if others:
                         res.reason += " | " + " | ".join(others)
                     return res
@@ -261,7 +259,7 @@ class GraphClient:
             if time.monotonic() - t0 > timeout:
                 res.events = self.events[first_event:]
                 res.reason = (f"episode {index} ('{letter}') did not finish within {timeout} s; done so far: "
-                              f"{sorted(done)}; events: {[e.get('reason') or e.get('event') for e in res.events]}")
+                              f"{sorted(done)}; events: {[e.get('reason') or e.event.value for e in res.events]}")
                 return res
         arm = done["arm_sim"]
         res.ok = True

@@ -17,6 +17,7 @@ from pcaif_core.jsonio import write_json
 from pcaif_core.models import load_model
 from pcaif_ros import topics
 from pcaif_ros.paths import default_model
+from pcaif_ros.status import StatusEvent
 
 from pcaif_graph.client import GraphClient
 from pcaif_graph.namespace_guard import NAMESPACE_IN_USE, NamespaceInUse, refuse_if_in_use
@@ -131,7 +132,7 @@ def summarise(results, wall_total: float, extra: dict | None = None) -> dict:
     rejected = 0
     for r in results:
         for ev in r.events:
-            if ev.get("event") == "rejected":
+            if ev.event is StatusEvent.REJECTED:
                 rejected += 1
     out = {
         "episodes": len(results),

@@ -6,12 +6,11 @@ from __future__ import annotations
 
 import json
 import re
-import time
 from collections import deque
 from dataclasses import asdict, dataclass
-from typing import Any, Optional
+from typing import Optional
 
-__all__ = ["EpisodeInfo", "StartRequest", "EpisodeStamps", "check_run_id", "status_json"]
+__all__ = ["EpisodeInfo", "StartRequest", "EpisodeStamps", "check_run_id"]
 
 _RUN_ID = re.compile(r"[0-9A-Za-z_-]{1,64}")
 
@@ -117,11 +116,3 @@ class EpisodeStamps:
             if k is not None:
                 return k > step
         return not any(e.step_of(stamp) is not None for e in self._past)
-
-
-def status_json(node: str, event: str, **fields: Any) -> str:
-    """An ``episode/status`` event: JSON {node, event, wall_ns, ...fields}. ``wall_ns`` is the
-    node's system clock when it made the event; it orders events of different nodes by cause
-    (e.g. a parameter change against the next episode's begin) where the arrival order at a
-    recorder, over separate DDS writers, need not. Nodes on several machines need synced clocks."""
-    return json.dumps({"node": node, "event": event, "wall_ns": time.time_ns(), **fields}, default=str)

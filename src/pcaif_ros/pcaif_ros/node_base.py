@@ -23,10 +23,11 @@ from std_msgs.msg import String
 from pcaif_core.arm import Arm, ArmConfig
 from pcaif_ros import topics
 from pcaif_ros.convert import RejectCounter, Rejected
-from pcaif_ros.episodes import check_run_id, status_json
+from pcaif_ros.episodes import check_run_id
 from pcaif_ros.executor import make_executor
 from pcaif_ros.params import Params, StartupError
 from pcaif_ros.qos import EVENT_QOS
+from pcaif_ros.status import StatusEvent, StatusMessage
 
 __all__ = ["GraphNode", "run_node", "StartupError", "declare_arm"]
 
@@ -62,7 +63,7 @@ class GraphNode(Node):
         key = (tuple(sorted(pubs.items())), tuple(sorted(subs.items())))
         if key != self._matched:
             self._matched = key
-            self.status("endpoints", publishers=pubs, subscriptions=subs)
+            self.status(StatusEvent.ENDPOINTS, publishers=pubs, subscriptions=subs)
 
     # -- parameters set at run time -------------------------------------------------------------
     def allow_dynamic(self) -> None:
@@ -112,7 +113,7 @@ class GraphNode(Node):
             self.get_logger().error(f"parameter change {changes} failed: {type(exc).__name__}: {exc}")
             return SetParametersResult(successful=False, reason=f"{type(exc).__name__}: {exc}")
         self.get_logger().info("parameters changed: " + ", ".join(f"{k}={v!r}" for k, v in sorted(changes.items())))
-        self.status("parameters", values=dict(changes))
+        self.status(StatusEvent.PARAMETERS, values=dict(changes))
         return SetParametersResult(successful=True)
 
     def create_publisher(self, msg_type: Any, topic: str, qos_profile: Any, **kwargs: Any) -> Publisher:
@@ -147,10 +148,9 @@ class GraphNode(Node):
         if "_endpoints" in self.__dict__:
             self._endpoints.append(endpoint)
 
-    def status(self, event: str, **fields: Any) -> None:
-        if self.run_id:
-            fields["run_id"] = self.run_id
-        self._status_msg.data = status_json(self.get_name(), event, **fields)
+    def status(self, event: StatusEvent, **fields: Any) -> None:
+        """Publish an ``episode/status`` event of this node (with its run id, stamped now)."""
+        self._status_msg.data = StatusMessage.now(self.get_name(), event, self.run_id, **fields).to_json()
         self._status_pub.publish(self._status_msg)
 
     def rejected(self, key: str, exc: Rejected) -> None:
@@ -158,7 +158,7 @@ class GraphNode(Node):
         n = self.counts.reject(key)
         self.get_logger().warning(f"rejected a message on {topics.topic(key).name}: {exc} (rejected so far: {n})",
                                   throttle_duration_sec=1.0)
-        self.status("rejected", topic=topics.topic(key).name, reason=str(exc), count=n)
+        self.status(StatusEvent.REJECTED, topic=topics.topic(key).name, reason=str(exc), count=n)
 
     def owns(self, key: str, run_id: str) -> bool:
         """Whether an episode/start or episode/begin with ``run_id`` is for this node; a message of

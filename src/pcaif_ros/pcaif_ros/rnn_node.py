@@ -35,6 +35,7 @@ from pcaif_ros.node_base import GraphNode
 from pcaif_ros.params import StartupError
 from pcaif_ros.paths import default_model
 from pcaif_ros.qos import EVENT_QOS, STEP_QOS
+from pcaif_ros.status import StatusEvent
 
 __all__ = ["PCRNNNodeBase", "StepUnit"]
 
@@ -172,7 +173,7 @@ class PCRNNNodeBase(GraphNode, metaclass=ABCMeta):
             info = EpisodeInfo.from_json(msg.data)
         except ValueError as exc:
             self.get_logger().error(str(exc))
-            self.status("error", reason=str(exc))
+            self.status(StatusEvent.ERROR, reason=str(exc))
             return
         if not self.owns("begin", info.run_id):
             return
@@ -185,7 +186,7 @@ class PCRNNNodeBase(GraphNode, metaclass=ABCMeta):
         except ValueError as exc:
             reason = f"cannot take part in episode {info.episode}: {exc}"
             self.get_logger().error(reason)
-            self.status("error", episode=info.episode, letter=info.letter, reason=reason)
+            self.status(StatusEvent.ERROR, episode=info.episode, letter=info.letter, reason=reason)
             return
         self.unit.reset(causes)
         self.stamps.begin(info)
@@ -224,7 +225,7 @@ class PCRNNNodeBase(GraphNode, metaclass=ABCMeta):
             self.unit.end_episode()
             self.info = None
             self.episodes_done += 1
-            self.status("done", episode=info.episode, letter=info.letter, steps=info.steps, **self.counts.as_dict())
+            self.status(StatusEvent.DONE, episode=info.episode, letter=info.letter, steps=info.steps, **self.counts.as_dict())
 
     def _check_timeout(self) -> None:
         info = self.info
@@ -235,7 +236,7 @@ class PCRNNNodeBase(GraphNode, metaclass=ABCMeta):
         self.get_logger().error(reason)
         self.unit.reset(self.unit.model.uniform_causes(1))  # drops the aborted episode's learning
         self.info = None
-        self.status("aborted", episode=info.episode, letter=info.letter, step=self.t, reason=reason)
+        self.status(StatusEvent.ABORTED, episode=info.episode, letter=info.letter, step=self.t, reason=reason)
 
     def shutdown_hook(self) -> None:
         path = getattr(self, "save_path", "")

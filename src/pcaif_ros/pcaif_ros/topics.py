@@ -82,7 +82,8 @@ TOPICS: tuple[Topic, ...] = (
           "step t of the episode is stamped stamp0 + t·dt", per_step=False),
     Topic("status", "episode/status", STRING, f"{A}, {V}, {M}, {C}", (R,), "",
           "JSON events {node, event, wall_ns, run_id, ...}: begin / done / summary / aborted (with the reason) / "
-          "error / rejected / parameters (run-time changes); wall_ns: the node's system clock", per_step=False),
+          "error / rejected / parameters (run-time changes) / endpoints (matched peers); wall_ns: the node's "
+          "system clock; defined in pcaif_ros/status.py", per_step=False),
     # -- visual PC-RNN ------------------------------------------------------------------------------
     Topic("o_v", "visual/prediction", POINT, V, (C,), "oᵛₜ",
           "visual prediction, prior of the visual PC-RNN (the visual→motor pathway starts here)", "o_v"),
