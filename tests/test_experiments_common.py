@@ -5,7 +5,8 @@ import pytest
 
 from pcaif_core.data import LetterSplit, Preprocessing
 from pcaif_core.experiments.capacity import _ci95, competitiveness
-from pcaif_core.experiments.common import impair, mean_distance
+from pcaif_core.experiments.distance import mean_distance
+from pcaif_core.experiments.gains import impair
 from pcaif_core.pcrnn import PCRNN, PCRNNConfig
 
 

@@ -3,7 +3,7 @@
 :class:`EpisodeSettings` holds every number an experiment varies between batches: the gains of
 the two pathways (α_m, α_hᵐ, α_hᵛ), intermittent control, the scaling / rotation of the visual
 goal, the perturbation and the episode length. :class:`EpisodeBatchRunner` is what runs a batch
-with them: in-process (:class:`pcaif_core.experiments.common.InProcessRunner`), through the node
+with them: in-process (:class:`pcaif_core.experiments.runner.InProcessRunner`), through the node
 graph (``pcaif_graph.graph_architecture.GraphArchitecture``) or from a recorded bag
 (``pcaif_graph.bag_architecture.BagArchitecture``); all three return the same
 :class:`~pcaif_core.episode.Trace`.

@@ -2,7 +2,7 @@
 
 An experiment of :mod:`pcaif_core.experiments` runs its episodes through ``ctx.run(...)``, that
 is through the context's :class:`~pcaif_core.settings.EpisodeBatchRunner`, whose in-process
-implementation is :class:`pcaif_core.experiments.common.InProcessRunner` (the
+implementation is :class:`pcaif_core.experiments.runner.InProcessRunner` (the
 :class:`~pcaif_core.episode.EpisodeRunner` loop). This module gives it two more implementations
 with the same ``run`` and the same result (a :class:`~pcaif_core.episode.Trace`):
 
@@ -33,7 +33,7 @@ from tqdm import tqdm
 from pcaif_core.experiments import RUNNER_EXPERIMENTS, run_experiment
 from pcaif_core.arm import Arm
 from pcaif_core.episode import Trace
-from pcaif_core.experiments.common import InProcessRunner
+from pcaif_core.experiments.runner import InProcessRunner
 from pcaif_core.jsonio import write_json
 from pcaif_core.pcrnn import PCRNN
 from pcaif_core.settings import EpisodeSettings

@@ -11,7 +11,7 @@ import importlib
 import time
 from typing import Any, Callable
 
-from pcaif_core.experiments.common import Context
+from pcaif_core.experiments.context import Context
 
 __all__ = ["REGISTRY", "ORDER", "RUNNER_EXPERIMENTS", "run_experiment", "Context"]
 

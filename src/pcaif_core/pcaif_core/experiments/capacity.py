@@ -32,7 +32,9 @@ from pcaif_core.arm import Arm
 from pcaif_core.baselines.mtrnn import MTRNNConfig, train_mtrnn
 from pcaif_core.baselines.rnn_fm import RNNFMConfig, train_rnn_fm
 from pcaif_core.data import LetterSplit
-from pcaif_core.experiments.common import Context, figure, mean_distance, save_figure
+from pcaif_core.experiments.context import Context
+from pcaif_core.experiments.distance import mean_distance
+from pcaif_core.experiments.figures import figure, save_figure
 from pcaif_core.training import MotorTrainingConfig, VisualTrainingConfig, free_run_motor, train_motor, train_visual
 
 MODELS = ("ours_n50", "mtrnn_n50", "mtrnn_n100", "rnn_fm_n50")

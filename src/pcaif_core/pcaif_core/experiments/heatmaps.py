@@ -10,7 +10,9 @@ import time
 
 import numpy as np
 
-from pcaif_core.experiments.common import Context, figure, mean_distance, save_figure
+from pcaif_core.experiments.context import Context
+from pcaif_core.experiments.distance import mean_distance
+from pcaif_core.experiments.figures import figure, save_figure
 from pcaif_core.training import predict_visual
 
 SIGMA = 0.25  # width of each Gaussian, in data units (the letters span about 6)

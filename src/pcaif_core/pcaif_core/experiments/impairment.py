@@ -1,7 +1,7 @@
 """Fig. 12 and appendix fig. 16: the visual RNN's W_out, W_p, W_f, W_c are multiplied entry-wise
 by N(1, σᵢ²) noise; its prediction is corrected by the motor RNN through the motor→visual pathway
 (the visual PC-RNN's posterior takes f(m) as target with gain α_hᵛ, chosen on the training
-letters by :func:`common.correction_gain`; no visual→motor control, α_m = 0, the motor RNN runs
+letters by :func:`~pcaif_core.experiments.gains.correction_gain`; no visual→motor control, α_m = 0, the motor RNN runs
 free). Error: mean distance of the visual prediction oᵛ to the test letters, with and without
 correction; the motor RNN's own drawing is reported as the reference the correction pulls to.
 
@@ -16,7 +16,10 @@ import time
 
 import numpy as np
 
-from pcaif_core.experiments.common import Context, correction_gain, figure, impair, mean_distance, save_figure
+from pcaif_core.experiments.context import Context
+from pcaif_core.experiments.distance import mean_distance
+from pcaif_core.experiments.figures import figure, save_figure
+from pcaif_core.experiments.gains import correction_gain, impair
 from pcaif_core.settings import EpisodeSettings
 from pcaif_core.experiments.perturbation import examples_grid
 

@@ -14,7 +14,10 @@ from dataclasses import asdict
 
 import numpy as np
 
-from pcaif_core.experiments.common import FULL_VISUAL, QUICK_VISUAL, Context, _CACHE, figure, free_causes_run, save_figure
+from pcaif_core.experiments.cache import CACHE
+from pcaif_core.experiments.context import FULL_VISUAL, QUICK_VISUAL, Context
+from pcaif_core.experiments.figures import figure, save_figure
+from pcaif_core.experiments.runner import free_causes_run
 from pcaif_core.data import LetterSplit
 from pcaif_core.pcrnn import PCRNN
 from pcaif_core.training import classify, infer_causes, select_inference_rates, train_visual
@@ -39,12 +42,12 @@ def visual_model_for(ctx: Context, letters: tuple[str, ...]) -> tuple[PCRNN, dic
         return visual3.model, {"source": prov["visual"]}
     cfg = QUICK_VISUAL if ctx.quick else FULL_VISUAL
     key = ("visual_for", ctx.quick, ctx.data, tuple(letters))
-    if key not in _CACHE:
+    if key not in CACHE:
         t0 = time.perf_counter()
         mf, met = train_visual(ctx.split(letters), cfg, progress=ctx.progress)
-        _CACHE[key] = (mf.model, {"source": "trained here", "training": asdict(cfg), "final_mse": met["final_mse"],
+        CACHE[key] = (mf.model, {"source": "trained here", "training": asdict(cfg), "final_mse": met["final_mse"],
                                   "training_seconds": time.perf_counter() - t0})
-    return cast(tuple[PCRNN, dict[str, Any]], _CACHE[key])
+    return cast(tuple[PCRNN, dict[str, Any]], CACHE[key])
 
 
 def run(ctx: Context) -> dict[str, Any]:

@@ -1,7 +1,7 @@
 """Fig. 7: intermittent control. The controller corrects only where ‖e‖²/2 exceeds a threshold;
 per threshold, the segments between two firings, the fraction of steps where control fired and
 the error of the drawing (to the test letters, and to the visual prediction it tracks). Gains:
-:func:`common.control_gains`; no perturbation."""
+:func:`~pcaif_core.experiments.gains.control_gains`; no perturbation."""
 
 from __future__ import annotations
 
@@ -11,7 +11,11 @@ import time
 
 import numpy as np
 
-from pcaif_core.experiments.common import Context, control_gains, figure, mean_distance, run_architecture, save_figure
+from pcaif_core.experiments.context import Context
+from pcaif_core.experiments.distance import mean_distance
+from pcaif_core.experiments.figures import figure, save_figure
+from pcaif_core.experiments.gains import control_gains
+from pcaif_core.experiments.runner import run_architecture
 from pcaif_core.settings import EpisodeSettings
 
 THRESHOLDS = (3e-4, 1e-3, 3e-3, 1e-2, 3e-2)

@@ -10,7 +10,8 @@ import time
 
 import numpy as np
 
-from pcaif_core.experiments.common import Context, figure, save_figure
+from pcaif_core.experiments.context import Context
+from pcaif_core.experiments.figures import figure, save_figure
 from pcaif_core.plots import draw_arm
 from pcaif_core.training import free_run_motor, motor_distances, predict_visual
 

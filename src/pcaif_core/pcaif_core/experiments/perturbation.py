@@ -25,7 +25,10 @@ import numpy as np
 
 from pcaif_core.controller import NOTEBOOK_ALPHA_M
 from pcaif_core.episode import PerturbationConfig
-from pcaif_core.experiments.common import Context, control_gains, figure, mean_distance, save_figure
+from pcaif_core.experiments.context import Context
+from pcaif_core.experiments.distance import mean_distance
+from pcaif_core.experiments.figures import figure, save_figure
+from pcaif_core.experiments.gains import control_gains
 from pcaif_core.settings import EpisodeSettings
 
 SIGMA2 = (0.0, 0.2, 0.4, 0.6, 0.8, 1.0)

@@ -26,7 +26,10 @@ import numpy as np
 from dtaidistance import dtw_ndim
 
 from pcaif_core.data import ALPHABET, LetterSplit, letter_split
-from pcaif_core.experiments.common import ALPHABET_VISUAL_FILE, DEFAULT_VISUAL, Context, _CACHE, figure, save_figure
+from pcaif_core.experiments.cache import CACHE
+from pcaif_core.experiments.context import Context
+from pcaif_core.experiments.figures import figure, save_figure
+from pcaif_core.experiments.paths import ALPHABET_VISUAL_FILE, DEFAULT_VISUAL
 from pcaif_core.infer import recognition_metrics
 from pcaif_core.models import ModelFile, load_model
 from pcaif_core.recognition import EARLY_FRACTIONS, RecognitionCalibration, accuracy_at, calibrate, recognize
@@ -49,15 +52,15 @@ def _visual(ctx: Context, letters: str, split_seed: Optional[int]) -> tuple[Mode
         if "".join(mf.letters) == letters and mf.recognition is not None:
             return mf, {"source": str(path)}
     key = ("recognition_visual", ctx.quick, ctx.data, letters, split_seed)
-    if key not in _CACHE:
+    if key not in CACHE:
         cfg = QUICK_RECOGNITION_VISUAL if ctx.quick else ALPHABET_VISUAL
         split = letter_split(ctx.dataset(), tuple(letters), seed=split_seed)
         t0 = time.perf_counter()
         mf, met = train_visual(split, cfg, progress=ctx.progress)
         mf.recognition = calibrate(mf.model, split.train, split.train_labels)
-        _CACHE[key] = (mf, {"source": "trained here", "training": asdict(cfg), "final_mse": met["final_mse"],
+        CACHE[key] = (mf, {"source": "trained here", "training": asdict(cfg), "final_mse": met["final_mse"],
                             "seconds": time.perf_counter() - t0})
-    return cast(tuple[ModelFile, dict[str, Any]], _CACHE[key])
+    return cast(tuple[ModelFile, dict[str, Any]], CACHE[key])
 
 
 def nearest_neighbour(split: LetterSplit, fractions: tuple[float, ...] = EARLY_FRACTIONS) -> dict[str, Any]:

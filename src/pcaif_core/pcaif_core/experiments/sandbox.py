@@ -18,7 +18,8 @@ import time
 
 import numpy as np
 
-from pcaif_core.experiments.common import Context, figure, save_figure
+from pcaif_core.experiments.context import Context
+from pcaif_core.experiments.figures import figure, save_figure
 from pcaif_core.learning import LearningRates, LocalLearner
 from pcaif_core.pcrnn import PCRNN, PCRNNConfig, Posterior
 

@@ -1,6 +1,6 @@
 """Figs. 9 and 10, appendix figs. 14 and 15: the visual prediction is scaled by s or rotated by θ
 about the letters' start before it reaches the controller; the motor RNN, controlled with the
-gains chosen on the training letters (:func:`common.control_gains`), has to draw the transformed
+gains chosen on the training letters (:func:`~pcaif_core.experiments.gains.control_gains`), has to draw the transformed
 letter. Error: mean distance of the arm's drawing to the test letters transformed the same way,
 with control and without (the motor RNN's free drawing)."""
 
@@ -12,7 +12,11 @@ import time
 
 import numpy as np
 
-from pcaif_core.experiments.common import Context, control_gains, figure, mean_distance, run_architecture, save_figure
+from pcaif_core.experiments.context import Context
+from pcaif_core.experiments.distance import mean_distance
+from pcaif_core.experiments.figures import figure, save_figure
+from pcaif_core.experiments.gains import control_gains
+from pcaif_core.experiments.runner import run_architecture
 from pcaif_core.settings import EpisodeSettings
 from pcaif_core.experiments.perturbation import examples_grid
 
