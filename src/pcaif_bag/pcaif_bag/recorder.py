@@ -23,8 +23,9 @@ Parameters:
 
 Messages are written unchanged (the serialized CDR bytes), with their type, definition, type
 hash and the QoS profiles their publishers offered (rosbag2's ``offered_qos_profiles``). Reception
-and writing are decoupled by a queue and a writer thread. SIGINT or SIGTERM: the subscriptions are
-drained, the queue flushed and the bag finalised (``metadata.yaml``, MCAP summary), exit code 0.
+and writing are decoupled by a queue and a writer thread (:class:`~pcaif_bag.bag_sink.BagSink`).
+SIGINT or SIGTERM: the subscriptions are drained, the queue flushed and the bag finalised
+(``metadata.yaml``, MCAP summary), exit code 0.
 Refusing to overwrite, an unwritable directory or a full disk: a clear error, exit code 2. Messages
 DDS reports lost on the way to the recorder from a reliable publisher (``message_lost`` events: a
 writer no longer had them when they were asked for again) are logged as they happen; the bag is
@@ -34,16 +35,13 @@ writer's next heartbeat, is not seen.)
 
 from __future__ import annotations
 
-import errno
 import json
-import os
-import queue
 import re
 import signal
 import sys
 import threading
 import time
-from pathlib import Path
+from dataclasses import dataclass
 from typing import Optional
 
 import rclpy
@@ -52,163 +50,15 @@ from rclpy.event_handler import SubscriptionEventCallbacks, UnsupportedEventType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
-from rosbags.interfaces import Connection
-from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
 
+from pcaif_bag.bag_sink import STORAGES, BagSink
 from pcaif_bag.errors import BagError, RecorderError, UnknownTypeError
-from pcaif_bag.typesupport import ensure_type, has_header, header_stamp_ns, msg_class, qos_to_rosbags, typestore
+from pcaif_bag.typesupport import has_header, header_stamp_ns, msg_class, qos_to_rosbags
 from pcaif_ros.executor import make_executor
 
 __all__ = ["BagSink", "Recorder", "main", "STORAGES", "DEFAULT_EXCLUDE"]
 
-STORAGES = ("mcap", "sqlite3")
 DEFAULT_EXCLUDE = r"^/(rosout|parameter_events)$"
-_STOP = object()
-
-
-class BagSink:
-    """Owns the rosbags ``Writer``; a thread writes what the queue brings, in order.
-
-    ``add_topic`` and ``put`` may be called from any thread. Write failures (full disk, I/O
-    errors) stop the writing and are kept in ``error``; ``close()`` finalises the bag."""
-
-    def __init__(self, output: str | os.PathLike, storage: str = "mcap", custom: Optional[dict] = None) -> None:
-        if storage not in STORAGES:
-            raise RecorderError(f"storage must be one of {', '.join(STORAGES)}, got {storage!r}")
-        self.path = Path(output).absolute()
-        if self.path.exists() or self.path.is_symlink():
-            raise RecorderError(f"{self.path} exists already: refusing to overwrite a bag (choose a new output)")
-        parent = self.path.parent
-        try:
-            parent.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise RecorderError(f"cannot create the directory {parent} for the bag: {exc.strerror or exc}") from None
-        if not os.access(parent, os.W_OK | os.X_OK):
-            raise RecorderError(f"cannot write the bag {self.path}: the directory {parent} is not writable")
-        self.plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
-        self.storage = storage
-        self.custom = dict(custom or {})
-        self.queue: queue.SimpleQueue = queue.SimpleQueue()
-        self.connections: dict[int, Connection] = {}
-        self.counts: dict[str, int] = {}
-        self.received = 0
-        self.written = 0
-        self.dropped = 0
-        self.first_ns: Optional[int] = None  # wall-clock time of the first and (about) the last message
-        self.last_ns = 0
-        self.error: Optional[RecorderError] = None
-        self.closed = False
-        self._keys = 0
-        self._lock = threading.Lock()
-        self._opened = threading.Event()
-        # the storage (sqlite3 in particular) is opened, written and closed in the writer thread
-        self._thread = threading.Thread(target=self._run, name="bag-writer", daemon=True)
-        self._thread.start()
-        self._opened.wait()
-        if self.error is not None:
-            self._thread.join()
-            self.closed = True
-            raise self.error
-
-    # -- producers ---------------------------------------------------------------------------
-    def add_topic(self, topic: str, msgtype: str, offered_qos: list) -> int:
-        """Register a connection; returns the key to ``put`` its messages with."""
-        ensure_type(msgtype, where=f"topic {topic}: ")
-        store = typestore()
-        msgdef, _ = store.generate_msgdef(msgtype, ros_version=2)
-        rihs01 = store.hash_rihs01(msgtype)
-        with self._lock:
-            self._keys += 1
-            key = self._keys
-        self.queue.put(("topic", key, topic, msgtype, msgdef, rihs01, list(offered_qos)))
-        return key
-
-    def put(self, key: int, timestamp: int, data) -> None:
-        self.received += 1
-        self.last_ns = time.time_ns()
-        if self.first_ns is None:
-            self.first_ns = self.last_ns
-        self.queue.put((key, timestamp, data))
-
-    # -- the writer thread -------------------------------------------------------------------
-    def _run(self) -> None:
-        try:
-            writer = Writer(self.path, version=9, storage_plugin=self.plugin)
-            writer.open()
-        except (OSError, WriterError) as exc:
-            self.error = RecorderError(
-                f"cannot open the bag {self.path} for writing: {getattr(exc, 'strerror', None) or exc}")
-            self._opened.set()
-            return
-        self._opened.set()
-        get = self.queue.get
-        conns = self.connections
-        while True:
-            item = get()
-            if item is _STOP:
-                break
-            if item[0] == "topic":
-                _, key, topic, msgtype, msgdef, rihs01, qos = item
-                if self.error is None:
-                    try:
-                        conns[key] = writer.add_connection(
-                            topic, msgtype, msgdef=msgdef, rihs01=rihs01, offered_qos_profiles=qos)
-                        self.counts.setdefault(topic, 0)
-                    except Exception as exc:
-                        self.error = RecorderError(f"writing the bag {self.path} failed: {type(exc).__name__}: {exc}")
-                continue
-            if self.error is not None:
-                self.dropped += 1
-                continue
-            try:
-                key, ts, data = item
-                conn = conns[key]
-                writer.write(conn, ts, data)
-                self.written += 1
-                self.counts[conn.topic] += 1
-            except OSError as exc:
-                self.dropped += 1
-                self.error = RecorderError(self._describe_oserror(exc))
-            except Exception as exc:  # rosbags WriterError, sqlite errors: keep the reason
-                self.dropped += 1
-                self.error = RecorderError(f"writing the bag {self.path} failed: {type(exc).__name__}: {exc}")
-        self._finalise(writer)
-
-    def _finalise(self, writer) -> None:
-        for k, v in self.custom.items():
-            writer.set_custom_data(str(k), str(v))
-        writer.set_custom_data("pcaif_bag.received", str(self.received))
-        writer.set_custom_data("pcaif_bag.written", str(self.written))
-        writer.set_custom_data("pcaif_bag.dropped", str(self.dropped))
-        try:
-            writer.close()
-        except Exception as exc:
-            reason = self._describe_oserror(exc) if isinstance(exc, OSError) else \
-                f"finalising the bag {self.path} failed: {type(exc).__name__}: {exc}"
-            self.error = self.error or RecorderError(reason + "; the bag is not finalised")
-            try:
-                writer.abort()
-            except Exception:
-                pass
-
-    def _describe_oserror(self, exc: OSError) -> str:
-        code = exc.errno
-        what = exc.strerror or str(exc)
-        if code is not None:
-            what = {errno.ENOSPC: "the disk is full", errno.EDQUOT: "the disk quota is exceeded",
-                    errno.EFBIG: "the file size limit is reached"}.get(code, what)
-        return f"writing the bag {self.path} failed: {what} ({errno.errorcode.get(code, code) if code is not None else None})"
-
-    def pending(self) -> int:
-        return self.queue.qsize()
-
-    def close(self) -> None:
-        """Write what is queued, then finalise the bag (metadata.yaml, storage summary)."""
-        if self.closed:
-            return
-        self.closed = True
-        self.queue.put(_STOP)
-        self._thread.join()
 
 
 LOST_EXIT_CODE = 4  # the bag is finalised but misses messages DDS reported lost
@@ -343,7 +193,22 @@ def _string_list(value) -> list[str]:
     return [str(t).strip() for t in value if str(t).strip()]
 
 
-def run(args: Optional[list[str]] = None) -> int:
+@dataclass(frozen=True)
+class RecorderSettings:
+    """The recorder node's parameters (see the module docstring)."""
+
+    output: str
+    storage: str
+    topics: list[str]
+    regex: str
+    exclude: str
+    stamp: str
+    depth: int
+    period: float
+
+
+def _stop_on_signals() -> threading.Event:
+    """SIGINT and SIGTERM set the returned event: the recording loop ends and the bag is finalised."""
     stop = threading.Event()
 
     def on_signal(signum, frame):
@@ -351,6 +216,107 @@ def run(args: Optional[list[str]] = None) -> int:
 
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
+    return stop
+
+
+def _declare_settings(node: Node) -> RecorderSettings:
+    """Declare the node's parameters and check them (RecorderError with the reason)."""
+    def declare(name, default, desc, ptype=None, dynamic=False):
+        d = ParameterDescriptor(description=desc, dynamic_typing=dynamic)
+        if ptype is not None:
+            d.type = ptype
+        return node.declare_parameter(name, default, d).value
+
+    settings = RecorderSettings(
+        output=declare("output", "", "bag directory to create (must not exist)"),
+        storage=declare("storage", "mcap", "storage plug-in: mcap or sqlite3"),
+        topics=_string_list(declare("topics", None, "fully resolved topic names (empty: all topics)", dynamic=True)),
+        regex=declare("regex", "", "also record topics matching this regular expression"),
+        exclude=declare("exclude", DEFAULT_EXCLUDE, "never record topics matching this regular expression"),
+        stamp=declare("stamp", "receive", "timestamps: 'receive' (arrival time) or 'header' (header stamp)"),
+        depth=declare("qos_depth", 10000, "subscription history depth"),
+        period=declare("discovery_period", 0.1, "seconds between topic discoveries"),
+    )
+    if not settings.output:
+        raise RecorderError("parameter 'output' (the bag directory) is required")
+    if not (0.001 <= float(settings.period) <= 60.0):
+        raise RecorderError(f"discovery_period must be in [0.001, 60] s, got {settings.period}")
+    return settings
+
+
+def _open_bag(node: Node, settings: RecorderSettings) -> tuple[BagSink, Recorder]:
+    """Create the bag (never over an existing one) and the recorder that feeds it."""
+    sink = BagSink(settings.output, settings.storage, custom={
+        "pcaif_bag.stamp": settings.stamp,
+        "pcaif_bag.topics": json.dumps(settings.topics),
+        "pcaif_bag.regex": settings.regex,
+    })
+    rec = Recorder(node, sink, settings.topics, settings.regex, settings.exclude, settings.stamp, settings.depth)
+    node.get_logger().info(
+        f"recording into {sink.path} ({settings.storage}); "
+        + (f"topics {settings.topics}" if settings.topics else "") + (f" regex {settings.regex!r}" if settings.regex else "")
+        + ("all topics" if rec.all_topics else ""))
+    return sink, rec
+
+
+def _record_until_stopped(executor, rec: Recorder, sink: BagSink, stop: threading.Event, period: float, log) -> None:
+    """Discover topics every ``period`` s and take messages, until a signal or a write error."""
+    t_start = time.monotonic()
+    next_discovery = 0.0
+    warned_missing = False
+    while not stop.is_set() and sink.error is None:
+        now = time.monotonic()
+        if now >= next_discovery:
+            rec.discover()
+            next_discovery = now + period
+            if rec.wanted and not warned_missing and now - t_start > 5.0 and rec.missing():
+                log.warning(f"still waiting for topics {rec.missing()}")
+                warned_missing = True
+        executor.spin_once(timeout_sec=min(0.05, period))
+
+
+def _finish_recording(rec: Recorder, sink: BagSink, log) -> int:
+    """Take what the subscriptions still hold; the exit code (a write error is raised)."""
+    rec.drain()
+    if sink.error is not None:
+        raise sink.error
+    if rec.lost:
+        log.error(f"{sum(rec.lost.values())} message(s) never reached the recorder (DDS reported them lost: "
+                  f"{rec.lost}); the bag holds everything else")
+        return LOST_EXIT_CODE
+    return 0
+
+
+def _close_bag(sink: BagSink, rec: Optional[Recorder], log, code: int) -> int:
+    """Finalise the bag and print what it holds; the exit code (2 when finalising failed)."""
+    sink.close()
+    if sink.error is not None and code == 0:
+        log.error(str(sink.error))
+        code = 2
+    summary = ", ".join(f"{t}: {n}" for t, n in sorted(sink.counts.items()))
+    if sink.first_ns is not None and sink.last_ns > sink.first_ns:
+        span = (sink.last_ns - sink.first_ns) / 1e9
+        summary += f"; {span:.2f} s, {(sink.received - 1) / span:.0f} msgs/s"
+    lost = sum(rec.lost.values()) if rec is not None else 0
+    msg = (f"bag {sink.path}: {sink.written} messages written of {sink.received} received"
+           f"{f', {sink.dropped} NOT written' if sink.dropped else ''}"
+           f"{f', {lost} LOST before the recorder' if lost else ''} ({summary})")
+    print(f"pcaif_bag recorder: {msg}", file=sys.stderr)
+    return code
+
+
+def _shutdown(executor, node: Node) -> None:
+    try:
+        if executor is not None:
+            executor.shutdown()  # lets go of the subscriptions' handles before they are destroyed
+        node.destroy_node()
+        rclpy.try_shutdown()
+    except Exception:
+        pass
+
+
+def run(args: Optional[list[str]] = None) -> int:
+    stop = _stop_on_signals()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = Node("pcaif_bag_recorder", automatically_declare_parameters_from_overrides=False)
     log = node.get_logger()
@@ -359,55 +325,12 @@ def run(args: Optional[list[str]] = None) -> int:
     executor = None
     code = 0
     try:
-        def declare(name, default, desc, ptype=None, dynamic=False):
-            d = ParameterDescriptor(description=desc, dynamic_typing=dynamic)
-            if ptype is not None:
-                d.type = ptype
-            return node.declare_parameter(name, default, d).value
-
-        output = declare("output", "", "bag directory to create (must not exist)")
-        storage = declare("storage", "mcap", "storage plug-in: mcap or sqlite3")
-        topics = _string_list(declare("topics", None, "fully resolved topic names (empty: all topics)", dynamic=True))
-        regex = declare("regex", "", "also record topics matching this regular expression")
-        exclude = declare("exclude", DEFAULT_EXCLUDE, "never record topics matching this regular expression")
-        stamp = declare("stamp", "receive", "timestamps: 'receive' (arrival time) or 'header' (header stamp)")
-        depth = declare("qos_depth", 10000, "subscription history depth")
-        period = declare("discovery_period", 0.1, "seconds between topic discoveries")
-        if not output:
-            raise RecorderError("parameter 'output' (the bag directory) is required")
-        if not (0.001 <= float(period) <= 60.0):
-            raise RecorderError(f"discovery_period must be in [0.001, 60] s, got {period}")
-        sink = BagSink(output, storage, custom={
-            "pcaif_bag.stamp": stamp,
-            "pcaif_bag.topics": json.dumps(topics),
-            "pcaif_bag.regex": regex,
-        })
-        rec = Recorder(node, sink, topics, regex, exclude, stamp, depth)
-        log.info(f"recording into {sink.path} ({storage}); "
-                 + (f"topics {topics}" if topics else "") + (f" regex {regex!r}" if regex else "")
-                 + ("all topics" if rec.all_topics else ""))
-
+        settings = _declare_settings(node)
+        sink, rec = _open_bag(node, settings)
         executor = make_executor()
         executor.add_node(node)
-        t_start = time.monotonic()
-        next_discovery = 0.0
-        warned_missing = False
-        while not stop.is_set() and sink.error is None:
-            now = time.monotonic()
-            if now >= next_discovery:
-                rec.discover()
-                next_discovery = now + float(period)
-                if rec.wanted and not warned_missing and now - t_start > 5.0 and rec.missing():
-                    log.warning(f"still waiting for topics {rec.missing()}")
-                    warned_missing = True
-            executor.spin_once(timeout_sec=min(0.05, float(period)))
-        rec.drain()
-        if sink.error is not None:
-            raise sink.error
-        if rec.lost:
-            log.error(f"{sum(rec.lost.values())} message(s) never reached the recorder (DDS reported them lost: "
-                      f"{rec.lost}); the bag holds everything else")
-            code = LOST_EXIT_CODE
+        _record_until_stopped(executor, rec, sink, stop, float(settings.period), log)
+        code = _finish_recording(rec, sink, log)
     except BagError as exc:  # RecorderError, UnknownTypeError of a requested topic
         log.error(str(exc))  # the node logger writes to stderr (and /rosout)
         code = 2
@@ -416,26 +339,8 @@ def run(args: Optional[list[str]] = None) -> int:
         code = 1
     finally:
         if sink is not None:
-            sink.close()
-            if sink.error is not None and code == 0:
-                log.error(str(sink.error))
-                code = 2
-            summary = ", ".join(f"{t}: {n}" for t, n in sorted(sink.counts.items()))
-            if sink.first_ns is not None and sink.last_ns > sink.first_ns:
-                span = (sink.last_ns - sink.first_ns) / 1e9
-                summary += f"; {span:.2f} s, {(sink.received - 1) / span:.0f} msgs/s"
-            lost = sum(rec.lost.values()) if rec is not None else 0
-            msg = (f"bag {sink.path}: {sink.written} messages written of {sink.received} received"
-                   f"{f', {sink.dropped} NOT written' if sink.dropped else ''}"
-                   f"{f', {lost} LOST before the recorder' if lost else ''} ({summary})")
-            print(f"pcaif_bag recorder: {msg}", file=sys.stderr)
-        try:
-            if executor is not None:
-                executor.shutdown()  # lets go of the subscriptions' handles before they are destroyed
-            node.destroy_node()
-            rclpy.try_shutdown()
-        except Exception:
-            pass
+            code = _close_bag(sink, rec, log, code)
+        _shutdown(executor, node)
     return code
 
 
