@@ -5,7 +5,8 @@ from __future__ import annotations
 
 import argparse
 
-from pcaif_graph.ros2cli import hz, pub
+import pcaif_graph.ros2cli.hz as hz
+import pcaif_graph.ros2cli.pub as pub
 from pcaif_graph.ros2cli.direct import CliError, DirectNode, add_direct_node_arguments
 
 __all__ = ["add_verbs", "info_main", "TOOLS"]
