@@ -1,7 +1,7 @@
 """Fig. 7: intermittent control. The controller corrects only where ‖e‖²/2 exceeds a threshold;
 per threshold, the segments between two firings, the fraction of steps where control fired and
 the error of the drawing (to the test letters, and to the visual prediction it tracks). Gains:
-:func:`common.control_gains`; no perturbation."""
+:func:`~pcaif_core.experiments.gains.control_gains`; no perturbation."""
 
 from __future__ import annotations
 
@@ -11,7 +11,12 @@ import time
 
 import numpy as np
 
-from pcaif_core.experiments.common import Context, control_gains, figure, mean_distance, run_architecture, save_figure
+from pcaif_core.experiments.context import Context
+from pcaif_core.experiments.distance import mean_distance
+from pcaif_core.experiments.figures import figure, save_figure
+from pcaif_core.experiments.gains import control_gains
+from pcaif_core.experiments.runner import run_architecture
+from pcaif_core.settings import EpisodeSettings
 
 THRESHOLDS = (3e-4, 1e-3, 3e-3, 1e-2, 3e-2)
 
@@ -27,7 +32,8 @@ def run(ctx: Context) -> dict[str, Any]:
     rows = []
     traces = []
     for th in (0.0,) + THRESHOLDS:
-        tr = run_architecture(visual.model, motor.model, arm, labels, gains["alpha_m"], gains["alpha_h_m"], threshold=th)
+        settings = EpisodeSettings(gains["alpha_m"], gains["alpha_h_m"], threshold=th)
+        tr = run_architecture(visual.model, motor.model, arm, labels, settings)
         traces.append(tr)
         active = tr["active"]
         rows.append({
@@ -37,7 +43,7 @@ def run(ctx: Context) -> dict[str, Any]:
             "test_error": mean_distance(tr["pen"], labels, split)["mean"],
             "tracking_error": float(np.linalg.norm(tr["pen"] - tr["goal"], axis=-1).mean()),
         })
-    free = run_architecture(visual.model, motor.model, arm, labels)
+    free = run_architecture(visual.model, motor.model, arm, labels, EpisodeSettings())
     free_row = {"test_error": mean_distance(free["pen"], labels, split)["mean"],
                 "tracking_error": float(np.linalg.norm(free["pen"] - free["goal"], axis=-1).mean())}
     figures = []

@@ -1,6 +1,6 @@
 """Figs. 9 and 10, appendix figs. 14 and 15: the visual prediction is scaled by s or rotated by θ
 about the letters' start before it reaches the controller; the motor RNN, controlled with the
-gains chosen on the training letters (:func:`common.control_gains`), has to draw the transformed
+gains chosen on the training letters (:func:`~pcaif_core.experiments.gains.control_gains`), has to draw the transformed
 letter. Error: mean distance of the arm's drawing to the test letters transformed the same way,
 with control and without (the motor RNN's free drawing)."""
 
@@ -12,7 +12,12 @@ import time
 
 import numpy as np
 
-from pcaif_core.experiments.common import Context, control_gains, figure, mean_distance, run_architecture, save_figure
+from pcaif_core.experiments.context import Context
+from pcaif_core.experiments.distance import mean_distance
+from pcaif_core.experiments.figures import figure, save_figure
+from pcaif_core.experiments.gains import control_gains
+from pcaif_core.experiments.runner import run_architecture
+from pcaif_core.settings import EpisodeSettings
 from pcaif_core.experiments.perturbation import examples_grid
 
 SCALES = (0.2, 0.4, 0.6, 0.8, 1.0, 1.2, 1.4, 1.6, 1.8, 2.0)
@@ -35,7 +40,7 @@ def _sweep(ctx: Context, kind: str) -> dict[str, Any]:
     for v in values:
         kw: dict[str, Any] = {"scale": v} if kind == "scaling" else {"rotation": v}
         for name, (am, ah) in (("controlled", (gains["alpha_m"], gains["alpha_h_m"])), ("uncontrolled", (0.0, 0.0))):
-            tr = run_architecture(visual.model, motor.model, arm, labels, am, ah, **kw)
+            tr = run_architecture(visual.model, motor.model, arm, labels, EpisodeSettings(am, ah, **kw))
             d = mean_distance(tr["pen"], labels, split, **kw)
             curves[name].append(d["mean"])
             per_letter[name].append(d["per_letter"])
