@@ -62,6 +62,27 @@ def test_inference_converges_to_the_right_letter(ctx):
     assert by_size[4]["accuracy"] > 0.4, by_size[4]["accuracy"]
 
 
+def test_recognition_of_more_letters_by_the_letter_hypotheses(ctx):
+    """Quick run (3 and 8 letters, small models trained here): the hypotheses recognise 8 letters
+    where the paper's gradient descent on the causes does not, about as well as DTW 1-NN, better
+    as more of each letter is seen, and the same on a shuffled split."""
+    res = result(ctx, "recognition")
+    figures_exist(ctx, res)
+    rows = {len(r["letters"]): r for r in res["numbers"]["rows"]}
+    assert set(rows) == {3, 8}
+    eight = rows[8]["variants"]
+    default = eight["hypotheses, learned precision"]
+    assert rows[3]["variants"]["hypotheses, learned precision"]["accuracy"] >= 0.95
+    assert default["accuracy"] >= 0.95
+    assert default["accuracy"] > eight["gradient, 5 presentations"]["accuracy"] + 0.3
+    assert default["accuracy"] >= rows[8]["references"]["dtw"]["1"] - 0.03
+    at = default["accuracy_at"]
+    assert at["0.25"] <= at["0.5"] <= at["1"]
+    assert res["numbers"]["shuffled_split"]["difference"] <= 0.05
+    # the choice of the default is the training split's: its training accuracy is among the best
+    assert default["train_accuracy"] >= max(v["train_accuracy"] for v in eight.values()) - 0.01
+
+
 def test_sandbox_control_learning_and_perturbation(ctx):
     n = result(ctx, "sandbox")["numbers"]
     ctrl = n["controlled_final_distance"]
