@@ -81,6 +81,20 @@ def pcaif(*args, env=None, timeout: float = 60.0, input=None) -> subprocess.Comp
                           text=True, timeout=timeout, cwd=ROOT, input=input)
 
 
+def play_into_graph(client, procs, demo, env, ready, node: str = "visual_pcrnn") -> subprocess.CompletedProcess:
+    """Wait (spinning ``client``) until ``ready(client.node)`` holds, close the client, then play the
+    bag ``demo`` in lockstep into the running graph; the player's completed process."""
+    deadline = time.monotonic() + 30
+    while not ready(client.node):
+        assert time.monotonic() < deadline, procs.log_tail(node)
+        client.spin_for(0.05)
+    client.spin_for(0.5)
+    client.close()
+    r = pcaif("bag", "play", demo, "--lockstep", "--wait-subscribers", "30", env=env, timeout=120)
+    assert r.returncode == 0, r.stdout + r.stderr
+    return r
+
+
 def wait_until(pred, timeout: float, what: str, interval: float = 0.05):
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 import yaml
 
-from bag_support import cleanup, PY, ROOT, pcaif, ros_env, start_recorder, stop
+from bag_support import cleanup, PY, ROOT, pcaif, play_into_graph, ros_env, start_recorder, stop
 
 pytestmark = pytest.mark.graph
 
@@ -216,17 +216,10 @@ def test_demonstration_bag_trains_the_visual_node_in_the_graph(tmp_path, data_pa
         client = GraphClient(listen=(), domain_id=dom, name="bag_test_client")
         # (the runner's check expects visual/target to be subscribed; here the visual node takes visual/teacher)
         client.wait_for_graph(procs, 60.0, nodes=("motor_pcrnn", "aif_controller", "arm_sim"))
-        deadline = time.monotonic() + 30
-        while not (client.node.count_publishers("/pcaif/visual/prediction") >= 1
-                   and client.node.count_subscribers("/pcaif/visual/teacher") >= 1
-                   and client.node.count_subscribers("/pcaif/episode/begin") >= 3):
-            assert time.monotonic() < deadline, procs.log_tail("visual_pcrnn")
-            client.spin_for(0.05)
-        client.spin_for(0.5)
-        client.close()
+        r = play_into_graph(client, procs, demo, env, lambda n: n.count_publishers("/pcaif/visual/prediction") >= 1
+                            and n.count_subscribers("/pcaif/visual/teacher") >= 1
+                            and n.count_subscribers("/pcaif/episode/begin") >= 3)
         client = None
-        r = pcaif("bag", "play", demo, "--lockstep", "--wait-subscribers", "30", env=env, timeout=120)
-        assert r.returncode == 0, r.stdout + r.stderr
         assert json.loads(r.stdout)["published"] == {"/pcaif/episode/start": 9, "/pcaif/visual/teacher": 540}
     finally:
         if client is not None:

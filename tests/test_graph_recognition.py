@@ -12,7 +12,7 @@ import time
 import numpy as np
 import pytest
 
-from bag_support import PY, ROOT, cleanup, pcaif, ros_env, start_recorder, stop
+from bag_support import PY, ROOT, cleanup, pcaif, play_into_graph, ros_env, start_recorder, stop
 from pcaif_bag.dataset import dataset_trajectories
 from pcaif_bag.recognition_plot import plot_recognition, recognition_series
 from pcaif_core.data import ALPHABET
@@ -82,18 +82,11 @@ def test_demonstrations_replayed_from_a_bag_are_recognised_as_in_the_core(tmp_pa
         client = GraphClient(listen=(), domain_id=dom, name="recognition_test_client")
         client.wait_for_graph(procs, 60.0, nodes=("motor_pcrnn", "aif_controller", "arm_sim"))
         recorder = start_recorder(env, tmp_path / "rec", "topics:=['/pcaif/visual/causes','/pcaif/episode/begin']")
-        deadline = time.monotonic() + 30
-        while not (client.node.count_subscribers("/pcaif/visual/teacher") >= 1
-                   and client.node.count_subscribers("/pcaif/visual/causes") >= 1
-                   and client.node.count_subscribers("/pcaif/episode/begin") >= 4):
-            assert time.monotonic() < deadline, procs.log_tail("visual_pcrnn")
-            client.spin_for(0.05)
-        client.spin_for(0.5)
-        client.close()
+        play_into_graph(client, procs, demo, env, lambda n: n.count_subscribers("/pcaif/visual/teacher") >= 1
+                        and n.count_subscribers("/pcaif/visual/causes") >= 1
+                        and n.count_subscribers("/pcaif/episode/begin") >= 4)
         client = None
-        r = pcaif("bag", "play", demo, "--lockstep", "--wait-subscribers", "30", env=env, timeout=120)
-        assert r.returncode == 0, r.stdout + r.stderr
-        time.sleep(1.0)
+        time.sleep(1.0)  # the recorder writes the last causes
     finally:
         if client is not None:
             client.close()

@@ -36,7 +36,8 @@ from typing import Any, Optional, Sequence, cast
 
 import numpy as np
 
-from pcaif_core.pcrnn import PCRNN, Posterior, Prior, PCRNNState, check_rate
+from pcaif_core.episode import PCRNNUnit
+from pcaif_core.pcrnn import PCRNN, Posterior, check_rate
 from pcaif_core.validation import check_array
 
 __all__ = [
@@ -112,24 +113,20 @@ class HypothesisUnit:
         calibration.check(model)
         self.model = model
         self.calibration = calibration
-        self.alpha_h = calibration.alpha_h
-        # α_c > 0 lets each copy's causes move from its one-hot by the paper's gradient (a variant
-        # measured in docs/recognition.md: it blurs the hypotheses and costs accuracy)
-        self.alpha_c = check_rate("alpha_c", alpha_c)
-        self.project = True
-        p = model.config.n_causes
-        self._eye = np.eye(p, dtype=model.dtype)
-        self.state: Optional[PCRNNState] = None
-        self.prior_: Optional[Prior] = None
+        # the copies: one PC-RNN unit over B·p rows; α_c > 0 lets each copy's causes move from its
+        # one-hot by the paper's gradient (a variant measured in docs/recognition.md: it blurs the
+        # hypotheses and costs accuracy)
+        self.copies = PCRNNUnit(model, alpha_h=calibration.alpha_h, alpha_c=alpha_c, project=True)
+        self.alpha_h, self.alpha_c, self.project = self.copies.alpha_h, self.copies.alpha_c, True
+        self._eye = np.eye(model.config.n_causes, dtype=model.dtype)
+        self._x: Optional[np.ndarray] = None  # the copies' priors of the current step (B·p, k)
         self._log_prior: Optional[np.ndarray] = None
         self.free_energy: Optional[np.ndarray] = None  # Fₖ(t) (B, p)
         self.belief: Optional[np.ndarray] = None  # cₜ (B, p)
 
     @property
     def t(self) -> int:
-        if self.state is None:
-            raise RuntimeError("reset() the unit before stepping it")
-        return self.state.t
+        return self.copies.t
 
     def reset(self, causes: np.ndarray) -> None:
         p = self.model.config.n_causes
@@ -139,18 +136,14 @@ class HypothesisUnit:
         batch = prior.shape[0]
         with np.errstate(divide="ignore"):
             self._log_prior = np.log(prior)
-        self.state = self.model.reset(np.tile(self._eye, (batch, 1)))
+        self.copies.reset(np.tile(self._eye, (batch, 1)))
         self.free_energy = np.zeros((batch, p))
         self.belief = prior.copy()
-        self.prior_ = None
+        self._x = None
 
     def predict(self) -> np.ndarray:
-        if self.state is None:
-            raise RuntimeError("reset() the unit before stepping it")
-        if self.prior_ is not None:
-            raise RuntimeError(f"step {self.state.t}: predict() called twice without correct()")
-        self.prior_ = self.model.prior(self.state)
-        return self._mix(self.prior_.x)
+        self._x = self.copies.predict()
+        return self._mix(self._x)
 
     def _mix(self, rows: np.ndarray) -> np.ndarray:
         """Belief-weighted mixture over the hypotheses: (B·p, m) → (B, m)."""
@@ -160,19 +153,18 @@ class HypothesisUnit:
         return cast(np.ndarray, np.einsum("bp,bpm->bm", self.belief, per))
 
     def correct(self, target: Optional[np.ndarray]) -> Posterior:
-        if (self.prior_ is None or self.state is None or self.belief is None or self._log_prior is None
-                or self.free_energy is None):  # (all but prior_ are set together by reset())
+        if self._x is None or self.belief is None or self._log_prior is None or self.free_energy is None:
             raise RuntimeError("correct() before predict()")
-        prior, p = self.prior_, self.model.config.n_causes
+        p, t = self.model.config.n_causes, self.copies.t
         batch = self.belief.shape[0]
-        x_mix = self._mix(prior.x)
+        x_mix = self._mix(self._x)
+        eps: Optional[np.ndarray] = None
         if target is None:
-            post = self.model.posterior(prior, None, 0.0)
-            eps: Optional[np.ndarray] = None
+            post = self.copies.correct(None)
         else:
-            target = check_array("target", target, x_mix.shape, prior.x.dtype)
-            post = self.model.posterior(prior, np.repeat(target, p, axis=0), self.alpha_h, self.alpha_c, project=True)
-            log_pi = self.calibration.log_precision(prior.t)  # (p, k)
+            target = check_array("target", target, x_mix.shape, self._x.dtype)
+            post = self.copies.correct(np.repeat(target, p, axis=0))
+            log_pi = self.calibration.log_precision(t)  # (p, k)
             err = cast(np.ndarray, post.eps).reshape(batch, p, -1)  # not None: a target was given
             self.free_energy += 0.5 * np.sum(err * err * np.exp(log_pi) - log_pi, axis=-1)
             logits = self._log_prior - self.free_energy / self.calibration.temperature
@@ -180,8 +172,7 @@ class HypothesisUnit:
             belief = np.exp(logits)
             self.belief = belief / belief.sum(axis=1, keepdims=True)
             eps = x_mix - target
-        self.state = self.model.advance(prior, post)
-        self.prior_ = None
+        self._x = None
         return Posterior(eps=eps, h=self._mix(post.h), eps_h=self._mix(post.eps_h), c=self.belief.copy())
 
     def end_episode(self) -> None:
