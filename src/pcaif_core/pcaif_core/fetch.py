@@ -34,6 +34,8 @@ from dataclasses import dataclass
 from pathlib import Path, PurePosixPath
 from typing import IO, Callable, Optional
 
+from tqdm import tqdm
+
 from pcaif_core.data import (DATA_ENV, DATA_FILE, DataError, default_data_candidates, load_character_trajectories,
                              resolve_data_path, user_cache_file)
 
@@ -96,8 +98,6 @@ def check_dataset(path: Path, counts: Optional[tuple[int, int]] = None, label: O
 
 def _download(url: str, out: IO[bytes], timeout: float, progress: bool) -> tuple[str, int]:
     """Stream ``url`` into the open file ``out``; (SHA-256, bytes). Truncation is an error."""
-    from tqdm import tqdm
-
     req = urllib.request.Request(url, headers={"User-Agent": "pcaif-data-fetch (Python urllib)"})
     try:
         resp = urllib.request.urlopen(req, timeout=timeout)
