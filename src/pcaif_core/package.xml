@@ -12,6 +12,8 @@
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <!-- dtaidistance (DTW, the recognition experiment's 1-NN reference) has no rosdep key: it comes
+       from PyPI with requirements.txt -->
 
   <test_depend>python3-pytest</test_depend>
 
