@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from pcaif_core.cli import main
 from pcaif_ros import topics
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -133,3 +134,14 @@ def test_user_params_files_are_merged_per_node(tmp_path):
     f.write_text("arm_sim: {steps: 3}\n")
     with pytest.raises(ValueError, match="no ros__parameters"):
         merge_user_params(str(f), ["arm_sim"])
+
+
+def test_graph_run_names_letters_no_model_knows_before_starting_anything(capsys):
+    """Letters outside the data set, or outside the motor model given, are refused with the letters
+    named, before any node starts (exit 2)."""
+    from pcaif_core.cli import main
+
+    assert main(["graph", "run", "--letters", "a,x", "--quiet"]) == 2
+    assert "letters x are not letters of the data set" in capsys.readouterr().err
+    assert main(["graph", "run", "--letters", "a,z", "--motor", str(ROOT / "models" / "motor_abc.npz"), "--quiet"]) == 2
+    assert "letters z are not among the motor model's abc" in capsys.readouterr().err

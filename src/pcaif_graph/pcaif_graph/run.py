@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from pcaif_core.data import ALPHABET
 from pcaif_core.infer import first_right_step
 from pcaif_core.jsonio import write_json
 from pcaif_core.models import load_model
@@ -82,6 +83,9 @@ def build_params(args) -> dict[str, dict]:
 def _check_letters(letters, per: dict[str, dict]) -> None:
     """Every letter asked for is one the models know (in mode infer the visual model need not
     know it: it tells which of its letters it sees)."""
+    foreign = sorted(set(letters) - set(ALPHABET))
+    if foreign:
+        raise ValueError(f"letters {''.join(foreign)} are not letters of the data set (it has the 20 letters {ALPHABET})")
     checks = [("motor", "motor_pcrnn")]
     if per["visual_pcrnn"].get("mode", "predict") != "infer":
         checks.append(("visual", "visual_pcrnn"))
