@@ -139,8 +139,6 @@ def test_user_params_files_are_merged_per_node(tmp_path):
 def test_graph_run_names_letters_no_model_knows_before_starting_anything(capsys):
     """Letters outside the data set, or outside the motor model given, are refused with the letters
     named, before any node starts (exit 2)."""
-    from pcaif_core.cli import main
-
     assert main(["graph", "run", "--letters", "a,x", "--quiet"]) == 2
     assert "letters x are not letters of the data set" in capsys.readouterr().err
     assert main(["graph", "run", "--letters", "a,z", "--motor", str(ROOT / "models" / "motor_abc.npz"), "--quiet"]) == 2
