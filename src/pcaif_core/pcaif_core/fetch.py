@@ -141,6 +141,7 @@ def _extract(archive: Path, url: str, dest: Path) -> None:
                 shutil.copyfileobj(src, out, CHUNK)
                 out.flush()
                 os.fsync(out.fileno())
+    # NotImplementedError: zipfile's answer to a member packed with a compression it cannot read
     except (zipfile.BadZipFile, zlib.error, EOFError, NotImplementedError) as exc:
         raise FetchError(f"{url}: not a readable zip archive ({type(exc).__name__}: {exc})") from None
 

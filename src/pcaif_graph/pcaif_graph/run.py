@@ -3,6 +3,7 @@ one episode per letter, the metrics of the run (exit status: see :mod:`pcaif_gra
 
 from __future__ import annotations
 
+import functools
 import os
 import signal
 import sys
@@ -15,7 +16,7 @@ import yaml
 from pcaif_core.data import ALPHABET
 from pcaif_core.infer import first_right_step
 from pcaif_core.jsonio import write_json
-from pcaif_core.models import load_model
+from pcaif_core.models import ModelFile, load_model
 from pcaif_ros import topics
 from pcaif_ros.paths import default_model
 from pcaif_ros.status import StatusEvent
@@ -34,6 +35,21 @@ def _yaml_value(text: str):
     return yaml.safe_load(text)
 
 
+@functools.lru_cache(maxsize=8)
+def _read_model(path: str, kind: str, stamp: tuple[int, int]) -> ModelFile:
+    return load_model(path, kind=kind)
+
+
+def read_model(path: str, kind: str) -> ModelFile:
+    """A model file read once per run start (build_params checks each file, the letter check and
+    the recognition metrics read them again); a file rewritten in between is read anew."""
+    try:
+        st = os.stat(path)
+    except OSError:
+        return load_model(path, kind=kind)  # the clear error of a missing file
+    return _read_model(str(path), kind, (st.st_mtime_ns, st.st_size))
+
+
 def build_params(args) -> dict[str, dict]:
     """Per-node parameters: the --params file, then the options (options win)."""
 
@@ -44,8 +60,8 @@ def build_params(args) -> dict[str, dict]:
         elif not per[node].get("model"):
             per[node]["model"] = str(default_model(kind, args.letters))
         path = per[node]["model"]
-        load_model(path, kind=kind)  # a clear error now, not a node refusing to start later
-    motor = load_model(per["motor_pcrnn"]["model"], kind="motor")
+        read_model(path, kind)  # a clear error now, not a node refusing to start later
+    motor = read_model(per["motor_pcrnn"]["model"], "motor")
     if motor.arm is not None:
         for node in ("aif_controller", "arm_sim"):
             for k, v in motor.arm.to_dict().items():
@@ -90,7 +106,7 @@ def _check_letters(letters, per: dict[str, dict]) -> None:
     if per["visual_pcrnn"].get("mode", "predict") != "infer":
         checks.append(("visual", "visual_pcrnn"))
     for kind, node in checks:
-        mf = load_model(per[node]["model"], kind=kind)
+        mf = read_model(per[node]["model"], kind)
         missing = sorted(set(letters) - set(mf.letters))
         if missing:
             raise ValueError(f"letters {''.join(missing)} are not among the {kind} model's {''.join(mf.letters)} "
@@ -166,7 +182,7 @@ def run_graph(args) -> int:
 
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     params = build_params(args)
-    visual_letters = load_model(params["visual_pcrnn"]["model"], kind="visual").letters
+    visual_letters = read_model(params["visual_pcrnn"]["model"], "visual").letters
     recognizing = False
     log = (lambda *a: None) if args.quiet else (lambda *a: print(*a, file=sys.stderr, flush=True))
 
