@@ -1,6 +1,7 @@
 """``ros2 topic pub``: publish a message given as YAML, once (``-1/--once``), N times (``-t``) or
 until Ctrl-C, at ``-r`` Hz (default 1). With ``--once`` / ``--times`` it first waits for one
-matching subscription (``-w N`` to choose how many, ``--max-wait-time-secs`` to give up). Prints
+matching subscription (``-w N`` to choose how many, ``--max-wait-time-secs`` to give up), and at
+the end for reliable subscriptions to acknowledge what was sent. Prints
 ``publisher: beginning loop`` and ``publishing #N: <the message's repr>`` as the real verb."""
 
 from __future__ import annotations
@@ -10,6 +11,7 @@ import sys
 import time
 
 import rclpy
+from rclpy.duration import Duration
 
 from pcaif_graph.ros2cli.direct import (CliError, DirectNode, add_direct_node_arguments, get_message, nonnegative_int, positive_float)
 from pcaif_graph.ros2cli.message import parse_values, set_message_fields
@@ -18,6 +20,7 @@ from pcaif_graph.ros2cli.qos import add_qos_arguments, qos_profile_from_args
 __all__ = ["add_arguments", "main"]
 
 WAIT_STEP = 0.1  # seconds between checks for matching subscriptions
+ACK_TIMEOUT = 10.0  # seconds to wait, after the last of N messages, for reliable subscriptions to acknowledge
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -102,5 +105,11 @@ def main(args, ros_args) -> int:
             while times == 0 or count < times:
                 rclpy.spin_once(node)
             node.destroy_timer(timer)
+        # A reliable subscription that the publisher matched may not yet have matched the publisher
+        # back (discovery is not symmetric): its first samples then arrive only by retransmission,
+        # which needs this process alive. Best-effort publishers return at once.
+        if times != 0 and not pub.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT)):
+            print(f"ros2 topic pub: not every subscription acknowledged the messages within {ACK_TIMEOUT:g} s",
+                  file=sys.stderr)
         time.sleep(args.keep_alive)  # let the last message reach the wire
     return 0
