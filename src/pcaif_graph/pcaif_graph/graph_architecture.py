@@ -101,7 +101,7 @@ class GraphArchitecture:
         return self
 
     def stop(self) -> dict:
-        """Stop the recorder (the bag is finalised) and the nodes; their exit codes."""
+        """Stop the nodes, then the recorder (the bag is finalised); their exit codes."""
         codes: dict = {}
         if self.procs is None:
             return codes
@@ -109,12 +109,9 @@ class GraphArchitecture:
         # a second Ctrl-C must not leave the nodes running (they have sessions of their own)
         old = signal.signal(signal.SIGINT, signal.SIG_IGN) if threading.current_thread() is threading.main_thread() else None
         try:
-            if self.client is not None and "pcaif_recorder" in self.procs.procs:
-                self.client.spin_for(0.5)
-                codes["pcaif_recorder"] = self.procs.stop_one("pcaif_recorder", timeout=60.0)
-        finally:
             if self.client is not None:
                 self.client.close()
+        finally:
             codes.update(self.procs.stop())
             self.procs = self.client = None
             self.exit_codes = codes

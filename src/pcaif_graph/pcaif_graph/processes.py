@@ -126,6 +126,7 @@ class GraphProcesses:
         self.procs: dict[str, subprocess.Popen] = {}
         self.where: dict[str, str] = {}
         self._logs: dict[str, IO[bytes]] = {}
+        self._last: set[str] = set()  # stopped after the others (stop_last)
 
     def start(self) -> None:
         for name in self.names:
@@ -134,12 +135,15 @@ class GraphProcesses:
             self.start_process(name, argv + ["--ros-args", "-r", f"__ns:={self.namespace}",
                                              "--params-file", str(self.params_file)], where)
 
-    def start_process(self, name: str, argv: list[str], where: str = "") -> subprocess.Popen:
+    def start_process(self, name: str, argv: list[str], where: str = "", stop_last: bool = False) -> subprocess.Popen:
+        """Start one more process of the graph; ``stop_last``: stop it after all the others (see :meth:`stop`)."""
         log = open(self.log_dir / f"{name}.log", "wb")
         self._logs[name] = log
         p = subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT, env=self.env, start_new_session=True)
         self.procs[name] = p
         self.where[name] = where
+        if stop_last:
+            self._last.add(name)
         return p
 
     def log_tail(self, name: str, lines: int = 8) -> str:
@@ -175,22 +179,31 @@ class GraphProcesses:
             log.close()
         return p.returncode
 
-    def stop(self, timeout: float = 10.0) -> dict[str, int]:
-        """SIGINT every node (they shut down cleanly), SIGKILL after ``timeout``; exit codes."""
-        for p in self.procs.values():
+    def stop(self, timeout: float = 10.0, last_timeout: float = 60.0) -> dict[str, int]:
+        """SIGINT every node (they shut down cleanly), SIGKILL after ``timeout``; exit codes. The
+        processes started with ``stop_last`` (the recorder) are stopped after the others have
+        exited (SIGKILL after ``last_timeout``: a large bag takes a while to finalise): a stopping
+        node first waits for its last messages to be acknowledged, so the recorder still receives
+        what was in flight."""
+        self._stop_wave([n for n in self.procs if n not in self._last], timeout)
+        self._stop_wave([n for n in self.procs if n in self._last], last_timeout)
+        for log in self._logs.values():
+            log.close()
+        self._logs.clear()
+        return {n: p.returncode for n, p in self.procs.items()}
+
+    def _stop_wave(self, names: list[str], timeout: float) -> None:
+        procs = [self.procs[n] for n in names]
+        for p in procs:
             if p.poll() is None:
                 p.send_signal(signal.SIGINT)
         deadline = time.monotonic() + timeout
-        for p in self.procs.values():
+        for p in procs:
             try:
                 p.wait(max(0.1, deadline - time.monotonic()))
             except subprocess.TimeoutExpired:
                 p.kill()
                 p.wait(5)
-        for log in self._logs.values():
-            log.close()
-        self._logs.clear()
-        return {n: p.returncode for n, p in self.procs.items()}
 
     def __enter__(self):
         self.start()

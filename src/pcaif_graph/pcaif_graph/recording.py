@@ -37,7 +37,7 @@ def start_recorder(procs: GraphProcesses, client: "GraphClient", bag: str, names
                          {"pcaif_recorder": {"output": str(Path(bag).resolve()), "storage": "mcap", "topics": names}}, "")
     before = client.endpoint_reports()
     procs.start_process("pcaif_recorder", argv + ["--ros-args", "-r", "__node:=pcaif_recorder",
-                                                  "--params-file", str(pfile)], where)
+                                                  "--params-file", str(pfile)], where, stop_last=True)
     deadline = time.monotonic() + 30.0
     recorded = set(names)
     while True:

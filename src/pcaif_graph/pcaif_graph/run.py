@@ -230,13 +230,6 @@ def run_graph(args) -> int:
                 if procs.dead():
                     code = 3
                     break
-        if args.bag and "pcaif_recorder" in procs.procs:
-            client.spin_for(0.5)
-            recorder_code = procs.stop_one("pcaif_recorder", timeout=30.0)
-            if recorder_code != 0:
-                log(f"pcaif graph: the recorder exited with status {recorder_code}; its log ends:\n"
-                    f"{procs.log_tail('pcaif_recorder')}")
-                code = max(code, 3)
     except NamespaceInUse as exc:
         log(f"pcaif graph: refusing to start: {exc}")
         code = NAMESPACE_IN_USE
@@ -254,11 +247,16 @@ def run_graph(args) -> int:
         signal.signal(signal.SIGTERM, old)
         if client is not None:
             client.close()
-        exits = procs.stop()
+        exits = procs.stop()  # the nodes, then the recorder (it finalises the bag)
         bad = {n: c for n, c in exits.items() if c not in (0, -2, 130) and n != "pcaif_recorder"}
         if bad and code == 0:
             log(f"pcaif graph: nodes exited with {bad}")
             code = 3
+        recorder_code = exits.get("pcaif_recorder", 0)
+        if recorder_code != 0 and not interrupted:
+            log(f"pcaif graph: the recorder exited with status {recorder_code}; its log ends:\n"
+                f"{procs.log_tail('pcaif_recorder')}")
+            code = max(code, 3)
     metrics = summarise(results, time.monotonic() - t_start, {
         "letters": list(args.letters), "exit_code": code, "interrupted": interrupted,
         "node_exit_codes": exits, "nodes_started_from": procs.where, "params": params,

@@ -7,10 +7,12 @@ from __future__ import annotations
 import cProfile
 import os
 import signal
+import time
 from typing import Any, Callable, Iterable, Optional, cast
 
 import rclpy
 from rcl_interfaces.msg import SetParametersResult
+from rclpy.duration import Duration
 from rclpy.event_handler import PublisherEventCallbacks, QoSRequestedIncompatibleQoSInfo, SubscriptionEventCallbacks
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
@@ -193,6 +195,24 @@ def declare_arm(params: Params) -> Optional[Arm]:
         return None
 
 
+FLUSH_TIMEOUT = 5.0  # seconds a stopping node waits, in all, for its reliable readers to acknowledge
+
+
+def flush_publishers(node: Node, timeout: float) -> bool:
+    """Wait, at most ``timeout`` s in all, until every reliable subscriber (the recorder above all)
+    has acknowledged what this node published. A sample dropped on a loaded machine is resent
+    only after the writer's next heartbeat; a node that exits at once takes it with it. False when
+    something stayed unacknowledged (logged)."""
+    deadline = time.monotonic() + timeout
+    for pub in list(node.publishers):
+        left = max(0.0, deadline - time.monotonic())
+        if not pub.wait_for_all_acked(Duration(seconds=left)):
+            node.get_logger().warning(f"{pub.topic_name}: not every subscriber acknowledged the last messages "
+                                      f"within {timeout:g} s of shutting down")
+            return False
+    return True
+
+
 def run_node(factory: Callable[[], GraphNode], args: Optional[list[str]] = None) -> int:
     """rclpy.init, build the node, spin until Ctrl-C / SIGTERM / external shutdown, clean up.
     Returns the exit status: 0, or 2 when the node refused to start (the reason is logged).
@@ -236,6 +256,7 @@ def run_node(factory: Callable[[], GraphNode], args: Optional[list[str]] = None)
             executor.shutdown()  # lets go of the node's handles before the node is destroyed
         if node is not None:
             try:
+                flush_publishers(node, FLUSH_TIMEOUT)
                 node.shutdown_hook()
             finally:
                 node.destroy_node()
