@@ -103,3 +103,28 @@ def test_demonstrations_replayed_from_a_bag_are_recognised_as_in_the_core(tmp_pa
     assert worst <= 1e-9, worst
     accuracy = np.mean([e["recognized"] == e["letter"] for e in eps])
     assert accuracy >= 0.9, [(e["letter"], e["recognized"]) for e in eps]
+
+
+@pytest.mark.parametrize("kind", ["visual", "motor"])
+def test_a_node_started_by_hand_for_all_letters_loads_the_alphabet_model(kind, tmp_path):
+    """``ros2 run <kind>_pcrnn_node ... -p letters:=all`` with no ``model``: the 20-letter model;
+    without ``letters``: the a, b, c one."""
+    pkg = f"{kind}_pcrnn_node"
+    ready = {}
+    for letters in ("all", ""):
+        extra = ["-p", f"letters:={letters}"] if letters else []
+        p = subprocess.Popen([PY, "-m", f"{pkg}.{pkg}", "--ros-args", "-r", f"__ns:=/by_hand_{kind}", *extra],
+                             env=ros_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        try:
+            deadline = time.monotonic() + 60
+            line = ""
+            while "PC-RNN ready" not in line:
+                line = p.stdout.readline()
+                assert line or p.poll() is None, f"{pkg} exited with {p.returncode} before it was ready"
+                assert time.monotonic() < deadline, f"{pkg} was not ready within 60 s"
+            ready[letters] = line
+        finally:
+            p.terminate()
+            p.wait(10)
+    assert f"letters={ALPHABET}," in ready["all"], ready["all"]
+    assert "letters=abc," in ready[""], ready[""]

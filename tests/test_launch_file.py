@@ -25,7 +25,7 @@ def _launch() -> ET.Element:
 def test_launch_file_starts_the_launchers_nodes():
     root = _launch()
     args = {a.get("name"): a.get("default") for a in root.findall("arg")}
-    assert args == {"namespace": topics.DEFAULT_NAMESPACE, "visual_model": "", "motor_model": ""}
+    assert args == {"namespace": topics.DEFAULT_NAMESPACE, "letters": "", "visual_model": "", "motor_model": ""}
     nodes = root.findall("node")
     assert {n.get("name"): (n.get("pkg"), n.get("exec")) for n in nodes} == NODES
     assert len(nodes) == len(NODES)
@@ -40,7 +40,7 @@ def test_launch_file_starts_the_launchers_nodes():
         # the params file comes first, so the launch arguments override it
         assert params[0].get("from") == files[0]
         values = {p.get("name"): p.get("value") for p in params if p.get("name")}
-        assert values == ({"model": models[name]} if name in models else {}), (name, values)
+        assert values == ({"model": models[name], "letters": "$(var letters)"} if name in models else {}), (name, values)
     used = set(re.findall(r"\$\(var (\w+)\)", LAUNCH.read_text()))
     assert used == set(args)
 

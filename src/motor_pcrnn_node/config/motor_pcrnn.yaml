@@ -1,7 +1,8 @@
 # Parameters of the motor PC-RNN node
 /**/motor_pcrnn:
   ros__parameters:
-    model: ""                 # empty: the shipped models/motor_abc.npz
+    model: ""                 # empty: the shipped model that knows `letters`
+    letters: ""               # e.g. abc, all: models/motor_abc.npz if all among a, b, c (or empty), else motor_all.npz
     alpha_h: 0.0001           # posterior gain towards m*
     learn: false              # online learning from m* with the local rules
     schedule: online          # online | episode

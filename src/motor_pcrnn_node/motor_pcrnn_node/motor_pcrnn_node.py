@@ -30,7 +30,7 @@ class MotorPCRNNNode(PCRNNNodeBase):
         super().__init__("motor_pcrnn")
         P = self.params
         D = MotorTrainingConfig()  # the notebook's gain and rates, as `pcaif train-motor`
-        path = P.str("model", "", "motor model file (.npz); empty: the shipped models/motor_abc.npz", dynamic=True)
+        path = self.declare_model()
         alpha_h = P.float("alpha_h", D.alpha_h, 0.0, 10.0, "α_h: posterior gain of the hidden state towards m*",
                           dynamic=True)
         self.learning = P.bool("learn", False, "learn online from the targets m* with the local rules")

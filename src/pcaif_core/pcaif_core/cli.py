@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import Any, Callable, Optional, Sequence
 
 from pcaif_core import plots
-from pcaif_core.data import ALPHABET, DataError, LetterSplit, letter_split, load_character_trajectories
+from pcaif_core.data import DataError, LetterSplit, letter_split, load_character_trajectories, parse_letters
 from pcaif_core.experiments import REGISTRY, Context, run_experiment
 from pcaif_core.infer import GradientSettings, InferMethod, arm_writing, run_inference
 from pcaif_core.jsonio import write_json
@@ -40,14 +40,10 @@ def register(name: str, help: str, add_arguments: Callable[..., Any], run: Calla
 
 def letters_argument(text: str) -> tuple[str, ...]:
     """argparse type for letters: "a,b,c", "abc", or "all" (the data set's 20 letters)."""
-    if text.strip() == "all":
-        return tuple(ALPHABET)
-    parts = [p.strip() for p in text.replace(" ", "").split(",") if p.strip()]
-    if len(parts) == 1 and len(parts[0]) > 1:
-        parts = list(parts[0])
-    if not parts or any(len(p) != 1 for p in parts):
-        raise argparse.ArgumentTypeError(f"letters must be single characters separated by commas, got {text!r}")
-    return tuple(parts)
+    try:
+        return parse_letters(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def _float(text: str) -> float:

@@ -22,6 +22,7 @@ import numpy as np
 
 __all__ = [
     "ALPHABET",
+    "parse_letters",
     "DATA_ENV",
     "DATA_FILE",
     "UCI_URL",
@@ -41,6 +42,18 @@ DATA_ENV = "PCAIF_DATA"
 # the 20 letters of the data set (single strokes: no f, i, j, k, t, x), in its key order
 ALPHABET = "abcdeghlmnopqrsuvwyz"
 DATA_FILE = "mixoutALL_shifted.mat"
+
+
+def parse_letters(text: str) -> tuple[str, ...]:
+    """Letters written as "a,b,c", "abc", or "all" (the data set's 20 letters); ValueError otherwise."""
+    if text.strip() == "all":
+        return tuple(ALPHABET)
+    parts = [p.strip() for p in text.replace(" ", "").split(",") if p.strip()]
+    if len(parts) == 1 and len(parts[0]) > 1:
+        parts = list(parts[0])
+    if not parts or any(len(p) != 1 for p in parts):
+        raise ValueError(f"letters must be single characters separated by commas, or 'all', got {text!r}")
+    return tuple(parts)
 UCI_URL = "https://archive.ics.uci.edu/dataset/175/character+trajectories"
 FETCH_HELP = (
     f"To download the UCI 'Character Trajectories' data set ({UCI_URL}) run: pcaif data fetch "

@@ -23,6 +23,7 @@ import numpy as np
 from builtin_interfaces.msg import Time
 from std_msgs.msg import String
 
+from pcaif_core.data import parse_letters
 from pcaif_core.episode import PCRNNUnit
 from pcaif_core.learning import LearningRates, LocalLearner, Schedule
 from pcaif_core.models import ModelFile, load_model, save_model, ModelFileError
@@ -33,7 +34,7 @@ from pcaif_ros.convert import stamp_ns, to_time, Rejected, VectorOut
 from pcaif_ros.episodes import EpisodeInfo, EpisodeStamps
 from pcaif_ros.node_base import GraphNode
 from pcaif_ros.params import StartupError
-from pcaif_ros.paths import default_model
+from pcaif_ros.paths import SHIPPED, SHIPPED_ALPHABET, SHIPPED_LETTERS, default_model
 from pcaif_ros.qos import EVENT_QOS, STEP_QOS
 from pcaif_ros.status import StatusEvent
 
@@ -62,14 +63,35 @@ class PCRNNNodeBase(GraphNode, metaclass=ABCMeta):
     project = False  # causes clipped and renormalised after their update (the paper's inference)
 
     # -- set-up ------------------------------------------------------------------------------
-    def _read_model(self, path: str) -> ModelFile:
-        """The model file at ``path`` (empty: the shipped one); ValueError naming the problem."""
-        if not path:
-            path = str(default_model(self.kind))
+    def declare_model(self) -> str:
+        """Declare ``model`` and ``letters``; the model path asked for (empty: a shipped one)."""
+        P = self.params
+        path = P.str("model", "", f"{self.kind} model file (.npz); empty: the shipped model that knows `letters`",
+                     dynamic=True)
+        text = P.str("letters", "", f"letters this node must know ('abc', 'a,d,z', 'all'); with an empty `model`: "
+                     f"models/{SHIPPED[self.kind]} when they are all among {', '.join(SHIPPED_LETTERS)} (or none is "
+                     f"given), else the 20-letter models/{SHIPPED_ALPHABET[self.kind]}")
+        self.required_letters: tuple[str, ...] = ()
         try:
-            return load_model(path, kind=self.kind)
+            self.required_letters = parse_letters(text) if text.strip() else ()
+        except ValueError as exc:
+            P.errors.append(f"letters: {exc}")
+        return path
+
+    def _read_model(self, path: str) -> ModelFile:
+        """The model file at ``path`` (empty: the shipped one that knows ``letters``); ValueError
+        naming the problem, also when the model does not know every letter of ``letters``."""
+        if not path:
+            path = str(default_model(self.kind, self.required_letters or None))
+        try:
+            mf = load_model(path, kind=self.kind)
         except ModelFileError as exc:
             raise ValueError(str(exc)) from None
+        unknown = [c for c in self.required_letters if c not in mf.letters]
+        if unknown:
+            raise ValueError(f"{path}: knows the letters {''.join(mf.letters)}, not {', '.join(unknown)} asked for by "
+                             f"`letters` (leave `model` empty to get the shipped model that knows them)")
+        return mf
 
     def _load(self, path: str) -> Optional[ModelFile]:
         try:
@@ -184,7 +206,8 @@ class PCRNNNodeBase(GraphNode, metaclass=ABCMeta):
         try:
             causes = self.causes_for(info.letter)
         except ValueError as exc:
-            reason = f"cannot take part in episode {info.episode}: {exc}"
+            reason = (f"cannot take part in episode {info.episode}: {exc} (start it with `letters` naming every "
+                      f"letter to write, e.g. -p letters:=all, or a `model` that knows them)")
             self.get_logger().error(reason)
             self.status(StatusEvent.ERROR, episode=info.episode, letter=info.letter, reason=reason)
             return

@@ -1,7 +1,8 @@
 # Parameters of the visual PC-RNN node (ros2 run visual_pcrnn_node visual_pcrnn_node --ros-args --params-file THIS)
 /**/visual_pcrnn:
   ros__parameters:
-    model: ""                 # empty: the shipped models/visual_abc.npz
+    model: ""                 # empty: the shipped model that knows `letters`
+    letters: ""               # e.g. abc, all: models/visual_abc.npz if all among a, b, c (or empty), else visual_all.npz
     mode: predict             # predict | infer | learn
     inference: hypotheses     # mode infer: hypotheses (calibrated, the default) | gradient (the paper's)
     alpha_h: 0.0              # motor→visual pathway gain (0: the visual model runs free)

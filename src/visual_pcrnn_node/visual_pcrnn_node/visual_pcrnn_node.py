@@ -48,7 +48,7 @@ class VisualPCRNNNode(PCRNNNodeBase):
     def __init__(self) -> None:
         super().__init__("visual_pcrnn")
         P = self.params
-        path = P.str("model", "", "visual model file (.npz); empty: the shipped models/visual_abc.npz", dynamic=True)
+        path = self.declare_model()
         self.mode = P.str("mode", "predict", "predict | infer (recognition: causes start uniform) | learn (local rules)",
                           MODES)
         self.inference = P.str("inference", InferMethod.HYPOTHESES.value, "mode 'infer': hypotheses (one clamped copy "
