@@ -17,6 +17,7 @@
   <exec_depend>pcaif_core</exec_depend>
   <exec_depend>pcaif_ros</exec_depend>
   <exec_depend>pcaif_bag</exec_depend>
+  <exec_depend>pcaif_viz</exec_depend>
   <exec_depend>visual_pcrnn_node</exec_depend>
   <exec_depend>motor_pcrnn_node</exec_depend>
   <exec_depend>aif_controller_node</exec_depend>

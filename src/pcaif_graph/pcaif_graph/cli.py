@@ -10,6 +10,8 @@ between them is matched, runs one episode per letter in order, writes the metric
 the nodes with SIGINT. Exit status: 0 all episodes done; 1 an episode failed (timeout, abort) but
 the graph stayed up; 3 a node died or refused to start; 2 bad arguments; 5 another graph already
 uses the namespace in this ROS domain (nothing was started; use ``--namespace``); 130 interrupted.
+``--foxglove [PORT]`` also serves every topic to the Foxglove app (:mod:`pcaif_graph.liveview`); a port
+that cannot be bound is a start-up failure (exit 3, with the bridge's reason).
 """
 
 from __future__ import annotations
@@ -21,6 +23,8 @@ from pathlib import Path
 from pcaif_core.cli import letters_argument
 from pcaif_core.experiments import RUNNER_EXPERIMENTS, Context
 from pcaif_ros import topics
+
+from pcaif_viz.defaults import DEFAULT_HOST, DEFAULT_PORT
 
 __all__ = ["register_commands", "add_arguments", "run"]
 
@@ -51,6 +55,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="any node parameter, e.g. aif_controller.alpha_m=0.1 (YAML value), repeatable")
     r.add_argument("--metrics", help="metrics JSON to write")
     r.add_argument("--bag", help="record the run into this rosbag2 directory (the pcaif_bag recorder)")
+    r.add_argument("--foxglove", nargs="?", type=_port, const=DEFAULT_PORT, metavar="PORT",
+                   help=f"live view: serve every graph topic to the Foxglove app over WebSocket "
+                        f"(ws://HOST:PORT, default port {DEFAULT_PORT}; docs/liveview.md)")
+    r.add_argument("--foxglove-host", default=DEFAULT_HOST, metavar="HOST",
+                   help=f"address the live view binds ({DEFAULT_HOST}: this machine only; 0.0.0.0: every interface)")
     r.add_argument("--namespace", default="/pcaif", help="namespace of the graph's nodes and topics (/pcaif)")
     r.add_argument("--discovery-wait", type=float, default=2.0,
                    help="seconds of ROS discovery to find another graph in the namespace before starting (exit 5 "
@@ -78,6 +87,16 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     e.add_argument("--python", action="store_true", help="start the nodes with python -m even when built")
     t = sub.add_parser("topics", help="print the topic table (markdown)")
     t.add_argument("--namespace", default="", help="resolve names under this namespace")
+
+
+def _port(text: str) -> int:
+    try:
+        port = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a port number: {text!r}") from None
+    if not 1 <= port <= 65535:
+        raise argparse.ArgumentTypeError(f"a port is in [1, 65535], got {port}")
+    return port
 
 
 def run(args) -> int:

@@ -19,7 +19,7 @@ from pcaif_ros import topics
 
 from pcaif_graph.params_file import write_params
 
-__all__ = ["NODES", "RECORDER", "GraphError", "NodeDied", "project_root", "install_dir", "install_env", "node_command",
+__all__ = ["NODES", "RECORDER", "BRIDGE", "GraphError", "NodeDied", "project_root", "install_dir", "install_env", "node_command",
            "stale_install", "GraphProcesses"]
 
 # node name -> (package, executable)
@@ -32,6 +32,7 @@ NODES = {
 
 
 RECORDER = ("pcaif_bag", "recorder", "pcaif_bag.recorder")
+BRIDGE = ("pcaif_viz", "bridge", "pcaif_viz.bridge")  # the live view (Foxglove WebSocket)
 
 
 class GraphError(RuntimeError):

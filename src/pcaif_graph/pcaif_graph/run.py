@@ -22,6 +22,7 @@ from pcaif_ros.paths import default_model
 from pcaif_ros.status import StatusEvent
 
 from pcaif_graph.client import GraphClient
+from pcaif_graph.liveview import start_bridge
 from pcaif_graph.namespace_guard import NAMESPACE_IN_USE, NamespaceInUse, refuse_if_in_use
 from pcaif_graph.params_file import merge_user_params
 from pcaif_graph.processes import NODES, GraphError, GraphProcesses, NodeDied, stale_install
@@ -211,6 +212,10 @@ def run_graph(args) -> int:
         log(f"pcaif graph: nodes starting ({', '.join(f'{n} from {w}' for n, w in procs.where.items())}); "
             f"logs in {procs.log_dir}")
         client.wait_for_graph(procs, args.startup_timeout)
+        if args.foxglove:
+            url = start_bridge(procs, client, args.namespace, args.foxglove, args.foxglove_host, not args.python)
+            log(f"pcaif graph: live view on {url} (Foxglove: Open connection → Foxglove WebSocket; layout "
+                "docs/foxglove/pcaif.json)")
         if args.bag:
             start_recorder(procs, client, args.bag, args.namespace, not args.python)
             log(f"pcaif graph: recording to {args.bag}")

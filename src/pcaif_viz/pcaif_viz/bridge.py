@@ -1,0 +1,228 @@
+"""The live view's bridge node: every topic of the graph served over the Foxglove WebSocket
+protocol, as ``foxglove_bridge`` serves it, so the Foxglove app plots the graph while it runs.
+
+Run it beside any running graph, or let ``pcaif graph run --foxglove [PORT]`` start it::
+
+    ros2 run pcaif_viz bridge --ros-args -p namespace:=/pcaif -p port:=8765 [-p host:=0.0.0.0]
+    pcaif viz [--namespace /pcaif] [--port 8765] [--host 127.0.0.1]
+
+Each topic is one channel: its messages in their ROS 2 CDR encoding (the serialized bytes the
+subscription received, unchanged: ``encoding`` ``cdr``), its type as the schema name and the
+``ros2msg`` schema of :mod:`pcaif_viz.schemas`. The topics are the graph's topic table
+(:mod:`pcaif_ros.topics`, under ``namespace``: advertised from the start, with their table types)
+and whatever else is published under ``namespace`` (discovered every ``discovery_period`` s, with
+the publishers' type). Messages are stamped with the time they arrived (ns, system clock), as
+foxglove_bridge does; the header stamps are in the messages.
+
+The server is the Foxglove SDK's (``foxglove-sdk``): it speaks the ``foxglove.sdk.v1`` subprotocol,
+binds ``host`` (127.0.0.1 unless asked), and sends each client only the channels it subscribed
+to. A client that does not keep up does not hold the graph back: each client has a queue of
+``backlog`` messages (the SDK's message_backlog_size); when it is full the oldest message is dropped
+for that client alone; a client whose control messages (advertisements, status) back up as far
+is disconnected. Logging into a channel never waits for a client, and the ROS subscriptions keep
+their history (reliable, keep-last ``qos_depth``) whatever the clients do.
+
+Exit codes: 0 stopped by SIGINT / SIGTERM; 2 a bad parameter or the port cannot be bound (the
+message says which and why); 1 anything else.
+"""
+
+from __future__ import annotations
+
+import signal
+import sys
+import threading
+import time
+from dataclasses import dataclass
+from typing import Any, Callable, Optional
+
+import foxglove
+import rclpy
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+
+from pcaif_ros import topics
+from pcaif_ros.executor import make_executor
+
+from pcaif_viz.defaults import DEFAULT_HOST, DEFAULT_PORT
+from pcaif_viz.schemas import SchemaError, msg_class, ros2msg_schema
+
+__all__ = ["BridgeError", "BridgeSettings", "FoxgloveBridge", "main", "DEFAULT_PORT", "DEFAULT_HOST"]
+
+SUBPROTOCOL = "foxglove.sdk.v1"
+
+
+class BridgeError(RuntimeError):
+    """The bridge cannot start: a bad parameter, or the port cannot be bound."""
+
+
+@dataclass(frozen=True)
+class BridgeSettings:
+    """The bridge node's parameters."""
+
+    namespace: str = topics.DEFAULT_NAMESPACE
+    host: str = DEFAULT_HOST
+    port: int = DEFAULT_PORT
+    discovery_period: float = 0.5
+    qos_depth: int = 1000
+    backlog: int = 1024
+
+    def __post_init__(self) -> None:
+        if not self.namespace.startswith("/"):
+            raise BridgeError(f"namespace must be absolute (start with '/'), got {self.namespace!r}")
+        if not (0 <= int(self.port) <= 65535):
+            raise BridgeError(f"port must be in [0, 65535] (0: any free port), got {self.port}")
+        if not self.host:
+            raise BridgeError("host must not be empty (127.0.0.1: this machine only; 0.0.0.0: every interface)")
+        if not (0.01 <= float(self.discovery_period) <= 60.0):
+            raise BridgeError(f"discovery_period must be in [0.01, 60] s, got {self.discovery_period}")
+        if int(self.qos_depth) < 1 or int(self.backlog) < 1:
+            raise BridgeError(f"qos_depth and backlog must be ≥ 1, got {self.qos_depth} and {self.backlog}")
+
+    @property
+    def prefix(self) -> str:
+        return "/" + self.namespace.strip("/") + "/" if self.namespace.strip("/") else "/"
+
+
+class FoxgloveBridge:
+    """Raw ROS subscriptions of one node feeding Foxglove channels of one SDK context; the
+    WebSocket server on that context."""
+
+    def __init__(self, node: Node, settings: BridgeSettings) -> None:
+        self.node = node
+        self.settings = settings
+        self.log = node.get_logger()
+        self.context = foxglove.Context()
+        self.channels: dict[str, foxglove.Channel] = {}
+        self.types: dict[str, str] = {}
+        self.skipped: dict[str, str] = {}
+        self.forwarded = 0
+        self._subs: list[Any] = []
+        try:
+            self.server = foxglove.start_server(
+                name=f"pcaif {settings.namespace}", host=settings.host, port=int(settings.port),
+                context=self.context, supported_encodings=["cdr"], message_backlog_size=int(settings.backlog))
+        except RuntimeError as exc:  # the SDK's FoxgloveError: e.g. "Failed to bind port: Address already in use"
+            raise BridgeError(f"cannot serve on {settings.host}:{settings.port}: {exc}") from None
+        for name, type_ in topics.graph_topics(settings.namespace, include_teacher=True):
+            self._bridge(name, type_)
+
+    @property
+    def url(self) -> str:
+        return f"ws://{self.settings.host}:{self.server.port}"
+
+    def discover(self) -> None:
+        """Bridge the topics published under the namespace that are not bridged yet."""
+        for name, types in self.node.get_topic_names_and_types():
+            if name in self.channels or name in self.skipped or not name.startswith(self.settings.prefix):
+                continue
+            if any(part.startswith("_") for part in name.split("/")) or not self.node.get_publishers_info_by_topic(name):
+                continue  # hidden, or known only from subscriptions
+            if len(types) > 1:
+                self.log.warning(f"topic {name} has several types {types}: serving {types[0]}")
+            self._bridge(name, types[0])
+
+    def _bridge(self, name: str, type_: str) -> None:
+        try:
+            schema = ros2msg_schema(type_)
+            cls = msg_class(type_)
+        except SchemaError as exc:
+            self.skipped[name] = str(exc)
+            self.log.warning(f"not serving {name} [{type_}]: {exc}")
+            return
+        channel = foxglove.Channel(name, message_encoding="cdr", context=self.context,
+                                   schema=foxglove.Schema(name=type_, encoding="ros2msg", data=schema.encode()))
+        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=int(self.settings.qos_depth),
+                         reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+        infos = self.node.get_publishers_info_by_topic(name)
+        if infos and not all(int(i.qos_profile.reliability) == int(ReliabilityPolicy.RELIABLE) for i in infos):
+            qos.reliability = ReliabilityPolicy.BEST_EFFORT  # a reliable reader would not match them
+        self._subs.append(self.node.create_subscription(cls, name, self._forwarder(channel), qos, raw=True))
+        self.channels[name] = channel
+        self.types[name] = type_
+
+    def _forwarder(self, channel: foxglove.Channel) -> Callable[[bytes, Any], None]:
+        log = channel.log
+
+        def on_message(data: bytes, info: Any) -> None:
+            log(data, log_time=int(info["received_timestamp"]))
+            self.forwarded += 1
+
+        return on_message
+
+    def close(self) -> None:
+        self.server.stop()
+
+
+def declare_settings(node: Node) -> BridgeSettings:
+    """Declare the node's parameters and check them (BridgeError with the reason)."""
+    d = BridgeSettings.__dataclass_fields__
+
+    def declare(name: str, desc: str) -> Any:
+        return node.declare_parameter(name, d[name].default, ParameterDescriptor(description=desc, read_only=True)).value
+
+    return BridgeSettings(
+        namespace=declare("namespace", "the graph's namespace: its topic table resolved under it, and every topic "
+                                       "published below it"),
+        host=declare("host", "address the WebSocket server binds (127.0.0.1: this machine only)"),
+        port=declare("port", "TCP port of the WebSocket server (0: any free port)"),
+        discovery_period=declare("discovery_period", "seconds between discoveries of new topics"),
+        qos_depth=declare("qos_depth", "history depth of the ROS subscriptions (reliable, keep-last)"),
+        backlog=declare("backlog", "messages queued per WebSocket client before its oldest is dropped"),
+    )
+
+
+def _stop_on_signals() -> threading.Event:
+    stop = threading.Event()
+    signal.signal(signal.SIGINT, lambda *a: stop.set())
+    signal.signal(signal.SIGTERM, lambda *a: stop.set())
+    return stop
+
+
+def run(args: Optional[list[str]] = None, settings: Optional[BridgeSettings] = None) -> int:
+    """The bridge until SIGINT / SIGTERM (``settings``: instead of the node's parameters)."""
+    stop = _stop_on_signals()
+    context = rclpy.Context()
+    rclpy.init(args=args, context=context, signal_handler_options=SignalHandlerOptions.NO)
+    node = Node("pcaif_viz", context=context)
+    log = node.get_logger()
+    executor = None
+    bridge: Optional[FoxgloveBridge] = None
+    code = 0
+    try:
+        bridge = FoxgloveBridge(node, settings or declare_settings(node))
+        log.info(f"serving {len(bridge.channels)} topics of {bridge.settings.namespace} on {bridge.url} "
+                 f"(Foxglove: Open connection → Foxglove WebSocket → {bridge.url})")
+        executor = make_executor(context)
+        executor.add_node(node)
+        next_discovery = 0.0
+        while not stop.is_set():
+            now = time.monotonic()
+            if now >= next_discovery:
+                bridge.discover()
+                next_discovery = now + float(bridge.settings.discovery_period)
+            executor.spin_once(timeout_sec=0.05)
+        log.info(f"stopping: {bridge.forwarded} messages forwarded")
+    except BridgeError as exc:
+        log.error(str(exc))
+        code = 2
+    except Exception as exc:
+        log.error(f"bridge failed: {type(exc).__name__}: {exc}")
+        code = 1
+    finally:
+        if bridge is not None:
+            bridge.close()
+        if executor is not None:
+            executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+    return code
+
+
+def main(args: Optional[list[str]] = None) -> int:
+    return run(sys.argv if args is None else args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
