@@ -1,0 +1,266 @@
+"""The live view (pcaif_viz): a real WebSocket client (the ``websockets`` library) against the
+bridge beside a running graph. It sees every graph topic advertised with its ``ros2msg`` schema,
+subscribes, and every message it receives deserialises, with a rosbags typestore built from the
+advertised schema alone, to exactly what a plain rclpy subscriber of the graph saw. Clients that
+send garbage, vanish mid-stream or never read do not disturb the graph (its episodes give the same
+numbers). A port in use: a clear error and a non-zero exit, alone and through ``pcaif graph run``."""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import os
+import socket
+import struct
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import websockets
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+from graph_util import STEP_KEYS, domain_id, make_models, running_graph
+
+from pcaif_graph.liveview import start_bridge
+from pcaif_ros import topics
+
+pytestmark = pytest.mark.graph
+ROOT = Path(__file__).resolve().parents[1]
+SUBPROTOCOLS = ["foxglove.sdk.v1", "foxglove.websocket.v1"]
+STEPS = 40
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def _listening_addresses(port: int) -> set[str]:
+    """Local IPv4 addresses with a TCP socket listening on ``port`` (from /proc/net/tcp)."""
+    out = set()
+    for line in Path("/proc/net/tcp").read_text().splitlines()[1:]:
+        local, state = line.split()[1], line.split()[3]
+        addr, p = local.split(":")
+        if state == "0A" and int(p, 16) == port:
+            out.add(socket.inet_ntoa(struct.pack("<I", int(addr, 16))))
+    return out
+
+
+class FoxgloveClient:
+    """A Foxglove WebSocket client in a thread of its own: collects the advertised channels,
+    subscribes to all of them, and keeps every message data frame (per topic, in arrival order)."""
+
+    def __init__(self, url: str, expect_topics: set[str]) -> None:
+        self.url, self.expect = url, expect_topics
+        self.subprotocol = None
+        self.server_info: dict = {}
+        self.channels: dict[int, dict] = {}
+        self.messages: dict[str, list[bytes]] = {}
+        self.subscribed = threading.Event()
+        self.error: BaseException | None = None
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=lambda: asyncio.run(self._main()), daemon=True)
+        self._thread.start()
+
+    async def _main(self) -> None:
+        try:
+            async with websockets.connect(self.url, subprotocols=SUBPROTOCOLS, max_size=None) as ws:
+                self.subprotocol = ws.subprotocol
+                by_sub: dict[int, str] = {}
+                while not self._stop.is_set():
+                    try:
+                        frame = await asyncio.wait_for(ws.recv(), 0.1)
+                    except asyncio.TimeoutError:
+                        continue
+                    if isinstance(frame, str):
+                        msg = json.loads(frame)
+                        if msg["op"] == "serverInfo":
+                            self.server_info = msg
+                        elif msg["op"] == "advertise":
+                            self.channels.update({c["id"]: c for c in msg["channels"]})
+                            if not self.subscribed.is_set() and self.expect <= {c["topic"] for c in self.channels.values()}:
+                                subs = [{"id": i, "channelId": cid} for i, cid in enumerate(sorted(self.channels))]
+                                by_sub = {s["id"]: self.channels[s["channelId"]]["topic"] for s in subs}
+                                await ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))
+                                self.subscribed.set()
+                        continue
+                    op, sub_id, _log_time = struct.unpack_from("<BIQ", frame)
+                    if op == 1:  # message data: opcode, subscription id, log time, payload
+                        self.messages.setdefault(by_sub[sub_id], []).append(bytes(frame[13:]))
+        except BaseException as exc:  # reported by the test
+            self.error = exc
+
+    def count(self, topic: str) -> int:
+        return len(self.messages.get(topic, ()))
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join(10)
+
+
+def _mask_frame(payload: bytes, opcode: int = 0x1) -> bytes:
+    """One masked client frame (RFC 6455) of ``payload``."""
+    mask = os.urandom(4)
+    n = len(payload)
+    head = bytes([0x80 | opcode]) + (bytes([0x80 | n]) if n < 126 else bytes([0x80 | 126]) + struct.pack(">H", n))
+    return head + mask + bytes(b ^ mask[i % 4] for i, b in enumerate(payload))
+
+
+def _raw_handshake(port: int, rcvbuf: int | None = None) -> socket.socket:
+    """A TCP connection that did the WebSocket upgrade by hand (and then reads only if asked)."""
+    s = socket.socket()
+    if rcvbuf:
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, rcvbuf)
+    s.connect(("127.0.0.1", port))
+    s.sendall((f"GET / HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
+               "Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\nSec-WebSocket-Version: 13\r\n"
+               "Sec-WebSocket-Protocol: foxglove.sdk.v1\r\n\r\n").encode())
+    head = b""
+    while b"\r\n\r\n" not in head:
+        head += s.recv(1)
+    assert head.startswith(b"HTTP/1.1 101"), head
+    return s
+
+
+def _subscribe_all(channel_ids) -> bytes:
+    subs = [{"id": 100 + i, "channelId": c} for i, c in enumerate(sorted(channel_ids))]
+    return _mask_frame(json.dumps({"op": "subscribe", "subscriptions": subs}).encode())
+
+
+def _values(msg, type_: str) -> np.ndarray:
+    if type_.endswith("PointStamped"):
+        return np.array([msg.point.x, msg.point.y])
+    return np.asarray(msg.position, dtype=np.float64)
+
+
+def _wait(cond, timeout: float, what: str) -> None:
+    deadline = time.monotonic() + timeout
+    while not cond():
+        assert time.monotonic() < deadline, what
+        time.sleep(0.05)
+
+
+def test_foxglove_client_sees_every_graph_topic_as_the_graph_published_it(tmp_path):
+    vp, mp = make_models(tmp_path)
+    params = {"visual_pcrnn": {"model": str(vp)}, "motor_pcrnn": {"model": str(mp)},
+              "aif_controller": {"timeout": 0.5}, "arm_sim": {"steps": STEPS, "timeout": 2.0}}
+    port = _free_port()
+    names = {t.name: topics.resolve(t.name) for t in topics.TOPICS}
+    with running_graph(params, tmp_path, listen=STEP_KEYS) as (procs, client):
+        url = start_bridge(procs, client, topics.DEFAULT_NAMESPACE, port, prefer_install=False)
+        assert url == f"ws://127.0.0.1:{port}"
+        assert _listening_addresses(port) == {"127.0.0.1"}  # this machine only, unless asked
+        fox = FoxgloveClient(url, set(names.values()))
+        _wait(fox.subscribed.is_set, 15, f"not every topic advertised: {fox.error!r} {fox.channels}")
+        time.sleep(0.5)  # the server takes the subscription in
+        first = [client.run_episode(letter, i, procs) for i, letter in enumerate("ab")]
+        assert all(r.ok for r in first), [r.reason for r in first]
+        per_step = [t for t in topics.step_topics()]
+        _wait(lambda: all(fox.count(names[t.name]) >= 2 * STEPS for t in per_step), 15,
+              f"the client did not get every step's messages: { {t.name: fox.count(names[t.name]) for t in per_step} }")
+
+        # clients that misbehave, while the good one stays: garbage, a vanished one, one that never reads
+        ids = list(fox.channels)
+        garbage = _raw_handshake(port)
+        for frame in (_mask_frame(b"\x00\xffnot a message", 0x2), _mask_frame(b"{not json"),
+                      _mask_frame(b'{"op": "subscribe", "subscriptions": [{"id": 1, "channelId": 987654}]}'),
+                      _mask_frame(b'{"op": "unsubscribe", "subscriptionIds": [42]}'), _mask_frame(b'{"op": 5}'),
+                      b"\x81\x05hello"):  # unmasked: a protocol error
+            try:
+                garbage.sendall(frame)
+            except OSError:
+                break  # the server closed on it
+        vanished = _raw_handshake(port)
+        vanished.sendall(_subscribe_all(ids))
+        vanished.setsockopt(socket.SOL_SOCKET, socket.SO_LINGER, struct.pack("ii", 1, 0))
+        vanished.close()  # RST: gone without a close frame
+        stalled = _raw_handshake(port, rcvbuf=4096)
+        stalled.sendall(_subscribe_all(ids))  # and never reads again
+        time.sleep(0.5)
+        before = {t: fox.count(names[t.name]) for t in per_step}
+        again = [client.run_episode(letter, i, procs) for i, letter in enumerate("ab", start=2)]
+        assert all(r.ok for r in again), [r.reason for r in again]
+        _wait(lambda: all(fox.count(names[t.name]) >= before[t] + 2 * STEPS for t in per_step), 15,
+              "the good client stopped getting messages")
+        time.sleep(0.3)
+        procs.check_alive()  # the bridge and the nodes are still up
+        fox.close()
+        garbage.close()
+        stalled.close()
+    assert fox.error is None, repr(fox.error)
+    assert fox.subprotocol in SUBPROTOCOLS
+    # the same episodes as before the misbehaving clients came, value for value
+    for a, b in zip(first, again):
+        for key in STEP_KEYS:
+            np.testing.assert_array_equal(a.signals[key], b.signals[key], err_msg=key)
+
+    # every graph topic advertised as foxglove_bridge does: CDR messages, ros2msg schemas
+    by_topic = {c["topic"]: c for c in fox.channels.values()}
+    store = get_typestore(Stores.EMPTY)
+    for t in topics.TOPICS:
+        c = by_topic[names[t.name]]
+        assert (c["encoding"], c["schemaEncoding"], c["schemaName"]) == ("cdr", "ros2msg", t.type), c
+        if t.type not in store.types:
+            store.register(get_types_from_msg(c["schema"], t.type))  # the advertised schema, nothing else
+    assert "MSG: std_msgs/Header" in by_topic[names["arm/pen"]]["schema"]
+
+    def decoded(key):
+        t = topics.topic(key)
+        return [store.deserialize_cdr(p, t.type) for p in fox.messages[names[t.name]]]
+
+    # each per-step signal the client received equals what the rclpy subscriber of the runner saw
+    results = first + again
+    for key in STEP_KEYS:
+        got = np.array([_values(m, topics.topic(key).type) for m in decoded(key)])
+        want = np.concatenate([r.signals[key] for r in results])
+        assert got.shape == want.shape, key
+        np.testing.assert_array_equal(got, want, err_msg=key)
+    begins = [json.loads(m.data) for m in decoded("begin")]
+    assert [(b["episode"], b["letter"]) for b in begins] == [(0, "a"), (1, "b"), (2, "a"), (3, "b")]
+    assert [b["run_id"] for b in begins] == [procs.run_id] * 4
+    # the pen trace (visualization_msgs/Marker) of each episode's last step is what the arm wrote
+    traces = decoded("pen_marker")
+    assert len(traces) == 4 * STEPS
+    for i, r in enumerate(results):
+        last = traces[(i + 1) * STEPS - 1]
+        pts = np.array([[p.x, p.y] for p in last.points])
+        np.testing.assert_array_equal(pts, r.signals["pen"], err_msg=f"pen trace of episode {i}")
+        assert last.header.frame_id == topics.FRAME_ID
+
+
+def _env() -> dict:
+    return dict(os.environ, ROS_DOMAIN_ID=str(domain_id()), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+
+
+def test_a_port_in_use_is_a_clear_error_and_a_non_zero_exit(tmp_path):
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        t0 = time.monotonic()
+        alone = subprocess.run([sys.executable, "-m", "pcaif_viz.bridge", "--ros-args", "-p", f"port:={port}"],
+                               env=_env(), capture_output=True, text=True, timeout=60)
+        assert alone.returncode == 2, alone.stderr
+        assert f"cannot serve on 127.0.0.1:{port}" in alone.stderr and "in use" in alone.stderr, alone.stderr
+        assert time.monotonic() - t0 < 30
+        viz = subprocess.run([sys.executable, "-m", "pcaif_core.cli", "viz", "--port", str(port)],
+                             env=_env(), capture_output=True, text=True, timeout=60)
+        assert viz.returncode == 2 and "in use" in viz.stderr, viz.stderr
+        vp, mp = make_models(tmp_path)
+        graph = subprocess.run([sys.executable, "-m", "pcaif_core.cli", "graph", "run", "--letters", "a",
+                                "--visual", str(vp), "--motor", str(mp), "--steps", "10", "--python",
+                                "--foxglove", str(port), "--metrics", str(tmp_path / "m.json")],
+                               env=_env(), capture_output=True, text=True, timeout=120, cwd=ROOT)
+    assert graph.returncode == 3, graph.stderr
+    assert "node pcaif_viz refused to start" in graph.stderr and "in use" in graph.stderr, graph.stderr
+    m = json.loads((tmp_path / "m.json").read_text())
+    assert m["episodes"] == 0 and all(code in (0, -2, 130) for n, code in m["node_exit_codes"].items()
+                                      if n != "pcaif_viz"), m["node_exit_codes"]
+    bad = subprocess.run([sys.executable, "-m", "pcaif_core.cli", "graph", "run", "--letters", "a",
+                          "--foxglove", "70000"], env=_env(), capture_output=True, text=True, timeout=60)
+    assert bad.returncode == 2 and "a port is in [1, 65535]" in bad.stderr, bad.stderr
