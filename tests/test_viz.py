@@ -264,3 +264,102 @@ def test_a_port_in_use_is_a_clear_error_and_a_non_zero_exit(tmp_path):
     bad = subprocess.run([sys.executable, "-m", "pcaif_core.cli", "graph", "run", "--letters", "a",
                           "--foxglove", "70000"], env=_env(), capture_output=True, text=True, timeout=60)
     assert bad.returncode == 2 and "a port is in [1, 65535]" in bad.stderr, bad.stderr
+
+
+def _field_type(store, typename: str, fields: str) -> str:
+    """The base type a Foxglove message path's fields ('point.y', 'position[0]', 'name[:]') lead
+    to in ``typename``; KeyError naming the missing field."""
+    from rosbags.interfaces import Nodetype
+
+    node: tuple = (Nodetype.NAME, typename)
+    for part in fields.split("."):
+        name, _, index = part.partition("[")
+        if node[0] != Nodetype.NAME:
+            raise KeyError(f"{part}: not a message")
+        found = dict(store.fielddefs[node[1]][1])
+        if name not in found:
+            raise KeyError(f"{node[1]} has no field {name!r}")
+        node = found[name]
+        if index:
+            if node[0] not in (Nodetype.ARRAY, Nodetype.SEQUENCE):
+                raise KeyError(f"{name} is not an array")
+            node = node[1][0]
+    return node[1][0] if node[0] == Nodetype.BASE else node[1]
+
+
+def test_the_shipped_layout_is_the_generated_one_and_plots_real_fields():
+    from pcaif_viz.layout import build_layout
+
+    shipped = json.loads((ROOT / "docs" / "foxglove" / "pcaif.json").read_text())
+    assert shipped == build_layout(topics.DEFAULT_NAMESPACE), "regenerate: python -m pcaif_viz.layout docs/foxglove/pcaif.json"
+    # the panels are arranged in the tree, each once
+    def leaves(tree):
+        return [tree] if isinstance(tree, str) else leaves(tree["first"]) + leaves(tree["second"])
+    assert sorted(leaves(shipped["layout"])) == sorted(shipped["configById"])
+    assert {k.split("!")[0] for k in shipped["configById"]} == {"Plot", "3D", "StateTransitions"}
+    # every message path names a graph topic and a field of its type that is a number or a string
+    store = get_typestore(Stores.ROS2_JAZZY)
+    by_name = {topics.resolve(t.name): t for t in topics.TOPICS}
+    paths = []
+    for cfg in shipped["configById"].values():
+        for s in cfg.get("paths", []):
+            paths += [s["value"]] + ([s["xValuePath"]] if "xValuePath" in s else [])
+        for name in cfg.get("topics", {}):
+            assert by_name[name].type == "visualization_msgs/msg/Marker", name
+    assert len(paths) >= 15
+    numeric = {"float64", "string"}
+    seen = set()
+    for p in paths:
+        topic, _, fields = p.partition(".")
+        assert topic in by_name, f"{p}: not a graph topic"
+        assert _field_type(store, by_name[topic].type, fields) in numeric, p
+        seen.add(by_name[topic].key)
+    assert {"pen", "o_v", "eps_v", "eps_m", "error", "error_sq", "c_v", "c_m"} <= seen
+
+
+def test_a_client_that_never_reads_loses_messages_not_the_graph(tmp_path):
+    """The SDK queues a bounded number of messages per client and drops the oldest for a client
+    that does not read: that client gets a fraction, the graph and the other clients everything."""
+    vp, mp = make_models(tmp_path)
+    steps = 800
+    params = {"visual_pcrnn": {"model": str(vp)}, "motor_pcrnn": {"model": str(mp)},
+              "aif_controller": {"timeout": 0.5}, "arm_sim": {"steps": steps, "timeout": 2.0}}
+    port = _free_port()
+    names = {topics.resolve(t.name) for t in topics.TOPICS}
+    with running_graph(params, tmp_path, listen=("pen",)) as (procs, client):
+        url = start_bridge(procs, client, topics.DEFAULT_NAMESPACE, port, prefer_install=False)
+        fox = FoxgloveClient(url, names)
+        _wait(fox.subscribed.is_set, 15, f"not every topic advertised: {fox.error!r}")
+        stalled = _raw_handshake(port, rcvbuf=4096)
+        stalled.sendall(_subscribe_all(list(fox.channels)))
+        time.sleep(0.5)
+        r = client.run_episode("a", 0, procs, timeout=60)
+        assert r.ok, r.reason
+        per_step = [topics.resolve(t.name) for t in topics.step_topics()]
+        _wait(lambda: all(fox.count(n) >= steps for n in per_step), 20, "the reading client did not get everything")
+        procs.check_alive()
+        got = sum(fox.count(n) for n in per_step)
+        fox.close()
+        # what the stalled client has waiting for it, once it reads at last
+        stalled.settimeout(1.0)
+        buf = bytearray()
+        try:
+            while chunk := stalled.recv(1 << 20):
+                buf += chunk
+        except socket.timeout:
+            pass
+        stalled.close()
+    i = data_frames = 0
+    while i + 2 <= len(buf):
+        n, j = buf[i + 1] & 0x7F, i + 2
+        if n == 126:
+            n, j = struct.unpack_from(">H", buf, j)[0], j + 2
+        elif n == 127:
+            n, j = struct.unpack_from(">Q", buf, j)[0], j + 8
+        if j + n > len(buf):
+            break
+        data_frames += (buf[i] & 0x0F) == 0x2
+        i = j + n
+    assert got == len(per_step) * steps
+    assert 0 < data_frames < 0.8 * got, (data_frames, got)
+    assert len(r.signals["pen"]) == steps

@@ -142,7 +142,8 @@ class FoxgloveBridge:
         self.channels[name] = channel
         self.types[name] = type_
 
-    def _forwarder(self, channel: foxglove.Channel) -> Callable[[bytes, Any], None]:
+    def _forwarder(self, channel: foxglove.Channel) -> Callable[..., None]:
+        # rclpy calls a raw subscription's callback with (bytes, MessageInfo) when it takes two arguments
         log = channel.log
 
         def on_message(data: bytes, info: Any) -> None:
