@@ -361,5 +361,6 @@ def test_a_client_that_never_reads_loses_messages_not_the_graph(tmp_path):
         data_frames += (buf[i] & 0x0F) == 0x2
         i = j + n
     assert got == len(per_step) * steps
+    print(f"stalled client: {data_frames} of {got} messages")
     assert 0 < data_frames < 0.8 * got, (data_frames, got)
     assert len(r.signals["pen"]) == steps
