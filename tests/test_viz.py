@@ -237,7 +237,13 @@ def _env() -> dict:
     return dict(os.environ, ROS_DOMAIN_ID=str(domain_id()), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
 
 
-def test_a_port_in_use_is_a_clear_error_and_a_non_zero_exit(tmp_path):
+@pytest.fixture(scope="module")
+def built():
+    p = subprocess.run([str(ROOT / "scripts" / "build_ws.sh")], capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+
+
+def test_a_port_in_use_is_a_clear_error_and_a_non_zero_exit(built, tmp_path):
     with socket.socket() as taken:
         taken.bind(("127.0.0.1", 0))
         taken.listen()
@@ -264,6 +270,16 @@ def test_a_port_in_use_is_a_clear_error_and_a_non_zero_exit(tmp_path):
     bad = subprocess.run([sys.executable, "-m", "pcaif_core.cli", "graph", "run", "--letters", "a",
                           "--foxglove", "70000"], env=_env(), capture_output=True, text=True, timeout=60)
     assert bad.returncode == 2 and "a port is in [1, 65535]" in bad.stderr, bad.stderr
+    # and with the port free: the bridge from the install space (ros2 run's entry point), stopped cleanly with the graph
+    free = _free_port()
+    ok = subprocess.run([sys.executable, "-m", "pcaif_core.cli", "graph", "run", "--letters", "a", "--visual", str(vp),
+                         "--motor", str(mp), "--steps", "10", "--foxglove", str(free), "--metrics", str(tmp_path / "ok.json")],
+                        env=_env(), capture_output=True, text=True, timeout=120, cwd=ROOT)
+    assert ok.returncode == 0, ok.stderr
+    assert f"live view on ws://127.0.0.1:{free}" in ok.stderr, ok.stderr
+    m = json.loads((tmp_path / "ok.json").read_text())
+    assert m["episodes_ok"] == 1 and m["nodes_started_from"]["pcaif_viz"] == "install"
+    assert m["node_exit_codes"]["pcaif_viz"] == 0, m["node_exit_codes"]
 
 
 def _field_type(store, typename: str, fields: str) -> str:
