@@ -10,6 +10,7 @@ from __future__ import annotations
 import asyncio
 import json
 import os
+import signal
 import socket
 import struct
 import subprocess
@@ -270,12 +271,22 @@ def test_a_port_in_use_is_a_clear_error_and_a_non_zero_exit(built, tmp_path):
     bad = subprocess.run([sys.executable, "-m", "pcaif_core.cli", "graph", "run", "--letters", "a",
                           "--foxglove", "70000"], env=_env(), capture_output=True, text=True, timeout=60)
     assert bad.returncode == 2 and "a port is in [1, 65535]" in bad.stderr, bad.stderr
-    # and with the port free: the bridge from the install space (ros2 run's entry point), stopped cleanly with the graph
-    free = _free_port()
-    ok = subprocess.run([sys.executable, "-m", "pcaif_core.cli", "graph", "run", "--letters", "a", "--visual", str(vp),
-                         "--motor", str(mp), "--steps", "10", "--foxglove", str(free), "--metrics", str(tmp_path / "ok.json")],
-                        env=_env(), capture_output=True, text=True, timeout=120, cwd=ROOT)
+    # and with the port free: the bridge from the install space (ros2 run's entry point), stopped cleanly with the
+    # graph; a `pcaif viz` already watching the namespace is an observer, not another graph (no exit 5), and sees it
+    env, free, other = _env(), _free_port(), _free_port()
+    watcher = subprocess.Popen([sys.executable, "-m", "pcaif_core.cli", "viz", "--port", str(other)], env=env,
+                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        _wait(lambda: watcher.poll() is not None or "127.0.0.1" in _listening_addresses(other), 30, "pcaif viz did not serve")
+        ok = subprocess.run([sys.executable, "-m", "pcaif_core.cli", "graph", "run", "--letters", "a", "--visual", str(vp),
+                             "--motor", str(mp), "--steps", "10", "--foxglove", str(free),
+                             "--metrics", str(tmp_path / "ok.json")], env=env, capture_output=True, text=True, timeout=120,
+                            cwd=ROOT)
+    finally:
+        watcher.send_signal(signal.SIGINT)
+        watched = watcher.communicate(timeout=30)[0]
     assert ok.returncode == 0, ok.stderr
+    assert watcher.returncode == 0 and "messages forwarded" in watched and "stopping: 0 messages" not in watched, watched
     assert f"live view on ws://127.0.0.1:{free}" in ok.stderr, ok.stderr
     m = json.loads((tmp_path / "ok.json").read_text())
     assert m["episodes_ok"] == 1 and m["nodes_started_from"]["pcaif_viz"] == "install"

@@ -10,36 +10,42 @@ import time
 from pcaif_ros import topics
 
 from pcaif_graph.client import GraphClient
-from pcaif_graph.processes import GraphError
+from pcaif_graph.processes import OBSERVER_NODES, GraphError
 
 __all__ = ["NAMESPACE_IN_USE", "NamespaceInUse", "graph_in_namespace", "refuse_if_in_use"]
 
 NAMESPACE_IN_USE = 5  # exit status of pcaif graph run when its namespace is taken
+UNKNOWN_NODE = "_NODE_NAME_UNKNOWN_"  # rmw's node name of an endpoint whose node is not discovered yet
 
 
 def graph_in_namespace(client: GraphClient, wait: float) -> list[str]:
     """What of a graph already uses ``client``'s namespace in its ROS domain, after up to ``wait``
     seconds of discovery (it returns as soon as something is seen): nodes in the namespace other
     than the client, publishers of ``episode/begin`` (an arm), subscribers of ``episode/start``,
-    another publisher of ``episode/start`` (a runner). [] when there is none."""
+    another publisher of ``episode/start`` (a runner). Observers (a recorder, the live view's
+    bridge: :data:`~pcaif_graph.processes.OBSERVER_NODES`) are not a graph. [] when there is none."""
     ns = client.namespace.rstrip("/")
     start, begin = (f"{ns}/{topics.topic(k).name}" for k in ("start", "begin"))
     node = client.node
     me = f"{ns}/{node.get_name()}"
     deadline = time.monotonic() + wait
     while True:
+        late = time.monotonic() >= deadline
         names = sorted(f"{n_ns.rstrip('/')}/{n}" for n, n_ns in node.get_node_names_and_namespaces()
-                       if n_ns == client.namespace)
+                       if n_ns == client.namespace and n not in OBSERVER_NODES)
         if me in names:
             names.remove(me)  # this runner (another runner of the same name stays listed)
         found = [f"node {n}" for n in names]
         if node.count_publishers(begin):
             found.append(f"{node.count_publishers(begin)} publisher(s) of {begin}")
-        if node.count_subscribers(start):
-            found.append(f"{node.count_subscribers(start)} subscriber(s) of {start}")
+        readers = [i.node_name for i in node.get_subscriptions_info_by_topic(start) if i.node_name not in OBSERVER_NODES]
+        # an endpoint is seen before its node's name (DDS discovery, then ROS's): wait for the name
+        undecided = bool(readers) and all(n == UNKNOWN_NODE for n in readers) and not late
+        if readers and not undecided:
+            found.append(f"{len(readers)} subscriber(s) of {start} ({', '.join(sorted(set(readers)))})")
         if node.count_publishers(start) > 1:
             found.append(f"{node.count_publishers(start) - 1} other publisher(s) of {start}")
-        if found or time.monotonic() >= deadline:
+        if (found and not undecided) or late:
             return found
         client.spin_for(0.05)
 
