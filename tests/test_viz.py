@@ -72,7 +72,7 @@ class FoxgloveClient:
         try:
             async with websockets.connect(self.url, subprotocols=SUBPROTOCOLS, max_size=None) as ws:
                 self.subprotocol = ws.subprotocol
-                by_sub: dict[int, str] = {}
+                by_sub: dict[int, tuple[int, str]] = {}  # subscription id -> (channel id, topic)
                 while not self._stop.is_set():
                     try:
                         frame = await asyncio.wait_for(ws.recv(), 0.1)
@@ -84,15 +84,18 @@ class FoxgloveClient:
                             self.server_info = msg
                         elif msg["op"] == "advertise":
                             self.channels.update({c["id"]: c for c in msg["channels"]})
-                            if not self.subscribed.is_set() and self.expect <= {c["topic"] for c in self.channels.values()}:
-                                subs = [{"id": i, "channelId": cid} for i, cid in enumerate(sorted(self.channels))]
-                                by_sub = {s["id"]: self.channels[s["channelId"]]["topic"] for s in subs}
+                            if self.expect <= {c["topic"] for c in self.channels.values()}:
+                                # every channel advertised so far, then each one advertised later
+                                new = sorted(set(self.channels) - {c for c, _ in by_sub.values()})
+                                subs = [{"id": len(by_sub) + i, "channelId": cid} for i, cid in enumerate(new)]
+                                by_sub.update({s["id"]: (s["channelId"], self.channels[s["channelId"]]["topic"])
+                                               for s in subs})
                                 await ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))
                                 self.subscribed.set()
                         continue
                     op, sub_id, _log_time = struct.unpack_from("<BIQ", frame)
                     if op == 1:  # message data: opcode, subscription id, log time, payload
-                        self.messages.setdefault(by_sub[sub_id], []).append(bytes(frame[13:]))
+                        self.messages.setdefault(by_sub[sub_id][1], []).append(bytes(frame[13:]))
         except BaseException as exc:  # reported by the test
             self.error = exc
 
@@ -159,6 +162,17 @@ def test_foxglove_client_sees_every_graph_topic_as_the_graph_published_it(tmp_pa
         fox = FoxgloveClient(url, set(names.values()))
         _wait(fox.subscribed.is_set, 15, f"not every topic advertised: {fox.error!r} {fox.channels}")
         time.sleep(0.5)  # the server takes the subscription in
+        # a topic outside the table, published under the namespace: discovered and served too
+        from std_msgs.msg import String
+
+        from pcaif_ros.qos import EVENT_QOS
+
+        extra = client.node.create_publisher(String, "extra/note", EVENT_QOS)
+        deadline = time.monotonic() + 20
+        while not fox.count("/pcaif/extra/note"):
+            assert time.monotonic() < deadline, "a topic published under the namespace was not served"
+            extra.publish(String(data="hello Foxglove"))
+            client.spin_for(0.2)
         first = [client.run_episode(letter, i, procs) for i, letter in enumerate("ab")]
         assert all(r.ok for r in first), [r.reason for r in first]
         per_step = [t for t in topics.step_topics()]
@@ -209,6 +223,9 @@ def test_foxglove_client_sees_every_graph_topic_as_the_graph_published_it(tmp_pa
         if t.type not in store.types:
             store.register(get_types_from_msg(c["schema"], t.type))  # the advertised schema, nothing else
     assert "MSG: std_msgs/Header" in by_topic[names["arm/pen"]]["schema"]
+    c = by_topic["/pcaif/extra/note"]
+    assert (c["encoding"], c["schemaEncoding"], c["schemaName"]) == ("cdr", "ros2msg", "std_msgs/msg/String"), c
+    assert store.deserialize_cdr(fox.messages["/pcaif/extra/note"][0], "std_msgs/msg/String").data == "hello Foxglove"
 
     def decoded(key):
         t = topics.topic(key)
