@@ -102,6 +102,7 @@ def build_layout(namespace: str = topics.DEFAULT_NAMESPACE) -> dict[str, Any]:
         "configById": panels,
         "globalVariables": {},
         "userNodes": {},
+        "linkedGlobalVariables": [],
         "playbackConfig": {"speed": 1.0},
         "layout": _split("row", canvas, _split("row", errors, causes, 55), 40),
     }
