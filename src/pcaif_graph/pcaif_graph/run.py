@@ -257,8 +257,8 @@ def run_graph(args) -> int:
         if bad and code == 0:
             log(f"pcaif graph: nodes exited with {bad}")
             code = 3
-        recorder_code = exits.get("pcaif_recorder", 0)
-        if recorder_code != 0 and not interrupted:
+        recorder_code = exits.get("pcaif_recorder")
+        if recorder_code not in (None, 0) and not interrupted:
             log(f"pcaif graph: the recorder exited with status {recorder_code}; its log ends:\n"
                 f"{procs.log_tail('pcaif_recorder')}")
             code = max(code, 3)
