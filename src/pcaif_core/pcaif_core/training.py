@@ -110,7 +110,7 @@ PRECISIONS = ("float64", "float32")  # float32: PyTorch's default, the notebook'
 # scaled by 20/3: the local rules average over the batch, so each of 20 letters would otherwise get
 # a sixth of the update each of 3 letters gets.
 ALPHABET_VISUAL = VisualTrainingConfig(iterations=4000, n_hidden=200, halve_every=1000, seed=0)
-ALPHABET_MOTOR = MotorTrainingConfig(iterations=20000, alpha_m=1.0 / 60.0, lr_out=2.0, lr_rec=667.0, halve_every=5000,
+ALPHABET_MOTOR = MotorTrainingConfig(iterations=20000, n_hidden=200, alpha_m=1.0 / 60.0, lr_out=2.0, lr_rec=667.0, halve_every=5000,
                                      eval_every=1000, seed=0)
 
 
