@@ -17,7 +17,7 @@ target (its own α_h, α_c set the gain), see :mod:`pcaif_core.episode`.
 
 from __future__ import annotations
 
-from typing import cast
+from typing import Optional, cast
 
 from dataclasses import dataclass, field
 
@@ -25,6 +25,7 @@ import numpy as np
 
 from pcaif_core.arm import Arm
 from pcaif_core.pcrnn import check_rate
+from pcaif_core.precision import PathwayPrecision, PrecisionConfig, Weighting
 from pcaif_core.validation import check_array, check_finite_scalar, check_positive_int
 
 __all__ = [
@@ -44,13 +45,17 @@ class ControllerConfig:
     threshold: intermittent control, correct only where ‖e‖²/2 > threshold (0: always).
     iterations: gradient steps per time step (the paper: 1).
     scale, rotation: s and θ applied to the visual prediction about the letters' start (0, 0),
-    the paper's scaling and rotation experiments."""
+    the paper's scaling and rotation experiments.
+    weighting: ``fixed`` (the gains as given) or ``precision`` (both corrections scaled by the
+    trust the learned precisions give them, :mod:`pcaif_core.precision`); precision: its estimator."""
 
     alpha_m: float = NOTEBOOK_ALPHA_M
     threshold: float = 0.0
     iterations: int = 1
     scale: float = 1.0
     rotation: float = 0.0
+    weighting: Weighting = Weighting.FIXED
+    precision: PrecisionConfig = field(default_factory=PrecisionConfig)
 
     def __post_init__(self) -> None:
         check_rate("alpha_m", self.alpha_m)
@@ -60,6 +65,9 @@ class ControllerConfig:
         if scale <= 0:
             raise ValueError(f"scale must be > 0, got {scale}")
         check_finite_scalar("rotation", self.rotation)
+        object.__setattr__(self, "weighting", Weighting.parse(self.weighting))
+        if not isinstance(self.precision, PrecisionConfig):
+            raise ValueError(f"precision must be a PrecisionConfig, got {self.precision!r}")
 
 
 @dataclass
@@ -73,6 +81,8 @@ class ControlOutput:
     active: np.ndarray  # bool (B,): control fired
     m_star: np.ndarray  # m*ₜ (B, J); equals mₜ where control did not fire
     visual_target: np.ndarray  # T⁻¹(oᵐₜ): oᵐₜ in the visual model's frame, its motor→visual target
+    precision: np.ndarray  # (B, 6) Π of the sensory, visual, motor errors before this step (precision.PRECISION_NAMES)
+    trust: np.ndarray  # (B, 2) [w_v, w_m] from those precisions (applied when the weighting is "precision")
 
 
 def visual_transform(o_v: np.ndarray, scale: float = 1.0, rotation: float = 0.0) -> np.ndarray:
@@ -93,11 +103,23 @@ def inverse_visual_transform(o: np.ndarray, scale: float = 1.0, rotation: float 
 class ActiveInferenceController:
     arm: Arm = field(default_factory=Arm)
     config: ControllerConfig = field(default_factory=ControllerConfig)
+    precision: PathwayPrecision = field(init=False)
 
-    def step(self, m: np.ndarray, o_v: np.ndarray) -> ControlOutput:
-        """One control step for motor commands m (B, J) and visual predictions oᵛ (B, 2)."""
+    def __post_init__(self) -> None:
+        self.precision = PathwayPrecision(self.config.precision)
+
+    def begin(self, batch: int) -> None:
+        """A new batch of episodes: the precisions start again from their prior."""
+        self.precision.begin(batch)
+
+    def step(self, m: np.ndarray, o_v: np.ndarray, p: Optional[np.ndarray] = None) -> ControlOutput:
+        """One control step for motor commands m (B, J), visual predictions oᵛ (B, 2) and the
+        disturbance p (B, J) added to m (None: m is already disturbed, the motor error is 0)."""
         m = check_array("motor prediction m", m, (None, self.arm.n_joints))
         o_v = check_array("visual prediction o_v", o_v, (m.shape[0], 2))
+        undisturbed = m
+        if p is not None:
+            m = m + check_array("disturbance p", p, m.shape)
         cfg = self.config
         goal = visual_transform(o_v, cfg.scale, cfg.rotation)
         o_m, jac = self.arm.forward_and_jacobian(m)
@@ -114,6 +136,14 @@ class ActiveInferenceController:
                 if it + 1 < cfg.iterations:
                     pos, j = self.arm.forward_and_jacobian(m_star)
                     e = pos - goal
+        trust = self.precision.trust(m.shape[0])
+        target = o_m
+        if cfg.weighting is Weighting.PRECISION:
+            m_star = m + trust[:, :1] * (m_star - m)
+            target = goal + trust[:, 1:] * error
+        precision = self.precision.precisions()
+        o_m_undisturbed = o_m if p is None else self.arm.forward(undisturbed)
+        self.precision.observe(error, goal - o_m_undisturbed, o_m - o_m_undisturbed)
         return ControlOutput(
             goal=goal,
             o_m=o_m,
@@ -121,5 +151,7 @@ class ActiveInferenceController:
             error_sq=error_sq,
             active=active,
             m_star=m_star,
-            visual_target=inverse_visual_transform(o_m, cfg.scale, cfg.rotation),
+            visual_target=inverse_visual_transform(target, cfg.scale, cfg.rotation),
+            precision=precision,
+            trust=trust,
         )

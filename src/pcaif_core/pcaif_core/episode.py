@@ -5,6 +5,7 @@ Per step t (every module, in-process or as a ROS node)::
     1. prior      visual:  oᵛₜ = W_outᵀ tanh hᵛₜ            motor:  mₜ = W_outᵀ tanh hᵐₜ
                   arm:     disturbance pₜ (0 for t ≤ t₀)
     2. correct    controller:  m̃ₜ = mₜ + pₜ,  oᵐₜ = f(m̃ₜ),  eₜ = oᵐₜ − T(oᵛₜ),  m*ₜ
+                               (precision weighting: both corrections scaled by their trust)
                   arm:         executes uₜ = m*ₜ, pen at f(uₜ)
     3. posterior  motor:  target m*ₜ with (α_hᵐ, α_cᵐ)          visual→motor pathway
                   visual: target T⁻¹(oᵐₜ) with (α_hᵛ, α_cᵛ),     motor→visual pathway
@@ -211,6 +212,8 @@ TRACE_SIGNALS = {
     "error": ("eₜ", "sensory prediction error oᵐₜ − T(oᵛₜ)"),
     "error_sq": ("‖eₜ‖²", "squared norm of the sensory error (free-energy proxy)"),
     "active": ("", "intermittent control fired"),
+    "precision": ("Πₜ", "precisions of the sensory, visual and motor errors before step t (pcaif_core.precision)"),
+    "trust": ("w_v, w_m", "trust of the visual→motor and the motor→visual pathway from those precisions"),
     "joints": ("θₜ", "executed joint angles"),
     "pen": ("f(uₜ)", "pen position of the executed command"),
 }
@@ -260,12 +263,13 @@ class EpisodeRunner:
         self.visual.reset(causes_v)
         self.motor.reset(causes_m)
         self.plant.begin(list(range(batch)) if episodes is None else episodes, steps)
+        self.controller.begin(batch)
         rec: dict[str, list[Any]] = {k: [] for k in TRACE_SIGNALS} if record else {}  # arrays (eps: not None with a target)
         for t in range(steps):
             o_v = self.visual.predict()
             m = self.motor.predict()
             p = self.plant.disturbance(t)
-            ctrl = self.controller.step(m + p, o_v)
+            ctrl = self.controller.step(m, o_v, p)
             joints, pen = self.plant.execute(ctrl.m_star)
             post_m = self.motor.correct(ctrl.m_star)
             post_v = self.visual.correct(ctrl.visual_target if teacher is None else teacher[:, t])
@@ -274,7 +278,8 @@ class EpisodeRunner:
                     ("o_v", o_v), ("eps_v", post_v.eps), ("c_v", post_v.c), ("m", m), ("p", p),
                     ("m_star", ctrl.m_star), ("eps_m", post_m.eps), ("c_m", post_m.c),
                     ("o_m", ctrl.o_m), ("goal", ctrl.goal), ("error", ctrl.error),
-                    ("error_sq", ctrl.error_sq), ("active", ctrl.active), ("joints", joints), ("pen", pen),
+                    ("error_sq", ctrl.error_sq), ("active", ctrl.active), ("precision", ctrl.precision),
+                    ("trust", ctrl.trust), ("joints", joints), ("pen", pen),
                 ):
                     rec[name].append(value)
         self.motor.end_episode()

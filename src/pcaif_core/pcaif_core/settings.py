@@ -20,6 +20,7 @@ from pcaif_core.arm import Arm
 from pcaif_core.controller import ControllerConfig
 from pcaif_core.episode import PerturbationConfig, Trace
 from pcaif_core.pcrnn import PCRNN, check_rate
+from pcaif_core.precision import PrecisionConfig, Weighting
 from pcaif_core.validation import check_finite_scalar, check_positive_int
 
 __all__ = ["EpisodeSettings", "EpisodeBatchRunner"]
@@ -31,7 +32,9 @@ class EpisodeSettings:
     α_hᵛ, the posterior gains of the motor and the visual PC-RNN towards their targets (0: the RNN
     runs free). threshold: intermittent control (0: always). scale, rotation: s and θ applied to
     the visual prediction. perturbation: the disturbance added to the motor output (its ``kind``
-    ``"offset"`` holds one draw for t > t₀). steps: T, the length of every episode.
+    ``"offset"`` holds one draw for t > t₀). steps: T, the length of every episode. weighting:
+    ``fixed`` (the gains as given) or ``precision`` (both pathways scaled by their learned
+    precisions' trust, :mod:`pcaif_core.precision`); precision: the precisions' estimator.
 
     Validated when made (finite, gains and threshold ≥ 0, scale > 0, steps > 0); the numbers are
     stored as float / int."""
@@ -44,6 +47,8 @@ class EpisodeSettings:
     rotation: float = 0.0
     perturbation: PerturbationConfig = field(default_factory=PerturbationConfig)
     steps: int = 60
+    weighting: Weighting = Weighting.FIXED
+    precision: PrecisionConfig = field(default_factory=PrecisionConfig)
 
     def __post_init__(self) -> None:
         for name in ("alpha_m", "alpha_h_m", "alpha_h_v", "threshold"):
@@ -56,11 +61,14 @@ class EpisodeSettings:
         if not isinstance(self.perturbation, PerturbationConfig):
             raise ValueError(f"perturbation must be a PerturbationConfig, got {self.perturbation!r}")
         object.__setattr__(self, "steps", check_positive_int("steps", self.steps))
+        object.__setattr__(self, "weighting", Weighting.parse(self.weighting))
+        if not isinstance(self.precision, PrecisionConfig):
+            raise ValueError(f"precision must be a PrecisionConfig, got {self.precision!r}")
 
     def controller_config(self) -> ControllerConfig:
         """The controller of these settings (one gradient step per time step)."""
         return ControllerConfig(alpha_m=self.alpha_m, threshold=self.threshold, scale=self.scale,
-                                rotation=self.rotation)
+                                rotation=self.rotation, weighting=self.weighting, precision=self.precision)
 
 
 class EpisodeBatchRunner(Protocol):
