@@ -19,6 +19,7 @@ from pcaif_core.infer import calibration_of  # noqa: E402
 from pcaif_core.learning import LearningRates, LocalLearner  # noqa: E402
 from pcaif_core.models import ModelFile, load_model, save_model  # noqa: E402
 from pcaif_core.pcrnn import PCRNN, PCRNNConfig  # noqa: E402
+from pcaif_core.precision import PrecisionConfig, Weighting  # noqa: E402
 from pcaif_core.recognition import HypothesisUnit  # noqa: E402
 
 from pcaif_ros import topics  # noqa: E402
@@ -82,7 +83,10 @@ def reference(params: dict, letters, steps: int) -> list[dict[str, np.ndarray]]:
     arm = Arm(mmf.arm or ArmConfig())
     ctrl = ActiveInferenceController(arm, ControllerConfig(
         alpha_m=c.get("alpha_m", 1 / 24), threshold=c.get("threshold", 0.0), iterations=c.get("iterations", 1),
-        scale=c.get("scale", 1.0), rotation=c.get("rotation", 0.0)))
+        scale=c.get("scale", 1.0), rotation=c.get("rotation", 0.0), weighting=Weighting(c.get("weighting", "fixed")),
+        precision=PrecisionConfig(tau=c.get("precision_tau", PrecisionConfig().tau),
+                                  prior_variance=c.get("precision_prior_variance", PrecisionConfig().prior_variance),
+                                  prior_weight=c.get("precision_prior_weight", PrecisionConfig().prior_weight))))
     a = params["arm_sim"]
     plant = ArmSimulator(arm, PerturbationConfig(a.get("sigma2", 0.0), a.get("t0", 10), a.get("seed", 0)))
     runner = EpisodeRunner(visual, motor, ctrl, plant)

@@ -12,7 +12,8 @@ pytestmark = pytest.mark.graph
 
 TRACE_OF_TOPIC = {"o_v": "o_v", "eps_v": "eps_v", "c_v": "c_v", "m": "m", "p": "p", "m_star": "m_star",
                   "eps_m": "eps_m", "c_m": "c_m", "o_m": "o_m", "goal": "goal", "error": "error",
-                  "error_sq": "error_sq", "active": "active", "joints": "joints", "pen": "pen"}
+                  "error_sq": "error_sq", "active": "active", "joints": "joints", "pen": "pen",
+                  "precision": "precision", "trust": "trust"}
 
 CASES = {
     # visual model free-running (predict, α_h = 0), control on, no learning, no perturbation
@@ -24,6 +25,12 @@ CASES = {
                           motor={"alpha_h": 0.01},
                           controller={"alpha_m": 0.03, "threshold": 5.0, "scale": 0.8, "rotation": 0.3},
                           arm={"steps": 30, "sigma2": 0.4, "t0": 5, "seed": 7}, letters="abc"),
+    # precision weighting: both pathways on, each scaled by the trust of the controller's learned
+    # precisions, which start from their prior at every episode (letters repeat: the same numbers)
+    "precision_weighted": dict(visual={"mode": "predict", "alpha_h": 0.3}, motor={"alpha_h": 0.01},
+                               controller={"alpha_m": 1 / 60, "weighting": "precision", "precision_tau": 5.0,
+                                           "precision_prior_variance": 0.05, "precision_prior_weight": 2.0},
+                               arm={"steps": 30, "sigma2": 0.4, "t0": 10, "seed": 5}, letters="abca"),
     # recognition (pcaif graph run --recognize): the motor network writes freely, the visual node's
     # letter hypotheses infer which letter it sees from what the arm writes
     "recognition": dict(visual={"mode": "infer"}, motor={"alpha_h": 1e-4}, controller={"alpha_m": 0.0},
@@ -67,6 +74,10 @@ def test_graph_matches_episode_runner(case, tmp_path):
         assert any(np.ptp(graph_signal(r, "c_v"), axis=0).max() > 1e-6 for r in results)  # causes moved
         act = np.concatenate([graph_signal(r, "active") for r in results])
         assert 0 < act.sum() < act.size  # intermittent control both fired and held back
+    if case == "precision_weighted":
+        # every episode starts from the prior (equal trust) and the trust moves within it
+        trust = [graph_signal(r, "trust") for r in results]
+        assert all(np.array_equal(t[0], [0.5, 0.5]) and np.ptp(t[:, 0]) > 0.1 for t in trust)
     if case == "online_learning":
         # learning changed the motor model: the repeated letters are not written the same way
         assert np.max(np.abs(graph_signal(results[0], "m") - graph_signal(results[3], "m"))) > 1e-6

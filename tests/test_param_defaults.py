@@ -71,6 +71,8 @@ def test_node_defaults_are_the_core_defaults(declared):
     c = declared["aif_controller"]
     assert (c["alpha_m"], c["threshold"], c["iterations"], c["scale"], c["rotation"]) == \
         (ctl.alpha_m, ctl.threshold, ctl.iterations, ctl.scale, ctl.rotation)
+    assert (c["weighting"], c["precision_tau"], c["precision_prior_variance"], c["precision_prior_weight"]) == \
+        (ctl.weighting.value, ctl.precision.tau, ctl.precision.prior_variance, ctl.precision.prior_weight)
     a = declared["arm_sim"]
     assert (a["sigma2"], a["t0"], a["seed"], a["perturbation"]) == (pert.sigma2, pert.t0, pert.seed, pert.kind)
     for node in ("aif_controller", "arm_sim"):

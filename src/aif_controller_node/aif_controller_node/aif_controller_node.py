@@ -7,8 +7,12 @@ and publishes
   motor/target (m*ₜ: visual→motor pathway, to the motor node and the arm),
   visual/target (T⁻¹(oᵐₜ): motor→visual pathway, to the visual node),
   controller/motor_prediction (oᵐₜ), controller/goal (T(oᵛₜ)), controller/sensory_error (eₜ),
-  controller/sensory_error_sq (‖eₜ‖²), controller/control_active (intermittent control fired).
-The gain of the visual→motor pathway is alpha_m; the motor→visual gain is the visual node's α_h.
+  controller/sensory_error_sq (‖eₜ‖²), controller/control_active (intermittent control fired),
+  controller/precision (Π of the sensory, visual and motor errors) and controller/pathway_weights
+  (the trust w_v, w_m they give the two pathways; ``pcaif_core.precision``).
+The gain of the visual→motor pathway is alpha_m; the motor→visual gain is the visual node's α_h;
+with ``weighting`` 'precision' both corrections are scaled by their trust. The precisions start
+from their prior at the first step of every episode.
 The gains, the threshold and the transformation can be set between episodes (``ros2 param set``).
 Inputs are checked against the episodes the arm announces: a begin of another run (``run_id``)
 is rejected; an input whose stamp is no step of the current episode (off its grid, or a step
@@ -30,6 +34,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from pcaif_core.controller import ActiveInferenceController, ControllerConfig
+from pcaif_core.precision import PRECISION_NAMES, TRUST_NAMES, PrecisionConfig, Weighting
 from pcaif_ros import topics
 from pcaif_ros.convert import joint_names, point_in, stamp_ns, vector_in, PointOut, Rejected, VectorOut
 from pcaif_ros.episodes import EpisodeInfo, EpisodeStamps
@@ -56,13 +61,26 @@ class AIFControllerNode(GraphNode):
                         dynamic=True)
         rotation = P.float("rotation", D.rotation, -math.pi, math.pi, "θ: rotation of the visual prediction about (0, 0) (rad)",
                            dynamic=True)
+        DP = D.precision
+        weighting = P.str("weighting", D.weighting.value, "how the two pathways are weighted: 'fixed' (the gains as "
+                          "given) or 'precision' (both on, each correction scaled by the trust its learned precisions "
+                          "give it)", choices=[w.value for w in Weighting], dynamic=True)
+        tau = P.float("precision_tau", DP.tau, 1.0, 1e6, "τ: memory of the precision estimator in steps (γ = 1 − 1/τ)",
+                      dynamic=True)
+        prior_variance = P.float("precision_prior_variance", DP.prior_variance, 0.0, 1e6, "Σ₀: prior variance of "
+                                 "every error component of the precision estimator (pen units²)", open_low=True,
+                                 dynamic=True)
+        prior_weight = P.float("precision_prior_weight", DP.prior_weight, 0.0, 1e6, "ν₀: weight of the precision "
+                               "prior in pseudo-observations", open_low=True, dynamic=True)
         self.timeout = P.float("timeout", 1.5, 0.0, 3600.0, "seconds to wait for the missing inputs of a step "
                                "before reporting them", open_low=True)
         arm = declare_arm(P)
         cfg = None
         try:
             cfg = ControllerConfig(alpha_m=alpha_m, threshold=threshold, iterations=iterations, scale=scale,
-                                   rotation=rotation)
+                                   rotation=rotation, weighting=Weighting.parse(weighting),
+                                   precision=PrecisionConfig(tau=tau, prior_variance=prior_variance,
+                                                             prior_weight=prior_weight))
         except ValueError as exc:
             P.fail("controller", str(exc))
         P.check()
@@ -89,13 +107,15 @@ class AIFControllerNode(GraphNode):
         self.pub_error, self.out_error = pub("error", PointStamped), PointOut()
         self.pub_error_sq, self.out_error_sq = pub("error_sq", JointState), VectorOut(["error_sq"])
         self.pub_active, self.out_active = pub("active", JointState), VectorOut(["active"])
+        self.pub_precision, self.out_precision = pub("precision", JointState), VectorOut(list(PRECISION_NAMES))
+        self.pub_trust, self.out_trust = pub("trust", JointState), VectorOut(list(TRUST_NAMES))
         self.create_subscription(PointStamped, topics.topic("o_v").name, self._on_o_v, STEP_QOS)
         self.create_subscription(JointState, topics.topic("m").name, self._on_m, STEP_QOS)
         self.create_subscription(JointState, topics.topic("p").name, self._on_p, STEP_QOS)
         self.create_subscription(String, topics.topic("begin").name, self._on_begin, EVENT_QOS)
         self.create_timer(min(0.1, self.timeout / 4.0), self._check_timeout)
         self.get_logger().info(f"controller ready: α_m={alpha_m}, threshold={threshold}, iterations={iterations}, "
-                               f"scale={scale}, rotation={rotation}, {arm.n_joints} joints")
+                               f"scale={scale}, rotation={rotation}, weighting={weighting}, {arm.n_joints} joints")
         self.allow_dynamic()
 
     # -- run-time parameters (between episodes) ----------------------------------------------------
@@ -113,9 +133,13 @@ class AIFControllerNode(GraphNode):
         return None
 
     def reconfigure(self, values: dict) -> None:
-        v = self.current(("alpha_m", "threshold", "iterations", "scale", "rotation"), values)
+        v = self.current(("alpha_m", "threshold", "iterations", "scale", "rotation", "weighting", "precision_tau",
+                          "precision_prior_variance", "precision_prior_weight"), values)
+        precision = PrecisionConfig(tau=float(v["precision_tau"]), prior_variance=float(v["precision_prior_variance"]),
+                                    prior_weight=float(v["precision_prior_weight"]))
         cfg = ControllerConfig(alpha_m=float(v["alpha_m"]), threshold=float(v["threshold"]),
-                               iterations=int(v["iterations"]), scale=float(v["scale"]), rotation=float(v["rotation"]))
+                               iterations=int(v["iterations"]), scale=float(v["scale"]), rotation=float(v["rotation"]),
+                               weighting=Weighting.parse(v["weighting"]), precision=precision)
         self.controller = ActiveInferenceController(arm=self.controller.arm, config=cfg)
 
     # -- inputs -------------------------------------------------------------------------------
@@ -185,8 +209,17 @@ class AIFControllerNode(GraphNode):
             self._step(msg.header.stamp, done)
 
     # -- one control step ---------------------------------------------------------------------
+    def _starts_episode(self, stamp: int) -> bool:
+        """Step 0 of the current episode, or the first step past it (its begin not here yet)."""
+        info = self.info
+        if info is not None and stamp < info.end_ns:
+            return info.step_of(stamp) == 0
+        return self._done_stamp < (info.end_ns if info is not None else 0)
+
     def _step(self, stamp, x: dict) -> None:
-        ctrl = self.controller.step((x["m"] + x["p"])[None, :], x["o_v"][None, :])
+        if self._starts_episode(stamp_ns(stamp)):
+            self.controller.begin(1)
+        ctrl = self.controller.step(x["m"][None, :], x["o_v"][None, :], x["p"][None, :])
         self.pub_m_star.publish(self.out_m_star.fill(stamp, ctrl.m_star[0]))
         self.pub_vtarget.publish(self.out_vtarget.fill(stamp, ctrl.visual_target[0]))
         self.pub_o_m.publish(self.out_o_m.fill(stamp, ctrl.o_m[0]))
@@ -194,6 +227,8 @@ class AIFControllerNode(GraphNode):
         self.pub_error.publish(self.out_error.fill(stamp, ctrl.error[0]))
         self.pub_error_sq.publish(self.out_error_sq.fill(stamp, ctrl.error_sq))
         self.pub_active.publish(self.out_active.fill(stamp, ctrl.active.astype(np.float64)))
+        self.pub_precision.publish(self.out_precision.fill(stamp, ctrl.precision[0]))
+        self.pub_trust.publish(self.out_trust.fill(stamp, ctrl.trust[0]))
         self.steps += 1
         self._done_stamp = max(self._done_stamp, stamp_ns(stamp))
         self._account(stamp_ns(stamp), float(ctrl.error_sq[0]), bool(ctrl.active[0]))

@@ -40,7 +40,10 @@ def node_settings(settings: EpisodeSettings) -> dict[str, dict]:
         "visual_pcrnn": {"alpha_h": settings.alpha_h_v},
         "motor_pcrnn": {"alpha_h": settings.alpha_h_m},
         "aif_controller": {"alpha_m": settings.alpha_m, "threshold": settings.threshold, "scale": settings.scale,
-                           "rotation": settings.rotation},
+                           "rotation": settings.rotation, "weighting": settings.weighting.value,
+                           "precision_tau": settings.precision.tau,
+                           "precision_prior_variance": settings.precision.prior_variance,
+                           "precision_prior_weight": settings.precision.prior_weight},
         "arm_sim": {"sigma2": float(p.sigma2), "t0": int(p.t0), "seed": int(p.seed), "perturbation": p.kind,
                     "steps": settings.steps},
     }

@@ -116,6 +116,12 @@ TOPICS: tuple[Topic, ...] = (
           "squared norm of the sensory error (free-energy proxy); name 'error_sq'", "error_sq"),
     Topic("active", "controller/control_active", JSTATE, C, (), "",
           "intermittent control fired this step (1) or not (0); name 'active'", "active"),
+    Topic("precision", "controller/precision", JSTATE, C, (), "Πₜ",
+          "precisions (inverse variances) of the sensory, visual and motor errors before step t, names "
+          "sensory_x … motor_y (pcaif_core/precision.py)", "precision"),
+    Topic("trust", "controller/pathway_weights", JSTATE, C, (), "w_v, w_m",
+          "trust of the visual→motor and the motor→visual pathway from those precisions (applied with weighting "
+          "'precision'), names visual_to_motor, motor_to_visual", "trust"),
     # -- arm ----------------------------------------------------------------------------------------
     Topic("p", "arm/disturbance", JSTATE, A, (C,), "pₜ",
           "disturbance added to the motor output (0 for t ≤ t₀); the step tick: the arm sends p_t+1 "

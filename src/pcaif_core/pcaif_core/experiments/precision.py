@@ -216,9 +216,10 @@ def _figures(ctx: Context, values: dict[str, tuple[float, ...]], errors: dict[st
         trust = np.concatenate(ser["trust"])
         t = np.arange(prec.shape[1])
         ax = axes[0, col]
-        for k, (label, color) in enumerate((("sensory e", "0.5"), ("visual", "tab:green"), ("motor", "tab:blue"))):
+        for k, (label, color, ls) in enumerate((("sensory e", "0.3", ":"), ("visual", "tab:green", "-"),
+                                                ("motor", "tab:blue", "-"))):
             pooled = 1.0 / (1.0 / prec[:, :, 2 * k:2 * k + 2]).mean(axis=2)  # 1 / mean Σ
-            ax.plot(t, np.median(pooled, axis=0), color=color, label=f"Π̄ {label}")
+            ax.plot(t, np.median(pooled, axis=0), color=color, ls=ls, label=f"Π̄ {label} (median)")
         ax.set_yscale("log")
         ax.set_title({"impaired": f"impaired, σᵢ² = {values[c][-1]}", "perturbed": f"perturbed, σ² = {values[c][-1]}"}
                      .get(c, c) + ", precision-weighted", fontsize=8)
