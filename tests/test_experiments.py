@@ -148,6 +148,28 @@ def test_motor_to_visual_correction_reduces_the_impaired_visual_error(ctx):
     assert n["curves"]["uncorrected"][-1] > n["curves"]["uncorrected"][0]
 
 
+def test_precision_weighting_shifts_trust_to_the_reliable_pathway(ctx):
+    """Both pathways on, weighted by learned precisions (issue 11 §1): an impaired visual model moves
+    the trust to the motor→visual pathway, a perturbed arm to the visual→motor one, and with no
+    per-condition tuning the error is within 10 % of the best fixed-gain setting of each condition
+    and (where the fixed settings differ) at least 25 % below the worst."""
+    res = result(ctx, "precision")
+    figures_exist(ctx, res)
+    n = res["numbers"]
+    assert n["trust"]["impaired"]["motor_to_visual_after_t20"] > 0.7, n["trust"]
+    assert n["trust"]["perturbed"]["visual_to_motor_after_t20"] > 0.8, n["trust"]
+    errors, claim = n["mean_errors"], n["claim"]
+    for c in ("impaired", "perturbed", "clean"):
+        assert claim[c]["within_10pc_of_best"], (c, errors[c])
+    for c in ("impaired", "perturbed"):
+        assert claim[c]["25pc_better_than_worst"], (c, errors[c])
+        assert errors[c]["precision"] < errors[c]["both_fixed"], (c, errors[c])  # better than both at full gain
+    assert claim["impaired"]["best_fixed"] == "motor_to_visual" and claim["perturbed"]["best_fixed"] == "visual_to_motor"
+    chosen = n["precision_config"]
+    assert {(g["tau"], g["prior_factor"]) for g in n["precision_config_grid"]} >= {(chosen["tau"], chosen["prior_factor"])}
+    assert "training letters" in chosen["criterion"]
+
+
 def test_capacity_ours_competitive_with_the_bptt_baseline(ctx):
     """Ours (local rules, visual supervision only) against RNN+FM (BPTT through the same forward
     model): within 2× its test error at every letter count. The paper's claim: ours is competitive

@@ -8,7 +8,7 @@
     rotation: 0.0                   # rotation of the visual prediction (rad)
     weighting: fixed                # 'fixed' gains or 'precision' (both pathways scaled by their trust)
     precision_tau: 10.0             # precision estimator: memory in steps
-    precision_prior_variance: 0.01  # its prior variance Σ₀ (pen units²)
+    precision_prior_variance: 0.196 # its prior variance Σ₀ (pen units²)
     precision_prior_weight: 1.0     # its prior's weight ν₀ (pseudo-observations)
     timeout: 1.5
     link_lengths: [6.0, 4.0, 2.0]

@@ -74,10 +74,10 @@ class PrecisionConfig:
 
     The defaults were chosen on the training letters of the shipped models (a, b, c) by
     ``pcaif experiment precision`` (its JSON, docs/figures/precision/precision.json, records the
-    grid): Σ₀ = the clean runs' mean square of the visual error, times the chosen factor."""
+    grid): τ = 10 and Σ₀ = 30 × the clean runs' mean square visual error (30 × 0.00654, rounded)."""
 
     tau: float = 10.0
-    prior_variance: float = 0.01
+    prior_variance: float = 0.196
     prior_weight: float = 1.0
 
     def __post_init__(self) -> None:

@@ -47,8 +47,9 @@ __all__ = ["run", "precision_config", "SETTINGS", "CONDITIONS", "TAU_GRID", "PRI
 SETTINGS = ("neither", "visual_to_motor", "motor_to_visual", "both_fixed", "precision")
 FIXED = SETTINGS[:4]
 CONDITIONS = {"impaired": "o_v", "perturbed": "pen", "clean": "pen"}  # condition -> the signal its error measures
-TAU_GRID = (5.0, 10.0, 20.0, 60.0)
-PRIOR_FACTOR_GRID = (0.3, 1.0, 3.0)  # Σ₀ = factor × the clean runs' mean square visual error
+TAU_GRID = (2.0, 5.0, 10.0, 20.0, 60.0)
+PRIOR_FACTOR_GRID = (1.0, 3.0, 10.0, 30.0, 100.0)  # Σ₀ = factor × the clean runs' mean square visual error
+QUICK_TAU_GRID, QUICK_PRIOR_FACTOR_GRID = (5.0, 20.0), (3.0, 10.0)  # a corner of the grid for --quick
 PRIOR_WEIGHT = 1.0
 TUNING_SIGMA_I2 = (0.04, 0.1)
 WITHIN_BEST, BELOW_WORST = 0.10, 0.25
@@ -115,8 +116,8 @@ def precision_config(ctx: Context) -> dict[str, Any]:
     default = PrecisionConfig()
     best_fixed = {c: min(mean_error(n, c, default) for n in FIXED) for c in CONDITIONS}
     grid = []
-    for tau in TAU_GRID:
-        for factor in PRIOR_FACTOR_GRID:
+    for tau in ctx.size(QUICK_TAU_GRID, TAU_GRID):
+        for factor in ctx.size(QUICK_PRIOR_FACTOR_GRID, PRIOR_FACTOR_GRID):
             pc = PrecisionConfig(tau=tau, prior_variance=factor * msq, prior_weight=PRIOR_WEIGHT)
             errors = {c: mean_error("precision", c, pc) for c in CONDITIONS}
             ratio = float(np.mean([errors[c] / best_fixed[c] for c in CONDITIONS]))
