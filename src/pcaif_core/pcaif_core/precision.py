@@ -140,7 +140,8 @@ class PrecisionEstimator:
 class PathwayPrecision:
     """The three estimators of the controller and the trust (w_v, w_m) they give the pathways."""
 
-    def __init__(self, config: PrecisionConfig = PrecisionConfig()) -> None:
+    def __init__(self, config: Optional[PrecisionConfig] = None) -> None:
+        config = PrecisionConfig() if config is None else config
         self.config = config
         self.estimators = {e: PrecisionEstimator(config, e) for e in ERRORS}
 

@@ -115,7 +115,7 @@ def precision_config(ctx: Context) -> dict[str, Any]:
 
     default = PrecisionConfig()
     best_fixed = {c: min(mean_error(n, c, default) for n in FIXED) for c in CONDITIONS}
-    grid = []
+    grid: list[dict[str, Any]] = []
     for tau in ctx.size(QUICK_TAU_GRID, TAU_GRID):
         for factor in ctx.size(QUICK_PRIOR_FACTOR_GRID, PRIOR_FACTOR_GRID):
             pc = PrecisionConfig(tau=tau, prior_variance=factor * msq, prior_weight=PRIOR_WEIGHT)
@@ -123,7 +123,7 @@ def precision_config(ctx: Context) -> dict[str, Any]:
             ratio = float(np.mean([errors[c] / best_fixed[c] for c in CONDITIONS]))
             grid.append({"tau": tau, "prior_factor": factor, "prior_variance": pc.prior_variance,
                          "train_error": errors, "ratio_to_best_fixed": ratio})
-    best = min(grid, key=lambda g: g["ratio_to_best_fixed"])
+    best = min(grid, key=lambda g: float(g["ratio_to_best_fixed"]))
     out = {"tau": best["tau"], "prior_variance": best["prior_variance"], "prior_weight": PRIOR_WEIGHT,
            "prior_factor": best["prior_factor"], "clean_visual_msq": msq, "train_best_fixed": best_fixed,
            "criterion": "mean over the impaired / perturbed / clean conditions of the precision-weighted error over the "
