@@ -49,6 +49,8 @@ def test_parameters_set_between_episodes_change_the_next_episode_and_bad_ones_ar
             ("arm_sim", "perturbation", "pink"): "must be one of white, offset",
             ("aif_controller", "timeout", 3.0): "read-only",
             ("aif_controller", "scale", 0.0): "outside (0.0",
+            ("aif_controller", "weighting", "both"): "must be one of fixed, precision",
+            ("aif_controller", "precision_prior_weight", float("nan")): "outside (0.0",
             ("visual_pcrnn", "alpha_c", 0.3): "only used in mode 'infer'",
             ("visual_pcrnn", "model", str(tmp_path / "missing.npz")): "not found",
             ("motor_pcrnn", "model", str(vp)): "holds a visual model",
