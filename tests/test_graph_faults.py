@@ -177,7 +177,7 @@ BAD = [
     ("aif_controller_node", ["-p", "scale:=0.0"], "scale: must be > 0.0"),
     ("aif_controller_node", ["-p", "link_lengths:=[6.0, -4.0, 2.0]"], "link lengths must be > 0"),
     ("aif_controller_node", ["-p", "weighting:=both"], "weighting: must be one of fixed, precision"),
-    ("aif_controller_node", ["-p", "precision_tau:=0.5"], "precision_tau: 0.5 is outside [1.0, 1000000.0]"),
+    ("aif_controller_node", ["-p", "precision_tau:=0.5"], "Parameter precision_tau out of range"),
     ("aif_controller_node", ["-p", "precision_prior_variance:=0.0"], "precision_prior_variance: must be > 0.0"),
 ]
 
