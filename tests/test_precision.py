@@ -57,15 +57,17 @@ def test_bad_configurations_are_refused(kwargs, match):
 def test_bad_errors_are_refused_and_leave_the_estimate_unchanged():
     pp = PathwayPrecision(PrecisionConfig())
     pp.begin(2)
-    pp.observe(np.ones((2, 2)), np.ones((2, 2)), np.zeros((2, 2)))
-    before = pp.precisions().copy()
-    bad = np.ones((2, 2))
-    bad[1, 0] = np.nan
-    with pytest.raises(ValueError, match="motor error contains 1 non-finite"):
-        pp.observe(np.ones((2, 2)), np.ones((2, 2)), bad)
-    with pytest.raises(ValueError, match="visual error has shape"):
-        pp.observe(np.ones((2, 2)), np.ones((2, 3)), np.ones((2, 2)))
-    assert np.array_equal(pp.precisions(), before)
+    pp.observe(np.ones((2, 6)))
+    before = pp.current(2)[0].copy()
+    bad = np.ones((2, 6))
+    bad[1, 4] = np.nan
+    with pytest.raises(ValueError, match="controller error is not finite .* in motor_x"):
+        pp.observe(bad)
+    with pytest.raises(ValueError, match=r"controller error has shape \(2, 5\), expected \(2, 6\)"):
+        pp.observe(np.ones((2, 5)))
+    with pytest.raises(ValueError, match="must be numeric"):
+        pp.observe([["a"] * 6] * 2)
+    assert np.array_equal(pp.current(2)[0], before)
     with pytest.raises(RuntimeError, match="begin"):
         PrecisionEstimator(PrecisionConfig()).update(np.ones((1, 1)))
 

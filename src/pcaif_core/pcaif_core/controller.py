@@ -136,14 +136,13 @@ class ActiveInferenceController:
                 if it + 1 < cfg.iterations:
                     pos, j = self.arm.forward_and_jacobian(m_star)
                     e = pos - goal
-        trust = self.precision.trust(m.shape[0])
+        precision, trust = self.precision.current(m.shape[0])
         target = o_m
         if cfg.weighting is Weighting.PRECISION:
             m_star = m + trust[:, :1] * (m_star - m)
             target = goal + trust[:, 1:] * error
-        precision = self.precision.precisions()
-        o_m_undisturbed = o_m if p is None else self.arm.forward(undisturbed)
-        self.precision.observe(error, goal - o_m_undisturbed, o_m - o_m_undisturbed)
+        o_m_undisturbed = o_m if p is None or not p.any() else self.arm.forward(undisturbed)
+        self.precision.observe(np.concatenate([error, goal - o_m_undisturbed, o_m - o_m_undisturbed], axis=1))
         return ControlOutput(
             goal=goal,
             o_m=o_m,

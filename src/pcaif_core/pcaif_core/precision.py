@@ -35,7 +35,7 @@ from __future__ import annotations
 
 import enum
 from dataclasses import dataclass
-from typing import Optional
+from typing import Optional, Sequence
 
 import numpy as np
 
@@ -97,20 +97,24 @@ class PrecisionConfig:
 
 
 class PrecisionEstimator:
-    """Diagonal precisions of one error, per row and dimension (see the module's equations)."""
+    """Diagonal precisions of one error, per row and component (see the module's equations).
+    ``components`` name the error's components in messages (default: their indices)."""
 
-    def __init__(self, config: PrecisionConfig, name: str = "error") -> None:
+    def __init__(self, config: PrecisionConfig, name: str = "error",
+                 components: Optional[Sequence[str]] = None) -> None:
         self.config = config
         self.name = name
+        self.components = tuple(components) if components is not None else None
+        self._prior_sum = config.prior_weight * config.prior_variance  # ν₀·Σ₀
         self._n: Optional[np.ndarray] = None  # (B, 1) effective count
         self._s: Optional[np.ndarray] = None  # (B, D) weighted sum of squares
-        self._dim: Optional[int] = None
 
     def begin(self, batch: int, dim: int) -> None:
         """Start from the prior for ``batch`` rows of ``dim`` components."""
+        if self.components is not None and len(self.components) != dim:
+            raise ValueError(f"{self.name} precision: {dim} components but {len(self.components)} names")
         self._n = np.zeros((batch, 1))
         self._s = np.zeros((batch, dim))
-        self._dim = dim
 
     @property
     def batch(self) -> Optional[int]:
@@ -120,8 +124,7 @@ class PrecisionEstimator:
         """Σ (B, D), the current estimate."""
         if self._n is None or self._s is None:
             raise RuntimeError(f"{self.name} precision: begin() before asking for the estimate")
-        c = self.config
-        return (c.prior_weight * c.prior_variance + self._s) / (c.prior_weight + self._n)
+        return (self._prior_sum + self._s) / (self.config.prior_weight + self._n)
 
     def precision(self) -> np.ndarray:
         """Π = 1/Σ (B, D)."""
@@ -131,46 +134,46 @@ class PrecisionEstimator:
         """Observe one error εₜ (B, D); refused (state unchanged) when not finite or misshapen."""
         if self._n is None or self._s is None:
             raise RuntimeError(f"{self.name} precision: begin() before update()")
-        error = check_array(f"{self.name} error", error, (self._n.shape[0], self._dim))
+        if type(error) is not np.ndarray or error.shape != self._s.shape:
+            error = check_array(f"{self.name} error", error, self._s.shape)
+        finite = np.isfinite(error)
+        if not finite.all():
+            cols = np.flatnonzero(~finite.all(axis=0))
+            names = [self.components[c] if self.components else str(c) for c in cols]
+            raise ValueError(f"{self.name} error is not finite (NaN or inf) in {', '.join(names)}")
         g = self.config.gamma
-        self._n = g * self._n + 1.0
-        self._s = g * self._s + error * error
+        self._n *= g
+        self._n += 1.0
+        self._s *= g
+        self._s += error * error
 
 
 class PathwayPrecision:
-    """The three estimators of the controller and the trust (w_v, w_m) they give the pathways."""
+    """The controller's three errors (sensory, visual, motor; x and y each: one estimator of the 6
+    components of :data:`PRECISION_NAMES`) and the trust (w_v, w_m) they give the pathways."""
 
     def __init__(self, config: Optional[PrecisionConfig] = None) -> None:
-        config = PrecisionConfig() if config is None else config
-        self.config = config
-        self.estimators = {e: PrecisionEstimator(config, e) for e in ERRORS}
+        self.config = PrecisionConfig() if config is None else config
+        self.estimator = PrecisionEstimator(self.config, "controller", PRECISION_NAMES)
 
     def begin(self, batch: int) -> None:
         """A new batch of episodes: every estimate back to the prior."""
-        for est in self.estimators.values():
-            est.begin(batch, 2)
+        self.estimator.begin(batch, len(PRECISION_NAMES))
 
-    def _ensure(self, batch: int) -> None:
-        if self.estimators["sensory"].batch != batch:
+    def current(self, batch: int) -> tuple[np.ndarray, np.ndarray]:
+        """(precisions (B, 6), trust (B, 2) = [w_v, w_m]) from the errors observed so far (the
+        prior when none; a batch of another size starts afresh)."""
+        if self.estimator.batch != batch:
             self.begin(batch)
+        var = self.estimator.variance()
+        var_v = var[:, 2] + var[:, 3]  # 2·mean_d Σᵥ
+        var_m = var[:, 4] + var[:, 5]
+        trust = np.empty((batch, 2))
+        np.divide(var_m, var_v + var_m, out=trust[:, 0])  # w_v = Π̄ᵥ / (Π̄ᵥ + Π̄ₘ)
+        np.subtract(1.0, trust[:, 0], out=trust[:, 1])
+        return 1.0 / var, trust
 
-    def trust(self, batch: int) -> np.ndarray:
-        """(B, 2): [w_v, w_m] per row from the errors observed so far (the prior when none)."""
-        self._ensure(batch)
-        var_v = self.estimators["visual"].variance().mean(axis=1)
-        var_m = self.estimators["motor"].variance().mean(axis=1)
-        w_v = var_m / (var_v + var_m)  # Π̄ᵥ / (Π̄ᵥ + Π̄ₘ)
-        return np.stack([w_v, 1.0 - w_v], axis=1)
-
-    def observe(self, sensory: np.ndarray, visual: np.ndarray, motor: np.ndarray) -> None:
-        """One step's errors (each (B, 2)); all three are checked before any estimate changes."""
-        batch = np.shape(sensory)[0] if np.ndim(sensory) == 2 else -1
-        errors = {e: check_array(f"{e} error", x, (batch, 2)) for e, x in
-                  (("sensory", sensory), ("visual", visual), ("motor", motor))}
-        self._ensure(batch)
-        for e, x in errors.items():
-            self.estimators[e].update(x)
-
-    def precisions(self) -> np.ndarray:
-        """(B, 6): Π of the sensory, visual and motor errors (x, y each; :data:`PRECISION_NAMES`)."""
-        return np.concatenate([self.estimators[e].precision() for e in ERRORS], axis=1)
+    def observe(self, errors: np.ndarray) -> None:
+        """One step's errors (B, 6): sensory, visual, motor (x, y each); refused as a whole (no
+        estimate changes) when misshapen or not finite, naming the components."""
+        self.estimator.update(errors)
