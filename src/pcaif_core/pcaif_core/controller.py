@@ -13,6 +13,11 @@ mean squared error ‖eₜ‖²/2 exceeds ``threshold`` (the notebook's criterio
 
 The same eₜ read the other way is the motor→visual pathway: the visual PC-RNN takes oᵐₜ as its
 target (its own α_h, α_c set the gain), see :mod:`pcaif_core.episode`.
+
+At every step the controller also estimates the precisions of its errors and the trust they give
+the two pathways (:mod:`pcaif_core.precision`; reset by ``begin`` at each batch of episodes).
+With ``weighting="precision"`` the correction m*ₜ − m̃ₜ is scaled by w_v and the visual target's
+pull by w_m; with ``"fixed"`` they are only reported.
 """
 
 from __future__ import annotations
