@@ -65,7 +65,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     r.add_argument("--quiet", action="store_true")
     e = sub.add_parser("experiment", help="run a paper experiment in-process, through the graph (recorded to a bag) "
                        "and from the bag, and check the three give the same numbers")
-    e.add_argument("name", choices=RUNNER_EXPERIMENTS, help="the experiment (fig. 8 / fig. 12)")
+    e.add_argument("name", choices=RUNNER_EXPERIMENTS, help="the experiment (fig. 8 / fig. 12 / precision weighting)")
     e.add_argument("--out", required=True, help="output folder: inprocess/, graph/ (with the bag), from_bag/, "
                    "NAME_graph_check.json")
     e.add_argument("--quick", action="store_true", help="small sizes (CI), same code path")
