@@ -148,6 +148,31 @@ def test_motor_to_visual_correction_reduces_the_impaired_visual_error(ctx):
     assert n["curves"]["uncorrected"][-1] > n["curves"]["uncorrected"][0]
 
 
+def test_body_learned_forward_model_and_change_of_body(ctx):
+    """Issue 11 §2 on the quick run: babbling lowers the error of f̂; writing with f̂ is within
+    15 % of writing with f; after the links change (6, 4, 2) → (7, 3, 2) the adapting f̂ recovers
+    to within 20 % of the oracle (the new body's f) while the old body's f stays ≥ 50 % worse."""
+    res = result(ctx, "body")
+    figures_exist(ctx, res)
+    n = res["numbers"]
+    curve = n["babbling"]["curve"]["error"]
+    assert curve[-1] < 0.1 * curve[0] and curve[-1] < 0.15, curve
+    for s2, w in n["writing"]["errors"].items():
+        assert w["learned_adapting"] <= 1.15 * w["analytic"], (s2, w)
+        assert w["learned_frozen"] <= 1.15 * w["analytic"], (s2, w)
+    bc = n["body_change"]
+    last, before = bc["last_blocks_mean"], bc["blocks_before"]
+    oracle = last["analytic_new_body"]
+    assert last["learned_adapting"] <= 1.2 * oracle, last
+    assert last["analytic_old_body"] >= 1.5 * oracle, last
+    # the change hurt the adapting controller first, and adaptation is what recovered it
+    errs = bc["errors"]["learned_adapting"]
+    assert errs[before] > errs[-1] and errs[before] > 1.05 * bc["errors"]["analytic_new_body"][before], errs
+    claims = n["claims"]
+    assert all(claims[k]["holds"] for k in ("writing_within_15pct", "adaptation_within_20pct_of_oracle",
+                                            "old_body_at_least_50pct_worse")), claims
+
+
 def test_capacity_ours_competitive_with_the_bptt_baseline(ctx):
     """Ours (local rules, visual supervision only) against RNN+FM (BPTT through the same forward
     model): within 2× its test error at every letter count. The paper's claim: ours is competitive
@@ -193,4 +218,4 @@ def test_cli_experiment_command(tmp_path, capsys):
     assert main(["experiment", "motor", "--out", str(tmp_path), "--visual", str(tmp_path / "missing.npz"),
                  "--motor", str(tmp_path / "missing.npz")]) == 2
     assert set(REGISTRY) >= {"heatmaps", "inference", "sandbox", "motor", "capacity", "intermittent", "perturbation",
-                             "scaling", "rotation", "impairment", "appendix"}
+                             "scaling", "rotation", "impairment", "appendix", "body"}

@@ -11,8 +11,11 @@ from pathlib import Path
 from typing import Any, Callable, Optional, Sequence
 
 from pcaif_core import plots
+from pcaif_core.arm import Arm, ArmConfig
+from pcaif_core.babbling import BabblingConfig, babble
 from pcaif_core.data import ALPHABET, DataError, LetterSplit, letter_split, load_character_trajectories
 from pcaif_core.experiments import REGISTRY, Context, run_experiment
+from pcaif_core.forward_model import ForwardModelConfig, ForwardModelFile, LearnedForwardModel, save_forward_model
 from pcaif_core.infer import GradientSettings, InferMethod, arm_writing, run_inference
 from pcaif_core.jsonio import write_json
 from pcaif_core.models import ModelFileError, load_model, save_model
@@ -191,6 +194,32 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_babble(args: argparse.Namespace) -> int:
+    """Learn a forward model f̂ by motor babbling with the arm of a motor model (or the default arm)."""
+    arm_cfg = (load_model(args.motor, kind="motor").arm if args.motor else None) or ArmConfig()
+    if args.link_lengths:
+        arm_cfg = ArmConfig(link_lengths=tuple(args.link_lengths), base=arm_cfg.base,
+                            joint_offsets=arm_cfg.joint_offsets, joint_scale=arm_cfg.joint_scale)
+    fcfg = ForwardModelConfig(n_joints=arm_cfg.n_joints, n_hidden=args.hidden, lr=args.lr, seed=args.seed)
+    bcfg = BabblingConfig(steps=args.steps, batch=args.batch, spread=args.spread, seed=args.seed,
+                          eval_every=max(1, args.steps // 20))
+    model = LearnedForwardModel(fcfg)
+    t0 = time.perf_counter()
+
+    def progress(step: int, err: float) -> None:
+        if not args.quiet:
+            print(f"babbling step {step}/{bcfg.steps}: held-out error {err:.4f}", file=sys.stderr, flush=True)
+
+    result = babble(model, Arm(arm_cfg), bcfg, progress)
+    info = {"command": " ".join(["pcaif"] + sys.argv[1:]) if Path(sys.argv[0]).name == "pcaif" else None,
+            "babbling": result["config"], "held_out_error": result["final_error"],
+            "seconds": time.perf_counter() - t0}
+    save_forward_model(args.out, ForwardModelFile(model=model, arm=arm_cfg, info=info))
+    write_json(args.metrics, {"curve": result["curve"], **info, "forward_model": fcfg.to_dict()})
+    print(f"forward model: held-out error {result['final_error']:.4f} after {bcfg.steps} steps, written to {args.out}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="pcaif", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -238,6 +267,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true")
     _split_args(p)
     p.set_defaults(func=cmd_train_motor)
+
+    p = sub.add_parser("babble", help="learn a forward model f̂ of the arm by motor babbling (smooth random commands)")
+    p.add_argument("--out", required=True, help="forward model file to write (.npz)")
+    p.add_argument("--metrics", help="JSON of the babbling curve")
+    p.add_argument("--motor", help="motor model whose arm is babbled with (default: the default arm)")
+    p.add_argument("--link-lengths", type=_float, nargs="+", help="another body: the arm's link lengths")
+    p.add_argument("--steps", type=int, default=BabblingConfig.steps, help="babbling steps (one SGD step each)")
+    p.add_argument("--batch", type=int, default=BabblingConfig.batch, help="parallel babbling streams")
+    p.add_argument("--spread", type=_float, default=BabblingConfig.spread, help="std of the commands")
+    p.add_argument("--hidden", type=int, default=ForwardModelConfig.n_hidden, help="hidden tanh units")
+    p.add_argument("--lr", type=_float, default=ForwardModelConfig.lr, help="online SGD step")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(func=cmd_babble)
 
     p = sub.add_parser("infer", help="recognise letters by hidden-cause inference (data-set trajectories or what the arm writes)")
     p.add_argument("--visual", required=True)

@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pcaif_core.arm import Arm
+from pcaif_core.forward_model import ForwardModel
 from pcaif_core.pcrnn import check_rate
 from pcaif_core.validation import check_array, check_finite_scalar, check_positive_int
 
@@ -91,7 +92,7 @@ def inverse_visual_transform(o: np.ndarray, scale: float = 1.0, rotation: float 
 
 @dataclass
 class ActiveInferenceController:
-    arm: Arm = field(default_factory=Arm)
+    arm: ForwardModel = field(default_factory=Arm)  # f: the arm's kinematics, or a learned f̂
     config: ControllerConfig = field(default_factory=ControllerConfig)
 
     def step(self, m: np.ndarray, o_v: np.ndarray) -> ControlOutput:

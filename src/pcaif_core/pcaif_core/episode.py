@@ -23,6 +23,7 @@ import numpy as np
 
 from pcaif_core.arm import Arm
 from pcaif_core.controller import ActiveInferenceController
+from pcaif_core.forward_model import LearnedForwardModel
 from pcaif_core.learning import LocalLearner
 from pcaif_core.pcrnn import PCRNN, Posterior, Prior, PCRNNState, check_rate
 from pcaif_core.validation import check_array
@@ -235,11 +236,19 @@ class EpisodeRunner:
         motor: PCRNNUnit,
         controller: ActiveInferenceController,
         plant: Optional[ArmSimulator] = None,
+        forward_learner: Optional[LearnedForwardModel] = None,
     ) -> None:
+        """``forward_learner``: a learned forward model that takes one SGD step per step from the
+        executed command and the pen the plant reports (the controller's f̂, adapting online)."""
         self.visual = visual
         self.motor = motor
         self.controller = controller
-        self.plant = plant or ArmSimulator(controller.arm)
+        if plant is None:
+            if not isinstance(controller.arm, Arm):
+                raise ValueError("a controller with a learned forward model needs the plant (an ArmSimulator) given")
+            plant = ArmSimulator(controller.arm)
+        self.plant = plant
+        self.forward_learner = forward_learner
 
     def run(
         self,
@@ -267,6 +276,8 @@ class EpisodeRunner:
             p = self.plant.disturbance(t)
             ctrl = self.controller.step(m + p, o_v)
             joints, pen = self.plant.execute(ctrl.m_star)
+            if self.forward_learner is not None:
+                self.forward_learner.learn(ctrl.m_star, pen)
             post_m = self.motor.correct(ctrl.m_star)
             post_v = self.visual.correct(ctrl.visual_target if teacher is None else teacher[:, t])
             if record:
