@@ -94,7 +94,7 @@ def babble(model: LearnedForwardModel, arm: Arm, cfg: BabblingConfig,
                               pull=cfg.pull, seed=cfg.seed + 1)
     held = babbling_commands(held_cfg, arm.n_joints)[::10].reshape(-1, arm.n_joints)
     commands = babbling_commands(cfg, arm.n_joints)
-    curve = {"steps": [0], "error": [forward_error(model, arm, held)]}
+    curve: dict[str, list[float]] = {"steps": [0], "error": [forward_error(model, arm, held)]}
     for t in range(cfg.steps):
         u = commands[t]
         model.learn(u, arm.forward(u))

@@ -105,8 +105,9 @@ class ForwardModelConfig:
 class LearnedForwardModel:
     """f̂ and its Jacobian; :meth:`learn` takes one SGD step from observed (command, pen) pairs."""
 
-    def __init__(self, config: ForwardModelConfig = ForwardModelConfig(),
+    def __init__(self, config: Optional[ForwardModelConfig] = None,
                  weights: Optional[dict[str, np.ndarray]] = None) -> None:
+        config = ForwardModelConfig() if config is None else config
         self.config = config
         j, h = config.n_joints, config.n_hidden
         shapes = {"w1": (h, j), "b1": (h,), "w2": (2, h), "b2": (2,)}
@@ -222,7 +223,7 @@ def load_forward_model(path: str | os.PathLike[str]) -> ForwardModelFile:
                                     f"this pcaif reads version {FORMAT_VERSION}")
     try:
         config = ForwardModelConfig(**meta["config"])
-        arm_meta = {k: tuple(v) if isinstance(v, list) else v for k, v in meta["arm"].items()}
+        arm_meta: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in meta["arm"].items()}
         arm = ArmConfig(**arm_meta)
         model = LearnedForwardModel(config, {k: arrays[k] for k in ARRAYS if k in arrays})
     except (KeyError, TypeError, ValueError) as exc:

@@ -139,9 +139,9 @@ def run(ctx: Context) -> dict[str, Any]:
     change_examples: dict[str, np.ndarray] = {}
     for b in range(before + after):
         body = old if b < before else new
-        for name, (model, learner) in controllers.items():
-            if name == "analytic_new_body" and b < before:
-                model = old  # the oracle knows the body it writes with: the old one before the change
+        for name, (fmodel, learner) in controllers.items():
+            # the oracle knows the body it writes with: the old one before the change
+            model = old if name == "analytic_new_body" and b < before else fmodel
             episodes = list(range(b * len(labels), (b + 1) * len(labels)))
             pen = write(visual.model, motor.model, model, body, labels, base, learner, episodes)
             blocks[name].append(_error(pen, labels, split))
