@@ -83,6 +83,8 @@ def test_parameters_set_between_episodes_change_the_next_episode_and_bad_ones_ar
             with pytest.raises(GraphError, match="is running|in progress") as err:
                 client.set_parameters(node, values)
             assert "between episodes" in str(err.value)
+        with pytest.raises(GraphError, match="is running") as err:  # the body too: only between episodes
+            client.set_parameters("arm_sim", {"link_lengths": [7.0, 3.0, 2.0]})
         while not any(e.get("event") == "done" and e.get("node") == "arm_sim" for e in client.events[n0:]) \
                 and time.monotonic() < deadline:
             client.spin_for(0.02)

@@ -176,6 +176,12 @@ BAD = [
     ("arm_sim_node", ["-p", "base:=[1.0]"], "base: needs 2 values, got 1"),
     ("aif_controller_node", ["-p", "scale:=0.0"], "scale: must be > 0.0"),
     ("aif_controller_node", ["-p", "link_lengths:=[6.0, -4.0, 2.0]"], "link lengths must be > 0"),
+    ("aif_controller_node", ["-p", "forward_model:=neural"], "forward_model: must be one of analytic, learned"),
+    ("aif_controller_node", ["-p", "forward_model:=learned"], "forward_model = learned needs a forward model file"),
+    ("aif_controller_node", ["-p", "forward_model_file:=/nonexistent/f.npz", "-p", "forward_model:=learned"],
+     "forward model file not found: /nonexistent/f.npz"),
+    ("aif_controller_node", ["-p", "forward_model_file:=/nonexistent/f.npz"], "but forward_model is 'analytic'"),
+    ("aif_controller_node", ["-p", "forward_lr:=-0.1"], "forward_lr"),
 ]
 
 

@@ -16,12 +16,16 @@ already controlled) and not later than it is foreign and rejected; inputs later 
 episode wait for the next begin, which rejects those off its grid.
 A step whose inputs do not all arrive within ``timeout`` is reported on episode/status, naming
 the missing inputs and the nodes that publish them.
+With ``forward_model`` = learned, the controller's f is the learned f̂ of ``forward_model_file``
+(:mod:`pcaif_core.forward_model`), adapting online from arm/pen at rate ``forward_lr``
+(:mod:`aif_controller_node.pen_learning`: step t + 1 waits for the pen of step t).
 """
 
 from __future__ import annotations
 
 import math
 import time
+from dataclasses import replace
 from typing import Optional
 
 import numpy as np
@@ -30,6 +34,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from pcaif_core.controller import ActiveInferenceController, ControllerConfig
+from pcaif_core.forward_model import (ADAPTATION_LR, ForwardModel, ForwardModelFileError, ForwardModelKind,
+                                      load_forward_model)
 from pcaif_ros import topics
 from pcaif_ros.convert import joint_names, point_in, stamp_ns, vector_in, PointOut, Rejected, VectorOut
 from pcaif_ros.episodes import EpisodeInfo, EpisodeStamps
@@ -37,6 +43,8 @@ from pcaif_ros.join import StampJoin
 from pcaif_ros.node_base import declare_arm, run_node, GraphNode
 from pcaif_ros.qos import EVENT_QOS, STEP_QOS
 from pcaif_ros.status import StatusEvent
+
+from aif_controller_node.pen_learning import PenLearning
 
 
 class AIFControllerNode(GraphNode):
@@ -58,6 +66,13 @@ class AIFControllerNode(GraphNode):
                            dynamic=True)
         self.timeout = P.float("timeout", 1.5, 0.0, 3600.0, "seconds to wait for the missing inputs of a step "
                                "before reporting them", open_low=True)
+        kind = P.str("forward_model", ForwardModelKind.ANALYTIC.value, "the controller's f: 'analytic', the arm's "
+                     "kinematics (link_lengths, ...); 'learned', the network of forward_model_file, adapting online "
+                     "from arm/pen", choices=tuple(k.value for k in ForwardModelKind))
+        fm_file = P.str("forward_model_file", "", "learned forward model file (.npz, `pcaif babble`); "
+                        "forward_model = learned only")
+        forward_lr = P.float("forward_lr", ADAPTATION_LR, 0.0, 10.0, "online learning rate of the learned f̂ "
+                             "from arm/pen (0: frozen)", dynamic=True)
         arm = declare_arm(P)
         cfg = None
         try:
@@ -65,9 +80,26 @@ class AIFControllerNode(GraphNode):
                                    rotation=rotation)
         except ValueError as exc:
             P.fail("controller", str(exc))
+        self.learning: Optional[PenLearning] = None
+        forward: Optional[ForwardModel] = arm
+        if kind == ForwardModelKind.LEARNED.value:
+            if not fm_file:
+                P.fail("forward_model_file", "forward_model = learned needs a forward model file (pcaif babble)")
+            else:
+                try:
+                    ff = load_forward_model(fm_file)
+                    if arm is not None and ff.model.n_joints != arm.n_joints:
+                        raise ForwardModelFileError(f"{fm_file}: a forward model of {ff.model.n_joints} joints "
+                                                    f"for an arm of {arm.n_joints}")
+                    self.learning = PenLearning(ff.model.copy(lr=forward_lr))
+                    forward = self.learning.model
+                except ForwardModelFileError as exc:
+                    P.fail("forward_model_file", str(exc))
+        elif fm_file:
+            P.fail("forward_model_file", f"given ({fm_file!r}) but forward_model is {kind!r}: set forward_model:=learned")
         P.check()
-        assert arm is not None and cfg is not None  # P.check() refused the start otherwise
-        self.controller = ActiveInferenceController(arm=arm, config=cfg)
+        assert arm is not None and cfg is not None and forward is not None  # P.check() refused the start otherwise
+        self.controller = ActiveInferenceController(arm=forward, config=cfg)
         self.n_joints = arm.n_joints
         self.names = joint_names(arm.n_joints)
         self.join = StampJoin(("o_v", "m", "p"))
@@ -93,9 +125,12 @@ class AIFControllerNode(GraphNode):
         self.create_subscription(JointState, topics.topic("m").name, self._on_m, STEP_QOS)
         self.create_subscription(JointState, topics.topic("p").name, self._on_p, STEP_QOS)
         self.create_subscription(String, topics.topic("begin").name, self._on_begin, EVENT_QOS)
+        if self.learning is not None:
+            self.create_subscription(PointStamped, topics.topic("pen").name, self._on_pen, STEP_QOS)
         self.create_timer(min(0.1, self.timeout / 4.0), self._check_timeout)
         self.get_logger().info(f"controller ready: α_m={alpha_m}, threshold={threshold}, iterations={iterations}, "
-                               f"scale={scale}, rotation={rotation}, {arm.n_joints} joints")
+                               f"scale={scale}, rotation={rotation}, {arm.n_joints} joints, forward model {kind}"
+                               + (f" ({fm_file}, learning rate {forward_lr})" if self.learning else ""))
         self.allow_dynamic()
 
     # -- run-time parameters (between episodes) ----------------------------------------------------
@@ -106,17 +141,19 @@ class AIFControllerNode(GraphNode):
         if time.monotonic() - self._last_input > self.timeout:
             return None
         info = self.info
-        if len(self.join) or self._unassigned:
+        if len(self.join) or self._unassigned or (self.learning is not None and self.learning.must_wait()):
             return "a step is in progress" + (f" (episode {info.episode} or the next)" if info else "")
         if info is not None and self._ep["steps"] < info.steps:
             return f"episode {info.episode} is running (step {self._ep['steps']} of {info.steps})"
         return None
 
     def reconfigure(self, values: dict) -> None:
-        v = self.current(("alpha_m", "threshold", "iterations", "scale", "rotation"), values)
+        v = self.current(("alpha_m", "threshold", "iterations", "scale", "rotation", "forward_lr"), values)
         cfg = ControllerConfig(alpha_m=float(v["alpha_m"]), threshold=float(v["threshold"]),
                                iterations=int(v["iterations"]), scale=float(v["scale"]), rotation=float(v["rotation"]))
         self.controller = ActiveInferenceController(arm=self.controller.arm, config=cfg)
+        if self.learning is not None:
+            self.learning.model.config = replace(self.learning.model.config, lr=float(v["forward_lr"]))
 
     # -- inputs -------------------------------------------------------------------------------
     def _on_begin(self, msg: String) -> None:
@@ -184,9 +221,38 @@ class AIFControllerNode(GraphNode):
         if done is not None:
             self._step(msg.header.stamp, done)
 
+    def _on_pen(self, msg: PointStamped) -> None:
+        """The pen of a step this controller commanded: f̂ learns from it, then a held step runs."""
+        assert self.learning is not None  # subscribed only with a learned forward model
+        try:
+            pen = point_in(msg, topics.topic("pen").name)
+        except Rejected as exc:
+            self.rejected("pen", exc)
+            return
+        stamp = stamp_ns(msg.header.stamp)
+        try:
+            held = self.learning.observe(stamp, pen)
+        except KeyError:
+            if self.stamps.foreign(stamp, None, 0):
+                self.rejected("pen", Rejected(f"stamp {stamp} is no step this controller commanded"))
+            else:
+                self.stale("pen", stamp)
+            return
+        except ValueError as exc:  # f̂ diverged: stop learning, keep controlling with the last good f̂
+            self.get_logger().error(str(exc))
+            self.status(StatusEvent.ERROR, reason=str(exc))
+            held = self.learning.give_up()
+        if held is not None:
+            self._step(*held)
+
     # -- one control step ---------------------------------------------------------------------
     def _step(self, stamp, x: dict) -> None:
+        if self.learning is not None and self.learning.must_wait():
+            self.learning.hold(stamp, x)  # f̂ must learn from the pen of the previous step first
+            return
         ctrl = self.controller.step((x["m"] + x["p"])[None, :], x["o_v"][None, :])
+        if self.learning is not None:
+            self.learning.sent_command(stamp_ns(stamp), ctrl.m_star[0])
         self.pub_m_star.publish(self.out_m_star.fill(stamp, ctrl.m_star[0]))
         self.pub_vtarget.publish(self.out_vtarget.fill(stamp, ctrl.visual_target[0]))
         self.pub_o_m.publish(self.out_o_m.fill(stamp, ctrl.o_m[0]))
@@ -219,6 +285,16 @@ class AIFControllerNode(GraphNode):
                             active_fraction=ep["active"] / n, **self.counts.as_dict())
 
     def _check_timeout(self) -> None:
+        lrn = self.learning
+        if lrn is not None and lrn.held is not None and time.monotonic() - lrn.held_since > self.timeout:
+            reason = (f"no {topics.topic('pen').name} (from arm_sim) for the step before stamp {stamp_ns(lrn.held[0])} "
+                      f"within {self.timeout} s: the learned forward model controls it without learning from that step")
+            self.get_logger().error(reason)
+            self.status(StatusEvent.ERROR, episode=self.info.episode if self.info else None, reason=reason,
+                        missing=[topics.topic("pen").name])
+            held = lrn.give_up()
+            if held is not None:
+                self._step(*held)
         publishers = {"o_v": "visual_pcrnn", "m": "motor_pcrnn", "p": "arm_sim"}
         for stamp, have, missing in self.join.expired(self.timeout):
             step = self.info.step_of(stamp) if self.info else None

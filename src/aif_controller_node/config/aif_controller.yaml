@@ -7,6 +7,9 @@
     scale: 1.0                      # scaling of the visual prediction
     rotation: 0.0                   # rotation of the visual prediction (rad)
     timeout: 1.5
+    forward_model: "analytic"       # the controller's f: analytic (the arm below) or learned (forward_model_file)
+    forward_model_file: ""          # learned forward model (.npz, pcaif babble), e.g. models/forward_arm.npz
+    forward_lr: 0.01                # online learning rate of the learned f̂ from arm/pen (0: frozen)
     link_lengths: [6.0, 4.0, 2.0]
     base: [-6.0, -6.0]
     joint_offsets: [0.0, 1.5707963267948966, 0.0]

@@ -3,7 +3,7 @@
 It owns time and episodes. On episode/start ("b", "b 4" or "b 4 run=ID"; with a ``run_id``
 parameter set, only a start carrying that id is acted on, any other is rejected) it draws the episode's disturbances
 (the paper's N(0, σ²·I) added to the motor output for t > t₀, seeded by [seed, episode]; σ², t₀,
-seed, the kind and T can be set between episodes), chooses
+seed, the kind, T and the body's link lengths can be set between episodes), chooses
 the episode's stamps (stamp0 + t·dt) and announces them on episode/begin, then ticks step 0 by
 publishing arm/disturbance p₀. Each motor/target m*ₜ with step t's stamp is executed: it publishes
 arm/disturbance pₜ₊₁ (the tick of the next step; optionally paced at ``rate`` Hz), then
@@ -15,6 +15,7 @@ lockstep) is foreign and rejected. No m*ₜ within ``timeout``: the episode is a
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 from typing import Optional
 
 from geometry_msgs.msg import PointStamped
@@ -22,6 +23,7 @@ from rclpy.timer import Timer
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
+from pcaif_core.arm import Arm
 from pcaif_core.episode import ArmSimulator, PerturbationConfig
 from pcaif_ros import topics
 from pcaif_ros.convert import joint_names, stamp_ns, to_time, vector_in, LineStripOut, PointOut, Rejected, VectorOut
@@ -53,7 +55,7 @@ class ArmSimNode(GraphNode):
         self.timeout = P.float("timeout", 2.0, 0.0, 3600.0, "seconds to wait for m*ₜ before aborting the episode",
                                open_low=True)
         self.markers = P.bool("publish_markers", True, "publish arm/pen_trace")
-        arm = declare_arm(P)
+        arm = declare_arm(P, dynamic_links=True)
         pert = None
         try:
             pert = PerturbationConfig(sigma2=sigma2, t0=t0, seed=seed, kind=kind)
@@ -91,11 +93,31 @@ class ArmSimNode(GraphNode):
         return f"episode {self.info.episode} is running" if self.info is not None else None
 
     def reconfigure(self, values: dict) -> None:
-        v = self.current(("steps", "sigma2", "t0", "seed", "perturbation"), values)
+        v = self.current(("steps", "sigma2", "t0", "seed", "perturbation", "link_lengths"), values)
         pert = PerturbationConfig(sigma2=float(v["sigma2"]), t0=int(v["t0"]), seed=int(v["seed"]),
                                   kind=str(v["perturbation"]))
+        body = self.plant.arm
+        if "link_lengths" in values:
+            body = self._body(values["link_lengths"])
         self.plant.perturbation = pert
+        self.plant.arm = body
         self.steps = int(v["steps"])
+
+    def _body(self, lengths) -> Arm:
+        """The arm with other link lengths (as many as it has joints, finite, > 0), or ValueError."""
+        try:
+            lengths = tuple(float(x) for x in lengths)
+        except (TypeError, ValueError):
+            raise ValueError(f"link_lengths: expected numbers, got {lengths!r}") from None
+        if len(lengths) != len(self.names):
+            raise ValueError(f"link_lengths: {len(lengths)} values for an arm of {len(self.names)} joints "
+                             "(the body may change its links, not their number)")
+        try:
+            body = Arm(replace(self.plant.arm.config, link_lengths=lengths))
+        except ValueError as exc:
+            raise ValueError(f"link_lengths: {exc}") from None
+        self.get_logger().info(f"body changed: link lengths {self.plant.arm.config.link_lengths} → {lengths}")
+        return body
 
     # -- episodes -----------------------------------------------------------------------------
     def _on_start(self, msg: String) -> None:

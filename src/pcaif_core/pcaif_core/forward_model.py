@@ -36,6 +36,7 @@ from pcaif_core.arm import ArmConfig
 from pcaif_core.validation import check_array, check_finite_scalar, check_positive_int
 
 __all__ = [
+    "ADAPTATION_LR",
     "ForwardModel",
     "ForwardModelKind",
     "ForwardModelConfig",
@@ -49,6 +50,9 @@ __all__ = [
 FORMAT_VERSION = 1
 MAGIC = "pcaif-forward-model"
 ARRAYS = ("w1", "b1", "w2", "b2")
+# the online learning rate of f̂ while writing: the body experiment's choice on the training letters
+# (grid 0.005, 0.01, 0.02, 0.05 with the shipped models; see docs/figures/body/body.json)
+ADAPTATION_LR = 0.01
 
 
 class ForwardModel(Protocol):

@@ -178,10 +178,13 @@ class GraphNode(Node):
         """Called once before the node is destroyed (e.g. to save a learned model)."""
 
 
-def declare_arm(params: Params) -> Optional[Arm]:
-    """The arm geometry parameters (controller and simulator must agree with the motor model)."""
+def declare_arm(params: Params, dynamic_links: bool = False) -> Optional[Arm]:
+    """The arm geometry parameters (controller and simulator must agree with the motor model).
+    ``dynamic_links``: the link lengths may change between episodes (the arm simulator's body)."""
     d = ArmConfig()
-    lengths = params.floats("link_lengths", d.link_lengths, "arm link lengths (canvas units), one per joint")
+    lengths = params.floats("link_lengths", d.link_lengths, "arm link lengths (canvas units), one per joint"
+                            + ("; may change between episodes (a change of body)" if dynamic_links else ""),
+                            dynamic=dynamic_links)
     base = params.floats("base", d.base, "arm base position (x, y) in the canvas frame", length=2)
     offsets = params.floats("joint_offsets", d.joint_offsets, "joint angle offsets (rad): θⱼ = offsetⱼ + s·tanh(mⱼ)")
     scale = params.float("joint_scale", d.joint_scale, 0.0, 10.0, "s in θⱼ = offsetⱼ + s·tanh(mⱼ) (rad)", open_low=True)

@@ -99,9 +99,10 @@ class Params:
             self.errors.append(f"{name}: must be one of {', '.join(choices)}, got {value!r}")
         return cast(builtins.str, value)
 
-    def floats(self, name: builtins.str, default: Sequence[builtins.float], description: builtins.str, length: Optional[builtins.int] = None) -> list[builtins.float]:
+    def floats(self, name: builtins.str, default: Sequence[builtins.float], description: builtins.str, length: Optional[builtins.int] = None,
+               dynamic: builtins.bool = False) -> list[builtins.float]:
         d = ParameterDescriptor(name=name, type=ParameterType.PARAMETER_DOUBLE_ARRAY, description=description,
-                                read_only=True)
+                                read_only=not dynamic)
         value = self._declare(name, [float(v) for v in default], d)
         value = [float(v) for v in value]
         if length is not None and len(value) != length:

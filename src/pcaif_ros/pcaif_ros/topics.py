@@ -121,7 +121,8 @@ TOPICS: tuple[Topic, ...] = (
           "disturbance added to the motor output (0 for t ≤ t₀); the step tick: the arm sends p_t+1 "
           "once it has executed m*ₜ", "p"),
     Topic("joints", "arm/joint_states", JSTATE, A, (), "θₜ", "executed joint angles (rad)", "joints"),
-    Topic("pen", "arm/pen", POINT, A, (R,), "f(uₜ)", "pen position of the executed command", "pen"),
+    Topic("pen", "arm/pen", POINT, A, (C, R), "f(uₜ)", "pen position of the executed command (the controller "
+          "learns its forward model from it when forward_model is learned)", "pen"),
     Topic("pen_marker", "arm/pen_trace", MARKER, A, (), "f(u₀..ₜ)", "LINE_STRIP of what the arm wrote so far"),
 )
 

@@ -1,0 +1,113 @@
+"""A learned forward model and a change of body through the node graph: the controller learns f̂
+online from arm/pen, the arm's link lengths change between episodes (refused during one, and
+validated), and the episodes equal the in-process EpisodeRunner's, value for value."""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from graph_util import STEP_KEYS, graph_signal, make_models, running_graph
+from pcaif_core.arm import Arm, ArmConfig
+from pcaif_core.babbling import BabblingConfig, babble
+from pcaif_core.controller import ActiveInferenceController, ControllerConfig
+from pcaif_core.episode import ArmSimulator, EpisodeRunner, PCRNNUnit
+from pcaif_core.forward_model import ForwardModelConfig, ForwardModelFile, LearnedForwardModel, load_forward_model, \
+    save_forward_model
+from pcaif_core.models import load_model
+
+pytestmark = pytest.mark.graph
+NEW_LINKS = (7.0, 3.0, 2.0)
+
+
+def _forward_file(tmp_path):
+    fm = LearnedForwardModel(ForwardModelConfig(n_hidden=16, seed=4))
+    babble(fm, Arm(), BabblingConfig(steps=400, batch=16, eval_every=400))
+    return save_forward_model(tmp_path / "forward.npz", ForwardModelFile(fm, ArmConfig()))
+
+
+def _reference(vp, mp, fp, letters, steps, change_after, lr, alpha_m, alpha_h):
+    vmf, mmf = load_model(vp, "visual"), load_model(mp, "motor")
+    fm = load_forward_model(fp).model.copy(lr=lr)
+    plant = ArmSimulator(Arm(ArmConfig()))
+    runner = EpisodeRunner(PCRNNUnit(vmf.model), PCRNNUnit(mmf.model, alpha_h), 
+                           ActiveInferenceController(fm, ControllerConfig(alpha_m=alpha_m)), plant, forward_learner=fm)
+    out = []
+    for i, letter in enumerate(letters):
+        if i == change_after:
+            plant.arm = Arm(replace(ArmConfig(), link_lengths=NEW_LINKS))
+        tr = runner.run(vmf.model.one_hot([vmf.label(letter)]), mmf.model.one_hot([mmf.label(letter)]), steps,
+                        episodes=[i])
+        out.append({k: v[0] for k, v in tr.signals.items()})
+    return out
+
+
+def test_learned_forward_model_and_change_of_body_match_the_core(tmp_path):
+    from geometry_msgs.msg import PointStamped
+
+    from pcaif_graph.processes import GraphError
+    from pcaif_ros.qos import STEP_QOS
+
+    vp, mp = make_models(tmp_path, n_hidden=30, seed=8)
+    fp = _forward_file(tmp_path)
+    lr, alpha_m, alpha_h, steps = 0.02, 1 / 24, 1e-3, 25
+    slack = {"timeout": 10.0}
+    params = {"visual_pcrnn": {"model": str(vp), **slack}, "motor_pcrnn": {"model": str(mp), "alpha_h": alpha_h, **slack},
+              "aif_controller": {"alpha_m": alpha_m, "forward_model": "learned", "forward_model_file": str(fp),
+                                 "forward_lr": lr, "timeout": 8.0},
+              "arm_sim": {"steps": steps, **slack}}
+    letters, change_after = ["a", "b", "c", "a"], 2
+    results = []
+    with running_graph(params, tmp_path, listen=STEP_KEYS) as (procs, client):
+        bad_pen = client.node.create_publisher(PointStamped, "arm/pen", STEP_QOS)
+        deadline = time.monotonic() + 10
+        while bad_pen.get_subscription_count() < 2:  # the controller and the listener
+            assert time.monotonic() < deadline, "injector not matched"
+            client.spin_for(0.05)
+        for i, letter in enumerate(letters):
+            if i == change_after:
+                refused = {(7.0, 3.0): "2 values for an arm of 3 joints", (7.0, -3.0, 2.0): "must be > 0",
+                           (7.0, math.nan, 2.0): "non-finite"}
+                for value, reason in refused.items():
+                    with pytest.raises(GraphError, match="refused") as err:
+                        client.set_parameters("arm_sim", {"link_lengths": list(value)})
+                    assert reason in str(err.value), (value, str(err.value))
+                with pytest.raises(GraphError, match="out of range"):
+                    client.set_parameters("aif_controller", {"forward_lr": -1.0})
+                with pytest.raises(GraphError, match="read-only"):
+                    client.set_parameters("aif_controller", {"forward_model": "analytic"})
+                client.set_parameters("arm_sim", {"link_lengths": list(NEW_LINKS)})
+                nan_pen = PointStamped()
+                nan_pen.point.x = math.nan
+                bad_pen.publish(nan_pen)  # rejected and counted, never learned from
+                lifted = PointStamped()
+                lifted.point.z = 1.0
+                bad_pen.publish(lifted)
+                client.spin_for(0.3)
+            r = client.run_episode(letter, i, procs, timeout=60)
+            assert r.ok and r.steps == steps and r.lost == 0, r.reason
+            results.append(r)
+        client.spin_for(0.3)
+    rejected = [e for e in client.events if e.get("event") == "rejected" and e.get("node") == "aif_controller"]
+    assert len(rejected) == 2 and all(e["topic"].endswith("arm/pen") for e in rejected), rejected
+    assert any("non-finite" in e["reason"] for e in rejected) and any("z = 1.0" in e["reason"] for e in rejected)
+    ref = _reference(vp, mp, fp, letters, steps, change_after, lr, alpha_m, alpha_h)
+    for i, (r, want) in enumerate(zip(results, ref)):
+        for key in STEP_KEYS:
+            if key not in want:
+                continue
+            got, exp = graph_signal(r, key), want[key].astype(np.float64)
+            assert got.shape == exp.shape, (i, key)
+            diff = float(np.max(np.abs(got - exp)))
+            assert diff <= 1e-9, f"episode {i}, {key}: max |graph − core| = {diff:.3e}"
+    # the controller's oᵐ is f̂, not the arm's f; after the change the pen is the new body's
+    old, new = Arm(), Arm(replace(ArmConfig(), link_lengths=NEW_LINKS))
+    r0 = results[0]
+    assert not np.allclose(graph_signal(r0, "o_m"), old.forward(graph_signal(r0, "m") + graph_signal(r0, "p")))
+    last = results[-1]
+    np.testing.assert_allclose(graph_signal(last, "pen"), new.forward(graph_signal(last, "m_star")), atol=1e-12)
+    np.testing.assert_allclose(graph_signal(r0, "pen"), old.forward(graph_signal(r0, "m_star")), atol=1e-12)
