@@ -173,6 +173,27 @@ def test_body_learned_forward_model_and_change_of_body(ctx):
                                             "old_body_at_least_50pct_worse")), claims
 
 
+def test_sensing_control_through_the_measured_pen(ctx):
+    """Issue 11 §3 on the quick run (delays 0, 1, 2, 5, 10; sensor σ 0 and 0.3): forward-model control
+    ignores the sensor; compensated measured control equals it on the nominal body without noise
+    and beats it on the changed body at every delay, degrading as the delay grows; the raw
+    measured pen (a reading of the previous, corrected command) breaks down already at delay 0."""
+    res = result(ctx, "sensing")
+    figures_exist(ctx, res)
+    n = res["numbers"]
+    assert n["delays"] == [0, 1, 2, 5, 10]
+    e = n["errors"]
+    fm_nom = e["nominal"]["forward_model"]["0.0"]
+    assert len(set(fm_nom)) == 1
+    np.testing.assert_allclose(e["nominal"]["compensated"]["0.0"], fm_nom, rtol=1e-12)
+    assert all(c > f for c, f in zip(e["nominal"]["compensated"]["0.3"], fm_nom))  # noise costs
+    comp, fm = e["changed"]["compensated"]["0.0"], e["changed"]["forward_model"]["0.0"]
+    assert all(c < f for c, f in zip(comp, fm)), (comp, fm)
+    assert comp[-1] > comp[0]
+    assert n["breaks_down_at_delay"]["nominal"]["measured"]["0.0"] == 0
+    assert n["breaks_down_at_delay"]["nominal"]["compensated"]["0.0"] is None
+
+
 def test_capacity_ours_competitive_with_the_bptt_baseline(ctx):
     """Ours (local rules, visual supervision only) against RNN+FM (BPTT through the same forward
     model): within 2× its test error at every letter count. The paper's claim: ours is competitive
@@ -218,4 +239,4 @@ def test_cli_experiment_command(tmp_path, capsys):
     assert main(["experiment", "motor", "--out", str(tmp_path), "--visual", str(tmp_path / "missing.npz"),
                  "--motor", str(tmp_path / "missing.npz")]) == 2
     assert set(REGISTRY) >= {"heatmaps", "inference", "sandbox", "motor", "capacity", "intermittent", "perturbation",
-                             "scaling", "rotation", "impairment", "appendix", "body"}
+                             "scaling", "rotation", "impairment", "appendix", "body", "sensing"}

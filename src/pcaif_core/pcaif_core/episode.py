@@ -24,6 +24,7 @@ import numpy as np
 from pcaif_core.arm import Arm
 from pcaif_core.controller import ActiveInferenceController
 from pcaif_core.forward_model import LearnedForwardModel
+from pcaif_core.sensing import SensoryChannel
 from pcaif_core.learning import LocalLearner
 from pcaif_core.pcrnn import PCRNN, Posterior, Prior, PCRNNState, check_rate
 from pcaif_core.validation import check_array
@@ -237,9 +238,14 @@ class EpisodeRunner:
         controller: ActiveInferenceController,
         plant: Optional[ArmSimulator] = None,
         forward_learner: Optional[LearnedForwardModel] = None,
+        sensing: Optional[SensoryChannel] = None,
     ) -> None:
         """``forward_learner``: a learned forward model that takes one SGD step per step from the
-        executed command and the pen the plant reports (the controller's f̂, adapting online)."""
+        executed command and the pen the plant reports (the controller's f̂, adapting online).
+        ``sensing``: the pen sensor and the measured sensory error (:mod:`pcaif_core.sensing`);
+        the controller's forward model must then be ``sensing.forward_model``."""
+        if sensing is not None and controller.arm is not sensing.forward_model:
+            raise ValueError("with a sensory channel the controller's forward model must be sensing.forward_model")
         self.visual = visual
         self.motor = motor
         self.controller = controller
@@ -249,6 +255,7 @@ class EpisodeRunner:
             plant = ArmSimulator(controller.arm)
         self.plant = plant
         self.forward_learner = forward_learner
+        self.sensing = sensing
 
     def run(
         self,
@@ -269,13 +276,19 @@ class EpisodeRunner:
         self.visual.reset(causes_v)
         self.motor.reset(causes_m)
         self.plant.begin(list(range(batch)) if episodes is None else episodes, steps)
+        if self.sensing is not None:
+            self.sensing.begin(list(range(batch)) if episodes is None else episodes, steps)
         rec: dict[str, list[Any]] = {k: [] for k in TRACE_SIGNALS} if record else {}  # arrays (eps: not None with a target)
         for t in range(steps):
             o_v = self.visual.predict()
             m = self.motor.predict()
             p = self.plant.disturbance(t)
+            if self.sensing is not None:
+                self.sensing.before_step(t, m + p)
             ctrl = self.controller.step(m + p, o_v)
             joints, pen = self.plant.execute(ctrl.m_star)
+            if self.sensing is not None:
+                self.sensing.after_step(t, ctrl.m_star, pen)
             if self.forward_learner is not None:
                 self.forward_learner.learn(ctrl.m_star, pen)
             post_m = self.motor.correct(ctrl.m_star)

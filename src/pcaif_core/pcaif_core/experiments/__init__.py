@@ -45,12 +45,14 @@ REGISTRY: dict[str, tuple[str, Callable[[Context], dict[str, Any]]]] = {
     "impairment": ("fig. 12 (+16): impaired visual RNN, with and without motor→visual correction", _lazy("impairment")),
     "body": ("a learned forward model (motor babbling) and a change of body: writing with f̂ vs f, "
              "adaptation after the links change", _lazy("body")),
+    "sensing": ("control through the measured pen: writing error vs sensor delay and noise, forward model, "
+                "measured pen, measured pen with delay compensation", _lazy("sensing")),
     "appendix": ("figs. 13-16: example grids (runs perturbation, scaling, rotation, impairment)", _appendix),
 }
 # the experiments whose evaluation episodes go through ``ctx.run`` (in-process, the graph, a bag)
 RUNNER_EXPERIMENTS = ("perturbation", "impairment")
 ORDER = ("heatmaps", "inference", "sandbox", "motor", "intermittent", "perturbation", "scaling", "rotation",
-         "impairment", "recognition", "capacity", "body")  # `all`: every figure once (the appendix grids come with their experiments)
+         "impairment", "recognition", "capacity", "body", "sensing")  # `all`: every figure once (the appendix grids come with their experiments)
 
 
 def run_experiment(name: str, ctx: Context) -> dict[str, Any]:
