@@ -80,6 +80,8 @@ def test_learned_forward_model_and_change_of_body_match_the_core(tmp_path):
                     client.set_parameters("aif_controller", {"forward_lr": -1.0})
                 with pytest.raises(GraphError, match="read-only"):
                     client.set_parameters("aif_controller", {"forward_model": "analytic"})
+                with pytest.raises(GraphError, match="out of range"):
+                    client.set_parameters("arm_sim", {"sensor_sigma": -1.0})
                 client.set_parameters("arm_sim", {"link_lengths": list(NEW_LINKS)})
                 nan_pen = PointStamped()
                 nan_pen.point.x = math.nan
@@ -111,3 +113,64 @@ def test_learned_forward_model_and_change_of_body_match_the_core(tmp_path):
     last = results[-1]
     np.testing.assert_allclose(graph_signal(last, "pen"), new.forward(graph_signal(last, "m_star")), atol=1e-12)
     np.testing.assert_allclose(graph_signal(r0, "pen"), old.forward(graph_signal(r0, "m_star")), atol=1e-12)
+
+
+@pytest.mark.parametrize("compensate", [False, True], ids=["measured", "compensated"])
+def test_measured_pen_control_matches_the_core(compensate, tmp_path):
+    """arm/pen_measured (noise σ, delay k, stamped with the step it belongs to) and the
+    controller's measured sensory error: the graph equals EpisodeRunner with its SensoryChannel;
+    a NaN reading is rejected and counted."""
+    from geometry_msgs.msg import PointStamped
+
+    from pcaif_core.sensing import SensingConfig, SensorConfig, SensoryChannel, SensorySource, sensor_noise
+    from pcaif_ros.convert import stamp_ns
+    from pcaif_ros.qos import STEP_QOS
+
+    vp, mp = make_models(tmp_path, n_hidden=30, seed=9)
+    sigma, k, steps, alpha_m = 0.05, 2, 20, 0.03
+    slack = {"timeout": 10.0}
+    params = {"visual_pcrnn": {"model": str(vp), **slack}, "motor_pcrnn": {"model": str(mp), "alpha_h": 1e-3, **slack},
+              "aif_controller": {"alpha_m": alpha_m, "sensory_source": "measured", "delay_compensation": compensate,
+                                 "sensor_delay": k, "timeout": 8.0},
+              "arm_sim": {"steps": steps, "sensor_sigma": sigma, "sensor_delay": k, "sensor_seed": 4,
+                          "link_lengths": list(NEW_LINKS), **slack}}
+    letters = ["a", "c"]
+    readings = []  # (stamp, x, y) of every arm/pen_measured (not per step: T − k per episode)
+    with running_graph(params, tmp_path, listen=STEP_KEYS) as (procs, client):
+        client.node.create_subscription(PointStamped, "arm/pen_measured", lambda msg: readings.append(
+            (stamp_ns(msg.header.stamp), msg.point.x, msg.point.y)), STEP_QOS)
+        bad = client.node.create_publisher(PointStamped, "arm/pen_measured", STEP_QOS)
+        deadline = time.monotonic() + 10
+        while bad.get_subscription_count() < 2:  # the controller and this test
+            assert time.monotonic() < deadline, "injector not matched"
+            client.spin_for(0.05)
+        results = [client.run_episode(letters[0], 0, procs, timeout=60)]
+        nan = PointStamped()
+        nan.point.y = math.nan
+        bad.publish(nan)
+        client.spin_for(0.3)
+        results.append(client.run_episode(letters[1], 1, procs, timeout=60))
+        client.spin_for(0.3)
+    for r in results:
+        assert r.ok and r.steps == steps and r.lost == 0, r.reason
+    rejected = [e for e in client.events if e.get("event") == "rejected"]
+    assert len(rejected) == 1 and rejected[0]["topic"].endswith("arm/pen_measured"), rejected
+    # in-process: the controller's f is the old body's, the plant the new one's
+    vmf, mmf = load_model(vp, "visual"), load_model(mp, "motor")
+    channel = SensoryChannel(Arm(), SensingConfig(SensorySource.MEASURED, compensate, k), SensorConfig(sigma, k, 4))
+    runner = EpisodeRunner(PCRNNUnit(vmf.model), PCRNNUnit(mmf.model, 1e-3),
+                           ActiveInferenceController(channel.forward_model, ControllerConfig(alpha_m=alpha_m)),
+                           ArmSimulator(Arm(replace(ArmConfig(), link_lengths=NEW_LINKS))), sensing=channel)
+    good = np.array(sorted(r for r in readings if np.isfinite(r[1:]).all()))
+    assert good.shape == (len(letters) * (steps - k), 3)
+    for i, (letter, r) in enumerate(zip(letters, results)):
+        tr = runner.run(vmf.model.one_hot([vmf.label(letter)]), mmf.model.one_hot([mmf.label(letter)]), steps,
+                        episodes=[i])
+        for key in STEP_KEYS:
+            if key in tr.signals:
+                diff = float(np.max(np.abs(graph_signal(r, key) - tr[key][0])))
+                assert diff <= 1e-9, f"episode {i}, {key}: max |graph − core| = {diff:.3e}"
+        # the sensor's readings: T − k of them, the pen of steps 0 … T−k−1 plus its seeded noise
+        got = good[i * (steps - k):(i + 1) * (steps - k), 1:]
+        np.testing.assert_allclose(got, (tr["pen"][0] + sensor_noise(SensorConfig(sigma, k, 4), i, steps))[: steps - k],
+                                   atol=1e-12)

@@ -182,6 +182,11 @@ BAD = [
      "forward model file not found: /nonexistent/f.npz"),
     ("aif_controller_node", ["-p", "forward_model_file:=/nonexistent/f.npz"], "but forward_model is 'analytic'"),
     ("aif_controller_node", ["-p", "forward_lr:=-0.1"], "forward_lr"),
+    ("aif_controller_node", ["-p", "sensory_source:=camera"], "sensory_source: must be one of forward_model, measured"),
+    ("aif_controller_node", ["-p", "delay_compensation:=true"], "delay compensation needs sensory_source = measured"),
+    ("aif_controller_node", ["-p", "sensor_delay:=-1"], "sensor_delay"),
+    ("arm_sim_node", ["-p", "sensor_sigma:=-0.5"], "sensor_sigma"),
+    ("arm_sim_node", ["-p", "sensor_delay:=-2"], "sensor_delay"),
 ]
 
 

@@ -17,8 +17,11 @@ episode wait for the next begin, which rejects those off its grid.
 A step whose inputs do not all arrive within ``timeout`` is reported on episode/status, naming
 the missing inputs and the nodes that publish them.
 With ``forward_model`` = learned, the controller's f is the learned f̂ of ``forward_model_file``
-(:mod:`pcaif_core.forward_model`), adapting online from arm/pen at rate ``forward_lr``
-(:mod:`aif_controller_node.pen_learning`: step t + 1 waits for the pen of step t).
+(:mod:`pcaif_core.forward_model`), adapting online from arm/pen at rate ``forward_lr`` (step t + 1
+waits for the pen of step t). With ``sensory_source`` = measured, the sensory error uses the pen
+reading of arm/pen_measured of step t − 1 − ``sensor_delay`` (optionally ``delay_compensation``
+through the forward model, :mod:`pcaif_core.sensing`), and step t waits for it. Both:
+:mod:`aif_controller_node.pen_feedback`.
 """
 
 from __future__ import annotations
@@ -34,8 +37,6 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from pcaif_core.controller import ActiveInferenceController, ControllerConfig
-from pcaif_core.forward_model import (ADAPTATION_LR, ForwardModel, ForwardModelFileError, ForwardModelKind,
-                                      load_forward_model)
 from pcaif_ros import topics
 from pcaif_ros.convert import joint_names, point_in, stamp_ns, vector_in, PointOut, Rejected, VectorOut
 from pcaif_ros.episodes import EpisodeInfo, EpisodeStamps
@@ -44,7 +45,7 @@ from pcaif_ros.node_base import declare_arm, run_node, GraphNode
 from pcaif_ros.qos import EVENT_QOS, STEP_QOS
 from pcaif_ros.status import StatusEvent
 
-from aif_controller_node.pen_learning import PenLearning
+from aif_controller_node.pen_feedback import HeldStep, declare_forward_model, declare_sensing
 
 
 class AIFControllerNode(GraphNode):
@@ -66,13 +67,6 @@ class AIFControllerNode(GraphNode):
                            dynamic=True)
         self.timeout = P.float("timeout", 1.5, 0.0, 3600.0, "seconds to wait for the missing inputs of a step "
                                "before reporting them", open_low=True)
-        kind = P.str("forward_model", ForwardModelKind.ANALYTIC.value, "the controller's f: 'analytic', the arm's "
-                     "kinematics (link_lengths, ...); 'learned', the network of forward_model_file, adapting online "
-                     "from arm/pen", choices=tuple(k.value for k in ForwardModelKind))
-        fm_file = P.str("forward_model_file", "", "learned forward model file (.npz, `pcaif babble`); "
-                        "forward_model = learned only")
-        forward_lr = P.float("forward_lr", ADAPTATION_LR, 0.0, 10.0, "online learning rate of the learned f̂ "
-                             "from arm/pen (0: frozen)", dynamic=True)
         arm = declare_arm(P)
         cfg = None
         try:
@@ -80,26 +74,13 @@ class AIFControllerNode(GraphNode):
                                    rotation=rotation)
         except ValueError as exc:
             P.fail("controller", str(exc))
-        self.learning: Optional[PenLearning] = None
-        forward: Optional[ForwardModel] = arm
-        if kind == ForwardModelKind.LEARNED.value:
-            if not fm_file:
-                P.fail("forward_model_file", "forward_model = learned needs a forward model file (pcaif babble)")
-            else:
-                try:
-                    ff = load_forward_model(fm_file)
-                    if arm is not None and ff.model.n_joints != arm.n_joints:
-                        raise ForwardModelFileError(f"{fm_file}: a forward model of {ff.model.n_joints} joints "
-                                                    f"for an arm of {arm.n_joints}")
-                    self.learning = PenLearning(ff.model.copy(lr=forward_lr))
-                    forward = self.learning.model
-                except ForwardModelFileError as exc:
-                    P.fail("forward_model_file", str(exc))
-        elif fm_file:
-            P.fail("forward_model_file", f"given ({fm_file!r}) but forward_model is {kind!r}: set forward_model:=learned")
+        forward, self.learning = declare_forward_model(P, arm)
+        self.sensing = declare_sensing(P, forward)
         P.check()
         assert arm is not None and cfg is not None and forward is not None  # P.check() refused the start otherwise
-        self.controller = ActiveInferenceController(arm=forward, config=cfg)
+        self._held: Optional[HeldStep] = None  # a step waiting for arm/pen or arm/pen_measured
+        self.controller = ActiveInferenceController(
+            arm=self.sensing.error.sensed if self.sensing is not None else forward, config=cfg)
         self.n_joints = arm.n_joints
         self.names = joint_names(arm.n_joints)
         self.join = StampJoin(("o_v", "m", "p"))
@@ -127,10 +108,14 @@ class AIFControllerNode(GraphNode):
         self.create_subscription(String, topics.topic("begin").name, self._on_begin, EVENT_QOS)
         if self.learning is not None:
             self.create_subscription(PointStamped, topics.topic("pen").name, self._on_pen, STEP_QOS)
+        if self.sensing is not None:
+            self.create_subscription(PointStamped, topics.topic("pen_measured").name, self._on_measured, STEP_QOS)
         self.create_timer(min(0.1, self.timeout / 4.0), self._check_timeout)
         self.get_logger().info(f"controller ready: α_m={alpha_m}, threshold={threshold}, iterations={iterations}, "
-                               f"scale={scale}, rotation={rotation}, {arm.n_joints} joints, forward model {kind}"
-                               + (f" ({fm_file}, learning rate {forward_lr})" if self.learning else ""))
+                               f"scale={scale}, rotation={rotation}, {arm.n_joints} joints, forward model "
+                               + ("learned (online from arm/pen)" if self.learning else "analytic")
+                               + (f", sensory error from arm/pen_measured ({self.sensing.error.config})" if self.sensing
+                                  else ""))
         self.allow_dynamic()
 
     # -- run-time parameters (between episodes) ----------------------------------------------------
@@ -141,7 +126,8 @@ class AIFControllerNode(GraphNode):
         if time.monotonic() - self._last_input > self.timeout:
             return None
         info = self.info
-        if len(self.join) or self._unassigned or (self.learning is not None and self.learning.must_wait()):
+        if len(self.join) or self._unassigned or self._held is not None or (
+                self.learning is not None and not self.learning.ready()):
             return "a step is in progress" + (f" (episode {info.episode} or the next)" if info else "")
         if info is not None and self._ep["steps"] < info.steps:
             return f"episode {info.episode} is running (step {self._ep['steps']} of {info.steps})"
@@ -177,6 +163,7 @@ class AIFControllerNode(GraphNode):
         early, self._unassigned = self._unassigned, []
         for stamp, e2, active in early:  # steps of this episode controlled before its begin arrived
             self._account(stamp, e2, active)
+        self._release()  # a step waiting for its episode's begin (the measured error needs its step index)
 
     def _on_o_v(self, msg: PointStamped) -> None:
         try:
@@ -222,7 +209,7 @@ class AIFControllerNode(GraphNode):
             self._step(msg.header.stamp, done)
 
     def _on_pen(self, msg: PointStamped) -> None:
-        """The pen of a step this controller commanded: f̂ learns from it, then a held step runs."""
+        """The pen of a step this controller commanded: f̂ learns from it, then a held step may run."""
         assert self.learning is not None  # subscribed only with a learned forward model
         try:
             pen = point_in(msg, topics.topic("pen").name)
@@ -231,28 +218,77 @@ class AIFControllerNode(GraphNode):
             return
         stamp = stamp_ns(msg.header.stamp)
         try:
-            held = self.learning.observe(stamp, pen)
+            self.learning.observe(stamp, pen)
         except KeyError:
-            if self.stamps.foreign(stamp, None, 0):
-                self.rejected("pen", Rejected(f"stamp {stamp} is no step this controller commanded"))
-            else:
-                self.stale("pen", stamp)
+            self._not_ours("pen", stamp)
             return
-        except ValueError as exc:  # f̂ diverged: stop learning, keep controlling with the last good f̂
+        except ValueError as exc:  # f̂ diverged: it keeps its last weights
             self.get_logger().error(str(exc))
             self.status(StatusEvent.ERROR, reason=str(exc))
-            held = self.learning.give_up()
-        if held is not None:
-            self._step(*held)
+        self._release()
+
+    def _on_measured(self, msg: PointStamped) -> None:
+        """A pen reading (stamped with the step it belongs to): kept for the step that needs it."""
+        assert self.sensing is not None  # subscribed only with the measured sensory error
+        try:
+            y = point_in(msg, topics.topic("pen_measured").name)
+        except Rejected as exc:
+            self.rejected("pen_measured", exc)
+            return
+        stamp = stamp_ns(msg.header.stamp)
+        if stamp > self._done_stamp:
+            self._not_ours("pen_measured", stamp)
+            return
+        self.sensing.error.received(stamp, y[None, :])
+        self._release()
+
+    def _not_ours(self, key: str, stamp: int) -> None:
+        if self.stamps.foreign(stamp, None, 0):
+            self.rejected(key, Rejected(f"stamp {stamp} is no step this controller commanded"))
+        else:
+            self.stale(key, stamp)
 
     # -- one control step ---------------------------------------------------------------------
+    def _reading_key(self, stamp: int) -> Optional[int]:
+        """The stamp of the reading step ``stamp`` needs (measured sensory error), or None."""
+        if self.sensing is None or self.info is None:
+            return None
+        s = self.sensing.needs(self.info.step_of(stamp))
+        return None if s is None else self.info.stamp_of(s)
+
+    def _waiting_for(self, stamp: int) -> Optional[str]:
+        """What the step of ``stamp`` still waits for (None: it can run)."""
+        if self.learning is not None and not self.learning.ready():
+            return "pen"
+        if self.sensing is not None:
+            if self.info is None or self.info.step_of(stamp) is None:
+                return "begin"
+            key = self._reading_key(stamp)
+            if key is not None and not self.sensing.has(key):
+                return "pen_measured"
+        return None
+
+    def _release(self) -> None:
+        held = self._held
+        if held is not None and self._waiting_for(stamp_ns(held.stamp)) is None:
+            self._held = None
+            self._step(held.stamp, held.inputs)
+
     def _step(self, stamp, x: dict) -> None:
-        if self.learning is not None and self.learning.must_wait():
-            self.learning.hold(stamp, x)  # f̂ must learn from the pen of the previous step first
+        if self._waiting_for(stamp_ns(stamp)) is not None:
+            self._held = HeldStep(stamp, x)  # until arm/pen (f̂ learns) or arm/pen_measured comes
             return
-        ctrl = self.controller.step((x["m"] + x["p"])[None, :], x["o_v"][None, :])
+        self._control(stamp, x)
+
+    def _control(self, stamp, x: dict, fall_back: bool = False) -> None:
+        m = (x["m"] + x["p"])[None, :]
+        if self.sensing is not None:
+            self.sensing.prepare(m, None if fall_back else self._reading_key(stamp_ns(stamp)))
+        ctrl = self.controller.step(m, x["o_v"][None, :])
         if self.learning is not None:
             self.learning.sent_command(stamp_ns(stamp), ctrl.m_star[0])
+        if self.sensing is not None:
+            self.sensing.error.sent(stamp_ns(stamp), ctrl.m_star)
         self.pub_m_star.publish(self.out_m_star.fill(stamp, ctrl.m_star[0]))
         self.pub_vtarget.publish(self.out_vtarget.fill(stamp, ctrl.visual_target[0]))
         self.pub_o_m.publish(self.out_o_m.fill(stamp, ctrl.o_m[0]))
@@ -285,16 +321,19 @@ class AIFControllerNode(GraphNode):
                             active_fraction=ep["active"] / n, **self.counts.as_dict())
 
     def _check_timeout(self) -> None:
-        lrn = self.learning
-        if lrn is not None and lrn.held is not None and time.monotonic() - lrn.held_since > self.timeout:
-            reason = (f"no {topics.topic('pen').name} (from arm_sim) for the step before stamp {stamp_ns(lrn.held[0])} "
-                      f"within {self.timeout} s: the learned forward model controls it without learning from that step")
+        held = self._held
+        if held is not None and time.monotonic() - held.since > self.timeout:
+            what = self._waiting_for(stamp_ns(held.stamp)) or "pen"
+            reason = (f"step at stamp {stamp_ns(held.stamp)}: no {topics.topic(what).name} within {self.timeout} s"
+                      + (" (is arm_sim's sensor_delay this controller's?)" if what == "pen_measured" else "")
+                      + "; the step runs without it (the forward model's error, no learning from the step before)")
             self.get_logger().error(reason)
             self.status(StatusEvent.ERROR, episode=self.info.episode if self.info else None, reason=reason,
-                        missing=[topics.topic("pen").name])
-            held = lrn.give_up()
-            if held is not None:
-                self._step(*held)
+                        missing=[topics.topic(what).name])
+            self._held = None
+            if self.learning is not None:
+                self.learning.give_up()
+            self._control(held.stamp, held.inputs, fall_back=True)
         publishers = {"o_v": "visual_pcrnn", "m": "motor_pcrnn", "p": "arm_sim"}
         for stamp, have, missing in self.join.expired(self.timeout):
             step = self.info.step_of(stamp) if self.info else None

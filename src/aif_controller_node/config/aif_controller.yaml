@@ -10,6 +10,9 @@
     forward_model: "analytic"       # the controller's f: analytic (the arm below) or learned (forward_model_file)
     forward_model_file: ""          # learned forward model (.npz, pcaif babble), e.g. models/forward_arm.npz
     forward_lr: 0.01                # online learning rate of the learned f̂ from arm/pen (0: frozen)
+    sensory_source: "forward_model" # the sensory error: forward_model, f(m̃) − T(oᵛ); measured, arm/pen_measured
+    delay_compensation: false       # measured: f(m̃ₜ) + (yₛ − f(uₛ)), the delay compensated through the forward model
+    sensor_delay: 0                 # k: step t uses the reading of step t − 1 − k (the arm's sensor_delay)
     link_lengths: [6.0, 4.0, 2.0]
     base: [-6.0, -6.0]
     joint_offsets: [0.0, 1.5707963267948966, 0.0]

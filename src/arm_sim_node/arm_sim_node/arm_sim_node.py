@@ -7,7 +7,9 @@ seed, the kind, T and the body's link lengths can be set between episodes), choo
 the episode's stamps (stamp0 + t·dt) and announces them on episode/begin, then ticks step 0 by
 publishing arm/disturbance p₀. Each motor/target m*ₜ with step t's stamp is executed: it publishes
 arm/disturbance pₜ₊₁ (the tick of the next step; optionally paced at ``rate`` Hz), then
-arm/joint_states, arm/pen and arm/pen_trace. After the last step: a ``done`` status with the
+arm/joint_states, arm/pen, arm/pen_trace and the pen sensor's reading of step t − k on
+arm/pen_measured (noise σ = ``sensor_sigma`` seeded by [sensor_seed, episode], k = ``sensor_delay``;
+stamped with the step it belongs to: :mod:`pcaif_core.sensing`). After the last step: a ``done`` status with the
 per-step latencies. An m*ₜ with a stamp of no step of its episodes (or of a step ahead of the
 lockstep) is foreign and rejected. No m*ₜ within ``timeout``: the episode is aborted (``aborted`` status, error log).
 """
@@ -25,6 +27,7 @@ from std_msgs.msg import String
 
 from pcaif_core.arm import Arm
 from pcaif_core.episode import ArmSimulator, PerturbationConfig
+from pcaif_core.sensing import PenSensor, SensorConfig
 from pcaif_ros import topics
 from pcaif_ros.convert import joint_names, stamp_ns, to_time, vector_in, LineStripOut, PointOut, Rejected, VectorOut
 from pcaif_ros.episodes import EpisodeInfo, EpisodeStamps, StartRequest
@@ -55,14 +58,27 @@ class ArmSimNode(GraphNode):
         self.timeout = P.float("timeout", 2.0, 0.0, 3600.0, "seconds to wait for m*ₜ before aborting the episode",
                                open_low=True)
         self.markers = P.bool("publish_markers", True, "publish arm/pen_trace")
+        S = SensorConfig()
+        sensor_sigma = P.float("sensor_sigma", S.sigma, 0.0, 100.0, "σ of the pen sensor's noise N(0, σ²·I) on "
+                               "arm/pen_measured (canvas units)", dynamic=True)
+        sensor_delay = P.int("sensor_delay", S.delay, 0, 1000, "k: arm/pen_measured carries the reading of step "
+                             "t − k, published at step t (the controller's sensor_delay must be the same)", dynamic=True)
+        sensor_seed = P.int("sensor_seed", S.seed, 0, 2**31 - 1, "seed of the sensor noise (with the episode index)",
+                            dynamic=True)
         arm = declare_arm(P, dynamic_links=True)
-        pert = None
+        pert = sensor = None
         try:
             pert = PerturbationConfig(sigma2=sigma2, t0=t0, seed=seed, kind=kind)
         except ValueError as exc:
             P.fail("sigma2/t0/seed", str(exc))
+        try:
+            sensor = PenSensor(SensorConfig(sigma=sensor_sigma, delay=sensor_delay, seed=sensor_seed))
+        except ValueError as exc:
+            P.fail("sensor_sigma/sensor_delay/sensor_seed", str(exc))
         P.check()
-        assert arm is not None and pert is not None  # P.check() refused the start otherwise
+        assert arm is not None and pert is not None and sensor is not None  # P.check() refused the start otherwise
+        self.sensor = sensor
+        self.readings: list = []  # this episode's sensor readings, by step
         self.dt_ns = int(round(step_period * 1e9))
         if self.dt_ns <= 0:
             raise StartupError(f"bad parameters: step_period: {step_period} s is below 1 ns")
@@ -73,6 +89,8 @@ class ArmSimNode(GraphNode):
         self.pub_p = self.create_publisher(JointState, topics.topic("p").name, STEP_QOS)
         self.pub_joints = self.create_publisher(JointState, topics.topic("joints").name, STEP_QOS)
         self.pub_pen = self.create_publisher(PointStamped, topics.topic("pen").name, STEP_QOS)
+        self.pub_measured, self.out_measured = (self.create_publisher(PointStamped, topics.topic("pen_measured").name,
+                                                                      STEP_QOS), PointOut())
         self.pub_marker = self.create_publisher(type(self.marker.msg), topics.topic("pen_marker").name, STEP_QOS)
         self.pub_begin = self.create_publisher(String, topics.topic("begin").name, EVENT_QOS)
         self.create_subscription(String, topics.topic("start").name, self._on_start, EVENT_QOS)
@@ -93,14 +111,17 @@ class ArmSimNode(GraphNode):
         return f"episode {self.info.episode} is running" if self.info is not None else None
 
     def reconfigure(self, values: dict) -> None:
-        v = self.current(("steps", "sigma2", "t0", "seed", "perturbation", "link_lengths"), values)
+        v = self.current(("steps", "sigma2", "t0", "seed", "perturbation", "link_lengths", "sensor_sigma",
+                          "sensor_delay", "sensor_seed"), values)
         pert = PerturbationConfig(sigma2=float(v["sigma2"]), t0=int(v["t0"]), seed=int(v["seed"]),
                                   kind=str(v["perturbation"]))
+        sensor = SensorConfig(sigma=float(v["sensor_sigma"]), delay=int(v["sensor_delay"]), seed=int(v["sensor_seed"]))
         body = self.plant.arm
         if "link_lengths" in values:
             body = self._body(values["link_lengths"])
         self.plant.perturbation = pert
         self.plant.arm = body
+        self.sensor = PenSensor(sensor)
         self.steps = int(v["steps"])
 
     def _body(self, lengths) -> Arm:
@@ -139,6 +160,8 @@ class ArmSimNode(GraphNode):
                            run_id=self.run_id)
         self.stamps.begin(info)
         self.plant.begin([episode], self.steps)
+        self.sensor.begin([episode], self.steps)
+        self.readings = []
         self.info, self.t = info, 0
         self.last_end_ns = info.end_ns
         self.marker.reset()
@@ -198,6 +221,10 @@ class ArmSimNode(GraphNode):
         self.pub_pen.publish(self.out_pen.fill(here, pen[0]))
         if self.markers:
             self.pub_marker.publish(self.marker.append(here, pen[0]))
+        self.readings.append(self.sensor.measure(t, pen)[0])
+        s = t - self.sensor.config.delay
+        if s >= 0:  # the reading of step s arrives now, stamped with the step it belongs to
+            self.pub_measured.publish(self.out_measured.fill(to_time(info.stamp_of(s)), self.readings[s]))
         self.last_progress = time.monotonic()
         if self.t == info.steps:
             self.info = None

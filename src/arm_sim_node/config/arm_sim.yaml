@@ -10,7 +10,10 @@
     step_period: 0.016666666666666666
     timeout: 2.0
     publish_markers: true
-    link_lengths: [6.0, 4.0, 2.0]
+    sensor_sigma: 0.0               # σ of the pen sensor's noise on arm/pen_measured (canvas units)
+    sensor_delay: 0                 # k: arm/pen_measured carries the reading of step t − k
+    sensor_seed: 0                  # seed of the sensor noise (with the episode index)
+    link_lengths: [6.0, 4.0, 2.0]   # the body: may change between episodes
     base: [-6.0, -6.0]
     joint_offsets: [0.0, 1.5707963267948966, 0.0]
     joint_scale: 0.7853981633974483

@@ -153,23 +153,34 @@ class MeasuredError:
 
     def before_step(self, t: int, m: np.ndarray) -> None:
         """Set the offset for step t's (disturbed) motor command m̃ₜ (B, J)."""
-        self.sensed.offset = None
         s = self.reading_step(t)
-        if self.config.source is not SensorySource.MEASURED or s < 0:
+        self.prepare(m, s if s >= 0 else None)
+
+    def has_reading(self, key: int) -> bool:
+        return key in self._y
+
+    def prepare(self, m: np.ndarray, key: Optional[int]) -> None:
+        """Set the offset for the motor command m̃ (B, J) from the reading and the command stored
+        under ``key`` (a step index in-process, a stamp in the graph; None: no reading yet)."""
+        self.sensed.offset = None
+        if self.config.source is not SensorySource.MEASURED or key is None:
             return
-        if s not in self._y:
-            raise ValueError(f"step {t}: no pen reading of step {s} (the sensor's delay is {self.config.delay})")
-        y = self._y.pop(s)
-        base = self.sensed.model.forward_and_jacobian(self._u.pop(s) if self.config.compensate else m)[0]
+        if key not in self._y:
+            raise ValueError(f"no pen reading of step {key} (the sensor's delay is {self.config.delay})")
+        y = self._y.pop(key)
+        base = self.sensed.model.forward_and_jacobian(self._u.pop(key) if self.config.compensate else m)[0]
         self.sensed.offset = y - base
-        for old in [k for k in self._u if k < s]:
-            del self._u[old]
+        for store in (self._u, self._y):
+            for old in [k for k in store if k < key]:
+                del store[old]
 
-    def sent(self, t: int, u: np.ndarray) -> None:
-        self._u[t] = np.array(u, dtype=np.float64)
+    def sent(self, key: int, u: np.ndarray) -> None:
+        """The command executed at step ``key``."""
+        self._u[key] = np.array(u, dtype=np.float64)
 
-    def received(self, s: int, y: np.ndarray) -> None:
-        self._y[s] = check_array("pen reading", y, (None, 2))
+    def received(self, key: int, y: np.ndarray) -> None:
+        """The pen reading of step ``key``."""
+        self._y[key] = check_array("pen reading", y, (None, 2))
 
 
 class SensoryChannel:

@@ -1,0 +1,139 @@
+"""The controller and the arm's pen: its forward model learned from arm/pen, its sensory error
+from arm/pen_measured (the parameters that choose them, and what a step waits for then).
+
+- :class:`PenLearning`: the learned forward model f̂ adapting online from arm/pen. Per step t the
+  controller sends m*ₜ (stamp sₜ) and the arm answers with arm/pen yₜ = f(m*ₜ) at the same stamp;
+  f̂ then takes one SGD step on ½‖f̂(m*ₜ) − yₜ‖², exactly as ``EpisodeRunner`` does with its
+  ``forward_learner``. Step t + 1 is controlled with the f̂ that has learned from step t (as
+  in-process): it waits for that pen (the arm publishes the tick pₜ₊₁ before yₜ).
+- :class:`PenSensing`: the measured sensory error (:class:`pcaif_core.sensing.MeasuredError`),
+  keyed by stamps: step t waits for arm/pen_measured of step t − 1 − k.
+
+:class:`HeldStep` is the one step held back until what it waits for has come.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any, Optional
+
+import numpy as np
+
+from pcaif_core.arm import Arm
+from pcaif_core.forward_model import (ADAPTATION_LR, ForwardModel, ForwardModelFileError, ForwardModelKind,
+                                      LearnedForwardModel, load_forward_model)
+from pcaif_core.sensing import MeasuredError, SensingConfig, SensorConfig, SensorySource
+from pcaif_ros.params import Params
+
+__all__ = ["PenLearning", "PenSensing", "HeldStep", "declare_forward_model", "declare_sensing"]
+
+
+@dataclass
+class HeldStep:
+    stamp: Any  # the step's header stamp
+    inputs: dict[str, np.ndarray]
+    since: float = field(default_factory=time.monotonic)
+
+
+class PenLearning:
+    """The commands sent and the pen awaited."""
+
+    def __init__(self, model: LearnedForwardModel) -> None:
+        self.model = model
+        self.sent: dict[int, np.ndarray] = {}  # stamp -> m* sent with it (the last few)
+        self.awaiting: Optional[int] = None  # stamp of the step whose pen f̂ has not learned from yet
+
+    def sent_command(self, stamp: int, m_star: np.ndarray) -> None:
+        self.sent[stamp] = np.array(m_star, dtype=np.float64)
+        for old in sorted(self.sent)[:-8]:
+            del self.sent[old]
+        self.awaiting = stamp
+
+    def ready(self) -> bool:
+        """Whether f̂ has learned from the pen of the last step sent."""
+        return self.awaiting is None
+
+    def observe(self, stamp: int, pen: np.ndarray) -> None:
+        """Learn from the pen of step ``stamp``. KeyError: no command was sent with that stamp;
+        ValueError: f̂ diverged (the model is left as it was)."""
+        u = self.sent.pop(stamp)
+        if self.awaiting is not None and stamp >= self.awaiting:
+            self.awaiting = None
+        self.model.learn(u[None, :], pen[None, :])
+
+    def give_up(self) -> None:
+        self.awaiting = None
+
+
+class PenSensing:
+    """The measured sensory error of a batch-1 controller, keyed by stamps."""
+
+    def __init__(self, error: MeasuredError) -> None:
+        self.error = error
+
+    def needs(self, t: Optional[int]) -> Optional[int]:
+        """The step whose reading step t needs (None: none, or the step is not known yet)."""
+        if t is None:
+            return None
+        s = self.error.reading_step(t)
+        return s if s >= 0 and self.error.config.source is SensorySource.MEASURED else None
+
+    def has(self, key: int) -> bool:
+        return self.error.has_reading(key)
+
+    def prepare(self, m: np.ndarray, key: Optional[int]) -> None:
+        """Set the controller's offset for m̃ (1, J) from the reading stamped ``key`` (None: none)."""
+        self.error.prepare(m, key)
+
+
+
+def declare_forward_model(P: Params, arm: Optional[Arm]) -> tuple[Optional[ForwardModel], Optional[PenLearning]]:
+    """The forward_model, forward_model_file and forward_lr parameters: the controller's f (the
+    arm, or the learned f̂) and, for f̂, its learning from arm/pen. (None, None) on bad values
+    (collected in ``P``)."""
+    kind = P.str("forward_model", ForwardModelKind.ANALYTIC.value, "the controller's f: 'analytic', the arm's "
+                 "kinematics (link_lengths, ...); 'learned', the network of forward_model_file, adapting online "
+                 "from arm/pen", choices=tuple(k.value for k in ForwardModelKind))
+    fm_file = P.str("forward_model_file", "", "learned forward model file (.npz, `pcaif babble`); "
+                    "forward_model = learned only")
+    forward_lr = P.float("forward_lr", ADAPTATION_LR, 0.0, 10.0, "online learning rate of the learned f̂ "
+                         "from arm/pen (0: frozen)", dynamic=True)
+    if kind != ForwardModelKind.LEARNED.value:
+        if fm_file:
+            P.fail("forward_model_file", f"given ({fm_file!r}) but forward_model is {kind!r}: set forward_model:=learned")
+        return arm, None
+    if not fm_file:
+        P.fail("forward_model_file", "forward_model = learned needs a forward model file (pcaif babble)")
+        return None, None
+    try:
+        ff = load_forward_model(fm_file)
+    except ForwardModelFileError as exc:
+        P.fail("forward_model_file", str(exc))
+        return None, None
+    if arm is not None and ff.model.n_joints != arm.n_joints:
+        P.fail("forward_model_file", f"{fm_file}: a forward model of {ff.model.n_joints} joints for an arm of "
+               f"{arm.n_joints}")
+        return None, None
+    learning = PenLearning(ff.model.copy(lr=forward_lr))
+    return learning.model, learning
+
+
+def declare_sensing(P: Params, forward: Optional[ForwardModel]) -> Optional[PenSensing]:
+    """The sensory_source, delay_compensation and sensor_delay parameters: None for the forward
+    model's sensory error (or bad values, collected in ``P``), else the measured error."""
+    source = P.str("sensory_source", SensorySource.FORWARD_MODEL.value, "the sensory error: 'forward_model', "
+                   "f(m̃) − T(oᵛ) (the paper's); 'measured', the latest reading of arm/pen_measured in place of f(m̃)",
+                   choices=tuple(k.value for k in SensorySource))
+    compensate = P.bool("delay_compensation", False, "sensory_source measured: f(m̃ₜ) + (yₛ − f(uₛ)) in place of yₛ, "
+                        "the delay compensated through the forward model")
+    delay = P.int("sensor_delay", SensorConfig().delay, 0, 1000, "k: the error of step t uses the reading of step "
+                  "t − 1 − k (the arm's sensor_delay)")
+    try:
+        cfg = SensingConfig(SensorySource.parse(source), compensate, delay)
+    except ValueError as exc:
+        P.fail("sensory_source/delay_compensation", str(exc))
+        return None
+    if cfg.source is SensorySource.FORWARD_MODEL or forward is None:
+        return None
+    return PenSensing(MeasuredError(forward, cfg))
