@@ -174,3 +174,23 @@ def test_measured_pen_control_matches_the_core(compensate, tmp_path):
         got = good[i * (steps - k):(i + 1) * (steps - k), 1:]
         np.testing.assert_allclose(got, (tr["pen"][0] + sensor_noise(SensorConfig(sigma, k, 4), i, steps))[: steps - k],
                                    atol=1e-12)
+
+
+def test_a_reading_that_does_not_come_is_reported_and_the_step_runs_on_the_forward_model(tmp_path):
+    """The arm's sensor is 3 steps late, the controller expects 0: every step waits ``timeout`` for
+    its reading, reports it on episode/status naming arm/pen_measured and sensor_delay, and runs
+    on the forward model alone; the episode completes."""
+    vp, mp = make_models(tmp_path, n_hidden=20, seed=2)
+    params = {"visual_pcrnn": {"model": str(vp), "timeout": 10.0}, "motor_pcrnn": {"model": str(mp), "timeout": 10.0},
+              "aif_controller": {"sensory_source": "measured", "sensor_delay": 0, "timeout": 0.3},
+              "arm_sim": {"steps": 5, "sensor_delay": 3, "timeout": 10.0}}
+    with running_graph(params, tmp_path, listen=("m", "p", "o_m")) as (procs, client):
+        r = client.run_episode("a", 0, procs, timeout=60)
+        client.spin_for(0.3)
+    assert r.ok and r.steps == 5, r.reason
+    errors = [e for e in client.events if e.get("event") == "error" and e.get("node") == "aif_controller"]
+    assert len(errors) >= 3 and all("arm/pen_measured" in e["reason"] and "sensor_delay" in e["reason"]
+                                    for e in errors), errors
+    # every step ran on the forward model: oᵐ = f(m + p)
+    np.testing.assert_allclose(graph_signal(r, "o_m"), Arm().forward(graph_signal(r, "m") + graph_signal(r, "p")),
+                               atol=1e-12)

@@ -45,7 +45,7 @@ from pcaif_ros.node_base import declare_arm, run_node, GraphNode
 from pcaif_ros.qos import EVENT_QOS, STEP_QOS
 from pcaif_ros.status import StatusEvent
 
-from aif_controller_node.pen_feedback import HeldStep, declare_forward_model, declare_sensing
+from aif_controller_node.pen_feedback import PenFeedback, declare_forward_model, declare_sensing
 
 
 class AIFControllerNode(GraphNode):
@@ -74,13 +74,13 @@ class AIFControllerNode(GraphNode):
                                    rotation=rotation)
         except ValueError as exc:
             P.fail("controller", str(exc))
-        forward, self.learning = declare_forward_model(P, arm)
-        self.sensing = declare_sensing(P, forward)
+        forward, learning = declare_forward_model(P, arm)
+        sensing = declare_sensing(P, forward)
         P.check()
         assert arm is not None and cfg is not None and forward is not None  # P.check() refused the start otherwise
-        self._held: Optional[HeldStep] = None  # a step waiting for arm/pen or arm/pen_measured
+        self.feedback = PenFeedback(learning, sensing)  # what a step waits for from the arm's pen
         self.controller = ActiveInferenceController(
-            arm=self.sensing.error.sensed if self.sensing is not None else forward, config=cfg)
+            arm=sensing.error.sensed if sensing is not None else forward, config=cfg)
         self.n_joints = arm.n_joints
         self.names = joint_names(arm.n_joints)
         self.join = StampJoin(("o_v", "m", "p"))
@@ -106,16 +106,15 @@ class AIFControllerNode(GraphNode):
         self.create_subscription(JointState, topics.topic("m").name, self._on_m, STEP_QOS)
         self.create_subscription(JointState, topics.topic("p").name, self._on_p, STEP_QOS)
         self.create_subscription(String, topics.topic("begin").name, self._on_begin, EVENT_QOS)
-        if self.learning is not None:
+        if learning is not None:
             self.create_subscription(PointStamped, topics.topic("pen").name, self._on_pen, STEP_QOS)
-        if self.sensing is not None:
+        if sensing is not None:
             self.create_subscription(PointStamped, topics.topic("pen_measured").name, self._on_measured, STEP_QOS)
         self.create_timer(min(0.1, self.timeout / 4.0), self._check_timeout)
         self.get_logger().info(f"controller ready: α_m={alpha_m}, threshold={threshold}, iterations={iterations}, "
                                f"scale={scale}, rotation={rotation}, {arm.n_joints} joints, forward model "
-                               + ("learned (online from arm/pen)" if self.learning else "analytic")
-                               + (f", sensory error from arm/pen_measured ({self.sensing.error.config})" if self.sensing
-                                  else ""))
+                               + ("learned (online from arm/pen)" if learning else "analytic")
+                               + (f", sensory error from arm/pen_measured ({sensing.error.config})" if sensing else ""))
         self.allow_dynamic()
 
     # -- run-time parameters (between episodes) ----------------------------------------------------
@@ -126,8 +125,7 @@ class AIFControllerNode(GraphNode):
         if time.monotonic() - self._last_input > self.timeout:
             return None
         info = self.info
-        if len(self.join) or self._unassigned or self._held is not None or (
-                self.learning is not None and not self.learning.ready()):
+        if len(self.join) or self._unassigned or self.feedback.busy():
             return "a step is in progress" + (f" (episode {info.episode} or the next)" if info else "")
         if info is not None and self._ep["steps"] < info.steps:
             return f"episode {info.episode} is running (step {self._ep['steps']} of {info.steps})"
@@ -138,8 +136,9 @@ class AIFControllerNode(GraphNode):
         cfg = ControllerConfig(alpha_m=float(v["alpha_m"]), threshold=float(v["threshold"]),
                                iterations=int(v["iterations"]), scale=float(v["scale"]), rotation=float(v["rotation"]))
         self.controller = ActiveInferenceController(arm=self.controller.arm, config=cfg)
-        if self.learning is not None:
-            self.learning.model.config = replace(self.learning.model.config, lr=float(v["forward_lr"]))
+        if self.feedback.learning is not None:
+            model = self.feedback.learning.model
+            model.config = replace(model.config, lr=float(v["forward_lr"]))
 
     # -- inputs -------------------------------------------------------------------------------
     def _on_begin(self, msg: String) -> None:
@@ -210,7 +209,8 @@ class AIFControllerNode(GraphNode):
 
     def _on_pen(self, msg: PointStamped) -> None:
         """The pen of a step this controller commanded: f̂ learns from it, then a held step may run."""
-        assert self.learning is not None  # subscribed only with a learned forward model
+        learning = self.feedback.learning
+        assert learning is not None  # subscribed only with a learned forward model
         try:
             pen = point_in(msg, topics.topic("pen").name)
         except Rejected as exc:
@@ -218,7 +218,7 @@ class AIFControllerNode(GraphNode):
             return
         stamp = stamp_ns(msg.header.stamp)
         try:
-            self.learning.observe(stamp, pen)
+            learning.observe(stamp, pen)
         except KeyError:
             self._not_ours("pen", stamp)
             return
@@ -229,7 +229,8 @@ class AIFControllerNode(GraphNode):
 
     def _on_measured(self, msg: PointStamped) -> None:
         """A pen reading (stamped with the step it belongs to): kept for the step that needs it."""
-        assert self.sensing is not None  # subscribed only with the measured sensory error
+        sensing = self.feedback.sensing
+        assert sensing is not None  # subscribed only with the measured sensory error
         try:
             y = point_in(msg, topics.topic("pen_measured").name)
         except Rejected as exc:
@@ -239,7 +240,7 @@ class AIFControllerNode(GraphNode):
         if stamp > self._done_stamp:
             self._not_ours("pen_measured", stamp)
             return
-        self.sensing.error.received(stamp, y[None, :])
+        sensing.error.received(stamp, y[None, :])
         self._release()
 
     def _not_ours(self, key: str, stamp: int) -> None:
@@ -248,47 +249,23 @@ class AIFControllerNode(GraphNode):
         else:
             self.stale(key, stamp)
 
-    # -- one control step ---------------------------------------------------------------------
-    def _reading_key(self, stamp: int) -> Optional[int]:
-        """The stamp of the reading step ``stamp`` needs (measured sensory error), or None."""
-        if self.sensing is None or self.info is None:
-            return None
-        s = self.sensing.needs(self.info.step_of(stamp))
-        return None if s is None else self.info.stamp_of(s)
-
-    def _waiting_for(self, stamp: int) -> Optional[str]:
-        """What the step of ``stamp`` still waits for (None: it can run)."""
-        if self.learning is not None and not self.learning.ready():
-            return "pen"
-        if self.sensing is not None:
-            if self.info is None or self.info.step_of(stamp) is None:
-                return "begin"
-            key = self._reading_key(stamp)
-            if key is not None and not self.sensing.has(key):
-                return "pen_measured"
-        return None
-
     def _release(self) -> None:
-        held = self._held
-        if held is not None and self._waiting_for(stamp_ns(held.stamp)) is None:
-            self._held = None
-            self._step(held.stamp, held.inputs)
+        """Run the held step if what it waited for has come."""
+        if self.feedback.held is not None:
+            held = self.feedback.release(self.info, stamp_ns(self.feedback.held.stamp))
+            if held is not None:
+                self._control(held.stamp, held.inputs)
 
+    # -- one control step ---------------------------------------------------------------------
     def _step(self, stamp, x: dict) -> None:
-        if self._waiting_for(stamp_ns(stamp)) is not None:
-            self._held = HeldStep(stamp, x)  # until arm/pen (f̂ learns) or arm/pen_measured comes
-            return
-        self._control(stamp, x)
+        if self.feedback.admit(self.info, stamp, stamp_ns(stamp), x):
+            self._control(stamp, x)
 
     def _control(self, stamp, x: dict, fall_back: bool = False) -> None:
         m = (x["m"] + x["p"])[None, :]
-        if self.sensing is not None:
-            self.sensing.prepare(m, None if fall_back else self._reading_key(stamp_ns(stamp)))
+        self.feedback.before_control(self.info, stamp_ns(stamp), m, fall_back)
         ctrl = self.controller.step(m, x["o_v"][None, :])
-        if self.learning is not None:
-            self.learning.sent_command(stamp_ns(stamp), ctrl.m_star[0])
-        if self.sensing is not None:
-            self.sensing.error.sent(stamp_ns(stamp), ctrl.m_star)
+        self.feedback.after_control(stamp_ns(stamp), ctrl.m_star)
         self.pub_m_star.publish(self.out_m_star.fill(stamp, ctrl.m_star[0]))
         self.pub_vtarget.publish(self.out_vtarget.fill(stamp, ctrl.visual_target[0]))
         self.pub_o_m.publish(self.out_o_m.fill(stamp, ctrl.o_m[0]))
@@ -321,19 +298,17 @@ class AIFControllerNode(GraphNode):
                             active_fraction=ep["active"] / n, **self.counts.as_dict())
 
     def _check_timeout(self) -> None:
-        held = self._held
-        if held is not None and time.monotonic() - held.since > self.timeout:
-            what = self._waiting_for(stamp_ns(held.stamp)) or "pen"
-            reason = (f"step at stamp {stamp_ns(held.stamp)}: no {topics.topic(what).name} within {self.timeout} s"
+        held = self.feedback.held
+        late = self.feedback.expired(self.info, stamp_ns(held.stamp), self.timeout) if held is not None else None
+        if late is not None:
+            waited, what = late
+            reason = (f"step at stamp {stamp_ns(waited.stamp)}: no {topics.topic(what).name} within {self.timeout} s"
                       + (" (is arm_sim's sensor_delay this controller's?)" if what == "pen_measured" else "")
-                      + "; the step runs without it (the forward model's error, no learning from the step before)")
+                      + "; the step runs on the forward model alone")
             self.get_logger().error(reason)
             self.status(StatusEvent.ERROR, episode=self.info.episode if self.info else None, reason=reason,
                         missing=[topics.topic(what).name])
-            self._held = None
-            if self.learning is not None:
-                self.learning.give_up()
-            self._control(held.stamp, held.inputs, fall_back=True)
+            self._control(waited.stamp, waited.inputs, fall_back=True)
         publishers = {"o_v": "visual_pcrnn", "m": "motor_pcrnn", "p": "arm_sim"}
         for stamp, have, missing in self.join.expired(self.timeout):
             step = self.info.step_of(stamp) if self.info else None

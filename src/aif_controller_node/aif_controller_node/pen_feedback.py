@@ -24,9 +24,10 @@ from pcaif_core.arm import Arm
 from pcaif_core.forward_model import (ADAPTATION_LR, ForwardModel, ForwardModelFileError, ForwardModelKind,
                                       LearnedForwardModel, load_forward_model)
 from pcaif_core.sensing import MeasuredError, SensingConfig, SensorConfig, SensorySource
+from pcaif_ros.episodes import EpisodeInfo
 from pcaif_ros.params import Params
 
-__all__ = ["PenLearning", "PenSensing", "HeldStep", "declare_forward_model", "declare_sensing"]
+__all__ = ["PenLearning", "PenSensing", "HeldStep", "PenFeedback", "declare_forward_model", "declare_sensing"]
 
 
 @dataclass
@@ -86,6 +87,75 @@ class PenSensing:
         """Set the controller's offset for m̃ (1, J) from the reading stamped ``key`` (None: none)."""
         self.error.prepare(m, key)
 
+
+
+class PenFeedback:
+    """The learning and the sensing of one controller (either may be None) and the one step held
+    back until what it waits for (arm/pen, arm/pen_measured, the episode's begin) has come."""
+
+    def __init__(self, learning: Optional[PenLearning], sensing: Optional[PenSensing]) -> None:
+        self.learning = learning
+        self.sensing = sensing
+        self.held: Optional[HeldStep] = None
+
+    def busy(self) -> bool:
+        return self.held is not None or (self.learning is not None and not self.learning.ready())
+
+    def reading_key(self, info: Optional[EpisodeInfo], stamp: int) -> Optional[int]:
+        """The stamp of the reading the step of ``stamp`` needs, or None."""
+        if self.sensing is None or info is None:
+            return None
+        s = self.sensing.needs(info.step_of(stamp))
+        return None if s is None else info.stamp_of(s)
+
+    def waiting_for(self, info: Optional[EpisodeInfo], stamp: int) -> Optional[str]:
+        """The topic key the step of ``stamp`` still waits for (None: it can run)."""
+        if self.learning is not None and not self.learning.ready():
+            return "pen"
+        if self.sensing is not None:
+            if info is None or info.step_of(stamp) is None:
+                return "begin"
+            key = self.reading_key(info, stamp)
+            if key is not None and not self.sensing.has(key):
+                return "pen_measured"
+        return None
+
+    def admit(self, info: Optional[EpisodeInfo], stamp: Any, stamp_ns: int, inputs: dict[str, np.ndarray]) -> bool:
+        """Whether the step can run now; if not, it is held."""
+        if self.waiting_for(info, stamp_ns) is None:
+            return True
+        self.held = HeldStep(stamp, inputs)
+        return False
+
+    def release(self, info: Optional[EpisodeInfo], stamp_ns: int) -> Optional[HeldStep]:
+        """The held step, if it can run now (``stamp_ns``: its stamp)."""
+        if self.held is not None and self.waiting_for(info, stamp_ns) is None:
+            held, self.held = self.held, None
+            return held
+        return None
+
+    def expired(self, info: Optional[EpisodeInfo], stamp_ns: int, timeout: float) -> Optional[tuple[HeldStep, str]]:
+        """The held step and what it waited for, once it waited longer than ``timeout``; it then
+        runs on the forward model alone (and f̂ skips the step it did not see)."""
+        held = self.held
+        if held is None or time.monotonic() - held.since <= timeout:
+            return None
+        what = self.waiting_for(info, stamp_ns) or "pen"
+        self.held = None
+        if self.learning is not None:
+            self.learning.give_up()
+        return held, what
+
+    def before_control(self, info: Optional[EpisodeInfo], stamp_ns: int, m: np.ndarray, fall_back: bool) -> None:
+        if self.sensing is not None:
+            self.sensing.prepare(m, None if fall_back else self.reading_key(info, stamp_ns))
+
+    def after_control(self, stamp_ns: int, m_star: np.ndarray) -> None:
+        """m*(1, J) was sent with ``stamp_ns``."""
+        if self.learning is not None:
+            self.learning.sent_command(stamp_ns, m_star[0])
+        if self.sensing is not None:
+            self.sensing.error.sent(stamp_ns, m_star)
 
 
 def declare_forward_model(P: Params, arm: Optional[Arm]) -> tuple[Optional[ForwardModel], Optional[PenLearning]]:
