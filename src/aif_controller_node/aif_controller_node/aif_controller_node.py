@@ -106,10 +106,9 @@ class AIFControllerNode(GraphNode):
         self.create_subscription(JointState, topics.topic("m").name, self._on_m, STEP_QOS)
         self.create_subscription(JointState, topics.topic("p").name, self._on_p, STEP_QOS)
         self.create_subscription(String, topics.topic("begin").name, self._on_begin, EVENT_QOS)
-        if learning is not None:
-            self.create_subscription(PointStamped, topics.topic("pen").name, self._on_pen, STEP_QOS)
-        if sensing is not None:
-            self.create_subscription(PointStamped, topics.topic("pen_measured").name, self._on_measured, STEP_QOS)
+        # the topic table's subscriptions; unused (and not looked at) without learning / sensing
+        self.create_subscription(PointStamped, topics.topic("pen").name, self._on_pen, STEP_QOS)
+        self.create_subscription(PointStamped, topics.topic("pen_measured").name, self._on_measured, STEP_QOS)
         self.create_timer(min(0.1, self.timeout / 4.0), self._check_timeout)
         self.get_logger().info(f"controller ready: α_m={alpha_m}, threshold={threshold}, iterations={iterations}, "
                                f"scale={scale}, rotation={rotation}, {arm.n_joints} joints, forward model "
@@ -210,7 +209,8 @@ class AIFControllerNode(GraphNode):
     def _on_pen(self, msg: PointStamped) -> None:
         """The pen of a step this controller commanded: f̂ learns from it, then a held step may run."""
         learning = self.feedback.learning
-        assert learning is not None  # subscribed only with a learned forward model
+        if learning is None:  # the analytic forward model learns nothing
+            return
         try:
             pen = point_in(msg, topics.topic("pen").name)
         except Rejected as exc:
@@ -230,7 +230,8 @@ class AIFControllerNode(GraphNode):
     def _on_measured(self, msg: PointStamped) -> None:
         """A pen reading (stamped with the step it belongs to): kept for the step that needs it."""
         sensing = self.feedback.sensing
-        assert sensing is not None  # subscribed only with the measured sensory error
+        if sensing is None:  # the forward model's sensory error reads no sensor
+            return
         try:
             y = point_in(msg, topics.topic("pen_measured").name)
         except Rejected as exc:
