@@ -181,6 +181,17 @@ BAD = [
     ("aif_controller_node", ["-p", "weighting:=both"], "weighting: must be one of fixed, precision"),
     ("aif_controller_node", ["-p", "precision_tau:=0.5"], "Parameter precision_tau out of range"),
     ("aif_controller_node", ["-p", "precision_prior_variance:=0.0"], "precision_prior_variance: must be > 0.0"),
+    ("aif_controller_node", ["-p", "forward_model:=neural"], "forward_model: must be one of analytic, learned"),
+    ("aif_controller_node", ["-p", "forward_model:=learned"], "forward_model = learned needs a forward model file"),
+    ("aif_controller_node", ["-p", "forward_model_file:=/nonexistent/f.npz", "-p", "forward_model:=learned"],
+     "forward model file not found: /nonexistent/f.npz"),
+    ("aif_controller_node", ["-p", "forward_model_file:=/nonexistent/f.npz"], "but forward_model is 'analytic'"),
+    ("aif_controller_node", ["-p", "forward_lr:=-0.1"], "forward_lr"),
+    ("aif_controller_node", ["-p", "sensory_source:=camera"], "sensory_source: must be one of forward_model, measured"),
+    ("aif_controller_node", ["-p", "delay_compensation:=true"], "delay compensation needs sensory_source = measured"),
+    ("aif_controller_node", ["-p", "sensor_delay:=-1"], "sensor_delay"),
+    ("arm_sim_node", ["-p", "sensor_sigma:=-0.5"], "sensor_sigma"),
+    ("arm_sim_node", ["-p", "sensor_delay:=-2"], "sensor_delay"),
 ]
 
 

@@ -20,12 +20,19 @@ already controlled) and not later than it is foreign and rejected; inputs later 
 episode wait for the next begin, which rejects those off its grid.
 A step whose inputs do not all arrive within ``timeout`` is reported on episode/status, naming
 the missing inputs and the nodes that publish them.
+With ``forward_model`` = learned, the controller's f is the learned f̂ of ``forward_model_file``
+(:mod:`pcaif_core.forward_model`), adapting online from arm/pen at rate ``forward_lr`` (step t + 1
+waits for the pen of step t). With ``sensory_source`` = measured, the sensory error uses the pen
+reading of arm/pen_measured of step t − 1 − ``sensor_delay`` (optionally ``delay_compensation``
+through the forward model, :mod:`pcaif_core.sensing`), and step t waits for it. Both:
+:mod:`aif_controller_node.pen_feedback`.
 """
 
 from __future__ import annotations
 
 import math
 import time
+from dataclasses import replace
 from typing import Optional
 
 import numpy as np
@@ -42,6 +49,8 @@ from pcaif_ros.join import StampJoin
 from pcaif_ros.node_base import declare_arm, run_node, GraphNode
 from pcaif_ros.qos import EVENT_QOS, STEP_QOS
 from pcaif_ros.status import StatusEvent
+
+from aif_controller_node.pen_feedback import PenFeedback, declare_forward_model, declare_sensing
 
 
 class AIFControllerNode(GraphNode):
@@ -83,9 +92,13 @@ class AIFControllerNode(GraphNode):
                                                              prior_weight=prior_weight))
         except ValueError as exc:
             P.fail("controller", str(exc))
+        forward, learning = declare_forward_model(P, arm)
+        sensing = declare_sensing(P, forward)
         P.check()
-        assert arm is not None and cfg is not None  # P.check() refused the start otherwise
-        self.controller = ActiveInferenceController(arm=arm, config=cfg)
+        assert arm is not None and cfg is not None and forward is not None  # P.check() refused the start otherwise
+        self.feedback = PenFeedback(learning, sensing)  # what a step waits for from the arm's pen
+        self.controller = ActiveInferenceController(
+            arm=sensing.error.sensed if sensing is not None else forward, config=cfg)
         self.n_joints = arm.n_joints
         self.names = joint_names(arm.n_joints)
         self.join = StampJoin(("o_v", "m", "p"))
@@ -113,9 +126,14 @@ class AIFControllerNode(GraphNode):
         self.create_subscription(JointState, topics.topic("m").name, self._on_m, STEP_QOS)
         self.create_subscription(JointState, topics.topic("p").name, self._on_p, STEP_QOS)
         self.create_subscription(String, topics.topic("begin").name, self._on_begin, EVENT_QOS)
+        # the topic table's subscriptions; unused (and not looked at) without learning / sensing
+        self.create_subscription(PointStamped, topics.topic("pen").name, self._on_pen, STEP_QOS)
+        self.create_subscription(PointStamped, topics.topic("pen_measured").name, self._on_measured, STEP_QOS)
         self.create_timer(min(0.1, self.timeout / 4.0), self._check_timeout)
         self.get_logger().info(f"controller ready: α_m={alpha_m}, threshold={threshold}, iterations={iterations}, "
-                               f"scale={scale}, rotation={rotation}, weighting={weighting}, {arm.n_joints} joints")
+                               f"scale={scale}, rotation={rotation}, weighting={weighting}, {arm.n_joints} joints, forward model "
+                               + ("learned (online from arm/pen)" if learning else "analytic")
+                               + (f", sensory error from arm/pen_measured ({sensing.error.config})" if sensing else ""))
         self.allow_dynamic()
 
     # -- run-time parameters (between episodes) ----------------------------------------------------
@@ -126,7 +144,7 @@ class AIFControllerNode(GraphNode):
         if time.monotonic() - self._last_input > self.timeout:
             return None
         info = self.info
-        if len(self.join) or self._unassigned:
+        if len(self.join) or self._unassigned or self.feedback.busy():
             return "a step is in progress" + (f" (episode {info.episode} or the next)" if info else "")
         if info is not None and self._ep["steps"] < info.steps:
             return f"episode {info.episode} is running (step {self._ep['steps']} of {info.steps})"
@@ -134,13 +152,16 @@ class AIFControllerNode(GraphNode):
 
     def reconfigure(self, values: dict) -> None:
         v = self.current(("alpha_m", "threshold", "iterations", "scale", "rotation", "weighting", "precision_tau",
-                          "precision_prior_variance", "precision_prior_weight"), values)
+                          "precision_prior_variance", "precision_prior_weight", "forward_lr"), values)
         precision = PrecisionConfig(tau=float(v["precision_tau"]), prior_variance=float(v["precision_prior_variance"]),
                                     prior_weight=float(v["precision_prior_weight"]))
         cfg = ControllerConfig(alpha_m=float(v["alpha_m"]), threshold=float(v["threshold"]),
                                iterations=int(v["iterations"]), scale=float(v["scale"]), rotation=float(v["rotation"]),
                                weighting=Weighting.parse(v["weighting"]), precision=precision)
         self.controller = ActiveInferenceController(arm=self.controller.arm, config=cfg)
+        if self.feedback.learning is not None:
+            model = self.feedback.learning.model
+            model.config = replace(model.config, lr=float(v["forward_lr"]))
 
     # -- inputs -------------------------------------------------------------------------------
     def _on_begin(self, msg: String) -> None:
@@ -164,6 +185,7 @@ class AIFControllerNode(GraphNode):
         early, self._unassigned = self._unassigned, []
         for stamp, e2, active in early:  # steps of this episode controlled before its begin arrived
             self._account(stamp, e2, active)
+        self._release()  # a step waiting for its episode's begin (the measured error needs its step index)
 
     def _on_o_v(self, msg: PointStamped) -> None:
         try:
@@ -208,6 +230,57 @@ class AIFControllerNode(GraphNode):
         if done is not None:
             self._step(msg.header.stamp, done)
 
+    def _on_pen(self, msg: PointStamped) -> None:
+        """The pen of a step this controller commanded: f̂ learns from it, then a held step may run."""
+        learning = self.feedback.learning
+        if learning is None:  # the analytic forward model learns nothing
+            return
+        try:
+            pen = point_in(msg, topics.topic("pen").name)
+        except Rejected as exc:
+            self.rejected("pen", exc)
+            return
+        stamp = stamp_ns(msg.header.stamp)
+        try:
+            learning.observe(stamp, pen)
+        except KeyError:
+            self._not_ours("pen", stamp)
+            return
+        except ValueError as exc:  # f̂ diverged: it keeps its last weights
+            self.get_logger().error(str(exc))
+            self.status(StatusEvent.ERROR, reason=str(exc))
+        self._release()
+
+    def _on_measured(self, msg: PointStamped) -> None:
+        """A pen reading (stamped with the step it belongs to): kept for the step that needs it."""
+        sensing = self.feedback.sensing
+        if sensing is None:  # the forward model's sensory error reads no sensor
+            return
+        try:
+            y = point_in(msg, topics.topic("pen_measured").name)
+        except Rejected as exc:
+            self.rejected("pen_measured", exc)
+            return
+        stamp = stamp_ns(msg.header.stamp)
+        if stamp > self._done_stamp:
+            self._not_ours("pen_measured", stamp)
+            return
+        sensing.error.received(stamp, y[None, :])
+        self._release()
+
+    def _not_ours(self, key: str, stamp: int) -> None:
+        if self.stamps.foreign(stamp, None, 0):
+            self.rejected(key, Rejected(f"stamp {stamp} is no step this controller commanded"))
+        else:
+            self.stale(key, stamp)
+
+    def _release(self) -> None:
+        """Run the held step if what it waited for has come."""
+        if self.feedback.held is not None:
+            held = self.feedback.release(self.info, stamp_ns(self.feedback.held.stamp))
+            if held is not None:
+                self._control(held.stamp, held.inputs)
+
     # -- one control step ---------------------------------------------------------------------
     def _starts_episode(self, stamp: int) -> bool:
         """Step 0 of the current episode, or the first step past it (its begin not here yet)."""
@@ -217,9 +290,16 @@ class AIFControllerNode(GraphNode):
         return self._done_stamp < (info.end_ns if info is not None else 0)
 
     def _step(self, stamp, x: dict) -> None:
+        if self.feedback.admit(self.info, stamp, stamp_ns(stamp), x):
+            self._control(stamp, x)
+
+    def _control(self, stamp, x: dict, fall_back: bool = False) -> None:
         if self._starts_episode(stamp_ns(stamp)):
-            self.controller.begin(1)
-        ctrl = self.controller.step(x["m"][None, :], x["o_v"][None, :], x["p"][None, :])
+            self.controller.begin(1)  # the precisions start again each episode
+        m, p = x["m"][None, :], x["p"][None, :]
+        self.feedback.before_control(self.info, stamp_ns(stamp), m + p, fall_back)
+        ctrl = self.controller.step(m, x["o_v"][None, :], p)
+        self.feedback.after_control(stamp_ns(stamp), ctrl.m_star)
         self.pub_m_star.publish(self.out_m_star.fill(stamp, ctrl.m_star[0]))
         self.pub_vtarget.publish(self.out_vtarget.fill(stamp, ctrl.visual_target[0]))
         self.pub_o_m.publish(self.out_o_m.fill(stamp, ctrl.o_m[0]))
@@ -254,6 +334,17 @@ class AIFControllerNode(GraphNode):
                             active_fraction=ep["active"] / n, **self.counts.as_dict())
 
     def _check_timeout(self) -> None:
+        held = self.feedback.held
+        late = self.feedback.expired(self.info, stamp_ns(held.stamp), self.timeout) if held is not None else None
+        if late is not None:
+            waited, what = late
+            reason = (f"step at stamp {stamp_ns(waited.stamp)}: no {topics.topic(what).name} within {self.timeout} s"
+                      + (" (is arm_sim's sensor_delay this controller's?)" if what == "pen_measured" else "")
+                      + "; the step runs on the forward model alone")
+            self.get_logger().error(reason)
+            self.status(StatusEvent.ERROR, episode=self.info.episode if self.info else None, reason=reason,
+                        missing=[topics.topic(what).name])
+            self._control(waited.stamp, waited.inputs, fall_back=True)
         publishers = {"o_v": "visual_pcrnn", "m": "motor_pcrnn", "p": "arm_sim"}
         for stamp, have, missing in self.join.expired(self.timeout):
             step = self.info.step_of(stamp) if self.info else None

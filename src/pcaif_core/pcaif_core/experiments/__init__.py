@@ -45,12 +45,16 @@ REGISTRY: dict[str, tuple[str, Callable[[Context], dict[str, Any]]]] = {
     "impairment": ("fig. 12 (+16): impaired visual RNN, with and without motor→visual correction", _lazy("impairment")),
     "precision": ("both pathways at once, weighted by learned precisions, vs the paper's fixed gains (issue 11)",
                   _lazy("precision")),
+    "body": ("a learned forward model (motor babbling) and a change of body: writing with f̂ vs f, "
+             "adaptation after the links change", _lazy("body")),
+    "sensing": ("control through the measured pen: writing error vs sensor delay and noise, forward model, "
+                "measured pen, measured pen with delay compensation", _lazy("sensing")),
     "appendix": ("figs. 13-16: example grids (runs perturbation, scaling, rotation, impairment)", _appendix),
 }
 # the experiments whose evaluation episodes go through ``ctx.run`` (in-process, the graph, a bag)
 RUNNER_EXPERIMENTS = ("perturbation", "impairment", "precision")
 ORDER = ("heatmaps", "inference", "sandbox", "motor", "intermittent", "perturbation", "scaling", "rotation",
-         "impairment", "precision", "recognition", "capacity")  # `all`: every figure once (the appendix grids come with their experiments)
+         "impairment", "precision", "recognition", "capacity", "body", "sensing")  # `all`: every figure once (the appendix grids come with their experiments)
 
 
 def run_experiment(name: str, ctx: Context) -> dict[str, Any]:
