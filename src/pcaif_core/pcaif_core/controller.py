@@ -147,7 +147,7 @@ class ActiveInferenceController:
         if cfg.weighting is Weighting.PRECISION:
             m_star = m + trust[:, :1] * (m_star - m)
             target = goal + trust[:, 1:] * error
-        o_m_undisturbed = o_m if p is None or not p.any() else self.arm.forward(undisturbed)
+        o_m_undisturbed = o_m if p is None or not p.any() else self.arm.forward_and_jacobian(undisturbed)[0]
         self.precision.observe(np.concatenate([error, goal - o_m_undisturbed, o_m - o_m_undisturbed], axis=1))
         return ControlOutput(
             goal=goal,
