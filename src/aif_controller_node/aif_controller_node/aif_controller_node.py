@@ -40,8 +40,8 @@ from geometry_msgs.msg import PointStamped
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-from pcaif_core.controller import ActiveInferenceController, ControllerConfig
-from pcaif_core.precision import PRECISION_NAMES, TRUST_NAMES, PrecisionConfig, Weighting
+from pcaif_core.controller import ActiveInferenceController
+from pcaif_core.precision import PRECISION_NAMES, TRUST_NAMES
 from pcaif_ros import topics
 from pcaif_ros.convert import joint_names, point_in, stamp_ns, vector_in, PointOut, Rejected, VectorOut
 from pcaif_ros.episodes import EpisodeInfo, EpisodeStamps
@@ -50,6 +50,7 @@ from pcaif_ros.node_base import declare_arm, run_node, GraphNode
 from pcaif_ros.qos import EVENT_QOS, STEP_QOS
 from pcaif_ros.status import StatusEvent
 
+from aif_controller_node.controller_params import CONTROLLER_PARAMS, controller_config, declare_controller
 from aif_controller_node.pen_feedback import PenFeedback, declare_forward_model, declare_sensing
 
 
@@ -60,38 +61,10 @@ class AIFControllerNode(GraphNode):
         super().__init__(self.node_name)
 
         P = self.params
-        D = ControllerConfig()  # the defaults: the in-process runner's
-        alpha_m = P.float("alpha_m", D.alpha_m, 0.0, 100.0, "α_m: gain of the visual→motor pathway, gradient "
-                          "step on ‖f(m) − T(oᵛ)‖² per trajectory (0: no control)", dynamic=True)
-        threshold = P.float("threshold", D.threshold, 0.0, 1e6, "intermittent control: correct only where ‖e‖²/2 > threshold",
-                            dynamic=True)
-        iterations = P.int("iterations", D.iterations, 1, 1000, "gradient steps per time step", dynamic=True)
-        scale = P.float("scale", D.scale, 0.0, 100.0, "s: scaling of the visual prediction about (0, 0)", open_low=True,
-                        dynamic=True)
-        rotation = P.float("rotation", D.rotation, -math.pi, math.pi, "θ: rotation of the visual prediction about (0, 0) (rad)",
-                           dynamic=True)
-        DP = D.precision
-        weighting = P.str("weighting", D.weighting.value, "how the two pathways are weighted: 'fixed' (the gains as "
-                          "given) or 'precision' (both on, each correction scaled by the trust its learned precisions "
-                          "give it)", choices=[w.value for w in Weighting], dynamic=True)
-        tau = P.float("precision_tau", DP.tau, 1.0, 1e6, "τ: memory of the precision estimator in steps (γ = 1 − 1/τ)",
-                      dynamic=True)
-        prior_variance = P.float("precision_prior_variance", DP.prior_variance, 0.0, 1e6, "Σ₀: prior variance of "
-                                 "every error component of the precision estimator (pen units²)", open_low=True,
-                                 dynamic=True)
-        prior_weight = P.float("precision_prior_weight", DP.prior_weight, 0.0, 1e6, "ν₀: weight of the precision "
-                               "prior in pseudo-observations", open_low=True, dynamic=True)
+        cfg = declare_controller(P)
         self.timeout = P.float("timeout", 1.5, 0.0, 3600.0, "seconds to wait for the missing inputs of a step "
                                "before reporting them", open_low=True)
         arm = declare_arm(P)
-        cfg = None
-        try:
-            cfg = ControllerConfig(alpha_m=alpha_m, threshold=threshold, iterations=iterations, scale=scale,
-                                   rotation=rotation, weighting=Weighting.parse(weighting),
-                                   precision=PrecisionConfig(tau=tau, prior_variance=prior_variance,
-                                                             prior_weight=prior_weight))
-        except ValueError as exc:
-            P.fail("controller", str(exc))
         forward, learning = declare_forward_model(P, arm)
         sensing = declare_sensing(P, forward)
         P.check()
@@ -130,8 +103,9 @@ class AIFControllerNode(GraphNode):
         self.create_subscription(PointStamped, topics.topic("pen").name, self._on_pen, STEP_QOS)
         self.create_subscription(PointStamped, topics.topic("pen_measured").name, self._on_measured, STEP_QOS)
         self.create_timer(min(0.1, self.timeout / 4.0), self._check_timeout)
-        self.get_logger().info(f"controller ready: α_m={alpha_m}, threshold={threshold}, iterations={iterations}, "
-                               f"scale={scale}, rotation={rotation}, weighting={weighting}, {arm.n_joints} joints, forward model "
+        self.get_logger().info(f"controller ready: α_m={cfg.alpha_m}, threshold={cfg.threshold}, iterations={cfg.iterations}, "
+                               f"scale={cfg.scale}, rotation={cfg.rotation}, weighting={cfg.weighting.value}, {arm.n_joints} joints, "
+                               "forward model "
                                + ("learned (online from arm/pen)" if learning else "analytic")
                                + (f", sensory error from arm/pen_measured ({sensing.error.config})" if sensing else ""))
         self.allow_dynamic()
@@ -151,14 +125,8 @@ class AIFControllerNode(GraphNode):
         return None
 
     def reconfigure(self, values: dict) -> None:
-        v = self.current(("alpha_m", "threshold", "iterations", "scale", "rotation", "weighting", "precision_tau",
-                          "precision_prior_variance", "precision_prior_weight", "forward_lr"), values)
-        precision = PrecisionConfig(tau=float(v["precision_tau"]), prior_variance=float(v["precision_prior_variance"]),
-                                    prior_weight=float(v["precision_prior_weight"]))
-        cfg = ControllerConfig(alpha_m=float(v["alpha_m"]), threshold=float(v["threshold"]),
-                               iterations=int(v["iterations"]), scale=float(v["scale"]), rotation=float(v["rotation"]),
-                               weighting=Weighting.parse(v["weighting"]), precision=precision)
-        self.controller = ActiveInferenceController(arm=self.controller.arm, config=cfg)
+        v = self.current((*CONTROLLER_PARAMS, "forward_lr"), values)
+        self.controller = ActiveInferenceController(arm=self.controller.arm, config=controller_config(v))
         if self.feedback.learning is not None:
             model = self.feedback.learning.model
             model.config = replace(model.config, lr=float(v["forward_lr"]))
