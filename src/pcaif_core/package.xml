@@ -14,6 +14,8 @@
   <exec_depend>python3-yaml</exec_depend>
   <!-- dtaidistance (DTW, the recognition experiment's 1-NN reference) has no rosdep key: it comes
        from PyPI with requirements.txt -->
+  <!-- dask and distributed: optional (`pcaif experiment NAME --dask ADDRESS`, a lazy import); from
+       PyPI with requirements.txt -->
 
   <test_depend>python3-pytest</test_depend>
 

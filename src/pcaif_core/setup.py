@@ -11,6 +11,8 @@ setup(
         ("share/" + package_name, ["package.xml"]),
     ],
     install_requires=["setuptools", "numpy", "scipy", "matplotlib", "tqdm", "pyyaml"],
+    # optional: `pcaif experiment NAME --dask ADDRESS` (imported lazily by pcaif_core.experiments.sweep)
+    extras_require={"dask": ["dask", "distributed"]},
     zip_safe=True,
     maintainer="pcaif maintainers",
     maintainer_email="pcaif@example.org",

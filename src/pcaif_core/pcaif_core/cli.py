@@ -13,6 +13,7 @@ from typing import Any, Callable, Optional, Sequence
 from pcaif_core import plots
 from pcaif_core.data import ALPHABET, DataError, LetterSplit, letter_split, load_character_trajectories
 from pcaif_core.experiments import REGISTRY, Context, run_experiment
+from pcaif_core.experiments.sweep import DEFAULT_CONNECT_TIMEOUT, SweepError, SweepSpec
 from pcaif_core.infer import GradientSettings, InferMethod, arm_writing, run_inference
 from pcaif_core.jsonio import write_json
 from pcaif_core.models import ModelFileError, load_model, save_model
@@ -183,8 +184,9 @@ def cmd_experiment(args: argparse.Namespace) -> int:
             raise ValueError(f"--letter-counts must be integers separated by commas, got {args.letter_counts!r}") from None
         if not counts or min(counts) < 1 or max(counts) > 20:
             raise ValueError(f"--letter-counts must be between 1 and 20, got {counts}")
+    sweep = SweepSpec(jobs=args.jobs, dask=args.dask, connect_timeout=args.dask_timeout)
     ctx = Context(out=Path(args.out), quick=args.quick, visual=args.visual, motor=args.motor, seeds=args.seeds,
-                  data=args.data, progress=args.progress, letter_counts=counts)
+                  data=args.data, progress=args.progress, letter_counts=counts, sweep=sweep)
     t0 = time.perf_counter()
     run_experiment(args.name, ctx)
     print(f"experiment {args.name}: {time.perf_counter() - t0:.1f} s, results in {args.out}")
@@ -288,8 +290,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--motor", help="motor model (default, full runs: models/motor_abc.npz)")
     p.add_argument("--seeds", type=int, help="seeds / repetitions (default: the experiment's, per --quick)")
     p.add_argument("--letter-counts", help="capacity only: comma-separated letter counts, e.g. 1,2,4,8,16")
-    p.add_argument("--progress", action="store_true", help="progress bars while training models")
+    p.add_argument("--progress", action="store_true",
+                   help="progress bars while training models, and of the runs of a sweep when stderr is no terminal")
     p.add_argument("--data", help="Character Trajectories .mat file (default: $PCAIF_DATA or the shared data)")
+    p.add_argument("--jobs", type=int, default=1,
+                   help="local worker processes for the independent runs (seeds, letter counts, gain grids): "
+                        "1 (default, reproducible timing) runs them here, 0 uses every core")
+    p.add_argument("--dask", metavar="ADDRESS",
+                   help="run them on the workers of this Dask distributed scheduler (e.g. tcp://host:8786)")
+    p.add_argument("--dask-timeout", type=_float, default=DEFAULT_CONNECT_TIMEOUT,
+                   help="seconds to reach the --dask scheduler before failing")
     p.set_defaults(func=cmd_experiment)
 
     for name, (help_, add_arguments, run) in _EXTRA.items():
@@ -304,7 +314,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return int(args.func(args) or 0)
-    except (DataError, ModelFileError, ValueError, FileExistsError, FileNotFoundError, PermissionError) as exc:
+    except (DataError, ModelFileError, ValueError, FileExistsError, FileNotFoundError, PermissionError, SweepError) as exc:
         print(f"pcaif {args.command}: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -10,8 +10,10 @@ s, u), the split is the file-order one (20 training, 20 test per letter). Recons
 the mean distance between what the arm draws (free run, no control) and the test letters. Mean
 and 95 % t confidence interval over seeds (model initialisation, babbling).
 
-Results are written after every trained model (the JSON can be read while the run goes on); a run
-with the same training settings resumes from the models already in the JSON (letter counts and
+Every (model, letter count, seed) is an independent run of the sweep (``--jobs N``, ``--dask
+ADDRESS``: :mod:`~pcaif_core.experiments.sweep`). Results are written after every trained model,
+in the serial order (the JSON can be read while the run goes on, ``complete`` false until every
+run is in); a run with the same training settings resumes from the models already in the JSON (letter counts and
 seeds may differ: the models already trained for the requested ones are kept).
 
 "Competitive" (the paper's word) is judged as: our mean error, averaged over the letter counts,
@@ -35,6 +37,7 @@ from pcaif_core.data import LetterSplit
 from pcaif_core.experiments.context import Context
 from pcaif_core.experiments.distance import mean_distance
 from pcaif_core.experiments.figures import figure, save_figure
+from pcaif_core.experiments.sweep import Run
 from pcaif_core.training import MotorTrainingConfig, VisualTrainingConfig, free_run_motor, train_motor, train_visual
 
 MODELS = ("ours_n50", "mtrnn_n50", "mtrnn_n100", "rnn_fm_n50")
@@ -171,9 +174,12 @@ def run(ctx: Context) -> dict[str, Any]:
             runs = []
     done = {(r["model"], r["letters"], r["seed"]) for r in runs}
     numbers: dict[str, Any] = {}
+    order = {(m, p, seed): k for k, (seed, p, m) in enumerate(
+        (seed, p, m) for seed in range(st["seeds"]) for p in st["letter_counts"] for m in MODELS)}
 
     def write() -> None:
         nonlocal numbers
+        runs.sort(key=lambda r: order[(r["model"], r["letters"], r["seed"])])  # the serial order, however they finish
         summary = summarise(runs, st["letter_counts"])
         figures = [plot(ctx, summary)]  # redrawn after every model: a partial run has its figure
         numbers = {"settings": st, "runs": runs, "summary": summary, "competitiveness": competitiveness(summary),
@@ -181,15 +187,15 @@ def run(ctx: Context) -> dict[str, Any]:
                    "training_seconds_total": float(sum(r["seconds"] for r in runs))}
         ctx.write_result("capacity", {"numbers": numbers, "figures": figures}, started)
 
-    for seed in range(st["seeds"]):  # seeds outermost: a partial run already has every letter count
-        for p in st["letter_counts"]:
-            split = ctx.split(tuple(ds.alphabet[:p]))
-            for m in MODELS:
-                if (m, p, seed) in done:
-                    continue
-                r = train_one(m, split, seed, st, arm)
-                runs.append(r)
-                ctx.log(f"capacity: {m} p={p} seed={seed}: test error {r['test_error']:.3f} ({r['seconds']:.0f} s)")
-                write()
+    def finished(_: int, r: dict[str, Any]) -> None:
+        runs.append(r)
+        ctx.log(f"capacity: {r['model']} p={r['letters']} seed={r['seed']}: test error {r['test_error']:.3f} "
+                f"({r['seconds']:.0f} s)")
+        write()
+
+    # seeds outermost: a partial serial run already has every letter count
+    todo = [Run(f"{m} p={p} seed={seed}", train_one, (m, ctx.split(tuple(ds.alphabet[:p])), seed, st, arm))
+            for seed in range(st["seeds"]) for p in st["letter_counts"] for m in MODELS if (m, p, seed) not in done]
+    ctx.map("capacity", todo, on_result=finished)
     write()
     return numbers

@@ -1,6 +1,6 @@
 """The run context every experiment takes: output folder, quick or full, the models and the data
-(loaded or trained once, :mod:`~pcaif_core.experiments.cache`), what runs its episodes, and its
-JSON result."""
+(loaded or trained once, :mod:`~pcaif_core.experiments.cache`), what runs its episodes, where its
+independent runs execute (:mod:`~pcaif_core.experiments.sweep`), and its JSON result."""
 
 from __future__ import annotations
 
@@ -18,6 +18,7 @@ from pcaif_core.episode import Trace
 from pcaif_core.experiments.cache import CACHE
 from pcaif_core.experiments.paths import DEFAULT_MOTOR, DEFAULT_VISUAL, git_head
 from pcaif_core.experiments.runner import InProcessRunner
+from pcaif_core.experiments.sweep import Run, SweepSpec, run_sweep
 from pcaif_core.jsonio import write_json
 from pcaif_core.models import ModelFile, load_model
 from pcaif_core.pcrnn import PCRNN
@@ -34,6 +35,7 @@ FULL_VISUAL = VisualTrainingConfig(precision="float64")
 QUICK_MOTOR = MotorTrainingConfig(iterations=2500, n_hidden=50, seed=0, eval_every=2500)
 
 _T = TypeVar("_T")
+_R = TypeVar("_R")
 _Models = tuple[ModelFile, ModelFile, dict[str, Any]]  # (visual, motor, provenance)
 
 
@@ -55,6 +57,8 @@ class Context:
     # what runs the evaluation episodes of the perturbation and impairment experiments: in-process
     # by default; pcaif_graph.experiment gives the node graph and a bag replay
     runner: EpisodeBatchRunner = field(default_factory=InProcessRunner)
+    # where the independent runs of a sweep execute: this process, local processes, a Dask cluster
+    sweep: SweepSpec = field(default_factory=SweepSpec)
 
     def __post_init__(self) -> None:
         self.out = Path(self.out)
@@ -63,6 +67,15 @@ class Context:
             episodes: Optional[Sequence[int]] = None) -> Trace:
         """One batch of episodes through ``self.runner`` (in-process, the node graph, a recorded bag)."""
         return self.runner.run(visual, motor, arm, labels, settings, episodes)
+
+    def map(self, desc: str, runs: Sequence[Run[_R]], on_result: Optional[Callable[[int, _R], None]] = None,
+            episodes: bool = False) -> list[_R]:
+        """The results of ``runs`` (in their order) through ``self.sweep``'s executor; a tqdm bar
+        counts the runs done (with ``progress``, or when stderr is a terminal). ``episodes``: the
+        runs call ``self.runner``; they leave this process only when it is the plain in-process
+        runner (the node graph and a bag replay run their episodes in order, here)."""
+        spec = self.sweep if not episodes or type(self.runner) is InProcessRunner else SweepSpec()
+        return run_sweep(spec, runs, desc=desc, progress=True if self.progress else None, on_result=on_result)
 
     def size(self, quick: _T, full: _T) -> _T:
         return quick if self.quick else full

@@ -2,7 +2,8 @@
 visual→motor control gains (α_m, α_hᵐ) of the perturbation, intermittent, scaling and rotation
 experiments (:func:`control_gains`), and the motor→visual gain α_hᵛ of the impairment experiment
 (:func:`correction_gain`, on visual models impaired by :func:`impair`). Both are written into
-every result and never looked at on test letters."""
+every result and never looked at on test letters. The grid points are the runs of a sweep
+(:mod:`~pcaif_core.experiments.sweep`)."""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ from typing import Any, Callable, cast
 
 import numpy as np
 
+from pcaif_core.arm import Arm
 from pcaif_core.controller import NOTEBOOK_ALPHA_M
 from pcaif_core.episode import PerturbationConfig
 from pcaif_core.experiments.cache import CACHE
@@ -17,6 +19,7 @@ from pcaif_core.experiments.context import Context
 from pcaif_core.data import LetterSplit
 from pcaif_core.experiments.distance import mean_distance
 from pcaif_core.experiments.runner import run_architecture
+from pcaif_core.experiments.sweep import Run
 from pcaif_core.models import ModelFile
 from pcaif_core.pcrnn import PCRNN
 from pcaif_core.settings import EpisodeSettings
@@ -55,21 +58,26 @@ def control_gains(ctx: Context) -> dict[str, Any]:
     return _once_per_models(ctx, "gains", _select_control_gains)
 
 
+def control_gain_error(visual: PCRNN, motor: PCRNN, arm: Arm, labels: np.ndarray, split: LetterSplit,
+                       alpha_m: float, alpha_h_m: float) -> dict[str, Any]:
+    """One point of the control-gain grid: the mean training-letter error over :data:`TUNING_SIGMA2`."""
+    errs = []
+    for s2 in TUNING_SIGMA2:
+        settings = EpisodeSettings(alpha_m, alpha_h_m, perturbation=PerturbationConfig(sigma2=s2, t0=10, seed=TUNING_SEED))
+        tr = run_architecture(visual, motor, arm, labels, settings)
+        errs.append(_train_error(tr["pen"], labels, split))
+    return {"alpha_m": alpha_m, "alpha_h_m": alpha_h_m, "train_error": float(np.mean(errs))}
+
+
 def _select_control_gains(ctx: Context, visual: ModelFile, motor: ModelFile) -> dict[str, Any]:
     split = ctx.split(visual.letters)
     arm = ctx.arm(motor)
     p = len(visual.letters)
     reps = ctx.size(4, 10)
     labels = np.repeat(np.arange(p), reps)
-    grid = []
-    for am in ALPHA_M_GRID:
-        for ah in ALPHA_H_M_GRID:
-            errs = []
-            for s2 in TUNING_SIGMA2:
-                settings = EpisodeSettings(am, ah, perturbation=PerturbationConfig(sigma2=s2, t0=10, seed=TUNING_SEED))
-                tr = run_architecture(visual.model, motor.model, arm, labels, settings)
-                errs.append(_train_error(tr["pen"], labels, split))
-            grid.append({"alpha_m": am, "alpha_h_m": ah, "train_error": float(np.mean(errs))})
+    grid = ctx.map("control gains", [Run(f"alpha_m={am:.4g} alpha_h_m={ah:g}", control_gain_error,
+                                         (visual.model, motor.model, arm, labels, split, am, ah))
+                                     for am in ALPHA_M_GRID for ah in ALPHA_H_M_GRID])
     best = min(grid, key=lambda g: g["train_error"])
     return {"alpha_m": best["alpha_m"], "alpha_h_m": best["alpha_h_m"], "train_error": best["train_error"],
             "criterion": "mean distance to the training letters, controlled and perturbed (sigma2 in "
@@ -97,6 +105,17 @@ def correction_gain(ctx: Context) -> dict[str, Any]:
     return _once_per_models(ctx, "vgain", _select_correction_gain)
 
 
+def correction_gain_error(impaired: list[PCRNN], motor: PCRNN, arm: Arm, labels: np.ndarray, split: LetterSplit,
+                          alpha_h_v: float) -> dict[str, Any]:
+    """One point of the correction-gain grid: the corrected visual prediction's mean training-letter
+    error over the impaired models."""
+    errs = []
+    for vm in impaired:
+        tr = run_architecture(vm, motor, arm, labels, EpisodeSettings(alpha_h_v=alpha_h_v))
+        errs.append(_train_error(tr["o_v"], labels, split))
+    return {"alpha_h_v": alpha_h_v, "train_error": float(np.mean(errs))}
+
+
 def _select_correction_gain(ctx: Context, visual: ModelFile, motor: ModelFile) -> dict[str, Any]:
     split = ctx.split(visual.letters)
     arm = ctx.arm(motor)
@@ -105,13 +124,8 @@ def _select_correction_gain(ctx: Context, visual: ModelFile, motor: ModelFile) -
     reps = ctx.size(3, 8)
     impaired = [impair(visual.model, s2, np.random.default_rng([TUNING_SEED, k, int(s2 * 1000)]))
                 for s2 in TUNING_SIGMA_I2 for k in range(reps)]
-    grid = []
-    for ah in ALPHA_H_V_GRID:
-        errs = []
-        for vm in impaired:
-            tr = run_architecture(vm, motor.model, arm, labels, EpisodeSettings(alpha_h_v=ah))
-            errs.append(_train_error(tr["o_v"], labels, split))
-        grid.append({"alpha_h_v": ah, "train_error": float(np.mean(errs))})
+    grid = ctx.map("correction gain", [Run(f"alpha_h_v={ah:g}", correction_gain_error,
+                                           (impaired, motor.model, arm, labels, split, ah)) for ah in ALPHA_H_V_GRID])
     best = min(grid, key=lambda g: g["train_error"])
     return {"alpha_h_v": best["alpha_h_v"], "train_error": best["train_error"],
             "criterion": f"mean distance of the corrected visual prediction to the training letters, sigma_i2 in "

@@ -5,8 +5,9 @@ letters by :func:`~pcaif_core.experiments.gains.correction_gain`; no visual→mo
 free). Error: mean distance of the visual prediction oᵛ to the test letters, with and without
 correction; the motor RNN's own drawing is reported as the reference the correction pulls to.
 
-The evaluation episodes run through ``ctx.run`` (in-process, or the node graph with a bag:
-``pcaif graph experiment impairment``)."""
+The evaluation episodes run through ``ctx.runner`` (in-process, or the node graph with a bag:
+``pcaif graph experiment impairment``); each impaired model is a run of the sweep
+(:mod:`~pcaif_core.experiments.sweep`, in this process unless the runner is the in-process one)."""
 
 from __future__ import annotations
 
@@ -16,14 +17,34 @@ import time
 
 import numpy as np
 
+from pcaif_core.arm import Arm
+from pcaif_core.data import LetterSplit
 from pcaif_core.experiments.context import Context
 from pcaif_core.experiments.distance import mean_distance
 from pcaif_core.experiments.figures import figure, save_figure
 from pcaif_core.experiments.gains import correction_gain, impair
-from pcaif_core.settings import EpisodeSettings
+from pcaif_core.experiments.sweep import Run
+from pcaif_core.pcrnn import PCRNN
+from pcaif_core.settings import EpisodeBatchRunner, EpisodeSettings
 from pcaif_core.experiments.perturbation import examples_grid
 
 SIGMA_I2 = (0.0, 0.02, 0.04, 0.06, 0.08, 0.1)
+
+
+def evaluate(runner: EpisodeBatchRunner, visual: PCRNN, motor: PCRNN, arm: Arm, labels: np.ndarray, split: LetterSplit,
+             sigma2: float, k: int, alpha_h_v: float) -> dict[str, Any]:
+    """Impaired model ``k`` of σᵢ² (its own seed), corrected (α_hᵛ) and not, through ``runner``:
+    the errors of the visual prediction to the test letters, the predictions, the motor output."""
+    vm = impair(visual, sigma2, np.random.default_rng([k, int(round(sigma2 * 1000))]))
+    out: dict[str, Any] = {}
+    for name, ah in (("corrected", alpha_h_v), ("uncorrected", 0.0)):
+        tr = runner.run(vm, motor, arm, labels, EpisodeSettings(alpha_h_v=ah))
+        ov = tr["o_v"]
+        out[name] = mean_distance(ov, labels, split)["mean"] if np.isfinite(ov).all() else float("inf")
+        out[f"{name}_o_v"] = ov
+        if name == "corrected":
+            out["o_m"] = tr["o_m"]
+    return out
 
 
 def run(ctx: Context) -> dict[str, Any]:
@@ -39,23 +60,20 @@ def run(ctx: Context) -> dict[str, Any]:
     spread: dict[str, list[Any]] = {"corrected": [], "uncorrected": []}
     ex: dict[str, list[Any]] = {"corrected": [], "uncorrected": [], "motor": []}
     motor_err = None
+    runs = [Run(f"sigma_i2={s2:g} model={k}", evaluate, (ctx.runner, visual.model, motor.model, arm, labels, split, s2, k,
+                                                         gain["alpha_h_v"]))
+            for s2 in SIGMA_I2 for k in range(reps if s2 > 0 else 1)]
+    results = iter(ctx.map("impairment", runs, episodes=True))
     for s2 in SIGMA_I2:
-        errs: dict[str, list[Any]] = {"corrected": [], "uncorrected": []}
-        for k in range(reps if s2 > 0 else 1):
-            vm = impair(visual.model, s2, np.random.default_rng([k, int(round(s2 * 1000))]))
-            for name, ah in (("corrected", gain["alpha_h_v"]), ("uncorrected", 0.0)):
-                tr = ctx.run(vm, motor.model, arm, labels, EpisodeSettings(alpha_h_v=ah))
-                ov = tr["o_v"]
-                errs[name].append(mean_distance(ov, labels, split)["mean"] if np.isfinite(ov).all() else float("inf"))
-                if k == 0:
-                    ex[name].append(ov)
-                    if name == "corrected":
-                        ex["motor"].append(tr["o_m"])
-                        if motor_err is None:
-                            motor_err = mean_distance(tr["o_m"], labels, split)["mean"]
-        for name in errs:
-            curves[name].append(float(np.mean(errs[name])))
-            spread[name].append(float(np.std(errs[name])))
+        res = [next(results) for _ in range(reps if s2 > 0 else 1)]
+        for name in curves:
+            errs = [r[name] for r in res]
+            curves[name].append(float(np.mean(errs)))
+            spread[name].append(float(np.std(errs)))
+            ex[name].append(res[0][f"{name}_o_v"])
+        ex["motor"].append(res[0]["o_m"])
+        if motor_err is None:
+            motor_err = mean_distance(res[0]["o_m"], labels, split)["mean"]
     figures = []
     k01 = SIGMA_I2.index(0.1)
     fig, axes = figure(3, size=3.0)

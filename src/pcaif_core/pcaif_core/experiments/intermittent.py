@@ -1,7 +1,8 @@
 """Fig. 7: intermittent control. The controller corrects only where ‖e‖²/2 exceeds a threshold;
 per threshold, the segments between two firings, the fraction of steps where control fired and
 the error of the drawing (to the test letters, and to the visual prediction it tracks). Gains:
-:func:`~pcaif_core.experiments.gains.control_gains`; no perturbation."""
+:func:`~pcaif_core.experiments.gains.control_gains`; no perturbation. Each threshold is a run of
+the sweep (:mod:`~pcaif_core.experiments.sweep`)."""
 
 from __future__ import annotations
 
@@ -11,14 +12,33 @@ import time
 
 import numpy as np
 
+from pcaif_core.arm import Arm
+from pcaif_core.data import LetterSplit
 from pcaif_core.experiments.context import Context
 from pcaif_core.experiments.distance import mean_distance
 from pcaif_core.experiments.figures import figure, save_figure
 from pcaif_core.experiments.gains import control_gains
 from pcaif_core.experiments.runner import run_architecture
+from pcaif_core.experiments.sweep import Run
+from pcaif_core.pcrnn import PCRNN
 from pcaif_core.settings import EpisodeSettings
 
 THRESHOLDS = (3e-4, 1e-3, 3e-3, 1e-2, 3e-2)
+
+
+def evaluate(visual: PCRNN, motor: PCRNN, arm: Arm, labels: np.ndarray, split: LetterSplit, alpha_m: float,
+             alpha_h_m: float, threshold: float, letters: tuple[str, ...]) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    """One threshold: how often control fired, the errors, and the trace (pen, goal, active)."""
+    tr = run_architecture(visual, motor, arm, labels, EpisodeSettings(alpha_m, alpha_h_m, threshold=threshold))
+    active = tr["active"]
+    row = {
+        "threshold": threshold,
+        "fraction_controlled": float(active.mean()),
+        "fraction_per_letter": {c: float(active[i].mean()) for i, c in enumerate(letters)},
+        "test_error": mean_distance(tr["pen"], labels, split)["mean"],
+        "tracking_error": float(np.linalg.norm(tr["pen"] - tr["goal"], axis=-1).mean()),
+    }
+    return row, {"pen": tr["pen"], "goal": tr["goal"], "active": active}
 
 
 def run(ctx: Context) -> dict[str, Any]:
@@ -29,20 +49,12 @@ def run(ctx: Context) -> dict[str, Any]:
     gains = control_gains(ctx)
     p = len(visual.letters)
     labels = np.arange(p)
-    rows = []
-    traces = []
-    for th in (0.0,) + THRESHOLDS:
-        settings = EpisodeSettings(gains["alpha_m"], gains["alpha_h_m"], threshold=th)
-        tr = run_architecture(visual.model, motor.model, arm, labels, settings)
-        traces.append(tr)
-        active = tr["active"]
-        rows.append({
-            "threshold": th,
-            "fraction_controlled": float(active.mean()),
-            "fraction_per_letter": {c: float(active[i].mean()) for i, c in enumerate(visual.letters)},
-            "test_error": mean_distance(tr["pen"], labels, split)["mean"],
-            "tracking_error": float(np.linalg.norm(tr["pen"] - tr["goal"], axis=-1).mean()),
-        })
+    runs = [Run(f"threshold={th:g}", evaluate, (visual.model, motor.model, arm, labels, split, gains["alpha_m"],
+                                                 gains["alpha_h_m"], th, visual.letters))
+            for th in (0.0,) + THRESHOLDS]
+    done = ctx.map("intermittent", runs)
+    rows = [row for row, _ in done]
+    traces = [tr for _, tr in done]
     free = run_architecture(visual.model, motor.model, arm, labels, EpisodeSettings())
     free_row = {"test_error": mean_distance(free["pen"], labels, split)["mean"],
                 "tracking_error": float(np.linalg.norm(free["pen"] - free["goal"], axis=-1).mean())}

@@ -11,8 +11,9 @@ are run with the same gains and seeds:
   draw at every step t > 10;
 - ``offset`` (fig. 8b): one draw per episode, held as a constant offset for t > 10.
 
-The evaluation episodes run through ``ctx.run`` (in-process, or the node graph with a bag:
-``pcaif graph experiment perturbation``)."""
+The evaluation episodes run through ``ctx.runner`` (in-process, or the node graph with a bag:
+``pcaif graph experiment perturbation``); each (σ², gains, seed) is a run of the sweep
+(:mod:`~pcaif_core.experiments.sweep`, in this process unless the runner is the in-process one)."""
 
 from __future__ import annotations
 
@@ -23,13 +24,17 @@ from dataclasses import replace
 
 import numpy as np
 
+from pcaif_core.arm import Arm
 from pcaif_core.controller import NOTEBOOK_ALPHA_M
+from pcaif_core.data import LetterSplit
 from pcaif_core.episode import PerturbationConfig
 from pcaif_core.experiments.context import Context
 from pcaif_core.experiments.distance import mean_distance
 from pcaif_core.experiments.figures import figure, save_figure
 from pcaif_core.experiments.gains import control_gains
-from pcaif_core.settings import EpisodeSettings
+from pcaif_core.experiments.sweep import Run
+from pcaif_core.pcrnn import PCRNN
+from pcaif_core.settings import EpisodeBatchRunner, EpisodeSettings
 
 SIGMA2 = (0.0, 0.2, 0.4, 0.6, 0.8, 1.0)
 T0 = 10
@@ -54,6 +59,20 @@ def examples_grid(ax_rows: Any, values: Any, label_fmt: Callable[[Any], str], le
                 ax.set_title(c, fontsize=9)
 
 
+def evaluate(runner: EpisodeBatchRunner, visual: PCRNN, motor: PCRNN, arm: Arm, labels: np.ndarray, split: LetterSplit,
+             alpha_m: float, alpha_h_m: float, pcfg: PerturbationConfig, every: int) -> dict[str, Any]:
+    """One (σ², gains, seed) run: white-noise and offset episodes through ``runner``, their errors
+    to the test letters; with ``every`` > 0 also the examples (every ``every``-th episode)."""
+    tr = runner.run(visual, motor, arm, labels, EpisodeSettings(alpha_m, alpha_h_m, perturbation=pcfg))
+    d = mean_distance(tr["pen"], labels, split)
+    otr = runner.run(visual, motor, arm, labels, EpisodeSettings(alpha_m, alpha_h_m, perturbation=replace(pcfg, kind="offset")))
+    out: dict[str, Any] = {"mean": d["mean"], "per_letter": d["per_letter"],
+                           "offset_mean": mean_distance(otr["pen"], labels, split)["mean"]}
+    if every:
+        out.update(pen=tr["pen"][::every], offset_pen=otr["pen"][::every], goal=tr["goal"][::every])
+    return out
+
+
 def run(ctx: Context) -> dict[str, Any]:
     started = time.perf_counter()
     visual, motor, prov = ctx.models()
@@ -74,23 +93,19 @@ def run(ctx: Context) -> dict[str, Any]:
     goal_ex = []
     offset_curves: dict[str, dict[str, list[Any]]] = {k: {"mean": [], "std_over_seeds": []} for k in settings}
     offset_examples: dict[str, list[Any]] = {k: [] for k in settings}
-    for s2 in SIGMA2:
-        for name, (am, ah) in settings.items():
-            errs, per, oerrs = [], [], []
-            for seed in range(seeds):
-                pcfg = PerturbationConfig(sigma2=s2, t0=T0, seed=seed)
-                tr = ctx.run(visual.model, motor.model, arm, labels, EpisodeSettings(am, ah, perturbation=pcfg))
-                d = mean_distance(tr["pen"], labels, split)
-                errs.append(d["mean"])
-                per.append(d["per_letter"])
-                offset = EpisodeSettings(am, ah, perturbation=replace(pcfg, kind="offset"))
-                otr = ctx.run(visual.model, motor.model, arm, labels, offset)
-                oerrs.append(mean_distance(otr["pen"], labels, split)["mean"])
-                if seed == 0:
-                    examples[name].append(tr["pen"][::reps])
-                    offset_examples[name].append(otr["pen"][::reps])
-                    if name == "controlled":
-                        goal_ex.append(tr["goal"][::reps])
+    runs = [Run(f"sigma2={s2:g} {name} seed={seed}", evaluate,
+                (ctx.runner, visual.model, motor.model, arm, labels, split, am, ah,
+                 PerturbationConfig(sigma2=s2, t0=T0, seed=seed), reps if seed == 0 else 0))
+            for s2 in SIGMA2 for name, (am, ah) in settings.items() for seed in range(seeds)]
+    results = iter(ctx.map("perturbation", runs, episodes=True))
+    for _s2 in SIGMA2:
+        for name in settings:
+            res = [next(results) for _ in range(seeds)]
+            errs, per, oerrs = [r["mean"] for r in res], [r["per_letter"] for r in res], [r["offset_mean"] for r in res]
+            examples[name].append(res[0]["pen"])
+            offset_examples[name].append(res[0]["offset_pen"])
+            if name == "controlled":
+                goal_ex.append(res[0]["goal"])
             curves[name]["mean"].append(float(np.mean(errs)))
             curves[name]["std_over_seeds"].append(float(np.std(errs)))
             curves[name]["per_letter"].append({c: float(np.mean([q[c] for q in per])) for c in per[0]})

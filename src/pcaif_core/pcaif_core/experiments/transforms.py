@@ -2,7 +2,8 @@
 about the letters' start before it reaches the controller; the motor RNN, controlled with the
 gains chosen on the training letters (:func:`~pcaif_core.experiments.gains.control_gains`), has to draw the transformed
 letter. Error: mean distance of the arm's drawing to the test letters transformed the same way,
-with control and without (the motor RNN's free drawing)."""
+with control and without (the motor RNN's free drawing). Each (value, control) is a run of the
+sweep (:mod:`~pcaif_core.experiments.sweep`)."""
 
 from __future__ import annotations
 
@@ -12,17 +13,29 @@ import time
 
 import numpy as np
 
+from pcaif_core.arm import Arm
+from pcaif_core.data import LetterSplit
 from pcaif_core.experiments.context import Context
 from pcaif_core.experiments.distance import mean_distance
 from pcaif_core.experiments.figures import figure, save_figure
 from pcaif_core.experiments.gains import control_gains
 from pcaif_core.experiments.runner import run_architecture
+from pcaif_core.experiments.sweep import Run
+from pcaif_core.pcrnn import PCRNN
 from pcaif_core.settings import EpisodeSettings
 from pcaif_core.experiments.perturbation import examples_grid
 
 SCALES = (0.2, 0.4, 0.6, 0.8, 1.0, 1.2, 1.4, 1.6, 1.8, 2.0)
 ANGLES = (-np.pi / 4, -np.pi / 6, -np.pi / 12, 0.0, np.pi / 12, np.pi / 6, np.pi / 4)
 ANGLE_NAMES = ("-π/4", "-π/6", "-π/12", "0", "π/12", "π/6", "π/4")
+
+
+def evaluate(visual: PCRNN, motor: PCRNN, arm: Arm, labels: np.ndarray, split: LetterSplit, alpha_m: float,
+             alpha_h_m: float, kind: str, value: float) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    """One (transform value, gains) run: its error to the transformed test letters and its trace."""
+    kw: dict[str, Any] = {"scale": value} if kind == "scaling" else {"rotation": value}
+    tr = run_architecture(visual, motor, arm, labels, EpisodeSettings(alpha_m, alpha_h_m, **kw))
+    return mean_distance(tr["pen"], labels, split, **kw), {"pen": tr["pen"], "goal": tr["goal"]}
 
 
 def _sweep(ctx: Context, kind: str) -> dict[str, Any]:
@@ -37,16 +50,16 @@ def _sweep(ctx: Context, kind: str) -> dict[str, Any]:
     curves: dict[str, list[Any]] = {"controlled": [], "uncontrolled": []}
     per_letter: dict[str, list[Any]] = {"controlled": [], "uncontrolled": []}
     ex: dict[str, list[Any]] = {"controlled": [], "uncontrolled": [], "goal": []}
-    for v in values:
-        kw: dict[str, Any] = {"scale": v} if kind == "scaling" else {"rotation": v}
-        for name, (am, ah) in (("controlled", (gains["alpha_m"], gains["alpha_h_m"])), ("uncontrolled", (0.0, 0.0))):
-            tr = run_architecture(visual.model, motor.model, arm, labels, EpisodeSettings(am, ah, **kw))
-            d = mean_distance(tr["pen"], labels, split, **kw)
-            curves[name].append(d["mean"])
-            per_letter[name].append(d["per_letter"])
-            ex[name].append(tr["pen"])
-            if name == "controlled":
-                ex["goal"].append(tr["goal"])
+    modes = (("controlled", (gains["alpha_m"], gains["alpha_h_m"])), ("uncontrolled", (0.0, 0.0)))
+    runs = [Run(f"{kind}={v:.4g} {name}", evaluate, (visual.model, motor.model, arm, labels, split, am, ah, kind, v))
+            for v in values for name, (am, ah) in modes]
+    for run_, (d, tr) in zip(runs, ctx.map(kind, runs)):
+        name = run_.label.split()[-1]
+        curves[name].append(d["mean"])
+        per_letter[name].append(d["per_letter"])
+        ex[name].append(tr["pen"])
+        if name == "controlled":
+            ex["goal"].append(tr["goal"])
     figures = []
     show = values.index(0.6) if kind == "scaling" else values.index(np.pi / 4)
     show_name = "s = 0.6" if kind == "scaling" else "θ = π/4"
