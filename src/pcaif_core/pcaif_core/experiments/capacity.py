@@ -41,6 +41,8 @@ from pcaif_core.experiments.sweep import Run
 from pcaif_core.training import MotorTrainingConfig, VisualTrainingConfig, free_run_motor, train_motor, train_visual
 
 MODELS = ("ours_n50", "mtrnn_n50", "mtrnn_n100", "rnn_fm_n50")
+# relative training time of each model (measured, quick sizes): parallel sweeps start the longest first
+COST = {"ours_n50": 15.0, "mtrnn_n50": 5.0, "mtrnn_n100": 8.0, "rnn_fm_n50": 1.0}
 COMPETITIVE_MEAN_RATIO = 1.25
 COMPETITIVE_MAX_RATIO = 2.0
 
@@ -194,7 +196,7 @@ def run(ctx: Context) -> dict[str, Any]:
         write()
 
     # seeds outermost: a partial serial run already has every letter count
-    todo = [Run(f"{m} p={p} seed={seed}", train_one, (m, ctx.split(tuple(ds.alphabet[:p])), seed, st, arm))
+    todo = [Run(f"{m} p={p} seed={seed}", train_one, (m, ctx.split(tuple(ds.alphabet[:p])), seed, st, arm), COST[m])
             for seed in range(st["seeds"]) for p in st["letter_counts"] for m in MODELS if (m, p, seed) not in done]
     ctx.map("capacity", todo, on_result=finished)
     write()

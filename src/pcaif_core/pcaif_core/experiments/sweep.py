@@ -76,11 +76,14 @@ class SweepSpec:
 @dataclass(frozen=True)
 class Run(Generic[R]):
     """One independent run: ``fn(*args)``, ``fn`` a module-level function (picklable), ``label``
-    names it in progress and errors (e.g. ``"ours_n50 p=3 seed=0"``)."""
+    names it in progress and errors (e.g. ``"ours_n50 p=3 seed=0"``). ``cost``: a relative estimate
+    of its time; parallel executors start the costliest runs first (a shorter sweep), the results
+    keep the order of the runs, the serial sweep runs them in order."""
 
     label: str
     fn: Callable[..., R]
     args: tuple[Any, ...] = field(default=())
+    cost: float = 1.0
 
 
 class _InlineExecutor(Executor):
@@ -176,7 +179,10 @@ def _drive(executor: Executor, runs: list[Run[R]], results: dict[int, R], bar: A
            on_result: Optional[Callable[[int, R], None]], call: Callable[[int, Run[R]], tuple[Any, ...]],
            started: Optional[str], spec: SweepSpec) -> None:
     futures: dict[Future[Any], int] = {}
-    for i, r in enumerate(runs):
+    parallel = not isinstance(executor, _InlineExecutor)
+    order = sorted(range(len(runs)), key=lambda i: -runs[i].cost) if parallel else range(len(runs))
+    for i in order:
+        r = runs[i]
         fn, *args = call(i, r)
         fut = executor.submit(fn, *args)
         futures[fut] = i
