@@ -7,7 +7,9 @@ graph (recorded to a bag) and from the bag, and checks they give the same number
 ``pcaif graph run --letters a,b,c`` starts visual_pcrnn, motor_pcrnn, aif_controller and arm_sim as
 separate processes (from ros_ws/install when built, else ``python -m``), waits until every topic
 between them is matched, runs one episode per letter in order, writes the metrics JSON, and stops
-the nodes with SIGINT. Exit status: 0 all episodes done; 1 an episode failed (timeout, abort) but
+the nodes with SIGINT. ``--nodes`` starts only some of them (the others run elsewhere, with the
+same ``--run-id``; ``--serve`` keeps them up without a runner: a graph on two hosts,
+docs/two_hosts.md). Exit status: 0 all episodes done; 1 an episode failed (timeout, abort) but
 the graph stayed up; 3 a node died or refused to start; 2 bad arguments; 5 another graph already
 uses the namespace in this ROS domain (nothing was started; use ``--namespace``); 130 interrupted.
 """
@@ -32,7 +34,8 @@ def register_commands(register) -> None:
 def add_arguments(p: argparse.ArgumentParser) -> None:
     sub = p.add_subparsers(dest="graph_command", required=True)
     r = sub.add_parser("run", help="run episodes through the four-node graph")
-    r.add_argument("--letters", type=letters_argument, required=True, help="letters to write in order, e.g. a,b,c (repeats allowed)")
+    r.add_argument("--letters", type=letters_argument,
+                   help="letters to write in order, e.g. a,b,c (repeats allowed); required unless --serve")
     r.add_argument("--visual", help="visual model (.npz); default models/visual_abc.npz, or models/visual_all.npz "
                    "when the letters are not all among a, b, c")
     r.add_argument("--motor", help="motor model (.npz); default models/motor_abc.npz, or models/motor_all.npz "
@@ -62,6 +65,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     r.add_argument("--listen", choices=("none", "metrics", "all"), default="metrics",
                    help="topics the runner subscribes to, to count lost messages: metrics (arm/pen, "
                         "controller/goal: also gives the pen error), all (every per-step topic), none (fastest)")
+    r.add_argument("--nodes", type=lambda t: [n.strip() for n in t.split(",") if n.strip()],
+                   help="start only these of the four nodes (comma-separated), e.g. aif_controller,arm_sim; the "
+                        "others run in another process or on another host (docs/two_hosts.md); needs --run-id")
+    r.add_argument("--run-id", help="the run id carried by every episode start (default: a fresh one); the same on "
+                   "every part of a graph split with --nodes")
+    r.add_argument("--serve", action="store_true",
+                   help="start the --nodes and keep them up for a runner elsewhere (no episodes) until SIGINT/SIGTERM")
     r.add_argument("--quiet", action="store_true")
     e = sub.add_parser("experiment", help="run a paper experiment in-process, through the graph (recorded to a bag) "
                        "and from the bag, and check the three give the same numbers")
@@ -90,6 +100,12 @@ def run(args) -> int:
         return 0
     if args.graph_command == "experiment":
         return run_graph_experiment(args)
+    if args.serve:
+        from pcaif_graph.serve import serve_nodes  # lazy: rclpy; pcaif loads this for every command
+
+        return serve_nodes(args)
+    if not args.letters:
+        raise ValueError("pcaif graph run needs --letters (or --serve to only keep --nodes up)")
     from pcaif_graph.run import run_graph  # lazy: rclpy; pcaif loads this for every command
 
     return run_graph(args)

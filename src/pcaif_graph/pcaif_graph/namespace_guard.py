@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import os
 import time
+from typing import Sequence
 
 from pcaif_ros import topics
 
@@ -17,11 +18,15 @@ __all__ = ["NAMESPACE_IN_USE", "NamespaceInUse", "graph_in_namespace", "refuse_i
 NAMESPACE_IN_USE = 5  # exit status of pcaif graph run when its namespace is taken
 
 
-def graph_in_namespace(client: GraphClient, wait: float) -> list[str]:
+def graph_in_namespace(client: GraphClient, wait: float, peers: Sequence[str] = ()) -> list[str]:
     """What of a graph already uses ``client``'s namespace in its ROS domain, after up to ``wait``
     seconds of discovery (it returns as soon as something is seen): nodes in the namespace other
     than the client, publishers of ``episode/begin`` (an arm), subscribers of ``episode/start``,
-    another publisher of ``episode/start`` (a runner). [] when there is none."""
+    another publisher of ``episode/start`` (a runner). [] when there is none.
+
+    ``peers``: nodes of this graph that run elsewhere (``pcaif graph run --nodes``, another host):
+    they are expected, and so are the begin publisher and start subscribers they bring; another
+    node or another runner still counts."""
     ns = client.namespace.rstrip("/")
     start, begin = (f"{ns}/{topics.topic(k).name}" for k in ("start", "begin"))
     node = client.node
@@ -32,10 +37,10 @@ def graph_in_namespace(client: GraphClient, wait: float) -> list[str]:
                        if n_ns == client.namespace)
         if me in names:
             names.remove(me)  # this runner (another runner of the same name stays listed)
-        found = [f"node {n}" for n in names]
-        if node.count_publishers(begin):
+        found = [f"node {n}" for n in names if n not in {f"{ns}/{p}" for p in peers}]
+        if node.count_publishers(begin) > int("arm_sim" in peers):
             found.append(f"{node.count_publishers(begin)} publisher(s) of {begin}")
-        if node.count_subscribers(start):
+        if node.count_subscribers(start) and not peers:
             found.append(f"{node.count_subscribers(start)} subscriber(s) of {start}")
         if node.count_publishers(start) > 1:
             found.append(f"{node.count_publishers(start) - 1} other publisher(s) of {start}")
@@ -48,10 +53,10 @@ class NamespaceInUse(GraphError):
     """Another graph uses the namespace (the message names what was seen and ``--namespace``)."""
 
 
-def refuse_if_in_use(client: GraphClient, wait: float) -> None:
+def refuse_if_in_use(client: GraphClient, wait: float, peers: Sequence[str] = ()) -> None:
     """Raise :class:`NamespaceInUse` when :func:`graph_in_namespace` finds a graph (``wait`` ≤ 0:
     no check)."""
-    found = graph_in_namespace(client, wait) if wait > 0 else []
+    found = graph_in_namespace(client, wait, peers) if wait > 0 else []
     if found:
         raise NamespaceInUse(
             f"a graph already runs in the namespace {client.namespace} of this ROS domain "

@@ -28,7 +28,22 @@ from pcaif_graph.processes import NODES, GraphError, GraphProcesses, NodeDied, s
 from pcaif_graph.recording import start_recorder
 
 
-__all__ = ["build_params", "summarise", "run_graph"]
+__all__ = ["build_params", "summarise", "run_graph", "split_nodes"]
+
+
+def split_nodes(args) -> tuple[list[str], list[str]]:
+    """(the nodes this process starts, the nodes of the graph that run elsewhere): ``--nodes``
+    (default: all four). A graph split across processes or hosts needs one ``--run-id`` for all
+    its parts (the nodes act only on starts carrying theirs)."""
+    here = list(args.nodes or NODES)
+    unknown = sorted(set(here) - set(NODES))
+    if unknown or not here:
+        raise ValueError(f"--nodes takes names among {', '.join(NODES)}, got {','.join(here) or 'none'}")
+    peers = [n for n in NODES if n not in here]
+    if peers and not args.run_id:
+        raise ValueError(f"--nodes {','.join(here)} leaves {', '.join(peers)} to another process or host: give every "
+                         "part of the graph the same --run-id ID")
+    return here, peers
 
 
 def _yaml_value(text: str):
@@ -190,7 +205,9 @@ def run_graph(args) -> int:
     if stale:
         log(f"pcaif graph: warning: ros_ws/install is older than src/ for {', '.join(stale)}: the nodes run the "
             "code of the last build (scripts/build_ws.sh rebuilds; --python runs src/)")
-    procs = GraphProcesses(params, namespace=args.namespace, log_dir=args.log_dir, prefer_install=not args.python)
+    here, peers = split_nodes(args)
+    procs = GraphProcesses(params, namespace=args.namespace, log_dir=args.log_dir, prefer_install=not args.python,
+                           nodes=here, run_id=args.run_id)
     results = []
     code = 0
     client = None
@@ -206,11 +223,20 @@ def run_graph(args) -> int:
         if recognizing and "c_v" not in listen:
             listen = (*listen, "c_v")
         client = GraphClient(args.namespace, listen=listen, run_id=procs.run_id)
-        refuse_if_in_use(client, args.discovery_wait)
+        refuse_if_in_use(client, args.discovery_wait, peers)
         procs.start()
         log(f"pcaif graph: nodes starting ({', '.join(f'{n} from {w}' for n, w in procs.where.items())}); "
-            f"logs in {procs.log_dir}")
-        client.wait_for_graph(procs, args.startup_timeout)
+            f"logs in {procs.log_dir}" + (f"; waiting for {', '.join(peers)} (run id {procs.run_id})" if peers else ""))
+        try:
+            client.wait_for_graph(procs, args.startup_timeout)
+        except NodeDied:
+            raise
+        except GraphError as exc:
+            if not peers:
+                raise
+            raise GraphError(f"{exc} (the nodes started elsewhere, {', '.join(peers)}: do they run with --run-id "
+                             f"{procs.run_id}, this ROS_DOMAIN_ID and namespace, and does discovery reach them? "
+                             "docs/two_hosts.md)") from None
         if args.bag:
             start_recorder(procs, client, args.bag, args.namespace, not args.python)
             log(f"pcaif graph: recording to {args.bag}")
