@@ -3,8 +3,9 @@ and 10.77.0.2/24, the only addresses besides lo), as two hosts on one network. "
 arm, the controller and the episodes (``pcaif graph run --nodes aif_controller,arm_sim``), host B
 the two PC-RNNs (``pcaif graph run --serve --nodes visual_pcrnn,motor_pcrnn``), both from the same
 params file and run id. Discovery: ROS_STATIC_PEERS (the other host's address) with the automatic
-range left at LOCALHOST; UDP only (FASTDDS_BUILTIN_TRANSPORTS=UDPv4: no shared memory between the
-"hosts"), so every message crosses the veth. The episodes must give the in-process core's numbers
+range left at LOCALHOST, or ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET (multicast); with neither, the
+hosts must not find each other. UDP only (FASTDDS_BUILTIN_TRANSPORTS=UDPv4: no shared memory
+between the "hosts"), so every message crosses the veth. The episodes must give the in-process core's numbers
 (the parity of tests/test_graph_parity.py): tracking and pen errors of every episode to 1e-9.
 
 Network namespaces need root and ``ip``: without them the test skips saying so, except as root in
@@ -98,13 +99,22 @@ def two_hosts(request):
         assert _ip("netns", "pids", name).stdout.split() == [], f"processes left in {name}"
 
 
-def _env(host: str, domain: int) -> dict:
-    other = "b" if host == "a" else "a"
-    return {**os.environ, "ROS_DOMAIN_ID": str(domain), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
-            "ROS_STATIC_PEERS": ADDR[other], "FASTDDS_BUILTIN_TRANSPORTS": "UDPv4", "OPENBLAS_NUM_THREADS": "1"}
+# how each host finds the other (docs/two_hosts.md); "none": the host-only default, which must not
+DISCOVERY = {
+    "static_peers": lambda other: {"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "ROS_STATIC_PEERS": ADDR[other]},
+    "subnet": lambda other: {"ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET"},
+    "none": lambda other: {"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"},
+}
 
 
-def test_graph_on_two_hosts_matches_the_core(two_hosts, tmp_path):
+def _env(host: str, domain: int, discovery: str) -> dict:
+    env = {k: v for k, v in os.environ.items() if k not in ("ROS_STATIC_PEERS", "ROS_AUTOMATIC_DISCOVERY_RANGE")}
+    return {**env, **DISCOVERY[discovery]("b" if host == "a" else "a"), "ROS_DOMAIN_ID": str(domain),
+            "FASTDDS_BUILTIN_TRANSPORTS": "UDPv4", "OPENBLAS_NUM_THREADS": "1"}
+
+
+@pytest.mark.parametrize("discovery", list(DISCOVERY))
+def test_graph_on_two_hosts_matches_the_core(two_hosts, tmp_path, discovery):
     vp, mp = make_models(tmp_path, n_hidden=40, seed=11)
     params = {**PARAMS, "visual_pcrnn": {**PARAMS["visual_pcrnn"], "model": str(vp)},
               "motor_pcrnn": {**PARAMS["motor_pcrnn"], "model": str(mp)}}
@@ -115,16 +125,22 @@ def test_graph_on_two_hosts_matches_the_core(two_hosts, tmp_path):
     serve = subprocess.Popen(
         ["ip", "netns", "exec", two_hosts["b"], str(PCAIF), "graph", "run", "--serve",
          "--nodes", "visual_pcrnn,motor_pcrnn", *common, "--log-dir", str(tmp_path / "b")],
-        env=_env("b", dom), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        env=_env("b", dom, discovery), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
         runner = subprocess.run(
             ["ip", "netns", "exec", two_hosts["a"], str(PCAIF), "graph", "run", "--nodes", "aif_controller,arm_sim",
              *common, "--letters", ",".join(LETTERS), "--listen", "all", "--metrics", str(tmp_path / "metrics.json"),
-             "--startup-timeout", "90", "--episode-timeout", "60", "--log-dir", str(tmp_path / "a")],
-            env=_env("a", dom), capture_output=True, text=True, timeout=240)
+             "--startup-timeout", "8" if discovery == "none" else "90", "--episode-timeout", "60",
+             "--log-dir", str(tmp_path / "a")],
+            env=_env("a", dom, discovery), capture_output=True, text=True, timeout=240)
     finally:
         serve.send_signal(signal.SIGTERM)
         served, _ = serve.communicate(timeout=30)
+    if discovery == "none":  # the hosts are apart: only the network joins them
+        assert runner.returncode == 3, runner.stderr
+        assert "did not come up" in runner.stderr and "does discovery reach them?" in runner.stderr
+        assert serve.returncode == 0, served
+        return
     assert runner.returncode == 0, f"runner on host A:\n{runner.stderr}\nnodes on host B:\n{served}"
     assert serve.returncode == 0, served
     assert "serving visual_pcrnn" in served and "waiting for visual_pcrnn, motor_pcrnn" in runner.stderr
