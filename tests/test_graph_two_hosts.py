@@ -156,3 +156,16 @@ def test_graph_on_two_hosts_matches_the_core(two_hosts, tmp_path, discovery):
         pen = float(np.mean(np.linalg.norm(want["pen"] - want["goal"], axis=-1)))
         assert abs(ep["tracking_error"] - tracking) <= 1e-9, (ep, tracking)
         assert abs(ep["pen_error"] - pen) <= 1e-9, (ep, pen)
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--nodes", "arm_sim,aif_controller", "--letters", "a"], "give every part of the graph the same --run-id ID"),
+    (["--nodes", "arm_sim,wrist", "--run-id", "x", "--letters", "a"], "--nodes takes names among"),
+    (["--serve", "--nodes", "visual_pcrnn"], "--serve needs --run-id ID"),
+    (["--serve", "--nodes", "visual_pcrnn", "--run-id", "x", "--letters", "a"], "--serve runs no episodes"),
+    ([], "pcaif graph run needs --letters"),
+])
+def test_a_split_graph_asks_for_what_it_needs(args, message):
+    proc = subprocess.run([str(PCAIF), "graph", "run", *args, "--python"], capture_output=True, text=True, timeout=60,
+                          env={**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"})
+    assert proc.returncode == 2 and message in proc.stderr, proc.stderr
