@@ -8,8 +8,10 @@ numbers (every number of capacity.json but the timings, compared exactly).
                                             [--jobs 2] [--json FILE] [--out DIR]
 
 The goal on a 2-core machine: a speed-up ≥ 1.7 with the same numbers. The machine may be shared:
-the load average before and after each run is recorded beside the times (a speed-up measured
-while other processes take a core says little)."""
+the load average before and after each run is recorded beside the times, and the baseline of
+the same run is the machine's own parallelism at that moment: a fixed numpy workload (small
+matrix products, one BLAS thread, like the training) run alone and then as two processes at
+once; its throughput ratio (2.0 on two free cores) bounds what any sweep can reach."""
 
 from __future__ import annotations
 
@@ -53,6 +55,26 @@ def _run(args: list[str], out: Path) -> dict[str, Any]:
             "training_seconds_total": json.loads((out / "capacity.json").read_text())["numbers"]["training_seconds_total"]}
 
 
+_WORK = ("import numpy as np, time; a = np.random.default_rng(0).random((100, 100)); b = a.copy(); "
+         "t = time.perf_counter()\nfor _ in range(20000): b = np.tanh(a @ b)\nprint(time.perf_counter() - t)")
+
+
+def parallelism(copies: int = 2) -> dict[str, Any]:
+    """The throughput of ``copies`` concurrent processes of a fixed workload over one alone."""
+    env = {**os.environ, "OPENBLAS_NUM_THREADS": "1"}
+
+    def run(n: int) -> float:
+        t = time.perf_counter()
+        procs = [subprocess.Popen([sys.executable, "-c", _WORK], env=env, stdout=subprocess.PIPE) for _ in range(n)]
+        for p in procs:
+            p.communicate()
+        return time.perf_counter() - t
+
+    alone, together = run(1), run(copies)
+    return {"alone_seconds": alone, f"{copies}_at_once_seconds": together, "ratio": copies * alone / together,
+            "load": list(os.getloadavg())}
+
+
 def case(name: str, args: list[str], jobs: int, work: Path) -> dict[str, Any]:
     serial = _run([*args, "--jobs", "1"], work / f"{name}_jobs1")
     parallel = _run([*args, "--jobs", str(jobs)], work / f"{name}_jobs{jobs}")
@@ -75,16 +97,21 @@ def main() -> int:
     ap.add_argument("--out", help="folder for the experiments' results (default: a temporary one)")
     a = ap.parse_args()
     work = Path(a.out) if a.out else Path(tempfile.mkdtemp(prefix="bench_sweep_"))
+    base = parallelism(a.jobs)
+    print(f"baseline: {a.jobs} processes at once do {base['ratio']:.2f}x the work of one (load {base['load'][0]:.1f})",
+          flush=True)
     cases = {"quick": case("quick", ["--quick", "--seeds", str(a.seeds)], a.jobs, work)}
     if not a.no_full:
         cases[f"full_{a.full_letters}_letters"] = case(
             f"full_{a.full_letters}_letters", ["--letter-counts", str(a.full_letters), "--seeds", str(a.seeds)], a.jobs, work)
     ok = all(c["same_numbers"] and c["speedup"] >= GOAL for c in cases.values())
-    out = {"cases": cases, "jobs": a.jobs, "cpus": len(os.sched_getaffinity(0)), "goal_speedup": GOAL,
+    base_after = parallelism(a.jobs)
+    out = {"cases": cases, "baseline_before": base, "baseline_after": base_after, "jobs": a.jobs, "cpus": len(os.sched_getaffinity(0)), "goal_speedup": GOAL,
            "meets_goal": ok, "results": str(work)}
     summary = ("bench_sweep: " + "; ".join(f"{k} {c['speedup']:.2f}x ({'same' if c['same_numbers'] else 'DIFFERENT'} "
                                             f"numbers, load {c['jobs1']['load_before'][0]:.1f}->"
                                             f"{c[f'jobs{a.jobs}']['load_after'][0]:.1f})" for k, c in cases.items())
+               + f"; the machine's own {a.jobs}-process ratio {base['ratio']:.2f}x before, {base_after['ratio']:.2f}x after"
                + f"; goal ≥ {GOAL}x with the same numbers: {'met' if ok else 'NOT met'}")
     out["summary"] = summary
     if a.json:
