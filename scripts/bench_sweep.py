@@ -11,13 +11,16 @@ The goal on a 2-core machine: a speed-up ≥ 1.7 with the same numbers. The mach
 the load average before and after each run is recorded beside the times, and the baseline of
 the same run is the machine's own parallelism at that moment: a fixed numpy workload (small
 matrix products, one BLAS thread, like the training) run alone and then as two processes at
-once; its throughput ratio (2.0 on two free cores) bounds what any sweep can reach."""
+once; its throughput ratio (2.0 on two free cores) bounds what any sweep can reach. Each run
+also records the CPU seconds of the pcaif process and its workers, and so the cores it was given
+(CPU seconds / wall seconds: 2 for two workers that never waited for a core)."""
 
 from __future__ import annotations
 
 import argparse
 import json
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -45,13 +48,16 @@ def _numbers(path: Path) -> Any:
 def _run(args: list[str], out: Path) -> dict[str, Any]:
     env = {**os.environ, "OPENBLAS_NUM_THREADS": "1"}  # the workers' setting, for the serial run too
     load0 = os.getloadavg()
+    ru0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t = time.perf_counter()
     proc = subprocess.run([str(PCAIF), "experiment", "capacity", *args, "--out", str(out)], env=env,
                           capture_output=True, text=True)
     wall = time.perf_counter() - t
+    ru1 = resource.getrusage(resource.RUSAGE_CHILDREN)  # the pcaif process and its workers (reaped)
+    cpu = (ru1.ru_utime - ru0.ru_utime) + (ru1.ru_stime - ru0.ru_stime)
     if proc.returncode != 0:
         raise SystemExit(f"pcaif experiment capacity {' '.join(args)} failed ({proc.returncode}):\n{proc.stderr}")
-    return {"args": args, "wall_seconds": wall, "load_before": list(load0), "load_after": list(os.getloadavg()),
+    return {"args": args, "wall_seconds": wall, "cpu_seconds": cpu, "cores_used": cpu / wall, "load_before": list(load0), "load_after": list(os.getloadavg()),
             "training_seconds_total": json.loads((out / "capacity.json").read_text())["numbers"]["training_seconds_total"]}
 
 
@@ -81,7 +87,8 @@ def case(name: str, args: list[str], jobs: int, work: Path) -> dict[str, Any]:
     a, b = _numbers(work / f"{name}_jobs1" / "capacity.json"), _numbers(work / f"{name}_jobs{jobs}" / "capacity.json")
     speedup = serial["wall_seconds"] / parallel["wall_seconds"]
     runs = len(a["numbers"]["runs"])
-    print(f"{name}: {runs} runs, --jobs 1 {serial['wall_seconds']:.1f} s, --jobs {jobs} {parallel['wall_seconds']:.1f} s, "
+    print(f"{name}: {runs} runs, --jobs 1 {serial['wall_seconds']:.1f} s ({serial['cores_used']:.2f} cores used), "
+          f"--jobs {jobs} {parallel['wall_seconds']:.1f} s ({parallel['cores_used']:.2f} cores used), "
           f"speed-up {speedup:.2f}x, same numbers: {a == b}", flush=True)
     return {"runs": runs, "jobs1": serial, f"jobs{jobs}": parallel, "speedup": speedup, "same_numbers": a == b,
             "complete": a["numbers"]["complete"] and b["numbers"]["complete"]}
