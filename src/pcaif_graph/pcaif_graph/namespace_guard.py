@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import os
 import time
+from typing import Sequence
 
 from pcaif_ros import topics
 
@@ -18,12 +19,16 @@ NAMESPACE_IN_USE = 5  # exit status of pcaif graph run when its namespace is tak
 UNKNOWN_NODE = "_NODE_NAME_UNKNOWN_"  # rmw's node name of an endpoint whose node is not discovered yet
 
 
-def graph_in_namespace(client: GraphClient, wait: float) -> list[str]:
+def graph_in_namespace(client: GraphClient, wait: float, peers: Sequence[str] = ()) -> list[str]:
     """What of a graph already uses ``client``'s namespace in its ROS domain, after up to ``wait``
     seconds of discovery (it returns as soon as something is seen): nodes in the namespace other
     than the client, publishers of ``episode/begin`` (an arm), subscribers of ``episode/start``,
     another publisher of ``episode/start`` (a runner). Observers (a recorder, the live view's
-    bridge: :data:`~pcaif_graph.processes.OBSERVER_NODES`) are not a graph. [] when there is none."""
+    bridge: :data:`~pcaif_graph.processes.OBSERVER_NODES`) are not a graph. [] when there is none.
+
+    ``peers``: nodes of this graph that run elsewhere (``pcaif graph run --nodes``, another host):
+    they are expected, and so are the begin publisher and start subscribers they bring; another
+    node or another runner still counts."""
     ns = client.namespace.rstrip("/")
     start, begin = (f"{ns}/{topics.topic(k).name}" for k in ("start", "begin"))
     node = client.node
@@ -35,13 +40,13 @@ def graph_in_namespace(client: GraphClient, wait: float) -> list[str]:
                        if n_ns == client.namespace and n not in OBSERVER_NODES)
         if me in names:
             names.remove(me)  # this runner (another runner of the same name stays listed)
-        found = [f"node {n}" for n in names]
-        if node.count_publishers(begin):
+        found = [f"node {n}" for n in names if n not in {f"{ns}/{p}" for p in peers}]
+        if node.count_publishers(begin) > int("arm_sim" in peers):
             found.append(f"{node.count_publishers(begin)} publisher(s) of {begin}")
         readers = [i.node_name for i in node.get_subscriptions_info_by_topic(start) if i.node_name not in OBSERVER_NODES]
         # an endpoint is seen before its node's name (DDS discovery, then ROS's): wait for the name
-        undecided = bool(readers) and all(n == UNKNOWN_NODE for n in readers) and not late
-        if readers and not undecided:
+        undecided = bool(readers) and all(n == UNKNOWN_NODE for n in readers) and not late and not peers
+        if readers and not undecided and not peers:
             found.append(f"{len(readers)} subscriber(s) of {start} ({', '.join(sorted(set(readers)))})")
         if node.count_publishers(start) > 1:
             found.append(f"{node.count_publishers(start) - 1} other publisher(s) of {start}")
@@ -54,10 +59,10 @@ class NamespaceInUse(GraphError):
     """Another graph uses the namespace (the message names what was seen and ``--namespace``)."""
 
 
-def refuse_if_in_use(client: GraphClient, wait: float) -> None:
+def refuse_if_in_use(client: GraphClient, wait: float, peers: Sequence[str] = ()) -> None:
     """Raise :class:`NamespaceInUse` when :func:`graph_in_namespace` finds a graph (``wait`` ≤ 0:
     no check)."""
-    found = graph_in_namespace(client, wait) if wait > 0 else []
+    found = graph_in_namespace(client, wait, peers) if wait > 0 else []
     if found:
         raise NamespaceInUse(
             f"a graph already runs in the namespace {client.namespace} of this ROS domain "
