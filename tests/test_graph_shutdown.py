@@ -3,11 +3,20 @@ so that what a stopping node still had in flight reaches the bag."""
 
 from __future__ import annotations
 
+import os
+import subprocess
 import sys
 import time
 from pathlib import Path
 
+import rclpy
+from std_msgs.msg import String
+
+from graph_util import domain_id
 from pcaif_graph.processes import GraphProcesses
+from pcaif_ros.dds_profile import PROFILE_ENV, PROFILE_XML, with_dds_profile
+from pcaif_ros.node_base import flush_publishers
+from pcaif_ros.qos import STEP_QOS
 
 CHILD = """
 import signal, sys, time
@@ -49,3 +58,57 @@ def test_the_recorder_is_stopped_after_every_node_has_exited(tmp_path):
     for node in ("node_a", "node_b"):
         _, node_exited = _times(files[node])
         assert node_exited <= recorder_signalled, f"the recorder was stopped before {node} had finished"
+
+
+READER = """
+import sys, time
+import rclpy
+from std_msgs.msg import String
+from pcaif_ros.qos import STEP_QOS
+rclpy.init()
+node = rclpy.create_node("flush_reader")
+node.create_subscription(String, sys.argv[1], lambda m: None, STEP_QOS)
+print("ready", flush=True)
+while True:
+    time.sleep(1)  # never spins: DDS acknowledges without it
+"""
+
+
+def test_a_stopping_node_knows_whether_its_readers_have_everything(tmp_path, monkeypatch):
+    """flush_publishers: True once a live reliable reader has acknowledged every message (with the
+    graph's DDS profile), False (and a warning) when the reader died without a word."""
+    env = with_dds_profile({"ROS_DOMAIN_ID": str(domain_id()), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}, tmp_path)
+    assert Path(env[PROFILE_ENV]).read_text() == PROFILE_XML
+    assert with_dds_profile({PROFILE_ENV: "/mine.xml"}, tmp_path)[PROFILE_ENV] == "/mine.xml"  # the user's stays
+    for k, v in env.items():
+        monkeypatch.setenv(k, v)
+    script = tmp_path / "reader.py"
+    script.write_text(READER)
+    topic = "/flush_test/chatter"
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    reader = subprocess.Popen([sys.executable, str(script), topic], stdout=subprocess.PIPE, text=True, env=dict(os.environ))
+    try:
+        assert reader.stdout.readline().strip() == "ready"
+        node = rclpy.create_node("flush_writer", context=ctx)
+        pub = node.create_publisher(String, topic, STEP_QOS)
+        deadline = time.monotonic() + 30
+        while pub.get_subscription_count() < 1:
+            assert time.monotonic() < deadline, "the reader was not discovered"
+            time.sleep(0.05)
+        time.sleep(0.3)  # the reader has matched the writer too
+        for i in range(20):
+            pub.publish(String(data=str(i)))
+        assert flush_publishers(node, 5.0)
+        reader.kill()
+        reader.wait(10)
+        for i in range(20):
+            pub.publish(String(data=str(i)))
+        t0 = time.monotonic()
+        assert not flush_publishers(node, 1.0)  # nobody acknowledges: it gives up after its timeout
+        assert time.monotonic() - t0 < 5.0
+        node.destroy_node()
+    finally:
+        if reader.poll() is None:
+            reader.kill()
+        rclpy.shutdown(context=ctx)

@@ -204,8 +204,9 @@ FLUSH_TIMEOUT = 5.0  # seconds a stopping node waits, in all, for its reliable r
 def flush_publishers(node: Node, timeout: float) -> bool:
     """Wait, at most ``timeout`` s in all, until every reliable subscriber (the recorder above all)
     has acknowledged what this node published. A sample dropped on a loaded machine is resent
-    only after the writer's next heartbeat; a node that exits at once takes it with it. False when
-    something stayed unacknowledged (logged)."""
+    only after the writer's next heartbeat (readers acknowledge on heartbeats too: every 0.1 s
+    with the graph's ``dds_profile``, 3 s by Fast DDS's default); a node that exits at once takes
+    it with it. False when something stayed unacknowledged (logged)."""
     deadline = time.monotonic() + timeout
     for pub in list(node.publishers):
         left = max(0.0, deadline - time.monotonic())

@@ -10,8 +10,9 @@
   fastest rate: with 100, a runner listening to all 15 step topics at load 8 lost messages in a
   long experiment; with 1000 (3 s at 330 messages/s), the recorder lost 4 of 388,800 on one topic
   in the 6,480-episode perturbation experiment. Volatile: late joiners do not get old steps.
-  A resend needs the writer alive: a stopping node first waits for its reliable readers to
-  acknowledge (``node_base.flush_publishers``) and the runner stops the recorder after the nodes.
+  The graph runner's processes run with 0.1 s heartbeats (``dds_profile``). A resend needs the
+  writer alive: a stopping node first waits for its reliable readers to acknowledge
+  (``node_base.flush_publishers``) and the runner stops the recorder after the nodes.
 - EVENT: episode start / begin / status: reliable, keep-last 100, volatile.
 """
 
