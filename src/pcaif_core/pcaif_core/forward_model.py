@@ -22,10 +22,7 @@ load (shapes, finiteness, version) by :func:`load_forward_model`.
 from __future__ import annotations
 
 import enum
-import json
 import os
-import tempfile
-import zipfile
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any, Optional, Protocol
@@ -33,6 +30,7 @@ from typing import Any, Optional, Protocol
 import numpy as np
 
 from pcaif_core.arm import ArmConfig
+from pcaif_core.npzfile import read_npz, write_npz
 from pcaif_core.validation import check_array, check_finite_scalar, check_positive_int
 
 __all__ = [
@@ -190,36 +188,15 @@ def save_forward_model(path: str | os.PathLike[str], ff: ForwardModelFile) -> Pa
         raise ValueError(f"a forward model of {ff.model.n_joints} joints for an arm of {ff.arm.n_joints}")
     meta = {"magic": MAGIC, "format_version": FORMAT_VERSION, "config": ff.model.config.to_dict(),
             "arm": ff.arm.to_dict(), "info": ff.info}
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            np.savez(fh, meta=np.array(json.dumps(meta)), w1=ff.model.w["w1"], b1=ff.model.w["b1"],
-                     w2=ff.model.w["w2"], b2=ff.model.w["b2"])
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    return write_npz(path, meta, {"w1": ff.model.w["w1"], "b1": ff.model.w["b1"], "w2": ff.model.w["w2"],
+                                  "b2": ff.model.w["b2"]})
 
 
 def load_forward_model(path: str | os.PathLike[str]) -> ForwardModelFile:
     """Read and validate a forward-model file (a clear :class:`ForwardModelFileError` otherwise)."""
     path = Path(path)
-    if not path.is_file():
-        raise ForwardModelFileError(f"forward model file not found: {path}")
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            arrays = {k: z[k] for k in z.files}
-    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
-        raise ForwardModelFileError(f"{path} is not a readable forward model file ({type(exc).__name__}: {exc})") from None
-    if "meta" not in arrays:
-        raise ForwardModelFileError(f"{path} has no 'meta' entry: not a pcaif forward model file")
-    try:
-        meta = json.loads(str(arrays["meta"]))
-    except json.JSONDecodeError as exc:
-        raise ForwardModelFileError(f"{path}: corrupt metadata ({exc})") from None
-    if not isinstance(meta, dict) or meta.get("magic") != MAGIC:
+    arrays, meta = read_npz(path, ForwardModelFileError, "forward model")
+    if meta.get("magic") != MAGIC:
         raise ForwardModelFileError(f"{path} is not a pcaif forward model file (a PC-RNN model file? those are "
                                     "read with pcaif_core.models.load_model)")
     if meta.get("format_version") != FORMAT_VERSION:

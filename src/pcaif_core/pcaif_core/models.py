@@ -8,10 +8,7 @@ half-written model behind.
 
 from __future__ import annotations
 
-import json
 import os
-import tempfile
-import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Optional
@@ -20,6 +17,7 @@ import numpy as np
 
 from pcaif_core.arm import ArmConfig
 from pcaif_core.data import Preprocessing
+from pcaif_core.npzfile import read_npz, write_npz
 from pcaif_core.pcrnn import PCRNN, PCRNNConfig, PCRNNWeights
 from pcaif_core.recognition import RecognitionCalibration
 
@@ -74,34 +72,13 @@ def save_model(path: str | os.PathLike[str], mf: ModelFile) -> Path:
     if mf.recognition is not None:
         mf.recognition.check(mf.model)
         arrays["recognition_variance"] = mf.recognition.variance
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            np.savez(fh, meta=np.array(json.dumps(meta)), **arrays)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    return write_npz(path, meta, arrays)
 
 
 def load_model(path: str | os.PathLike[str], kind: Optional[str] = None) -> ModelFile:
     """Read a model file; ``kind`` checks it is a visual or a motor model."""
     path = Path(path)
-    if not path.is_file():
-        raise ModelFileError(f"model file not found: {path}")
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            arrays = {k: z[k] for k in z.files}
-    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
-        raise ModelFileError(f"{path} is not a readable model file ({type(exc).__name__}: {exc})") from None
-    if "meta" not in arrays:
-        raise ModelFileError(f"{path} has no 'meta' entry: not a pcaif model file (entries: {sorted(arrays)})")
-    try:
-        meta = json.loads(str(arrays["meta"]))
-    except json.JSONDecodeError as exc:
-        raise ModelFileError(f"{path}: corrupt metadata ({exc})") from None
+    arrays, meta = read_npz(path, ModelFileError, "model")
     if meta.get("magic") != MAGIC:
         raise ModelFileError(f"{path} is not a pcaif model file")
     if meta.get("format_version") != FORMAT_VERSION:
