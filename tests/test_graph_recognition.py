@@ -81,10 +81,17 @@ def test_demonstrations_replayed_from_a_bag_are_recognised_as_in_the_core(tmp_pa
         procs.start()
         client = GraphClient(listen=(), domain_id=dom, name="recognition_test_client")
         client.wait_for_graph(procs, 60.0, nodes=("motor_pcrnn", "aif_controller", "arm_sim"))
-        recorder = start_recorder(env, tmp_path / "rec", "topics:=['/pcaif/visual/causes','/pcaif/episode/begin']")
+        recorded = {"visual_pcrnn": "/pcaif/visual/causes", "arm_sim": "/pcaif/episode/begin"}
+        before = client.endpoint_reports()
+        recorder = start_recorder(env, tmp_path / "rec", f"topics:={list(recorded.values())!r}".replace('"', "'"))
+
+        def recorder_matched(n) -> bool:  # the writers of the recorded topics count one reader more
+            now = client.endpoint_reports()
+            return all(now.get(node, before[node])["publishers"].get(t, 0) > before[node]["publishers"].get(t, 0)
+                       for node, t in recorded.items())
+
         play_into_graph(client, procs, demo, env, lambda n: n.count_subscribers("/pcaif/visual/teacher") >= 1
-                        and n.count_subscribers("/pcaif/visual/causes") >= 1
-                        and n.count_subscribers("/pcaif/episode/begin") >= 4)
+                        and recorder_matched(n))
         client = None
         time.sleep(1.0)  # the recorder writes the last causes
     finally:
