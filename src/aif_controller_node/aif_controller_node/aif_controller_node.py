@@ -203,10 +203,8 @@ class AIFControllerNode(GraphNode):
         learning = self.feedback.learning
         if learning is None:  # the analytic forward model learns nothing
             return
-        try:
-            pen = point_in(msg, topics.topic("pen").name)
-        except Rejected as exc:
-            self.rejected("pen", exc)
+        pen = self._point("pen", msg)
+        if pen is None:
             return
         stamp = stamp_ns(msg.header.stamp)
         try:
@@ -224,10 +222,8 @@ class AIFControllerNode(GraphNode):
         sensing = self.feedback.sensing
         if sensing is None:  # the forward model's sensory error reads no sensor
             return
-        try:
-            y = point_in(msg, topics.topic("pen_measured").name)
-        except Rejected as exc:
-            self.rejected("pen_measured", exc)
+        y = self._point("pen_measured", msg)
+        if y is None:
             return
         stamp = stamp_ns(msg.header.stamp)
         if stamp > self._done_stamp:
@@ -235,6 +231,14 @@ class AIFControllerNode(GraphNode):
             return
         sensing.error.received(stamp, y[None, :])
         self._release()
+
+    def _point(self, key: str, msg: PointStamped) -> Optional[np.ndarray]:
+        """The (x, y) of a pen message on the topic ``key``; None when it is rejected (counted)."""
+        try:
+            return point_in(msg, topics.topic(key).name)
+        except Rejected as exc:
+            self.rejected(key, exc)
+            return None
 
     def _not_ours(self, key: str, stamp: int) -> None:
         if self.stamps.foreign(stamp, None, 0):
