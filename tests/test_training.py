@@ -4,11 +4,10 @@
 import numpy as np
 import pytest
 
+from pcaif_core.cause_inference import classify, infer_causes
 from pcaif_core.training import (
     MotorTrainingConfig,
     VisualTrainingConfig,
-    classify,
-    infer_causes,
     train_motor,
     train_visual,
 )

@@ -17,6 +17,7 @@ from pcaif_core.data import DataError, LetterSplit, letter_split, load_character
 from pcaif_core.experiments import REGISTRY, Context, run_experiment
 from pcaif_core.experiments.sweep import DEFAULT_CONNECT_TIMEOUT, SweepError, SweepSpec
 from pcaif_core.forward_model import ForwardModelConfig, ForwardModelFile, LearnedForwardModel, save_forward_model
+from pcaif_core.cause_inference import select_inference_rates
 from pcaif_core.infer import GradientSettings, InferMethod, arm_writing, run_inference
 from pcaif_core.jsonio import write_json
 from pcaif_core.models import ModelFileError, load_model, save_model
@@ -25,7 +26,6 @@ from pcaif_core.training import (
     PRECISIONS,
     MotorTrainingConfig,
     VisualTrainingConfig,
-    select_inference_rates,
     train_motor,
     train_visual,
 )

@@ -1,6 +1,6 @@
 """What ``pcaif infer`` reports: recognition of data-set trajectories or of what the arm writes,
 by the hypotheses of :mod:`pcaif_core.recognition` (default) or the paper's gradient descent on
-the causes (:func:`pcaif_core.training.infer_causes`)."""
+the causes (:func:`pcaif_core.cause_inference.infer_causes`)."""
 
 from __future__ import annotations
 
@@ -13,7 +13,8 @@ import numpy as np
 from pcaif_core.arm import Arm
 from pcaif_core.models import ModelFile
 from pcaif_core.recognition import EARLY_FRACTIONS, RecognitionCalibration, accuracy_at, recognize
-from pcaif_core.training import free_run_motor, infer_causes
+from pcaif_core.cause_inference import infer_causes
+from pcaif_core.training import free_run_motor
 
 __all__ = ["InferMethod", "GradientSettings", "recognition_metrics", "arm_writing", "calibration_of", "run_inference"]
 

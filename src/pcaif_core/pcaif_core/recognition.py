@@ -21,7 +21,7 @@ stored in the visual model file.
 
 Why not the paper's gradient descent on c from uniform causes: the factorised gain field mixes
 letters multiplicatively (W_cᵀ c), so a blend of causes predicts no blend of letters and the
-gradient has no reliable direction past a few letters (:func:`pcaif_core.training.infer_causes`;
+gradient has no reliable direction past a few letters (:func:`pcaif_core.cause_inference.infer_causes`;
 the numbers are in ``docs/recognition.md``).
 
 :class:`HypothesisUnit` has the step protocol of :class:`pcaif_core.episode.PCRNNUnit` (reset,

@@ -5,7 +5,6 @@
 - Motor training: the visual model runs free (α_h = α_c = 0) and its prediction oᵛ is the only
   supervision; the controller turns it into m*, the motor PC-RNN's target; local rules again.
   No motor targets come from the data, and no gradient is propagated through time.
-- Hidden-cause inference: causes start uniform and are inferred from a presented trajectory.
 """
 
 from __future__ import annotations
@@ -34,10 +33,6 @@ __all__ = [
     "predict_visual",
     "free_run_motor",
     "motor_distances",
-    "infer_causes",
-    "classify",
-    "select_inference_rates",
-    "INFERENCE_GRID",
     "ALPHABET_VISUAL",
     "ALPHABET_MOTOR",
 ]
@@ -299,60 +294,3 @@ def runner_mse(motor: PCRNN, labels: np.ndarray, o_v: np.ndarray, steps: int, ar
     """Mean squared distance, per trajectory, between the free-running motor drawing and oᵛ."""
     _, drawn = free_run_motor(motor, labels, steps, arm)
     return cast(np.ndarray, np.mean((drawn - o_v) ** 2, axis=(1, 2)))
-
-
-def infer_causes(
-    visual: PCRNN,
-    trajectories: np.ndarray,
-    alpha_h: float = 0.01,
-    alpha_c: float = 0.1,
-    presentations: int = 5,
-) -> np.ndarray:
-    """Hidden-cause inference: causes start uniform; each presentation restarts the hidden state
-    from h_init and carries the causes over. Returns the causes after every step, (P, B, T, p)."""
-    check_positive_int("presentations", presentations)
-    batch, steps, _ = trajectories.shape
-    unit = PCRNNUnit(visual, alpha_h=alpha_h, alpha_c=alpha_c, project=True)
-    causes = visual.uniform_causes(batch)
-    history = np.empty((presentations, batch, steps, visual.config.n_causes))
-    for k in range(presentations):
-        unit.reset(causes)
-        for t in range(steps):
-            unit.predict()
-            post = unit.correct(trajectories[:, t])
-            history[k, :, t] = post.c
-        assert unit.state is not None  # set by reset()
-        causes = unit.state.c
-    return history
-
-
-def classify(history: np.ndarray, labels: np.ndarray, n_classes: int) -> dict[str, Any]:
-    """Accuracy and confusion matrix (rows: true letter, columns: inferred) of the final causes."""
-    pred = history[-1, :, -1].argmax(axis=-1)
-    conf = np.zeros((n_classes, n_classes), dtype=int)
-    np.add.at(conf, (labels, pred), 1)
-    per_presentation = [float(np.mean(history[k, :, -1].argmax(-1) == labels)) for k in range(history.shape[0])]
-    return {"accuracy": float(np.mean(pred == labels)), "confusion": conf.tolist(), "accuracy_per_presentation": per_presentation}
-
-
-INFERENCE_GRID = {"alpha_h": (0.001, 0.01, 0.1), "alpha_c": (0.01, 0.1, 1.0, 10.0)}
-
-
-def select_inference_rates(
-    visual: PCRNN,
-    trajectories: np.ndarray,
-    labels: np.ndarray,
-    presentations: int = 5,
-    grid: dict[str, Any] = INFERENCE_GRID,
-) -> dict[str, Any]:
-    """Choose (α_h, α_c) for hidden-cause inference on *training* trajectories: the best accuracy
-    of the grid, ties broken by the larger mean final belief in the true letter."""
-    results = []
-    for ah in grid["alpha_h"]:
-        for ac in grid["alpha_c"]:
-            hist = infer_causes(visual, trajectories, ah, ac, presentations)
-            acc = classify(hist, labels, visual.config.n_causes)["accuracy"]
-            belief = float(np.mean(hist[-1, np.arange(len(labels)), -1, labels]))
-            results.append({"alpha_h": ah, "alpha_c": ac, "accuracy": acc, "belief": belief})
-    best = max(results, key=lambda r: (r["accuracy"], r["belief"]))
-    return {"alpha_h": best["alpha_h"], "alpha_c": best["alpha_c"], "grid": results}

@@ -20,7 +20,8 @@ from pcaif_core.experiments.figures import figure, save_figure
 from pcaif_core.experiments.runner import free_causes_run
 from pcaif_core.data import LetterSplit
 from pcaif_core.pcrnn import PCRNN
-from pcaif_core.training import classify, infer_causes, select_inference_rates, train_visual
+from pcaif_core.cause_inference import classify, infer_causes, select_inference_rates
+from pcaif_core.training import train_visual
 
 ALPHA_H = (0.001, 0.01, 0.1, 0.3, 1.0)
 ALPHA_C = (0.01, 0.1, 1.0, 10.0)
@@ -28,7 +29,7 @@ PRESENTATIONS = 5
 
 
 def choose_rates(model: PCRNN, split: LetterSplit) -> dict[str, Any]:
-    """(α_h, α_c) by :func:`pcaif_core.training.select_inference_rates` on the training split."""
+    """(α_h, α_c) by :func:`pcaif_core.cause_inference.select_inference_rates` on the training split."""
     sel = select_inference_rates(model, split.train, split.train_labels, PRESENTATIONS,
                                  grid={"alpha_h": ALPHA_H, "alpha_c": ALPHA_C})
     grid = [{"alpha_h": g["alpha_h"], "alpha_c": g["alpha_c"], "train_accuracy": g["accuracy"],

@@ -4,7 +4,7 @@ each variant of hidden-cause inference, beside the DTW and Euclidean 1-NN classi
 split (training trajectories as references); confusion matrix at the largest letter count; the
 default on a shuffled split (``split_seed``) against the file-order split.
 
-Variants (:mod:`pcaif_core.recognition`, :func:`pcaif_core.training.infer_causes`):
+Variants (:mod:`pcaif_core.recognition`, :func:`pcaif_core.cause_inference.infer_causes`):
 
 - ``gradient``: the paper's, causes from uniform, gradient descent with (α_h, α_c) chosen on the
   training split, one presentation (early recognition) and five (the paper's protocol);
@@ -33,7 +33,8 @@ from pcaif_core.experiments.paths import ALPHABET_VISUAL_FILE, DEFAULT_VISUAL
 from pcaif_core.infer import recognition_metrics
 from pcaif_core.models import ModelFile, load_model
 from pcaif_core.recognition import EARLY_FRACTIONS, RecognitionCalibration, accuracy_at, calibrate, recognize
-from pcaif_core.training import ALPHABET_VISUAL, VisualTrainingConfig, infer_causes, select_inference_rates, train_visual
+from pcaif_core.cause_inference import infer_causes, select_inference_rates
+from pcaif_core.training import ALPHABET_VISUAL, VisualTrainingConfig, train_visual
 
 LETTER_SETS = {3: "abc", 8: "abcdeghl", 20: ALPHABET}
 QUICK_RECOGNITION_VISUAL = VisualTrainingConfig(iterations=600, n_hidden=100, halve_every=300, seed=0, precision="float32")
