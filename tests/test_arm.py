@@ -41,6 +41,20 @@ def test_joint_range_is_bounded_by_the_tanh_squashing():
     np.testing.assert_allclose(th, [[np.pi / 4, np.pi / 2 - np.pi / 4, 0.0]])
 
 
+@pytest.mark.parametrize("links", [(6.0, 4.0, 2.0), (3.0, 1.0)])
+def test_reach_distance_is_zero_inside_the_workspace_and_the_nearest_posture_outside(links):
+    arm = Arm(ArmConfig(link_lengths=links, joint_offsets=tuple(np.linspace(0, 1, len(links)))))
+    rng = np.random.default_rng(2)
+    reachable = arm.forward(rng.normal(size=(50, len(links))))
+    np.testing.assert_allclose(arm.reach_distance(reachable), 0.0, atol=1e-3)
+    # points beyond the joint ranges: none of 200,000 random postures comes closer than the answer
+    far = reachable * 1.6 + rng.normal(scale=2.0, size=reachable.shape)
+    d = arm.reach_distance(far)
+    postures = arm.forward(np.arctanh(rng.uniform(-1, 1, size=(200_000, len(links))) * (1 - 1e-12)))
+    sampled = np.array([np.min(np.linalg.norm(postures - point, axis=-1)) for point in far])
+    assert np.all(d <= sampled + 1e-9) and d.max() > 1.0
+
+
 @pytest.mark.parametrize(
     "kwargs, message",
     [

@@ -1,10 +1,14 @@
 """Helpers shared by the experiments: the error measure, the impairment, the gain selection."""
 
+import json
+
 import numpy as np
 import pytest
 
 from pcaif_core.data import LetterSplit, Preprocessing
+from pcaif_core.experiments import capacity
 from pcaif_core.experiments.capacity import _ci95, competitiveness
+from pcaif_core.experiments.context import Context
 from pcaif_core.experiments.distance import mean_distance
 from pcaif_core.experiments.gains import impair
 from pcaif_core.pcrnn import PCRNN, PCRNNConfig
@@ -59,3 +63,30 @@ def test_confidence_interval_and_competitiveness_rule():
     bad = competitiveness({"ours_n50": summ([1.0, 2.5]), "mtrnn_n50": summ([1.0, 1.0]), "mtrnn_n100": summ([1, 1]),
                            "rnn_fm_n50": summ([1, 1])})
     assert not bad["competitive"]
+
+
+def test_capacity_resumes_each_model_whose_own_settings_did_not_change(tmp_path, monkeypatch, data_path):
+    """A second run retrains only the models whose training settings changed (here the tuned motor
+    rates), keeps the others' results, and trains the letter counts and seeds that are new."""
+    trained: list[tuple[str, int, int]] = []
+
+    def fake_train_one(model, split, seed, st, arm):
+        trained.append((model, len(split.letters), seed))
+        return {"model": model, "letters": len(split.letters), "seed": seed, "test_error": 1.0 + len(trained),
+                "per_letter": {}, "train_error": 1.0, "parameters": 1, "seconds": 0.0}
+
+    monkeypatch.setattr(capacity, "train_one", fake_train_one)
+    ctx = Context(out=tmp_path, quick=True, data=str(data_path), letter_counts=(1,), log=lambda s: None)
+    capacity.run(ctx)
+    assert sorted(trained) == sorted((m, 1, 0) for m in capacity.MODELS)
+    first = json.loads((tmp_path / "capacity.json").read_text())["numbers"]["runs"]
+    trained.clear()
+    capacity.run(ctx)  # nothing changed: nothing to train
+    assert trained == []
+    monkeypatch.setitem(capacity.TUNED_MOTOR_RATES, "lr_rec", 5e3)
+    capacity.run(Context(out=tmp_path, quick=True, data=str(data_path), letter_counts=(1, 2), log=lambda s: None))
+    assert sorted(trained) == sorted([("ours_n50_tuned", 1, 0)] + [(m, 2, 0) for m in capacity.MODELS])
+    runs = json.loads((tmp_path / "capacity.json").read_text())["numbers"]
+    kept = [r for r in runs["runs"] if r["letters"] == 1 and r["model"] != "ours_n50_tuned"]
+    assert kept == [r for r in first if r["model"] != "ours_n50_tuned"]
+    assert runs["complete"] and runs["settings"]["motor_tuned"]["lr_rec"] == 5e3

@@ -16,6 +16,7 @@ from pcaif_core.episode import EpisodeRunner, PCRNNUnit
 from pcaif_core.infer import InferMethod, arm_writing, first_right_step, run_inference
 from pcaif_core.models import ModelFileError, load_model, save_model
 from pcaif_core.recognition import HypothesisUnit, RecognitionCalibration, calibrate, recognize
+from pcaif_core.training import predict_visual
 
 
 def test_shipped_model_carries_its_calibration(shipped_visual):
@@ -144,3 +145,23 @@ def test_the_shipped_alphabet_model_recognises_the_20_test_letters(dataset):
     # the paper's gradient descent on the causes from uniform is near chance at 20 letters
     _, paper = run_inference(mf, split.test, split.test_labels, InferMethod.GRADIENT)
     assert paper["accuracy"] < 0.3
+
+
+def test_the_shipped_alphabet_motor_model_writes_the_20_letters_near_the_arms_reach():
+    """No data set: the 20-letter motor network, free-running, draws through the arm within 0.12 of
+    the visual prediction on average (the goal), no letter below the arm's reach floor, its metrics
+    file says what the model does, and the visual network recognises every letter it writes."""
+    visual = load_model(MODELS / "visual_all.npz", kind="visual")
+    motor = load_model(MODELS / "motor_all.npz", kind="motor")
+    assert motor.letters == visual.letters and "".join(motor.letters) == ALPHABET
+    drawn, labels = arm_writing(visual, motor)
+    o_v = predict_visual(visual.model, labels, visual.preprocessing.steps)
+    tracking = np.linalg.norm(drawn - o_v, axis=-1).mean(axis=1)
+    floor = Arm(motor.arm).reach_distance(o_v.reshape(-1, 2)).reshape(o_v.shape[:2]).mean(axis=1)
+    assert tracking.mean() <= 0.12, tracking.mean()
+    assert np.all(tracking >= floor - 1e-9)
+    metrics = json.loads((MODELS / "motor_all.json").read_text())
+    assert metrics["tracking_distance"] == pytest.approx(tracking.mean(), abs=1e-9)
+    assert metrics["tracking_floor"] == pytest.approx(floor.mean(), abs=1e-6)
+    _, res = run_inference(visual, drawn, labels, InferMethod.HYPOTHESES)
+    assert res["recognized"] == list(ALPHABET) and min(res["recognized_prob"]) > 0.9

@@ -16,6 +16,7 @@ from typing import Any, Literal, Optional, cast, overload
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from pcaif_core.validation import check_array, check_finite_scalar
 
@@ -108,15 +109,41 @@ class Arm:
         """f(m) (B, 2) and, if asked, ∂f/∂m (B, 2, J)."""
         m = check_array("motor command m", m, (None, self.n_joints))
         th = np.tanh(m)
-        phi = (self._offsets + self.config.joint_scale * th) @ self._cum
+        return self._pen(th, self.config.joint_scale * (1.0 - th**2) if jacobian else None)
+
+    def _pen(self, u: np.ndarray, dtheta: Optional[np.ndarray | float]) -> tuple[np.ndarray, Optional[np.ndarray]]:
+        """The pen (B, 2) for squashed commands u = tanh m ∈ [−1, 1] and, unless ``dtheta`` is
+        None, the Jacobian with respect to whatever θ was differentiated by: dθ/dm = s·(1 − u²)
+        gives ∂f/∂m, s gives ∂f/∂u (B, 2, J)."""
+        phi = (self._offsets + self.config.joint_scale * u) @ self._cum
         cx = self._lengths * np.cos(phi)
         sy = self._lengths * np.sin(phi)
         pos = self._base + np.stack([cx.sum(axis=1), sy.sum(axis=1)], axis=1)
-        if not jacobian:
+        if dtheta is None:
             return pos, None
-        # ∂φⱼ/∂θᵢ = 1 for j ≥ i: tail sums of the link vectors, times dθᵢ/dmᵢ
+        # ∂φⱼ/∂θᵢ = 1 for j ≥ i: tail sums of the link vectors, times dθᵢ
         tail_x = np.cumsum(cx[:, ::-1], axis=1)[:, ::-1]
         tail_y = np.cumsum(sy[:, ::-1], axis=1)[:, ::-1]
-        dtheta = self.config.joint_scale * (1.0 - th**2)
-        jac = np.stack([-tail_y * dtheta, tail_x * dtheta], axis=1)
-        return pos, jac
+        return pos, np.stack([-tail_y * dtheta, tail_x * dtheta], axis=1)
+
+    def reach_distance(self, points: np.ndarray, grid_points: int = 200_000, steps: int = 500) -> np.ndarray:
+        """Distance from each point (N, 2) to the nearest pen position the arm can reach with its
+        bounded joints (θ = offset + s·u, u ∈ [−1, 1]): the nearest posture of a grid over u, then
+        projected gradient descent on ‖f − point‖² from it. No writer through this arm can come
+        closer to those points: the floor of its tracking error."""
+        points = check_array("points", points, (None, 2))
+        n = self.n_joints
+        axis = np.linspace(-1.0, 1.0, max(3, int(round(grid_points ** (1.0 / n)))))
+        grid = np.stack(np.meshgrid(*([axis] * n), indexing="ij"), axis=-1).reshape(-1, n)
+        best, nearest = cKDTree(self._pen(grid, None)[0]).query(points)
+        u = prev = grid[nearest]
+        # step: 1 / a bound on the curvature of ½‖f − point‖², s²·ΣL·(ΣL + ‖f − point‖)
+        reach = float(np.sum(self._lengths))
+        step = 1.0 / (self.config.joint_scale**2 * reach * (reach + best))[:, None]
+        for k in range(steps):  # accelerated projected gradient (Nesterov's momentum, FISTA-style)
+            y = np.clip(u + (k / (k + 3.0)) * (u - prev), -1.0, 1.0)
+            pos, jac = self._pen(y, self.config.joint_scale)
+            assert jac is not None
+            prev, u = u, np.clip(y - step * np.einsum("bij,bi->bj", jac, pos - points), -1.0, 1.0)
+            best = np.minimum(best, np.linalg.norm(self._pen(u, None)[0] - points, axis=1))
+        return cast(np.ndarray, best)

@@ -101,11 +101,12 @@ class MotorTrainingConfig:
 PRECISIONS = ("float64", "float32")  # float32: PyTorch's default, the notebook's precision
 
 # The recipes of the shipped 20-letter models (models/visual_all.npz, models/motor_all.npz), chosen
-# on the training split; docs/alphabet.md records the search. The motor rates are the notebook's
-# scaled by 20/3: the local rules average over the batch, so each of 20 letters would otherwise get
-# a sixth of the update each of 3 letters gets.
+# on the training split; docs/recognition.md records the search. The motor recipe's recurrent rate
+# is 250 times the notebook's: the recurrent rules learn from ε' = α_h·(1 − tanh² h) ⊙ W_out ε, and
+# with α_h = 1e-4 and ε = 2·α_m·Jᵀe that signal is so small that, at the notebook's λ_r, the hidden
+# dynamics barely change and W_out alone cannot fit 20 letters. λ_out is a third of the notebook's.
 ALPHABET_VISUAL = VisualTrainingConfig(iterations=4000, n_hidden=200, halve_every=1000, seed=0)
-ALPHABET_MOTOR = MotorTrainingConfig(iterations=20000, n_hidden=200, alpha_m=1.0 / 60.0, lr_out=2.0, lr_rec=667.0, halve_every=5000,
+ALPHABET_MOTOR = MotorTrainingConfig(iterations=20000, n_hidden=200, alpha_m=1.0 / 60.0, lr_out=0.1, lr_rec=25000.0, halve_every=5000,
                                      eval_every=1000, seed=0)
 
 
@@ -267,12 +268,17 @@ def train_motor(
                 bar.set_postfix(track=f"{d['tracking_distance']:.3f}", test=f"{d['test_distance']:.3f}")
     seconds = time.perf_counter() - t0
     last = evals[-1]
+    # how close any writer through this arm could come to oᵛ: the floor of the tracking distance
+    floor = arm.reach_distance(o_v_letters.reshape(-1, 2)).reshape(p, steps).mean(axis=1)
+    for i, c in enumerate(visual.letters):
+        last["per_letter"][c]["tracking_floor"] = float(floor[i])
     metrics = {
         "final_mse": float(np.mean(runner_mse(motor, labels, o_v_letters[labels], steps, arm))),
         "iterations": cfg.iterations,
         "seconds": seconds,
         "iterations_per_second": cfg.iterations / train_seconds,
         "tracking_distance": last["tracking_distance"],
+        "tracking_floor": float(floor.mean()),
         "test_distance": last["test_distance"],
         "visual_test_distance": last["visual_test_distance"],
         "per_letter": last["per_letter"],
