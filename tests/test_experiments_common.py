@@ -66,8 +66,8 @@ def test_confidence_interval_and_competitiveness_rule():
 
 
 def test_capacity_resumes_each_model_whose_own_settings_did_not_change(tmp_path, monkeypatch, data_path):
-    """A second run retrains only the models whose training settings changed (here the tuned motor
-    rates), keeps the others' results, and trains the letter counts and seeds that are new."""
+    """A second run retrains only the models whose training settings changed (here RNN+FM's),
+    keeps the others' results, and trains the letter counts that are new."""
     trained: list[tuple[str, int, int]] = []
 
     def fake_train_one(model, split, seed, st, arm):
@@ -83,10 +83,11 @@ def test_capacity_resumes_each_model_whose_own_settings_did_not_change(tmp_path,
     trained.clear()
     capacity.run(ctx)  # nothing changed: nothing to train
     assert trained == []
-    monkeypatch.setitem(capacity.TUNED_MOTOR_RATES, "lr_rec", 5e3)
+    settings = capacity.settings
+    monkeypatch.setattr(capacity, "settings", lambda c: {**settings(c), "rnn_fm": {**settings(c)["rnn_fm"], "iterations": 7}})
     capacity.run(Context(out=tmp_path, quick=True, data=str(data_path), letter_counts=(1, 2), log=lambda s: None))
-    assert sorted(trained) == sorted([("ours_n50_tuned", 1, 0)] + [(m, 2, 0) for m in capacity.MODELS])
+    assert sorted(trained) == sorted([("rnn_fm_n50", 1, 0)] + [(m, 2, 0) for m in capacity.MODELS])
     runs = json.loads((tmp_path / "capacity.json").read_text())["numbers"]
-    kept = [r for r in runs["runs"] if r["letters"] == 1 and r["model"] != "ours_n50_tuned"]
-    assert kept == [r for r in first if r["model"] != "ours_n50_tuned"]
-    assert runs["complete"] and runs["settings"]["motor_tuned"]["lr_rec"] == 5e3
+    kept = [r for r in runs["runs"] if r["letters"] == 1 and r["model"] != "rnn_fm_n50"]
+    assert kept == [r for r in first if r["model"] != "rnn_fm_n50"]
+    assert runs["complete"] and runs["settings"]["rnn_fm"]["iterations"] == 7

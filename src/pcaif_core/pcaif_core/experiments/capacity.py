@@ -2,9 +2,7 @@
 
 - this architecture (n = 50): a visual PC-RNN trained on the letters, then a motor PC-RNN trained
   through the controller with the visual prediction as only supervision (local rules, no BPTT),
-  with the notebook's motor rates (``ours_n50``) and with the rates of the 20-letter search
-  (``ours_n50_tuned``: λ_out = 0.1 and a recurrent rate λ_r = 10⁴, chosen on tracking, a training
-  measure, at 8 letters; docs/recognition.md);
+  with the notebook's motor rates at every letter count;
 - MTRNN with n = 50 and n = 100, trained as in appendix A (:mod:`pcaif_core.baselines.mtrnn`);
 - RNN+FM (n = 50), trained by BPTT through the forward model (:mod:`pcaif_core.baselines.rnn_fm`).
 
@@ -43,13 +41,12 @@ from pcaif_core.experiments.figures import figure, save_figure
 from pcaif_core.experiments.sweep import Run
 from pcaif_core.training import MotorTrainingConfig, VisualTrainingConfig, free_run_motor, train_motor, train_visual
 
-MODELS = ("ours_n50", "ours_n50_tuned", "mtrnn_n50", "mtrnn_n100", "rnn_fm_n50")
+MODELS = ("ours_n50", "mtrnn_n50", "mtrnn_n100", "rnn_fm_n50")
 # the settings each model is trained with: a model's runs are kept on resume while these do not change
-MODEL_SETTINGS = {"ours_n50": ("visual", "motor"), "ours_n50_tuned": ("visual", "motor_tuned"), "mtrnn_n50": ("mtrnn",),
+MODEL_SETTINGS = {"ours_n50": ("visual", "motor"), "mtrnn_n50": ("mtrnn",),
                   "mtrnn_n100": ("mtrnn",), "rnn_fm_n50": ("rnn_fm",)}
 # relative training time of each model (measured, quick sizes): parallel sweeps start the longest first
-COST = {"ours_n50": 15.0, "ours_n50_tuned": 15.0, "mtrnn_n50": 5.0, "mtrnn_n100": 8.0, "rnn_fm_n50": 1.0}
-TUNED_MOTOR_RATES = {"lr_out": 0.1, "lr_rec": 1e4}
+COST = {"ours_n50": 15.0, "mtrnn_n50": 5.0, "mtrnn_n100": 8.0, "rnn_fm_n50": 1.0}
 COMPETITIVE_MEAN_RATIO = 1.25
 COMPETITIVE_MAX_RATIO = 2.0
 
@@ -63,8 +60,6 @@ def settings(ctx: Context) -> dict[str, Any]:
                                               halve_every=150 if quick else 1000, precision="float64")),
         "motor": asdict(MotorTrainingConfig(n_hidden=50, iterations=1500 if quick else 10000,
                                             eval_every=10**9)),
-        "motor_tuned": asdict(MotorTrainingConfig(n_hidden=50, iterations=1500 if quick else 10000,
-                                                  eval_every=10**9, **TUNED_MOTOR_RATES)),
         "mtrnn": asdict(MTRNNConfig(babbling_iterations=300 if quick else 3000,
                                     imitation_iterations=200 if quick else 2000,
                                     inference_steps=5 if quick else 10)),
@@ -87,9 +82,9 @@ def train_one(model: str, split: LetterSplit, seed: int, st: dict[str, Any], arm
     targets = np.stack([split.train[split.train_labels == i].mean(axis=0) for i in range(p)])
     labels = np.arange(p)
     t0 = time.perf_counter()
-    if model in ("ours_n50", "ours_n50_tuned"):
+    if model == "ours_n50":
         vcfg = VisualTrainingConfig(**{**st["visual"], "seed": seed})
-        mcfg = MotorTrainingConfig(**{**st[MODEL_SETTINGS[model][1]], "seed": seed})
+        mcfg = MotorTrainingConfig(**{**st["motor"], "seed": seed})
         visual, _ = train_visual(split, vcfg, progress=False)
         motor, _ = train_motor(visual, split, mcfg, progress=False)
         _, drawn = free_run_motor(motor.model, labels, split.preprocessing.steps, arm)
@@ -149,7 +144,7 @@ def competitiveness(summary: dict[str, Any]) -> dict[str, Any]:
 def plot(ctx: Context, summary: dict[str, Any]) -> str:
     fig, axes = figure(1, size=4.2, aspect=0.8)
     ax = axes[0, 0]
-    names = {"ours_n50": "ours (n=50)", "ours_n50_tuned": "ours (n=50, tuned rates)", "mtrnn_n50": "MTRNN (n=50)", "mtrnn_n100": "MTRNN (n=100)",
+    names = {"ours_n50": "ours (n=50)", "mtrnn_n50": "MTRNN (n=50)", "mtrnn_n100": "MTRNN (n=100)",
              "rnn_fm_n50": "RNN+FM (n=50)"}
     for m in MODELS:
         s = summary[m]
