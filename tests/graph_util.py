@@ -88,7 +88,8 @@ def reference(params: dict, letters, steps: int) -> list[dict[str, np.ndarray]]:
                                   prior_variance=c.get("precision_prior_variance", PrecisionConfig().prior_variance),
                                   prior_weight=c.get("precision_prior_weight", PrecisionConfig().prior_weight))))
     a = params["arm_sim"]
-    plant = ArmSimulator(arm, PerturbationConfig(a.get("sigma2", 0.0), a.get("t0", 10), a.get("seed", 0)))
+    plant = ArmSimulator(arm, PerturbationConfig(a.get("sigma2", 0.0), a.get("t0", 10), a.get("seed", 0),
+                                                 a.get("perturbation", "white")))
     runner = EpisodeRunner(visual, motor, ctrl, plant)
     out = []
     for i, letter in enumerate(letters):

@@ -1,6 +1,8 @@
-"""The perturbation and impairment experiments through the node graph, recorded to a bag, give the
-same numbers as in-process (`pcaif graph experiment`); the run-time parameters that make that
-possible (set between episodes, validated, refused while an episode runs)."""
+"""An experiment through the node graph, recorded to a bag, gives the same numbers as in-process
+(`pcaif graph experiment`; impairment, whose batches change the visual node's gains and causes;
+the perturbation's seeded noise through the graph is a parity case, tests/test_graph_parity.py);
+the run-time parameters that make that possible (set between episodes, validated, refused while
+an episode runs)."""
 
 from __future__ import annotations
 
@@ -144,17 +146,6 @@ def test_impairment_through_the_graph_and_its_bag_gives_the_in_process_numbers(t
     first = BagArchitecture(Path(report["bag"]), ("a", "b", "c")).run(None, None, None, np.arange(3),
                                                                       EpisodeSettings(alpha_h_v=gain))
     assert first["o_v"].shape == (3, 60, 2) and first["active"].dtype == bool
-
-
-def test_perturbation_through_the_graph_and_its_bag_gives_the_in_process_numbers(tmp_path):
-    report = _graph_experiment("perturbation", tmp_path)
-    assert report["agree"]
-    assert report["graph_vs_inprocess"]["max_abs_difference"] <= 1e-9
-    assert report["bag_vs_graph"]["max_abs_difference"] <= 1e-9
-    graph = json.loads((tmp_path / "graph" / "perturbation.json").read_text())["numbers"]
-    assert all(graph["control_reduces_error"][str(s)] for s in graph["sigma2"] if s >= 0.2)
-    counts = _bag_counts(Path(report["bag"]))
-    assert counts["/pcaif/arm/pen"] == report["graph_steps"] == 60 * report["graph_episodes"]
 
 
 def _settings_bag(path: Path, arrival_after_begin: bool, with_wall: bool = True) -> None:

@@ -25,6 +25,11 @@ CASES = {
                           motor={"alpha_h": 0.01},
                           controller={"alpha_m": 0.03, "threshold": 5.0, "scale": 0.8, "rotation": 0.3},
                           arm={"steps": 30, "sigma2": 0.4, "t0": 5, "seed": 7}, letters="abc"),
+    # the other reading of the paper's perturbation: one draw held for every t > t₀ (fig. 8b)
+    "offset_perturbation": dict(visual={"mode": "predict", "alpha_h": 0.0}, motor={"alpha_h": 1e-4},
+                                controller={"alpha_m": 1 / 24},
+                                arm={"steps": 30, "sigma2": 0.6, "t0": 8, "seed": 4, "perturbation": "offset"},
+                                letters="abc"),
     # precision weighting: both pathways on, each scaled by the trust of the controller's learned
     # precisions, which start from their prior at every episode (letters repeat: the same numbers)
     "precision_weighted": dict(visual={"mode": "predict", "alpha_h": 0.3}, motor={"alpha_h": 0.01},
