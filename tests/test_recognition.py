@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 import zipfile
 
 import numpy as np
 import pytest
 
-from conftest import MODELS
+from conftest import MODELS, ROOT
 from pcaif_core.arm import Arm
 from pcaif_core.data import ALPHABET, letter_split
 from pcaif_core.controller import ActiveInferenceController, ControllerConfig
@@ -165,3 +167,18 @@ def test_the_shipped_alphabet_motor_model_writes_the_20_letters_near_the_arms_re
     assert metrics["tracking_floor"] == pytest.approx(floor.mean(), abs=1e-6)
     _, res = run_inference(visual, drawn, labels, InferMethod.HYPOTHESES)
     assert res["recognized"] == list(ALPHABET) and min(res["recognized_prob"]) > 0.9
+
+
+def test_no_single_trajectory_per_letter_comes_within_0_55_of_the_test_letters(tmp_path, data_path):
+    """The issue's goal of 0.55 for the visual prediction is below the optimum of its measure over
+    all single trajectories per letter, even one computed from the test letters themselves
+    (scripts/prototype_floor.py); the shipped models are above that oracle, as they must be."""
+    out = tmp_path / "floor.json"
+    subprocess.run([sys.executable, str(ROOT / "scripts" / "prototype_floor.py"), "--data", str(data_path), "--json",
+                    str(out)], check=True, capture_output=True, timeout=120)
+    floor = json.loads(out.read_text())["distance_to_the_test_letters"]
+    assert floor["test_geometric_median"] > 0.55
+    assert floor["test_geometric_median"] <= floor["test_mean"] <= floor["train_mean"]
+    visual = json.loads((MODELS / "motor_all.json").read_text())
+    assert floor["test_geometric_median"] <= visual["visual_test_distance"]
+    assert floor["test_geometric_median"] <= visual["test_distance"]
