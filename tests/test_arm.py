@@ -53,6 +53,10 @@ def test_reach_distance_is_zero_inside_the_workspace_and_the_nearest_posture_out
     postures = arm.forward(np.arctanh(rng.uniform(-1, 1, size=(200_000, len(links))) * (1 - 1e-12)))
     sampled = np.array([np.min(np.linalg.norm(postures - point, axis=-1)) for point in far])
     assert np.all(d <= sampled + 1e-9) and d.max() > 1.0
+    with pytest.raises(ValueError, match="non-finite"):
+        arm.reach_distance(np.array([[0.0, np.nan]]))
+    with pytest.raises(ValueError, match="grid_points"):
+        arm.reach_distance(reachable, grid_points=0)
 
 
 @pytest.mark.parametrize(

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.spatial import cKDTree
 
-from pcaif_core.validation import check_array, check_finite_scalar
+from pcaif_core.validation import check_array, check_finite_scalar, check_positive_int
 
 __all__ = ["ArmConfig", "Arm"]
 
@@ -132,6 +132,9 @@ class Arm:
         projected gradient descent on ‖f − point‖² from it. No writer through this arm can come
         closer to those points: the floor of its tracking error."""
         points = check_array("points", points, (None, 2))
+        check_positive_int("grid_points", grid_points)
+        if isinstance(steps, bool) or not isinstance(steps, int) or steps < 0:
+            raise ValueError(f"steps must be an integer ≥ 0, got {steps!r}")
         n = self.n_joints
         axis = np.linspace(-1.0, 1.0, max(3, int(round(grid_points ** (1.0 / n)))))
         grid = np.stack(np.meshgrid(*([axis] * n), indexing="ij"), axis=-1).reshape(-1, n)
