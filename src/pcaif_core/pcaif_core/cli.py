@@ -11,11 +11,12 @@ from pathlib import Path
 from typing import Any, Callable, Optional, Sequence
 
 from pcaif_core import plots
+from pcaif_core.argtypes import finite_float, letters_argument
 from pcaif_core.arm import Arm, ArmConfig
 from pcaif_core.babbling import BabblingConfig, babble
-from pcaif_core.data import DataError, LetterSplit, letter_split, load_character_trajectories, parse_letters
-from pcaif_core.experiments import REGISTRY, Context, run_experiment
-from pcaif_core.experiments.sweep import DEFAULT_CONNECT_TIMEOUT, SweepError, SweepSpec
+from pcaif_core.data import DataError, LetterSplit, letter_split, load_character_trajectories
+from pcaif_core.experiments import command as experiment_command
+from pcaif_core.experiments.sweep import SweepError
 from pcaif_core.forward_model import ForwardModelConfig, ForwardModelFile, LearnedForwardModel, save_forward_model
 from pcaif_core.cause_inference import select_inference_rates
 from pcaif_core.infer import GradientSettings, InferMethod, arm_writing, run_inference
@@ -29,9 +30,8 @@ from pcaif_core.training import (
     train_motor,
     train_visual,
 )
-from pcaif_core.validation import check_finite_scalar
 
-__all__ = ["main", "build_parser", "register", "letters_argument"]
+__all__ = ["main", "build_parser", "register"]
 
 # name -> (add_arguments, run): extra subcommands registered by other packages (graph, bag, experiment)
 _EXTRA: dict[str, tuple[str, Callable[[argparse.ArgumentParser], None], Callable[[argparse.Namespace], int]]] = {}
@@ -40,21 +40,6 @@ _EXTRA: dict[str, tuple[str, Callable[[argparse.ArgumentParser], None], Callable
 def register(name: str, help: str, add_arguments: Callable[..., Any], run: Callable[..., Any]) -> None:
     """Add a subcommand (used by packages that extend ``pcaif``)."""
     _EXTRA[name] = (help, add_arguments, run)
-
-
-def letters_argument(text: str) -> tuple[str, ...]:
-    """argparse type for letters: "a,b,c", "abc", or "all" (the data set's 20 letters)."""
-    try:
-        return parse_letters(text)
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
-
-
-def _float(text: str) -> float:
-    try:
-        return check_finite_scalar("value", text)
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def _split_args(p: argparse.ArgumentParser) -> None:
@@ -166,32 +151,6 @@ def cmd_plot(args: argparse.Namespace) -> int:
     return 0
 
 
-def _experiment_names() -> dict[str, Any]:
-    return {k: v[0] for k, v in REGISTRY.items()}
-
-
-def cmd_experiment(args: argparse.Namespace) -> int:
-    if args.name != "all" and args.name not in REGISTRY:
-        raise ValueError(f"unknown experiment {args.name!r}; choose from {', '.join(list(REGISTRY) + ['all'])}")
-    if args.seeds is not None and args.seeds < 1:
-        raise ValueError(f"--seeds must be ≥ 1, got {args.seeds}")
-    counts = None
-    if args.letter_counts:
-        try:
-            counts = [int(v) for v in args.letter_counts.split(",") if v.strip()]
-        except ValueError:
-            raise ValueError(f"--letter-counts must be integers separated by commas, got {args.letter_counts!r}") from None
-        if not counts or min(counts) < 1 or max(counts) > 20:
-            raise ValueError(f"--letter-counts must be between 1 and 20, got {counts}")
-    sweep = SweepSpec(jobs=args.jobs, dask=args.dask, connect_timeout=args.dask_timeout)
-    ctx = Context(out=Path(args.out), quick=args.quick, visual=args.visual, motor=args.motor, seeds=args.seeds,
-                  data=args.data, progress=args.progress, letter_counts=counts, sweep=sweep)
-    t0 = time.perf_counter()
-    run_experiment(args.name, ctx)
-    print(f"experiment {args.name}: {time.perf_counter() - t0:.1f} s, results in {args.out}")
-    return 0
-
-
 def cmd_babble(args: argparse.Namespace) -> int:
     """Learn a forward model f̂ by motor babbling with the arm of a motor model (or the default arm)."""
     arm_cfg = (load_model(args.motor, kind="motor").arm if args.motor else None) or ArmConfig()
@@ -229,10 +188,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--iterations", type=int, default=2000)
     p.add_argument("--hidden", type=int, default=100, help="n, hidden state size")
     p.add_argument("--factors", type=int, default=0, help="d, factor size (0: n/2)")
-    p.add_argument("--tau", type=_float, default=7.0)
-    p.add_argument("--alpha-h", type=_float, default=0.001, help="α_h while training")
-    p.add_argument("--lr-out", type=_float, default=0.1, help="λ_out")
-    p.add_argument("--lr-rec", type=_float, default=3.0, help="λ_r for W_p, W_f, W_c")
+    p.add_argument("--tau", type=finite_float, default=7.0)
+    p.add_argument("--alpha-h", type=finite_float, default=0.001, help="α_h while training")
+    p.add_argument("--lr-out", type=finite_float, default=0.1, help="λ_out")
+    p.add_argument("--lr-rec", type=finite_float, default=3.0, help="λ_r for W_p, W_f, W_c")
     p.add_argument("--halve-every", type=int, default=1000, help="halve λ_out every N iterations")
     p.add_argument("--schedule", choices=("episode", "online"), default="episode")
     p.add_argument("--precision", choices=PRECISIONS, default=VisualTrainingConfig.precision,
@@ -250,12 +209,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--iterations", type=int, default=10000)
     p.add_argument("--hidden", type=int, default=100)
     p.add_argument("--factors", type=int, default=0)
-    p.add_argument("--tau", type=_float, default=7.0)
-    p.add_argument("--alpha-h", type=_float, default=1e-4, help="α_hᵐ, motor posterior gain towards m*")
-    p.add_argument("--alpha-m", type=_float, default=1.0 / 24.0, help="α_m per trajectory (notebook: 5/(2·60))")
-    p.add_argument("--threshold", type=_float, default=0.0, help="intermittent-control threshold on ‖e‖²/2")
-    p.add_argument("--lr-out", type=_float, default=0.3)
-    p.add_argument("--lr-rec", type=_float, default=100.0)
+    p.add_argument("--tau", type=finite_float, default=7.0)
+    p.add_argument("--alpha-h", type=finite_float, default=1e-4, help="α_hᵐ, motor posterior gain towards m*")
+    p.add_argument("--alpha-m", type=finite_float, default=1.0 / 24.0, help="α_m per trajectory (notebook: 5/(2·60))")
+    p.add_argument("--threshold", type=finite_float, default=0.0, help="intermittent-control threshold on ‖e‖²/2")
+    p.add_argument("--lr-out", type=finite_float, default=0.3)
+    p.add_argument("--lr-rec", type=finite_float, default=100.0)
     p.add_argument("--copies", type=int, default=1, help="rows per letter in the batch (the notebook: 20)")
     p.add_argument("--halve-every", type=int, default=MotorTrainingConfig.halve_every,
                    help="halve λ_out and λ_r every N iterations (0: constant, the notebook's)")
@@ -270,12 +229,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="forward model file to write (.npz)")
     p.add_argument("--metrics", help="JSON of the babbling curve")
     p.add_argument("--motor", help="motor model whose arm is babbled with (default: the default arm)")
-    p.add_argument("--link-lengths", type=_float, nargs="+", help="another body: the arm's link lengths")
+    p.add_argument("--link-lengths", type=finite_float, nargs="+", help="another body: the arm's link lengths")
     p.add_argument("--steps", type=int, default=BabblingConfig.steps, help="babbling steps (one SGD step each)")
     p.add_argument("--batch", type=int, default=BabblingConfig.batch, help="parallel babbling streams")
-    p.add_argument("--spread", type=_float, default=BabblingConfig.spread, help="std of the commands")
+    p.add_argument("--spread", type=finite_float, default=BabblingConfig.spread, help="std of the commands")
     p.add_argument("--hidden", type=int, default=ForwardModelConfig.n_hidden, help="hidden tanh units")
-    p.add_argument("--lr", type=_float, default=ForwardModelConfig.lr, help="online SGD step")
+    p.add_argument("--lr", type=finite_float, default=ForwardModelConfig.lr, help="online SGD step")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=cmd_babble)
@@ -293,8 +252,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="letters the motor model writes (--source arm; default: all it knows)")
     p.add_argument("--split", choices=("test", "train"), default="test")
     p.add_argument("--presentations", type=int, default=GradientSettings.presentations, help="--method gradient")
-    p.add_argument("--alpha-h", type=_float, default=GradientSettings.alpha_h, help="--method gradient")
-    p.add_argument("--alpha-c", type=_float, default=GradientSettings.alpha_c, help="--method gradient")
+    p.add_argument("--alpha-h", type=finite_float, default=GradientSettings.alpha_h, help="--method gradient")
+    p.add_argument("--alpha-c", type=finite_float, default=GradientSettings.alpha_c, help="--method gradient")
     p.add_argument("--select-rates", action="store_true",
                    help="--method gradient: choose alpha_h, alpha_c on the training split (grid search) first")
     p.add_argument("--metrics")
@@ -318,28 +277,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="folder for the PNG files")
     p.set_defaults(func=cmd_plot)
 
-    p = sub.add_parser("experiment", help="run a paper experiment in-process: figures (PNG) and numbers (JSON)",
-                       description="Experiments: " + "; ".join(f"{k}: {v}" for k, v in _experiment_names().items())
-                       + "; all: every experiment once.")
-    p.add_argument("name", help="experiment name, or 'all'")
-    p.add_argument("--out", required=True, help="folder for the figures and NAME.json")
-    p.add_argument("--quick", action="store_true",
-                   help="small sizes for CI; trains small models itself unless --visual/--motor are given")
-    p.add_argument("--visual", help="visual model (default, full runs: models/visual_abc.npz)")
-    p.add_argument("--motor", help="motor model (default, full runs: models/motor_abc.npz)")
-    p.add_argument("--seeds", type=int, help="seeds / repetitions (default: the experiment's, per --quick)")
-    p.add_argument("--letter-counts", help="capacity only: comma-separated letter counts, e.g. 1,2,4,8,16")
-    p.add_argument("--progress", action="store_true",
-                   help="progress bars while training models, and of the runs of a sweep when stderr is no terminal")
-    p.add_argument("--data", help="Character Trajectories .mat file (default: $PCAIF_DATA or the shared data)")
-    p.add_argument("--jobs", type=int, default=1,
-                   help="local worker processes for the independent runs (seeds, letter counts, gain grids): "
-                        "1 (default, reproducible timing) runs them here, 0 uses every core")
-    p.add_argument("--dask", metavar="ADDRESS",
-                   help="run them on the workers of this Dask distributed scheduler (e.g. tcp://host:8786)")
-    p.add_argument("--dask-timeout", type=_float, default=DEFAULT_CONNECT_TIMEOUT,
-                   help="seconds to reach the --dask scheduler before failing")
-    p.set_defaults(func=cmd_experiment)
+    p = sub.add_parser("experiment", help=experiment_command.HELP, description=experiment_command.description())
+    experiment_command.add_arguments(p)
+    p.set_defaults(func=experiment_command.run)
 
     for name, (help_, add_arguments, run) in _EXTRA.items():
         p = sub.add_parser(name, help=help_)

@@ -22,7 +22,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from pcaif_core.cli import letters_argument
+from pcaif_core.argtypes import letters_argument
 from pcaif_core.experiments import RUNNER_EXPERIMENTS, Context
 from pcaif_ros import topics
 
