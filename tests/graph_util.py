@@ -32,6 +32,27 @@ def domain_id() -> int:
     return 10 + (os.getpid() * 7 + next(_ids)) % 200
 
 
+def child_pids(pid: int) -> list[int]:
+    """The processes whose parent is ``pid`` (from /proc)."""
+    out = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid:
+            out.append(int(stat.parent.name))
+    return out
+
+
+def running(pid: int) -> bool:
+    """The process exists and has not exited (a zombie nobody reaped counts as exited)."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
 def make_models(tmp: Path, n_hidden: int = 40, seed: int = 0, letters=("a", "b", "c")) -> tuple[Path, Path]:
     """Random-weight visual and motor models (parity does not need trained weights)."""
     v = PCRNN.random(PCRNNConfig(n_hidden=n_hidden, n_causes=len(letters), n_out=2), seed)

@@ -1,9 +1,11 @@
 """The graph stops in order: the nodes first, the recorder (``stop_last``) after they have exited,
-so that what a stopping node still had in flight reaches the bag."""
+so that what a stopping node still had in flight reaches the bag; and it stops by itself when the
+runner is killed and cannot stop it."""
 
 from __future__ import annotations
 
 import os
+import signal
 import subprocess
 import sys
 import time
@@ -12,9 +14,10 @@ from pathlib import Path
 import rclpy
 from std_msgs.msg import String
 
-from graph_util import domain_id
+from graph_util import child_pids, domain_id, make_models, running
 from pcaif_graph.processes import GraphProcesses
 from pcaif_ros.dds_profile import PROFILE_ENV, PROFILE_XML, with_dds_profile
+from pcaif_ros.lifetime import PARENT_ENV, adopt, parent_gone
 from pcaif_ros.node_base import flush_publishers
 from pcaif_ros.qos import STEP_QOS
 
@@ -112,3 +115,53 @@ def test_a_stopping_node_knows_whether_its_readers_have_everything(tmp_path, mon
         if reader.poll() is None:
             reader.kill()
         rclpy.shutdown(context=ctx)
+
+
+def test_a_killed_runner_takes_its_nodes_and_recorder_with_it(tmp_path):
+    """SIGKILL leaves the runner no chance to stop the graph: the nodes and the recorder see that
+    the process that started them is gone and shut down by themselves, the bag finalised."""
+    from pcaif_bag.inspection import bag_info
+
+    vp, mp = make_models(tmp_path)
+    logs, bag = tmp_path / "logs", tmp_path / "bag"
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id()), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    runner = subprocess.Popen([sys.executable, "-m", "pcaif_core.cli", "graph", "run", "--letters", "a", "--visual",
+                               str(vp), "--motor", str(mp), "--steps", "100000", "--set", "arm_sim.rate=200",
+                               "--bag", str(bag), "--python", "--log-dir", str(logs)],
+                              env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    children: list[int] = []
+    try:
+        deadline = time.monotonic() + 60
+        while not ((logs / "arm_sim.log").exists() and "episode 0" in (logs / "arm_sim.log").read_text()):
+            assert time.monotonic() < deadline and runner.poll() is None, "the graph did not start"
+            time.sleep(0.1)
+        children = child_pids(runner.pid)
+        assert len(children) == 5, children  # four nodes and the recorder
+        runner.kill()
+        runner.wait()
+        deadline = time.monotonic() + 20
+        while any(running(c) for c in children) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert not [c for c in children if running(c)], "processes outlived the killed runner"
+    finally:
+        for c in children:
+            if running(c):
+                os.kill(c, signal.SIGKILL)
+        if runner.poll() is None:
+            runner.kill()
+    for name in ("visual_pcrnn", "motor_pcrnn", "aif_controller", "arm_sim"):
+        assert "graph runner that started this node is gone" in (logs / f"{name}.log").read_text(), name
+    info = bag_info(bag)  # finalised: rosbags reads its metadata
+    assert info["messages"] > 0
+
+
+def test_only_processes_the_runner_started_watch_their_parent(monkeypatch):
+    monkeypatch.delenv(PARENT_ENV, raising=False)
+    assert parent_gone()() is False  # ros2 run, a launch file: no variable, no watch
+    monkeypatch.setenv(PARENT_ENV, str(os.getppid()))
+    assert parent_gone()() is False
+    monkeypatch.setenv(PARENT_ENV, str(os.getppid() + 1))
+    assert parent_gone()() is True
+    env: dict[str, str] = {}
+    adopt(env)
+    assert env == {PARENT_ENV: str(os.getpid())}

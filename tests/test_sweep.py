@@ -16,6 +16,7 @@ from pathlib import Path
 
 import pytest
 
+from graph_util import child_pids
 from pcaif_core.experiments import Context, run_experiment
 from pcaif_core.experiments.cache import CACHE
 from pcaif_core.experiments.sweep import Run, SweepError, SweepSpec, run_sweep
@@ -88,18 +89,6 @@ def test_an_unreachable_scheduler_fails_within_its_timeout(tmp_path, data_path):
     assert not (tmp_path / "perturbation.json").exists()
 
 
-def _children(pid: int) -> list[int]:
-    out = []
-    for stat in Path("/proc").glob("[0-9]*/stat"):
-        try:
-            fields = stat.read_text().rsplit(")", 1)[1].split()
-        except OSError:
-            continue
-        if int(fields[1]) == pid:
-            out.append(int(stat.parent.name))
-    return out
-
-
 def _cmdline(pid: int) -> str:
     try:
         return Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode()
@@ -116,7 +105,7 @@ def test_a_killed_worker_stops_the_sweep_cleanly(tmp_path, data_path):
         victim, seen = None, {}
         deadline = time.monotonic() + 60
         while victim is None and time.monotonic() < deadline and proc.poll() is None:
-            for c in _children(proc.pid):
+            for c in child_pids(proc.pid):
                 if "spawn_main" in _cmdline(c):
                     seen.setdefault(c, time.monotonic())
                     if time.monotonic() - seen[c] > 4.0:  # started, imported, and into its first model

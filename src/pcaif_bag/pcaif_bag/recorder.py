@@ -55,6 +55,7 @@ from pcaif_bag.bag_sink import STORAGES, BagSink
 from pcaif_bag.errors import BagError, RecorderError, UnknownTypeError
 from pcaif_bag.typesupport import has_header, header_stamp_ns, msg_class, qos_to_rosbags
 from pcaif_ros.executor import make_executor
+from pcaif_ros.lifetime import parent_gone
 
 __all__ = ["BagSink", "Recorder", "main", "STORAGES", "DEFAULT_EXCLUDE"]
 
@@ -264,7 +265,11 @@ def _record_until_stopped(executor, rec: Recorder, sink: BagSink, stop: threadin
     t_start = time.monotonic()
     next_discovery = 0.0
     warned_missing = False
+    orphaned = parent_gone()
     while not stop.is_set() and sink.error is None:
+        if orphaned():
+            log.warning("the graph runner that started this recorder is gone: finishing the bag")
+            break
         now = time.monotonic()
         if now >= next_discovery:
             rec.discover()

@@ -17,6 +17,7 @@ from typing import IO, Optional, Sequence
 
 from pcaif_ros import topics
 from pcaif_ros.dds_profile import with_dds_profile
+from pcaif_ros.lifetime import adopt
 
 from pcaif_graph.params_file import write_params
 
@@ -128,6 +129,7 @@ class GraphProcesses:
             self.env["ROS_DOMAIN_ID"] = str(int(domain_id))
         self.env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
         with_dds_profile(self.env, self.log_dir)  # 0.1 s heartbeats: quick resends and quick shutdowns
+        adopt(self.env)  # the processes end with this one, even if it is killed
         self.names = list(nodes or NODES)
         self.procs: dict[str, subprocess.Popen] = {}
         self.where: dict[str, str] = {}

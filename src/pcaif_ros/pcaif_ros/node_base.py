@@ -27,6 +27,7 @@ from pcaif_ros import topics
 from pcaif_ros.convert import RejectCounter, Rejected
 from pcaif_ros.episodes import check_run_id
 from pcaif_ros.executor import make_executor
+from pcaif_ros.lifetime import parent_gone
 from pcaif_ros.params import Params, StartupError
 from pcaif_ros.qos import EVENT_QOS
 from pcaif_ros.status import StatusEvent, StatusMessage
@@ -236,9 +237,14 @@ def run_node(factory: Callable[[], GraphNode], args: Optional[list[str]] = None)
         executor = make_executor()
         executor.add_node(node)
 
+        orphaned = parent_gone()
+
         def spin() -> None:
             while not stop and rclpy.ok():
                 executor.spin_once(timeout_sec=0.1)
+                if orphaned():
+                    node.get_logger().warning("the graph runner that started this node is gone: shutting down")
+                    break
 
         prof_dir = os.environ.get("PCAIF_PROFILE_DIR")
         if prof_dir:  # profile the node's spin (scripts/bench_graph.py --profile)

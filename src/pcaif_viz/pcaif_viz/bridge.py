@@ -44,6 +44,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from pcaif_ros import topics
 from pcaif_ros.executor import make_executor
+from pcaif_ros.lifetime import parent_gone
 
 from pcaif_viz.defaults import DEFAULT_HOST, DEFAULT_PORT
 from pcaif_viz.schemas import SchemaError, msg_class, ros2msg_schema
@@ -198,7 +199,11 @@ def run(args: Optional[list[str]] = None, settings: Optional[BridgeSettings] = N
         executor = make_executor(context)
         executor.add_node(node)
         next_discovery = 0.0
+        orphaned = parent_gone()
         while not stop.is_set():
+            if orphaned():
+                log.warning("the graph runner that started this bridge is gone: stopping")
+                break
             now = time.monotonic()
             if now >= next_discovery:
                 bridge.discover()

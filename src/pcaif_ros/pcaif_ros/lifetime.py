@@ -1,0 +1,30 @@
+"""Processes the graph runner starts end with it, even when it is killed (SIGKILL, a crash) and
+cannot stop them: the runner names itself in ``$PCAIF_PARENT_PID``, and a node, the recorder or
+the live-view bridge whose parent is no longer that process shuts down as on SIGTERM (the recorder
+finalising its bag). A node started any other way (``ros2 run``, a launch file) has no such
+variable and lives as long as it is told to."""
+
+from __future__ import annotations
+
+import os
+from typing import Callable, MutableMapping
+
+__all__ = ["PARENT_ENV", "adopt", "parent_gone"]
+
+PARENT_ENV = "PCAIF_PARENT_PID"
+
+
+def adopt(env: MutableMapping[str, str]) -> None:
+    """Mark ``env``, the environment of processes this one starts, as theirs to end with."""
+    env[PARENT_ENV] = str(os.getpid())
+
+
+def parent_gone() -> Callable[[], bool]:
+    """A check, cheap enough for every spin: True once the process named by $PCAIF_PARENT_PID is
+    no longer this process's parent (it died and the process was re-parented); without the
+    variable, always False."""
+    value = os.environ.get(PARENT_ENV, "")
+    if not value.isdigit():
+        return lambda: False
+    expected = int(value)
+    return lambda: os.getppid() != expected
