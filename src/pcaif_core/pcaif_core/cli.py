@@ -4,7 +4,9 @@ ROS packages and are added here when those are installed)."""
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
+import threading
 import time
 from importlib.metadata import entry_points
 from pathlib import Path
@@ -291,6 +293,10 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Optional[Sequence[str]] = None) -> int:
     _load_extensions()
     args = build_parser().parse_args(argv)
+    # Ctrl-C interrupts every command, whatever this process inherited: a command started in the
+    # background of a script inherits SIGINT ignored (ros2 launch installs its own handler too)
+    main_thread = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler) if main_thread else None
     try:
         return int(args.func(args) or 0)
     except (DataError, ModelFileError, ValueError, FileExistsError, FileNotFoundError, PermissionError, SweepError) as exc:
@@ -299,6 +305,9 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     except KeyboardInterrupt:
         print(f"pcaif {args.command}: interrupted", file=sys.stderr)
         return 130
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGINT, previous)
 
 
 def _load_extensions() -> None:

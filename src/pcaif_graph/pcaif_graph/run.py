@@ -214,11 +214,8 @@ def run_graph(args) -> int:
     client = None
     t_start = time.monotonic()
     interrupted = False
-    # SIGINT and SIGTERM interrupt the run, whatever this process inherited (a job started in the
-    # background of a script inherits SIGINT ignored), as ros2 launch handles both itself
-    old = signal.getsignal(signal.SIGTERM), signal.getsignal(signal.SIGINT)
+    old = signal.getsignal(signal.SIGTERM)  # SIGTERM interrupts the run as SIGINT does (pcaif_core.cli.main)
     signal.signal(signal.SIGTERM, lambda *a: (_ for _ in ()).throw(KeyboardInterrupt()))
-    signal.signal(signal.SIGINT, signal.default_int_handler)
     recorder_code = None
     try:
         listen = {"none": (), "metrics": ("pen", "goal"),
@@ -278,8 +275,7 @@ def run_graph(args) -> int:
         interrupted = True
         code = 130
     finally:
-        signal.signal(signal.SIGTERM, old[0])
-        signal.signal(signal.SIGINT, old[1])
+        signal.signal(signal.SIGTERM, old)
         if client is not None:
             client.close()
         exits = procs.stop()  # the nodes, then the recorder (it finalises the bag)
