@@ -183,15 +183,18 @@ def test_graph_run_reports_a_node_that_refuses_to_start(tmp_path):
 
 
 def test_ctrl_c_stops_the_graph_cleanly(tmp_path):
+    """Also when the runner inherited SIGINT ignored, as a job started in the background of a script does."""
     import signal
 
     vp, mp = make_models(tmp_path)
     metrics = tmp_path / "m.json"
     logs = tmp_path / "logs"
-    proc = subprocess.Popen([sys.executable, "-m", "pcaif_core.cli", "graph", "run", "--letters", "a,b", "--visual",
-                             str(vp), "--motor", str(mp), "--steps", "5000", "--set", "arm_sim.rate=200",
-                             "--metrics", str(metrics), "--python", "--log-dir", str(logs)],
-                            env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    argv = [sys.executable, "-m", "pcaif_core.cli", "graph", "run", "--letters", "a,b", "--visual", str(vp),
+            "--motor", str(mp), "--steps", "5000", "--set", "arm_sim.rate=200", "--metrics", str(metrics), "--python",
+            "--log-dir", str(logs)]
+    # the shell ignores SIGINT and execs the runner, which inherits that
+    proc = subprocess.Popen(["sh", "-c", "trap '' INT; exec \"$@\"", "sh", *argv], env=_env(), stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
     try:
         deadline = time.monotonic() + 60
         while not ((logs / "arm_sim.log").exists() and "episode 0" in (logs / "arm_sim.log").read_text()):

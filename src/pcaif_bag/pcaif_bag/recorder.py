@@ -57,6 +57,7 @@ from pcaif_ros.lifetime import parent_gone
 __all__ = ["main"]
 
 
+ORPHAN_GRACE = 6.0  # s an orphaned recorder waits for the stopping nodes (they flush for up to 5 s)
 LOST_EXIT_CODE = 4  # the bag is finalised but misses messages DDS reported lost
 
 
@@ -139,10 +140,14 @@ def _record_until_stopped(executor, rec: Recorder, sink: BagSink, stop: threadin
     t_start = time.monotonic()
     next_discovery = 0.0
     warned_missing = False
-    orphaned = parent_gone()
+    orphaned, last_call = parent_gone(), None
     while not stop.is_set() and sink.error is None:
-        if orphaned():
-            log.warning("the graph runner that started this recorder is gone: finishing the bag")
+        if last_call is None and orphaned():
+            # the nodes stop too, and send what they still have: record until they are gone
+            log.warning("the graph runner that started this recorder is gone: finishing the bag once the "
+                        "publishers have left")
+            last_call = time.monotonic() + ORPHAN_GRACE
+        if last_call is not None and (time.monotonic() > last_call or not rec.publishers_left()):
             break
         now = time.monotonic()
         if now >= next_discovery:

@@ -121,6 +121,10 @@ class Recorder:
         self.log.info(f"recording {topic} [{msgtype}] ({len(infos)} publisher(s), "
                       f"{'reliable' if reliable else 'best effort'}{', transient local' if latched else ''})")
 
+    def publishers_left(self) -> bool:
+        """Does any recorded topic still have a publisher?"""
+        return any(self.node.count_publishers(topic) for topic in self.subs)
+
     def drain(self) -> int:
         """Take whatever is still waiting in the subscriptions (after the executor stopped, before
         closing: nothing received is left behind)."""

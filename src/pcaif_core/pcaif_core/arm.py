@@ -126,7 +126,7 @@ class Arm:
         tail_y = np.cumsum(sy[:, ::-1], axis=1)[:, ::-1]
         return pos, np.stack([-tail_y * dtheta, tail_x * dtheta], axis=1)
 
-    def reach_distance(self, points: np.ndarray, grid_points: int = 200_000, steps: int = 500) -> np.ndarray:
+    def reach_distance(self, points: np.ndarray, grid_points: int = 200_000, steps: int = 2000) -> np.ndarray:
         """Distance from each point (N, 2) to the nearest pen position the arm can reach with its
         bounded joints (θ = offset + s·u, u ∈ [−1, 1]): the nearest posture of a grid over u, then
         projected gradient descent on ‖f − point‖² from it. No writer through this arm can come
@@ -140,9 +140,11 @@ class Arm:
         grid = np.stack(np.meshgrid(*([axis] * n), indexing="ij"), axis=-1).reshape(-1, n)
         best, nearest = cKDTree(self._pen(grid, None)[0]).query(points)
         u = prev = grid[nearest]
-        # step: 1 / a bound on the curvature of ½‖f − point‖², s²·ΣL·(ΣL + ‖f − point‖)
-        reach = float(np.sum(self._lengths))
-        step = 1.0 / (self.config.joint_scale**2 * reach * (reach + best))[:, None]
+        # step: 1 / a bound on the curvature of ½‖f − point‖² in u: with the links' tail sums Tᵢ,
+        # ‖∂f/∂u‖² ≤ s²·ΣTᵢ² and ‖∂²f/∂u²‖ ≤ s²·ΣTᵢ, times the largest residual ‖point − base‖ + ΣL
+        tails = np.cumsum(self._lengths[::-1])[::-1]
+        r_max = np.linalg.norm(points - self._base, axis=1) + float(np.sum(self._lengths))
+        step = 1.0 / (self.config.joint_scale**2 * (float(np.sum(tails**2)) + r_max * float(np.sum(tails))))[:, None]
         for k in range(steps):  # accelerated projected gradient (Nesterov's momentum, FISTA-style)
             y = np.clip(u + (k / (k + 3.0)) * (u - prev), -1.0, 1.0)
             pos, jac = self._pen(y, self.config.joint_scale)

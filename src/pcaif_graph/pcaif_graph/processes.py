@@ -129,7 +129,6 @@ class GraphProcesses:
             self.env["ROS_DOMAIN_ID"] = str(int(domain_id))
         self.env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
         with_dds_profile(self.env, self.log_dir)  # 0.1 s heartbeats: quick resends and quick shutdowns
-        adopt(self.env)  # the processes end with this one, even if it is killed
         self.names = list(nodes or NODES)
         self.procs: dict[str, subprocess.Popen] = {}
         self.where: dict[str, str] = {}
@@ -147,6 +146,7 @@ class GraphProcesses:
         """Start one more process of the graph; ``stop_last``: stop it after all the others (see :meth:`stop`)."""
         log = open(self.log_dir / f"{name}.log", "wb")
         self._logs[name] = log
+        adopt(self.env)  # it ends with the process that starts it, even if that one is killed
         p = subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT, env=self.env, start_new_session=True)
         self.procs[name] = p
         self.where[name] = where

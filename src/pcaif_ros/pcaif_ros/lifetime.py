@@ -22,8 +22,9 @@ def adopt(env: MutableMapping[str, str]) -> None:
 def parent_gone() -> Callable[[], bool]:
     """A check, cheap enough for every spin: True once the process named by $PCAIF_PARENT_PID is
     no longer this process's parent (it died and the process was re-parented); without the
-    variable, always False."""
-    value = os.environ.get(PARENT_ENV, "")
+    variable, always False. The variable is taken out of the environment: a process this one
+    starts has another parent and must not inherit the watch."""
+    value = os.environ.pop(PARENT_ENV, "")
     if not value.isdigit():
         return lambda: False
     expected = int(value)
