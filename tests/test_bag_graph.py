@@ -214,8 +214,7 @@ def test_demonstration_bag_trains_the_visual_node_in_the_graph(tmp_path, data_pa
     try:
         procs.start()
         client = GraphClient(listen=(), domain_id=dom, name="bag_test_client")
-        # (the runner's check expects visual/target to be subscribed; here the visual node takes visual/teacher)
-        client.wait_for_graph(procs, 60.0, nodes=("motor_pcrnn", "aif_controller", "arm_sim"))
+        client.wait_for_graph(procs, 60.0)
         r = play_into_graph(client, procs, demo, env, lambda n: n.count_publishers("/pcaif/visual/prediction") >= 1
                             and n.count_subscribers("/pcaif/visual/teacher") >= 1
                             and n.count_subscribers("/pcaif/episode/begin") >= 3)

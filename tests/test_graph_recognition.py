@@ -80,7 +80,7 @@ def test_demonstrations_replayed_from_a_bag_are_recognised_as_in_the_core(tmp_pa
     try:
         procs.start()
         client = GraphClient(listen=(), domain_id=dom, name="recognition_test_client")
-        client.wait_for_graph(procs, 60.0, nodes=("motor_pcrnn", "aif_controller", "arm_sim"))
+        client.wait_for_graph(procs, 60.0)
         recorded = {"visual_pcrnn": "/pcaif/visual/causes", "arm_sim": "/pcaif/episode/begin"}
         before = client.endpoint_reports()
         recorder = start_recorder(env, tmp_path / "rec", f"topics:={list(recorded.values())!r}".replace('"', "'"))
