@@ -18,7 +18,8 @@ from pcaif_core.episode import ArmSimulator, EpisodeRunner, PCRNNUnit, Perturbat
 from pcaif_core.infer import calibration_of  # noqa: E402
 from pcaif_core.learning import LearningRates, LocalLearner  # noqa: E402
 from pcaif_core.models import ModelFile, load_model, save_model  # noqa: E402
-from pcaif_core.pcrnn import PCRNN, PCRNNConfig  # noqa: E402
+from pcaif_core.pcrnn import PCRNN  # noqa: E402
+from pcaif_core.pcrnn_parameters import PCRNNConfig  # noqa: E402
 from pcaif_core.precision import PrecisionConfig, Weighting  # noqa: E402
 from pcaif_core.recognition import HypothesisUnit  # noqa: E402
 

@@ -186,7 +186,8 @@ def test_demonstration_bag_trains_the_visual_node_in_the_graph(tmp_path, data_pa
     visual/teacher (per-episode schedule): the model it saves is the one in-process learning from
     the same demonstrations gives (to 1e-9), and it predicts the letters better than before."""
     from pcaif_core.models import ModelFile, load_model, save_model
-    from pcaif_core.pcrnn import PCRNN, PCRNNConfig
+    from pcaif_core.pcrnn import PCRNN
+    from pcaif_core.pcrnn_parameters import PCRNNConfig
     from pcaif_graph.client import GraphClient
     from pcaif_graph.processes import GraphProcesses
     from pcaif_ros.paths import default_model

@@ -11,7 +11,8 @@ from pcaif_core.experiments.capacity import _ci95, competitiveness
 from pcaif_core.experiments.context import Context
 from pcaif_core.experiments.distance import mean_distance
 from pcaif_core.experiments.gains import impair
-from pcaif_core.pcrnn import PCRNN, PCRNNConfig
+from pcaif_core.pcrnn import PCRNN
+from pcaif_core.pcrnn_parameters import PCRNNConfig
 
 
 def toy_split():

@@ -24,7 +24,8 @@ from pcaif_core.forward_model import (
     save_forward_model,
 )
 from pcaif_core.models import ModelFile, save_model
-from pcaif_core.pcrnn import PCRNN, PCRNNConfig, PCRNNWeights
+from pcaif_core.pcrnn import PCRNN
+from pcaif_core.pcrnn_parameters import PCRNNConfig, PCRNNWeights
 
 SHIPPED = REPO / "models" / "forward_arm.npz"
 

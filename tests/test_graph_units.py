@@ -122,6 +122,28 @@ def test_episode_stamps_and_start_messages():
     assert not stamps.foreign(1_590, later, 0) and stamps.foreign(1_595, later, 0)
 
 
+def test_controller_tracking_counts_each_step_for_its_episode_and_holds_early_ones():
+    """The controller's per-episode summary: mean ‖e‖, mean ‖e‖², fraction active, reported once
+    at the episode's last step; steps controlled before their episode's begin arrived count for it."""
+    from aif_controller_node.tracking import EpisodeTracking
+    from pcaif_ros.episodes import EpisodeInfo
+
+    first = EpisodeInfo(episode=0, letter="a", steps=3, stamp0_ns=0, dt_ns=10)
+    second = EpisodeInfo(episode=1, letter="b", steps=2, stamp0_ns=30, dt_ns=10)
+    tr = EpisodeTracking()
+    assert tr.begin(first) is None
+    assert tr.account(first, 0, 4.0, True) is None and tr.account(first, 5, 1.0, True) is None  # 5: off the grid
+    assert tr.account(first, 10, 1.0, False) is None
+    assert tr.account(first, 30, 9.0, True) is None and tr.holding  # episode 1's first step, before its begin
+    done = tr.account(first, 20, 0.0, False)
+    assert done is not None and done.steps == 3
+    assert done.summary() == pytest.approx({"tracking_error": 1.0, "mean_error_sq": 5 / 3, "active_fraction": 1 / 3})
+    assert tr.begin(second) is None and not tr.holding and tr.tally.steps == 1  # the held step counted
+    done = tr.account(second, 40, 16.0, False)
+    assert done is not None and done.summary() == pytest.approx(
+        {"tracking_error": 3.5, "mean_error_sq": 12.5, "active_fraction": 0.5})
+
+
 def test_user_params_files_are_merged_per_node(tmp_path):
     from pcaif_graph.params_file import merge_user_params
 

@@ -7,7 +7,8 @@ import pytest
 
 from pcaif_core.arm import ArmConfig
 from pcaif_core.models import FORMAT_VERSION, ModelFile, ModelFileError, load_model, save_model
-from pcaif_core.pcrnn import PCRNN, PCRNNConfig
+from pcaif_core.pcrnn import PCRNN
+from pcaif_core.pcrnn_parameters import PCRNNConfig
 
 
 def make(kind="motor"):

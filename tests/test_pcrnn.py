@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from pcaif_core.learning import LearningRates, LocalLearner, local_gradients
-from pcaif_core.pcrnn import PCRNN, PCRNNConfig, PCRNNState, project_causes
+from pcaif_core.pcrnn import PCRNN, PCRNNState, project_causes
+from pcaif_core.pcrnn_parameters import PCRNNConfig, PCRNNWeights
 
 
 @pytest.fixture
@@ -254,8 +255,6 @@ def test_a_float32_copy_computes_the_same_step_in_float32(model):
 
 
 def test_mixed_or_unsupported_precisions_are_refused(model):
-    from pcaif_core.pcrnn import PCRNNWeights
-
     w = model.weights.as_dict()
     w["w_f"] = w["w_f"].astype(np.float32)
     with pytest.raises(ValueError, match="mix precisions"):

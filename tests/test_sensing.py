@@ -9,7 +9,8 @@ import pytest
 from pcaif_core.arm import Arm
 from pcaif_core.controller import ActiveInferenceController, ControllerConfig
 from pcaif_core.episode import ArmSimulator, EpisodeRunner, PCRNNUnit, PerturbationConfig
-from pcaif_core.pcrnn import PCRNN, PCRNNConfig, PCRNNWeights
+from pcaif_core.pcrnn import PCRNN
+from pcaif_core.pcrnn_parameters import PCRNNConfig, PCRNNWeights
 from pcaif_core.sensing import (
     MeasuredError,
     PenSensor,

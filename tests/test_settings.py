@@ -9,7 +9,8 @@ import pytest
 from pcaif_core.arm import Arm, ArmConfig
 from pcaif_core.episode import PerturbationConfig
 from pcaif_core.experiments.runner import InProcessRunner, run_architecture
-from pcaif_core.pcrnn import PCRNN, PCRNNConfig
+from pcaif_core.pcrnn import PCRNN
+from pcaif_core.pcrnn_parameters import PCRNNConfig
 from pcaif_core.settings import EpisodeBatchRunner, EpisodeSettings
 
 

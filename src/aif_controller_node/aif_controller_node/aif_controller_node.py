@@ -30,7 +30,6 @@ through the forward model, :mod:`pcaif_core.sensing`), and step t waits for it. 
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import replace
 from typing import Optional
@@ -41,9 +40,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from pcaif_core.controller import ActiveInferenceController
-from pcaif_core.precision import PRECISION_NAMES, TRUST_NAMES
 from pcaif_ros import topics
-from pcaif_ros.convert import joint_names, point_in, stamp_ns, vector_in, PointOut, Rejected, VectorOut
+from pcaif_ros.convert import joint_names, point_in, stamp_ns, vector_in, Rejected
 from pcaif_ros.episodes import EpisodeInfo, EpisodeStamps
 from pcaif_ros.join import StampJoin
 from pcaif_ros.node_base import declare_arm, run_node, GraphNode
@@ -51,7 +49,9 @@ from pcaif_ros.qos import EVENT_QOS, STEP_QOS
 from pcaif_ros.status import StatusEvent
 
 from aif_controller_node.controller_params import CONTROLLER_PARAMS, controller_config, declare_controller
+from aif_controller_node.outputs import ControllerOutputs
 from aif_controller_node.pen_feedback import PenFeedback, declare_forward_model, declare_sensing
+from aif_controller_node.tracking import EpisodeTally, EpisodeTracking
 
 
 class AIFControllerNode(GraphNode):
@@ -79,22 +79,10 @@ class AIFControllerNode(GraphNode):
         self.steps = 0
         self._done_stamp = -1  # stamp of the last controlled step
         self.stamps = EpisodeStamps()
-        self._ep = {"steps": 0, "error_norm": 0.0, "error_sq": 0.0, "active": 0}
-        self._unassigned: list = []
+        self.tracking = EpisodeTracking()
         self._last_input = float("-inf")
 
-        def pub(key, msg_type):
-            return self.create_publisher(msg_type, topics.topic(key).name, STEP_QOS)
-
-        self.pub_m_star, self.out_m_star = pub("m_star", JointState), VectorOut(self.names)
-        self.pub_vtarget, self.out_vtarget = pub("visual_target", PointStamped), PointOut()
-        self.pub_o_m, self.out_o_m = pub("o_m", PointStamped), PointOut()
-        self.pub_goal, self.out_goal = pub("goal", PointStamped), PointOut()
-        self.pub_error, self.out_error = pub("error", PointStamped), PointOut()
-        self.pub_error_sq, self.out_error_sq = pub("error_sq", JointState), VectorOut(["error_sq"])
-        self.pub_active, self.out_active = pub("active", JointState), VectorOut(["active"])
-        self.pub_precision, self.out_precision = pub("precision", JointState), VectorOut(list(PRECISION_NAMES))
-        self.pub_trust, self.out_trust = pub("trust", JointState), VectorOut(list(TRUST_NAMES))
+        self.outputs = ControllerOutputs(self, self.names)
         self.create_subscription(PointStamped, topics.topic("o_v").name, self._on_o_v, STEP_QOS)
         self.create_subscription(JointState, topics.topic("m").name, self._on_m, STEP_QOS)
         self.create_subscription(JointState, topics.topic("p").name, self._on_p, STEP_QOS)
@@ -118,10 +106,10 @@ class AIFControllerNode(GraphNode):
         if time.monotonic() - self._last_input > self.timeout:
             return None
         info = self.info
-        if len(self.join) or self._unassigned or self.feedback.busy():
+        if len(self.join) or self.tracking.holding or self.feedback.busy():
             return "a step is in progress" + (f" (episode {info.episode} or the next)" if info else "")
-        if info is not None and self._ep["steps"] < info.steps:
-            return f"episode {info.episode} is running (step {self._ep['steps']} of {info.steps})"
+        if info is not None and self.tracking.tally.steps < info.steps:
+            return f"episode {info.episode} is running (step {self.tracking.tally.steps} of {info.steps})"
         return None
 
     def reconfigure(self, values: dict) -> None:
@@ -149,10 +137,7 @@ class AIFControllerNode(GraphNode):
                 else:
                     self.stale(key, stamp)
         self.stamps.begin(info)
-        self._ep = {"steps": 0, "error_norm": 0.0, "error_sq": 0.0, "active": 0}
-        early, self._unassigned = self._unassigned, []
-        for stamp, e2, active in early:  # steps of this episode controlled before its begin arrived
-            self._account(stamp, e2, active)
+        self._summarise(self.tracking.begin(info))  # with its steps controlled before this begin
         self._release()  # a step waiting for its episode's begin (the measured error needs its step index)
 
     def _on_o_v(self, msg: PointStamped) -> None:
@@ -272,38 +257,17 @@ class AIFControllerNode(GraphNode):
         self.feedback.before_control(self.info, stamp_ns(stamp), m + p, fall_back)
         ctrl = self.controller.step(m, x["o_v"][None, :], p)
         self.feedback.after_control(stamp_ns(stamp), ctrl.m_star)
-        self.pub_m_star.publish(self.out_m_star.fill(stamp, ctrl.m_star[0]))
-        self.pub_vtarget.publish(self.out_vtarget.fill(stamp, ctrl.visual_target[0]))
-        self.pub_o_m.publish(self.out_o_m.fill(stamp, ctrl.o_m[0]))
-        self.pub_goal.publish(self.out_goal.fill(stamp, ctrl.goal[0]))
-        self.pub_error.publish(self.out_error.fill(stamp, ctrl.error[0]))
-        self.pub_error_sq.publish(self.out_error_sq.fill(stamp, ctrl.error_sq))
-        self.pub_active.publish(self.out_active.fill(stamp, ctrl.active.astype(np.float64)))
-        self.pub_precision.publish(self.out_precision.fill(stamp, ctrl.precision[0]))
-        self.pub_trust.publish(self.out_trust.fill(stamp, ctrl.trust[0]))
+        self.outputs.publish(stamp, ctrl)
         self.steps += 1
         self._done_stamp = max(self._done_stamp, stamp_ns(stamp))
-        self._account(stamp_ns(stamp), float(ctrl.error_sq[0]), bool(ctrl.active[0]))
+        self._summarise(self.tracking.account(self.info, stamp_ns(stamp), float(ctrl.error_sq[0]),
+                                              bool(ctrl.active[0])))
 
-    def _account(self, stamp: int, e2: float, active: bool) -> None:
-        """Per-episode tracking statistics; a step of an episode whose begin has not arrived yet
-        (begin and the step's inputs come from different writers) is kept until it does."""
-        info, ep = self.info, self._ep
-        if info is None or stamp >= info.end_ns:
-            self._unassigned.append((stamp, e2, active))
-            del self._unassigned[:-10000]
-            return
-        if info.step_of(stamp) is not None:
-            ep["steps"] += 1
-            ep["error_norm"] += math.sqrt(e2)
-            ep["error_sq"] += e2
-            ep["active"] += int(active)
-            if ep["steps"] == info.steps:
-                # the episode's summary: tracking error = mean ‖eₜ‖ = mean ‖oᵐₜ − T(oᵛₜ)‖
-                n = ep["steps"]
-                self.status(StatusEvent.SUMMARY, episode=info.episode, letter=info.letter, steps=n,
-                            tracking_error=ep["error_norm"] / n, mean_error_sq=ep["error_sq"] / n,
-                            active_fraction=ep["active"] / n, **self.counts.as_dict())
+    def _summarise(self, done: Optional[EpisodeTally]) -> None:
+        """The summary report of the episode whose last step was just counted."""
+        if done is not None and self.info is not None:
+            self.status(StatusEvent.SUMMARY, episode=self.info.episode, letter=self.info.letter, steps=done.steps,
+                        **done.summary(), **self.counts.as_dict())
 
     def _check_timeout(self) -> None:
         held = self.feedback.held

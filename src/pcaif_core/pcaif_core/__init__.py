@@ -9,7 +9,8 @@ from pcaif_core.controller import ActiveInferenceController, ControllerConfig, C
 from pcaif_core.episode import ArmSimulator, EpisodeRunner, PCRNNUnit, PerturbationConfig, ReplayUnit, Trace
 from pcaif_core.learning import LearningRates, LocalLearner
 from pcaif_core.models import ModelFile, load_model, save_model
-from pcaif_core.pcrnn import PCRNN, PCRNNConfig, PCRNNWeights
+from pcaif_core.pcrnn import PCRNN
+from pcaif_core.pcrnn_parameters import PCRNNConfig, PCRNNWeights
 
 __version__ = "0.1.0"
 

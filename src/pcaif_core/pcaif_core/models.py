@@ -18,7 +18,8 @@ import numpy as np
 from pcaif_core.arm import ArmConfig
 from pcaif_core.data import Preprocessing
 from pcaif_core.npzfile import read_npz, write_npz
-from pcaif_core.pcrnn import PCRNN, PCRNNConfig, PCRNNWeights
+from pcaif_core.pcrnn import PCRNN
+from pcaif_core.pcrnn_parameters import PCRNNConfig, PCRNNWeights
 from pcaif_core.recognition import RecognitionCalibration
 
 __all__ = ["FORMAT_VERSION", "ModelFile", "ModelFileError", "save_model", "load_model"]

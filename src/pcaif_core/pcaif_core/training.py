@@ -22,7 +22,8 @@ from pcaif_core.data import LetterSplit
 from pcaif_core.episode import EpisodeRunner, PCRNNUnit, ReplayUnit
 from pcaif_core.learning import LearningRates, LocalLearner
 from pcaif_core.models import ModelFile
-from pcaif_core.pcrnn import PCRNN, PCRNNConfig
+from pcaif_core.pcrnn import PCRNN
+from pcaif_core.pcrnn_parameters import PCRNNConfig
 from pcaif_core.validation import check_positive_int
 
 __all__ = [

@@ -21,7 +21,8 @@ import numpy as np
 from pcaif_core.experiments.context import Context
 from pcaif_core.experiments.figures import figure, save_figure
 from pcaif_core.learning import LearningRates, LocalLearner
-from pcaif_core.pcrnn import PCRNN, PCRNNConfig, Posterior
+from pcaif_core.pcrnn import PCRNN, Posterior
+from pcaif_core.pcrnn_parameters import PCRNNConfig
 
 TARGET = np.array([0.8, -0.6])
 STEPS = 60
