@@ -49,6 +49,7 @@ def test_from_dataset_round_trip(demo_bag, data_path):
     from pcaif_bag.bagio import Bag, episodes
     from pcaif_bag.dataset import dataset_trajectories
     from pcaif_bag.inspection import episode_series
+    from pcaif_bag.recorded_episodes import recorded_episodes, restamp, stamp_of
 
     want = dataset_trajectories(("a", "b", "c"), data_path, per_letter=2)
     with Bag(demo_bag) as bag:
@@ -58,6 +59,14 @@ def test_from_dataset_round_trip(demo_bag, data_path):
         assert [e["letter"] for e in eps] == ["a", "a", "b", "b", "c", "c"]
         assert [e["episode"] for e in eps] == list(range(6))
         series = episode_series(bag, ["teacher"])
+        # what the lockstep replay plays: per start request, its 60 steps of one teacher point each
+        replayed = recorded_episodes(bag, "/pcaif/episode/start", {"/pcaif/visual/teacher"}, None, pytest.fail)
+        assert [e.label.split()[0] for e in replayed] == ["a", "a", "b", "b", "c", "c"]
+        assert all(len(e.steps) == 60 and all(len(step) == 1 for step in e.steps) for e in replayed)
+        first = replayed[0].steps[0][0]
+        moved = restamp(first.data, 12_345_000_000_007)
+        assert stamp_of(moved) == 12_345_000_000_007 and moved[12:] == bytes(first.data)[12:]
+        np.testing.assert_array_equal([stamp_of(step[0].data) for step in replayed[1].steps], series[1]["stamps"])
     for (letter, traj), e in zip(want, series):
         assert e["letter"] == letter
         assert e["teacher"].shape == (60, 2)

@@ -22,9 +22,7 @@ names, names relative to the bag's graph namespace, or keys of ``pcaif_ros.topic
 from __future__ import annotations
 
 import argparse
-import bisect
 import json
-import struct
 import sys
 import time
 from typing import Any, Callable, Optional
@@ -35,9 +33,10 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-from pcaif_bag.bagio import Bag, BagMessage, episodes
+from pcaif_bag.bagio import Bag, BagMessage
 from pcaif_bag.errors import BagError
 from pcaif_bag.play_options import PlayOptions, add_arguments
+from pcaif_bag.recorded_episodes import recorded_episodes, restamp
 from pcaif_bag.typesupport import NS_PER_S, has_header, msg_class, qos_from_rosbags
 from pcaif_ros.status import StatusError, StatusEvent, StatusMessage
 from pcaif_ros.topics import BY_KEY, resolve, topic
@@ -70,23 +69,6 @@ def select_topics(bag: Bag, opts: PlayOptions) -> dict[str, str]:
             raise BagError(f"{bag.path}: cannot remap {src}: no such topic in the bag")
         remap[src] = dst if dst.startswith("/") else "/" + dst
     return {t: remap.get(t, t) for t in chosen}
-
-
-_STAMP = struct.Struct("<iI")
-
-
-def _restamp(data, stamp_ns: int) -> bytes:
-    """The CDR bytes with the header stamp (first field) replaced."""
-    buf = bytearray(data)
-    if not buf[1] & 1:
-        raise BagError("big-endian CDR cannot be re-stamped")
-    _STAMP.pack_into(buf, 4, *divmod(int(stamp_ns), NS_PER_S))
-    return bytes(buf)
-
-
-def _stamp_of(data) -> int:
-    sec, nsec = _STAMP.unpack_from(data, 4)
-    return sec * NS_PER_S + nsec
 
 
 class _Player:
@@ -163,7 +145,7 @@ class _Player:
             raise BagError(f"lockstep replay publishes per-step stamped topics and episode/start only; "
                            f"not {sorted(others)}")
         # the bag's episodes and, per episode, the distinct stamps of its steps
-        recorded = self._recorded_episodes(start_topic, stepped)
+        recorded = recorded_episodes(bag, start_topic, stepped, self.opts.namespace, self.log.warning)
         qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
         events: list = []
 
@@ -202,16 +184,16 @@ class _Player:
         self.aborted: list[str] = []
         for ep in recorded:
             need = self._reporting_nodes(live_ns)  # the episode is over when these reported "done"
-            self.publish(ep["start"])
-            begin = json.loads(self._wait(events, "begin", f"the graph did not begin the episode {ep['label']!r}")[1])
+            self.publish(ep.start)
+            begin = json.loads(self._wait(events, "begin", f"the graph did not begin the episode {ep.label!r}")[1])
             episode, stamp0, dt = int(begin["episode"]), int(begin["stamp0_ns"]), int(begin["dt_ns"])
-            steps = ep["steps"]
+            steps = ep.steps
             done: set[str] = set()
             aborted = None
             ran = 0
             while aborted is None and not need <= done:
                 ev = self._wait(events, ("tick", "status"),
-                                f"the graph stopped after step {ran} of episode {ep['label']!r}")
+                                f"the graph stopped after step {ran} of episode {ep.label!r}")
                 if ev[0] == "status":
                     st = self._status(ev[1])
                     if st is None or st.episode != episode:
@@ -226,14 +208,14 @@ class _Player:
                 if r or k < 0:
                     continue  # not a step of this episode
                 for m in steps[k] if k < len(steps) else []:
-                    data = m.data if self.opts.keep_stamps else _restamp(m.data, stamp)
+                    data = m.data if self.opts.keep_stamps else restamp(m.data, stamp)
                     self.publish(m, data)
                 ran = k + 1
             if aborted is not None:
-                self.aborted.append(ep["label"])
-                self.log.error(f"episode {ep['label']!r} aborted by the graph: {aborted}")
+                self.aborted.append(ep.label)
+                self.log.error(f"episode {ep.label!r} aborted by the graph: {aborted}")
             elif ran != len(steps):
-                self.log.warning(f"episode {ep['label']!r}: the graph ran {ran} steps, the bag has {len(steps)}")
+                self.log.warning(f"episode {ep.label!r}: the graph ran {ran} steps, the bag has {len(steps)}")
         if self.aborted:
             raise BagError(f"the graph aborted episode(s) {self.aborted} during the replay of {bag.path}")
 
@@ -268,43 +250,6 @@ class _Player:
             if time.monotonic() > deadline:
                 raise BagError(f"lockstep replay of {self.bag.path}: {what} within {self.opts.step_timeout} s")
             self.spin(0.01)
-
-    def _recorded_episodes(self, start_topic: str, stepped: set[str]) -> list[dict]:
-        """[{start: BagMessage, label, steps: [[BagMessage, ...] per step]}] in bag order.
-
-        With the arm's ``episode/begin`` announcements in the bag, the k-th start request goes with
-        the k-th announced episode and a message belongs to the episode whose stamps
-        [stamp0, stamp0 + steps·dt) hold its header stamp. Without them (a demonstration bag),
-        the messages logged between two start requests belong to the first one. Within an
-        episode, step k is the k-th distinct header stamp."""
-        bag = self.bag
-        starts = [m for m in bag.messages([start_topic])]
-        if not starts:
-            raise BagError(f"{bag.path}: no episode/start message to replay")
-        out = [{"start": m, "label": bag.deserialize(m).data, "steps": {}} for m in starts]
-        announced = [e for e in episodes(bag, self.opts.namespace) if "stamp0" in e and "dt_ns" in e]
-        if bag.graph_topic("begin", self.opts.namespace, required=False) and announced:
-            if len(announced) != len(starts):
-                self.log.warning(f"{bag.path}: {len(starts)} episode starts but {len(announced)} begins: "
-                                 f"replaying the first {min(len(starts), len(announced))}")
-                out = out[: len(announced)]
-            spans = [(int(e["stamp0"]), int(e["stamp0"]) + int(e["steps"]) * int(e["dt_ns"])) for e in announced]
-            for m in bag.messages(sorted(stepped)):
-                s = _stamp_of(m.data)
-                for i, (lo, hi) in enumerate(spans[: len(out)]):
-                    if lo <= s < hi:
-                        out[i]["steps"].setdefault(s, []).append(m)
-                        break
-        else:
-            times = [m.timestamp for m in starts]
-
-            for m in bag.messages(sorted(stepped)):
-                i = bisect.bisect_right(times, m.timestamp) - 1
-                if i >= 0:
-                    out[i]["steps"].setdefault(_stamp_of(m.data), []).append(m)
-        for e in out:
-            e["steps"] = [e["steps"][s] for s in sorted(e["steps"])]
-        return out
 
 
 def play(path: str, opts: PlayOptions, args: Optional[list[str]] = None) -> dict:
