@@ -95,6 +95,16 @@ def play_into_graph(client, procs, demo, env, ready, node: str = "visual_pcrnn")
     return r
 
 
+def writers_matched_one_more(client, before: dict, names) -> bool:
+    """Every node's writer of a topic of ``names`` has matched one reader more than in the endpoint
+    reports ``before`` (``client.endpoint_reports()`` taken before a recorder started): the
+    recorder gets the first messages too (volatile QoS loses what is sent before the match)."""
+    writers = [(node, t, count) for node, ev in before.items() for t, count in ev["publishers"].items() if t in names]
+    assert writers, f"no node of {sorted(before)} writes any of {sorted(names)}"
+    now = client.endpoint_reports(tuple(before))
+    return all(now.get(node, before[node])["publishers"].get(t, 0) > count for node, t, count in writers)
+
+
 def wait_until(pred, timeout: float, what: str, interval: float = 0.05):
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:

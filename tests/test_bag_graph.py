@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 import yaml
 
-from bag_support import cleanup, PY, ROOT, pcaif, play_into_graph, ros_env, start_recorder, stop
+from bag_support import cleanup, PY, ROOT, pcaif, play_into_graph, ros_env, start_recorder, stop, writers_matched_one_more
 
 pytestmark = pytest.mark.graph
 
@@ -109,11 +109,12 @@ def test_replayed_visual_stream_drives_the_motor_side_to_1e_9(graph_bag, tmp_pat
         procs.start()
         client = GraphClient(listen=(), domain_id=dom, name="bag_test_client")
         client.wait_for_graph(procs, 60.0, nodes=tuple(side))
+        before = client.endpoint_reports(tuple(side))
         rec = start_recorder(env, replay, "topics:=[" + ",".join(f"'{n}'" for n in names) + "]")
 
         def recorder_ready():
             return all(any(i.node_name == "pcaif_bag_recorder" for i in client.node.get_subscriptions_info_by_topic(n))
-                       for n in names)
+                       for n in names) and writers_matched_one_more(client, before, names)
 
         client.spin_for(0.1)
         deadline = time.monotonic() + 30

@@ -12,7 +12,7 @@ import time
 import numpy as np
 import pytest
 
-from bag_support import PY, ROOT, cleanup, pcaif, play_into_graph, ros_env, start_recorder, stop
+from bag_support import PY, ROOT, cleanup, pcaif, play_into_graph, ros_env, start_recorder, stop, writers_matched_one_more
 from pcaif_bag.dataset import dataset_trajectories
 from pcaif_bag.recognition_plot import plot_recognition, recognition_series
 from pcaif_core.data import ALPHABET
@@ -81,17 +81,11 @@ def test_demonstrations_replayed_from_a_bag_are_recognised_as_in_the_core(tmp_pa
         procs.start()
         client = GraphClient(listen=(), domain_id=dom, name="recognition_test_client")
         client.wait_for_graph(procs, 60.0)
-        recorded = {"visual_pcrnn": "/pcaif/visual/causes", "arm_sim": "/pcaif/episode/begin"}
+        recorded = ["/pcaif/visual/causes", "/pcaif/episode/begin"]
         before = client.endpoint_reports()
-        recorder = start_recorder(env, tmp_path / "rec", f"topics:={list(recorded.values())!r}".replace('"', "'"))
-
-        def recorder_matched(n) -> bool:  # the writers of the recorded topics count one reader more
-            now = client.endpoint_reports()
-            return all(now.get(node, before[node])["publishers"].get(t, 0) > before[node]["publishers"].get(t, 0)
-                       for node, t in recorded.items())
-
+        recorder = start_recorder(env, tmp_path / "rec", f"topics:={recorded!r}".replace('"', "'"))
         play_into_graph(client, procs, demo, env, lambda n: n.count_subscribers("/pcaif/visual/teacher") >= 1
-                        and recorder_matched(n))
+                        and writers_matched_one_more(client, before, recorded))
         client = None
         time.sleep(1.0)  # the recorder writes the last causes
     finally:
