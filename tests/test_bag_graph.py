@@ -42,11 +42,28 @@ def graph_bag(tmp_path_factory):
             "recorder_log": (d / "log" / "pcaif_recorder.log").read_text()}
 
 
+class _BeginsCut:
+    """A bag whose last ``cut`` episode/begin messages are missing."""
+
+    def __init__(self, bag, cut: int) -> None:
+        self._bag, self._cut = bag, cut
+
+    def __getattr__(self, name):
+        return getattr(self._bag, name)
+
+    def messages(self, names=None):
+        got = list(self._bag.messages(names))
+        begins = [i for i, m in enumerate(got) if m.topic.endswith("/episode/begin")]
+        drop = set(begins[len(begins) - self._cut:])
+        return [m for i, m in enumerate(got) if i not in drop]
+
+
 def test_graph_bag_has_every_topic_with_nothing_lost(graph_bag):
     from pcaif_ros import topics
 
     from pcaif_bag.bagio import Bag, episodes
     from pcaif_bag.inspection import episode_series
+    from pcaif_bag.recorded_episodes import recorded_episodes, stamp_of
 
     m = graph_bag["metrics"]
     n_ep, steps = m["episodes"], m["steps"]
@@ -80,6 +97,17 @@ def test_graph_bag_has_every_topic_with_nothing_lost(graph_bag):
         series = episode_series(bag, ["error_sq"])
         for e, pe in zip(series, m["per_episode"]):
             assert float(np.mean(np.sqrt(e["error_sq"][:, 0]))) == pytest.approx(pe["tracking_error"], abs=1e-12)
+        # what a lockstep replay plays: the episodes the arm announced, each step's stamps within its span
+        start, prediction = topics.resolve("episode/start"), topics.resolve("visual/prediction")
+        warned: list[str] = []
+        replayed = recorded_episodes(bag, start, {prediction}, None, warned.append)
+        assert not warned and [e.label.split()[0] for e in replayed] == LETTERS.split(",")
+        for e, ep in zip(replayed, eps):
+            assert [stamp_of(s[0].data) for s in e.steps] == [ep["stamp0"] + k * ep["dt_ns"] for k in range(ep["steps"])]
+        # a bag with one begin fewer than its starts: the first ones are paired, and that is said
+        short = recorded_episodes(_BeginsCut(bag, 1), start, {prediction}, None, warned.append)
+        assert len(short) == 2 and [e.label for e in short] == [e.label for e in replayed[:2]]
+        assert warned == [f"{bag.path}: 3 episode starts but 2 begins: replaying the first 2"]
     assert "NOT written" not in graph_bag["recorder_log"]
     written = int(graph_bag["recorder_log"].rsplit("messages written of", 1)[1].split()[0])
     assert written == sum(counts.values())

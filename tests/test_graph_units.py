@@ -142,6 +142,17 @@ def test_controller_tracking_counts_each_step_for_its_episode_and_holds_early_on
     done = tr.account(second, 40, 16.0, False)
     assert done is not None and done.summary() == pytest.approx(
         {"tracking_error": 3.5, "mean_error_sq": 12.5, "active_fraction": 0.5})
+    assert tr.account(second, 40, 16.0, False) is None  # reported once: a step more does not complete it again
+    # an episode all of whose steps came before its begin is complete when the begin arrives
+    third = EpisodeInfo(episode=2, letter="c", steps=2, stamp0_ns=50, dt_ns=10)
+    assert tr.account(second, 50, 1.0, True) is None and tr.account(second, 60, 1.0, True) is None
+    done = tr.begin(third)
+    assert done is not None and done.steps == 2 and done.summary()["active_fraction"] == 1.0
+    # an episode that never begins holds at most HELD_MAX steps
+    for k in range(tr.HELD_MAX + 5):
+        tr.account(third, 10**6 + 10 * k, 0.0, False)
+    late = EpisodeInfo(episode=3, letter="a", steps=tr.HELD_MAX + 5, stamp0_ns=10**6, dt_ns=10)
+    assert tr.begin(late) is None and tr.tally.steps == tr.HELD_MAX  # the 5 oldest were dropped
 
 
 def test_user_params_files_are_merged_per_node(tmp_path):

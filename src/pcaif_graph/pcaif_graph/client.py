@@ -90,6 +90,8 @@ class GraphClient:
         self._param_clients: dict = {}
         self.listen = tuple(listen)
         self._buf: dict[str, dict[int, np.ndarray]] = {k: {} for k in self.listen}
+        # the topics this client reads: the graph is up when their writers have matched it too
+        self.reads = {topics.resolve(topics.topic(k).name, self.namespace) for k in ("status", "begin", *self.listen)}
         for key in self.listen:
             t = topics.topic(key)
             self.node.create_subscription(_msg_class(t.type), t.name, self._collector(key, t.type), STEP_QOS)
@@ -147,10 +149,10 @@ class GraphClient:
     def wait_for_graph(self, procs: Optional[GraphProcesses], timeout: float = 30.0,
                        nodes: Sequence[str] = tuple(NODES)) -> None:
         """Wait until every node of ``nodes`` is up and has matched, on its own writers and
-        readers, every peer among them: each node reports its endpoints' matched counts
-        (GraphNode._report_endpoints); a writer must see every reader the other nodes created on
-        its topic, a reader every writer. (A step message written before its reader matched would
-        be lost with volatile QoS.)"""
+        readers, every peer among them and this client: each node reports its endpoints' matched
+        counts (GraphNode._report_endpoints); a writer must see every reader the other nodes and
+        this client created on its topic, a reader every writer. (A message written before its
+        reader matched would be lost with volatile QoS.)"""
         deadline = time.monotonic() + timeout
         while True:
             if procs is not None:
@@ -183,6 +185,8 @@ class GraphClient:
                 readers.setdefault(name, set()).add(n)
             for name in ev["publishers"]:
                 writers.setdefault(name, set()).add(n)
+        for name in self.reads:
+            readers.setdefault(name, set()).add(self.node.get_fully_qualified_name())
         out = []
         for n, ev in latest.items():
             for name, count in ev["publishers"].items():
