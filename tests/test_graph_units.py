@@ -155,6 +155,36 @@ def test_controller_tracking_counts_each_step_for_its_episode_and_holds_early_on
     assert tr.begin(late) is None and tr.tally.steps == tr.HELD_MAX  # the 5 oldest were dropped
 
 
+def test_the_graph_is_up_only_when_the_nodes_writers_have_matched_the_runner_too():
+    """wait_for_graph's condition, on endpoint reports: a writer must count every reader the other
+    nodes have on its topic and the runner's own (its begin and status readers, and what it listens to)."""
+    from pcaif_graph.client import GraphClient
+    from pcaif_ros.status import StatusEvent, StatusMessage
+
+    client = GraphClient(listen=("pen",), domain_id=232, name="endpoint_units_client")
+    try:
+        def report(node, publishers, subscriptions):
+            client.events.append(StatusMessage(node, StatusEvent.ENDPOINTS,
+                                               {"publishers": publishers, "subscriptions": subscriptions}))
+
+        begin, pen = "/pcaif/episode/begin", "/pcaif/arm/pen"
+        report("arm_sim", {begin: 1, pen: 1}, {})
+        report("visual_pcrnn", {}, {begin: 1})
+        # the visual node's begin reader is matched on both sides, the runner's is not yet (its pen
+        # reader is: the one reader of arm/pen)
+        unmatched = client._unmatched_endpoints(("arm_sim", "visual_pcrnn"))
+        assert unmatched == [f"arm_sim writes {begin} to 1 of 2 readers"], unmatched
+        report("arm_sim", {begin: 2, pen: 0}, {})
+        unmatched = client._unmatched_endpoints(("arm_sim", "visual_pcrnn"))
+        assert unmatched == [f"arm_sim writes {pen} to 0 of 1 readers"], unmatched
+        report("arm_sim", {begin: 2, pen: 1}, {})
+        assert client._unmatched_endpoints(("arm_sim", "visual_pcrnn")) == []
+        assert client._unmatched_endpoints(("arm_sim", "visual_pcrnn", "motor_pcrnn")) == [
+            "motor_pcrnn: no endpoint report yet"]
+    finally:
+        client.close()
+
+
 def test_user_params_files_are_merged_per_node(tmp_path):
     from pcaif_graph.params_file import merge_user_params
 
