@@ -1,5 +1,5 @@
 """The shared parts of the graph without processes: the topic table, message validation, the
-exact-stamp join, episode stamps."""
+exact-stamp join, episode stamps, the controller's per-episode tally, the readiness condition."""
 
 from __future__ import annotations
 
