@@ -43,11 +43,15 @@ def test_train_infer_plot_round_trip(tmp_path, data_path):
     assert len(sel["grid"]) == 12
     assert (ms["settings"]["alpha_h"], ms["settings"]["alpha_c"]) == (sel["alpha_h"], sel["alpha_c"])
     assert ms["accuracy"] >= 0.9
+    # the training runs' metrics beside one of another kind (a glob such as models/*.json names both)
     r = run("plot", "--visual", tmp_path / "v.npz", "--motor", tmp_path / "m.npz", "--metrics", tmp_path / "v.json",
-            tmp_path / "m.json", "--data", data_path, "--out", tmp_path / "fig")
+            tmp_path / "m.json", tmp_path / "i.json", "--data", data_path, "--out", tmp_path / "fig")
     assert r.returncode == 0, r.stderr
+    assert "No artists" not in r.stderr  # no empty panel for i.json
     for name in ("visual_prediction.png", "motor_writing.png", "training_curves.png"):
         assert (tmp_path / "fig" / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    r = run("plot", "--visual", tmp_path / "v.npz", "--metrics", tmp_path / "i.json", "--out", tmp_path / "fig2")
+    assert r.returncode == 2 and "is the metrics JSON of a training run" in r.stderr, r.stderr
 
 
 def test_missing_data_tells_how_to_fetch_it(tmp_path):
@@ -63,6 +67,7 @@ def test_bad_model_and_parameters_are_clear_errors(tmp_path, data_path):
     bad.write_bytes(b"garbage")
     r = run("infer", "--visual", bad, "--data", data_path)
     assert r.returncode == 2 and "bad.npz is not a readable model file" in r.stderr and "Traceback" not in r.stderr
+    assert "not an .npz archive" in r.stderr and "pickle" not in r.stderr  # not numpy's advice to unpickle it
     r = run("train-visual", "--out", tmp_path / "v.npz", "--tau", "0", "--data", data_path)
     assert r.returncode == 2 and "tau" in r.stderr
     r = run("train-visual", "--out", tmp_path / "v.npz", "--tau", "nan", "--data", data_path)

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 import scipy.io
 
-from pcaif_core.data import DATA_ENV, DataError, Preprocessing, letter_split, load_character_trajectories, preprocess
+from pcaif_core.data import (ALPHABET, DATA_ENV, DataError, Preprocessing, letter_split, load_character_trajectories,
+                             parse_letters, preprocess)
 
 
 def test_labelled_half_loads_with_its_letters(dataset):
@@ -106,3 +107,11 @@ def test_corrupt_file_is_a_clear_error(tmp_path, data_path):
     q.write_bytes(b"not a matlab file at all" * 10)
     with pytest.raises(DataError, match="cannot read .*garbage.mat"):
         load_character_trajectories(q)
+
+
+def test_letters_are_written_as_a_list_a_word_or_all():
+    assert parse_letters("a,b,c") == parse_letters("abc") == parse_letters(" a, b, c ") == ("a", "b", "c")
+    assert parse_letters("all") == tuple(ALPHABET)
+    for bad in ("a,,b", "a,b,", "", "a,bc", "ab,c"):
+        with pytest.raises(ValueError, match="single characters"):
+            parse_letters(bad)

@@ -206,3 +206,13 @@ def test_graph_run_names_letters_no_model_knows_before_starting_anything(capsys)
     assert "letters x are not letters of the data set" in capsys.readouterr().err
     assert main(["graph", "run", "--letters", "a,z", "--motor", str(ROOT / "models" / "motor_abc.npz"), "--quiet"]) == 2
     assert "letters z are not among the motor model's abc" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("value,why", [("nan", "the value must be a finite number"), (".inf", "the value must be a finite number"),
+                                       ("-Infinity", "the value must be a finite number"), ("[", "not a YAML value")])
+def test_a_set_value_that_no_node_can_take_is_refused_before_anything_starts(value, why, capsys):
+    t0 = time.monotonic()
+    assert main(["graph", "run", "--letters", "a", "--set", f"aif_controller.alpha_m={value}", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert f"--set aif_controller.alpha_m={value}: {why}" in err, err
+    assert time.monotonic() - t0 < 5  # refused while parsing: no node was started and waited for

@@ -67,7 +67,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     q.add_argument("--out", required=True, help="bag directory to create")
     q.add_argument("--data", help="Character Trajectories file (default: $PCAIF_DATA or the shared data)")
     q.add_argument("--per-letter", type=int, default=20, help="trajectories per letter (20)")
-    q.add_argument("--skip", type=int, default=0, help="skip this many samples per letter first (20: the test set)")
+    q.add_argument("--skip", type=int, default=0, help="skip this many samples per letter first (default 0; 20 skips the training ones: the test set)")
     q.add_argument("--steps", type=int, default=60, help="T, steps per trajectory (60)")
     q.add_argument("--period", type=float, default=0.01, help="seconds between steps in the bag (0.01)")
     q.add_argument("--namespace", default="/pcaif", help="namespace of the graph topics (/pcaif)")

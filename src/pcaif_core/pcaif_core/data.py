@@ -48,10 +48,10 @@ def parse_letters(text: str) -> tuple[str, ...]:
     """Letters written as "a,b,c", "abc", or "all" (the data set's 20 letters); ValueError otherwise."""
     if text.strip() == "all":
         return tuple(ALPHABET)
-    parts = [p.strip() for p in text.replace(" ", "").split(",") if p.strip()]
+    parts = [p.strip() for p in text.replace(" ", "").split(",")]
     if len(parts) == 1 and len(parts[0]) > 1:
         parts = list(parts[0])
-    if not parts or any(len(p) != 1 for p in parts):
+    if not parts or any(len(p) != 1 for p in parts):  # an empty entry ("a,,b") too
         raise ValueError(f"letters must be single characters separated by commas, or 'all', got {text!r}")
     return tuple(parts)
 UCI_URL = "https://archive.ics.uci.edu/dataset/175/character+trajectories"

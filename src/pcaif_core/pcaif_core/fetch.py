@@ -271,10 +271,10 @@ def _run_fetch(args: argparse.Namespace) -> int:
 def _run_where() -> int:
     env = os.environ.get(DATA_ENV)
     try:
-        found, problem = resolve_data_path(), ""
-    except DataError as exc:
-        found, problem = None, str(exc).split("\n")[0]
-    print(f"default data file: {found if found else 'none (' + problem + ')'}")
+        found = resolve_data_path()
+    except DataError:
+        found = None
+    print(f"default data file: {found if found else 'none found (pcaif data fetch, --data FILE or $' + DATA_ENV + ')'}")
     print(f"${DATA_ENV}: {env if env else 'not set'}")
     print("looked in, in order, when neither --data nor $" + DATA_ENV + " is given:")
     for p in default_data_candidates():

@@ -40,6 +40,8 @@ def read_npz(path: str | os.PathLike[str], error: type[Exception], what: str) ->
     path = Path(path)
     if not path.is_file():
         raise error(f"{what} file not found: {path}")
+    if not zipfile.is_zipfile(path):  # numpy would try it as a .npy or a pickle and say so
+        raise error(f"{path} is not a readable {what} file: not an .npz archive (another kind of file, or cut short)")
     try:
         with np.load(path, allow_pickle=False) as z:
             arrays = {k: z[k] for k in z.files}

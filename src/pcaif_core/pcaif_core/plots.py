@@ -72,21 +72,28 @@ def plot_letters(
     return save(fig, path)
 
 
-def plot_training_curves(path: Path, metrics: list[dict[str, Any]]) -> Path:
-    """Visual MSE and motor tracking / test distance against iterations."""
+def has_training_curve(metrics: dict[str, Any]) -> bool:
+    """Whether a metrics JSON is a training run's (``pcaif train-visual`` / ``train-motor``)."""
+    curve = metrics.get("curve")
+    return isinstance(curve, dict) and "iteration" in curve and ("mse" in curve or "tracking_distance" in curve)
+
+
+def plot_training_curves(path: Path, metrics: list[tuple[str, dict[str, Any]]]) -> Path:
+    """Visual MSE and motor tracking / test distance against iterations, a panel per
+    (name, metrics) of a training run."""
     fig, axes = figure(max(len(metrics), 1), size=4.0)
-    for ax, m in zip(axes[0], metrics):
-        curve = m.get("curve", {})
-        it = curve.get("iteration", [])
+    for ax, (name, m) in zip(axes[0], metrics):
+        curve = m["curve"]
+        it = curve["iteration"]
         if "mse" in curve:
             ax.semilogy(it, curve["mse"], label="training MSE")
-            ax.set_title("visual training")
+            ax.set_title(f"visual training ({name})")
         if "tracking_distance" in curve:
             ax.plot(it, curve["tracking_distance"], label="tracking ‖f(m) − oᵛ‖")
             ax.plot(it, curve["test_distance"], label="test ‖f(m) − test letters‖")
             if "visual_test_distance" in m:
                 ax.axhline(m["visual_test_distance"], color="k", ls=":", label="visual prediction to test")
-            ax.set_title("motor training")
+            ax.set_title(f"motor training ({name})")
         ax.set_xlabel("iteration")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
@@ -122,7 +129,11 @@ def plot_models(
         picks = np.linspace(0, steps - 1, 5).astype(int)
         arms = np.stack([arm.link_points(m[i, picks]) for i in range(len(letters))])
         written.append(plot_letters(out / "motor_writing.png", letters, o_v, drawn, refs, arms, title="arm writes"))
-    loaded = [json.loads(Path(p).read_text()) for p in metrics]
-    if loaded:
-        written.append(plot_training_curves(out / "training_curves.png", loaded))
+    # the training runs among the metrics files (a glob such as models/*.json also names others)
+    runs = [(Path(p).stem, m) for p in metrics for m in [json.loads(Path(p).read_text())] if has_training_curve(m)]
+    if metrics and not runs:
+        raise ValueError(f"none of {[str(p) for p in metrics]} is the metrics JSON of a training run "
+                         "(pcaif train-visual / train-motor --metrics)")
+    if runs:
+        written.append(plot_training_curves(out / "training_curves.png", runs))
     return written

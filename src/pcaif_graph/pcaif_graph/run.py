@@ -4,6 +4,7 @@ one episode per letter, the metrics of the run (exit status: see :mod:`pcaif_gra
 from __future__ import annotations
 
 import functools
+import math
 import os
 import signal
 import sys
@@ -48,7 +49,21 @@ def split_nodes(args) -> tuple[list[str], list[str]]:
 
 
 def _yaml_value(text: str):
-    return yaml.safe_load(text)
+    """A --set value as the node will get it; NaN and infinities (``nan``, ``.inf``, …) refused
+    here, before any node starts."""
+    try:
+        value = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ValueError(f"not a YAML value ({str(exc).splitlines()[0]})") from None
+    number = value
+    if isinstance(value, str):
+        try:
+            number = float(value)
+        except ValueError:
+            return value
+    if isinstance(number, float) and not math.isfinite(number):
+        raise ValueError(f"the value must be a finite number, got {text!r}")
+    return value
 
 
 @functools.lru_cache(maxsize=8)
@@ -107,7 +122,10 @@ def build_params(args) -> dict[str, dict]:
         node, dot, name = key.partition(".")
         if not sep or not dot or node not in per:
             raise ValueError(f"--set wants NODE.PARAM=VALUE with NODE one of {', '.join(per)}, got {item!r}")
-        per[node][name] = _yaml_value(value)
+        try:
+            per[node][name] = _yaml_value(value)
+        except ValueError as exc:
+            raise ValueError(f"--set {item}: {exc}") from None
     _check_letters(args.letters, per)
     return per
 

@@ -43,7 +43,7 @@ REGISTRY: dict[str, tuple[str, Callable[[Context], dict[str, Any]]]] = {
     "recognition": ("the whole alphabet: recognition accuracy vs letters and fraction seen, variants, DTW / Euclidean 1-NN",
                     _lazy("recognition")),
     "impairment": ("fig. 12 (+16): impaired visual RNN, with and without motor→visual correction", _lazy("impairment")),
-    "precision": ("both pathways at once, weighted by learned precisions, vs the paper's fixed gains (issue 11)",
+    "precision": ("both pathways at once, weighted by learned precisions, vs the paper's fixed gains",
                   _lazy("precision")),
     "body": ("a learned forward model (motor babbling) and a change of body: writing with f̂ vs f, "
              "adaptation after the links change", _lazy("body")),

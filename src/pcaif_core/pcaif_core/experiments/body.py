@@ -1,4 +1,4 @@
-"""A forward model the controller learns, and a change of body (issue 11 §2).
+"""A forward model the controller learns, and a change of body.
 
 (a) Motor babbling: the arm executes smooth random commands, f̂ (:class:`LearnedForwardModel`)
     learns from the observed pen; its held-out error ‖f̂(m) − f(m)‖ against babbling steps.

@@ -1,4 +1,4 @@
-"""Control through the measured pen (issue 11 §3): writing error against the sensor's delay
+"""Control through the measured pen: writing error against the sensor's delay
 (0, 1, 2, 5, 10 steps) and noise σ, for three sensory errors (:mod:`pcaif_core.sensing`):
 
 - ``forward_model``: eₜ = f(m̃ₜ) − T(oᵛₜ), the paper's (no sensor: flat in delay and noise);
