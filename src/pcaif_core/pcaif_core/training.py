@@ -151,9 +151,9 @@ def train_visual(
             curve.append((it + 1, mse))
             if callback:
                 callback(it, mse)
+            if it % 50 == 0 or it == cfg.iterations - 1:  # the last shown is the final MSE
+                bar.set_postfix(mse=f"{mse:.4f}", refresh=False)
             bar.update(1)
-            if it % 50 == 0:
-                bar.set_postfix(mse=f"{mse:.4f}")
     seconds = time.perf_counter() - t0
     metrics = {
         "final_mse": curve[-1][1],
