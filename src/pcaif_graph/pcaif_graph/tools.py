@@ -17,6 +17,7 @@ import yaml
 from rclpy.node import Node
 from rclpy.parameter import Parameter, parameter_value_to_python
 from rclpy.parameter_client import AsyncParameterClient
+from rclpy.executors import ExternalShutdownException
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 __all__ = ["list_main", "echo_main", "param_main"]
@@ -106,7 +107,7 @@ def echo_main(argv: Optional[Sequence[str]] = None) -> int:
             if a.timeout and time.monotonic() - t0 > a.timeout:
                 break
             rclpy.spin_once(node, timeout_sec=0.1)
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, ExternalShutdownException):  # Ctrl-C, or SIGTERM (rclpy's handler shuts down)
         pass
     finally:
         node.destroy_node()
