@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Benchmark: how long a full 20-letter training of both models takes here (the recipes of the
-shipped models/visual_all.npz and motor_all.npz, ``pcaif_core.training.ALPHABET_VISUAL`` and
+shipped models/visual_all.npz and motor_all.npz, ``pcaif_apps.training.ALPHABET_VISUAL`` and
 ``ALPHABET_MOTOR``), against the goal of 30 minutes for both.
 
 Each training is run for a slice of its iterations (the time per iteration is constant: the batch
@@ -23,11 +23,11 @@ from dataclasses import replace
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "src" / "pcaif_core"))
+sys.path.insert(0, str(ROOT / "src" / "pcaif_apps"))
 
-from pcaif_core.data import ALPHABET, letter_split, load_character_trajectories  # noqa: E402
-from pcaif_core.models import load_model  # noqa: E402
-from pcaif_core.training import ALPHABET_MOTOR, ALPHABET_VISUAL, VisualTrainingConfig, train_motor, train_visual  # noqa: E402
+from pcaif_model.data import ALPHABET, letter_split, load_character_trajectories  # noqa: E402
+from pcaif_model.models import load_model  # noqa: E402
+from pcaif_apps.training import ALPHABET_MOTOR, ALPHABET_VISUAL, VisualTrainingConfig, train_motor, train_visual  # noqa: E402
 
 GOAL_MINUTES = 30.0
 

@@ -44,10 +44,10 @@ def machine_times() -> dict[str, float]:
 
 
 def in_process_step_time(vpath: str, mpath: str, letters, steps: int, repeats: int = 5) -> float:
-    from pcaif_core.arm import Arm, ArmConfig
-    from pcaif_core.controller import ActiveInferenceController
-    from pcaif_core.episode import EpisodeRunner, PCRNNUnit
-    from pcaif_core.models import load_model
+    from pcaif_model.arm import Arm, ArmConfig
+    from pcaif_model.controller import ActiveInferenceController
+    from pcaif_model.episode import EpisodeRunner, PCRNNUnit
+    from pcaif_model.models import load_model
 
     v, m = load_model(vpath, "visual"), load_model(mpath, "motor")
     runner = EpisodeRunner(PCRNNUnit(v.model), PCRNNUnit(m.model, alpha_h=1e-4),
@@ -65,7 +65,7 @@ def in_process_step_time(vpath: str, mpath: str, letters, steps: int, repeats: i
 def main(argv=None) -> int:
     from pcaif_graph.client import GraphClient
     from pcaif_graph.processes import GraphProcesses
-    from pcaif_ros.paths import default_model
+    from pcaif_model.paths import default_model
 
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--visual", default=str(default_model("visual")))

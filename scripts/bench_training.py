@@ -30,11 +30,11 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "src" / "pcaif_core"))
+sys.path.insert(0, str(ROOT / "src" / "pcaif_apps"))
 
-from pcaif_core.data import letter_split, load_character_trajectories  # noqa: E402
-from pcaif_core.models import load_model  # noqa: E402
-from pcaif_core.training import MotorTrainingConfig, VisualTrainingConfig, train_motor, train_visual  # noqa: E402
+from pcaif_model.data import letter_split, load_character_trajectories  # noqa: E402
+from pcaif_model.models import load_model  # noqa: E402
+from pcaif_apps.training import MotorTrainingConfig, VisualTrainingConfig, train_motor, train_visual  # noqa: E402
 
 NOTEBOOK = {"visual": 13.0, "motor": 3.65}  # it/s, midpoint of 3.4–3.9 for motor
 

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Idempotent colcon build of ros_ws/ (every package under src/, pcaif_core included) with the
+# Idempotent colcon build of ros_ws/ (every package under src/) with the
 # venv's Python. Skipped when no file of src/ changed since the last successful build (a hash of
 # the sources, without build artefacts, is kept in ros_ws/install/.pcaif-src.sha256).
 set -euo pipefail

@@ -20,10 +20,10 @@ from pathlib import Path
 
 import numpy as np
 
-from pcaif_core.experiments import precision as P
-from pcaif_core.experiments.context import Context
-from pcaif_core.jsonio import write_json
-from pcaif_core.precision import PrecisionConfig
+from pcaif_apps.experiments import precision as P
+from pcaif_apps.experiments.context import Context
+from pcaif_model.jsonio import write_json
+from pcaif_model.precision import PrecisionConfig
 
 FIGURES = Path(__file__).resolve().parents[1] / "docs" / "figures" / "precision"
 

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Idempotent set-up: .venv with pinned dependencies (ROS 2 Jazzy wheels included), pcaif_core
+# Idempotent set-up: .venv with pinned dependencies (ROS 2 Jazzy wheels included), every package
 # installed editable, and the colcon workspace ros_ws/ built. Safe to run again: steps whose
 # inputs did not change are skipped.
 set -euo pipefail

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import itertools
 import json
 import os
 import signal
@@ -11,18 +10,17 @@ import sys
 import time
 from pathlib import Path
 
+from ros_domains import domain_id
+
 ROOT = Path(__file__).resolve().parents[1]
 PY = sys.executable
 PUBLISHER = str(Path(__file__).with_name("bag_publisher.py"))
-_counter = itertools.count()
 
 
 def ros_env(**extra) -> dict:
-    """A ROS_DOMAIN_ID per call (210..232: apart from the graph tests' 10..209, so that bag tests and
-    graph tests running at the same time on this machine never share a domain) and localhost-only
-    discovery."""
+    """A ROS domain of this test process's own (:mod:`ros_domains`) and localhost-only discovery."""
     env = dict(os.environ)
-    env["ROS_DOMAIN_ID"] = str(210 + (os.getpid() * 7 + next(_counter)) % 23)
+    env["ROS_DOMAIN_ID"] = str(domain_id())
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     env.pop("ROS_STATIC_PEERS", None)
     env["PYTHONUNBUFFERED"] = "1"
@@ -77,7 +75,7 @@ def stop(proc: subprocess.Popen, sig=signal.SIGINT, timeout: float = 30.0) -> tu
 
 
 def pcaif(*args, env=None, timeout: float = 60.0, input=None) -> subprocess.CompletedProcess:
-    return subprocess.run([PY, "-m", "pcaif_core.cli", *map(str, args)], env=env or ros_env(), capture_output=True,
+    return subprocess.run([PY, "-m", "pcaif_apps.cli", *map(str, args)], env=env or ros_env(), capture_output=True,
                           text=True, timeout=timeout, cwd=ROOT, input=input)
 
 

@@ -21,27 +21,27 @@ def data_path() -> Path:
 
 @pytest.fixture(scope="session")
 def dataset(data_path):
-    from pcaif_core.data import load_character_trajectories
+    from pcaif_model.data import load_character_trajectories
 
     return load_character_trajectories(data_path)
 
 
 @pytest.fixture(scope="session")
 def split_abc(dataset):
-    from pcaif_core.data import letter_split
+    from pcaif_model.data import letter_split
 
     return letter_split(dataset, ("a", "b", "c"))
 
 
 @pytest.fixture(scope="session")
 def shipped_visual():
-    from pcaif_core.models import load_model
+    from pcaif_model.models import load_model
 
     return load_model(MODELS / "visual_abc.npz", kind="visual")
 
 
 @pytest.fixture(scope="session")
 def shipped_motor():
-    from pcaif_core.models import load_model
+    from pcaif_model.models import load_model
 
     return load_model(MODELS / "motor_abc.npz", kind="motor")

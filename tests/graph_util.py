@@ -3,7 +3,6 @@ listener on every per-step topic, and the in-process reference run of the same e
 
 from __future__ import annotations
 
-import itertools
 import os
 from contextlib import contextmanager
 from pathlib import Path
@@ -12,26 +11,19 @@ import numpy as np
 
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"  # never talk to graphs of other hosts
 
-from pcaif_core.arm import Arm, ArmConfig  # noqa: E402
-from pcaif_core.controller import ActiveInferenceController, ControllerConfig  # noqa: E402
-from pcaif_core.episode import ArmSimulator, EpisodeRunner, PCRNNUnit, PerturbationConfig  # noqa: E402
-from pcaif_core.infer import calibration_of  # noqa: E402
-from pcaif_core.learning import LearningRates, LocalLearner  # noqa: E402
-from pcaif_core.models import ModelFile, load_model, save_model  # noqa: E402
-from pcaif_core.pcrnn import PCRNN  # noqa: E402
-from pcaif_core.pcrnn_parameters import PCRNNConfig  # noqa: E402
-from pcaif_core.precision import PrecisionConfig, Weighting  # noqa: E402
-from pcaif_core.recognition import HypothesisUnit  # noqa: E402
+from pcaif_model.arm import Arm, ArmConfig  # noqa: E402
+from pcaif_model.controller import ActiveInferenceController, ControllerConfig  # noqa: E402
+from pcaif_model.episode import ArmSimulator, EpisodeRunner, PCRNNUnit, PerturbationConfig  # noqa: E402
+from pcaif_model.models import calibration_of  # noqa: E402
+from pcaif_model.learning import LearningRates, LocalLearner  # noqa: E402
+from pcaif_model.models import ModelFile, load_model, save_model  # noqa: E402
+from pcaif_model.pcrnn import PCRNN  # noqa: E402
+from pcaif_model.pcrnn_parameters import PCRNNConfig  # noqa: E402
+from pcaif_model.precision import PrecisionConfig, Weighting  # noqa: E402
+from pcaif_model.recognition import HypothesisUnit  # noqa: E402
 
 from pcaif_ros import topics  # noqa: E402
-
-_ids = itertools.count()
-
-
-def domain_id() -> int:
-    """A ROS domain of its own for each graph of this test run (10..209; per process offset)."""
-    return 10 + (os.getpid() * 7 + next(_ids)) % 200
-
+from ros_domains import domain_id  # noqa: E402,F401 (the graph tests import it from here)
 
 def child_pids(pid: int) -> list[int]:
     """The processes whose parent is ``pid`` (from /proc)."""

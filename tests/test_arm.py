@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from pcaif_core.arm import Arm, ArmConfig
+from pcaif_model.arm import Arm, ArmConfig
 
 
 def test_rest_posture_puts_the_pen_where_letters_start():

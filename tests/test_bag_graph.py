@@ -33,7 +33,7 @@ def graph_bag(tmp_path_factory):
     d = tmp_path_factory.mktemp("graph")
     env = ros_env()
     bag = d / "run"
-    r = subprocess.run([PY, "-m", "pcaif_core.cli", "graph", "run", "--letters", LETTERS, "--bag", str(bag),
+    r = subprocess.run([PY, "-m", "pcaif_apps.cli", "graph", "run", "--letters", LETTERS, "--bag", str(bag),
                         "--metrics", str(d / "metrics.json"), "--log-dir", str(d / "log"), *SETTINGS],
                        env=env, capture_output=True, text=True, timeout=180, cwd=ROOT)
     assert r.returncode == 0, r.stdout + r.stderr
@@ -181,7 +181,7 @@ def test_replayed_visual_stream_drives_the_motor_side_to_1e_9(graph_bag, tmp_pat
 def _free_run_error(model, trajs) -> float:
     """Mean distance between the free-running prediction of ``model`` (causes = the letter) and
     the demonstrations [(label, (T, 2))]."""
-    from pcaif_core.episode import PCRNNUnit
+    from pcaif_model.episode import PCRNNUnit
 
     errs = []
     for label, traj in trajs:
@@ -197,8 +197,8 @@ def _free_run_error(model, trajs) -> float:
 def _learn_in_process(model, trajs):
     """What the visual node does with the demonstrations, in-process: target = the demonstration,
     the local rules applied once per episode (λ_out 0.1, λ_r 3: the node's defaults)."""
-    from pcaif_core.episode import PCRNNUnit
-    from pcaif_core.learning import LearningRates, LocalLearner
+    from pcaif_model.episode import PCRNNUnit
+    from pcaif_model.learning import LearningRates, LocalLearner
 
     unit = PCRNNUnit(model, learner=LocalLearner(model, LearningRates.uniform(0.1, 3.0), "episode"))
     for label, traj in trajs:
@@ -214,12 +214,12 @@ def test_demonstration_bag_trains_the_visual_node_in_the_graph(tmp_path, data_pa
     """from-dataset → play --lockstep into the four-node graph whose visual node learns from
     visual/teacher (per-episode schedule): the model it saves is the one in-process learning from
     the same demonstrations gives (to 1e-9), and it predicts the letters better than before."""
-    from pcaif_core.models import ModelFile, load_model, save_model
-    from pcaif_core.pcrnn import PCRNN
-    from pcaif_core.pcrnn_parameters import PCRNNConfig
+    from pcaif_model.models import ModelFile, load_model, save_model
+    from pcaif_model.pcrnn import PCRNN
+    from pcaif_model.pcrnn_parameters import PCRNNConfig
     from pcaif_graph.client import GraphClient
     from pcaif_graph.processes import GraphProcesses
-    from pcaif_ros.paths import default_model
+    from pcaif_model.paths import default_model
 
     from pcaif_bag.dataset import dataset_trajectories
 

@@ -4,8 +4,8 @@ that actually reduces the loss."""
 import numpy as np
 import pytest
 
-from pcaif_core.arm import Arm
-from pcaif_core.baselines import (MTRNN, RNNFM, Adam, LeakyRNN, MTRNNConfig, RNNFMConfig, mtrnn_loss, rnn_fm_loss,
+from pcaif_model.arm import Arm
+from pcaif_apps.baselines import (MTRNN, RNNFM, Adam, LeakyRNN, MTRNNConfig, RNNFMConfig, mtrnn_loss, rnn_fm_loss,
                                   train_mtrnn, train_rnn_fm)
 
 

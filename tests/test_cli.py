@@ -10,7 +10,7 @@ import numpy as np
 
 from conftest import MODELS
 
-PCAIF = [sys.executable, "-m", "pcaif_core.cli"]
+PCAIF = [sys.executable, "-m", "pcaif_apps.cli"]
 
 
 def run(*args, env=None):
@@ -79,6 +79,6 @@ def test_bad_model_and_parameters_are_clear_errors(tmp_path, data_path):
 def test_the_pcaif_command_is_installed_in_the_venv():
     """The README's commands call .venv/bin/pcaif: it must be where pip puts console scripts."""
     exe = Path(sys.executable).parent / "pcaif"
-    assert exe.is_file(), f"{exe} is missing: pcaif_core's console script went elsewhere"
+    assert exe.is_file(), f"{exe} is missing: pcaif_apps's console script went elsewhere"
     r = subprocess.run([str(exe), "--help"], capture_output=True, text=True, timeout=60)
     assert r.returncode == 0 and "train-visual" in r.stdout and "graph" in r.stdout and "bag" in r.stdout

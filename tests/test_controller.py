@@ -3,11 +3,11 @@
 import numpy as np
 import pytest
 
-from pcaif_core.arm import Arm
-from pcaif_core.controller import ActiveInferenceController, ControllerConfig, inverse_visual_transform, visual_transform
-from pcaif_core.episode import ArmSimulator, EpisodeRunner, PCRNNUnit, PerturbationConfig, ReplayUnit, perturbation_noise
-from pcaif_core.pcrnn import PCRNN
-from pcaif_core.pcrnn_parameters import PCRNNConfig
+from pcaif_model.arm import Arm
+from pcaif_model.controller import ActiveInferenceController, ControllerConfig, inverse_visual_transform, visual_transform
+from pcaif_model.episode import ArmSimulator, EpisodeRunner, PCRNNUnit, PerturbationConfig, ReplayUnit, perturbation_noise
+from pcaif_model.pcrnn import PCRNN
+from pcaif_model.pcrnn_parameters import PCRNNConfig
 
 
 def test_correction_is_a_gradient_step_on_the_squared_sensory_error():

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 import scipy.io
 
-from pcaif_core.data import (ALPHABET, DATA_ENV, DataError, Preprocessing, letter_split, load_character_trajectories,
-                             parse_letters, preprocess)
+from pcaif_model.data import DATA_ENV, letter_split, load_character_trajectories
+from pcaif_model.preprocessing import ALPHABET, DataError, Preprocessing, parse_letters, preprocess
 
 
 def test_labelled_half_loads_with_its_letters(dataset):

@@ -16,8 +16,9 @@ import pytest
 import scipy.io
 
 from conftest import MODELS
-from pcaif_core import data, fetch
-from pcaif_core.cli import main
+from pcaif_apps import fetch
+from pcaif_model import data
+from pcaif_apps.cli import main
 
 LETTERS = "abc"
 PER_LETTER = 3
@@ -102,7 +103,7 @@ def home(tmp_path, monkeypatch):
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
     monkeypatch.delenv(data.DATA_ENV, raising=False)
     monkeypatch.chdir(tmp_path / "work")
-    monkeypatch.setattr(data, "_repo_root", lambda: tmp_path / "clone")  # no ../shared/ beside the clone
+    monkeypatch.setattr(data, "repo_root", lambda: tmp_path / "clone")  # no ../shared/ beside the clone
     return tmp_path
 
 

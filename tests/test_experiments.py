@@ -9,9 +9,9 @@ import json
 import numpy as np
 import pytest
 
-from pcaif_core.cli import main
-from pcaif_core.data import DataError, resolve_data_path
-from pcaif_core.experiments import REGISTRY, Context, run_experiment
+from pcaif_apps.cli import main
+from pcaif_model.data import DataError, resolve_data_path
+from pcaif_apps.experiments import REGISTRY, Context, run_experiment
 
 try:
     resolve_data_path()

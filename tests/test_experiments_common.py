@@ -5,14 +5,14 @@ import json
 import numpy as np
 import pytest
 
-from pcaif_core.data import LetterSplit, Preprocessing
-from pcaif_core.experiments import capacity
-from pcaif_core.experiments.capacity import _ci95, competitiveness
-from pcaif_core.experiments.context import Context
-from pcaif_core.experiments.distance import mean_distance
-from pcaif_core.experiments.gains import impair
-from pcaif_core.pcrnn import PCRNN
-from pcaif_core.pcrnn_parameters import PCRNNConfig
+from pcaif_model.data import LetterSplit, Preprocessing
+from pcaif_apps.experiments import capacity
+from pcaif_apps.experiments.capacity import _ci95, competitiveness
+from pcaif_apps.experiments.context import Context
+from pcaif_apps.experiments.distance import mean_distance
+from pcaif_apps.experiments.gains import impair
+from pcaif_model.pcrnn import PCRNN
+from pcaif_model.pcrnn_parameters import PCRNNConfig
 
 
 def toy_split():

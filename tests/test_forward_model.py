@@ -8,13 +8,13 @@ import json
 import numpy as np
 import pytest
 
-from pcaif_core.arm import Arm, ArmConfig
-from pcaif_core.babbling import BabblingConfig, babble, babbling_commands, forward_error
-from pcaif_core.cli import main
-from pcaif_core.controller import ActiveInferenceController, ControllerConfig
-from pcaif_core.episode import ArmSimulator, EpisodeRunner, PCRNNUnit
-from pcaif_core.experiments.paths import REPO
-from pcaif_core.forward_model import (
+from pcaif_model.arm import Arm, ArmConfig
+from pcaif_model.babbling import BabblingConfig, babble, babbling_commands, forward_error
+from pcaif_apps.cli import main
+from pcaif_model.controller import ActiveInferenceController, ControllerConfig
+from pcaif_model.episode import ArmSimulator, EpisodeRunner, PCRNNUnit
+from pcaif_model.paths import models_dir
+from pcaif_model.forward_model import (
     ForwardModelConfig,
     ForwardModelFile,
     ForwardModelFileError,
@@ -23,11 +23,11 @@ from pcaif_core.forward_model import (
     load_forward_model,
     save_forward_model,
 )
-from pcaif_core.models import ModelFile, save_model
-from pcaif_core.pcrnn import PCRNN
-from pcaif_core.pcrnn_parameters import PCRNNConfig, PCRNNWeights
+from pcaif_model.models import ModelFile, save_model
+from pcaif_model.pcrnn import PCRNN
+from pcaif_model.pcrnn_parameters import PCRNNConfig, PCRNNWeights
 
-SHIPPED = REPO / "models" / "forward_arm.npz"
+SHIPPED = models_dir() / "forward_arm.npz"
 
 
 def test_jacobian_matches_finite_differences():

@@ -12,13 +12,13 @@ import numpy as np
 import pytest
 
 from graph_util import STEP_KEYS, graph_signal, make_models, running_graph
-from pcaif_core.arm import Arm, ArmConfig
-from pcaif_core.babbling import BabblingConfig, babble
-from pcaif_core.controller import ActiveInferenceController, ControllerConfig
-from pcaif_core.episode import ArmSimulator, EpisodeRunner, PCRNNUnit
-from pcaif_core.forward_model import ForwardModelConfig, ForwardModelFile, LearnedForwardModel, load_forward_model, \
+from pcaif_model.arm import Arm, ArmConfig
+from pcaif_model.babbling import BabblingConfig, babble
+from pcaif_model.controller import ActiveInferenceController, ControllerConfig
+from pcaif_model.episode import ArmSimulator, EpisodeRunner, PCRNNUnit
+from pcaif_model.forward_model import ForwardModelConfig, ForwardModelFile, LearnedForwardModel, load_forward_model, \
     save_forward_model
-from pcaif_core.models import load_model
+from pcaif_model.models import load_model
 
 pytestmark = pytest.mark.graph
 NEW_LINKS = (7.0, 3.0, 2.0)
@@ -122,7 +122,7 @@ def test_measured_pen_control_matches_the_core(compensate, tmp_path):
     a NaN reading is rejected and counted."""
     from geometry_msgs.msg import PointStamped
 
-    from pcaif_core.sensing import SensingConfig, SensorConfig, SensoryChannel, SensorySource, sensor_noise
+    from pcaif_model.sensing import SensingConfig, SensorConfig, SensoryChannel, SensorySource, sensor_noise
     from pcaif_ros.convert import stamp_ns
     from pcaif_ros.qos import STEP_QOS
 

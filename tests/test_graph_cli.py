@@ -44,7 +44,7 @@ def test_build_is_idempotent_and_installs_what_ros2_run_needs(built):
         assert (INSTALL / pkg / "share" / pkg / "package.xml").is_file()
         assert list((INSTALL / pkg / "share" / pkg / "config").glob("*.yaml")), pkg
         assert (INSTALL / pkg / "share" / "ament_index" / "resource_index" / "packages" / pkg).is_file()
-    for pkg in ("pcaif_core", "pcaif_graph"):
+    for pkg in ("pcaif_apps", "pcaif_graph"):
         assert (INSTALL / pkg / "share" / pkg / "package.xml").is_file(), pkg
 
 
@@ -134,7 +134,7 @@ def test_ros2_param_shim_sets_gets_and_describes_a_running_nodes_parameters(buil
 
 def test_graph_run_from_install_writes_metrics(built, tmp_path):
     metrics = tmp_path / "m.json"
-    p = subprocess.run([sys.executable, "-m", "pcaif_core.cli", "graph", "run", "--letters", "a,b,a",
+    p = subprocess.run([sys.executable, "-m", "pcaif_apps.cli", "graph", "run", "--letters", "a,b,a",
                         "--metrics", str(metrics), "--steps", "40"], env=_env(), capture_output=True, text=True,
                        timeout=120, cwd=ROOT)
     assert p.returncode == 0, p.stderr
@@ -152,7 +152,7 @@ def test_graph_run_from_install_writes_metrics(built, tmp_path):
 def test_graph_run_records_a_bag(built, tmp_path):
     pytest.importorskip("rosbags")
     bag = tmp_path / "bag"
-    p = subprocess.run([sys.executable, "-m", "pcaif_core.cli", "graph", "run", "--letters", "c,a", "--steps", "25",
+    p = subprocess.run([sys.executable, "-m", "pcaif_apps.cli", "graph", "run", "--letters", "c,a", "--steps", "25",
                         "--bag", str(bag), "--metrics", str(tmp_path / "m.json")], env=_env(), capture_output=True,
                        text=True, timeout=180, cwd=ROOT)
     assert p.returncode == 0, p.stderr
@@ -164,19 +164,19 @@ def test_graph_run_records_a_bag(built, tmp_path):
         counts = {c.topic: c.msgcount for c in reader.connections}
     assert counts["/pcaif/arm/pen"] == 50 and counts["/pcaif/visual/prediction"] == 50
     assert counts["/pcaif/episode/begin"] == 2
-    again = subprocess.run([sys.executable, "-m", "pcaif_core.cli", "graph", "run", "--letters", "a", "--bag", str(bag)],
+    again = subprocess.run([sys.executable, "-m", "pcaif_apps.cli", "graph", "run", "--letters", "a", "--bag", str(bag)],
                            env=_env(), capture_output=True, text=True, timeout=120, cwd=ROOT)
     assert again.returncode == 3 and "exists already" in again.stderr
 
 
 def test_graph_run_reports_a_node_that_refuses_to_start(tmp_path):
     vp, mp = make_models(tmp_path)
-    p = subprocess.run([sys.executable, "-m", "pcaif_core.cli", "graph", "run", "--letters", "a", "--visual", str(vp),
+    p = subprocess.run([sys.executable, "-m", "pcaif_apps.cli", "graph", "run", "--letters", "a", "--visual", str(vp),
                         "--motor", str(mp), "--set", "aif_controller.rotation=7.0", "--python"],
                        env=_env(), capture_output=True, text=True, timeout=120)
     assert p.returncode == 3
     assert "node aif_controller refused to start" in p.stderr and "rotation" in p.stderr, p.stderr
-    bad = subprocess.run([sys.executable, "-m", "pcaif_core.cli", "graph", "run", "--letters", "a",
+    bad = subprocess.run([sys.executable, "-m", "pcaif_apps.cli", "graph", "run", "--letters", "a",
                           "--visual", str(tmp_path / "missing.npz"), "--motor", str(mp)],
                          env=_env(), capture_output=True, text=True, timeout=60)
     assert bad.returncode == 2 and "model file not found" in bad.stderr
@@ -189,7 +189,7 @@ def test_ctrl_c_stops_the_graph_cleanly(tmp_path):
     vp, mp = make_models(tmp_path)
     metrics = tmp_path / "m.json"
     logs = tmp_path / "logs"
-    argv = [sys.executable, "-m", "pcaif_core.cli", "graph", "run", "--letters", "a,b", "--visual", str(vp),
+    argv = [sys.executable, "-m", "pcaif_apps.cli", "graph", "run", "--letters", "a,b", "--visual", str(vp),
             "--motor", str(mp), "--steps", "5000", "--set", "arm_sim.rate=200", "--metrics", str(metrics), "--python",
             "--log-dir", str(logs)]
     # the shell ignores SIGINT and execs the runner, which inherits that

@@ -35,7 +35,7 @@ def test_second_graph_in_a_namespace_refuses_and_one_beside_it_runs_as_alone(tmp
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id()), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
 
     def graph_run(name: str, *extra: str) -> subprocess.Popen:
-        argv = [sys.executable, "-m", "pcaif_core.cli", "graph", "run", "--letters", ",".join(letters),
+        argv = [sys.executable, "-m", "pcaif_apps.cli", "graph", "run", "--letters", ",".join(letters),
                 "--visual", str(vp), "--motor", str(mp), "--steps", str(steps), "--metrics",
                 str(tmp_path / f"{name}.json"), "--log-dir", str(tmp_path / name), *extra]
         for s in SETTINGS + ["arm_sim.rate=50.0"]:  # paced (the numbers do not depend on it): ~9 s of episodes

@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from graph_util import domain_id, make_models, running_graph
-from pcaif_core.settings import EpisodeSettings
+from pcaif_model.settings import EpisodeSettings
 
 pytestmark = pytest.mark.graph
 ROOT = Path(__file__).resolve().parents[1]
@@ -99,7 +99,7 @@ def test_parameters_set_between_episodes_change_the_next_episode_and_bad_ones_ar
 
 def _graph_experiment(name: str, out: Path) -> dict:
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id()), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    cmd = [sys.executable, "-m", "pcaif_core.cli", "graph", "experiment", name, "--quick", "--out", str(out),
+    cmd = [sys.executable, "-m", "pcaif_apps.cli", "graph", "experiment", name, "--quick", "--out", str(out),
            "--visual", str(MODELS / "visual_abc.npz"), "--motor", str(MODELS / "motor_abc.npz")]
     p = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=900)
     assert p.returncode == 0, p.stdout + p.stderr[-4000:]

@@ -138,7 +138,7 @@ def test_killed_node_fails_the_run_with_nonzero_exit(tmp_path):
     vp, mp = make_models(tmp_path)
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id()), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     metrics = tmp_path / "m.json"
-    cmd = [PY, "-m", "pcaif_core.cli", "graph", "run", "--letters", "a,b", "--visual", str(vp), "--motor", str(mp),
+    cmd = [PY, "-m", "pcaif_apps.cli", "graph", "run", "--letters", "a,b", "--visual", str(vp), "--motor", str(mp),
            "--steps", "3000", "--set", "arm_sim.rate=300", "--metrics", str(metrics), "--python",
            "--log-dir", str(tmp_path / "logs")]
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)

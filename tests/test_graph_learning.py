@@ -15,10 +15,10 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_online_motor_learning_in_the_graph_lowers_the_tracking_error(tmp_path):
-    from pcaif_core.arm import ArmConfig
-    from pcaif_core.models import ModelFile, save_model
-    from pcaif_core.pcrnn import PCRNN
-    from pcaif_core.pcrnn_parameters import PCRNNConfig
+    from pcaif_model.arm import ArmConfig
+    from pcaif_model.models import ModelFile, save_model
+    from pcaif_model.pcrnn import PCRNN
+    from pcaif_model.pcrnn_parameters import PCRNNConfig
 
     visual = ROOT / "models" / "visual_abc.npz"
     if not visual.is_file():

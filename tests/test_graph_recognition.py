@@ -15,13 +15,14 @@ import pytest
 from bag_support import PY, ROOT, cleanup, pcaif, play_into_graph, ros_env, start_recorder, stop, writers_matched_one_more
 from pcaif_bag.dataset import dataset_trajectories
 from pcaif_bag.recognition_plot import plot_recognition, recognition_series
-from pcaif_core.data import ALPHABET
-from pcaif_core.infer import arm_writing, run_inference, InferMethod
-from pcaif_core.models import load_model
-from pcaif_core.recognition import recognize
+from pcaif_model.data import ALPHABET
+from pcaif_apps.infer import arm_writing, run_inference
+from pcaif_model.recognition import InferMethod
+from pcaif_model.models import load_model
+from pcaif_model.recognition import recognize
 from pcaif_graph.client import GraphClient
 from pcaif_graph.processes import GraphProcesses
-from pcaif_ros.paths import default_model
+from pcaif_model.paths import default_model
 
 pytestmark = pytest.mark.graph
 
@@ -37,7 +38,7 @@ def test_graph_recognises_every_letter_the_arm_writes(tmp_path):
     visual model in the graph; per-episode metrics, and the same answers as the core."""
     env = ros_env()
     letters = ",".join(ALPHABET)
-    r = subprocess.run([PY, "-m", "pcaif_core.cli", "graph", "run", "--letters", letters, "--recognize",
+    r = subprocess.run([PY, "-m", "pcaif_apps.cli", "graph", "run", "--letters", letters, "--recognize",
                         "--metrics", str(tmp_path / "m.json"), "--bag", str(tmp_path / "bag"), "--quiet"],
                        env=env, capture_output=True, text=True, timeout=300, cwd=ROOT)
     assert r.returncode == 0, r.stdout + r.stderr

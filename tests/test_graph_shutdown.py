@@ -125,7 +125,7 @@ def test_a_killed_runner_takes_its_nodes_and_recorder_with_it(tmp_path):
     vp, mp = make_models(tmp_path)
     logs, bag = tmp_path / "logs", tmp_path / "bag"
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id()), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    runner = subprocess.Popen([sys.executable, "-m", "pcaif_core.cli", "graph", "run", "--letters", "a", "--visual",
+    runner = subprocess.Popen([sys.executable, "-m", "pcaif_apps.cli", "graph", "run", "--letters", "a", "--visual",
                                str(vp), "--motor", str(mp), "--steps", "100000", "--set", "arm_sim.rate=200",
                                "--bag", str(bag), "--python", "--log-dir", str(logs)],
                               env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pcaif_core.cli import main
+from pcaif_apps.cli import main
 from pcaif_ros import topics
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -18,7 +18,7 @@ STANDARD = ("std_msgs/", "geometry_msgs/", "sensor_msgs/", "visualization_msgs/"
 
 
 def test_topic_table_covers_every_signal_with_standard_relative_topics():
-    from pcaif_core.episode import TRACE_SIGNALS
+    from pcaif_model.episode import TRACE_SIGNALS
 
     traced = {t.trace for t in topics.TOPICS if t.trace}
     assert traced == set(TRACE_SIGNALS), set(TRACE_SIGNALS) ^ traced

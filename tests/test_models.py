@@ -5,10 +5,10 @@ import json
 import numpy as np
 import pytest
 
-from pcaif_core.arm import ArmConfig
-from pcaif_core.models import FORMAT_VERSION, ModelFile, ModelFileError, load_model, save_model
-from pcaif_core.pcrnn import PCRNN
-from pcaif_core.pcrnn_parameters import PCRNNConfig
+from pcaif_model.arm import ArmConfig
+from pcaif_model.models import FORMAT_VERSION, ModelFile, ModelFileError, load_model, save_model
+from pcaif_model.pcrnn import PCRNN
+from pcaif_model.pcrnn_parameters import PCRNNConfig
 
 
 def make(kind="motor"):

@@ -13,10 +13,10 @@ from pathlib import Path
 import pytest
 import yaml
 
-from pcaif_core.arm import ArmConfig
-from pcaif_core.controller import ControllerConfig
-from pcaif_core.episode import PerturbationConfig
-from pcaif_core.training import MotorTrainingConfig, VisualTrainingConfig
+from pcaif_model.arm import ArmConfig
+from pcaif_model.controller import ControllerConfig
+from pcaif_model.episode import PerturbationConfig
+from pcaif_apps.training import MotorTrainingConfig, VisualTrainingConfig
 from pcaif_graph.processes import NODES
 from pcaif_ros import topics
 
@@ -87,7 +87,7 @@ def test_node_defaults_are_the_core_defaults(declared):
 
 
 def test_cli_defaults_are_the_core_defaults(declared):
-    from pcaif_core.cli import build_parser
+    from pcaif_apps.cli import build_parser
 
     parser = build_parser()
     tm = parser.parse_args(["train-motor", "--visual", "v.npz", "--out", "m.npz"])

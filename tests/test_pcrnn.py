@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from pcaif_core.learning import LearningRates, LocalLearner, local_gradients
-from pcaif_core.pcrnn import PCRNN, PCRNNState, project_causes
-from pcaif_core.pcrnn_parameters import PCRNNConfig, PCRNNWeights
+from pcaif_model.learning import LearningRates, LocalLearner, local_gradients
+from pcaif_model.pcrnn import PCRNN, PCRNNState, project_causes
+from pcaif_model.pcrnn_parameters import PCRNNConfig, PCRNNWeights
 
 
 @pytest.fixture
@@ -107,7 +107,7 @@ def test_local_rules_are_gradients_of_the_local_errors(model):
 
 
 def run_episode(model, targets, schedule, rates):
-    from pcaif_core.episode import PCRNNUnit
+    from pcaif_model.episode import PCRNNUnit
 
     learner = LocalLearner(model, rates, schedule)
     unit = PCRNNUnit(model, alpha_h=0.05, learner=learner)
@@ -124,7 +124,7 @@ def test_episode_schedule_applies_the_mean_of_the_per_step_terms(model):
     rates = LearningRates.uniform(0.1, 0.5)
     before = model.weights.copy()
     # collect the same per-step terms by hand, through the same function
-    from pcaif_core.episode import PCRNNUnit
+    from pcaif_model.episode import PCRNNUnit
 
     unit = PCRNNUnit(model, alpha_h=0.05)
     unit.reset(model.one_hot([0, 1]))
@@ -161,7 +161,7 @@ def test_online_learning_reduces_the_error_on_a_repeated_trajectory():
     target = np.stack([np.sin(t), np.cos(t) - 1], axis=-1)[None] * 0.5
     errs = []
     for _ in range(60):
-        from pcaif_core.episode import PCRNNUnit
+        from pcaif_model.episode import PCRNNUnit
 
         unit = PCRNNUnit(model, alpha_h=0.01, learner=LocalLearner(model, LearningRates.uniform(0.05, 1.0), "online"))
         unit.reset(np.ones((1, 1)))

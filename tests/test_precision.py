@@ -1,4 +1,4 @@
-"""Precision weighting (pcaif_core.precision): the estimator against known noise, bad configurations
+"""Precision weighting (pcaif_model.precision): the estimator against known noise, bad configurations
 and inputs refused, and the trust it gives the two pathways inside the controller."""
 
 from __future__ import annotations
@@ -6,10 +6,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pcaif_core.arm import Arm
-from pcaif_core.controller import ActiveInferenceController, ControllerConfig
-from pcaif_core.precision import PathwayPrecision, PrecisionConfig, PrecisionEstimator, Weighting
-from pcaif_core.settings import EpisodeSettings
+from pcaif_model.arm import Arm
+from pcaif_model.controller import ActiveInferenceController, ControllerConfig
+from pcaif_model.precision import PathwayPrecision, PrecisionConfig, PrecisionEstimator, Weighting
+from pcaif_model.settings import EpisodeSettings
 
 
 def test_the_estimate_converges_to_the_true_inverse_variance():

@@ -1,4 +1,4 @@
-"""Recognition by Bayesian model selection over the letter hypotheses (pcaif_core.recognition)."""
+"""Recognition by Bayesian model selection over the letter hypotheses (pcaif_model.recognition)."""
 
 from __future__ import annotations
 
@@ -11,14 +11,15 @@ import numpy as np
 import pytest
 
 from conftest import MODELS, ROOT
-from pcaif_core.arm import Arm
-from pcaif_core.data import ALPHABET, letter_split
-from pcaif_core.controller import ActiveInferenceController, ControllerConfig
-from pcaif_core.episode import EpisodeRunner, PCRNNUnit
-from pcaif_core.infer import InferMethod, arm_writing, first_right_step, run_inference
-from pcaif_core.models import ModelFileError, load_model, save_model
-from pcaif_core.recognition import HypothesisUnit, RecognitionCalibration, calibrate, recognize
-from pcaif_core.training import predict_visual
+from pcaif_model.arm import Arm
+from pcaif_model.data import ALPHABET, letter_split
+from pcaif_model.controller import ActiveInferenceController, ControllerConfig
+from pcaif_model.episode import EpisodeRunner, PCRNNUnit
+from pcaif_apps.infer import arm_writing, run_inference
+from pcaif_model.recognition import InferMethod, first_right_step
+from pcaif_model.models import ModelFileError, load_model, save_model
+from pcaif_model.recognition import HypothesisUnit, RecognitionCalibration, calibrate, recognize
+from pcaif_apps.training import predict_visual
 
 
 def test_shipped_model_carries_its_calibration(shipped_visual):

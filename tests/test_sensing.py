@@ -6,12 +6,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pcaif_core.arm import Arm
-from pcaif_core.controller import ActiveInferenceController, ControllerConfig
-from pcaif_core.episode import ArmSimulator, EpisodeRunner, PCRNNUnit, PerturbationConfig
-from pcaif_core.pcrnn import PCRNN
-from pcaif_core.pcrnn_parameters import PCRNNConfig, PCRNNWeights
-from pcaif_core.sensing import (
+from pcaif_model.arm import Arm
+from pcaif_model.controller import ActiveInferenceController, ControllerConfig
+from pcaif_model.episode import ArmSimulator, EpisodeRunner, PCRNNUnit, PerturbationConfig
+from pcaif_model.pcrnn import PCRNN
+from pcaif_model.pcrnn_parameters import PCRNNConfig, PCRNNWeights
+from pcaif_model.sensing import (
     MeasuredError,
     PenSensor,
     SensingConfig,
@@ -93,7 +93,7 @@ def test_measured_error_is_the_delayed_noisy_pen():
 def test_measurement_sees_a_changed_body_the_forward_model_does_not():
     from dataclasses import replace
 
-    from pcaif_core.arm import ArmConfig
+    from pcaif_model.arm import ArmConfig
     body = Arm(replace(ArmConfig(), link_lengths=(7.0, 3.0, 2.0)))
     fm = _run(body=body, sigma2=0.0)
     comp = _run(SensingConfig(SensorySource.MEASURED, True, 0), SensorConfig(), body=body, sigma2=0.0)

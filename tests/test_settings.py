@@ -6,12 +6,12 @@ from dataclasses import FrozenInstanceError, replace
 import numpy as np
 import pytest
 
-from pcaif_core.arm import Arm, ArmConfig
-from pcaif_core.episode import PerturbationConfig
-from pcaif_core.experiments.runner import InProcessRunner, run_architecture
-from pcaif_core.pcrnn import PCRNN
-from pcaif_core.pcrnn_parameters import PCRNNConfig
-from pcaif_core.settings import EpisodeBatchRunner, EpisodeSettings
+from pcaif_model.arm import Arm, ArmConfig
+from pcaif_model.episode import PerturbationConfig
+from pcaif_apps.experiments.runner import InProcessRunner, run_architecture
+from pcaif_model.pcrnn import PCRNN
+from pcaif_model.pcrnn_parameters import PCRNNConfig
+from pcaif_model.settings import EpisodeBatchRunner, EpisodeSettings
 
 
 def test_settings_are_frozen_and_normalised():

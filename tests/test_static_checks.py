@@ -1,5 +1,5 @@
 """Static checks as tests, so that ``scripts/test.sh`` runs them: ``ruff check`` (rules in
-ruff.toml) on src/, tests/ and scripts/, and ``mypy`` (settings in mypy.ini: strict on pcaif_core
+ruff.toml) on src/, tests/ and scripts/, and ``mypy`` (settings in mypy.ini: strict on pcaif_model, pcaif_apps
 and pcaif_ros, the default checks on the node packages, pcaif_bag, pcaif_graph and pcaif_viz). Both run from
 the venv as subprocesses; a failure prints their findings."""
 
@@ -15,7 +15,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent
-PACKAGES = ["pcaif_core", "pcaif_ros", "pcaif_bag", "pcaif_graph", "pcaif_viz",
+PACKAGES = ["pcaif_model", "pcaif_apps", "pcaif_ros", "pcaif_bag", "pcaif_graph", "pcaif_viz",
             "visual_pcrnn_node", "motor_pcrnn_node", "arm_sim_node", "aif_controller_node"]
 
 

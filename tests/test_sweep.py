@@ -1,4 +1,4 @@
-"""The sweeps of the experiments (pcaif_core.experiments.sweep): the numbers of ``--jobs 2`` and of
+"""The sweeps of the experiments (pcaif_apps.experiments.sweep): the numbers of ``--jobs 2`` and of
 a Dask cluster are the serial ones, bit for bit; a killed worker stops the sweep with a message
 naming the runs it held and leaves no complete-looking result; an unreachable scheduler fails
 within its timeout. Quick sizes with the shipped models (the perturbation experiment: the 35-point
@@ -17,9 +17,9 @@ from pathlib import Path
 import pytest
 
 from graph_util import child_pids
-from pcaif_core.experiments import Context, run_experiment
-from pcaif_core.experiments.cache import CACHE
-from pcaif_core.experiments.sweep import Run, SweepError, SweepSpec, run_sweep
+from pcaif_apps.experiments import Context, run_experiment
+from pcaif_apps.experiments.cache import CACHE
+from pcaif_apps.experiments.sweep import Run, SweepError, SweepSpec, run_sweep
 
 ROOT = Path(__file__).resolve().parents[1]
 MODELS = ROOT / "models"

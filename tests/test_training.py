@@ -4,8 +4,8 @@
 import numpy as np
 import pytest
 
-from pcaif_core.cause_inference import classify, infer_causes
-from pcaif_core.training import (
+from pcaif_model.cause_inference import classify, infer_causes
+from pcaif_apps.training import (
     MotorTrainingConfig,
     VisualTrainingConfig,
     train_motor,

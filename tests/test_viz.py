@@ -272,11 +272,11 @@ def test_a_port_in_use_is_a_clear_error_and_a_non_zero_exit(built, tmp_path):
         assert alone.returncode == 2, alone.stderr
         assert f"cannot serve on 127.0.0.1:{port}" in alone.stderr and "in use" in alone.stderr, alone.stderr
         assert time.monotonic() - t0 < 30
-        viz = subprocess.run([sys.executable, "-m", "pcaif_core.cli", "viz", "--port", str(port)],
+        viz = subprocess.run([sys.executable, "-m", "pcaif_apps.cli", "viz", "--port", str(port)],
                              env=_env(), capture_output=True, text=True, timeout=60)
         assert viz.returncode == 2 and "in use" in viz.stderr, viz.stderr
         vp, mp = make_models(tmp_path)
-        graph = subprocess.run([sys.executable, "-m", "pcaif_core.cli", "graph", "run", "--letters", "a",
+        graph = subprocess.run([sys.executable, "-m", "pcaif_apps.cli", "graph", "run", "--letters", "a",
                                 "--visual", str(vp), "--motor", str(mp), "--steps", "10", "--python",
                                 "--foxglove", str(port), "--metrics", str(tmp_path / "m.json")],
                                env=_env(), capture_output=True, text=True, timeout=120, cwd=ROOT)
@@ -285,17 +285,17 @@ def test_a_port_in_use_is_a_clear_error_and_a_non_zero_exit(built, tmp_path):
     m = json.loads((tmp_path / "m.json").read_text())
     assert m["episodes"] == 0 and all(code in (0, -2, 130) for n, code in m["node_exit_codes"].items()
                                       if n != "pcaif_viz"), m["node_exit_codes"]
-    bad = subprocess.run([sys.executable, "-m", "pcaif_core.cli", "graph", "run", "--letters", "a",
+    bad = subprocess.run([sys.executable, "-m", "pcaif_apps.cli", "graph", "run", "--letters", "a",
                           "--foxglove", "70000"], env=_env(), capture_output=True, text=True, timeout=60)
     assert bad.returncode == 2 and "a port is in [1, 65535]" in bad.stderr, bad.stderr
     # and with the port free: the bridge from the install space (ros2 run's entry point), stopped cleanly with the
     # graph; a `pcaif viz` already watching the namespace is an observer, not another graph (no exit 5), and sees it
     env, free, other = _env(), _free_port(), _free_port()
-    watcher = subprocess.Popen([sys.executable, "-m", "pcaif_core.cli", "viz", "--port", str(other)], env=env,
+    watcher = subprocess.Popen([sys.executable, "-m", "pcaif_apps.cli", "viz", "--port", str(other)], env=env,
                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
         _wait(lambda: watcher.poll() is not None or "127.0.0.1" in _listening_addresses(other), 30, "pcaif viz did not serve")
-        ok = subprocess.run([sys.executable, "-m", "pcaif_core.cli", "graph", "run", "--letters", "a", "--visual", str(vp),
+        ok = subprocess.run([sys.executable, "-m", "pcaif_apps.cli", "graph", "run", "--letters", "a", "--visual", str(vp),
                              "--motor", str(mp), "--steps", "10", "--foxglove", str(free),
                              "--metrics", str(tmp_path / "ok.json")], env=env, capture_output=True, text=True, timeout=120,
                             cwd=ROOT)

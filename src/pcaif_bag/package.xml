@@ -13,7 +13,7 @@
   <depend>sensor_msgs</depend>
   <depend>visualization_msgs</depend>
   <depend>builtin_interfaces</depend>
-  <exec_depend>pcaif_core</exec_depend>
+  <exec_depend>pcaif_model</exec_depend>
   <exec_depend>pcaif_ros</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>

@@ -14,7 +14,8 @@
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>
-  <exec_depend>pcaif_core</exec_depend>
+  <exec_depend>pcaif_model</exec_depend>
+  <exec_depend>pcaif_apps</exec_depend>
   <exec_depend>pcaif_ros</exec_depend>
   <exec_depend>pcaif_bag</exec_depend>
   <exec_depend>pcaif_viz</exec_depend>

@@ -13,7 +13,7 @@
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>
-  <exec_depend>pcaif_core</exec_depend>
+  <exec_depend>pcaif_model</exec_depend>
   <exec_depend>pcaif_ros</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
 

@@ -1,5 +1,5 @@
 """aif_controller node: the active-inference controller of the paper (a thin adapter over
-``pcaif_core.controller.ActiveInferenceController``, batch 1).
+``pcaif_model.controller.ActiveInferenceController``, batch 1).
 
 Joins, by exact stamp, the three inputs of step t: visual/prediction (oᵛₜ), motor/prediction (mₜ)
 and arm/disturbance (pₜ, the arm's tick). Then, exactly as ``EpisodeRunner``: step(mₜ + pₜ, oᵛₜ)
@@ -9,7 +9,7 @@ and publishes
   controller/motor_prediction (oᵐₜ), controller/goal (T(oᵛₜ)), controller/sensory_error (eₜ),
   controller/sensory_error_sq (‖eₜ‖²), controller/control_active (intermittent control fired),
   controller/precision (Π of the sensory, visual and motor errors) and controller/pathway_weights
-  (the trust w_v, w_m they give the two pathways; ``pcaif_core.precision``).
+  (the trust w_v, w_m they give the two pathways; ``pcaif_model.precision``).
 The gain of the visual→motor pathway is alpha_m; the motor→visual gain is the visual node's α_h;
 with ``weighting`` 'precision' both corrections are scaled by their trust. The precisions start
 from their prior at the first step of every episode.
@@ -21,10 +21,10 @@ episode wait for the next begin, which rejects those off its grid.
 A step whose inputs do not all arrive within ``timeout`` is reported on episode/status, naming
 the missing inputs and the nodes that publish them.
 With ``forward_model`` = learned, the controller's f is the learned f̂ of ``forward_model_file``
-(:mod:`pcaif_core.forward_model`), adapting online from arm/pen at rate ``forward_lr`` (step t + 1
+(:mod:`pcaif_model.forward_model`), adapting online from arm/pen at rate ``forward_lr`` (step t + 1
 waits for the pen of step t). With ``sensory_source`` = measured, the sensory error uses the pen
 reading of arm/pen_measured of step t − 1 − ``sensor_delay`` (optionally ``delay_compensation``
-through the forward model, :mod:`pcaif_core.sensing`), and step t waits for it. Both:
+through the forward model, :mod:`pcaif_model.sensing`), and step t waits for it. Both:
 :mod:`aif_controller_node.pen_feedback`.
 """
 
@@ -39,7 +39,7 @@ from geometry_msgs.msg import PointStamped
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-from pcaif_core.controller import ActiveInferenceController
+from pcaif_model.controller import ActiveInferenceController
 from pcaif_ros import topics
 from pcaif_ros.convert import joint_names, point_in, stamp_ns, vector_in, Rejected
 from pcaif_ros.episodes import EpisodeInfo, EpisodeStamps

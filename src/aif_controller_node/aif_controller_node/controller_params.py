@@ -1,14 +1,14 @@
 """The controller's own parameters (gains, threshold, transformation, weighting and the precision
 estimator): declared once with their descriptions, and turned into a
-:class:`~pcaif_core.controller.ControllerConfig` at start-up and on every change between episodes."""
+:class:`~pcaif_model.controller.ControllerConfig` at start-up and on every change between episodes."""
 
 from __future__ import annotations
 
 import math
 from typing import Any, Mapping, Optional
 
-from pcaif_core.controller import ControllerConfig
-from pcaif_core.precision import PrecisionConfig, Weighting
+from pcaif_model.controller import ControllerConfig
+from pcaif_model.precision import PrecisionConfig, Weighting
 from pcaif_ros.params import Params
 
 __all__ = ["CONTROLLER_PARAMS", "declare_controller", "controller_config"]

@@ -9,8 +9,8 @@ from geometry_msgs.msg import PointStamped
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from pcaif_core.controller import ControlOutput
-from pcaif_core.precision import PRECISION_NAMES, TRUST_NAMES
+from pcaif_model.controller import ControlOutput
+from pcaif_model.precision import PRECISION_NAMES, TRUST_NAMES
 from pcaif_ros import topics
 from pcaif_ros.convert import PointOut, VectorOut
 from pcaif_ros.qos import STEP_QOS

@@ -6,7 +6,7 @@ from arm/pen_measured (the parameters that choose them, and what a step waits fo
   f̂ then takes one SGD step on ½‖f̂(m*ₜ) − yₜ‖², exactly as ``EpisodeRunner`` does with its
   ``forward_learner``. Step t + 1 is controlled with the f̂ that has learned from step t (as
   in-process): it waits for that pen (the arm publishes the tick pₜ₊₁ before yₜ).
-- :class:`PenSensing`: the measured sensory error (:class:`pcaif_core.sensing.MeasuredError`),
+- :class:`PenSensing`: the measured sensory error (:class:`pcaif_model.sensing.MeasuredError`),
   keyed by stamps: step t waits for arm/pen_measured of step t − 1 − k.
 
 :class:`HeldStep` is the one step held back until what it waits for has come.
@@ -20,10 +20,10 @@ from typing import Any, Optional
 
 import numpy as np
 
-from pcaif_core.arm import Arm
-from pcaif_core.forward_model import (ADAPTATION_LR, ForwardModel, ForwardModelFileError, ForwardModelKind,
+from pcaif_model.arm import Arm
+from pcaif_model.forward_model import (ADAPTATION_LR, ForwardModel, ForwardModelFileError, ForwardModelKind,
                                       LearnedForwardModel, load_forward_model)
-from pcaif_core.sensing import MeasuredError, SensingConfig, SensorConfig, SensorySource
+from pcaif_model.sensing import MeasuredError, SensingConfig, SensorConfig, SensorySource
 from pcaif_ros.episodes import EpisodeInfo
 from pcaif_ros.params import Params
 

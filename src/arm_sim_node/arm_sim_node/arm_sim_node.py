@@ -1,4 +1,4 @@
-"""arm_sim node: the 3-DoF planar arm (a thin adapter over ``pcaif_core.episode.ArmSimulator``).
+"""arm_sim node: the 3-DoF planar arm (a thin adapter over ``pcaif_model.episode.ArmSimulator``).
 
 It owns time and episodes. On episode/start ("b", "b 4" or "b 4 run=ID"; with a ``run_id``
 parameter set, only a start carrying that id is acted on, any other is rejected) it draws the episode's disturbances
@@ -9,7 +9,7 @@ publishing arm/disturbance p₀. Each motor/target m*ₜ with step t's stamp is 
 arm/disturbance pₜ₊₁ (the tick of the next step; optionally paced at ``rate`` Hz), then
 arm/joint_states, arm/pen, arm/pen_trace and the pen sensor's reading of step t − k on
 arm/pen_measured (noise σ = ``sensor_sigma`` seeded by [sensor_seed, episode], k = ``sensor_delay``;
-stamped with the step it belongs to: :mod:`pcaif_core.sensing`). After the last step: a ``done`` status with the
+stamped with the step it belongs to: :mod:`pcaif_model.sensing`). After the last step: a ``done`` status with the
 per-step latencies. An m*ₜ with a stamp of no step of its episodes (or of a step ahead of the
 lockstep) is foreign and rejected. No m*ₜ within ``timeout``: the episode is aborted (``aborted`` status, error log).
 """
@@ -25,9 +25,9 @@ from rclpy.timer import Timer
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-from pcaif_core.arm import Arm
-from pcaif_core.episode import ArmSimulator, PerturbationConfig
-from pcaif_core.sensing import PenSensor, SensorConfig
+from pcaif_model.arm import Arm
+from pcaif_model.episode import ArmSimulator, PerturbationConfig
+from pcaif_model.sensing import PenSensor, SensorConfig
 from pcaif_ros import topics
 from pcaif_ros.convert import joint_names, stamp_ns, to_time, vector_in, LineStripOut, PointOut, Rejected, VectorOut
 from pcaif_ros.episodes import EpisodeInfo, EpisodeStamps, StartRequest

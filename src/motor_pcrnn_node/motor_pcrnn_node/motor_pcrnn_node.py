@@ -1,5 +1,5 @@
 """motor_pcrnn node: the motor PC-RNN of the paper as a ROS 2 node (a thin adapter over
-``pcaif_core.episode.PCRNNUnit``, batch 1).
+``pcaif_model.episode.PCRNNUnit``, batch 1).
 
 Publishes, per step t: motor/prediction (mₜ, prior), motor/error (εᵐₜ = mₜ − m*ₜ),
 motor/causes (cᵐₜ). Subscribes: episode/begin, motor/target (m*ₜ from the controller: the end of
@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 from sensor_msgs.msg import JointState
 
-from pcaif_core.training import MotorTrainingConfig
+from pcaif_model.training_config import MotorTrainingConfig
 from pcaif_ros import topics
 from pcaif_ros.convert import VectorOut, joint_names, vector_in
 from pcaif_ros.node_base import run_node

@@ -22,7 +22,7 @@ import sys
 
 from pcaif_bag.errors import BagError
 from pcaif_bag.play_options import add_arguments as add_play_arguments
-from pcaif_core.argtypes import letters_argument
+from pcaif_ros.argtypes import letters_argument
 
 __all__ = ["register_commands", "add_arguments", "run"]
 

@@ -19,7 +19,7 @@ from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
 
 from pcaif_bag.errors import BagError
 from pcaif_bag.typesupport import NS_PER_S, typestore
-from pcaif_core.data import load_character_trajectories, preprocess, Preprocessing
+from pcaif_model.data import load_character_trajectories, preprocess, Preprocessing
 from pcaif_ros.topics import FRAME_ID, resolve, topic
 
 __all__ = ["dataset_trajectories", "write_demonstrations"]

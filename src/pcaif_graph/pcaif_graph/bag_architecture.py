@@ -1,4 +1,4 @@
-"""An :class:`~pcaif_core.settings.EpisodeBatchRunner` answered from a bag the graph recorded:
+"""An :class:`~pcaif_model.settings.EpisodeBatchRunner` answered from a bag the graph recorded:
 :class:`BagArchitecture` (see :mod:`pcaif_graph.experiment`)."""
 
 from __future__ import annotations
@@ -11,10 +11,10 @@ import numpy as np
 from pcaif_bag.bagio import Bag, episodes
 from pcaif_bag.errors import BagError
 from pcaif_bag.inspection import episode_series
-from pcaif_core.arm import Arm
-from pcaif_core.episode import Trace
-from pcaif_core.pcrnn import PCRNN
-from pcaif_core.settings import EpisodeSettings
+from pcaif_model.arm import Arm
+from pcaif_model.episode import Trace
+from pcaif_model.pcrnn import PCRNN
+from pcaif_model.settings import EpisodeSettings
 from pcaif_ros.status import StatusError, StatusEvent, StatusMessage
 
 from pcaif_graph.episode_signals import TRACE_KEYS, as_trace_signal, episode_indices, node_settings, stack_episodes

@@ -22,8 +22,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from pcaif_core.argtypes import letters_argument
-from pcaif_core.experiments import RUNNER_EXPERIMENTS, Context
+from pcaif_ros.argtypes import letters_argument
+from pcaif_apps.experiments import RUNNER_EXPERIMENTS, Context
 from pcaif_ros import topics
 
 from pcaif_viz.defaults import DEFAULT_HOST, DEFAULT_PORT

@@ -1,4 +1,4 @@
-"""What an experiment's episodes look like on the graph: the topics a :class:`~pcaif_core.episode.Trace`
+"""What an experiment's episodes look like on the graph: the topics a :class:`~pcaif_model.episode.Trace`
 is made of, the nodes' run-time parameters for one batch of episodes, and the conversion of the
 received rows into the trace's signals."""
 
@@ -8,8 +8,8 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-from pcaif_core.episode import TRACE_SIGNALS, Trace
-from pcaif_core.settings import EpisodeSettings
+from pcaif_model.episode import TRACE_SIGNALS, Trace
+from pcaif_model.settings import EpisodeSettings
 
 
 __all__ = ["TRACE_KEYS", "SCALAR_KEYS", "RECORDED_KEYS", "as_trace_signal", "node_settings", "episode_indices",

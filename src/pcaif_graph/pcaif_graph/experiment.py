@@ -1,13 +1,13 @@
 """The paper's experiments through the node graph, recorded to a bag, and again from the bag.
 
-An experiment of :mod:`pcaif_core.experiments` runs its episodes through ``ctx.run(...)``, that
-is through the context's :class:`~pcaif_core.settings.EpisodeBatchRunner`, whose in-process
-implementation is :class:`pcaif_core.experiments.runner.InProcessRunner` (the
-:class:`~pcaif_core.episode.EpisodeRunner` loop). This module gives it two more implementations
-with the same ``run`` and the same result (a :class:`~pcaif_core.episode.Trace`):
+An experiment of :mod:`pcaif_apps.experiments` runs its episodes through ``ctx.run(...)``, that
+is through the context's :class:`~pcaif_model.settings.EpisodeBatchRunner`, whose in-process
+implementation is :class:`pcaif_apps.experiments.runner.InProcessRunner` (the
+:class:`~pcaif_model.episode.EpisodeRunner` loop). This module gives it two more implementations
+with the same ``run`` and the same result (a :class:`~pcaif_model.episode.Trace`):
 
 - :class:`GraphArchitecture`: the four nodes as processes, started once, plus the bag recorder.
-  Each call sets the call's :class:`~pcaif_core.settings.EpisodeSettings` and model files as
+  Each call sets the call's :class:`~pcaif_model.settings.EpisodeSettings` and model files as
   run-time parameters of the nodes (their SetParametersAtomically services, between episodes),
   then runs one episode per row of ``labels`` (episode index = row, so the arm draws the same disturbances as the in-process
   batch) and returns what the graph published, collected by the runner's listener.
@@ -30,13 +30,13 @@ import numpy as np
 
 from tqdm import tqdm
 
-from pcaif_core.experiments import RUNNER_EXPERIMENTS, run_experiment
-from pcaif_core.arm import Arm
-from pcaif_core.episode import Trace
-from pcaif_core.experiments.runner import InProcessRunner
-from pcaif_core.jsonio import write_json
-from pcaif_core.pcrnn import PCRNN
-from pcaif_core.settings import EpisodeSettings
+from pcaif_apps.experiments import RUNNER_EXPERIMENTS, run_experiment
+from pcaif_model.arm import Arm
+from pcaif_model.episode import Trace
+from pcaif_apps.experiments.runner import InProcessRunner
+from pcaif_model.jsonio import write_json
+from pcaif_model.pcrnn import PCRNN
+from pcaif_model.settings import EpisodeSettings
 
 from pcaif_graph.bag_architecture import BagArchitecture
 from pcaif_graph.compare import compare_numbers

@@ -1,4 +1,4 @@
-"""An :class:`~pcaif_core.settings.EpisodeBatchRunner` through the live four-node graph:
+"""An :class:`~pcaif_model.settings.EpisodeBatchRunner` through the live four-node graph:
 :class:`GraphArchitecture` (see :mod:`pcaif_graph.experiment`)."""
 
 from __future__ import annotations
@@ -11,11 +11,11 @@ from typing import Callable, Optional, Sequence
 
 import numpy as np
 
-from pcaif_core.arm import Arm
-from pcaif_core.episode import Trace
-from pcaif_core.models import ModelFile, save_model
-from pcaif_core.pcrnn import PCRNN
-from pcaif_core.settings import EpisodeSettings
+from pcaif_model.arm import Arm
+from pcaif_model.episode import Trace
+from pcaif_model.models import ModelFile, save_model
+from pcaif_model.pcrnn import PCRNN
+from pcaif_model.settings import EpisodeSettings
 from pcaif_ros import topics
 
 from pcaif_graph.client import GraphClient

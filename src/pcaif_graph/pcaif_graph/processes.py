@@ -54,7 +54,7 @@ def project_root() -> Path:
         return Path(env)
     here = Path(__file__).resolve()
     for d in (Path.cwd(), *Path.cwd().parents, *here.parents):
-        if (d / "ros_ws").is_dir() and (d / "src" / "pcaif_core").is_dir():
+        if (d / "ros_ws").is_dir() and (d / "src" / "pcaif_apps").is_dir():
             return d
     return Path.cwd()
 

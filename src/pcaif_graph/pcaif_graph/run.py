@@ -14,12 +14,12 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from pcaif_core.data import ALPHABET
-from pcaif_core.infer import first_right_step
-from pcaif_core.jsonio import write_json
-from pcaif_core.models import ModelFile, load_model
+from pcaif_model.data import ALPHABET
+from pcaif_model.recognition import first_right_step
+from pcaif_model.jsonio import write_json
+from pcaif_model.models import ModelFile, load_model
 from pcaif_ros import topics
-from pcaif_ros.paths import default_model
+from pcaif_model.paths import default_model
 from pcaif_ros.status import StatusEvent
 
 from pcaif_graph.client import GraphClient
@@ -232,7 +232,7 @@ def run_graph(args) -> int:
     client = None
     t_start = time.monotonic()
     interrupted = False
-    old = signal.getsignal(signal.SIGTERM)  # SIGTERM interrupts the run as SIGINT does (pcaif_core.cli.main)
+    old = signal.getsignal(signal.SIGTERM)  # SIGTERM interrupts the run as SIGINT does (pcaif_apps.cli.main)
     signal.signal(signal.SIGTERM, lambda *a: (_ for _ in ()).throw(KeyboardInterrupt()))
     recorder_code = None
     try:

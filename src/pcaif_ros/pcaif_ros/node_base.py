@@ -22,7 +22,7 @@ from rclpy.subscription import Subscription
 from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import String
 
-from pcaif_core.arm import Arm, ArmConfig
+from pcaif_model.arm import Arm, ArmConfig
 from pcaif_ros import topics
 from pcaif_ros.convert import RejectCounter, Rejected
 from pcaif_ros.episodes import check_run_id

@@ -1,4 +1,4 @@
-"""The part the visual and the motor PC-RNN nodes share: one :class:`pcaif_core.episode.PCRNNUnit`
+"""The part the visual and the motor PC-RNN nodes share: one :class:`pcaif_model.episode.PCRNNUnit`
 (batch 1) driven by messages.
 
 Per episode (announced by the arm on ``episode/begin``): reset the unit with the letter's causes,
@@ -23,18 +23,18 @@ import numpy as np
 from builtin_interfaces.msg import Time
 from std_msgs.msg import String
 
-from pcaif_core.data import parse_letters
-from pcaif_core.episode import PCRNNUnit
-from pcaif_core.learning import LearningRates, LocalLearner, Schedule
-from pcaif_core.models import ModelFile, load_model, save_model, ModelFileError
-from pcaif_core.pcrnn import PCRNN, Posterior
-from pcaif_core.recognition import HypothesisUnit
+from pcaif_model.preprocessing import parse_letters
+from pcaif_model.episode import PCRNNUnit
+from pcaif_model.learning import LearningRates, LocalLearner, Schedule
+from pcaif_model.models import ModelFile, load_model, save_model, ModelFileError
+from pcaif_model.pcrnn import PCRNN, Posterior
+from pcaif_model.recognition import HypothesisUnit
 from pcaif_ros import topics
 from pcaif_ros.convert import stamp_ns, to_time, Rejected, VectorOut
 from pcaif_ros.episodes import EpisodeInfo, EpisodeStamps
 from pcaif_ros.node_base import GraphNode
 from pcaif_ros.params import StartupError
-from pcaif_ros.paths import SHIPPED, SHIPPED_ALPHABET, SHIPPED_LETTERS, default_model
+from pcaif_model.paths import SHIPPED, SHIPPED_ALPHABET, SHIPPED_LETTERS, default_model
 from pcaif_ros.qos import EVENT_QOS, STEP_QOS
 from pcaif_ros.status import StatusEvent
 

@@ -52,7 +52,7 @@ class Topic:
     subscribers: tuple[str, ...]  # nodes (and tools) that subscribe
     symbol: str  # the paper's symbol
     meaning: str
-    trace: Optional[str] = None  # the signal's name in pcaif_core.episode.TRACE_SIGNALS, if any
+    trace: Optional[str] = None  # the signal's name in pcaif_model.episode.TRACE_SIGNALS, if any
     per_step: bool = True  # one message per step of an episode (False: per episode / event)
 
     @property
@@ -118,7 +118,7 @@ TOPICS: tuple[Topic, ...] = (
           "intermittent control fired this step (1) or not (0); name 'active'", "active"),
     Topic("precision", "controller/precision", JSTATE, C, (), "Πₜ",
           "precisions (inverse variances) of the sensory, visual and motor errors before step t, names "
-          "sensory_x … motor_y (pcaif_core/precision.py)", "precision"),
+          "sensory_x … motor_y (pcaif_model/precision.py)", "precision"),
     Topic("trust", "controller/pathway_weights", JSTATE, C, (), "w_v, w_m",
           "trust of the visual→motor and the motor→visual pathway from those precisions (applied with weighting "
           "'precision'), names visual_to_motor, motor_to_visual", "trust"),

@@ -1,5 +1,5 @@
 """visual_pcrnn node: the visual PC-RNN of the paper as a ROS 2 node (a thin adapter over
-``pcaif_core.episode.PCRNNUnit``, batch 1).
+``pcaif_model.episode.PCRNNUnit``, batch 1).
 
 Publishes, per step t (all stamped with step t's stamp):
   visual/prediction (oᵛₜ, prior)   visual/error (εᵛₜ)   visual/causes (cᵛₜ)
@@ -10,7 +10,7 @@ motor→visual pathway) or visual/teacher (a demonstration) when target_source i
 
 Modes: predict (causes clamped to the letter, α_c = 0), infer (recognition: causes start uniform;
 with ``inference`` 'hypotheses', the default, they are the belief of
-``pcaif_core.recognition.HypothesisUnit`` over the letters, with the model file's calibrated α_h;
+``pcaif_model.recognition.HypothesisUnit`` over the letters, with the model file's calibrated α_h;
 with 'gradient', the paper's update with α_h, α_c, clipped and renormalised), learn (causes
 clamped, the paper's local rules, online or per episode). α_h is the gain of the motor→visual
 pathway (0: the visual model runs free).
@@ -24,12 +24,13 @@ import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PointStamped
 
-from pcaif_core.episode import PCRNNUnit
-from pcaif_core.learning import LocalLearner
-from pcaif_core.models import ModelFile
-from pcaif_core.pcrnn import Posterior
-from pcaif_core.infer import InferMethod, calibration_of
-from pcaif_core.recognition import HypothesisUnit
+from pcaif_model.episode import PCRNNUnit
+from pcaif_model.learning import LocalLearner
+from pcaif_model.models import ModelFile
+from pcaif_model.pcrnn import Posterior
+from pcaif_model.models import calibration_of
+from pcaif_model.recognition import InferMethod
+from pcaif_model.recognition import HypothesisUnit
 from pcaif_ros import topics
 from pcaif_ros.convert import LineStripOut, PointOut, VectorOut, point_in
 from pcaif_ros.node_base import run_node

@@ -1,0 +1,155 @@
+"""The run context every experiment takes: output folder, quick or full, the models and the data
+(loaded or trained once, :mod:`~pcaif_apps.experiments.cache`), what runs its episodes, where its
+independent runs execute (:mod:`~pcaif_apps.experiments.sweep`), and its JSON result."""
+
+from __future__ import annotations
+
+import sys
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Optional, Sequence, TypeVar, cast
+
+import numpy as np
+
+from pcaif_model.arm import Arm, ArmConfig
+from pcaif_model.data import CharacterDataset, LetterSplit, letter_split, load_character_trajectories
+from pcaif_model.episode import Trace
+from pcaif_apps.experiments.cache import CACHE
+from pcaif_apps.experiments.paths import DEFAULT_MOTOR, DEFAULT_VISUAL, git_head
+from pcaif_apps.experiments.runner import InProcessRunner
+from pcaif_apps.experiments.sweep import Run, SweepSpec, run_sweep
+from pcaif_model.jsonio import write_json
+from pcaif_model.models import ModelFile, load_model
+from pcaif_model.pcrnn import PCRNN
+from pcaif_model.settings import EpisodeBatchRunner, EpisodeSettings
+from pcaif_apps.training import MotorTrainingConfig, VisualTrainingConfig, train_motor, train_visual
+
+__all__ = ["Context", "QUICK_VISUAL", "FULL_VISUAL", "QUICK_MOTOR"]
+
+# the quick models: small, trained in seconds, so CI needs no model file
+# the experiments train in float64: their documented numbers were made so (float32 is faster and
+# as good, but motor training amplifies the last digits of the visual model it learns from)
+QUICK_VISUAL = VisualTrainingConfig(iterations=1000, n_hidden=100, halve_every=500, seed=0, precision="float64")
+FULL_VISUAL = VisualTrainingConfig(precision="float64")
+QUICK_MOTOR = MotorTrainingConfig(iterations=2500, n_hidden=50, seed=0, eval_every=2500)
+
+_T = TypeVar("_T")
+_R = TypeVar("_R")
+_Models = tuple[ModelFile, ModelFile, dict[str, Any]]  # (visual, motor, provenance)
+
+
+@dataclass
+class Context:
+    """One experiment run. ``quick`` and full share every code path; only sizes differ
+    (:meth:`size`). ``visual``/``motor`` are model files (full runs default to the shipped
+    models/visual_abc.npz and models/motor_abc.npz; quick runs without them train small ones)."""
+
+    out: Path
+    quick: bool = False
+    visual: Optional[str] = None
+    motor: Optional[str] = None
+    seeds: Optional[int] = None
+    data: Optional[str] = None
+    progress: bool = False
+    letter_counts: Optional[Sequence[int]] = None  # capacity: the letter counts to run (default: its grid)
+    log: Callable[[str], None] = field(default=lambda s: print(s, file=sys.stderr, flush=True))
+    # what runs the evaluation episodes of the perturbation and impairment experiments: in-process
+    # by default; pcaif_graph.experiment gives the node graph and a bag replay
+    runner: EpisodeBatchRunner = field(default_factory=InProcessRunner)
+    # where the independent runs of a sweep execute: this process, local processes, a Dask cluster
+    sweep: SweepSpec = field(default_factory=SweepSpec)
+
+    def __post_init__(self) -> None:
+        self.out = Path(self.out)
+
+    def run(self, visual: PCRNN, motor: PCRNN, arm: Arm, labels: np.ndarray, settings: EpisodeSettings,
+            episodes: Optional[Sequence[int]] = None) -> Trace:
+        """One batch of episodes through ``self.runner`` (in-process, the node graph, a recorded bag)."""
+        return self.runner.run(visual, motor, arm, labels, settings, episodes)
+
+    def map(self, desc: str, runs: Sequence[Run[_R]], on_result: Optional[Callable[[int, _R], None]] = None,
+            episodes: bool = False) -> list[_R]:
+        """The results of ``runs`` (in their order) through ``self.sweep``'s executor; a tqdm bar
+        counts the runs done (with ``progress``, or when stderr is a terminal). ``episodes``: the
+        runs call ``self.runner``; they leave this process only when it is the plain in-process
+        runner (the node graph and a bag replay run their episodes in order, here)."""
+        spec = self.sweep if not episodes or type(self.runner) is InProcessRunner else SweepSpec()
+        return run_sweep(spec, runs, desc=desc, progress=True if self.progress else None, on_result=on_result)
+
+    def size(self, quick: _T, full: _T) -> _T:
+        return quick if self.quick else full
+
+    def n_seeds(self, quick: int, full: int) -> int:
+        return int(self.seeds) if self.seeds else self.size(quick, full)
+
+    # -- data ---------------------------------------------------------------------------------
+    def dataset(self) -> CharacterDataset:
+        key = ("dataset", self.data)
+        if key not in CACHE:
+            CACHE[key] = load_character_trajectories(self.data)
+        return cast(CharacterDataset, CACHE[key])
+
+    def split(self, letters: Sequence[str]) -> LetterSplit:
+        key = ("split", self.data, tuple(letters))
+        if key not in CACHE:
+            CACHE[key] = letter_split(self.dataset(), tuple(letters))
+        return cast(LetterSplit, CACHE[key])
+
+    # -- models -------------------------------------------------------------------------------
+    def models(self) -> tuple[ModelFile, ModelFile, dict[str, Any]]:
+        """(visual, motor, provenance) for the three letters a, b, c."""
+        key = ("models", self.quick, self.visual, self.motor, self.data)
+        if key in CACHE:
+            return cast(_Models, CACHE[key])
+        if self.visual or self.motor or not self.quick:
+            vpath = Path(self.visual) if self.visual else DEFAULT_VISUAL
+            mpath = Path(self.motor) if self.motor else DEFAULT_MOTOR
+            for p, what in ((vpath, "visual"), (mpath, "motor")):
+                if not p.is_file():
+                    raise FileNotFoundError(
+                        f"{what} model {p} not found: pass --{what} FILE, or train one with "
+                        f"`pcaif train-{what}`, or use --quick (trains small models itself)")
+            visual, motor = load_model(vpath, kind="visual"), load_model(mpath, kind="motor")
+            prov = {"visual": str(vpath), "motor": str(mpath), "trained_here": False}
+        else:
+            visual, motor, prov = self.quick_models(("a", "b", "c"))
+        if motor.letters != visual.letters:
+            raise ValueError(f"visual letters {visual.letters} differ from motor letters {motor.letters}")
+        prov.update({"letters": list(visual.letters), "visual_config": visual.model.config.to_dict(),
+                     "motor_config": motor.model.config.to_dict()})
+        CACHE[key] = (visual, motor, prov)
+        return cast(_Models, CACHE[key])
+
+    def quick_models(self, letters: Sequence[str]) -> tuple[ModelFile, ModelFile, dict[str, Any]]:
+        key = ("quick_models", self.data, tuple(letters))
+        if key not in CACHE:
+            split = self.split(letters)
+            t0 = time.perf_counter()
+            visual, vm = train_visual(split, QUICK_VISUAL, progress=False)
+            motor, mm = train_motor(visual, split, QUICK_MOTOR, progress=False)
+            prov = {"visual": "trained here", "motor": "trained here", "trained_here": True,
+                    "visual_training": asdict(QUICK_VISUAL), "motor_training": asdict(QUICK_MOTOR),
+                    "visual_final_mse": vm["final_mse"], "motor_test_distance": mm["test_distance"],
+                    "training_seconds": time.perf_counter() - t0}
+            CACHE[key] = (visual, motor, prov)
+        return cast(_Models, CACHE[key])
+
+    def arm(self, motor: ModelFile) -> Arm:
+        return Arm(motor.arm or ArmConfig())
+
+    # -- output -------------------------------------------------------------------------------
+    def path(self, name: str) -> Path:
+        self.out.mkdir(parents=True, exist_ok=True)
+        return self.out / name
+
+    def write_result(self, name: str, payload: dict[str, Any], started: float) -> Path:
+        payload = dict(payload)
+        payload.setdefault("experiment", name)
+        payload["quick"] = self.quick
+        payload["wall_seconds"] = time.perf_counter() - started
+        payload["command"] = " ".join(["pcaif"] + sys.argv[1:]) if Path(sys.argv[0]).name == "pcaif" else None
+        payload["git"] = git_head()
+        path = self.path(f"{name}.json")
+        write_json(path, payload)
+        return path

@@ -1,0 +1,266 @@
+"""Precision weighting: both pathways on at once, each correction scaled by the trust its learned
+precisions give it (:mod:`pcaif_model.precision`), against the paper's fixed gains.
+
+Conditions (evaluated on the test letters, with the paper's error measure):
+
+- ``impaired``: the visual RNN impaired as in the impairment experiment (σᵢ² of its grid); error
+  of the visual prediction oᵛ (fig. 12's measure);
+- ``perturbed``: the motor output perturbed as in the perturbation experiment (white noise, σ² of
+  its grid, t > 10); error of what the arm drew (fig. 8's measure);
+- ``clean``: neither; error of what the arm drew.
+
+Settings: ``neither`` pathway, ``visual_to_motor`` only (the perturbation experiment's gains α_m,
+α_hᵐ), ``motor_to_visual`` only (the impairment experiment's α_hᵛ), ``both_fixed`` (those gains
+together) and ``precision`` (the same gains, weighting ``precision``). The estimator's τ and prior
+are chosen once on the training letters (:func:`precision_config`: impairment / perturbation seeds
+disjoint from the evaluation's), never per condition.
+
+Claim: precision weighting is within 10 % of the best fixed-gain setting of each condition and at
+least 25 % better than the worst.
+
+The evaluation episodes run through ``ctx.run`` (in-process, or the node graph)."""
+
+from __future__ import annotations
+
+import time
+from typing import Any, Callable, cast
+
+import numpy as np
+
+from pcaif_model.arm import Arm
+from pcaif_model.data import LetterSplit
+from pcaif_model.episode import PerturbationConfig, Trace
+from pcaif_apps.experiments.cache import CACHE
+from pcaif_apps.experiments.context import Context
+from pcaif_apps.experiments.distance import mean_distance
+from pcaif_apps.experiments.figures import figure, save_figure
+from pcaif_apps.experiments.gains import TUNING_SEED, TUNING_SIGMA2, control_gains, correction_gain, impair
+from pcaif_apps.experiments.impairment import SIGMA_I2
+from pcaif_apps.experiments.perturbation import SIGMA2, T0
+from pcaif_apps.experiments.runner import run_architecture
+from pcaif_model.pcrnn import PCRNN
+from pcaif_model.precision import PrecisionConfig, Weighting
+from pcaif_model.settings import EpisodeSettings
+
+__all__ = ["run", "precision_config", "SETTINGS", "CONDITIONS", "TAU_GRID", "PRIOR_FACTOR_GRID"]
+
+SETTINGS = ("neither", "visual_to_motor", "motor_to_visual", "both_fixed", "precision")
+FIXED = SETTINGS[:4]
+CONDITIONS = {"impaired": "o_v", "perturbed": "pen", "clean": "pen"}  # condition -> the signal its error measures
+TAU_GRID = (2.0, 5.0, 10.0, 20.0, 60.0)
+PRIOR_FACTOR_GRID = (1.0, 3.0, 10.0, 30.0, 100.0)  # Σ₀ = factor × the clean runs' mean square visual error
+QUICK_TAU_GRID, QUICK_PRIOR_FACTOR_GRID = (5.0, 20.0), (3.0, 10.0)  # a corner of the grid for --quick
+PRIOR_WEIGHT = 1.0
+TUNING_SIGMA_I2 = (0.04, 0.1)
+WITHIN_BEST, BELOW_WORST = 0.10, 0.25
+
+_Run = Callable[[PCRNN, PCRNN, Arm, np.ndarray, EpisodeSettings], Trace]
+
+
+def _settings(gains: dict[str, float], name: str, pert: PerturbationConfig, pc: PrecisionConfig) -> EpisodeSettings:
+    am, ahm, ahv = gains["alpha_m"], gains["alpha_h_m"], gains["alpha_h_v"]
+    table = {"neither": (0.0, 0.0, 0.0), "visual_to_motor": (am, ahm, 0.0), "motor_to_visual": (0.0, 0.0, ahv),
+             "both_fixed": (am, ahm, ahv), "precision": (am, ahm, ahv)}
+    weighting = Weighting.PRECISION if name == "precision" else Weighting.FIXED
+    return EpisodeSettings(*table[name], perturbation=pert, weighting=weighting, precision=pc)
+
+
+def _error(produced: np.ndarray, labels: np.ndarray, split: LetterSplit, which: str) -> float:
+    if not np.isfinite(produced).all():
+        return float("inf")
+    return float(mean_distance(produced, labels, split, which=which)["mean"])
+
+
+def _cases(visual: PCRNN, condition: str, values: tuple[float, ...], models: int, seed: int,
+           noise_seeds: int) -> list[tuple[float, PCRNN, PerturbationConfig]]:
+    """(σ value, visual model, perturbation) of every batch of a condition."""
+    if condition == "impaired":
+        return [(s2, impair(visual, s2, np.random.default_rng([seed, k, int(round(s2 * 1000))])), PerturbationConfig())
+                for s2 in values for k in range(models)]
+    if condition == "perturbed":
+        return [(s2, visual, PerturbationConfig(sigma2=s2, t0=T0, seed=seed + k)) for s2 in values for k in range(noise_seeds)]
+    return [(0.0, visual, PerturbationConfig())]
+
+
+def _clean_visual_msq(visual: PCRNN, motor: PCRNN, arm: Arm, labels: np.ndarray) -> float:
+    """Mean square of the visual error T(oᵛ) − f(m) of clean runs with both fixed pathways off:
+    the scale of the prior Σ₀."""
+    tr = run_architecture(visual, motor, arm, labels, EpisodeSettings())
+    m = tr["m"]
+    f_m = arm.forward(m.reshape(-1, m.shape[-1])).reshape(tr["goal"].shape)
+    return float(np.mean((tr["goal"] - f_m) ** 2))
+
+
+def precision_config(ctx: Context) -> dict[str, Any]:
+    """τ and Σ₀ of the estimator, chosen on the *training* letters: the mean over the three
+    conditions of the precision-weighted error divided by the best fixed-gain error (impairment
+    σᵢ² ∈ {0.04, 0.1} and perturbation σ² ∈ {0.2, 0.6, 1.0} with seeds disjoint from the
+    evaluation's). Once per pair of models; returns the choice and the whole grid."""
+    visual, motor, _ = ctx.models()
+    key = ("precision_config", id(visual), id(motor), ctx.quick)
+    if key in CACHE:
+        return cast(dict[str, Any], CACHE[key])
+    split = ctx.split(visual.letters)
+    arm = ctx.arm(motor)
+    gains = _gains(ctx)
+    labels = np.repeat(np.arange(len(visual.letters)), ctx.size(2, 4))
+    msq = _clean_visual_msq(visual.model, motor.model, arm, labels)
+    tuning = {"impaired": TUNING_SIGMA_I2, "perturbed": TUNING_SIGMA2, "clean": (0.0,)}
+    cases = {c: _cases(visual.model, c, tuning[c], ctx.size(2, 4), TUNING_SEED, 1) for c in CONDITIONS}
+
+    def mean_error(name: str, condition: str, pc: PrecisionConfig) -> float:
+        errs = [_error(run_architecture(vm, motor.model, arm, labels, _settings(gains, name, pert, pc))[CONDITIONS[condition]],
+                       labels, split, "train") for _, vm, pert in cases[condition]]
+        return float(np.mean(errs))
+
+    default = PrecisionConfig()
+    best_fixed = {c: min(mean_error(n, c, default) for n in FIXED) for c in CONDITIONS}
+    grid: list[dict[str, Any]] = []
+    for tau in ctx.size(QUICK_TAU_GRID, TAU_GRID):
+        for factor in ctx.size(QUICK_PRIOR_FACTOR_GRID, PRIOR_FACTOR_GRID):
+            pc = PrecisionConfig(tau=tau, prior_variance=factor * msq, prior_weight=PRIOR_WEIGHT)
+            errors = {c: mean_error("precision", c, pc) for c in CONDITIONS}
+            ratio = float(np.mean([errors[c] / best_fixed[c] for c in CONDITIONS]))
+            grid.append({"tau": tau, "prior_factor": factor, "prior_variance": pc.prior_variance,
+                         "train_error": errors, "ratio_to_best_fixed": ratio})
+    best = min(grid, key=lambda g: float(g["ratio_to_best_fixed"]))
+    out = {"tau": best["tau"], "prior_variance": best["prior_variance"], "prior_weight": PRIOR_WEIGHT,
+           "prior_factor": best["prior_factor"], "clean_visual_msq": msq, "train_best_fixed": best_fixed,
+           "criterion": "mean over the impaired / perturbed / clean conditions of the precision-weighted error over the "
+                        f"best fixed-gain error, training letters, sigma_i2 {list(TUNING_SIGMA_I2)}, sigma2 "
+                        f"{list(TUNING_SIGMA2)}, seed {TUNING_SEED}",
+           "grid": grid}
+    CACHE[key] = out
+    return out
+
+
+def _gains(ctx: Context) -> dict[str, float]:
+    g, c = control_gains(ctx), correction_gain(ctx)
+    return {"alpha_m": float(g["alpha_m"]), "alpha_h_m": float(g["alpha_h_m"]), "alpha_h_v": float(c["alpha_h_v"])}
+
+
+def _claim(errors: dict[str, float]) -> dict[str, Any]:
+    fixed = {n: errors[n] for n in FIXED}
+    best_name, worst_name = min(fixed, key=fixed.__getitem__), max(fixed, key=fixed.__getitem__)
+    p = errors["precision"]
+    vs_best = p / fixed[best_name] - 1.0
+    vs_worst = 1.0 - p / fixed[worst_name]
+    return {"best_fixed": best_name, "worst_fixed": worst_name, "precision_vs_best": vs_best,
+            "precision_below_worst": vs_worst, "within_10pc_of_best": bool(vs_best <= WITHIN_BEST),
+            "25pc_better_than_worst": bool(vs_worst >= BELOW_WORST)}
+
+
+def run(ctx: Context) -> dict[str, Any]:
+    started = time.perf_counter()
+    visual, motor, prov = ctx.models()
+    split = ctx.split(visual.letters)
+    arm = ctx.arm(motor)
+    gains = _gains(ctx)
+    chosen = precision_config(ctx)
+    pc = PrecisionConfig(tau=chosen["tau"], prior_variance=chosen["prior_variance"], prior_weight=chosen["prior_weight"])
+    labels = np.repeat(np.arange(len(visual.letters)), ctx.size(2, 10))
+    values = {"impaired": SIGMA_I2[1:], "perturbed": SIGMA2[1:], "clean": (0.0,)}
+    models, noise_seeds = ctx.n_seeds(2, 10), ctx.n_seeds(1, 3)
+    errors: dict[str, dict[str, list[float]]] = {c: {n: [] for n in SETTINGS} for c in CONDITIONS}
+    other: dict[str, dict[str, list[float]]] = {c: {n: [] for n in SETTINGS} for c in CONDITIONS}  # the other signal
+    series: dict[str, dict[str, Any]] = {}
+    for condition, signal in CONDITIONS.items():
+        cases = _cases(visual.model, condition, values[condition], models, 0, noise_seeds)
+        ctx.log(f"precision: {condition}, {len(cases)} batches x {len(SETTINGS)} settings")
+        for name in SETTINGS:
+            per_value: dict[float, list[tuple[float, float]]] = {}
+            for s2, vm, pert in cases:
+                tr = ctx.run(vm, motor.model, arm, labels, _settings(gains, name, pert, pc))
+                second = "pen" if signal == "o_v" else "o_v"
+                per_value.setdefault(s2, []).append((_error(tr[signal], labels, split, "test"),
+                                                     _error(tr[second], labels, split, "test")))
+                if name == "precision" and s2 == max(values[condition]):
+                    ser = series.setdefault(condition, {"precision": [], "trust": []})
+                    ser["precision"].append(tr["precision"])
+                    ser["trust"].append(tr["trust"])
+            errors[condition][name] = [float(np.mean([e for e, _ in v])) for v in per_value.values()]
+            other[condition][name] = [float(np.mean([o for _, o in v])) for v in per_value.values()]
+    mean_errors = {c: {n: float(np.mean(errors[c][n])) for n in SETTINGS} for c in CONDITIONS}
+    claim = {c: _claim(mean_errors[c]) for c in CONDITIONS}
+    trust_summary = {}
+    for c, ser in series.items():
+        tr_ = np.concatenate(ser["trust"])  # (B, T, 2)
+        trust_summary[c] = {"visual_to_motor_after_t20": float(tr_[:, 20:, 0].mean()),
+                            "motor_to_visual_after_t20": float(tr_[:, 20:, 1].mean())}
+    figures = _figures(ctx, values, errors, mean_errors, series)
+    numbers = {
+        "conditions": {c: {"signal": s, "values": list(values[c])} for c, s in CONDITIONS.items()},
+        "settings": list(SETTINGS),
+        "gains": gains,
+        "precision_config": {k: v for k, v in chosen.items() if k != "grid"},
+        "precision_config_grid": chosen["grid"],
+        "episodes_per_letter": int(labels.size // len(visual.letters)),
+        "impaired_models_per_sigma": models,
+        "noise_seeds": noise_seeds,
+        "errors": errors,
+        "errors_other_signal": other,
+        "mean_errors": mean_errors,
+        "claim": claim,
+        "claim_holds": {c: bool(v["within_10pc_of_best"] and v["25pc_better_than_worst"]) for c, v in claim.items()},
+        "trust": trust_summary,
+    }
+    ctx.write_result("precision", {"numbers": numbers, "figures": figures, "models": prov}, started)
+    return numbers
+
+
+def _figures(ctx: Context, values: dict[str, tuple[float, ...]], errors: dict[str, dict[str, list[float]]],
+             mean_errors: dict[str, dict[str, float]], series: dict[str, dict[str, Any]]) -> list[str]:
+    out = []
+    fig, axes = figure(len(series), 2, size=3.0)
+    for col, (c, ser) in enumerate(series.items()):
+        prec = np.concatenate(ser["precision"])  # (B, T, 6)
+        trust = np.concatenate(ser["trust"])
+        t = np.arange(prec.shape[1])
+        ax = axes[0, col]
+        for k, (label, color, ls) in enumerate((("sensory e", "0.3", ":"), ("visual", "tab:green", "-"),
+                                                ("motor", "tab:blue", "-"))):
+            pooled = 1.0 / (1.0 / prec[:, :, 2 * k:2 * k + 2]).mean(axis=2)  # 1 / mean Σ
+            ax.plot(t, np.median(pooled, axis=0), color=color, ls=ls, label=f"Π̄ {label} (median)")
+        ax.set_yscale("log")
+        ax.set_title({"impaired": f"impaired, σᵢ² = {values[c][-1]}", "perturbed": f"perturbed, σ² = {values[c][-1]}"}
+                     .get(c, c) + ", precision-weighted", fontsize=8)
+        ax.set_xlabel("t")
+        ax.legend(fontsize=6)
+        ax = axes[1, col]
+        ax.plot(t, trust[:, :, 0].mean(axis=0), color="tab:green", label="w_v (visual→motor)")
+        ax.plot(t, trust[:, :, 1].mean(axis=0), color="tab:blue", label="w_m (motor→visual)")
+        ax.set_ylim(0, 1)
+        ax.set_xlabel("t")
+        ax.legend(fontsize=6)
+    out.append(save_figure(fig, ctx.path("precision_over_time.png")))
+    fig, axes = figure(len(CONDITIONS) + 1, size=3.0)
+    styles = {"neither": "x:", "visual_to_motor": "o-", "motor_to_visual": "s-", "both_fixed": "^--", "precision": "D-"}
+    for col, c in enumerate(("impaired", "perturbed")):
+        ax = axes[0, col]
+        for n in SETTINGS:
+            ax.plot(values[c], errors[c][n], styles[n], label=n.replace("_", " "), lw=2 if n == "precision" else 1)
+        ax.set_xlabel("σᵢ²" if c == "impaired" else "σ²")
+        ax.set_ylabel(f"mean distance to test letters ({CONDITIONS[c]})")
+        ax.set_title(c, fontsize=9)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=6)
+    ax = axes[0, 2]
+    x = np.arange(len(CONDITIONS))
+    width = 0.8 / len(SETTINGS)
+    for k, n in enumerate(SETTINGS):
+        ax.bar(x + (k - 2) * width, [mean_errors[c][n] for c in CONDITIONS], width, label=n.replace("_", " "))
+    ax.set_xticks(x)
+    ax.set_xticklabels(list(CONDITIONS))
+    ax.set_ylabel("mean over the condition's grid")
+    ax.legend(fontsize=6)
+    ax = axes[0, 3]
+    for k, n in enumerate(SETTINGS):
+        ax.bar(x + (k - 2) * width, [mean_errors[c][n] / min(mean_errors[c][f] for f in FIXED) for c in CONDITIONS], width,
+               label=n.replace("_", " "))
+    ax.axhline(1.0 + WITHIN_BEST, color="k", ls=":", lw=1, label="best fixed + 10 %")
+    ax.set_xticks(x)
+    ax.set_xticklabels(list(CONDITIONS))
+    ax.set_ylabel("error / best fixed-gain error")
+    ax.legend(fontsize=6)
+    out.append(save_figure(fig, ctx.path("precision_errors.png")))
+    return out

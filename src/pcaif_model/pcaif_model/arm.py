@@ -1,0 +1,154 @@
+"""Planar serial arm: the forward model f of the paper, batched forward kinematics and Jacobian.
+
+Joint j's angle is θⱼ = offsetⱼ + s·tanh(mⱼ) (s = π/4 by default: the motor command m is squashed
+into a bounded joint range), and angles accumulate along the chain: φⱼ = θ₀ + … + θⱼ. The pen is
+
+    f(m) = base + Σⱼ Lⱼ·(cos φⱼ, sin φⱼ).
+
+Defaults follow the authors' notebook: links (6, 4, 2), base (−6, −6), offsets (0, π/2, 0), so that
+f(0) = (0, 0), where every letter starts. (The paper's text gives the base as (−6, 6).)
+"""
+
+from __future__ import annotations
+
+from typing import Any, Literal, Optional, cast, overload
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from pcaif_model.validation import check_array, check_finite_scalar, check_positive_int
+
+__all__ = ["ArmConfig", "Arm"]
+
+
+@dataclass(frozen=True)
+class ArmConfig:
+    """Geometry of the arm; any number of links."""
+
+    link_lengths: tuple[float, ...] = (6.0, 4.0, 2.0)
+    base: tuple[float, float] = (-6.0, -6.0)
+    joint_offsets: tuple[float, ...] = (0.0, np.pi / 2, 0.0)
+    joint_scale: float = np.pi / 4  # s in θ = offset + s·tanh(m)
+
+    def __post_init__(self) -> None:
+        lengths = tuple(float(v) for v in self.link_lengths)
+        offsets = tuple(float(v) for v in self.joint_offsets)
+        object.__setattr__(self, "link_lengths", lengths)
+        object.__setattr__(self, "joint_offsets", offsets)
+        object.__setattr__(self, "base", tuple(float(v) for v in self.base))
+        if not lengths:
+            raise ValueError("the arm needs at least one link")
+        check_array("link_lengths", lengths)
+        check_array("joint_offsets", offsets)
+        check_array("base", self.base, (2,))
+        if min(lengths) <= 0:
+            raise ValueError(f"link lengths must be > 0, got {lengths}")
+        if len(offsets) != len(lengths):
+            raise ValueError(f"{len(offsets)} joint offsets for {len(lengths)} links")
+        scale = check_finite_scalar("joint_scale", self.joint_scale)
+        if scale <= 0:
+            raise ValueError(f"joint_scale must be > 0, got {scale}")
+
+    @property
+    def n_joints(self) -> int:
+        return len(self.link_lengths)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "link_lengths": list(self.link_lengths),
+            "base": list(self.base),
+            "joint_offsets": list(self.joint_offsets),
+            "joint_scale": float(self.joint_scale),
+        }
+
+
+@dataclass
+class Arm:
+    """Forward kinematics f(m) and its Jacobian ∂f/∂m for commands m of shape (B, J)."""
+
+    config: ArmConfig = field(default_factory=ArmConfig)
+
+    def __post_init__(self) -> None:
+        self._lengths = np.asarray(self.config.link_lengths)
+        self._offsets = np.asarray(self.config.joint_offsets)
+        self._base = np.asarray(self.config.base)
+        # upper-triangular ones: φ = θ @ _cum accumulates angles along the chain
+        self._cum = np.triu(np.ones((self.config.n_joints, self.config.n_joints)))
+
+    @property
+    def n_joints(self) -> int:
+        return self.config.n_joints
+
+    def joint_angles(self, m: np.ndarray) -> np.ndarray:
+        """θ (B, J): the relative joint angles for motor commands m."""
+        m = check_array("motor command m", m, (None, self.n_joints))
+        return cast(np.ndarray, self._offsets + self.config.joint_scale * np.tanh(m))
+
+    def link_points(self, m: np.ndarray) -> np.ndarray:
+        """(B, J + 1, 2): the base, every joint and the pen, for drawing the arm."""
+        phi = self.joint_angles(m) @ self._cum
+        steps = self._lengths[:, None] * np.stack([np.cos(phi), np.sin(phi)], axis=-1)
+        pts = np.cumsum(steps, axis=1) + self._base
+        base = np.broadcast_to(self._base, (m.shape[0], 1, 2))
+        return np.concatenate([base, pts], axis=1)
+
+    def forward(self, m: np.ndarray) -> np.ndarray:
+        """oᵐ = f(m): pen position (B, 2)."""
+        pos, _ = self.forward_and_jacobian(m, jacobian=False)
+        return pos
+
+    @overload
+    def forward_and_jacobian(self, m: np.ndarray, jacobian: Literal[True] = ...) -> tuple[np.ndarray, np.ndarray]: ...
+
+    @overload
+    def forward_and_jacobian(self, m: np.ndarray, jacobian: Literal[False]) -> tuple[np.ndarray, None]: ...
+
+    def forward_and_jacobian(self, m: np.ndarray, jacobian: bool = True) -> tuple[np.ndarray, Optional[np.ndarray]]:
+        """f(m) (B, 2) and, if asked, ∂f/∂m (B, 2, J)."""
+        m = check_array("motor command m", m, (None, self.n_joints))
+        th = np.tanh(m)
+        return self._pen(th, self.config.joint_scale * (1.0 - th**2) if jacobian else None)
+
+    def _pen(self, u: np.ndarray, dtheta: Optional[np.ndarray | float]) -> tuple[np.ndarray, Optional[np.ndarray]]:
+        """The pen (B, 2) for squashed commands u = tanh m ∈ [−1, 1] and, unless ``dtheta`` is
+        None, the Jacobian with respect to whatever θ was differentiated by: dθ/dm = s·(1 − u²)
+        gives ∂f/∂m, s gives ∂f/∂u (B, 2, J)."""
+        phi = (self._offsets + self.config.joint_scale * u) @ self._cum
+        cx = self._lengths * np.cos(phi)
+        sy = self._lengths * np.sin(phi)
+        pos = self._base + np.stack([cx.sum(axis=1), sy.sum(axis=1)], axis=1)
+        if dtheta is None:
+            return pos, None
+        # ∂φⱼ/∂θᵢ = 1 for j ≥ i: tail sums of the link vectors, times dθᵢ
+        tail_x = np.cumsum(cx[:, ::-1], axis=1)[:, ::-1]
+        tail_y = np.cumsum(sy[:, ::-1], axis=1)[:, ::-1]
+        return pos, np.stack([-tail_y * dtheta, tail_x * dtheta], axis=1)
+
+    def reach_distance(self, points: np.ndarray, grid_points: int = 200_000, steps: int = 2000) -> np.ndarray:
+        """Distance from each point (N, 2) to the nearest pen position the arm can reach with its
+        bounded joints (θ = offset + s·u, u ∈ [−1, 1]): the nearest posture of a grid over u, then
+        projected gradient descent on ‖f − point‖² from it. No writer through this arm can come
+        closer to those points: the floor of its tracking error."""
+        points = check_array("points", points, (None, 2))
+        check_positive_int("grid_points", grid_points)
+        if isinstance(steps, bool) or not isinstance(steps, int) or steps < 0:
+            raise ValueError(f"steps must be an integer ≥ 0, got {steps!r}")
+        n = self.n_joints
+        axis = np.linspace(-1.0, 1.0, max(3, int(round(grid_points ** (1.0 / n)))))
+        grid = np.stack(np.meshgrid(*([axis] * n), indexing="ij"), axis=-1).reshape(-1, n)
+        best, nearest = cKDTree(self._pen(grid, None)[0]).query(points)
+        u = prev = grid[nearest]
+        # step: 1 / a bound on the curvature of ½‖f − point‖² in u: with the links' tail sums Tᵢ,
+        # ‖∂f/∂u‖² ≤ s²·ΣTᵢ² and ‖∂²f/∂u²‖ ≤ s²·ΣTᵢ, times the largest residual ‖point − base‖ + ΣL
+        tails = np.cumsum(self._lengths[::-1])[::-1]
+        r_max = np.linalg.norm(points - self._base, axis=1) + float(np.sum(self._lengths))
+        step = 1.0 / (self.config.joint_scale**2 * (float(np.sum(tails**2)) + r_max * float(np.sum(tails))))[:, None]
+        for k in range(steps):  # accelerated projected gradient (Nesterov's momentum, FISTA-style)
+            y = np.clip(u + (k / (k + 3.0)) * (u - prev), -1.0, 1.0)
+            pos, jac = self._pen(y, self.config.joint_scale)
+            assert jac is not None
+            prev, u = u, np.clip(y - step * np.einsum("bij,bi->bj", jac, pos - points), -1.0, 1.0)
+            best = np.minimum(best, np.linalg.norm(self._pen(u, None)[0] - points, axis=1))
+        return cast(np.ndarray, best)

@@ -1,0 +1,125 @@
+"""Model files: one ``.npz`` holding a PC-RNN's weights, its config, the letters its causes stand
+for, the data preprocessing, the arm (motor models), how a visual model recognises letters
+(:class:`pcaif_model.recognition.RecognitionCalibration`, optional) and a format version.
+
+Writes are atomic (a temporary file renamed into place), so an interrupted save never leaves a
+half-written model behind.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Optional
+
+import numpy as np
+
+from pcaif_model.arm import ArmConfig
+from pcaif_model.preprocessing import Preprocessing
+from pcaif_model.npzfile import read_npz, write_npz
+from pcaif_model.pcrnn import PCRNN
+from pcaif_model.pcrnn_parameters import PCRNNConfig, PCRNNWeights
+from pcaif_model.recognition import RecognitionCalibration
+
+__all__ = ["FORMAT_VERSION", "ModelFile", "ModelFileError", "save_model", "load_model", "calibration_of"]
+
+FORMAT_VERSION = 1
+MAGIC = "pcaif-model"
+
+
+class ModelFileError(ValueError):
+    """A model file is missing, corrupt, of another format version or inconsistent."""
+
+
+@dataclass
+class ModelFile:
+    """A PC-RNN with what is needed to use it: kind ("visual" or "motor"), letters, preprocessing."""
+
+    model: PCRNN
+    kind: str
+    letters: tuple[str, ...]
+    preprocessing: Preprocessing = field(default_factory=Preprocessing)
+    arm: Optional[ArmConfig] = None
+    info: dict[str, Any] = field(default_factory=dict[str, Any])  # training metadata (command, seed, metrics)
+    recognition: Optional[RecognitionCalibration] = None  # visual models: how they recognise letters
+
+    def label(self, letter: str) -> int:
+        """Index of ``letter`` among the model's causes."""
+        try:
+            return self.letters.index(letter)
+        except ValueError:
+            raise ValueError(f"letter {letter!r} is not one of this {self.kind} model's {''.join(self.letters)}") from None
+
+
+def save_model(path: str | os.PathLike[str], mf: ModelFile) -> Path:
+    path = Path(path)
+    if mf.kind not in ("visual", "motor"):
+        raise ValueError(f"model kind must be 'visual' or 'motor', got {mf.kind!r}")
+    if len(mf.letters) != mf.model.config.n_causes:
+        raise ValueError(f"{len(mf.letters)} letters for {mf.model.config.n_causes} hidden causes")
+    meta = {
+        "magic": MAGIC,
+        "format_version": FORMAT_VERSION,
+        "kind": mf.kind,
+        "letters": list(mf.letters),
+        "config": mf.model.config.to_dict(),
+        "preprocessing": mf.preprocessing.to_dict(),
+        "arm": mf.arm.to_dict() if mf.arm else None,
+        "info": mf.info,
+        "recognition": mf.recognition.to_meta() if mf.recognition else None,
+    }
+    arrays: dict[str, Any] = mf.model.weights.as_dict()  # np.savez(**arrays): Any, savez has keyword parameters too
+    if mf.recognition is not None:
+        mf.recognition.check(mf.model)
+        arrays["recognition_variance"] = mf.recognition.variance
+    return write_npz(path, meta, arrays)
+
+
+def load_model(path: str | os.PathLike[str], kind: Optional[str] = None) -> ModelFile:
+    """Read a model file; ``kind`` checks it is a visual or a motor model."""
+    path = Path(path)
+    arrays, meta = read_npz(path, ModelFileError, "model")
+    if meta.get("magic") != MAGIC:
+        raise ModelFileError(f"{path} is not a pcaif model file")
+    if meta.get("format_version") != FORMAT_VERSION:
+        raise ModelFileError(
+            f"{path} has model format version {meta.get('format_version')}, this pcaif reads version "
+            f"{FORMAT_VERSION}: retrain it or use the pcaif that wrote it"
+        )
+    if kind is not None and meta.get("kind") != kind:
+        raise ModelFileError(f"{path} holds a {meta.get('kind')} model, expected a {kind} model")
+    try:
+        config = PCRNNConfig(**meta["config"])
+        missing = [n for n in PCRNNWeights.NAMES if n not in arrays]
+        if missing:
+            raise ModelFileError(f"{path} lacks weights {missing}")
+        weights = PCRNNWeights(**{n: np.array(arrays[n], dtype=np.float64) for n in PCRNNWeights.NAMES})
+        model = PCRNN(config, weights)
+        pre = Preprocessing(**meta["preprocessing"])
+        arm_meta: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in meta["arm"].items()} if meta.get("arm") else {}
+        arm = ArmConfig(**arm_meta) if meta.get("arm") else None
+        letters = tuple(meta["letters"])
+        recognition = None
+        if meta.get("recognition"):
+            if "recognition_variance" not in arrays:
+                raise ModelFileError(f"{path} has recognition settings but no 'recognition_variance'")
+            rec = meta["recognition"]
+            recognition = RecognitionCalibration(alpha_h=rec["alpha_h"], temperature=rec["temperature"],
+                                                 variance=arrays["recognition_variance"], info=rec.get("info", {}))
+            recognition.check(model)
+    except ModelFileError:
+        raise
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ModelFileError(f"{path}: inconsistent model file: {exc}") from None
+    if len(letters) != config.n_causes:
+        raise ModelFileError(f"{path}: {len(letters)} letters for {config.n_causes} hidden causes")
+    return ModelFile(model=model, kind=meta["kind"], letters=letters, preprocessing=pre, arm=arm, info=meta.get("info", {}),
+                     recognition=recognition)
+
+
+def calibration_of(mf: ModelFile) -> RecognitionCalibration:
+    """The model's recognition calibration; unit precision (a warning in the result) without one."""
+    if mf.recognition is not None:
+        return mf.recognition
+    return RecognitionCalibration.unit(mf.model.config.n_causes, mf.preprocessing.steps, mf.model.config.n_out)
