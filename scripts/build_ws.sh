@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Idempotent colcon build of ros_ws/ (every package under src/) with the
 # venv's Python. Skipped when no file of src/ changed since the last successful build (a hash of
-# the sources, without build artefacts, is kept in ros_ws/install/.pcaif-src.sha256).
+# the sources, without build artefacts, is kept in ros_ws/install/.pcaif-src.sha256). One build at
+# a time: concurrent callers (pytest-xdist workers) wait on ros_ws/.build.lock, then find it built.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 VENV="$ROOT/.venv"
@@ -9,6 +10,8 @@ WS="$ROOT/ros_ws"
 log() { printf '[build_ws] %s\n' "$*" >&2; }
 
 [ -e "$WS/src" ] || ln -s ../src "$WS/src"
+exec 9>"$WS/.build.lock"
+flock 9
 hash_src() {
   (cd "$ROOT/src" && find -L . \( -name __pycache__ -o -name '*.egg-info' -o -name build -o -name .pytest_cache \) -prune \
       -o -type f \( -name '*.py' -o -name '*.xml' -o -name '*.cfg' -o -name '*.yaml' -o -name '*.txt' -o -path '*/resource/*' \) -print \

@@ -1,4 +1,10 @@
-"""Shared fixtures: the real data set in ../shared/data and the shipped models."""
+"""Shared fixtures (the real data set in ../shared/data, the shipped models) and the suite's tiers.
+
+Tiers (markers): ``graph`` is applied by each file whose tests start ROS 2 processes or an rclpy
+context; ``data`` is applied here to every test that requests the data set (the ``data_path``
+fixture, directly or through another fixture); ``unit`` to every other test: it needs neither ROS
+nor the data set (``scripts/test.sh -m unit``), and starting an rclpy context in one fails it.
+``slow`` marks tests of more than about 20 s."""
 
 from __future__ import annotations
 
@@ -45,3 +51,35 @@ def shipped_motor():
     from pcaif_model.models import load_model
 
     return load_model(MODELS / "motor_abc.npz", kind="motor")
+
+
+DATA_FIXTURE = "data_path"
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        if DATA_FIXTURE in getattr(item, "fixturenames", ()):
+            item.add_marker(pytest.mark.data)
+        elif item.get_closest_marker("graph") is None:
+            item.add_marker(pytest.mark.unit)
+
+
+NO_DATA = "/nonexistent/unit-tests-have-no-data-set.mat"
+
+
+@pytest.fixture(autouse=True)
+def _unit_tests_start_no_ros(request, monkeypatch):
+    """A test of the ``unit`` tier runs as on a machine without the data set ($PCAIF_DATA names a
+    missing file, so a hidden use of the data set fails naming it) and fails if it starts an rclpy
+    context."""
+    if request.node.get_closest_marker("unit") is not None:
+        import rclpy
+
+        monkeypatch.setenv("PCAIF_DATA", NO_DATA)
+
+        def refuse(*args, **kwargs):
+            raise RuntimeError(f"{request.node.nodeid} is a unit test (no ROS, no data set) but starts rclpy; "
+                               "mark its file pytest.mark.graph")
+
+        monkeypatch.setattr(rclpy, "init", refuse)
+    yield

@@ -130,6 +130,7 @@ def _two_strokes():
                      np.stack([-3 * t, -1.5 * t], -1)])
 
 
+@pytest.mark.slow
 def test_mtrnn_learns_to_draw_its_targets():
     """Babbling, then imitation with inference of u₀, draws the targets: far better than the best
     babbled drawing (babbling only, no inference) and than the pen left at the start (2.09 here).

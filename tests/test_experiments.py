@@ -1,6 +1,7 @@
 """The paper's claims, checked on quick runs of the experiments (`pcaif experiment NAME --quick`).
 
-The quick runs train their own small models (seconds), so these tests need only the data set.
+The quick runs train their own small models (seconds), so these tests need only the data set (the
+``data_path`` fixture).
 Each test reads the numbers the experiment wrote to its JSON file, so it checks what the
 command reports, not a separate computation."""
 
@@ -10,18 +11,11 @@ import numpy as np
 import pytest
 
 from pcaif_apps.cli import main
-from pcaif_model.data import DataError, resolve_data_path
 from pcaif_apps.experiments import REGISTRY, Context, run_experiment
 
-try:
-    resolve_data_path()
-except DataError as exc:  # the data set is part of the project's set-up: its absence is a failure
-    pytest.fail(f"Character Trajectories data set not found: {exc}", pytrace=False)
-
-
 @pytest.fixture(scope="module")
-def ctx(tmp_path_factory):
-    return Context(out=tmp_path_factory.mktemp("experiments"), quick=True, log=lambda s: None)
+def ctx(tmp_path_factory, data_path):
+    return Context(out=tmp_path_factory.mktemp("experiments"), quick=True, data=str(data_path), log=lambda s: None)
 
 
 _DONE: dict = {}
@@ -41,6 +35,7 @@ def figures_exist(ctx, res):
         assert (ctx.out / f).stat().st_size > 1000, f
 
 
+@pytest.mark.slow
 def test_heatmaps_predictions_resemble_the_letters(ctx):
     res = result(ctx, "heatmaps")
     figures_exist(ctx, res)
@@ -50,6 +45,7 @@ def test_heatmaps_predictions_resemble_the_letters(ctx):
     assert n["test_distance"]["mean"] < 0.8
 
 
+@pytest.mark.slow
 def test_inference_converges_to_the_right_letter(ctx):
     res = result(ctx, "inference")
     figures_exist(ctx, res)
@@ -62,6 +58,7 @@ def test_inference_converges_to_the_right_letter(ctx):
     assert by_size[4]["accuracy"] > 0.4, by_size[4]["accuracy"]
 
 
+@pytest.mark.slow
 def test_recognition_of_more_letters_by_the_letter_hypotheses(ctx):
     """Quick run (3 and 8 letters, small models trained here): the hypotheses recognise 8 letters
     where the paper's gradient descent on the causes does not, about as well as DTW 1-NN, better
@@ -99,6 +96,7 @@ def test_motor_drawing_follows_the_visual_prediction(ctx):
     assert np.isfinite(n["test_distance"])
 
 
+@pytest.mark.slow
 def test_control_reduces_error_under_perturbation(ctx):
     n = result(ctx, "perturbation")["numbers"]
     ctrl = n["curves"]["controlled"]["mean"]
@@ -148,6 +146,7 @@ def test_motor_to_visual_correction_reduces_the_impaired_visual_error(ctx):
     assert n["curves"]["uncorrected"][-1] > n["curves"]["uncorrected"][0]
 
 
+@pytest.mark.slow
 def test_precision_weighting_shifts_trust_to_the_reliable_pathway(ctx):
     """Both pathways on, weighted by learned precisions (issue 11 §1): an impaired visual model moves
     the trust to the motor→visual pathway, a perturbed arm to the visual→motor one, and with no
@@ -216,6 +215,7 @@ def test_sensing_control_through_the_measured_pen(ctx):
     assert n["breaks_down_at_delay"]["nominal"]["compensated"]["0.0"] is None
 
 
+@pytest.mark.slow
 def test_capacity_ours_competitive_with_the_bptt_baseline(ctx):
     """Ours (local rules, visual supervision only) against RNN+FM (BPTT through the same forward
     model): within 2× its test error at every letter count. The paper's claim: ours is competitive
@@ -240,6 +240,7 @@ def test_capacity_ours_competitive_with_the_bptt_baseline(ctx):
     assert comp["mean_ratio"] <= 1.25 and comp["max_ratio"] <= 2.0, comp
 
 
+@pytest.mark.slow
 def test_appendix_grids_are_written(ctx, tmp_path):
     out = run_experiment("appendix", Context(out=tmp_path, quick=True, log=lambda s: None))
     assert set(out) == {"perturbation", "scaling", "rotation", "impairment"}
@@ -253,8 +254,8 @@ def test_appendix_grids_are_written(ctx, tmp_path):
         assert (ctx.out / fig).stat().st_size > 1000
 
 
-def test_cli_experiment_command(tmp_path, capsys):
-    assert main(["experiment", "sandbox", "--quick", "--out", str(tmp_path)]) == 0
+def test_cli_experiment_command(tmp_path, capsys, data_path):
+    assert main(["experiment", "sandbox", "--quick", "--out", str(tmp_path), "--data", str(data_path)]) == 0
     assert json.loads((tmp_path / "sandbox.json").read_text())["experiment"] == "sandbox"
     assert main(["experiment", "nonsense", "--quick", "--out", str(tmp_path)]) == 2
     assert "unknown experiment" in capsys.readouterr().err

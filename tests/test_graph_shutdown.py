@@ -4,6 +4,7 @@ runner is killed and cannot stop it."""
 
 from __future__ import annotations
 
+import pytest
 import os
 import signal
 import subprocess
@@ -20,6 +21,8 @@ from pcaif_ros.dds_profile import PROFILE_ENV, PROFILE_XML, with_dds_profile
 from pcaif_ros.lifetime import PARENT_ENV, adopt, parent_gone
 from pcaif_ros.node_base import flush_publishers
 from pcaif_ros.qos import STEP_QOS
+
+pytestmark = pytest.mark.graph
 
 CHILD = """
 import signal, sys, time
@@ -117,6 +120,7 @@ def test_a_stopping_node_knows_whether_its_readers_have_everything(tmp_path, mon
         rclpy.shutdown(context=ctx)
 
 
+@pytest.mark.slow
 def test_a_killed_runner_takes_its_nodes_and_recorder_with_it(tmp_path):
     """SIGKILL leaves the runner no chance to stop the graph: the nodes and the recorder see that
     the process that started them is gone and shut down by themselves, the bag finalised."""

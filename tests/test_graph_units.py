@@ -155,6 +155,7 @@ def test_controller_tracking_counts_each_step_for_its_episode_and_holds_early_on
     assert tr.begin(late) is None and tr.tally.steps == tr.HELD_MAX  # the 5 oldest were dropped
 
 
+@pytest.mark.graph  # an rclpy context of its own
 def test_the_graph_is_up_only_when_the_nodes_writers_have_matched_the_runner_too():
     """wait_for_graph's condition, on endpoint reports: a writer must count every reader the other
     nodes have on its topic and the runner's own (its begin and status readers, and what it listens to)."""

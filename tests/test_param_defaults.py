@@ -20,6 +20,8 @@ from pcaif_apps.training import MotorTrainingConfig, VisualTrainingConfig
 from pcaif_graph.processes import NODES
 from pcaif_ros import topics
 
+pytestmark = pytest.mark.graph
+
 ROOT = Path(__file__).resolve().parents[1]
 RCLPY_OWN = {"use_sim_time", "start_type_description_service"}  # declared by rclpy for every node
 

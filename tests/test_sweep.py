@@ -61,6 +61,7 @@ def cli(args: list[str], **kw) -> subprocess.CompletedProcess:
     return subprocess.run([str(PCAIF), *args], capture_output=True, text=True, env=env, timeout=300, **kw)
 
 
+@pytest.mark.slow
 def test_two_local_processes_give_the_serial_numbers(serial, tmp_path, data_path):
     proc = cli(["experiment", "perturbation", "--quick", *MODEL_ARGS, "--data", str(data_path), "--jobs", "2",
                 "--out", str(tmp_path)])
@@ -70,6 +71,7 @@ def test_two_local_processes_give_the_serial_numbers(serial, tmp_path, data_path
     assert got == want  # every number, bit for bit (JSON floats round-trip exactly)
 
 
+@pytest.mark.slow
 def test_a_dask_cluster_gives_the_serial_numbers(serial, tmp_path, data_path):
     distributed = pytest.importorskip("distributed")  # installed by scripts/setup.sh (requirements.txt)
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None) as cluster:

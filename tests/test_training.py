@@ -19,6 +19,7 @@ def visual_run(split_abc):
     return train_visual(split_abc, VisualTrainingConfig(), progress=False)
 
 
+@pytest.mark.slow
 def test_visual_training_reaches_the_notebooks_error(visual_run):
     mf, metrics = visual_run
     assert metrics["batch"] == 60 and metrics["iterations"] == 2000
@@ -51,6 +52,7 @@ def test_visual_training_is_reproducible(split_abc):
     assert not np.array_equal(a.model.weights.w_f, c.model.weights.w_f)
 
 
+@pytest.mark.slow
 def test_motor_training_learns_to_write_through_the_arm(visual_run, split_abc):
     """10,000 iterations supervised only by the visual model: the notebook reached tracking 0.135
     and test 0.482 (its visual prediction is 0.440 from the test letters)."""
