@@ -9,8 +9,9 @@ cd "$ROOT"
 # and OpenBLAS threads that spin waiting for a busy core slow every process down several times
 export OPENBLAS_NUM_THREADS="${OPENBLAS_NUM_THREADS:-1}"
 # the tests run on one worker per core (pytest-xdist; each worker leases ROS domains of its own,
-# tests/ros_domains.py) unless the arguments choose (-n N, -n 0 for one process, or -p no:xdist)
-workers=(-n "${PCAIF_TEST_WORKERS:-auto}" --dist worksteal)
+# tests/ros_domains.py; the graph tests are one group, run one at a time on one worker) unless the
+# arguments choose (-n N, -n 0 for one process, or -p no:xdist)
+workers=(-n "${PCAIF_TEST_WORKERS:-auto}" --dist loadgroup)
 for a in "$@"; do
   case "$a" in -n|-n*|--numprocesses*|no:xdist) workers=() ;; esac
 done
