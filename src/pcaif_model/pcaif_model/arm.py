@@ -1,7 +1,8 @@
 """Planar serial arm: the forward model f of the paper, batched forward kinematics and Jacobian.
 
 Joint j's angle is θⱼ = offsetⱼ + s·tanh(mⱼ) (s = π/4 by default: the motor command m is squashed
-into a bounded joint range), and angles accumulate along the chain: φⱼ = θ₀ + … + θⱼ. The pen is
+into a bounded joint range; the conversion is the arm's :class:`~pcaif_model.joint_map.JointMap`),
+and angles accumulate along the chain: φⱼ = θ₀ + … + θⱼ. The pen is
 
     f(m) = base + Σⱼ Lⱼ·(cos φⱼ, sin φⱼ).
 
@@ -18,6 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.spatial import cKDTree
 
+from pcaif_model.joint_map import JointMap
 from pcaif_model.validation import check_array, check_finite_scalar, check_positive_int
 
 __all__ = ["ArmConfig", "Arm"]
@@ -52,6 +54,10 @@ class ArmConfig:
             raise ValueError(f"joint_scale must be > 0, got {scale}")
 
     @property
+    def joint_map(self) -> JointMap:
+        return JointMap(self.joint_offsets, self.joint_scale)
+
+    @property
     def n_joints(self) -> int:
         return len(self.link_lengths)
 
@@ -71,6 +77,7 @@ class Arm:
     config: ArmConfig = field(default_factory=ArmConfig)
 
     def __post_init__(self) -> None:
+        self.joint_map = self.config.joint_map
         self._lengths = np.asarray(self.config.link_lengths)
         self._offsets = np.asarray(self.config.joint_offsets)
         self._base = np.asarray(self.config.base)
@@ -84,7 +91,7 @@ class Arm:
     def joint_angles(self, m: np.ndarray) -> np.ndarray:
         """θ (B, J): the relative joint angles for motor commands m."""
         m = check_array("motor command m", m, (None, self.n_joints))
-        return cast(np.ndarray, self._offsets + self.config.joint_scale * np.tanh(m))
+        return self.joint_map.to_theta(m)
 
     def link_points(self, m: np.ndarray) -> np.ndarray:
         """(B, J + 1, 2): the base, every joint and the pen, for drawing the arm."""
@@ -93,6 +100,18 @@ class Arm:
         pts = np.cumsum(steps, axis=1) + self._base
         base = np.broadcast_to(self._base, (m.shape[0], 1, 2))
         return np.concatenate([base, pts], axis=1)
+
+    def pen(self, theta: np.ndarray) -> np.ndarray:
+        """The pen (B, 2) for joint angles θ (B, J) (a body's measured joints, say)."""
+        theta = check_array("joint angles theta", theta, (None, self.n_joints))
+        return self._pen_theta(theta, None)[0]
+
+    def pen_and_jacobian(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The pen (B, 2) and ∂pen/∂θ (B, 2, J) for joint angles θ (B, J)."""
+        theta = check_array("joint angles theta", theta, (None, self.n_joints))
+        pos, jac = self._pen_theta(theta, 1.0)
+        assert jac is not None
+        return pos, jac
 
     def forward(self, m: np.ndarray) -> np.ndarray:
         """oᵐ = f(m): pen position (B, 2)."""
@@ -115,7 +134,10 @@ class Arm:
         """The pen (B, 2) for squashed commands u = tanh m ∈ [−1, 1] and, unless ``dtheta`` is
         None, the Jacobian with respect to whatever θ was differentiated by: dθ/dm = s·(1 − u²)
         gives ∂f/∂m, s gives ∂f/∂u (B, 2, J)."""
-        phi = (self._offsets + self.config.joint_scale * u) @ self._cum
+        return self._pen_theta(self._offsets + self.config.joint_scale * u, dtheta)
+
+    def _pen_theta(self, theta: np.ndarray, dtheta: Optional[np.ndarray | float]) -> tuple[np.ndarray, Optional[np.ndarray]]:
+        phi = theta @ self._cum
         cx = self._lengths * np.cos(phi)
         sy = self._lengths * np.sin(phi)
         pos = self._base + np.stack([cx.sum(axis=1), sy.sum(axis=1)], axis=1)

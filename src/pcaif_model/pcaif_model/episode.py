@@ -6,7 +6,8 @@ Per step t (every module, in-process or as a ROS node)::
                   arm:     disturbance pₜ (0 for t ≤ t₀)
     2. correct    controller:  m̃ₜ = mₜ + pₜ,  oᵐₜ = f(m̃ₜ),  eₜ = oᵐₜ − T(oᵛₜ),  m*ₜ
                                (precision weighting: both corrections scaled by their trust)
-                  arm:         executes uₜ = m*ₜ, pen at f(uₜ)
+                  arm:         sends θ = offset + s·tanh(m*ₜ) to its body and advances it one step
+                               period (the kinematic body: pen at f(m*ₜ) at once)
     3. posterior  motor:  target m*ₜ with (α_hᵐ, α_cᵐ)          visual→motor pathway
                   visual: target T⁻¹(oᵐₜ) with (α_hᵛ, α_cᵛ),     motor→visual pathway
                           or a teacher's demonstration when one is given
@@ -23,6 +24,7 @@ from typing import Any, Optional
 import numpy as np
 
 from pcaif_model.arm import Arm
+from pcaif_model.body import Body, BodyState, KinematicBody, check_dt
 from pcaif_model.controller import ActiveInferenceController
 from pcaif_model.forward_model import LearnedForwardModel
 from pcaif_model.sensing import SensoryChannel
@@ -36,6 +38,7 @@ __all__ = [
     "PCRNNUnit",
     "ReplayUnit",
     "ArmSimulator",
+    "DEFAULT_STEP_PERIOD",
     "EpisodeRunner",
     "Trace",
     "TRACE_SIGNALS",
@@ -172,19 +175,47 @@ class ReplayUnit:
         pass
 
 
-class ArmSimulator:
-    """The plant: disturbances pₜ per episode and execution of joint commands."""
+# the step period of the data set's pace: 200 Hz recordings of 109–205 samples resampled to 60 steps,
+# a letter in about 0.6 s
+DEFAULT_STEP_PERIOD = 0.01
 
-    def __init__(self, arm: Arm, perturbation: PerturbationConfig = PerturbationConfig()) -> None:
-        self.arm = arm
+
+class ArmSimulator:
+    """The plant: disturbances pₜ per episode and execution of joint commands by a body.
+
+    ``body``: what executes the commands (:mod:`pcaif_model.body`); None, the kinematic arm
+    ``arm`` (rebuilt when ``arm`` is replaced). Each step sends θ = offset + s·tanh(u) and
+    advances the body by ``step_period`` seconds (lockstep: the body's clock is the steps')."""
+
+    def __init__(self, arm: Arm, perturbation: PerturbationConfig = PerturbationConfig(),
+                 body: Optional[Body] = None, step_period: float = DEFAULT_STEP_PERIOD) -> None:
+        self._own_body = body is None
+        self.body: Body = KinematicBody(arm) if body is None else body
+        if len(self.body.joint_names) != arm.n_joints:
+            raise ValueError(f"a body of {len(self.body.joint_names)} joints for an arm of {arm.n_joints}")
+        self._arm = arm
         self.perturbation = perturbation
+        self.step_period = check_dt(step_period)
         self._noise: Optional[np.ndarray] = None
+        self.state: Optional[BodyState] = None
+
+    @property
+    def arm(self) -> Arm:
+        return self._arm
+
+    @arm.setter
+    def arm(self, arm: Arm) -> None:
+        self._arm = arm
+        if self._own_body:
+            self.body = KinematicBody(arm)
 
     def begin(self, episodes: list[int] | np.ndarray, steps: int) -> None:
-        """Draw the disturbances of a batch of episodes (their indices seed the noise)."""
+        """Draw the disturbances of a batch of episodes (their indices seed the noise) and put
+        the body at rest."""
         self._noise = np.stack(
             [perturbation_noise(self.perturbation, int(e), steps, self.arm.n_joints) for e in episodes]
         )
+        self.state = self.body.reset(len(episodes))
 
     def disturbance(self, t: int) -> np.ndarray:
         """pₜ (B, J) for every episode of the batch."""
@@ -195,8 +226,11 @@ class ArmSimulator:
         return self._noise[:, t]
 
     def execute(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Joint angles θ (B, J) and pen position f(u) (B, 2) for joint commands u (B, J)."""
-        return self.arm.joint_angles(u), self.arm.forward(u)
+        """Joint angles θ (B, J) and pen position (B, 2) one step period after sending joint
+        commands u (B, J) (the kinematic body: θ(u) and f(u))."""
+        self.body.command(self.body.joint_map.to_theta(u))
+        self.state = self.body.advance(self.step_period)
+        return self.state.position, self.state.pen
 
 
 TRACE_SIGNALS = {

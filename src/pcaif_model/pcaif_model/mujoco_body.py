@@ -1,0 +1,216 @@
+"""A body with dynamics: the arm simulated by MuJoCo, driven by position servos.
+
+The model is either generated from the arm (:func:`arm_mjcf`: a planar chain of capsules in the
+x–y plane, one hinge joint about z per link, the link lengths in metres at ``unit`` metres per
+canvas unit, 30/20/10 cm for the canvas' 6/4/2 at 5 cm a unit, masses 1.5/1.0/0.5 kg, joint
+ranges from the joint map, a ``pen`` site at the tip; no gravity, no contacts) or read from a
+user's MJCF file with named hinge joints and a site named ``pen``. Each joint gets a position
+actuator, torque = kp·(θ_set − θ) − kv·θ̇, kv = 2·√(0.1·kp) by default (critical damping for
+0.1 kg·m²). The pen in canvas units is base + (x, y of the ``pen`` site)/unit: the model's origin
+is the arm's base. With the generated model, qpos = θ: the kinematic arm's angles.
+
+``advance(dt)`` steps the physics dt/timestep times (1 ms by default, implicitfast) towards the
+last set-points. A batch of B arms is B independent ``MjData`` of one model.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Optional
+
+import mujoco
+import numpy as np
+
+from pcaif_model.arm import Arm
+from pcaif_model.body import BodyState, check_command, check_dt
+from pcaif_model.joint_map import JointMap, default_joint_names
+from pcaif_model.validation import check_finite_scalar, check_positive_int
+
+__all__ = ["MujocoBodyConfig", "MujocoBody", "MjcfError", "arm_mjcf", "default_kv"]
+
+PEN_SITE = "pen"
+
+
+def default_kv(kp: float) -> float:
+    """kv = 2·√(0.1·kp): critical damping of a servo of stiffness kp on 0.1 kg·m²."""
+    return 2.0 * math.sqrt(0.1 * kp)
+
+
+class MjcfError(ValueError):
+    """An MJCF model that does not parse or does not fit the arm (names the file and what is missing)."""
+
+
+@dataclass(frozen=True)
+class MujocoBodyConfig:
+    """kp (N·m/rad), kv (N·m·s/rad; None: :func:`default_kv`); timestep: the physics step (s);
+    integrator: MuJoCo's (implicitfast, implicit, Euler, RK4); link_masses (kg), one per link of the
+    generated model; unit: metres per canvas unit; radius: the capsules' (m); mjcf: a user's MJCF
+    file instead of the generated model; joint_names: its hinge joints, in the arm's order (None:
+    shoulder, elbow, wrist for the generated model, the file's hinge joints in order for a file)."""
+
+    kp: float = 100.0
+    kv: Optional[float] = None
+    timestep: float = 0.001
+    integrator: str = "implicitfast"
+    link_masses: tuple[float, ...] = (1.5, 1.0, 0.5)
+    unit: float = 0.05
+    radius: float = 0.02
+    mjcf: Optional[str] = None
+    joint_names: Optional[tuple[str, ...]] = None
+
+    def __post_init__(self) -> None:
+        for name in ("kp", "timestep", "unit", "radius"):
+            if check_finite_scalar(name, getattr(self, name)) <= 0:
+                raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
+        if self.kv is not None and check_finite_scalar("kv", self.kv) < 0:
+            raise ValueError(f"kv must be ≥ 0, got {self.kv}")
+        if self.integrator not in ("implicitfast", "implicit", "Euler", "RK4"):
+            raise ValueError(f"integrator must be implicitfast, implicit, Euler or RK4, got {self.integrator!r}")
+        masses = tuple(check_finite_scalar("link mass", v) for v in self.link_masses)
+        if not masses or min(masses) <= 0:
+            raise ValueError(f"link masses must be > 0, got {self.link_masses}")
+        object.__setattr__(self, "link_masses", masses)
+        if self.joint_names is not None:
+            names = tuple(str(v) for v in self.joint_names)
+            if not names or len(set(names)) != len(names) or not all(names):
+                raise ValueError(f"joint_names must be distinct non-empty names, got {self.joint_names}")
+            object.__setattr__(self, "joint_names", names)
+
+    @property
+    def damping(self) -> float:
+        return default_kv(self.kp) if self.kv is None else float(self.kv)
+
+
+def arm_mjcf(arm: Arm, config: MujocoBodyConfig) -> str:
+    """The MJCF of the arm: the links' lengths (×unit), the joint map's ranges, the config's masses."""
+    lengths = arm.config.link_lengths
+    if len(config.link_masses) != len(lengths):
+        raise ValueError(f"{len(config.link_masses)} link masses for an arm of {len(lengths)} links")
+    names = config.joint_names or default_joint_names(len(lengths))
+    if len(names) != len(lengths):
+        raise ValueError(f"{len(names)} joint names for an arm of {len(lengths)} links")
+    jm = arm.joint_map
+    body, close = "", ""
+    for j, (length, mass, name) in enumerate(zip(lengths, config.link_masses, names)):
+        pos = 0.0 if j == 0 else lengths[j - 1] * config.unit
+        x = length * config.unit
+        body += (f'<body name="link{j + 1}" pos="{pos!r} 0 0">'
+                 f'<joint name="{name}" type="hinge" axis="0 0 1" range="{float(jm.lower[j])!r} {float(jm.upper[j])!r}"/>'
+                 f'<geom type="capsule" fromto="0 0 0 {x!r} 0 0" size="{config.radius!r}" mass="{mass!r}"/>')
+        close += "</body>"
+    body = body + f'<site name="{PEN_SITE}" pos="{lengths[-1] * config.unit!r} 0 0"/>' + close
+    return ('<mujoco model="pcaif_arm"><compiler angle="radian" autolimits="true"/>'
+            f'<option timestep="{config.timestep!r}" integrator="{config.integrator}" gravity="0 0 0">'
+            '<flag contact="disable"/></option>'
+            f"<worldbody>{body}</worldbody></mujoco>")
+
+
+def _spec(arm: Arm, config: MujocoBodyConfig) -> tuple[mujoco.MjSpec, str]:
+    if config.mjcf is None:
+        return mujoco.MjSpec.from_string(arm_mjcf(arm, config)), "the generated arm model"
+    path = Path(config.mjcf)
+    if not path.is_file():
+        raise MjcfError(f"MJCF file {path}: no such file")
+    try:
+        spec = mujoco.MjSpec.from_file(os.fspath(path))
+        spec.compile()
+    except Exception as exc:  # noqa: BLE001 - MuJoCo raises ValueError or its own errors
+        raise MjcfError(f"MJCF file {path} does not parse: {exc}") from None
+    return spec, f"MJCF file {path}"
+
+
+class MujocoBody:
+    """The arm in MuJoCo as a :class:`~pcaif_model.body.Body` (see the module's docstring)."""
+
+    def __init__(self, arm: Optional[Arm] = None, config: Optional[MujocoBodyConfig] = None) -> None:
+        self.arm = Arm() if arm is None else arm
+        self.config = MujocoBodyConfig() if config is None else config
+        spec, source = _spec(self.arm, self.config)
+        spec.option.timestep = self.config.timestep
+        hinges = [j.name for j in spec.joints if j.type == mujoco.mjtJoint.mjJNT_HINGE]
+        names = self.config.joint_names or (default_joint_names(self.arm.n_joints) if self.config.mjcf is None
+                                            else tuple(hinges))
+        missing = [n for n in names if n not in hinges]
+        if missing:
+            raise MjcfError(f"{source} has no hinge joint named {', '.join(missing)} (its hinge joints: "
+                            f"{', '.join(hinges) or 'none'})")
+        if len(names) != self.arm.n_joints or len(hinges) != self.arm.n_joints:
+            raise MjcfError(f"{source} has {len(hinges)} hinge joints, the motor model {self.arm.n_joints}")
+        if PEN_SITE not in [s.name for s in spec.sites]:
+            raise MjcfError(f"{source} has no site named {PEN_SITE!r} (the pen)")
+        for act in list(spec.actuators):
+            spec.delete(act)
+        for name in names:
+            act = spec.add_actuator(name=f"{name}_servo", target=name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
+            act.set_to_position(kp=self.config.kp, kv=self.config.damping)
+        try:
+            self.model = spec.compile()
+        except Exception as exc:  # noqa: BLE001
+            raise MjcfError(f"{source} does not compile with its servos: {exc}") from None
+        self._names = tuple(names)
+        joints = [self.model.joint(n) for n in names]
+        self._qpos = np.array([int(j.qposadr[0]) for j in joints])
+        self._dof = np.array([int(j.dofadr[0]) for j in joints])
+        self._pen = self.model.site(PEN_SITE).id
+        self._base = np.asarray(self.arm.config.base)
+        self._data: list[mujoco.MjData] = []
+        self._clamped = 0
+        self._steps = 0  # physics steps since reset: the body's clock
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        return self._names
+
+    @property
+    def joint_map(self) -> JointMap:
+        return self.arm.joint_map
+
+    @property
+    def clamped(self) -> int:
+        return self._clamped
+
+    def reset(self, batch: int = 1) -> BodyState:
+        """B arms at rest at θ = the joint offsets (m = 0), the servos holding them there."""
+        batch = check_positive_int("batch", batch)
+        rest = np.asarray(self.joint_map.offsets)
+        self._data = []
+        for _ in range(batch):
+            d = mujoco.MjData(self.model)
+            d.qpos[self._qpos] = rest
+            d.ctrl[:] = rest
+            mujoco.mj_forward(self.model, d)
+            self._data.append(d)
+        self._steps = 0
+        return self._state()
+
+    def command(self, theta: np.ndarray) -> None:
+        if not self._data:
+            raise RuntimeError("reset() the MuJoCo body before commanding it")
+        theta, n = check_command(self, theta, len(self._data))
+        self._clamped += n
+        for d, row in zip(self._data, theta):
+            d.ctrl[:] = row
+
+    def advance(self, dt: float) -> BodyState:
+        """Step the physics for dt seconds (a whole number of physics steps)."""
+        dt = check_dt(dt)
+        steps = round(dt / self.config.timestep)
+        if steps < 1 or abs(steps * self.config.timestep - dt) > 1e-9 * max(1.0, dt):
+            raise ValueError(f"dt = {dt} s is no whole number of physics steps of {self.config.timestep} s")
+        if not self._data:
+            raise RuntimeError("reset() the MuJoCo body before advancing it")
+        for d in self._data:
+            mujoco.mj_step(self.model, d, nstep=steps)
+            mujoco.mj_kinematics(self.model, d)
+        self._steps += steps
+        return self._state()
+
+    def _state(self) -> BodyState:
+        ds = self._data
+        pen = np.stack([d.site_xpos[self._pen, :2] for d in ds]) / self.config.unit + self._base
+        return BodyState(self._steps * self.config.timestep, np.stack([d.qpos[self._qpos] for d in ds]),
+                         np.stack([d.qvel[self._dof] for d in ds]),
+                         np.stack([d.qfrc_actuator[self._dof] for d in ds]), pen)
