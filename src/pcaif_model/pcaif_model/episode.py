@@ -25,6 +25,7 @@ import numpy as np
 
 from pcaif_model.arm import Arm
 from pcaif_model.body import Body, BodyState, KinematicBody, check_dt
+from pcaif_model.body_dynamics import DynamicsForwardModel
 from pcaif_model.controller import ActiveInferenceController
 from pcaif_model.forward_model import LearnedForwardModel
 from pcaif_model.sensing import SensoryChannel
@@ -276,11 +277,16 @@ class EpisodeRunner:
         plant: Optional[ArmSimulator] = None,
         forward_learner: Optional[LearnedForwardModel] = None,
         sensing: Optional[SensoryChannel] = None,
+        dynamics: Optional[DynamicsForwardModel] = None,
     ) -> None:
         """``forward_learner``: a learned forward model that takes one SGD step per step from the
         executed command and the pen the plant reports (the controller's f̂, adapting online).
         ``sensing``: the pen sensor and the measured sensory error (:mod:`pcaif_model.sensing`);
-        the controller's forward model must then be ``sensing.forward_model``."""
+        the controller's forward model must then be ``sensing.forward_model``.
+        ``dynamics``: the controller's forward model through the body's dynamics
+        (:mod:`pcaif_model.body_dynamics`), told the plant's body state at rest and after every step."""
+        if dynamics is not None and controller.arm is not dynamics:
+            raise ValueError("with a dynamics forward model the controller's forward model must be that model")
         if sensing is not None and controller.arm is not sensing.forward_model:
             raise ValueError("with a sensory channel the controller's forward model must be sensing.forward_model")
         self.visual = visual
@@ -293,6 +299,7 @@ class EpisodeRunner:
         self.plant = plant
         self.forward_learner = forward_learner
         self.sensing = sensing
+        self.dynamics = dynamics
 
     def run(
         self,
@@ -314,6 +321,9 @@ class EpisodeRunner:
         self.motor.reset(causes_m)
         self.plant.begin(list(range(batch)) if episodes is None else episodes, steps)
         self.controller.begin(batch)
+        if self.dynamics is not None:
+            assert self.plant.state is not None
+            self.dynamics.observe(self.plant.state)
         if self.sensing is not None:
             self.sensing.begin(list(range(batch)) if episodes is None else episodes, steps)
         rec: dict[str, list[Any]] = {k: [] for k in TRACE_SIGNALS} if record else {}  # arrays (eps: not None with a target)
@@ -325,6 +335,9 @@ class EpisodeRunner:
                 self.sensing.before_step(t, m + p)
             ctrl = self.controller.step(m, o_v, p)
             joints, pen = self.plant.execute(ctrl.m_star)
+            if self.dynamics is not None:
+                assert self.plant.state is not None
+                self.dynamics.observe(self.plant.state)
             if self.sensing is not None:
                 self.sensing.after_step(t, ctrl.m_star, pen)
             if self.forward_learner is not None:

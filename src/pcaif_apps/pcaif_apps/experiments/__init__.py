@@ -49,12 +49,15 @@ REGISTRY: dict[str, tuple[str, Callable[[Context], dict[str, Any]]]] = {
              "adaptation after the links change", _lazy("body")),
     "sensing": ("control through the measured pen: writing error vs sensor delay and noise, forward model, "
                 "measured pen, measured pen with delay compensation", _lazy("sensing")),
+    "dynamics": ("a body with dynamics (MuJoCo): writing error vs step period and servo stiffness, open loop, "
+                 "set-points sent early, today's correction on the measured pen, the correction through a learned "
+                 "model of the body's dynamics", _lazy("dynamics")),
     "appendix": ("figs. 13-16: example grids (runs perturbation, scaling, rotation, impairment)", _appendix),
 }
 # the experiments whose evaluation episodes go through ``ctx.run`` (in-process, the graph, a bag)
 RUNNER_EXPERIMENTS = ("perturbation", "impairment", "precision")
 ORDER = ("heatmaps", "inference", "sandbox", "motor", "intermittent", "perturbation", "scaling", "rotation",
-         "impairment", "precision", "recognition", "capacity", "body", "sensing")  # `all`: every figure once (the appendix grids come with their experiments)
+         "impairment", "precision", "recognition", "capacity", "body", "sensing", "dynamics")  # `all`: every figure once (the appendix grids come with their experiments)
 
 
 def run_experiment(name: str, ctx: Context) -> dict[str, Any]:
