@@ -2,7 +2,8 @@
 # The main job: set up (idempotent), then write a, b and c with the shipped models, in-process and
 # through the ROS 2 node graph recorded to a bag; then the whole alphabet: the motor network writes
 # all 20 letters of the data set through the graph and the visual network recognises each from what
-# the arm wrote. Figures and numbers in demo_out/ (override with DEMO_OUT=DIR). No data set needed.
+# the arm wrote; then the MuJoCo arm writes six letters, kinematic, open loop and corrected through
+# its learned dynamics side by side. Figures and numbers in demo_out/ (override with DEMO_OUT=DIR). No data set needed.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 "$ROOT/scripts/setup.sh"
@@ -37,5 +38,9 @@ ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}" \
   "$PCAIF" graph run --letters all --recognize --bag "$OUT/alphabet/bag" --metrics "$OUT/alphabet/metrics.json"
 "$PCAIF" bag plot-recognition "$OUT/alphabet/bag" --out "$OUT/alphabet/recognition.png"
 echo "   figure: $OUT/alphabet/recognition.png"
+
+echo "== 4. a body with dynamics: the MuJoCo arm (position servos kp 100, 10 ms a step) writes six letters open loop and with the correction through its dynamics, learned by babbling on it first"
+"$PCAIF" write-body --letters a,b,c,d,e,g --kp 100 --step-period 0.01 --out "$OUT/body"
+echo "   figure: $OUT/body/write_body.png"
 
 echo "== done: figures and metrics in $OUT"

@@ -21,6 +21,7 @@ setup(
     python_requires=">=3.10",
     entry_points={
         "console_scripts": ["pcaif = pcaif_apps.cli:main"],
-        "pcaif.commands": ["data = pcaif_apps.fetch:register_commands"],
+        "pcaif.commands": ["data = pcaif_apps.fetch:register_commands",
+                           "write-body = pcaif_apps.body_writing:register_commands"],
     },
 )

@@ -7,7 +7,7 @@ the 20 letters once (the motor network's causes one-hot, the visual network free
 - ``kinematic``: the kinematic arm, open loop: *the kinematic writing*, the reference;
 - ``open_loop``: the MuJoCo arm executing the motor network's free-running commands;
 - ``early``: open loop with every set-point sent k steps early (the free-running commands
-  shifted, k ∈ 0..5): the best simple alternative, needs the whole trajectory beforehand;
+  shifted, k ∈ 0..4): the best simple alternative, needs the whole trajectory beforehand;
 - ``measured``: today's correction on the measured pen, eₜ = yₜ₋₁ − T(oᵛₜ)
   (:mod:`pcaif_model.sensing`), gain α_m from a grid;
 - ``dynamics``: the correction on the predicted consequence of the command being sent, through a
@@ -46,23 +46,25 @@ from pcaif_model.sensing import SensingConfig, SensorConfig, SensoryChannel, Sen
 
 STEP_PERIODS = (0.01, 0.02, 0.05)
 KPS = (20.0, 100.0, 500.0)
-EARLY_K = (0, 1, 2, 3, 4, 5)
-MEASURED_ALPHA = (1 / 240, 1 / 120, 1 / 60, 1 / 24)
-DYNAMICS_GRID = [(a, it, ahm) for a in (3.0, 10.0, 30.0) for it in (5, 10) for ahm in (0.0, 0.1)]
+EARLY_K = (0, 1, 2, 3, 4)
+MEASURED_ALPHA = (1 / 240, 1 / 60, 1 / 24)
+DYNAMICS_GRID = [(a, 10, ahm) for a in (0.03, 0.1, 0.3, 1.0, 3.0, 10.0, 30.0) for ahm in (0.0, 0.1)]  # (α_m, iterations, α_hᵐ)
 QUICK_GRIDS: dict[str, Any] = {"early": (2,), "measured": (1 / 240,), "dynamics": [(10.0, 10, 0.0)]}  # the full run's choices
-FULL_BABBLING = DynamicsConfig(babbling=BabblingConfig(steps=3000, batch=16, seed=0))
+FULL_BABBLING = DynamicsConfig(babbling=BabblingConfig(steps=2000, batch=8, seed=0))
 QUICK_BABBLING = DynamicsConfig(babbling=BabblingConfig(steps=1500, batch=8, seed=0))
 GOAL_KINEMATIC = 0.15  # corrected writing within this of the kinematic writing (10 ms, kp 100)
 GOAL_RECOGNITION = 0.95
 METHODS = ("kinematic", "open_loop", "early", "measured", "dynamics")
 
 
-class _Writer:
-    """Writes the letters with one body through the step protocol (the in-process runner)."""
+class LetterWriter:
+    """Writes letters (``labels``, default every letter once) with one body through the step
+    protocol (the in-process runner), one step period ``dt`` of the body per step."""
 
-    def __init__(self, visual: ModelFile, motor: ModelFile, arm: Arm, dt: float) -> None:
+    def __init__(self, visual: ModelFile, motor: ModelFile, arm: Arm, dt: float,
+                 labels: Optional[np.ndarray] = None) -> None:
         self.visual, self.motor, self.arm, self.dt = visual, motor, arm, dt
-        self.labels = np.arange(len(motor.letters))
+        self.labels = np.arange(len(motor.letters)) if labels is None else np.asarray(labels, dtype=int)
 
     def run(self, body: Body, alpha_m: float = 0.0, iterations: int = 1, alpha_h_m: float = 0.0,
             dynamics: Optional[DynamicsForwardModel] = None, measured: bool = False) -> dict[str, np.ndarray]:
@@ -84,6 +86,10 @@ class _Writer:
         return np.stack([plant.execute(m[:, i])[1] for i in idx], axis=1)
 
 
+def _train(pen: np.ndarray, labels: np.ndarray, split: Any) -> float:
+    return float(mean_distance(pen, labels, split, which="train")["mean"]) if np.isfinite(pen).all() else float("inf")
+
+
 def _scores(pen: np.ndarray, ref: dict[str, np.ndarray], labels: np.ndarray, split: Any, visual: ModelFile
             ) -> dict[str, Any]:
     if not np.isfinite(pen).all():
@@ -96,7 +102,7 @@ def _scores(pen: np.ndarray, ref: dict[str, np.ndarray], labels: np.ndarray, spl
             "recognition": float(np.mean(beliefs[:, -1].argmax(-1) == labels))}
 
 
-def _cell(ctx: Context, w: _Writer, split: Any, dt: float, kp: float, ref: dict[str, np.ndarray]
+def _cell(ctx: Context, w: LetterWriter, split: Any, dt: float, kp: float, ref: dict[str, np.ndarray]
           ) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
     """One step period and stiffness: every method's scores, choices, the babbling; the pens."""
     grids: dict[str, Any] = QUICK_GRIDS if ctx.quick else {"early": EARLY_K, "measured": MEASURED_ALPHA, "dynamics": DYNAMICS_GRID}
@@ -115,10 +121,12 @@ def _cell(ctx: Context, w: _Writer, split: Any, dt: float, kp: float, ref: dict[
     out: dict[str, Any] = {"open_loop": _scores(pens["open_loop"], ref, w.labels, split, w.visual)}
     choices: dict[str, Any] = {}
     for name, rows in tried.items():
-        scored = [(setting, _scores(pen, ref, w.labels, split, w.visual), pen) for setting, pen in rows]
-        best = min(scored, key=lambda r: r[1]["train"])
-        out[name], pens[name] = best[1], best[2]
-        choices[name] = {"chosen": best[0], "grid": [{"setting": r[0], **r[1]} for r in scored]}
+        scored = [(setting, _train(pen, w.labels, split), pen) for setting, pen in rows]
+        best = min(scored, key=lambda r: r[1])
+        out[name], pens[name] = _scores(best[2], ref, w.labels, split, w.visual), best[2]
+        choices[name] = {"chosen": best[0], "grid": [{"setting": r[0], "train": r[1],
+                                                      "kinematic": float(np.linalg.norm(r[2] - ref["pen"], axis=-1).mean())}
+                                                     for r in scored]}
     out["clamped"] = body.clamped
     ctx.log(f"dynamics: {dt * 1000:.0f} ms, kp {kp:g}: " + ", ".join(
         f"{m} {out[m]['kinematic']:.3f}" for m in METHODS[1:]) + f" (recognition {out['dynamics']['recognition']:.2f})")
@@ -137,7 +145,7 @@ def run(ctx: Context) -> dict[str, Any]:
     cells: dict[str, dict[str, Any]] = {}
     examples: dict[str, np.ndarray] = {}
     for dt in periods:
-        w = _Writer(visual, motor, arm, dt)
+        w = LetterWriter(visual, motor, arm, dt)
         ref = w.run(KinematicBody(arm))
         kin = _scores(ref["pen"], ref, w.labels, split, visual)
         for kp in kps:
