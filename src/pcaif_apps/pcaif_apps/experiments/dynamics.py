@@ -48,8 +48,9 @@ STEP_PERIODS = (0.01, 0.02, 0.05)
 KPS = (20.0, 100.0, 500.0)
 EARLY_K = (0, 1, 2, 3, 4)
 MEASURED_ALPHA = (1 / 240, 1 / 60, 1 / 24)
-DYNAMICS_GRID = [(a, 10, ahm) for a in (0.03, 0.1, 0.3, 1.0, 3.0, 10.0, 30.0) for ahm in (0.0, 0.1)]  # (α_m, iterations, α_hᵐ)
-QUICK_GRIDS: dict[str, Any] = {"early": (2,), "measured": (1 / 240,), "dynamics": [(10.0, 10, 0.0)]}  # the full run's choices
+DYNAMICS_GRID = [(a, 10, ahm) for a in (0.001, 0.003, 0.01, 0.03, 0.1, 0.3, 1.0, 3.0, 10.0, 30.0) for ahm in (0.0, 0.1)]  # (α_m, iterations, α_hᵐ)
+# the quick size: the full run's choices at 10 ms, kp 100 (docs/figures/dynamics.json)
+QUICK_GRIDS: dict[str, Any] = {"early": (4,), "measured": (1 / 24,), "dynamics": [(10.0, 10, 0.0)]}
 FULL_BABBLING = DynamicsConfig(babbling=BabblingConfig(steps=2000, batch=8, seed=0))
 QUICK_BABBLING = DynamicsConfig(babbling=BabblingConfig(steps=1500, batch=8, seed=0))
 GOAL_KINEMATIC = 0.15  # corrected writing within this of the kinematic writing (10 ms, kp 100)
