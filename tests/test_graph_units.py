@@ -125,7 +125,7 @@ def test_episode_stamps_and_start_messages():
 def test_controller_tracking_counts_each_step_for_its_episode_and_holds_early_ones():
     """The controller's per-episode summary: mean ‖e‖, mean ‖e‖², fraction active, reported once
     at the episode's last step; steps controlled before their episode's begin arrived count for it."""
-    from aif_controller_node.tracking import EpisodeTracking
+    from pcaif_ros.tally import EpisodeTracking
     from pcaif_ros.episodes import EpisodeInfo
 
     first = EpisodeInfo(episode=0, letter="a", steps=3, stamp0_ns=0, dt_ns=10)

@@ -30,8 +30,8 @@ through the forward model, :mod:`pcaif_model.sensing`), and step t waits for it.
 
 from __future__ import annotations
 
-import time
 from dataclasses import replace
+from functools import partial
 from typing import Optional
 
 import numpy as np
@@ -41,17 +41,19 @@ from std_msgs.msg import String
 
 from pcaif_model.controller import ActiveInferenceController
 from pcaif_ros import topics
-from pcaif_ros.convert import joint_names, point_in, stamp_ns, vector_in, Rejected
-from pcaif_ros.episodes import EpisodeInfo, EpisodeStamps
-from pcaif_ros.join import StampJoin
+from pcaif_ros.convert import joint_names, point_in, stamp_ns, values_in, Rejected
+from pcaif_ros.episodes import EpisodeInfo
 from pcaif_ros.node_base import declare_arm, run_node, GraphNode
-from pcaif_ros.qos import EVENT_QOS, STEP_QOS
+from pcaif_ros.scheduler import JoinedSteps, Verdict
 from pcaif_ros.status import StatusEvent
+from pcaif_ros.tally import EpisodeTally
 
 from aif_controller_node.controller_params import CONTROLLER_PARAMS, controller_config, declare_controller
 from aif_controller_node.outputs import ControllerOutputs
 from aif_controller_node.pen_feedback import PenFeedback, declare_forward_model, declare_sensing
-from aif_controller_node.tracking import EpisodeTally, EpisodeTracking
+
+
+INPUTS = ("o_v", "m", "p")  # the inputs of a step, joined by stamp: oᵛₜ, mₜ, pₜ
 
 
 class AIFControllerNode(GraphNode):
@@ -74,22 +76,16 @@ class AIFControllerNode(GraphNode):
             arm=sensing.error.sensed if sensing is not None else forward, config=cfg)
         self.n_joints = arm.n_joints
         self.names = joint_names(arm.n_joints)
-        self.join = StampJoin(("o_v", "m", "p"))
-        self.info: Optional[EpisodeInfo] = None
+        self.schedule = JoinedSteps(INPUTS, self.timeout)
         self.steps = 0
-        self._done_stamp = -1  # stamp of the last controlled step
-        self.stamps = EpisodeStamps()
-        self.tracking = EpisodeTracking()
-        self._last_input = float("-inf")
 
         self.outputs = ControllerOutputs(self, self.names)
-        self.create_subscription(PointStamped, topics.topic("o_v").name, self._on_o_v, STEP_QOS)
-        self.create_subscription(JointState, topics.topic("m").name, self._on_m, STEP_QOS)
-        self.create_subscription(JointState, topics.topic("p").name, self._on_p, STEP_QOS)
-        self.create_subscription(String, topics.topic("begin").name, self._on_begin, EVENT_QOS)
+        for key in INPUTS:
+            self.subscribe(key, partial(self._on_input, key))
+        self.subscribe("begin", self._on_begin)
         # the topic table's subscriptions; unused (and not looked at) without learning / sensing
-        self.create_subscription(PointStamped, topics.topic("pen").name, self._on_pen, STEP_QOS)
-        self.create_subscription(PointStamped, topics.topic("pen_measured").name, self._on_measured, STEP_QOS)
+        self.subscribe("pen", self._on_pen)
+        self.subscribe("pen_measured", self._on_measured)
         self.create_timer(min(0.1, self.timeout / 4.0), self._check_timeout)
         self.get_logger().info(f"controller ready: α_m={cfg.alpha_m}, threshold={cfg.threshold}, iterations={cfg.iterations}, "
                                f"scale={cfg.scale}, rotation={cfg.rotation}, weighting={cfg.weighting.value}, {arm.n_joints} joints, "
@@ -103,14 +99,7 @@ class AIFControllerNode(GraphNode):
         """An episode is running when an input came within ``timeout`` and its steps are not all
         done, or when steps wait for inputs or for their episode's begin. Inputs silent for longer
         than ``timeout`` (an aborted episode's leftovers) do not hold a change back."""
-        if time.monotonic() - self._last_input > self.timeout:
-            return None
-        info = self.info
-        if len(self.join) or self.tracking.holding or self.feedback.busy():
-            return "a step is in progress" + (f" (episode {info.episode} or the next)" if info else "")
-        if info is not None and self.tracking.tally.steps < info.steps:
-            return f"episode {info.episode} is running (step {self.tracking.tally.steps} of {info.steps})"
-        return None
+        return self.schedule.busy(self.feedback.busy())
 
     def reconfigure(self, values: dict) -> None:
         v = self.current((*CONTROLLER_PARAMS, "forward_lr"), values)
@@ -128,60 +117,24 @@ class AIFControllerNode(GraphNode):
             return
         if not self.owns("begin", info.run_id):
             return
-        self.info = info
-        for stamp in [s for s in self.join.pending() if s < info.end_ns and info.step_of(s) is None]:
-            foreign = stamp >= info.stamp0_ns or self.stamps.foreign(stamp, None, 0)
-            for key in self.join.discard(stamp):  # held before this begin, but not a step of it
-                if foreign:
-                    self.rejected(key, Rejected(f"stamp {stamp} is no step of episode {info.episode} or before"))
-                else:
-                    self.stale(key, stamp)
-        self.stamps.begin(info)
-        self._summarise(self.tracking.begin(info))  # with its steps controlled before this begin
+        dropped, done = self.schedule.begin(info)
+        for adm in dropped:  # held before this begin, but not a step of it
+            self.not_used(adm)
+        self._summarise(done)  # with its steps controlled before this begin
         self._release()  # a step waiting for its episode's begin (the measured error needs its step index)
 
-    def _on_o_v(self, msg: PointStamped) -> None:
+    def _on_input(self, key: str, msg: PointStamped | JointState) -> None:
+        """One of a step's inputs (oᵛₜ, mₜ, pₜ): validated, joined by stamp, the step run when complete."""
         try:
-            value = point_in(msg, topics.topic("o_v").name)
+            value = values_in(msg, topics.topic(key).name, self.names)
         except Rejected as exc:
-            self.rejected("o_v", exc)
+            self.rejected(key, exc)
             return
-        self._add("o_v", msg, value)
-
-    def _on_m(self, msg: JointState) -> None:
-        try:
-            value = vector_in(msg, self.n_joints, topics.topic("m").name, self.names)
-        except Rejected as exc:
-            self.rejected("m", exc)
-            return
-        self._add("m", msg, value)
-
-    def _on_p(self, msg: JointState) -> None:
-        try:
-            value = vector_in(msg, self.n_joints, topics.topic("p").name, self.names)
-        except Rejected as exc:
-            self.rejected("p", exc)
-            return
-        self._add("p", msg, value)
-
-    def _add(self, key: str, msg, value: np.ndarray) -> None:
-        stamp = stamp_ns(msg.header.stamp)
-        info = self.info
-        if info is not None and stamp < info.end_ns:
-            if stamp < info.stamp0_ns and not self.stamps.foreign(stamp, None, 0):
-                self.stale(key, stamp)  # a late input of an earlier episode
-                return
-            if info.step_of(stamp) is None or stamp <= self._done_stamp:
-                self.rejected(key, Rejected(f"stamp {stamp} is no step of episode {info.episode} still to control"))
-                return
-        self._last_input = time.monotonic()
-        try:
-            done = self.join.add(key, stamp, value)
-        except ValueError as exc:
-            self.rejected(key, Rejected(str(exc)))
-            return
-        if done is not None:
-            self._step(msg.header.stamp, done)
+        adm = self.schedule.offer(key, stamp_ns(msg.header.stamp), value)
+        if adm.verdict is Verdict.READY:
+            self._step(msg.header.stamp, adm.inputs)
+        elif adm.verdict is not Verdict.WAITING:
+            self.not_used(adm)
 
     def _on_pen(self, msg: PointStamped) -> None:
         """The pen of a step this controller commanded: f̂ learns from it, then a held step may run."""
@@ -195,7 +148,7 @@ class AIFControllerNode(GraphNode):
         try:
             learning.observe(stamp, pen)
         except KeyError:
-            self._not_ours("pen", stamp)
+            self.not_used(self.schedule.feedback("pen", stamp))
             return
         except ValueError as exc:  # f̂ diverged: it keeps its last weights
             self.get_logger().error(str(exc))
@@ -211,8 +164,8 @@ class AIFControllerNode(GraphNode):
         if y is None:
             return
         stamp = stamp_ns(msg.header.stamp)
-        if stamp > self._done_stamp:
-            self._not_ours("pen_measured", stamp)
+        if stamp > self.schedule.done_stamp:
+            self.not_used(self.schedule.feedback("pen_measured", stamp))
             return
         sensing.error.received(stamp, y[None, :])
         self._release()
@@ -225,72 +178,59 @@ class AIFControllerNode(GraphNode):
             self.rejected(key, exc)
             return None
 
-    def _not_ours(self, key: str, stamp: int) -> None:
-        if self.stamps.foreign(stamp, None, 0):
-            self.rejected(key, Rejected(f"stamp {stamp} is no step this controller commanded"))
-        else:
-            self.stale(key, stamp)
-
     def _release(self) -> None:
         """Run the held step if what it waited for has come."""
         if self.feedback.held is not None:
-            held = self.feedback.release(self.info, stamp_ns(self.feedback.held.stamp))
+            held = self.feedback.release(self.schedule.info, stamp_ns(self.feedback.held.stamp))
             if held is not None:
                 self._control(held.stamp, held.inputs)
 
     # -- one control step ---------------------------------------------------------------------
-    def _starts_episode(self, stamp: int) -> bool:
-        """Step 0 of the current episode, or the first step past it (its begin not here yet)."""
-        info = self.info
-        if info is not None and stamp < info.end_ns:
-            return info.step_of(stamp) == 0
-        return self._done_stamp < (info.end_ns if info is not None else 0)
-
     def _step(self, stamp, x: dict) -> None:
-        if self.feedback.admit(self.info, stamp, stamp_ns(stamp), x):
+        if self.feedback.admit(self.schedule.info, stamp, stamp_ns(stamp), x):
             self._control(stamp, x)
 
     def _control(self, stamp, x: dict, fall_back: bool = False) -> None:
-        if self._starts_episode(stamp_ns(stamp)):
+        ns = stamp_ns(stamp)
+        if self.schedule.starts_episode(ns):
             self.controller.begin(1)  # the precisions start again each episode
         m, p = x["m"][None, :], x["p"][None, :]
-        self.feedback.before_control(self.info, stamp_ns(stamp), m + p, fall_back)
+        self.feedback.before_control(self.schedule.info, ns, m + p, fall_back)
         ctrl = self.controller.step(m, x["o_v"][None, :], p)
-        self.feedback.after_control(stamp_ns(stamp), ctrl.m_star)
+        self.feedback.after_control(ns, ctrl.m_star)
         self.outputs.publish(stamp, ctrl)
         self.steps += 1
-        self._done_stamp = max(self._done_stamp, stamp_ns(stamp))
-        self._summarise(self.tracking.account(self.info, stamp_ns(stamp), float(ctrl.error_sq[0]),
-                                              bool(ctrl.active[0])))
+        self._summarise(self.schedule.ran(ns, float(ctrl.error_sq[0]), bool(ctrl.active[0])))
 
     def _summarise(self, done: Optional[EpisodeTally]) -> None:
         """The summary report of the episode whose last step was just counted."""
-        if done is not None and self.info is not None:
-            self.status(StatusEvent.SUMMARY, episode=self.info.episode, letter=self.info.letter, steps=done.steps,
+        info = self.schedule.info
+        if done is not None and info is not None:
+            self.status(StatusEvent.SUMMARY, episode=info.episode, letter=info.letter, steps=done.steps,
                         **done.summary(), **self.counts.as_dict())
 
     def _check_timeout(self) -> None:
+        info = self.schedule.info
         held = self.feedback.held
-        late = self.feedback.expired(self.info, stamp_ns(held.stamp), self.timeout) if held is not None else None
+        late = self.feedback.expired(info, stamp_ns(held.stamp), self.timeout) if held is not None else None
         if late is not None:
             waited, what = late
             reason = (f"step at stamp {stamp_ns(waited.stamp)}: no {topics.topic(what).name} within {self.timeout} s"
                       + (" (is arm_sim's sensor_delay this controller's?)" if what == "pen_measured" else "")
                       + "; the step runs on the forward model alone")
             self.get_logger().error(reason)
-            self.status(StatusEvent.ERROR, episode=self.info.episode if self.info else None, reason=reason,
+            self.status(StatusEvent.ERROR, episode=info.episode if info else None, reason=reason,
                         missing=[topics.topic(what).name])
             self._control(waited.stamp, waited.inputs, fall_back=True)
-        publishers = {"o_v": "visual_pcrnn", "m": "motor_pcrnn", "p": "arm_sim"}
-        for stamp, have, missing in self.join.expired(self.timeout):
-            step = self.info.step_of(stamp) if self.info else None
-            where = f"step {step} of episode {self.info.episode}" if step is not None and self.info else f"stamp {stamp}"
-            reason = (f"{where}: have {', '.join(topics.topic(k).name for k in have)} but no "
-                      + ", ".join(f"{topics.topic(k).name} (from {publishers[k]})" for k in missing)
+        for late_step in self.schedule.overdue():
+            ep, step = late_step.episode, late_step.step
+            where = f"step {step} of episode {ep.episode}" if step is not None and ep else f"stamp {late_step.stamp}"
+            reason = (f"{where}: have {', '.join(topics.topic(k).name for k in late_step.have)} but no "
+                      + ", ".join(f"{topics.topic(k).name} (from {topics.topic(k).publisher})" for k in late_step.missing)
                       + f" within {self.timeout} s")
             self.get_logger().error(reason)
-            self.status(StatusEvent.ERROR, episode=self.info.episode if self.info else None, step=step, reason=reason,
-                        missing=[topics.topic(k).name for k in missing])
+            self.status(StatusEvent.ERROR, episode=ep.episode if ep else None, step=step, reason=reason,
+                        missing=[topics.topic(k).name for k in late_step.missing])
 
 
 def main(args=None) -> int:

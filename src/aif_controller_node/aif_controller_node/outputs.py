@@ -1,19 +1,17 @@
-"""What the controller publishes after each step: one writer per output topic of the table
-(``pcaif_ros.topics``), each message stamped with the step it belongs to."""
+"""What the controller publishes after each step: one writer per topic the table
+(``pcaif_ros.topics``) says the controller publishes, each message stamped with the step it
+belongs to."""
 
 from __future__ import annotations
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import PointStamped
-from rclpy.node import Node
-from sensor_msgs.msg import JointState
 
 from pcaif_model.controller import ControlOutput
 from pcaif_model.precision import PRECISION_NAMES, TRUST_NAMES
 from pcaif_ros import topics
 from pcaif_ros.convert import PointOut, VectorOut
-from pcaif_ros.qos import STEP_QOS
+from pcaif_ros.node_base import GraphNode
 
 __all__ = ["ControllerOutputs"]
 
@@ -23,16 +21,13 @@ class ControllerOutputs:
     motor→visual pathway) and of the controller's own topics (oᵐₜ, the goal T(oᵛₜ), eₜ, ‖eₜ‖²,
     whether control fired, the precisions and the pathways' trust)."""
 
-    def __init__(self, node: Node, joint_names: list[str]) -> None:
-        # each topic key of the table is also the field of ControlOutput its message carries
-        outputs: dict[str, tuple[type, PointOut | VectorOut]] = {
-            "m_star": (JointState, VectorOut(joint_names)), "visual_target": (PointStamped, PointOut()),
-            "o_m": (PointStamped, PointOut()), "goal": (PointStamped, PointOut()),
-            "error": (PointStamped, PointOut()), "error_sq": (JointState, VectorOut(["error_sq"])),
-            "active": (JointState, VectorOut(["active"])), "precision": (JointState, VectorOut(list(PRECISION_NAMES))),
-            "trust": (JointState, VectorOut(list(TRUST_NAMES)))}
-        self._writers = {key: (node.create_publisher(msg_type, topics.topic(key).name, STEP_QOS), out)
-                         for key, (msg_type, out) in outputs.items()}
+    def __init__(self, node: GraphNode, joint_names: list[str]) -> None:
+        # the names of the vectors carried in JointState; each topic key of the table is also the
+        # field of ControlOutput its message carries
+        names = {"m_star": joint_names, "error_sq": ["error_sq"], "active": ["active"],
+                 "precision": list(PRECISION_NAMES), "trust": list(TRUST_NAMES)}
+        self._writers = {t.key: (node.publisher(t.key), VectorOut(names[t.key]) if t.type == topics.JSTATE else PointOut())
+                         for t in topics.published_by(topics.C) if not t.event}  # its status: GraphNode's
 
     def publish(self, stamp: Time, ctrl: ControlOutput) -> None:
         """Publish step ``stamp``'s outputs (batch row 0)."""

@@ -20,7 +20,6 @@ import time
 from dataclasses import replace
 from typing import Optional
 
-from geometry_msgs.msg import PointStamped
 from rclpy.timer import Timer
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
@@ -30,10 +29,10 @@ from pcaif_model.episode import ArmSimulator, PerturbationConfig
 from pcaif_model.sensing import PenSensor, SensorConfig
 from pcaif_ros import topics
 from pcaif_ros.convert import joint_names, stamp_ns, to_time, vector_in, LineStripOut, PointOut, Rejected, VectorOut
-from pcaif_ros.episodes import EpisodeInfo, EpisodeStamps, StartRequest
+from pcaif_ros.episodes import EpisodeInfo, StartRequest
 from pcaif_ros.node_base import declare_arm, run_node, GraphNode
 from pcaif_ros.params import StartupError
-from pcaif_ros.qos import EVENT_QOS, STEP_QOS
+from pcaif_ros.scheduler import AwaitedSteps, Verdict
 from pcaif_ros.status import StatusEvent
 
 
@@ -86,19 +85,16 @@ class ArmSimNode(GraphNode):
         self.names = joint_names(arm.n_joints)
         self.out_p, self.out_joints, self.out_pen = VectorOut(self.names), VectorOut(self.names), PointOut()
         self.marker = LineStripOut("pen_trace", 1, (0.9, 0.2, 0.1))
-        self.pub_p = self.create_publisher(JointState, topics.topic("p").name, STEP_QOS)
-        self.pub_joints = self.create_publisher(JointState, topics.topic("joints").name, STEP_QOS)
-        self.pub_pen = self.create_publisher(PointStamped, topics.topic("pen").name, STEP_QOS)
-        self.pub_measured, self.out_measured = (self.create_publisher(PointStamped, topics.topic("pen_measured").name,
-                                                                      STEP_QOS), PointOut())
-        self.pub_marker = self.create_publisher(type(self.marker.msg), topics.topic("pen_marker").name, STEP_QOS)
-        self.pub_begin = self.create_publisher(String, topics.topic("begin").name, EVENT_QOS)
-        self.create_subscription(String, topics.topic("start").name, self._on_start, EVENT_QOS)
-        self.create_subscription(JointState, topics.topic("m_star").name, self._on_m_star, STEP_QOS)
+        self.pub_p = self.publisher("p")
+        self.pub_joints = self.publisher("joints")
+        self.pub_pen = self.publisher("pen")
+        self.pub_measured, self.out_measured = self.publisher("pen_measured"), PointOut()
+        self.pub_marker = self.publisher("pen_marker")
+        self.pub_begin = self.publisher("begin")
+        self.subscribe("start", self._on_start)
+        self.subscribe("m_star", self._on_m_star)
         self.create_timer(min(0.1, self.timeout / 4.0), self._check_timeout)
-        self.info: Optional[EpisodeInfo] = None
-        self.stamps = EpisodeStamps()
-        self.t = 0
+        self.schedule = AwaitedSteps("m_star", self.timeout)
         self.counter = 0
         self.last_end_ns = 0
         self._pace_timer: Optional[Timer] = None
@@ -108,7 +104,8 @@ class ArmSimNode(GraphNode):
 
     # -- run-time parameters (between episodes) ----------------------------------------------------
     def busy(self):
-        return f"episode {self.info.episode} is running" if self.info is not None else None
+        info = self.schedule.info
+        return f"episode {info.episode} is running" if info is not None else None
 
     def reconfigure(self, values: dict) -> None:
         v = self.current(("steps", "sigma2", "t0", "seed", "perturbation", "link_lengths", "sensor_sigma",
@@ -151,18 +148,17 @@ class ArmSimNode(GraphNode):
         if not self.owns("start", start.run_id):
             return
         letter, index = start.letter, start.episode
-        if self.info is not None:
+        if self.schedule.running:
             self._abort(f"superseded by a new start ({msg.data!r})")
         episode = self.counter if index is None else index
         self.counter = episode + 1
         stamp0 = max(self.get_clock().now().nanoseconds, self.last_end_ns)
         info = EpisodeInfo(episode=episode, letter=letter, steps=self.steps, stamp0_ns=stamp0, dt_ns=self.dt_ns,
                            run_id=self.run_id)
-        self.stamps.begin(info)
+        self.schedule.begin(info)
         self.plant.begin([episode], self.steps)
         self.sensor.begin([episode], self.steps)
         self.readings = []
-        self.info, self.t = info, 0
         self.last_end_ns = info.end_ns
         self.marker.reset()
         self.latency_us: list[int] = []
@@ -178,14 +174,14 @@ class ArmSimNode(GraphNode):
             self._pace_timer.cancel()
             self.destroy_timer(self._pace_timer)
             self._pace_timer = None
-        info = self.info
+        info, t = self.schedule.info, self.schedule.t
         if info is None:
             return
-        p = self.plant.disturbance(self.t)[0]
-        self.pub_p.publish(self.out_p.fill(to_time(info.stamp_of(self.t)), p))
-        self.last_progress = time.monotonic()
-        if self.t == 0:
-            self.step_start = self.last_progress
+        p = self.plant.disturbance(t)[0]
+        self.pub_p.publish(self.out_p.fill(to_time(info.stamp_of(t)), p))
+        self.schedule.touch()
+        if t == 0:
+            self.step_start = time.monotonic()
 
     def _on_m_star(self, msg: JointState) -> None:
         try:
@@ -193,23 +189,20 @@ class ArmSimNode(GraphNode):
         except Rejected as exc:
             self.rejected("m_star", exc)
             return
-        info = self.info
-        stamp = stamp_ns(msg.header.stamp)
-        if info is None or stamp != info.stamp_of(self.t):
-            if self.stamps.foreign(stamp, info, self.t):
-                self.rejected("m_star", Rejected(f"stamp {stamp} is no step of this node's episodes so far"))
-            else:
-                self.stale("m_star", stamp)
+        adm = self.schedule.offer(stamp_ns(msg.header.stamp))
+        if adm.verdict is not Verdict.READY:
+            self.not_used(adm)
             return
+        info, t = self.schedule.info, adm.step
+        assert info is not None and t is not None  # READY: the awaited step of the running episode
         now = time.monotonic()
         self.latency_us.append(int((now - self.step_start) * 1e6))
         self.step_start = now
         joints, pen = self.plant.execute(m_star[None, :])
-        t = self.t
-        self.t = t + 1
-        if self.t < info.steps:
+        done = self.schedule.advance()
+        if done is None:
             if self.rate > 0:
-                delay = self.wall0 + self.t / self.rate - time.monotonic()
+                delay = self.wall0 + (t + 1) / self.rate - time.monotonic()
                 if delay > 0:
                     self._pace_timer = self.create_timer(delay, self._tick)
                 else:
@@ -225,30 +218,33 @@ class ArmSimNode(GraphNode):
         s = t - self.sensor.config.delay
         if s >= 0:  # the reading of step s arrives now, stamped with the step it belongs to
             self.pub_measured.publish(self.out_measured.fill(to_time(info.stamp_of(s)), self.readings[s]))
-        self.last_progress = time.monotonic()
-        if self.t == info.steps:
-            self.info = None
+        if done is not None:
             wall = time.monotonic() - self.wall0
             self.status(StatusEvent.DONE, episode=info.episode, letter=info.letter, steps=info.steps, wall_s=wall,
                         latency_us=self.latency_us, **self.counts.as_dict())
+        else:
+            self.schedule.touch()
 
     def _abort(self, reason: str) -> None:
-        info = self.info
-        assert info is not None  # aborts happen during an episode
-        self.info = None
+        self._aborted(self.schedule.abort(), reason)
+
+    def _aborted(self, ended: Optional[tuple[EpisodeInfo, int]], reason: str) -> None:
+        assert ended is not None  # aborts happen during an episode
+        info, step = ended
         if self._pace_timer is not None:
             self._pace_timer.cancel()
-        msg = f"episode {info.episode} ('{info.letter}') aborted at step {self.t}: {reason}"
+        msg = f"episode {info.episode} ('{info.letter}') aborted at step {step}: {reason}"
         self.get_logger().error(msg)
-        self.status(StatusEvent.ABORTED, episode=info.episode, letter=info.letter, step=self.t, reason=msg)
+        self.status(StatusEvent.ABORTED, episode=info.episode, letter=info.letter, step=step, reason=msg)
 
     def _check_timeout(self) -> None:
-        if self.info is None or self._pace_timer is not None:
+        if self._pace_timer is not None:  # a paced tick is due: no input is awaited yet
             return
-        if time.monotonic() - self.last_progress > self.timeout:
-            self._abort(f"no {topics.topic('m_star').name} (m*) for step {self.t} within {self.timeout} s "
-                        "(the controller waits for visual/prediction, motor/prediction and arm/disturbance; "
-                        "see its report on episode/status)")
+        late = self.schedule.overdue()
+        if late is not None:
+            self._aborted(late, f"no {topics.topic('m_star').name} (m*) for step {late[1]} within {self.timeout} s "
+                          "(the controller waits for visual/prediction, motor/prediction and arm/disturbance; "
+                          "see its report on episode/status)")
 
 
 def main(args=None) -> int:

@@ -22,8 +22,6 @@ from pcaif_ros.rnn_node import PCRNNNodeBase, require
 class MotorPCRNNNode(PCRNNNodeBase):
     kind = "motor"
     prior_key, error_key, causes_key = "m", "eps_m", "c_m"
-    prior_type = error_type = JointState
-    target_type = JointState
     target_key = "m_star"
 
     def __init__(self) -> None:
@@ -48,7 +46,7 @@ class MotorPCRNNNode(PCRNNNodeBase):
         self.mf, self.unit = require(self, mf, unit)
         self.names = joint_names(self.mf.model.config.n_out)
         self.prior_out, self.error_out = VectorOut(self.names), VectorOut(self.names)
-        self._common_io(topics.topic(self.target_key).name)
+        self._common_io()
         self.get_logger().info(f"α_h={alpha_h}" + (f", learning {schedule} λ_out={lr_out} λ_r={lr_rec}"
                                                    if self.learning else ", not learning"))
         self.allow_dynamic()

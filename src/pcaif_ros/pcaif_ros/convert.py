@@ -10,6 +10,7 @@ per-step cost low.
 from __future__ import annotations
 
 import array
+import importlib
 import math
 from typing import Any, Sequence
 
@@ -19,7 +20,7 @@ from geometry_msgs.msg import Point, PointStamped
 from sensor_msgs.msg import JointState
 from visualization_msgs.msg import Marker
 
-from pcaif_ros.topics import FRAME_ID, JOINT_NAMES
+from pcaif_ros.topics import FRAME_ID, JOINT_NAMES, Topic
 
 __all__ = [
     "Rejected",
@@ -32,6 +33,8 @@ __all__ = [
     "vector_in",
     "joint_names",
     "RejectCounter",
+    "message_type",
+    "values_in",
 ]
 
 NS = 1_000_000_000
@@ -47,6 +50,11 @@ def stamp_ns(stamp: Time) -> int:
 
 def to_time(ns: int) -> Time:
     return Time(sec=int(ns // NS), nanosec=int(ns % NS))
+
+
+def message_type(t: Topic) -> Any:
+    """The message class of a topic of the table (``sensor_msgs/msg/JointState`` → JointState)."""
+    return getattr(importlib.import_module(f"{t.pkg}.msg"), t.msg)
 
 
 def joint_names(n: int) -> list[str]:
@@ -136,6 +144,14 @@ def vector_in(msg: JointState, n: int, what: str, names: Sequence[str] | None = 
     if names is not None and len(msg.name) and list(msg.name) != list(names):
         raise Rejected(f"{what} names {list(msg.name)}, expected {list(names)}")
     return arr
+
+
+def values_in(msg: PointStamped | JointState, what: str, names: Sequence[str]) -> np.ndarray:
+    """The values a step message carries: the (x, y) of a point, or the vector named ``names``
+    of a JointState (validated as by :func:`point_in` and :func:`vector_in`)."""
+    if isinstance(msg, PointStamped):
+        return point_in(msg, what)
+    return vector_in(msg, len(names), what, names)
 
 
 class RejectCounter:

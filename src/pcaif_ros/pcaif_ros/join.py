@@ -4,14 +4,15 @@ same stamp. Partial steps remember when their first input arrived, for timeouts.
 from __future__ import annotations
 
 import time
-from typing import Any, Optional, Sequence
+from typing import Any, Callable, Optional, Sequence
 
 __all__ = ["StampJoin"]
 
 
 class StampJoin:
-    def __init__(self, keys: Sequence[str]) -> None:
+    def __init__(self, keys: Sequence[str], clock: Callable[[], float] = time.monotonic) -> None:
         self.keys = tuple(keys)
+        self.clock = clock
         self._pending: dict[int, dict[str, Any]] = {}
         self._since: dict[int, float] = {}
         self._reported: set[int] = set()
@@ -23,7 +24,7 @@ class StampJoin:
         slot = self._pending.get(stamp)
         if slot is None:
             slot = self._pending[stamp] = {}
-            self._since[stamp] = time.monotonic()
+            self._since[stamp] = self.clock()
         if key in slot:
             raise ValueError(f"two '{key}' messages with stamp {stamp}")
         slot[key] = value
@@ -54,7 +55,7 @@ class StampJoin:
     def expired(self, timeout: float, remove: bool = False) -> list[tuple[int, list[str], list[str]]]:
         """Partial steps waiting longer than ``timeout`` s, each reported once: (stamp, have, missing).
         They are kept (a late input still completes the step) unless ``remove``."""
-        now = time.monotonic()
+        now = self.clock()
         out = []
         for s in [s for s, t0 in self._since.items() if now - t0 > timeout and s not in self._reported]:
             have = sorted(self._pending[s])

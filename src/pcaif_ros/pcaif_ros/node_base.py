@@ -24,12 +24,13 @@ from std_msgs.msg import String
 
 from pcaif_model.arm import Arm, ArmConfig
 from pcaif_ros import topics
-from pcaif_ros.convert import RejectCounter, Rejected
+from pcaif_ros.convert import RejectCounter, Rejected, message_type
 from pcaif_ros.episodes import check_run_id
 from pcaif_ros.executor import make_executor
 from pcaif_ros.lifetime import parent_gone
 from pcaif_ros.params import Params, StartupError
-from pcaif_ros.qos import EVENT_QOS
+from pcaif_ros.qos import qos_of
+from pcaif_ros.scheduler import Admission, Verdict
 from pcaif_ros.status import StatusEvent, StatusMessage
 
 __all__ = ["GraphNode", "run_node", "StartupError", "declare_arm"]
@@ -52,7 +53,7 @@ class GraphNode(Node):
         self.counts = RejectCounter()
         self._endpoints: list[Any] = []  # every publisher and subscription, for the readiness report
         self._matched: Optional[tuple[Any, ...]] = None
-        self._status_pub = self.create_publisher(String, topics.topic("status").name, EVENT_QOS)
+        self._status_pub = self.publisher("status")
         self._status_msg = String()
         self.create_timer(0.1, self._report_endpoints)
 
@@ -146,6 +147,16 @@ class GraphNode(Node):
         self._track(sub)
         return sub
 
+    def publisher(self, key: str) -> Publisher:
+        """A writer of the table's topic ``key`` (its relative name, its type, its QoS)."""
+        t = topics.topic(key)
+        return self.create_publisher(message_type(t), t.name, qos_of(t))
+
+    def subscribe(self, key: str, callback: Callable[[Any], None]) -> Subscription:
+        """A reader of the table's topic ``key`` (its relative name, its type, its QoS)."""
+        t = topics.topic(key)
+        return self.create_subscription(message_type(t), t.name, callback, qos_of(t))
+
     def _track(self, endpoint: Publisher | Subscription) -> None:
         # rclpy's own endpoints (parameter events, made inside Node.__init__) are not the graph's
         if "_endpoints" in self.__dict__:
@@ -171,6 +182,13 @@ class GraphNode(Node):
         self.rejected(key, Rejected(f"run id {run_id or '(none)'!r} is not this node's run {self.run_id!r} "
                                     "(another runner in the same ROS domain and namespace?)"))
         return False
+
+    def not_used(self, adm: Admission) -> None:
+        """An input the step scheduler did not admit: rejected when foreign, counted when stale."""
+        if adm.verdict is Verdict.FOREIGN:
+            self.rejected(adm.key, Rejected(adm.reason))
+        elif adm.verdict is Verdict.STALE:
+            self.stale(adm.key, adm.stamp)
 
     def stale(self, key: str, stamp: int) -> None:
         """A valid message whose stamp is not a step this node waits for (an old or aborted episode)."""

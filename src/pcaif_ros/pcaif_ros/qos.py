@@ -18,6 +18,8 @@
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from pcaif_ros.topics import Topic
+
 STEP_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=10000,
     reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
@@ -26,3 +28,8 @@ EVENT_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=100,
     reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
 )
+
+
+def qos_of(t: Topic) -> QoSProfile:
+    """The QoS of a topic of the table: EVENT for the episode events, STEP for the rest."""
+    return EVENT_QOS if t.event else STEP_QOS

@@ -15,7 +15,6 @@ episode is discarded) with an ``aborted`` status naming the step.
 
 from __future__ import annotations
 
-import time
 from abc import ABCMeta, abstractmethod
 from typing import Any, Optional, Union, cast
 
@@ -31,11 +30,11 @@ from pcaif_model.pcrnn import PCRNN, Posterior
 from pcaif_model.recognition import HypothesisUnit
 from pcaif_ros import topics
 from pcaif_ros.convert import stamp_ns, to_time, Rejected, VectorOut
-from pcaif_ros.episodes import EpisodeInfo, EpisodeStamps
+from pcaif_ros.episodes import EpisodeInfo
 from pcaif_ros.node_base import GraphNode
 from pcaif_ros.params import StartupError
 from pcaif_model.paths import SHIPPED, SHIPPED_ALPHABET, SHIPPED_LETTERS, default_model
-from pcaif_ros.qos import EVENT_QOS, STEP_QOS
+from pcaif_ros.scheduler import AwaitedSteps, Verdict
 from pcaif_ros.status import StatusEvent
 
 __all__ = ["PCRNNNodeBase", "StepUnit"]
@@ -46,9 +45,6 @@ StepUnit = Union[PCRNNUnit, HypothesisUnit]  # what a PC-RNN node wraps: the net
 class PCRNNNodeBase(GraphNode, metaclass=ABCMeta):
     kind = ""  # "visual" or "motor"
     target_key = ""  # topic key of the target stream
-    target_type: Any = None  # message class of the target
-    prior_type: Any  # message classes of the prior and error streams
-    error_type: Any
     node_name: str
     # set by the subclasses' __init__ (through require())
     mf: ModelFile
@@ -119,28 +115,25 @@ class PCRNNNodeBase(GraphNode, metaclass=ABCMeta):
             self.params.fail("alpha_h/alpha_c", str(exc))
             return None
 
-    def _common_io(self, target_topic: str) -> None:
+    def _common_io(self) -> None:
         n = self.mf.model.config.n_out
-        self.timeout = float(self.timeout)
         self.causes_out = VectorOut(list(self.mf.letters))
-        self.info: Optional[EpisodeInfo] = None
-        self.stamps = EpisodeStamps()
-        self.t = 0
-        self.waiting_since = 0.0
+        self.schedule = AwaitedSteps(self.target_key, float(self.timeout))
         self.episodes_done = 0
-        self.prior_pub = self.create_publisher(self.prior_type, topics.topic(self.prior_key).name, STEP_QOS)
-        self.error_pub = self.create_publisher(self.error_type, topics.topic(self.error_key).name, STEP_QOS)
-        self.causes_pub = self.create_publisher(type(self.causes_out.msg), topics.topic(self.causes_key).name, STEP_QOS)
-        self.create_subscription(String, topics.topic("begin").name, self._on_begin, EVENT_QOS)
-        self.create_subscription(self.target_type, target_topic, self._on_target, STEP_QOS)
+        self.prior_pub = self.publisher(self.prior_key)
+        self.error_pub = self.publisher(self.error_key)
+        self.causes_pub = self.publisher(self.causes_key)
+        self.subscribe("begin", self._on_begin)
+        self.subscribe(self.target_key, self._on_target)
         self.create_timer(min(0.1, self.timeout / 4.0), self._check_timeout)
         self.get_logger().info(
             f"{self.kind} PC-RNN ready: n={self.mf.model.config.n_hidden}, outputs={n}, letters="
-            f"{''.join(self.mf.letters)}, target from {target_topic}, timeout {self.timeout} s")
+            f"{''.join(self.mf.letters)}, target from {topics.topic(self.target_key).name}, timeout {self.timeout} s")
 
     # -- run-time parameters (between episodes) ------------------------------------------------
     def busy(self) -> Optional[str]:
-        return f"episode {self.info.episode} is running (step {self.t})" if self.info is not None else None
+        info = self.schedule.info
+        return f"episode {info.episode} is running (step {self.schedule.t})" if info is not None else None
 
     def check_gains(self, alpha_h: float, alpha_c: float) -> None:
         """Subclasses refuse gain combinations their mode does not allow (ValueError)."""
@@ -199,10 +192,10 @@ class PCRNNNodeBase(GraphNode, metaclass=ABCMeta):
             return
         if not self.owns("begin", info.run_id):
             return
-        if self.info is not None:
-            self.get_logger().warning(f"episode {self.info.episode} abandoned at step {self.t}: "
+        abandoned = self.schedule.abort()
+        if abandoned is not None:
+            self.get_logger().warning(f"episode {abandoned[0].episode} abandoned at step {abandoned[1]}: "
                                       f"episode {info.episode} begins")
-        self.info = None
         try:
             causes = self.causes_for(info.letter)
         except ValueError as exc:
@@ -212,12 +205,10 @@ class PCRNNNodeBase(GraphNode, metaclass=ABCMeta):
             self.status(StatusEvent.ERROR, episode=info.episode, letter=info.letter, reason=reason)
             return
         self.unit.reset(causes)
-        self.stamps.begin(info)
         self.on_reset()
-        self.info, self.t = info, 0
+        self.schedule.begin(info)
         x = self.unit.predict()
         self.publish_prior(to_time(info.stamp0_ns), x[0])
-        self.waiting_since = time.monotonic()
 
     def _on_target(self, msg: Any) -> None:
         try:
@@ -225,41 +216,35 @@ class PCRNNNodeBase(GraphNode, metaclass=ABCMeta):
         except Rejected as exc:
             self.rejected(self.target_key, exc)
             return
-        stamp = stamp_ns(msg.header.stamp)
-        info = self.info
-        if info is None or stamp != info.stamp_of(self.t):
-            if self.stamps.foreign(stamp, info, self.t):
-                self.rejected(self.target_key, Rejected(f"stamp {stamp} is no step of this node's episodes so far"))
-            else:
-                self.stale(self.target_key, stamp)
+        adm = self.schedule.offer(stamp_ns(msg.header.stamp))
+        if adm.verdict is not Verdict.READY:
+            self.not_used(adm)
             return
+        info = self.schedule.info
+        assert info is not None and adm.step is not None  # READY: the awaited step of the running episode
         post = self.unit.correct(target[None, :])
-        t = self.t
-        if t + 1 < info.steps:
+        if adm.step + 1 < info.steps:
             x = self.unit.predict()
-            self.publish_prior(to_time(info.stamp_of(t + 1)), x[0])
+            self.publish_prior(to_time(info.stamp_of(adm.step + 1)), x[0])
         here = msg.header.stamp
         self.publish_error(here, cast(np.ndarray, post.eps)[0])  # not None: a target was given
         self.causes_pub.publish(self.causes_out.fill(here, post.c[0]))
         self.on_posterior(here, post)
-        self.t = t + 1
-        self.waiting_since = time.monotonic()
-        if self.t == info.steps:
+        if self.schedule.advance() is not None:
             self.unit.end_episode()
-            self.info = None
             self.episodes_done += 1
             self.status(StatusEvent.DONE, episode=info.episode, letter=info.letter, steps=info.steps, **self.counts.as_dict())
 
     def _check_timeout(self) -> None:
-        info = self.info
-        if info is None or time.monotonic() - self.waiting_since <= self.timeout:
+        late = self.schedule.overdue()
+        if late is None:
             return
-        reason = (f"no {topics.topic(self.target_key).name} message for step {self.t} of episode {info.episode} "
+        info, step = late
+        reason = (f"no {topics.topic(self.target_key).name} message for step {step} of episode {info.episode} "
                   f"('{info.letter}') within {self.timeout} s: episode aborted")
         self.get_logger().error(reason)
         self.unit.reset(self.unit.model.uniform_causes(1))  # drops the aborted episode's learning
-        self.info = None
-        self.status(StatusEvent.ABORTED, episode=info.episode, letter=info.letter, step=self.t, reason=reason)
+        self.status(StatusEvent.ABORTED, episode=info.episode, letter=info.letter, step=step, reason=reason)
 
     def shutdown_hook(self) -> None:
         path = getattr(self, "save_path", "")

@@ -32,6 +32,7 @@ __all__ = [
     "DEFAULT_NAMESPACE",
     "JOINT_NAMES",
     "topic",
+    "published_by",
     "resolve",
     "graph_topics",
     "step_topics",
@@ -54,6 +55,7 @@ class Topic:
     meaning: str
     trace: Optional[str] = None  # the signal's name in pcaif_model.episode.TRACE_SIGNALS, if any
     per_step: bool = True  # one message per step of an episode (False: per episode / event)
+    event: bool = False  # an episode event (start, begin, status): pcaif_ros.qos.EVENT_QOS, else STEP_QOS
 
     @property
     def pkg(self) -> str:
@@ -76,14 +78,14 @@ TOPICS: tuple[Topic, ...] = (
     Topic("start", "episode/start", STRING, R, (A,), "",
           "starts an episode: the letter, optionally followed by the episode index and the runner's run id "
           "(\"b\", \"b 4\" or \"b 4 run=ID\"); the index seeds the perturbation; an arm with a run_id acts "
-          "only on starts carrying it", per_step=False),
+          "only on starts carrying it", per_step=False, event=True),
     Topic("begin", "episode/begin", STRING, A, (V, M, C, R), "",
           "the arm announces the episode it starts: JSON {episode, letter, steps, stamp0_ns, dt_ns, run_id}; "
-          "step t of the episode is stamped stamp0 + t·dt", per_step=False),
+          "step t of the episode is stamped stamp0 + t·dt", per_step=False, event=True),
     Topic("status", "episode/status", STRING, f"{A}, {V}, {M}, {C}", (R,), "",
           "JSON events {node, event, wall_ns, run_id, ...}: begin / done / summary / aborted (with the reason) / "
           "error / rejected / parameters (run-time changes) / endpoints (matched peers); wall_ns: the node's "
-          "system clock; defined in pcaif_ros/status.py", per_step=False),
+          "system clock; defined in pcaif_ros/status.py", per_step=False, event=True),
     # -- visual PC-RNN ------------------------------------------------------------------------------
     Topic("o_v", "visual/prediction", POINT, V, (C,), "oᵛₜ",
           "visual prediction, prior of the visual PC-RNN (the visual→motor pathway starts here)", "o_v"),
@@ -145,6 +147,11 @@ def topic(key: str) -> Topic:
         return BY_KEY[key]
     except KeyError:
         raise KeyError(f"unknown topic key {key!r}; known: {', '.join(BY_KEY)}") from None
+
+
+def published_by(node: str) -> list[Topic]:
+    """The topics a node of the graph publishes (``A``, ``C``, …: its name in the table)."""
+    return [t for t in TOPICS if node in (p.strip() for p in t.publisher.split(","))]
 
 
 def resolve(name: str, namespace: str = DEFAULT_NAMESPACE) -> str:

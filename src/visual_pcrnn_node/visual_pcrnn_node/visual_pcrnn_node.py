@@ -34,7 +34,6 @@ from pcaif_model.recognition import HypothesisUnit
 from pcaif_ros import topics
 from pcaif_ros.convert import LineStripOut, PointOut, VectorOut, point_in
 from pcaif_ros.node_base import run_node
-from pcaif_ros.qos import STEP_QOS
 from pcaif_ros.rnn_node import PCRNNNodeBase, StepUnit, require
 
 MODES = ("predict", "infer", "learn")
@@ -43,8 +42,6 @@ MODES = ("predict", "infer", "learn")
 class VisualPCRNNNode(PCRNNNodeBase):
     kind = "visual"
     prior_key, error_key, causes_key = "o_v", "eps_v", "c_v"
-    prior_type = error_type = PointStamped
-    target_type = PointStamped
 
     def __init__(self) -> None:
         super().__init__("visual_pcrnn")
@@ -83,12 +80,11 @@ class VisualPCRNNNode(PCRNNNodeBase):
         self.mf, self.unit = require(self, mf, unit)
         self.prior_out, self.error_out = PointOut(), PointOut()
         self.marker = LineStripOut("visual_prediction", 0, (0.1, 0.4, 0.9))
-        self.marker_pub = self.create_publisher(type(self.marker.msg), topics.topic("visual_marker").name, STEP_QOS)
+        self.marker_pub = self.publisher("visual_marker")
         self.recognized_out = VectorOut([""])
-        self.recognized_pub = self.create_publisher(type(self.recognized_out.msg), topics.topic("recognized").name,
-                                                    STEP_QOS)
+        self.recognized_pub = self.publisher("recognized")
         self.target_key = "visual_target" if source == "controller" else "teacher"
-        self._common_io(topics.topic(self.target_key).name)
+        self._common_io()
         self.get_logger().info(f"mode {self.mode}" + (f" ({self.inference})" if self.mode == "infer" else "")
                                + f", α_h={alpha_h}, α_c={alpha_c}"
                                + (f", learning {schedule} λ_out={lr_out} λ_r={lr_rec}" if self.learning else ""))
