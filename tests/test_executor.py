@@ -109,3 +109,56 @@ def test_the_nodes_spin_with_it_and_rclpys_executor_on_request(ros, monkeypatch)
     assert type(make_executor(node.context)) is LockstepExecutor
     monkeypatch.setenv("PCAIF_EXECUTOR", "rclpy")
     assert type(make_executor(node.context)) is SingleThreadedExecutor
+
+
+def test_without_the_private_wait_set_the_nodes_fall_back_to_rclpys_executor(ros, monkeypatch):
+    """The one private rclpy name (implementation_singleton's WaitSet): when it is not there, or is
+    not the WaitSet this executor knows, make_executor gives rclpy's own executor, which works."""
+    from rclpy.executors import SingleThreadedExecutor
+    from std_msgs.msg import String
+
+    from pcaif_ros import executor
+
+    node, _ = ros
+    monkeypatch.delenv("PCAIF_EXECUTOR", raising=False)
+    assert executor.private_wait_set() is not None  # this rclpy (the pinned Jazzy wheels) has it
+    monkeypatch.setattr(executor, "_WaitSet", None)
+    ex = executor.make_executor(node.context)
+    assert type(ex) is SingleThreadedExecutor
+    got: list[str] = []
+    sub = node.create_subscription(String, "fallback", lambda m: got.append(m.data), 10)
+    pub = node.create_publisher(String, "fallback", 10)
+    ex.add_node(node)
+    try:
+        spin_until(ex, lambda: pub.get_subscription_count() == 1)
+        pub.publish(String(data="a"))
+        spin_until(ex, lambda: got == ["a"])
+    finally:
+        ex.shutdown()
+        node.destroy_subscription(sub)
+        node.destroy_publisher(pub)
+
+
+def test_a_writer_serialises_only_while_a_reader_is_matched(ros, monkeypatch):
+    """The nodes' writers (node_base.Writer) skip a message no reader is matched for (it would
+    reach nobody: volatile QoS) and deliver every message once one is."""
+    from std_msgs.msg import String
+
+    from pcaif_ros.node_base import Writer
+    from pcaif_ros.qos import STEP_QOS
+
+    node, ex = ros
+    w = Writer(node.create_publisher(String, "observed", STEP_QOS))
+    handed: list[str] = []
+    real = w.pub.publish
+    monkeypatch.setattr(w.pub, "publish", lambda msg: (handed.append(msg.data), real(msg)))
+    assert not w.heard
+    w.publish(String(data="nobody"))
+    assert handed == []
+    got: list[str] = []
+    node.create_subscription(String, "observed", lambda m: got.append(m.data), STEP_QOS)
+    spin_until(ex, lambda: w.heard)
+    for k in range(5):
+        w.publish(String(data=str(k)))
+    spin_until(ex, lambda: len(got) == 5)
+    assert got == handed == ["0", "1", "2", "3", "4"]

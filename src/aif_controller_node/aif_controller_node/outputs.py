@@ -32,5 +32,7 @@ class ControllerOutputs:
     def publish(self, stamp: Time, ctrl: ControlOutput) -> None:
         """Publish step ``stamp``'s outputs (batch row 0)."""
         for key, (pub, out) in self._writers.items():
+            if not pub.heard:
+                continue
             value = np.asarray(getattr(ctrl, key), dtype=np.float64)
             pub.publish(out.fill(stamp, value.reshape(value.shape[0], -1)[0]))

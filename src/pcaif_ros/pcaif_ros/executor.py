@@ -17,7 +17,13 @@ clients, guard conditions, QoS events, and tasks) is left to the base class's
 ignores callback groups for subscriptions (every callback runs in the spinning thread, one at a
 time, which is what a mutually exclusive group would give).
 
-Set ``PCAIF_EXECUTOR=rclpy`` to run the nodes with rclpy's own executor instead (for comparison).
+rclpy has no public wait-set API (its ``rclpy.executors`` builds one per wait through the C
+extension), so this executor reaches the extension's ``WaitSet`` through
+``rclpy.impl.implementation_singleton``, the one private name it uses. When that name is gone or
+its ``WaitSet`` is not the one this code knows (another rclpy), :func:`make_executor` falls back to
+rclpy's own executor and says so once; ``scripts/bench_graph.py --executor rclpy`` measures what
+the fallback costs. Set ``PCAIF_EXECUTOR=rclpy`` to run the nodes with rclpy's own executor
+on purpose.
 """
 
 from __future__ import annotations
@@ -28,14 +34,31 @@ import threading
 from contextlib import ExitStack
 from typing import Any, Optional
 
+from rclpy import logging
 from rclpy.exceptions import InvalidHandle
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.subscription import Subscription
 
-__all__ = ["LockstepExecutor", "make_executor"]
+__all__ = ["LockstepExecutor", "make_executor", "private_wait_set"]
+
+_WAIT_SET_METHODS = ("clear_entities", "add_subscription", "add_timer", "add_client", "add_service",
+                     "add_guard_condition", "wait", "get_ready_entities")
+
+
+def private_wait_set() -> Any:
+    """The C extension's ``WaitSet`` class (rclpy's private API), or None when this rclpy does not
+    have the one this executor is written against."""
+    try:
+        from rclpy.impl.implementation_singleton import rclpy_implementation
+    except ImportError:
+        return None
+    ws = getattr(rclpy_implementation, "WaitSet", None)
+    return ws if ws is not None and all(hasattr(ws, m) for m in _WAIT_SET_METHODS) else None
+
+
+_WaitSet = private_wait_set()
 
 
 class LockstepExecutor(SingleThreadedExecutor):
@@ -112,7 +135,7 @@ class LockstepExecutor(SingleThreadedExecutor):
             e = w.get_num_entities()
             for k in counts:
                 counts[k] += getattr(e, "num_" + ("guard_conditions" if k == "guard_condition" else k + "s"))
-        self._ws = _rclpy.WaitSet(counts["subscription"], counts["guard_condition"], counts["timer"], counts["client"],
+        self._ws = _WaitSet(counts["subscription"], counts["guard_condition"], counts["timer"], counts["client"],
                                   counts["service"], counts["event"], self._context.handle)
         self._held, self._key = stack, key
         self._subs, self._sub_handles, self._others, self._waitables = subs, sub_handles, others, waitables
@@ -194,7 +217,13 @@ class LockstepExecutor(SingleThreadedExecutor):
 
 
 def make_executor(context: Optional[Context] = None) -> SingleThreadedExecutor:
-    """The executor the graph's processes spin with (``PCAIF_EXECUTOR=rclpy``: rclpy's own)."""
+    """The executor the graph's processes spin with (``PCAIF_EXECUTOR=rclpy``, or an rclpy without
+    the private wait set: rclpy's own)."""
     if os.environ.get("PCAIF_EXECUTOR", "lockstep") == "rclpy":
+        return SingleThreadedExecutor(context=context)
+    if _WaitSet is None:
+        logging.get_logger("pcaif_executor").warning(
+            "this rclpy has no WaitSet in rclpy.impl.implementation_singleton: the node spins with rclpy's "
+            "SingleThreadedExecutor (slower per message; see pcaif_ros/executor.py)", once=True)
         return SingleThreadedExecutor(context=context)
     return LockstepExecutor(context=context)

@@ -33,7 +33,29 @@ from pcaif_ros.qos import qos_of
 from pcaif_ros.scheduler import Admission, Verdict
 from pcaif_ros.status import StatusEvent, StatusMessage
 
-__all__ = ["GraphNode", "run_node", "StartupError", "declare_arm"]
+__all__ = ["GraphNode", "Writer", "run_node", "StartupError", "declare_arm"]
+
+
+class Writer:
+    """A writer of one topic that hands a message to the middleware only while some reader is
+    matched. With the graph's volatile QoS a message written with no matched reader reaches
+    nobody, so skipping it loses nothing, and it saves the conversion and serialisation
+    (25–30 µs of CPU for a small message here, ~120 µs for a 60-point Marker) of every per-step
+    topic that no one listens to: every topic stays available to whoever subscribes."""
+
+    __slots__ = ("pub",)
+
+    def __init__(self, pub: Publisher) -> None:
+        self.pub = pub
+
+    @property
+    def heard(self) -> bool:
+        """Whether some reader is matched now (~1 µs)."""
+        return self.pub.get_subscription_count() > 0
+
+    def publish(self, msg: Any) -> None:
+        if self.pub.get_subscription_count() > 0:
+            self.pub.publish(msg)
 
 
 class GraphNode(Node):
@@ -147,10 +169,10 @@ class GraphNode(Node):
         self._track(sub)
         return sub
 
-    def publisher(self, key: str) -> Publisher:
+    def publisher(self, key: str) -> Writer:
         """A writer of the table's topic ``key`` (its relative name, its type, its QoS)."""
         t = topics.topic(key)
-        return self.create_publisher(message_type(t), t.name, qos_of(t))
+        return Writer(self.create_publisher(message_type(t), t.name, qos_of(t)))
 
     def subscribe(self, key: str, callback: Callable[[Any], None]) -> Subscription:
         """A reader of the table's topic ``key`` (its relative name, its type, its QoS)."""
@@ -267,7 +289,7 @@ def run_node(factory: Callable[[], GraphNode], args: Optional[list[str]] = None)
         prof_dir = os.environ.get("PCAIF_PROFILE_DIR")
         if prof_dir:  # profile the node's spin (scripts/bench_graph.py --profile)
 
-            prof = cProfile.Profile()
+            prof = cProfile.Profile(time.thread_time)  # CPU time of the spinning thread, not wall time
             try:
                 prof.runcall(spin)
             finally:
