@@ -83,9 +83,12 @@ class AIFControllerNode(GraphNode):
         for key in INPUTS:
             self.subscribe(key, partial(self._on_input, key))
         self.subscribe("begin", self._on_begin)
-        # the topic table's subscriptions; unused (and not looked at) without learning / sensing
-        self.subscribe("pen", self._on_pen)
-        self.subscribe("pen_measured", self._on_measured)
+        # the arm's pen only where it is used (else the arm would send it, and this node be woken by it,
+        # every step for nothing): with a learned f̂ (arm/pen) and with the measured sensory error
+        if self.feedback.learning is not None:
+            self.subscribe("pen", self._on_pen)
+        if self.feedback.sensing is not None:
+            self.subscribe("pen_measured", self._on_measured)
         self.create_timer(min(0.1, self.timeout / 4.0), self._check_timeout)
         self.get_logger().info(f"controller ready: α_m={cfg.alpha_m}, threshold={cfg.threshold}, iterations={cfg.iterations}, "
                                f"scale={cfg.scale}, rotation={cfg.rotation}, weighting={cfg.weighting.value}, {arm.n_joints} joints, "

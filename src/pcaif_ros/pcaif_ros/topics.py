@@ -130,11 +130,11 @@ TOPICS: tuple[Topic, ...] = (
           "once it has executed m*ₜ", "p"),
     Topic("joints", "arm/joint_states", JSTATE, A, (), "θₜ", "executed joint angles (rad)", "joints"),
     Topic("pen", "arm/pen", POINT, A, (C, R), "f(uₜ)", "pen position of the executed command (the controller "
-          "learns its forward model from it when forward_model is learned)", "pen"),
+          "subscribes when its forward_model is learned, and learns f̂ from it)", "pen"),
     Topic("pen_measured", "arm/pen_measured", POINT, A, (C,), "yₛ = f(uₛ) + σξₛ",
           "the pen as a sensor reads it: noise N(0, σ²) (sensor_sigma, seeded by [sensor_seed, episode]), "
           "published sensor_delay = k steps late, at step s + k, stamped with step s it belongs to (the "
-          "controller's sensory error with sensory_source measured)", per_step=False),
+          "controller's sensory error with sensory_source measured; it subscribes only then)", per_step=False),
     Topic("pen_marker", "arm/pen_trace", MARKER, A, (), "f(u₀..ₜ)", "LINE_STRIP of what the arm wrote so far"),
 )
 
