@@ -24,15 +24,38 @@ from std_msgs.msg import String
 
 from pcaif_model.arm import Arm, ArmConfig
 from pcaif_ros import topics
-from pcaif_ros.convert import RejectCounter, Rejected
+from pcaif_ros.convert import RejectCounter, Rejected, message_type
 from pcaif_ros.episodes import check_run_id
 from pcaif_ros.executor import make_executor
 from pcaif_ros.lifetime import parent_gone
 from pcaif_ros.params import Params, StartupError
-from pcaif_ros.qos import EVENT_QOS
+from pcaif_ros.qos import qos_of
+from pcaif_ros.scheduler import Admission, Verdict
 from pcaif_ros.status import StatusEvent, StatusMessage
 
-__all__ = ["GraphNode", "run_node", "StartupError", "declare_arm"]
+__all__ = ["GraphNode", "Writer", "run_node", "StartupError", "declare_arm"]
+
+
+class Writer:
+    """A writer of one topic that hands a message to the middleware only while some reader is
+    matched. With the graph's volatile QoS a message written with no matched reader reaches
+    nobody, so skipping it loses nothing, and it saves the conversion and serialisation
+    (25–30 µs of CPU for a small message here, ~120 µs for a 60-point Marker) of every per-step
+    topic that no one listens to: every topic stays available to whoever subscribes."""
+
+    __slots__ = ("pub",)
+
+    def __init__(self, pub: Publisher) -> None:
+        self.pub = pub
+
+    @property
+    def heard(self) -> bool:
+        """Whether some reader is matched now (~1 µs)."""
+        return self.pub.get_subscription_count() > 0
+
+    def publish(self, msg: Any) -> None:
+        if self.pub.get_subscription_count() > 0:
+            self.pub.publish(msg)
 
 
 class GraphNode(Node):
@@ -52,7 +75,7 @@ class GraphNode(Node):
         self.counts = RejectCounter()
         self._endpoints: list[Any] = []  # every publisher and subscription, for the readiness report
         self._matched: Optional[tuple[Any, ...]] = None
-        self._status_pub = self.create_publisher(String, topics.topic("status").name, EVENT_QOS)
+        self._status_pub = self.publisher("status")
         self._status_msg = String()
         self.create_timer(0.1, self._report_endpoints)
 
@@ -146,6 +169,16 @@ class GraphNode(Node):
         self._track(sub)
         return sub
 
+    def publisher(self, key: str) -> Writer:
+        """A writer of the table's topic ``key`` (its relative name, its type, its QoS)."""
+        t = topics.topic(key)
+        return Writer(self.create_publisher(message_type(t), t.name, qos_of(t)))
+
+    def subscribe(self, key: str, callback: Callable[[Any], None]) -> Subscription:
+        """A reader of the table's topic ``key`` (its relative name, its type, its QoS)."""
+        t = topics.topic(key)
+        return self.create_subscription(message_type(t), t.name, callback, qos_of(t))
+
     def _track(self, endpoint: Publisher | Subscription) -> None:
         # rclpy's own endpoints (parameter events, made inside Node.__init__) are not the graph's
         if "_endpoints" in self.__dict__:
@@ -171,6 +204,13 @@ class GraphNode(Node):
         self.rejected(key, Rejected(f"run id {run_id or '(none)'!r} is not this node's run {self.run_id!r} "
                                     "(another runner in the same ROS domain and namespace?)"))
         return False
+
+    def not_used(self, adm: Admission) -> None:
+        """An input the step scheduler did not admit: rejected when foreign, counted when stale."""
+        if adm.verdict is Verdict.FOREIGN:
+            self.rejected(adm.key, Rejected(adm.reason))
+        elif adm.verdict is Verdict.STALE:
+            self.stale(adm.key, adm.stamp)
 
     def stale(self, key: str, stamp: int) -> None:
         """A valid message whose stamp is not a step this node waits for (an old or aborted episode)."""
@@ -249,7 +289,7 @@ def run_node(factory: Callable[[], GraphNode], args: Optional[list[str]] = None)
         prof_dir = os.environ.get("PCAIF_PROFILE_DIR")
         if prof_dir:  # profile the node's spin (scripts/bench_graph.py --profile)
 
-            prof = cProfile.Profile()
+            prof = cProfile.Profile(time.thread_time)  # CPU time of the spinning thread, not wall time
             try:
                 prof.runcall(spin)
             finally:
