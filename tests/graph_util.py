@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import os
 from contextlib import contextmanager
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
@@ -23,6 +24,10 @@ from pcaif_model.precision import PrecisionConfig, Weighting  # noqa: E402
 from pcaif_model.recognition import HypothesisUnit  # noqa: E402
 
 from pcaif_ros import topics  # noqa: E402
+from aif_controller_node.parameters import AIFControllerParameters  # noqa: E402
+from arm_sim_node.parameters import ArmSimParameters  # noqa: E402
+from motor_pcrnn_node.parameters import MotorPCRNNParameters  # noqa: E402
+from visual_pcrnn_node.parameters import VisualPCRNNParameters  # noqa: E402
 from ros_domains import domain_id  # noqa: E402,F401 (the graph tests import it from here)
 
 def child_pids(pid: int) -> list[int]:
@@ -81,29 +86,28 @@ def running_graph(params: dict, tmp: Path, listen=STEP_KEYS, prefer_install: boo
 
 def reference(params: dict, letters, steps: int) -> list[dict[str, np.ndarray]]:
     """The same episodes in-process with EpisodeRunner (batch 1, episode index i for letter i)."""
-    vp, mp = params["visual_pcrnn"], params["motor_pcrnn"]
+    vp = {**asdict(VisualPCRNNParameters()), **params["visual_pcrnn"]}  # the nodes' defaults, then the test's
+    mp = {**asdict(MotorPCRNNParameters()), **params["motor_pcrnn"]}
     vmf, mmf = load_model(vp["model"], "visual"), load_model(mp["model"], "motor")
-    mode = vp.get("mode", "predict")
-    v_learner = (LocalLearner(vmf.model, LearningRates.uniform(vp.get("lr_out", 0.1), vp.get("lr_rec", 3.0)),
-                              vp.get("schedule", "online")) if mode == "learn" else None)
-    m_learner = (LocalLearner(mmf.model, LearningRates.uniform(mp.get("lr_out", 0.3), mp.get("lr_rec", 100.0)),
-                              mp.get("schedule", "online")) if mp.get("learn") else None)
-    if mode == "infer" and vp.get("inference", "hypotheses") == "hypotheses":
+    mode = vp["mode"]
+    v_learner = (LocalLearner(vmf.model, LearningRates.uniform(vp["lr_out"], vp["lr_rec"]), vp["schedule"])
+                 if mode == "learn" else None)
+    m_learner = (LocalLearner(mmf.model, LearningRates.uniform(mp["lr_out"], mp["lr_rec"]), mp["schedule"])
+                 if mp["mode"] == "learn" else None)
+    if mode == "infer" and vp["inference"] == "hypotheses":
         visual = HypothesisUnit(vmf.model, calibration_of(vmf))
     else:
-        visual = PCRNNUnit(vmf.model, vp.get("alpha_h", 0.0), vp.get("alpha_c", 0.0), mode == "infer", v_learner)
-    motor = PCRNNUnit(mmf.model, mp.get("alpha_h", 1e-4), 0.0, False, m_learner)
-    c = params["aif_controller"]
+        visual = PCRNNUnit(vmf.model, vp["alpha_h"], vp["alpha_c"], mode == "infer", v_learner)
+    motor = PCRNNUnit(mmf.model, mp["alpha_h"], 0.0, False, m_learner)
+    c = {**asdict(AIFControllerParameters()), **params["aif_controller"]}
     arm = Arm(mmf.arm or ArmConfig())
     ctrl = ActiveInferenceController(arm, ControllerConfig(
-        alpha_m=c.get("alpha_m", 1 / 24), threshold=c.get("threshold", 0.0), iterations=c.get("iterations", 1),
-        scale=c.get("scale", 1.0), rotation=c.get("rotation", 0.0), weighting=Weighting(c.get("weighting", "fixed")),
-        precision=PrecisionConfig(tau=c.get("precision_tau", PrecisionConfig().tau),
-                                  prior_variance=c.get("precision_prior_variance", PrecisionConfig().prior_variance),
-                                  prior_weight=c.get("precision_prior_weight", PrecisionConfig().prior_weight))))
-    a = params["arm_sim"]
-    plant = ArmSimulator(arm, PerturbationConfig(a.get("sigma2", 0.0), a.get("t0", 10), a.get("seed", 0),
-                                                 a.get("perturbation", "white")))
+        alpha_m=c["alpha_m"], threshold=c["threshold"], iterations=c["iterations"], scale=c["scale"],
+        rotation=c["rotation"], weighting=Weighting(c["weighting"]),
+        precision=PrecisionConfig(tau=c["precision_tau"], prior_variance=c["precision_prior_variance"],
+                                  prior_weight=c["precision_prior_weight"])))
+    a = {**asdict(ArmSimParameters()), **params["arm_sim"]}
+    plant = ArmSimulator(arm, PerturbationConfig(a["sigma2"], a["t0"], a["seed"], a["perturbation"]))
     runner = EpisodeRunner(visual, motor, ctrl, plant)
     out = []
     for i, letter in enumerate(letters):

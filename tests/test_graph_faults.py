@@ -192,6 +192,8 @@ BAD = [
     ("aif_controller_node", ["-p", "sensor_delay:=-1"], "sensor_delay"),
     ("arm_sim_node", ["-p", "sensor_sigma:=-0.5"], "sensor_sigma"),
     ("arm_sim_node", ["-p", "sensor_delay:=-2"], "sensor_delay"),
+    ("motor_pcrnn_node", ["-p", "learn:=true"], "learn: renamed: learning is spelled mode:=learn on both PC-RNN nodes"),
+    ("arm_sim_node", ["-p", "sigma2:=.nan"], "sigma2: Invalid parameter value (nan)"),
 ]
 
 
@@ -205,3 +207,23 @@ def test_bad_parameters_are_refused_at_startup(pkg, args, reason, tmp_path):
     assert p.returncode == 2, p.stdout + p.stderr
     text = p.stdout + p.stderr
     assert "refusing to start" in text and reason in text, text
+
+
+def test_a_node_warns_about_overrides_it_does_not_declare_and_runs(tmp_path):
+    """A misspelt -p is named at start, with the closest parameter the node has; the node runs."""
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id()), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    log = tmp_path / "arm.log"
+    with open(log, "wb") as out:
+        p = subprocess.Popen([PY, "-m", "arm_sim_node.arm_sim_node", "--ros-args", "-p", "sigma22:=0.1"], env=env,
+                             stdout=out, stderr=subprocess.STDOUT)
+        try:
+            deadline = time.monotonic() + 60
+            while "arm ready" not in log.read_text() and p.poll() is None and time.monotonic() < deadline:
+                time.sleep(0.1)
+        finally:
+            p.send_signal(signal.SIGINT)
+            p.wait(30)
+    text = log.read_text()
+    assert "arm ready" in text, text
+    assert "parameter override sigma22 ignored: sigma22: no such parameter of arm_sim (did you mean sigma2?)" in text
+    assert p.returncode == 0, text

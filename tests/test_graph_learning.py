@@ -27,7 +27,7 @@ def test_online_motor_learning_in_the_graph_lowers_the_tracking_error(tmp_path):
     save_model(motor, ModelFile(model=PCRNN.random(PCRNNConfig(n_hidden=100, n_causes=3, n_out=3), 1), kind="motor",
                                 letters=("a", "b", "c"), arm=ArmConfig()))
     params = {"visual_pcrnn": {"model": str(visual)},
-              "motor_pcrnn": {"model": str(motor), "learn": True, "schedule": "online", "alpha_h": 1e-4,
+              "motor_pcrnn": {"model": str(motor), "mode": "learn", "schedule": "online", "alpha_h": 1e-4,
                               "lr_out": 0.01, "lr_rec": 1.0, "save_model": str(tmp_path / "learned.npz")},
               "aif_controller": {"timeout": 8.0}, "arm_sim": {"steps": 60, "timeout": 10.0}}
     letters = list("abc" * 4)

@@ -43,7 +43,7 @@ CASES = {
     # online motor learning over several episodes (letters repeat), visual learning per episode too
     "online_learning": dict(visual={"mode": "learn", "alpha_h": 0.01, "schedule": "episode", "lr_out": 0.05,
                                     "lr_rec": 1.0},
-                            motor={"alpha_h": 1e-3, "learn": True, "schedule": "online", "lr_out": 0.3,
+                            motor={"alpha_h": 1e-3, "mode": "learn", "schedule": "online", "lr_out": 0.3,
                                    "lr_rec": 30.0},
                             controller={"alpha_m": 1 / 24}, arm={"steps": 30, "sigma2": 0.2, "t0": 10, "seed": 3},
                             letters="abcab"),

@@ -191,12 +191,15 @@ def test_user_params_files_are_merged_per_node(tmp_path):
     f = tmp_path / "p.yaml"
     f.write_text("/**:\n  ros__parameters:\n    timeout: 3.0\n/pcaif/arm_sim:\n  ros__parameters:\n    sigma2: 0.4\n"
                  "visual_pcrnn:\n  ros__parameters:\n    mode: infer\n")
-    per = merge_user_params(str(f), ["arm_sim", "visual_pcrnn", "motor_pcrnn"])
+    declared = {"arm_sim": {"timeout", "sigma2", "steps"}, "visual_pcrnn": {"timeout", "mode"},
+                "motor_pcrnn": {"timeout"}, "aif_controller": {"alpha_m"}}
+    per = merge_user_params(str(f), declared)
     assert per["arm_sim"] == {"timeout": 3.0, "sigma2": 0.4}
     assert per["visual_pcrnn"] == {"timeout": 3.0, "mode": "infer"} and per["motor_pcrnn"] == {"timeout": 3.0}
+    assert per["aif_controller"] == {}  # a /** value goes only to the nodes that declare it
     f.write_text("arm_sim: {steps: 3}\n")
     with pytest.raises(ValueError, match="no ros__parameters"):
-        merge_user_params(str(f), ["arm_sim"])
+        merge_user_params(str(f), declared)
 
 
 def test_graph_run_names_letters_no_model_knows_before_starting_anything(capsys):

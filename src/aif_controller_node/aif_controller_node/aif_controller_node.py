@@ -49,6 +49,7 @@ from pcaif_ros.qos import EVENT_QOS, STEP_QOS
 from pcaif_ros.status import StatusEvent
 
 from aif_controller_node.controller_params import CONTROLLER_PARAMS, controller_config, declare_controller
+from aif_controller_node.parameters import AIFControllerParameters
 from aif_controller_node.outputs import ControllerOutputs
 from aif_controller_node.pen_feedback import PenFeedback, declare_forward_model, declare_sensing
 from aif_controller_node.tracking import EpisodeTally, EpisodeTracking
@@ -61,12 +62,12 @@ class AIFControllerNode(GraphNode):
         super().__init__(self.node_name)
 
         P = self.params
-        cfg = declare_controller(P)
-        self.timeout = P.float("timeout", 1.5, 0.0, 3600.0, "seconds to wait for the missing inputs of a step "
-                               "before reporting them", open_low=True)
-        arm = declare_arm(P)
-        forward, learning = declare_forward_model(P, arm)
-        sensing = declare_sensing(P, forward)
+        v = P.read(AIFControllerParameters)
+        cfg = declare_controller(P, v)
+        self.timeout = v.timeout
+        arm = declare_arm(P, v)
+        forward, learning = declare_forward_model(P, v, arm)
+        sensing = declare_sensing(P, v, forward)
         P.check()
         assert arm is not None and cfg is not None and forward is not None  # P.check() refused the start otherwise
         self.feedback = PenFeedback(learning, sensing)  # what a step waits for from the arm's pen

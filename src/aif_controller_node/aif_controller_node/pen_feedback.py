@@ -21,11 +21,13 @@ from typing import Any, Optional
 import numpy as np
 
 from pcaif_model.arm import Arm
-from pcaif_model.forward_model import (ADAPTATION_LR, ForwardModel, ForwardModelFileError, ForwardModelKind,
+from pcaif_model.forward_model import (ForwardModel, ForwardModelFileError, ForwardModelKind,
                                       LearnedForwardModel, load_forward_model)
-from pcaif_model.sensing import MeasuredError, SensingConfig, SensorConfig, SensorySource
+from pcaif_model.sensing import MeasuredError, SensingConfig, SensorySource
 from pcaif_ros.episodes import EpisodeInfo
 from pcaif_ros.params import Params
+
+from aif_controller_node.parameters import AIFControllerParameters
 
 __all__ = ["PenLearning", "PenSensing", "HeldStep", "PenFeedback", "declare_forward_model", "declare_sensing"]
 
@@ -158,17 +160,12 @@ class PenFeedback:
             self.sensing.error.sent(stamp_ns, m_star)
 
 
-def declare_forward_model(P: Params, arm: Optional[Arm]) -> tuple[Optional[ForwardModel], Optional[PenLearning]]:
+def declare_forward_model(P: Params, v: AIFControllerParameters,
+                          arm: Optional[Arm]) -> tuple[Optional[ForwardModel], Optional[PenLearning]]:
     """The forward_model, forward_model_file and forward_lr parameters: the controller's f (the
     arm, or the learned f̂) and, for f̂, its learning from arm/pen. (None, None) on bad values
     (collected in ``P``)."""
-    kind = P.str("forward_model", ForwardModelKind.ANALYTIC.value, "the controller's f: 'analytic', the arm's "
-                 "kinematics (link_lengths, ...); 'learned', the network of forward_model_file, adapting online "
-                 "from arm/pen", choices=tuple(k.value for k in ForwardModelKind))
-    fm_file = P.str("forward_model_file", "", "learned forward model file (.npz, `pcaif babble`); "
-                    "forward_model = learned only")
-    forward_lr = P.float("forward_lr", ADAPTATION_LR, 0.0, 10.0, "online learning rate of the learned f̂ "
-                         "from arm/pen (0: frozen)", dynamic=True)
+    kind, fm_file, forward_lr = v.forward_model, v.forward_model_file, v.forward_lr
     if kind != ForwardModelKind.LEARNED.value:
         if fm_file:
             P.fail("forward_model_file", f"given ({fm_file!r}) but forward_model is {kind!r}: set forward_model:=learned")
@@ -189,16 +186,10 @@ def declare_forward_model(P: Params, arm: Optional[Arm]) -> tuple[Optional[Forwa
     return learning.model, learning
 
 
-def declare_sensing(P: Params, forward: Optional[ForwardModel]) -> Optional[PenSensing]:
+def declare_sensing(P: Params, v: AIFControllerParameters, forward: Optional[ForwardModel]) -> Optional[PenSensing]:
     """The sensory_source, delay_compensation and sensor_delay parameters: None for the forward
     model's sensory error (or bad values, collected in ``P``), else the measured error."""
-    source = P.str("sensory_source", SensorySource.FORWARD_MODEL.value, "the sensory error: 'forward_model', "
-                   "f(m̃) − T(oᵛ) (the paper's); 'measured', the latest reading of arm/pen_measured in place of f(m̃)",
-                   choices=tuple(k.value for k in SensorySource))
-    compensate = P.bool("delay_compensation", False, "sensory_source measured: f(m̃ₜ) + (yₛ − f(uₛ)) in place of yₛ, "
-                        "the delay compensated through the forward model")
-    delay = P.int("sensor_delay", SensorConfig().delay, 0, 1000, "k: the error of step t uses the reading of step "
-                  "t − 1 − k (the arm's sensor_delay)")
+    source, compensate, delay = v.sensory_source, v.delay_compensation, v.sensor_delay
     try:
         cfg = SensingConfig(SensorySource.parse(source), compensate, delay)
     except ValueError as exc:

@@ -1,24 +1,46 @@
-# Parameters of the active-inference controller node
+# Parameters of the aif_controller node, with their defaults: ros2 run aif_controller_node aif_controller_node --ros-args --params-file THIS
+# Generated from aif_controller_node/parameters.py by scripts/gen_params.py: edit that file, not this one.
 /**/aif_controller:
   ros__parameters:
-    alpha_m: 0.041666666666666664   # visual→motor gain per trajectory (the notebook's 5/(2·60))
-    threshold: 0.0                  # intermittent control on ‖e‖²/2 (0: always)
+    # the run this node belongs to: it acts only on episode/start and episode/begin messages carrying this id (set by pcaif graph run); empty: accept any
+    run_id: ''
+    # α_m: gain of the visual→motor pathway, gradient step on ‖f(m) − T(oᵛ)‖² per trajectory (0: no control) [≥ 0 and ≤ 100; run time]
+    alpha_m: 0.041666666666666664
+    # intermittent control: correct only where ‖e‖²/2 > threshold [≥ 0 and ≤ 1e+06; run time]
+    threshold: 0.0
+    # gradient steps per time step [integer in [1, 1000]; run time]
     iterations: 1
-    scale: 1.0                      # scaling of the visual prediction
-    rotation: 0.0                   # rotation of the visual prediction (rad)
-    weighting: fixed                # 'fixed' gains or 'precision' (both pathways scaled by their trust)
-    precision_tau: 10.0             # precision estimator: memory in steps
-    precision_prior_variance: 0.196 # its prior variance Σ₀ (pen units²)
-    precision_prior_weight: 1.0     # its prior's weight ν₀ (pseudo-observations)
+    # s: scaling of the visual prediction about (0, 0) [> 0 and ≤ 100; run time]
+    scale: 1.0
+    # θ: rotation of the visual prediction about (0, 0) (rad) [≥ -3.14159 and ≤ 3.14159; run time]
+    rotation: 0.0
+    # how the two pathways are weighted: 'fixed' (the gains as given) or 'precision' (both on, each correction scaled by the trust its learned precisions give it) [one of fixed, precision; run time]
+    weighting: fixed
+    # τ: memory of the precision estimator in steps (γ = 1 − 1/τ) [≥ 1 and ≤ 1e+06; run time]
+    precision_tau: 10.0
+    # Σ₀: prior variance of every error component of the precision estimator (pen units²) [> 0 and ≤ 1e+06; run time]
+    precision_prior_variance: 0.196
+    # ν₀: weight of the precision prior in pseudo-observations [> 0 and ≤ 1e+06; run time]
+    precision_prior_weight: 1.0
+    # seconds to wait for the missing inputs of a step before reporting them [> 0 and ≤ 3600]
     timeout: 1.5
-    forward_model: "analytic"       # the controller's f: analytic (the arm below) or learned (forward_model_file)
-    forward_model_file: ""          # learned forward model (.npz, pcaif babble), e.g. models/forward_arm.npz
-    forward_lr: 0.01                # online learning rate of the learned f̂ from arm/pen (0: frozen)
-    sensory_source: "forward_model" # the sensory error: forward_model, f(m̃) − T(oᵛ); measured, arm/pen_measured
-    delay_compensation: false       # measured: f(m̃ₜ) + (yₛ − f(uₛ)), the delay compensated through the forward model
-    sensor_delay: 0                 # k: step t uses the reading of step t − 1 − k (the arm's sensor_delay)
+    # the controller's f: 'analytic', the arm's kinematics (link_lengths, ...); 'learned', the network of forward_model_file, adapting online from arm/pen [one of analytic, learned]
+    forward_model: analytic
+    # learned forward model file (.npz, `pcaif babble`); forward_model = learned only
+    forward_model_file: ''
+    # online learning rate of the learned f̂ from arm/pen (0: frozen) [≥ 0 and ≤ 10; run time]
+    forward_lr: 0.01
+    # the sensory error: 'forward_model', f(m̃) − T(oᵛ) (the paper's); 'measured', the latest reading of arm/pen_measured in place of f(m̃) [one of forward_model, measured]
+    sensory_source: forward_model
+    # sensory_source measured: f(m̃ₜ) + (yₛ − f(uₛ)) in place of yₛ, the delay compensated through the forward model
+    delay_compensation: false
+    # k: the error of step t uses the reading of step t − 1 − k (the arm's sensor_delay) [integer in [0, 1000]]
+    sensor_delay: 0
+    # arm link lengths (canvas units), one per joint
     link_lengths: [6.0, 4.0, 2.0]
+    # arm base position (x, y) in the canvas frame [2 numbers]
     base: [-6.0, -6.0]
+    # joint angle offsets (rad): θⱼ = offsetⱼ + s·tanh(mⱼ)
     joint_offsets: [0.0, 1.5707963267948966, 0.0]
+    # s in θⱼ = offsetⱼ + s·tanh(mⱼ) (rad) [> 0 and ≤ 10]
     joint_scale: 0.7853981633974483
-    run_id: ""                # empty: act on any start; pcaif graph run sets its run id

@@ -36,6 +36,8 @@ from pcaif_ros.params import StartupError
 from pcaif_ros.qos import EVENT_QOS, STEP_QOS
 from pcaif_ros.status import StatusEvent
 
+from arm_sim_node.parameters import ArmSimParameters
+
 
 class ArmSimNode(GraphNode):
     node_name = "arm_sim"
@@ -44,28 +46,11 @@ class ArmSimNode(GraphNode):
         super().__init__(self.node_name)
 
         P = self.params
-        self.steps = P.int("steps", 60, 1, 1_000_000, "T, steps per episode", dynamic=True)
-        sigma2 = P.float("sigma2", 0.0, 0.0, 100.0, "σ² of the perturbation N(0, σ²·I) added to the motor output",
-                         dynamic=True)
-        t0 = P.int("t0", 10, -1, 1_000_000, "the perturbation applies for t > t₀", dynamic=True)
-        seed = P.int("seed", 0, 0, 2**31 - 1, "seed of the perturbation (with the episode index)", dynamic=True)
-        kind = P.str("perturbation", "white", "'white': a fresh draw N(0, σ²·I) every step t > t₀; "
-                     "'offset': one draw held for every t > t₀", choices=("white", "offset"), dynamic=True)
-        self.rate = P.float("rate", 0.0, 0.0, 100000.0, "real-time pacing: ticks per second (0: as fast as the "
-                            "lockstep allows)")
-        step_period = P.float("step_period", 1.0 / 60.0, 0.0, 3600.0, "dt: stamp increment per step (s); "
-                              "with rate = 1/dt the stamps follow the wall clock", open_low=True)
-        self.timeout = P.float("timeout", 2.0, 0.0, 3600.0, "seconds to wait for m*ₜ before aborting the episode",
-                               open_low=True)
-        self.markers = P.bool("publish_markers", True, "publish arm/pen_trace")
-        S = SensorConfig()
-        sensor_sigma = P.float("sensor_sigma", S.sigma, 0.0, 100.0, "σ of the pen sensor's noise N(0, σ²·I) on "
-                               "arm/pen_measured (canvas units)", dynamic=True)
-        sensor_delay = P.int("sensor_delay", S.delay, 0, 1000, "k: arm/pen_measured carries the reading of step "
-                             "t − k, published at step t (the controller's sensor_delay must be the same)", dynamic=True)
-        sensor_seed = P.int("sensor_seed", S.seed, 0, 2**31 - 1, "seed of the sensor noise (with the episode index)",
-                            dynamic=True)
-        arm = declare_arm(P, dynamic_links=True)
+        v = P.read(ArmSimParameters)
+        self.steps, sigma2, t0, seed, kind = v.steps, v.sigma2, v.t0, v.seed, v.perturbation
+        self.rate, step_period, self.timeout, self.markers = v.rate, v.step_period, v.timeout, v.publish_markers
+        sensor_sigma, sensor_delay, sensor_seed = v.sensor_sigma, v.sensor_delay, v.sensor_seed
+        arm = declare_arm(P, v)
         pert = sensor = None
         try:
             pert = PerturbationConfig(sigma2=sigma2, t0=t0, seed=seed, kind=kind)

@@ -1,20 +1,38 @@
-# Parameters of the arm simulator node
+# Parameters of the arm_sim node, with their defaults: ros2 run arm_sim_node arm_sim_node --ros-args --params-file THIS
+# Generated from arm_sim_node/parameters.py by scripts/gen_params.py: edit that file, not this one.
 /**/arm_sim:
   ros__parameters:
-    steps: 60                       # T, steps per episode
-    sigma2: 0.0                     # perturbation variance (the paper: 0 .. 1.0)
-    t0: 10                          # perturbation for t > t0
-    perturbation: white             # white: a fresh draw every step; offset: one draw held for t > t0
+    # the run this node belongs to: it acts only on episode/start and episode/begin messages carrying this id (set by pcaif graph run); empty: accept any
+    run_id: ''
+    # T, steps per episode [integer in [1, 1000000]; run time]
+    steps: 60
+    # σ² of the perturbation N(0, σ²·I) added to the motor output [≥ 0 and ≤ 100; run time]
+    sigma2: 0.0
+    # the perturbation applies for t > t₀ [integer in [-1, 1000000]; run time]
+    t0: 10
+    # seed of the perturbation (with the episode index) [integer in [0, 2147483647]; run time]
     seed: 0
-    rate: 0.0                       # real-time pacing in Hz (0: as fast as the lockstep allows)
+    # 'white': a fresh draw N(0, σ²·I) every step t > t₀; 'offset': one draw held for every t > t₀ [one of white, offset; run time]
+    perturbation: white
+    # real-time pacing: ticks per second (0: as fast as the lockstep allows) [≥ 0 and ≤ 100000]
+    rate: 0.0
+    # dt: stamp increment per step (s); with rate = 1/dt the stamps follow the wall clock [> 0 and ≤ 3600]
     step_period: 0.016666666666666666
+    # seconds to wait for m*ₜ before aborting the episode [> 0 and ≤ 3600]
     timeout: 2.0
+    # publish arm/pen_trace
     publish_markers: true
-    sensor_sigma: 0.0               # σ of the pen sensor's noise on arm/pen_measured (canvas units)
-    sensor_delay: 0                 # k: arm/pen_measured carries the reading of step t − k
-    sensor_seed: 0                  # seed of the sensor noise (with the episode index)
-    link_lengths: [6.0, 4.0, 2.0]   # the body: may change between episodes
+    # σ of the pen sensor's noise N(0, σ²·I) on arm/pen_measured (canvas units) [≥ 0 and ≤ 100; run time]
+    sensor_sigma: 0.0
+    # k: arm/pen_measured carries the reading of step t − k, published at step t (the controller's sensor_delay must be the same) [integer in [0, 1000]; run time]
+    sensor_delay: 0
+    # seed of the sensor noise (with the episode index) [integer in [0, 2147483647]; run time]
+    sensor_seed: 0
+    # arm link lengths (canvas units), one per joint; may change between episodes (a change of body) [run time]
+    link_lengths: [6.0, 4.0, 2.0]
+    # arm base position (x, y) in the canvas frame [2 numbers]
     base: [-6.0, -6.0]
+    # joint angle offsets (rad): θⱼ = offsetⱼ + s·tanh(mⱼ)
     joint_offsets: [0.0, 1.5707963267948966, 0.0]
+    # s in θⱼ = offsetⱼ + s·tanh(mⱼ) (rad) [> 0 and ≤ 10]
     joint_scale: 0.7853981633974483
-    run_id: ""                # empty: act on any start; pcaif graph run sets its run id

@@ -1,13 +1,24 @@
-# Parameters of the motor PC-RNN node
+# Parameters of the motor_pcrnn node, with their defaults: ros2 run motor_pcrnn_node motor_pcrnn_node --ros-args --params-file THIS
+# Generated from motor_pcrnn_node/parameters.py by scripts/gen_params.py: edit that file, not this one.
 /**/motor_pcrnn:
   ros__parameters:
-    model: ""                 # empty: the shipped model that knows `letters`
-    letters: ""               # e.g. abc, all: models/motor_abc.npz if all among a, b, c (or empty), else motor_all.npz
-    alpha_h: 0.0001           # posterior gain towards m*
-    learn: false              # online learning from m* with the local rules
-    schedule: online          # online | episode
-    lr_out: 0.3
-    lr_rec: 100.0
+    # the run this node belongs to: it acts only on episode/start and episode/begin messages carrying this id (set by pcaif graph run); empty: accept any
+    run_id: ''
+    # model file (.npz); empty: the shipped model that knows `letters` [run time]
+    model: ''
+    # letters this node must know ('abc', 'a,d,z', 'all'); with an empty `model`: the shipped abc model when they are all among a, b, c (or none is given), else the 20-letter one
+    letters: ''
+    # learning schedule in mode 'learn': online (every step) or episode [one of online, episode]
+    schedule: online
+    # seconds to wait for a step's target before aborting the episode [> 0 and ≤ 3600]
     timeout: 2.0
-    save_model: ""
-    run_id: ""                # empty: act on any start; pcaif graph run sets its run id
+    # write the learned model here on shutdown (mode 'learn')
+    save_model: ''
+    # predict | learn (online from the targets m* with the local rules) [one of predict, learn]
+    mode: predict
+    # α_h: posterior gain of the hidden state towards m* [≥ 0 and ≤ 10; run time]
+    alpha_h: 0.0001
+    # λ_out, learning rate of W_out (mode 'learn') [≥ 0 and ≤ 100]
+    lr_out: 0.3
+    # λ_r, learning rate of W_p, W_f, W_c (mode 'learn') [≥ 0 and ≤ 1e+06]
+    lr_rec: 100.0

@@ -3,7 +3,7 @@
 
 Publishes, per step t: motor/prediction (mₜ, prior), motor/error (εᵐₜ = mₜ − m*ₜ),
 motor/causes (cᵐₜ). Subscribes: episode/begin, motor/target (m*ₜ from the controller: the end of
-the visual→motor pathway). With ``learn`` true it learns with the paper's local rules while it
+the visual→motor pathway). In ``mode`` learn it learns with the paper's local rules while it
 writes (online after every step, or once per episode).
 """
 
@@ -12,11 +12,12 @@ from __future__ import annotations
 import numpy as np
 from sensor_msgs.msg import JointState
 
-from pcaif_model.training_config import MotorTrainingConfig
 from pcaif_ros import topics
 from pcaif_ros.convert import VectorOut, joint_names, vector_in
 from pcaif_ros.node_base import run_node
 from pcaif_ros.rnn_node import PCRNNNodeBase, require
+
+from motor_pcrnn_node.parameters import MotorPCRNNParameters
 
 
 class MotorPCRNNNode(PCRNNNodeBase):
@@ -29,18 +30,10 @@ class MotorPCRNNNode(PCRNNNodeBase):
     def __init__(self) -> None:
         super().__init__("motor_pcrnn")
         P = self.params
-        D = MotorTrainingConfig()  # the notebook's gain and rates, as `pcaif train-motor`
-        path = self.declare_model()
-        alpha_h = P.float("alpha_h", D.alpha_h, 0.0, 10.0, "α_h: posterior gain of the hidden state towards m*",
-                          dynamic=True)
-        self.learning = P.bool("learn", False, "learn online from the targets m* with the local rules")
-        schedule = P.str("schedule", "online", "learning schedule: online (every step) or episode",
-                         ("online", "episode"))
-        lr_out = P.float("lr_out", D.lr_out, 0.0, 100.0, "λ_out, learning rate of W_out")
-        lr_rec = P.float("lr_rec", D.lr_rec, 0.0, 10000.0, "λ_r, learning rate of W_p, W_f, W_c")
-        self.timeout = P.float("timeout", 2.0, 0.0, 3600.0, "seconds to wait for a step's m* before aborting "
-                               "the episode", open_low=True)
-        self.save_path = P.str("save_model", "", "write the learned model here on shutdown (when learning)")
+        v = P.read(MotorPCRNNParameters)  # the notebook's gain and rates, as `pcaif train-motor`
+        path = self.declare_model(v)
+        alpha_h, self.learning, schedule, lr_out, lr_rec = v.alpha_h, v.mode == "learn", v.schedule, v.lr_out, v.lr_rec
+        self.timeout, self.save_path = v.timeout, v.save_model
         mf = self._load(path)
         model = mf.model if mf else None
         learner = self._learner(self.learning, schedule, lr_out, lr_rec, model)

@@ -26,9 +26,18 @@ from pcaif_model.jsonio import write_json
 from pcaif_model.models import ModelFileError, load_model, save_model
 from pcaif_model.recognition import InferMethod, calibrate
 from pcaif_apps.training import train_motor, train_visual
-from pcaif_model.training_config import PRECISIONS, MotorTrainingConfig, VisualTrainingConfig
+from pcaif_model.training_config import MotorTrainingConfig, VisualTrainingConfig
+from pcaif_apps.config_options import add_config_options, config_from
 
-__all__ = ["main", "build_parser", "register"]
+__all__ = ["main", "build_parser", "register", "VISUAL_OPTIONS", "MOTOR_OPTIONS"]
+
+# the options of train-visual and train-motor: config field -> option (default, range, help: the field's)
+_COMMON = {"iterations": "--iterations", "n_hidden": "--hidden", "n_factors": "--factors", "tau": "--tau",
+           "alpha_h": "--alpha-h", "lr_out": "--lr-out", "lr_rec": "--lr-rec", "halve_every": "--halve-every",
+           "schedule": "--schedule", "seed": "--seed"}
+VISUAL_OPTIONS = {**_COMMON, "precision": "--precision"}
+MOTOR_OPTIONS = {**_COMMON, "alpha_m": "--alpha-m", "threshold": "--threshold", "copies": "--copies",
+                 "eval_every": "--eval-every"}
 
 # name -> (add_arguments, run): extra subcommands registered by other packages (graph, bag, experiment)
 _EXTRA: dict[str, tuple[str, Callable[[argparse.ArgumentParser], None], Callable[[argparse.Namespace], int]]] = {}
@@ -53,11 +62,7 @@ def _load_split(args: argparse.Namespace, letters: Sequence[str]) -> LetterSplit
 
 
 def cmd_train_visual(args: argparse.Namespace) -> int:
-    cfg = VisualTrainingConfig(
-        iterations=args.iterations, n_hidden=args.hidden, n_factors=args.factors, tau=args.tau,
-        alpha_h=args.alpha_h, lr_out=args.lr_out, lr_rec=args.lr_rec, halve_every=args.halve_every,
-        seed=args.seed, schedule=args.schedule, precision=args.precision,
-    )
+    cfg = config_from(args, VisualTrainingConfig, VISUAL_OPTIONS)
     split = _load_split(args, args.letters)
     mf, metrics = train_visual(split, cfg, progress=not args.quiet)
     mf.info["command"] = " ".join(["pcaif"] + sys.argv[1:])
@@ -73,12 +78,7 @@ def cmd_train_visual(args: argparse.Namespace) -> int:
 
 def cmd_train_motor(args: argparse.Namespace) -> int:
     visual = load_model(args.visual, kind="visual")
-    cfg = MotorTrainingConfig(
-        iterations=args.iterations, n_hidden=args.hidden, n_factors=args.factors, tau=args.tau,
-        alpha_h=args.alpha_h, alpha_m=args.alpha_m, threshold=args.threshold, lr_out=args.lr_out,
-        lr_rec=args.lr_rec, seed=args.seed, copies=args.copies, eval_every=args.eval_every,
-        schedule=args.schedule, halve_every=args.halve_every,
-    )
+    cfg = config_from(args, MotorTrainingConfig, MOTOR_OPTIONS)
     split = _load_split(args, visual.letters)
     mf, metrics = train_motor(visual, split, cfg, progress=not args.quiet)
     mf.info["command"] = " ".join(["pcaif"] + sys.argv[1:])
@@ -182,19 +182,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--letters", type=letters_argument, default=("a", "b", "c"), help="letters, e.g. a,b,c, or all")
     p.add_argument("--out", required=True, help="model file to write (.npz)")
     p.add_argument("--metrics", help="metrics JSON to write")
-    p.add_argument("--iterations", type=int, default=2000)
-    p.add_argument("--hidden", type=int, default=100, help="n, hidden state size")
-    p.add_argument("--factors", type=int, default=0, help="d, factor size (0: n/2)")
-    p.add_argument("--tau", type=finite_float, default=7.0)
-    p.add_argument("--alpha-h", type=finite_float, default=0.001, help="α_h while training")
-    p.add_argument("--lr-out", type=finite_float, default=0.1, help="λ_out")
-    p.add_argument("--lr-rec", type=finite_float, default=3.0, help="λ_r for W_p, W_f, W_c")
-    p.add_argument("--halve-every", type=int, default=1000, help="halve λ_out every N iterations")
-    p.add_argument("--schedule", choices=("episode", "online"), default="episode")
-    p.add_argument("--precision", choices=PRECISIONS, default=VisualTrainingConfig.precision,
-                   help="float type the training computes in (float32: the notebook's PyTorch default); "
-                        "the model is saved as float64")
-    p.add_argument("--seed", type=int, default=0)
+    add_config_options(p, VisualTrainingConfig, VISUAL_OPTIONS)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     _split_args(p)
     p.set_defaults(func=cmd_train_visual)
@@ -203,21 +191,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--visual", required=True, help="trained visual model (.npz)")
     p.add_argument("--out", required=True)
     p.add_argument("--metrics")
-    p.add_argument("--iterations", type=int, default=10000)
-    p.add_argument("--hidden", type=int, default=100)
-    p.add_argument("--factors", type=int, default=0)
-    p.add_argument("--tau", type=finite_float, default=7.0)
-    p.add_argument("--alpha-h", type=finite_float, default=1e-4, help="α_hᵐ, motor posterior gain towards m*")
-    p.add_argument("--alpha-m", type=finite_float, default=1.0 / 24.0, help="α_m per trajectory (notebook: 5/(2·60))")
-    p.add_argument("--threshold", type=finite_float, default=0.0, help="intermittent-control threshold on ‖e‖²/2")
-    p.add_argument("--lr-out", type=finite_float, default=0.3)
-    p.add_argument("--lr-rec", type=finite_float, default=100.0)
-    p.add_argument("--copies", type=int, default=1, help="rows per letter in the batch (the notebook: 20)")
-    p.add_argument("--halve-every", type=int, default=MotorTrainingConfig.halve_every,
-                   help="halve λ_out and λ_r every N iterations (0: constant, the notebook's)")
-    p.add_argument("--eval-every", type=int, default=500)
-    p.add_argument("--schedule", choices=("episode", "online"), default="episode")
-    p.add_argument("--seed", type=int, default=0)
+    add_config_options(p, MotorTrainingConfig, MOTOR_OPTIONS)
     p.add_argument("--quiet", action="store_true")
     _split_args(p)
     p.set_defaults(func=cmd_train_motor)

@@ -1,4 +1,5 @@
-"""``pcaif graph``: run the four-node graph (``run``), print the topic table (``topics``).
+"""``pcaif graph``: run the four-node graph (``run``), print the topic table (``topics``) and the
+nodes' parameters (``params``).
 
 ``pcaif graph experiment perturbation|impairment`` runs a paper experiment in-process, through the
 graph (recorded to a bag) and from the bag, and checks they give the same numbers
@@ -27,6 +28,12 @@ from pcaif_apps.experiments import RUNNER_EXPERIMENTS, Context
 from pcaif_ros import topics
 
 from pcaif_viz.defaults import DEFAULT_HOST, DEFAULT_PORT
+from pcaif_model.parameters import spec_of
+from pcaif_ros.node_parameters import PCRNNNodeParameters
+from arm_sim_node.parameters import ArmSimParameters
+
+from pcaif_graph.node_parameters import NODE_PARAMETERS
+from pcaif_graph.parameter_docs import markdown_table, markdown_tables
 
 __all__ = ["register_commands", "add_arguments", "run"]
 
@@ -50,12 +57,17 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     r.add_argument("--params", help="ROS params file (sections per node name, or /**) applied before the options")
     r.add_argument("--learn", choices=("none", "motor", "visual", "both"), default="none",
                    help="online learning in the graph: motor node, visual node (mode learn), or both")
-    r.add_argument("--schedule", choices=("online", "episode"), help="learning schedule (default: the nodes' online)")
+    schedule = spec_of(PCRNNNodeParameters, "schedule")
+    r.add_argument("--schedule", choices=schedule.range.choices,
+                   help=f"learning schedule of the learning nodes (default: the nodes' {schedule.default})")
     r.add_argument("--save-motor", help="write the motor model learned in the graph here on shutdown")
     r.add_argument("--save-visual", help="write the visual model learned in the graph here on shutdown")
-    r.add_argument("--steps", type=int, help="T, steps per episode (arm_sim steps; default 60)")
+    r.add_argument("--steps", type=int, help=f"T, steps per episode (arm_sim steps; default "
+                   f"{spec_of(ArmSimParameters, 'steps').default})")
     r.add_argument("--set", action="append", default=[], metavar="NODE.PARAM=VALUE",
-                   help="any node parameter, e.g. aif_controller.alpha_m=0.1 (YAML value), repeatable")
+                   help="any node parameter, e.g. aif_controller.alpha_m=0.1 (YAML value), repeatable; an unknown "
+                        "node or parameter or a bad value is refused before anything starts (pcaif graph params "
+                        "lists them)")
     r.add_argument("--metrics", help="metrics JSON to write")
     r.add_argument("--bag", help="record the run into this rosbag2 directory (the pcaif_bag recorder)")
     r.add_argument("--foxglove", nargs="?", type=_port, const=DEFAULT_PORT, metavar="PORT",
@@ -81,7 +93,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    "every part of a graph split with --nodes")
     r.add_argument("--serve", action="store_true",
                    help="start the --nodes and keep them up for a runner elsewhere (no episodes) until SIGINT/SIGTERM")
-    r.add_argument("--quiet", action="store_true")
+    r.add_argument("--quiet", action="store_true",
+                   help="no progress lines (nodes starting, episodes); errors and refusals are still printed")
     e = sub.add_parser("experiment", help="run a paper experiment in-process, through the graph (recorded to a bag) "
                        "and from the bag, and check the three give the same numbers")
     e.add_argument("name", choices=RUNNER_EXPERIMENTS, help="the experiment (fig. 8 / fig. 12 / precision weighting)")
@@ -95,6 +108,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     e.add_argument("--data", help="data set file (default: ../shared/data or $PCAIF_DATA)")
     e.add_argument("--tolerance", type=float, default=1e-9, help="largest accepted |difference| of any number")
     e.add_argument("--python", action="store_true", help="start the nodes with python -m even when built")
+    pp = sub.add_parser("params", help="print the nodes' parameters (markdown: default, range, run time, meaning)")
+    pp.add_argument("node", nargs="?", choices=tuple(NODE_PARAMETERS), help="only this node's")
     t = sub.add_parser("topics", help="print the topic table (markdown)")
     t.add_argument("--namespace", default="", help="resolve names under this namespace")
 
@@ -116,6 +131,9 @@ def run(args) -> int:
                 print(f"{name}\t{type_}")
         else:
             print(topics.markdown_table())
+        return 0
+    if args.graph_command == "params":
+        print(markdown_table(args.node) if args.node else markdown_tables())
         return 0
     if args.graph_command == "experiment":
         return run_graph_experiment(args)

@@ -25,7 +25,9 @@ from pcaif_ros.status import StatusEvent
 from pcaif_graph.client import GraphClient
 from pcaif_graph.liveview import start_bridge
 from pcaif_graph.namespace_guard import NAMESPACE_IN_USE, NamespaceInUse, refuse_if_in_use
+from pcaif_graph.node_parameters import check_name, check_parameter, node_specs
 from pcaif_graph.params_file import merge_user_params
+from pcaif_ros.node_parameters import NODE_PARAMETERS_OF_RCLPY
 from pcaif_graph.processes import NODES, GraphError, GraphProcesses, NodeDied, stale_install
 from pcaif_graph.recording import start_recorder
 
@@ -84,7 +86,7 @@ def read_model(path: str, kind: str) -> ModelFile:
 def build_params(args) -> dict[str, dict]:
     """Per-node parameters: the --params file, then the options (options win)."""
 
-    per = merge_user_params(args.params, list(NODES))
+    per = merge_user_params(args.params, {n: (*node_specs(n), *NODE_PARAMETERS_OF_RCLPY) for n in NODES})
     for kind, opt, node in (("visual", args.visual, "visual_pcrnn"), ("motor", args.motor, "motor_pcrnn")):
         if opt:
             per[node]["model"] = str(Path(opt).resolve())
@@ -103,7 +105,7 @@ def build_params(args) -> dict[str, dict]:
         per["visual_pcrnn"]["mode"] = "infer"
         per["aif_controller"]["alpha_m"] = 0.0  # the writing is the motor network's own
     if args.learn in ("motor", "both"):
-        per["motor_pcrnn"]["learn"] = True
+        per["motor_pcrnn"]["mode"] = "learn"
     if args.learn in ("visual", "both"):
         per["visual_pcrnn"]["mode"] = "learn"
     if args.schedule:
@@ -120,12 +122,16 @@ def build_params(args) -> dict[str, dict]:
     for item in args.set:
         key, sep, value = item.partition("=")
         node, dot, name = key.partition(".")
-        if not sep or not dot or node not in per:
+        if not sep or not dot:
             raise ValueError(f"--set wants NODE.PARAM=VALUE with NODE one of {', '.join(per)}, got {item!r}")
+        check_name(node, name, f"--set {item}")
         try:
-            per[node][name] = _yaml_value(value)
+            per[node][name] = check_parameter(node, name, _yaml_value(value), f"--set {item}")
         except ValueError as exc:
-            raise ValueError(f"--set {item}: {exc}") from None
+            raise ValueError(str(exc) if str(exc).startswith("--set") else f"--set {item}: {exc}") from None
+    for node, values in per.items():  # every value as the node will check it: a bad one stops us here
+        for name, value in values.items():
+            values[name] = check_parameter(node, name, value, f"--params {args.params}" if args.params else "options")
     _check_letters(args.letters, per)
     return per
 

@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.spatial import cKDTree
 
+from pcaif_model.parameters import parameter
 from pcaif_model.validation import check_array, check_finite_scalar, check_positive_int
 
 __all__ = ["ArmConfig", "Arm"]
@@ -27,10 +28,12 @@ __all__ = ["ArmConfig", "Arm"]
 class ArmConfig:
     """Geometry of the arm; any number of links."""
 
-    link_lengths: tuple[float, ...] = (6.0, 4.0, 2.0)
-    base: tuple[float, float] = (-6.0, -6.0)
-    joint_offsets: tuple[float, ...] = (0.0, np.pi / 2, 0.0)
-    joint_scale: float = np.pi / 4  # s in θ = offset + s·tanh(m)
+    link_lengths: tuple[float, ...] = parameter((6.0, 4.0, 2.0), "arm link lengths (canvas units), one per joint")
+    base: tuple[float, float] = parameter((-6.0, -6.0), "arm base position (x, y) in the canvas frame", length=2)
+    joint_offsets: tuple[float, ...] = parameter((0.0, np.pi / 2, 0.0),
+                                                 "joint angle offsets (rad): θⱼ = offsetⱼ + s·tanh(mⱼ)")
+    joint_scale: float = parameter(np.pi / 4, "s in θⱼ = offsetⱼ + s·tanh(mⱼ) (rad)", lo=0.0, hi=10.0,
+                                   open_low=True)
 
     def __post_init__(self) -> None:
         lengths = tuple(float(v) for v in self.link_lengths)

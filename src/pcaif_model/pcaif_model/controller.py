@@ -22,6 +22,7 @@ pull by w_m; with ``"fixed"`` they are only reported.
 
 from __future__ import annotations
 
+import math
 from typing import Optional, cast
 
 from dataclasses import dataclass, field
@@ -30,6 +31,7 @@ import numpy as np
 
 from pcaif_model.arm import Arm
 from pcaif_model.forward_model import ForwardModel
+from pcaif_model.parameters import parameter
 from pcaif_model.pcrnn import check_rate
 from pcaif_model.precision import PathwayPrecision, PrecisionConfig, Weighting
 from pcaif_model.validation import check_array, check_finite_scalar, check_positive_int
@@ -55,12 +57,16 @@ class ControllerConfig:
     weighting: ``fixed`` (the gains as given) or ``precision`` (both corrections scaled by the
     trust the learned precisions give them, :mod:`pcaif_model.precision`); precision: its estimator."""
 
-    alpha_m: float = NOTEBOOK_ALPHA_M
-    threshold: float = 0.0
-    iterations: int = 1
-    scale: float = 1.0
-    rotation: float = 0.0
-    weighting: Weighting = Weighting.FIXED
+    alpha_m: float = parameter(NOTEBOOK_ALPHA_M, "α_m: gain of the visual→motor pathway, gradient step on "
+                               "‖f(m) − T(oᵛ)‖² per trajectory (0: no control)", lo=0.0, hi=100.0)
+    threshold: float = parameter(0.0, "intermittent control: correct only where ‖e‖²/2 > threshold", lo=0.0, hi=1e6)
+    iterations: int = parameter(1, "gradient steps per time step", lo=1, hi=1000)
+    scale: float = parameter(1.0, "s: scaling of the visual prediction about (0, 0)", lo=0.0, hi=100.0, open_low=True)
+    rotation: float = parameter(0.0, "θ: rotation of the visual prediction about (0, 0) (rad)", lo=-math.pi,
+                                hi=math.pi)
+    weighting: Weighting = parameter(Weighting.FIXED, "how the two pathways are weighted: 'fixed' (the gains as "
+                                     "given) or 'precision' (both on, each correction scaled by the trust its "
+                                     "learned precisions give it)")
     precision: PrecisionConfig = field(default_factory=PrecisionConfig)
 
     def __post_init__(self) -> None:

@@ -28,6 +28,7 @@ from pcaif_model.forward_model import LearnedForwardModel
 from pcaif_model.sensing import SensoryChannel
 from pcaif_model.learning import LocalLearner
 from pcaif_model.pcrnn import PCRNN, Posterior, Prior, PCRNNState, check_rate
+from pcaif_model.parameters import parameter
 from pcaif_model.validation import check_array
 
 __all__ = [
@@ -50,10 +51,11 @@ class PerturbationConfig:
     step, or ``"offset"``, the draw of step t₀ + 1 held for every t > t₀ (the two readings of the
     paper's text)."""
 
-    sigma2: float = 0.0
-    t0: int = 10
-    seed: int = 0
-    kind: str = "white"
+    sigma2: float = parameter(0.0, "σ² of the perturbation N(0, σ²·I) added to the motor output", lo=0.0, hi=100.0)
+    t0: int = parameter(10, "the perturbation applies for t > t₀", lo=-1, hi=1_000_000)
+    seed: int = parameter(0, "seed of the perturbation (with the episode index)", lo=0, hi=2**31 - 1)
+    kind: str = parameter("white", "'white': a fresh draw N(0, σ²·I) every step t > t₀; 'offset': one draw held "
+                          "for every t > t₀", choices=("white", "offset"))
 
     def __post_init__(self) -> None:
         check_rate("sigma2", self.sigma2)

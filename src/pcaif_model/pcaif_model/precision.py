@@ -39,6 +39,7 @@ from typing import Optional, Sequence
 
 import numpy as np
 
+from pcaif_model.parameters import parameter
 from pcaif_model.validation import check_array, check_finite_scalar
 
 __all__ = ["Weighting", "PrecisionConfig", "PrecisionEstimator", "PathwayPrecision", "PRECISION_NAMES",
@@ -76,9 +77,11 @@ class PrecisionConfig:
     ``pcaif experiment precision`` (its JSON, docs/figures/precision/precision.json, records the
     grid): τ = 10 and Σ₀ = 30 × the clean runs' mean square visual error (30 × 0.00654, rounded)."""
 
-    tau: float = 10.0
-    prior_variance: float = 0.196
-    prior_weight: float = 1.0
+    tau: float = parameter(10.0, "τ: memory of the precision estimator in steps (γ = 1 − 1/τ)", lo=1.0, hi=1e6)
+    prior_variance: float = parameter(0.196, "Σ₀: prior variance of every error component of the precision "
+                                      "estimator (pen units²)", lo=0.0, hi=1e6, open_low=True)
+    prior_weight: float = parameter(1.0, "ν₀: weight of the precision prior in pseudo-observations", lo=0.0, hi=1e6,
+                                    open_low=True)
 
     def __post_init__(self) -> None:
         tau = check_finite_scalar("precision tau", self.tau)

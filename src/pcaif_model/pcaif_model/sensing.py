@@ -30,6 +30,7 @@ from typing import Any, Optional
 import numpy as np
 
 from pcaif_model.forward_model import ForwardModel
+from pcaif_model.parameters import parameter
 from pcaif_model.validation import check_array, check_finite_scalar
 
 __all__ = ["SensorySource", "SensorConfig", "SensingConfig", "sensor_noise", "PenSensor", "SensedForwardModel",
@@ -59,9 +60,11 @@ class SensorConfig:
     """The pen sensor: sigma, the noise's standard deviation (canvas units); delay, k steps late;
     seed, with the episode index, of the noise."""
 
-    sigma: float = 0.0
-    delay: int = 0
-    seed: int = 0
+    sigma: float = parameter(0.0, "σ of the pen sensor's noise N(0, σ²·I) on arm/pen_measured (canvas units)",
+                             lo=0.0, hi=100.0)
+    delay: int = parameter(0, "k: arm/pen_measured carries the reading of step t − k, published at step t (the "
+                           "controller's sensor_delay must be the same)", lo=0, hi=1000)
+    seed: int = parameter(0, "seed of the sensor noise (with the episode index)", lo=0, hi=2**31 - 1)
 
     def __post_init__(self) -> None:
         sigma = check_finite_scalar("sensor sigma", self.sigma)
@@ -78,9 +81,13 @@ class SensingConfig:
     compensation through the forward model (measured only); delay, the sensor's k as the
     controller knows it (which step a reading belongs to)."""
 
-    source: SensorySource = SensorySource.FORWARD_MODEL
-    compensate: bool = False
-    delay: int = 0
+    source: SensorySource = parameter(SensorySource.FORWARD_MODEL, "the sensory error: 'forward_model', f(m̃) − "
+                                      "T(oᵛ) (the paper's); 'measured', the latest reading of arm/pen_measured in "
+                                      "place of f(m̃)")
+    compensate: bool = parameter(False, "sensory_source measured: f(m̃ₜ) + (yₛ − f(uₛ)) in place of yₛ, the delay "
+                                 "compensated through the forward model")
+    delay: int = parameter(0, "k: the error of step t uses the reading of step t − 1 − k (the arm's sensor_delay)",
+                           lo=0, hi=1000)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "source", SensorySource.parse(self.source))

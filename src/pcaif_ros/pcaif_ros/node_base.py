@@ -8,7 +8,7 @@ import cProfile
 import os
 import signal
 import time
-from typing import Any, Callable, Iterable, Optional, cast
+from typing import Any, Callable, Iterable, Optional, Protocol, cast
 
 import rclpy
 from rcl_interfaces.msg import SetParametersResult
@@ -28,7 +28,8 @@ from pcaif_ros.convert import RejectCounter, Rejected
 from pcaif_ros.episodes import check_run_id
 from pcaif_ros.executor import make_executor
 from pcaif_ros.lifetime import parent_gone
-from pcaif_ros.params import Params, StartupError
+from pcaif_ros.node_parameters import NodeParameters
+from pcaif_ros.params import Params, StartupError, unknown_parameter
 from pcaif_ros.qos import EVENT_QOS
 from pcaif_ros.status import StatusEvent, StatusMessage
 
@@ -42,9 +43,7 @@ class GraphNode(Node):
         fast = os.environ.get("PCAIF_NO_PARAM_SERVICES") == "1"
         super().__init__(name, start_parameter_services=not fast)
         self.params = Params(self)
-        self.run_id = self.params.str("run_id", "", "the run this node belongs to: it acts only on episode/start "
-                                      "and episode/begin messages carrying this id (set by pcaif graph run); "
-                                      "empty: accept any")
+        self.run_id = self.params.read(NodeParameters).run_id
         try:
             check_run_id(self.run_id)
         except ValueError as exc:
@@ -89,6 +88,17 @@ class GraphNode(Node):
     def current(self, names: Iterable[str], values: dict[str, Any]) -> dict[str, Any]:
         """{name: value} of ``names``: the new ``values`` where given, else the current ones."""
         return {n: values[n] if n in values else self.get_parameter(n).value for n in names}
+
+    def set_parameters_atomically(self, parameter_list: list[Parameter]) -> SetParametersResult:
+        """rclpy's, but a name this node does not declare is refused with a reason naming it and
+        the closest parameter it has (rclpy's exception names none: "Invalid access to undeclared
+        parameter(s): []"). The parameter services call this for ``ros2 param set``."""
+        unknown = [p.name for p in parameter_list if not self.has_parameter(p.name)]
+        if unknown:
+            names = [n for n in self._parameters]  # what ros2 param list shows
+            return SetParametersResult(successful=False, reason="; ".join(
+                unknown_parameter(self.get_fully_qualified_name(), n, names) for n in unknown))
+        return super().set_parameters_atomically(parameter_list)
 
     def _integers_as_doubles(self, params: list[Parameter]) -> list[Parameter]:
         """``ros2 param set … alpha_m 1`` sends an integer: store it as the double it means (so the
@@ -181,19 +191,25 @@ class GraphNode(Node):
         """Called once before the node is destroyed (e.g. to save a learned model)."""
 
 
-def declare_arm(params: Params, dynamic_links: bool = False) -> Optional[Arm]:
-    """The arm geometry parameters (controller and simulator must agree with the motor model).
-    ``dynamic_links``: the link lengths may change between episodes (the arm simulator's body)."""
-    d = ArmConfig()
-    lengths = params.floats("link_lengths", d.link_lengths, "arm link lengths (canvas units), one per joint"
-                            + ("; may change between episodes (a change of body)" if dynamic_links else ""),
-                            dynamic=dynamic_links)
-    base = params.floats("base", d.base, "arm base position (x, y) in the canvas frame", length=2)
-    offsets = params.floats("joint_offsets", d.joint_offsets, "joint angle offsets (rad): θⱼ = offsetⱼ + s·tanh(mⱼ)")
-    scale = params.float("joint_scale", d.joint_scale, 0.0, 10.0, "s in θⱼ = offsetⱼ + s·tanh(mⱼ) (rad)", open_low=True)
+class ArmGeometry(Protocol):
+    """The arm geometry parameters of a node's parameter set (controller and simulator)."""
+
+    @property
+    def link_lengths(self) -> tuple[float, ...]: ...
+    @property
+    def base(self) -> tuple[float, ...]: ...
+    @property
+    def joint_offsets(self) -> tuple[float, ...]: ...
+    @property
+    def joint_scale(self) -> float: ...
+
+
+def declare_arm(params: Params, v: ArmGeometry) -> Optional[Arm]:
+    """The arm of the geometry parameters ``v`` (controller and simulator must agree with the
+    motor model); None with the reason collected in ``params`` when the core refuses it."""
     try:
-        return Arm(ArmConfig(link_lengths=tuple(lengths), base=cast(tuple[float, float], tuple(base)), joint_offsets=tuple(offsets),
-                             joint_scale=scale))
+        return Arm(ArmConfig(link_lengths=tuple(v.link_lengths), base=cast(tuple[float, float], tuple(v.base)),
+                             joint_offsets=tuple(v.joint_offsets), joint_scale=v.joint_scale))
     except (ValueError, TypeError) as exc:
         params.fail("link_lengths/base/joint_offsets/joint_scale", str(exc))
         return None

@@ -1,8 +1,15 @@
-"""Parameter declaration with descriptors (description, range, read-only) and validation.
+"""Parameter declaration from a node's parameter dataclass (:mod:`pcaif_model.parameters`: each
+field's default, range and description), with validation.
 
-Every value is checked at start-up: a wrong type, a value outside its range or a value a core
-class refuses is collected with its reason, and :meth:`Params.check` raises :class:`StartupError`
-naming every bad parameter; the node then logs it and exits with status 2.
+:meth:`Params.read` declares every field of the dataclass with its descriptor (description,
+range or choices, read-only unless ``dynamic``) and returns the dataclass filled with the values
+the node got. Every value is checked at start-up (:func:`pcaif_model.parameters.check_value`: type,
+NaN, range, choices, length, the same check ``pcaif graph run`` makes before it starts anything):
+a bad one is collected with its reason (and its default used), and :meth:`Params.check` raises
+:class:`StartupError` naming every bad parameter; the node then logs it and exits with status 2.
+:meth:`Params.check` also looks at the overrides the node was given (``-p``, ``--params-file``): a
+renamed parameter (the dataclass's ``renamed``) is refused with its new spelling; a name the node
+does not declare is logged as a warning naming the closest one it does.
 
 Most parameters are read-only after start-up (restart the node to change them). Those declared
 ``dynamic=True`` (the gains, the perturbation, the model files: what an experiment sweeps) can be
@@ -14,8 +21,7 @@ all or nothing.
 
 from __future__ import annotations
 
-import builtins
-from typing import TYPE_CHECKING, Any, Optional, Sequence, cast
+from typing import TYPE_CHECKING, Any, Iterable, TypeVar
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
 from rclpy.exceptions import (
@@ -24,113 +30,119 @@ from rclpy.exceptions import (
     ParameterException,
 )
 
+from pcaif_model.parameters import Spec, check_value, closest, specs
+
 if TYPE_CHECKING:
     from rclpy.node import Node
 
-__all__ = ["StartupError", "Params"]
+__all__ = ["StartupError", "Params", "descriptor", "unknown_parameter"]
+
+T = TypeVar("T")
+
+_TYPES = {"double": ParameterType.PARAMETER_DOUBLE, "integer": ParameterType.PARAMETER_INTEGER,
+          "bool": ParameterType.PARAMETER_BOOL, "string": ParameterType.PARAMETER_STRING,
+          "double_array": ParameterType.PARAMETER_DOUBLE_ARRAY}
 
 
 class StartupError(RuntimeError):
     """The node cannot start (bad parameter, unreadable model); the message says why."""
 
 
+def descriptor(spec: Spec) -> ParameterDescriptor:
+    """The ROS descriptor of a parameter: type, description, range or choices, read-only unless
+    dynamic. Doubles are dynamically typed so that an integer (``-p rate:=300``) is accepted as
+    the same double."""
+    r = spec.range
+    d = ParameterDescriptor(name=spec.name, type=_TYPES[spec.kind], description=spec.description,
+                            additional_constraints=spec.constraint(), read_only=not spec.dynamic)
+    if spec.kind == "double" and r.lo is not None and r.hi is not None:
+        d.floating_point_range = [FloatingPointRange(from_value=float(r.lo), to_value=float(r.hi), step=0.0)]
+        d.dynamic_typing = True
+    elif spec.kind == "integer" and r.lo is not None and r.hi is not None:
+        d.integer_range = [IntegerRange(from_value=int(r.lo), to_value=int(r.hi), step=1)]
+    return d
+
+
+def unknown_parameter(node: str, name: str, names: Iterable[str]) -> str:
+    """The reason a name is no parameter of ``node``, naming the closest one."""
+    return f"{name}: no such parameter of {node}{closest(name, names)}"
+
+
 class Params:
     def __init__(self, node: Node) -> None:
         self.node = node
         self.errors: list[str] = []
-        self.dynamic: set[str] = set()  # names of the parameters that may be set at run time
-        self._bounds: dict[str, tuple[Any, ...]] = {}  # float parameters: (lo, hi, open_low)
-        self._choices: dict[str, tuple[Any, ...]] = {}  # string parameters with a fixed set of values
+        self.specs: dict[str, Spec] = {}
+        self.values: dict[str, Any] = {}
+        self.renamed: dict[str, str] = {}
+        self._overrides_checked = False
 
-    def _declare(self, name: str, default: Any, desc: ParameterDescriptor) -> Any:
-        if not desc.read_only:
-            self.dynamic.add(name)
+    @property
+    def dynamic(self) -> set[str]:
+        """Names of the parameters that may be set at run time."""
+        return {n for n, s in self.specs.items() if s.dynamic}
+
+    def read(self, cls: type[T]) -> T:
+        """Declare every parameter of the dataclass ``cls`` (those already declared are kept) and
+        return it filled with the node's values (a bad value: its default, the reason collected)."""
+        self.renamed.update(getattr(cls, "renamed", {}))
+        out = {}
+        for spec in specs(cls):
+            if spec.name not in self.specs:
+                self.specs[spec.name] = spec
+                self.values[spec.name] = self._declare(spec)
+            value = self.values[spec.name]
+            out[spec.name] = tuple(value) if spec.kind == "double_array" else value
+        return cls(**out)
+
+    def _declare(self, spec: Spec) -> Any:
         try:
-            return self.node.declare_parameter(name, default, desc).value
+            value = self.node.declare_parameter(spec.name, spec.default, descriptor(spec)).value
         except InvalidParameterValueException as exc:
-            self.errors.append(f"{name}: {exc}")
+            self.errors.append(f"{spec.name}: {exc}")
+            return spec.default
         except InvalidParameterTypeException as exc:
-            self.errors.append(f"{name}: wrong type ({exc})")
+            self.errors.append(f"{spec.name}: wrong type ({exc})")
+            return spec.default
         except ParameterException as exc:
-            self.errors.append(f"{name}: {exc}")
-        return default
+            self.errors.append(f"{spec.name}: {exc}")
+            return spec.default
+        try:
+            return check_value(spec, value)
+        except ValueError as exc:
+            self.errors.append(str(exc))
+            return spec.default
 
-    def float(self, name: str, default: float, lo: float, hi: float, description: str,
-              open_low: bool = False, dynamic: bool = False) -> float:
-        """A double in [lo, hi] (or (lo, hi]); an integer value (e.g. ``-p rate:=300``) is accepted
-        as the same double."""
-        rng = FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)
-        extra = f"{'>' if open_low else '≥'} {lo} and ≤ {hi}"
-        d = ParameterDescriptor(name=name, type=ParameterType.PARAMETER_DOUBLE, description=description,
-                                additional_constraints=extra, floating_point_range=[rng], read_only=not dynamic,
-                                dynamic_typing=True)
-        value = self._declare(name, float(default), d)
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            self.errors.append(f"{name}: wrong type (expected a number, got {value!r})")
-            return float(default)
-        value = float(value)
-        if not (lo <= value <= hi) or value != value:
-            self.errors.append(f"{name}: {value} is outside [{lo}, {hi}]")
-        elif open_low and value <= lo:
-            self.errors.append(f"{name}: must be > {lo}, got {value}")
-        self._bounds[name] = (float(lo), float(hi), open_low)
-        return value
+    def is_double(self, name: str) -> bool:
+        return name in self.specs and self.specs[name].kind == "double"
 
-    def int(self, name: str, default: int, lo: int, hi: int, description: str, dynamic: bool = False) -> int:
-        rng = IntegerRange(from_value=int(lo), to_value=int(hi), step=1)
-        d = ParameterDescriptor(name=name, type=ParameterType.PARAMETER_INTEGER, description=description,
-                                additional_constraints=f"integer in [{lo}, {hi}]", integer_range=[rng],
-                                read_only=not dynamic)
-        return cast(builtins.int, self._declare(name, int(default), d))
+    def runtime_value(self, name: str, value: Any) -> Any:
+        """A run-time value of a dynamic parameter, checked as at start-up (type, range, choices,
+        length); raises ValueError naming the parameter. rclpy checks the descriptor's range too;
+        this also covers open ranges, NaN and choices, and turns integers of double parameters
+        into floats."""
+        return check_value(self.specs[name], value) if name in self.specs else value
 
-    def bool(self, name: str, default: bool, description: str) -> bool:
-        d = ParameterDescriptor(name=name, type=ParameterType.PARAMETER_BOOL, description=description, read_only=True)
-        return cast(builtins.bool, self._declare(name, bool(default), d))
-
-    def str(self, name: str, default: str, description: str, choices: Optional[Sequence[str]] = None,
-            dynamic: builtins.bool = False) -> builtins.str:
-        d = ParameterDescriptor(name=name, type=ParameterType.PARAMETER_STRING, description=description,
-                                additional_constraints=f"one of {', '.join(choices)}" if choices else "",
-                                read_only=not dynamic)
-        if choices:
-            self._choices[name] = tuple(choices)
-        value = self._declare(name, str(default), d)
-        if choices and value not in choices:
-            self.errors.append(f"{name}: must be one of {', '.join(choices)}, got {value!r}")
-        return cast(builtins.str, value)
-
-    def floats(self, name: builtins.str, default: Sequence[builtins.float], description: builtins.str, length: Optional[builtins.int] = None,
-               dynamic: builtins.bool = False) -> list[builtins.float]:
-        d = ParameterDescriptor(name=name, type=ParameterType.PARAMETER_DOUBLE_ARRAY, description=description,
-                                read_only=not dynamic)
-        value = self._declare(name, [float(v) for v in default], d)
-        value = [float(v) for v in value]
-        if length is not None and len(value) != length:
-            self.errors.append(f"{name}: needs {length} values, got {len(value)}")
-        return value
-
-    def is_double(self, name: builtins.str) -> builtins.bool:
-        return name in self._bounds
-
-    def runtime_value(self, name: builtins.str, value: Any) -> Any:
-        """A run-time value of a dynamic parameter, checked as at start-up (type, range, choices);
-        raises ValueError naming the parameter. rclpy checks the descriptor's range too; this
-        also covers open ranges, NaN and choices, and turns integers of double parameters into
-        floats."""
-        if name in self._bounds:
-            lo, hi, open_low = self._bounds[name]
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ValueError(f"{name}: wrong type (expected a number, got {value!r})")
-            value = float(value)
-            if not lo <= value <= hi or (open_low and value <= lo):  # (NaN fails both comparisons)
-                raise ValueError(f"{name}: {value} is outside {'(' if open_low else '['}{lo}, {hi}]")
-        if name in self._choices and value not in self._choices[name]:
-            raise ValueError(f"{name}: must be one of {', '.join(self._choices[name])}, got {value!r}")
-        return value
-
-    def fail(self, name: builtins.str, reason: builtins.str) -> None:
+    def fail(self, name: str, reason: str) -> None:
         self.errors.append(f"{name}: {reason}")
 
+    def check_overrides(self) -> None:
+        """Refuse renamed parameters among the node's overrides (collected as errors); warn about
+        overrides the node does not declare, naming the closest parameter it does. rclpy keeps
+        the overrides of ``-p`` and ``--params-file`` in ``Node._parameter_overrides`` (no public
+        accessor in Jazzy); a node without it is not checked."""
+        if self._overrides_checked:
+            return
+        self._overrides_checked = True
+        given = getattr(self.node, "_parameter_overrides", {})
+        for name in sorted(given):
+            if name in self.renamed:
+                self.errors.append(f"{name}: renamed: {self.renamed[name]}")
+            elif name not in self.specs and not self.node.has_parameter(name):
+                self.node.get_logger().warning(
+                    f"parameter override {name} ignored: {unknown_parameter(self.node.get_name(), name, self.specs)}")
+
     def check(self) -> None:
+        self.check_overrides()
         if self.errors:
             raise StartupError("bad parameters: " + "; ".join(self.errors))

@@ -33,8 +33,9 @@ from pcaif_ros import topics
 from pcaif_ros.convert import stamp_ns, to_time, Rejected, VectorOut
 from pcaif_ros.episodes import EpisodeInfo, EpisodeStamps
 from pcaif_ros.node_base import GraphNode
+from pcaif_ros.node_parameters import PCRNNNodeParameters
 from pcaif_ros.params import StartupError
-from pcaif_model.paths import SHIPPED, SHIPPED_ALPHABET, SHIPPED_LETTERS, default_model
+from pcaif_model.paths import default_model
 from pcaif_ros.qos import EVENT_QOS, STEP_QOS
 from pcaif_ros.status import StatusEvent
 
@@ -63,20 +64,14 @@ class PCRNNNodeBase(GraphNode, metaclass=ABCMeta):
     project = False  # causes clipped and renormalised after their update (the paper's inference)
 
     # -- set-up ------------------------------------------------------------------------------
-    def declare_model(self) -> str:
-        """Declare ``model`` and ``letters``; the model path asked for (empty: a shipped one)."""
-        P = self.params
-        path = P.str("model", "", f"{self.kind} model file (.npz); empty: the shipped model that knows `letters`",
-                     dynamic=True)
-        text = P.str("letters", "", f"letters this node must know ('abc', 'a,d,z', 'all'); with an empty `model`: "
-                     f"models/{SHIPPED[self.kind]} when they are all among {', '.join(SHIPPED_LETTERS)} (or none is "
-                     f"given), else the 20-letter models/{SHIPPED_ALPHABET[self.kind]}")
+    def declare_model(self, v: PCRNNNodeParameters) -> str:
+        """Check ``letters``; the model path asked for (empty: a shipped one)."""
         self.required_letters: tuple[str, ...] = ()
         try:
-            self.required_letters = parse_letters(text) if text.strip() else ()
+            self.required_letters = parse_letters(v.letters) if v.letters.strip() else ()
         except ValueError as exc:
-            P.errors.append(f"letters: {exc}")
-        return path
+            self.params.fail("letters", str(exc))
+        return v.model
 
     def _read_model(self, path: str) -> ModelFile:
         """The model file at ``path`` (empty: the shipped one that knows ``letters``); ValueError

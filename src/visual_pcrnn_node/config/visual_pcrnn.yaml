@@ -1,17 +1,32 @@
-# Parameters of the visual PC-RNN node (ros2 run visual_pcrnn_node visual_pcrnn_node --ros-args --params-file THIS)
+# Parameters of the visual_pcrnn node, with their defaults: ros2 run visual_pcrnn_node visual_pcrnn_node --ros-args --params-file THIS
+# Generated from visual_pcrnn_node/parameters.py by scripts/gen_params.py: edit that file, not this one.
 /**/visual_pcrnn:
   ros__parameters:
-    model: ""                 # empty: the shipped model that knows `letters`
-    letters: ""               # e.g. abc, all: models/visual_abc.npz if all among a, b, c (or empty), else visual_all.npz
-    mode: predict             # predict | infer | learn
-    inference: hypotheses     # mode infer: hypotheses (calibrated, the default) | gradient (the paper's)
-    alpha_h: 0.0              # motor→visual pathway gain (0: the visual model runs free)
-    alpha_c: 0.0              # cause update rate (mode infer only)
-    schedule: online          # learning schedule (mode learn): online | episode
-    lr_out: 0.1
-    lr_rec: 3.0
-    target_source: controller # controller (visual/target) | teacher (visual/teacher)
+    # the run this node belongs to: it acts only on episode/start and episode/begin messages carrying this id (set by pcaif graph run); empty: accept any
+    run_id: ''
+    # model file (.npz); empty: the shipped model that knows `letters` [run time]
+    model: ''
+    # letters this node must know ('abc', 'a,d,z', 'all'); with an empty `model`: the shipped abc model when they are all among a, b, c (or none is given), else the 20-letter one
+    letters: ''
+    # learning schedule in mode 'learn': online (every step) or episode [one of online, episode]
+    schedule: online
+    # seconds to wait for a step's target before aborting the episode [> 0 and ≤ 3600]
     timeout: 2.0
-    save_model: ""
+    # write the learned model here on shutdown (mode 'learn')
+    save_model: ''
+    # predict | infer (recognition: causes start uniform) | learn (local rules) [one of predict, infer, learn]
+    mode: predict
+    # mode 'infer': hypotheses (one clamped copy per letter, belief from their free energies, the model's calibrated α_h) | gradient (the paper's gradient descent on the causes with alpha_h, alpha_c) [one of hypotheses, gradient]
+    inference: hypotheses
+    # α_h: posterior gain of the hidden state towards the target (the motor→visual pathway gain; 0: the visual model runs free) [≥ 0 and ≤ 10; run time]
+    alpha_h: 0.0
+    # α_c: hidden-cause update rate (mode 'infer' only) [≥ 0 and ≤ 1000; run time]
+    alpha_c: 0.0
+    # λ_out, learning rate of W_out (mode 'learn') [≥ 0 and ≤ 100]
+    lr_out: 0.1
+    # λ_r, learning rate of W_p, W_f, W_c (mode 'learn') [≥ 0 and ≤ 1e+06]
+    lr_rec: 3.0
+    # controller: visual/target (oᵐ, motor→visual pathway); teacher: visual/teacher (a demonstration) [one of controller, teacher]
+    target_source: controller
+    # publish visual/prediction_marker
     publish_markers: true
-    run_id: ""                # empty: act on any start; pcaif graph run sets its run id

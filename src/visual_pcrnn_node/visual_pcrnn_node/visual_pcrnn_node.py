@@ -37,7 +37,7 @@ from pcaif_ros.node_base import run_node
 from pcaif_ros.qos import STEP_QOS
 from pcaif_ros.rnn_node import PCRNNNodeBase, StepUnit, require
 
-MODES = ("predict", "infer", "learn")
+from visual_pcrnn_node.parameters import VisualPCRNNParameters
 
 
 class VisualPCRNNNode(PCRNNNodeBase):
@@ -49,27 +49,11 @@ class VisualPCRNNNode(PCRNNNodeBase):
     def __init__(self) -> None:
         super().__init__("visual_pcrnn")
         P = self.params
-        path = self.declare_model()
-        self.mode = P.str("mode", "predict", "predict | infer (recognition: causes start uniform) | learn (local rules)",
-                          MODES)
-        self.inference = P.str("inference", InferMethod.HYPOTHESES.value, "mode 'infer': hypotheses (one clamped copy "
-                               "per letter, belief from their free energies, the model's calibrated α_h) | gradient "
-                               "(the paper's gradient descent on the causes with alpha_h, alpha_c)",
-                               tuple(m.value for m in InferMethod))
-        alpha_h = P.float("alpha_h", 0.0, 0.0, 10.0, "α_h: posterior gain of the hidden state towards the target "
-                          "(the motor→visual pathway gain; 0: the visual model runs free)", dynamic=True)
-        alpha_c = P.float("alpha_c", 0.0, 0.0, 1000.0, "α_c: hidden-cause update rate (mode 'infer' only)",
-                          dynamic=True)
-        schedule = P.str("schedule", "online", "learning schedule in mode 'learn': online (every step) or episode",
-                         ("online", "episode"))
-        lr_out = P.float("lr_out", 0.1, 0.0, 100.0, "λ_out, learning rate of W_out (mode 'learn')")
-        lr_rec = P.float("lr_rec", 3.0, 0.0, 10000.0, "λ_r, learning rate of W_p, W_f, W_c (mode 'learn')")
-        source = P.str("target_source", "controller", "controller: visual/target (oᵐ, motor→visual pathway); "
-                       "teacher: visual/teacher (a demonstration)", ("controller", "teacher"))
-        self.timeout = P.float("timeout", 2.0, 0.0, 3600.0, "seconds to wait for a step's target before "
-                               "aborting the episode", open_low=True)
-        self.save_path = P.str("save_model", "", "write the learned model here on shutdown (mode 'learn')")
-        self.markers = P.bool("publish_markers", True, "publish visual/prediction_marker")
+        v = P.read(VisualPCRNNParameters)
+        path = self.declare_model(v)
+        self.mode, self.inference, alpha_h, alpha_c = v.mode, v.inference, v.alpha_h, v.alpha_c
+        schedule, lr_out, lr_rec, source = v.schedule, v.lr_out, v.lr_rec, v.target_source
+        self.timeout, self.save_path, self.markers = v.timeout, v.save_model, v.publish_markers
         try:
             self.check_gains(alpha_h, alpha_c)
         except ValueError as exc:

@@ -1,0 +1,41 @@
+"""The parameters every node of the graph declares (``run_id``) and those the two PC-RNN nodes
+share (model, letters, learning schedule, timeout, where to save a learned model), as config
+dataclasses of :mod:`pcaif_model.parameters`: each node's own set (``<node>/parameters.py``)
+extends one of them. No ROS import: the runner, the generator of the ``config/*.yaml`` files and
+the docs read them without rclpy."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import ClassVar
+
+from pcaif_model.parameters import parameter
+from pcaif_model.paths import SHIPPED_LETTERS
+
+__all__ = ["NodeParameters", "PCRNNNodeParameters", "NODE_PARAMETERS_OF_RCLPY"]
+
+# declared by rclpy itself for every node: valid in params files and --set, never in our tables
+NODE_PARAMETERS_OF_RCLPY = ("use_sim_time", "start_type_description_service")
+
+
+@dataclass(frozen=True)
+class NodeParameters:
+    """``renamed``: old parameter names a node refuses at start-up, with the new spelling."""
+
+    renamed: ClassVar[dict[str, str]] = {}
+
+    run_id: str = parameter("", "the run this node belongs to: it acts only on episode/start and episode/begin "
+                            "messages carrying this id (set by pcaif graph run); empty: accept any")
+
+
+@dataclass(frozen=True)
+class PCRNNNodeParameters(NodeParameters):
+    model: str = parameter("", "model file (.npz); empty: the shipped model that knows `letters`", dynamic=True)
+    letters: str = parameter("", f"letters this node must know ('abc', 'a,d,z', 'all'); with an empty `model`: the "
+                             f"shipped {SHIPPED_LETTERS} model when they are all among {', '.join(SHIPPED_LETTERS)} "
+                             "(or none is given), else the 20-letter one")
+    schedule: str = parameter("online", "learning schedule in mode 'learn': online (every step) or episode",
+                              choices=("online", "episode"))
+    timeout: float = parameter(2.0, "seconds to wait for a step's target before aborting the episode", lo=0.0,
+                               hi=3600.0, open_low=True)
+    save_model: str = parameter("", "write the learned model here on shutdown (mode 'learn')")
