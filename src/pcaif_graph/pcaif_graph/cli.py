@@ -32,6 +32,7 @@ from pcaif_model.parameters import spec_of
 from pcaif_ros.node_parameters import PCRNNNodeParameters
 from arm_sim_node.parameters import ArmSimParameters
 
+from pcaif_graph.preflight import DISCOVERY_WAIT
 from pcaif_graph.node_parameters import NODE_PARAMETERS
 from pcaif_graph.parameter_docs import markdown_table, markdown_tables
 
@@ -76,9 +77,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     r.add_argument("--foxglove-host", default=DEFAULT_HOST, metavar="HOST",
                    help=f"address the live view binds ({DEFAULT_HOST}: this machine only; 0.0.0.0: every interface)")
     r.add_argument("--namespace", default="/pcaif", help="namespace of the graph's nodes and topics (/pcaif)")
-    r.add_argument("--discovery-wait", type=float, default=2.0,
-                   help="seconds of ROS discovery to find another graph in the namespace before starting (exit 5 "
-                        "if there is one; 0: no check)")
+    r.add_argument("--discovery-wait", type=float, default=DISCOVERY_WAIT,
+                   help=f"seconds of ROS discovery to find another graph in the namespace before starting (exit 5 "
+                        f"if there is one; 0: no check; default {DISCOVERY_WAIT:g}: a node with Fast DDS's defaults "
+                        "announces itself every 3 s)")
     r.add_argument("--episode-timeout", type=float, default=60.0, help="seconds an episode may take at most")
     r.add_argument("--startup-timeout", type=float, default=60.0, help="seconds for the nodes to come up")
     r.add_argument("--python", action="store_true", help="start the nodes with python -m even when built")

@@ -19,7 +19,7 @@ from pcaif_model.settings import EpisodeSettings
 from pcaif_ros import topics
 
 from pcaif_graph.client import GraphClient
-from pcaif_graph.namespace_guard import refuse_if_in_use
+from pcaif_graph.namespace_guard import DISCOVERY_WAIT, refuse_if_in_use
 from pcaif_graph.episode_signals import (
     RECORDED_KEYS,
     TRACE_KEYS,
@@ -83,7 +83,7 @@ class GraphArchitecture:
         try:
             client = self.client = GraphClient(self.namespace, listen=TRACE_KEYS, domain_id=self.domain_id,
                                                run_id=procs.run_id)
-            refuse_if_in_use(client, 2.0)
+            refuse_if_in_use(client, DISCOVERY_WAIT)
             procs.start()
             client.wait_for_graph(procs, 60.0)
             if self.bag is not None:

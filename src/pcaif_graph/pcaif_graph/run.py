@@ -28,6 +28,7 @@ from pcaif_graph.namespace_guard import NAMESPACE_IN_USE, NamespaceInUse, refuse
 from pcaif_graph.node_parameters import check_name, check_parameter, node_specs
 from pcaif_graph.params_file import merge_user_params
 from pcaif_ros.node_parameters import NODE_PARAMETERS_OF_RCLPY
+from pcaif_graph.preflight import check_outputs
 from pcaif_graph.processes import NODES, GraphError, GraphProcesses, NodeDied, stale_install
 from pcaif_graph.recording import start_recorder
 
@@ -222,13 +223,16 @@ def run_graph(args) -> int:
 
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     params = build_params(args)
+    check_outputs(args)
     visual_letters = read_model(params["visual_pcrnn"]["model"], "visual").letters
     recognizing = False
-    log = (lambda *a: None) if args.quiet else (lambda *a: print(*a, file=sys.stderr, flush=True))
+    # --quiet silences the progress lines (log), never a warning or an error (say)
+    say = functools.partial(print, file=sys.stderr, flush=True)
+    log = (lambda *a: None) if args.quiet else say
 
     stale = [] if args.python else stale_install()
     if stale:
-        log(f"pcaif graph: warning: ros_ws/install is older than src/ for {', '.join(stale)}: the nodes run the "
+        say(f"pcaif graph: warning: ros_ws/install is older than src/ for {', '.join(stale)}: the nodes run the "
             "code of the last build (scripts/build_ws.sh rebuilds; --python runs src/)")
     here, peers = split_nodes(args)
     procs = GraphProcesses(params, namespace=args.namespace, log_dir=args.log_dir, prefer_install=not args.python,
@@ -280,22 +284,22 @@ def run_graph(args) -> int:
                 log(f"episode {i} '{letter}': {r.steps} steps in {r.wall_s * 1000:.0f} ms "
                     f"({r.steps / r.wall_s:.0f} steps/s), tracking error {r.tracking_error():.4f}{seen}")
             else:
-                log(f"episode {i} '{letter}' FAILED: {r.reason}")
+                say(f"episode {i} '{letter}' FAILED: {r.reason}")
                 code = max(code, 1)
                 if procs.dead():
                     code = 3
                     break
     except NamespaceInUse as exc:
-        log(f"pcaif graph: refusing to start: {exc}")
+        say(f"pcaif graph: refusing to start: {exc}")
         code = NAMESPACE_IN_USE
     except NodeDied as exc:
-        log(f"pcaif graph: {exc}")
+        say(f"pcaif graph: {exc}")
         code = 3
     except GraphError as exc:
-        log(f"pcaif graph: {exc}")
+        say(f"pcaif graph: {exc}")
         code = 3
     except KeyboardInterrupt:
-        log("pcaif graph: interrupted, stopping the nodes")
+        say("pcaif graph: interrupted, stopping the nodes")
         interrupted = True
         code = 130
     finally:
@@ -305,11 +309,11 @@ def run_graph(args) -> int:
         exits = procs.stop()  # the nodes, then the recorder (it finalises the bag)
         bad = {n: c for n, c in exits.items() if c not in (0, -2, 130) and n != "pcaif_recorder"}
         if bad and code == 0:
-            log(f"pcaif graph: nodes exited with {bad}")
+            say(f"pcaif graph: nodes exited with {bad}")
             code = 3
         recorder_code = exits.get("pcaif_recorder")
         if recorder_code not in (None, 0) and not interrupted:
-            log(f"pcaif graph: the recorder exited with status {recorder_code}; its log ends:\n"
+            say(f"pcaif graph: the recorder exited with status {recorder_code}; its log ends:\n"
                 f"{procs.log_tail('pcaif_recorder')}")
             code = max(code, 3)
     metrics = summarise(results, time.monotonic() - t_start, {

@@ -8,6 +8,7 @@ namespace (it has no runner of its own to collide); the runner's side does, expe
 
 from __future__ import annotations
 
+import functools
 import os
 import signal
 import sys
@@ -31,7 +32,8 @@ def serve_nodes(args) -> int:
     args.letters = ()
     here, peers = split_nodes(args)
     params = build_params(args)
-    log = (lambda *a: None) if args.quiet else (lambda *a: print(*a, file=sys.stderr, flush=True))
+    say = functools.partial(print, file=sys.stderr, flush=True)  # --quiet silences progress, never an error
+    log = (lambda *a: None) if args.quiet else say
     procs = GraphProcesses(params, namespace=args.namespace, log_dir=args.log_dir, prefer_install=not args.python,
                            nodes=here, run_id=args.run_id)
     old = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
@@ -48,7 +50,7 @@ def serve_nodes(args) -> int:
             procs.check_alive()
             time.sleep(0.2)
     except NodeDied as exc:
-        log(f"pcaif graph: {exc}")
+        say(f"pcaif graph: {exc}")
         code = 3
     except KeyboardInterrupt:
         log("pcaif graph: stopping the nodes")
@@ -58,6 +60,6 @@ def serve_nodes(args) -> int:
         exits = procs.stop()
         bad = {n: c for n, c in exits.items() if c not in (0, -2, 130)}
         if bad and code == 0:
-            log(f"pcaif graph: nodes exited with {bad}")
+            say(f"pcaif graph: nodes exited with {bad}")
             code = 3
     return code
