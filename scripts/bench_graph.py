@@ -80,7 +80,7 @@ def main(argv=None) -> int:
                    help="subscribe to every per-step topic and count every message that did not arrive "
                         "(costs a delivery per topic and step)")
     p.add_argument("--no-param-services", action="store_true",
-                   help="start the nodes without parameter services (PCAIF_NO_PARAM_SERVICES=1)")
+                   help="start the nodes without parameter services (parameter_services:=false)")
     p.add_argument("--profile", help="folder: profile each node's spin with cProfile (<node>.prof)")
     p.add_argument("--json", help="write the results here")
     a = p.parse_args(argv)
@@ -90,11 +90,13 @@ def main(argv=None) -> int:
               "arm_sim": {"steps": a.steps, "publish_markers": not a.no_markers}}
     inproc = in_process_step_time(a.visual, a.motor, letters[:3], a.steps)
     env = dict(os.environ)
-    if a.no_param_services:
-        env["PCAIF_NO_PARAM_SERVICES"] = "1"
+    for node in params.values():
+        if a.no_param_services:
+            node["parameter_services"] = False
+        if a.profile:
+            node["profile_dir"] = str(Path(a.profile).resolve())
     if a.profile:
         Path(a.profile).mkdir(parents=True, exist_ok=True)
-        env["PCAIF_PROFILE_DIR"] = str(Path(a.profile).resolve())
     procs = GraphProcesses(params, log_dir=Path(tempfile.mkdtemp(prefix="pcaif_bench_")), domain_id=a.domain_id,
                            prefer_install=not a.python, env=env)
     procs.start()

@@ -166,16 +166,19 @@ def test_graph_run_records_a_bag(built, tmp_path):
     assert counts["/pcaif/episode/begin"] == 2
     again = subprocess.run([sys.executable, "-m", "pcaif_apps.cli", "graph", "run", "--letters", "a", "--bag", str(bag)],
                            env=_env(), capture_output=True, text=True, timeout=120, cwd=ROOT)
-    assert again.returncode == 3 and "exists already" in again.stderr
+    assert again.returncode == 2 and "exists already" in again.stderr  # before anything starts (test_graph_preflight)
 
 
 def test_graph_run_reports_a_node_that_refuses_to_start(tmp_path):
     vp, mp = make_models(tmp_path)
     p = subprocess.run([sys.executable, "-m", "pcaif_apps.cli", "graph", "run", "--letters", "a", "--visual", str(vp),
-                        "--motor", str(mp), "--set", "aif_controller.rotation=7.0", "--python"],
+                        "--motor", str(mp), "--set", "visual_pcrnn.alpha_c=0.5", "--python"],
                        env=_env(), capture_output=True, text=True, timeout=120)
+    # a value in range that only the node can refuse (α_c without mode infer); one out of range is
+    # refused before anything starts (tests/test_parameters.py)
     assert p.returncode == 3
-    assert "node aif_controller refused to start" in p.stderr and "rotation" in p.stderr, p.stderr
+    assert "node visual_pcrnn refused to start" in p.stderr and "alpha_c: is only used in mode 'infer'" in p.stderr, \
+        p.stderr
     bad = subprocess.run([sys.executable, "-m", "pcaif_apps.cli", "graph", "run", "--letters", "a",
                           "--visual", str(tmp_path / "missing.npz"), "--motor", str(mp)],
                          env=_env(), capture_output=True, text=True, timeout=60)

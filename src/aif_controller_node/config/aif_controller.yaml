@@ -4,6 +4,12 @@
   ros__parameters:
     # the run this node belongs to: it acts only on episode/start and episode/begin messages carrying this id (set by pcaif graph run); empty: accept any
     run_id: ''
+    # serve the parameter services (ros2 param, pcaif graph experiment's run-time changes); false saves their share of each step's CPU (scripts/bench_graph.py --no-param-services)
+    parameter_services: true
+    # rclpy's default QoS-event handlers on every publisher and subscription (each is one more waitable per wake-up); false: only the incompatible-QoS warning of the subscriptions
+    publisher_events: false
+    # write the cProfile of the node's spin to PROFILE_DIR/<node>.prof on shutdown (scripts/bench_graph.py --profile); empty: no profile
+    profile_dir: ''
     # α_m: gain of the visual→motor pathway, gradient step on ‖f(m) − T(oᵛ)‖² per trajectory (0: no control) [≥ 0 and ≤ 100; run time]
     alpha_m: 0.041666666666666664
     # intermittent control: correct only where ‖e‖²/2 > threshold [≥ 0 and ≤ 1e+06; run time]

@@ -4,6 +4,12 @@
   ros__parameters:
     # the run this node belongs to: it acts only on episode/start and episode/begin messages carrying this id (set by pcaif graph run); empty: accept any
     run_id: ''
+    # serve the parameter services (ros2 param, pcaif graph experiment's run-time changes); false saves their share of each step's CPU (scripts/bench_graph.py --no-param-services)
+    parameter_services: true
+    # rclpy's default QoS-event handlers on every publisher and subscription (each is one more waitable per wake-up); false: only the incompatible-QoS warning of the subscriptions
+    publisher_events: false
+    # write the cProfile of the node's spin to PROFILE_DIR/<node>.prof on shutdown (scripts/bench_graph.py --profile); empty: no profile
+    profile_dir: ''
     # T, steps per episode [integer in [1, 1000000]; run time]
     steps: 60
     # σ² of the perturbation N(0, σ²·I) added to the motor output [≥ 0 and ≤ 100; run time]

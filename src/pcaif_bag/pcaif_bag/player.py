@@ -27,8 +27,6 @@ import sys
 import time
 from typing import Any, Callable, Optional
 
-import rclpy
-from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
@@ -38,6 +36,7 @@ from pcaif_bag.errors import BagError
 from pcaif_bag.play_options import PlayOptions, add_arguments
 from pcaif_bag.recorded_episodes import recorded_episodes, restamp
 from pcaif_bag.typesupport import NS_PER_S, has_header, msg_class, qos_from_rosbags
+from pcaif_ros.process import RosProcess, flush_publishers
 from pcaif_ros.status import StatusError, StatusEvent, StatusMessage
 from pcaif_ros.topics import BY_KEY, resolve, topic
 
@@ -72,13 +71,14 @@ def select_topics(bag: Bag, opts: PlayOptions) -> dict[str, str]:
 
 
 class _Player:
-    def __init__(self, bag: Bag, opts: PlayOptions) -> None:
+    def __init__(self, bag: Bag, opts: PlayOptions, proc: RosProcess) -> None:
         self.bag = bag
         self.opts = opts
         self.mapping = select_topics(bag, opts)
         for t in self.mapping:
             msg_class(bag.topics[t])  # UnknownTypeError names the type
-        self.node = Node("pcaif_bag_player")
+        self.proc = proc
+        self.node = proc.node("pcaif_bag_player")
         self.log = self.node.get_logger()
         self.pubs = {}
         for src, dst in self.mapping.items():
@@ -89,10 +89,9 @@ class _Player:
                 qos = QoSProfile(depth=opts.qos_depth, reliability=ReliabilityPolicy.RELIABLE)
             self.pubs[src] = self.node.create_publisher(msg_class(bag.topics[src]), dst, qos)
         self.published = {t: 0 for t in self.mapping}
-        self.rclpy = rclpy
 
     def spin(self, seconds: float = 0.0) -> None:
-        self.rclpy.spin_once(self.node, timeout_sec=seconds)
+        self.proc.spin_once(seconds)
 
     def wait_for_subscribers(self, timeout: float) -> None:
         deadline = time.monotonic() + timeout
@@ -253,27 +252,18 @@ class _Player:
 
 
 def play(path: str, opts: PlayOptions, args: Optional[list[str]] = None) -> dict:
-    """Replay the bag; returns {topic: messages published}."""
-    own = not rclpy.ok()
-    if own:
-        rclpy.init(args=args)
-    try:
-        with Bag(path) as bag:
-            p = _Player(bag, opts)
-            try:
-                if not opts.lockstep:
-                    p.wait_for_subscribers(opts.wait_subscribers)
-                    p.play_timed()
-                else:
-                    p.play_lockstep()
-                for pub in p.pubs.values():  # reliable: let every subscriber take everything
-                    pub.wait_for_all_acked(rclpy.duration.Duration(seconds=5.0))
-                return {p.mapping[t]: n for t, n in p.published.items()}
-            finally:
-                p.node.destroy_node()
-    finally:
-        if own:
-            rclpy.try_shutdown()
+    """Replay the bag; returns {topic: messages published}. Its own rclpy process
+    (:mod:`pcaif_ros.process`; Ctrl-C stays the command's KeyboardInterrupt); at the end every
+    reliable subscriber gets everything (at most 5 s)."""
+    with RosProcess(args, signals=False) as proc, Bag(path) as bag:
+        p = _Player(bag, opts, proc)
+        if not opts.lockstep:
+            p.wait_for_subscribers(opts.wait_subscribers)
+            p.play_timed()
+        else:
+            p.play_lockstep()
+        flush_publishers(p.node, 5.0)
+        return {p.mapping[t]: n for t, n in p.published.items()}
 
 
 def run_cli(args) -> int:

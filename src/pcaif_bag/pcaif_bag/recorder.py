@@ -36,23 +36,18 @@ writer's next heartbeat, is not seen.)
 from __future__ import annotations
 
 import json
-import signal
 import sys
-import threading
 import time
 from dataclasses import dataclass
 from typing import Optional
 
-import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
-from rclpy.signals import SignalHandlerOptions
 
 from pcaif_bag.bag_sink import BagSink
 from pcaif_bag.topic_recorder import DEFAULT_EXCLUDE, Recorder
 from pcaif_bag.errors import BagError, RecorderError
-from pcaif_ros.executor import make_executor
-from pcaif_ros.lifetime import parent_gone
+from pcaif_ros.process import STOP_PARENT, RosProcess
 
 __all__ = ["main"]
 
@@ -81,18 +76,6 @@ class RecorderSettings:
     stamp: str
     depth: int
     period: float
-
-
-def _stop_on_signals() -> threading.Event:
-    """SIGINT and SIGTERM set the returned event: the recording loop ends and the bag is finalised."""
-    stop = threading.Event()
-
-    def on_signal(signum, frame):
-        stop.set()
-
-    signal.signal(signal.SIGINT, on_signal)
-    signal.signal(signal.SIGTERM, on_signal)
-    return stop
 
 
 def _declare_settings(node: Node) -> RecorderSettings:
@@ -135,14 +118,17 @@ def _open_bag(node: Node, settings: RecorderSettings) -> tuple[BagSink, Recorder
     return sink, rec
 
 
-def _record_until_stopped(executor, rec: Recorder, sink: BagSink, stop: threading.Event, period: float, log) -> None:
+def _record_until_stopped(proc: RosProcess, rec: Recorder, sink: BagSink, period: float, log) -> None:
     """Discover topics every ``period`` s and take messages, until a signal or a write error."""
     t_start = time.monotonic()
     next_discovery = 0.0
     warned_missing = False
-    orphaned, last_call = parent_gone(), None
-    while not stop.is_set() and sink.error is None:
-        if last_call is None and orphaned():
+    last_call = None
+    while sink.error is None:
+        why = proc.stopping
+        if why and why != STOP_PARENT:
+            break
+        if last_call is None and why == STOP_PARENT:
             # the nodes stop too, and send what they still have: record until they are gone
             log.warning("the graph runner that started this recorder is gone: finishing the bag once the "
                         "publishers have left")
@@ -156,7 +142,7 @@ def _record_until_stopped(executor, rec: Recorder, sink: BagSink, stop: threadin
             if rec.wanted and not warned_missing and now - t_start > 5.0 and rec.missing():
                 log.warning(f"still waiting for topics {rec.missing()}")
                 warned_missing = True
-        executor.spin_once(timeout_sec=min(0.05, period))
+        proc.spin_once(min(0.05, period))
 
 
 def _finish_recording(rec: Recorder, sink: BagSink, log) -> int:
@@ -189,31 +175,17 @@ def _close_bag(sink: BagSink, rec: Optional[Recorder], log, code: int) -> int:
     return code
 
 
-def _shutdown(executor, node: Node) -> None:
-    try:
-        if executor is not None:
-            executor.shutdown()  # lets go of the subscriptions' handles before they are destroyed
-        node.destroy_node()
-        rclpy.try_shutdown()
-    except Exception:
-        pass
-
-
 def run(args: Optional[list[str]] = None) -> int:
-    stop = _stop_on_signals()
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    node = Node("pcaif_bag_recorder", automatically_declare_parameters_from_overrides=False)
+    proc = RosProcess(args)
+    node = proc.node("pcaif_bag_recorder", automatically_declare_parameters_from_overrides=False)
     log = node.get_logger()
     sink: Optional[BagSink] = None
     rec: Optional[Recorder] = None
-    executor = None
     code = 0
     try:
         settings = _declare_settings(node)
         sink, rec = _open_bag(node, settings)
-        executor = make_executor()
-        executor.add_node(node)
-        _record_until_stopped(executor, rec, sink, stop, float(settings.period), log)
+        _record_until_stopped(proc, rec, sink, float(settings.period), log)
         code = _finish_recording(rec, sink, log)
     except BagError as exc:  # RecorderError, UnknownTypeError of a requested topic
         log.error(str(exc))  # the node logger writes to stderr (and /rosout)
@@ -224,7 +196,10 @@ def run(args: Optional[list[str]] = None) -> int:
     finally:
         if sink is not None:
             code = _close_bag(sink, rec, log, code)
-        _shutdown(executor, node)
+        try:
+            proc.close()
+        except Exception:  # the bag is finalised; a failing rclpy shutdown must not change its exit code
+            pass
     return code
 
 

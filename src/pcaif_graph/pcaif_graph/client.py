@@ -13,7 +13,6 @@ from dataclasses import dataclass, field
 from typing import Any, Mapping, Optional, Sequence
 
 import numpy as np
-import rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
@@ -22,7 +21,7 @@ from std_msgs.msg import String
 from pcaif_ros import topics
 from pcaif_ros.convert import stamp_ns
 from pcaif_ros.episodes import StartRequest
-from pcaif_ros.executor import make_executor
+from pcaif_ros.process import RosProcess
 from pcaif_ros.qos import EVENT_QOS, STEP_QOS
 from pcaif_ros.status import StatusError, StatusEvent, StatusMessage
 
@@ -74,11 +73,12 @@ class GraphClient:
                  name: str = "pcaif_graph_runner", domain_id: Optional[int] = None, run_id: str = "") -> None:
         # a context of its own: its ROS domain is the one asked for, whatever else this process
         # has initialised (a leftover default context would silently put the runner elsewhere)
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context, domain_id=domain_id)
-        self.node = Node(name, namespace="/" + namespace.strip("/"), context=self.context)
-        self.executor = make_executor(self.context)
-        self.executor.add_node(self.node)
+        # (pcaif_ros.process); the signals are the runner's (SIGINT, SIGTERM: KeyboardInterrupt)
+        self.process = RosProcess(domain_id=domain_id, signals=False, watch_parent=False)
+        self.context = self.process.context
+        self.node = self.process.add(Node(name, namespace="/" + namespace.strip("/"), context=self.context))
+        assert self.process.executor is not None
+        self.executor = self.process.executor
         self.namespace = "/" + namespace.strip("/")
         self.run_id = run_id
         self.foreign = 0  # status events and begins of other runs, ignored
@@ -213,7 +213,7 @@ class GraphClient:
         while not client.services_are_ready():
             if time.monotonic() > deadline:
                 raise GraphError(f"{self.namespace}/{node}: its parameter services are not available "
-                                 f"(started with PCAIF_NO_PARAM_SERVICES=1?)")
+                                 f"(started with parameter_services:=false?)")
             self.spin_for(0.02)
         future = client.set_parameters_atomically([Parameter(k, value=v) for k, v in values.items()])
         while not future.done():
@@ -308,10 +308,7 @@ class GraphClient:
         return res
 
     def close(self) -> None:
-        self.executor.remove_node(self.node)
-        self.node.destroy_node()
-        self.executor.shutdown()
-        rclpy.try_shutdown(context=self.context)
+        self.process.close()
 
 
 def _msg_class(type_: str):

@@ -12,7 +12,6 @@ import sys
 import time
 from typing import Optional, Sequence
 
-import rclpy
 import yaml
 from rclpy.node import Node
 from rclpy.parameter import Parameter, parameter_value_to_python
@@ -20,12 +19,15 @@ from rclpy.parameter_client import AsyncParameterClient
 from rclpy.executors import ExternalShutdownException
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
+from pcaif_ros.process import RosProcess
+
 __all__ = ["list_main", "echo_main", "param_main"]
 
 
-def _init(args: Sequence[str]):
-    rclpy.init(args=list(args))
-    return rclpy, Node(f"_ros2cli_{os.getpid()}")  # hidden, as the real CLI's node: not in `ros2 node list`
+def _init(args: Sequence[str]) -> tuple[RosProcess, Node]:
+    """The tool's process (:mod:`pcaif_ros.process`: SIGINT / SIGTERM end its loops) and node."""
+    proc = RosProcess(args, watch_parent=False)
+    return proc, proc.node(f"_ros2cli_{os.getpid()}")  # hidden, as the real CLI's node: not in `ros2 node list`
 
 
 def list_main(argv: Optional[Sequence[str]] = None) -> int:
@@ -33,16 +35,13 @@ def list_main(argv: Optional[Sequence[str]] = None) -> int:
     p.add_argument("-t", "--show-types", action="store_true")
     p.add_argument("--wait", type=float, default=1.0, help="seconds of discovery before listing (1.0)")
     a, ros_args = p.parse_known_args(argv)
-    rclpy, node = _init(ros_args)
+    proc, node = _init(ros_args)
     try:
-        end = time.monotonic() + a.wait
-        while time.monotonic() < end:
-            rclpy.spin_once(node, timeout_sec=0.05)
+        proc.spin_for(a.wait)
         for name, types in sorted(node.get_topic_names_and_types()):
             print(f"{name} [{', '.join(types)}]" if a.show_types else name)
     finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+        proc.close()
     return 0
 
 
@@ -72,13 +71,13 @@ def echo_main(argv: Optional[Sequence[str]] = None) -> int:
     p.add_argument("--timeout", type=float, default=0.0, help="give up after this many seconds (0: never)")
     p.add_argument("--best-effort", action="store_true", help="best-effort subscription (default reliable)")
     a, ros_args = p.parse_known_args(argv)
-    rclpy, node = _init(ros_args)
+    proc, node = _init(ros_args)
     count = 1 if a.once else a.count
     seen = 0
     t0 = time.monotonic()
     try:
         type_ = a.type
-        while type_ is None:
+        while type_ is None and not proc.stopping:
             for name, types in node.get_topic_names_and_types():
                 if name == a.topic and types:
                     type_ = types[0]
@@ -86,7 +85,9 @@ def echo_main(argv: Optional[Sequence[str]] = None) -> int:
                 if a.timeout and time.monotonic() - t0 > a.timeout:
                     print(f"ros2 topic echo: topic {a.topic} not found within {a.timeout} s", file=sys.stderr)
                     return 1
-                rclpy.spin_once(node, timeout_sec=0.1)
+                proc.spin_once(0.1)
+        if type_ is None:  # stopped by Ctrl-C / SIGTERM while waiting for the topic
+            return 0 if not count else 1
         pkg, _, name = type_.replace("/msg/", "//").partition("//")
         try:
             cls = getattr(importlib.import_module(f"{pkg}.msg"), name)
@@ -103,15 +104,12 @@ def echo_main(argv: Optional[Sequence[str]] = None) -> int:
             sys.stdout.flush()
 
         node.create_subscription(cls, a.topic, cb, qos)
-        while rclpy.ok() and not (count and seen >= count):
-            if a.timeout and time.monotonic() - t0 > a.timeout:
-                break
-            rclpy.spin_once(node, timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):  # Ctrl-C, or SIGTERM (rclpy's handler shuts down)
+        left = (lambda: a.timeout - (time.monotonic() - t0)) if a.timeout else (lambda: None)
+        proc.spin(until=lambda: bool(count and seen >= count), timeout=left())  # or Ctrl-C / SIGTERM
+    except ExternalShutdownException:
         pass
     finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+        proc.close()
     return 0 if (not count or seen >= count) else 1
 
 
@@ -135,16 +133,15 @@ def param_main(argv: Optional[Sequence[str]] = None) -> int:
             q.add_argument("value", help="YAML value, e.g. 0.02, true, '[1.0, 2.0]'")
         q.add_argument("--timeout", type=float, default=5.0, help="seconds to wait for the node (5)")
     a, ros_args = p.parse_known_args(argv)
-    rclpy, node = _init(ros_args)
+    proc, node = _init(ros_args)
     try:
-
         client = AsyncParameterClient(node, a.node)
         if not client.wait_for_services(timeout_sec=a.timeout):
             print(f"ros2 param: node {a.node} not found (no parameter services within {a.timeout} s)", file=sys.stderr)
             return 2
 
         def wait(future):
-            rclpy.spin_until_future_complete(node, future, timeout_sec=a.timeout)
+            proc.spin(until=future.done, timeout=a.timeout)
             if not future.done():
                 raise TimeoutError(f"{a.node} did not answer within {a.timeout} s")
             return future.result()
@@ -183,6 +180,5 @@ def param_main(argv: Optional[Sequence[str]] = None) -> int:
         print(f"ros2 param: {exc}", file=sys.stderr)
         return 2
     finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+        proc.close()
     return 0

@@ -6,44 +6,43 @@ from __future__ import annotations
 
 import cProfile
 import os
-import signal
-import time
 from typing import Any, Callable, Iterable, Optional, Protocol, cast
 
 import rclpy
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.duration import Duration
 from rclpy.event_handler import PublisherEventCallbacks, QoSRequestedIncompatibleQoSInfo, SubscriptionEventCallbacks
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.parameter_service import ParameterService
 from rclpy.publisher import Publisher
 from rclpy.subscription import Subscription
-from rclpy.signals import SignalHandlerOptions
+from rclpy.utilities import get_default_context
 from std_msgs.msg import String
 
 from pcaif_model.arm import Arm, ArmConfig
 from pcaif_ros import topics
 from pcaif_ros.convert import RejectCounter, Rejected
 from pcaif_ros.episodes import check_run_id
-from pcaif_ros.executor import make_executor
-from pcaif_ros.lifetime import parent_gone
+from pcaif_ros.process import FLUSH_TIMEOUT, STOP_PARENT, RosProcess, flush_publishers
 from pcaif_ros.node_parameters import NodeParameters
 from pcaif_ros.params import Params, StartupError, unknown_parameter
 from pcaif_ros.qos import EVENT_QOS
 from pcaif_ros.status import StatusEvent, StatusMessage
 
-__all__ = ["GraphNode", "run_node", "StartupError", "declare_arm"]
+__all__ = ["GraphNode", "run_node", "StartupError", "declare_arm", "flush_publishers"]
 
 
 class GraphNode(Node):
     """A node of the graph: Params helper ``self.params``, ``status()``, ``rejected()``."""
 
     def __init__(self, name: str) -> None:
-        fast = os.environ.get("PCAIF_NO_PARAM_SERVICES") == "1"
-        super().__init__(name, start_parameter_services=not fast)
+        super().__init__(name, start_parameter_services=False)  # started below unless parameter_services is false
         self.params = Params(self)
-        self.run_id = self.params.read(NodeParameters).run_id
+        self.process_options = self.params.read(NodeParameters)
+        self.run_id = self.process_options.run_id
+        if self.process_options.parameter_services:
+            self._parameter_service = ParameterService(self)
         try:
             check_run_id(self.run_id)
         except ValueError as exc:
@@ -132,8 +131,9 @@ class GraphNode(Node):
     def create_publisher(self, msg_type: Any, topic: str, qos_profile: Any, **kwargs: Any) -> Publisher:
         """Publishers without rclpy's default QoS-event handlers: each is a waitable the executor
         walks on every wake-up, and the graph's ~8 publishers per node made that a large part of a
-        step's cost. Incompatible QoS is still reported on the subscriber's side."""
-        if "event_callbacks" not in kwargs and os.environ.get("PCAIF_PUBLISHER_EVENTS") != "1":
+        step's cost. Incompatible QoS is still reported on the subscriber's side. The
+        ``publisher_events`` parameter restores rclpy's defaults."""
+        if "event_callbacks" not in kwargs and not self._publisher_events():
             kwargs["event_callbacks"] = PublisherEventCallbacks(use_default_callbacks=False)
         pub = super().create_publisher(msg_type, topic, qos_profile, **kwargs)
         self._track(pub)
@@ -143,7 +143,7 @@ class GraphNode(Node):
                             **kwargs: Any) -> Subscription:
         """Subscriptions keep one default QoS-event handler: incompatible QoS is logged (the useful
         one for users who subscribe with other QoS); the others are dropped like the publishers'."""
-        if "event_callbacks" not in kwargs and os.environ.get("PCAIF_PUBLISHER_EVENTS") != "1":
+        if "event_callbacks" not in kwargs and not self._publisher_events():
             log = self.get_logger()
 
             def incompatible(info: QoSRequestedIncompatibleQoSInfo) -> None:
@@ -155,6 +155,11 @@ class GraphNode(Node):
         sub = super().create_subscription(msg_type, topic, callback, qos_profile, **kwargs)
         self._track(sub)
         return sub
+
+    def _publisher_events(self) -> bool:
+        """The ``publisher_events`` parameter (false for rclpy's own endpoints, made before it is read)."""
+        options = self.__dict__.get("process_options")
+        return bool(options is not None and options.publisher_events)
 
     def _track(self, endpoint: Publisher | Subscription) -> None:
         # rclpy's own endpoints (parameter events, made inside Node.__init__) are not the graph's
@@ -215,78 +220,34 @@ def declare_arm(params: Params, v: ArmGeometry) -> Optional[Arm]:
         return None
 
 
-FLUSH_TIMEOUT = 5.0  # seconds a stopping node waits, in all, for its reliable readers to acknowledge
-
-
-def flush_publishers(node: Node, timeout: float) -> bool:
-    """Wait, at most ``timeout`` s in all, until every reliable subscriber (the recorder above all)
-    has acknowledged what this node published. A sample dropped on a loaded machine is resent
-    only after the writer's next heartbeat (readers acknowledge on heartbeats too: every 0.1 s
-    with the graph's ``dds_profile``, 3 s by Fast DDS's default); a node that exits at once takes
-    it with it. False when something stayed unacknowledged (logged)."""
-    deadline = time.monotonic() + timeout
-    for pub in list(node.publishers):
-        left = max(0.0, deadline - time.monotonic())
-        if not pub.wait_for_all_acked(Duration(seconds=left)):
-            node.get_logger().warning(f"{pub.topic_name}: not every subscriber acknowledged the last messages "
-                                      f"within {timeout:g} s of shutting down")
-            return False
-    return True
-
-
 def run_node(factory: Callable[[], GraphNode], args: Optional[list[str]] = None) -> int:
-    """rclpy.init, build the node, spin until Ctrl-C / SIGTERM / external shutdown, clean up.
-    Returns the exit status: 0, or 2 when the node refused to start (the reason is logged).
-
-    SIGINT and SIGTERM only set a flag that the spin loop checks (at most 0.1 s later): rclpy's
-    own handler would raise KeyboardInterrupt wherever the main thread is, and raised inside
-    rclpy's C++ message conversion it surfaces as a RuntimeError and a non-zero exit."""
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    stop: list[int] = []
-    previous = {sig: signal.signal(sig, lambda signum, frame: stop.append(signum))
-                for sig in (signal.SIGINT, signal.SIGTERM)}
-    node: Optional[GraphNode] = None
-    executor = None
+    """A node process (:class:`pcaif_ros.process.RosProcess`): build the node, spin until Ctrl-C /
+    SIGTERM / its parent runner is gone / external shutdown, flush its publishers, its
+    ``shutdown_hook``, clean up. Returns the exit status: 0, or 2 when the node refused to start
+    (the reason is logged). A node whose ``profile_dir`` parameter names a folder writes the
+    cProfile of its spin there (``<node>.prof``, scripts/bench_graph.py --profile)."""
+    proc = RosProcess(args, context=get_default_context())
     code = 0
+    node: Optional[GraphNode] = None
     try:
-        node = factory()
-        executor = make_executor()
-        executor.add_node(node)
-
-        orphaned = parent_gone()
-
-        def spin() -> None:
-            while not stop and rclpy.ok():
-                executor.spin_once(timeout_sec=0.1)
-                if orphaned():
-                    node.get_logger().warning("the graph runner that started this node is gone: shutting down")
-                    break
-
-        prof_dir = os.environ.get("PCAIF_PROFILE_DIR")
-        if prof_dir:  # profile the node's spin (scripts/bench_graph.py --profile)
-
+        node = proc.add(factory())
+        proc.on_close(node.shutdown_hook)
+        prof_dir = node.process_options.profile_dir
+        if prof_dir:
             prof = cProfile.Profile()
             try:
-                prof.runcall(spin)
+                why = prof.runcall(proc.spin)
             finally:
                 prof.dump_stats(os.path.join(prof_dir, f"{node.get_name()}.prof"))
         else:
-            spin()
+            why = proc.spin()
+        if why == STOP_PARENT:
+            node.get_logger().warning("the graph runner that started this node is gone: shutting down")
     except StartupError as exc:
         rclpy.logging.get_logger(getattr(factory, "node_name", "pcaif_graph")).error(f"refusing to start: {exc}")
         code = 2
     except ExternalShutdownException:
         pass
     finally:
-        if executor is not None:
-            executor.shutdown()  # lets go of the node's handles before the node is destroyed
-        if node is not None:
-            try:
-                flush_publishers(node, FLUSH_TIMEOUT)
-                node.shutdown_hook()
-            finally:
-                node.destroy_node()
-        rclpy.try_shutdown()
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
+        proc.close(flush=FLUSH_TIMEOUT if node is not None else 0.0)
     return code

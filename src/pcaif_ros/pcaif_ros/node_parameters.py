@@ -26,6 +26,14 @@ class NodeParameters:
 
     run_id: str = parameter("", "the run this node belongs to: it acts only on episode/start and episode/begin "
                             "messages carrying this id (set by pcaif graph run); empty: accept any")
+    parameter_services: bool = parameter(True, "serve the parameter services (ros2 param, pcaif graph experiment's "
+                                         "run-time changes); false saves their share of each step's CPU "
+                                         "(scripts/bench_graph.py --no-param-services)")
+    publisher_events: bool = parameter(False, "rclpy's default QoS-event handlers on every publisher and "
+                                       "subscription (each is one more waitable per wake-up); false: only the "
+                                       "incompatible-QoS warning of the subscriptions")
+    profile_dir: str = parameter("", "write the cProfile of the node's spin to PROFILE_DIR/<node>.prof on shutdown "
+                                 "(scripts/bench_graph.py --profile); empty: no profile")
 
 
 @dataclass(frozen=True)

@@ -28,23 +28,18 @@ message says which and why); 1 anything else.
 
 from __future__ import annotations
 
-import signal
 import sys
-import threading
 import time
 from dataclasses import dataclass
 from typing import Any, Callable, Optional
 
 import foxglove
-import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.signals import SignalHandlerOptions
 
 from pcaif_ros import topics
-from pcaif_ros.executor import make_executor
-from pcaif_ros.lifetime import parent_gone
+from pcaif_ros.process import STOP_PARENT, RosProcess
 
 from pcaif_viz.defaults import DEFAULT_HOST, DEFAULT_PORT
 from pcaif_viz.schemas import SchemaError, msg_class, ros2msg_schema
@@ -175,40 +170,26 @@ def declare_settings(node: Node) -> BridgeSettings:
     )
 
 
-def _stop_on_signals() -> threading.Event:
-    stop = threading.Event()
-    signal.signal(signal.SIGINT, lambda *a: stop.set())
-    signal.signal(signal.SIGTERM, lambda *a: stop.set())
-    return stop
-
-
 def run(args: Optional[list[str]] = None, settings: Optional[BridgeSettings] = None) -> int:
     """The bridge until SIGINT / SIGTERM (``settings``: instead of the node's parameters)."""
-    stop = _stop_on_signals()
-    context = rclpy.Context()
-    rclpy.init(args=args, context=context, signal_handler_options=SignalHandlerOptions.NO)
-    node = Node("pcaif_viz", context=context)
+    proc = RosProcess(args)
+    node = proc.node("pcaif_viz")
     log = node.get_logger()
-    executor = None
     bridge: Optional[FoxgloveBridge] = None
     code = 0
     try:
         bridge = FoxgloveBridge(node, settings or declare_settings(node))
         log.info(f"serving {len(bridge.channels)} topics of {bridge.settings.namespace} on {bridge.url} "
                  f"(Foxglove: Open connection → Foxglove WebSocket → {bridge.url})")
-        executor = make_executor(context)
-        executor.add_node(node)
         next_discovery = 0.0
-        orphaned = parent_gone()
-        while not stop.is_set():
-            if orphaned():
-                log.warning("the graph runner that started this bridge is gone: stopping")
-                break
+        while not (why := proc.stopping):
             now = time.monotonic()
             if now >= next_discovery:
                 bridge.discover()
                 next_discovery = now + float(bridge.settings.discovery_period)
-            executor.spin_once(timeout_sec=0.05)
+            proc.spin_once(0.05)
+        if why == STOP_PARENT:
+            log.warning("the graph runner that started this bridge is gone: stopping")
         log.info(f"stopping: {bridge.forwarded} messages forwarded")
     except BridgeError as exc:
         log.error(str(exc))
@@ -219,10 +200,7 @@ def run(args: Optional[list[str]] = None, settings: Optional[BridgeSettings] = N
     finally:
         if bridge is not None:
             bridge.close()
-        if executor is not None:
-            executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown(context=context)
+        proc.close()
     return code
 
 
