@@ -280,11 +280,11 @@ def test_a_port_in_use_is_a_clear_error_and_a_non_zero_exit(built, tmp_path):
                                 "--visual", str(vp), "--motor", str(mp), "--steps", "10", "--python",
                                 "--foxglove", str(port), "--metrics", str(tmp_path / "m.json")],
                                env=_env(), capture_output=True, text=True, timeout=120, cwd=ROOT)
-    assert graph.returncode == 3, graph.stderr
-    assert "node pcaif_viz refused to start" in graph.stderr and "in use" in graph.stderr, graph.stderr
-    m = json.loads((tmp_path / "m.json").read_text())
-    assert m["episodes"] == 0 and all(code in (0, -2, 130) for n, code in m["node_exit_codes"].items()
-                                      if n != "pcaif_viz"), m["node_exit_codes"]
+    # refused before anything starts (exit 2, nothing written); a port taken after this check is the
+    # bridge's refusal (exit 3, "node pcaif_viz refused to start")
+    assert graph.returncode == 2, graph.stderr
+    assert f"--foxglove {port}: cannot serve on 127.0.0.1:{port}: Address already in use" in graph.stderr, graph.stderr
+    assert not (tmp_path / "m.json").exists()
     bad = subprocess.run([sys.executable, "-m", "pcaif_apps.cli", "graph", "run", "--letters", "a",
                           "--foxglove", "70000"], env=_env(), capture_output=True, text=True, timeout=60)
     assert bad.returncode == 2 and "a port is in [1, 65535]" in bad.stderr, bad.stderr

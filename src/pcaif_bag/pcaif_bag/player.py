@@ -255,7 +255,7 @@ def play(path: str, opts: PlayOptions, args: Optional[list[str]] = None) -> dict
     """Replay the bag; returns {topic: messages published}. Its own rclpy process
     (:mod:`pcaif_ros.process`; Ctrl-C stays the command's KeyboardInterrupt); at the end every
     reliable subscriber gets everything (at most 5 s)."""
-    with RosProcess(args, signals=False) as proc, Bag(path) as bag:
+    with RosProcess(args, signals="rclpy") as proc, Bag(path) as bag:
         p = _Player(bag, opts, proc)
         if not opts.lockstep:
             p.wait_for_subscribers(opts.wait_subscribers)

@@ -73,8 +73,8 @@ class GraphClient:
                  name: str = "pcaif_graph_runner", domain_id: Optional[int] = None, run_id: str = "") -> None:
         # a context of its own: its ROS domain is the one asked for, whatever else this process
         # has initialised (a leftover default context would silently put the runner elsewhere)
-        # (pcaif_ros.process); the signals are the runner's (SIGINT, SIGTERM: KeyboardInterrupt)
-        self.process = RosProcess(domain_id=domain_id, signals=False, watch_parent=False)
+        # (pcaif_ros.process); Ctrl-C is the runner's KeyboardInterrupt, through rclpy's handler
+        self.process = RosProcess(domain_id=domain_id, signals="rclpy", watch_parent=False)
         self.context = self.process.context
         self.node = self.process.add(Node(name, namespace="/" + namespace.strip("/"), context=self.context))
         assert self.process.executor is not None

@@ -15,6 +15,8 @@ flush, shutdown, signals, parent watch.
   which the spin loops check at least every ``period``; rclpy's own handler would raise
   KeyboardInterrupt wherever the main thread is (inside rclpy's C++ message conversion it surfaces
   as a RuntimeError and a non-zero exit). The handlers before are restored on close.
+  ``signals="rclpy"``: rclpy's handlers (a process whose Ctrl-C is a KeyboardInterrupt of its own
+  command: the runner's client, the bag player); ``False``: none installed.
 - **Parent watch** (``watch_parent=True``): a process started by the graph runner stops when the
   runner is gone (:mod:`pcaif_ros.lifetime`).
 - **Executor**: :func:`pcaif_ros.executor.make_executor` (``PCAIF_EXECUTOR`` chooses it).
@@ -29,7 +31,7 @@ import signal
 import threading
 import time
 from types import FrameType, TracebackType
-from typing import Any, Callable, Optional, Sequence, TypeVar
+from typing import Any, Callable, Optional, Sequence, TypeVar, Union
 
 import rclpy
 from rclpy.context import Context
@@ -67,14 +69,14 @@ def flush_publishers(node: Node, timeout: float) -> bool:
 
 class RosProcess:
     def __init__(self, args: Optional[Sequence[str]] = None, *, domain_id: Optional[int] = None,
-                 signals: bool = True, watch_parent: bool = True, executor: bool = True,
+                 signals: Union[bool, str] = True, watch_parent: bool = True, executor: bool = True,
                  context: Optional[Context] = None) -> None:
         self.context = Context() if context is None else context
         rclpy.init(args=None if args is None else list(args), context=self.context, domain_id=domain_id,
-                   signal_handler_options=SignalHandlerOptions.NO)
+                   signal_handler_options=SignalHandlerOptions.ALL if signals == "rclpy" else SignalHandlerOptions.NO)
         self._stop: list[str] = []
         self._previous: dict[int, Any] = {}
-        if signals and threading.current_thread() is threading.main_thread():
+        if signals is True and threading.current_thread() is threading.main_thread():
             for sig in (signal.SIGINT, signal.SIGTERM):
                 self._previous[sig] = signal.signal(sig, self._on_signal)
         self._orphaned: Callable[[], bool] = parent_gone() if watch_parent else (lambda: False)
