@@ -194,6 +194,7 @@ BAD = [
     ("arm_sim_node", ["-p", "sensor_delay:=-2"], "sensor_delay"),
     ("motor_pcrnn_node", ["-p", "learn:=true"], "learn: renamed: learning is spelled mode:=learn on both PC-RNN nodes"),
     ("arm_sim_node", ["-p", "sigma2:=.nan"], "sigma2: Invalid parameter value (nan)"),
+    ("arm_sim_node", ["-p", "sigma2"], "bad ROS arguments: Couldn't parse parameter override rule: '-p sigma2'"),
 ]
 
 
@@ -206,7 +207,7 @@ def test_bad_parameters_are_refused_at_startup(pkg, args, reason, tmp_path):
                        text=True, timeout=30)
     assert p.returncode == 2, p.stdout + p.stderr
     text = p.stdout + p.stderr
-    assert "refusing to start" in text and reason in text, text
+    assert "refusing to start" in text and reason in text and "Traceback" not in text, text
 
 
 def test_a_node_warns_about_overrides_it_does_not_declare_and_runs(tmp_path):

@@ -24,7 +24,7 @@ from pcaif_model.arm import Arm, ArmConfig
 from pcaif_ros import topics
 from pcaif_ros.convert import RejectCounter, Rejected
 from pcaif_ros.episodes import check_run_id
-from pcaif_ros.process import FLUSH_TIMEOUT, STOP_PARENT, RosProcess, flush_publishers
+from pcaif_ros.process import FLUSH_TIMEOUT, STOP_PARENT, RosArgumentsError, RosProcess, flush_publishers
 from pcaif_ros.node_parameters import NodeParameters
 from pcaif_ros.params import Params, StartupError, unknown_parameter
 from pcaif_ros.qos import EVENT_QOS
@@ -226,7 +226,11 @@ def run_node(factory: Callable[[], GraphNode], args: Optional[list[str]] = None)
     ``shutdown_hook``, clean up. Returns the exit status: 0, or 2 when the node refused to start
     (the reason is logged). A node whose ``profile_dir`` parameter names a folder writes the
     cProfile of its spin there (``<node>.prof``, scripts/bench_graph.py --profile)."""
-    proc = RosProcess(args, context=get_default_context())
+    try:
+        proc = RosProcess(args, context=get_default_context())
+    except RosArgumentsError as exc:
+        rclpy.logging.get_logger(getattr(factory, "node_name", "pcaif_graph")).error(f"refusing to start: {exc}")
+        return 2
     code = 0
     node: Optional[GraphNode] = None
     try:

@@ -42,7 +42,7 @@ from rclpy.signals import SignalHandlerOptions
 from pcaif_ros.executor import make_executor
 from pcaif_ros.lifetime import parent_gone
 
-__all__ = ["RosProcess", "flush_publishers", "FLUSH_TIMEOUT", "STOP_SIGNAL", "STOP_PARENT", "STOP_SHUTDOWN",
+__all__ = ["RosProcess", "RosArgumentsError", "flush_publishers", "FLUSH_TIMEOUT", "STOP_SIGNAL", "STOP_PARENT", "STOP_SHUTDOWN",
            "STOP_DONE", "STOP_TIMEOUT"]
 
 FLUSH_TIMEOUT = 5.0  # seconds a stopping node waits, in all, for its reliable readers to acknowledge
@@ -67,13 +67,28 @@ def flush_publishers(node: Node, timeout: float) -> bool:
     return True
 
 
+class RosArgumentsError(ValueError):
+    """rcl refused the process's ROS arguments (``--ros-args ...``); the message says which."""
+
+
+def _rcl_reason(exc: RuntimeError) -> str:
+    """rcl's message without its source locations: "Couldn't parse parameter override rule:
+    '-p sigma2'" (and what ROS arguments look like)."""
+    text = str(exc).removeprefix("failed to initialize rcl: ")
+    text = text.split(". Error:", 1)[0].split(", at /", 1)[0]
+    return f"bad ROS arguments: {text} (a parameter is -p NAME:=VALUE, a remapping -r FROM:=TO)"
+
+
 class RosProcess:
     def __init__(self, args: Optional[Sequence[str]] = None, *, domain_id: Optional[int] = None,
                  signals: Union[bool, str] = True, watch_parent: bool = True, executor: bool = True,
                  context: Optional[Context] = None) -> None:
         self.context = Context() if context is None else context
-        rclpy.init(args=None if args is None else list(args), context=self.context, domain_id=domain_id,
-                   signal_handler_options=SignalHandlerOptions.ALL if signals == "rclpy" else SignalHandlerOptions.NO)
+        try:
+            rclpy.init(args=None if args is None else list(args), context=self.context, domain_id=domain_id,
+                       signal_handler_options=SignalHandlerOptions.ALL if signals == "rclpy" else SignalHandlerOptions.NO)
+        except RuntimeError as exc:  # rcl's RCLError: e.g. `-p sigma2` without :=VALUE
+            raise RosArgumentsError(_rcl_reason(exc)) from None
         self._stop: list[str] = []
         self._previous: dict[int, Any] = {}
         if signals is True and threading.current_thread() is threading.main_thread():
