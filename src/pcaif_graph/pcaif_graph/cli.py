@@ -1,4 +1,5 @@
-"""``pcaif graph``: run the four-node graph (``run``), print the topic table (``topics``).
+"""``pcaif graph``: run the four-node graph (``run``), print the topic table (``topics``) and the
+nodes' parameters (``params``).
 
 ``pcaif graph experiment perturbation|impairment`` runs a paper experiment in-process, through the
 graph (recorded to a bag) and from the bag, and checks they give the same numbers
@@ -10,10 +11,13 @@ between them is matched, runs one episode per letter in order, writes the metric
 the nodes with SIGINT. ``--nodes`` starts only some of them (the others run elsewhere, with the
 same ``--run-id``; ``--serve`` keeps them up without a runner: a graph on two hosts,
 docs/two_hosts.md). Exit status: 0 all episodes done; 1 an episode failed (timeout, abort) but
-the graph stayed up; 3 a node died or refused to start; 2 bad arguments; 5 another graph already
-uses the namespace in this ROS domain (nothing was started; use ``--namespace``); 130 interrupted.
+the graph stayed up; 3 a node died or refused to start; 2 bad arguments, parameters or outputs,
+checked before anything starts (:func:`pcaif_graph.run.build_params`, :mod:`pcaif_graph.preflight`);
+5 another graph already uses the namespace in this ROS domain (nothing was started; use
+``--namespace``); 130 interrupted. ``--quiet`` silences progress, never a warning or an error.
 ``--foxglove [PORT]`` also serves every topic to the Foxglove app (:mod:`pcaif_graph.liveview`); a port
-that cannot be bound is a start-up failure (exit 3, with the bridge's reason).
+in use is refused before start (exit 2); one the bridge still cannot bind is a start-up failure
+(exit 3, with the bridge's reason).
 """
 
 from __future__ import annotations
@@ -27,6 +31,13 @@ from pcaif_apps.experiments import RUNNER_EXPERIMENTS, Context
 from pcaif_ros import topics
 
 from pcaif_viz.defaults import DEFAULT_HOST, DEFAULT_PORT
+from pcaif_model.parameters import spec_of
+from pcaif_ros.node_parameters import PCRNNNodeParameters
+from arm_sim_node.parameters import ArmSimParameters
+
+from pcaif_graph.preflight import DISCOVERY_WAIT
+from pcaif_graph.node_parameters import NODE_PARAMETERS
+from pcaif_graph.parameter_docs import markdown_table, markdown_tables
 
 __all__ = ["register_commands", "add_arguments", "run"]
 
@@ -50,12 +61,17 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     r.add_argument("--params", help="ROS params file (sections per node name, or /**) applied before the options")
     r.add_argument("--learn", choices=("none", "motor", "visual", "both"), default="none",
                    help="online learning in the graph: motor node, visual node (mode learn), or both")
-    r.add_argument("--schedule", choices=("online", "episode"), help="learning schedule (default: the nodes' online)")
+    schedule = spec_of(PCRNNNodeParameters, "schedule")
+    r.add_argument("--schedule", choices=schedule.range.choices,
+                   help=f"learning schedule of the learning nodes (default: the nodes' {schedule.default})")
     r.add_argument("--save-motor", help="write the motor model learned in the graph here on shutdown")
     r.add_argument("--save-visual", help="write the visual model learned in the graph here on shutdown")
-    r.add_argument("--steps", type=int, help="T, steps per episode (arm_sim steps; default 60)")
+    r.add_argument("--steps", type=int, help=f"T, steps per episode (arm_sim steps; default "
+                   f"{spec_of(ArmSimParameters, 'steps').default})")
     r.add_argument("--set", action="append", default=[], metavar="NODE.PARAM=VALUE",
-                   help="any node parameter, e.g. aif_controller.alpha_m=0.1 (YAML value), repeatable")
+                   help="any node parameter, e.g. aif_controller.alpha_m=0.1 (YAML value), repeatable; an unknown "
+                        "node or parameter or a bad value is refused before anything starts (pcaif graph params "
+                        "lists them)")
     r.add_argument("--metrics", help="metrics JSON to write")
     r.add_argument("--bag", help="record the run into this rosbag2 directory (the pcaif_bag recorder)")
     r.add_argument("--foxglove", nargs="?", type=_port, const=DEFAULT_PORT, metavar="PORT",
@@ -64,9 +80,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     r.add_argument("--foxglove-host", default=DEFAULT_HOST, metavar="HOST",
                    help=f"address the live view binds ({DEFAULT_HOST}: this machine only; 0.0.0.0: every interface)")
     r.add_argument("--namespace", default="/pcaif", help="namespace of the graph's nodes and topics (/pcaif)")
-    r.add_argument("--discovery-wait", type=float, default=2.0,
-                   help="seconds of ROS discovery to find another graph in the namespace before starting (exit 5 "
-                        "if there is one; 0: no check)")
+    r.add_argument("--discovery-wait", type=float, default=DISCOVERY_WAIT,
+                   help=f"seconds of ROS discovery to find another graph in the namespace before starting (exit 5 "
+                        f"if there is one; 0: no check; default {DISCOVERY_WAIT:g}: a node with Fast DDS's defaults "
+                        "announces itself every 3 s)")
     r.add_argument("--episode-timeout", type=float, default=60.0, help="seconds an episode may take at most")
     r.add_argument("--startup-timeout", type=float, default=60.0, help="seconds for the nodes to come up")
     r.add_argument("--python", action="store_true", help="start the nodes with python -m even when built")
@@ -81,7 +98,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    "every part of a graph split with --nodes")
     r.add_argument("--serve", action="store_true",
                    help="start the --nodes and keep them up for a runner elsewhere (no episodes) until SIGINT/SIGTERM")
-    r.add_argument("--quiet", action="store_true")
+    r.add_argument("--quiet", action="store_true",
+                   help="no progress lines (nodes starting, episodes); errors and refusals are still printed")
     e = sub.add_parser("experiment", help="run a paper experiment in-process, through the graph (recorded to a bag) "
                        "and from the bag, and check the three give the same numbers")
     e.add_argument("name", choices=RUNNER_EXPERIMENTS, help="the experiment (fig. 8 / fig. 12 / precision weighting)")
@@ -95,6 +113,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     e.add_argument("--data", help="data set file (default: ../shared/data or $PCAIF_DATA)")
     e.add_argument("--tolerance", type=float, default=1e-9, help="largest accepted |difference| of any number")
     e.add_argument("--python", action="store_true", help="start the nodes with python -m even when built")
+    pp = sub.add_parser("params", help="print the nodes' parameters (markdown: default, range, run time, meaning)")
+    pp.add_argument("node", nargs="?", choices=tuple(NODE_PARAMETERS), help="only this node's")
     t = sub.add_parser("topics", help="print the topic table (markdown)")
     t.add_argument("--namespace", default="", help="resolve names under this namespace")
 
@@ -116,6 +136,9 @@ def run(args) -> int:
                 print(f"{name}\t{type_}")
         else:
             print(topics.markdown_table())
+        return 0
+    if args.graph_command == "params":
+        print(markdown_table(args.node) if args.node else markdown_tables())
         return 0
     if args.graph_command == "experiment":
         return run_graph_experiment(args)
