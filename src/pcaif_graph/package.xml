@@ -14,6 +14,8 @@
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>
+  <exec_depend>action_msgs</exec_depend>
+  <exec_depend>pcaif_interfaces</exec_depend>
   <exec_depend>pcaif_model</exec_depend>
   <exec_depend>pcaif_apps</exec_depend>
   <exec_depend>pcaif_ros</exec_depend>

@@ -19,6 +19,7 @@ setup(
     license="GPL-3.0-only",
     entry_points={
         "pcaif.commands": ["graph = pcaif_graph.cli:register_commands"],
-        "console_scripts": ["topic_echo = pcaif_graph.tools:echo_main", "topic_list = pcaif_graph.tools:list_main"],
+        "console_scripts": ["topic_echo = pcaif_graph.tools:echo_main", "topic_list = pcaif_graph.tools:list_main",
+                            "episode_server = pcaif_graph.episode_server:main"],
     },
 )

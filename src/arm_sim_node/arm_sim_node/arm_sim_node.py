@@ -1,6 +1,7 @@
 """arm_sim node: the 3-DoF planar arm (a thin adapter over ``pcaif_model.episode.ArmSimulator``).
 
-It owns time and episodes. On episode/start ("b", "b 4" or "b 4 run=ID"; with a ``run_id``
+It owns time and episodes. On episode/start ("b", "b 4" or "b 4 run=ID", optionally "steps=N" for an
+episode of N steps instead of ``steps``; with a ``run_id``
 parameter set, only a start carrying that id is acted on, any other is rejected) it draws the episode's disturbances
 (the paper's N(0, σ²·I) added to the motor output for t > t₀, seeded by [seed, episode]; σ², t₀,
 seed, the kind, T and the body's link lengths can be set between episodes), chooses
@@ -11,7 +12,8 @@ arm/joint_states, arm/pen, arm/pen_trace and the pen sensor's reading of step t 
 arm/pen_measured (noise σ = ``sensor_sigma`` seeded by [sensor_seed, episode], k = ``sensor_delay``;
 stamped with the step it belongs to: :mod:`pcaif_model.sensing`). After the last step: a ``done`` status with the
 per-step latencies. An m*ₜ with a stamp of no step of its episodes (or of a step ahead of the
-lockstep) is foreign and rejected. No m*ₜ within ``timeout``: the episode is aborted (``aborted`` status, error log).
+lockstep) is foreign and rejected. No m*ₜ within ``timeout``: the episode is aborted (``aborted`` status, error log);
+so is the running episode named by an episode/cancel ("4" or "4 run=ID"; reason: cancelled).
 """
 
 from __future__ import annotations
@@ -30,7 +32,7 @@ from pcaif_model.episode import ArmSimulator, PerturbationConfig
 from pcaif_model.sensing import PenSensor, SensorConfig
 from pcaif_ros import topics
 from pcaif_ros.convert import joint_names, stamp_ns, to_time, vector_in, LineStripOut, PointOut, Rejected, VectorOut
-from pcaif_ros.episodes import EpisodeInfo, EpisodeStamps, StartRequest
+from pcaif_ros.episodes import CancelRequest, EpisodeInfo, EpisodeStamps, StartRequest
 from pcaif_ros.node_base import declare_arm, run_node, GraphNode
 from pcaif_ros.params import StartupError
 from pcaif_ros.qos import EVENT_QOS, STEP_QOS
@@ -94,6 +96,7 @@ class ArmSimNode(GraphNode):
         self.pub_marker = self.create_publisher(type(self.marker.msg), topics.topic("pen_marker").name, STEP_QOS)
         self.pub_begin = self.create_publisher(String, topics.topic("begin").name, EVENT_QOS)
         self.create_subscription(String, topics.topic("start").name, self._on_start, EVENT_QOS)
+        self.create_subscription(String, topics.topic("cancel").name, self._on_cancel, EVENT_QOS)
         self.create_subscription(JointState, topics.topic("m_star").name, self._on_m_star, STEP_QOS)
         self.create_timer(min(0.1, self.timeout / 4.0), self._check_timeout)
         self.info: Optional[EpisodeInfo] = None
@@ -156,21 +159,32 @@ class ArmSimNode(GraphNode):
         episode = self.counter if index is None else index
         self.counter = episode + 1
         stamp0 = max(self.get_clock().now().nanoseconds, self.last_end_ns)
-        info = EpisodeInfo(episode=episode, letter=letter, steps=self.steps, stamp0_ns=stamp0, dt_ns=self.dt_ns,
+        steps = self.steps if start.steps is None else start.steps
+        info = EpisodeInfo(episode=episode, letter=letter, steps=steps, stamp0_ns=stamp0, dt_ns=self.dt_ns,
                            run_id=self.run_id)
         self.stamps.begin(info)
-        self.plant.begin([episode], self.steps)
-        self.sensor.begin([episode], self.steps)
+        self.plant.begin([episode], steps)
+        self.sensor.begin([episode], steps)
         self.readings = []
         self.info, self.t = info, 0
         self.last_end_ns = info.end_ns
         self.marker.reset()
         self.latency_us: list[int] = []
         self.pub_begin.publish(String(data=info.to_json()))
-        self.status(StatusEvent.BEGIN, episode=episode, letter=letter, steps=self.steps, stamp0_ns=stamp0, dt_ns=self.dt_ns)
-        self.get_logger().info(f"episode {episode}: letter '{letter}', {self.steps} steps")
+        self.status(StatusEvent.BEGIN, episode=episode, letter=letter, steps=steps, stamp0_ns=stamp0, dt_ns=self.dt_ns)
+        self.get_logger().info(f"episode {episode}: letter '{letter}', {steps} steps")
         self.wall0 = time.monotonic()
         self._tick()
+
+    def _on_cancel(self, msg: String) -> None:
+        try:
+            cancel = CancelRequest.parse(msg.data)
+        except ValueError as exc:
+            self.get_logger().error(str(exc))
+            self.status(StatusEvent.ERROR, reason=str(exc))
+            return
+        if self.owns("cancel", cancel.run_id) and self.info is not None and self.info.episode == cancel.episode:
+            self._abort("cancelled")
 
     def _tick(self) -> None:
         """Publish pₜ, the tick of step t."""

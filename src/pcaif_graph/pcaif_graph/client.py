@@ -1,4 +1,5 @@
-"""The runner's own node: it sends ``episode/start``, follows ``episode/begin`` / ``episode/status``,
+"""The runner's own node: it sends ``episode/start`` (or, given a :attr:`GraphClient.writer`, a
+goal of the ``write`` action, whose server sends it), follows ``episode/begin`` / ``episode/status``,
 collects the signals the metrics need, and sets the nodes' run-time parameters. Its starts carry
 its run id; status events and begins of other runs (another graph in the same ROS domain and
 namespace) are set aside, not used.
@@ -10,7 +11,7 @@ import importlib
 import json
 import time
 from dataclasses import dataclass, field
-from typing import Any, Mapping, Optional, Sequence
+from typing import TYPE_CHECKING, Any, Mapping, Optional, Sequence
 
 import numpy as np
 import rclpy
@@ -27,6 +28,9 @@ from pcaif_ros.qos import EVENT_QOS, STEP_QOS
 from pcaif_ros.status import StatusError, StatusEvent, StatusMessage
 
 from pcaif_graph.processes import NODES, GraphError, GraphProcesses, NodeDied
+
+if TYPE_CHECKING:
+    from pcaif_graph.writer import LetterWriter
 
 __all__ = ["EpisodeResult", "GraphClient"]
 
@@ -45,6 +49,7 @@ class EpisodeResult:
     lost: int = 0
     lost_by_topic: dict = field(default_factory=dict)  # listened key -> messages that did not arrive
     summary: Mapping[str, Any] = field(default_factory=dict)  # the controller's episode summary
+    result: Any = None  # the write action's result (a WriteLetter.Result) when the episode was a goal
 
     def tracking_error(self) -> Optional[float]:
         """Mean ‖eₜ‖ = mean ‖oᵐₜ − T(oᵛₜ)‖: how far the motor prediction is from the visual goal
@@ -89,6 +94,9 @@ class GraphClient:
         self.node.create_subscription(String, topics.topic("begin").name, self._on_begin, EVENT_QOS)
         self._param_clients: dict = {}
         self.listen = tuple(listen)
+        self.writer: Optional[LetterWriter] = None  # set: episodes are goals of the write action
+        self.steps = 60  # T of a goal (the arm's steps): pcaif graph run sets the arm's
+        self.recognise = False  # goals ask for recognition (the visual node runs in mode infer)
         self._buf: dict[str, dict[int, np.ndarray]] = {k: {} for k in self.listen}
         # the topics this client reads: the graph is up when their writers have matched it too
         self.reads = {topics.resolve(topics.topic(k).name, self.namespace) for k in ("status", "begin", *self.listen)}
@@ -229,7 +237,10 @@ class GraphClient:
         for buf in self._buf.values():
             buf.clear()
         first_event, first_begin = len(self.events), len(self.begins)
-        self.start(letter, index)
+        if self.writer is not None:
+            self.writer.send(letter, index, self.steps, recognise=self.recognise)
+        else:
+            self.start(letter, index)
         t0 = time.monotonic()
         done: dict[str, StatusMessage] = {}
         res = EpisodeResult(episode=index, letter=letter, ok=False)
@@ -258,6 +269,11 @@ class GraphClient:
                     if others:
                         res.reason += " | " + " | ".join(others)
                     return res
+            result = self.writer.poll() if self.writer is not None else None
+            if result is not None and result.aborted_reason:
+                res.events, res.result = self.events[first_event:], result
+                res.reason = f"episode {index} ('{letter}'): {result.aborted_reason}"
+                return res
             if len(done) == len(need):
                 break
             if time.monotonic() - t0 > timeout:
@@ -272,6 +288,8 @@ class GraphClient:
         res.latency_us = list(arm.get("latency_us", []))
         res.events = self.events[first_event:]
         res.summary = done.get("aif_controller", {})
+        if self.writer is not None:
+            res.result = self.writer.wait(10.0)
         # this start's begin (episode indices repeat across runs; begin and the done reports come
         # from different writers, so the begin may arrive after them)
         deadline = time.monotonic() + (5.0 if self.listen else 0.0)

@@ -21,7 +21,7 @@ from pcaif_ros.lifetime import adopt
 
 from pcaif_graph.params_file import write_params
 
-__all__ = ["NODES", "RECORDER", "BRIDGE", "OBSERVER_NODES", "GraphError", "NodeDied", "project_root", "install_dir", "install_env", "node_command",
+__all__ = ["NODES", "RECORDER", "BRIDGE", "EPISODE_SERVER", "OBSERVER_NODES", "GraphError", "NodeDied", "project_root", "install_dir", "install_env", "node_command",
            "stale_install", "GraphProcesses"]
 
 # node name -> (package, executable)
@@ -35,6 +35,7 @@ NODES = {
 
 RECORDER = ("pcaif_bag", "recorder", "pcaif_bag.recorder")
 BRIDGE = ("pcaif_viz", "bridge", "pcaif_viz.bridge")  # the live view (Foxglove WebSocket)
+EPISODE_SERVER = ("pcaif_graph", "episode_server", "pcaif_graph.episode_server")  # the write action
 # node names of the observers (recorder, live view bridge) as the runner or their own defaults
 # name them: they read the graph's topics (episode/start included) without being part of a graph
 OBSERVER_NODES = ("pcaif_recorder", "pcaif_bag_recorder", "pcaif_viz")

@@ -1,5 +1,6 @@
-"""``pcaif graph run``: the node parameters from the options and params files, the graph started,
-one episode per letter, the metrics of the run (exit status: see :mod:`pcaif_graph.cli`)."""
+"""``pcaif graph run``: the node parameters from the options and params files, the graph started
+with its episode server, one goal of the ``write`` action per letter, the metrics of the run (exit
+status: see :mod:`pcaif_graph.cli`)."""
 
 from __future__ import annotations
 
@@ -28,6 +29,7 @@ from pcaif_graph.namespace_guard import NAMESPACE_IN_USE, NamespaceInUse, refuse
 from pcaif_graph.params_file import merge_user_params
 from pcaif_graph.processes import NODES, GraphError, GraphProcesses, NodeDied, stale_install
 from pcaif_graph.recording import start_recorder
+from pcaif_graph.writer import LetterWriter, start_episode_server
 
 
 __all__ = ["build_params", "summarise", "run_graph", "split_nodes"]
@@ -174,6 +176,14 @@ def recognition(results, letters: tuple[str, ...]) -> dict:
             "recognition": per}
 
 
+def _goal_result(result) -> dict | None:
+    """The write action's result as JSON (NaN: None), None for an episode that was no goal."""
+    if result is None:
+        return None
+    out = {k: getattr(result, k) for k in result.get_fields_and_field_types()}
+    return {k: None if isinstance(v, float) and not math.isfinite(v) else v for k, v in out.items()}
+
+
 def summarise(results, wall_total: float, extra: dict | None = None) -> dict:
     ok = [r for r in results if r.ok]
     steps = sum(r.steps for r in ok)
@@ -204,7 +214,7 @@ def summarise(results, wall_total: float, extra: dict | None = None) -> dict:
         "per_episode": [
             {"episode": r.episode, "letter": r.letter, "ok": r.ok, "steps": r.steps, "wall_s": r.wall_s,
              "steps_per_second": r.steps / r.wall_s if r.wall_s else 0.0, "tracking_error": r.tracking_error(),
-             "pen_error": r.pen_error(), "lost": r.lost, "error": r.reason or None}
+             "pen_error": r.pen_error(), "lost": r.lost, "error": r.reason or None, "goal_result": _goal_result(r.result)}
             for r in results
         ],
     }
@@ -256,6 +266,11 @@ def run_graph(args) -> int:
             raise GraphError(f"{exc} (the nodes started elsewhere, {', '.join(peers)}: do they run with --run-id "
                              f"{procs.run_id}, this ROS_DOMAIN_ID and namespace, and does discovery reach them? "
                              "docs/two_hosts.md)") from None
+        start_episode_server(procs, client, "".join(read_model(params["motor_pcrnn"]["model"], "motor").letters),
+                             not args.python)
+        client.writer = LetterWriter(client)
+        client.writer.wait_ready(procs, args.startup_timeout)
+        client.steps = int(params["arm_sim"].get("steps", client.steps))
         if args.foxglove:
             url = start_bridge(procs, client, args.namespace, args.foxglove, args.foxglove_host, not args.python)
             log(f"pcaif graph: live view on {url} (Foxglove: Open connection → Foxglove WebSocket; layout "
@@ -268,9 +283,8 @@ def run_graph(args) -> int:
             results.append(r)
             if r.ok:
                 seen = ""
-                if recognizing:
-                    rec = recognition([r], visual_letters)["recognition"][0]
-                    seen = f", recognised '{rec['recognized']}' (p = {rec.get('recognized_prob', float('nan')):.2f})"
+                if recognizing and r.result is not None:
+                    seen = f", recognised '{r.result.recognized}' (p = {r.result.recognized_prob:.2f})"
                 log(f"episode {i} '{letter}': {r.steps} steps in {r.wall_s * 1000:.0f} ms "
                     f"({r.steps / r.wall_s:.0f} steps/s), tracking error {r.tracking_error():.4f}{seen}")
             else:

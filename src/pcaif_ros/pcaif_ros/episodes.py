@@ -1,6 +1,6 @@
 """Episode bookkeeping shared by the nodes: the arm's announcement of an episode and the stamp
 of each of its steps (step t is stamped stamp0 + t·dt: every node computes the same stamp), the
-``episode/start`` request, and the run identity that ties both to the runner that owns the nodes."""
+``episode/start`` request, the ``episode/cancel`` request, and the run identity that ties both to the runner that owns the nodes."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ from collections import deque
 from dataclasses import asdict, dataclass
 from typing import Optional
 
-__all__ = ["EpisodeInfo", "StartRequest", "EpisodeStamps", "check_run_id"]
+__all__ = ["EpisodeInfo", "StartRequest", "CancelRequest", "EpisodeStamps", "check_run_id"]
 
 _RUN_ID = re.compile(r"[0-9A-Za-z_-]{1,64}")
 
@@ -60,40 +60,81 @@ class EpisodeInfo:
         return info
 
 
+def _run_word(words: list[str], text: str, topic: str) -> str:
+    """The run id of a request's ``run=ID`` word ("" without one); ValueError naming the problem."""
+    runs = [w for w in words if w.startswith("run=")]
+    if len(runs) > 1:
+        raise ValueError(f"{topic}: more than one run id in {text!r}")
+    run_id = check_run_id(runs[0][4:]) if runs else ""
+    if runs and not run_id:
+        raise ValueError(f"{topic}: empty run id in {text!r}")
+    return run_id
+
+
+def _index(word: str, what: str) -> int:
+    try:
+        value = int(word)
+    except ValueError:
+        raise ValueError(f"{what} must be an integer, got {word!r}") from None
+    if value < 0:
+        raise ValueError(f"{what} must be ≥ 0, got {value}")
+    return value
+
+
 @dataclass(frozen=True)
 class StartRequest:
     """An ``episode/start`` request: ``"b"``, ``"b 4"`` (episode index 4, which seeds the
-    perturbation) or ``"b 4 run=<run id>"`` (from the runner whose nodes have that run id)."""
+    perturbation), ``"b 4 run=<run id>"`` (from the runner whose nodes have that run id), with
+    ``steps=N`` optionally (this episode's T instead of the arm's ``steps``)."""
 
     letter: str
     episode: Optional[int] = None
     run_id: str = ""
+    steps: Optional[int] = None
 
     def to_text(self) -> str:
         parts = [self.letter] + ([str(self.episode)] if self.episode is not None else [])
-        return " ".join(parts + ([f"run={self.run_id}"] if self.run_id else []))
+        parts += [f"run={self.run_id}"] if self.run_id else []
+        return " ".join(parts + ([f"steps={self.steps}"] if self.steps is not None else []))
 
     @classmethod
     def parse(cls, text: str) -> "StartRequest":
         """Raises ValueError with the reason."""
         words = text.split()
-        runs = [w for w in words if w.startswith("run=")]
+        stepw = [w for w in words if w.startswith("steps=")]
+        parts = [w for w in words if not w.startswith(("run=", "steps="))]
+        if not parts or len(parts) > 2 or len(parts[0]) != 1 or len(stepw) > 1:
+            raise ValueError("episode/start wants a letter, optionally an episode index, a run id and a number "
+                             f"of steps ('b', 'b 4', 'b 4 run=ID' or 'b 4 run=ID steps=60'), got {text!r}")
+        index = _index(parts[1], "episode index") if len(parts) == 2 else None
+        steps = None
+        if stepw:
+            steps = _index(stepw[0][6:], "steps")
+            if steps == 0:
+                raise ValueError(f"steps must be > 0, got {text!r}")
+        return cls(parts[0], index, _run_word(words, text, "episode/start"), steps)
+
+
+@dataclass(frozen=True)
+class CancelRequest:
+    """An ``episode/cancel`` request: ``"4"`` or ``"4 run=<run id>"``: the arm aborts episode 4
+    if it is the one running (reason: cancelled)."""
+
+    episode: int
+    run_id: str = ""
+
+    def to_text(self) -> str:
+        return " ".join([str(self.episode)] + ([f"run={self.run_id}"] if self.run_id else []))
+
+    @classmethod
+    def parse(cls, text: str) -> "CancelRequest":
+        """Raises ValueError with the reason."""
+        words = text.split()
         parts = [w for w in words if not w.startswith("run=")]
-        if not parts or len(parts) > 2 or len(parts[0]) != 1 or len(runs) > 1:
-            raise ValueError("episode/start wants a letter, optionally an episode index and a run id "
-                             f"('b', 'b 4' or 'b 4 run=ID'), got {text!r}")
-        index = None
-        if len(parts) == 2:
-            try:
-                index = int(parts[1])
-            except ValueError:
-                raise ValueError(f"episode index must be an integer, got {parts[1]!r}") from None
-            if index < 0:
-                raise ValueError(f"episode index must be ≥ 0, got {index}")
-        run_id = check_run_id(runs[0][4:]) if runs else ""
-        if runs and not run_id:
-            raise ValueError(f"episode/start: empty run id in {text!r}")
-        return cls(parts[0], index, run_id)
+        if len(parts) != 1:
+            raise ValueError(f"episode/cancel wants an episode index and optionally a run id ('4' or '4 run=ID'), "
+                             f"got {text!r}")
+        return cls(_index(parts[0], "episode index"), _run_word(words, text, "episode/cancel"))
 
 
 class EpisodeStamps:

@@ -75,8 +75,11 @@ TOPICS: tuple[Topic, ...] = (
     # -- episodes --------------------------------------------------------------------------------
     Topic("start", "episode/start", STRING, R, (A,), "",
           "starts an episode: the letter, optionally followed by the episode index and the runner's run id "
-          "(\"b\", \"b 4\" or \"b 4 run=ID\"); the index seeds the perturbation; an arm with a run_id acts "
-          "only on starts carrying it", per_step=False),
+          "(\"b\", \"b 4\" or \"b 4 run=ID\"), and steps=N for an episode of N steps; the index seeds the "
+          "perturbation; an arm with a run_id acts only on starts carrying it", per_step=False),
+    Topic("cancel", "episode/cancel", STRING, R, (A,), "",
+          "cancels a running episode: its index, optionally the run id (\"4\" or \"4 run=ID\"); the arm aborts it "
+          "(an aborted status with reason 'cancelled')", per_step=False),
     Topic("begin", "episode/begin", STRING, A, (V, M, C, R), "",
           "the arm announces the episode it starts: JSON {episode, letter, steps, stamp0_ns, dt_ns, run_id}; "
           "step t of the episode is stamped stamp0 + t·dt", per_step=False),

@@ -1,0 +1,316 @@
+"""episode_server node: the graph's ``write`` action (``pcaif_interfaces/action/WriteLetter``).
+
+A goal is one episode. The server checks it (a letter the graph's models know, steps > 0, with
+``recognise`` a visual node in mode infer, a graph that is up), then drives the topic protocol the
+four nodes speak: it publishes ``episode/start`` (letter, episode index, run id, steps), follows
+the arm's ``episode/begin`` for the episode's stamps, sends one feedback per step once the
+controller's ‖eₜ‖² and the visual causes of that step have arrived (step, ‖eₜ‖, the letter of the
+largest cause and that cause), and ends with the result: the controller's tracking error (its
+``summary`` event), the letter recognised at the last step with its probability, the first step
+from which it stayed right. A cancel publishes ``episode/cancel``; the arm aborts the episode and
+the goal ends cancelled. A goal the graph cannot run is accepted and aborted at once with the
+reason in ``aborted_reason`` (a rejection could not say why). One goal runs at a time; another
+one meanwhile is aborted naming the running one.
+
+The topic protocol stays what lockstep replay and bags use; this node is a client of it, as the
+runner is (``pcaif graph run`` sends its episodes as goals to this server).
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from dataclasses import dataclass, field
+from typing import Optional
+
+import numpy as np
+import rclpy
+from pcaif_interfaces.action import WriteLetter
+from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter_client import AsyncParameterClient
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+
+from pcaif_model.data import ALPHABET
+from pcaif_model.recognition import first_right_step
+from pcaif_ros import topics
+from pcaif_ros.convert import stamp_ns
+from pcaif_ros.episodes import CancelRequest, EpisodeInfo, StartRequest, check_run_id
+from pcaif_ros.params import Params, StartupError
+from pcaif_ros.qos import EVENT_QOS, STEP_QOS
+from pcaif_ros.status import StatusError, StatusEvent, StatusMessage
+
+__all__ = ["ACTION_NAME", "EpisodeServer", "goal_problem", "main"]
+
+ACTION_NAME = "write"  # relative: <namespace>/write
+POLL_S = 0.01
+
+
+def goal_problem(goal, letters: str) -> Optional[str]:
+    """Why ``goal`` cannot run on a graph whose models write ``letters`` (None if it can)."""
+    if len(goal.letter) != 1 or goal.letter not in ALPHABET:
+        return f"letter {goal.letter!r} is not a letter of the data set (it has the 20 letters {ALPHABET})"
+    if letters and goal.letter not in letters:
+        return f"letter {goal.letter!r} is not among the letters the graph's models know ({letters})"
+    if goal.steps <= 0:
+        return f"steps must be > 0, got {goal.steps}"
+    if goal.episode < -1:
+        return f"episode must be ≥ 0 (or -1: the arm's next), got {goal.episode}"
+    return None
+
+
+@dataclass
+class _Episode:
+    """What the server has seen of the episode of the running goal."""
+
+    letter: str
+    info: Optional[EpisodeInfo] = None
+    error_sq: dict[int, float] = field(default_factory=dict)  # stamp -> ‖eₜ‖²
+    causes: dict[int, tuple[list[str], list[float]]] = field(default_factory=dict)  # stamp -> (letters, c_v)
+    arm_done: Optional[StatusMessage] = None
+    summary: Optional[StatusMessage] = None
+    aborted: str = ""
+    fed: int = 0  # feedback sent for steps 0 .. fed-1
+
+
+class EpisodeServer(Node):
+    node_name = "episode_server"
+
+    def __init__(self) -> None:
+        super().__init__(self.node_name)
+        P = Params(self)
+        self.run_id = P.str("run_id", "", "run id of the graph's nodes: starts carry it, events of other runs are "
+                            "ignored ('' for nodes started without one)")
+        self.letters = P.str("letters", "", "letters the graph's models know (goals for others are refused); '': "
+                             "any letter of the data set (the motor node then refuses those it does not know)")
+        self.ready_timeout = P.float("ready_timeout", 10.0, 0.0, 3600.0, "seconds a goal waits for the graph to be "
+                                     "up (an arm, a controller and a visual node matched) before it is aborted",
+                                     open_low=True)
+        self.episode_timeout = P.float("episode_timeout", 30.0, 0.0, 86400.0, "seconds an episode may take before "
+                                       "its goal is aborted", open_low=True)
+        try:
+            check_run_id(self.run_id)
+        except ValueError as exc:
+            P.fail("run_id", str(exc))
+        P.check()
+        group = ReentrantCallbackGroup()
+        self._lock = threading.Lock()
+        self._busy = threading.Lock()  # held by the running goal
+        self._ep: Optional[_Episode] = None
+        self.pub_start = self.create_publisher(String, topics.topic("start").name, EVENT_QOS)
+        self.pub_cancel = self.create_publisher(String, topics.topic("cancel").name, EVENT_QOS)
+        self.sub_begin = self.create_subscription(String, topics.topic("begin").name, self._on_begin, EVENT_QOS,
+                                                  callback_group=group)
+        self.sub_status = self.create_subscription(String, topics.topic("status").name, self._on_status, EVENT_QOS,
+                                                   callback_group=group)
+        self.sub_error = self.create_subscription(JointState, topics.topic("error_sq").name, self._on_error_sq,
+                                                  STEP_QOS, callback_group=group)
+        self.sub_causes = self.create_subscription(JointState, topics.topic("c_v").name, self._on_causes, STEP_QOS,
+                                                   callback_group=group)
+        self._visual_params = AsyncParameterClient(self, "visual_pcrnn")
+        self.server = ActionServer(self, WriteLetter, ACTION_NAME, execute_callback=self._execute,
+                                   goal_callback=lambda goal: GoalResponse.ACCEPT,
+                                   cancel_callback=lambda handle: CancelResponse.ACCEPT, callback_group=group)
+        self.get_logger().info(f"serving {self.resolve_topic_name(ACTION_NAME)} (pcaif_interfaces/action/WriteLetter)"
+                               f"; letters {self.letters or 'any'}")
+
+    # -- what the graph publishes ------------------------------------------------------------------
+    def _on_begin(self, msg: String) -> None:
+        try:
+            info = EpisodeInfo.from_json(msg.data)
+        except ValueError:
+            return
+        with self._lock:
+            ep = self._ep
+            if ep is not None and ep.info is None and info.run_id == self.run_id and info.letter == ep.letter:
+                ep.info = info
+
+    def _on_status(self, msg: String) -> None:
+        try:
+            ev = StatusMessage.from_json(msg.data)
+        except StatusError:
+            return
+        with self._lock:
+            ep = self._ep
+            if ep is None or ep.info is None or ev.run_id != self.run_id or ev.episode != ep.info.episode:
+                return
+            if ev.event is StatusEvent.DONE and ev.node == "arm_sim":
+                ep.arm_done = ev
+            elif ev.event is StatusEvent.SUMMARY and ev.node == "aif_controller":
+                ep.summary = ev
+            elif ev.event is StatusEvent.ABORTED and ev.node == "arm_sim":
+                ep.aborted = str(ev["reason"])
+
+    def _on_error_sq(self, msg: JointState) -> None:
+        with self._lock:
+            if self._ep is not None and len(msg.position):
+                self._ep.error_sq[stamp_ns(msg.header.stamp)] = float(msg.position[0])
+
+    def _on_causes(self, msg: JointState) -> None:
+        with self._lock:
+            if self._ep is not None:
+                self._ep.causes[stamp_ns(msg.header.stamp)] = (list(msg.name), [float(v) for v in msg.position])
+
+    # -- goals ---------------------------------------------------------------------------------------
+    def _graph_missing(self) -> list[str]:
+        """What of the graph this server has not matched yet (empty: it is up)."""
+        missing = []
+        # every reader of episode/start seen (the arm, a recorder, a live view) has matched, so none misses a start
+        readers = max(1, self.count_subscribers(self.pub_start.topic_name))
+        if self.pub_start.get_subscription_count() < readers:
+            missing.append(f"{self.pub_start.get_subscription_count()} of {readers} readers of {self.pub_start.topic_name} "
+                           "matched (is arm_sim running?)")
+        for sub, who in ((self.sub_begin, "arm"), (self.sub_error, "controller"), (self.sub_causes, "visual node")):
+            if sub.get_publisher_count() < 1:
+                missing.append(f"no {who} writes {sub.topic_name}")
+        return missing
+
+    def _visual_mode(self, timeout: float) -> str:
+        """The visual node's ``mode`` parameter ('' if it does not answer within ``timeout`` s)."""
+        if not self._visual_params.wait_for_services(timeout_sec=timeout):
+            return ""
+        future = self._visual_params.get_parameters(["mode"])
+        deadline = time.monotonic() + timeout
+        while not future.done() and time.monotonic() < deadline:
+            time.sleep(POLL_S)
+        return str(future.result().values[0].string_value) if future.done() else ""
+
+    def _execute(self, handle) -> WriteLetter.Result:
+        goal = handle.request
+        if not self._busy.acquire(blocking=False):
+            with self._lock:
+                ep = self._ep
+            running = f"episode {ep.info.episode} ('{ep.letter}')" if ep is not None and ep.info else "another goal"
+            return self._end(handle, None, f"goal refused: {running} is running (one goal at a time)")
+        try:
+            return self._run(handle, goal)
+        finally:
+            with self._lock:
+                self._ep = None
+            self._busy.release()
+
+    def _run(self, handle, goal) -> WriteLetter.Result:
+        problem = goal_problem(goal, self.letters)
+        if problem:
+            return self._end(handle, None, f"goal refused: {problem}")
+        deadline = time.monotonic() + self.ready_timeout
+        while self._graph_missing():
+            if time.monotonic() > deadline:
+                return self._end(handle, None, f"goal refused: the graph in {self.get_namespace()} is not up after "
+                                 f"{self.ready_timeout} s ({'; '.join(self._graph_missing())})")
+            time.sleep(POLL_S)
+        if goal.recognise:
+            mode = self._visual_mode(min(5.0, self.ready_timeout))
+            if mode != "infer":
+                why = f"runs in mode {mode!r}" if mode else "does not answer on its parameter services"
+                return self._end(handle, None, f"goal refused: recognise needs the visual node in mode 'infer'; it {why} "
+                                 "(pcaif graph run --recognize, or -p mode:=infer)")
+        ep = _Episode(goal.letter)
+        with self._lock:
+            self._ep = ep
+        episode = None if goal.episode < 0 else int(goal.episode)
+        self.pub_start.publish(String(data=StartRequest(goal.letter, episode, self.run_id, int(goal.steps)).to_text()))
+        t0 = time.monotonic()
+        cancelled_at = None
+        while True:
+            with self._lock:
+                info, aborted, finished = ep.info, ep.aborted, ep.arm_done is not None and ep.summary is not None
+            self._feed(handle, ep)
+            if handle.is_cancel_requested and cancelled_at is None:
+                cancelled_at = time.monotonic()
+                if info is not None:
+                    self.pub_cancel.publish(String(data=CancelRequest(info.episode, self.run_id).to_text()))
+            if cancelled_at is not None and (aborted or info is None or time.monotonic() - cancelled_at > 2.0):
+                return self._end(handle, ep, aborted or "cancelled before the arm began the episode", cancel=True)
+            if aborted:
+                return self._end(handle, ep, aborted)
+            if finished and (ep.fed == info.steps or time.monotonic() - t0 > self.episode_timeout):
+                return self._end(handle, ep, "")
+            if time.monotonic() - t0 > self.episode_timeout:
+                if info is not None:
+                    self.pub_cancel.publish(String(data=CancelRequest(info.episode, self.run_id).to_text()))
+                return self._end(handle, ep, f"the episode did not finish within {self.episode_timeout} s "
+                                 f"({'no begin from the arm' if info is None else f'{ep.fed} of {info.steps} steps'})")
+            time.sleep(POLL_S)
+
+    def _feed(self, handle, ep: _Episode) -> None:
+        """Feedback for every next step whose ‖eₜ‖² and causes have arrived, in step order."""
+        while True:
+            with self._lock:
+                info = ep.info
+                if info is None or ep.fed >= info.steps:
+                    return
+                stamp = info.stamp_of(ep.fed)
+                if stamp not in ep.error_sq or stamp not in ep.causes:
+                    return
+                names, c = ep.causes[stamp]
+                fb = WriteLetter.Feedback(step=ep.fed, sensory_error=math.sqrt(ep.error_sq[stamp]))
+                if c:
+                    k = int(np.argmax(c))
+                    fb.recognized, fb.recognized_prob = names[k], c[k]
+                ep.fed += 1
+            handle.publish_feedback(fb)
+
+    def _end(self, handle, ep: Optional[_Episode], reason: str, cancel: bool = False) -> WriteLetter.Result:
+        result = WriteLetter.Result(episode=-1, steps=0, tracking_error=math.nan, first_right_step=-1,
+                                    aborted_reason=reason)
+        if ep is not None:
+            with self._lock:
+                info = ep.info
+                if info is not None:
+                    result.episode = info.episode
+                    result.steps = int(ep.arm_done["steps"]) if ep.arm_done is not None else ep.fed
+                    if ep.summary is not None and not reason:
+                        result.tracking_error = float(ep.summary["tracking_error"])
+                    rows = [ep.causes[s] for s in (info.stamp_of(t) for t in range(info.steps)) if s in ep.causes]
+                    if rows and rows[-1][1]:
+                        names, c = rows[-1]
+                        k = int(np.argmax(c))
+                        result.recognized, result.recognized_prob = names[k], c[k]
+                        label = names.index(ep.letter) if ep.letter in names else -1
+                        beliefs = np.array([r[1] for r in rows])[None]
+                        result.first_right_step = int(first_right_step(beliefs, np.array([label]))[0])
+        if cancel:
+            handle.canceled()
+        elif reason:
+            handle.abort()
+        else:
+            handle.succeed()
+        if reason:
+            self.get_logger().warning(f"goal '{handle.request.letter}' {'cancelled' if cancel else 'aborted'}: {reason}")
+        else:
+            self.get_logger().info(f"episode {result.episode} '{handle.request.letter}': {result.steps} steps, tracking "
+                                   f"error {result.tracking_error:.4f}, recognised '{result.recognized}' "
+                                   f"(p = {result.recognized_prob:.2f})")
+        return result
+
+
+def main(args: Optional[list[str]] = None) -> int:
+    """Serve until Ctrl-C / SIGTERM (exit 0); exit 2 on bad parameters (the reason is logged)."""
+    rclpy.init(args=args)
+    node = None
+    executor = MultiThreadedExecutor(num_threads=3)
+    code = 0
+    try:
+        node = EpisodeServer()
+        executor.add_node(node)
+        executor.spin()
+    except StartupError as exc:
+        rclpy.logging.get_logger(EpisodeServer.node_name).error(f"refusing to start: {exc}")
+        code = 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        executor.shutdown()
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
