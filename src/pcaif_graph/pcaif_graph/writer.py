@@ -46,6 +46,7 @@ class LetterWriter:
         self._goal = None  # the send_goal future
         self._result = None  # the get_result future
         self.feedback: list = []  # feedback of the running goal
+        self.status = 0  # the last goal's final GoalStatus (0: unknown / not finished)
 
     def wait_ready(self, procs: Optional[GraphProcesses], timeout: float = 30.0) -> None:
         deadline = time.monotonic() + timeout
@@ -61,7 +62,7 @@ class LetterWriter:
              on_feedback: Optional[Callable] = None) -> None:
         goal = WriteLetter.Goal(letter=letter, steps=int(steps), episode=-1 if index is None else int(index),
                                 recognise=recognise)
-        self.feedback = []
+        self.feedback, self.status = [], 0
 
         def keep(msg) -> None:
             self.feedback.append(msg.feedback)
@@ -80,7 +81,16 @@ class LetterWriter:
                 return WriteLetter.Result(episode=-1, first_right_step=-1, aborted_reason="the episode server "
                                           "rejected the goal")
             self._result = handle.get_result_async()
-        return self._result.result().result if self._result.done() else None
+        if not self._result.done():
+            return None
+        self.status = self._result.result().status
+        return self._result.result().result
+
+    def cancel(self) -> None:
+        """Ask the server to cancel the running goal (its result then says where it stopped)."""
+        if self._goal is None or not self._goal.done():
+            raise GraphError("no goal has been accepted yet")
+        self._goal.result().cancel_goal_async()
 
     def wait(self, timeout: float) -> Optional[WriteLetter.Result]:
         """The result within ``timeout`` s (None if it did not come)."""
