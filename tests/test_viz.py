@@ -408,3 +408,37 @@ def test_a_client_that_never_reads_loses_messages_not_the_graph(tmp_path):
     print(f"stalled client: {data_frames} of {got} messages")
     assert 0 < data_frames < 0.8 * got, (data_frames, got)
     assert len(r.signals["pen"]) == steps
+
+
+def test_the_live_view_serves_the_write_actions_feedback_with_its_schema(tmp_path):
+    """The bridge advertises ``write/_action/feedback`` with the ros2msg schema made from the
+    .action file; a client decodes each step's feedback with that schema alone, and it is what the
+    action client of the goal received."""
+    from pcaif_graph.writer import LetterWriter, start_episode_server
+
+    vp, mp = make_models(tmp_path)
+    params = {"visual_pcrnn": {"model": str(vp)}, "motor_pcrnn": {"model": str(mp)}, "aif_controller": {},
+              "arm_sim": {"steps": STEPS}}
+    name, type_ = topics.resolve(topics.WRITE.feedback_topic), topics.WRITE.feedback_type
+    with running_graph(params, tmp_path, listen=()) as (procs, client):
+        start_episode_server(procs, client, "abc", prefer_install=False)
+        url = start_bridge(procs, client, topics.DEFAULT_NAMESPACE, _free_port(), prefer_install=False)
+        fox = FoxgloveClient(url, {name})
+        _wait(fox.subscribed.is_set, 15, f"the feedback topic was not advertised: {fox.error!r} {fox.channels}")
+        time.sleep(0.5)  # the server takes the subscription in
+        client.writer = LetterWriter(client)
+        client.writer.wait_ready(procs, 30.0)
+        client.steps = STEPS
+        r = client.run_episode("c", 0, procs)
+        assert r.ok, r.reason
+        _wait(lambda: fox.count(name) >= STEPS, 15, f"{fox.count(name)} of {STEPS} feedback messages")
+        fox.close()
+    channel = next(c for c in fox.channels.values() if c["topic"] == name)
+    assert (channel["encoding"], channel["schemaEncoding"], channel["schemaName"]) == ("cdr", "ros2msg", type_)
+    store = get_typestore(Stores.EMPTY)
+    store.register(get_types_from_msg(channel["schema"], type_))  # the advertised schema, nothing else
+    got = [store.deserialize_cdr(p, type_).feedback for p in fox.messages[name]]
+    want = client.writer.feedback
+    assert [(f.step, f.sensory_error, f.recognized, f.recognized_prob) for f in got] == [
+        (f.step, f.sensory_error, f.recognized, f.recognized_prob) for f in want]
+    assert [f.step for f in got] == list(range(STEPS))

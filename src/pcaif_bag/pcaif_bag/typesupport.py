@@ -1,7 +1,9 @@
 """Message types and QoS between rclpy and rosbags.
 
 - the rosbags type store (ROS 2 Jazzy definitions), extended from a bag's own message definitions
-  or from the ``.msg`` files of installed interface packages for types it does not know;
+  or from the ``.msg`` / ``.action`` files of installed interface packages for types it does not
+  know (an action ``pkg/action/Name`` gives ``Name_Goal``, ``Name_Result``, ``Name_Feedback`` and
+  ``Name_FeedbackMessage``, the type of its ``_action/feedback`` topic);
 - the rclpy message class of a type name (needed to create raw publishers and subscriptions);
 - rclpy ``QoSProfile`` <-> rosbags ``Qos`` (what rosbag2 stores as ``offered_qos_profiles``);
 - the header stamp of a serialized message, read from the CDR bytes without deserialising.
@@ -11,6 +13,7 @@ from __future__ import annotations
 
 import importlib
 import struct
+import sys
 from functools import lru_cache
 from pathlib import Path
 from typing import Optional
@@ -59,30 +62,62 @@ def _register_from_text(store, msgtype: str, text: str, fmt: str = "msg") -> Non
     store.register(types)
 
 
-def _installed_msg_file(msgtype: str) -> Optional[Path]:
-    pkg, _, name = msgtype.partition("/msg/")
-    if not name:
-        return None
+# the messages an action Name defines on its topics (the services' requests and replies are not recorded)
+ACTION_PARTS = ("Goal", "Result", "Feedback", "FeedbackMessage")
+
+
+def _share_dirs(pkg: str) -> list[Path]:
+    """Where the interface files of ``pkg`` may be: its ament share directory, the venv's share/
+    (where scripts/build_ws.sh installs the project's interfaces), the Python package (the PyPI
+    wheels ship the interface files inside it)."""
+    out = []
     try:
         from ament_index_python.packages import PackageNotFoundError, get_package_share_directory  # lazy: ROS only where the bag meets a live graph; info/export run without
 
         try:
-            share = Path(get_package_share_directory(pkg))
+            out.append(Path(get_package_share_directory(pkg)))
         except (PackageNotFoundError, OSError, ValueError):  # OSError: no AMENT_PREFIX_PATH at all
-            share = None
+            pass
     except ImportError:  # pragma: no cover - ament_index_python ships with rclpy
-        share = None
-    candidates = [share / "msg" / f"{name}.msg"] if share else []
-    try:  # the PyPI wheels ship the interface files inside the Python package
+        pass
+    out.append(Path(sys.prefix) / "share" / pkg)
+    try:
         mod = importlib.import_module(f"{pkg}")
-        for base in getattr(mod, "__path__", []):
-            candidates.append(Path(base) / "msg" / f"{name}.msg")
+        out.extend(Path(base) for base in getattr(mod, "__path__", []))
     except ImportError:
         pass
-    for c in candidates:
-        if c.is_file():
-            return c
-    return None
+    return out
+
+
+def _installed_msg_file(msgtype: str) -> Optional[Path]:
+    pkg, _, name = msgtype.partition("/msg/")
+    if not name:
+        return None
+    return next((c for c in (d / "msg" / f"{name}.msg" for d in _share_dirs(pkg)) if c.is_file()), None)
+
+
+def _installed_action_file(msgtype: str) -> Optional[Path]:
+    """The ``.action`` file behind ``pkg/action/Name_Part`` (Part one of :data:`ACTION_PARTS`)."""
+    pkg, _, rest = msgtype.partition("/action/")
+    name, _, part = rest.rpartition("_")
+    if not name or part not in ACTION_PARTS:
+        return None
+    return next((c for c in (d / "action" / f"{name}.action" for d in _share_dirs(pkg)) if c.is_file()), None)
+
+
+def action_types(pkg: str, name: str, text: str) -> dict:
+    """The rosbags type definitions of the action ``pkg/action/name`` from its ``.action`` text."""
+    sections = [part for part in text.replace("\r\n", "\n").split("\n---")]
+    if len(sections) != 3:
+        raise ValueError(f"{pkg}/action/{name}: an action has a goal, a result and a feedback separated by '---', "
+                         f"got {len(sections)} sections")
+    base = f"{pkg}/action/{name}"
+    types: dict = {}
+    for part, body in zip(("Goal", "Result", "Feedback"), sections):
+        types.update(get_types_from_msg(body.lstrip("-").strip("\n") + "\n", f"{base}_{part}"))
+    types.update(get_types_from_msg(f"unique_identifier_msgs/UUID goal_id\n{base}_Feedback feedback\n",
+                                    f"{base}_FeedbackMessage"))
+    return types
 
 
 def ensure_type(msgtype: str, msgdef: Optional[str] = None, fmt: str = "msg", where: str = "") -> None:
@@ -102,6 +137,14 @@ def ensure_type(msgtype: str, msgdef: Optional[str] = None, fmt: str = "msg", wh
         if path is not None:
             try:
                 _register_from_text(store, msgtype, path.read_text())
+            except Exception as exc:
+                problems.append(f"{path} does not parse ({type(exc).__name__}: {exc})")
+    if msgtype not in store.fielddefs:
+        path = _installed_action_file(msgtype)
+        if path is not None:
+            pkg, _, rest = msgtype.partition("/action/")
+            try:
+                store.register(action_types(pkg, rest.rpartition("_")[0], path.read_text()))
             except Exception as exc:
                 problems.append(f"{path} does not parse ({type(exc).__name__}: {exc})")
     if msgtype not in store.fielddefs:
@@ -128,7 +171,8 @@ def _names_in(kind, spec) -> list[str]:
 
 @lru_cache(maxsize=None)
 def msg_class(msgtype: str):
-    """The rclpy (rosidl Python) class of ``pkg/msg/Name``; :class:`UnknownTypeError` if absent."""
+    """The rclpy (rosidl Python) class of ``pkg/msg/Name`` (or of an action's message,
+    ``pkg/action/Name_Feedback`` …); :class:`UnknownTypeError` if absent."""
     parts = msgtype.split("/")
     if len(parts) == 2:
         parts = [parts[0], "msg", parts[1]]
@@ -137,6 +181,12 @@ def msg_class(msgtype: str):
     pkg, kind, name = parts
     try:
         mod = importlib.import_module(f"{pkg}.{kind}")
+        if kind == "action":
+            action, _, part = name.rpartition("_")
+            if part not in ACTION_PARTS:
+                raise AttributeError(name)
+            cls = getattr(mod, action)
+            return getattr(cls, part) if part in ("Goal", "Result", "Feedback") else getattr(cls.Impl, part)
         return getattr(mod, name)
     except (ImportError, AttributeError):
         raise UnknownTypeError(

@@ -41,12 +41,12 @@ from pcaif_ros import topics
 from pcaif_ros.convert import stamp_ns
 from pcaif_ros.episodes import CancelRequest, EpisodeInfo, StartRequest, check_run_id
 from pcaif_ros.params import Params, StartupError
-from pcaif_ros.qos import EVENT_QOS, STEP_QOS
+from pcaif_ros.qos import EVENT_QOS, FEEDBACK_QOS, STEP_QOS
 from pcaif_ros.status import StatusError, StatusEvent, StatusMessage
 
 __all__ = ["ACTION_NAME", "EpisodeServer", "goal_problem", "main"]
 
-ACTION_NAME = "write"  # relative: <namespace>/write
+ACTION_NAME = topics.WRITE.name  # relative: <namespace>/write
 POLL_S = 0.01
 
 
@@ -114,7 +114,8 @@ class EpisodeServer(Node):
         self._visual_params = AsyncParameterClient(self, "visual_pcrnn")
         self.server = ActionServer(self, WriteLetter, ACTION_NAME, execute_callback=self._execute,
                                    goal_callback=lambda goal: GoalResponse.ACCEPT,
-                                   cancel_callback=lambda handle: CancelResponse.ACCEPT, callback_group=group)
+                                   cancel_callback=lambda handle: CancelResponse.ACCEPT, callback_group=group,
+                                   feedback_pub_qos_profile=FEEDBACK_QOS)
         self.get_logger().info(f"serving {self.resolve_topic_name(ACTION_NAME)} (pcaif_interfaces/action/WriteLetter)"
                                f"; letters {self.letters or 'any'}")
 

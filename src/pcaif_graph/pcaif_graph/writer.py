@@ -10,6 +10,7 @@ from pcaif_interfaces.action import WriteLetter
 from rclpy.action import ActionClient
 
 from pcaif_ros import topics
+from pcaif_ros.qos import FEEDBACK_QOS
 
 from pcaif_graph.episode_server import ACTION_NAME, EpisodeServer
 from pcaif_graph.observer import start_observer
@@ -42,7 +43,7 @@ class LetterWriter:
 
     def __init__(self, client: "GraphClient") -> None:
         self.client = client
-        self.action = ActionClient(client.node, WriteLetter, ACTION_NAME)
+        self.action = ActionClient(client.node, WriteLetter, ACTION_NAME, feedback_sub_qos_profile=FEEDBACK_QOS)
         self._goal = None  # the send_goal future
         self._result = None  # the get_result future
         self.feedback: list = []  # feedback of the running goal

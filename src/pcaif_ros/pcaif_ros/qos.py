@@ -14,6 +14,8 @@
   writer alive: a stopping node first waits for its reliable readers to acknowledge
   (``node_base.flush_publishers``) and the runner stops the recorder after the nodes.
 - EVENT: episode start / begin / status: reliable, keep-last 100, volatile.
+- FEEDBACK: the ``write`` action's feedback (one per step), as STEP: rclpy's default for action
+  feedback (keep-last 10) drops steps when a busy client reads a burst late.
 """
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -22,6 +24,7 @@ STEP_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=10000,
     reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
 )
+FEEDBACK_QOS = STEP_QOS
 EVENT_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=100,
     reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,

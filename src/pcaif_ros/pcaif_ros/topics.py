@@ -36,6 +36,9 @@ __all__ = [
     "graph_topics",
     "step_topics",
     "markdown_table",
+    "Action",
+    "WRITE",
+    "ACTIONS",
 ]
 
 FRAME_ID = "canvas"  # the visual plane in which letters are written (arm base at (−6, −6))
@@ -138,6 +141,33 @@ TOPICS: tuple[Topic, ...] = (
           "controller's sensory error with sensory_source measured)", per_step=False),
     Topic("pen_marker", "arm/pen_trace", MARKER, A, (), "f(u₀..ₜ)", "LINE_STRIP of what the arm wrote so far"),
 )
+
+
+
+@dataclass(frozen=True)
+class Action:
+    """An action of the graph (relative name, resolved under the namespace like the topics)."""
+
+    name: str
+    type: str  # "pkg/action/Name"
+    server: str
+    meaning: str
+
+    @property
+    def feedback_topic(self) -> str:
+        """The relative name of its feedback topic (what a recorder or a live view reads)."""
+        return f"{self.name}/_action/feedback"
+
+    @property
+    def feedback_type(self) -> str:
+        return f"{self.type}_FeedbackMessage"
+
+
+WRITE = Action("write", "pcaif_interfaces/action/WriteLetter", "episode_server",
+               "write one letter: an episode (goal: letter, steps, episode, recognise; feedback per step: step, ‖eₜ‖, "
+               "recognised letter and probability; result: tracking error, recognised letter, probability, first "
+               "right step, aborted reason); the server drives episode/start and episode/cancel")
+ACTIONS: tuple[Action, ...] = (WRITE,)
 
 BY_KEY: dict[str, Topic] = {t.key: t for t in TOPICS}
 assert len(BY_KEY) == len(TOPICS), "duplicate topic keys"

@@ -108,6 +108,8 @@ class FoxgloveBridge:
             raise BridgeError(f"cannot serve on {settings.host}:{settings.port}: {exc}") from None
         for name, type_ in topics.graph_topics(settings.namespace, include_teacher=True):
             self._bridge(name, type_)
+        for action in topics.ACTIONS:  # an action's feedback (its _action topics are hidden to discover())
+            self._bridge(topics.resolve(action.feedback_topic, settings.namespace), action.feedback_type)
 
     @property
     def url(self) -> str:

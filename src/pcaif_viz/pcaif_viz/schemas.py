@@ -11,7 +11,11 @@ line of 80 ``=`` and ``MSG: pkg/Type``::
 The ``.msg`` files are found through the ament index: the prefixes of ``AMENT_PREFIX_PATH``, then
 the Python prefix, where the PyPI wheels of ROS 2 install their ``share/<package>`` folders (as
 ``scripts/ros2 interface show`` finds them). Field types are read with rosidl_adapter, the parser
-the ROS 2 build uses."""
+the ROS 2 build uses.
+
+An action's messages (``pkg/action/Name_Goal``, ``_Result``, ``_Feedback`` and
+``_FeedbackMessage``, the type of its ``_action/feedback`` topic) come from its ``.action`` file:
+each part is the section of the file, the feedback message is the goal id and the feedback."""
 
 from __future__ import annotations
 
@@ -23,7 +27,9 @@ from pathlib import Path
 
 from rosidl_adapter.parser import parse_message_string
 
-__all__ = ["SEPARATOR", "SchemaError", "msg_class", "msg_path", "ros2msg_schema"]
+__all__ = ["SEPARATOR", "SchemaError", "msg_class", "msg_path", "ros2msg_schema", "ACTION_PARTS"]
+
+ACTION_PARTS = ("Goal", "Result", "Feedback")  # the sections of a .action file, in order
 
 SEPARATOR = "=" * 80
 
@@ -38,8 +44,10 @@ def _prefixes() -> list[Path]:
 
 
 def _split(name: str) -> tuple[str, str]:
-    """'pkg/msg/Name' or 'pkg/Name' -> (pkg, Name)."""
+    """'pkg/msg/Name' or 'pkg/Name' -> (pkg, Name); 'pkg/action/Name_Part' -> (pkg, 'action/Name_Part')."""
     parts = name.split("/")
+    if len(parts) == 3 and parts[1] == "action" and parts[2] and ".." not in parts:
+        return parts[0], f"action/{parts[2]}"
     if len(parts) == 3 and parts[1] == "msg":
         parts = [parts[0], parts[2]]
     if len(parts) != 2 or not all(parts) or ".." in parts:
@@ -48,20 +56,43 @@ def _split(name: str) -> tuple[str, str]:
 
 
 def msg_path(name: str) -> Path:
-    """The ``.msg`` file of a message type, from the first prefix that has its package."""
+    """The ``.msg`` file of a message type (the ``.action`` file of an action's message), from the
+    first prefix that has its package."""
     pkg, base = _split(name)
+    action = base.startswith("action/")
     for prefix in _prefixes():
         if (prefix / "share" / "ament_index" / "resource_index" / "packages" / pkg).is_file():
-            path = prefix / "share" / pkg / "msg" / f"{base}.msg"
+            if action:
+                path = prefix / "share" / pkg / "action" / f"{base[len('action/'):].rpartition('_')[0]}.action"
+            else:
+                path = prefix / "share" / pkg / "msg" / f"{base}.msg"
             if not path.is_file():
-                raise SchemaError(f"package {pkg} ({prefix}) has no message {base} ({path} missing)")
+                raise SchemaError(f"package {pkg} ({prefix}) has no {'action' if action else 'message'} for {name} "
+                                  f"({path} missing)")
             return path
     raise SchemaError(f"unknown message package {pkg!r} (not in the ament index of "
                       f"{os.pathsep.join(str(p) for p in _prefixes())})")
 
 
+def _definition(name: str) -> str:
+    """The ``.msg`` text of a message type (of an action's message: its section of the ``.action``)."""
+    pkg, base = _split(name)
+    text = msg_path(name).read_text()
+    if not base.startswith("action/"):
+        return text
+    action, _, part = base[len("action/"):].rpartition("_")
+    if part == "FeedbackMessage":
+        return f"unique_identifier_msgs/UUID goal_id\n{pkg}/action/{action}_Feedback feedback\n"
+    sections = text.split("\n---")
+    if part not in ACTION_PARTS or len(sections) != len(ACTION_PARTS):
+        raise SchemaError(f"{name}: not a part of the action {pkg}/action/{action} ({msg_path(name)})")
+    return sections[ACTION_PARTS.index(part)].lstrip("-").lstrip("\n")
+
+
 def _dependencies(pkg: str, base: str, text: str) -> list[str]:
-    spec = parse_message_string(pkg_name=pkg, msg_name=base, message_string=text)
+    if base.endswith("_FeedbackMessage"):  # the goal id and the feedback (which is no pkg/Type name)
+        return ["unique_identifier_msgs/UUID", f"{pkg}/{base[:-len('Message')]}"]
+    spec = parse_message_string(pkg_name=pkg, msg_name=base.rpartition("/")[2], message_string=text)
     out = []
     for f in spec.fields:
         if not f.type.is_primitive_type():
@@ -74,7 +105,7 @@ def ros2msg_schema(name: str) -> str:
     """The ``ros2msg`` schema text of 'pkg/msg/Name' (see the module docstring); SchemaError when
     a definition is missing or does not parse."""
     pkg, base = _split(name)
-    root = msg_path(name).read_text()
+    root = _definition(name)
     try:
         pending = _dependencies(pkg, base, root)
         parts = [root.rstrip("\n")]
@@ -85,7 +116,7 @@ def ros2msg_schema(name: str) -> str:
                 continue
             done.add(dep)
             dpkg, dbase = _split(dep)
-            text = msg_path(dep).read_text()
+            text = _definition(dep)
             parts.append(f"{SEPARATOR}\nMSG: {dep}\n{text.rstrip(chr(10))}")
             pending.extend(_dependencies(dpkg, dbase, text))
     except SchemaError:
@@ -96,9 +127,13 @@ def ros2msg_schema(name: str) -> str:
 
 
 def msg_class(name: str) -> type:
-    """The rclpy (rosidl Python) class of 'pkg/msg/Name'."""
+    """The rclpy (rosidl Python) class of 'pkg/msg/Name' (or of an action's 'pkg/action/Name_Part')."""
     pkg, base = _split(name)
     try:
+        if base.startswith("action/"):
+            action, _, part = base[len("action/"):].rpartition("_")
+            cls = getattr(importlib.import_module(f"{pkg}.action"), action)
+            return getattr(cls.Impl, part) if part == "FeedbackMessage" else getattr(cls, part)  # type: ignore[no-any-return]
         return getattr(importlib.import_module(f"{pkg}.msg"), base)  # type: ignore[no-any-return]
     except (ImportError, AttributeError):
         raise SchemaError(f"no Python interface package {pkg!r} with msg/{base} is installed") from None
