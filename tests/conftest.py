@@ -1,4 +1,9 @@
-"""Shared fixtures: the real data set in ../shared/data and the shipped models."""
+"""Shared fixtures: the real data set and the shipped models.
+
+The data set is $PCAIF_TEST_DATA, else where ``pcaif`` looks for it (--data aside: $PCAIF_DATA,
+../shared/data beside the clone, the user cache ``pcaif data fetch`` fills). Without it, every test
+that needs it is skipped with the reason and the command that fixes it (``scripts/test.sh`` tries
+``pcaif data fetch`` first); the others run. Where the data is (CI: ../shared/data), none is skipped."""
 
 from __future__ import annotations
 
@@ -8,15 +13,31 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-DATA = Path(os.environ.get("PCAIF_TEST_DATA", ROOT.parent / "shared" / "data" / "character_trajectories" / "trajectories_train.mat"))
 MODELS = ROOT / "models"
+NO_DATA = ("the Character Trajectories data set is not here ({why}); `.venv/bin/pcaif data fetch` downloads it "
+           "(or set PCAIF_DATA=FILE)")
+
+
+def find_data() -> tuple[Path | None, str]:
+    """(the data file, "") or (None, why it was not found)."""
+    from pcaif_model.data import DataError, resolve_data_path
+
+    given = os.environ.get("PCAIF_TEST_DATA")
+    if given:
+        return (Path(given), "") if Path(given).is_file() else (None, f"$PCAIF_TEST_DATA names {given}, which does "
+                                                                      "not exist")
+    try:
+        return resolve_data_path(), ""
+    except DataError as exc:
+        return None, str(exc).splitlines()[0].rstrip(";:")
 
 
 @pytest.fixture(scope="session")
 def data_path() -> Path:
-    if not DATA.is_file():
-        pytest.fail(f"the test data set is missing: {DATA} (the project's shared data folder)")
-    return DATA
+    path, why = find_data()
+    if path is None:
+        pytest.skip(NO_DATA.format(why=why))
+    return path
 
 
 @pytest.fixture(scope="session")

@@ -1,5 +1,5 @@
 """The layers of the project run one way: model ← ROS plumbing ← nodes ← bags and live view ←
-graph runner and applications. The model imports no plotting, progress bars, clusters, network or
+graph runner and applications ← the ros2 stand-in (pcaif_ros2cli, which nothing imports). The model imports no plotting, progress bars, clusters, network or
 command line, and a node process loads none of them."""
 
 from __future__ import annotations
@@ -24,6 +24,8 @@ ALLOWED = {
     "pcaif_viz": {"pcaif_model", "pcaif_ros"},
     "pcaif_apps": {"pcaif_model", "pcaif_ros"},
     "pcaif_graph": {"pcaif_model", "pcaif_ros", "pcaif_bag", "pcaif_viz", "pcaif_apps", *NODES},
+    # the ros2 stand-in: on top; nothing imports it
+    "pcaif_ros2cli": {"pcaif_model", "pcaif_ros", "pcaif_bag", "pcaif_graph"},
 }
 APPLICATION_MODULES = ("matplotlib", "tqdm", "dask", "distributed", "urllib", "argparse", "http", "yaml")
 

@@ -347,7 +347,7 @@ def test_set_message_fields_follows_rosidl_runtime_py():
     from geometry_msgs.msg import PointStamped
     from visualization_msgs.msg import Marker
 
-    from pcaif_graph.ros2cli.message import parse_values, set_message_fields
+    from pcaif_ros2cli.message import parse_values, set_message_fields
 
     p = PointStamped()
     assert set_message_fields(p, parse_values("{header: {frame_id: canvas, stamp: {sec: 3}}, point: {x: 1}}")) == []
@@ -364,3 +364,98 @@ def test_set_message_fields_follows_rosidl_runtime_py():
         set_message_fields(Marker(), {"no_such_field": 1})
     with pytest.raises(TypeError):  # a nested message wants a mapping
         set_message_fields(PointStamped(), {"point": 3})
+
+
+def _status_summaries(text: str) -> list[dict]:
+    import json
+
+    docs = [yaml.safe_load(d) for d in text.split("---\n") if d.strip()]
+    events = [json.loads(d["data"]) for d in docs]
+    return [e for e in events if e.get("event") == "summary"]
+
+
+@pytest.mark.graph
+def test_action_verbs_write_a_letter_through_the_episode_server(graph):
+    """`ros2 run pcaif_graph episode_server` beside the hand-started nodes; `action list -t`, `action
+    info`, `action send_goal --feedback` writes a letter (one feedback per step, the result's tracking
+    error is the controller's summary on episode/status); a Ctrl-C cancels a running goal; bad goals
+    end with the reason and exit 1."""
+    env, observer = graph
+    with background(env, "run", "pcaif_graph", "episode_server", "--ros-args", "-r", f"__ns:={NS}",
+                    "-p", "letters:=abc") as server:
+        poll("the write action in `ros2 action list -t`",
+             lambda: server.poll() is None and ros2(env, "action", "list", "-t").stdout.splitlines()
+             == [f"{NS}/write [pcaif_interfaces/action/WriteLetter]"])
+        info = ros2(env, "action", "info", f"{NS}/write")
+        assert info.returncode == 0 and info.stdout.splitlines() == [
+            f"Action: {NS}/write", "Action clients: 0", "Action servers: 1", f"    {NS}/episode_server"], info.stdout
+        with background(env, "topic", "echo", f"{NS}/episode/status", "std_msgs/msg/String") as status:
+            poll("the status listener", lambda: observer.subscribers(f"{NS}/episode/status") >= 2)
+            goal = ros2(env, "action", "send_goal", f"{NS}/write", "pcaif_interfaces/action/WriteLetter",
+                        "{letter: b, steps: 12}", "--feedback", timeout=120)
+            assert goal.returncode == 0, goal.stdout + goal.stderr
+            out = goal.stdout
+            assert "Goal accepted with ID: " in out and out.rstrip().endswith("Goal finished with status: SUCCEEDED")
+            feedback = [yaml.safe_load(b.split("\n\n")[0]) for b in out.split("Feedback:\n")[1:]]
+            assert [f["step"] for f in feedback] == list(range(12))
+            result = yaml.safe_load(out.split("Result:\n")[1].split("\n\n")[0])
+            assert result["steps"] == 12 and result["aborted_reason"] == "" and result["recognized"] in "abc"
+            time.sleep(1.0)  # the controller's summary on its way to the listener
+        summaries = [e for e in _status_summaries(status.stdout.read()) if e.get("episode") == result["episode"]]
+        assert summaries and summaries[-1]["tracking_error"] == result["tracking_error"], summaries
+
+        # a Ctrl-C cancels the running goal: the arm aborts the episode, the goal ends CANCELED
+        with background(env, "action", "send_goal", f"{NS}/write", "pcaif_interfaces/action/WriteLetter",
+                        "{letter: a, steps: 400}", "-f") as long:
+            first = long.stdout.readline()
+            assert first.startswith("Waiting for an action server"), first
+            seen = ""
+            while "Feedback:" not in seen:
+                line = long.stdout.readline()
+                assert line, seen
+                seen += line
+            os.killpg(long.pid, signal.SIGINT)
+            rest, err = long.communicate(timeout=60)
+        assert long.returncode == 1, rest + err
+        assert "Canceling goal..." in rest and rest.rstrip().endswith("Goal finished with status: CANCELED"), rest
+        assert "aborted_reason: " in rest and "cancelled" in rest.split("Result:")[1], rest
+
+        # bad goals: the reason and exit 1; a type or a field that does not exist: one line, exit 1
+        for values, why in (("{letter: z}", "is not among the letters the graph's models know (abc)"),
+                            ("{letter: a, steps: 0}", "steps must be > 0, got 0")):
+            bad = ros2(env, "action", "send_goal", f"{NS}/write", "pcaif_interfaces/action/WriteLetter", values)
+            assert bad.returncode == 1 and bad.stdout.rstrip().endswith("Goal finished with status: ABORTED"), bad.stdout
+            reason = yaml.safe_load(bad.stdout.split("Result:\n")[1].split("\n\n")[0])["aborted_reason"]
+            assert reason.startswith("goal refused: ") and why in reason, reason
+        for args, line in (
+                (["pcaif_interfaces/action/Nope", "{letter: a}"],
+                 "The passed action type is invalid: no installed package has 'pcaif_interfaces/action/Nope' "
+                 "(scripts/build_ws.sh builds pcaif_interfaces)"),
+                (["pcaif_interfaces/action/WriteLetter", "{lettr: a}"],
+                 "Failed to populate field: 'WriteLetter_Goal' object has no attribute 'lettr'")):
+            bad = ros2(env, "action", "send_goal", f"{NS}/write", *args)
+            assert (bad.returncode, bad.stderr.splitlines()) == (1, [line]), bad.stderr
+        assert server.poll() is None  # the server is still serving
+    assert server.returncode in (0, -2), server.returncode  # it ended cleanly on Ctrl-C
+
+
+@pytest.mark.graph
+def test_topic_list_waits_for_discovery_to_settle(graph):
+    """Ten calls in a row list the same topics, the subscribed-only ones included (episode/start and
+    episode/cancel have only the arm as a reader when no runner is up)."""
+    env, _ = graph
+    lists = [ros2(env, "topic", "list").stdout for _ in range(10)]
+    assert len(set(lists)) == 1, [len(x.splitlines()) for x in lists]
+    names = lists[0].split()
+    assert {f"{NS}/episode/start", f"{NS}/episode/cancel", f"{NS}/motor/target", f"{NS}/arm/pen"} <= set(names), names
+
+
+@pytest.mark.parametrize("args", [["topic", "list", "--bogus"], ["topic", "echo", "/x", "--bogus"],
+                                  ["param", "list", "/pcaif/arm_sim", "--bogus"], ["action", "list", "--bogus"],
+                                  ["node", "list", "--bogus"]])
+def test_unknown_flags_are_refused_with_the_usage(args):
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id()), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    r = ros2(env, *args)
+    assert r.returncode == 2 and r.stderr.startswith("usage: ros2 "), r.stderr
+    assert r.stderr.rstrip().endswith("unrecognized arguments: --bogus"), r.stderr
+    assert "Traceback" not in r.stderr and r.stdout == ""

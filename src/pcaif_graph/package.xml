@@ -3,7 +3,7 @@
 <package format="3">
   <name>pcaif_graph</name>
   <version>0.1.0</version>
-  <description>The graph runner of the PC-RNN active-inference graph: the `pcaif graph` commands (launcher of the four nodes and the recorder, the runner's client node, experiments through the graph and from their bags) and the ros2 CLI stand-ins.</description>
+  <description>The graph runner of the PC-RNN active-inference graph: the `pcaif graph` commands (launcher of the four nodes and the recorder, the runner's client node, experiments through the graph and from their bags), the episode server of the write action.</description>
   <maintainer email="pcaif@example.org">pcaif maintainers</maintainer>
   <license>GPL-3.0-only</license>
 

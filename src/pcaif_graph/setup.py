@@ -5,7 +5,7 @@ package_name = "pcaif_graph"
 setup(
     name=package_name,
     version="0.1.0",
-    packages=[package_name, package_name + ".ros2cli"],
+    packages=[package_name],
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
@@ -19,7 +19,6 @@ setup(
     license="GPL-3.0-only",
     entry_points={
         "pcaif.commands": ["graph = pcaif_graph.cli:register_commands"],
-        "console_scripts": ["topic_echo = pcaif_graph.tools:echo_main", "topic_list = pcaif_graph.tools:list_main",
-                            "episode_server = pcaif_graph.episode_server:main"],
+        "console_scripts": ["episode_server = pcaif_graph.episode_server:main"],
     },
 )

@@ -7,7 +7,7 @@ import sys
 
 from rclpy.action import get_action_client_names_and_types_by_node, get_action_server_names_and_types_by_node
 
-from pcaif_graph.ros2cli.direct import CliError, DirectNode, add_direct_node_arguments
+from pcaif_ros2cli.direct import CliError, DirectNode, add_direct_node_arguments
 
 __all__ = ["add_verbs", "node_names", "list_main", "info_main"]
 

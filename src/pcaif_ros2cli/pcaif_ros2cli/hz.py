@@ -14,7 +14,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.qos import qos_profile_sensor_data
 
-from pcaif_graph.ros2cli.direct import (CliError, DirectNode, add_direct_node_arguments, message_class_of_topic, positive_int)
+from pcaif_ros2cli.direct import (CliError, DirectNode, add_direct_node_arguments, message_class_of_topic, positive_int)
 
 __all__ = ["add_arguments", "main", "RateMeter"]
 

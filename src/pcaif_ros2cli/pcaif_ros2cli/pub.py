@@ -13,9 +13,9 @@ import time
 import rclpy
 from rclpy.duration import Duration
 
-from pcaif_graph.ros2cli.direct import (CliError, DirectNode, add_direct_node_arguments, get_message, nonnegative_int, positive_float)
-from pcaif_graph.ros2cli.message import parse_values, set_message_fields
-from pcaif_graph.ros2cli.qos import add_qos_arguments, qos_profile_from_args
+from pcaif_ros2cli.direct import (CliError, DirectNode, add_direct_node_arguments, get_message, nonnegative_int, positive_float)
+from pcaif_ros2cli.message import parse_values, set_message_fields
+from pcaif_ros2cli.qos import add_qos_arguments, qos_profile_from_args
 
 __all__ = ["add_arguments", "main"]
 

@@ -1,13 +1,13 @@
 """``ros2 topic``: ``info [-v]`` here; ``pub`` (pub.py), ``hz`` (hz.py); ``list`` and ``echo`` are
-the project's first stand-ins (pcaif_graph.tools)."""
+the project's first stand-ins (pcaif_ros2cli.tools)."""
 
 from __future__ import annotations
 
 import argparse
 
-import pcaif_graph.ros2cli.hz as hz
-import pcaif_graph.ros2cli.pub as pub
-from pcaif_graph.ros2cli.direct import CliError, DirectNode, add_direct_node_arguments
+import pcaif_ros2cli.hz as hz
+import pcaif_ros2cli.pub as pub
+from pcaif_ros2cli.direct import CliError, DirectNode, add_direct_node_arguments
 
 __all__ = ["add_verbs", "info_main", "TOOLS"]
 
@@ -63,10 +63,10 @@ def add_verbs(sub) -> None:
     p = sub.add_parser("info", help="Print information about a topic", description="Print information about a topic")
     _add_info_arguments(p)
     p.set_defaults(main=info_main)
-    for verb, (_, help_) in TOOLS.items():  # listed for the help; run by pcaif_graph.tools (see __init__)
+    for verb, (_, help_) in TOOLS.items():  # listed for the help; run by pcaif_ros2cli.tools (see __init__)
         sub.add_parser(verb, help=help_)
 
 
-# verb -> (its function in pcaif_graph.tools, which parses its own arguments; help)
+# verb -> (its function in pcaif_ros2cli.tools, which parses its own arguments; help)
 TOOLS = {"list": ("list_main", "Output a list of available topics"),
          "echo": ("echo_main", "Output messages from a topic")}

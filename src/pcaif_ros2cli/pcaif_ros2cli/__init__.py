@@ -1,6 +1,7 @@
 """The verbs of the ros2 CLI (Jazzy) a user reaches for while the nodes run, for the PyPI wheels
-that lack the CLI: ``topic pub|hz|info|list|echo``, ``node list|info``, ``interface show``, with
-the real verbs' options and output. ``python -m pcaif_graph.ros2cli topic pub ...`` (what
+that lack the CLI: ``topic pub|hz|info|list|echo``, ``node list|info``, ``interface show``,
+``action list|info|send_goal``, with
+the real verbs' options and output. ``python -m pcaif_ros2cli topic pub ...`` (what
 ``scripts/ros2`` runs). A verb's failure is one line on stderr and exit status 1; bad usage is
 argparse's message and status 2, as with the real CLI."""
 
@@ -10,21 +11,21 @@ import argparse
 import sys
 from typing import Optional, Sequence
 
-from pcaif_graph import tools
-from pcaif_graph.ros2cli import interface, node, topic
-from pcaif_graph.ros2cli.direct import CliError, split_ros_args
-from pcaif_graph.ros2cli.topic import TOOLS
+from pcaif_ros2cli import tools
+from pcaif_ros2cli import action, interface, node, topic
+from pcaif_ros2cli.direct import CliError, split_ros_args
+from pcaif_ros2cli.topic import TOOLS
 
 __all__ = ["main"]
 
 COMMANDS = {"topic": "Various topic related sub-commands", "node": "Various node related sub-commands",
-            "interface": "Show information about ROS interfaces"}
+            "interface": "Show information about ROS interfaces", "action": "Various action related sub-commands"}
 
 
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="ros2", description="ros2 is an extensible command-line tool for ROS 2.")
     commands = parser.add_subparsers(dest="command", metavar="Commands")
-    for name, module in (("topic", topic), ("node", node), ("interface", interface)):
+    for name, module in (("action", action), ("topic", topic), ("node", node), ("interface", interface)):
         p = commands.add_parser(name, help=COMMANDS[name], description=COMMANDS[name])
         verbs = p.add_subparsers(dest="verb", metavar="Commands",
                                  title=f"Call `ros2 {name} <command> -h` for more detailed usage.")

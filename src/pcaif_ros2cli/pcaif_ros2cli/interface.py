@@ -13,7 +13,7 @@ from typing import Iterator, Optional
 
 from rosidl_adapter.parser import (ACTION_REQUEST_RESPONSE_SEPARATOR, SERVICE_REQUEST_RESPONSE_SEPARATOR, parse_message_string)
 
-from pcaif_graph.ros2cli.direct import CliError
+from pcaif_ros2cli.direct import CliError
 
 __all__ = ["add_verbs", "interface_path", "show_main"]
 

@@ -20,7 +20,9 @@ from rclpy.parameter_client import AsyncParameterClient
 from rclpy.executors import ExternalShutdownException
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-__all__ = ["list_main", "echo_main", "param_main"]
+from pcaif_ros2cli.direct import SETTLE_S, settled_graph, split_ros_args
+
+__all__ = ["list_main", "echo_main", "param_main", "to_yaml"]
 
 
 def _init(args: Sequence[str]):
@@ -29,16 +31,19 @@ def _init(args: Sequence[str]):
 
 
 def list_main(argv: Optional[Sequence[str]] = None) -> int:
-    p = argparse.ArgumentParser(prog="ros2 topic list", description="list the topics of the ROS graph")
-    p.add_argument("-t", "--show-types", action="store_true")
-    p.add_argument("--wait", type=float, default=1.0, help="seconds of discovery before listing (1.0)")
-    a, ros_args = p.parse_known_args(argv)
+    p = argparse.ArgumentParser(prog="ros2 topic list", description="Output a list of available topics")
+    p.add_argument("-t", "--show-types", action="store_true", help="Additionally show the topic type")
+    p.add_argument("-c", "--count-topics", action="store_true", help="Only display the number of topics discovered")
+    p.add_argument("--wait", type=float, default=0.5, help="seconds of discovery at least, before the list counts as "
+                   f"settled once it stayed the same for {SETTLE_S} s (default 0.5)")
+    own, ros_args = split_ros_args(argv or [])
+    a = p.parse_args(own)
     rclpy, node = _init(ros_args)
     try:
-        end = time.monotonic() + a.wait
-        while time.monotonic() < end:
-            rclpy.spin_once(node, timeout_sec=0.05)
-        for name, types in sorted(node.get_topic_names_and_types()):
+        found = settled_graph(node, a.wait)
+        if a.count_topics:
+            print(len(found))
+        for name, types in ([] if a.count_topics else found):
             print(f"{name} [{', '.join(types)}]" if a.show_types else name)
     finally:
         node.destroy_node()
@@ -46,7 +51,7 @@ def list_main(argv: Optional[Sequence[str]] = None) -> int:
     return 0
 
 
-def _to_yaml(msg) -> str:
+def to_yaml(msg) -> str:
     """YAML of a message (what ``ros2 topic echo`` prints)."""
 
     def conv(v):
@@ -71,7 +76,8 @@ def echo_main(argv: Optional[Sequence[str]] = None) -> int:
     p.add_argument("-n", "--count", type=int, default=0, help="exit after N messages")
     p.add_argument("--timeout", type=float, default=0.0, help="give up after this many seconds (0: never)")
     p.add_argument("--best-effort", action="store_true", help="best-effort subscription (default reliable)")
-    a, ros_args = p.parse_known_args(argv)
+    own, ros_args = split_ros_args(argv or [])
+    a = p.parse_args(own)
     rclpy, node = _init(ros_args)
     count = 1 if a.once else a.count
     seen = 0
@@ -99,7 +105,7 @@ def echo_main(argv: Optional[Sequence[str]] = None) -> int:
         def cb(msg):
             nonlocal seen
             seen += 1
-            sys.stdout.write(_to_yaml(msg) + "---\n")
+            sys.stdout.write(to_yaml(msg) + "---\n")
             sys.stdout.flush()
 
         node.create_subscription(cls, a.topic, cb, qos)
@@ -134,7 +140,8 @@ def param_main(argv: Optional[Sequence[str]] = None) -> int:
         if verb == "set":
             q.add_argument("value", help="YAML value, e.g. 0.02, true, '[1.0, 2.0]'")
         q.add_argument("--timeout", type=float, default=5.0, help="seconds to wait for the node (5)")
-    a, ros_args = p.parse_known_args(argv)
+    own, ros_args = split_ros_args(argv or [])
+    a = p.parse_args(own)
     rclpy, node = _init(ros_args)
     try:
 

@@ -1,6 +1,6 @@
 """What every verb of the stand-in shares, as ros2cli's ``DirectNode`` (there is no daemon): a
-hidden node ``_ros2cli_<pid>`` that spins ``--spin-time`` seconds for discovery before the verb
-looks at the graph, the ``--ros-args`` split, message classes from their names, and the error a
+hidden node ``_ros2cli_<pid>`` that spins ``--spin-time`` seconds for discovery, and on until the
+graph it sees stayed the same for :data:`SETTLE_S` s, before the verb looks at the graph, the ``--ros-args`` split, message classes from their names, and the error a
 verb ends with (one line on stderr, exit 1, as ros2cli does with a verb's returned message)."""
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ import rclpy
 from rclpy.expand_topic_name import expand_topic_name
 from rclpy.parameter import Parameter
 
-__all__ = ["CliError", "DirectNode", "add_direct_node_arguments", "split_ros_args", "get_message",
+__all__ = ["SETTLE_S", "settled_graph", "CliError", "DirectNode", "add_direct_node_arguments", "split_ros_args", "get_message",
            "message_class_of_topic", "positive_int", "positive_float", "nonnegative_int"]
 
 DEFAULT_SPIN_TIME = 0.5  # ros2cli.node.direct.DEFAULT_TIMEOUT
@@ -63,6 +63,28 @@ def add_direct_node_arguments(parser: argparse.ArgumentParser, daemon: bool = Tr
         parser.add_argument("--no-daemon", action="store_true", help="Do not spawn nor use an already running daemon")
 
 
+SETTLE_S = 0.6  # discovery has settled when the graph looked the same for this long
+
+
+def settled_graph(node, wait: float, settle: float = SETTLE_S, limit: float = 10.0):
+    """The topics (with their types) and nodes of the graph once discovery has settled: after at
+    least ``wait`` s, when neither changed for ``settle`` s (at most ``limit`` s in all). There is
+    no daemon that holds the graph, so each call discovers it anew; a fixed wait listed a part of
+    it on a busy machine (22, 27 and 2 topics in three calls)."""
+    t0 = time.monotonic()
+    last, since = None, t0
+    while True:
+        now = time.monotonic()
+        seen = (sorted(node.get_topic_names_and_types()), sorted(node.get_node_names_and_namespaces()))
+        if seen != last:
+            last, since = seen, now
+        elif now - t0 >= wait and now - since >= settle:
+            return seen[0]
+        if now - t0 >= limit:
+            return seen[0]
+        rclpy.spin_once(node, timeout_sec=0.05)
+
+
 class DirectNode:
     """``with DirectNode(args, ros_args) as node:`` a hidden node, after ``args.spin_time`` s of
     discovery; shut down on exit."""
@@ -73,9 +95,7 @@ class DirectNode:
         self.node = rclpy.create_node(
             node_name or f"{NODE_NAME_PREFIX}_{os.getpid()}", start_parameter_services=False,
             parameter_overrides=[Parameter("use_sim_time", value=bool(getattr(args, "use_sim_time", False)))])
-        end = time.monotonic() + max(0.0, float(getattr(args, "spin_time", DEFAULT_SPIN_TIME)))
-        while time.monotonic() < end:
-            rclpy.spin_once(self.node, timeout_sec=max(0.0, min(0.05, end - time.monotonic())))
+        settled_graph(self.node, max(0.0, float(getattr(args, "spin_time", DEFAULT_SPIN_TIME))))
         self.deadline = time.monotonic() + LOOKUP_TIMEOUT
 
     def discover(self, found):
