@@ -69,13 +69,19 @@ def info_main(args, ros_args) -> int:
         types = cli.discover(lambda: dict(get_action_names_and_types(node)).get(name))
         if types is None:
             raise CliError(f"Unable to find action '{name}'")
-        servers, clients = [], []
-        for n, ns in node.get_node_names_and_namespaces():
-            full = ns.rstrip("/") + "/" + n
-            if any(a == name for a, _ in get_action_server_names_and_types_by_node(node, n, ns)):
-                servers.append(full)
-            if any(a == name for a, _ in get_action_client_names_and_types_by_node(node, n, ns)):
-                clients.append(full)
+
+        def endpoints():
+            """(servers, clients) of the action by node, once at least one is known with its node."""
+            servers, clients = [], []
+            for n, ns in node.get_node_names_and_namespaces():
+                full = ns.rstrip("/") + "/" + n
+                if any(a == name for a, _ in get_action_server_names_and_types_by_node(node, n, ns)):
+                    servers.append(full)
+                if any(a == name for a, _ in get_action_client_names_and_types_by_node(node, n, ns)):
+                    clients.append(full)
+            return (servers, clients) if servers or clients else None
+
+        servers, clients = cli.discover(endpoints) or ([], [])
     print(f"Action: {name}")
     for title, nodes in (("Action clients", clients), ("Action servers", servers)):
         print(f"{title}: {len(nodes)}")
@@ -96,7 +102,7 @@ def send_goal_main(args, ros_args) -> int:
         set_message_fields(goal, values)
     except Exception as exc:  # noqa: BLE001 - what the real verb reports: any failure to fill the goal
         raise CliError(f"Failed to populate field: {exc}") from None
-    with DirectNode(args, ros_args) as node:
+    with DirectNode(args, ros_args, signals=False) as node:
         client = ActionClient(node, action, args.action_name, feedback_sub_qos_profile=FEEDBACK_QOS)
         print("Waiting for an action server to become available...")
         while not client.wait_for_server(timeout_sec=1.0):

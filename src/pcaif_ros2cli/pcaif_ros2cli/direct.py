@@ -12,6 +12,7 @@ import time
 from typing import Optional, Sequence
 
 import rclpy
+from rclpy.signals import SignalHandlerOptions
 from rclpy.expand_topic_name import expand_topic_name
 from rclpy.parameter import Parameter
 
@@ -63,22 +64,29 @@ def add_direct_node_arguments(parser: argparse.ArgumentParser, daemon: bool = Tr
         parser.add_argument("--no-daemon", action="store_true", help="Do not spawn nor use an already running daemon")
 
 
-SETTLE_S = 0.6  # discovery has settled when the graph looked the same for this long
+SETTLE_S = 1.5  # discovery has settled when the graph looked the same for this long
+ALONE_S = 4.0  # ... and, while this node sees no other node, at least this long (an empty graph; a lost
+# first answer of a peer comes again with its next announcement, every 3 s with Fast DDS)
 
 
-def settled_graph(node, wait: float, settle: float = SETTLE_S, limit: float = 10.0):
-    """The topics (with their types) and nodes of the graph once discovery has settled: after at
-    least ``wait`` s, when neither changed for ``settle`` s (at most ``limit`` s in all). There is
-    no daemon that holds the graph, so each call discovers it anew; a fixed wait listed a part of
-    it on a busy machine (22, 27 and 2 topics in three calls)."""
+def settled_graph(node, wait: float, settle: float = SETTLE_S, alone: float = ALONE_S, limit: float = 10.0):
+    """The topics (with their types) of the graph once discovery has settled: after at least
+    ``wait`` s, when neither the topics nor the nodes changed for ``settle`` s, and, while no other
+    node is seen, not before ``alone`` s (a loaded machine may take over a second to answer a new
+    participant); at most ``limit`` s in all. There is no daemon that holds the graph, so each call
+    discovers it anew; a fixed wait listed a part of it on a busy machine (22, 27 and 2 topics in
+    three calls)."""
     t0 = time.monotonic()
     last, since = None, t0
+    me = (node.get_name(), node.get_namespace())
     while True:
         now = time.monotonic()
-        seen = (sorted(node.get_topic_names_and_types()), sorted(node.get_node_names_and_namespaces()))
+        nodes = sorted(node.get_node_names_and_namespaces())
+        seen = (sorted(node.get_topic_names_and_types()), nodes)
         if seen != last:
             last, since = seen, now
-        elif now - t0 >= wait and now - since >= settle:
+        others = [n for n in nodes if n != me]
+        if now - t0 >= wait and now - since >= settle and (others or now - t0 >= alone):
             return seen[0]
         if now - t0 >= limit:
             return seen[0]
@@ -89,9 +97,13 @@ class DirectNode:
     """``with DirectNode(args, ros_args) as node:`` a hidden node, after ``args.spin_time`` s of
     discovery; shut down on exit."""
 
-    def __init__(self, args, ros_args: Sequence[str] = (), node_name: Optional[str] = None) -> None:
+    def __init__(self, args, ros_args: Sequence[str] = (), node_name: Optional[str] = None,
+                 signals: bool = True) -> None:
+        """``signals=False``: rclpy installs no signal handler (a Ctrl-C is a KeyboardInterrupt and
+        the node stays usable, e.g. to cancel a goal)."""
         self._rclpy = rclpy
-        rclpy.init(args=["ros2", *ros_args])
+        rclpy.init(args=["ros2", *ros_args],
+                   signal_handler_options=SignalHandlerOptions.ALL if signals else SignalHandlerOptions.NO)
         self.node = rclpy.create_node(
             node_name or f"{NODE_NAME_PREFIX}_{os.getpid()}", start_parameter_services=False,
             parameter_overrides=[Parameter("use_sim_time", value=bool(getattr(args, "use_sim_time", False)))])
