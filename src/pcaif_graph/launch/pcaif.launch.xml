@@ -3,7 +3,8 @@
      same packages, executables, node names and namespace, each with its package's params file.
      On a full ROS 2 install: ros2 launch pcaif_graph pcaif.launch.xml [namespace:=/pcaif]
      [letters:=all] [visual_model:=FILE.npz] [motor_model:=FILE.npz]. Unlike `pcaif graph run`, it starts no
-     runner client: episodes are driven by whatever publishes episode/begin. -->
+     runner client and no episode server: episodes are driven by whatever publishes episode/start
+     (the arm announces each on episode/begin). -->
 <launch>
   <arg name="namespace" default="/pcaif" description="namespace of the nodes and topics (pcaif graph run --namespace)"/>
   <arg name="letters" default="" description="letters the RNN nodes must know (abc, all, ...); with empty models: the shipped a, b, c models if all among a, b, c, else the 20-letter ones (pcaif graph run --letters)"/>

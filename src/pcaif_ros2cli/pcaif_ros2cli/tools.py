@@ -20,7 +20,12 @@ from rclpy.parameter_client import AsyncParameterClient
 from rclpy.executors import ExternalShutdownException
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-from pcaif_ros2cli.direct import SETTLE_S, settled_graph, split_ros_args
+from pcaif_ros2cli.direct import settled_graph, split_ros_args
+
+# `topic list` is the whole graph: it waits longer than a lost endpoint announcement takes to come
+# again (Fast DDS resends after its next heartbeat, 3 s); with 1.5 s, 1 of 10 calls listed 21 of 28
+# topics on this loaded 2-core machine
+LIST_SETTLE_S = 3.2
 
 __all__ = ["list_main", "echo_main", "param_main", "to_yaml"]
 
@@ -35,12 +40,12 @@ def list_main(argv: Optional[Sequence[str]] = None) -> int:
     p.add_argument("-t", "--show-types", action="store_true", help="Additionally show the topic type")
     p.add_argument("-c", "--count-topics", action="store_true", help="Only display the number of topics discovered")
     p.add_argument("--wait", type=float, default=0.5, help="seconds of discovery at least, before the list counts as "
-                   f"settled once it stayed the same for {SETTLE_S} s (default 0.5)")
+                   f"settled once it stayed the same for {LIST_SETTLE_S} s (default 0.5)")
     own, ros_args = split_ros_args(argv or [])
     a = p.parse_args(own)
     rclpy, node = _init(ros_args)
     try:
-        found = settled_graph(node, a.wait)
+        found = settled_graph(node, a.wait, settle=LIST_SETTLE_S)
         if a.count_topics:
             print(len(found))
         for name, types in ([] if a.count_topics else found):
