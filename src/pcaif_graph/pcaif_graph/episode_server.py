@@ -229,7 +229,7 @@ class EpisodeServer(Node):
                 return self._end(handle, ep, aborted or "cancelled before the arm began the episode", cancel=True)
             if aborted:
                 return self._end(handle, ep, aborted)
-            if finished and (ep.fed == info.steps or time.monotonic() - t0 > self.episode_timeout):
+            if finished and info is not None and (ep.fed == info.steps or time.monotonic() - t0 > self.episode_timeout):
                 return self._end(handle, ep, "")
             if time.monotonic() - t0 > self.episode_timeout:
                 if info is not None:
