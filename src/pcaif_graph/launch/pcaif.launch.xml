@@ -1,9 +1,12 @@
 <?xml version="1.0"?>
 <!-- The four nodes of the graph, as `pcaif graph run` starts them (pcaif_graph/processes.py, NODES):
-     same packages, executables, node names and namespace, each with its package's params file.
+     same packages, executables, node names and namespace, each with its package's params file; and
+     the episode server of the write action (ros2 action send_goal /pcaif/write
+     pcaif_interfaces/action/WriteLetter "{letter: a}", with -f for the feedback).
+     Here: scripts/ros2 launch pcaif_graph pcaif.launch.xml [letters:=abc] (the same arguments).
      On a full ROS 2 install: ros2 launch pcaif_graph pcaif.launch.xml [namespace:=/pcaif]
      [letters:=all] [visual_model:=FILE.npz] [motor_model:=FILE.npz]. Unlike `pcaif graph run`, it starts no
-     runner client and no episode server: episodes are driven by whatever publishes episode/start
+     runner client: episodes are driven by whatever publishes episode/start
      (the arm announces each on episode/begin). -->
 <launch>
   <arg name="namespace" default="/pcaif" description="namespace of the nodes and topics (pcaif graph run --namespace)"/>
@@ -26,5 +29,8 @@
   </node>
   <node pkg="arm_sim_node" exec="arm_sim_node" name="arm_sim" namespace="$(var namespace)" output="screen">
     <param from="$(find-pkg-share arm_sim_node)/config/arm_sim.yaml"/>
+  </node>
+  <node pkg="pcaif_graph" exec="episode_server" name="episode_server" namespace="$(var namespace)" output="screen">
+    <param name="letters" value="$(var letters)"/>
   </node>
 </launch>

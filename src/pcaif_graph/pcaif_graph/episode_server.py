@@ -36,6 +36,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from pcaif_model.data import ALPHABET
+from pcaif_model.preprocessing import parse_letters
 from pcaif_model.recognition import first_right_step
 from pcaif_ros import topics
 from pcaif_ros.convert import stamp_ns
@@ -85,8 +86,13 @@ class EpisodeServer(Node):
         P = Params(self)
         self.run_id = P.str("run_id", "", "run id of the graph's nodes: starts carry it, events of other runs are "
                             "ignored ('' for nodes started without one)")
-        self.letters = P.str("letters", "", "letters the graph's models know (goals for others are refused); '': "
-                             "any letter of the data set (the motor node then refuses those it does not know)")
+        letters = P.str("letters", "", "letters the graph's models know ('abc', 'a,d,z', 'all'; goals for others are "
+                        "refused); '': any letter of the data set (the motor node then refuses those it does not know)")
+        self.letters = ""
+        try:
+            self.letters = "".join(parse_letters(letters)) if letters.strip() else ""
+        except ValueError as exc:
+            P.fail("letters", str(exc))
         self.ready_timeout = P.float("ready_timeout", 10.0, 0.0, 3600.0, "seconds a goal waits for the graph to be "
                                      "up (an arm, a controller and a visual node matched) before it is aborted",
                                      open_low=True)
