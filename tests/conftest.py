@@ -1,10 +1,15 @@
-"""Shared fixtures (the real data set in ../shared/data, the shipped models) and the suite's tiers.
+"""Shared fixtures (the real data set, the shipped models) and the suite's tiers.
+
+The data set is $PCAIF_TEST_DATA, else where ``pcaif`` looks for it (--data aside: $PCAIF_DATA,
+../shared/data beside the clone, the user cache ``pcaif data fetch`` fills). Without it, every test
+that needs it is skipped with the reason and the command that fixes it (``scripts/test.sh`` tries
+``pcaif data fetch`` first); the others run. Where the data is (CI: ../shared/data), none is skipped.
 
 Tiers (markers): ``graph`` is applied by each file whose tests start ROS 2 processes or an rclpy
 context; ``data`` is applied here to every test that requests the data set (the ``data_path``
 fixture, directly or through another fixture); ``unit`` to every other test: it needs neither ROS
-nor the data set (``scripts/test.sh -m unit``), and starting an rclpy context in one fails it.
-``slow`` marks tests of more than about 20 s."""
+nor the data set (``scripts/test.sh -m unit``), and starting an rclpy context or looking for the
+data set in one fails it. ``slow`` marks tests of more than about 20 s."""
 
 from __future__ import annotations
 
@@ -14,15 +19,31 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-DATA = Path(os.environ.get("PCAIF_TEST_DATA", ROOT.parent / "shared" / "data" / "character_trajectories" / "trajectories_train.mat"))
 MODELS = ROOT / "models"
+NO_DATA = ("the Character Trajectories data set is not here ({why}); `.venv/bin/pcaif data fetch` downloads it "
+           "(or set PCAIF_DATA=FILE)")
+
+
+def find_data() -> tuple[Path | None, str]:
+    """(the data file, "") or (None, why it was not found)."""
+    from pcaif_model.data import DataError, resolve_data_path
+
+    given = os.environ.get("PCAIF_TEST_DATA")
+    if given:
+        return (Path(given), "") if Path(given).is_file() else (None, f"$PCAIF_TEST_DATA names {given}, which does "
+                                                                      "not exist")
+    try:
+        return resolve_data_path(), ""
+    except DataError as exc:
+        return None, str(exc).splitlines()[0].rstrip(";:")
 
 
 @pytest.fixture(scope="session")
 def data_path() -> Path:
-    if not DATA.is_file():
-        pytest.fail(f"the test data set is missing: {DATA} (the project's shared data folder)")
-    return DATA
+    path, why = find_data()
+    if path is None:
+        pytest.skip(NO_DATA.format(why=why))
+    return path
 
 
 @pytest.fixture(scope="session")
@@ -71,7 +92,7 @@ def pytest_collection_modifyitems(config, items):
             item.add_marker(pytest.mark.unit)
 
 
-NO_DATA = "/nonexistent/unit-tests-have-no-data-set.mat"
+UNIT_DATA = "/nonexistent/unit-tests-have-no-data-set.mat"
 
 
 @pytest.fixture(autouse=True)
@@ -82,7 +103,7 @@ def _unit_tests_start_no_ros(request, monkeypatch):
     if request.node.get_closest_marker("unit") is not None:
         import rclpy
 
-        monkeypatch.setenv("PCAIF_DATA", NO_DATA)
+        monkeypatch.setenv("PCAIF_DATA", UNIT_DATA)
 
         def refuse(*args, **kwargs):
             raise RuntimeError(f"{request.node.nodeid} is a unit test (no ROS, no data set) but starts rclpy; "

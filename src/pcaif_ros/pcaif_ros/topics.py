@@ -37,6 +37,9 @@ __all__ = [
     "graph_topics",
     "step_topics",
     "markdown_table",
+    "Action",
+    "WRITE",
+    "ACTIONS",
 ]
 
 FRAME_ID = "canvas"  # the visual plane in which letters are written (arm base at (−6, −6))
@@ -77,8 +80,11 @@ TOPICS: tuple[Topic, ...] = (
     # -- episodes --------------------------------------------------------------------------------
     Topic("start", "episode/start", STRING, R, (A,), "",
           "starts an episode: the letter, optionally followed by the episode index and the runner's run id "
-          "(\"b\", \"b 4\" or \"b 4 run=ID\"); the index seeds the perturbation; an arm with a run_id acts "
-          "only on starts carrying it", per_step=False, event=True),
+          "(\"b\", \"b 4\" or \"b 4 run=ID\"), and steps=N for an episode of N steps; the index seeds the "
+          "perturbation; an arm with a run_id acts only on starts carrying it", per_step=False, event=True),
+    Topic("cancel", "episode/cancel", STRING, R, (A,), "",
+          "cancels a running episode: its index, optionally the run id (\"4\" or \"4 run=ID\"); the arm aborts it "
+          "(an aborted status with reason 'cancelled')", per_step=False, event=True),
     Topic("begin", "episode/begin", STRING, A, (V, M, C, R), "",
           "the arm announces the episode it starts: JSON {episode, letter, steps, stamp0_ns, dt_ns, run_id}; "
           "step t of the episode is stamped stamp0 + t·dt", per_step=False, event=True),
@@ -137,6 +143,33 @@ TOPICS: tuple[Topic, ...] = (
           "controller's sensory error with sensory_source measured; it subscribes only then)", per_step=False),
     Topic("pen_marker", "arm/pen_trace", MARKER, A, (), "f(u₀..ₜ)", "LINE_STRIP of what the arm wrote so far"),
 )
+
+
+
+@dataclass(frozen=True)
+class Action:
+    """An action of the graph (relative name, resolved under the namespace like the topics)."""
+
+    name: str
+    type: str  # "pkg/action/Name"
+    server: str
+    meaning: str
+
+    @property
+    def feedback_topic(self) -> str:
+        """The relative name of its feedback topic (what a recorder or a live view reads)."""
+        return f"{self.name}/_action/feedback"
+
+    @property
+    def feedback_type(self) -> str:
+        return f"{self.type}_FeedbackMessage"
+
+
+WRITE = Action("write", "pcaif_interfaces/action/WriteLetter", "episode_server",
+               "write one letter: an episode (goal: letter, steps, episode, recognise; feedback per step: step, ‖eₜ‖, "
+               "recognised letter and probability; result: tracking error, recognised letter, probability, first "
+               "right step, aborted reason); the server drives episode/start and episode/cancel")
+ACTIONS: tuple[Action, ...] = (WRITE,)
 
 BY_KEY: dict[str, Topic] = {t.key: t for t in TOPICS}
 assert len(BY_KEY) == len(TOPICS), "duplicate topic keys"

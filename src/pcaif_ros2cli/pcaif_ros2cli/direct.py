@@ -1,6 +1,6 @@
 """What every verb of the stand-in shares, as ros2cli's ``DirectNode`` (there is no daemon): a
-hidden node ``_ros2cli_<pid>`` that spins ``--spin-time`` seconds for discovery before the verb
-looks at the graph, the ``--ros-args`` split, message classes from their names, and the error a
+hidden node ``_ros2cli_<pid>`` that spins ``--spin-time`` seconds for discovery, and on until the
+graph it sees stayed the same for :data:`SETTLE_S` s, before the verb looks at the graph, the ``--ros-args`` split, message classes from their names, and the error a
 verb ends with (one line on stderr, exit 1, as ros2cli does with a verb's returned message)."""
 
 from __future__ import annotations
@@ -12,10 +12,11 @@ import time
 from typing import Optional, Sequence
 
 import rclpy
+from rclpy.signals import SignalHandlerOptions
 from rclpy.expand_topic_name import expand_topic_name
 from rclpy.parameter import Parameter
 
-__all__ = ["CliError", "DirectNode", "add_direct_node_arguments", "split_ros_args", "get_message",
+__all__ = ["SETTLE_S", "settled_graph", "CliError", "DirectNode", "add_direct_node_arguments", "split_ros_args", "get_message",
            "message_class_of_topic", "positive_int", "positive_float", "nonnegative_int"]
 
 DEFAULT_SPIN_TIME = 0.5  # ros2cli.node.direct.DEFAULT_TIMEOUT
@@ -63,19 +64,52 @@ def add_direct_node_arguments(parser: argparse.ArgumentParser, daemon: bool = Tr
         parser.add_argument("--no-daemon", action="store_true", help="Do not spawn nor use an already running daemon")
 
 
+SETTLE_S = 1.5  # discovery has settled when the graph looked the same for this long
+ALONE_S = 4.0  # ... and, while this node sees no other node, at least this long (an empty graph; a lost
+# first answer of a peer comes again with its next announcement, every 3 s with Fast DDS)
+
+
+def settled_graph(node, wait: float, settle: float = SETTLE_S, alone: float = ALONE_S, limit: float = 10.0,
+                  spin=None):
+    """The topics (with their types) of the graph once discovery has settled: after at least
+    ``wait`` s, when neither the topics nor the nodes changed for ``settle`` s, and, while no other
+    node is seen, not before ``alone`` s (a loaded machine may take over a second to answer a new
+    participant); at most ``limit`` s in all. There is no daemon that holds the graph, so each call
+    discovers it anew; a fixed wait listed a part of it on a busy machine (22, 27 and 2 topics in
+    three calls). ``spin()`` spins the node's executor a little (default: ``rclpy.spin_once``)."""
+    spin = spin or (lambda: rclpy.spin_once(node, timeout_sec=0.05))
+    t0 = time.monotonic()
+    last, since = None, t0
+    me = (node.get_name(), node.get_namespace())
+    while True:
+        now = time.monotonic()
+        nodes = sorted(node.get_node_names_and_namespaces())
+        seen = (sorted(node.get_topic_names_and_types()), nodes)
+        if seen != last:
+            last, since = seen, now
+        others = [n for n in nodes if n != me]
+        if now - t0 >= wait and now - since >= settle and (others or now - t0 >= alone):
+            return seen[0]
+        if now - t0 >= limit:
+            return seen[0]
+        spin()
+
+
 class DirectNode:
     """``with DirectNode(args, ros_args) as node:`` a hidden node, after ``args.spin_time`` s of
     discovery; shut down on exit."""
 
-    def __init__(self, args, ros_args: Sequence[str] = (), node_name: Optional[str] = None) -> None:
+    def __init__(self, args, ros_args: Sequence[str] = (), node_name: Optional[str] = None,
+                 signals: bool = True) -> None:
+        """``signals=False``: rclpy installs no signal handler (a Ctrl-C is a KeyboardInterrupt and
+        the node stays usable, e.g. to cancel a goal)."""
         self._rclpy = rclpy
-        rclpy.init(args=["ros2", *ros_args])
+        rclpy.init(args=["ros2", *ros_args],
+                   signal_handler_options=SignalHandlerOptions.ALL if signals else SignalHandlerOptions.NO)
         self.node = rclpy.create_node(
             node_name or f"{NODE_NAME_PREFIX}_{os.getpid()}", start_parameter_services=False,
             parameter_overrides=[Parameter("use_sim_time", value=bool(getattr(args, "use_sim_time", False)))])
-        end = time.monotonic() + max(0.0, float(getattr(args, "spin_time", DEFAULT_SPIN_TIME)))
-        while time.monotonic() < end:
-            rclpy.spin_once(self.node, timeout_sec=max(0.0, min(0.05, end - time.monotonic())))
+        settled_graph(self.node, max(0.0, float(getattr(args, "spin_time", DEFAULT_SPIN_TIME))))
         self.deadline = time.monotonic() + LOOKUP_TIMEOUT
 
     def discover(self, found):
