@@ -12,6 +12,7 @@ import pytest
 from pcaif_apps.cli import main
 from pcaif_model.data import DataError, resolve_data_path
 from pcaif_apps.experiments import REGISTRY, Context, run_experiment
+from pcaif_apps.experiments.gains import ALPHA_M_GRID, control_gain_error
 
 try:
     resolve_data_path()
@@ -113,8 +114,18 @@ def test_control_reduces_error_under_perturbation(ctx):
     for s2, c, f in zip(n["sigma2"], off["controlled"]["mean"], off["uncontrolled"]["mean"]):
         if s2 >= 0.2:
             assert c < f, ("offset", s2, c, f)
-    # the gains were chosen on training letters, with a documented criterion
-    assert "training letters" in n["gains"]["criterion"]
+    # the gains are the grid's argmin, and that grid point's error, recomputed here, is on the
+    # training letters (the test letters would give another number)
+    g = n["gains"]
+    best = min(n["gain_grid"], key=lambda r: r["train_error"])
+    assert (best["alpha_m"], best["alpha_h_m"]) == (g["alpha_m"], g["alpha_h_m"])
+    visual, motor, _ = ctx.models()
+    split, arm = ctx.split(visual.letters), ctx.arm(motor)
+    labels = np.repeat(np.arange(len(visual.letters)), 4)  # the quick selection's episodes per letter
+    again = control_gain_error(visual.model, motor.model, arm, labels, split, g["alpha_m"], g["alpha_h_m"])
+    assert again["train_error"] == pytest.approx(g["train_error"], rel=1e-12)
+    interior = [r for r in n["gain_grid"] if r["alpha_m"] not in (min(ALPHA_M_GRID), max(ALPHA_M_GRID))]
+    assert best in interior, "the chosen α_m is on an edge of its grid"
 
 
 def test_control_reduces_error_for_down_scaling(ctx):

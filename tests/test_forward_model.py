@@ -132,11 +132,17 @@ def test_model_file_round_trip_and_validation(tmp_path):
 
 
 def test_shipped_model_is_accurate_on_its_arm():
+    """The shipped f̂ is as accurate as the docs say (held-out error 0.038 canvas units after
+    40,000 babbling steps), measured here on commands it never babbled, and far better than
+    the same recipe babbled a tenth as long."""
     ff = load_forward_model(SHIPPED)
     arm = Arm(ff.arm)
     held = babbling_commands(BabblingConfig(batch=32, seed=123), 3, steps=300)[::10].reshape(-1, 3)
-    assert forward_error(ff.model, arm, held) < 0.08
-    assert ff.info["babbling"]["steps"] == 40000
+    shipped = forward_error(ff.model, arm, held)
+    assert shipped < 0.05, shipped
+    short = LearnedForwardModel(ForwardModelConfig(n_hidden=ff.model.config.n_hidden, lr=ff.model.config.lr, seed=0))
+    babble(short, arm, BabblingConfig(steps=4000, batch=32, eval_every=4000, seed=0))
+    assert shipped < 0.5 * forward_error(short, arm, held)
 
 
 def test_controller_and_runner_with_a_learned_model():

@@ -12,21 +12,27 @@ import pytest
 
 from conftest import MODELS, ROOT
 from pcaif_model.arm import Arm
-from pcaif_model.data import ALPHABET, letter_split
+from pcaif_model.data import ALPHABET, letter_split, load_character_trajectories
 from pcaif_model.controller import ActiveInferenceController, ControllerConfig
 from pcaif_model.episode import EpisodeRunner, PCRNNUnit
 from pcaif_apps.infer import arm_writing, run_inference
 from pcaif_model.recognition import InferMethod, first_right_step
 from pcaif_model.models import ModelFileError, load_model, save_model
 from pcaif_model.recognition import HypothesisUnit, RecognitionCalibration, calibrate, recognize
-from pcaif_apps.training import predict_visual
+from pcaif_apps.training import free_run_motor, motor_distances, predict_visual
 
 
-def test_shipped_model_carries_its_calibration(shipped_visual):
+def test_shipped_model_carries_its_calibration(shipped_visual, split_abc):
+    """The calibration in the shipped file is the one the cross-fitted search on the training split
+    gives again (α_h, β, σ²), and the α_h it chose is inside its grid, not on an edge."""
     cal = shipped_visual.recognition
     assert cal is not None and cal.variance.shape == (3, 60, 2)
-    assert cal.info["selection"].startswith("2-fold cross-fit on the training split")
-    assert cal.info["selected"]["accuracy"]["1"] >= 0.95
+    again = calibrate(shipped_visual.model, split_abc.train, split_abc.train_labels)
+    assert (cal.alpha_h, cal.temperature) == (again.alpha_h, again.temperature)
+    np.testing.assert_allclose(cal.variance, again.variance, rtol=1e-10)
+    assert again.info["selected"]["accuracy"]["1"] >= 0.95
+    grid = sorted({r["alpha_h"] for r in again.info["search"]})
+    assert grid[0] < again.alpha_h < grid[-1], (again.alpha_h, grid)
 
 
 def test_free_energy_is_the_precision_weighted_error_of_each_hypothesis(shipped_visual, split_abc):
@@ -180,6 +186,30 @@ def test_no_single_trajectory_per_letter_comes_within_0_55_of_the_test_letters(t
     floor = json.loads(out.read_text())["distance_to_the_test_letters"]
     assert floor["test_geometric_median"] > 0.55
     assert floor["test_geometric_median"] <= floor["test_mean"] <= floor["train_mean"]
-    visual = json.loads((MODELS / "motor_all.json").read_text())
-    assert floor["test_geometric_median"] <= visual["visual_test_distance"]
-    assert floor["test_geometric_median"] <= visual["test_distance"]
+    # the shipped 20-letter models, their distances recomputed here
+    visual, motor = load_model(MODELS / "visual_all.npz", kind="visual"), load_model(MODELS / "motor_all.npz", kind="motor")
+    split = letter_split(load_character_trajectories(data_path), visual.letters)
+    p = len(visual.letters)
+    o_v = predict_visual(visual.model, np.arange(p), split.preprocessing.steps)
+    _, drawn = free_run_motor(motor.model, np.arange(p), split.preprocessing.steps, Arm(motor.arm))
+    d = motor_distances(drawn, o_v, split)
+    assert floor["test_geometric_median"] <= floor["train_mean"] <= d["visual_test_distance"] < 0.66, d["visual_test_distance"]
+    assert floor["test_geometric_median"] <= d["test_distance"] < 0.68, d["test_distance"]
+
+
+def test_the_template_with_no_network_on_the_twenty_letters(dataset):
+    """The strongest simple alternative the docs state the network against: per-letter training
+    means with the network's precision recipe, 0.970 on the file-order split, 0.9725 on split
+    seed 1; its cross-fitted training accuracy is below its test accuracy there (no in-sample
+    optimism). Early fractions: the same online free energy the network's hypotheses use."""
+    from pcaif_model.template import Template, cross_fitted_accuracy
+
+    for seed, expected in ((None, 0.970), (1, 0.9725)):
+        split = letter_split(dataset, tuple(ALPHABET), seed=seed)
+        tpl = Template.fit(split.train, split.train_labels, 20)
+        acc = tpl.accuracy(split.test, split.test_labels)
+        assert acc["1"] == pytest.approx(expected, abs=1e-9), (seed, acc)
+        assert acc["0.25"] < acc["0.5"] < acc["0.75"] < acc["1"]
+        assert np.mean(tpl.recognized(split.test) == split.test_labels) == acc["1"]
+        cross = cross_fitted_accuracy(split.train, split.train_labels, 20)
+        assert 0.9 < cross["1"] < acc["1"], cross

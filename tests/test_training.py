@@ -84,3 +84,18 @@ def test_bad_training_settings_are_refused():
         MotorTrainingConfig(tau=0.0)
     with pytest.raises(ValueError, match="alpha_m"):
         MotorTrainingConfig(alpha_m=-0.1)
+
+
+def test_train_visual_takes_the_alphabet_recipe_for_the_whole_alphabet():
+    """`pcaif train-visual --letters all` trains with the shipped 20-letter model's recipe unless an
+    option says otherwise; fewer letters keep the notebook's."""
+    from dataclasses import replace
+
+    from pcaif_apps.cli import build_parser, visual_recipe
+    from pcaif_model.training_config import ALPHABET_VISUAL, VisualTrainingConfig
+
+    parser = build_parser()
+    assert visual_recipe(parser.parse_args(["train-visual", "--letters", "all", "--out", "x.npz"])) == ALPHABET_VISUAL
+    assert visual_recipe(parser.parse_args(["train-visual", "--out", "x.npz"])) == VisualTrainingConfig()
+    given = parser.parse_args(["train-visual", "--letters", "all", "--hidden", "50", "--out", "x.npz"])
+    assert visual_recipe(given) == replace(ALPHABET_VISUAL, n_hidden=50)

@@ -9,6 +9,7 @@ import sys
 import threading
 import time
 from importlib.metadata import entry_points
+from dataclasses import replace
 from pathlib import Path
 from typing import Any, Callable, Optional, Sequence
 
@@ -16,7 +17,7 @@ from pcaif_apps import plots
 from pcaif_ros.argtypes import finite_float, letters_argument
 from pcaif_model.arm import Arm, ArmConfig
 from pcaif_model.babbling import BabblingConfig, babble
-from pcaif_model.data import DataError, LetterSplit, letter_split, load_character_trajectories
+from pcaif_model.data import ALPHABET, DataError, LetterSplit, letter_split, load_character_trajectories
 from pcaif_apps.experiments import command as experiment_command
 from pcaif_apps.experiments.sweep import SweepError
 from pcaif_model.forward_model import ForwardModelConfig, ForwardModelFile, LearnedForwardModel, save_forward_model
@@ -25,8 +26,9 @@ from pcaif_apps.infer import GradientSettings, arm_writing, run_inference
 from pcaif_model.jsonio import write_json
 from pcaif_model.models import ModelFileError, load_model, save_model
 from pcaif_model.recognition import InferMethod, calibrate
+from pcaif_apps.style_training import StyleTrainingConfig, train_style_visual
 from pcaif_apps.training import train_motor, train_visual
-from pcaif_model.training_config import PRECISIONS, MotorTrainingConfig, VisualTrainingConfig
+from pcaif_model.training_config import ALPHABET_VISUAL, PRECISIONS, MotorTrainingConfig, VisualTrainingConfig
 
 __all__ = ["main", "build_parser", "register"]
 
@@ -52,14 +54,26 @@ def _load_split(args: argparse.Namespace, letters: Sequence[str]) -> LetterSplit
     return letter_split(load_character_trajectories(args.data), letters, args.n_train, args.n_test, args.split_seed)
 
 
+_VISUAL_RECIPE_ARGS = {"iterations": "iterations", "hidden": "n_hidden", "factors": "n_factors", "tau": "tau",
+                       "alpha_h": "alpha_h", "lr_out": "lr_out", "lr_rec": "lr_rec", "halve_every": "halve_every",
+                       "seed": "seed", "schedule": "schedule", "precision": "precision"}
+
+
+def visual_recipe(args: argparse.Namespace) -> VisualTrainingConfig:
+    """The training recipe: the shipped alphabet model's for the whole alphabet, else the
+    notebook's; every option given on the command line overrides it."""
+    base = ALPHABET_VISUAL if set(args.letters) == set(ALPHABET) else VisualTrainingConfig()
+    given = {field: getattr(args, arg) for arg, field in _VISUAL_RECIPE_ARGS.items() if getattr(args, arg) is not None}
+    return replace(base, **given)
+
+
 def cmd_train_visual(args: argparse.Namespace) -> int:
-    cfg = VisualTrainingConfig(
-        iterations=args.iterations, n_hidden=args.hidden, n_factors=args.factors, tau=args.tau,
-        alpha_h=args.alpha_h, lr_out=args.lr_out, lr_rec=args.lr_rec, halve_every=args.halve_every,
-        seed=args.seed, schedule=args.schedule, precision=args.precision,
-    )
+    cfg = visual_recipe(args)
     split = _load_split(args, args.letters)
-    mf, metrics = train_visual(split, cfg, progress=not args.quiet)
+    if args.style_alpha_c is not None:  # one learned cause vector per training trajectory
+        mf, metrics = train_style_visual(split, StyleTrainingConfig(cfg, args.style_alpha_c), progress=not args.quiet)
+    else:
+        mf, metrics = train_visual(split, cfg, progress=not args.quiet)
     mf.info["command"] = " ".join(["pcaif"] + sys.argv[1:])
     mf.recognition = calibrate(mf.model, split.train, split.train_labels)
     metrics["recognition"] = mf.recognition.info
@@ -182,19 +196,24 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--letters", type=letters_argument, default=("a", "b", "c"), help="letters, e.g. a,b,c, or all")
     p.add_argument("--out", required=True, help="model file to write (.npz)")
     p.add_argument("--metrics", help="metrics JSON to write")
-    p.add_argument("--iterations", type=int, default=2000)
-    p.add_argument("--hidden", type=int, default=100, help="n, hidden state size")
-    p.add_argument("--factors", type=int, default=0, help="d, factor size (0: n/2)")
-    p.add_argument("--tau", type=finite_float, default=7.0)
-    p.add_argument("--alpha-h", type=finite_float, default=0.001, help="α_h while training")
-    p.add_argument("--lr-out", type=finite_float, default=0.1, help="λ_out")
-    p.add_argument("--lr-rec", type=finite_float, default=3.0, help="λ_r for W_p, W_f, W_c")
-    p.add_argument("--halve-every", type=int, default=1000, help="halve λ_out every N iterations")
-    p.add_argument("--schedule", choices=("episode", "online"), default="episode")
-    p.add_argument("--precision", choices=PRECISIONS, default=VisualTrainingConfig.precision,
+    recipe = ("default: the notebook's recipe (pcaif_model.training_config.VisualTrainingConfig), or with --letters all "
+              "the shipped alphabet model's (ALPHABET_VISUAL)")
+    p.add_argument("--iterations", type=int, default=None, help=f"training iterations ({recipe}: 2000 / 4000)")
+    p.add_argument("--hidden", type=int, default=None, help="n, hidden state size (100 / 200)")
+    p.add_argument("--factors", type=int, default=None, help="d, factor size (0: n/2)")
+    p.add_argument("--tau", type=finite_float, default=None, help="τ (7)")
+    p.add_argument("--alpha-h", type=finite_float, default=None, help="α_h while training (0.001)")
+    p.add_argument("--lr-out", type=finite_float, default=None, help="λ_out (0.1)")
+    p.add_argument("--lr-rec", type=finite_float, default=None, help="λ_r for W_p, W_f, W_c (3)")
+    p.add_argument("--halve-every", type=int, default=None, help="halve λ_out every N iterations (1000)")
+    p.add_argument("--schedule", choices=("episode", "online"), default=None, help="(episode)")
+    p.add_argument("--precision", choices=PRECISIONS, default=None,
                    help="float type the training computes in (float32: the notebook's PyTorch default); "
                         "the model is saved as float64")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=None, help="(0)")
+    p.add_argument("--style-alpha-c", type=finite_float, default=None,
+                   help="learn one cause vector per training trajectory at this rate (causes that capture style, "
+                        "what a continuation needs; default: none, the causes are the one-hot letters)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     _split_args(p)
     p.set_defaults(func=cmd_train_visual)

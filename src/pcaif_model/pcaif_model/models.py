@@ -21,6 +21,7 @@ from pcaif_model.npzfile import read_npz, write_npz
 from pcaif_model.pcrnn import PCRNN
 from pcaif_model.pcrnn_parameters import PCRNNConfig, PCRNNWeights
 from pcaif_model.recognition import RecognitionCalibration
+from pcaif_model.style import StyleCauses
 
 __all__ = ["FORMAT_VERSION", "ModelFile", "ModelFileError", "save_model", "load_model", "calibration_of"]
 
@@ -43,6 +44,7 @@ class ModelFile:
     arm: Optional[ArmConfig] = None
     info: dict[str, Any] = field(default_factory=dict[str, Any])  # training metadata (command, seed, metrics)
     recognition: Optional[RecognitionCalibration] = None  # visual models: how they recognise letters
+    style: Optional[StyleCauses] = None  # visual models trained with style causes: one per training trajectory
 
     def label(self, letter: str) -> int:
         """Index of ``letter`` among the model's causes."""
@@ -68,11 +70,16 @@ def save_model(path: str | os.PathLike[str], mf: ModelFile) -> Path:
         "arm": mf.arm.to_dict() if mf.arm else None,
         "info": mf.info,
         "recognition": mf.recognition.to_meta() if mf.recognition else None,
+        "style": mf.style is not None,
     }
     arrays: dict[str, Any] = mf.model.weights.as_dict()  # np.savez(**arrays): Any, savez has keyword parameters too
     if mf.recognition is not None:
         mf.recognition.check(mf.model)
         arrays["recognition_variance"] = mf.recognition.variance
+    if mf.style is not None:
+        if mf.style.causes.shape[1] != mf.model.config.n_causes:
+            raise ValueError(f"style causes have {mf.style.causes.shape[1]} entries, the model {mf.model.config.n_causes} causes")
+        arrays["style_causes"], arrays["style_labels"] = mf.style.causes, mf.style.labels
     return write_npz(path, meta, arrays)
 
 
@@ -108,6 +115,13 @@ def load_model(path: str | os.PathLike[str], kind: Optional[str] = None) -> Mode
             recognition = RecognitionCalibration(alpha_h=rec["alpha_h"], temperature=rec["temperature"],
                                                  variance=arrays["recognition_variance"], info=rec.get("info", {}))
             recognition.check(model)
+        style = None
+        if meta.get("style"):
+            if "style_causes" not in arrays or "style_labels" not in arrays:
+                raise ModelFileError(f"{path} says it has style causes but lacks 'style_causes' or 'style_labels'")
+            style = StyleCauses(causes=np.array(arrays["style_causes"], dtype=np.float64), labels=arrays["style_labels"])
+            if style.causes.shape[1] != config.n_causes:
+                raise ModelFileError(f"{path}: style causes of {style.causes.shape[1]} entries for {config.n_causes} causes")
     except ModelFileError:
         raise
     except (KeyError, TypeError, ValueError) as exc:
@@ -115,7 +129,7 @@ def load_model(path: str | os.PathLike[str], kind: Optional[str] = None) -> Mode
     if len(letters) != config.n_causes:
         raise ModelFileError(f"{path}: {len(letters)} letters for {config.n_causes} hidden causes")
     return ModelFile(model=model, kind=meta["kind"], letters=letters, preprocessing=pre, arm=arm, info=meta.get("info", {}),
-                     recognition=recognition)
+                     recognition=recognition, style=style)
 
 
 def calibration_of(mf: ModelFile) -> RecognitionCalibration:

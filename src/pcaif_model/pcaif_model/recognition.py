@@ -38,6 +38,7 @@ from typing import Any, Optional, Sequence, cast
 import numpy as np
 
 from pcaif_model.episode import PCRNNUnit
+from pcaif_model.letter_evidence import EARLY_FRACTIONS, VARIANCE_FLOOR, accuracy_at_steps, folds, free_energy, letter_variance, step_of
 from pcaif_model.pcrnn import PCRNN, Posterior, check_rate
 from pcaif_model.validation import check_array
 
@@ -50,6 +51,9 @@ __all__ = [
     "calibrate",
     "accuracy_at",
     "EARLY_FRACTIONS",
+    "VARIANCE_FLOOR",
+    "ALPHA_H_GRID",
+    "SHRINKAGE_GRID",
 ]
 
 class InferMethod(str, enum.Enum):
@@ -57,15 +61,6 @@ class InferMethod(str, enum.Enum):
 
     HYPOTHESES = "hypotheses"  # Bayesian model selection over the letters, learned precision
     GRADIENT = "gradient"  # the paper: causes from uniform, gradient descent, clipped and renormalised
-
-
-EARLY_FRACTIONS = (0.25, 0.5, 0.75, 1.0)
-# σ² never below this: a floor on the pen's sensing noise (σ = 0.1 units; a letter spans about 6).
-# Without it the first steps, where every letter of the data set sits at the origin, get a nearly
-# infinite precision, and a writer that starts a little off (the arm) is recognised as whichever
-# letter has the widest start. Floors 1e-3, 3e-3 and 1e-2 score the same on the training split
-# (cross-fitted); 1e-4 loses what the arm writes (docs/recognition.md).
-VARIANCE_FLOOR = 1e-2
 
 
 @dataclass(frozen=True)
@@ -214,11 +209,7 @@ def recognize(
 def accuracy_at(beliefs: np.ndarray, labels: np.ndarray, fractions: Sequence[float] = EARLY_FRACTIONS) -> dict[str, Any]:
     """Accuracy of the belief's argmax after each fraction of the trajectory has been seen."""
     steps = beliefs.shape[1]
-    out = {}
-    for f in fractions:
-        t = max(int(round(f * steps)) - 1, 0)
-        out[f"{f:g}"] = float(np.mean(beliefs[:, t].argmax(-1) == labels))
-    return out
+    return {f"{f:g}": float(np.mean(beliefs[:, step_of(f, steps)].argmax(-1) == labels)) for f in fractions}
 
 
 def first_right_step(beliefs: np.ndarray, labels: np.ndarray) -> np.ndarray:
@@ -247,17 +238,9 @@ def _errors(model: PCRNN, trajectories: np.ndarray, alpha_h: float) -> np.ndarra
     return eps.reshape(batch, p, steps, k)
 
 
-def _variance(errors: np.ndarray, labels: np.ndarray, p: int, shrinkage: float) -> np.ndarray:
-    """σ² (p, T, k) of each letter's errors under its own hypothesis, shrunk towards the pooled σ²."""
-    own = errors[np.arange(len(labels)), labels] ** 2  # (B, T, k)
-    pooled = own.mean(axis=0)
-    per = np.stack([own[labels == c].mean(axis=0) if np.any(labels == c) else pooled for c in range(p)])
-    return cast(np.ndarray, np.maximum((1.0 - shrinkage) * per + shrinkage * pooled, VARIANCE_FLOOR))
-
-
-def _free_energy(errors: np.ndarray, variance: np.ndarray) -> np.ndarray:
-    """Cumulative Fₖ(t), (B, p, T)."""
-    return np.cumsum(0.5 * np.sum(errors ** 2 / variance + np.log(variance), axis=-1), axis=-1)
+def _own_variance(errors: np.ndarray, labels: np.ndarray, p: int, shrinkage: float) -> np.ndarray:
+    """σ² (p, T, k) of each letter's errors under its own hypothesis (errors (B, p, T, k))."""
+    return letter_variance(errors[np.arange(len(labels)), labels], labels, p, shrinkage, VARIANCE_FLOOR)
 
 
 def _nll(free_energy: np.ndarray, labels: np.ndarray, temperature: float) -> float:
@@ -269,14 +252,17 @@ def _nll(free_energy: np.ndarray, labels: np.ndarray, temperature: float) -> flo
 
 
 TEMPERATURES = tuple(float(t) for t in np.geomspace(0.1, 100.0, 31))
+# the calibration's grid: α_h from none to where the cross-fitted score falls again (docs/recognition.md)
+ALPHA_H_GRID = (0.0, 0.001, 0.003, 0.01, 0.03, 0.1, 0.3)
+SHRINKAGE_GRID = (0.0, 0.5)
 
 
 def calibrate(
     model: PCRNN,
     trajectories: np.ndarray,
     labels: np.ndarray,
-    alpha_h: Sequence[float] = (0.0, 0.001, 0.003, 0.01),
-    shrinkage: Sequence[float] = (0.0, 0.5),
+    alpha_h: Sequence[float] = ALPHA_H_GRID,
+    shrinkage: Sequence[float] = SHRINKAGE_GRID,
 ) -> RecognitionCalibration:
     """Choose α_h and the variance shrinkage, estimate σ² and fit β, all on *training* data.
 
@@ -288,23 +274,18 @@ def calibrate(
     trajectories = check_array("trajectories", trajectories, (None, None, model.config.n_out))
     labels = np.asarray(labels, dtype=int)
     p = model.config.n_causes
-    rank = np.zeros(len(labels), dtype=int)
-    for c in range(p):
-        idx = np.flatnonzero(labels == c)
-        rank[idx] = np.arange(len(idx))
-    folds = [rank % 2 == 0, rank % 2 == 1]
+    halves = folds(labels, p)
     search, best = [], None
     for ah in alpha_h:
         errors = _errors(model, trajectories, ah)
         for lam in shrinkage:
             energies = []
-            for fit, held in (folds, folds[::-1]):
-                var = _variance(errors[fit], labels[fit], p, lam)
-                energies.append((_free_energy(errors[held], var), labels[held]))
+            for fit, held in (halves, halves[::-1]):
+                var = _own_variance(errors[fit], labels[fit], p, lam)
+                energies.append((free_energy(errors[held], var), labels[held]))
             fe = np.concatenate([e for e, _ in energies])
             lab = np.concatenate([lb for _, lb in energies])
-            accs = {f"{f:g}": float(np.mean(fe[:, :, max(int(round(f * fe.shape[2])) - 1, 0)].argmin(1) == lab))
-                    for f in EARLY_FRACTIONS}
+            accs = accuracy_at_steps(fe, lab)
             nlls = [_nll(fe, lab, temp) for temp in TEMPERATURES]
             i = int(np.argmin(nlls))
             row: dict[str, Any] = {"alpha_h": float(ah), "shrinkage": float(lam), "accuracy": accs,
@@ -315,7 +296,7 @@ def calibrate(
                 best = (row, errors)
     assert best is not None
     row, errors = best
-    variance = _variance(errors, labels, p, row["shrinkage"])
+    variance = _own_variance(errors, labels, p, row["shrinkage"])
     info = {"method": "hypotheses with learned precision", "selected": row, "search": search,
             "trajectories": int(len(labels)), "selection": "2-fold cross-fit on the training split"}
     return RecognitionCalibration(alpha_h=row["alpha_h"], variance=variance, temperature=row["temperature"], info=info)

@@ -49,12 +49,14 @@ REGISTRY: dict[str, tuple[str, Callable[[Context], dict[str, Any]]]] = {
              "adaptation after the links change", _lazy("body")),
     "sensing": ("control through the measured pen: writing error vs sensor delay and noise, forward model, "
                 "measured pen, measured pen with delay compensation", _lazy("sensing")),
+    "style": ("causes that capture style: a test letter continued from its first half, and recognised, "
+              "by networks of one-hot and of style causes, against prototypes", _lazy("style")),
     "appendix": ("figs. 13-16: example grids (runs perturbation, scaling, rotation, impairment)", _appendix),
 }
 # the experiments whose evaluation episodes go through ``ctx.run`` (in-process, the graph, a bag)
 RUNNER_EXPERIMENTS = ("perturbation", "impairment", "precision")
 ORDER = ("heatmaps", "inference", "sandbox", "motor", "intermittent", "perturbation", "scaling", "rotation",
-         "impairment", "precision", "recognition", "capacity", "body", "sensing")  # `all`: every figure once (the appendix grids come with their experiments)
+         "impairment", "precision", "recognition", "capacity", "body", "sensing", "style")  # `all`: every figure once (the appendix grids come with their experiments)
 
 
 def run_experiment(name: str, ctx: Context) -> dict[str, Any]:

@@ -6,7 +6,8 @@
     what the arm drew to the test letters), with the control gains chosen on the training
     letters (:func:`control_gains`), without and with the perturbation (σ² = 0.6, t > 10); f̂
     frozen after babbling, and f̂ adapting online from the pen while it writes (its learning
-    rate chosen on the training letters, :func:`adaptation_rate`).
+    rate chosen on the training letters and on another body change, (6, 4, 2) → (5, 5, 2),
+    than the one it is evaluated on, :func:`adaptation_rate`).
 (c) A change of body between episodes: link lengths (6, 4, 2) → (7, 3, 2) (the pen at m = 0
     moves from (0, 0) to (1, −1)). Blocks of episodes (every letter ``reps`` times, one batch)
     are written before and after the change by three controllers: f̂ adapting online from the
@@ -38,6 +39,7 @@ from pcaif_model.pcrnn import PCRNN
 from pcaif_model.settings import EpisodeSettings
 
 NEW_LINKS = (7.0, 3.0, 2.0)
+TUNING_LINKS = (5.0, 5.0, 2.0)  # the body change the adaptation rate is chosen on: the pen at m = 0 moves to (−1, 1)
 WRITING_SIGMA2 = (0.0, 0.6)
 FORWARD = ForwardModelConfig(n_hidden=64, lr=0.05, seed=0)
 QUICK_BABBLING = BabblingConfig(steps=6000, batch=32, eval_every=500, seed=0)
@@ -45,7 +47,7 @@ FULL_BABBLING = BabblingConfig(steps=40000, batch=32, eval_every=2000, seed=0)
 WITHIN_WRITING = 0.15  # (b): f̂ within 15 % of f
 WITHIN_ORACLE = 0.20  # (c): adapting within 20 % of the oracle
 OLD_WORSE = 0.50  # (c): the old body's controller at least 50 % worse than the oracle
-ADAPT_LR_GRID = (0.005, 0.01, 0.02, 0.05)  # the online learning rate of f̂ while writing
+ADAPT_LR_GRID = (0.002, 0.005, 0.01, 0.02, 0.03, 0.05)  # the online learning rate of f̂ while writing
 TUNING_BLOCKS = 3
 
 
@@ -74,8 +76,8 @@ def _error(pen: np.ndarray, labels: np.ndarray, split: Any, which: str = "test")
 def adaptation_rate(visual: PCRNN, motor: PCRNN, learned: LearnedForwardModel, new: Arm, labels: np.ndarray,
                     settings: EpisodeSettings, split: Any) -> dict[str, Any]:
     """The online learning rate of f̂ while writing, chosen on the *training* letters: the
-    error of the last of ``TUNING_BLOCKS`` blocks written on the new body, adapting from the
-    babbled f̂ (a diverging rate counts as infinite error)."""
+    error of the last of ``TUNING_BLOCKS`` blocks written on the body ``new`` (the tuning body,
+    not the evaluation's), adapting from the babbled f̂ (a diverging rate counts as infinite error)."""
     grid = []
     for lr in ADAPT_LR_GRID:
         model = learned.copy(lr=lr)
@@ -87,8 +89,9 @@ def adaptation_rate(visual: PCRNN, motor: PCRNN, learned: LearnedForwardModel, n
             err = float("inf")
         grid.append({"lr": lr, "train_error": err})
     best = min(grid, key=lambda g: g["train_error"])
-    return {"lr": best["lr"], "grid": grid, "criterion": f"mean distance to the training letters of block "
-            f"{TUNING_BLOCKS} written on the new body, adapting from the babbled model"}
+    return {"lr": best["lr"], "grid": grid, "tuning_links": list(new.config.link_lengths),
+            "criterion": f"mean distance to the training letters of block {TUNING_BLOCKS} written on the tuning body "
+                         f"{tuple(new.config.link_lengths)}, adapting from the babbled model"}
 
 
 def run(ctx: Context) -> dict[str, Any]:
@@ -112,7 +115,8 @@ def run(ctx: Context) -> dict[str, Any]:
     babbling = babble(learned, old, bab_cfg)
     ctx.log(f"body: f̂ held-out error {babbling['final_error']:.4f} after babbling")
 
-    tuning = adaptation_rate(visual.model, motor.model, learned, new, labels, base, split)
+    tuning_body = Arm(replace(old.config, link_lengths=TUNING_LINKS))
+    tuning = adaptation_rate(visual.model, motor.model, learned, tuning_body, labels, base, split)
     adapt_lr = float(tuning["lr"])
     ctx.log(f"body: online learning rate of f̂ while writing {adapt_lr} (chosen on the training letters)")
 

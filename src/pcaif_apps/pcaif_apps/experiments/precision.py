@@ -15,8 +15,12 @@ together) and ``precision`` (the same gains, weighting ``precision``). The estim
 are chosen once on the training letters (:func:`precision_config`: impairment / perturbation seeds
 disjoint from the evaluation's), never per condition.
 
-Claim: precision weighting is within 10 % of the best fixed-gain setting of each condition and at
-least 25 % better than the worst.
+The strongest fixed alternative, ``fixed_tuned``: for each condition its own fixed gains with the
+lowest training-letter error, searched on a fine grid (:mod:`~pcaif_apps.experiments.fixed_gains`);
+precision weighting keeps one setting for all three conditions.
+
+Claim, restated on it: precision weighting is within 10 % of ``fixed_tuned`` in each condition and
+at least 25 % better than the worst of the paper's four fixed settings.
 
 The evaluation episodes run through ``ctx.run`` (in-process, or the node graph)."""
 
@@ -34,6 +38,7 @@ from pcaif_apps.experiments.cache import CACHE
 from pcaif_apps.experiments.context import Context
 from pcaif_apps.experiments.distance import mean_distance
 from pcaif_apps.experiments.figures import figure, save_figure
+from pcaif_apps.experiments.fixed_gains import ALPHA_H_V_FINE, QUICK_ALPHA_H_V, candidates, search
 from pcaif_apps.experiments.gains import TUNING_SEED, TUNING_SIGMA2, control_gains, correction_gain, impair
 from pcaif_apps.experiments.impairment import SIGMA_I2
 from pcaif_apps.experiments.perturbation import SIGMA2, T0
@@ -42,7 +47,7 @@ from pcaif_model.pcrnn import PCRNN
 from pcaif_model.precision import PrecisionConfig, Weighting
 from pcaif_model.settings import EpisodeSettings
 
-__all__ = ["run", "precision_config", "SETTINGS", "CONDITIONS", "TAU_GRID", "PRIOR_FACTOR_GRID"]
+__all__ = ["run", "precision_config", "tuning_error", "precision_settings", "SETTINGS", "CONDITIONS", "TAU_GRID", "PRIOR_FACTOR_GRID"]
 
 SETTINGS = ("neither", "visual_to_motor", "motor_to_visual", "both_fixed", "precision")
 FIXED = SETTINGS[:4]
@@ -57,7 +62,7 @@ WITHIN_BEST, BELOW_WORST = 0.10, 0.25
 _Run = Callable[[PCRNN, PCRNN, Arm, np.ndarray, EpisodeSettings], Trace]
 
 
-def _settings(gains: dict[str, float], name: str, pert: PerturbationConfig, pc: PrecisionConfig) -> EpisodeSettings:
+def precision_settings(gains: dict[str, float], name: str, pert: PerturbationConfig, pc: PrecisionConfig) -> EpisodeSettings:
     am, ahm, ahv = gains["alpha_m"], gains["alpha_h_m"], gains["alpha_h_v"]
     table = {"neither": (0.0, 0.0, 0.0), "visual_to_motor": (am, ahm, 0.0), "motor_to_visual": (0.0, 0.0, ahv),
              "both_fixed": (am, ahm, ahv), "precision": (am, ahm, ahv)}
@@ -91,30 +96,55 @@ def _clean_visual_msq(visual: PCRNN, motor: PCRNN, arm: Arm, labels: np.ndarray)
     return float(np.mean((tr["goal"] - f_m) ** 2))
 
 
+def tuning_error(ctx: Context, condition: str, settings: Callable[[PerturbationConfig], EpisodeSettings]) -> float:
+    """Mean distance to the *training* letters over a condition's tuning cases (impairment and
+    noise seeds disjoint from the evaluation's) of the episodes run with ``settings(perturbation)``."""
+    visual, motor, _ = ctx.models()
+    split, arm = ctx.split(visual.letters), ctx.arm(motor)
+    labels, cases = _tuning_cases(ctx)
+    errs = [_error(run_architecture(vm, motor.model, arm, labels, settings(pert))[CONDITIONS[condition]], labels, split, "train")
+            for _, vm, pert in cases[condition]]
+    return float(np.mean(errs))
+
+
+def _tuning_cases(ctx: Context) -> tuple[np.ndarray, dict[str, list[tuple[float, PCRNN, PerturbationConfig]]]]:
+    visual, _, _ = ctx.models()
+    key = ("precision_tuning_cases", id(visual), ctx.quick)
+    if key not in CACHE:
+        labels = np.repeat(np.arange(len(visual.letters)), ctx.size(2, 4))
+        tuning = {"impaired": TUNING_SIGMA_I2, "perturbed": TUNING_SIGMA2, "clean": (0.0,)}
+        CACHE[key] = (labels, {c: _cases(visual.model, c, tuning[c], ctx.size(2, 4), TUNING_SEED, 1) for c in CONDITIONS})
+    return cast(tuple[np.ndarray, dict[str, list[tuple[float, PCRNN, PerturbationConfig]]]], CACHE[key])
+
+
 def precision_config(ctx: Context) -> dict[str, Any]:
     """τ and Σ₀ of the estimator, chosen on the *training* letters: the mean over the three
     conditions of the precision-weighted error divided by the best fixed-gain error (impairment
     σᵢ² ∈ {0.04, 0.1} and perturbation σ² ∈ {0.2, 0.6, 1.0} with seeds disjoint from the
-    evaluation's). Once per pair of models; returns the choice and the whole grid."""
+    evaluation's). Once per pair of models; returns the choice and the whole grid, and the fixed
+    gains tuned per condition on the same cases (``fixed_tuned``)."""
     visual, motor, _ = ctx.models()
     key = ("precision_config", id(visual), id(motor), ctx.quick)
     if key in CACHE:
         return cast(dict[str, Any], CACHE[key])
-    split = ctx.split(visual.letters)
     arm = ctx.arm(motor)
     gains = _gains(ctx)
-    labels = np.repeat(np.arange(len(visual.letters)), ctx.size(2, 4))
+    labels, _ = _tuning_cases(ctx)
     msq = _clean_visual_msq(visual.model, motor.model, arm, labels)
-    tuning = {"impaired": TUNING_SIGMA_I2, "perturbed": TUNING_SIGMA2, "clean": (0.0,)}
-    cases = {c: _cases(visual.model, c, tuning[c], ctx.size(2, 4), TUNING_SEED, 1) for c in CONDITIONS}
 
     def mean_error(name: str, condition: str, pc: PrecisionConfig) -> float:
-        errs = [_error(run_architecture(vm, motor.model, arm, labels, _settings(gains, name, pert, pc))[CONDITIONS[condition]],
-                       labels, split, "train") for _, vm, pert in cases[condition]]
-        return float(np.mean(errs))
+        return tuning_error(ctx, condition, lambda pert: precision_settings(gains, name, pert, pc))
+
+    def fixed_error(condition: str, g: tuple[float, float, float]) -> float:
+        return tuning_error(ctx, condition, lambda pert: EpisodeSettings(*g, perturbation=pert))
 
     default = PrecisionConfig()
     best_fixed = {c: min(mean_error(n, c, default) for n in FIXED) for c in CONDITIONS}
+
+    control = (gains["alpha_m"], gains["alpha_h_m"])
+    cands = candidates(control, ctx.size(QUICK_ALPHA_H_V, ALPHA_H_V_FINE))
+    ctx.log(f"precision: fixed gains tuned per condition on the training letters, {len(cands)} candidates")
+    tuned = search(tuple(CONDITIONS), cands, fixed_error)
     grid: list[dict[str, Any]] = []
     for tau in ctx.size(QUICK_TAU_GRID, TAU_GRID):
         for factor in ctx.size(QUICK_PRIOR_FACTOR_GRID, PRIOR_FACTOR_GRID):
@@ -129,7 +159,7 @@ def precision_config(ctx: Context) -> dict[str, Any]:
            "criterion": "mean over the impaired / perturbed / clean conditions of the precision-weighted error over the "
                         f"best fixed-gain error, training letters, sigma_i2 {list(TUNING_SIGMA_I2)}, sigma2 "
                         f"{list(TUNING_SIGMA2)}, seed {TUNING_SEED}",
-           "grid": grid}
+           "grid": grid, "fixed_tuned": tuned}
     CACHE[key] = out
     return out
 
@@ -140,14 +170,16 @@ def _gains(ctx: Context) -> dict[str, float]:
 
 
 def _claim(errors: dict[str, float]) -> dict[str, Any]:
+    """The claim on one condition's mean errors: against ``fixed_tuned`` and the four presets."""
     fixed = {n: errors[n] for n in FIXED}
     best_name, worst_name = min(fixed, key=fixed.__getitem__), max(fixed, key=fixed.__getitem__)
     p = errors["precision"]
-    vs_best = p / fixed[best_name] - 1.0
+    vs_tuned = p / errors["fixed_tuned"] - 1.0
     vs_worst = 1.0 - p / fixed[worst_name]
-    return {"best_fixed": best_name, "worst_fixed": worst_name, "precision_vs_best": vs_best,
-            "precision_below_worst": vs_worst, "within_10pc_of_best": bool(vs_best <= WITHIN_BEST),
-            "25pc_better_than_worst": bool(vs_worst >= BELOW_WORST)}
+    return {"best_fixed": best_name, "worst_fixed": worst_name, "precision_vs_best_preset": p / fixed[best_name] - 1.0,
+            "precision_vs_fixed_tuned": vs_tuned, "precision_below_worst": vs_worst,
+            "within_10pc_of_fixed_tuned": bool(vs_tuned <= WITHIN_BEST), "25pc_better_than_worst": bool(vs_worst >= BELOW_WORST),
+            "better_than_fixed_tuned": bool(vs_tuned < 0.0)}
 
 
 def run(ctx: Context) -> dict[str, Any]:
@@ -170,7 +202,7 @@ def run(ctx: Context) -> dict[str, Any]:
         for name in SETTINGS:
             per_value: dict[float, list[tuple[float, float]]] = {}
             for s2, vm, pert in cases:
-                tr = ctx.run(vm, motor.model, arm, labels, _settings(gains, name, pert, pc))
+                tr = ctx.run(vm, motor.model, arm, labels, precision_settings(gains, name, pert, pc))
                 second = "pen" if signal == "o_v" else "o_v"
                 per_value.setdefault(s2, []).append((_error(tr[signal], labels, split, "test"),
                                                      _error(tr[second], labels, split, "test")))
@@ -180,7 +212,13 @@ def run(ctx: Context) -> dict[str, Any]:
                     ser["trust"].append(tr["trust"])
             errors[condition][name] = [float(np.mean([e for e, _ in v])) for v in per_value.values()]
             other[condition][name] = [float(np.mean([o for _, o in v])) for v in per_value.values()]
-    mean_errors = {c: {n: float(np.mean(errors[c][n])) for n in SETTINGS} for c in CONDITIONS}
+        g = chosen["fixed_tuned"][condition]["gains"]
+        per: dict[float, list[float]] = {}
+        for s2, vm, pert in cases:
+            tr = ctx.run(vm, motor.model, arm, labels, EpisodeSettings(*g, perturbation=pert))
+            per.setdefault(s2, []).append(_error(tr[signal], labels, split, "test"))
+        errors[condition]["fixed_tuned"] = [float(np.mean(v)) for v in per.values()]
+    mean_errors = {c: {n: float(np.mean(errors[c][n])) for n in (*SETTINGS, "fixed_tuned")} for c in CONDITIONS}
     claim = {c: _claim(mean_errors[c]) for c in CONDITIONS}
     trust_summary = {}
     for c, ser in series.items():
@@ -192,8 +230,9 @@ def run(ctx: Context) -> dict[str, Any]:
         "conditions": {c: {"signal": s, "values": list(values[c])} for c, s in CONDITIONS.items()},
         "settings": list(SETTINGS),
         "gains": gains,
-        "precision_config": {k: v for k, v in chosen.items() if k != "grid"},
+        "precision_config": {k: v for k, v in chosen.items() if k not in ("grid", "fixed_tuned")},
         "precision_config_grid": chosen["grid"],
+        "fixed_tuned": chosen["fixed_tuned"],
         "episodes_per_letter": int(labels.size // len(visual.letters)),
         "impaired_models_per_sigma": models,
         "noise_seeds": noise_seeds,
@@ -201,7 +240,7 @@ def run(ctx: Context) -> dict[str, Any]:
         "errors_other_signal": other,
         "mean_errors": mean_errors,
         "claim": claim,
-        "claim_holds": {c: bool(v["within_10pc_of_best"] and v["25pc_better_than_worst"]) for c, v in claim.items()},
+        "claim_holds": {c: bool(v["within_10pc_of_fixed_tuned"] and v["25pc_better_than_worst"]) for c, v in claim.items()},
         "trust": trust_summary,
     }
     ctx.write_result("precision", {"numbers": numbers, "figures": figures, "models": prov}, started)

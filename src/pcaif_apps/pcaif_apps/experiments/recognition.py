@@ -1,8 +1,10 @@
 """Recognition of the whole alphabet: accuracy against the number of letters (3, 8, 20) and
-against the fraction of each test letter seen (25, 50, 75, 100 %, one presentation, online), for
-each variant of hidden-cause inference, beside the DTW and Euclidean 1-NN classifiers on the same
-split (training trajectories as references); confusion matrix at the largest letter count; the
-default on a shuffled split (``split_seed``) against the file-order split.
+against the fraction of each test letter seen (25, 50, 75, 100 % of each recording's duration, one
+presentation, online), for each variant of hidden-cause inference, beside the recognizers with no
+network on the same split (:mod:`~pcaif_apps.experiments.recognition_references`: the template,
+DTW and Euclidean 1-NN); the sensitivity to α_h; the confusion matrix at the largest letter count;
+the default, the template and DTW on the file-order split and on shuffled splits
+(:data:`SHUFFLED_SPLIT_SEEDS`, a visual model trained on each with the same recipe).
 
 Variants (:mod:`pcaif_model.recognition`, :func:`pcaif_model.cause_inference.infer_causes`):
 
@@ -13,7 +15,9 @@ Variants (:mod:`pcaif_model.recognition`, :func:`pcaif_model.cause_inference.inf
 - ``hypotheses, learned precision``: the default of ``pcaif infer`` and of the visual node.
 
 Every choice (rates, precisions, temperature) is made on the training split; test trajectories
-are only classified.
+are only classified. The training accuracies reported are cross-fitted (chosen or fitted on one
+half of each letter's training trajectories, scored on the other half); the network's weights
+saw all of them, so only the template's is out of sample in every respect.
 """
 
 from __future__ import annotations
@@ -23,7 +27,6 @@ from dataclasses import asdict
 from typing import Any, Optional, cast
 
 import numpy as np
-from dtaidistance import dtw_ndim
 
 from pcaif_model.data import ALPHABET, LetterSplit, letter_split
 from pcaif_apps.experiments.cache import CACHE
@@ -32,15 +35,17 @@ from pcaif_apps.experiments.figures import figure, save_figure
 from pcaif_apps.experiments.paths import ALPHABET_VISUAL_FILE, DEFAULT_VISUAL
 from pcaif_apps.infer import recognition_metrics
 from pcaif_model.models import ModelFile, load_model
-from pcaif_model.recognition import EARLY_FRACTIONS, RecognitionCalibration, accuracy_at, calibrate, recognize
-from pcaif_model.cause_inference import infer_causes, select_inference_rates
+from pcaif_apps.experiments.recognition_references import references
+from pcaif_model.letter_evidence import SHRINKAGE, folds
+from pcaif_model.recognition import ALPHA_H_GRID, EARLY_FRACTIONS, RecognitionCalibration, accuracy_at, calibrate, recognize
+from pcaif_model.cause_inference import infer_causes
 from pcaif_apps.training import ALPHABET_VISUAL, VisualTrainingConfig, train_visual
 
 LETTER_SETS = {3: "abc", 8: "abcdeghl", 20: ALPHABET}
 QUICK_RECOGNITION_VISUAL = VisualTrainingConfig(iterations=600, n_hidden=100, halve_every=300, seed=0, precision="float32")
 GRADIENT_GRID = {"alpha_h": (0.001, 0.01, 0.1), "alpha_c": (0.01, 0.1, 1.0, 10.0)}
 CAUSE_GRADIENT_ALPHA_C = 0.1
-SHUFFLED_SPLIT_SEED = 1
+SHUFFLED_SPLIT_SEEDS = (1, 2)
 
 
 def _visual(ctx: Context, letters: str, split_seed: Optional[int]) -> tuple[ModelFile, dict[str, Any]]:
@@ -64,48 +69,84 @@ def _visual(ctx: Context, letters: str, split_seed: Optional[int]) -> tuple[Mode
     return cast(tuple[ModelFile, dict[str, Any]], CACHE[key])
 
 
-def nearest_neighbour(split: LetterSplit, fractions: tuple[float, ...] = EARLY_FRACTIONS) -> dict[str, Any]:
-    """1-NN accuracy of the test prefixes among the training prefixes of the same length: DTW
-    (dtaidistance, 2-D) and Euclidean."""
-    out: dict[str, Any] = {"dtw": {}, "euclidean": {}}
-    steps = split.train.shape[1]
-    for f in fractions:
-        t = max(int(round(f * steps)), 1)
-        train = np.ascontiguousarray(split.train[:, :t], dtype=np.double)
-        test = np.ascontiguousarray(split.test[:, :t], dtype=np.double)
-        dtw = np.array([[dtw_ndim.distance_fast(a, b) for b in train] for a in test])
-        euc = np.linalg.norm((test[:, None] - train[None]).reshape(len(test), len(train), -1), axis=-1)
-        out["dtw"][f"{f:g}"] = float(np.mean(split.train_labels[dtw.argmin(1)] == split.test_labels))
-        out["euclidean"][f"{f:g}"] = float(np.mean(split.train_labels[euc.argmin(1)] == split.test_labels))
+def _gradient_grid(model: Any, split: LetterSplit, presentations: int) -> list[dict[str, Any]]:
+    """Every (α_h, α_c) of the grid on every training trajectory: right or wrong, belief in the truth."""
+    out = []
+    for ah in GRADIENT_GRID["alpha_h"]:
+        for ac in GRADIENT_GRID["alpha_c"]:
+            final = infer_causes(model, split.train, ah, ac, presentations)[-1, :, -1]
+            out.append({"alpha_h": ah, "alpha_c": ac, "right": final.argmax(-1) == split.train_labels,
+                        "belief": final[np.arange(len(split.train_labels)), split.train_labels]})
     return out
 
 
+def _choose(grid: list[dict[str, Any]], rows: np.ndarray) -> dict[str, Any]:
+    """The grid point of the best accuracy on ``rows``, ties broken by the larger mean belief."""
+    return max(grid, key=lambda g: (float(np.mean(g["right"][rows])), float(np.mean(g["belief"][rows]))))
+
+
+def _cross_fitted_gradient(grid: list[dict[str, Any]], split: LetterSplit) -> float:
+    """The rates chosen on one half of each letter's training trajectories, scored on the other."""
+    halves = folds(split.train_labels, len(split.letters))
+    right = sum(int(_choose(grid, fit)["right"][held].sum()) for fit, held in (halves, halves[::-1]))
+    return right / len(split.train_labels)
+
+
 def variants(mf: ModelFile, split: LetterSplit) -> dict[str, Any]:
-    """Every variant's test metrics and its training-split accuracy (its selection score)."""
+    """Every variant's test metrics and, where it can be cross-fitted, its training accuracy."""
     model, cal = mf.model, mf.recognition
     assert cal is not None
     out = {}
-    sel1 = select_inference_rates(model, split.train, split.train_labels, 1, GRADIENT_GRID)
-    sel5 = select_inference_rates(model, split.train, split.train_labels, 5, GRADIENT_GRID)
-    for name, sel, pres in (("gradient, 1 presentation", sel1, 1), ("gradient, 5 presentations", sel5, 5)):
+    for name, pres in (("gradient, 1 presentation", 1), ("gradient, 5 presentations", 5)):
+        grid = _gradient_grid(model, split, pres)
+        sel = _choose(grid, np.ones(len(split.train_labels), dtype=bool))
         hist = infer_causes(model, split.test, sel["alpha_h"], sel["alpha_c"], pres)
         res = recognition_metrics(hist[-1], split.test_labels, mf.letters)
-        best = max(sel["grid"], key=lambda r: (r["accuracy"], r["belief"]))
-        out[name] = _row(res, best["accuracy"], {"alpha_h": sel["alpha_h"], "alpha_c": sel["alpha_c"], "presentations": pres})
+        out[name] = _row(res, _cross_fitted_gradient(grid, split),
+                         {"alpha_h": sel["alpha_h"], "alpha_c": sel["alpha_c"], "presentations": pres})
     unit = RecognitionCalibration.unit(model.config.n_causes, split.test.shape[1], model.config.n_out, cal.alpha_h)
     for name, c, ac in (("hypotheses, unit precision", unit, 0.0),
                         ("hypotheses + cause gradient", cal, CAUSE_GRADIENT_ALPHA_C),
                         ("hypotheses, learned precision", cal, 0.0)):
-        train_acc = float(np.mean(recognize(model, split.train, c, alpha_c=ac)[:, -1].argmax(-1) == split.train_labels))
         res = recognition_metrics(recognize(model, split.test, c, alpha_c=ac), split.test_labels, mf.letters)
-        out[name] = _row(res, train_acc, {"alpha_h": c.alpha_h, "alpha_c": ac, "temperature": c.temperature})
-    out["hypotheses, learned precision"]["train_accuracy_cross_fitted"] = cal.info["selected"]["accuracy"]["1"]
+        # only the learned precisions were chosen by cross-fitting; the other two fit nothing to score
+        train = cal.info["selected"]["accuracy"]["1"] if name == "hypotheses, learned precision" else None
+        out[name] = _row(res, train, {"alpha_h": c.alpha_h, "alpha_c": ac, "temperature": c.temperature})
     return out
 
 
-def _row(res: dict[str, Any], train_accuracy: float, settings: dict[str, Any]) -> dict[str, Any]:
-    return {"accuracy": res["accuracy"], "accuracy_at": res["accuracy_at"], "train_accuracy": train_accuracy,
+def alpha_h_sensitivity(mf: ModelFile, split: LetterSplit) -> list[dict[str, Any]]:
+    """For every α_h of the calibration's grid (shrinkage 0.5): its cross-fitted training accuracy
+    (the calibration's score) and the test accuracy with σ², β fitted at that α_h (reported, not used)."""
+    assert mf.recognition is not None
+    search = {(r["alpha_h"], r["shrinkage"]): r for r in mf.recognition.info["search"]}
+    out = []
+    for ah in ALPHA_H_GRID:
+        cal = calibrate(mf.model, split.train, split.train_labels, alpha_h=(ah,), shrinkage=(SHRINKAGE,))
+        test = accuracy_at(recognize(mf.model, split.test, cal), split.test_labels)
+        scored = search.get((ah, SHRINKAGE), cal.info["selected"])
+        out.append({"alpha_h": ah, "train_cross_fitted": scored["accuracy"], "test": test,
+                    "chosen": bool(ah == mf.recognition.alpha_h)})
+    return out
+
+
+def _row(res: dict[str, Any], train_accuracy: Optional[float], settings: dict[str, Any]) -> dict[str, Any]:
+    return {"accuracy": res["accuracy"], "accuracy_at": res["accuracy_at"], "train_accuracy_cross_fitted": train_accuracy,
             "mean_true_belief": res["mean_true_belief"], "settings": settings, "confusion": res["confusion"]}
+
+
+def _split_row(ctx: Context, letters: str, seed: Optional[int], default: Optional[dict[str, Any]] = None,
+               refs: Optional[dict[str, Any]] = None) -> dict[str, Any]:
+    """The default, the template and DTW on one split (``seed`` None: file order)."""
+    split = ctx.split(tuple(letters)) if seed is None else letter_split(ctx.dataset(), tuple(letters), seed=seed)
+    mf, src = _visual(ctx, letters, seed)
+    assert mf.recognition is not None  # _visual calibrates every model it trains
+    acc = default["accuracy_at"] if default is not None else accuracy_at(recognize(mf.model, split.test, mf.recognition),
+                                                                         split.test_labels)
+    refs = refs if refs is not None else references(split)
+    return {"split_seed": seed, "model": src, "default": acc, "template": refs["template"], "dtw": refs["dtw"],
+            "template_train_cross_fitted": refs["template_train_cross_fitted"],
+            "default_train_cross_fitted": mf.recognition.info["selected"]["accuracy"]}
 
 
 def run(ctx: Context) -> dict[str, Any]:
@@ -118,21 +159,27 @@ def run(ctx: Context) -> dict[str, Any]:
         split = ctx.split(tuple(letters))
         mf, src = _visual(ctx, letters, None)
         ctx.log(f"recognition: {n} letters")
-        rows.append({"letters": letters, "model": src, "variants": variants(mf, split), "references": nearest_neighbour(split)})
+        rows.append({"letters": letters, "model": src, "variants": variants(mf, split), "references": references(split)})
     largest = rows[-1]
     letters_l = str(largest["letters"])
-    shuffled_split = letter_split(ctx.dataset(), tuple(letters_l), seed=SHUFFLED_SPLIT_SEED)
-    mf_s, src_s = _visual(ctx, letters_l, SHUFFLED_SPLIT_SEED)
-    assert mf_s.recognition is not None  # _visual calibrates every model it trains
-    acc_s = accuracy_at(recognize(mf_s.model, shuffled_split.test, mf_s.recognition), shuffled_split.test_labels)
-    default = largest["variants"]["hypotheses, learned precision"]
-    shuffled = {"split_seed": SHUFFLED_SPLIT_SEED, "letters": letters_l, "model": src_s, "accuracy_at": acc_s,
-                "file_order_accuracy": default["accuracy"],
-                "difference": abs(acc_s["1"] - default["accuracy"])}
+    mf_l, _ = _visual(ctx, letters_l, None)
+    sensitivity = alpha_h_sensitivity(mf_l, ctx.split(tuple(letters_l)))
+    splits = [_split_row(ctx, letters_l, None, largest["variants"]["hypotheses, learned precision"], largest["references"])]
+    for seed in SHUFFLED_SPLIT_SEEDS:
+        ctx.log(f"recognition: {letters_l}, split seed {seed}")
+        splits.append(_split_row(ctx, letters_l, seed))
+    file_order = splits[0]["default"]["1"]
+    robustness = {"letters": letters_l, "max_difference_from_file_order": max(abs(s["default"]["1"] - file_order) for s in splits),
+                  "default_minus_template": [s["default"]["1"] - s["template"]["1"] for s in splits]}
     figures += _figures(ctx, rows)
-    numbers = {"rows": rows, "shuffled_split": shuffled, "fractions": list(EARLY_FRACTIONS)}
+    numbers = {"rows": rows, "splits": splits, "robustness": robustness, "alpha_h_sensitivity": sensitivity,
+               "fractions": list(EARLY_FRACTIONS)}
     ctx.write_result("recognition", {"numbers": numbers, "figures": figures}, started)
     return numbers
+
+
+REFERENCE_STYLES = (("template", "k-", "template (no network)"), ("dtw", "k--", "DTW 1-NN"),
+                    ("euclidean", "k:", "Euclidean 1-NN"))
 
 
 def _figures(ctx: Context, rows: list[dict[str, Any]]) -> list[str]:
@@ -142,9 +189,8 @@ def _figures(ctx: Context, rows: list[dict[str, Any]]) -> list[str]:
     counts = [len(r["letters"]) for r in rows]
     for i, name in enumerate(names):
         axes[0, 0].plot(counts, [r["variants"][name]["accuracy"] for r in rows], "o-", color=f"C{i}", label=name)
-    for j, ref in enumerate(("dtw", "euclidean")):
-        axes[0, 0].plot(counts, [r["references"][ref]["1"] for r in rows], "k" + ("--" if j == 0 else ":"),
-                        label=f"{ref} 1-NN")
+    for ref, style, label in REFERENCE_STYLES:
+        axes[0, 0].plot(counts, [r["references"][ref]["1"] for r in rows], style, label=label)
     axes[0, 0].plot(counts, [1.0 / c for c in counts], color="grey", lw=0.8, label="chance")
     axes[0, 0].set_xlabel("letters")
     axes[0, 0].set_ylabel("test accuracy (whole letter seen)")
@@ -153,8 +199,8 @@ def _figures(ctx: Context, rows: list[dict[str, Any]]) -> list[str]:
     fr = [float(k) for k in last["variants"][names[0]]["accuracy_at"]]
     for i, name in enumerate(names):
         axes[0, 1].plot(fr, list(last["variants"][name]["accuracy_at"].values()), "o-", color=f"C{i}")
-    for j, ref in enumerate(("dtw", "euclidean")):
-        axes[0, 1].plot(fr, list(last["references"][ref].values()), "k" + ("--" if j == 0 else ":"))
+    for ref, style, _ in REFERENCE_STYLES:
+        axes[0, 1].plot(fr, list(last["references"][ref].values()), style)
     axes[0, 1].set_xlabel("fraction of the letter seen")
     axes[0, 1].set_ylabel(f"test accuracy, {len(last['letters'])} letters")
     for ax in axes[0]:

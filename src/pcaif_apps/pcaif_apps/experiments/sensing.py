@@ -7,8 +7,10 @@
 
 On two bodies: the arm the controller's analytic f describes (``nominal``), and the arm after
 its links changed to (7, 3, 2) while the controller's f stays the old one (``changed``: the
-forward model is wrong, which only the measurement can tell). Control gains: chosen on the
-training letters for the forward-model controller (:func:`control_gains`), the same for all.
+forward model is wrong, which only the measurement can tell). Control gains (α_m, α_hᵐ): chosen
+for each sensory source on its own, on the training letters (:func:`source_gains`: the nominal
+body, sensor σ ∈ {0, 0.3}, delays 0 and 2, noise seed disjoint from the evaluation's), from the
+grid of :func:`~pcaif_apps.experiments.gains.control_gains`.
 Error: the mean distance of what the arm drew to the test letters. A sensory error "breaks
 down" at the first delay where its error exceeds 1.5 × the forward-model controller's on the
 nominal body at the same noise.
@@ -29,7 +31,9 @@ from pcaif_apps.experiments.body import NEW_LINKS
 from pcaif_apps.experiments.context import Context
 from pcaif_apps.experiments.distance import mean_distance
 from pcaif_apps.experiments.figures import figure, save_figure
-from pcaif_apps.experiments.gains import control_gains
+from pcaif_apps.experiments.gains import ALPHA_H_M_GRID, ALPHA_M_GRID, TUNING_SEED
+from pcaif_apps.experiments.sweep import Run
+from pcaif_model.data import LetterSplit
 from pcaif_model.pcrnn import PCRNN
 from pcaif_model.sensing import SensingConfig, SensorConfig, SensoryChannel, SensorySource
 from pcaif_model.settings import EpisodeSettings
@@ -40,6 +44,7 @@ QUICK_SIGMAS = (0.0, 0.3)
 SOURCES = {"forward_model": (SensorySource.FORWARD_MODEL, False), "measured": (SensorySource.MEASURED, False),
            "compensated": (SensorySource.MEASURED, True)}
 BREAKDOWN = 1.5
+TUNING_SIGMAS, TUNING_DELAYS = (0.0, 0.3), (0, 2)
 
 
 def write_sensed(visual: PCRNN, motor: PCRNN, model: Arm, body: Arm, labels: np.ndarray, settings: EpisodeSettings,
@@ -54,17 +59,46 @@ def write_sensed(visual: PCRNN, motor: PCRNN, model: Arm, body: Arm, labels: np.
     return tr["pen"]
 
 
+def source_gain_error(visual: PCRNN, motor: PCRNN, arm: Arm, labels: np.ndarray, split: LetterSplit, source: str,
+                      alpha_m: float, alpha_h_m: float) -> dict[str, Any]:
+    """One point of a source's gain grid: the mean training-letter error over the tuning conditions."""
+    src, comp = SOURCES[source]
+    settings = EpisodeSettings(alpha_m=alpha_m, alpha_h_m=alpha_h_m)
+    conditions = [(0.0, 0)] if src is SensorySource.FORWARD_MODEL else [(s, k) for s in TUNING_SIGMAS for k in TUNING_DELAYS]
+    errs = []
+    for sigma, k in conditions:
+        pen = write_sensed(visual, motor, arm, arm, labels, settings, SensingConfig(src, comp, k),
+                           SensorConfig(sigma, k, seed=TUNING_SEED))
+        errs.append(float(mean_distance(pen, labels, split, which="train")["mean"]) if np.isfinite(pen).all() else float("inf"))
+    return {"source": source, "alpha_m": alpha_m, "alpha_h_m": alpha_h_m, "train_error": float(np.mean(errs))}
+
+
+def source_gains(ctx: Context, visual: PCRNN, motor: PCRNN, arm: Arm, split: LetterSplit) -> dict[str, Any]:
+    """(α_m, α_hᵐ) for each sensory source, chosen on the training letters (see the module text)."""
+    labels = np.repeat(np.arange(visual.config.n_causes), ctx.size(2, 4))
+    grid = ctx.map("sensing gains", [Run(f"{s} alpha_m={am:.4g} alpha_h_m={ah:g}", source_gain_error,
+                                         (visual, motor, arm, labels, split, s, am, ah))
+                                     for s in SOURCES for am in ALPHA_M_GRID for ah in ALPHA_H_M_GRID])
+    out: dict[str, Any] = {}
+    for s in SOURCES:
+        best = min((g for g in grid if g["source"] == s), key=lambda g: g["train_error"])
+        out[s] = {"alpha_m": best["alpha_m"], "alpha_h_m": best["alpha_h_m"], "train_error": best["train_error"],
+                  "grid": [g for g in grid if g["source"] == s]}
+    out["criterion"] = (f"mean distance to the training letters, nominal body, sensor sigma in {list(TUNING_SIGMAS)}, "
+                        f"delays {list(TUNING_DELAYS)}, noise seed {TUNING_SEED}, {len(labels) // visual.config.n_causes} episodes per letter")
+    return out
+
+
 def run(ctx: Context) -> dict[str, Any]:
     started = time.perf_counter()
     visual, motor, prov = ctx.models()
     split = ctx.split(visual.letters)
     old = ctx.arm(motor)
     bodies = {"nominal": old, "changed": Arm(replace(old.config, link_lengths=NEW_LINKS))}
-    gains = control_gains(ctx)
+    gains = source_gains(ctx, visual.model, motor.model, old, split)
     reps = ctx.size(2, 10)
     sigmas = ctx.size(QUICK_SIGMAS, SIGMAS)
     labels = np.repeat(np.arange(len(visual.letters)), reps)
-    settings = EpisodeSettings(alpha_m=gains["alpha_m"], alpha_h_m=gains["alpha_h_m"])
 
     def error(pen: np.ndarray) -> float:
         if not np.isfinite(pen).all():
@@ -77,6 +111,7 @@ def run(ctx: Context) -> dict[str, Any]:
         errors[bname] = {}
         for sname, (source, comp) in SOURCES.items():
             errors[bname][sname] = {}
+            settings = EpisodeSettings(alpha_m=gains[sname]["alpha_m"], alpha_h_m=gains[sname]["alpha_h_m"])
             for sigma in sigmas:
                 row: list[float] = []
                 for k in DELAYS:
@@ -117,7 +152,11 @@ def run(ctx: Context) -> dict[str, Any]:
         "delays": list(DELAYS), "sigmas": list(sigmas), "episodes_per_letter": reps,
         "bodies": {k: list(v.config.link_lengths) for k, v in bodies.items()},
         "errors": errors, "breaks_down_at_delay": breakdown, "breakdown_factor": BREAKDOWN,
-        "gains": {k: v for k, v in gains.items() if k != "grid"},
+        "gains": {s: ({k: v for k, v in g.items() if k != "grid"} if isinstance(g, dict) else g) for s, g in gains.items()},
+        "gain_grids": {s: gains[s]["grid"] for s in SOURCES},
+        "compensated_over_forward_model": {b: {str(s): [c / f for c, f in zip(errors[b]["compensated"][str(s)],
+                                                                               errors[b]["forward_model"][str(s)])]
+                                               for s in sigmas} for b in bodies},
     }
     ctx.write_result("sensing", {"numbers": numbers, "figures": figures, "models": prov}, started)
     return numbers
