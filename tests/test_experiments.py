@@ -13,6 +13,9 @@ from pcaif_apps.cli import main
 from pcaif_model.data import DataError, resolve_data_path
 from pcaif_apps.experiments import REGISTRY, Context, run_experiment
 from pcaif_apps.experiments.gains import ALPHA_M_GRID, control_gain_error
+from pcaif_apps.experiments.precision import precision_settings, tuning_error
+from pcaif_model.precision import PrecisionConfig
+from pcaif_model.settings import EpisodeSettings
 
 try:
     resolve_data_path()
@@ -160,10 +163,12 @@ def test_motor_to_visual_correction_reduces_the_impaired_visual_error(ctx):
 
 
 def test_precision_weighting_shifts_trust_to_the_reliable_pathway(ctx):
-    """Both pathways on, weighted by learned precisions (issue 11 §1): an impaired visual model moves
-    the trust to the motor→visual pathway, a perturbed arm to the visual→motor one, and with no
-    per-condition tuning the error is within 10 % of the best fixed-gain setting of each condition
-    and (where the fixed settings differ) at least 25 % below the worst."""
+    """Both pathways on, weighted by learned precisions: an impaired visual model moves the trust to
+    the motor→visual pathway, a perturbed arm to the visual→motor one. The claim is stated against
+    the strongest fixed alternative, fixed gains tuned for each condition on the training letters
+    on a fine grid (precision keeps one setting for all): within 10 % of it in every condition,
+    better than it when the visual model is impaired, and ≥ 25 % below the worst of the paper's
+    fixed settings where they differ. The choices are recomputed here on the training cases."""
     res = result(ctx, "precision")
     figures_exist(ctx, res)
     n = res["numbers"]
@@ -171,14 +176,29 @@ def test_precision_weighting_shifts_trust_to_the_reliable_pathway(ctx):
     assert n["trust"]["perturbed"]["visual_to_motor_after_t20"] > 0.8, n["trust"]
     errors, claim = n["mean_errors"], n["claim"]
     for c in ("impaired", "perturbed", "clean"):
-        assert claim[c]["within_10pc_of_best"], (c, errors[c])
+        vs = errors[c]["precision"] / errors[c]["fixed_tuned"] - 1.0
+        assert claim[c]["precision_vs_fixed_tuned"] == pytest.approx(vs) and vs <= 0.10, (c, errors[c])
+    assert errors["impaired"]["precision"] < errors["impaired"]["fixed_tuned"], errors["impaired"]
     for c in ("impaired", "perturbed"):
-        assert claim[c]["25pc_better_than_worst"], (c, errors[c])
+        assert errors[c]["precision"] <= 0.75 * max(errors[c][f] for f in ("neither", "visual_to_motor", "motor_to_visual",
+                                                                          "both_fixed")), (c, errors[c])
         assert errors[c]["precision"] < errors[c]["both_fixed"], (c, errors[c])  # better than both at full gain
-    assert claim["impaired"]["best_fixed"] == "motor_to_visual" and claim["perturbed"]["best_fixed"] == "visual_to_motor"
+    # the tuned fixed gains: each condition's argmin (inside the grid where the claim is made),
+    # its error recomputed on the training cases
+    for c, ft in n["fixed_tuned"].items():
+        assert ft["train_error"] == min(g["train_error"] for g in ft["grid"]), c
+    assert not n["fixed_tuned"]["impaired"]["on_grid_edge"] and not n["fixed_tuned"]["perturbed"]["on_grid_edge"]
+    ft = n["fixed_tuned"]["impaired"]
+    again = tuning_error(ctx, "impaired", lambda pert: EpisodeSettings(*ft["gains"], perturbation=pert))
+    assert again == pytest.approx(ft["train_error"], rel=1e-12)
+    # τ and Σ₀: the grid's argmin, and the chosen point's training errors recomputed
     chosen = n["precision_config"]
-    assert {(g["tau"], g["prior_factor"]) for g in n["precision_config_grid"]} >= {(chosen["tau"], chosen["prior_factor"])}
-    assert "training letters" in chosen["criterion"]
+    point = min(n["precision_config_grid"], key=lambda g: g["ratio_to_best_fixed"])
+    assert (point["tau"], point["prior_factor"]) == (chosen["tau"], chosen["prior_factor"])
+    pc = PrecisionConfig(tau=chosen["tau"], prior_variance=chosen["prior_variance"], prior_weight=chosen["prior_weight"])
+    for c in ("impaired", "clean"):
+        err = tuning_error(ctx, c, lambda pert: precision_settings(n["gains"], "precision", pert, pc))
+        assert err == pytest.approx(point["train_error"][c], rel=1e-12), c
 
 
 def test_body_learned_forward_model_and_change_of_body(ctx):
@@ -273,3 +293,30 @@ def test_cli_experiment_command(tmp_path, capsys):
                  "--motor", str(tmp_path / "missing.npz")]) == 2
     assert set(REGISTRY) >= {"heatmaps", "inference", "sandbox", "motor", "capacity", "intermittent", "perturbation",
                              "scaling", "rotation", "impairment", "appendix", "body", "sensing"}
+
+
+def test_style_continuation_and_recognition(ctx):
+    """`pcaif experiment style --quick` (a, b, c; small networks trained here): the references are
+    recomputed here; the networks told the letter continue its second half closer than the
+    letter's prototype (they use the half they saw), the settings are the training split's choice
+    (the chosen point's training distance recomputed), and the style network still recognises the
+    letters as the template does."""
+    from pcaif_apps.experiments.style import SEEN, references
+
+    res = result(ctx, "style")
+    figures_exist(ctx, res)
+    n = res["numbers"]
+    split = ctx.split(tuple(n["letters"]))
+    refs = {k: float(v.mean()) for k, v in references(split).items()}
+    assert refs == pytest.approx(n["references"], rel=1e-12)
+    protos = np.stack([split.train[split.train_labels == c].mean(0) for c in range(3)])[split.test_labels]
+    shifted = protos[:, SEEN:] - protos[:, SEEN - 1:SEEN] + split.test[:, SEEN - 1:SEEN]
+    assert n["references"]["prototype, shifted to the last seen point"] == pytest.approx(
+        float(np.linalg.norm(shifted - split.test[:, SEEN:], axis=-1).mean()), rel=1e-12)
+    v = n["variants"]
+    for name in ("one-hot network, told the letter", "style network, told the letter, from the centre"):
+        assert v[name]["distance"] < n["references"]["prototype"], (name, v[name]["distance"])
+        grid = v[name]["choice"]["grid"]
+        assert v[name]["choice"]["train_distance"] == min(g["train_distance"] for g in grid)
+    assert v["style network, infers the letter"]["letter_accuracy_from_the_prefix"] >= 0.9
+    assert n["recognition"]["style network"]["1"] >= n["recognition"]["template"]["1"] - 0.02

@@ -34,6 +34,9 @@ class ContinuationSettings:
     alpha_c: float = 0.0
     presentations: int = 1
     prior_weight: float = 0.0
+    # start from the letter's learned training cause vector that best explains the prefix (the
+    # RNNPB pre-search: every learned vector of the letter is tried); False: from the letter's centre
+    search: bool = True
 
     def __post_init__(self) -> None:
         for name in ("alpha_h", "alpha_c", "prior_weight"):
@@ -54,8 +57,10 @@ def continue_letters(mf: ModelFile, prefix: np.ndarray, steps: int, settings: Co
                      labels: Optional[np.ndarray] = None, path: Optional[str] = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Continuations (B, steps − t₀, k) of the prefixes (B, t₀, k) of letters of ``steps`` steps.
 
-    ``labels`` (B,): the letters, told; None: each letter hypothesis is tried from its centre and
-    the one of the lowest free energy of the prefix (unit precision) is kept. Returns the
+    ``labels`` (B,): the letters, told; None: each letter hypothesis is tried at its centre and
+    the one of the lowest prefix error (unit precision) is kept. Within the letter the causes
+    start from its best learned vector (``settings.search``) or its centre and follow the paper's
+    gradient while the prefix is seen. Returns the
     continuations, the inferred causes (B, p) and the letters used (B,)."""
     style = style_of(mf, path)
     model = mf.model
@@ -66,20 +71,27 @@ def continue_letters(mf: ModelFile, prefix: np.ndarray, steps: int, settings: Co
     if labels is None:
         rows = np.repeat(np.arange(p)[None], batch, axis=0).reshape(-1)  # every hypothesis per trajectory
         tiled = np.repeat(prefix, p, axis=0)
-        state, causes = observe(model, tiled, centres[rows], settings.alpha_h, settings.alpha_c, settings.presentations,
-                                centres[rows], settings.prior_weight)
-        energy = _prefix_error(model, tiled, causes, settings.alpha_h).reshape(batch, p)
+        energy = _prefix_error(model, tiled, centres[rows], settings.alpha_h).reshape(batch, p)
         labels = energy.argmin(axis=1)
-        pick = np.arange(batch) * p + labels
-        state.h, state.c = state.h[pick], state.c[pick]
-        causes = causes[pick]
-    else:
-        labels = np.asarray(labels, dtype=int)
-        if labels.shape != (batch,) or labels.min() < 0 or labels.max() >= p:
-            raise ValueError(f"labels must be {batch} letter indices in [0, {p})")
-        state, causes = observe(model, prefix, centres[labels], settings.alpha_h, settings.alpha_c, settings.presentations,
-                                centres[labels], settings.prior_weight)
+    labels = np.asarray(labels, dtype=int)
+    if labels.shape != (batch,) or labels.min() < 0 or labels.max() >= p:
+        raise ValueError(f"labels must be {batch} letter indices in [0, {p})")
+    start = _best_style(model, style, prefix, labels, settings.alpha_h) if settings.search else centres[labels]
+    state, causes = observe(model, prefix, start, settings.alpha_h, settings.alpha_c, settings.presentations,
+                            centres[labels], settings.prior_weight)
     return continue_free(model, state, steps - seen), causes, labels
+
+
+def _best_style(model: PCRNN, style: StyleCauses, prefix: np.ndarray, labels: np.ndarray, alpha_h: float) -> np.ndarray:
+    """For each prefix, the learned cause vector of its letter with the lowest prefix error (B, p)."""
+    out = np.empty((prefix.shape[0], style.causes.shape[1]))
+    for c in np.unique(labels):
+        rows = np.flatnonzero(labels == c)
+        cands = style.causes[style.labels == c]
+        k = len(cands)
+        err = _prefix_error(model, np.repeat(prefix[rows], k, axis=0), np.tile(cands, (len(rows), 1)), alpha_h)
+        out[rows] = cands[err.reshape(len(rows), k).argmin(axis=1)]
+    return out
 
 
 def _prefix_error(model: PCRNN, prefix: np.ndarray, causes: np.ndarray, alpha_h: float) -> np.ndarray:

@@ -6,11 +6,13 @@ rest: the mean distance per step. Variants:
 
 - ``one-hot network, told the letter``: the visual network of one-hot causes
   (:func:`pcaif_apps.training.train_visual`), its hidden state corrected towards the prefix (α_h);
-- ``style network, told the letter``: the network trained with one cause vector per training
-  trajectory (:func:`pcaif_apps.style_training.train_style_visual`), causes from the letter's
-  centre by the paper's gradient (α_c) while the prefix is seen;
-- ``style network, infers the letter``: the same inside every letter hypothesis, the lowest
-  prefix error kept.
+- ``style network, told the letter, from the centre``: the network trained with one cause vector
+  per training trajectory (:func:`pcaif_apps.style_training.train_style_visual`), causes from the
+  letter's centre by the paper's gradient (α_c) while the prefix is seen;
+- ``style network, told the letter, from the best learned vector``: the same from the letter's
+  learned training vector that best explains the prefix (the RNNPB pre-search);
+- ``style network, infers the letter``: the centre variant inside every letter hypothesis, the
+  lowest prefix error kept.
 
 References, each told the letter: the letter's training-mean prototype; the same shifted to the
 last seen point; the nearest same-letter training trajectory on the seen part, continued and
@@ -47,7 +49,7 @@ __all__ = ["run", "references", "SEEN", "INFERENCE_GRID", "STYLE_ALPHA_C"]
 
 SEEN = 30
 QUICK_VISUAL = VisualTrainingConfig(iterations=1000, n_hidden=100, halve_every=500, seed=0)
-STYLE_ALPHA_C = 30.0  # the per-trajectory causes' rate while training
+STYLE_ALPHA_C = 3.0  # the per-trajectory causes' rate while training (quick abc: 3 beat 30, docs/style.md)
 INFERENCE_GRID = {"alpha_h": (0.0, 0.03, 0.1, 0.3), "alpha_c": (0.0, 0.1, 1.0), "presentations": (1, 3)}
 
 
@@ -100,20 +102,21 @@ def _models(ctx: Context, split: LetterSplit) -> tuple[ModelFile, ModelFile, dic
     return onehot, style, prov
 
 
-def _choose(mf: ModelFile, split: LetterSplit, alpha_c: tuple[float, ...]) -> dict[str, Any]:
+def _choose(mf: ModelFile, split: LetterSplit, alpha_c: tuple[float, ...], search: bool) -> dict[str, Any]:
     """The inference settings of the lowest mean continuation distance on the training trajectories."""
     steps = split.train.shape[1]
     grid = []
     for ah, ac, pres in itertools.product(INFERENCE_GRID["alpha_h"], alpha_c, INFERENCE_GRID["presentations"]):
         if ac == 0.0 and pres > 1:
             continue  # without cause updates another presentation changes nothing
-        s = ContinuationSettings(alpha_h=ah, alpha_c=ac, presentations=pres)
+        s = ContinuationSettings(alpha_h=ah, alpha_c=ac, presentations=pres, search=search)
         pred, _, _ = continue_letters(mf, split.train[:, :SEEN], steps, s, split.train_labels)
         d = continuation_distance(pred, split.train[:, SEEN:])
         grid.append({"alpha_h": ah, "alpha_c": ac, "presentations": pres,
                      "train_distance": float(d.mean()) if np.isfinite(d).all() else float("inf")})
     best = min(grid, key=lambda g: g["train_distance"])
-    return {"settings": {k: best[k] for k in ("alpha_h", "alpha_c", "presentations")}, "train_distance": best["train_distance"],
+    return {"settings": {**{k: best[k] for k in ("alpha_h", "alpha_c", "presentations")}, "search": search},
+            "train_distance": best["train_distance"],
             "grid": grid}
 
 
@@ -127,11 +130,14 @@ def run(ctx: Context) -> dict[str, Any]:
     onehot, style, prov = _models(ctx, split)
     variants: dict[str, Any] = {}
     examples: dict[str, np.ndarray] = {}
-    for name, mf, told, acs in (("one-hot network, told the letter", onehot, True, (0.0,)),
-                                ("style network, told the letter", style, True, INFERENCE_GRID["alpha_c"]),
-                                ("style network, infers the letter", style, False, INFERENCE_GRID["alpha_c"])):
+    centre = "style network, told the letter, from the centre"
+    for name, mf, told, acs, search in (("one-hot network, told the letter", onehot, True, (0.0,), False),
+                                        (centre, style, True, INFERENCE_GRID["alpha_c"], False),
+                                        ("style network, told the letter, from the best learned vector", style, True,
+                                         INFERENCE_GRID["alpha_c"], True),
+                                        ("style network, infers the letter", style, False, INFERENCE_GRID["alpha_c"], False)):
         ctx.log(f"style: {name}")
-        chosen = _choose(mf, split, acs) if told else variants["style network, told the letter"]["choice"]
+        chosen = _choose(mf, split, acs, search) if told else variants[centre]["choice"]
         s = ContinuationSettings(**chosen["settings"])
         pred, _, used = continue_letters(mf, split.test[:, :SEEN], steps, s, split.test_labels if told else None)
         d = continuation_distance(pred, rest)
