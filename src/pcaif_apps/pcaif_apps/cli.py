@@ -9,6 +9,7 @@ import sys
 import threading
 import time
 from importlib.metadata import entry_points
+
 from pathlib import Path
 from typing import Any, Callable, Optional, Sequence
 
@@ -16,7 +17,7 @@ from pcaif_apps import plots
 from pcaif_ros.argtypes import finite_float, letters_argument
 from pcaif_model.arm import Arm, ArmConfig
 from pcaif_model.babbling import BabblingConfig, babble
-from pcaif_model.data import DataError, LetterSplit, letter_split, load_character_trajectories
+from pcaif_model.data import ALPHABET, DataError, LetterSplit, letter_split, load_character_trajectories
 from pcaif_apps.experiments import command as experiment_command
 from pcaif_apps.experiments.sweep import SweepError
 from pcaif_model.forward_model import ForwardModelConfig, ForwardModelFile, LearnedForwardModel, save_forward_model
@@ -25,9 +26,10 @@ from pcaif_apps.infer import GradientSettings, arm_writing, run_inference
 from pcaif_model.jsonio import write_json
 from pcaif_model.models import ModelFileError, load_model, save_model
 from pcaif_model.recognition import InferMethod, calibrate
+from pcaif_apps.style_training import StyleTrainingConfig, train_style_visual
 from pcaif_apps.training import train_motor, train_visual
-from pcaif_model.training_config import MotorTrainingConfig, VisualTrainingConfig
-from pcaif_apps.config_options import add_config_options, config_from
+from pcaif_model.training_config import ALPHABET_VISUAL, MotorTrainingConfig, VisualTrainingConfig
+from pcaif_apps.config_options import add_config_options, config_from, config_over
 
 __all__ = ["main", "build_parser", "register", "VISUAL_OPTIONS", "MOTOR_OPTIONS"]
 
@@ -61,10 +63,20 @@ def _load_split(args: argparse.Namespace, letters: Sequence[str]) -> LetterSplit
     return letter_split(load_character_trajectories(args.data), letters, args.n_train, args.n_test, args.split_seed)
 
 
+def visual_recipe(args: argparse.Namespace) -> VisualTrainingConfig:
+    """The training recipe: the shipped alphabet model's for the whole alphabet, else the
+    notebook's; every option given on the command line overrides it."""
+    base = ALPHABET_VISUAL if set(args.letters) == set(ALPHABET) else VisualTrainingConfig()
+    return config_over(args, base, VISUAL_OPTIONS)
+
+
 def cmd_train_visual(args: argparse.Namespace) -> int:
-    cfg = config_from(args, VisualTrainingConfig, VISUAL_OPTIONS)
+    cfg = visual_recipe(args)
     split = _load_split(args, args.letters)
-    mf, metrics = train_visual(split, cfg, progress=not args.quiet)
+    if args.style_alpha_c is not None:  # one learned cause vector per training trajectory
+        mf, metrics = train_style_visual(split, StyleTrainingConfig(cfg, args.style_alpha_c), progress=not args.quiet)
+    else:
+        mf, metrics = train_visual(split, cfg, progress=not args.quiet)
     mf.info["command"] = " ".join(["pcaif"] + sys.argv[1:])
     mf.recognition = calibrate(mf.model, split.train, split.train_labels)
     metrics["recognition"] = mf.recognition.info
@@ -182,7 +194,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--letters", type=letters_argument, default=("a", "b", "c"), help="letters, e.g. a,b,c, or all")
     p.add_argument("--out", required=True, help="model file to write (.npz)")
     p.add_argument("--metrics", help="metrics JSON to write")
-    add_config_options(p, VisualTrainingConfig, VISUAL_OPTIONS)
+    add_config_options(p, VisualTrainingConfig, VISUAL_OPTIONS,
+                       recipe="with --letters all the shipped alphabet model's (training_config.ALPHABET_VISUAL)")
+    p.add_argument("--style-alpha-c", type=finite_float, default=None,
+                   help="learn one cause vector per training trajectory at this rate (causes that capture style, "
+                        "what a continuation needs; default: none, the causes are the one-hot letters)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     _split_args(p)
     p.set_defaults(func=cmd_train_visual)

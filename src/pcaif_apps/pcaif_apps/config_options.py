@@ -5,11 +5,12 @@ and the configuration it fills cannot disagree (``pcaif train-visual``, ``pcaif 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 from typing import Any, Callable, Mapping, TypeVar
 
 from pcaif_model.parameters import Spec, check_value, spec_of
 
-__all__ = ["add_config_options", "config_from"]
+__all__ = ["add_config_options", "config_from", "config_over"]
 
 T = TypeVar("T")
 
@@ -28,13 +29,15 @@ def _parser_of(spec: Spec) -> Callable[[str], Any]:
     return parse
 
 
-def add_config_options(p: argparse.ArgumentParser, cls: type, flags: Mapping[str, str]) -> None:
-    """One option per ``flags`` entry (field name -> option string, e.g. ``{"n_hidden": "--hidden"}``)."""
+def add_config_options(p: argparse.ArgumentParser, cls: type, flags: Mapping[str, str], recipe: str = "") -> None:
+    """One option per ``flags`` entry (field name -> option string, e.g. ``{"n_hidden": "--hidden"}``).
+    With ``recipe`` (what chooses the base configuration, for the help text) an option left out is
+    None, and :func:`config_over` takes the base's value."""
     for name, flag in flags.items():
         s = spec_of(cls, name)
-        kwargs: dict[str, Any] = {"default": s.default, "dest": name,
-                                  "help": f"{s.description} (default {s.default:g})" if s.kind == "double"
-                                  else f"{s.description} (default {s.default})"}
+        shown = f"{s.default:g}" if s.kind == "double" else f"{s.default}"
+        kwargs: dict[str, Any] = {"default": None if recipe else s.default, "dest": name,
+                                  "help": f"{s.description} (default {shown}{', ' + recipe if recipe else ''})"}
         if s.range.choices:
             kwargs["choices"] = s.range.choices
         elif s.kind in ("integer", "double"):
@@ -45,3 +48,9 @@ def add_config_options(p: argparse.ArgumentParser, cls: type, flags: Mapping[str
 def config_from(args: argparse.Namespace, cls: type[T], flags: Mapping[str, str]) -> T:
     """The configuration of the options added by :func:`add_config_options`."""
     return cls(**{name: getattr(args, name) for name in flags})
+
+
+def config_over(args: argparse.Namespace, base: T, flags: Mapping[str, str]) -> T:
+    """``base`` with every option of ``flags`` that was given (not None) in its place."""
+    given = {name: getattr(args, name) for name in flags if getattr(args, name) is not None}
+    return dataclasses.replace(base, **given)  # type: ignore[type-var]

@@ -52,12 +52,14 @@ REGISTRY: dict[str, tuple[str, Callable[[Context], dict[str, Any]]]] = {
     "dynamics": ("a body with dynamics (MuJoCo): writing error vs step period and servo stiffness, open loop, "
                  "set-points sent early, today's correction on the measured pen, the correction through a learned "
                  "model of the body's dynamics", _lazy("dynamics")),
+    "style": ("causes that capture style: a test letter continued from its first half, and recognised, "
+              "by networks of one-hot and of style causes, against prototypes", _lazy("style")),
     "appendix": ("figs. 13-16: example grids (runs perturbation, scaling, rotation, impairment)", _appendix),
 }
 # the experiments whose evaluation episodes go through ``ctx.run`` (in-process, the graph, a bag)
 RUNNER_EXPERIMENTS = ("perturbation", "impairment", "precision")
 ORDER = ("heatmaps", "inference", "sandbox", "motor", "intermittent", "perturbation", "scaling", "rotation",
-         "impairment", "precision", "recognition", "capacity", "body", "sensing", "dynamics")  # `all`: every figure once (the appendix grids come with their experiments)
+         "impairment", "precision", "recognition", "capacity", "body", "sensing", "dynamics", "style")  # `all`: every figure once (the appendix grids come with their experiments)
 
 
 def run_experiment(name: str, ctx: Context) -> dict[str, Any]:
