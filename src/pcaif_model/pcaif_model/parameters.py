@@ -173,7 +173,7 @@ def check_value(spec: Spec, value: Any) -> Any:
         if not lo <= value <= hi:
             raise ValueError(f"{name}: {value} is outside {'(' if r.open_low else '['}{lo}, {hi}]")
         if r.open_low and value <= lo:
-            raise ValueError(f"{name}: must be > {lo}, got {value}")
+            raise ValueError(f"{name}: must be > {lo}, got {value} (outside ({lo}, {hi}])")
         return value
     if spec.kind == "integer":
         if isinstance(value, bool) or not isinstance(value, int):
