@@ -12,7 +12,7 @@ the nodes with SIGINT. ``--nodes`` starts only some of them (the others run else
 same ``--run-id``; ``--serve`` keeps them up without a runner: a graph on two hosts,
 docs/two_hosts.md). Exit status: 0 all episodes done; 1 an episode failed (timeout, abort) but
 the graph stayed up; 3 a node died or refused to start; 2 bad arguments, parameters or outputs,
-checked before anything starts (:func:`pcaif_graph.run.build_params`, :mod:`pcaif_graph.preflight`);
+checked before anything starts (:func:`pcaif_graph.run_parameters.build_params`, :mod:`pcaif_graph.preflight`);
 5 another graph already uses the namespace in this ROS domain (nothing was started; use
 ``--namespace``); 130 interrupted. ``--quiet`` silences progress, never a warning or an error.
 ``--foxglove [PORT]`` also serves every topic to the Foxglove app (:mod:`pcaif_graph.liveview`); a port

@@ -1,7 +1,7 @@
 """What ``pcaif graph run`` checks of its outputs before it starts anything (a usage error: exit
 2, nothing started, nothing written): the ``--bag`` folder must not exist (the recorder never
 overwrites a bag), the ``--foxglove`` port must be free on ``--foxglove-host``. The parameters are
-checked by :func:`pcaif_graph.run.build_params`, the namespace by
+checked by :func:`pcaif_graph.run_parameters.build_params`, the namespace by
 :mod:`pcaif_graph.namespace_guard`."""
 
 from __future__ import annotations

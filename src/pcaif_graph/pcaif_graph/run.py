@@ -1,157 +1,32 @@
-"""``pcaif graph run``: the node parameters from the options and params files, the graph started,
-one episode per letter, the metrics of the run (exit status: see :mod:`pcaif_graph.cli`)."""
+"""``pcaif graph run``: the node parameters (:mod:`pcaif_graph.run_parameters`) and outputs
+(:mod:`pcaif_graph.preflight`) checked, the graph started, one episode per letter, the metrics of
+the run (exit status: see :mod:`pcaif_graph.cli`)."""
 
 from __future__ import annotations
 
 import functools
-import math
 import os
 import signal
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
-import yaml
 
-from pcaif_model.data import ALPHABET
 from pcaif_model.recognition import first_right_step
 from pcaif_model.jsonio import write_json
-from pcaif_model.models import ModelFile, load_model
 from pcaif_ros import topics
-from pcaif_model.paths import default_model
 from pcaif_ros.status import StatusEvent
 
 from pcaif_graph.client import GraphClient
 from pcaif_graph.liveview import start_bridge
 from pcaif_graph.namespace_guard import NAMESPACE_IN_USE, NamespaceInUse, refuse_if_in_use
-from pcaif_graph.node_parameters import check_name, check_parameter, node_specs
-from pcaif_graph.params_file import merge_user_params
-from pcaif_ros.node_parameters import NODE_PARAMETERS_OF_RCLPY
 from pcaif_graph.preflight import check_outputs
-from pcaif_graph.processes import NODES, GraphError, GraphProcesses, NodeDied, stale_install
+from pcaif_graph.processes import GraphError, GraphProcesses, NodeDied, stale_install
 from pcaif_graph.recording import start_recorder
+from pcaif_graph.run_parameters import build_params, read_model, split_nodes
 
 
 __all__ = ["build_params", "summarise", "run_graph", "split_nodes"]
-
-
-def split_nodes(args) -> tuple[list[str], list[str]]:
-    """(the nodes this process starts, the nodes of the graph that run elsewhere): ``--nodes``
-    (default: all four). A graph split across processes or hosts needs one ``--run-id`` for all
-    its parts (the nodes act only on starts carrying theirs)."""
-    here = list(args.nodes or NODES)
-    unknown = sorted(set(here) - set(NODES))
-    if unknown or not here:
-        raise ValueError(f"--nodes takes names among {', '.join(NODES)}, got {','.join(here) or 'none'}")
-    peers = [n for n in NODES if n not in here]
-    if peers and not args.run_id:
-        raise ValueError(f"--nodes {','.join(here)} leaves {', '.join(peers)} to another process or host: give every "
-                         "part of the graph the same --run-id ID")
-    return here, peers
-
-
-def _yaml_value(text: str):
-    """A --set value as the node will get it; NaN and infinities (``nan``, ``.inf``, …) refused
-    here, before any node starts."""
-    try:
-        value = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise ValueError(f"not a YAML value ({str(exc).splitlines()[0]})") from None
-    number = value
-    if isinstance(value, str):
-        try:
-            number = float(value)
-        except ValueError:
-            return value
-    if isinstance(number, float) and not math.isfinite(number):
-        raise ValueError(f"the value must be a finite number, got {text!r}")
-    return value
-
-
-@functools.lru_cache(maxsize=8)
-def _read_model(path: str, kind: str, stamp: tuple[int, int]) -> ModelFile:
-    return load_model(path, kind=kind)
-
-
-def read_model(path: str, kind: str) -> ModelFile:
-    """A model file read once per run start (build_params checks each file, the letter check and
-    the recognition metrics read them again); a file rewritten in between is read anew."""
-    try:
-        st = os.stat(path)
-    except OSError:
-        return load_model(path, kind=kind)  # the clear error of a missing file
-    return _read_model(str(path), kind, (st.st_mtime_ns, st.st_size))
-
-
-def build_params(args) -> dict[str, dict]:
-    """Per-node parameters: the --params file, then the options (options win)."""
-
-    per = merge_user_params(args.params, {n: (*node_specs(n), *NODE_PARAMETERS_OF_RCLPY) for n in NODES})
-    for kind, opt, node in (("visual", args.visual, "visual_pcrnn"), ("motor", args.motor, "motor_pcrnn")):
-        if opt:
-            per[node]["model"] = str(Path(opt).resolve())
-        elif not per[node].get("model"):
-            per[node]["model"] = str(default_model(kind, args.letters))
-        path = per[node]["model"]
-        read_model(path, kind)  # a clear error now, not a node refusing to start later
-    motor = read_model(per["motor_pcrnn"]["model"], "motor")
-    if motor.arm is not None:
-        for node in ("aif_controller", "arm_sim"):
-            for k, v in motor.arm.to_dict().items():
-                per[node].setdefault(k, [float(x) for x in v] if isinstance(v, (list, tuple)) else float(v))
-    if args.recognize:
-        if args.learn in ("visual", "both"):
-            raise ValueError("--recognize runs the visual node in mode infer; it cannot also --learn visual")
-        per["visual_pcrnn"]["mode"] = "infer"
-        per["aif_controller"]["alpha_m"] = 0.0  # the writing is the motor network's own
-    if args.learn in ("motor", "both"):
-        per["motor_pcrnn"]["mode"] = "learn"
-    if args.learn in ("visual", "both"):
-        per["visual_pcrnn"]["mode"] = "learn"
-    if args.schedule:
-        for n in ("motor_pcrnn", "visual_pcrnn"):
-            per[n]["schedule"] = args.schedule
-    if args.save_motor:
-        per["motor_pcrnn"]["save_model"] = str(Path(args.save_motor).resolve())
-    if args.save_visual:
-        per["visual_pcrnn"]["save_model"] = str(Path(args.save_visual).resolve())
-    if args.steps is not None:
-        if args.steps <= 0:
-            raise ValueError(f"--steps must be > 0, got {args.steps}")
-        per["arm_sim"]["steps"] = int(args.steps)
-    for item in args.set:
-        key, sep, value = item.partition("=")
-        node, dot, name = key.partition(".")
-        if not sep or not dot:
-            raise ValueError(f"--set wants NODE.PARAM=VALUE with NODE one of {', '.join(per)}, got {item!r}")
-        check_name(node, name, f"--set {item}")
-        try:
-            per[node][name] = check_parameter(node, name, _yaml_value(value), f"--set {item}")
-        except ValueError as exc:
-            raise ValueError(str(exc) if str(exc).startswith("--set") else f"--set {item}: {exc}") from None
-    for node, values in per.items():  # every value as the node will check it: a bad one stops us here
-        for name, value in values.items():
-            values[name] = check_parameter(node, name, value, f"--params {args.params}" if args.params else "options")
-    _check_letters(args.letters, per)
-    return per
-
-
-def _check_letters(letters, per: dict[str, dict]) -> None:
-    """Every letter asked for is one the models know (in mode infer the visual model need not
-    know it: it tells which of its letters it sees)."""
-    foreign = sorted(set(letters) - set(ALPHABET))
-    if foreign:
-        raise ValueError(f"letters {''.join(foreign)} are not letters of the data set (it has the 20 letters {ALPHABET})")
-    checks = [("motor", "motor_pcrnn")]
-    if per["visual_pcrnn"].get("mode", "predict") != "infer":
-        checks.append(("visual", "visual_pcrnn"))
-    for kind, node in checks:
-        mf = read_model(per[node]["model"], kind)
-        missing = sorted(set(letters) - set(mf.letters))
-        if missing:
-            raise ValueError(f"letters {''.join(missing)} are not among the {kind} model's {''.join(mf.letters)} "
-                             f"({per[node]['model']}); pass --{kind} MODEL")
 
 
 def _percentiles(values) -> dict:

@@ -15,7 +15,7 @@ import sys
 import time
 
 from pcaif_graph.processes import GraphProcesses, NodeDied
-from pcaif_graph.run import build_params, split_nodes
+from pcaif_graph.run_parameters import build_params, split_nodes
 
 __all__ = ["serve_nodes"]
 
