@@ -97,8 +97,8 @@ def summarise(results, wall_total: float, extra: dict | None = None) -> dict:
 def run_graph(args) -> int:
 
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    params = build_params(args)
     check_outputs(args)
+    params = build_params(args)
     visual_letters = read_model(params["visual_pcrnn"]["model"], "visual").letters
     recognizing = False
     # --quiet silences the progress lines (log), never a warning or an error (say)
