@@ -7,7 +7,7 @@ the 20 letters once (the motor network's causes one-hot, the visual network free
 - ``kinematic``: the kinematic arm, open loop: *the kinematic writing*, the reference;
 - ``open_loop``: the MuJoCo arm executing the motor network's free-running commands;
 - ``early``: open loop with every set-point sent k steps early (the free-running commands
-  shifted, k ∈ 0..4): the best simple alternative, needs the whole trajectory beforehand;
+  shifted, k ∈ 0..8): the best simple alternative, needs the whole trajectory beforehand;
 - ``measured``: today's correction on the measured pen, eₜ = yₜ₋₁ − T(oᵛₜ)
   (:mod:`pcaif_model.sensing`), gain α_m from a grid;
 - ``dynamics``: the correction on the predicted consequence of the command being sent, through a
@@ -46,11 +46,12 @@ from pcaif_model.sensing import SensingConfig, SensorConfig, SensoryChannel, Sen
 
 STEP_PERIODS = (0.01, 0.02, 0.05)
 KPS = (20.0, 100.0, 500.0)
-EARLY_K = (0, 1, 2, 3, 4)
-MEASURED_ALPHA = (1 / 240, 1 / 60, 1 / 24)
-DYNAMICS_GRID = [(a, 10, ahm) for a in (0.001, 0.003, 0.01, 0.03, 0.1, 0.3, 1.0, 3.0, 10.0, 30.0) for ahm in (0.0, 0.1)]  # (α_m, iterations, α_hᵐ)
+EARLY_K = tuple(range(9))
+MEASURED_ALPHA = (1 / 240, 1 / 60, 1 / 24, 1 / 12, 1 / 6, 1 / 3, 2 / 3, 4 / 3, 8 / 3)
+ALPHA_M_GRID = (0.001, 0.003, 0.01, 0.03, 0.1, 0.3, 1.0, 3.0, 10.0, 30.0, 100.0, 300.0)
+DYNAMICS_GRID = [(a, 10, ahm) for a in ALPHA_M_GRID for ahm in (0.0, 0.1)]  # (α_m, iterations, α_hᵐ)
 # the quick size: the full run's choices at 10 ms, kp 100 (docs/figures/dynamics.json)
-QUICK_GRIDS: dict[str, Any] = {"early": (4,), "measured": (1 / 24,), "dynamics": [(10.0, 10, 0.0)]}
+QUICK_GRIDS: dict[str, Any] = {"early": (5,), "measured": (2 / 3,), "dynamics": [(10.0, 10, 0.0)]}
 FULL_BABBLING = DynamicsConfig(babbling=BabblingConfig(steps=2000, batch=8, seed=0))
 QUICK_BABBLING = DynamicsConfig(babbling=BabblingConfig(steps=1500, batch=8, seed=0))
 GOAL_KINEMATIC = 0.15  # corrected writing within this of the kinematic writing (10 ms, kp 100)
