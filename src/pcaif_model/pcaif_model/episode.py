@@ -13,7 +13,8 @@ Per step t (every module, in-process or as a ROS node)::
                           or a teacher's demonstration when one is given
 
 :class:`PCRNNUnit` (one RNN in an episode) and :class:`ArmSimulator` (the plant) are what the
-ROS nodes wrap; :class:`EpisodeRunner` is the same protocol as an in-process loop over a batch.
+ROS nodes wrap (the plant is in :mod:`pcaif_model.plant`); :class:`EpisodeRunner` is the same
+protocol as an in-process loop over a batch.
 """
 
 from __future__ import annotations
@@ -24,13 +25,13 @@ from typing import Any, Optional
 import numpy as np
 
 from pcaif_model.arm import Arm
-from pcaif_model.body import Body, BodyState, KinematicBody, check_dt
 from pcaif_model.body_dynamics import DynamicsForwardModel
 from pcaif_model.controller import ActiveInferenceController
 from pcaif_model.forward_model import LearnedForwardModel
 from pcaif_model.sensing import SensoryChannel
 from pcaif_model.learning import LocalLearner
 from pcaif_model.pcrnn import PCRNN, Posterior, Prior, PCRNNState, check_rate
+from pcaif_model.plant import DEFAULT_STEP_PERIOD, ArmSimulator, PerturbationConfig, perturbation_noise
 from pcaif_model.validation import check_array
 
 __all__ = [
@@ -44,40 +45,6 @@ __all__ = [
     "Trace",
     "TRACE_SIGNALS",
 ]
-
-
-@dataclass(frozen=True)
-class PerturbationConfig:
-    """The paper's perturbation: pₜ ~ N(0, σ²·I) added to the motor output for t > t₀.
-    Noise is drawn from ``numpy.random.default_rng([seed, episode])``, so every episode, in the
-    graph or in-process, gets the same disturbance. ``kind``: ``"white"``, a fresh draw every
-    step, or ``"offset"``, the draw of step t₀ + 1 held for every t > t₀ (the two readings of the
-    paper's text)."""
-
-    sigma2: float = 0.0
-    t0: int = 10
-    seed: int = 0
-    kind: str = "white"
-
-    def __post_init__(self) -> None:
-        check_rate("sigma2", self.sigma2)
-        if self.kind not in ("white", "offset"):
-            raise ValueError(f"perturbation kind must be 'white' or 'offset', got {self.kind!r}")
-        if int(self.t0) != self.t0 or self.t0 < -1:
-            raise ValueError(f"t0 must be an integer ≥ −1, got {self.t0}")
-        if int(self.seed) != self.seed or self.seed < 0:
-            raise ValueError(f"perturbation seed must be an integer ≥ 0, got {self.seed}")
-
-
-def perturbation_noise(cfg: PerturbationConfig, episode: int, steps: int, n_joints: int) -> np.ndarray:
-    """(steps, n_joints) disturbance of one episode; zero rows for t ≤ t₀ or σ² = 0."""
-    noise = np.zeros((steps, n_joints))
-    if cfg.sigma2 > 0:
-        rng = np.random.default_rng([int(cfg.seed), int(episode)])
-        draw = rng.standard_normal((steps, n_joints)) * np.sqrt(cfg.sigma2)
-        start = max(int(cfg.t0) + 1, 0)
-        noise[start:] = draw[start:] if cfg.kind == "white" else draw[start : start + 1]
-    return noise
 
 
 class PCRNNUnit:
@@ -174,64 +141,6 @@ class ReplayUnit:
 
     def end_episode(self) -> None:
         pass
-
-
-# the step period of the data set's pace: 200 Hz recordings of 109–205 samples resampled to 60 steps,
-# a letter in about 0.6 s
-DEFAULT_STEP_PERIOD = 0.01
-
-
-class ArmSimulator:
-    """The plant: disturbances pₜ per episode and execution of joint commands by a body.
-
-    ``body``: what executes the commands (:mod:`pcaif_model.body`); None, the kinematic arm
-    ``arm`` (rebuilt when ``arm`` is replaced). Each step sends θ = offset + s·tanh(u) and
-    advances the body by ``step_period`` seconds (lockstep: the body's clock is the steps')."""
-
-    def __init__(self, arm: Arm, perturbation: PerturbationConfig = PerturbationConfig(),
-                 body: Optional[Body] = None, step_period: float = DEFAULT_STEP_PERIOD) -> None:
-        self._own_body = body is None
-        self.body: Body = KinematicBody(arm) if body is None else body
-        if len(self.body.joint_names) != arm.n_joints:
-            raise ValueError(f"a body of {len(self.body.joint_names)} joints for an arm of {arm.n_joints}")
-        self._arm = arm
-        self.perturbation = perturbation
-        self.step_period = check_dt(step_period)
-        self._noise: Optional[np.ndarray] = None
-        self.state: Optional[BodyState] = None
-
-    @property
-    def arm(self) -> Arm:
-        return self._arm
-
-    @arm.setter
-    def arm(self, arm: Arm) -> None:
-        self._arm = arm
-        if self._own_body:
-            self.body = KinematicBody(arm)
-
-    def begin(self, episodes: list[int] | np.ndarray, steps: int) -> None:
-        """Draw the disturbances of a batch of episodes (their indices seed the noise) and put
-        the body at rest."""
-        self._noise = np.stack(
-            [perturbation_noise(self.perturbation, int(e), steps, self.arm.n_joints) for e in episodes]
-        )
-        self.state = self.body.reset(len(episodes))
-
-    def disturbance(self, t: int) -> np.ndarray:
-        """pₜ (B, J) for every episode of the batch."""
-        if self._noise is None:
-            raise RuntimeError("begin() an episode before asking for its disturbance")
-        if not 0 <= t < self._noise.shape[1]:
-            raise ValueError(f"step {t} outside the episode's {self._noise.shape[1]} steps")
-        return self._noise[:, t]
-
-    def execute(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Joint angles θ (B, J) and pen position (B, 2) one step period after sending joint
-        commands u (B, J) (the kinematic body: θ(u) and f(u))."""
-        self.body.command(self.body.joint_map.to_theta(u))
-        self.state = self.body.advance(self.step_period)
-        return self.state.position, self.state.pen
 
 
 TRACE_SIGNALS = {
