@@ -32,6 +32,7 @@ def test_the_committed_config_files_and_docs_tables_are_what_the_generator_write
         assert path.read_text() == text, f"{path.relative_to(ROOT)} is out of date: run scripts/gen_params.py"
 
 
+@pytest.mark.graph  # an rclpy context of its own
 def test_a_generated_config_file_is_what_the_node_declares(tmp_path):
     """Every node's parameters built in-process with rclpy: the names, defaults, read-only flags and
     ranges of its declarations are its dataclass's, and its config/*.yaml holds the same defaults."""
