@@ -34,6 +34,24 @@ QUICK_VISUAL = VisualTrainingConfig(iterations=1000, n_hidden=100, halve_every=5
 FULL_VISUAL = VisualTrainingConfig(precision="float64")
 QUICK_MOTOR = MotorTrainingConfig(iterations=2500, n_hidden=50, seed=0, eval_every=2500)
 
+@dataclass(frozen=True)
+class Setup:
+    """What an experiment on the models of :meth:`Context.models` starts from: the models and
+    where they came from, the split of their letters, the motor model's arm, and when it started
+    (the result's ``wall_seconds``, :meth:`Context.write_result`)."""
+
+    visual: ModelFile
+    motor: ModelFile
+    provenance: dict[str, Any]
+    split: LetterSplit
+    arm: Arm
+    started: float
+
+    def labels(self, reps: int = 1) -> np.ndarray:
+        """Each letter's index ``reps`` times in a row (one episode per entry)."""
+        return np.repeat(np.arange(len(self.visual.letters)), reps)
+
+
 _T = TypeVar("_T")
 _R = TypeVar("_R")
 _Models = tuple[ModelFile, ModelFile, dict[str, Any]]  # (visual, motor, provenance)
@@ -137,6 +155,12 @@ class Context:
 
     def arm(self, motor: ModelFile) -> Arm:
         return Arm(motor.arm or ArmConfig())
+
+    def setup(self) -> Setup:
+        """The prologue every experiment on the a, b, c models shares: models, split, arm, clock."""
+        started = time.perf_counter()
+        visual, motor, prov = self.models()
+        return Setup(visual, motor, prov, self.split(visual.letters), self.arm(motor), started)
 
     # -- output -------------------------------------------------------------------------------
     def path(self, name: str) -> Path:

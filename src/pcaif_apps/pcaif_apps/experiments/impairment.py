@@ -13,7 +13,6 @@ from __future__ import annotations
 
 from typing import Any
 
-import time
 
 import numpy as np
 
@@ -48,13 +47,11 @@ def evaluate(runner: EpisodeBatchRunner, visual: PCRNN, motor: PCRNN, arm: Arm, 
 
 
 def run(ctx: Context) -> dict[str, Any]:
-    started = time.perf_counter()
-    visual, motor, prov = ctx.models()
-    split = ctx.split(visual.letters)
-    arm = ctx.arm(motor)
+    setup = ctx.setup()
+    visual, motor, split, arm = setup.visual, setup.motor, setup.split, setup.arm
     gain = correction_gain(ctx)
     p = len(visual.letters)
-    labels = np.arange(p)
+    labels = setup.labels()
     reps = ctx.n_seeds(3, 20)  # impaired models per σᵢ²
     curves: dict[str, list[Any]] = {"corrected": [], "uncorrected": []}
     spread: dict[str, list[Any]] = {"corrected": [], "uncorrected": []}
@@ -111,5 +108,5 @@ def run(ctx: Context) -> dict[str, Any]:
         "motor_drawing_error": motor_err,
         "correction_reduces_error": {str(s): bool(c < u) for s, c, u in zip(SIGMA_I2, curves["corrected"], curves["uncorrected"])},
     }
-    ctx.write_result("impairment", {"numbers": numbers, "figures": figures, "models": prov}, started)
+    ctx.write_result("impairment", {"numbers": numbers, "figures": figures, "models": setup.provenance}, setup.started)
     return numbers

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 from typing import Any
 
-import time
 
 import numpy as np
 
@@ -42,13 +41,11 @@ def evaluate(visual: PCRNN, motor: PCRNN, arm: Arm, labels: np.ndarray, split: L
 
 
 def run(ctx: Context) -> dict[str, Any]:
-    started = time.perf_counter()
-    visual, motor, prov = ctx.models()
-    split = ctx.split(visual.letters)
-    arm = ctx.arm(motor)
+    setup = ctx.setup()
+    visual, motor, split, arm = setup.visual, setup.motor, setup.split, setup.arm
     gains = control_gains(ctx)
     p = len(visual.letters)
-    labels = np.arange(p)
+    labels = setup.labels()
     runs = [Run(f"threshold={th:g}", evaluate, (visual.model, motor.model, arm, labels, split, gains["alpha_m"],
                                                  gains["alpha_h_m"], th, visual.letters))
             for th in (0.0,) + THRESHOLDS]
@@ -105,5 +102,5 @@ def run(ctx: Context) -> dict[str, Any]:
         "free_running": free_row,
         "fraction_non_increasing": bool(all(a >= b for a, b in zip(fr, fr[1:]))),
     }
-    ctx.write_result("intermittent", {"numbers": numbers, "figures": figures, "models": prov}, started)
+    ctx.write_result("intermittent", {"numbers": numbers, "figures": figures, "models": setup.provenance}, setup.started)
     return numbers

@@ -6,7 +6,6 @@ from __future__ import annotations
 
 from typing import Any
 
-import time
 
 import numpy as np
 
@@ -17,10 +16,8 @@ from pcaif_apps.training import free_run_motor, motor_distances, predict_visual
 
 
 def run(ctx: Context) -> dict[str, Any]:
-    started = time.perf_counter()
-    visual, motor, prov = ctx.models()
-    split = ctx.split(visual.letters)
-    arm = ctx.arm(motor)
+    setup = ctx.setup()
+    visual, motor, split, arm = setup.visual, setup.motor, setup.split, setup.arm
     p = len(visual.letters)
     steps = split.preprocessing.steps
     o_v = predict_visual(visual.model, np.arange(p), steps)
@@ -38,5 +35,5 @@ def run(ctx: Context) -> dict[str, Any]:
     axes[0, 0].legend(fontsize=6)
     figures = [save_figure(fig, ctx.path("fig05_motor.png"))]
     numbers = motor_distances(drawn, o_v, split)
-    ctx.write_result("motor", {"numbers": numbers, "figures": figures, "models": prov}, started)
+    ctx.write_result("motor", {"numbers": numbers, "figures": figures, "models": setup.provenance}, setup.started)
     return numbers

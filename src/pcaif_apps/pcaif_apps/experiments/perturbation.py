@@ -19,7 +19,6 @@ from __future__ import annotations
 
 from typing import Any, Callable
 
-import time
 from dataclasses import replace
 
 import numpy as np
@@ -74,10 +73,8 @@ def evaluate(runner: EpisodeBatchRunner, visual: PCRNN, motor: PCRNN, arm: Arm, 
 
 
 def run(ctx: Context) -> dict[str, Any]:
-    started = time.perf_counter()
-    visual, motor, prov = ctx.models()
-    split = ctx.split(visual.letters)
-    arm = ctx.arm(motor)
+    setup = ctx.setup()
+    visual, motor, split, arm = setup.visual, setup.motor, setup.split, setup.arm
     gains = control_gains(ctx)
     p = len(visual.letters)
     reps = ctx.size(4, 20)
@@ -159,5 +156,5 @@ def run(ctx: Context) -> dict[str, Any]:
         "offset_control_reduces_error": {str(s): bool(c < f) for s, c, f in zip(
             SIGMA2, offset_curves["controlled"]["mean"], offset_curves["uncontrolled"]["mean"])},
     }
-    ctx.write_result("perturbation", {"numbers": numbers, "figures": figures, "models": prov}, started)
+    ctx.write_result("perturbation", {"numbers": numbers, "figures": figures, "models": setup.provenance}, setup.started)
     return numbers

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 from typing import Any
 
-import time
 
 import numpy as np
 
@@ -39,10 +38,8 @@ def evaluate(visual: PCRNN, motor: PCRNN, arm: Arm, labels: np.ndarray, split: L
 
 
 def _sweep(ctx: Context, kind: str) -> dict[str, Any]:
-    started = time.perf_counter()
-    visual, motor, prov = ctx.models()
-    split = ctx.split(visual.letters)
-    arm = ctx.arm(motor)
+    setup = ctx.setup()
+    visual, motor, split, arm = setup.visual, setup.motor, setup.split, setup.arm
     gains = control_gains(ctx)
     p = len(visual.letters)
     labels = np.arange(p)  # no noise: the runs are deterministic, one episode per letter
@@ -98,7 +95,7 @@ def _sweep(ctx: Context, kind: str) -> dict[str, Any]:
     }
     if kind == "rotation":
         numbers["rotation_names"] = list(ANGLE_NAMES)
-    ctx.write_result(kind, {"numbers": numbers, "figures": figures, "models": prov}, started)
+    ctx.write_result(kind, {"numbers": numbers, "figures": figures, "models": setup.provenance}, setup.started)
     return numbers
 
 
