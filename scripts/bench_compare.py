@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """The lockstep graph's throughput of this checkout against another (a baseline commit) in the
 same run on the same machine: each checkout's own ``scripts/bench_graph.py`` with its own
-``.venv``, alternating, ``--rounds`` times; the ratio of the medians (and of each round's pair:
+``.venv``, alternating (baseline first in odd rounds, candidate first in even ones), ``--rounds`` times; the ratio of the medians (and of each round's pair:
 on a shared machine the load changes between rounds, alternation makes both see the same).
 
     git worktree add /tmp/bb51074 bb51074 && (cd /tmp/bb51074 && scripts/setup.sh)
@@ -49,8 +49,9 @@ def main(argv: list[str] | None = None) -> int:
         if not (c / ".venv" / "bin" / "python").exists() or not (c / "scripts" / "bench_graph.py").exists():
             p.error(f"{c}: no .venv/bin/python or scripts/bench_graph.py (run its scripts/setup.sh)")
     runs: dict[str, list[dict]] = {"baseline": [], "candidate": []}
+    order = (("baseline", a.baseline), ("candidate", a.candidate))
     for r in range(a.rounds):
-        for name, checkout in (("baseline", a.baseline), ("candidate", a.candidate)):
+        for name, checkout in order if r % 2 == 0 else order[::-1]:  # ABBA: a trend in the load hits both
             res = bench(checkout, args, a.domain_id)
             runs[name].append(res)
             cpu = sum(v for k, v in res["cpu_ms_per_step"].items() if not k.startswith("runner"))

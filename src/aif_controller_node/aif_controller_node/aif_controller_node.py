@@ -25,7 +25,8 @@ With ``forward_model`` = learned, the controller's f is the learned f̂ of ``for
 waits for the pen of step t). With ``sensory_source`` = measured, the sensory error uses the pen
 reading of arm/pen_measured of step t − 1 − ``sensor_delay`` (optionally ``delay_compensation``
 through the forward model, :mod:`pcaif_model.sensing`), and step t waits for it. Both:
-:mod:`aif_controller_node.pen_feedback`.
+:mod:`aif_controller_node.pen_feedback`; the node subscribes to arm/pen and arm/pen_measured only
+when it uses them. Which input runs which step: :class:`pcaif_ros.scheduler.JoinedSteps`.
 """
 
 from __future__ import annotations

@@ -72,11 +72,15 @@ class LockstepExecutor(SingleThreadedExecutor):
         self._subs: list[Subscription] = []
         self._sub_handles: list[Any] = []
         self._others: list[Any] = []  # (kind, handle) of everything the fast path does not run
+        self._adders: list[tuple[Any, Any]] = []  # (the wait set's add_<kind>, handle) of the same
         self._waitables: list[Any] = []
         self._node_guards: list[Any] = []  # the nodes' guard conditions in the wait set
         self._lock = threading.Lock()  # shutdown() / remove_node() may come from another thread
         self._waiting = False
         self._release_pending = False
+        # rclpy wakes the executor (Executor.wake) whenever a node creates or destroys an entity:
+        # the entities are looked at again only then, not on every wake-up
+        self._changed = True
 
     # -- wait set ------------------------------------------------------------------------------
     @staticmethod
@@ -99,6 +103,7 @@ class LockstepExecutor(SingleThreadedExecutor):
             self._held.close()
         self._held, self._ws, self._key = None, None, None
         self._subs, self._sub_handles, self._others, self._waitables = [], [], [], []
+        self._adders = []
         self._node_guards = []
         self._release_pending = False
 
@@ -139,8 +144,24 @@ class LockstepExecutor(SingleThreadedExecutor):
                                   counts["service"], counts["event"], self._context.handle)
         self._held, self._key = stack, key
         self._subs, self._sub_handles, self._others, self._waitables = subs, sub_handles, others, waitables
+        self._adders = [(getattr(self._ws, "add_" + kind), h) for kind, h in others]
         self._node_guards = [g for n in nodes for g in n.guards]
         return True
+
+    def wake(self) -> None:
+        self._changed = True
+        super().wake()
+
+    def add_node(self, node: Node) -> bool:
+        self._changed = True
+        return bool(super().add_node(node))
+
+    def _current_key(self, nodes: list[Node]) -> tuple[Any, ...]:
+        """The entities' key, computed again only after a change was announced."""
+        if self._changed or self._key is None:
+            self._changed = False
+            return self._entities_key(nodes)
+        return self._key
 
     # -- spinning ------------------------------------------------------------------------------
     def spin_once(self, timeout_sec: Optional[float] = None) -> None:
@@ -150,7 +171,7 @@ class LockstepExecutor(SingleThreadedExecutor):
         if self._tasks or self._is_shutdown:
             return super().spin_once(timeout_sec)
         nodes = self.get_nodes()
-        key = self._entities_key(nodes)
+        key = self._current_key(nodes)
         with self._lock:
             if key != self._key and not self._rebuild(nodes, key):
                 ws = None
@@ -159,8 +180,8 @@ class LockstepExecutor(SingleThreadedExecutor):
                 ws.clear_entities()
                 for h in self._sub_handles:
                     ws.add_subscription(h)
-                for kind, h in self._others:
-                    getattr(ws, "add_" + kind)(h)
+                for add, h in self._adders:
+                    add(h)
                 for w in self._waitables:
                     w.add_to_wait_set(ws)
                 self._waiting = True
@@ -192,7 +213,7 @@ class LockstepExecutor(SingleThreadedExecutor):
                   or any(w.is_ready(ws) for w in self._waitables))
         due = [(sub, h) for sub, h in zip(self._subs, self._sub_handles) if h.pointer in ready]
         for k, (sub, h) in enumerate(due):
-            if k and self._entities_key(nodes) != key:
+            if k and self._changed and self._entities_key(nodes) != key:
                 break  # a callback changed the entities: the rest are still ready for the next wait
             if inspect.iscoroutinefunction(sub.callback):
                 others = True  # an async callback: rclpy's executor runs it as a task
