@@ -32,30 +32,9 @@ from pcaif_ros.params import Params, StartupError
 from pcaif_ros.qos import qos_of
 from pcaif_ros.scheduler import Admission, Verdict
 from pcaif_ros.status import StatusEvent, StatusMessage
+from pcaif_ros.writer import Writer
 
 __all__ = ["GraphNode", "Writer", "run_node", "StartupError", "declare_arm"]
-
-
-class Writer:
-    """A writer of one topic that hands a message to the middleware only while some reader is
-    matched. With the graph's volatile QoS a message written with no matched reader reaches
-    nobody, so skipping it loses nothing, and it saves the conversion and serialisation
-    (25–30 µs of CPU for a small message here, ~120 µs for a 60-point Marker) of every per-step
-    topic that no one listens to: every topic stays available to whoever subscribes."""
-
-    __slots__ = ("pub",)
-
-    def __init__(self, pub: Publisher) -> None:
-        self.pub = pub
-
-    @property
-    def heard(self) -> bool:
-        """Whether some reader is matched now (~1 µs)."""
-        return self.pub.get_subscription_count() > 0
-
-    def publish(self, msg: Any) -> None:
-        if self.pub.get_subscription_count() > 0:
-            self.pub.publish(msg)
 
 
 class GraphNode(Node):
