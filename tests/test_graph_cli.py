@@ -12,6 +12,7 @@ import time
 from pathlib import Path
 
 import pytest
+import yaml
 
 from graph_util import domain_id, make_models
 
@@ -130,6 +131,57 @@ def test_ros2_param_shim_sets_gets_and_describes_a_running_nodes_parameters(buil
         out = ctl.communicate(timeout=20)[0]
     assert "parameters changed: alpha_m=0.02" in out and ctl.returncode == 0, out
     assert "refused parameter change" not in out  # rclpy refused the out-of-range double itself
+
+
+def test_ros2_param_dump_writes_a_params_file_that_load_applies(built, tmp_path):
+    """`ros2 param dump` prints the node's parameters as ros2 writes them (a --params-file a node
+    starts with); `ros2 param load` sets a file's section for the node, one line per parameter,
+    exit 1 naming what the node refused; a file without the node's section is refused at once."""
+    env = _env()
+    ros2 = str(ROOT / "scripts" / "ros2")
+    node = "/pcaif/aif_controller"
+    ctl = subprocess.Popen([ros2, "run", "aif_controller_node", "aif_controller_node", "--ros-args", "-r",
+                            "__ns:=/pcaif", "-p", "alpha_m:=0.03"], env=env, stdout=subprocess.PIPE,
+                           stderr=subprocess.STDOUT, text=True)
+
+    def param(*args):
+        return subprocess.run([ros2, "param", *args, "--timeout", "20"], env=env, capture_output=True, text=True,
+                              timeout=60)
+
+    try:
+        dump = param("dump", node)
+        assert dump.returncode == 0, dump.stderr
+        doc = yaml.safe_load(dump.stdout)
+        assert list(doc) == [node] and list(doc[node]) == ["ros__parameters"]
+        values = doc[node]["ros__parameters"]
+        assert values["alpha_m"] == 0.03 and values["use_sim_time"] is False and "timeout" in values
+        assert dump.stdout.startswith(f"{node}:\n  ros__parameters:\n"), dump.stdout[:80]
+        # a file with a changed dynamic gain and the /** section: applied, each parameter reported
+        good = tmp_path / "good.yaml"
+        good.write_text(yaml.safe_dump({"/**": {"ros__parameters": {"iterations": 2}},
+                                        node: {"ros__parameters": {"alpha_m": 0.05}}}))
+        loaded = param("load", node, str(good))
+        assert loaded.returncode == 0, loaded.stdout + loaded.stderr
+        assert loaded.stdout.splitlines() == ["Set parameter iterations successful", "Set parameter alpha_m successful"]
+        assert "Double value is: 0.05" in param("get", node, "alpha_m").stdout
+        # the whole dump loaded back: the read-only parameters are refused by name, the rest applied
+        full = tmp_path / "dump.yaml"
+        full.write_text(dump.stdout)
+        back = param("load", node, str(full))
+        assert back.returncode == 1 and "Set parameter timeout failed: " in back.stdout, back.stdout
+        assert "Set parameter alpha_m successful" in back.stdout
+        assert "Double value is: 0.03" in param("get", node, "alpha_m").stdout
+        other = tmp_path / "other.yaml"
+        other.write_text(yaml.safe_dump({"/pcaif/arm_sim": {"ros__parameters": {"sigma2": 0.1}}}))
+        refused = param("load", node, str(other))
+        assert refused.returncode == 1 and refused.stderr.strip() == (
+            f"ros2 param load: {other}: no section for {node} (nor /**); it has /pcaif/arm_sim"), refused.stderr
+        missing = param("load", node, str(tmp_path / "none.yaml"))
+        assert missing.returncode == 1 and "No such file or directory" in missing.stderr
+    finally:
+        ctl.terminate()
+        out = ctl.communicate(timeout=20)[0]
+    assert ctl.returncode == 0, out
 
 
 def test_graph_run_from_install_writes_metrics(built, tmp_path):

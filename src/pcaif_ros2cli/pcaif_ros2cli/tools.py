@@ -1,6 +1,5 @@
 """Small stand-ins for the ros2 CLI verbs this project needs (the ros2 CLI is not in the PyPI
-wheels): ``topic list``, ``topic echo`` and ``param list|get|set|describe``. Used by
-``scripts/ros2``."""
+wheels): ``topic list`` and ``topic echo``. Used by ``scripts/ros2``."""
 
 from __future__ import annotations
 
@@ -15,8 +14,6 @@ from typing import Optional, Sequence
 import rclpy
 import yaml
 from rclpy.node import Node
-from rclpy.parameter import Parameter, parameter_value_to_python
-from rclpy.parameter_client import AsyncParameterClient
 from rclpy.executors import ExternalShutdownException
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
@@ -27,7 +24,7 @@ from pcaif_ros2cli.direct import settled_graph, split_ros_args
 # topics on this loaded 2-core machine
 LIST_SETTLE_S = 3.2
 
-__all__ = ["list_main", "echo_main", "param_main", "to_yaml"]
+__all__ = ["list_main", "echo_main", "to_yaml"]
 
 
 def _init(args: Sequence[str]):
@@ -124,77 +121,3 @@ def echo_main(argv: Optional[Sequence[str]] = None) -> int:
         node.destroy_node()
         rclpy.try_shutdown()
     return 0 if (not count or seen >= count) else 1
-
-
-_PARAM_TYPES = {1: "boolean", 2: "integer", 3: "double", 4: "string", 5: "byte array", 6: "boolean array",
-                7: "integer array", 8: "double array", 9: "string array"}
-
-
-def param_main(argv: Optional[Sequence[str]] = None) -> int:
-    """``ros2 param list NODE | get NODE NAME | set NODE NAME VALUE | describe NODE NAME``, through
-    the node's parameter services; VALUE is YAML (as ``ros2 param set``). Exit 1 when the node
-    refuses (the reason is printed), 2 on bad usage or when the node is not found."""
-
-    p = argparse.ArgumentParser(prog="ros2 param", description="parameters of a running node")
-    sub = p.add_subparsers(dest="verb", required=True)
-    for verb in ("list", "get", "set", "describe"):
-        q = sub.add_parser(verb)
-        q.add_argument("node", help="fully qualified node name, e.g. /pcaif/aif_controller")
-        if verb != "list":
-            q.add_argument("name")
-        if verb == "set":
-            q.add_argument("value", help="YAML value, e.g. 0.02, true, '[1.0, 2.0]'")
-        q.add_argument("--timeout", type=float, default=5.0, help="seconds to wait for the node (5)")
-    own, ros_args = split_ros_args(argv or [])
-    a = p.parse_args(own)
-    rclpy, node = _init(ros_args)
-    try:
-
-        client = AsyncParameterClient(node, a.node)
-        if not client.wait_for_services(timeout_sec=a.timeout):
-            print(f"ros2 param: node {a.node} not found (no parameter services within {a.timeout} s)", file=sys.stderr)
-            return 2
-
-        def wait(future):
-            rclpy.spin_until_future_complete(node, future, timeout_sec=a.timeout)
-            if not future.done():
-                raise TimeoutError(f"{a.node} did not answer within {a.timeout} s")
-            return future.result()
-
-        if a.verb == "list":
-            for name in sorted(wait(client.list_parameters()).result.names):
-                print(f"  {name}")
-        elif a.verb == "get":
-            values = wait(client.get_parameters([a.name])).values
-            if not values or values[0].type == 0:
-                print(f"ros2 param: parameter {a.name} not set on {a.node}", file=sys.stderr)
-                return 1
-            v = values[0]
-            print(f"{_PARAM_TYPES.get(v.type, v.type).capitalize()} value is: {parameter_value_to_python(v)}")
-        elif a.verb == "describe":
-            d = wait(client.describe_parameters([a.name])).descriptors
-            if not d or not d[0].name:
-                print(f"ros2 param: parameter {a.name} not declared on {a.node}", file=sys.stderr)
-                return 1
-            d = d[0]
-            kind = d.type
-            if d.dynamic_typing:  # the type of the current value (a double parameter also takes integers)
-                kind = wait(client.get_parameters([a.name])).values[0].type
-            print(f"Parameter name: {d.name}\n  Type: {_PARAM_TYPES.get(kind, kind)}\n  Description: {d.description}")
-            if d.additional_constraints:
-                print(f"  Constraints: {d.additional_constraints}")
-            print(f"  Read only: {str(d.read_only).lower()}")
-        else:
-            value = yaml.safe_load(a.value)
-            result = wait(client.set_parameters([Parameter(a.name, value=value)])).results[0]
-            if not result.successful:
-                print(f"Setting parameter failed: {result.reason}", file=sys.stderr)
-                return 1
-            print("Set parameter successful")
-    except TimeoutError as exc:
-        print(f"ros2 param: {exc}", file=sys.stderr)
-        return 2
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
