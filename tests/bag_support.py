@@ -88,7 +88,7 @@ def play_into_graph(client, procs, demo, env, ready, node: str = "visual_pcrnn")
         client.spin_for(0.05)
     client.spin_for(0.5)
     client.close()
-    r = pcaif("bag", "play", demo, "--lockstep", "--wait-subscribers", "30", env=env, timeout=120)
+    r = pcaif("bag", "play", demo, "--lockstep", "--wait-subscribers", "30", "--json", env=env, timeout=120)
     assert r.returncode == 0, r.stdout + r.stderr
     return r
 

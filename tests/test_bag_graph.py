@@ -151,7 +151,7 @@ def test_replayed_visual_stream_drives_the_motor_side_to_1e_9(graph_bag, tmp_pat
             client.spin_for(0.05)
         client.spin_for(0.3)
         r = pcaif("bag", "play", graph_bag["bag"], "--lockstep", "--topics", "episode/start", "visual/prediction",
-                  "--wait-subscribers", "30", env=env, timeout=120)
+                  "--wait-subscribers", "30", "--json", env=env, timeout=120)
         assert r.returncode == 0, r.stdout + r.stderr
         published = json.loads(r.stdout)["published"]
         assert published == {"/pcaif/episode/start": 3, "/pcaif/visual/prediction": graph_bag["metrics"]["steps"]}

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import csv
 import json
+import re
 import shutil
 import subprocess
 import time
@@ -201,7 +202,8 @@ def test_play_fast_with_selection_and_remap_rerecorded(recorded_bag, tmp_path):
     again = tmp_path / "again"
     rec = start_recorder(env, again, "regex:=^/(bagtest|moved)/")
     r = pcaif("bag", "play", recorded_bag, "--fast", "--topics", "/bagtest/t0", "/bagtest/t3",
-              "--remap", "/bagtest/t3:=/moved/t3", env=env)
+              "--remap", "/bagtest/t3:=/moved/t3", "--wait-for", "/bagtest/t0", "/bagtest/t3", "--wait-subscribers", "20",
+              "--json", env=env)
     code, _, err = stop(rec)
     assert r.returncode == 0, r.stderr
     assert json.loads(r.stdout)["published"] == {"/bagtest/t0": 200, "/moved/t3": 200}
@@ -221,10 +223,14 @@ def test_play_keeps_the_original_timing_scaled_by_rate(recorded_bag, tmp_path):
     again = tmp_path / "timed"
     rec = start_recorder(env, again, "topics:=['/bagtest/t1']")
     t0 = time.monotonic()
-    r = pcaif("bag", "play", recorded_bag, "--rate", "2", "--topics", "/bagtest/t1", env=env)
+    r = pcaif("bag", "play", recorded_bag, "--rate", "2", "--topics", "/bagtest/t1", "--wait-for", "/bagtest/t1",
+              "--wait-subscribers", "20", env=env)
     elapsed = time.monotonic() - t0
     code, _, err = stop(rec)
-    assert span / 2 * 0.9 < elapsed < span / 2 + 8.0, (span, elapsed)  # plus start-up and discovery
+    assert span / 2 * 0.9 < elapsed < span / 2 + 25.0, (span, elapsed)  # plus start-up and discovery
+    summary = r.stdout.strip()
+    assert re.fullmatch(rf"pcaif bag play: \d+ messages on 1 topic from {re.escape(str(recorded_bag))} in [0-9.]+ s"
+                        r"( \(of which [0-9.]+ s waiting for subscribers\))?", summary), summary
     assert r.returncode == 0 and code == 0, (r.stderr, err)
     with Bag(recorded_bag) as a, Bag(again) as b:
         ta = np.array([m.timestamp for m in a.messages(["/bagtest/t1"])]) / 1e9
@@ -238,10 +244,33 @@ def test_play_step_by_step(recorded_bag, tmp_path):
     again = tmp_path / "steps"
     # through the project's ros2 shim: `ros2 bag record` starts the recorder node
     rec = spawn([ROOT / "scripts" / "ros2", "bag", "record", "-o", again, "-s", "sqlite3", "/bagtest/t2"], env)
-    r = pcaif("bag", "play", recorded_bag, "--step", "--topics", "/bagtest/t2", env=env, input="\n" * 7)
+    r = pcaif("bag", "play", recorded_bag, "--step", "--topics", "/bagtest/t2", "--wait-for", "/bagtest/t2",
+              "--wait-subscribers", "20", "--json", env=env, input="\n" * 7)
     code, _, err = stop(rec)
     assert r.returncode == 0 and code == 0, (r.stderr, err)
     assert json.loads(r.stdout)["messages"] == 7
     assert _bag_bytes(again)["/bagtest/t2"] == _bag_bytes(recorded_bag)["/bagtest/t2"][:7]
     r = subprocess.run([ROOT / "scripts" / "ros2", "bag", "info", again], capture_output=True, text=True, env=env)
     assert r.returncode == 0 and "sqlite3" in r.stdout and "messages:  7" in r.stdout, r.stdout + r.stderr
+
+
+def test_play_waits_only_for_the_subscribers_it_expects(demo_bag, recorded_bag):
+    """Played into an empty graph: topics outside the table are published at once; episode/start
+    and the teacher stream, which the table says the arm and the visual node read, are waited for
+    the documented 2 s and named in the one-line summary. Either way every message is published and the exit is 0."""
+    from pcaif_bag.play_wait import TIMED_WAIT
+
+    env = ros_env()
+    r = pcaif("bag", "play", recorded_bag, "--fast", env=env)
+    assert r.returncode == 0, r.stderr
+    assert re.fullmatch(rf"pcaif bag play: 800 messages on 4 topics from {re.escape(str(recorded_bag))} in [0-9.]+ s",
+                        r.stdout.strip()), r.stdout
+    r = pcaif("bag", "play", demo_bag, "--fast", env=env)
+    assert r.returncode == 0, r.stderr
+    m = re.fullmatch(rf"pcaif bag play: (\d+) messages on 2 topics from {re.escape(str(demo_bag))} in [0-9.]+ s "
+                     r"\(of which ([0-9.]+) s waiting for subscribers\); nobody subscribed to /pcaif/episode/start, "
+                     r"/pcaif/visual/teacher",
+                     r.stdout.strip())
+    assert m, r.stdout
+    assert int(m.group(1)) == 6 * 60 + 6 and TIMED_WAIT <= float(m.group(2)) < TIMED_WAIT + 1.0, r.stdout
+    assert "no subscriber after 2.0 s on ['/pcaif/episode/start', '/pcaif/visual/teacher']: publishing anyway" in r.stderr

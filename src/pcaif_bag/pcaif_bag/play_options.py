@@ -19,7 +19,8 @@ class PlayOptions:
     lockstep: bool = False
     namespace: Optional[str] = None  # of the bag's graph topics (default: detected)
     live_namespace: Optional[str] = None  # of the running graph, in lockstep (default: the bag's)
-    wait_subscribers: float = 10.0
+    wait_subscribers: Optional[float] = None  # None: play_wait.TIMED_WAIT (timed) / LOCKSTEP_WAIT (lockstep)
+    wait_for: list[str] = field(default_factory=list)  # more topics whose subscribers a timed replay waits for
     step_timeout: float = 10.0
     qos_depth: int = 1000
     keep_stamps: bool = False
@@ -30,7 +31,7 @@ class PlayOptions:
         """The options of ``pcaif bag play`` / ``player`` (:func:`add_arguments`)."""
         return cls(topics=args.topics, remap=args.remap, rate=args.rate, fast=args.fast, step=args.step,
                    lockstep=args.lockstep, namespace=args.namespace, live_namespace=args.live_namespace,
-                   wait_subscribers=args.wait_subscribers, step_timeout=args.step_timeout,
+                   wait_subscribers=args.wait_subscribers, wait_for=args.wait_for, step_timeout=args.step_timeout,
                    qos_depth=args.qos_depth, keep_stamps=args.keep_stamps, quiet=args.quiet)
 
 
@@ -46,8 +47,14 @@ def add_arguments(ap) -> None:
     mode.add_argument("--lockstep", action="store_true", help="driven by the running graph's episodes and step ticks")
     ap.add_argument("--namespace", help="namespace of the graph topics in the bag (default: detected)")
     ap.add_argument("--live-namespace", help="namespace of the running graph, for --lockstep (default: the bag's)")
-    ap.add_argument("--wait-subscribers", type=float, default=PlayOptions.wait_subscribers,
-                    help="seconds to wait for subscribers (10; with --lockstep also for the graph's arm_sim)")
+    ap.add_argument("--wait-subscribers", type=float, default=PlayOptions.wait_subscribers, metavar="S",
+                    help="seconds to wait for the subscribers the replay expects: the graph nodes the topic table "
+                         "names for a topic, and --wait-for topics (default 2); with --lockstep for the graph's "
+                         "arm_sim and every replayed topic (default 10)")
+    ap.add_argument("--wait-for", nargs="+", default=[], metavar="TOPIC",
+                    help="also wait for a subscriber of these topics (e.g. a recorder of the replay)")
+    ap.add_argument("--json", action="store_true", help="print {published: {topic: count}, messages: N} instead of "
+                    "the one-line summary")
     ap.add_argument("--step-timeout", type=float, default=PlayOptions.step_timeout, help="lockstep: seconds to wait for the graph (10)")
     ap.add_argument("--qos-depth", type=int, default=PlayOptions.qos_depth, help="publisher history depth (1000)")
     ap.add_argument("--keep-stamps", action="store_true", help="lockstep: keep the recorded header stamps")

@@ -37,6 +37,7 @@ from pcaif_bag.bagio import Bag, BagMessage
 from pcaif_bag.errors import BagError
 from pcaif_bag.play_options import PlayOptions, add_arguments
 from pcaif_bag.recorded_episodes import recorded_episodes, restamp
+from pcaif_bag.play_wait import LOCKSTEP_WAIT, TIMED_WAIT, expected_readers, summary_line, wait_for_readers
 from pcaif_bag.typesupport import NS_PER_S, has_header, msg_class, qos_from_rosbags
 from pcaif_ros.status import StatusError, StatusEvent, StatusMessage
 from pcaif_ros.topics import BY_KEY, resolve, topic
@@ -90,19 +91,27 @@ class _Player:
             self.pubs[src] = self.node.create_publisher(msg_class(bag.topics[src]), dst, qos)
         self.published = {t: 0 for t in self.mapping}
         self.rclpy = rclpy
+        self.waited = 0.0  # s spent waiting for subscribers
+        given = opts.wait_subscribers
+        self.timed_wait = TIMED_WAIT if given is None else given
+        self.lockstep_wait = LOCKSTEP_WAIT if given is None else given
+        self.lonely: list[str] = []  # expected subscribers that did not come
 
     def spin(self, seconds: float = 0.0) -> None:
         self.rclpy.spin_once(self.node, timeout_sec=seconds)
 
     def wait_for_subscribers(self, timeout: float) -> None:
-        deadline = time.monotonic() + timeout
-        while True:
-            lonely = [self.mapping[t] for t, p in self.pubs.items() if p.get_subscription_count() == 0]
-            if not lonely or time.monotonic() >= deadline:
-                break
-            self.spin(0.02)
-        if lonely and timeout > 0 and not self.opts.quiet:
-            self.log.warning(f"no subscriber yet on {lonely}: publishing anyway")
+        """Wait for the subscribers a timed replay expects (:mod:`pcaif_bag.play_wait`)."""
+        namespaces = [self.opts.live_namespace] if self.opts.live_namespace else (self.bag.namespaces() or ["/pcaif"])
+        wait_for = {_resolve_name(self.bag, t, self.opts.namespace) for t in self.opts.wait_for}
+        wanted = [t for t, dst in self.mapping.items()
+                  if expected_readers(dst, namespaces) or dst in wait_for or t in wait_for]
+        t0 = time.monotonic()
+        lonely = wait_for_readers(self.pubs, wanted, timeout, self.spin)
+        self.waited = time.monotonic() - t0
+        self.lonely = [self.mapping[t] for t in lonely]
+        if self.lonely and not self.opts.quiet:
+            self.log.warning(f"no subscriber after {timeout} s on {self.lonely}: publishing anyway")
 
     def publish(self, m: BagMessage, data=None) -> None:
         self.pubs[m.topic].publish(bytes(m.data) if data is None else data)
@@ -164,7 +173,7 @@ class _Player:
         # the live graph is there when the arm's begin / tick / status publishers matched ours and
         # every replayed topic has a subscriber (endpoint matching: volatile messages sent before it
         # would be lost)
-        deadline = time.monotonic() + max(self.opts.wait_subscribers, 0.0)
+        deadline = time.monotonic() + max(self.lockstep_wait, 0.0)
         while True:
             heard = all(s.get_publisher_count() > 0 for s in listeners)
             ready = all(p.get_subscription_count() > 0 for p in self.pubs.values())
@@ -173,14 +182,13 @@ class _Player:
             self.spin(0.02)
         if not heard:
             raise BagError(f"lockstep replay of {bag.path}: no arm_sim in {live_ns} after "
-                           f"{self.opts.wait_subscribers} s (its episode/begin, arm/disturbance and "
+                           f"{self.lockstep_wait} s (its episode/begin, arm/disturbance and "
                            f"episode/status drive the replay)")
         self.spin(0.2)  # the other side of each match
         lonely = [self.mapping[t] for t, p in self.pubs.items() if p.get_subscription_count() == 0]
         if lonely:
             raise BagError(f"lockstep replay of {bag.path}: nobody subscribes to {lonely} after "
-                           f"{self.opts.wait_subscribers} s")
-        self.wait_for_subscribers(0.0)
+                           f"{self.lockstep_wait} s")
         self.aborted: list[str] = []
         for ep in recorded:
             need = self._reporting_nodes(live_ns)  # the episode is over when these reported "done"
@@ -252,8 +260,9 @@ class _Player:
             self.spin(0.01)
 
 
-def play(path: str, opts: PlayOptions, args: Optional[list[str]] = None) -> dict:
-    """Replay the bag; returns {topic: messages published}."""
+def play(path: str, opts: PlayOptions, args: Optional[list[str]] = None, report: Optional[dict] = None) -> dict:
+    """Replay the bag; returns {topic: messages published}. ``report`` (if given) gets the seconds
+    waited for subscribers (``waited``) and the expected topics nobody subscribed to (``lonely``)."""
     own = not rclpy.ok()
     if own:
         rclpy.init(args=args)
@@ -262,12 +271,14 @@ def play(path: str, opts: PlayOptions, args: Optional[list[str]] = None) -> dict
             p = _Player(bag, opts)
             try:
                 if not opts.lockstep:
-                    p.wait_for_subscribers(opts.wait_subscribers)
+                    p.wait_for_subscribers(p.timed_wait)
                     p.play_timed()
                 else:
                     p.play_lockstep()
                 for pub in p.pubs.values():  # reliable: let every subscriber take everything
                     pub.wait_for_all_acked(rclpy.duration.Duration(seconds=5.0))
+                if report is not None:
+                    report.update(waited=p.waited, lonely=p.lonely)
                 return {p.mapping[t]: n for t, n in p.published.items()}
             finally:
                 p.node.destroy_node()
@@ -279,9 +290,14 @@ def play(path: str, opts: PlayOptions, args: Optional[list[str]] = None) -> dict
 def run_cli(args) -> int:
     if not (args.rate > 0):
         raise BagError(f"--rate must be > 0, got {args.rate}")
-    counts = play(args.bag, PlayOptions.from_args(args))
+    t0 = time.monotonic()
+    report: dict = {}
+    counts = play(args.bag, PlayOptions.from_args(args), report=report)
     total = sum(counts.values())
-    print(json.dumps({"published": counts, "messages": total}))
+    if args.json:
+        print(json.dumps({"published": counts, "messages": total}))
+    else:
+        print(summary_line(args.bag, counts, time.monotonic() - t0, report.get("waited", 0.0), report.get("lonely")))
     return 0
 
 
