@@ -151,7 +151,13 @@ def test_corrupt_bag(demo_bag, tmp_path):
     data = bytearray(f.read_bytes())
     data[200:4000] = b"\xff" * 3800  # inside the first chunk, footer intact
     f.write_bytes(bytes(data))
-    _fails_clearly(pcaif("bag", "info", bag), f)
+    for cmd in ("info", "export", "play"):
+        extra = ["--out", tmp_path / f"o_{cmd}"] if cmd == "export" else []
+        r = pcaif("bag", cmd, bag, *extra)
+        # the file and the byte offset of the damage, not the MCAP reader's internal exception
+        _fails_clearly(r, f"{f}: corrupt MCAP data after 0 messages: in the chunk at byte ", " (opcode 0xff) claims ")
+        assert "ssize_t" not in r.stderr and "OverflowError" not in r.stderr, r.stderr
+        assert not (tmp_path / f"o_{cmd}").exists() or not any((tmp_path / f"o_{cmd}").iterdir())
     (bag / "metadata.yaml").write_text("rosbag2_bagfile_information: [not, a, mapping")
     _fails_clearly(pcaif("bag", "info", bag), bag / "metadata.yaml")
     (bag / "metadata.yaml").unlink()

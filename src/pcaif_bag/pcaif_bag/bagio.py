@@ -12,6 +12,8 @@ namespace the bag was recorded with (:meth:`Bag.graph_topic`).
 
 from __future__ import annotations
 
+import struct
+
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,6 +26,7 @@ from rosbags.rosbag2 import Reader
 from pcaif_bag.errors import BagError
 from pcaif_bag.typesupport import ensure_type, typestore
 from pcaif_ros.episodes import StartRequest
+from pcaif_bag.mcap_check import find_damage
 from pcaif_ros.topics import TOPICS, resolve, topic
 
 __all__ = ["Bag", "open_bag", "BagMessage", "MCAP_MAGIC"]
@@ -185,9 +188,22 @@ class Bag:
             except StopIteration:
                 return
             except Exception as exc:
-                raise BagError(f"{self._where()}: corrupt data after {i} messages: {_reason(exc)}") from None
+                raise BagError(self._corrupt(i, exc)) from None
             yield BagMessage(conn.topic, conn.msgtype, int(ts), data, i)
             i += 1
+
+    def _corrupt(self, read: int, exc: BaseException) -> str:
+        """The error of a storage file the reader failed on: the file and the offset of the damage
+        (:mod:`pcaif_bag.mcap_check`), not the reader's internal exception."""
+        for f in self.files:
+            if f.suffix == ".mcap":
+                try:
+                    damage = find_damage(f)
+                except (OSError, struct.error):
+                    damage = None
+                if damage:
+                    return f"{f}: corrupt MCAP data after {read} messages: {damage}"
+        return f"{self._where()}: corrupt data after {read} messages: {_reason(exc)}"
 
     def deserialize(self, msg: BagMessage):
         try:
