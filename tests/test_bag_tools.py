@@ -280,3 +280,41 @@ def test_play_waits_only_for_the_subscribers_it_expects(demo_bag, recorded_bag):
     assert m, r.stdout
     assert int(m.group(1)) == 6 * 60 + 6 and TIMED_WAIT <= float(m.group(2)) < TIMED_WAIT + 1.0, r.stdout
     assert "no subscriber after 2.0 s on ['/pcaif/episode/start', '/pcaif/visual/teacher']: publishing anyway" in r.stderr
+
+
+def test_info_marks_interrupted_and_aborted_episodes(tmp_path):
+    """A graph bag whose recording stopped within its third episode, the second aborted: `bag info`
+    counts them as such (from the arm's done / aborted events on episode/status)."""
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    from pcaif_ros.episodes import EpisodeInfo
+    from pcaif_ros.status import StatusEvent, StatusMessage
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    String = store.types["std_msgs/msg/String"]
+    path = tmp_path / "cut_short"
+    with Writer(path, version=8, storage_plugin=StoragePlugin.MCAP) as w:
+        begin = w.add_connection("/pcaif/episode/begin", "std_msgs/msg/String", typestore=store)
+        status = w.add_connection("/pcaif/episode/status", "std_msgs/msg/String", typestore=store)
+        t = 1_000_000_000
+
+        def put(conn, text):
+            nonlocal t
+            t += 1_000_000
+            w.write(conn, t, store.serialize_cdr(String(data=text), "std_msgs/msg/String"))
+
+        for k, letter in enumerate("abc"):
+            put(begin, EpisodeInfo(k, letter, 60, t, 16_666_667, "r1").to_json())
+            if k == 0:
+                put(status, StatusMessage.now("arm_sim", StatusEvent.DONE, "r1", episode=0, steps=60).to_json())
+            if k == 1:
+                put(status, StatusMessage.now("arm_sim", StatusEvent.ABORTED, "r1", episode=1,
+                                              reason="episode 1 ('b') aborted at step 7: cancelled").to_json())
+    r = pcaif("bag", "info", path)
+    assert r.returncode == 0, r.stderr
+    assert "episodes:  3 (1 interrupted, 1 aborted)  letters: a,b,c" in r.stdout, r.stdout
+    assert "order: a b (aborted: episode 1 ('b') aborted at step 7: cancelled) c (interrupted)" in r.stdout, r.stdout
+    info = json.loads(pcaif("bag", "info", path, "--json").stdout)
+    assert [e["state"] for e in info["episodes"]] == ["complete", "aborted: episode 1 ('b') aborted at step 7: "
+                                                      "cancelled", "interrupted"]

@@ -13,6 +13,7 @@ from typing import Any, Optional
 import numpy as np
 
 from pcaif_bag.bagio import Bag, episodes
+from pcaif_ros.status import StatusError, StatusEvent, StatusMessage
 from pcaif_bag.cdr import stamp_and_values
 from pcaif_bag.errors import BagError
 from pcaif_bag.typesupport import NS_PER_S
@@ -36,17 +37,45 @@ def bag_info(path: str | Path, verify: bool = True) -> dict:
             })
         try:
             eps = episodes(bag) if bag.namespaces() else []
+            ends = episode_ends(bag) if eps else {}
         except BagError:
-            eps = []
+            eps, ends = [], {}
+        for e in eps:
+            e["state"] = ends.get((e.get("episode"), e.get("run_id", "")), "interrupted" if ends else None)
         letters = sorted({str(e.get("letter")) for e in eps if e.get("letter") is not None})
         return {
             "path": str(bag.path), "storage": bag.storage, "files": [str(f) for f in bag.files],
             "size_bytes": sum(f.stat().st_size for f in bag.files),
             "messages": sum(counts.values()), "start_ns": bag.start_time, "duration_s": dur_s,
             "topics": topics, "namespaces": bag.namespaces(),
-            "episodes": [{k: e.get(k) for k in ("episode", "letter", "steps") if k in e} for e in eps],
+            "episodes": [{k: e.get(k) for k in ("episode", "letter", "steps", "state") if e.get(k) is not None}
+                         for e in eps],
             "letters": letters, "verified": verify, "custom_data": bag.custom_data,
         }
+
+
+def episode_ends(bag: Bag) -> dict[tuple, str]:
+    """How each episode of the bag ended, by (episode, run id), from the arm's events on
+    ``episode/status``: "complete" (its ``done``) or "aborted: <reason>"; an episode with neither
+    was interrupted (the recording stopped within it). {} when the bag has no status topic."""
+    name = bag.graph_topic("status", None, required=False)
+    if name is None:
+        return {}
+    out: dict[tuple, str] = {}
+    for m in bag.messages([name]):
+        try:
+            ev = StatusMessage.from_json(bag.deserialize(m).data)
+        except StatusError:
+            continue
+        if ev.node == "arm_sim" and ev.event in (StatusEvent.DONE, StatusEvent.ABORTED):
+            out[(ev.episode, ev.run_id)] = "complete" if ev.event is StatusEvent.DONE else f"aborted: {ev['reason']}"
+    return out
+
+
+def _unfinished(eps: list[dict]) -> str:
+    n = {k: sum(str(e.get("state", "")).startswith(k) for e in eps) for k in ("interrupted", "aborted")}
+    parts = [f"{v} {k}" for k, v in n.items() if v]
+    return f" ({', '.join(parts)})" if parts else ""
 
 
 def format_info(info: dict) -> str:
@@ -55,10 +84,12 @@ def format_info(info: dict) -> str:
         f"storage:   {info['storage']} ({', '.join(Path(f).name for f in info['files'])}, {info['size_bytes']} bytes)",
         f"messages:  {info['messages']}" + (" (all read and deserialised)" if info["verified"] else ""),
         f"duration:  {info['duration_s']:.3f} s",
-        f"episodes:  {len(info['episodes'])}" + (f"  letters: {','.join(info['letters'])}" if info["letters"] else ""),
+        f"episodes:  {len(info['episodes'])}" + _unfinished(info["episodes"])
+        + (f"  letters: {','.join(info['letters'])}" if info["letters"] else ""),
     ]
     if info["episodes"]:
-        seq = " ".join(f"{e.get('letter')}" for e in info["episodes"])
+        seq = " ".join(f"{e.get('letter')}" + (f" ({e['state']})" if e.get("state") not in (None, "complete") else "")
+                       for e in info["episodes"])
         lines.append(f"           order: {seq}")
     lines.append(f"topics:    {len(info['topics'])}")
     w = max([len(t["topic"]) for t in info["topics"]] + [5])
