@@ -16,13 +16,15 @@ from pcaif_apps.training import free_run_motor, predict_visual
 __all__ = ["plot_models", "plot_letters", "plot_training_curves", "draw_arm", "figure"]
 
 
-def figure(ncols: int, nrows: int = 1, size: float = 3.2) -> tuple[Any, Any]:
+def figure(ncols: int, nrows: int = 1, size: float = 3.2, legend_below: bool = False) -> tuple[Any, Any]:
+    """A grid of panels; ``legend_below``: room for a figure legend under them (constrained layout)."""
     import matplotlib  # lazy: matplotlib only when a figure is drawn
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt  # lazy: matplotlib only when a figure is drawn
 
-    fig, axes = plt.subplots(nrows, ncols, figsize=(size * ncols, size * nrows), squeeze=False)
+    fig, axes = plt.subplots(nrows, ncols, figsize=(size * ncols, size * nrows + (0.5 if legend_below else 0.0)),
+                             squeeze=False, layout="constrained" if legend_below else None)
     return fig, axes
 
 
@@ -30,7 +32,8 @@ def save(fig: Any, path: Path) -> Path:
     import matplotlib.pyplot as plt  # lazy: matplotlib only when a figure is drawn
 
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.tight_layout()
+    if fig.get_layout_engine() is None:
+        fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
@@ -52,8 +55,9 @@ def plot_letters(
     written_label: str = "arm (motor RNN through f)",
 ) -> Path:
     """One panel per letter: the visual prediction oᵛ (dashed), what the arm wrote, reference
-    trajectories (grey) and arm postures ``arms`` (p, K, J + 1, 2)."""
-    fig, axes = figure(len(letters))
+    trajectories (grey) and arm postures ``arms`` (p, K, J + 1, 2); the legend below the panels
+    (never over a letter), axes in canvas units."""
+    fig, axes = figure(len(letters), legend_below=True)
     for i, c in enumerate(letters):
         ax = axes[0, i]
         if references is not None:
@@ -68,7 +72,12 @@ def plot_letters(
         ax.set_title(f"{title} {c}".strip())
         ax.set_aspect("equal")
         ax.grid(alpha=0.3)
-    axes[0, 0].legend(fontsize=7, loc="best")
+        ax.set_xlabel("x (canvas units)")
+        if i == 0:
+            ax.set_ylabel("y (canvas units)")
+    if references is not None:
+        axes[0, 0].plot([], [], color="0.8", lw=0.8, label="test letters of the data set")
+    fig.legend(*axes[0, 0].get_legend_handles_labels(), loc="outside lower center", ncol=3, fontsize=8)
     return save(fig, path)
 
 

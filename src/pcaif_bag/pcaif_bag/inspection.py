@@ -268,17 +268,25 @@ def plot_bag(path: str | Path, out: str | Path, namespace: Optional[str] = None)
     err_keys = [k for k in ("error_sq", "eps_v", "eps_m") if any(k in e and e[k].size for e in eps)]
     fig = plt.figure(figsize=(2.6 * cols, 2.6 * rows_traj + (2.4 if err_keys else 0)), constrained_layout=True)
     gs = fig.add_gridspec(rows_traj + (1 if err_keys else 0), cols)
-    styles = {"o_v": ("oᵛ visual prediction", "tab:blue", "--"), "goal": ("T(oᵛ) goal", "tab:green", ":"),
-              "teacher": ("demonstration", "tab:gray", "-"), "pen": ("pen (what the arm wrote)", "tab:red", "-")}
+    # (label, color, line style, width, marker): oᵛ and the goal often overlap; a wide pale band
+    # under a thin dotted line with points keeps both visible
+    styles = {"o_v": ("oᵛ visual prediction", "tab:blue", "-", 4.0, "", 0.35),
+              "goal": ("T(oᵛ) goal", "darkgreen", ":", 1.4, "o", 1.0),
+              "teacher": ("demonstration", "tab:gray", "-", 1.5, "", 1.0),
+              "pen": ("pen (what the arm wrote)", "tab:red", "-", 1.5, "", 1.0)}
     for i, e in enumerate(traj):
         ax = fig.add_subplot(gs[i // cols, i % cols])
         for k in ("teacher", "o_v", "goal", "pen"):
             if k in e and e[k].size:
-                label, color, ls = styles[k]
-                ax.plot(e[k][:, 0], e[k][:, 1], ls, color=color, lw=1.5, label=label if i == 0 else None)
+                label, color, ls, lw, marker, alpha = styles[k]
+                ax.plot(e[k][:, 0], e[k][:, 1], ls=ls, color=color, lw=lw, marker=marker, ms=2.5, markevery=4,
+                        alpha=alpha, label=label if i == 0 else None)
         ax.set_title(f"{e.get('letter')} (episode {e.get('episode')})", fontsize=9)
         ax.set_aspect("equal", adjustable="datalim")
         ax.tick_params(labelsize=7)
+        ax.set_xlabel("x (canvas units)", fontsize=7)
+        if i % cols == 0:
+            ax.set_ylabel("y (canvas units)", fontsize=7)
     if traj:
         fig.legend(loc="outside upper center", ncol=4, fontsize=8)
     if err_keys:

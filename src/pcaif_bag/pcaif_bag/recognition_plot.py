@@ -71,8 +71,10 @@ def plot_recognition(path: str | Path, out: str | Path, namespace: Optional[str]
         ax.set_title(f"wrote {e['letter']} → {e['recognized']} (p = {e['recognized_prob']:.2f})", fontsize=8,
                      color="black" if right else "tab:red")
         ax.set_aspect("equal", adjustable="datalim")
-        ax.set_xticks([])
-        ax.set_yticks([])
+        ax.tick_params(labelsize=6)
+        ax.set_xlabel("x (canvas units)", fontsize=7)
+        if c == 0:
+            ax.set_ylabel("y", fontsize=7)
         ax = fig.add_subplot(gs[2 * r + 1, c])
         b = e["beliefs"]
         steps = np.arange(len(b))
@@ -81,7 +83,9 @@ def plot_recognition(path: str | Path, out: str | Path, namespace: Optional[str]
             color, lw = ("tab:green", 1.6) if k == true else ("0.55", 0.9)
             ax.plot(steps, b[:, k], color=color, lw=lw)
             t = int(np.argmax(b[:, k]))
-            ax.text(t, b[t, k], letters[k], fontsize=7, va="bottom", ha="center", color=color)
+            ax.text(t, b[t, k], letters[k], fontsize=10, fontweight="bold", va="bottom", color=color,
+                    ha="right" if t > 0.8 * len(b) else "left" if t < 0.1 * len(b) else "center",
+                    bbox={"boxstyle": "round,pad=0.1", "facecolor": "white", "edgecolor": "none", "alpha": 0.8})
         ax.set_ylim(-0.02, 1.08)
         ax.set_xlabel("step", fontsize=7)
         if c == 0:
@@ -89,7 +93,7 @@ def plot_recognition(path: str | Path, out: str | Path, namespace: Optional[str]
         ax.tick_params(labelsize=6)
     acc = np.mean([e["recognized"] == e["letter"] for e in eps])
     fig.suptitle(f"the visual network recognises what was written: {acc:.0%} of {n} episodes "
-                 f"(green: the written letter's probability)", fontsize=9)
+                 f"(green: the written letter's probability; grey: the runners-up, labelled at their peak)", fontsize=9)
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=110)
