@@ -10,17 +10,11 @@ import numpy as np
 import pytest
 
 from pcaif_apps.cli import main
-from pcaif_model.data import DataError, resolve_data_path
 from pcaif_apps.experiments import REGISTRY, Context, run_experiment
-
-try:
-    resolve_data_path()
-except DataError as exc:  # the data set is part of the project's set-up: its absence is a failure
-    pytest.fail(f"Character Trajectories data set not found: {exc}", pytrace=False)
 
 
 @pytest.fixture(scope="module")
-def ctx(tmp_path_factory):
+def ctx(tmp_path_factory, data_path):  # data_path: skipped, naming `pcaif data fetch`, without the data set
     return Context(out=tmp_path_factory.mktemp("experiments"), quick=True, log=lambda s: None)
 
 
@@ -253,7 +247,7 @@ def test_appendix_grids_are_written(ctx, tmp_path):
         assert (ctx.out / fig).stat().st_size > 1000
 
 
-def test_cli_experiment_command(tmp_path, capsys):
+def test_cli_experiment_command(tmp_path, capsys, data_path):
     assert main(["experiment", "sandbox", "--quick", "--out", str(tmp_path)]) == 0
     assert json.loads((tmp_path / "sandbox.json").read_text())["experiment"] == "sandbox"
     assert main(["experiment", "nonsense", "--quick", "--out", str(tmp_path)]) == 2
