@@ -29,7 +29,10 @@ def find_data() -> tuple[Path | None, str]:
     try:
         return resolve_data_path(), ""
     except DataError as exc:
-        return None, str(exc).splitlines()[0].rstrip(";:")
+        first = str(exc).splitlines()[0]
+        if first.endswith("looked in:"):  # the default places, listed on the next lines
+            return None, "not in $PCAIF_DATA, the project's data/, ../shared/data beside the clone or the user cache"
+        return None, first.split(". To download")[0]
 
 
 @pytest.fixture(scope="session")
