@@ -452,7 +452,8 @@ def test_topic_list_waits_for_discovery_to_settle(graph):
 
 @pytest.mark.parametrize("args", [["topic", "list", "--bogus"], ["topic", "echo", "/x", "--bogus"],
                                   ["param", "list", "/pcaif/arm_sim", "--bogus"], ["action", "list", "--bogus"],
-                                  ["node", "list", "--bogus"]])
+                                  ["node", "list", "--bogus"], ["bag", "record", "--bogus"],
+                                  ["launch", "pcaif_graph", "pcaif.launch.xml", "--bogus"]])
 def test_unknown_flags_are_refused_with_the_usage(args):
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id()), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     r = ros2(env, *args)
