@@ -15,7 +15,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent
-PACKAGES = ["pcaif_model", "pcaif_apps", "pcaif_ros", "pcaif_bag", "pcaif_graph", "pcaif_viz",
+PACKAGES = ["pcaif_model", "pcaif_apps", "pcaif_ros", "pcaif_bag", "pcaif_graph", "pcaif_viz", "pcaif_ros2cli",
             "visual_pcrnn_node", "motor_pcrnn_node", "arm_sim_node", "aif_controller_node"]
 
 

@@ -81,7 +81,8 @@ def info_main(args, ros_args) -> int:
                     clients.append(full)
             return (servers, clients) if servers or clients else None
 
-        servers, clients = cli.discover(endpoints) or ([], [])
+        found: tuple[list[str], list[str]] = cli.discover(endpoints) or ([], [])
+        servers, clients = found
     print(f"Action: {name}")
     for title, nodes in (("Action clients", clients), ("Action servers", servers)):
         print(f"{title}: {len(nodes)}")

@@ -81,10 +81,11 @@ def read_launch(path: Path, given: dict[str, str]) -> tuple[dict[str, str], list
     if unknown:
         raise LaunchError(f"{path.name} has no argument {', '.join(unknown)}; its arguments: "
                           + ", ".join(f"{k} (default '{v}')" for k, v in declared.items()))
-    args = {k: given.get(k, v) for k, v in declared.items()}
-    missing = [k for k, v in args.items() if v is None]
+    values = {k: given.get(k, v) for k, v in declared.items()}
+    missing = [k for k, v in values.items() if v is None]
     if missing:
         raise LaunchError(f"{path.name} needs the argument(s) {', '.join(missing)} (name:=value)")
+    args = {k: str(v) for k, v in values.items()}
     nodes = []
     for n in root.findall("node"):
         node = LaunchNode(pkg=n.get("pkg", ""), exec=n.get("exec", ""), name=_substitute(n.get("name", ""), args),
