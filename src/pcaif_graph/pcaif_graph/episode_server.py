@@ -107,6 +107,7 @@ class EpisodeServer(Node):
         self._lock = threading.Lock()
         self._busy = threading.Lock()  # held by the running goal
         self._ep: Optional[_Episode] = None
+        self.stopping = threading.Event()  # set on shutdown: a running goal ends at once
         self.pub_start = self.create_publisher(String, topics.topic("start").name, EVENT_QOS)
         self.pub_cancel = self.create_publisher(String, topics.topic("cancel").name, EVENT_QOS)
         self.sub_begin = self.create_subscription(String, topics.topic("begin").name, self._on_begin, EVENT_QOS,
@@ -206,6 +207,8 @@ class EpisodeServer(Node):
             return self._end(handle, None, f"goal refused: {problem}")
         deadline = time.monotonic() + self.ready_timeout
         while self._graph_missing():
+            if self.stopping.is_set():
+                return self._end(handle, None, "the episode server is shutting down")
             if time.monotonic() > deadline:
                 return self._end(handle, None, f"goal refused: the graph in {self.get_namespace()} is not up after "
                                  f"{self.ready_timeout} s ({'; '.join(self._graph_missing())})")
@@ -235,6 +238,8 @@ class EpisodeServer(Node):
                 return self._end(handle, ep, aborted or "cancelled before the arm began the episode", cancel=True)
             if aborted:
                 return self._end(handle, ep, aborted)
+            if self.stopping.is_set() or not self.context.ok():
+                return self._end(handle, ep, "the episode server is shutting down")
             if finished and info is not None and (ep.fed == info.steps or time.monotonic() - t0 > self.episode_timeout):
                 return self._end(handle, ep, "")
             if time.monotonic() - t0 > self.episode_timeout:
@@ -281,12 +286,16 @@ class EpisodeServer(Node):
                         label = names.index(ep.letter) if ep.letter in names else -1
                         beliefs = np.array([r[1] for r in rows])[None]
                         result.first_right_step = int(first_right_step(beliefs, np.array([label]))[0])
-        if cancel:
-            handle.canceled()
-        elif reason:
-            handle.abort()
-        else:
-            handle.succeed()
+        try:
+            if cancel:
+                handle.canceled()
+            elif reason:
+                handle.abort()
+            else:
+                handle.succeed()
+        except Exception as exc:  # noqa: BLE001 - shutting down: the context or the goal handle is gone
+            self.get_logger().warning(f"goal '{handle.request.letter}' could not be ended ({exc})")
+            return result
         if reason:
             self.get_logger().warning(f"goal '{handle.request.letter}' {'cancelled' if cancel else 'aborted'}: {reason}")
         else:
@@ -312,7 +321,9 @@ def main(args: Optional[list[str]] = None) -> int:
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        executor.shutdown()
+        if node is not None:
+            node.stopping.set()
+        executor.shutdown(timeout_sec=5.0)
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
