@@ -17,8 +17,9 @@ from pcaif_apps.experiments.precision import precision_settings, tuning_error
 from pcaif_model.precision import PrecisionConfig
 from pcaif_model.settings import EpisodeSettings
 
+
 @pytest.fixture(scope="module")
-def ctx(tmp_path_factory, data_path):
+def ctx(tmp_path_factory, data_path):  # data_path: skipped, naming `pcaif data fetch`, without the data set
     return Context(out=tmp_path_factory.mktemp("experiments"), quick=True, data=str(data_path), log=lambda s: None)
 
 

@@ -31,6 +31,7 @@ from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
+from rclpy.utilities import get_default_context
 from rclpy.parameter_client import AsyncParameterClient
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
@@ -43,6 +44,7 @@ from pcaif_ros import topics
 from pcaif_ros.convert import stamp_ns
 from pcaif_ros.episodes import CancelRequest, EpisodeInfo, StartRequest, check_run_id
 from pcaif_ros.params import Params, StartupError
+from pcaif_ros.process import STOP_PARENT, RosProcess
 from pcaif_ros.qos import EVENT_QOS, FEEDBACK_QOS, STEP_QOS
 from pcaif_ros.status import StatusError, StatusEvent, StatusMessage
 
@@ -115,6 +117,7 @@ class EpisodeServer(Node):
         self._lock = threading.Lock()
         self._busy = threading.Lock()  # held by the running goal
         self._ep: Optional[_Episode] = None
+        self.stopping = threading.Event()  # set on shutdown: a running goal ends at once
         self.pub_start = self.create_publisher(String, topics.topic("start").name, EVENT_QOS)
         self.pub_cancel = self.create_publisher(String, topics.topic("cancel").name, EVENT_QOS)
         self.sub_begin = self.create_subscription(String, topics.topic("begin").name, self._on_begin, EVENT_QOS,
@@ -214,6 +217,8 @@ class EpisodeServer(Node):
             return self._end(handle, None, f"goal refused: {problem}")
         deadline = time.monotonic() + self.ready_timeout
         while self._graph_missing():
+            if self.stopping.is_set():
+                return self._end(handle, None, "the episode server is shutting down")
             if time.monotonic() > deadline:
                 return self._end(handle, None, f"goal refused: the graph in {self.get_namespace()} is not up after "
                                  f"{self.ready_timeout} s ({'; '.join(self._graph_missing())})")
@@ -243,6 +248,8 @@ class EpisodeServer(Node):
                 return self._end(handle, ep, aborted or "cancelled before the arm began the episode", cancel=True)
             if aborted:
                 return self._end(handle, ep, aborted)
+            if self.stopping.is_set() or not self.context.ok():
+                return self._end(handle, ep, "the episode server is shutting down")
             if finished and info is not None and (ep.fed == info.steps or time.monotonic() - t0 > self.episode_timeout):
                 return self._end(handle, ep, "")
             if time.monotonic() - t0 > self.episode_timeout:
@@ -289,12 +296,16 @@ class EpisodeServer(Node):
                         label = names.index(ep.letter) if ep.letter in names else -1
                         beliefs = np.array([r[1] for r in rows])[None]
                         result.first_right_step = int(first_right_step(beliefs, np.array([label]))[0])
-        if cancel:
-            handle.canceled()
-        elif reason:
-            handle.abort()
-        else:
-            handle.succeed()
+        try:
+            if cancel:
+                handle.canceled()
+            elif reason:
+                handle.abort()
+            else:
+                handle.succeed()
+        except Exception as exc:  # noqa: BLE001 - shutting down: the context or the goal handle is gone
+            self.get_logger().warning(f"goal '{handle.request.letter}' could not be ended ({exc})")
+            return result
         if reason:
             self.get_logger().warning(f"goal '{handle.request.letter}' {'cancelled' if cancel else 'aborted'}: {reason}")
         else:
@@ -305,27 +316,25 @@ class EpisodeServer(Node):
 
 
 def main(args: Optional[list[str]] = None) -> int:
-    """Serve until Ctrl-C / SIGTERM (exit 0); exit 2 on bad parameters (the reason is logged)."""
-    rclpy.init(args=args)
+    """Serve until Ctrl-C / SIGTERM / the graph runner that started it is gone (exit 0); exit 2 on
+    bad parameters (the reason is logged). One process harness (:mod:`pcaif_ros.process`) with a
+    multi-threaded executor: a goal waits for its episode while the topics keep coming."""
+    proc = RosProcess(args, context=get_default_context(),
+                      executor=lambda context: MultiThreadedExecutor(num_threads=3, context=context))
     node = None
-    executor = MultiThreadedExecutor(num_threads=3)
     code = 0
     try:
-        node = EpisodeServer()
-        executor.add_node(node)
-        executor.spin()
+        node = proc.add(EpisodeServer())
+        why = proc.spin()
+        if why == STOP_PARENT:
+            node.get_logger().warning("the graph runner that started this server is gone: shutting down")
     except StartupError as exc:
         rclpy.logging.get_logger(EpisodeServer.node_name).error(f"refusing to start: {exc}")
         code = 2
-    except (KeyboardInterrupt, ExternalShutdownException):
+    except ExternalShutdownException:
         pass
     finally:
-        executor.shutdown()
         if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+            node.stopping.set()
+        proc.close()
     return code
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

@@ -19,7 +19,8 @@ flush, shutdown, signals, parent watch.
   command: the runner's client, the bag player); ``False``: none installed.
 - **Parent watch** (``watch_parent=True``): a process started by the graph runner stops when the
   runner is gone (:mod:`pcaif_ros.lifetime`).
-- **Executor**: :func:`pcaif_ros.executor.make_executor` (``PCAIF_EXECUTOR`` chooses it).
+- **Executor**: :func:`pcaif_ros.executor.make_executor` (``PCAIF_EXECUTOR`` chooses it), or
+  ``executor=factory``: ``factory(context)`` makes another (the episode server's multi-threaded one).
 - **Close**: the executor lets go of the nodes' handles first, then each node's reliable
   publishers are flushed (at most ``flush`` s in all: the recorder gets what was in flight), its
   ``on_close`` callbacks run, it is destroyed, and the context is shut down. Idempotent.
@@ -36,6 +37,7 @@ from typing import Any, Callable, Optional, Sequence, TypeVar, Union
 import rclpy
 from rclpy.context import Context
 from rclpy.duration import Duration
+from rclpy.executors import Executor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
@@ -81,7 +83,8 @@ def _rcl_reason(exc: RuntimeError) -> str:
 
 class RosProcess:
     def __init__(self, args: Optional[Sequence[str]] = None, *, domain_id: Optional[int] = None,
-                 signals: Union[bool, str] = True, watch_parent: bool = True, executor: bool = True,
+                 signals: Union[bool, str] = True, watch_parent: bool = True,
+                 executor: Union[bool, Callable[[Context], Executor]] = True,
                  context: Optional[Context] = None) -> None:
         self.context = Context() if context is None else context
         try:
@@ -95,7 +98,8 @@ class RosProcess:
             for sig in (signal.SIGINT, signal.SIGTERM):
                 self._previous[sig] = signal.signal(sig, self._on_signal)
         self._orphaned: Callable[[], bool] = parent_gone() if watch_parent else (lambda: False)
-        self.executor = make_executor(self.context) if executor else None
+        made = executor if callable(executor) else (make_executor if executor else None)
+        self.executor: Optional[Executor] = made(self.context) if made is not None else None
         self.nodes: list[Node] = []
         self._on_close: list[Callable[[], None]] = []
         self._closed = False
