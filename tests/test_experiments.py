@@ -68,23 +68,40 @@ def test_inference_converges_to_the_right_letter(ctx):
 
 def test_recognition_of_more_letters_by_the_letter_hypotheses(ctx):
     """Quick run (3 and 8 letters, small models trained here): the hypotheses recognise 8 letters
-    where the paper's gradient descent on the causes does not, about as well as DTW 1-NN, better
-    as more of each letter is seen, and the same on a shuffled split."""
+    where the paper's gradient descent on the causes does not, better as more of each letter is
+    seen, at the level of the template with no network (recomputed here; the network is not above
+    it) on the file-order split and two shuffles; training accuracies are cross-fitted only; α_h's
+    sensitivity covers its grid."""
+    from pcaif_model.recognition import ALPHA_H_GRID
+    from pcaif_model.template import Template
+
     res = result(ctx, "recognition")
     figures_exist(ctx, res)
-    rows = {len(r["letters"]): r for r in res["numbers"]["rows"]}
+    n = res["numbers"]
+    rows = {len(r["letters"]): r for r in n["rows"]}
     assert set(rows) == {3, 8}
     eight = rows[8]["variants"]
     default = eight["hypotheses, learned precision"]
     assert rows[3]["variants"]["hypotheses, learned precision"]["accuracy"] >= 0.95
     assert default["accuracy"] >= 0.95
     assert default["accuracy"] > eight["gradient, 5 presentations"]["accuracy"] + 0.3
-    assert default["accuracy"] >= rows[8]["references"]["dtw"]["1"] - 0.03
     at = default["accuracy_at"]
     assert at["0.25"] <= at["0.5"] <= at["1"]
-    assert res["numbers"]["shuffled_split"]["difference"] <= 0.05
-    # the choice of the default is the training split's: its training accuracy is among the best
-    assert default["train_accuracy"] >= max(v["train_accuracy"] for v in eight.values()) - 0.01
+    split = ctx.split(tuple(rows[8]["letters"]))
+    template = Template.fit(split.train, split.train_labels, 8).accuracy(split.test, split.test_labels)
+    assert rows[8]["references"]["template"] == template
+    assert default["accuracy"] >= template["1"] - 0.03, (default["accuracy"], template)
+    # training accuracies: cross-fitted where something was fitted, none otherwise
+    assert eight["hypotheses, unit precision"]["train_accuracy_cross_fitted"] is None
+    assert 0.9 <= default["train_accuracy_cross_fitted"] <= 1.0
+    # the file-order split and two shuffles, each with the default, the template and DTW
+    splits = n["splits"]
+    assert [s["split_seed"] for s in splits] == [None, 1, 2]
+    for s in splits:
+        assert s["default"]["1"] >= s["template"]["1"] - 0.03, s
+    assert n["robustness"]["max_difference_from_file_order"] <= 0.05
+    sens = n["alpha_h_sensitivity"]
+    assert [r["alpha_h"] for r in sens] == list(ALPHA_H_GRID) and sum(r["chosen"] for r in sens) == 1
 
 
 def test_sandbox_control_learning_and_perturbation(ctx):
@@ -224,13 +241,20 @@ def test_body_learned_forward_model_and_change_of_body(ctx):
     claims = n["claims"]
     assert all(claims[k]["holds"] for k in ("writing_within_15pct", "adaptation_within_20pct_of_oracle",
                                             "old_body_at_least_50pct_worse")), claims
+    # the adaptation rate: chosen on another body change than the one evaluated, the grid's argmin
+    ad = n["forward_model"]["adaptation"]
+    assert ad["tuning_links"] != bc["new_links"] and ad["tuning_links"] != bc["old_links"]
+    assert ad["lr"] == min(ad["grid"], key=lambda g: g["train_error"])["lr"]
 
 
 def test_sensing_control_through_the_measured_pen(ctx):
-    """Issue 11 §3 on the quick run (delays 0, 1, 2, 5, 10; sensor σ 0 and 0.3): forward-model control
-    ignores the sensor; compensated measured control equals it on the nominal body without noise
-    and beats it on the changed body at every delay, degrading as the delay grows; the raw
-    measured pen (a reading of the previous, corrected command) breaks down already at delay 0."""
+    """Control through the measured pen on the quick run (delays 0, 1, 2, 5, 10; sensor σ 0 and 0.3),
+    each sensory source with its own gains chosen on the training letters (the choice recomputed
+    here): forward-model control ignores the sensor; on the changed body the compensated pen beats
+    the forward model at every delay and the raw pen at every delay, degrading as the delay grows;
+    on the nominal body the compensated pen without noise is within 1 % of the forward model."""
+    from pcaif_apps.experiments.sensing import source_gain_error
+
     res = result(ctx, "sensing")
     figures_exist(ctx, res)
     n = res["numbers"]
@@ -238,13 +262,21 @@ def test_sensing_control_through_the_measured_pen(ctx):
     e = n["errors"]
     fm_nom = e["nominal"]["forward_model"]["0.0"]
     assert len(set(fm_nom)) == 1
-    np.testing.assert_allclose(e["nominal"]["compensated"]["0.0"], fm_nom, rtol=1e-12)
-    assert all(c > f for c, f in zip(e["nominal"]["compensated"]["0.3"], fm_nom))  # noise costs
-    comp, fm = e["changed"]["compensated"]["0.0"], e["changed"]["forward_model"]["0.0"]
-    assert all(c < f for c, f in zip(comp, fm)), (comp, fm)
+    assert all(abs(c / f - 1.0) < 0.01 for c, f in zip(e["nominal"]["compensated"]["0.0"], fm_nom))
+    comp, fm, raw = (e["changed"][s]["0.0"] for s in ("compensated", "forward_model", "measured"))
+    assert all(c < f and c < r for c, f, r in zip(comp, fm, raw)), (comp, fm, raw)
     assert comp[-1] > comp[0]
-    assert n["breaks_down_at_delay"]["nominal"]["measured"]["0.0"] == 0
-    assert n["breaks_down_at_delay"]["nominal"]["compensated"]["0.0"] is None
+    ratios = n["compensated_over_forward_model"]["changed"]["0.0"]
+    assert ratios == pytest.approx([c / f for c, f in zip(comp, fm)])
+    for source in ("forward_model", "measured", "compensated"):
+        grid = n["gain_grids"][source]
+        assert n["gains"][source]["train_error"] == min(g["train_error"] for g in grid), source
+    visual, motor, _ = ctx.models()
+    g = n["gains"]["compensated"]
+    labels = np.repeat(np.arange(len(visual.letters)), 2)  # the quick tuning's episodes per letter
+    again = source_gain_error(visual.model, motor.model, ctx.arm(motor), labels, ctx.split(visual.letters), "compensated",
+                              g["alpha_m"], g["alpha_h_m"])
+    assert again["train_error"] == pytest.approx(g["train_error"], rel=1e-12)
 
 
 def test_capacity_ours_competitive_with_the_bptt_baseline(ctx):

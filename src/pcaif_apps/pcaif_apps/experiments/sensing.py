@@ -10,7 +10,7 @@ its links changed to (7, 3, 2) while the controller's f stays the old one (``cha
 forward model is wrong, which only the measurement can tell). Control gains (α_m, α_hᵐ): chosen
 for each sensory source on its own, on the training letters (:func:`source_gains`: the nominal
 body, sensor σ ∈ {0, 0.3}, delays 0 and 2, noise seed disjoint from the evaluation's), from the
-grid of :func:`~pcaif_apps.experiments.gains.control_gains`.
+grid of :func:`~pcaif_apps.experiments.gains.control_gains` extended by α_m = 1/480 and α_hᵐ = 0.3.
 Error: the mean distance of what the arm drew to the test letters. A sensory error "breaks
 down" at the first delay where its error exceeds 1.5 × the forward-model controller's on the
 nominal body at the same noise.
@@ -45,6 +45,9 @@ SOURCES = {"forward_model": (SensorySource.FORWARD_MODEL, False), "measured": (S
            "compensated": (SensorySource.MEASURED, True)}
 BREAKDOWN = 1.5
 TUNING_SIGMAS, TUNING_DELAYS = (0.0, 0.3), (0, 2)
+# the control-gain grid, extended on both sides: the raw measured pen wants a smaller α_m and a larger α_hᵐ
+SENSING_ALPHA_M = (1 / 480,) + ALPHA_M_GRID
+SENSING_ALPHA_H_M = ALPHA_H_M_GRID + (0.3,)
 
 
 def write_sensed(visual: PCRNN, motor: PCRNN, model: Arm, body: Arm, labels: np.ndarray, settings: EpisodeSettings,
@@ -78,11 +81,13 @@ def source_gains(ctx: Context, visual: PCRNN, motor: PCRNN, arm: Arm, split: Let
     labels = np.repeat(np.arange(visual.config.n_causes), ctx.size(2, 4))
     grid = ctx.map("sensing gains", [Run(f"{s} alpha_m={am:.4g} alpha_h_m={ah:g}", source_gain_error,
                                          (visual, motor, arm, labels, split, s, am, ah))
-                                     for s in SOURCES for am in ALPHA_M_GRID for ah in ALPHA_H_M_GRID])
+                                     for s in SOURCES for am in SENSING_ALPHA_M for ah in SENSING_ALPHA_H_M])
     out: dict[str, Any] = {}
     for s in SOURCES:
         best = min((g for g in grid if g["source"] == s), key=lambda g: g["train_error"])
         out[s] = {"alpha_m": best["alpha_m"], "alpha_h_m": best["alpha_h_m"], "train_error": best["train_error"],
+                  "on_grid_edge": bool(best["alpha_m"] in (SENSING_ALPHA_M[0], SENSING_ALPHA_M[-1])
+                                       or best["alpha_h_m"] == SENSING_ALPHA_H_M[-1]),
                   "grid": [g for g in grid if g["source"] == s]}
     out["criterion"] = (f"mean distance to the training letters, nominal body, sensor sigma in {list(TUNING_SIGMAS)}, "
                         f"delays {list(TUNING_DELAYS)}, noise seed {TUNING_SEED}, {len(labels) // visual.config.n_causes} episodes per letter")
