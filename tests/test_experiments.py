@@ -13,9 +13,8 @@ from pcaif_apps.cli import main
 from pcaif_model.data import DataError, resolve_data_path
 from pcaif_apps.experiments import REGISTRY, Context, run_experiment
 from pcaif_apps.experiments.gains import ALPHA_M_GRID, control_gain_error
-from pcaif_apps.experiments.precision import precision_settings, tuning_error
+from pcaif_apps.experiments.precision import fixed_settings, precision_settings, tuning_error
 from pcaif_model.precision import PrecisionConfig
-from pcaif_model.settings import EpisodeSettings
 
 try:
     resolve_data_path()
@@ -206,7 +205,7 @@ def test_precision_weighting_shifts_trust_to_the_reliable_pathway(ctx):
         assert ft["train_error"] == min(g["train_error"] for g in ft["grid"]), c
     assert not n["fixed_tuned"]["impaired"]["on_grid_edge"] and not n["fixed_tuned"]["perturbed"]["on_grid_edge"]
     ft = n["fixed_tuned"]["impaired"]
-    again = tuning_error(ctx, "impaired", lambda pert: EpisodeSettings(*ft["gains"], perturbation=pert))
+    again = tuning_error(ctx, "impaired", lambda pert: fixed_settings(ft["gains"], pert))
     assert again == pytest.approx(ft["train_error"], rel=1e-12)
     # τ and Σ₀: the grid's argmin, and the chosen point's training errors recomputed
     chosen = n["precision_config"]

@@ -46,7 +46,7 @@ def letter_variance(own_errors: np.ndarray, labels: np.ndarray, p: int, shrinkag
 
 def free_energy(errors: np.ndarray, variance: np.ndarray) -> np.ndarray:
     """Cumulative Fₖ(t) (B, p, T) of the errors (B, p, T, k) of every hypothesis."""
-    return cast(np.ndarray, np.cumsum(0.5 * np.sum(errors ** 2 / variance + np.log(variance), axis=-1), axis=-1))
+    return np.cumsum(0.5 * np.sum(errors ** 2 / variance + np.log(variance), axis=-1), axis=-1)
 
 
 def folds(labels: np.ndarray, p: int) -> list[np.ndarray]:

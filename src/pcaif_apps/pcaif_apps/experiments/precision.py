@@ -27,7 +27,7 @@ The evaluation episodes run through ``ctx.run`` (in-process, or the node graph).
 from __future__ import annotations
 
 import time
-from typing import Any, Callable, cast
+from typing import Any, Callable, Sequence, cast
 
 import numpy as np
 
@@ -47,7 +47,7 @@ from pcaif_model.pcrnn import PCRNN
 from pcaif_model.precision import PrecisionConfig, Weighting
 from pcaif_model.settings import EpisodeSettings
 
-__all__ = ["run", "precision_config", "tuning_error", "precision_settings", "SETTINGS", "CONDITIONS", "TAU_GRID", "PRIOR_FACTOR_GRID"]
+__all__ = ["run", "precision_config", "tuning_error", "precision_settings", "fixed_settings", "SETTINGS", "CONDITIONS", "TAU_GRID", "PRIOR_FACTOR_GRID"]
 
 SETTINGS = ("neither", "visual_to_motor", "motor_to_visual", "both_fixed", "precision")
 FIXED = SETTINGS[:4]
@@ -60,6 +60,11 @@ TUNING_SIGMA_I2 = (0.04, 0.1)
 WITHIN_BEST, BELOW_WORST = 0.10, 0.25
 
 _Run = Callable[[PCRNN, PCRNN, Arm, np.ndarray, EpisodeSettings], Trace]
+
+
+def fixed_settings(gains: Sequence[float], pert: PerturbationConfig) -> EpisodeSettings:
+    """Fixed (unweighted) gains (α_m, α_hᵐ, α_hᵛ) with a perturbation."""
+    return EpisodeSettings(alpha_m=gains[0], alpha_h_m=gains[1], alpha_h_v=gains[2], perturbation=pert)
 
 
 def precision_settings(gains: dict[str, float], name: str, pert: PerturbationConfig, pc: PrecisionConfig) -> EpisodeSettings:
@@ -136,7 +141,7 @@ def precision_config(ctx: Context) -> dict[str, Any]:
         return tuning_error(ctx, condition, lambda pert: precision_settings(gains, name, pert, pc))
 
     def fixed_error(condition: str, g: tuple[float, float, float]) -> float:
-        return tuning_error(ctx, condition, lambda pert: EpisodeSettings(*g, perturbation=pert))
+        return tuning_error(ctx, condition, lambda pert: fixed_settings(g, pert))
 
     default = PrecisionConfig()
     best_fixed = {c: min(mean_error(n, c, default) for n in FIXED) for c in CONDITIONS}
@@ -215,7 +220,7 @@ def run(ctx: Context) -> dict[str, Any]:
         g = chosen["fixed_tuned"][condition]["gains"]
         per: dict[float, list[float]] = {}
         for s2, vm, pert in cases:
-            tr = ctx.run(vm, motor.model, arm, labels, EpisodeSettings(*g, perturbation=pert))
+            tr = ctx.run(vm, motor.model, arm, labels, fixed_settings(g, pert))
             per.setdefault(s2, []).append(_error(tr[signal], labels, split, "test"))
         errors[condition]["fixed_tuned"] = [float(np.mean(v)) for v in per.values()]
     mean_errors = {c: {n: float(np.mean(errors[c][n])) for n in (*SETTINGS, "fixed_tuned")} for c in CONDITIONS}

@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import itertools
 import time
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -59,7 +59,7 @@ def _geometric_median(x: np.ndarray, iterations: int = 300) -> np.ndarray:
     for _ in range(iterations):
         w = 1.0 / np.maximum(np.linalg.norm(x - y, axis=-1), 1e-12)
         y = (w[..., None] * x).sum(axis=0) / w.sum(axis=0)[..., None]
-    return y
+    return cast(np.ndarray, y)
 
 
 def references(split: LetterSplit, seen: int = SEEN) -> dict[str, np.ndarray]:
@@ -109,7 +109,7 @@ def _choose(mf: ModelFile, split: LetterSplit, alpha_c: tuple[float, ...], searc
     for ah, ac, pres in itertools.product(INFERENCE_GRID["alpha_h"], alpha_c, INFERENCE_GRID["presentations"]):
         if ac == 0.0 and pres > 1:
             continue  # without cause updates another presentation changes nothing
-        s = ContinuationSettings(alpha_h=ah, alpha_c=ac, presentations=pres, search=search)
+        s = ContinuationSettings(alpha_h=float(ah), alpha_c=float(ac), presentations=int(pres), search=search)
         pred, _, _ = continue_letters(mf, split.train[:, :SEEN], steps, s, split.train_labels)
         d = continuation_distance(pred, split.train[:, SEEN:])
         grid.append({"alpha_h": ah, "alpha_c": ac, "presentations": pres,
