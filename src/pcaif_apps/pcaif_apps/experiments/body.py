@@ -47,7 +47,7 @@ FULL_BABBLING = BabblingConfig(steps=40000, batch=32, eval_every=2000, seed=0)
 WITHIN_WRITING = 0.15  # (b): f̂ within 15 % of f
 WITHIN_ORACLE = 0.20  # (c): adapting within 20 % of the oracle
 OLD_WORSE = 0.50  # (c): the old body's controller at least 50 % worse than the oracle
-ADAPT_LR_GRID = (0.002, 0.005, 0.01, 0.02, 0.03, 0.05)  # the online learning rate of f̂ while writing
+ADAPT_LR_GRID = (0.0005, 0.001, 0.002, 0.005, 0.01, 0.02, 0.03, 0.05)  # the online learning rate of f̂ while writing
 TUNING_BLOCKS = 3
 
 
