@@ -338,3 +338,7 @@ def main(args: Optional[list[str]] = None) -> int:
             node.stopping.set()
         proc.close()
     return code
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
