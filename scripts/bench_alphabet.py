@@ -22,12 +22,17 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "src" / "pcaif_apps"))
+from pcaif_apps.training import (
+    ALPHABET_MOTOR,
+    ALPHABET_VISUAL,
+    VisualTrainingConfig,
+    train_motor,
+    train_visual,
+)
+from pcaif_model.data import ALPHABET, letter_split, load_character_trajectories
+from pcaif_model.models import load_model
 
-from pcaif_model.data import ALPHABET, letter_split, load_character_trajectories  # noqa: E402
-from pcaif_model.models import load_model  # noqa: E402
-from pcaif_apps.training import ALPHABET_MOTOR, ALPHABET_VISUAL, VisualTrainingConfig, train_motor, train_visual  # noqa: E402
+ROOT = Path(__file__).resolve().parents[1]
 
 GOAL_MINUTES = 30.0
 

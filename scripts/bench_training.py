@@ -29,12 +29,16 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "src" / "pcaif_apps"))
+from pcaif_apps.training import (
+    MotorTrainingConfig,
+    VisualTrainingConfig,
+    train_motor,
+    train_visual,
+)
+from pcaif_model.data import letter_split, load_character_trajectories
+from pcaif_model.models import load_model
 
-from pcaif_model.data import letter_split, load_character_trajectories  # noqa: E402
-from pcaif_model.models import load_model  # noqa: E402
-from pcaif_apps.training import MotorTrainingConfig, VisualTrainingConfig, train_motor, train_visual  # noqa: E402
+ROOT = Path(__file__).resolve().parents[1]
 
 NOTEBOOK = {"visual": 13.0, "motor": 3.65}  # it/s, midpoint of 3.4–3.9 for motor
 

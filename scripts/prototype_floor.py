@@ -22,11 +22,10 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "src" / "pcaif_apps"))
-
 from pcaif_model.data import letter_split, load_character_trajectories
-from pcaif_model.preprocessing import parse_letters  # noqa: E402
+from pcaif_model.preprocessing import parse_letters
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def geometric_median(x: np.ndarray, iterations: int = 500) -> np.ndarray:

@@ -28,7 +28,7 @@ def _lease() -> None:
     start = (os.getpid() * 7) % span
     for k in range(span):
         dom = FIRST + (start + k) % span
-        f = open(LOCKS / f"{dom}.lock", "w")  # held open for the life of the process
+        f = open(LOCKS / f"{dom}.lock", "w")  # held open (the lease) for the life of the process  # noqa: SIM115
         try:
             fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:

@@ -44,10 +44,10 @@ def test_the_write_action_types_from_its_action_file_read_as_rclpy_serialises_th
     """rosbags learns pcaif_interfaces/action/WriteLetter's messages from the installed .action
     file; its CDR reads as rclpy's both ways (up to the padding bytes, which rclpy leaves as they
     were), for every message an action topic carries."""
-    from pcaif_interfaces.action import WriteLetter
     from rclpy.serialization import deserialize_message, serialize_message
 
     from pcaif_bag.typesupport import ensure_type, msg_class, typestore
+    from pcaif_interfaces.action import WriteLetter
 
     store = typestore()
     fb = WriteLetter.Feedback(step=17, sensory_error=0.125, recognized="b", recognized_prob=0.75)

@@ -13,7 +13,17 @@ import numpy as np
 import pytest
 import yaml
 
-from bag_support import cleanup, PY, ROOT, pcaif, play_into_graph, ros_env, start_recorder, stop, writers_matched_one_more
+from bag_support import (
+    PY,
+    ROOT,
+    cleanup,
+    pcaif,
+    play_into_graph,
+    ros_env,
+    start_recorder,
+    stop,
+    writers_matched_one_more,
+)
 
 pytestmark = pytest.mark.graph
 
@@ -59,11 +69,10 @@ class _BeginsCut:
 
 
 def test_graph_bag_has_every_topic_with_nothing_lost(graph_bag):
-    from pcaif_ros import topics
-
     from pcaif_bag.bagio import Bag, episodes
     from pcaif_bag.inspection import episode_series
     from pcaif_bag.recorded_episodes import recorded_episodes, stamp_of
+    from pcaif_ros import topics
 
     m = graph_bag["metrics"]
     n_ep, steps = m["episodes"], m["steps"]
@@ -114,12 +123,11 @@ def test_graph_bag_has_every_topic_with_nothing_lost(graph_bag):
 
 
 def test_replayed_visual_stream_drives_the_motor_side_to_1e_9(graph_bag, tmp_path):
-    from pcaif_ros import topics
-    from pcaif_graph.client import GraphClient
-    from pcaif_graph.processes import GraphProcesses
-
     from pcaif_bag.bagio import Bag
     from pcaif_bag.inspection import episode_series
+    from pcaif_graph.client import GraphClient
+    from pcaif_graph.processes import GraphProcesses
+    from pcaif_ros import topics
 
     doc = yaml.safe_load(graph_bag["params"].read_text())
     params = {k.rsplit("/", 1)[-1]: v["ros__parameters"] for k, v in doc.items()}  # the run's own parameters
@@ -214,14 +222,13 @@ def test_demonstration_bag_trains_the_visual_node_in_the_graph(tmp_path, data_pa
     """from-dataset → play --lockstep into the four-node graph whose visual node learns from
     visual/teacher (per-episode schedule): the model it saves is the one in-process learning from
     the same demonstrations gives (to 1e-9), and it predicts the letters better than before."""
-    from pcaif_model.models import ModelFile, load_model, save_model
-    from pcaif_model.pcrnn import PCRNN
-    from pcaif_model.pcrnn_parameters import PCRNNConfig
+    from pcaif_bag.dataset import dataset_trajectories
     from pcaif_graph.client import GraphClient
     from pcaif_graph.processes import GraphProcesses
+    from pcaif_model.models import ModelFile, load_model, save_model
     from pcaif_model.paths import default_model
-
-    from pcaif_bag.dataset import dataset_trajectories
+    from pcaif_model.pcrnn import PCRNN
+    from pcaif_model.pcrnn_parameters import PCRNNConfig
 
     letters = ("a", "b", "c")
     start = tmp_path / "visual_random.npz"

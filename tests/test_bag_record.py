@@ -10,7 +10,17 @@ import time
 import numpy as np
 import pytest
 
-from bag_support import cleanup, spawn, PUBLISHER, PY, ROOT, publish, ros_env, start_recorder, stop
+from bag_support import (
+    PUBLISHER,
+    PY,
+    ROOT,
+    cleanup,
+    publish,
+    ros_env,
+    spawn,
+    start_recorder,
+    stop,
+)
 
 pytestmark = pytest.mark.graph
 

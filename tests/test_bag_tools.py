@@ -13,7 +13,16 @@ import time
 import numpy as np
 import pytest
 
-from bag_support import ROOT, cleanup, pcaif, spawn, publish, ros_env, start_recorder, stop
+from bag_support import (
+    ROOT,
+    cleanup,
+    pcaif,
+    publish,
+    ros_env,
+    spawn,
+    start_recorder,
+    stop,
+)
 
 pytestmark = pytest.mark.graph  # several of these start ROS 2 processes
 

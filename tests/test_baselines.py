@@ -4,9 +4,19 @@ that actually reduces the loss."""
 import numpy as np
 import pytest
 
+from pcaif_apps.baselines import (
+    MTRNN,
+    RNNFM,
+    Adam,
+    LeakyRNN,
+    MTRNNConfig,
+    RNNFMConfig,
+    mtrnn_loss,
+    rnn_fm_loss,
+    train_mtrnn,
+    train_rnn_fm,
+)
 from pcaif_model.arm import Arm
-from pcaif_apps.baselines import (MTRNN, RNNFM, Adam, LeakyRNN, MTRNNConfig, RNNFMConfig, mtrnn_loss, rnn_fm_loss,
-                                  train_mtrnn, train_rnn_fm)
 
 
 def numeric_grad(f, x, eps=1e-6):

@@ -6,7 +6,12 @@ import pytest
 from pcaif_model.arm import Arm
 from pcaif_model.babbling import BabblingConfig
 from pcaif_model.body import KinematicBody
-from pcaif_model.body_dynamics import BodyDynamicsModel, DynamicsConfig, DynamicsForwardModel, babble_dynamics
+from pcaif_model.body_dynamics import (
+    BodyDynamicsModel,
+    DynamicsConfig,
+    DynamicsForwardModel,
+    babble_dynamics,
+)
 from pcaif_model.controller import ActiveInferenceController, ControllerConfig
 from pcaif_model.episode import ArmSimulator, EpisodeRunner, PCRNNUnit
 from pcaif_model.mujoco_body import MujocoBody, MujocoBodyConfig

@@ -4,8 +4,20 @@ import numpy as np
 import pytest
 
 from pcaif_model.arm import Arm
-from pcaif_model.controller import ActiveInferenceController, ControllerConfig, inverse_visual_transform, visual_transform
-from pcaif_model.episode import ArmSimulator, EpisodeRunner, PCRNNUnit, PerturbationConfig, ReplayUnit, perturbation_noise
+from pcaif_model.controller import (
+    ActiveInferenceController,
+    ControllerConfig,
+    inverse_visual_transform,
+    visual_transform,
+)
+from pcaif_model.episode import (
+    ArmSimulator,
+    EpisodeRunner,
+    PCRNNUnit,
+    PerturbationConfig,
+    ReplayUnit,
+    perturbation_noise,
+)
 from pcaif_model.pcrnn import PCRNN
 from pcaif_model.pcrnn_parameters import PCRNNConfig
 
@@ -22,7 +34,8 @@ def test_correction_is_a_gradient_step_on_the_squared_sensory_error():
         for j in range(3):
             d = np.zeros(3)
             d[j] = 1e-6
-            e = lambda mm, b=b: np.sum((arm.forward(mm[None])[0] - goal[b]) ** 2)
+            def e(mm, b=b):
+                return np.sum((arm.forward(mm[None])[0] - goal[b]) ** 2)
             grad[j] = (e(m[b] + d) - e(m[b] - d)) / 2e-6
         np.testing.assert_allclose(out.m_star[b], m[b] - 0.003 * grad, atol=1e-8)
     np.testing.assert_allclose(out.o_m, arm.forward(m))
@@ -97,8 +110,9 @@ def test_episode_rows_are_independent_and_the_protocol_is_consistent():
     v, m = small_models()
     ctrl = ActiveInferenceController(Arm(), ControllerConfig(alpha_m=0.01))
     plant = ArmSimulator(Arm(), PerturbationConfig(sigma2=0.2, t0=5, seed=1))
-    run = lambda rows, eps: EpisodeRunner(PCRNNUnit(v, 0.01, 0.01, project=True), PCRNNUnit(m, 0.1), ctrl, plant).run(
-        v.one_hot(rows), m.one_hot(rows), steps=30, episodes=eps)
+    def run(rows, eps):
+        return EpisodeRunner(PCRNNUnit(v, 0.01, 0.01, project=True), PCRNNUnit(m, 0.1), ctrl, plant).run(
+            v.one_hot(rows), m.one_hot(rows), steps=30, episodes=eps)
     both = run([0, 1], [0, 1])
     second = run([1], [1])
     for name, arr in both.signals.items():

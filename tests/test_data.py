@@ -5,7 +5,13 @@ import pytest
 import scipy.io
 
 from pcaif_model.data import DATA_ENV, letter_split, load_character_trajectories
-from pcaif_model.preprocessing import ALPHABET, DataError, Preprocessing, parse_letters, preprocess
+from pcaif_model.preprocessing import (
+    ALPHABET,
+    DataError,
+    Preprocessing,
+    parse_letters,
+    preprocess,
+)
 
 
 def test_labelled_half_loads_with_its_letters(dataset):
@@ -52,7 +58,7 @@ def test_preprocessing_matches_the_authors(dataset):
     np.testing.assert_allclose(traj[0], pos[:, 0] / 10)
     split = letter_split(dataset, "abc")
     assert np.abs(split.train[:, 0]).max() < 0.1  # every letter starts close to (0, 0)
-    assert -7 < split.train.min() and split.train.max() < 4
+    assert split.train.min() > -7 and split.train.max() < 4
 
 
 def test_split_protocol(dataset):
@@ -66,7 +72,8 @@ def test_split_protocol(dataset):
     np.testing.assert_array_equal(s1.train, s2.train)
     assert not np.array_equal(s1.train, letter_split(dataset, "ab", seed=5).train)
     # train and test never share a sample
-    flat = lambda a: {x.tobytes() for x in a}
+    def flat(a):
+        return {x.tobytes() for x in a}
     assert not flat(s1.train) & flat(s1.test)
     s16 = letter_split(dataset, "abcdeghlmnopqrsu")
     assert s16.train.shape[0] == 320 and len(s16.letters) == 16

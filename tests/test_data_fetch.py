@@ -15,10 +15,11 @@ import numpy as np
 import pytest
 import scipy.io
 
-from conftest import MODELS
 from pcaif_apps import fetch
-from pcaif_model import data
 from pcaif_apps.cli import main
+from pcaif_model import data
+
+from conftest import MODELS
 
 LETTERS = "abc"
 PER_LETTER = 3

@@ -144,8 +144,8 @@ def test_a_writer_serialises_only_while_a_reader_is_matched(ros, monkeypatch):
     reach nobody: volatile QoS) and deliver every message once one is."""
     from std_msgs.msg import String
 
-    from pcaif_ros.writer import Writer
     from pcaif_ros.qos import STEP_QOS
+    from pcaif_ros.writer import Writer
 
     node, ex = ros
     w = Writer(node.create_publisher(String, "observed", STEP_QOS))

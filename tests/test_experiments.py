@@ -13,7 +13,11 @@ import pytest
 from pcaif_apps.cli import main
 from pcaif_apps.experiments import REGISTRY, Context, run_experiment
 from pcaif_apps.experiments.gains import ALPHA_M_GRID, control_gain_error
-from pcaif_apps.experiments.precision import fixed_settings, precision_settings, tuning_error
+from pcaif_apps.experiments.precision import (
+    fixed_settings,
+    precision_settings,
+    tuning_error,
+)
 from pcaif_model.precision import PrecisionConfig
 
 

@@ -5,12 +5,12 @@ import json
 import numpy as np
 import pytest
 
-from pcaif_model.data import LetterSplit, Preprocessing
 from pcaif_apps.experiments import capacity
 from pcaif_apps.experiments.capacity import _ci95, competitiveness
 from pcaif_apps.experiments.context import Context
 from pcaif_apps.experiments.distance import mean_distance
 from pcaif_apps.experiments.gains import impair
+from pcaif_model.data import LetterSplit, Preprocessing
 from pcaif_model.pcrnn import PCRNN
 from pcaif_model.pcrnn_parameters import PCRNNConfig
 

@@ -8,12 +8,16 @@ import json
 import numpy as np
 import pytest
 
-from pcaif_model.arm import Arm, ArmConfig
-from pcaif_model.babbling import BabblingConfig, babble, babbling_commands, forward_error
 from pcaif_apps.cli import main
+from pcaif_model.arm import Arm, ArmConfig
+from pcaif_model.babbling import (
+    BabblingConfig,
+    babble,
+    babbling_commands,
+    forward_error,
+)
 from pcaif_model.controller import ActiveInferenceController, ControllerConfig
 from pcaif_model.episode import ArmSimulator, EpisodeRunner, PCRNNUnit
-from pcaif_model.paths import models_dir
 from pcaif_model.forward_model import (
     ForwardModelConfig,
     ForwardModelFile,
@@ -24,6 +28,7 @@ from pcaif_model.forward_model import (
     save_forward_model,
 )
 from pcaif_model.models import ModelFile, save_model
+from pcaif_model.paths import models_dir
 from pcaif_model.pcrnn import PCRNN
 from pcaif_model.pcrnn_parameters import PCRNNConfig, PCRNNWeights
 

@@ -14,8 +14,16 @@ import time
 import numpy as np
 import pytest
 
-from graph_util import STEP_KEYS, domain_id, graph_signal, make_models, reference, running_graph
 from pcaif_graph.namespace_guard import NAMESPACE_IN_USE
+
+from graph_util import (
+    STEP_KEYS,
+    domain_id,
+    graph_signal,
+    make_models,
+    reference,
+    running_graph,
+)
 
 pytestmark = pytest.mark.graph
 

@@ -16,8 +16,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from graph_util import domain_id, make_models, running_graph
 from pcaif_model.settings import EpisodeSettings
+
+from graph_util import domain_id, make_models, running_graph
 
 pytestmark = pytest.mark.graph
 ROOT = Path(__file__).resolve().parents[1]
@@ -136,7 +137,6 @@ def test_impairment_through_the_graph_and_its_bag_gives_the_in_process_numbers(t
     # a replay checks the settings recorded with each episode: the first batch (σᵢ² = 0, corrected)
     # asked for without the correction gain is refused
     from pcaif_bag.errors import BagError
-
     from pcaif_graph.bag_architecture import BagArchitecture
 
     gain = graph["gain"]["alpha_h_v"]

@@ -16,8 +16,9 @@ from pathlib import Path
 
 import pytest
 
-from graph_util import child_pids, domain_id, running
 from pcaif_graph.namespace_guard import NAMESPACE_IN_USE
+
+from graph_util import child_pids, domain_id, running
 
 pytestmark = pytest.mark.graph
 
@@ -67,7 +68,7 @@ def test_a_foxglove_port_in_use_is_refused_before_anything_starts(tmp_path):
 
 
 def _start_arm_by_hand(tmp: Path, dom: int) -> subprocess.Popen:
-    log = open(tmp / "arm.log", "wb")
+    log = open(tmp / "arm.log", "wb")  # the process writes it while it runs  # noqa: SIM115
     arm = subprocess.Popen([sys.executable, "-m", "arm_sim_node.arm_sim_node", "--ros-args", "-r", "__ns:=/pcaif"],
                            env=_env(dom), stdout=log, stderr=subprocess.STDOUT)
     deadline = time.monotonic() + 60

@@ -12,17 +12,27 @@ import time
 import numpy as np
 import pytest
 
-from bag_support import PY, ROOT, cleanup, pcaif, play_into_graph, ros_env, start_recorder, stop, writers_matched_one_more
+from pcaif_apps.infer import arm_writing, run_inference
 from pcaif_bag.dataset import dataset_trajectories
 from pcaif_bag.recognition_plot import plot_recognition, recognition_series
-from pcaif_model.data import ALPHABET
-from pcaif_apps.infer import arm_writing, run_inference
-from pcaif_model.recognition import InferMethod
-from pcaif_model.models import load_model
-from pcaif_model.recognition import recognize
 from pcaif_graph.client import GraphClient
 from pcaif_graph.processes import GraphProcesses
+from pcaif_model.data import ALPHABET
+from pcaif_model.models import load_model
 from pcaif_model.paths import default_model
+from pcaif_model.recognition import InferMethod, recognize
+
+from bag_support import (
+    PY,
+    ROOT,
+    cleanup,
+    pcaif,
+    play_into_graph,
+    ros_env,
+    start_recorder,
+    stop,
+    writers_matched_one_more,
+)
 
 pytestmark = pytest.mark.graph
 

@@ -4,7 +4,6 @@ runner is killed and cannot stop it."""
 
 from __future__ import annotations
 
-import pytest
 import os
 import signal
 import subprocess
@@ -12,15 +11,17 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
 import rclpy
 from std_msgs.msg import String
 
-from graph_util import child_pids, domain_id, make_models, running
 from pcaif_graph.processes import GraphProcesses
 from pcaif_ros.dds_profile import PROFILE_ENV, PROFILE_XML, with_dds_profile
 from pcaif_ros.lifetime import PARENT_ENV, adopt, parent_gone
 from pcaif_ros.node_base import flush_publishers
 from pcaif_ros.qos import STEP_QOS
+
+from graph_util import child_pids, domain_id, make_models, running
 
 pytestmark = pytest.mark.graph
 

@@ -13,6 +13,7 @@ CI (CI=true), where it fails (CI runs as root, so it must run there)."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import shutil
@@ -49,7 +50,7 @@ def _ip(*args: str) -> subprocess.CompletedProcess:
 
 def _why_no_netns() -> str:
     if os.geteuid() != 0:
-        return "network namespaces need root (ip netns add); this test runs as uid %d" % os.geteuid()
+        return f"network namespaces need root (ip netns add); this test runs as uid {os.geteuid()}"
     if shutil.which("ip") is None:
         return "the ip command (iproute2) is not installed"
     return ""
@@ -76,10 +77,8 @@ def two_hosts(request):
         for name in ns.values():
             pids = _ip("netns", "pids", name).stdout.split()
             for pid in pids:  # only this test's processes live there
-                try:
+                with contextlib.suppress(ProcessLookupError, ValueError):
                     os.kill(int(pid), signal.SIGKILL)
-                except (ProcessLookupError, ValueError):
-                    pass
             _ip("netns", "del", name)  # takes its end of the veth pair with it
         _ip("link", "del", dev["a"])  # if it never moved into its namespace
 

@@ -44,7 +44,15 @@ def test_messages_are_validated_before_use():
     from geometry_msgs.msg import PointStamped
     from sensor_msgs.msg import JointState
 
-    from pcaif_ros.convert import PointOut, Rejected, VectorOut, point_in, stamp_ns, to_time, vector_in
+    from pcaif_ros.convert import (
+        PointOut,
+        Rejected,
+        VectorOut,
+        point_in,
+        stamp_ns,
+        to_time,
+        vector_in,
+    )
 
     names = ["shoulder", "elbow", "wrist"]
     out = VectorOut(names).fill(to_time(123_000_000_456), np.array([0.1, -0.2, 0.3]))
@@ -125,8 +133,8 @@ def test_episode_stamps_and_start_messages():
 def test_controller_tracking_counts_each_step_for_its_episode_and_holds_early_ones():
     """The controller's per-episode summary: mean ‖e‖, mean ‖e‖², fraction active, reported once
     at the episode's last step; steps controlled before their episode's begin arrived count for it."""
-    from pcaif_ros.tally import EpisodeTracking
     from pcaif_ros.episodes import EpisodeInfo
+    from pcaif_ros.tally import EpisodeTracking
 
     first = EpisodeInfo(episode=0, letter="a", steps=3, stamp0_ns=0, dt_ns=10)
     second = EpisodeInfo(episode=1, letter="b", steps=2, stamp0_ns=30, dt_ns=10)

@@ -17,6 +17,7 @@ import pytest
 
 from pcaif_graph.processes import NODES, install_dir
 from pcaif_ros import topics
+
 from ros_domains import domain_id
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -6,7 +6,13 @@ import numpy as np
 import pytest
 
 from pcaif_model.arm import ArmConfig
-from pcaif_model.models import FORMAT_VERSION, ModelFile, ModelFileError, load_model, save_model
+from pcaif_model.models import (
+    FORMAT_VERSION,
+    ModelFile,
+    ModelFileError,
+    load_model,
+    save_model,
+)
 from pcaif_model.pcrnn import PCRNN
 from pcaif_model.pcrnn_parameters import PCRNNConfig
 

@@ -6,7 +6,13 @@ import pytest
 from pcaif_model.arm import Arm, ArmConfig
 from pcaif_model.body import KinematicBody
 from pcaif_model.episode import ArmSimulator
-from pcaif_model.mujoco_body import MjcfError, MujocoBody, MujocoBodyConfig, arm_mjcf, default_kv
+from pcaif_model.mujoco_body import (
+    MjcfError,
+    MujocoBody,
+    MujocoBodyConfig,
+    arm_mjcf,
+    default_kv,
+)
 
 pytestmark = pytest.mark.unit
 

@@ -10,12 +10,12 @@ import math
 import os
 import re
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import pytest
 
-from pcaif_apps.cli import MOTOR_OPTIONS, VISUAL_OPTIONS, build_parser, main
+from pcaif_apps.cli import MOTOR_OPTIONS, build_parser, main
 from pcaif_graph.node_parameters import NODE_PARAMETERS, check_parameter
 from pcaif_graph.parameter_docs import generated_files
 from pcaif_graph.processes import NODES
@@ -121,9 +121,14 @@ def test_a_value_is_checked_once_for_every_user():
 
 
 def test_the_training_options_are_the_training_configs():
+    from pcaif_apps.cli import visual_recipe
+    from pcaif_model.training_config import ALPHABET_VISUAL
+
     parser = build_parser()
     tv = parser.parse_args(["train-visual", "--out", "v.npz"])
-    assert {k: getattr(tv, k) for k in VISUAL_OPTIONS} == asdict(VisualTrainingConfig())
+    assert visual_recipe(tv) == VisualTrainingConfig()  # a, b, c: the notebook's recipe
+    tv = parser.parse_args(["train-visual", "--out", "v.npz", "--letters", "all", "--seed", "3"])
+    assert visual_recipe(tv) == replace(ALPHABET_VISUAL, seed=3)  # the alphabet's, the options over it
     tm = parser.parse_args(["train-motor", "--visual", "v.npz", "--out", "m.npz", "--hidden", "20"])
     assert {k: getattr(tm, k) for k in MOTOR_OPTIONS} == {**asdict(MotorTrainingConfig()), "n_hidden": 20}
     with pytest.raises(SystemExit):
@@ -175,8 +180,8 @@ def test_graph_run_refuses_a_bad_params_file_before_anything_starts(text, messag
 
 
 def test_a_params_file_value_for_all_nodes_reaches_those_that_declare_it(tmp_path):
-    from pcaif_graph.params_file import merge_user_params
     from pcaif_graph.node_parameters import node_specs
+    from pcaif_graph.params_file import merge_user_params
 
     f = tmp_path / "p.yaml"
     f.write_text("/**:\n  ros__parameters:\n    timeout: 3.0\n    sigma2: 0.2\n    use_sim_time: false\n")

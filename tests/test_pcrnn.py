@@ -99,9 +99,11 @@ def test_local_rules_are_gradients_of_the_local_errors(model):
         setattr(w, name, base)
         return g
 
-    out_loss = lambda: 0.5 * np.sum((pr.tanh_h @ w.w_out - target) ** 2)
+    def out_loss():
+        return 0.5 * np.sum((pr.tanh_h @ w.w_out - target) ** 2)
     np.testing.assert_allclose(sums["w_out"], fd("w_out", out_loss), atol=1e-7)
-    hid_loss = lambda: 0.5 * np.sum((model.prior(s).h - post.h) ** 2)
+    def hid_loss():
+        return 0.5 * np.sum((model.prior(s).h - post.h) ** 2)
     for name in ("w_p", "w_f", "w_c"):
         np.testing.assert_allclose(sums[name] / model.config.tau, fd(name, hid_loss), atol=1e-7, err_msg=name)
 

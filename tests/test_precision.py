@@ -8,7 +8,12 @@ import pytest
 
 from pcaif_model.arm import Arm
 from pcaif_model.controller import ActiveInferenceController, ControllerConfig
-from pcaif_model.precision import PathwayPrecision, PrecisionConfig, PrecisionEstimator, Weighting
+from pcaif_model.precision import (
+    PathwayPrecision,
+    PrecisionConfig,
+    PrecisionEstimator,
+    Weighting,
+)
 from pcaif_model.settings import EpisodeSettings
 
 

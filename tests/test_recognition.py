@@ -10,16 +10,23 @@ import zipfile
 import numpy as np
 import pytest
 
-from conftest import MODELS, ROOT
-from pcaif_model.arm import Arm
-from pcaif_model.data import ALPHABET, letter_split, load_character_trajectories
-from pcaif_model.controller import ActiveInferenceController, ControllerConfig
-from pcaif_model.episode import EpisodeRunner, PCRNNUnit
 from pcaif_apps.infer import arm_writing, run_inference
-from pcaif_model.recognition import InferMethod, first_right_step
-from pcaif_model.models import ModelFileError, load_model, save_model
-from pcaif_model.recognition import HypothesisUnit, RecognitionCalibration, calibrate, recognize
 from pcaif_apps.training import free_run_motor, motor_distances, predict_visual
+from pcaif_model.arm import Arm
+from pcaif_model.controller import ActiveInferenceController, ControllerConfig
+from pcaif_model.data import ALPHABET, letter_split, load_character_trajectories
+from pcaif_model.episode import EpisodeRunner, PCRNNUnit
+from pcaif_model.models import ModelFileError, load_model, save_model
+from pcaif_model.recognition import (
+    HypothesisUnit,
+    InferMethod,
+    RecognitionCalibration,
+    calibrate,
+    first_right_step,
+    recognize,
+)
+
+from conftest import MODELS, ROOT
 
 
 def test_shipped_model_carries_its_calibration(shipped_visual, split_abc):

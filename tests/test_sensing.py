@@ -8,7 +8,12 @@ import pytest
 
 from pcaif_model.arm import Arm
 from pcaif_model.controller import ActiveInferenceController, ControllerConfig
-from pcaif_model.episode import ArmSimulator, EpisodeRunner, PCRNNUnit, PerturbationConfig
+from pcaif_model.episode import (
+    ArmSimulator,
+    EpisodeRunner,
+    PCRNNUnit,
+    PerturbationConfig,
+)
 from pcaif_model.pcrnn import PCRNN
 from pcaif_model.pcrnn_parameters import PCRNNConfig, PCRNNWeights
 from pcaif_model.sensing import (

@@ -6,9 +6,9 @@ from dataclasses import FrozenInstanceError, replace
 import numpy as np
 import pytest
 
+from pcaif_apps.experiments.runner import InProcessRunner, run_architecture
 from pcaif_model.arm import Arm, ArmConfig
 from pcaif_model.episode import PerturbationConfig
-from pcaif_apps.experiments.runner import InProcessRunner, run_architecture
 from pcaif_model.pcrnn import PCRNN
 from pcaif_model.pcrnn_parameters import PCRNNConfig
 from pcaif_model.settings import EpisodeBatchRunner, EpisodeSettings

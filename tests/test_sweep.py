@@ -16,10 +16,11 @@ from pathlib import Path
 
 import pytest
 
-from graph_util import child_pids
 from pcaif_apps.experiments import Context, run_experiment
 from pcaif_apps.experiments.cache import CACHE
 from pcaif_apps.experiments.sweep import Run, SweepError, SweepSpec, run_sweep
+
+from graph_util import child_pids
 
 ROOT = Path(__file__).resolve().parents[1]
 MODELS = ROOT / "models"

@@ -4,13 +4,13 @@
 import numpy as np
 import pytest
 
-from pcaif_model.cause_inference import classify, infer_causes
 from pcaif_apps.training import (
     MotorTrainingConfig,
     VisualTrainingConfig,
     train_motor,
     train_visual,
 )
+from pcaif_model.cause_inference import classify, infer_causes
 
 
 @pytest.fixture(scope="module")

@@ -24,10 +24,10 @@ import pytest
 import websockets
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
-from graph_util import STEP_KEYS, domain_id, make_models, running_graph
-
 from pcaif_graph.liveview import start_bridge
 from pcaif_ros import topics
+
+from graph_util import STEP_KEYS, domain_id, make_models, running_graph
 
 pytestmark = pytest.mark.graph
 ROOT = Path(__file__).resolve().parents[1]
@@ -96,7 +96,7 @@ class FoxgloveClient:
                     op, sub_id, _log_time = struct.unpack_from("<BIQ", frame)
                     if op == 1:  # message data: opcode, subscription id, log time, payload
                         self.messages.setdefault(by_sub[sub_id][1], []).append(bytes(frame[13:]))
-        except BaseException as exc:  # reported by the test
+        except BaseException as exc:  # reported by the test  # noqa: BLE001
             self.error = exc
 
     def count(self, topic: str) -> int:
@@ -390,7 +390,7 @@ def test_a_client_that_never_reads_loses_messages_not_the_graph(tmp_path):
         try:
             while chunk := stalled.recv(1 << 20):
                 buf += chunk
-        except socket.timeout:
+        except TimeoutError:
             pass
         stalled.close()
     i = data_frames = 0

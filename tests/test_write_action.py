@@ -15,10 +15,11 @@ import numpy as np
 import pytest
 from action_msgs.msg import GoalStatus
 
-from bag_support import PY, ROOT, ros_env
-from graph_util import running_graph
 from pcaif_model.paths import default_model
 from pcaif_ros.status import StatusEvent
+
+from bag_support import PY, ROOT, ros_env
+from graph_util import running_graph
 
 pytestmark = pytest.mark.graph
 

@@ -12,12 +12,11 @@ from __future__ import annotations
 import numpy as np
 from sensor_msgs.msg import JointState
 
+from motor_pcrnn_node.parameters import MotorPCRNNParameters
 from pcaif_ros import topics
 from pcaif_ros.convert import VectorOut, joint_names, vector_in
 from pcaif_ros.node_base import run_node
 from pcaif_ros.rnn_node import PCRNNNodeBase, require
-
-from motor_pcrnn_node.parameters import MotorPCRNNParameters
 
 
 class MotorPCRNNNode(PCRNNNodeBase):

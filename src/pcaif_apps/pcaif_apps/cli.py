@@ -8,28 +8,43 @@ import signal
 import sys
 import threading
 import time
+from collections.abc import Callable, Sequence
 from importlib.metadata import entry_points
-
 from pathlib import Path
-from typing import Any, Callable, Optional, Sequence
+from typing import Any
 
 from pcaif_apps import plots
-from pcaif_ros.argtypes import finite_float, letters_argument
-from pcaif_model.arm import Arm, ArmConfig
-from pcaif_model.babbling import BabblingConfig, babble
-from pcaif_model.data import ALPHABET, DataError, LetterSplit, letter_split, load_character_trajectories
+from pcaif_apps.config_options import add_config_options, config_from, config_over
 from pcaif_apps.experiments import command as experiment_command
 from pcaif_apps.experiments.sweep import SweepError
-from pcaif_model.forward_model import ForwardModelConfig, ForwardModelFile, LearnedForwardModel, save_forward_model
-from pcaif_model.cause_inference import select_inference_rates
 from pcaif_apps.infer import GradientSettings, arm_writing, run_inference
+from pcaif_apps.style_training import StyleTrainingConfig, train_style_visual
+from pcaif_apps.training import train_motor, train_visual
+from pcaif_model.arm import Arm, ArmConfig
+from pcaif_model.babbling import BabblingConfig, babble
+from pcaif_model.cause_inference import select_inference_rates
+from pcaif_model.data import (
+    ALPHABET,
+    DataError,
+    LetterSplit,
+    letter_split,
+    load_character_trajectories,
+)
+from pcaif_model.forward_model import (
+    ForwardModelConfig,
+    ForwardModelFile,
+    LearnedForwardModel,
+    save_forward_model,
+)
 from pcaif_model.jsonio import write_json
 from pcaif_model.models import ModelFileError, load_model, save_model
 from pcaif_model.recognition import InferMethod, calibrate
-from pcaif_apps.style_training import StyleTrainingConfig, train_style_visual
-from pcaif_apps.training import train_motor, train_visual
-from pcaif_model.training_config import ALPHABET_VISUAL, MotorTrainingConfig, VisualTrainingConfig
-from pcaif_apps.config_options import add_config_options, config_from, config_over
+from pcaif_model.training_config import (
+    ALPHABET_VISUAL,
+    MotorTrainingConfig,
+    VisualTrainingConfig,
+)
+from pcaif_ros.argtypes import finite_float, letters_argument
 
 __all__ = ["main", "build_parser", "register", "VISUAL_OPTIONS", "MOTOR_OPTIONS"]
 
@@ -275,7 +290,7 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv: Optional[Sequence[str]] = None) -> int:
+def main(argv: Sequence[str] | None = None) -> int:
     _load_extensions()
     args = build_parser().parse_args(argv)
     # Ctrl-C interrupts every command, whatever this process inherited: a command started in the

@@ -30,14 +30,22 @@ import urllib.parse
 import urllib.request
 import zipfile
 import zlib
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path, PurePosixPath
-from typing import IO, Callable, Optional
+from typing import IO
 
 from tqdm import tqdm
 
-from pcaif_model.data import (DATA_ENV, DATA_FILE, DataError, default_data_candidates, load_character_trajectories,
-                             resolve_data_path, user_cache_file)
+from pcaif_model.data import (
+    DATA_ENV,
+    DATA_FILE,
+    DataError,
+    default_data_candidates,
+    load_character_trajectories,
+    resolve_data_path,
+    user_cache_file,
+)
 
 __all__ = ["OFFICIAL_URL", "OFFICIAL_SHA256", "OFFICIAL_COUNTS", "FetchError", "FetchResult", "default_target",
            "expectations", "check_dataset", "fetch", "register_commands"]
@@ -65,7 +73,7 @@ class FetchResult:
     checked: bool = False  # the archive's SHA-256 was compared with an expected value
 
 
-def default_target(out: Optional[str | os.PathLike[str]] = None) -> Path:
+def default_target(out: str | os.PathLike[str] | None = None) -> Path:
     """DIR/mixoutALL_shifted.mat, else $PCAIF_DATA (a file path), else the user cache."""
     if out:
         return Path(out) / DATA_FILE
@@ -73,7 +81,7 @@ def default_target(out: Optional[str | os.PathLike[str]] = None) -> Path:
     return Path(env) if env else user_cache_file()
 
 
-def expectations(url: str, sha256: Optional[str] = None) -> tuple[Optional[str], Optional[tuple[int, int]]]:
+def expectations(url: str, sha256: str | None = None) -> tuple[str | None, tuple[int, int] | None]:
     """(expected archive SHA-256, expected (trajectories, letters)): the pin and the full data set for
     the official address; for another address only what ``sha256`` says (a UCI-layout file of any size)."""
     official = url == OFFICIAL_URL
@@ -81,7 +89,7 @@ def expectations(url: str, sha256: Optional[str] = None) -> tuple[Optional[str],
     return digest, (OFFICIAL_COUNTS if official else None)
 
 
-def check_dataset(path: Path, counts: Optional[tuple[int, int]] = None, label: Optional[str] = None) -> tuple[int, int]:
+def check_dataset(path: Path, counts: tuple[int, int] | None = None, label: str | None = None) -> tuple[int, int]:
     """(trajectories, letters) of a UCI-layout file; FetchError naming ``label`` (default: the path) otherwise."""
     label = label or str(path)
     try:
@@ -156,8 +164,8 @@ def _make_dirs(folder: Path) -> list[Path]:
     return missing
 
 
-def fetch(target: str | os.PathLike[str], url: str = OFFICIAL_URL, sha256: Optional[str] = None, timeout: float = 30.0,
-          force: bool = False, progress: bool = True, counts: Optional[tuple[int, int]] = None) -> FetchResult:
+def fetch(target: str | os.PathLike[str], url: str = OFFICIAL_URL, sha256: str | None = None, timeout: float = 30.0,
+          force: bool = False, progress: bool = True, counts: tuple[int, int] | None = None) -> FetchResult:
     """Download ``url``, check it, install its mixoutALL_shifted.mat as ``target`` (see the module doc).
 
     ``counts`` (trajectories, letters) defaults to what ``expectations(url)`` says."""

@@ -5,16 +5,21 @@ the causes (:func:`pcaif_model.cause_inference.infer_causes`)."""
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Optional
+from typing import Any
 
 import numpy as np
 
-from pcaif_model.arm import Arm
-from pcaif_model.models import ModelFile
-from pcaif_model.models import calibration_of
-from pcaif_model.recognition import EARLY_FRACTIONS, InferMethod, accuracy_at, first_right_step, recognize
-from pcaif_model.cause_inference import infer_causes
 from pcaif_apps.training import free_run_motor
+from pcaif_model.arm import Arm
+from pcaif_model.cause_inference import infer_causes
+from pcaif_model.models import ModelFile, calibration_of
+from pcaif_model.recognition import (
+    EARLY_FRACTIONS,
+    InferMethod,
+    accuracy_at,
+    first_right_step,
+    recognize,
+)
 
 __all__ = ["GradientSettings", "recognition_metrics", "arm_writing", "run_inference"]
 
@@ -48,7 +53,7 @@ def recognition_metrics(beliefs: np.ndarray, labels: np.ndarray, letters: tuple[
     }
 
 
-def arm_writing(visual: ModelFile, motor: ModelFile, letters: Optional[tuple[str, ...]] = None) -> tuple[np.ndarray, np.ndarray]:
+def arm_writing(visual: ModelFile, motor: ModelFile, letters: tuple[str, ...] | None = None) -> tuple[np.ndarray, np.ndarray]:
     """What the free-running motor network writes through the arm, f(m) (B, T, 2), one row per
     letter, with the letters' indices among the *visual* model's causes."""
     letters = tuple(motor.letters) if letters is None else letters

@@ -3,15 +3,16 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Optional, Sequence
+from typing import Any
 
 import numpy as np
 
+from pcaif_apps.training import free_run_motor, predict_visual
 from pcaif_model.arm import Arm, ArmConfig
 from pcaif_model.data import DataError, letter_split, load_character_trajectories
 from pcaif_model.models import load_model
-from pcaif_apps.training import free_run_motor, predict_visual
 
 __all__ = ["plot_models", "plot_letters", "plot_training_curves", "draw_arm", "figure"]
 
@@ -48,9 +49,9 @@ def plot_letters(
     path: Path,
     letters: Sequence[str],
     visual: np.ndarray,
-    written: Optional[np.ndarray] = None,
-    references: Optional[list[np.ndarray]] = None,
-    arms: Optional[np.ndarray] = None,
+    written: np.ndarray | None = None,
+    references: list[np.ndarray] | None = None,
+    arms: np.ndarray | None = None,
     title: str = "",
     written_label: str = "arm (motor RNN through f)",
 ) -> Path:
@@ -111,10 +112,10 @@ def plot_training_curves(path: Path, metrics: list[tuple[str, dict[str, Any]]]) 
 
 def plot_models(
     visual_path: str | Path,
-    motor_path: Optional[str | Path],
+    motor_path: str | Path | None,
     out: Path,
     metrics: Sequence[str | Path] = (),
-    data: Optional[str] = None,
+    data: str | None = None,
 ) -> list[Path]:
     """The figures of ``pcaif plot``; returns the files written."""
     visual = load_model(visual_path, kind="visual")

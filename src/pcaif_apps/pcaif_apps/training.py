@@ -10,8 +10,9 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import asdict
-from typing import Any, Callable, Optional, cast
+from typing import Any, cast
 
 import numpy as np
 from tqdm import tqdm
@@ -24,7 +25,12 @@ from pcaif_model.learning import LearningRates, LocalLearner
 from pcaif_model.models import ModelFile
 from pcaif_model.pcrnn import PCRNN
 from pcaif_model.pcrnn_parameters import PCRNNConfig
-from pcaif_model.training_config import ALPHABET_MOTOR, ALPHABET_VISUAL, MotorTrainingConfig, VisualTrainingConfig
+from pcaif_model.training_config import (
+    ALPHABET_MOTOR,
+    ALPHABET_VISUAL,
+    MotorTrainingConfig,
+    VisualTrainingConfig,
+)
 
 __all__ = [
     "VisualTrainingConfig",
@@ -47,7 +53,7 @@ def train_visual(
     split: LetterSplit,
     cfg: VisualTrainingConfig = VisualTrainingConfig(),
     progress: bool = True,
-    callback: Optional[Callable[[int, float], None]] = None,
+    callback: Callable[[int, float], None] | None = None,
 ) -> tuple[ModelFile, dict[str, Any]]:
     """Train a visual PC-RNN on ``split.train``; returns the model file and metrics."""
     rng = np.random.default_rng(cfg.seed)

@@ -3,13 +3,13 @@
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import os
 import queue
 import threading
 import time
 from pathlib import Path
-from typing import Optional
 
 from rosbags.interfaces import Connection
 from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
@@ -29,7 +29,7 @@ class BagSink:
     ``add_topic`` and ``put`` may be called from any thread. Write failures (full disk, I/O
     errors) stop the writing and are kept in ``error``; ``close()`` finalises the bag."""
 
-    def __init__(self, output: str | os.PathLike, storage: str = "mcap", custom: Optional[dict] = None) -> None:
+    def __init__(self, output: str | os.PathLike, storage: str = "mcap", custom: dict | None = None) -> None:
         if storage not in STORAGES:
             raise RecorderError(f"storage must be one of {', '.join(STORAGES)}, got {storage!r}")
         self.path = Path(output).absolute()
@@ -51,9 +51,9 @@ class BagSink:
         self.received = 0
         self.written = 0
         self.dropped = 0
-        self.first_ns: Optional[int] = None  # wall-clock time of the first and (about) the last message
+        self.first_ns: int | None = None  # wall-clock time of the first and (about) the last message
         self.last_ns = 0
-        self.error: Optional[RecorderError] = None
+        self.error: RecorderError | None = None
         self.closed = False
         self._keys = 0
         self._lock = threading.Lock()
@@ -111,7 +111,7 @@ class BagSink:
                         conns[key] = writer.add_connection(
                             topic, msgtype, msgdef=msgdef, rihs01=rihs01, offered_qos_profiles=qos)
                         self.counts.setdefault(topic, 0)
-                    except Exception as exc:
+                    except Exception as exc:  # the writer's errors (rosbags, sqlite, OS) are reported, never lost  # noqa: BLE001
                         self.error = RecorderError(f"writing the bag {self.path} failed: {type(exc).__name__}: {exc}")
                 continue
             if self.error is not None:
@@ -126,7 +126,7 @@ class BagSink:
             except OSError as exc:
                 self.dropped += 1
                 self.error = RecorderError(self._describe_oserror(exc))
-            except Exception as exc:  # rosbags WriterError, sqlite errors: keep the reason
+            except Exception as exc:  # rosbags WriterError, sqlite errors: keep the reason  # noqa: BLE001
                 self.dropped += 1
                 self.error = RecorderError(f"writing the bag {self.path} failed: {type(exc).__name__}: {exc}")
         self._finalise(writer)
@@ -139,14 +139,12 @@ class BagSink:
         writer.set_custom_data("pcaif_bag.dropped", str(self.dropped))
         try:
             writer.close()
-        except Exception as exc:
+        except Exception as exc:  # the writer's errors (rosbags, sqlite, OS) are reported, never lost  # noqa: BLE001
             reason = self._describe_oserror(exc) if isinstance(exc, OSError) else \
                 f"finalising the bag {self.path} failed: {type(exc).__name__}: {exc}"
             self.error = self.error or RecorderError(reason + "; the bag is not finalised")
-            try:
+            with contextlib.suppress(Exception):  # the first error is the one reported
                 writer.abort()
-            except Exception:
-                pass
 
     def _describe_oserror(self, exc: OSError) -> str:
         code = exc.errno

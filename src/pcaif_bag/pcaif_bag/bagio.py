@@ -12,21 +12,22 @@ namespace the bag was recorded with (:meth:`Bag.graph_topic`).
 
 from __future__ import annotations
 
-import struct
-
+import contextlib
 import json
+import struct
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterator, Optional, cast
+from typing import cast
 
 import yaml
 from rosbags.interfaces import ConnectionExtRosbag2
 from rosbags.rosbag2 import Reader
 
 from pcaif_bag.errors import BagError
+from pcaif_bag.mcap_check import find_damage
 from pcaif_bag.typesupport import ensure_type, typestore
 from pcaif_ros.episodes import StartRequest
-from pcaif_bag.mcap_check import find_damage
 from pcaif_ros.topics import TOPICS, resolve, topic
 
 __all__ = ["Bag", "open_bag", "BagMessage", "MCAP_MAGIC"]
@@ -83,7 +84,7 @@ class Bag:
             doc = yaml.safe_load(meta.read_text())
             self.metadata = doc["rosbag2_bagfile_information"]
             rel = list(self.metadata["relative_file_paths"])
-        except Exception as exc:  # YAML errors, missing keys, a binary file
+        except Exception as exc:  # YAML errors, missing keys, a binary file  # noqa: BLE001
             raise BagError(f"{meta}: not a valid rosbag2 metadata file: {_reason(exc)}") from None
         self.files = [self.path / p for p in rel]
         if not self.files:
@@ -93,7 +94,7 @@ class Bag:
         try:
             self.reader = Reader(self.path)
             self.reader.open()
-        except Exception as exc:
+        except Exception as exc:  # rosbags raises many kinds: each becomes a BagError naming the file  # noqa: BLE001
             raise BagError(f"{self._where()}: cannot be opened: {_reason(exc)}") from None
         self.connections = list(self.reader.connections)
         for c in self.connections:
@@ -153,7 +154,7 @@ class Bag:
                     found.add(name[: -len(t.name) - 1] or "/")
         return sorted(found)
 
-    def graph_topic(self, key: str, namespace: Optional[str] = None, required: bool = True) -> Optional[str]:
+    def graph_topic(self, key: str, namespace: str | None = None, required: bool = True) -> str | None:
         """The bag's absolute name of the graph topic ``key`` (see ``pcaif_ros.topics``)."""
         t = topic(key)
         if namespace is None:
@@ -173,7 +174,7 @@ class Bag:
         return name
 
     # -- messages ---------------------------------------------------------------------------------
-    def messages(self, topics: Optional[list[str]] = None) -> Iterator[BagMessage]:
+    def messages(self, topics: list[str] | None = None) -> Iterator[BagMessage]:
         """Messages in time order (of the selected topics), storage failures as BagError."""
         conns = [c for c in self.connections if topics is None or c.topic in topics]
         if topics is not None:
@@ -187,7 +188,7 @@ class Bag:
                 conn, ts, data = next(it)
             except StopIteration:
                 return
-            except Exception as exc:
+            except Exception as exc:  # rosbags raises many kinds: each becomes a BagError naming the file  # noqa: BLE001
                 raise BagError(self._corrupt(i, exc)) from None
             yield BagMessage(conn.topic, conn.msgtype, int(ts), data, i)
             i += 1
@@ -208,7 +209,7 @@ class Bag:
     def deserialize(self, msg: BagMessage):
         try:
             return self.typestore.deserialize_cdr(msg.data, msg.msgtype)
-        except Exception as exc:
+        except Exception as exc:  # rosbags raises many kinds: each becomes a BagError naming the file  # noqa: BLE001
             raise BagError(f"{self._where()}: message {msg.index} on {msg.topic} does not deserialise "
                            f"as {msg.msgtype}: {_reason(exc)}") from None
 
@@ -226,12 +227,10 @@ class Bag:
         return counts
 
     def close(self) -> None:
-        try:
+        with contextlib.suppress(Exception):  # closing a reader that failed: its error was reported
             self.reader.close()
-        except Exception:
-            pass
 
-    def __enter__(self) -> "Bag":
+    def __enter__(self) -> Bag:
         return self
 
     def __exit__(self, *exc) -> None:
@@ -247,7 +246,7 @@ def _reason(exc: BaseException) -> str:
     return text if type(exc).__name__ in text else f"{text} ({type(exc).__name__})"
 
 
-def episodes(bag: Bag, namespace: Optional[str] = None) -> list[dict]:
+def episodes(bag: Bag, namespace: str | None = None) -> list[dict]:
     """The episodes of a bag: from the arm's ``episode/begin`` announcements (JSON), else from the
     ``episode/start`` requests. Each: {episode, letter, steps, stamp0, time} (time: log time, ns)."""
     begin = bag.graph_topic("begin", namespace, required=False)

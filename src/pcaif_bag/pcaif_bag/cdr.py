@@ -7,7 +7,6 @@ caller falls back to the full deserialiser, which names the problem."""
 from __future__ import annotations
 
 import struct
-from typing import Optional
 
 import numpy as np
 
@@ -35,7 +34,7 @@ def _header(buf: bytes | memoryview) -> tuple[int, int]:
     return sec * NS_PER_S + nsec, _skip_string(buf, 8)
 
 
-def stamp_and_values(data: bytes | memoryview, msgtype: str) -> Optional[tuple[int, np.ndarray]]:
+def stamp_and_values(data: bytes | memoryview, msgtype: str) -> tuple[int, np.ndarray] | None:
     """(stamp ns, values) of a serialized PointStamped or JointState; None when not readable here."""
     raw = bytes(data)
     if len(raw) < 16 or raw[0:2] != b"\x00\x01":  # CDR_LE encapsulation only

@@ -77,7 +77,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def _run(args) -> int:
     cmd = args.bag_command
     if cmd == "record":
-        from pcaif_bag.recorder import main as record  # lazy: every pcaif command loads this module; rclpy/rosbags only when used
+        from pcaif_bag.recorder import (
+            main as record,  # lazy: every pcaif command loads this module; rclpy/rosbags only when used
+        )
 
         ros = ["pcaif-bag-record", "--ros-args", "-p", f"output:={args.out}", "-p", f"storage:={args.storage}",
                "-p", f"stamp:={args.stamp}"]
@@ -87,34 +89,48 @@ def _run(args) -> int:
             ros += ["-p", f"regex:={args.regex}"]
         return record(ros)
     if cmd == "play":
-        from pcaif_bag.player import run_cli  # lazy: every pcaif command loads this module; rclpy/rosbags only when used
+        from pcaif_bag.player import (
+            run_cli,  # lazy: every pcaif command loads this module; rclpy/rosbags only when used
+        )
 
         return run_cli(args)
     if cmd == "info":
-        from pcaif_bag.inspection import bag_info, format_info  # lazy: every pcaif command loads this module; rclpy/rosbags only when used
+        from pcaif_bag.inspection import (  # lazy: every pcaif command loads this module; rclpy/rosbags only when used
+            bag_info,
+            format_info,
+        )
 
         info = bag_info(args.bag, verify=not args.no_verify)
         print(json.dumps(info, indent=2) if args.json else format_info(info))
         return 0
     if cmd == "plot":
-        from pcaif_bag.inspection import plot_bag  # lazy: every pcaif command loads this module; rclpy/rosbags only when used
+        from pcaif_bag.inspection import (
+            plot_bag,  # lazy: every pcaif command loads this module; rclpy/rosbags only when used
+        )
 
         print(plot_bag(args.bag, args.out, args.namespace))
         return 0
     if cmd == "plot-recognition":
-        from pcaif_bag.recognition_plot import plot_recognition  # lazy: every pcaif command loads this module; rosbags only when used
+        from pcaif_bag.recognition_plot import (
+            plot_recognition,  # lazy: every pcaif command loads this module; rosbags only when used
+        )
 
         print(plot_recognition(args.bag, args.out, args.namespace))
         return 0
     if cmd == "export":
-        from pcaif_bag.inspection import export_bag  # lazy: every pcaif command loads this module; rclpy/rosbags only when used
+        from pcaif_bag.inspection import (
+            export_bag,  # lazy: every pcaif command loads this module; rclpy/rosbags only when used
+        )
 
         index = export_bag(args.bag, args.out, args.format, args.topics)
         for t, v in index.items():
             print(f"{t}: {v['messages']} messages -> {v['file']}")
         return 0
     if cmd == "from-dataset":
-        from pcaif_bag.dataset import dataset_trajectories, write_demonstrations  # lazy: every pcaif command loads this module; rclpy/rosbags only when used
+        from pcaif_bag.dataset import (  # lazy: every pcaif command loads this module; rclpy/rosbags only when used
+            dataset_trajectories,
+            write_demonstrations,
+        )
 
         if args.per_letter < 1 or args.skip < 0 or args.steps < 2:
             raise BagError("need --per-letter ≥ 1, --skip ≥ 0 and --steps ≥ 2")

@@ -10,22 +10,29 @@ demonstration arrives with the live step's stamp: the visual node learns the let
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Optional, Sequence
 
 import numpy as np
-from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+from rosbags.interfaces import (
+    Qos,
+    QosDurability,
+    QosHistory,
+    QosLiveliness,
+    QosReliability,
+    QosTime,
+)
 from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
 
 from pcaif_bag.errors import BagError
 from pcaif_bag.typesupport import NS_PER_S, typestore
-from pcaif_model.data import load_character_trajectories, preprocess, Preprocessing
+from pcaif_model.data import Preprocessing, load_character_trajectories, preprocess
 from pcaif_ros.topics import FRAME_ID, resolve, topic
 
 __all__ = ["dataset_trajectories", "write_demonstrations"]
 
 
-def dataset_trajectories(letters: Sequence[str], data: Optional[str] = None, per_letter: int = 20,
+def dataset_trajectories(letters: Sequence[str], data: str | None = None, per_letter: int = 20,
                          skip: int = 0, steps: int = 60) -> list[tuple[str, np.ndarray]]:
     """[(letter, (T, 2) positions)] in order: per letter, samples skip .. skip+per_letter−1 in
     file order (skip=0, per_letter=20: the notebook's training set)."""
@@ -51,7 +58,7 @@ def _qos():
 
 def write_demonstrations(out: str | Path, trajectories: list[tuple[str, np.ndarray]], namespace: str = "/pcaif",
                          storage: str = "mcap", period: float = 0.01, start_time: float = 1.0,
-                         custom: Optional[dict] = None) -> dict:
+                         custom: dict | None = None) -> dict:
     """Write the bag; returns {episodes, steps, messages}. Step t of episode e is stamped
     ``start_time + (e·(T+1) + t + 1)·period`` s; its start request is logged one period earlier."""
     out = Path(out)

@@ -8,15 +8,15 @@ import csv
 import json
 import math
 from pathlib import Path
-from typing import Any, Optional
+from typing import Any
 
 import numpy as np
 
 from pcaif_bag.bagio import Bag, episodes
-from pcaif_ros.status import StatusError, StatusEvent, StatusMessage
 from pcaif_bag.cdr import stamp_and_values
 from pcaif_bag.errors import BagError
 from pcaif_bag.typesupport import NS_PER_S
+from pcaif_ros.status import StatusError, StatusEvent, StatusMessage
 
 __all__ = ["bag_info", "format_info", "episode_series", "flatten", "export_bag", "plot_bag", "values_of"]
 
@@ -115,7 +115,7 @@ def _stamp(msg) -> int:
     return int(msg.header.stamp.sec) * NS_PER_S + int(msg.header.stamp.nanosec)
 
 
-def episode_series(bag: Bag, keys, namespace: Optional[str] = None) -> list[dict]:
+def episode_series(bag: Bag, keys, namespace: str | None = None) -> list[dict]:
     """Per recorded episode: {episode, letter, stamps, <key>: (T, k) array} for the graph topic
     keys asked for (keys absent from the bag are left out). Messages are assigned to episodes by
     header stamp (the arm's ``stamp0`` of each ``episode/begin``), or by log time when the bag has
@@ -190,7 +190,7 @@ def _safe_name(topic: str) -> str:
     return topic.strip("/").replace("/", "__") or "root"
 
 
-def export_bag(path: str | Path, out: str | Path, fmt: str = "csv", topics: Optional[list[str]] = None) -> dict:
+def export_bag(path: str | Path, out: str | Path, fmt: str = "csv", topics: list[str] | None = None) -> dict:
     """One file per topic (``<topic with / as __>.csv`` or ``.npz``) plus ``index.json``."""
     if fmt not in ("csv", "npz"):
         raise BagError(f"export format must be csv or npz, got {fmt!r}")
@@ -248,7 +248,7 @@ def _csv_value(v):
 
 
 # -- plot -------------------------------------------------------------------------------------------------
-def plot_bag(path: str | Path, out: str | Path, namespace: Optional[str] = None) -> Path:
+def plot_bag(path: str | Path, out: str | Path, namespace: str | None = None) -> Path:
     """What the arm wrote (pen) against the visual prediction (oᵛ, and the controller's goal T(oᵛ)
     when recorded), one panel per episode, and the error topics over time."""
     import matplotlib  # lazy: matplotlib only for plots

@@ -8,7 +8,6 @@ from __future__ import annotations
 import struct
 import zlib
 from pathlib import Path
-from typing import Optional
 
 __all__ = ["MAGIC", "find_damage"]
 
@@ -18,7 +17,7 @@ FOOTER = 0x02
 _RECORD = struct.Struct("<BQ")  # opcode, length of the body
 
 
-def _inner(body: bytes, start: int) -> Optional[str]:
+def _inner(body: bytes, start: int) -> str | None:
     """The damage inside an uncompressed chunk's records (``start``: their offset in the file)."""
     pos = 0
     while pos < len(body):
@@ -32,7 +31,7 @@ def _inner(body: bytes, start: int) -> Optional[str]:
     return None
 
 
-def find_damage(path: Path) -> Optional[str]:
+def find_damage(path: Path) -> str | None:
     """What is wrong in the MCAP file at ``path`` and at which byte offset (None: nothing found)."""
     data = Path(path).read_bytes()
     if not data.startswith(MAGIC):

@@ -4,7 +4,6 @@ command-line arguments; no ROS import, so the ``pcaif`` command builds its parse
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Optional
 
 __all__ = ["PlayOptions", "add_arguments"]
 
@@ -17,9 +16,9 @@ class PlayOptions:
     fast: bool = False
     step: bool = False
     lockstep: bool = False
-    namespace: Optional[str] = None  # of the bag's graph topics (default: detected)
-    live_namespace: Optional[str] = None  # of the running graph, in lockstep (default: the bag's)
-    wait_subscribers: Optional[float] = None  # None: play_wait.TIMED_WAIT (timed) / LOCKSTEP_WAIT (lockstep)
+    namespace: str | None = None  # of the bag's graph topics (default: detected)
+    live_namespace: str | None = None  # of the running graph, in lockstep (default: the bag's)
+    wait_subscribers: float | None = None  # None: play_wait.TIMED_WAIT (timed) / LOCKSTEP_WAIT (lockstep)
     wait_for: list[str] = field(default_factory=list)  # more topics whose subscribers a timed replay waits for
     step_timeout: float = 10.0
     qos_depth: int = 1000
@@ -27,7 +26,7 @@ class PlayOptions:
     quiet: bool = False
 
     @classmethod
-    def from_args(cls, args) -> "PlayOptions":
+    def from_args(cls, args) -> PlayOptions:
         """The options of ``pcaif bag play`` / ``player`` (:func:`add_arguments`)."""
         return cls(topics=args.topics, remap=args.remap, rate=args.rate, fast=args.fast, step=args.step,
                    lockstep=args.lockstep, namespace=args.namespace, live_namespace=args.live_namespace,

@@ -10,7 +10,7 @@ want it (a bag of 1 s played into nothing took 14.7 s when every topic was waite
 from __future__ import annotations
 
 import time
-from typing import Callable, Optional, Sequence
+from collections.abc import Callable, Sequence
 
 from pcaif_ros.topics import TOPICS, resolve
 
@@ -42,7 +42,7 @@ def wait_for_readers(pubs: dict, wanted: Sequence[str], timeout: float, spin: Ca
 
 
 def summary_line(path: str, counts: dict[str, int], seconds: float, waited: float,
-                 lonely: Optional[Sequence[str]] = None) -> str:
+                 lonely: Sequence[str] | None = None) -> str:
     """One line: what was played, from where, how long it took (and the wait for subscribers)."""
     total = sum(counts.values())
     line = (f"pcaif bag play: {total} message{'s' * (total != 1)} on {len(counts)} topic{'s' * (len(counts) != 1)} "

@@ -25,7 +25,8 @@ import argparse
 import json
 import sys
 import time
-from typing import Any, Callable, Optional
+from collections.abc import Callable
+from typing import Any
 
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
@@ -34,8 +35,14 @@ from std_msgs.msg import String
 from pcaif_bag.bagio import Bag, BagMessage
 from pcaif_bag.errors import BagError
 from pcaif_bag.play_options import PlayOptions, add_arguments
+from pcaif_bag.play_wait import (
+    LOCKSTEP_WAIT,
+    TIMED_WAIT,
+    expected_readers,
+    summary_line,
+    wait_for_readers,
+)
 from pcaif_bag.recorded_episodes import recorded_episodes, restamp
-from pcaif_bag.play_wait import LOCKSTEP_WAIT, TIMED_WAIT, expected_readers, summary_line, wait_for_readers
 from pcaif_bag.typesupport import NS_PER_S, has_header, msg_class, qos_from_rosbags
 from pcaif_ros.process import RosProcess, flush_publishers
 from pcaif_ros.status import StatusError, StatusEvent, StatusMessage
@@ -44,7 +51,7 @@ from pcaif_ros.topics import BY_KEY, resolve, topic
 __all__ = ["PlayOptions", "play", "select_topics", "add_arguments", "run_cli", "main"]
 
 
-def _resolve_name(bag: Bag, name: str, namespace: Optional[str]) -> str:
+def _resolve_name(bag: Bag, name: str, namespace: str | None) -> str:
     if name in bag.topics or name.startswith("/"):
         return name
     if name in BY_KEY:
@@ -237,7 +244,7 @@ class _Player:
         return need
 
     @staticmethod
-    def _status(text: str) -> Optional[StatusMessage]:
+    def _status(text: str) -> StatusMessage | None:
         """A ``done`` or ``aborted`` event; None for any other, malformed ones included."""
         try:
             ev = StatusMessage.from_json(text)
@@ -259,7 +266,7 @@ class _Player:
             self.spin(0.01)
 
 
-def play(path: str, opts: PlayOptions, args: Optional[list[str]] = None, report: Optional[dict] = None) -> dict:
+def play(path: str, opts: PlayOptions, args: list[str] | None = None, report: dict | None = None) -> dict:
     """Replay the bag; returns {topic: messages published}. Its own rclpy process
     (:mod:`pcaif_ros.process`; Ctrl-C stays the command's KeyboardInterrupt); at the end every
     reliable subscriber gets everything (at most 5 s). ``report`` (if given) gets the seconds
@@ -291,7 +298,7 @@ def run_cli(args) -> int:
     return 0
 
 
-def main(argv: Optional[list[str]] = None) -> int:
+def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="player", description=__doc__.split("\n")[0])
     add_arguments(ap)
     argv = sys.argv[1:] if argv is None else argv

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Optional
 
 import numpy as np
 
@@ -19,7 +18,7 @@ from pcaif_bag.inspection import episode_series
 __all__ = ["recognition_series", "plot_recognition"]
 
 
-def _cause_names(bag: Bag, namespace: Optional[str]) -> list[str]:
+def _cause_names(bag: Bag, namespace: str | None) -> list[str]:
     """The letters the visual causes stand for: the ``name`` field of a ``visual/causes`` message."""
     topic = bag.graph_topic("c_v", namespace, required=True)
     assert topic is not None  # required=True raises when it is missing
@@ -28,7 +27,7 @@ def _cause_names(bag: Bag, namespace: Optional[str]) -> list[str]:
     raise BagError(f"{bag.path}: {topic} holds no message")
 
 
-def recognition_series(path: str | Path, namespace: Optional[str] = None) -> tuple[list[str], list[dict]]:
+def recognition_series(path: str | Path, namespace: str | None = None) -> tuple[list[str], list[dict]]:
     """The causes' letters and, per episode, {episode, letter, written (T, 2), beliefs (T, p),
     recognized, recognized_prob}."""
     with Bag(path) as bag:
@@ -48,7 +47,7 @@ def recognition_series(path: str | Path, namespace: Optional[str] = None) -> tup
     return letters, out
 
 
-def plot_recognition(path: str | Path, out: str | Path, namespace: Optional[str] = None) -> Path:
+def plot_recognition(path: str | Path, out: str | Path, namespace: str | None = None) -> Path:
     import matplotlib  # lazy: matplotlib only for plots
 
     matplotlib.use("Agg")

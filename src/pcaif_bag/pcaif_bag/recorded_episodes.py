@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import bisect
 import struct
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable, Optional
 
 from pcaif_bag.bagio import Bag, BagMessage, episodes
 from pcaif_bag.errors import BagError
@@ -43,7 +43,7 @@ class RecordedEpisode:
     steps: list[list[BagMessage]]  # per step, the messages recorded for it, in bag order
 
 
-def recorded_episodes(bag: Bag, start_topic: str, stepped: set[str], namespace: Optional[str],
+def recorded_episodes(bag: Bag, start_topic: str, stepped: set[str], namespace: str | None,
                       warn: Callable[[str], object]) -> list[RecordedEpisode]:
     """The bag's episodes in bag order.
 

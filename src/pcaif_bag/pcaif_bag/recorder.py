@@ -35,18 +35,18 @@ writer's next heartbeat, is not seen.)
 
 from __future__ import annotations
 
+import contextlib
 import json
 import sys
 import time
 from dataclasses import dataclass
-from typing import Optional
 
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 
 from pcaif_bag.bag_sink import BagSink
-from pcaif_bag.topic_recorder import DEFAULT_EXCLUDE, Recorder
 from pcaif_bag.errors import BagError, RecorderError
+from pcaif_bag.topic_recorder import DEFAULT_EXCLUDE, Recorder
 from pcaif_ros.process import STOP_PARENT, RosProcess
 
 __all__ = ["main"]
@@ -157,7 +157,7 @@ def _finish_recording(rec: Recorder, sink: BagSink, log) -> int:
     return 0
 
 
-def _close_bag(sink: BagSink, rec: Optional[Recorder], log, code: int) -> int:
+def _close_bag(sink: BagSink, rec: Recorder | None, log, code: int) -> int:
     """Finalise the bag and print what it holds; the exit code (2 when finalising failed)."""
     sink.close()
     if sink.error is not None and code == 0:
@@ -175,12 +175,12 @@ def _close_bag(sink: BagSink, rec: Optional[Recorder], log, code: int) -> int:
     return code
 
 
-def run(args: Optional[list[str]] = None) -> int:
+def run(args: list[str] | None = None) -> int:
     proc = RosProcess(args)
     node = proc.node("pcaif_bag_recorder", automatically_declare_parameters_from_overrides=False)
     log = node.get_logger()
-    sink: Optional[BagSink] = None
-    rec: Optional[Recorder] = None
+    sink: BagSink | None = None
+    rec: Recorder | None = None
     code = 0
     try:
         settings = _declare_settings(node)
@@ -190,20 +190,18 @@ def run(args: Optional[list[str]] = None) -> int:
     except BagError as exc:  # RecorderError, UnknownTypeError of a requested topic
         log.error(str(exc))  # the node logger writes to stderr (and /rosout)
         code = 2
-    except Exception as exc:  # still finalise what was written (finally), and say what happened
+    except Exception as exc:  # still finalise what was written (finally), and say what happened  # noqa: BLE001
         log.error(f"recorder failed: {type(exc).__name__}: {exc}")
         code = 1
     finally:
         if sink is not None:
             code = _close_bag(sink, rec, log, code)
-        try:
+        with contextlib.suppress(Exception):  # the bag is finalised; a failing rclpy shutdown must not change its exit code
             proc.close()
-        except Exception:  # the bag is finalised; a failing rclpy shutdown must not change its exit code
-            pass
     return code
 
 
-def main(args: Optional[list[str]] = None) -> int:
+def main(args: list[str] | None = None) -> int:
     return run(sys.argv if args is None else args)
 
 

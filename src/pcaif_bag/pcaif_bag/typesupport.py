@@ -11,15 +11,28 @@
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import struct
 import sys
-from functools import lru_cache
+from functools import cache, lru_cache
 from pathlib import Path
-from typing import Optional
 
-from rosbags.interfaces import Nodetype, Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
-from rosbags.typesys import get_types_from_idl, get_types_from_msg, get_typestore, Stores
+from rosbags.interfaces import (
+    Nodetype,
+    Qos,
+    QosDurability,
+    QosHistory,
+    QosLiveliness,
+    QosReliability,
+    QosTime,
+)
+from rosbags.typesys import (
+    Stores,
+    get_types_from_idl,
+    get_types_from_msg,
+    get_typestore,
+)
 
 from pcaif_bag.errors import UnknownTypeError
 
@@ -72,12 +85,13 @@ def _share_dirs(pkg: str) -> list[Path]:
     wheels ship the interface files inside it)."""
     out = []
     try:
-        from ament_index_python.packages import PackageNotFoundError, get_package_share_directory  # lazy: ROS only where the bag meets a live graph; info/export run without
+        from ament_index_python.packages import (  # lazy: ROS only where the bag meets a live graph; info/export run without
+            PackageNotFoundError,
+            get_package_share_directory,
+        )
 
-        try:
+        with contextlib.suppress(PackageNotFoundError, OSError, ValueError):  # OSError: no AMENT_PREFIX_PATH at all
             out.append(Path(get_package_share_directory(pkg)))
-        except (PackageNotFoundError, OSError, ValueError):  # OSError: no AMENT_PREFIX_PATH at all
-            pass
     except ImportError:  # pragma: no cover - ament_index_python ships with rclpy
         pass
     out.append(Path(sys.prefix) / "share" / pkg)
@@ -89,14 +103,14 @@ def _share_dirs(pkg: str) -> list[Path]:
     return out
 
 
-def _installed_msg_file(msgtype: str) -> Optional[Path]:
+def _installed_msg_file(msgtype: str) -> Path | None:
     pkg, _, name = msgtype.partition("/msg/")
     if not name:
         return None
     return next((c for c in (d / "msg" / f"{name}.msg" for d in _share_dirs(pkg)) if c.is_file()), None)
 
 
-def _installed_action_file(msgtype: str) -> Optional[Path]:
+def _installed_action_file(msgtype: str) -> Path | None:
     """The ``.action`` file behind ``pkg/action/Name_Part`` (Part one of :data:`ACTION_PARTS`)."""
     pkg, _, rest = msgtype.partition("/action/")
     name, _, part = rest.rpartition("_")
@@ -120,7 +134,7 @@ def action_types(pkg: str, name: str, text: str) -> dict:
     return types
 
 
-def ensure_type(msgtype: str, msgdef: Optional[str] = None, fmt: str = "msg", where: str = "") -> None:
+def ensure_type(msgtype: str, msgdef: str | None = None, fmt: str = "msg", where: str = "") -> None:
     """Make ``msgtype`` known to the type store: already known, or from ``msgdef`` (a bag's stored
     definition), or from the installed interface package. Raises :class:`UnknownTypeError`."""
     store = typestore()
@@ -130,14 +144,14 @@ def ensure_type(msgtype: str, msgdef: Optional[str] = None, fmt: str = "msg", wh
     if msgdef:
         try:
             _register_from_text(store, msgtype, msgdef, fmt)
-        except Exception as exc:  # rosbags raises several parser errors
+        except Exception as exc:  # rosbags raises several parser errors  # noqa: BLE001
             problems.append(f"its stored definition does not parse ({type(exc).__name__}: {exc})")
     if msgtype not in store.fielddefs:
         path = _installed_msg_file(msgtype)
         if path is not None:
             try:
                 _register_from_text(store, msgtype, path.read_text())
-            except Exception as exc:
+            except Exception as exc:  # rosbags raises several parser errors: each is named  # noqa: BLE001
                 problems.append(f"{path} does not parse ({type(exc).__name__}: {exc})")
     if msgtype not in store.fielddefs:
         path = _installed_action_file(msgtype)
@@ -145,7 +159,7 @@ def ensure_type(msgtype: str, msgdef: Optional[str] = None, fmt: str = "msg", wh
             pkg, _, rest = msgtype.partition("/action/")
             try:
                 store.register(action_types(pkg, rest.rpartition("_")[0], path.read_text()))
-            except Exception as exc:
+            except Exception as exc:  # rosbags raises several parser errors: each is named  # noqa: BLE001
                 problems.append(f"{path} does not parse ({type(exc).__name__}: {exc})")
     if msgtype not in store.fielddefs:
         detail = "; ".join(problems) if problems else "no definition stored and no interface package installed"
@@ -169,7 +183,7 @@ def _names_in(kind, spec) -> list[str]:
     return []
 
 
-@lru_cache(maxsize=None)
+@cache
 def msg_class(msgtype: str):
     """The rclpy (rosidl Python) class of ``pkg/msg/Name`` (or of an action's message,
     ``pkg/action/Name_Feedback`` …); :class:`UnknownTypeError` if absent."""
@@ -231,8 +245,16 @@ def qos_from_rosbags(qos, min_depth: int = 0):
     """rosbags ``Qos`` (a recorded offered profile) -> rclpy ``QoSProfile`` for a publisher.
     Unknown / system-default policies become reliable, volatile, keep-last; the depth is at least
     ``min_depth`` (a replay publishes faster than the original, so it keeps more)."""
-    from rclpy.duration import Duration  # lazy: ROS only where the bag meets a live graph; info/export run without
-    from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy  # lazy: ROS only where the bag meets a live graph; info/export run without
+    from rclpy.duration import (
+        Duration,  # lazy: ROS only where the bag meets a live graph; info/export run without
+    )
+    from rclpy.qos import (  # lazy: ROS only where the bag meets a live graph; info/export run without
+        DurabilityPolicy,
+        HistoryPolicy,
+        LivelinessPolicy,
+        QoSProfile,
+        ReliabilityPolicy,
+    )
 
     def pick(cls, value, default):
         v = int(value.value)

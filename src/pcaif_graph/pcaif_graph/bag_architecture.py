@@ -3,21 +3,27 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Optional, Sequence
+from typing import Any
 
 import numpy as np
 
 from pcaif_bag.bagio import Bag, episodes
 from pcaif_bag.errors import BagError
 from pcaif_bag.inspection import episode_series
+from pcaif_graph.episode_signals import (
+    TRACE_KEYS,
+    as_trace_signal,
+    episode_indices,
+    node_settings,
+    stack_episodes,
+)
 from pcaif_model.arm import Arm
 from pcaif_model.episode import Trace
 from pcaif_model.pcrnn import PCRNN
 from pcaif_model.settings import EpisodeSettings
 from pcaif_ros.status import StatusError, StatusEvent, StatusMessage
-
-from pcaif_graph.episode_signals import TRACE_KEYS, as_trace_signal, episode_indices, node_settings, stack_episodes
 
 __all__ = ["BagArchitecture"]
 
@@ -68,7 +74,7 @@ class BagArchitecture:
         self.calls = 0
 
     def run(self, visual: PCRNN, motor: PCRNN, arm: Arm, labels: np.ndarray, settings: EpisodeSettings,
-            episodes: Optional[Sequence[int]] = None) -> Trace:
+            episodes: Sequence[int] | None = None) -> Trace:
         labels = np.asarray(labels, dtype=int)
         index = episode_indices(labels, episodes)
         want_settings = node_settings(settings)

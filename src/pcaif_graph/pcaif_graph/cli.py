@@ -26,18 +26,16 @@ import argparse
 import sys
 from pathlib import Path
 
-from pcaif_ros.argtypes import letters_argument
-from pcaif_apps.experiments import RUNNER_EXPERIMENTS, Context
-from pcaif_ros import topics
-
-from pcaif_viz.defaults import DEFAULT_HOST, DEFAULT_PORT
-from pcaif_model.parameters import spec_of
-from pcaif_ros.node_parameters import PCRNNNodeParameters
 from arm_sim_node.parameters import ArmSimParameters
-
-from pcaif_graph.preflight import DISCOVERY_WAIT
+from pcaif_apps.experiments import RUNNER_EXPERIMENTS, Context
 from pcaif_graph.node_parameters import NODE_PARAMETERS
 from pcaif_graph.parameter_docs import markdown_table, markdown_tables
+from pcaif_graph.preflight import DISCOVERY_WAIT
+from pcaif_model.parameters import spec_of
+from pcaif_ros import topics
+from pcaif_ros.argtypes import letters_argument
+from pcaif_ros.node_parameters import PCRNNNodeParameters
+from pcaif_viz.defaults import DEFAULT_HOST, DEFAULT_PORT
 
 __all__ = ["register_commands", "add_arguments", "run"]
 
@@ -143,12 +141,16 @@ def run(args) -> int:
     if args.graph_command == "experiment":
         return run_graph_experiment(args)
     if args.serve:
-        from pcaif_graph.serve import serve_nodes  # lazy: rclpy; pcaif loads this for every command
+        from pcaif_graph.serve import (
+            serve_nodes,  # lazy: rclpy; pcaif loads this for every command
+        )
 
         return serve_nodes(args)
     if not args.letters:
         raise ValueError("pcaif graph run needs --letters (or --serve to only keep --nodes up)")
-    from pcaif_graph.run import run_graph  # lazy: rclpy; pcaif loads this for every command
+    from pcaif_graph.run import (
+        run_graph,  # lazy: rclpy; pcaif loads this for every command
+    )
 
     return run_graph(args)
 
@@ -156,7 +158,9 @@ def run(args) -> int:
 def run_graph_experiment(args) -> int:
     """``pcaif graph experiment NAME``: exit 0 when the graph, the bag and the in-process run give
     the same numbers (within --tolerance), 1 when they differ."""
-    from pcaif_graph.experiment import run_experiment_through_graph  # lazy: rclpy; pcaif loads this for every command
+    from pcaif_graph.experiment import (
+        run_experiment_through_graph,  # lazy: rclpy; pcaif loads this for every command
+    )
 
     if args.seeds is not None and args.seeds < 1:
         raise ValueError(f"--seeds must be ≥ 1, got {args.seeds}")

@@ -10,8 +10,9 @@ from __future__ import annotations
 import importlib
 import json
 import time
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, Mapping, Optional, Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from rclpy.node import Node
@@ -19,14 +20,13 @@ from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from std_msgs.msg import String
 
+from pcaif_graph.processes import NODES, GraphError, GraphProcesses, NodeDied
 from pcaif_ros import topics
 from pcaif_ros.convert import stamp_ns
 from pcaif_ros.episodes import StartRequest
 from pcaif_ros.process import RosProcess
 from pcaif_ros.qos import EVENT_QOS, STEP_QOS
 from pcaif_ros.status import StatusError, StatusEvent, StatusMessage
-
-from pcaif_graph.processes import NODES, GraphError, GraphProcesses, NodeDied
 
 if TYPE_CHECKING:
     from pcaif_graph.writer import LetterWriter
@@ -50,7 +50,7 @@ class EpisodeResult:
     summary: Mapping[str, Any] = field(default_factory=dict)  # the controller's episode summary
     result: Any = None  # the write action's result (a WriteLetter.Result) when the episode was a goal
 
-    def tracking_error(self) -> Optional[float]:
+    def tracking_error(self) -> float | None:
         """Mean ‖eₜ‖ = mean ‖oᵐₜ − T(oᵛₜ)‖: how far the motor prediction is from the visual goal
         (the controller's summary; or from the listened error_sq stream)."""
         if "tracking_error" in self.summary:
@@ -58,7 +58,7 @@ class EpisodeResult:
         e = self.signals.get("error_sq")
         return float(np.mean(np.sqrt(e[:, 0]))) if e is not None and len(e) else None
 
-    def pen_error(self) -> Optional[float]:
+    def pen_error(self) -> float | None:
         """Mean ‖pen − T(oᵛₜ)‖: what the arm wrote against the goal."""
         pen, goal = self.signals.get("pen"), self.signals.get("goal")
         if pen is None or goal is None or len(pen) != len(goal) or not len(pen):
@@ -75,7 +75,7 @@ class GraphClient:
     are counted in :attr:`foreign` and otherwise ignored."""
 
     def __init__(self, namespace: str = topics.DEFAULT_NAMESPACE, listen: Sequence[str] = (),
-                 name: str = "pcaif_graph_runner", domain_id: Optional[int] = None, run_id: str = "") -> None:
+                 name: str = "pcaif_graph_runner", domain_id: int | None = None, run_id: str = "") -> None:
         # a context of its own: its ROS domain is the one asked for, whatever else this process
         # has initialised (a leftover default context would silently put the runner elsewhere)
         # (pcaif_ros.process); Ctrl-C is the runner's KeyboardInterrupt, through rclpy's handler
@@ -94,7 +94,7 @@ class GraphClient:
         self.node.create_subscription(String, topics.topic("begin").name, self._on_begin, EVENT_QOS)
         self._param_clients: dict = {}
         self.listen = tuple(listen)
-        self.writer: Optional[LetterWriter] = None  # set: episodes are goals of the write action
+        self.writer: LetterWriter | None = None  # set: episodes are goals of the write action
         self.steps = 60  # T of a goal (the arm's steps): pcaif graph run sets the arm's
         self.recognise = False  # goals ask for recognition (the visual node runs in mode infer)
         self._buf: dict[str, dict[int, np.ndarray]] = {k: {} for k in self.listen}
@@ -128,7 +128,7 @@ class GraphClient:
         self.foreign += 1
         return True
 
-    def start(self, letter: str, index: Optional[int] = None) -> None:
+    def start(self, letter: str, index: int | None = None) -> None:
         """Publish ``episode/start`` for ``letter`` (episode ``index``) with this runner's run id."""
         self.pub_start.publish(String(data=StartRequest(letter, index, self.run_id).to_text()))
 
@@ -154,7 +154,7 @@ class GraphClient:
                 return
             self.executor.spin_once(timeout_sec=min(left, 0.05))
 
-    def wait_for_graph(self, procs: Optional[GraphProcesses], timeout: float = 30.0,
+    def wait_for_graph(self, procs: GraphProcesses | None, timeout: float = 30.0,
                        nodes: Sequence[str] = tuple(NODES)) -> None:
         """Wait until every node of ``nodes`` is up and has matched, on its own writers and
         readers, every peer among them and this client: each node reports its endpoints' matched
@@ -232,7 +232,7 @@ class GraphClient:
         if not result.successful:
             raise GraphError(f"{self.namespace}/{node} refused {values}: {result.reason}")
 
-    def run_episode(self, letter: str, index: int, procs: Optional[GraphProcesses] = None,
+    def run_episode(self, letter: str, index: int, procs: GraphProcesses | None = None,
                     timeout: float = 30.0, need: Sequence[str] = ("arm_sim", "visual_pcrnn", "motor_pcrnn", "aif_controller")) -> EpisodeResult:
         for buf in self._buf.values():
             buf.clear()

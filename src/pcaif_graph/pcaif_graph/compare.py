@@ -8,8 +8,6 @@ from typing import Any
 
 import numpy as np
 
-
-
 __all__ = ["compare_numbers"]
 
 # -- comparing results ------------------------------------------------------------------------------------

@@ -22,20 +22,19 @@ import math
 import threading
 import time
 from dataclasses import dataclass, field
-from typing import Optional
 
 import numpy as np
 import rclpy
-from pcaif_interfaces.action import WriteLetter
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
-from rclpy.utilities import get_default_context
 from rclpy.parameter_client import AsyncParameterClient
+from rclpy.utilities import get_default_context
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
+from pcaif_interfaces.action import WriteLetter
 from pcaif_model.data import ALPHABET
 from pcaif_model.parameters import parameter
 from pcaif_model.preprocessing import parse_letters
@@ -54,7 +53,7 @@ ACTION_NAME = topics.WRITE.name  # relative: <namespace>/write
 POLL_S = 0.01
 
 
-def goal_problem(goal, letters: str) -> Optional[str]:
+def goal_problem(goal, letters: str) -> str | None:
     """Why ``goal`` cannot run on a graph whose models write ``letters`` (None if it can)."""
     if len(goal.letter) != 1 or goal.letter not in ALPHABET:
         return f"letter {goal.letter!r} is not a letter of the data set (it has the 20 letters {ALPHABET})"
@@ -72,11 +71,11 @@ class _Episode:
     """What the server has seen of the episode of the running goal."""
 
     letter: str
-    info: Optional[EpisodeInfo] = None
+    info: EpisodeInfo | None = None
     error_sq: dict[int, float] = field(default_factory=dict)  # stamp -> ‖eₜ‖²
     causes: dict[int, tuple[list[str], list[float]]] = field(default_factory=dict)  # stamp -> (letters, c_v)
-    arm_done: Optional[StatusMessage] = None
-    summary: Optional[StatusMessage] = None
+    arm_done: StatusMessage | None = None
+    summary: StatusMessage | None = None
     aborted: str = ""
     fed: int = 0  # feedback sent for steps 0 .. fed-1
 
@@ -116,7 +115,7 @@ class EpisodeServer(Node):
         group = ReentrantCallbackGroup()
         self._lock = threading.Lock()
         self._busy = threading.Lock()  # held by the running goal
-        self._ep: Optional[_Episode] = None
+        self._ep: _Episode | None = None
         self.stopping = threading.Event()  # set on shutdown: a running goal ends at once
         self.pub_start = self.create_publisher(String, topics.topic("start").name, EVENT_QOS)
         self.pub_cancel = self.create_publisher(String, topics.topic("cancel").name, EVENT_QOS)
@@ -277,7 +276,7 @@ class EpisodeServer(Node):
                 ep.fed += 1
             handle.publish_feedback(fb)
 
-    def _end(self, handle, ep: Optional[_Episode], reason: str, cancel: bool = False) -> WriteLetter.Result:
+    def _end(self, handle, ep: _Episode | None, reason: str, cancel: bool = False) -> WriteLetter.Result:
         result = WriteLetter.Result(episode=-1, steps=0, tracking_error=math.nan, first_right_step=-1,
                                     aborted_reason=reason)
         if ep is not None:
@@ -303,7 +302,7 @@ class EpisodeServer(Node):
                 handle.abort()
             else:
                 handle.succeed()
-        except Exception as exc:  # noqa: BLE001 - shutting down: the context or the goal handle is gone
+        except Exception as exc:  # reported with its reason  # noqa: BLE001
             self.get_logger().warning(f"goal '{handle.request.letter}' could not be ended ({exc})")
             return result
         if reason:
@@ -315,7 +314,7 @@ class EpisodeServer(Node):
         return result
 
 
-def main(args: Optional[list[str]] = None) -> int:
+def main(args: list[str] | None = None) -> int:
     """Serve until Ctrl-C / SIGTERM / the graph runner that started it is gone (exit 0); exit 2 on
     bad parameters (the reason is logged). One process harness (:mod:`pcaif_ros.process`) with a
     multi-threaded executor: a goal waits for its episode while the topics keep coming."""

@@ -4,13 +4,12 @@ received rows into the trace's signals."""
 
 from __future__ import annotations
 
-from typing import Optional, Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
 from pcaif_model.episode import TRACE_SIGNALS, Trace
 from pcaif_model.settings import EpisodeSettings
-
 
 __all__ = ["TRACE_KEYS", "SCALAR_KEYS", "RECORDED_KEYS", "as_trace_signal", "node_settings", "episode_indices",
            "stack_episodes"]
@@ -49,7 +48,7 @@ def node_settings(settings: EpisodeSettings) -> dict[str, dict]:
     }
 
 
-def episode_indices(labels: np.ndarray, episodes: Optional[Sequence[int]]) -> list[int]:
+def episode_indices(labels: np.ndarray, episodes: Sequence[int] | None) -> list[int]:
     if episodes is None:
         return list(range(len(labels)))
     if len(episodes) != len(labels):

@@ -23,24 +23,23 @@ from __future__ import annotations
 
 import sys
 import time
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any, Callable, Optional, Sequence
+from typing import Any
 
 import numpy as np
-
 from tqdm import tqdm
 
 from pcaif_apps.experiments import RUNNER_EXPERIMENTS, run_experiment
-from pcaif_model.arm import Arm
-from pcaif_model.episode import Trace
 from pcaif_apps.experiments.runner import InProcessRunner
-from pcaif_model.jsonio import write_json
-from pcaif_model.pcrnn import PCRNN
-from pcaif_model.settings import EpisodeSettings
-
 from pcaif_graph.bag_architecture import BagArchitecture
 from pcaif_graph.compare import compare_numbers
 from pcaif_graph.graph_architecture import GraphArchitecture
+from pcaif_model.arm import Arm
+from pcaif_model.episode import Trace
+from pcaif_model.jsonio import write_json
+from pcaif_model.pcrnn import PCRNN
+from pcaif_model.settings import EpisodeSettings
 
 __all__ = ["GRAPH_EXPERIMENTS", "GraphArchitecture", "BagArchitecture", "compare_numbers",
            "run_experiment_through_graph"]
@@ -60,15 +59,15 @@ class _CountingRunner(InProcessRunner):
         self.counted: list[int] = []
 
     def run(self, visual: PCRNN, motor: PCRNN, arm: Arm, labels: np.ndarray, settings: EpisodeSettings,
-            episodes: Optional[Sequence[int]] = None) -> Trace:
+            episodes: Sequence[int] | None = None) -> Trace:
         trace = super().run(visual, motor, arm, labels, settings, episodes)
         self.counted.append(int(trace["o_v"].shape[0]))
         return trace
 
 
 def run_experiment_through_graph(name: str, ctx_factory: Callable[[Path], Any], out: Path, *,
-                                 bag: Optional[Path] = None, tolerance: float = 1e-9, prefer_install: bool = True,
-                                 domain_id: Optional[int] = None, log: Callable[[str], None] = print) -> dict:
+                                 bag: Path | None = None, tolerance: float = 1e-9, prefer_install: bool = True,
+                                 domain_id: int | None = None, log: Callable[[str], None] = print) -> dict:
     """Run experiment ``name`` in-process (``out/inprocess``), through the graph recording ``bag``
     (default ``out/graph/bag``; results in ``out/graph``) and from that bag (``out/from_bag``);
     write ``out/<name>_graph_check.json`` with the three numbers compared. ``ctx_factory(dir)``

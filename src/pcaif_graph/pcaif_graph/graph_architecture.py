@@ -6,20 +6,12 @@ from __future__ import annotations
 import os
 import signal
 import threading
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Callable, Optional, Sequence
 
 import numpy as np
 
-from pcaif_model.arm import Arm
-from pcaif_model.episode import Trace
-from pcaif_model.models import ModelFile, save_model
-from pcaif_model.pcrnn import PCRNN
-from pcaif_model.settings import EpisodeSettings
-from pcaif_ros import topics
-
 from pcaif_graph.client import GraphClient
-from pcaif_graph.namespace_guard import DISCOVERY_WAIT, refuse_if_in_use
 from pcaif_graph.episode_signals import (
     RECORDED_KEYS,
     TRACE_KEYS,
@@ -28,8 +20,15 @@ from pcaif_graph.episode_signals import (
     node_settings,
     stack_episodes,
 )
+from pcaif_graph.namespace_guard import DISCOVERY_WAIT, refuse_if_in_use
 from pcaif_graph.processes import GraphError, GraphProcesses
 from pcaif_graph.recording import start_recorder
+from pcaif_model.arm import Arm
+from pcaif_model.episode import Trace
+from pcaif_model.models import ModelFile, save_model
+from pcaif_model.pcrnn import PCRNN
+from pcaif_model.settings import EpisodeSettings
+from pcaif_ros import topics
 
 __all__ = ["GraphArchitecture"]
 
@@ -41,9 +40,9 @@ class GraphArchitecture:
     experiment passes that are not these (e.g. impaired copies) are written to ``work_dir`` and
     loaded by the node through its ``model`` parameter."""
 
-    def __init__(self, visual: ModelFile, motor: ModelFile, work_dir: Path, bag: Optional[Path] = None,
+    def __init__(self, visual: ModelFile, motor: ModelFile, work_dir: Path, bag: Path | None = None,
                  namespace: str = topics.DEFAULT_NAMESPACE, prefer_install: bool = True,
-                 domain_id: Optional[int] = None, episode_timeout: float = 60.0,
+                 domain_id: int | None = None, episode_timeout: float = 60.0,
                  log: Callable[[str], None] = lambda s: None) -> None:
         self.visual, self.motor = visual, motor
         self.work_dir = Path(work_dir)
@@ -56,8 +55,8 @@ class GraphArchitecture:
         self.log = log
         self._files: dict[int, tuple[PCRNN, str]] = {}  # id(model) -> (model kept alive, file)
         self._current: dict[str, dict] = {}
-        self.procs: Optional[GraphProcesses] = None
-        self.client: Optional[GraphClient] = None
+        self.procs: GraphProcesses | None = None
+        self.client: GraphClient | None = None
         self.calls = 0
         self.episodes = 0
         self.steps = 0
@@ -66,7 +65,7 @@ class GraphArchitecture:
         self.progress = None  # a tqdm bar counting episodes, if set
 
     # -- graph lifetime ---------------------------------------------------------------------------
-    def start(self) -> "GraphArchitecture":
+    def start(self) -> GraphArchitecture:
         os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
         vfile = self._model_file(self.visual.model, "visual")
         mfile = self._model_file(self.motor.model, "motor")
@@ -119,7 +118,7 @@ class GraphArchitecture:
                 signal.signal(signal.SIGINT, old)
         return codes
 
-    def __enter__(self) -> "GraphArchitecture":
+    def __enter__(self) -> GraphArchitecture:
         return self.start()
 
     def __exit__(self, *exc) -> None:
@@ -143,7 +142,7 @@ class GraphArchitecture:
         self._current[node].update(changed)
 
     def run(self, visual: PCRNN, motor: PCRNN, arm: Arm, labels: np.ndarray, settings: EpisodeSettings,
-            episodes: Optional[Sequence[int]] = None) -> Trace:
+            episodes: Sequence[int] | None = None) -> Trace:
         if self.client is None:
             raise RuntimeError("start() the graph before running episodes through it")
         expected = self.motor.arm.to_dict() if self.motor.arm else None

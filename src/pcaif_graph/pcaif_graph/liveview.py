@@ -7,12 +7,11 @@ from __future__ import annotations
 
 import importlib.util
 
-from pcaif_ros import topics
-from pcaif_viz.defaults import DEFAULT_HOST, DEFAULT_PORT
-
 from pcaif_graph.client import GraphClient
 from pcaif_graph.observer import start_observer
 from pcaif_graph.processes import BRIDGE, GraphError, GraphProcesses, node_command
+from pcaif_ros import topics
+from pcaif_viz.defaults import DEFAULT_HOST, DEFAULT_PORT
 
 __all__ = ["start_bridge"]
 

@@ -6,13 +6,12 @@ from __future__ import annotations
 
 import os
 import time
-from typing import Sequence
-
-from pcaif_ros import topics
+from collections.abc import Sequence
 
 from pcaif_graph.client import GraphClient
 from pcaif_graph.preflight import DISCOVERY_WAIT
 from pcaif_graph.processes import OBSERVER_NODES, GraphError
+from pcaif_ros import topics
 
 __all__ = ["NAMESPACE_IN_USE", "NamespaceInUse", "graph_in_namespace", "refuse_if_in_use", "DISCOVERY_WAIT"]
 

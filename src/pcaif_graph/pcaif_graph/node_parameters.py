@@ -5,7 +5,8 @@ range, choices) with the node's own reason (:func:`pcaif_model.parameters.check_
 
 from __future__ import annotations
 
-from typing import Any, Mapping
+from collections.abc import Mapping
+from typing import Any
 
 from aif_controller_node.parameters import AIFControllerParameters
 from arm_sim_node.parameters import ArmSimParameters

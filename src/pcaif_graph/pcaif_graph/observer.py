@@ -6,7 +6,7 @@ is stopped after the nodes (so it gets their last ones too)."""
 from __future__ import annotations
 
 import time
-from typing import Sequence
+from collections.abc import Sequence
 
 from pcaif_graph.client import GraphClient
 from pcaif_graph.processes import GraphError, GraphProcesses

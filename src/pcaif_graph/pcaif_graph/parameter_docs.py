@@ -11,9 +11,8 @@ from typing import Any
 
 import yaml
 
-from pcaif_model.parameters import Spec, specs
-
 from pcaif_graph.node_parameters import NODE_PARAMETERS
+from pcaif_model.parameters import Spec, specs
 
 __all__ = ["config_yaml", "markdown_table", "markdown_tables", "config_path", "readme_with_tables",
            "BEGIN", "END", "generated_files"]

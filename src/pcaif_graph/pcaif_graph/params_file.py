@@ -3,8 +3,8 @@ user's file that apply to each node."""
 
 from __future__ import annotations
 
+from collections.abc import Collection, Mapping
 from pathlib import Path
-from typing import Collection, Mapping, Optional
 
 import yaml
 
@@ -28,7 +28,7 @@ class _NoAliasDumper(yaml.SafeDumper):
         return True
 
 
-def merge_user_params(path: Optional[str], declared: Mapping[str, Collection[str]]) -> dict[str, dict]:
+def merge_user_params(path: str | None, declared: Mapping[str, Collection[str]]) -> dict[str, dict]:
     """Sections of a user params file applying to each node of ``declared`` (node -> the names of
     its parameters): '/**', then 'name', '/**/name', '/<ns>/name' (later ones win). A '/**' value
     goes to the nodes that declare it. Refused (ValueError naming the closest valid name): a section

@@ -12,14 +12,14 @@ import sys
 import tempfile
 import time
 import uuid
+from collections.abc import Sequence
 from pathlib import Path
-from typing import IO, Optional, Sequence
+from typing import IO
 
+from pcaif_graph.params_file import write_params
 from pcaif_ros import topics
 from pcaif_ros.dds_profile import with_dds_profile
 from pcaif_ros.lifetime import adopt
-
-from pcaif_graph.params_file import write_params
 
 __all__ = ["NODES", "RECORDER", "BRIDGE", "EPISODE_SERVER", "OBSERVER_NODES", "GraphError", "NodeDied", "project_root", "install_dir", "install_env", "node_command",
            "stale_install", "GraphProcesses"]
@@ -68,7 +68,7 @@ def _site_packages(prefix: Path) -> list[str]:
     return [str(p) for p in sorted(prefix.glob("lib/python3*/site-packages"))]
 
 
-def install_env(env: Optional[dict] = None) -> dict:
+def install_env(env: dict | None = None) -> dict:
     """The environment of a sourced install space: AMENT_PREFIX_PATH and PYTHONPATH of every package."""
     env = dict(os.environ if env is None else env)
     inst = install_dir()
@@ -81,7 +81,7 @@ def install_env(env: Optional[dict] = None) -> dict:
     return env
 
 
-def node_command(package: str, executable: str, module: Optional[str] = None, prefer_install: bool = True) -> tuple[list[str], str]:
+def node_command(package: str, executable: str, module: str | None = None, prefer_install: bool = True) -> tuple[list[str], str]:
     """(argv, where) to start an executable: the install space's lib/<package>/<executable>, else
     ``python -m``."""
     exe = install_dir() / package / "lib" / package / executable
@@ -115,9 +115,9 @@ class GraphProcesses:
     :class:`~pcaif_graph.client.GraphClient`); "" makes nodes that accept any runner."""
 
     def __init__(self, params: dict[str, dict], namespace: str = topics.DEFAULT_NAMESPACE,
-                 log_dir: Optional[Path] = None, prefer_install: bool = True, env: Optional[dict] = None,
-                 nodes: Optional[Sequence[str]] = None, domain_id: Optional[int] = None,
-                 run_id: Optional[str] = None) -> None:
+                 log_dir: Path | None = None, prefer_install: bool = True, env: dict | None = None,
+                 nodes: Sequence[str] | None = None, domain_id: int | None = None,
+                 run_id: str | None = None) -> None:
         self.namespace = "/" + namespace.strip("/")
         self.log_dir = Path(log_dir or tempfile.mkdtemp(prefix="pcaif_graph_"))
         self.log_dir.mkdir(parents=True, exist_ok=True)
@@ -145,7 +145,7 @@ class GraphProcesses:
 
     def start_process(self, name: str, argv: list[str], where: str = "", stop_last: bool = False) -> subprocess.Popen:
         """Start one more process of the graph; ``stop_last``: stop it after all the others (see :meth:`stop`)."""
-        log = open(self.log_dir / f"{name}.log", "wb")
+        log = open(self.log_dir / f"{name}.log", "wb")  # open while the process runs: closed by stop()  # noqa: SIM115
         self._logs[name] = log
         adopt(self.env)  # it ends with the process that starts it, even if that one is killed
         p = subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT, env=self.env, start_new_session=True)

@@ -4,21 +4,20 @@ graph, subscribed to the graph's topics before the first episode."""
 from __future__ import annotations
 
 import importlib.util
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Optional, Sequence
-
-from pcaif_ros import topics
 
 from pcaif_graph.client import GraphClient
 from pcaif_graph.observer import start_observer
 from pcaif_graph.params_file import write_params
 from pcaif_graph.processes import RECORDER, GraphError, GraphProcesses, node_command
+from pcaif_ros import topics
 
 __all__ = ["start_recorder"]
 
 
-def start_recorder(procs: GraphProcesses, client: "GraphClient", bag: str, namespace: str, prefer_install: bool,
-                   keys: Optional[Sequence[str]] = None) -> None:
+def start_recorder(procs: GraphProcesses, client: GraphClient, bag: str, namespace: str, prefer_install: bool,
+                   keys: Sequence[str] | None = None) -> None:
     """Start the pcaif_bag recorder as one more process of the graph, recording the graph's topics
     (``keys``: only these topic keys) into the new rosbag2 folder ``bag`` (MCAP), and wait until
     it has subscribed to all of them."""

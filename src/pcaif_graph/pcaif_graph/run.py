@@ -13,20 +13,22 @@ import time
 
 import numpy as np
 
-from pcaif_model.recognition import first_right_step
-from pcaif_model.jsonio import write_json
-from pcaif_ros import topics
-from pcaif_ros.status import StatusEvent
-
 from pcaif_graph.client import GraphClient
 from pcaif_graph.liveview import start_bridge
-from pcaif_graph.namespace_guard import NAMESPACE_IN_USE, NamespaceInUse, refuse_if_in_use
+from pcaif_graph.namespace_guard import (
+    NAMESPACE_IN_USE,
+    NamespaceInUse,
+    refuse_if_in_use,
+)
 from pcaif_graph.preflight import check_outputs
 from pcaif_graph.processes import GraphError, GraphProcesses, NodeDied, stale_install
 from pcaif_graph.recording import start_recorder
 from pcaif_graph.run_parameters import build_params, read_model, split_nodes
 from pcaif_graph.writer import LetterWriter, start_episode_server
-
+from pcaif_model.jsonio import write_json
+from pcaif_model.recognition import first_right_step
+from pcaif_ros import topics
+from pcaif_ros.status import StatusEvent
 
 __all__ = ["build_params", "summarise", "run_graph", "split_nodes"]
 

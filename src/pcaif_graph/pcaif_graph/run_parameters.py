@@ -13,14 +13,13 @@ from pathlib import Path
 
 import yaml
 
+from pcaif_graph.node_parameters import check_name, check_parameter, node_specs
+from pcaif_graph.params_file import merge_user_params
+from pcaif_graph.processes import NODES
 from pcaif_model.data import ALPHABET
 from pcaif_model.models import ModelFile, load_model
 from pcaif_model.paths import default_model
 from pcaif_ros.node_parameters import NODE_PARAMETERS_OF_RCLPY
-
-from pcaif_graph.node_parameters import check_name, check_parameter, node_specs
-from pcaif_graph.params_file import merge_user_params
-from pcaif_graph.processes import NODES
 
 __all__ = ["build_params", "split_nodes", "read_model"]
 

@@ -4,17 +4,22 @@ the graph, and the action client through which ``pcaif graph run`` writes each l
 from __future__ import annotations
 
 import time
-from typing import TYPE_CHECKING, Callable, Optional
+from collections.abc import Callable
+from typing import TYPE_CHECKING
 
-from pcaif_interfaces.action import WriteLetter
 from rclpy.action import ActionClient
-
-from pcaif_ros import topics
-from pcaif_ros.qos import FEEDBACK_QOS
 
 from pcaif_graph.episode_server import ACTION_NAME, EpisodeServer
 from pcaif_graph.observer import start_observer
-from pcaif_graph.processes import EPISODE_SERVER, GraphError, GraphProcesses, node_command
+from pcaif_graph.processes import (
+    EPISODE_SERVER,
+    GraphError,
+    GraphProcesses,
+    node_command,
+)
+from pcaif_interfaces.action import WriteLetter
+from pcaif_ros import topics
+from pcaif_ros.qos import FEEDBACK_QOS
 
 if TYPE_CHECKING:
     from pcaif_graph.client import GraphClient
@@ -25,7 +30,7 @@ __all__ = ["LetterWriter", "start_episode_server"]
 SERVER_READS = ("begin", "status", "error_sq", "c_v")
 
 
-def start_episode_server(procs: GraphProcesses, client: "GraphClient", letters: str, prefer_install: bool,
+def start_episode_server(procs: GraphProcesses, client: GraphClient, letters: str, prefer_install: bool,
                          timeout: float = 30.0) -> None:
     """Start the episode server beside the nodes (same namespace and run id; goals for a letter
     outside ``letters`` are refused) and wait until it reads the graph and serves ``write``."""
@@ -41,7 +46,7 @@ def start_episode_server(procs: GraphProcesses, client: "GraphClient", letters: 
 class LetterWriter:
     """An action client of ``<namespace>/write`` on the runner's node: one goal at a time."""
 
-    def __init__(self, client: "GraphClient") -> None:
+    def __init__(self, client: GraphClient) -> None:
         self.client = client
         self.action = ActionClient(client.node, WriteLetter, ACTION_NAME, feedback_sub_qos_profile=FEEDBACK_QOS)
         self._goal = None  # the send_goal future
@@ -49,7 +54,7 @@ class LetterWriter:
         self.feedback: list = []  # feedback of the running goal
         self.status = 0  # the last goal's final GoalStatus (0: unknown / not finished)
 
-    def wait_ready(self, procs: Optional[GraphProcesses], timeout: float = 30.0) -> None:
+    def wait_ready(self, procs: GraphProcesses | None, timeout: float = 30.0) -> None:
         deadline = time.monotonic() + timeout
         while not self.action.server_is_ready():
             if procs is not None:
@@ -59,8 +64,8 @@ class LetterWriter:
                                  f"{timeout} s")
             self.client.spin_for(0.05)
 
-    def send(self, letter: str, index: Optional[int], steps: int, recognise: bool = False,
-             on_feedback: Optional[Callable] = None) -> None:
+    def send(self, letter: str, index: int | None, steps: int, recognise: bool = False,
+             on_feedback: Callable | None = None) -> None:
         goal = WriteLetter.Goal(letter=letter, steps=int(steps), episode=-1 if index is None else int(index),
                                 recognise=recognise)
         self.feedback, self.status = [], 0
@@ -72,7 +77,7 @@ class LetterWriter:
 
         self._goal, self._result = self.action.send_goal_async(goal, feedback_callback=keep), None
 
-    def poll(self) -> Optional[WriteLetter.Result]:
+    def poll(self) -> WriteLetter.Result | None:
         """The goal's result once it has one (None before); spin the client's executor meanwhile."""
         if self._goal is None or not self._goal.done():
             return None
@@ -93,7 +98,7 @@ class LetterWriter:
             raise GraphError("no goal has been accepted yet")
         self._goal.result().cancel_goal_async()
 
-    def wait(self, timeout: float) -> Optional[WriteLetter.Result]:
+    def wait(self, timeout: float) -> WriteLetter.Result | None:
         """The result within ``timeout`` s (None if it did not come)."""
         deadline = time.monotonic() + timeout
         while True:

@@ -6,8 +6,19 @@ for the step protocol that the ROS nodes share.
 """
 
 from pcaif_model.arm import Arm, ArmConfig
-from pcaif_model.controller import ActiveInferenceController, ControllerConfig, ControlOutput
-from pcaif_model.episode import ArmSimulator, EpisodeRunner, PCRNNUnit, PerturbationConfig, ReplayUnit, Trace
+from pcaif_model.controller import (
+    ActiveInferenceController,
+    ControllerConfig,
+    ControlOutput,
+)
+from pcaif_model.episode import (
+    ArmSimulator,
+    EpisodeRunner,
+    PCRNNUnit,
+    PerturbationConfig,
+    ReplayUnit,
+    Trace,
+)
 from pcaif_model.learning import LearningRates, LocalLearner
 from pcaif_model.models import ModelFile, load_model, save_model
 from pcaif_model.pcrnn import PCRNN

@@ -12,9 +12,8 @@ f(0) = (0, 0), where every letter starts. (The paper's text gives the base as (�
 
 from __future__ import annotations
 
-from typing import Any, Literal, Optional, cast, overload
-
 from dataclasses import dataclass, field
+from typing import Any, Literal, cast, overload
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -127,19 +126,19 @@ class Arm:
     @overload
     def forward_and_jacobian(self, m: np.ndarray, jacobian: Literal[False]) -> tuple[np.ndarray, None]: ...
 
-    def forward_and_jacobian(self, m: np.ndarray, jacobian: bool = True) -> tuple[np.ndarray, Optional[np.ndarray]]:
+    def forward_and_jacobian(self, m: np.ndarray, jacobian: bool = True) -> tuple[np.ndarray, np.ndarray | None]:
         """f(m) (B, 2) and, if asked, ∂f/∂m (B, 2, J)."""
         m = check_array("motor command m", m, (None, self.n_joints))
         th = np.tanh(m)
         return self._pen(th, self.config.joint_scale * (1.0 - th**2) if jacobian else None)
 
-    def _pen(self, u: np.ndarray, dtheta: Optional[np.ndarray | float]) -> tuple[np.ndarray, Optional[np.ndarray]]:
+    def _pen(self, u: np.ndarray, dtheta: np.ndarray | float | None) -> tuple[np.ndarray, np.ndarray | None]:
         """The pen (B, 2) for squashed commands u = tanh m ∈ [−1, 1] and, unless ``dtheta`` is
         None, the Jacobian with respect to whatever θ was differentiated by: dθ/dm = s·(1 − u²)
         gives ∂f/∂m, s gives ∂f/∂u (B, 2, J)."""
         return self._pen_theta(self._offsets + self.config.joint_scale * u, dtheta)
 
-    def _pen_theta(self, theta: np.ndarray, dtheta: Optional[np.ndarray | float]) -> tuple[np.ndarray, Optional[np.ndarray]]:
+    def _pen_theta(self, theta: np.ndarray, dtheta: np.ndarray | float | None) -> tuple[np.ndarray, np.ndarray | None]:
         phi = theta @ self._cum
         cx = self._lengths * np.cos(phi)
         sy = self._lengths * np.sin(phi)

@@ -14,8 +14,9 @@ The error of f̂ is measured on held-out babbling commands (another seed): the m
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
-from typing import Any, Callable, Optional
+from typing import Any
 
 import numpy as np
 
@@ -62,8 +63,8 @@ def _velocity_sigma(cfg: BabblingConfig) -> float:
     return float(cfg.spread / np.sqrt(var_unit))
 
 
-def babbling_commands(cfg: BabblingConfig, n_joints: int, steps: Optional[int] = None,
-                      seed: Optional[int] = None) -> np.ndarray:
+def babbling_commands(cfg: BabblingConfig, n_joints: int, steps: int | None = None,
+                      seed: int | None = None) -> np.ndarray:
     """(steps, batch, J) smooth random commands (started at their stationary spread, so the
     first steps already explore)."""
     steps = cfg.steps if steps is None else steps
@@ -85,7 +86,7 @@ def forward_error(model: LearnedForwardModel, arm: Arm, commands: np.ndarray) ->
 
 
 def babble(model: LearnedForwardModel, arm: Arm, cfg: BabblingConfig,
-           progress: Optional[Callable[[int, float], None]] = None) -> dict[str, Any]:
+           progress: Callable[[int, float], None] | None = None) -> dict[str, Any]:
     """Train ``model`` in place by babbling with ``arm``; returns the babbling curve (held-out
     error every ``eval_every`` steps, step 0 included) and the config."""
     if model.n_joints != arm.n_joints:

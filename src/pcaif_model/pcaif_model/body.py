@@ -18,7 +18,7 @@ f(θ) the moment it is commanded), so its numbers are the kinematic arm's to the
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Optional, Protocol
+from typing import Protocol
 
 import numpy as np
 
@@ -68,7 +68,7 @@ def check_dt(dt: float) -> float:
     return dt
 
 
-def check_command(body: Body, theta: np.ndarray, batch: Optional[int]) -> tuple[np.ndarray, int]:
+def check_command(body: Body, theta: np.ndarray, batch: int | None) -> tuple[np.ndarray, int]:
     """θ (B, J) validated (shape, finite; B = ``batch`` unless None) and clamped into the body's joint
     ranges; with the number of values clamped."""
     theta = check_array("joint set-point theta", theta, (batch, len(body.joint_names)))
@@ -79,13 +79,13 @@ class KinematicBody:
     """The kinematic arm as a body: position = the set-point, pen = f(θ), both at once; the
     velocity is the set-point's change over dt, the effort 0."""
 
-    def __init__(self, arm: Optional[Arm] = None) -> None:
+    def __init__(self, arm: Arm | None = None) -> None:
         self.arm = Arm() if arm is None else arm
         self._names = default_joint_names(self.arm.n_joints)
         self._clamped = 0
         self._time = 0.0
-        self._position: Optional[np.ndarray] = None
-        self._target: Optional[np.ndarray] = None
+        self._position: np.ndarray | None = None
+        self._target: np.ndarray | None = None
 
     @property
     def joint_names(self) -> tuple[str, ...]:

@@ -19,7 +19,7 @@ runs unchanged). The runner tells it each new body state (:meth:`DynamicsForward
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Optional
+from typing import Any
 
 import numpy as np
 
@@ -49,7 +49,7 @@ class DynamicsConfig:
 class BodyDynamicsModel:
     """x̂ₜ₊₁ = A·xₜ + B·cₜ + b for one step period ``step_period`` (W = [A B b], (2J, 3J + 1))."""
 
-    def __init__(self, n_joints: int, step_period: float, weights: Optional[np.ndarray] = None) -> None:
+    def __init__(self, n_joints: int, step_period: float, weights: np.ndarray | None = None) -> None:
         self.n_joints = int(n_joints)
         self.step_period = check_dt(step_period)
         j = self.n_joints
@@ -81,7 +81,7 @@ class BodyDynamicsModel:
         return {"n_joints": self.n_joints, "step_period": self.step_period, "weights": self.w.tolist()}
 
 
-def babble_dynamics(body: Body, arm: Arm, step_period: float, config: Optional[DynamicsConfig] = None
+def babble_dynamics(body: Body, arm: Arm, step_period: float, config: DynamicsConfig | None = None
                     ) -> tuple[BodyDynamicsModel, dict[str, Any]]:
     """Learn the body's dynamics by motor babbling: ``config.babbling.batch`` bodies execute smooth
     random commands, one set-point per step period; the first half of the streams fits the model,
@@ -125,7 +125,7 @@ class DynamicsForwardModel:
             raise ValueError(f"a dynamics model of {dynamics.n_joints} joints for an arm of {arm.n_joints}")
         self.arm = arm
         self.dynamics = dynamics
-        self._x: Optional[np.ndarray] = None
+        self._x: np.ndarray | None = None
 
     @property
     def n_joints(self) -> int:

@@ -11,7 +11,6 @@ as the letter or longer.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Optional
 
 import numpy as np
 
@@ -44,7 +43,7 @@ class ContinuationSettings:
         check_positive_int("presentations", self.presentations)
 
 
-def style_of(mf: ModelFile, path: Optional[str] = None) -> StyleCauses:
+def style_of(mf: ModelFile, path: str | None = None) -> StyleCauses:
     """The model's style causes, or a clear error naming the file and how to make one."""
     if mf.style is None:
         where = f"the visual model {path}" if path else "this visual model"
@@ -54,7 +53,7 @@ def style_of(mf: ModelFile, path: Optional[str] = None) -> StyleCauses:
 
 
 def continue_letters(mf: ModelFile, prefix: np.ndarray, steps: int, settings: ContinuationSettings,
-                     labels: Optional[np.ndarray] = None, path: Optional[str] = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                     labels: np.ndarray | None = None, path: str | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Continuations (B, steps − t₀, k) of the prefixes (B, t₀, k) of letters of ``steps`` steps.
 
     ``labels`` (B,): the letters, told; None: each letter hypothesis is tried at its centre and

@@ -23,9 +23,8 @@ pull by w_m; with ``"fixed"`` they are only reported.
 from __future__ import annotations
 
 import math
-from typing import Optional, cast
-
 from dataclasses import dataclass, field
+from typing import cast
 
 import numpy as np
 
@@ -124,7 +123,7 @@ class ActiveInferenceController:
         """A new batch of episodes: the precisions start again from their prior."""
         self.precision.begin(batch)
 
-    def step(self, m: np.ndarray, o_v: np.ndarray, p: Optional[np.ndarray] = None) -> ControlOutput:
+    def step(self, m: np.ndarray, o_v: np.ndarray, p: np.ndarray | None = None) -> ControlOutput:
         """One control step for motor commands m (B, J), visual predictions oᵛ (B, 2) and the
         disturbance p (B, J) added to m (None: m is already disturbed, the motor error is 0)."""
         m = check_array("motor prediction m", m, (None, self.arm.n_joints))

@@ -14,9 +14,10 @@ cumulative sum, resample to T steps by index ⌊t·L/T⌋, keep x and y, divide 
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Optional, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -100,7 +101,7 @@ def default_data_candidates() -> list[Path]:
     return unique
 
 
-def resolve_data_path(path: Optional[str | os.PathLike[str]] = None) -> Path:
+def resolve_data_path(path: str | os.PathLike[str] | None = None) -> Path:
     """The data file: ``path``, else $PCAIF_DATA, else the first default candidate that exists."""
     if path is not None:
         p = Path(path)
@@ -132,14 +133,14 @@ def _cells(x: Any) -> list[np.ndarray]:
     return [np.asarray(a, dtype=np.float64) for a in arr]
 
 
-def load_character_trajectories(path: Optional[str | os.PathLike[str]] = None) -> CharacterDataset:
+def load_character_trajectories(path: str | os.PathLike[str] | None = None) -> CharacterDataset:
     """Read the data set (either layout); errors name the file and what is wrong with it."""
     import scipy.io  # lazy: scipy only for the .mat file layout
 
     p = resolve_data_path(path)
     try:
         mat = scipy.io.loadmat(p, squeeze_me=False, struct_as_record=True)
-    except Exception as exc:  # scipy raises several types for corrupt files
+    except Exception as exc:  # scipy raises several types for corrupt files  # noqa: BLE001
         raise DataError(f"cannot read {p} as a MATLAB file ({type(exc).__name__}: {exc})") from None
     keys = sorted(k for k in mat if not k.startswith("__"))
     try:
@@ -181,7 +182,7 @@ def letter_split(
     letters: Sequence[str],
     n_train: int = 20,
     n_test: int = 20,
-    seed: Optional[int] = None,
+    seed: int | None = None,
     pre: Preprocessing = Preprocessing(),
 ) -> LetterSplit:
     """Per letter, ``n_train`` training and ``n_test`` test trajectories.

@@ -20,7 +20,7 @@ protocol as an in-process loop over a batch.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Optional
+from typing import Any
 
 import numpy as np
 
@@ -28,10 +28,15 @@ from pcaif_model.arm import Arm
 from pcaif_model.body_dynamics import DynamicsForwardModel
 from pcaif_model.controller import ActiveInferenceController
 from pcaif_model.forward_model import LearnedForwardModel
-from pcaif_model.sensing import SensoryChannel
 from pcaif_model.learning import LocalLearner
-from pcaif_model.pcrnn import PCRNN, Posterior, Prior, PCRNNState, check_rate
-from pcaif_model.plant import DEFAULT_STEP_PERIOD, ArmSimulator, PerturbationConfig, perturbation_noise
+from pcaif_model.pcrnn import PCRNN, PCRNNState, Posterior, Prior, check_rate
+from pcaif_model.plant import (
+    DEFAULT_STEP_PERIOD,
+    ArmSimulator,
+    PerturbationConfig,
+    perturbation_noise,
+)
+from pcaif_model.sensing import SensoryChannel
 from pcaif_model.validation import check_array
 
 __all__ = [
@@ -59,16 +64,16 @@ class PCRNNUnit:
         alpha_h: float = 0.0,
         alpha_c: float = 0.0,
         project: bool = False,
-        learner: Optional[LocalLearner] = None,
+        learner: LocalLearner | None = None,
     ) -> None:
         self.model = model
         self.alpha_h = check_rate("alpha_h", alpha_h)
         self.alpha_c = check_rate("alpha_c", alpha_c)
         self.project = bool(project)
         self.learner = learner
-        self.state: Optional[PCRNNState] = None
-        self.prior_: Optional[Prior] = None
-        self.post_: Optional[Posterior] = None
+        self.state: PCRNNState | None = None
+        self.prior_: Prior | None = None
+        self.post_: Posterior | None = None
 
     def reset(self, causes: np.ndarray) -> None:
         """Start an episode with causes c₋₁ (B, p); pending learning of a previous one is dropped."""
@@ -92,7 +97,7 @@ class PCRNNUnit:
         self.prior_ = self.model.prior(self.state)
         return self.prior_.x
 
-    def correct(self, target: Optional[np.ndarray]) -> Posterior:
+    def correct(self, target: np.ndarray | None) -> Posterior:
         """Posterior of the current step towards ``target`` (None: free run), then advance."""
         if self.prior_ is None:
             raise RuntimeError("correct() before predict()")
@@ -132,7 +137,7 @@ class ReplayUnit:
             raise ValueError(f"the replayed stream has only {self.outputs.shape[1]} steps")
         return self.outputs[:, self._t]
 
-    def correct(self, target: Optional[np.ndarray]) -> Posterior:
+    def correct(self, target: np.ndarray | None) -> Posterior:
         x = self.outputs[:, self._t]
         self._t += 1
         eps = None if target is None else x - target
@@ -183,10 +188,10 @@ class EpisodeRunner:
         visual: PCRNNUnit | ReplayUnit,
         motor: PCRNNUnit,
         controller: ActiveInferenceController,
-        plant: Optional[ArmSimulator] = None,
-        forward_learner: Optional[LearnedForwardModel] = None,
-        sensing: Optional[SensoryChannel] = None,
-        dynamics: Optional[DynamicsForwardModel] = None,
+        plant: ArmSimulator | None = None,
+        forward_learner: LearnedForwardModel | None = None,
+        sensing: SensoryChannel | None = None,
+        dynamics: DynamicsForwardModel | None = None,
     ) -> None:
         """``forward_learner``: a learned forward model that takes one SGD step per step from the
         executed command and the pen the plant reports (the controller's f̂, adapting online).
@@ -215,8 +220,8 @@ class EpisodeRunner:
         causes_v: np.ndarray,
         causes_m: np.ndarray,
         steps: int = 60,
-        episodes: Optional[list[int]] = None,
-        teacher: Optional[np.ndarray] = None,
+        episodes: list[int] | None = None,
+        teacher: np.ndarray | None = None,
         record: bool = True,
     ) -> Trace:
         """Run one episode per row of the causes; ``teacher`` (B, T, 2), if given, replaces oᵐ

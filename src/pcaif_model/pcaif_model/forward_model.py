@@ -25,7 +25,7 @@ import enum
 import os
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
-from typing import Any, Optional, Protocol
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -107,8 +107,8 @@ class ForwardModelConfig:
 class LearnedForwardModel:
     """f̂ and its Jacobian; :meth:`learn` takes one SGD step from observed (command, pen) pairs."""
 
-    def __init__(self, config: Optional[ForwardModelConfig] = None,
-                 weights: Optional[dict[str, np.ndarray]] = None) -> None:
+    def __init__(self, config: ForwardModelConfig | None = None,
+                 weights: dict[str, np.ndarray] | None = None) -> None:
         config = ForwardModelConfig() if config is None else config
         self.config = config
         j, h = config.n_joints, config.n_hidden
@@ -128,7 +128,7 @@ class LearnedForwardModel:
     def n_joints(self) -> int:
         return self.config.n_joints
 
-    def copy(self, lr: Optional[float] = None) -> LearnedForwardModel:
+    def copy(self, lr: float | None = None) -> LearnedForwardModel:
         """An independent copy (with another online learning rate ``lr``, if given)."""
         config = self.config if lr is None else replace(self.config, lr=lr)
         out = LearnedForwardModel(config, self.w)
@@ -146,7 +146,7 @@ class LearnedForwardModel:
         jac = np.einsum("oh,bh,hj->boj", self.w["w2"], 1.0 - h**2, self.w["w1"])
         return y, jac
 
-    def learn(self, u: np.ndarray, pen: np.ndarray, lr: Optional[float] = None) -> float:
+    def learn(self, u: np.ndarray, pen: np.ndarray, lr: float | None = None) -> float:
         """One SGD step on the mean over the batch of ½‖f̂(uᵦ) − penᵦ‖²; returns that loss
         (before the step). ``lr`` overrides the config's."""
         u = check_array("executed command u", u, (None, self.n_joints))

@@ -5,14 +5,14 @@ from __future__ import annotations
 import json
 import os
 from pathlib import Path
-from typing import Any, Optional
+from typing import Any
 
 import numpy as np
 
 __all__ = ["write_json"]
 
 
-def write_json(path: Optional[str | os.PathLike[str]], payload: dict[str, Any]) -> None:
+def write_json(path: str | os.PathLike[str] | None, payload: dict[str, Any]) -> None:
     """Write ``payload`` as JSON atomically (no half-written metrics file)."""
     if not path:
         return

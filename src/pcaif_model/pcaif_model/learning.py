@@ -19,7 +19,7 @@ Both call :func:`local_gradients` on rows of per-step terms: one code path.
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
-from typing import Any, Literal, Optional
+from typing import Any, Literal
 
 import numpy as np
 
@@ -44,10 +44,10 @@ class LearningRates:
             object.__setattr__(self, name, check_rate(name, getattr(self, name)))
 
     @classmethod
-    def uniform(cls, lr_out: float, lr_rec: float) -> "LearningRates":
+    def uniform(cls, lr_out: float, lr_rec: float) -> LearningRates:
         return cls(lr_out=lr_out, lr_p=lr_rec, lr_f=lr_rec, lr_c=lr_rec)
 
-    def scaled(self, out_factor: float = 1.0, rec_factor: float = 1.0) -> "LearningRates":
+    def scaled(self, out_factor: float = 1.0, rec_factor: float = 1.0) -> LearningRates:
         return replace(
             self,
             lr_out=self.lr_out * out_factor,
@@ -61,7 +61,7 @@ def local_gradients(
     model: PCRNN,
     tanh_h: np.ndarray,
     eps: np.ndarray,
-    rec: Optional[tuple[Any, ...]],  # arrays; the last (a ⊙ g) may be None
+    rec: tuple[Any, ...] | None,  # arrays; the last (a ⊙ g) may be None
 ) -> tuple[dict[str, np.ndarray], int, int]:
     """Sums over rows of the four rules' terms (before the −λ factor), and the row counts.
 

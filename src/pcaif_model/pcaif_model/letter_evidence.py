@@ -13,7 +13,8 @@ network's hypotheses, :mod:`pcaif_model.recognition`, and the template with no n
 
 from __future__ import annotations
 
-from typing import Sequence, cast
+from collections.abc import Sequence
+from typing import cast
 
 import numpy as np
 

@@ -11,15 +11,15 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Optional
+from typing import Any
 
 import numpy as np
 
 from pcaif_model.arm import ArmConfig
-from pcaif_model.preprocessing import Preprocessing
 from pcaif_model.npzfile import read_npz, write_npz
 from pcaif_model.pcrnn import PCRNN
 from pcaif_model.pcrnn_parameters import PCRNNConfig, PCRNNWeights
+from pcaif_model.preprocessing import Preprocessing
 from pcaif_model.recognition import RecognitionCalibration
 from pcaif_model.style import StyleCauses
 
@@ -41,10 +41,10 @@ class ModelFile:
     kind: str
     letters: tuple[str, ...]
     preprocessing: Preprocessing = field(default_factory=Preprocessing)
-    arm: Optional[ArmConfig] = None
+    arm: ArmConfig | None = None
     info: dict[str, Any] = field(default_factory=dict[str, Any])  # training metadata (command, seed, metrics)
-    recognition: Optional[RecognitionCalibration] = None  # visual models: how they recognise letters
-    style: Optional[StyleCauses] = None  # visual models trained with style causes: one per training trajectory
+    recognition: RecognitionCalibration | None = None  # visual models: how they recognise letters
+    style: StyleCauses | None = None  # visual models trained with style causes: one per training trajectory
 
     def label(self, letter: str) -> int:
         """Index of ``letter`` among the model's causes."""
@@ -83,7 +83,7 @@ def save_model(path: str | os.PathLike[str], mf: ModelFile) -> Path:
     return write_npz(path, meta, arrays)
 
 
-def load_model(path: str | os.PathLike[str], kind: Optional[str] = None) -> ModelFile:
+def load_model(path: str | os.PathLike[str], kind: str | None = None) -> ModelFile:
     """Read a model file; ``kind`` checks it is a visual or a motor model."""
     path = Path(path)
     arrays, meta = read_npz(path, ModelFileError, "model")

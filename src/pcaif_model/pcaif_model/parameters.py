@@ -20,8 +20,9 @@ import dataclasses
 import difflib
 import enum
 import math
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
-from typing import Any, Iterable, Optional, Sequence
+from typing import Any
 
 __all__ = ["Range", "Spec", "parameter", "like", "specs", "spec_of", "check_value", "closest", "KINDS"]
 
@@ -36,11 +37,11 @@ class Range:
     episodes (``ros2 param set``); read-only after start-up otherwise."""
 
     description: str
-    lo: Optional[float] = None
-    hi: Optional[float] = None
+    lo: float | None = None
+    hi: float | None = None
     open_low: bool = False
     choices: tuple[str, ...] = ()
-    length: Optional[int] = None
+    length: int | None = None
     dynamic: bool = False
 
 
@@ -76,16 +77,16 @@ class Spec:
         return ""
 
 
-def _num(x: Optional[float]) -> str:
+def _num(x: float | None) -> str:
     return "" if x is None else f"{x:g}"
 
 
-def _int(x: Optional[float]) -> str:
+def _int(x: float | None) -> str:
     return "" if x is None else str(int(x))
 
 
-def parameter(default: Any, description: str, *, lo: Optional[float] = None, hi: Optional[float] = None,
-              open_low: bool = False, choices: Sequence[str] = (), length: Optional[int] = None,
+def parameter(default: Any, description: str, *, lo: float | None = None, hi: float | None = None,
+              open_low: bool = False, choices: Sequence[str] = (), length: int | None = None,
               dynamic: bool = False) -> Any:
     """A dataclass field with its default, range and description. An enum default takes its
     members' values as ``choices``; numbers need ``lo`` and ``hi``."""

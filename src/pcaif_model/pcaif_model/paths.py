@@ -8,8 +8,8 @@ are ``$PCAIF_MODELS_DIR``, else the root's ``models/``, else ``./models``."""
 from __future__ import annotations
 
 import os
+from collections.abc import Iterable
 from pathlib import Path
-from typing import Iterable, Optional
 
 __all__ = ["repo_root", "models_dir", "default_model", "SHIPPED", "SHIPPED_ALPHABET", "SHIPPED_LETTERS",
            "MODELS_ENV"]
@@ -24,7 +24,7 @@ def _is_root(d: Path) -> bool:
     return (d / "scripts" / "setup.sh").is_file() and (d / "src").is_dir()
 
 
-def repo_root() -> Optional[Path]:
+def repo_root() -> Path | None:
     """The clone this package runs from, or None (an installed copy outside any clone)."""
     for start in (Path(__file__).resolve().parent, Path.cwd()):
         for d in (start, *start.parents):
@@ -41,7 +41,7 @@ def models_dir() -> Path:
     return (root if root is not None else Path.cwd()) / "models"
 
 
-def default_model(kind: str, letters: Optional[Iterable[str]] = None) -> Path:
+def default_model(kind: str, letters: Iterable[str] | None = None) -> Path:
     """The shipped model of ``kind``: the a, b, c model, or the 20-letter one when ``letters``
     are not all among a, b, c."""
     if letters is not None and not set(letters) <= set(SHIPPED_LETTERS):

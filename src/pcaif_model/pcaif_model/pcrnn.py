@@ -37,7 +37,7 @@ and the causes and the recurrent weights are not updated at that step.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Optional, cast
+from typing import cast
 
 import numpy as np
 
@@ -76,16 +76,16 @@ class Prior:
     x: np.ndarray  # xₜ = W_outᵀ tanh hₜ (B, k)
     c_prev: np.ndarray  # cₜ₋₁ (B, p)
     g_prev: np.ndarray  # W_cᵀ cₜ₋₁ (B, d), the cause gain of the factors
-    tanh_h_prev: Optional[np.ndarray]  # tanh h*ₜ₋₁ (B, n)
-    a_prev: Optional[np.ndarray]  # W_pᵀ tanh h*ₜ₋₁ (B, d)
-    u_prev: Optional[np.ndarray] = None  # (W_pᵀ tanh h*ₜ₋₁) ⊙ (W_cᵀ cₜ₋₁), the factors' input (B, d)
+    tanh_h_prev: np.ndarray | None  # tanh h*ₜ₋₁ (B, n)
+    a_prev: np.ndarray | None  # W_pᵀ tanh h*ₜ₋₁ (B, d)
+    u_prev: np.ndarray | None = None  # (W_pᵀ tanh h*ₜ₋₁) ⊙ (W_cᵀ cₜ₋₁), the factors' input (B, d)
 
 
 @dataclass
 class Posterior:
     """Bottom-up pass of step t. ``eps`` is None when there was no target (free run)."""
 
-    eps: Optional[np.ndarray]  # εₜ (B, k)
+    eps: np.ndarray | None  # εₜ (B, k)
     h: np.ndarray  # h*ₜ (B, n)
     eps_h: np.ndarray  # ε'ₜ = hₜ − h*ₜ (B, n)
     c: np.ndarray  # cₜ (B, p)
@@ -113,7 +113,7 @@ class PCRNN:
         self.config = config
         self.weights = weights
         self._derived_cache: dict[str, tuple[np.ndarray, np.ndarray]] = {}
-        self._wc_cache: tuple[Optional[np.ndarray], Optional[np.ndarray], Optional[np.ndarray]] = (None, None, None)
+        self._wc_cache: tuple[np.ndarray | None, np.ndarray | None, np.ndarray | None] = (None, None, None)
 
     def _derived(self, name: str) -> np.ndarray:
         """A contiguous matrix derived from one weight, recomputed only when that weight is
@@ -142,7 +142,7 @@ class PCRNN:
         """The precision every step computes in: that of the weights (float64 unless cast)."""
         return self.weights.w_out.dtype
 
-    def astype(self, dtype: np.dtype | type) -> "PCRNN":
+    def astype(self, dtype: np.dtype | type) -> PCRNN:
         """A copy of this PC-RNN computing in ``dtype`` (np.float32 or np.float64). States,
         causes and targets given to it are cast to that precision."""
         if np.dtype(dtype) not in (np.dtype(np.float32), np.dtype(np.float64)):
@@ -150,7 +150,7 @@ class PCRNN:
         return PCRNN(self.config, self.weights.astype(dtype))
 
     @classmethod
-    def random(cls, config: PCRNNConfig, seed: int | np.random.Generator = 0) -> "PCRNN":
+    def random(cls, config: PCRNNConfig, seed: int | np.random.Generator = 0) -> PCRNN:
         rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
         return cls(config, PCRNNWeights.initialise(config, rng))
 
@@ -203,7 +203,7 @@ class PCRNN:
     def posterior(
         self,
         prior: Prior,
-        target: Optional[np.ndarray],
+        target: np.ndarray | None,
         alpha_h: float,
         alpha_c: float = 0.0,
         project: bool = False,

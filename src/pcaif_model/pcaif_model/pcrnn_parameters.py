@@ -93,7 +93,7 @@ class PCRNNWeights:
         object.__setattr__(self, name, arr)
 
     @classmethod
-    def initialise(cls, config: PCRNNConfig, rng: np.random.Generator) -> "PCRNNWeights":
+    def initialise(cls, config: PCRNNConfig, rng: np.random.Generator) -> PCRNNWeights:
         """The notebook's initialisation (see docs): W_out ~ N(0,1)·5/n; W_p ~ N(0,1)·0.2/√d;
         W_f a copy of W_p; each of W_p, W_f then + N(0,1)/√d; W_c = d·softmax_d(0.5·N(0,1));
         h_init ~ N(0, 1)."""
@@ -119,10 +119,10 @@ class PCRNNWeights:
         if len(dtypes) > 1:
             raise ValueError(f"the weights mix precisions ({', '.join(sorted(dtypes))}): give them one dtype")
 
-    def copy(self) -> "PCRNNWeights":
+    def copy(self) -> PCRNNWeights:
         return PCRNNWeights(**{name: getattr(self, name) for name in self.NAMES})
 
-    def astype(self, dtype: np.dtype | type) -> "PCRNNWeights":
+    def astype(self, dtype: np.dtype | type) -> PCRNNWeights:
         """A copy in float32 or float64."""
         return PCRNNWeights(**{name: getattr(self, name).astype(dtype) for name in self.NAMES})
 

@@ -8,7 +8,6 @@ steps in-process.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Optional
 
 import numpy as np
 
@@ -67,8 +66,8 @@ class ArmSimulator:
     ``arm`` (rebuilt when ``arm`` is replaced). Each step sends θ = offset + s·tanh(u) and
     advances the body by ``step_period`` seconds (lockstep: the body's clock is the steps')."""
 
-    def __init__(self, arm: Arm, perturbation: Optional[PerturbationConfig] = None,
-                 body: Optional[Body] = None, step_period: float = DEFAULT_STEP_PERIOD) -> None:
+    def __init__(self, arm: Arm, perturbation: PerturbationConfig | None = None,
+                 body: Body | None = None, step_period: float = DEFAULT_STEP_PERIOD) -> None:
         self._own_body = body is None
         self.body: Body = KinematicBody(arm) if body is None else body
         if len(self.body.joint_names) != arm.n_joints:
@@ -76,8 +75,8 @@ class ArmSimulator:
         self._arm = arm
         self.perturbation = PerturbationConfig() if perturbation is None else perturbation
         self.step_period = check_dt(step_period)
-        self._noise: Optional[np.ndarray] = None
-        self.state: Optional[BodyState] = None
+        self._noise: np.ndarray | None = None
+        self.state: BodyState | None = None
 
     @property
     def arm(self) -> Arm:

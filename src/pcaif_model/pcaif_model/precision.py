@@ -34,8 +34,8 @@ The trust of step t comes from the errors of steps < t (the estimate before step
 from __future__ import annotations
 
 import enum
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Optional, Sequence
 
 import numpy as np
 
@@ -104,13 +104,13 @@ class PrecisionEstimator:
     ``components`` name the error's components in messages (default: their indices)."""
 
     def __init__(self, config: PrecisionConfig, name: str = "error",
-                 components: Optional[Sequence[str]] = None) -> None:
+                 components: Sequence[str] | None = None) -> None:
         self.config = config
         self.name = name
         self.components = tuple(components) if components is not None else None
         self._prior_sum = config.prior_weight * config.prior_variance  # ν₀·Σ₀
-        self._n: Optional[np.ndarray] = None  # (B, 1) effective count
-        self._s: Optional[np.ndarray] = None  # (B, D) weighted sum of squares
+        self._n: np.ndarray | None = None  # (B, 1) effective count
+        self._s: np.ndarray | None = None  # (B, D) weighted sum of squares
 
     def begin(self, batch: int, dim: int) -> None:
         """Start from the prior for ``batch`` rows of ``dim`` components."""
@@ -120,7 +120,7 @@ class PrecisionEstimator:
         self._s = np.zeros((batch, dim))
 
     @property
-    def batch(self) -> Optional[int]:
+    def batch(self) -> int | None:
         return None if self._n is None else self._n.shape[0]
 
     def variance(self) -> np.ndarray:
@@ -155,7 +155,7 @@ class PathwayPrecision:
     """The controller's three errors (sensory, visual, motor; x and y each: one estimator of the 6
     components of :data:`PRECISION_NAMES`) and the trust (w_v, w_m) they give the pathways."""
 
-    def __init__(self, config: Optional[PrecisionConfig] = None) -> None:
+    def __init__(self, config: PrecisionConfig | None = None) -> None:
         self.config = PrecisionConfig() if config is None else config
         self.estimator = PrecisionEstimator(self.config, "controller", PRECISION_NAMES)
 

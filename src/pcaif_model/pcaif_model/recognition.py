@@ -32,13 +32,22 @@ the visual ROS node alike; its prediction is the belief-weighted mixture of the 
 from __future__ import annotations
 
 import enum
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any, Optional, Sequence, cast
+from typing import Any, cast
 
 import numpy as np
 
 from pcaif_model.episode import PCRNNUnit
-from pcaif_model.letter_evidence import EARLY_FRACTIONS, VARIANCE_FLOOR, accuracy_at_steps, folds, free_energy, letter_variance, step_of
+from pcaif_model.letter_evidence import (
+    EARLY_FRACTIONS,
+    VARIANCE_FLOOR,
+    accuracy_at_steps,
+    folds,
+    free_energy,
+    letter_variance,
+    step_of,
+)
 from pcaif_model.pcrnn import PCRNN, Posterior, check_rate
 from pcaif_model.validation import check_array
 
@@ -85,7 +94,7 @@ class RecognitionCalibration:
             raise ValueError(f"recognition temperature must be > 0, got {self.temperature}")
 
     @classmethod
-    def unit(cls, n_causes: int, steps: int = 60, n_out: int = 2, alpha_h: float = 0.0) -> "RecognitionCalibration":
+    def unit(cls, n_causes: int, steps: int = 60, n_out: int = 2, alpha_h: float = 0.0) -> RecognitionCalibration:
         """Unit precision everywhere: plain sums of squared errors (a model without calibration)."""
         return cls(alpha_h=alpha_h, variance=np.ones((n_causes, steps, n_out)), info={"method": "unit precision"})
 
@@ -124,10 +133,10 @@ class HypothesisUnit:
         self.copies = PCRNNUnit(model, alpha_h=calibration.alpha_h, alpha_c=alpha_c, project=True)
         self.alpha_h, self.alpha_c, self.project = self.copies.alpha_h, self.copies.alpha_c, True
         self._eye = np.eye(model.config.n_causes, dtype=model.dtype)
-        self._x: Optional[np.ndarray] = None  # the copies' priors of the current step (B·p, k)
-        self._log_prior: Optional[np.ndarray] = None
-        self.free_energy: Optional[np.ndarray] = None  # Fₖ(t) (B, p)
-        self.belief: Optional[np.ndarray] = None  # cₜ (B, p)
+        self._x: np.ndarray | None = None  # the copies' priors of the current step (B·p, k)
+        self._log_prior: np.ndarray | None = None
+        self.free_energy: np.ndarray | None = None  # Fₖ(t) (B, p)
+        self.belief: np.ndarray | None = None  # cₜ (B, p)
 
     @property
     def t(self) -> int:
@@ -157,13 +166,13 @@ class HypothesisUnit:
         assert self.belief is not None, "reset() the unit before stepping it"
         return cast(np.ndarray, np.einsum("bp,bpm->bm", self.belief, per))
 
-    def correct(self, target: Optional[np.ndarray]) -> Posterior:
+    def correct(self, target: np.ndarray | None) -> Posterior:
         if self._x is None or self.belief is None or self._log_prior is None or self.free_energy is None:
             raise RuntimeError("correct() before predict()")
         p, t = self.model.config.n_causes, self.copies.t
         batch = self.belief.shape[0]
         x_mix = self._mix(self._x)
-        eps: Optional[np.ndarray] = None
+        eps: np.ndarray | None = None
         if target is None:
             post = self.copies.correct(None)
         else:
@@ -188,7 +197,7 @@ def recognize(
     model: PCRNN,
     trajectories: np.ndarray,
     calibration: RecognitionCalibration,
-    prior: Optional[np.ndarray] = None,
+    prior: np.ndarray | None = None,
     alpha_c: float = 0.0,
 ) -> np.ndarray:
     """Beliefs over the letters after every step of each trajectory, (B, T, p); one presentation,

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import enum
 from dataclasses import dataclass
-from typing import Any, Optional
+from typing import Any
 
 import numpy as np
 
@@ -108,9 +108,9 @@ def sensor_noise(cfg: SensorConfig, episode: int, steps: int) -> np.ndarray:
 class PenSensor:
     """The plant's pen sensor: readings yₛ = penₛ + noiseₛ, delivered ``delay`` steps late."""
 
-    def __init__(self, config: Optional[SensorConfig] = None) -> None:
+    def __init__(self, config: SensorConfig | None = None) -> None:
         self.config = SensorConfig() if config is None else config
-        self._noise: Optional[np.ndarray] = None
+        self._noise: np.ndarray | None = None
 
     def begin(self, episodes: list[int] | np.ndarray, steps: int) -> None:
         self._noise = np.stack([sensor_noise(self.config, int(e), steps) for e in episodes])
@@ -128,7 +128,7 @@ class SensedForwardModel:
 
     def __init__(self, model: ForwardModel) -> None:
         self.model = model
-        self.offset: Optional[np.ndarray] = None
+        self.offset: np.ndarray | None = None
 
     @property
     def n_joints(self) -> int:
@@ -143,7 +143,7 @@ class MeasuredError:
     """The controller's side: keeps the commands sent and the readings received, and sets the
     offset of its :class:`SensedForwardModel` before each step."""
 
-    def __init__(self, model: ForwardModel, config: Optional[SensingConfig] = None) -> None:
+    def __init__(self, model: ForwardModel, config: SensingConfig | None = None) -> None:
         self.config = SensingConfig() if config is None else config
         self.sensed = SensedForwardModel(model)
         self._u: dict[int, np.ndarray] = {}
@@ -166,7 +166,7 @@ class MeasuredError:
     def has_reading(self, key: int) -> bool:
         return key in self._y
 
-    def prepare(self, m: np.ndarray, key: Optional[int]) -> None:
+    def prepare(self, m: np.ndarray, key: int | None) -> None:
         """Set the offset for the motor command m̃ (B, J) from the reading and the command stored
         under ``key`` (a step index in-process, a stamp in the graph; None: no reading yet)."""
         self.sensed.offset = None
@@ -194,8 +194,8 @@ class SensoryChannel:
     """The sensor and the controller's measured error together, as :class:`EpisodeRunner` runs
     them in-process (the graph splits them between arm_sim and aif_controller)."""
 
-    def __init__(self, model: ForwardModel, sensing: Optional[SensingConfig] = None,
-                 sensor: Optional[SensorConfig] = None) -> None:
+    def __init__(self, model: ForwardModel, sensing: SensingConfig | None = None,
+                 sensor: SensorConfig | None = None) -> None:
         sensing = SensingConfig() if sensing is None else sensing
         sensor = SensorConfig() if sensor is None else sensor
         if sensing.delay != sensor.delay:

@@ -11,8 +11,9 @@ graph (``pcaif_graph.graph_architecture.GraphArchitecture``) or from a recorded 
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Optional, Protocol, Sequence
+from typing import Protocol
 
 import numpy as np
 
@@ -77,5 +78,5 @@ class EpisodeBatchRunner(Protocol):
     the episode index of each row, which seeds its perturbation (default 0, 1, 2, ...)."""
 
     def run(self, visual: PCRNN, motor: PCRNN, arm: Arm, labels: np.ndarray, settings: EpisodeSettings,
-            episodes: Optional[Sequence[int]] = None) -> Trace:
+            episodes: Sequence[int] | None = None) -> Trace:
         ...

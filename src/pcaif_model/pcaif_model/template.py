@@ -14,7 +14,14 @@ from typing import Any, cast
 
 import numpy as np
 
-from pcaif_model.letter_evidence import SHRINKAGE, VARIANCE_FLOOR, accuracy_at_steps, folds, free_energy, letter_variance
+from pcaif_model.letter_evidence import (
+    SHRINKAGE,
+    VARIANCE_FLOOR,
+    accuracy_at_steps,
+    folds,
+    free_energy,
+    letter_variance,
+)
 from pcaif_model.validation import check_array
 
 __all__ = ["Template", "cross_fitted_accuracy"]
@@ -29,7 +36,7 @@ class Template:
 
     @classmethod
     def fit(cls, trajectories: np.ndarray, labels: np.ndarray, p: int, shrinkage: float = SHRINKAGE,
-            floor: float = VARIANCE_FLOOR) -> "Template":
+            floor: float = VARIANCE_FLOOR) -> Template:
         trajectories = check_array("trajectories", trajectories, (None, None, None))
         labels = np.asarray(labels, dtype=int)
         missing = [c for c in range(p) if not np.any(labels == c)]

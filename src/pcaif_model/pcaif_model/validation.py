@@ -3,14 +3,15 @@
 from __future__ import annotations
 
 import math
-from typing import Any, Optional, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
 __all__ = ["check_array", "check_finite_scalar", "check_positive_int"]
 
 
-def check_array(name: str, value: Any, shape: Optional[Sequence[Optional[int]]] = None,
+def check_array(name: str, value: Any, shape: Sequence[int | None] | None = None,
                 dtype: np.dtype | type = np.float64) -> np.ndarray:
     """``value`` as a ``dtype`` (float64) array of ``shape`` (None entries match any size), all finite."""
     if type(value) is np.ndarray and value.dtype == dtype:

@@ -124,7 +124,7 @@ class GraphNode(Node):
         except (ValueError, StartupError) as exc:
             self.get_logger().warning(f"refused parameter change {changes}: {exc}")
             return SetParametersResult(successful=False, reason=str(exc))
-        except Exception as exc:  # a bug must not take the node down through rclpy's service callback
+        except Exception as exc:  # a bug must not take the node down through rclpy's service callback  # noqa: BLE001
             self.get_logger().error(f"parameter change {changes} failed: {type(exc).__name__}: {exc}")
             return SetParametersResult(successful=False, reason=f"{type(exc).__name__}: {exc}")
         self.get_logger().info("parameters changed: " + ", ".join(f"{k}={v!r}" for k, v in sorted(changes.items())))

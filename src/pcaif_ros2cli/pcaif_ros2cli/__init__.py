@@ -8,11 +8,11 @@ argparse's message and status 2, as with the real CLI."""
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
-from typing import Optional, Sequence
+from collections.abc import Sequence
 
-from pcaif_ros2cli import tools
-from pcaif_ros2cli import action, interface, node, topic
+from pcaif_ros2cli import action, interface, node, tools, topic
 from pcaif_ros2cli.direct import CliError, split_ros_args
 from pcaif_ros2cli.topic import TOOLS
 
@@ -34,12 +34,10 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv: Optional[Sequence[str]] = None) -> int:
+def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
-    try:
-        sys.stdout.reconfigure(line_buffering=True)  # type: ignore[union-attr]  # as ros2cli: output line by line, also into a pipe
-    except AttributeError:
-        pass
+    with contextlib.suppress(AttributeError):  # as ros2cli: output line by line, also into a pipe
+        sys.stdout.reconfigure(line_buffering=True)  # type: ignore[union-attr]
     if len(argv) >= 2 and argv[0] == "topic" and argv[1] in TOOLS:
 
         return getattr(tools, TOOLS[argv[1]][0])(argv[2:])

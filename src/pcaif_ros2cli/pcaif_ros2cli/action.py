@@ -16,8 +16,12 @@ import time
 
 import rclpy
 from action_msgs.msg import GoalStatus
-from rclpy.action import (ActionClient, get_action_client_names_and_types_by_node, get_action_names_and_types,
-                          get_action_server_names_and_types_by_node)
+from rclpy.action import (
+    ActionClient,
+    get_action_client_names_and_types_by_node,
+    get_action_names_and_types,
+    get_action_server_names_and_types_by_node,
+)
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from pcaif_ros2cli.direct import CliError, DirectNode, add_direct_node_arguments
@@ -101,7 +105,7 @@ def send_goal_main(args, ros_args) -> int:
     goal = action.Goal()
     try:
         set_message_fields(goal, values)
-    except Exception as exc:  # noqa: BLE001 - what the real verb reports: any failure to fill the goal
+    except Exception as exc:  # reported with its reason  # noqa: BLE001
         raise CliError(f"Failed to populate field: {exc}") from None
     with DirectNode(args, ros_args, signals=False) as node:
         client = ActionClient(node, action, args.action_name, feedback_sub_qos_profile=FEEDBACK_QOS)

@@ -14,7 +14,7 @@ import argparse
 import os
 import sys
 import time
-from typing import Optional, Sequence
+from collections.abc import Sequence
 
 from pcaif_graph.processes import RECORDER, node_command
 
@@ -77,7 +77,7 @@ def info(argv: Sequence[str]) -> int:
 VERBS = {"record": record, "play": play, "info": info}
 
 
-def main(argv: Optional[Sequence[str]] = None) -> int:
+def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if not argv or argv[0] in ("-h", "--help"):
         print(__doc__.split("::")[1].split("\n\n")[0].rstrip() if argv else "usage: ros2 bag {record,play,info} ...")

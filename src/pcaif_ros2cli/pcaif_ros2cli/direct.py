@@ -9,12 +9,12 @@ import argparse
 import importlib
 import os
 import time
-from typing import Optional, Sequence
+from collections.abc import Sequence
 
 import rclpy
-from rclpy.signals import SignalHandlerOptions
 from rclpy.expand_topic_name import expand_topic_name
 from rclpy.parameter import Parameter
+from rclpy.signals import SignalHandlerOptions
 
 __all__ = ["SETTLE_S", "settled_graph", "CliError", "DirectNode", "add_direct_node_arguments", "split_ros_args", "get_message",
            "message_class_of_topic", "positive_int", "positive_float", "nonnegative_int"]
@@ -99,7 +99,7 @@ class DirectNode:
     """``with DirectNode(args, ros_args) as node:`` a hidden node, after ``args.spin_time`` s of
     discovery; shut down on exit."""
 
-    def __init__(self, args, ros_args: Sequence[str] = (), node_name: Optional[str] = None,
+    def __init__(self, args, ros_args: Sequence[str] = (), node_name: str | None = None,
                  signals: bool = True) -> None:
         """``signals=False``: rclpy installs no signal handler (a Ctrl-C is a KeyboardInterrupt and
         the node stays usable, e.g. to cancel a goal)."""

@@ -14,7 +14,13 @@ from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.qos import qos_profile_sensor_data
 
-from pcaif_ros2cli.direct import (CliError, DirectNode, add_direct_node_arguments, message_class_of_topic, positive_int)
+from pcaif_ros2cli.direct import (
+    CliError,
+    DirectNode,
+    add_direct_node_arguments,
+    message_class_of_topic,
+    positive_int,
+)
 
 __all__ = ["add_arguments", "main", "RateMeter"]
 
@@ -85,7 +91,7 @@ def main(args, ros_args) -> int:
             raise CliError(f"invalid --filter expression: {exc.msg}") from None
 
         def test(m):
-            return eval(code, {}, {"m": m})  # noqa: S307 - the user's own expression, as ros2 topic hz
+            return eval(code, {}, {"m": m})
 
     try:
         with DirectNode(args, ros_args) as node:
@@ -107,7 +113,7 @@ def main(args, ros_args) -> int:
                 rclpy.spin_once(node, timeout_sec=0.1)
                 r = meter.report()
                 if r is not None:
-                    print("average rate: %.3f\n\tmin: %.3fs max: %.3fs std dev: %.5fs window: %s" % r)
+                    print("average rate: {:.3f}\n\tmin: {:.3f}s max: {:.3f}s std dev: {:.5f}s window: {}".format(*r))
     except (KeyboardInterrupt, ExternalShutdownException):
         return int(signal.SIGINT)  # what ros2cli returns on Ctrl-C
     return 0

@@ -8,10 +8,14 @@ from __future__ import annotations
 
 import os
 import sys
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Iterator, Optional
 
-from rosidl_adapter.parser import (ACTION_REQUEST_RESPONSE_SEPARATOR, SERVICE_REQUEST_RESPONSE_SEPARATOR, parse_message_string)
+from rosidl_adapter.parser import (
+    ACTION_REQUEST_RESPONSE_SEPARATOR,
+    SERVICE_REQUEST_RESPONSE_SEPARATOR,
+    parse_message_string,
+)
 
 from pcaif_ros2cli.direct import CliError
 
@@ -58,12 +62,12 @@ class _Line:
     def is_comment(self) -> bool:
         return bool(self.spec and self.spec.annotations.get("comment"))
 
-    def trailing_comment(self) -> Optional[str]:
+    def trailing_comment(self) -> str | None:
         entry = self._entry()
         comment = entry.annotations.get("comment") if entry is not None else None
         return comment[0] if comment else None
 
-    def nested_type(self) -> Optional[str]:
+    def nested_type(self) -> str | None:
         if self.spec is None or not self.spec.fields or "/" not in str(self.spec.fields[0].type):
             return None
         t = self.spec.fields[0].type

@@ -21,9 +21,9 @@ import tempfile
 import threading
 import time
 import xml.etree.ElementTree as ET
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Optional, Sequence
 
 import yaml
 
@@ -123,7 +123,7 @@ def _pump(stream, prefix: str) -> None:
         sys.stdout.flush()
 
 
-def main(argv: Optional[Sequence[str]] = None) -> int:
+def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="ros2 launch", description="Run a launch file")
     p.add_argument("package_name", help="Name of the ROS package which contains the launch file")
     p.add_argument("launch_file_name", help="Name of the launch file")

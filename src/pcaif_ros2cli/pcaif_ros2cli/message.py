@@ -8,8 +8,9 @@ from __future__ import annotations
 
 import array
 import importlib
+from collections.abc import Callable
 from functools import partial
-from typing import Any, Callable
+from typing import Any
 
 import numpy
 import yaml

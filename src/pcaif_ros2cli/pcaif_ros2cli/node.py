@@ -5,7 +5,10 @@ from __future__ import annotations
 
 import sys
 
-from rclpy.action import get_action_client_names_and_types_by_node, get_action_server_names_and_types_by_node
+from rclpy.action import (
+    get_action_client_names_and_types_by_node,
+    get_action_server_names_and_types_by_node,
+)
 
 from pcaif_ros2cli.direct import CliError, DirectNode, add_direct_node_arguments
 

@@ -10,7 +10,8 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-from typing import Any, Optional, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 import yaml
 from rclpy.parameter import Parameter, parameter_value_to_python
@@ -68,7 +69,7 @@ _PARAM_TYPES = {1: "boolean", 2: "integer", 3: "double", 4: "string", 5: "byte a
                 7: "integer array", 8: "double array", 9: "string array"}
 
 
-def param_main(argv: Optional[Sequence[str]] = None) -> int:
+def param_main(argv: Sequence[str] | None = None) -> int:
     """``ros2 param list NODE | get NODE NAME | set NODE NAME VALUE | describe NODE NAME | dump NODE
     | load NODE FILE``, through the node's parameter services; VALUE is YAML (as ``ros2 param
     set``). Exit 1 when the node refuses (the reason is printed), 2 on bad usage or when the node

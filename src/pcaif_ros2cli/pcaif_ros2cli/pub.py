@@ -13,7 +13,14 @@ import time
 import rclpy
 from rclpy.duration import Duration
 
-from pcaif_ros2cli.direct import (CliError, DirectNode, add_direct_node_arguments, get_message, nonnegative_int, positive_float)
+from pcaif_ros2cli.direct import (
+    CliError,
+    DirectNode,
+    add_direct_node_arguments,
+    get_message,
+    nonnegative_int,
+    positive_float,
+)
 from pcaif_ros2cli.message import parse_values, set_message_fields
 from pcaif_ros2cli.qos import add_qos_arguments, qos_profile_from_args
 
@@ -70,7 +77,7 @@ def main(args, ros_args) -> int:
     msg = cls()
     try:  # before any waiting: a bad field is reported at once
         stamp_setters = set_message_fields(msg, values, expand_header_auto=True, expand_time_now=True)
-    except Exception as exc:  # noqa: BLE001 - what the real verb reports: any failure to fill the message
+    except Exception as exc:  # reported with its reason  # noqa: BLE001
         raise CliError(f"Failed to populate field: {exc}") from None
     qos = qos_profile_from_args(args)
 

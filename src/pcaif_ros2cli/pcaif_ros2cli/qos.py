@@ -7,7 +7,13 @@ import argparse
 import copy
 
 from rclpy.duration import Duration
-from rclpy.qos import (QoSDurabilityPolicy, QoSHistoryPolicy, QoSLivelinessPolicy, QoSPresetProfiles, QoSReliabilityPolicy)
+from rclpy.qos import (
+    QoSDurabilityPolicy,
+    QoSHistoryPolicy,
+    QoSLivelinessPolicy,
+    QoSPresetProfiles,
+    QoSReliabilityPolicy,
+)
 
 __all__ = ["add_qos_arguments", "qos_profile_from_args"]
 

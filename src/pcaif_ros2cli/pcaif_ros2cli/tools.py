@@ -9,11 +9,11 @@ import importlib
 import os
 import sys
 import time
-from typing import Optional, Sequence
+from collections.abc import Sequence
 
 import yaml
-from rclpy.node import Node
 from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from pcaif_ros.process import RosProcess
@@ -33,7 +33,7 @@ def _init(args: Sequence[str]) -> tuple[RosProcess, Node]:
     return proc, proc.node(f"_ros2cli_{os.getpid()}")  # hidden, as the real CLI's node: not in `ros2 node list`
 
 
-def list_main(argv: Optional[Sequence[str]] = None) -> int:
+def list_main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="ros2 topic list", description="Output a list of available topics")
     p.add_argument("-t", "--show-types", action="store_true", help="Additionally show the topic type")
     p.add_argument("-c", "--count-topics", action="store_true", help="Only display the number of topics discovered")
@@ -70,7 +70,7 @@ def to_yaml(msg) -> str:
     return yaml.safe_dump(conv(msg), sort_keys=False, allow_unicode=True)
 
 
-def echo_main(argv: Optional[Sequence[str]] = None) -> int:
+def echo_main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="ros2 topic echo", description="print the messages of a topic")
     p.add_argument("topic")
     p.add_argument("type", nargs="?", help="message type, e.g. geometry_msgs/msg/PointStamped (default: discovered)")

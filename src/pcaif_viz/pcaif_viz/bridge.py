@@ -30,8 +30,9 @@ from __future__ import annotations
 
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Callable, Optional
+from typing import Any
 
 import foxglove
 from rcl_interfaces.msg import ParameterDescriptor
@@ -40,7 +41,6 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from pcaif_ros import topics
 from pcaif_ros.process import STOP_PARENT, RosProcess
-
 from pcaif_viz.defaults import DEFAULT_HOST, DEFAULT_PORT
 from pcaif_viz.schemas import SchemaError, msg_class, ros2msg_schema
 
@@ -172,12 +172,12 @@ def declare_settings(node: Node) -> BridgeSettings:
     )
 
 
-def run(args: Optional[list[str]] = None, settings: Optional[BridgeSettings] = None) -> int:
+def run(args: list[str] | None = None, settings: BridgeSettings | None = None) -> int:
     """The bridge until SIGINT / SIGTERM (``settings``: instead of the node's parameters)."""
     proc = RosProcess(args)
     node = proc.node("pcaif_viz")
     log = node.get_logger()
-    bridge: Optional[FoxgloveBridge] = None
+    bridge: FoxgloveBridge | None = None
     code = 0
     try:
         bridge = FoxgloveBridge(node, settings or declare_settings(node))
@@ -196,7 +196,7 @@ def run(args: Optional[list[str]] = None, settings: Optional[BridgeSettings] = N
     except BridgeError as exc:
         log.error(str(exc))
         code = 2
-    except Exception as exc:
+    except Exception as exc:  # a message the live view cannot convert is counted, never stops the bridge  # noqa: BLE001
         log.error(f"bridge failed: {type(exc).__name__}: {exc}")
         code = 1
     finally:
@@ -206,7 +206,7 @@ def run(args: Optional[list[str]] = None, settings: Optional[BridgeSettings] = N
     return code
 
 
-def main(args: Optional[list[str]] = None) -> int:
+def main(args: list[str] | None = None) -> int:
     return run(sys.argv if args is None else args)
 
 

@@ -25,7 +25,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args) -> int:
-    from pcaif_viz.bridge import BridgeError, BridgeSettings, run as run_bridge  # lazy: rclpy and foxglove; pcaif loads this for every command
+    from pcaif_viz.bridge import (  # lazy: rclpy and foxglove; pcaif loads this for every command
+        BridgeError,
+        BridgeSettings,
+    )
+    from pcaif_viz.bridge import run as run_bridge
 
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     try:

@@ -21,7 +21,8 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from typing import Any, Optional, Sequence, Union
+from collections.abc import Sequence
+from typing import Any
 
 import foxglove.layouts as fl
 
@@ -29,7 +30,7 @@ from pcaif_ros import topics
 
 __all__ = ["build_layout", "main"]
 
-Tree = Union[str, dict[str, Any]]
+Tree = str | dict[str, Any]
 
 
 def _config(model: Any, title: str) -> dict[str, Any]:
@@ -48,7 +49,7 @@ def build_layout(namespace: str = topics.DEFAULT_NAMESPACE) -> dict[str, Any]:
     def path(key: str, field: str) -> str:
         return topics.resolve(topics.topic(key).name, namespace) + "." + field
 
-    def series(key: str, field: str, label: str, color: Optional[str] = None, **kw: Any) -> fl.PlotSeries:
+    def series(key: str, field: str, label: str, color: str | None = None, **kw: Any) -> fl.PlotSeries:
         return fl.PlotSeries(value=path(key, field), label=label, color=color, **kw)
 
     def xy(key: str, label: str, color: str) -> fl.PlotSeries:
@@ -108,7 +109,7 @@ def build_layout(namespace: str = topics.DEFAULT_NAMESPACE) -> dict[str, Any]:
     }
 
 
-def main(argv: Optional[Sequence[str]] = None) -> int:
+def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(description="write the live view's Foxglove layout (JSON)")
     p.add_argument("file", nargs="?", help="output file (default: stdout)")
     p.add_argument("--namespace", default=topics.DEFAULT_NAMESPACE, help="the graph's namespace (/pcaif)")

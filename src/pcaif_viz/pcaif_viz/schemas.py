@@ -22,7 +22,7 @@ from __future__ import annotations
 import importlib
 import os
 import sys
-from functools import lru_cache
+from functools import cache
 from pathlib import Path
 
 from rosidl_adapter.parser import parse_message_string
@@ -100,7 +100,7 @@ def _dependencies(pkg: str, base: str, text: str) -> list[str]:
     return out
 
 
-@lru_cache(maxsize=None)
+@cache
 def ros2msg_schema(name: str) -> str:
     """The ``ros2msg`` schema text of 'pkg/msg/Name' (see the module docstring); SchemaError when
     a definition is missing or does not parse."""
@@ -121,7 +121,7 @@ def ros2msg_schema(name: str) -> str:
             pending.extend(_dependencies(dpkg, dbase, text))
     except SchemaError:
         raise
-    except Exception as exc:  # rosidl_adapter's InvalidSpecification and friends
+    except Exception as exc:  # rosidl_adapter's InvalidSpecification and friends  # noqa: BLE001
         raise SchemaError(f"cannot parse the definition of {name}: {exc}") from None
     return "\n".join(parts) + "\n"
 

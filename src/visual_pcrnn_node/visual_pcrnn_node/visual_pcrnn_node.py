@@ -18,24 +18,19 @@ pathway (0: the visual model runs free).
 
 from __future__ import annotations
 
-from typing import Optional
-
 import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PointStamped
 
 from pcaif_model.episode import PCRNNUnit
 from pcaif_model.learning import LocalLearner
-from pcaif_model.models import ModelFile
+from pcaif_model.models import ModelFile, calibration_of
 from pcaif_model.pcrnn import Posterior
-from pcaif_model.models import calibration_of
-from pcaif_model.recognition import InferMethod
-from pcaif_model.recognition import HypothesisUnit
+from pcaif_model.recognition import HypothesisUnit, InferMethod
 from pcaif_ros import topics
 from pcaif_ros.convert import LineStripOut, PointOut, VectorOut, point_in
 from pcaif_ros.node_base import run_node
 from pcaif_ros.rnn_node import PCRNNNodeBase, StepUnit, require
-
 from visual_pcrnn_node.parameters import VisualPCRNNParameters
 
 
@@ -88,7 +83,7 @@ class VisualPCRNNNode(PCRNNNodeBase):
     def hypotheses(self) -> bool:
         return self.mode == "infer" and self.inference == InferMethod.HYPOTHESES.value
 
-    def make_unit(self, mf: ModelFile, alpha_h: float, alpha_c: float, learner: Optional[LocalLearner]) -> StepUnit:
+    def make_unit(self, mf: ModelFile, alpha_h: float, alpha_c: float, learner: LocalLearner | None) -> StepUnit:
         if self.hypotheses:
             return HypothesisUnit(mf.model, calibration_of(mf))
         return PCRNNUnit(mf.model, alpha_h=alpha_h, alpha_c=alpha_c, project=self.project, learner=learner)

@@ -17,7 +17,6 @@ absent (q = 0).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Optional
 
 import numpy as np
 
@@ -29,7 +28,7 @@ class ForwardCache:
     u: np.ndarray  # (B, T, n) internal states
     a: np.ndarray  # (B, T, n) tanh(u)
     y: np.ndarray  # (B, T, k) outputs
-    c: Optional[np.ndarray]  # (B, q) constant input
+    c: np.ndarray | None  # (B, q) constant input
 
 
 class LeakyRNN:
@@ -38,7 +37,7 @@ class LeakyRNN:
     NAMES = ("W", "U", "b", "W_o", "b_o")
 
     def __init__(self, tau: np.ndarray, n_read: int, n_out: int, n_in: int = 0,
-                 rng: Optional[np.random.Generator] = None, w_scale: float = 1.0, out_scale: float = 0.5) -> None:
+                 rng: np.random.Generator | None = None, w_scale: float = 1.0, out_scale: float = 0.5) -> None:
         rng = rng or np.random.default_rng(0)
         self.tau = np.asarray(tau, dtype=np.float64).reshape(-1)
         if np.any(self.tau < 1):
@@ -55,7 +54,7 @@ class LeakyRNN:
             "b_o": np.zeros(self.k),
         }
 
-    def forward(self, u0: np.ndarray, steps: int, c: Optional[np.ndarray] = None) -> ForwardCache:
+    def forward(self, u0: np.ndarray, steps: int, c: np.ndarray | None = None) -> ForwardCache:
         p = self.params
         batch = u0.shape[0]
         leak = 1.0 - 1.0 / self.tau
@@ -116,7 +115,7 @@ class Adam:
     """Adam on a dict of arrays (in place)."""
 
     def __init__(self, params: dict[str, np.ndarray], lr: float = 1e-3, beta1: float = 0.9,
-                 beta2: float = 0.999, eps: float = 1e-8, clip: Optional[float] = None) -> None:
+                 beta2: float = 0.999, eps: float = 1e-8, clip: float | None = None) -> None:
         self.params, self.lr, self.b1, self.b2, self.eps, self.clip = params, lr, beta1, beta2, eps, clip
         self.m = {k: np.zeros_like(v) for k, v in params.items()}
         self.v = {k: np.zeros_like(v) for k, v in params.items()}

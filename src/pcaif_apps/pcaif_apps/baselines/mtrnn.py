@@ -56,13 +56,14 @@ from __future__ import annotations
 
 import copy
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
-from typing import Any, Callable, Optional
+from typing import Any
 
 import numpy as np
 
-from pcaif_model.arm import Arm
 from pcaif_apps.baselines.bptt import Adam, ForwardCache, LeakyRNN
+from pcaif_model.arm import Arm
 
 __all__ = ["MTRNNConfig", "MTRNN", "mtrnn_loss", "train_mtrnn"]
 
@@ -95,7 +96,7 @@ class MTRNNConfig:
 class MTRNN:
     """Two-timescale RNN emitting (m, o); ``n_joints`` motor outputs then 2 visual outputs."""
 
-    def __init__(self, cfg: MTRNNConfig, n_joints: int = 3, rng: Optional[np.random.Generator] = None) -> None:
+    def __init__(self, cfg: MTRNNConfig, n_joints: int = 3, rng: np.random.Generator | None = None) -> None:
         if cfg.n_hidden < 2:
             raise ValueError("the MTRNN needs at least 2 units (fast and slow)")
         self.cfg = cfg
@@ -115,7 +116,7 @@ class MTRNN:
         return cache, cache.y[..., : self.n_joints], cache.y[..., self.n_joints :]
 
 
-def mtrnn_loss(model: MTRNN, u0: np.ndarray, m_target: Optional[np.ndarray], o_target: np.ndarray,
+def mtrnn_loss(model: MTRNN, u0: np.ndarray, m_target: np.ndarray | None, o_target: np.ndarray,
                motor_weight: float = 1.0) -> tuple[float, dict[str, np.ndarray], np.ndarray]:
     """L = mean over rows and steps of ½·(w_m·‖m̂ − m*‖² + ‖ô − o*‖²); ``m_target`` None drops the
     motor term (inference of u₀ from a visual target). Returns (L, parameter grads, ∂L/∂u₀)."""
@@ -140,8 +141,8 @@ def _smooth_noise(rng: np.random.Generator, batch: int, steps: int, dim: int, st
     return np.cumsum(rng.standard_normal((batch, steps, dim)) * std, axis=1)
 
 
-def train_mtrnn(targets: np.ndarray, cfg: MTRNNConfig = MTRNNConfig(), arm: Optional[Arm] = None,
-                progress: Optional[Callable[[int], object]] = None) -> dict[str, Any]:
+def train_mtrnn(targets: np.ndarray, cfg: MTRNNConfig = MTRNNConfig(), arm: Arm | None = None,
+                progress: Callable[[int], object] | None = None) -> dict[str, Any]:
     """Train on target visual trajectories ``targets`` (p, T, 2). Returns a dict with the model,
     the inferred initial states u0 (p, n), the drawn trajectories f(m) (p, T, 2) and curves."""
     arm = arm or Arm()

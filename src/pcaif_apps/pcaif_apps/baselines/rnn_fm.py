@@ -13,13 +13,14 @@ gradient goes back through the Jacobian of f and through time; Adam applies it.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
-from typing import Any, Callable, Optional
+from typing import Any
 
 import numpy as np
 
-from pcaif_model.arm import Arm
 from pcaif_apps.baselines.bptt import Adam, ForwardCache, LeakyRNN
+from pcaif_model.arm import Arm
 
 __all__ = ["RNNFMConfig", "RNNFM", "rnn_fm_loss", "train_rnn_fm"]
 
@@ -36,7 +37,7 @@ class RNNFMConfig:
 
 class RNNFM:
     def __init__(self, cfg: RNNFMConfig, n_classes: int, n_joints: int = 3,
-                 rng: Optional[np.random.Generator] = None) -> None:
+                 rng: np.random.Generator | None = None) -> None:
         rng = rng or np.random.default_rng(cfg.seed)
         self.cfg = cfg
         self.n_classes = n_classes
@@ -67,8 +68,8 @@ def rnn_fm_loss(model: RNNFM, labels: np.ndarray, targets: np.ndarray, arm: Arm
     return loss, grads, drawn
 
 
-def train_rnn_fm(targets: np.ndarray, cfg: RNNFMConfig = RNNFMConfig(), arm: Optional[Arm] = None,
-                 progress: Optional[Callable[[int], object]] = None) -> dict[str, Any]:
+def train_rnn_fm(targets: np.ndarray, cfg: RNNFMConfig = RNNFMConfig(), arm: Arm | None = None,
+                 progress: Callable[[int], object] | None = None) -> dict[str, Any]:
     """Train on target visual trajectories ``targets`` (p, T, 2), one per letter."""
     arm = arm or Arm()
     p = targets.shape[0]

@@ -9,7 +9,8 @@ from __future__ import annotations
 
 import importlib
 import time
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 from pcaif_apps.experiments.context import Context
 

@@ -22,19 +22,28 @@ from __future__ import annotations
 
 import time
 from dataclasses import asdict, replace
-from typing import Any, Optional
+from typing import Any
 
 import numpy as np
 
-from pcaif_model.arm import Arm
-from pcaif_model.babbling import BabblingConfig, babble
-from pcaif_model.controller import ActiveInferenceController
-from pcaif_model.episode import ArmSimulator, EpisodeRunner, PCRNNUnit, PerturbationConfig
 from pcaif_apps.experiments.context import Context
 from pcaif_apps.experiments.distance import mean_distance
 from pcaif_apps.experiments.figures import figure, save_figure
 from pcaif_apps.experiments.gains import control_gains
-from pcaif_model.forward_model import ForwardModel, ForwardModelConfig, LearnedForwardModel
+from pcaif_model.arm import Arm
+from pcaif_model.babbling import BabblingConfig, babble
+from pcaif_model.controller import ActiveInferenceController
+from pcaif_model.episode import (
+    ArmSimulator,
+    EpisodeRunner,
+    PCRNNUnit,
+    PerturbationConfig,
+)
+from pcaif_model.forward_model import (
+    ForwardModel,
+    ForwardModelConfig,
+    LearnedForwardModel,
+)
 from pcaif_model.pcrnn import PCRNN
 from pcaif_model.settings import EpisodeSettings
 
@@ -52,8 +61,8 @@ TUNING_BLOCKS = 3
 
 
 def write(visual: PCRNN, motor: PCRNN, model: ForwardModel, body: Arm, labels: np.ndarray,
-          settings: EpisodeSettings, learner: Optional[LearnedForwardModel] = None,
-          episodes: Optional[list[int]] = None) -> np.ndarray:
+          settings: EpisodeSettings, learner: LearnedForwardModel | None = None,
+          episodes: list[int] | None = None) -> np.ndarray:
     """One batch of episodes with the controller's forward model ``model`` and the plant ``body``;
     ``learner`` (the same object as ``model``) adapts online from the pen. Returns the pen (B, T, 2)."""
     runner = EpisodeRunner(
@@ -137,7 +146,7 @@ def run(ctx: Context) -> dict[str, Any]:
     # (c) the body changes between episodes
     before, after, tail = ctx.size((2, 8, 3), (3, 20, 5))
     adapting = learned.copy(lr=adapt_lr)
-    controllers: dict[str, tuple[ForwardModel, Optional[LearnedForwardModel]]] = {
+    controllers: dict[str, tuple[ForwardModel, LearnedForwardModel | None]] = {
         "learned_adapting": (adapting, adapting), "analytic_old_body": (old, None), "analytic_new_body": (new, None)}
     blocks: dict[str, list[float]] = {k: [] for k in controllers}
     change_examples: dict[str, np.ndarray] = {}

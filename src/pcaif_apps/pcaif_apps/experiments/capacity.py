@@ -23,23 +23,28 @@ is at most 1.25 times the MTRNN (n = 50)'s, and at no letter count worse than tw
 
 from __future__ import annotations
 
-from typing import Any
-
 import json
 import time
 from dataclasses import asdict
+from typing import Any
 
 import numpy as np
 
-from pcaif_model.arm import Arm
 from pcaif_apps.baselines.mtrnn import MTRNNConfig, train_mtrnn
 from pcaif_apps.baselines.rnn_fm import RNNFMConfig, train_rnn_fm
-from pcaif_model.data import LetterSplit
 from pcaif_apps.experiments.context import Context
 from pcaif_apps.experiments.distance import mean_distance
 from pcaif_apps.experiments.figures import figure, save_figure
 from pcaif_apps.experiments.sweep import Run
-from pcaif_apps.training import MotorTrainingConfig, VisualTrainingConfig, free_run_motor, train_motor, train_visual
+from pcaif_apps.training import (
+    MotorTrainingConfig,
+    VisualTrainingConfig,
+    free_run_motor,
+    train_motor,
+    train_visual,
+)
+from pcaif_model.arm import Arm
+from pcaif_model.data import LetterSplit
 
 MODELS = ("ours_n50", "mtrnn_n50", "mtrnn_n100", "rnn_fm_n50")
 # the settings each model is trained with: a model's runs are kept on resume while these do not change

@@ -6,9 +6,9 @@ import argparse
 import time
 from pathlib import Path
 
-from pcaif_ros.argtypes import finite_float
 from pcaif_apps.experiments import REGISTRY, Context, run_experiment
 from pcaif_apps.experiments.sweep import DEFAULT_CONNECT_TIMEOUT, SweepSpec
+from pcaif_ros.argtypes import finite_float
 
 __all__ = ["HELP", "description", "add_arguments", "run"]
 

@@ -6,24 +6,35 @@ from __future__ import annotations
 
 import sys
 import time
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Optional, Sequence, TypeVar, cast
+from typing import Any, TypeVar, cast
 
 import numpy as np
 
-from pcaif_model.arm import Arm, ArmConfig
-from pcaif_model.data import CharacterDataset, LetterSplit, letter_split, load_character_trajectories
-from pcaif_model.episode import Trace
 from pcaif_apps.experiments.cache import CACHE
 from pcaif_apps.experiments.paths import DEFAULT_MOTOR, DEFAULT_VISUAL, git_head
 from pcaif_apps.experiments.runner import InProcessRunner
 from pcaif_apps.experiments.sweep import Run, SweepSpec, run_sweep
+from pcaif_apps.training import (
+    MotorTrainingConfig,
+    VisualTrainingConfig,
+    train_motor,
+    train_visual,
+)
+from pcaif_model.arm import Arm, ArmConfig
+from pcaif_model.data import (
+    CharacterDataset,
+    LetterSplit,
+    letter_split,
+    load_character_trajectories,
+)
+from pcaif_model.episode import Trace
 from pcaif_model.jsonio import write_json
 from pcaif_model.models import ModelFile, load_model
 from pcaif_model.pcrnn import PCRNN
 from pcaif_model.settings import EpisodeBatchRunner, EpisodeSettings
-from pcaif_apps.training import MotorTrainingConfig, VisualTrainingConfig, train_motor, train_visual
 
 __all__ = ["Context", "QUICK_VISUAL", "FULL_VISUAL", "QUICK_MOTOR"]
 
@@ -65,12 +76,12 @@ class Context:
 
     out: Path
     quick: bool = False
-    visual: Optional[str] = None
-    motor: Optional[str] = None
-    seeds: Optional[int] = None
-    data: Optional[str] = None
+    visual: str | None = None
+    motor: str | None = None
+    seeds: int | None = None
+    data: str | None = None
     progress: bool = False
-    letter_counts: Optional[Sequence[int]] = None  # capacity: the letter counts to run (default: its grid)
+    letter_counts: Sequence[int] | None = None  # capacity: the letter counts to run (default: its grid)
     log: Callable[[str], None] = field(default=lambda s: print(s, file=sys.stderr, flush=True))
     # what runs the evaluation episodes of the perturbation and impairment experiments: in-process
     # by default; pcaif_graph.experiment gives the node graph and a bag replay
@@ -82,11 +93,11 @@ class Context:
         self.out = Path(self.out)
 
     def run(self, visual: PCRNN, motor: PCRNN, arm: Arm, labels: np.ndarray, settings: EpisodeSettings,
-            episodes: Optional[Sequence[int]] = None) -> Trace:
+            episodes: Sequence[int] | None = None) -> Trace:
         """One batch of episodes through ``self.runner`` (in-process, the node graph, a recorded bag)."""
         return self.runner.run(visual, motor, arm, labels, settings, episodes)
 
-    def map(self, desc: str, runs: Sequence[Run[_R]], on_result: Optional[Callable[[int, _R], None]] = None,
+    def map(self, desc: str, runs: Sequence[Run[_R]], on_result: Callable[[int, _R], None] | None = None,
             episodes: bool = False) -> list[_R]:
         """The results of ``runs`` (in their order) through ``self.sweep``'s executor; a tqdm bar
         counts the runs done (with ``progress``, or when stderr is a terminal). ``episodes``: the

@@ -25,7 +25,7 @@ prediction and to the test letters, and the visual network's recognition of what
 from __future__ import annotations
 
 import time
-from typing import Any, Optional
+from typing import Any
 
 import numpy as np
 
@@ -34,15 +34,24 @@ from pcaif_apps.experiments.distance import mean_distance
 from pcaif_apps.experiments.figures import figure, save_figure
 from pcaif_apps.experiments.paths import ALPHABET_MOTOR_FILE, ALPHABET_VISUAL_FILE
 from pcaif_model.arm import Arm, ArmConfig
-from pcaif_model.body import Body, KinematicBody
-from pcaif_model.body_dynamics import DynamicsConfig, DynamicsForwardModel, babble_dynamics
 from pcaif_model.babbling import BabblingConfig
+from pcaif_model.body import Body, KinematicBody
+from pcaif_model.body_dynamics import (
+    DynamicsConfig,
+    DynamicsForwardModel,
+    babble_dynamics,
+)
 from pcaif_model.controller import ActiveInferenceController, ControllerConfig
 from pcaif_model.episode import ArmSimulator, EpisodeRunner, PCRNNUnit
 from pcaif_model.models import ModelFile, calibration_of, load_model
 from pcaif_model.mujoco_body import MujocoBody, MujocoBodyConfig
 from pcaif_model.recognition import recognize
-from pcaif_model.sensing import SensingConfig, SensorConfig, SensoryChannel, SensorySource
+from pcaif_model.sensing import (
+    SensingConfig,
+    SensorConfig,
+    SensoryChannel,
+    SensorySource,
+)
 
 STEP_PERIODS = (0.01, 0.02, 0.05)
 KPS = (20.0, 100.0, 500.0)
@@ -64,12 +73,12 @@ class LetterWriter:
     protocol (the in-process runner), one step period ``dt`` of the body per step."""
 
     def __init__(self, visual: ModelFile, motor: ModelFile, arm: Arm, dt: float,
-                 labels: Optional[np.ndarray] = None) -> None:
+                 labels: np.ndarray | None = None) -> None:
         self.visual, self.motor, self.arm, self.dt = visual, motor, arm, dt
         self.labels = np.arange(len(motor.letters)) if labels is None else np.asarray(labels, dtype=int)
 
     def run(self, body: Body, alpha_m: float = 0.0, iterations: int = 1, alpha_h_m: float = 0.0,
-            dynamics: Optional[DynamicsForwardModel] = None, measured: bool = False) -> dict[str, np.ndarray]:
+            dynamics: DynamicsForwardModel | None = None, measured: bool = False) -> dict[str, np.ndarray]:
         sensing = SensoryChannel(self.arm, SensingConfig(SensorySource.MEASURED, False, 0), SensorConfig()) \
             if measured else None
         model = dynamics if dynamics is not None else sensing.forward_model if sensing is not None else self.arm

@@ -7,19 +7,20 @@ every result and never looked at on test letters. The grid points are the runs o
 
 from __future__ import annotations
 
-from typing import Any, Callable, cast
+from collections.abc import Callable
+from typing import Any, cast
 
 import numpy as np
 
-from pcaif_model.arm import Arm
-from pcaif_model.controller import NOTEBOOK_ALPHA_M
-from pcaif_model.episode import PerturbationConfig
 from pcaif_apps.experiments.cache import CACHE
 from pcaif_apps.experiments.context import Context
-from pcaif_model.data import LetterSplit
 from pcaif_apps.experiments.distance import mean_distance
 from pcaif_apps.experiments.runner import run_architecture
 from pcaif_apps.experiments.sweep import Run
+from pcaif_model.arm import Arm
+from pcaif_model.controller import NOTEBOOK_ALPHA_M
+from pcaif_model.data import LetterSplit
+from pcaif_model.episode import PerturbationConfig
 from pcaif_model.models import ModelFile
 from pcaif_model.pcrnn import PCRNN
 from pcaif_model.settings import EpisodeSettings

@@ -4,9 +4,8 @@ test letters."""
 
 from __future__ import annotations
 
-from typing import Any, cast
-
 import time
+from typing import Any, cast
 
 import numpy as np
 

@@ -13,19 +13,18 @@ from __future__ import annotations
 
 from typing import Any
 
-
 import numpy as np
 
-from pcaif_model.arm import Arm
-from pcaif_model.data import LetterSplit
 from pcaif_apps.experiments.context import Context
 from pcaif_apps.experiments.distance import mean_distance
 from pcaif_apps.experiments.figures import figure, save_figure
 from pcaif_apps.experiments.gains import correction_gain, impair
+from pcaif_apps.experiments.perturbation import examples_grid
 from pcaif_apps.experiments.sweep import Run
+from pcaif_model.arm import Arm
+from pcaif_model.data import LetterSplit
 from pcaif_model.pcrnn import PCRNN
 from pcaif_model.settings import EpisodeBatchRunner, EpisodeSettings
-from pcaif_apps.experiments.perturbation import examples_grid
 
 SIGMA_I2 = (0.0, 0.02, 0.04, 0.06, 0.08, 0.1)
 

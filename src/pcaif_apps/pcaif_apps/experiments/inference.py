@@ -7,10 +7,9 @@ probability of the true letter); accuracy is then measured on the whole test spl
 
 from __future__ import annotations
 
-from typing import Any, cast
-
 import time
 from dataclasses import asdict
+from typing import Any, cast
 
 import numpy as np
 
@@ -18,10 +17,10 @@ from pcaif_apps.experiments.cache import CACHE
 from pcaif_apps.experiments.context import FULL_VISUAL, QUICK_VISUAL, Context
 from pcaif_apps.experiments.figures import figure, save_figure
 from pcaif_apps.experiments.runner import free_causes_run
+from pcaif_apps.training import train_visual
+from pcaif_model.cause_inference import classify, infer_causes, select_inference_rates
 from pcaif_model.data import LetterSplit
 from pcaif_model.pcrnn import PCRNN
-from pcaif_model.cause_inference import classify, infer_causes, select_inference_rates
-from pcaif_apps.training import train_visual
 
 ALPHA_H = (0.001, 0.01, 0.1, 0.3, 1.0)
 ALPHA_C = (0.01, 0.1, 1.0, 10.0)

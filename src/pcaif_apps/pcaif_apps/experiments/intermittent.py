@@ -8,17 +8,16 @@ from __future__ import annotations
 
 from typing import Any
 
-
 import numpy as np
 
-from pcaif_model.arm import Arm
-from pcaif_model.data import LetterSplit
 from pcaif_apps.experiments.context import Context
 from pcaif_apps.experiments.distance import mean_distance
 from pcaif_apps.experiments.figures import figure, save_figure
 from pcaif_apps.experiments.gains import control_gains
 from pcaif_apps.experiments.runner import run_architecture
 from pcaif_apps.experiments.sweep import Run
+from pcaif_model.arm import Arm
+from pcaif_model.data import LetterSplit
 from pcaif_model.pcrnn import PCRNN
 from pcaif_model.settings import EpisodeSettings
 

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import subprocess
 from pathlib import Path
-from typing import Optional
 
 from pcaif_model.paths import SHIPPED, SHIPPED_ALPHABET, models_dir, repo_root
 
@@ -17,7 +16,7 @@ ALPHABET_VISUAL_FILE = models_dir() / SHIPPED_ALPHABET["visual"]  # the shipped 
 ALPHABET_MOTOR_FILE = models_dir() / SHIPPED_ALPHABET["motor"]
 
 
-def git_head() -> Optional[str]:
+def git_head() -> str | None:
     root = repo_root()
     try:
         out = subprocess.run(["git", "-C", str(root if root is not None else Path.cwd()), "rev-parse", "--short", "HEAD"],

@@ -17,21 +17,21 @@ The evaluation episodes run through ``ctx.runner`` (in-process, or the node grap
 
 from __future__ import annotations
 
-from typing import Any, Callable
-
+from collections.abc import Callable
 from dataclasses import replace
+from typing import Any
 
 import numpy as np
 
-from pcaif_model.arm import Arm
-from pcaif_model.controller import NOTEBOOK_ALPHA_M
-from pcaif_model.data import LetterSplit
-from pcaif_model.episode import PerturbationConfig
 from pcaif_apps.experiments.context import Context
 from pcaif_apps.experiments.distance import mean_distance
 from pcaif_apps.experiments.figures import figure, save_figure
 from pcaif_apps.experiments.gains import control_gains
 from pcaif_apps.experiments.sweep import Run
+from pcaif_model.arm import Arm
+from pcaif_model.controller import NOTEBOOK_ALPHA_M
+from pcaif_model.data import LetterSplit
+from pcaif_model.episode import PerturbationConfig
 from pcaif_model.pcrnn import PCRNN
 from pcaif_model.settings import EpisodeBatchRunner, EpisodeSettings
 

@@ -27,22 +27,34 @@ The evaluation episodes run through ``ctx.run`` (in-process, or the node graph).
 from __future__ import annotations
 
 import time
-from typing import Any, Callable, Sequence, cast
+from collections.abc import Callable, Sequence
+from typing import Any, cast
 
 import numpy as np
 
-from pcaif_model.arm import Arm
-from pcaif_model.data import LetterSplit
-from pcaif_model.episode import PerturbationConfig, Trace
 from pcaif_apps.experiments.cache import CACHE
 from pcaif_apps.experiments.context import Context
 from pcaif_apps.experiments.distance import mean_distance
-from pcaif_apps.experiments.precision_figures import draw
-from pcaif_apps.experiments.fixed_gains import ALPHA_H_V_FINE, QUICK_ALPHA_H_V, candidates, search
-from pcaif_apps.experiments.gains import TUNING_SEED, TUNING_SIGMA2, control_gains, correction_gain, impair
+from pcaif_apps.experiments.fixed_gains import (
+    ALPHA_H_V_FINE,
+    QUICK_ALPHA_H_V,
+    candidates,
+    search,
+)
+from pcaif_apps.experiments.gains import (
+    TUNING_SEED,
+    TUNING_SIGMA2,
+    control_gains,
+    correction_gain,
+    impair,
+)
 from pcaif_apps.experiments.impairment import SIGMA_I2
 from pcaif_apps.experiments.perturbation import SIGMA2, T0
+from pcaif_apps.experiments.precision_figures import draw
 from pcaif_apps.experiments.runner import run_architecture
+from pcaif_model.arm import Arm
+from pcaif_model.data import LetterSplit
+from pcaif_model.episode import PerturbationConfig, Trace
 from pcaif_model.pcrnn import PCRNN
 from pcaif_model.precision import PrecisionConfig, Weighting
 from pcaif_model.settings import EpisodeSettings

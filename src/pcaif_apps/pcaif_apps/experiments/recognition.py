@@ -24,22 +24,29 @@ from __future__ import annotations
 
 import time
 from dataclasses import asdict
-from typing import Any, Optional, cast
+from typing import Any, cast
 
 import numpy as np
 
-from pcaif_model.data import ALPHABET, LetterSplit, letter_split
 from pcaif_apps.experiments.cache import CACHE
 from pcaif_apps.experiments.context import Context
 from pcaif_apps.experiments.figures import figure, save_figure
 from pcaif_apps.experiments.paths import ALPHABET_VISUAL_FILE, DEFAULT_VISUAL
-from pcaif_apps.infer import recognition_metrics
-from pcaif_model.models import ModelFile, load_model
 from pcaif_apps.experiments.recognition_references import references
-from pcaif_model.letter_evidence import SHRINKAGE, folds
-from pcaif_model.recognition import ALPHA_H_GRID, EARLY_FRACTIONS, RecognitionCalibration, accuracy_at, calibrate, recognize
-from pcaif_model.cause_inference import infer_causes
+from pcaif_apps.infer import recognition_metrics
 from pcaif_apps.training import ALPHABET_VISUAL, VisualTrainingConfig, train_visual
+from pcaif_model.cause_inference import infer_causes
+from pcaif_model.data import ALPHABET, LetterSplit, letter_split
+from pcaif_model.letter_evidence import SHRINKAGE, folds
+from pcaif_model.models import ModelFile, load_model
+from pcaif_model.recognition import (
+    ALPHA_H_GRID,
+    EARLY_FRACTIONS,
+    RecognitionCalibration,
+    accuracy_at,
+    calibrate,
+    recognize,
+)
 
 LETTER_SETS = {3: "abc", 8: "abcdeghl", 20: ALPHABET}
 QUICK_RECOGNITION_VISUAL = VisualTrainingConfig(iterations=600, n_hidden=100, halve_every=300, seed=0, precision="float32")
@@ -48,7 +55,7 @@ CAUSE_GRADIENT_ALPHA_C = 0.1
 SHUFFLED_SPLIT_SEEDS = (1, 2)
 
 
-def _visual(ctx: Context, letters: str, split_seed: Optional[int]) -> tuple[ModelFile, dict[str, Any]]:
+def _visual(ctx: Context, letters: str, split_seed: int | None) -> tuple[ModelFile, dict[str, Any]]:
     """The visual model for ``letters``: full runs use the shipped model when one has exactly these
     letters and the file-order split; otherwise one is trained here with the shipped alphabet
     model's recipe (quick runs: a small recipe), calibrated on its training split."""
@@ -130,13 +137,13 @@ def alpha_h_sensitivity(mf: ModelFile, split: LetterSplit) -> list[dict[str, Any
     return out
 
 
-def _row(res: dict[str, Any], train_accuracy: Optional[float], settings: dict[str, Any]) -> dict[str, Any]:
+def _row(res: dict[str, Any], train_accuracy: float | None, settings: dict[str, Any]) -> dict[str, Any]:
     return {"accuracy": res["accuracy"], "accuracy_at": res["accuracy_at"], "train_accuracy_cross_fitted": train_accuracy,
             "mean_true_belief": res["mean_true_belief"], "settings": settings, "confusion": res["confusion"]}
 
 
-def _split_row(ctx: Context, letters: str, seed: Optional[int], default: Optional[dict[str, Any]] = None,
-               refs: Optional[dict[str, Any]] = None) -> dict[str, Any]:
+def _split_row(ctx: Context, letters: str, seed: int | None, default: dict[str, Any] | None = None,
+               refs: dict[str, Any] | None = None) -> dict[str, Any]:
     """The default, the template and DTW on one split (``seed`` None: file order)."""
     split = ctx.split(tuple(letters)) if seed is None else letter_split(ctx.dataset(), tuple(letters), seed=seed)
     mf, src = _visual(ctx, letters, seed)

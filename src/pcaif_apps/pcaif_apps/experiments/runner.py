@@ -4,7 +4,7 @@ step protocol the nodes share), as a function and as the in-process
 
 from __future__ import annotations
 
-from typing import Optional, Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -18,7 +18,7 @@ __all__ = ["run_architecture", "InProcessRunner", "free_causes_run"]
 
 
 def run_architecture(visual: PCRNN, motor: PCRNN, arm: Arm, labels: np.ndarray, settings: EpisodeSettings,
-                     episodes: Optional[Sequence[int]] = None) -> Trace:
+                     episodes: Sequence[int] | None = None) -> Trace:
     """One batch of episodes through :class:`EpisodeRunner` (the step protocol of the nodes).
 
     alpha_m = alpha_h_m = 0 is the uncontrolled motor RNN (free run, disturbance still added to
@@ -38,7 +38,7 @@ class InProcessRunner:
     """The :class:`~pcaif_model.settings.EpisodeBatchRunner` of this process: :func:`run_architecture`."""
 
     def run(self, visual: PCRNN, motor: PCRNN, arm: Arm, labels: np.ndarray, settings: EpisodeSettings,
-            episodes: Optional[Sequence[int]] = None) -> Trace:
+            episodes: Sequence[int] | None = None) -> Trace:
         return run_architecture(visual, motor, arm, labels, settings, episodes)
 
 

@@ -12,9 +12,8 @@ Numbers: the final distance to the target (mean over the last 10 steps) for each
 
 from __future__ import annotations
 
-from typing import Any
-
 import time
+from typing import Any
 
 import numpy as np
 

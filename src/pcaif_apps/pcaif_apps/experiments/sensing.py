@@ -20,22 +20,27 @@ from __future__ import annotations
 
 import time
 from dataclasses import replace
-from typing import Any, Optional
+from typing import Any
 
 import numpy as np
 
-from pcaif_model.arm import Arm
-from pcaif_model.controller import ActiveInferenceController
-from pcaif_model.episode import ArmSimulator, EpisodeRunner, PCRNNUnit
 from pcaif_apps.experiments.body import NEW_LINKS
 from pcaif_apps.experiments.context import Context
 from pcaif_apps.experiments.distance import mean_distance
 from pcaif_apps.experiments.figures import figure, save_figure
 from pcaif_apps.experiments.gains import ALPHA_H_M_GRID, ALPHA_M_GRID, TUNING_SEED
 from pcaif_apps.experiments.sweep import Run
+from pcaif_model.arm import Arm
+from pcaif_model.controller import ActiveInferenceController
 from pcaif_model.data import LetterSplit
+from pcaif_model.episode import ArmSimulator, EpisodeRunner, PCRNNUnit
 from pcaif_model.pcrnn import PCRNN
-from pcaif_model.sensing import SensingConfig, SensorConfig, SensoryChannel, SensorySource
+from pcaif_model.sensing import (
+    SensingConfig,
+    SensorConfig,
+    SensoryChannel,
+    SensorySource,
+)
 from pcaif_model.settings import EpisodeSettings
 
 DELAYS = (0, 1, 2, 5, 10)
@@ -51,7 +56,7 @@ SENSING_ALPHA_H_M = ALPHA_H_M_GRID + (0.3,)
 
 
 def write_sensed(visual: PCRNN, motor: PCRNN, model: Arm, body: Arm, labels: np.ndarray, settings: EpisodeSettings,
-                 sensing: SensingConfig, sensor: SensorConfig, episodes: Optional[list[int]] = None) -> np.ndarray:
+                 sensing: SensingConfig, sensor: SensorConfig, episodes: list[int] | None = None) -> np.ndarray:
     """One batch written with the sensory error ``sensing`` (controller's forward model ``model``,
     plant ``body``, pen sensor ``sensor``). Returns the pen (B, T, 2)."""
     channel = SensoryChannel(model, sensing, sensor)
@@ -129,7 +134,7 @@ def run(ctx: Context) -> dict[str, Any]:
                 errors[bname][sname][str(sigma)] = row
             ctx.log(f"sensing: {bname} body, {sname}: " + "; ".join(
                 f"σ={s}: " + " ".join(f"{v:.3f}" for v in errors[bname][sname][str(s)]) for s in sigmas))
-    breakdown: dict[str, dict[str, dict[str, Optional[int]]]] = {}
+    breakdown: dict[str, dict[str, dict[str, int | None]]] = {}
     for bname in bodies:
         breakdown[bname] = {}
         for sname in SOURCES:

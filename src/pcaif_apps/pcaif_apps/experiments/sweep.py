@@ -19,12 +19,19 @@ import multiprocessing
 import os
 import shutil
 import tempfile
-from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import (
+    FIRST_COMPLETED,
+    Executor,
+    Future,
+    ProcessPoolExecutor,
+    wait,
+)
 from concurrent.futures.process import BrokenProcessPool
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Generic, Iterator, Optional, Sequence, TypeVar, cast
+from typing import Any, Generic, TypeVar, cast
 
 from tqdm import tqdm
 
@@ -48,7 +55,7 @@ class SweepSpec:
     ``connect_timeout``: seconds to reach that scheduler before failing."""
 
     jobs: int = 1
-    dask: Optional[str] = None
+    dask: str | None = None
     connect_timeout: float = DEFAULT_CONNECT_TIMEOUT
 
     def __post_init__(self) -> None:
@@ -93,7 +100,7 @@ class _InlineExecutor(Executor):
         fut: Future[Any] = Future()
         try:
             fut.set_result(fn(*args, **kwargs))
-        except BaseException as exc:  # noqa: BLE001 - handed to the caller through the future
+        except BaseException as exc:
             if isinstance(exc, (KeyboardInterrupt, SystemExit)):
                 raise
             fut.set_exception(exc)
@@ -135,8 +142,8 @@ def _dask_executor(spec: SweepSpec) -> tuple[Executor, Callable[[], None]]:
     return client.get_executor(pure=False), client.close
 
 
-def run_sweep(spec: SweepSpec, runs: Sequence[Run[R]], desc: str = "runs", progress: Optional[bool] = None,
-              on_result: Optional[Callable[[int, R], None]] = None) -> list[R]:
+def run_sweep(spec: SweepSpec, runs: Sequence[Run[R]], desc: str = "runs", progress: bool | None = None,
+              on_result: Callable[[int, R], None] | None = None) -> list[R]:
     """Every run through the executor of ``spec``; their results in the order of ``runs``.
 
     ``on_result(i, result)`` is called in this process as each run finishes (in completion order),
@@ -176,8 +183,8 @@ def run_sweep(spec: SweepSpec, runs: Sequence[Run[R]], desc: str = "runs", progr
 
 
 def _drive(executor: Executor, runs: list[Run[R]], results: dict[int, R], bar: Any,
-           on_result: Optional[Callable[[int, R], None]], call: Callable[[int, Run[R]], tuple[Any, ...]],
-           started: Optional[str], spec: SweepSpec) -> None:
+           on_result: Callable[[int, R], None] | None, call: Callable[[int, Run[R]], tuple[Any, ...]],
+           started: str | None, spec: SweepSpec) -> None:
     futures: dict[Future[Any], int] = {}
     parallel = not isinstance(executor, _InlineExecutor)
     order = sorted(range(len(runs)), key=lambda i: -runs[i].cost) if parallel else range(len(runs))
@@ -196,8 +203,8 @@ def _drive(executor: Executor, runs: list[Run[R]], results: dict[int, R], bar: A
 
 
 def _collect(fut: Future[Any], runs: list[Run[R]], results: dict[int, R], bar: Any,
-             on_result: Optional[Callable[[int, R], None]], futures: dict[Future[Any], int],
-             started: Optional[str], spec: SweepSpec) -> None:
+             on_result: Callable[[int, R], None] | None, futures: dict[Future[Any], int],
+             started: str | None, spec: SweepSpec) -> None:
     i = futures[fut]
     try:
         result = fut.result()
@@ -217,7 +224,7 @@ def _collect(fut: Future[Any], runs: list[Run[R]], results: dict[int, R], bar: A
 
 
 def _died_message(runs: list[Run[Any]], results: dict[int, Any], futures: dict[Future[Any], int],
-                  started: Optional[str], spec: SweepSpec, what: str) -> str:
+                  started: str | None, spec: SweepSpec, what: str) -> str:
     finished = {i for f, i in futures.items() if f.done() and not f.cancelled() and f.exception() is None}
     held = []
     if started is not None:

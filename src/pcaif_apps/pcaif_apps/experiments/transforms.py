@@ -9,20 +9,19 @@ from __future__ import annotations
 
 from typing import Any
 
-
 import numpy as np
 
-from pcaif_model.arm import Arm
-from pcaif_model.data import LetterSplit
 from pcaif_apps.experiments.context import Context
 from pcaif_apps.experiments.distance import mean_distance
 from pcaif_apps.experiments.figures import figure, save_figure
 from pcaif_apps.experiments.gains import control_gains
+from pcaif_apps.experiments.perturbation import examples_grid
 from pcaif_apps.experiments.runner import run_architecture
 from pcaif_apps.experiments.sweep import Run
+from pcaif_model.arm import Arm
+from pcaif_model.data import LetterSplit
 from pcaif_model.pcrnn import PCRNN
 from pcaif_model.settings import EpisodeSettings
-from pcaif_apps.experiments.perturbation import examples_grid
 
 SCALES = (0.2, 0.4, 0.6, 0.8, 1.0, 1.2, 1.4, 1.6, 1.8, 2.0)
 ANGLES = (-np.pi / 4, -np.pi / 6, -np.pi / 12, 0.0, np.pi / 12, np.pi / 6, np.pi / 4)
