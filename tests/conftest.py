@@ -99,8 +99,8 @@ UNIT_DATA = "/nonexistent/unit-tests-have-no-data-set.mat"
 def _unit_tests_start_no_ros(request, monkeypatch):
     """A test of the ``unit`` tier runs as on a machine without the data set ($PCAIF_DATA names a
     missing file, so a hidden use of the data set fails naming it) and fails if it starts an rclpy
-    context."""
-    if request.node.get_closest_marker("unit") is not None:
+    context. A test marked ``graph`` in a unit file (its own rclpy context) is not refused."""
+    if request.node.get_closest_marker("unit") is not None and request.node.get_closest_marker("graph") is None:
         import rclpy
 
         monkeypatch.setenv("PCAIF_DATA", UNIT_DATA)

@@ -19,6 +19,7 @@ from pcaif_model.models import calibration_of  # noqa: E402
 from pcaif_model.learning import LearningRates, LocalLearner  # noqa: E402
 from pcaif_model.models import ModelFile, load_model, save_model  # noqa: E402
 from pcaif_model.pcrnn import PCRNN  # noqa: E402
+from pcaif_model.mujoco_body import MujocoBody, MujocoBodyConfig  # noqa: E402
 from pcaif_model.pcrnn_parameters import PCRNNConfig  # noqa: E402
 from pcaif_model.precision import PrecisionConfig, Weighting  # noqa: E402
 from pcaif_model.recognition import HypothesisUnit  # noqa: E402
@@ -107,7 +108,10 @@ def reference(params: dict, letters, steps: int) -> list[dict[str, np.ndarray]]:
         precision=PrecisionConfig(tau=c["precision_tau"], prior_variance=c["precision_prior_variance"],
                                   prior_weight=c["precision_prior_weight"])))
     a = {**asdict(ArmSimParameters()), **params["arm_sim"]}
-    plant = ArmSimulator(arm, PerturbationConfig(a["sigma2"], a["t0"], a["seed"], a["perturbation"]))
+    body = (MujocoBody(arm, MujocoBodyConfig(kp=a["kp"], kv=a["kv"], timestep=a["physics_step"], mjcf=a["mjcf"]))
+            if a["body"] == "mujoco" else None)
+    plant = ArmSimulator(arm, PerturbationConfig(a["sigma2"], a["t0"], a["seed"], a["perturbation"]), body=body,
+                         step_period=a["step_period"])
     runner = EpisodeRunner(visual, motor, ctrl, plant)
     out = []
     for i, letter in enumerate(letters):

@@ -1,5 +1,9 @@
 """arm_sim node: the 3-DoF planar arm (a thin adapter over ``pcaif_model.episode.ArmSimulator``).
 
+Its body (``body``): the kinematic arm (θ and the pen at once), or the MuJoCo arm
+(:mod:`pcaif_model.mujoco_body`: ``mjcf``, ``kp``, ``kv``, ``physics_step``) whose physics runs
+step_period seconds per step (a whole number of physics steps, refused at start otherwise).
+
 It owns time and episodes. On episode/start ("b", "b 4" or "b 4 run=ID", optionally "steps=N" for an
 episode of N steps instead of ``steps``; with a ``run_id``
 parameter set, only a start carrying that id is acted on, any other is rejected) it draws the episode's disturbances
@@ -28,6 +32,7 @@ from std_msgs.msg import String
 
 from pcaif_model.arm import Arm
 from pcaif_model.episode import ArmSimulator, PerturbationConfig
+from pcaif_model.mujoco_body import MujocoBody
 from pcaif_model.sensing import PenSensor, SensorConfig
 from pcaif_ros import topics
 from pcaif_ros.convert import joint_names, stamp_ns, to_time, vector_in, LineStripOut, PointOut, Rejected, VectorOut
@@ -37,6 +42,7 @@ from pcaif_ros.params import StartupError
 from pcaif_ros.scheduler import AwaitedSteps, Verdict
 from pcaif_ros.status import StatusEvent
 
+from arm_sim_node.bodies import BodyRefused, describe, ignored, make_body, mujoco_config
 from arm_sim_node.parameters import ArmSimParameters
 
 
@@ -61,14 +67,22 @@ class ArmSimNode(GraphNode):
             sensor = PenSensor(SensorConfig(sigma=sensor_sigma, delay=sensor_delay, seed=sensor_seed))
         except ValueError as exc:
             P.fail("sensor_sigma/sensor_delay/sensor_seed", str(exc))
+        body = None
+        try:
+            body = make_body(arm, v) if arm is not None else None
+        except BodyRefused as exc:
+            P.fail(exc.parameter, str(exc))
         P.check()
         assert arm is not None and pert is not None and sensor is not None  # P.check() refused the start otherwise
+        for name in ignored(v):
+            self.get_logger().warning(f"{name} = {getattr(v, name)!r} is ignored: body is 'kinematic'")
+        self.mujoco_config = mujoco_config(v) if v.body == "mujoco" else None
         self.sensor = sensor
         self.readings: list = []  # this episode's sensor readings, by step
         self.dt_ns = int(round(step_period * 1e9))
         if self.dt_ns <= 0:
             raise StartupError(f"bad parameters: step_period: {step_period} s is below 1 ns")
-        self.plant = ArmSimulator(arm, pert)
+        self.plant = ArmSimulator(arm, pert, body=body, step_period=step_period)
         self.names = joint_names(arm.n_joints)
         self.out_p, self.out_joints, self.out_pen = VectorOut(self.names), VectorOut(self.names), PointOut()
         self.marker = LineStripOut("pen_trace", 1, (0.9, 0.2, 0.1))
@@ -87,7 +101,7 @@ class ArmSimNode(GraphNode):
         self.last_end_ns = 0
         self._pace_timer: Optional[Timer] = None
         self.get_logger().info(f"arm ready: {arm.n_joints} joints, T={self.steps}, σ²={sigma2}, t₀={t0}, seed={seed}, "
-                               f"rate={self.rate or 'free'}, dt={step_period} s")
+                               f"rate={self.rate or 'free'}, dt={step_period} s, body {describe(self.mujoco_config)}")
         self.allow_dynamic()
 
     # -- run-time parameters (between episodes) ----------------------------------------------------
@@ -101,11 +115,18 @@ class ArmSimNode(GraphNode):
         pert = PerturbationConfig(sigma2=float(v["sigma2"]), t0=int(v["t0"]), seed=int(v["seed"]),
                                   kind=str(v["perturbation"]))
         sensor = SensorConfig(sigma=float(v["sensor_sigma"]), delay=int(v["sensor_delay"]), seed=int(v["sensor_seed"]))
-        body = self.plant.arm
+        arm = self.plant.arm
         if "link_lengths" in values:
-            body = self._body(values["link_lengths"])
+            arm = self._body(values["link_lengths"])
+        new_body = None
+        if arm is not self.plant.arm and self.mujoco_config is not None:
+            if self.mujoco_config.mjcf:
+                raise ValueError(f"link_lengths: the MJCF file {self.mujoco_config.mjcf} fixes the body's links")
+            new_body = MujocoBody(arm, self.mujoco_config)
         self.plant.perturbation = pert
-        self.plant.arm = body
+        self.plant.arm = arm
+        if new_body is not None:
+            self.plant.body = new_body
         self.sensor = PenSensor(sensor)
         self.steps = int(v["steps"])
 

@@ -22,7 +22,7 @@
     perturbation: white
     # real-time pacing: ticks per second (0: as fast as the lockstep allows) [≥ 0 and ≤ 100000]
     rate: 0.0
-    # dt: stamp increment per step (s); with rate = 1/dt the stamps follow the wall clock [> 0 and ≤ 3600]
+    # dt: stamp increment per step (s), and the time the body runs per step; with rate = 1/dt the stamps follow the wall clock; body mujoco: a whole number of physics_step (refused at start otherwise) [> 0 and ≤ 3600]
     step_period: 0.016666666666666666
     # seconds to wait for m*ₜ before aborting the episode [> 0 and ≤ 3600]
     timeout: 2.0
@@ -42,3 +42,13 @@
     joint_offsets: [0.0, 1.5707963267948966, 0.0]
     # s in θⱼ = offsetⱼ + s·tanh(mⱼ) (rad) [> 0 and ≤ 10]
     joint_scale: 0.7853981633974483
+    # what executes the commands: 'kinematic', the arm's kinematics (θ and the pen at once), or 'mujoco', the arm simulated by MuJoCo with position servos (lockstep: step_period of physics per step) [one of kinematic, mujoco]
+    body: kinematic
+    # MuJoCo body: a user's MJCF file (named hinge joints, a 'pen' site); '': generated from the arm's links
+    mjcf: ''
+    # MuJoCo body: servo stiffness kp (N·m/rad) [> 0 and ≤ 1e+06]
+    kp: 100.0
+    # MuJoCo body: servo damping kv (N·m·s/rad); 0: the default 2·√(0.1·kp) [≥ 0 and ≤ 1e+06]
+    kv: 0.0
+    # MuJoCo body: the physics step (s); the step period must be a whole number of them [> 0 and ≤ 1]
+    physics_step: 0.001

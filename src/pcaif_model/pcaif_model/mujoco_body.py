@@ -27,6 +27,7 @@ import numpy as np
 from pcaif_model.arm import Arm
 from pcaif_model.body import BodyState, check_command, check_dt
 from pcaif_model.joint_map import JointMap, default_joint_names
+from pcaif_model.parameters import parameter
 from pcaif_model.validation import check_finite_scalar, check_positive_int
 
 __all__ = ["MujocoBodyConfig", "MujocoBody", "MjcfError", "arm_mjcf", "default_kv"]
@@ -45,28 +46,36 @@ class MjcfError(ValueError):
 
 @dataclass(frozen=True)
 class MujocoBodyConfig:
-    """kp (N·m/rad), kv (N·m·s/rad; None: :func:`default_kv`); timestep: the physics step (s);
+    """kp (N·m/rad), kv (N·m·s/rad; 0 or None: :func:`default_kv`); timestep: the physics step (s);
     integrator: MuJoCo's (implicitfast, implicit, Euler, RK4); link_masses (kg), one per link of the
     generated model; unit: metres per canvas unit; radius: the capsules' (m); mjcf: a user's MJCF
-    file instead of the generated model; joint_names: its hinge joints, in the arm's order (None:
-    shoulder, elbow, wrist for the generated model, the file's hinge joints in order for a file)."""
+    file instead of the generated model ('' or None: generated); joint_names: its hinge joints, in
+    the arm's order (None: shoulder, elbow, wrist for the generated model, the file's hinge joints in
+    order for a file). kp, kv, timestep and mjcf are parameters (the arm node's kp, kv,
+    physics_step, mjcf)."""
 
-    kp: float = 100.0
-    kv: Optional[float] = None
-    timestep: float = 0.001
+    kp: float = parameter(100.0, "MuJoCo body: servo stiffness kp (N·m/rad)", lo=0.0, hi=1e6, open_low=True)
+    kv: float = parameter(0.0, "MuJoCo body: servo damping kv (N·m·s/rad); 0: the default 2·√(0.1·kp)", lo=0.0,
+                          hi=1e6)
+    timestep: float = parameter(0.001, "MuJoCo body: the physics step (s); the step period must be a whole number "
+                                "of them", lo=0.0, hi=1.0, open_low=True)
     integrator: str = "implicitfast"
     link_masses: tuple[float, ...] = (1.5, 1.0, 0.5)
     unit: float = 0.05
     radius: float = 0.02
-    mjcf: Optional[str] = None
+    mjcf: str = parameter("", "MuJoCo body: a user's MJCF file (named hinge joints, a 'pen' site); '': generated "
+                          "from the arm's links")
     joint_names: Optional[tuple[str, ...]] = None
 
     def __post_init__(self) -> None:
         for name in ("kp", "timestep", "unit", "radius"):
             if check_finite_scalar(name, getattr(self, name)) <= 0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
-        if self.kv is not None and check_finite_scalar("kv", self.kv) < 0:
+        if self.kv is None:
+            object.__setattr__(self, "kv", 0.0)
+        if check_finite_scalar("kv", self.kv) < 0:
             raise ValueError(f"kv must be ≥ 0, got {self.kv}")
+        object.__setattr__(self, "mjcf", os.fspath(self.mjcf) if self.mjcf else "")
         if self.integrator not in ("implicitfast", "implicit", "Euler", "RK4"):
             raise ValueError(f"integrator must be implicitfast, implicit, Euler or RK4, got {self.integrator!r}")
         masses = tuple(check_finite_scalar("link mass", v) for v in self.link_masses)
@@ -79,9 +88,18 @@ class MujocoBodyConfig:
                 raise ValueError(f"joint_names must be distinct non-empty names, got {self.joint_names}")
             object.__setattr__(self, "joint_names", names)
 
+    def steps_per(self, dt: float) -> int:
+        """The number of physics steps in dt seconds, or ValueError naming both when dt is no whole
+        number of them (the MuJoCo body advances by whole physics steps only)."""
+        dt = check_dt(dt)
+        steps = round(dt / self.timestep)
+        if steps < 1 or abs(steps * self.timestep - dt) > 1e-9 * max(1.0, dt):
+            raise ValueError(f"a step of {dt} s is no whole number of physics steps of {self.timestep} s")
+        return steps
+
     @property
     def damping(self) -> float:
-        return default_kv(self.kp) if self.kv is None else float(self.kv)
+        return default_kv(self.kp) if self.kv == 0 else float(self.kv)
 
 
 def arm_mjcf(arm: Arm, config: MujocoBodyConfig) -> str:
@@ -109,7 +127,7 @@ def arm_mjcf(arm: Arm, config: MujocoBodyConfig) -> str:
 
 
 def _spec(arm: Arm, config: MujocoBodyConfig) -> tuple[mujoco.MjSpec, str]:
-    if config.mjcf is None:
+    if not config.mjcf:
         return mujoco.MjSpec.from_string(arm_mjcf(arm, config)), "the generated arm model"
     path = Path(config.mjcf)
     if not path.is_file():
@@ -131,7 +149,7 @@ class MujocoBody:
         spec, source = _spec(self.arm, self.config)
         spec.option.timestep = self.config.timestep
         hinges = [j.name for j in spec.joints if j.type == mujoco.mjtJoint.mjJNT_HINGE]
-        names = self.config.joint_names or (default_joint_names(self.arm.n_joints) if self.config.mjcf is None
+        names = self.config.joint_names or (default_joint_names(self.arm.n_joints) if not self.config.mjcf
                                             else tuple(hinges))
         missing = [n for n in names if n not in hinges]
         if missing:
@@ -196,10 +214,7 @@ class MujocoBody:
 
     def advance(self, dt: float) -> BodyState:
         """Step the physics for dt seconds (a whole number of physics steps)."""
-        dt = check_dt(dt)
-        steps = round(dt / self.config.timestep)
-        if steps < 1 or abs(steps * self.config.timestep - dt) > 1e-9 * max(1.0, dt):
-            raise ValueError(f"dt = {dt} s is no whole number of physics steps of {self.config.timestep} s")
+        steps = self.config.steps_per(dt)
         if not self._data:
             raise RuntimeError("reset() the MuJoCo body before advancing it")
         for d in self._data:
