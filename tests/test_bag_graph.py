@@ -83,6 +83,8 @@ def test_graph_bag_has_every_topic_with_nothing_lost(graph_bag):
             if t.per_step:
                 # one message per step of every episode, each stamp exactly once
                 assert counts[name] == steps, (name, counts[name])
+                if not t.stamped:  # ros2_control's commands: no header, one per step
+                    continue
                 stamps = [bag.deserialize(x).header.stamp for x in bag.messages([name])]
                 got = sorted(s.sec * 10**9 + s.nanosec for s in stamps)
                 want = sorted(e["stamp0"] + k * e["dt_ns"] for e in eps for k in range(e["steps"]))

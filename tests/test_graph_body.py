@@ -71,7 +71,7 @@ def test_learned_forward_model_and_change_of_body_match_the_core(tmp_path):
         for i, letter in enumerate(letters):
             if i == change_after:
                 refused = {(7.0, 3.0): "2 values for an arm of 3 joints", (7.0, -3.0, 2.0): "must be > 0",
-                           (7.0, math.nan, 2.0): "non-finite"}
+                           (7.0, math.nan, 2.0): "must be finite"}
                 for value, reason in refused.items():
                     with pytest.raises(GraphError, match="refused") as err:
                         client.set_parameters("arm_sim", {"link_lengths": list(value)})

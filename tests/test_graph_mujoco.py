@@ -105,3 +105,35 @@ def test_bad_mjcf_files_are_refused_at_start_naming_the_file_and_what_is_missing
                    tmp_path)
     assert "absent.xml: no such file" in out, out
 
+
+def test_ros2_control_topics_carry_the_joint_states_and_the_commands_of_each_step(tmp_path):
+    """joint_states: the body's joints (names, position = arm/joint_states, velocity, effort) stamped with
+    the step's stamp; forward_position_controller/commands: θ(m*ₜ) of the joint map, one per step."""
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64MultiArray
+
+    from pcaif_ros.qos import STEP_QOS
+
+    vp, mp = make_models(tmp_path, n_hidden=30, seed=5)
+    steps, slack = 20, {"timeout": 10.0}
+    params = {"visual_pcrnn": {"model": str(vp), **slack}, "motor_pcrnn": {"model": str(mp), **slack},
+              "aif_controller": {"timeout": 8.0},
+              "arm_sim": {"steps": steps, "body": "mujoco", "step_period": 0.01, "kp": 100.0, **slack}}
+    states: list = []
+    commands: list = []
+    with running_graph(params, tmp_path) as (procs, client):
+        client.node.create_subscription(JointState, "joint_states", states.append, STEP_QOS)
+        client.node.create_subscription(Float64MultiArray, "forward_position_controller/commands",
+                                        lambda m: commands.append(list(m.data)), STEP_QOS)
+        r = client.run_episode("a", 0, procs, timeout=60)
+        client.spin_for(0.5)  # the last step's messages
+    assert r.ok and r.steps == steps, r.reason
+    assert len(states) == steps and len(commands) == steps, (len(states), len(commands))
+    begin_stamps = [s.header.stamp.sec * 10**9 + s.header.stamp.nanosec for s in states]
+    assert np.all(np.diff(begin_stamps) == 10_000_000)  # one per step, the step's stamp (dt = 10 ms)
+    assert all(list(s.name) == ["shoulder", "elbow", "wrist"] for s in states)
+    pos = np.array([s.position for s in states])
+    np.testing.assert_array_equal(pos, graph_signal(r, "joints"))
+    vel, eff = np.array([s.velocity for s in states]), np.array([s.effort for s in states])
+    assert vel.shape == eff.shape == (steps, 3) and np.abs(vel).max() > 0.1 and np.abs(eff).max() > 0.1
+    np.testing.assert_array_equal(np.array(commands), Arm().joint_map.to_theta(graph_signal(r, "m_star")))

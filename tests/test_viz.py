@@ -431,6 +431,9 @@ def test_the_live_view_serves_the_write_actions_feedback_with_its_schema(tmp_pat
         client.steps = STEPS
         r = client.run_episode("c", 0, procs)
         assert r.ok, r.reason
+        deadline = time.monotonic() + 15  # the action's feedback and its result travel apart: the last may lag
+        while len(client.writer.feedback) < STEPS and time.monotonic() < deadline:
+            client.spin_for(0.05)
         _wait(lambda: fox.count(name) >= STEPS, 15, f"{fox.count(name)} of {STEPS} feedback messages")
         fox.close()
     channel = next(c for c in fox.channels.values() if c["topic"] == name)

@@ -81,7 +81,7 @@ class AIFControllerNode(GraphNode):
         self.schedule = JoinedSteps(INPUTS, self.timeout)
         self.steps = 0
 
-        self.outputs = ControllerOutputs(self, self.names)
+        self.outputs = ControllerOutputs(self, self.names, arm.joint_map)
         for key in INPUTS:
             self.subscribe(key, partial(self._on_input, key))
         self.subscribe("begin", self._on_begin)

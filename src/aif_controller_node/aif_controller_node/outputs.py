@@ -6,8 +6,10 @@ from __future__ import annotations
 
 import numpy as np
 from builtin_interfaces.msg import Time
+from std_msgs.msg import Float64MultiArray
 
 from pcaif_model.controller import ControlOutput
+from pcaif_model.joint_map import JointMap
 from pcaif_model.precision import PRECISION_NAMES, TRUST_NAMES
 from pcaif_ros import topics
 from pcaif_ros.convert import PointOut, VectorOut
@@ -19,15 +21,17 @@ __all__ = ["ControllerOutputs"]
 class ControllerOutputs:
     """The writers of motor/target (m*ₜ, the visual→motor pathway), visual/target (T⁻¹(oᵐₜ), the
     motor→visual pathway) and of the controller's own topics (oᵐₜ, the goal T(oᵛₜ), eₜ, ‖eₜ‖²,
-    whether control fired, the precisions and the pathways' trust)."""
+    whether control fired, the precisions and the pathways' trust), and of ros2_control's
+    forward_position_controller/commands: the joint positions θ(m*ₜ) of the joint map."""
 
-    def __init__(self, node: GraphNode, joint_names: list[str]) -> None:
+    def __init__(self, node: GraphNode, joint_names: list[str], joint_map: JointMap) -> None:
         # the names of the vectors carried in JointState; each topic key of the table is also the
         # field of ControlOutput its message carries
         names = {"m_star": joint_names, "error_sq": ["error_sq"], "active": ["active"],
                  "precision": list(PRECISION_NAMES), "trust": list(TRUST_NAMES)}
         self._writers = {t.key: (node.publisher(t.key), VectorOut(names[t.key]) if t.type == topics.JSTATE else PointOut())
-                         for t in topics.published_by(topics.C) if not t.event}  # its status: GraphNode's
+                         for t in topics.published_by(topics.C) if not t.event and t.key != "commands"}  # status: GraphNode's
+        self._commands, self._joint_map = node.publisher("commands"), joint_map
 
     def publish(self, stamp: Time, ctrl: ControlOutput) -> None:
         """Publish step ``stamp``'s outputs (batch row 0)."""
@@ -36,3 +40,6 @@ class ControllerOutputs:
                 continue
             value = np.asarray(getattr(ctrl, key), dtype=np.float64)
             pub.publish(out.fill(stamp, value.reshape(value.shape[0], -1)[0]))
+        if self._commands.heard:
+            theta = self._joint_map.to_theta(np.asarray(ctrl.m_star, dtype=np.float64)[0])
+            self._commands.publish(Float64MultiArray(data=[float(v) for v in theta]))

@@ -12,7 +12,8 @@ seed, the kind, T and the body's link lengths can be set between episodes), choo
 the episode's stamps (stamp0 + t·dt) and announces them on episode/begin, then ticks step 0 by
 publishing arm/disturbance p₀. Each motor/target m*ₜ with step t's stamp is executed: it publishes
 arm/disturbance pₜ₊₁ (the tick of the next step; optionally paced at ``rate`` Hz), then
-arm/joint_states, arm/pen, arm/pen_trace and the pen sensor's reading of step t − k on
+arm/joint_states, ros2_control's joint_states (name, position, velocity, effort), arm/pen, arm/pen_trace
+and the pen sensor's reading of step t − k on
 arm/pen_measured (noise σ = ``sensor_sigma`` seeded by [sensor_seed, episode], k = ``sensor_delay``;
 stamped with the step it belongs to: :mod:`pcaif_model.sensing`). After the last step: a ``done`` status with the
 per-step latencies. An m*ₜ with a stamp of no step of its episodes (or of a step ahead of the
@@ -35,7 +36,8 @@ from pcaif_model.episode import ArmSimulator, PerturbationConfig
 from pcaif_model.mujoco_body import MujocoBody
 from pcaif_model.sensing import PenSensor, SensorConfig
 from pcaif_ros import topics
-from pcaif_ros.convert import joint_names, stamp_ns, to_time, vector_in, LineStripOut, PointOut, Rejected, VectorOut
+from pcaif_ros.convert import joint_names, stamp_ns, to_time, vector_in, JointStatesOut, LineStripOut, PointOut, \
+    Rejected, VectorOut
 from pcaif_ros.episodes import CancelRequest, EpisodeInfo, StartRequest
 from pcaif_ros.node_base import declare_arm, run_node, GraphNode
 from pcaif_ros.params import StartupError
@@ -88,6 +90,7 @@ class ArmSimNode(GraphNode):
         self.marker = LineStripOut("pen_trace", 1, (0.9, 0.2, 0.1))
         self.pub_p = self.publisher("p")
         self.pub_joints = self.publisher("joints")
+        self.pub_states, self.out_states = self.publisher("joint_states"), JointStatesOut(self.plant.body.joint_names)
         self.pub_pen = self.publisher("pen")
         self.pub_measured, self.out_measured = self.publisher("pen_measured"), PointOut()
         self.pub_marker = self.publisher("pen_marker")
@@ -232,6 +235,10 @@ class ArmSimNode(GraphNode):
                 self._tick()
         here = msg.header.stamp
         self.pub_joints.publish(self.out_joints.fill(here, joints[0]))
+        if self.pub_states.heard:
+            st = self.plant.state
+            assert st is not None  # executed
+            self.pub_states.publish(self.out_states.fill(here, st.position[0], st.velocity[0], st.effort[0]))
         self.pub_pen.publish(self.out_pen.fill(here, pen[0]))
         if self.markers:
             self.pub_marker.publish(self.marker.append(here, pen[0]))

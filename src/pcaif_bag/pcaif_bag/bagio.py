@@ -145,9 +145,12 @@ class Bag:
         """Namespaces under which the bag holds graph topics."""
         found = set()
         for name, typ in self.topics.items():
-            for t in TOPICS:
-                if typ == t.type and name.endswith("/" + t.name):
-                    found.add(name[: -len(t.name) - 1] or "/")
+            # the longest relative name that fits: /pcaif/arm/joint_states is arm/joint_states under /pcaif,
+            # not ros2_control's joint_states under /pcaif/arm
+            fits = [t.name for t in TOPICS if typ == t.type and name.endswith("/" + t.name)]
+            if fits:
+                rel = max(fits, key=len)
+                found.add(name[: -len(rel) - 1] or "/")
         return sorted(found)
 
     def graph_topic(self, key: str, namespace: Optional[str] = None, required: bool = True) -> Optional[str]:

@@ -16,6 +16,7 @@ choices, description) in field order. Pure Python: no ROS import.
 
 from __future__ import annotations
 
+import array
 import dataclasses
 import difflib
 import enum
@@ -191,6 +192,8 @@ def check_value(spec: Spec, value: Any) -> Any:
         if r.choices and value not in r.choices:
             raise ValueError(f"{name}: must be one of {', '.join(r.choices)}, got {value!r}")
         return value
+    if isinstance(value, array.array):  # rclpy hands a double array over as array('d')
+        value = value.tolist()
     if not isinstance(value, (list, tuple)) or any(isinstance(v, bool) or not isinstance(v, (int, float))
                                                     for v in value):
         raise ValueError(f"{name}: wrong type (expected a list of numbers, got {value!r})")

@@ -28,6 +28,7 @@ __all__ = [
     "to_time",
     "PointOut",
     "VectorOut",
+    "JointStatesOut",
     "LineStripOut",
     "point_in",
     "vector_in",
@@ -89,6 +90,21 @@ class VectorOut:
         self.msg.header.stamp = stamp
         v = np.ascontiguousarray(values, dtype=np.float64).reshape(-1)
         self.msg.position = array.array("d", v.tobytes())
+        return self.msg
+
+
+class JointStatesOut:
+    """A reusable JointState as ros2_control's joint_state_broadcaster sends it: the body's joint
+    names with their position, velocity and effort."""
+
+    def __init__(self, names: Sequence[str]) -> None:
+        self.msg = JointState()
+        self.msg.name = list(names)
+
+    def fill(self, stamp: Time, position: np.ndarray, velocity: np.ndarray, effort: np.ndarray) -> JointState:
+        self.msg.header.stamp = stamp
+        for field, v in (("position", position), ("velocity", velocity), ("effort", effort)):
+            setattr(self.msg, field, array.array("d", np.ascontiguousarray(v, dtype=np.float64).reshape(-1).tobytes()))
         return self.msg
 
 

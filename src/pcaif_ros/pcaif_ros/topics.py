@@ -6,6 +6,10 @@ default with ``pcaif graph run``), so ``--ros-args -r __ns:=/left`` or per-topic
 
 Message types are standard ones only (std_msgs, geometry_msgs, sensor_msgs, visualization_msgs):
 
+- ros2_control's two topics keep their own types: ``joint_states`` (sensor_msgs/JointState with
+  name, position, velocity and effort) and ``forward_position_controller/commands``
+  (std_msgs/Float64MultiArray, joint positions θ, no header);
+
 - planar quantities (points and differences in the visual plane) are ``geometry_msgs/PointStamped``
   with z = 0 and ``header.frame_id`` = :data:`FRAME_ID`;
 - joint-space vectors, hidden causes and stamped scalars are ``sensor_msgs/JointState``: the
@@ -59,6 +63,7 @@ class Topic:
     trace: Optional[str] = None  # the signal's name in pcaif_model.episode.TRACE_SIGNALS, if any
     per_step: bool = True  # one message per step of an episode (False: per episode / event)
     event: bool = False  # an episode event (start, begin, status): pcaif_ros.qos.EVENT_QOS, else STEP_QOS
+    stamped: bool = True  # the message has a header stamped with its step (False: ros2_control's commands)
 
     @property
     def pkg(self) -> str:
@@ -73,6 +78,7 @@ POINT = "geometry_msgs/msg/PointStamped"
 JSTATE = "sensor_msgs/msg/JointState"
 STRING = "std_msgs/msg/String"
 MARKER = "visualization_msgs/msg/Marker"
+FLOATS = "std_msgs/msg/Float64MultiArray"
 
 V, M, A, C, R = "visual_pcrnn", "motor_pcrnn", "arm_sim", "aif_controller", "graph runner"
 
@@ -142,6 +148,15 @@ TOPICS: tuple[Topic, ...] = (
           "published sensor_delay = k steps late, at step s + k, stamped with step s it belongs to (the "
           "controller's sensory error with sensory_source measured; it subscribes only then)", per_step=False),
     Topic("pen_marker", "arm/pen_trace", MARKER, A, (), "f(u₀..ₜ)", "LINE_STRIP of what the arm wrote so far"),
+    # -- ros2_control's topics (joint_state_broadcaster, forward_command_controller) -------------------
+    Topic("joint_states", "joint_states", JSTATE, A, (), "θₜ, θ̇ₜ, τₜ",
+          "ros2_control's joint_state_broadcaster topic: the body's joints after step t, name, position (rad), "
+          "velocity (rad/s) and effort (N·m) (the kinematic body: the change of θ over the step period, effort 0), "
+          "stamped with step t's stamp"),
+    Topic("commands", "forward_position_controller/commands", FLOATS, C, (), "θ(m*ₜ)",
+          "ros2_control's forward_command_controller topic: the joint position set-points θ = offset + "
+          "s·tanh(m*ₜ) (rad, in the joints' order) of the command m*ₜ, for a body behind ros2_control; no "
+          "header: one message per step, in step order", stamped=False),
 )
 
 
@@ -203,7 +218,7 @@ def graph_topics(namespace: str = DEFAULT_NAMESPACE, include_teacher: bool = Fal
 
 def step_topics() -> list[Topic]:
     """Topics with one message per step whose stamps are the step's stamp."""
-    return [t for t in TOPICS if t.per_step and t.key != "teacher"]
+    return [t for t in TOPICS if t.per_step and t.stamped and t.key != "teacher"]
 
 
 def markdown_table() -> str:

@@ -1,0 +1,144 @@
+"""A body that is not arm_sim_node, for tests: it speaks only ros2_control's two topics plus what
+the lockstep episode protocol strictly needs.
+
+    in:  forward_position_controller/commands   std_msgs/Float64MultiArray, joint positions θ (rad)
+         episode/start                          std_msgs/String ("a 0 run=ID")
+    out: joint_states                           sensor_msgs/JointState (name, position, velocity, effort)
+         episode/begin                          std_msgs/String, the episode's stamps (EpisodeInfo JSON;
+                                                stamp0 after the last episode's end: stamps never repeat)
+         arm/disturbance                        the tick of each step (p = 0: no perturbation)
+         episode/status                         rejected commands, and done at the episode's end
+
+Every command is checked (pcaif_model.position_commands): a wrong length, NaN or infinite one is
+rejected, counted and reported, the body holds its last set-point and keeps waiting for the step's
+command (commands carry no stamp, so a rejected one is no step's); values outside the joint ranges
+are clamped and counted. A valid command is the awaited step's: the body runs one step period
+towards it, publishes joint_states stamped with the step, then the next tick.
+
+    python tests/external_body.py --run-id ID [--body kinematic|mujoco] [--step-period S]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from typing import Optional
+
+import numpy as np
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray, String
+
+from pcaif_model.arm import Arm
+from pcaif_model.body import KinematicBody
+from pcaif_model.mujoco_body import MujocoBody
+from pcaif_model.position_commands import PositionCommands
+from pcaif_ros import topics
+from pcaif_ros.convert import JointStatesOut, VectorOut, to_time
+from pcaif_ros.episodes import EpisodeInfo, StartRequest
+from pcaif_ros.qos import qos_of
+from pcaif_ros.status import StatusEvent, StatusMessage
+
+NAME = "external_body"
+
+
+class ExternalBody(Node):
+    def __init__(self, run_id: str, body: str, step_period: float) -> None:
+        super().__init__(NAME)
+        arm = Arm()
+        self.body = MujocoBody(arm) if body == "mujoco" else KinematicBody(arm)
+        self.commands = PositionCommands(self.body.joint_map)
+        self.run_id, self.dt_ns, self.step_period = run_id, int(round(step_period * 1e9)), step_period
+        self.info: Optional[EpisodeInfo] = None
+        self.t = 0
+        self.last_end_ns = 0
+        pub = {k: self.create_publisher(_type(k), topics.topic(k).name, qos_of(topics.topic(k)))
+               for k in ("joint_states", "begin", "p", "status")}
+        self.pub = pub
+        self.out_states, self.out_p = JointStatesOut(self.body.joint_names), VectorOut(self.body.joint_names)
+        t = topics.topic("commands")
+        self.create_subscription(Float64MultiArray, t.name, self._on_command, qos_of(t))
+        t = topics.topic("start")
+        self.create_subscription(String, t.name, self._on_start, qos_of(t))
+
+    def ready(self) -> bool:
+        """The three nodes and the runner read its begin, the controller its ticks and sends it commands."""
+        return (self.pub["begin"].get_subscription_count() >= 4 and self.pub["p"].get_subscription_count() >= 1
+                and self.count_publishers(self.resolve_topic_name(topics.topic("commands").name)) >= 1)
+
+    def _status(self, event: StatusEvent, **fields) -> None:
+        self.pub["status"].publish(String(data=StatusMessage.now(NAME, event, self.run_id, **fields).to_json()))
+
+    def _on_start(self, msg: String) -> None:
+        start = StartRequest.parse(msg.data)
+        if start.run_id != self.run_id:
+            return
+        self.info = EpisodeInfo(episode=start.episode or 0, letter=start.letter, steps=start.steps or 20,
+                                stamp0_ns=max(self.get_clock().now().nanoseconds, self.last_end_ns), dt_ns=self.dt_ns, run_id=self.run_id)
+        self.last_end_ns = self.info.end_ns  # stamps never repeat: the next episode starts after this one
+        self.body.reset(1)
+        self.commands.reset()
+        self.t = 0
+        self.pub["begin"].publish(String(data=self.info.to_json()))
+        self._tick()
+
+    def _tick(self) -> None:
+        assert self.info is not None
+        zero = np.zeros(len(self.body.joint_names))
+        self.pub["p"].publish(self.out_p.fill(to_time(self.info.stamp_of(self.t)), zero))
+
+    def _on_command(self, msg: Float64MultiArray) -> None:
+        out = self.commands.offer(msg.data)
+        if out.rejected is not None:
+            self.get_logger().warning(f"rejected a command: {out.rejected}; holding {out.theta.tolist()}")
+            self._status(StatusEvent.REJECTED, topic=topics.topic("commands").name, reason=out.rejected,
+                         count=self.commands.rejected)
+            return
+        info = self.info
+        if info is None:
+            return
+        self.body.command(out.theta[None, :])
+        state = self.body.advance(self.step_period)
+        stamp = to_time(info.stamp_of(self.t))
+        self.pub["joint_states"].publish(self.out_states.fill(stamp, state.position[0], state.velocity[0],
+                                                              state.effort[0]))
+        self.t += 1
+        if self.t < info.steps:
+            self._tick()
+        else:
+            self._status(StatusEvent.DONE, episode=info.episode, letter=info.letter, steps=info.steps,
+                         rejected=self.commands.rejected, clamped=self.commands.clamped)
+            self.info = None
+
+
+def _type(key: str):
+    return JointState if topics.topic(key).type == topics.JSTATE else String
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--run-id", required=True)
+    p.add_argument("--body", choices=("kinematic", "mujoco"), default="kinematic")
+    p.add_argument("--step-period", type=float, default=0.01)
+    a, ros_args = p.parse_known_args(argv)
+    rclpy.init(args=["external_body", *ros_args])
+    node = ExternalBody(a.run_id, a.body, a.step_period)
+    deadline = time.monotonic() + 60
+    while not node.ready() and time.monotonic() < deadline:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    print("external body ready" if node.ready() else "external body: the graph never matched", flush=True)
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
