@@ -15,7 +15,7 @@ command (commands carry no stamp, so a rejected one is no step's); values outsid
 are clamped and counted. A valid command is the awaited step's: the body runs one step period
 towards it, publishes joint_states stamped with the step, then the next tick.
 
-    python tests/external_body.py --run-id ID [--body kinematic|mujoco] [--step-period S]
+    python tests/external_body.py --run-id ID [--body kinematic|mujoco] [--step-period S] [--readers N]
 """
 
 from __future__ import annotations
@@ -46,7 +46,7 @@ NAME = "external_body"
 
 
 class ExternalBody(Node):
-    def __init__(self, run_id: str, body: str, step_period: float) -> None:
+    def __init__(self, run_id: str, body: str, step_period: float, readers: int = 3) -> None:
         super().__init__(NAME)
         arm = Arm()
         self.body = MujocoBody(arm) if body == "mujoco" else KinematicBody(arm)
@@ -55,6 +55,7 @@ class ExternalBody(Node):
         self.info: Optional[EpisodeInfo] = None
         self.t = 0
         self.last_end_ns = 0
+        self.readers = readers
         pub = {k: self.create_publisher(_type(k), topics.topic(k).name, qos_of(topics.topic(k)))
                for k in ("joint_states", "begin", "p", "status")}
         self.pub = pub
@@ -65,8 +66,9 @@ class ExternalBody(Node):
         self.create_subscription(String, t.name, self._on_start, qos_of(t))
 
     def ready(self) -> bool:
-        """The three nodes and the runner read its begin, the controller its ticks and sends it commands."""
-        return (self.pub["begin"].get_subscription_count() >= 4 and self.pub["p"].get_subscription_count() >= 1
+        """``readers`` read its begin (the three nodes, and a runner if there is one), the controller its
+        ticks and sends it commands."""
+        return (self.pub["begin"].get_subscription_count() >= self.readers and self.pub["p"].get_subscription_count() >= 1
                 and self.count_publishers(self.resolve_topic_name(topics.topic("commands").name)) >= 1)
 
     def _status(self, event: StatusEvent, **fields) -> None:
@@ -111,6 +113,8 @@ class ExternalBody(Node):
         else:
             self._status(StatusEvent.DONE, episode=info.episode, letter=info.letter, steps=info.steps,
                          rejected=self.commands.rejected, clamped=self.commands.clamped)
+            self.get_logger().info(f"episode {info.episode} ('{info.letter}'): {info.steps} steps; commands rejected "
+                                   f"{self.commands.rejected}, values clamped {self.commands.clamped} so far")
             self.info = None
 
 
@@ -123,9 +127,10 @@ def main(argv=None) -> int:
     p.add_argument("--run-id", required=True)
     p.add_argument("--body", choices=("kinematic", "mujoco"), default="kinematic")
     p.add_argument("--step-period", type=float, default=0.01)
+    p.add_argument("--readers", type=int, default=3, help="readers of episode/begin to wait for (3 nodes, +1 runner)")
     a, ros_args = p.parse_known_args(argv)
     rclpy.init(args=["external_body", *ros_args])
-    node = ExternalBody(a.run_id, a.body, a.step_period)
+    node = ExternalBody(a.run_id, a.body, a.step_period, a.readers)
     deadline = time.monotonic() + 60
     while not node.ready() and time.monotonic() < deadline:
         rclpy.spin_once(node, timeout_sec=0.05)

@@ -58,7 +58,7 @@ def test_an_external_body_on_ros2_control_topics_is_driven_through_episodes(body
     env = dict(os.environ, ROS_DOMAIN_ID=str(dom), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     with open(log, "wb") as out:
         ext = subprocess.Popen([sys.executable, str(HERE / "external_body.py"), "--run-id", procs.run_id, "--body",
-                                body, "--step-period", "0.01", "--ros-args", "-r", "__ns:=/pcaif"], env=env,
+                                body, "--step-period", "0.01", "--readers", "4", "--ros-args", "-r", "__ns:=/pcaif"], env=env,
                                stdout=out, stderr=subprocess.STDOUT)
     try:
         client = GraphClient(listen=(), domain_id=dom, run_id=procs.run_id)
