@@ -102,7 +102,7 @@ UNIT_DATA = "/nonexistent/unit-tests-have-no-data-set.mat"
 def _unit_tests_start_no_ros(request, monkeypatch):
     """A test of the ``unit`` tier runs as on a machine without the data set ($PCAIF_DATA names a
     missing file, so a hidden use of the data set fails naming it) and fails if it starts an rclpy
-    context."""
+    context. A test marked ``graph`` in a unit file (its own rclpy context) is not refused."""
     node = request.node
     if node.get_closest_marker("unit") is not None and node.get_closest_marker("graph") is None:
         import rclpy
