@@ -23,7 +23,6 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from typing import Optional
 
 import numpy as np
 import rclpy
@@ -52,7 +51,7 @@ class ExternalBody(Node):
         self.body = MujocoBody(arm) if body == "mujoco" else KinematicBody(arm)
         self.commands = PositionCommands(self.body.joint_map)
         self.run_id, self.dt_ns, self.step_period = run_id, int(round(step_period * 1e9)), step_period
-        self.info: Optional[EpisodeInfo] = None
+        self.info: EpisodeInfo | None = None
         self.t = 0
         self.last_end_ns = 0
         self.readers = readers

@@ -12,24 +12,39 @@ import numpy as np
 
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"  # never talk to graphs of other hosts
 
-from pcaif_model.arm import Arm, ArmConfig  # noqa: E402
-from pcaif_model.controller import ActiveInferenceController, ControllerConfig  # noqa: E402
-from pcaif_model.episode import ArmSimulator, EpisodeRunner, PCRNNUnit, PerturbationConfig  # noqa: E402
-from pcaif_model.models import calibration_of  # noqa: E402
-from pcaif_model.learning import LearningRates, LocalLearner  # noqa: E402
-from pcaif_model.models import ModelFile, load_model, save_model  # noqa: E402
-from pcaif_model.pcrnn import PCRNN  # noqa: E402
-from pcaif_model.mujoco_body import MujocoBody, MujocoBodyConfig  # noqa: E402
-from pcaif_model.pcrnn_parameters import PCRNNConfig  # noqa: E402
-from pcaif_model.precision import PrecisionConfig, Weighting  # noqa: E402
-from pcaif_model.recognition import HypothesisUnit  # noqa: E402
+from aif_controller_node.parameters import AIFControllerParameters
+from arm_sim_node.parameters import ArmSimParameters
+from motor_pcrnn_node.parameters import MotorPCRNNParameters
+from pcaif_model.arm import Arm, ArmConfig
+from pcaif_model.controller import (
+    ActiveInferenceController,
+    ControllerConfig,
+)
+from pcaif_model.episode import (
+    ArmSimulator,
+    EpisodeRunner,
+    PCRNNUnit,
+    PerturbationConfig,
+)
+from pcaif_model.learning import LearningRates, LocalLearner
+from pcaif_model.models import (
+    ModelFile,
+    calibration_of,
+    load_model,
+    save_model,
+)
+from pcaif_model.mujoco_body import MujocoBody, MujocoBodyConfig
+from pcaif_model.pcrnn import PCRNN
+from pcaif_model.pcrnn_parameters import PCRNNConfig
+from pcaif_model.precision import PrecisionConfig, Weighting
+from pcaif_model.recognition import HypothesisUnit
+from pcaif_ros import topics
+from visual_pcrnn_node.parameters import VisualPCRNNParameters
 
-from pcaif_ros import topics  # noqa: E402
-from aif_controller_node.parameters import AIFControllerParameters  # noqa: E402
-from arm_sim_node.parameters import ArmSimParameters  # noqa: E402
-from motor_pcrnn_node.parameters import MotorPCRNNParameters  # noqa: E402
-from visual_pcrnn_node.parameters import VisualPCRNNParameters  # noqa: E402
-from ros_domains import domain_id  # noqa: E402,F401 (the graph tests import it from here)
+from ros_domains import (
+    domain_id,
+)
+
 
 def child_pids(pid: int) -> list[int]:
     """The processes whose parent is ``pid`` (from /proc)."""

@@ -11,14 +11,20 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from graph_util import STEP_KEYS, graph_signal, make_models, running_graph
 from pcaif_model.arm import Arm, ArmConfig
 from pcaif_model.babbling import BabblingConfig, babble
 from pcaif_model.controller import ActiveInferenceController, ControllerConfig
 from pcaif_model.episode import ArmSimulator, EpisodeRunner, PCRNNUnit
-from pcaif_model.forward_model import ForwardModelConfig, ForwardModelFile, LearnedForwardModel, load_forward_model, \
-    save_forward_model
+from pcaif_model.forward_model import (
+    ForwardModelConfig,
+    ForwardModelFile,
+    LearnedForwardModel,
+    load_forward_model,
+    save_forward_model,
+)
 from pcaif_model.models import load_model
+
+from graph_util import STEP_KEYS, graph_signal, make_models, running_graph
 
 pytestmark = pytest.mark.graph
 NEW_LINKS = (7.0, 3.0, 2.0)
@@ -34,7 +40,7 @@ def _reference(vp, mp, fp, letters, steps, change_after, lr, alpha_m, alpha_h):
     vmf, mmf = load_model(vp, "visual"), load_model(mp, "motor")
     fm = load_forward_model(fp).model.copy(lr=lr)
     plant = ArmSimulator(Arm(ArmConfig()))
-    runner = EpisodeRunner(PCRNNUnit(vmf.model), PCRNNUnit(mmf.model, alpha_h), 
+    runner = EpisodeRunner(PCRNNUnit(vmf.model), PCRNNUnit(mmf.model, alpha_h),
                            ActiveInferenceController(fm, ControllerConfig(alpha_m=alpha_m)), plant, forward_learner=fm)
     out = []
     for i, letter in enumerate(letters):
@@ -122,7 +128,13 @@ def test_measured_pen_control_matches_the_core(compensate, tmp_path):
     a NaN reading is rejected and counted."""
     from geometry_msgs.msg import PointStamped
 
-    from pcaif_model.sensing import SensingConfig, SensorConfig, SensoryChannel, SensorySource, sensor_noise
+    from pcaif_model.sensing import (
+        SensingConfig,
+        SensorConfig,
+        SensoryChannel,
+        SensorySource,
+        sensor_noise,
+    )
     from pcaif_ros.convert import stamp_ns
     from pcaif_ros.qos import STEP_QOS
 

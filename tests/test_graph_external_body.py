@@ -14,8 +14,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from graph_util import domain_id, make_models
 from pcaif_model.arm import Arm
+
+from graph_util import domain_id, make_models
 
 pytestmark = pytest.mark.graph
 HERE = Path(__file__).resolve().parent

@@ -12,9 +12,10 @@ import sys
 import numpy as np
 import pytest
 
-from graph_util import domain_id, graph_signal, make_models, reference, running_graph
 from pcaif_model.arm import Arm
 from pcaif_model.mujoco_body import MujocoBodyConfig, arm_mjcf
+
+from graph_util import domain_id, graph_signal, make_models, reference, running_graph
 
 pytestmark = pytest.mark.graph
 PY = sys.executable

@@ -33,27 +33,32 @@ from __future__ import annotations
 
 from dataclasses import replace
 from functools import partial
-from typing import Optional
 
 import numpy as np
 from geometry_msgs.msg import PointStamped
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
+from aif_controller_node.controller_params import (
+    CONTROLLER_PARAMS,
+    controller_config,
+    declare_controller,
+)
+from aif_controller_node.outputs import ControllerOutputs
+from aif_controller_node.parameters import AIFControllerParameters
+from aif_controller_node.pen_feedback import (
+    PenFeedback,
+    declare_forward_model,
+    declare_sensing,
+)
 from pcaif_model.controller import ActiveInferenceController
 from pcaif_ros import topics
-from pcaif_ros.convert import joint_names, point_in, stamp_ns, values_in, Rejected
+from pcaif_ros.convert import Rejected, joint_names, point_in, stamp_ns, values_in
 from pcaif_ros.episodes import EpisodeInfo
-from pcaif_ros.node_base import declare_arm, run_node, GraphNode
+from pcaif_ros.node_base import GraphNode, declare_arm, run_node
 from pcaif_ros.scheduler import JoinedSteps, Verdict
 from pcaif_ros.status import StatusEvent
 from pcaif_ros.tally import EpisodeTally
-
-from aif_controller_node.controller_params import CONTROLLER_PARAMS, controller_config, declare_controller
-from aif_controller_node.parameters import AIFControllerParameters
-from aif_controller_node.outputs import ControllerOutputs
-from aif_controller_node.pen_feedback import PenFeedback, declare_forward_model, declare_sensing
-
 
 INPUTS = ("o_v", "m", "p")  # the inputs of a step, joined by stamp: oᵛₜ, mₜ, pₜ
 
@@ -175,7 +180,7 @@ class AIFControllerNode(GraphNode):
         sensing.error.received(stamp, y[None, :])
         self._release()
 
-    def _point(self, key: str, msg: PointStamped) -> Optional[np.ndarray]:
+    def _point(self, key: str, msg: PointStamped) -> np.ndarray | None:
         """The (x, y) of a pen message on the topic ``key``; None when it is rejected (counted)."""
         try:
             return point_in(msg, topics.topic(key).name)
@@ -207,7 +212,7 @@ class AIFControllerNode(GraphNode):
         self.steps += 1
         self._summarise(self.schedule.ran(ns, float(ctrl.error_sq[0]), bool(ctrl.active[0])))
 
-    def _summarise(self, done: Optional[EpisodeTally]) -> None:
+    def _summarise(self, done: EpisodeTally | None) -> None:
         """The summary report of the episode whose last step was just counted."""
         info = self.schedule.info
         if done is not None and info is not None:

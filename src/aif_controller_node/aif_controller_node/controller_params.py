@@ -4,13 +4,13 @@ estimator; declared in :mod:`aif_controller_node.parameters`) turned into a
 
 from __future__ import annotations
 
-from typing import Any, Mapping, Optional
+from collections.abc import Mapping
+from typing import Any
 
+from aif_controller_node.parameters import AIFControllerParameters
 from pcaif_model.controller import ControllerConfig
 from pcaif_model.precision import PrecisionConfig, Weighting
 from pcaif_ros.params import Params
-
-from aif_controller_node.parameters import AIFControllerParameters
 
 __all__ = ["CONTROLLER_PARAMS", "declare_controller", "controller_config"]
 
@@ -28,7 +28,7 @@ def controller_config(v: Mapping[str, Any]) -> ControllerConfig:
                             weighting=Weighting.parse(v["weighting"]), precision=precision)
 
 
-def declare_controller(P: Params, values: AIFControllerParameters) -> Optional[ControllerConfig]:
+def declare_controller(P: Params, values: AIFControllerParameters) -> ControllerConfig | None:
     """The configuration of the node's :data:`CONTROLLER_PARAMS`; None with the reason collected
     in ``P``."""
     try:

@@ -16,18 +16,22 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from typing import Any, Optional
+from typing import Any
 
 import numpy as np
 
+from aif_controller_node.parameters import AIFControllerParameters
 from pcaif_model.arm import Arm
-from pcaif_model.forward_model import (ForwardModel, ForwardModelFileError, ForwardModelKind,
-                                      LearnedForwardModel, load_forward_model)
+from pcaif_model.forward_model import (
+    ForwardModel,
+    ForwardModelFileError,
+    ForwardModelKind,
+    LearnedForwardModel,
+    load_forward_model,
+)
 from pcaif_model.sensing import MeasuredError, SensingConfig, SensorySource
 from pcaif_ros.episodes import EpisodeInfo
 from pcaif_ros.params import Params
-
-from aif_controller_node.parameters import AIFControllerParameters
 
 __all__ = ["PenLearning", "PenSensing", "HeldStep", "PenFeedback", "declare_forward_model", "declare_sensing"]
 
@@ -45,7 +49,7 @@ class PenLearning:
     def __init__(self, model: LearnedForwardModel) -> None:
         self.model = model
         self.sent: dict[int, np.ndarray] = {}  # stamp -> m* sent with it (the last few)
-        self.awaiting: Optional[int] = None  # stamp of the step whose pen f̂ has not learned from yet
+        self.awaiting: int | None = None  # stamp of the step whose pen f̂ has not learned from yet
 
     def sent_command(self, stamp: int, m_star: np.ndarray) -> None:
         self.sent[stamp] = np.array(m_star, dtype=np.float64)
@@ -75,7 +79,7 @@ class PenSensing:
     def __init__(self, error: MeasuredError) -> None:
         self.error = error
 
-    def needs(self, t: Optional[int]) -> Optional[int]:
+    def needs(self, t: int | None) -> int | None:
         """The step whose reading step t needs (None: none, or the step is not known yet)."""
         if t is None:
             return None
@@ -85,7 +89,7 @@ class PenSensing:
     def has(self, key: int) -> bool:
         return self.error.has_reading(key)
 
-    def prepare(self, m: np.ndarray, key: Optional[int]) -> None:
+    def prepare(self, m: np.ndarray, key: int | None) -> None:
         """Set the controller's offset for m̃ (1, J) from the reading stamped ``key`` (None: none)."""
         self.error.prepare(m, key)
 
@@ -95,22 +99,22 @@ class PenFeedback:
     """The learning and the sensing of one controller (either may be None) and the one step held
     back until what it waits for (arm/pen, arm/pen_measured, the episode's begin) has come."""
 
-    def __init__(self, learning: Optional[PenLearning], sensing: Optional[PenSensing]) -> None:
+    def __init__(self, learning: PenLearning | None, sensing: PenSensing | None) -> None:
         self.learning = learning
         self.sensing = sensing
-        self.held: Optional[HeldStep] = None
+        self.held: HeldStep | None = None
 
     def busy(self) -> bool:
         return self.held is not None or (self.learning is not None and not self.learning.ready())
 
-    def reading_key(self, info: Optional[EpisodeInfo], stamp: int) -> Optional[int]:
+    def reading_key(self, info: EpisodeInfo | None, stamp: int) -> int | None:
         """The stamp of the reading the step of ``stamp`` needs, or None."""
         if self.sensing is None or info is None:
             return None
         s = self.sensing.needs(info.step_of(stamp))
         return None if s is None else info.stamp_of(s)
 
-    def waiting_for(self, info: Optional[EpisodeInfo], stamp: int) -> Optional[str]:
+    def waiting_for(self, info: EpisodeInfo | None, stamp: int) -> str | None:
         """The topic key the step of ``stamp`` still waits for (None: it can run)."""
         if self.learning is not None and not self.learning.ready():
             return "pen"
@@ -122,21 +126,21 @@ class PenFeedback:
                 return "pen_measured"
         return None
 
-    def admit(self, info: Optional[EpisodeInfo], stamp: Any, stamp_ns: int, inputs: dict[str, np.ndarray]) -> bool:
+    def admit(self, info: EpisodeInfo | None, stamp: Any, stamp_ns: int, inputs: dict[str, np.ndarray]) -> bool:
         """Whether the step can run now; if not, it is held."""
         if self.waiting_for(info, stamp_ns) is None:
             return True
         self.held = HeldStep(stamp, inputs)
         return False
 
-    def release(self, info: Optional[EpisodeInfo], stamp_ns: int) -> Optional[HeldStep]:
+    def release(self, info: EpisodeInfo | None, stamp_ns: int) -> HeldStep | None:
         """The held step, if it can run now (``stamp_ns``: its stamp)."""
         if self.held is not None and self.waiting_for(info, stamp_ns) is None:
             held, self.held = self.held, None
             return held
         return None
 
-    def expired(self, info: Optional[EpisodeInfo], stamp_ns: int, timeout: float) -> Optional[tuple[HeldStep, str]]:
+    def expired(self, info: EpisodeInfo | None, stamp_ns: int, timeout: float) -> tuple[HeldStep, str] | None:
         """The held step and what it waited for, once it waited longer than ``timeout``; it then
         runs on the forward model alone (and f̂ skips the step it did not see)."""
         held = self.held
@@ -148,7 +152,7 @@ class PenFeedback:
             self.learning.give_up()
         return held, what
 
-    def before_control(self, info: Optional[EpisodeInfo], stamp_ns: int, m: np.ndarray, fall_back: bool) -> None:
+    def before_control(self, info: EpisodeInfo | None, stamp_ns: int, m: np.ndarray, fall_back: bool) -> None:
         if self.sensing is not None:
             self.sensing.prepare(m, None if fall_back else self.reading_key(info, stamp_ns))
 
@@ -161,7 +165,7 @@ class PenFeedback:
 
 
 def declare_forward_model(P: Params, v: AIFControllerParameters,
-                          arm: Optional[Arm]) -> tuple[Optional[ForwardModel], Optional[PenLearning]]:
+                          arm: Arm | None) -> tuple[ForwardModel | None, PenLearning | None]:
     """The forward_model, forward_model_file and forward_lr parameters: the controller's f (the
     arm, or the learned f̂) and, for f̂, its learning from arm/pen. (None, None) on bad values
     (collected in ``P``)."""
@@ -186,7 +190,7 @@ def declare_forward_model(P: Params, v: AIFControllerParameters,
     return learning.model, learning
 
 
-def declare_sensing(P: Params, v: AIFControllerParameters, forward: Optional[ForwardModel]) -> Optional[PenSensing]:
+def declare_sensing(P: Params, v: AIFControllerParameters, forward: ForwardModel | None) -> PenSensing | None:
     """The sensory_source, delay_compensation and sensor_delay parameters: None for the forward
     model's sensory error (or bad values, collected in ``P``), else the measured error."""
     source, compensate, delay = v.sensory_source, v.delay_compensation, v.sensor_delay

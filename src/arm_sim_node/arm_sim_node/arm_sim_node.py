@@ -25,27 +25,34 @@ from __future__ import annotations
 
 import time
 from dataclasses import replace
-from typing import Optional
 
 from rclpy.timer import Timer
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
+from arm_sim_node.bodies import BodyRefused, describe, ignored, make_body, mujoco_config
+from arm_sim_node.parameters import ArmSimParameters
 from pcaif_model.arm import Arm
 from pcaif_model.episode import ArmSimulator, PerturbationConfig
 from pcaif_model.mujoco_body import MujocoBody
 from pcaif_model.sensing import PenSensor, SensorConfig
 from pcaif_ros import topics
-from pcaif_ros.convert import joint_names, stamp_ns, to_time, vector_in, JointStatesOut, LineStripOut, PointOut, \
-    Rejected, VectorOut
+from pcaif_ros.convert import (
+    JointStatesOut,
+    LineStripOut,
+    PointOut,
+    Rejected,
+    VectorOut,
+    joint_names,
+    stamp_ns,
+    to_time,
+    vector_in,
+)
 from pcaif_ros.episodes import CancelRequest, EpisodeInfo, StartRequest
-from pcaif_ros.node_base import declare_arm, run_node, GraphNode
+from pcaif_ros.node_base import GraphNode, declare_arm, run_node
 from pcaif_ros.params import StartupError
 from pcaif_ros.scheduler import AwaitedSteps, Verdict
 from pcaif_ros.status import StatusEvent
-
-from arm_sim_node.bodies import BodyRefused, describe, ignored, make_body, mujoco_config
-from arm_sim_node.parameters import ArmSimParameters
 
 
 class ArmSimNode(GraphNode):
@@ -102,7 +109,7 @@ class ArmSimNode(GraphNode):
         self.schedule = AwaitedSteps("m_star", self.timeout)
         self.counter = 0
         self.last_end_ns = 0
-        self._pace_timer: Optional[Timer] = None
+        self._pace_timer: Timer | None = None
         self.get_logger().info(f"arm ready: {arm.n_joints} joints, T={self.steps}, σ²={sigma2}, t₀={t0}, seed={seed}, "
                                f"rate={self.rate or 'free'}, dt={step_period} s, body {describe(self.mujoco_config)}")
         self.allow_dynamic()
@@ -256,7 +263,7 @@ class ArmSimNode(GraphNode):
     def _abort(self, reason: str) -> None:
         self._aborted(self.schedule.abort(), reason)
 
-    def _aborted(self, ended: Optional[tuple[EpisodeInfo, int]], reason: str) -> None:
+    def _aborted(self, ended: tuple[EpisodeInfo, int] | None, reason: str) -> None:
         assert ended is not None  # aborts happen during an episode
         info, step = ended
         if self._pace_timer is not None:

@@ -7,13 +7,11 @@ physics step of 1 ms, not the node's default 1/60 s, which is refused at start n
 from __future__ import annotations
 
 from dataclasses import fields
-from typing import Optional
 
+from arm_sim_node.parameters import ArmSimParameters
 from pcaif_model.arm import Arm
 from pcaif_model.body import Body
 from pcaif_model.mujoco_body import MjcfError, MujocoBody, MujocoBodyConfig
-
-from arm_sim_node.parameters import ArmSimParameters
 
 __all__ = ["BodyRefused", "MUJOCO_PARAMETERS", "mujoco_config", "make_body", "describe"]
 
@@ -38,7 +36,7 @@ def ignored(v: ArmSimParameters) -> list[str]:
     return [n for n in MUJOCO_PARAMETERS if v.body == "kinematic" and getattr(v, n) != _DEFAULTS[n]]
 
 
-def make_body(arm: Arm, v: ArmSimParameters) -> Optional[Body]:
+def make_body(arm: Arm, v: ArmSimParameters) -> Body | None:
     """None for the kinematic body (the plant builds it from the arm, and rebuilds it when the arm
     changes), else the MuJoCo body; :class:`BodyRefused` when the parameters cannot make it."""
     if v.body == "kinematic":
@@ -58,7 +56,7 @@ def make_body(arm: Arm, v: ArmSimParameters) -> Optional[Body]:
         raise BodyRefused("body", str(exc)) from None
 
 
-def describe(config: Optional[MujocoBodyConfig]) -> str:
+def describe(config: MujocoBodyConfig | None) -> str:
     if config is None:
         return "kinematic"
     return (f"mujoco ({config.mjcf or 'generated from the links'}, kp={config.kp}, kv={config.damping:.4g}, "

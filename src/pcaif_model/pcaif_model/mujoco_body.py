@@ -19,7 +19,6 @@ import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Optional
 
 import mujoco
 import numpy as np
@@ -65,7 +64,7 @@ class MujocoBodyConfig:
     radius: float = 0.02
     mjcf: str = parameter("", "MuJoCo body: a user's MJCF file (named hinge joints, a 'pen' site); '': generated "
                           "from the arm's links")
-    joint_names: Optional[tuple[str, ...]] = None
+    joint_names: tuple[str, ...] | None = None
 
     def __post_init__(self) -> None:
         for name in ("kp", "timestep", "unit", "radius"):
@@ -143,7 +142,7 @@ def _spec(arm: Arm, config: MujocoBodyConfig) -> tuple[mujoco.MjSpec, str]:
 class MujocoBody:
     """The arm in MuJoCo as a :class:`~pcaif_model.body.Body` (see the module's docstring)."""
 
-    def __init__(self, arm: Optional[Arm] = None, config: Optional[MujocoBodyConfig] = None) -> None:
+    def __init__(self, arm: Arm | None = None, config: MujocoBodyConfig | None = None) -> None:
         self.arm = Arm() if arm is None else arm
         self.config = MujocoBodyConfig() if config is None else config
         spec, source = _spec(self.arm, self.config)

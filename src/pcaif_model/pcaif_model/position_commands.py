@@ -6,8 +6,8 @@ rest posture, θ = the joint offsets (m = 0)."""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Optional, Sequence
 
 import numpy as np
 
@@ -23,7 +23,7 @@ class CommandOutcome:
 
     theta: np.ndarray
     clamped: int
-    rejected: Optional[str]
+    rejected: str | None
 
 
 class PositionCommands:

@@ -8,8 +8,8 @@ says; Fast DDS reads the file named by ``FASTRTPS_DEFAULT_PROFILES_FILE``."""
 from __future__ import annotations
 
 import os
+from collections.abc import MutableMapping
 from pathlib import Path
-from typing import MutableMapping
 
 __all__ = ["PROFILE_ENV", "HEARTBEAT_PERIOD_NS", "PROFILE_XML", "with_dds_profile"]
 

@@ -8,7 +8,6 @@ import json
 import re
 from collections import deque
 from dataclasses import asdict, dataclass
-from typing import Optional
 
 __all__ = ["EpisodeInfo", "StartRequest", "CancelRequest", "EpisodeStamps", "check_run_id"]
 
@@ -34,7 +33,7 @@ class EpisodeInfo:
     def stamp_of(self, t: int) -> int:
         return self.stamp0_ns + t * self.dt_ns
 
-    def step_of(self, stamp: int) -> Optional[int]:
+    def step_of(self, stamp: int) -> int | None:
         """The step a stamp belongs to, or None if it is not a stamp of this episode."""
         k, r = divmod(stamp - self.stamp0_ns, self.dt_ns)
         return int(k) if r == 0 and 0 <= k < self.steps else None
@@ -47,7 +46,7 @@ class EpisodeInfo:
         return json.dumps(asdict(self))
 
     @classmethod
-    def from_json(cls, text: str) -> "EpisodeInfo":
+    def from_json(cls, text: str) -> EpisodeInfo:
         try:
             d = json.loads(text)
             info = cls(episode=int(d["episode"]), letter=str(d["letter"]), steps=int(d["steps"]),
@@ -88,9 +87,9 @@ class StartRequest:
     ``steps=N`` optionally (this episode's T instead of the arm's ``steps``)."""
 
     letter: str
-    episode: Optional[int] = None
+    episode: int | None = None
     run_id: str = ""
-    steps: Optional[int] = None
+    steps: int | None = None
 
     def to_text(self) -> str:
         parts = [self.letter] + ([str(self.episode)] if self.episode is not None else [])
@@ -98,7 +97,7 @@ class StartRequest:
         return " ".join(parts + ([f"steps={self.steps}"] if self.steps is not None else []))
 
     @classmethod
-    def parse(cls, text: str) -> "StartRequest":
+    def parse(cls, text: str) -> StartRequest:
         """Raises ValueError with the reason."""
         words = text.split()
         stepw = [w for w in words if w.startswith("steps=")]
@@ -127,7 +126,7 @@ class CancelRequest:
         return " ".join([str(self.episode)] + ([f"run={self.run_id}"] if self.run_id else []))
 
     @classmethod
-    def parse(cls, text: str) -> "CancelRequest":
+    def parse(cls, text: str) -> CancelRequest:
         """Raises ValueError with the reason."""
         words = text.split()
         parts = [w for w in words if not w.startswith("run=")]
@@ -150,7 +149,7 @@ class EpisodeStamps:
     def begin(self, info: EpisodeInfo) -> None:
         self._past.append(info)
 
-    def foreign(self, stamp: int, current: Optional[EpisodeInfo], step: int) -> bool:
+    def foreign(self, stamp: int, current: EpisodeInfo | None, step: int) -> bool:
         """Whether ``stamp`` (not the awaited one, step ``step`` of ``current``) is foreign."""
         if current is not None:
             k = current.step_of(stamp)

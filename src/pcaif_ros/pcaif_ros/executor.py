@@ -32,12 +32,12 @@ import inspect
 import os
 import threading
 from contextlib import ExitStack
-from typing import Any, Optional
+from typing import Any
 
 from rclpy import logging
+from rclpy.context import Context
 from rclpy.exceptions import InvalidHandle
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.subscription import Subscription
 
@@ -64,10 +64,10 @@ _WaitSet = private_wait_set()
 class LockstepExecutor(SingleThreadedExecutor):
     """Single-threaded executor: subscriptions on a cached wait set, the rest through rclpy."""
 
-    def __init__(self, *, context: Optional[Context] = None) -> None:
+    def __init__(self, *, context: Context | None = None) -> None:
         super().__init__(context=context)
-        self._key: Optional[tuple[Any, ...]] = None
-        self._held: Optional[ExitStack] = None
+        self._key: tuple[Any, ...] | None = None
+        self._held: ExitStack | None = None
         self._ws: Any = None  # an rclpy WaitSet (the C extension's, untyped)
         self._subs: list[Subscription] = []
         self._sub_handles: list[Any] = []
@@ -164,7 +164,7 @@ class LockstepExecutor(SingleThreadedExecutor):
         return self._key
 
     # -- spinning ------------------------------------------------------------------------------
-    def spin_once(self, timeout_sec: Optional[float] = None) -> None:
+    def spin_once(self, timeout_sec: float | None = None) -> None:
         if self._tasks:  # rclpy keeps its handlers' finished tasks until its next wait: drop them here
             with self._tasks_lock:
                 self._tasks = [t for t in self._tasks if not t[0].done()]
@@ -231,13 +231,13 @@ class LockstepExecutor(SingleThreadedExecutor):
         super().remove_node(node)  # wakes a wait in another thread
         self._release()
 
-    def shutdown(self, timeout_sec: Optional[float] = None) -> bool:
+    def shutdown(self, timeout_sec: float | None = None) -> bool:
         done = super().shutdown(timeout_sec)  # wakes a wait in another thread, which then lets go
         self._release()
         return done
 
 
-def make_executor(context: Optional[Context] = None) -> SingleThreadedExecutor:
+def make_executor(context: Context | None = None) -> SingleThreadedExecutor:
     """The executor the graph's processes spin with (``PCAIF_EXECUTOR=rclpy``, or an rclpy without
     the private wait set: rclpy's own)."""
     if os.environ.get("PCAIF_EXECUTOR", "lockstep") == "rclpy":

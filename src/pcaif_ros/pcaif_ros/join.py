@@ -4,7 +4,8 @@ same stamp. Partial steps remember when their first input arrived, for timeouts.
 from __future__ import annotations
 
 import time
-from typing import Any, Callable, Optional, Sequence
+from collections.abc import Callable, Sequence
+from typing import Any
 
 __all__ = ["StampJoin"]
 
@@ -17,7 +18,7 @@ class StampJoin:
         self._since: dict[int, float] = {}
         self._reported: set[int] = set()
 
-    def add(self, key: str, stamp: int, value: Any) -> Optional[dict[str, Any]]:
+    def add(self, key: str, stamp: int, value: Any) -> dict[str, Any] | None:
         """Store one input; returns all inputs of the stamp once complete (and forgets them)."""
         if key not in self.keys:
             raise KeyError(key)

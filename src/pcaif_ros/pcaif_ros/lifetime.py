@@ -7,7 +7,7 @@ variable and lives as long as it is told to."""
 from __future__ import annotations
 
 import os
-from typing import Callable, MutableMapping
+from collections.abc import Callable, MutableMapping
 
 __all__ = ["PARENT_ENV", "adopt", "parent_gone"]
 

@@ -7,11 +7,16 @@ from __future__ import annotations
 import cProfile
 import os
 import time
-from typing import Any, Callable, Iterable, Optional, Protocol, cast
+from collections.abc import Callable, Iterable
+from typing import Any, Protocol, cast
 
 import rclpy
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.event_handler import PublisherEventCallbacks, QoSRequestedIncompatibleQoSInfo, SubscriptionEventCallbacks
+from rclpy.event_handler import (
+    PublisherEventCallbacks,
+    QoSRequestedIncompatibleQoSInfo,
+    SubscriptionEventCallbacks,
+)
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -27,7 +32,13 @@ from pcaif_ros.convert import RejectCounter, Rejected, message_type
 from pcaif_ros.episodes import check_run_id
 from pcaif_ros.node_parameters import NodeParameters
 from pcaif_ros.params import Params, StartupError, unknown_parameter
-from pcaif_ros.process import FLUSH_TIMEOUT, STOP_PARENT, RosArgumentsError, RosProcess, flush_publishers
+from pcaif_ros.process import (
+    FLUSH_TIMEOUT,
+    STOP_PARENT,
+    RosArgumentsError,
+    RosProcess,
+    flush_publishers,
+)
 from pcaif_ros.qos import qos_of
 from pcaif_ros.scheduler import Admission, Verdict
 from pcaif_ros.status import StatusEvent, StatusMessage
@@ -52,7 +63,7 @@ class GraphNode(Node):
             self.params.fail("run_id", str(exc))
         self.counts = RejectCounter()
         self._endpoints: list[Any] = []  # every publisher and subscription, for the readiness report
-        self._matched: Optional[tuple[Any, ...]] = None
+        self._matched: tuple[Any, ...] | None = None
         self._status_pub = self.publisher("status")
         self._status_msg = String()
         self.create_timer(0.1, self._report_endpoints)
@@ -78,7 +89,7 @@ class GraphNode(Node):
         self.add_pre_set_parameters_callback(self._integers_as_doubles)
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
-    def busy(self) -> Optional[str]:
+    def busy(self) -> str | None:
         """Why parameters cannot change now (an episode is running), or None."""
         return None
 
@@ -229,7 +240,7 @@ class ArmGeometry(Protocol):
     def joint_scale(self) -> float: ...
 
 
-def declare_arm(params: Params, v: ArmGeometry) -> Optional[Arm]:
+def declare_arm(params: Params, v: ArmGeometry) -> Arm | None:
     """The arm of the geometry parameters ``v`` (controller and simulator must agree with the
     motor model); None with the reason collected in ``params`` when the core refuses it."""
     try:
@@ -240,7 +251,7 @@ def declare_arm(params: Params, v: ArmGeometry) -> Optional[Arm]:
         return None
 
 
-def run_node(factory: Callable[[], GraphNode], args: Optional[list[str]] = None) -> int:
+def run_node(factory: Callable[[], GraphNode], args: list[str] | None = None) -> int:
     """A node process (:class:`pcaif_ros.process.RosProcess`): build the node, spin until Ctrl-C /
     SIGTERM / its parent runner is gone / external shutdown, flush its publishers, its
     ``shutdown_hook``, clean up. Returns the exit status: 0, or 2 when the node refused to start
@@ -252,7 +263,7 @@ def run_node(factory: Callable[[], GraphNode], args: Optional[list[str]] = None)
         rclpy.logging.get_logger(getattr(factory, "node_name", "pcaif_graph")).error(f"refusing to start: {exc}")
         return 2
     code = 0
-    node: Optional[GraphNode] = None
+    node: GraphNode | None = None
     try:
         node = proc.add(factory())
         proc.on_close(node.shutdown_hook)

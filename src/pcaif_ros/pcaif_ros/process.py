@@ -31,8 +31,9 @@ from __future__ import annotations
 import signal
 import threading
 import time
+from collections.abc import Callable, Sequence
 from types import FrameType, TracebackType
-from typing import Any, Callable, Optional, Sequence, TypeVar, Union
+from typing import Any, TypeVar
 
 import rclpy
 from rclpy.context import Context
@@ -82,10 +83,10 @@ def _rcl_reason(exc: RuntimeError) -> str:
 
 
 class RosProcess:
-    def __init__(self, args: Optional[Sequence[str]] = None, *, domain_id: Optional[int] = None,
-                 signals: Union[bool, str] = True, watch_parent: bool = True,
-                 executor: Union[bool, Callable[[Context], Executor]] = True,
-                 context: Optional[Context] = None) -> None:
+    def __init__(self, args: Sequence[str] | None = None, *, domain_id: int | None = None,
+                 signals: bool | str = True, watch_parent: bool = True,
+                 executor: bool | Callable[[Context], Executor] = True,
+                 context: Context | None = None) -> None:
         self.context = Context() if context is None else context
         try:
             rclpy.init(args=None if args is None else list(args), context=self.context, domain_id=domain_id,
@@ -99,12 +100,12 @@ class RosProcess:
                 self._previous[sig] = signal.signal(sig, self._on_signal)
         self._orphaned: Callable[[], bool] = parent_gone() if watch_parent else (lambda: False)
         made = executor if callable(executor) else (make_executor if executor else None)
-        self.executor: Optional[Executor] = made(self.context) if made is not None else None
+        self.executor: Executor | None = made(self.context) if made is not None else None
         self.nodes: list[Node] = []
         self._on_close: list[Callable[[], None]] = []
         self._closed = False
 
-    def _on_signal(self, signum: int, frame: Optional[FrameType]) -> None:
+    def _on_signal(self, signum: int, frame: FrameType | None) -> None:
         self._stop.append(STOP_SIGNAL)
 
     # -- nodes -------------------------------------------------------------------------------
@@ -128,7 +129,7 @@ class RosProcess:
         self._stop.append(why)
 
     @property
-    def stopping(self) -> Optional[str]:
+    def stopping(self) -> str | None:
         """Why this process should stop now (a signal, its parent gone, rclpy shut down), or None."""
         if self._stop:
             return self._stop[0]
@@ -144,7 +145,7 @@ class RosProcess:
             raise RuntimeError("this RosProcess has no executor")
         self.executor.spin_once(timeout_sec=timeout)
 
-    def spin(self, until: Optional[Callable[[], bool]] = None, timeout: Optional[float] = None,
+    def spin(self, until: Callable[[], bool] | None = None, timeout: float | None = None,
              period: float = 0.1) -> str:
         """Spin until :attr:`stopping`, ``until()`` is true, or ``timeout`` s; why it returned
         (one of the ``STOP_*`` strings)."""
@@ -192,6 +193,6 @@ class RosProcess:
     def __enter__(self) -> RosProcess:
         return self
 
-    def __exit__(self, kind: Optional[type[BaseException]], exc: Optional[BaseException],
-                 tb: Optional[TracebackType]) -> None:
+    def __exit__(self, kind: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
         self.close()

@@ -16,31 +16,31 @@ episode is discarded) with an ``aborted`` status naming the step.
 from __future__ import annotations
 
 from abc import ABCMeta, abstractmethod
-from typing import Any, Optional, Union, cast
+from typing import Any, cast
 
 import numpy as np
 from builtin_interfaces.msg import Time
 from std_msgs.msg import String
 
-from pcaif_model.preprocessing import parse_letters
 from pcaif_model.episode import PCRNNUnit
 from pcaif_model.learning import LearningRates, LocalLearner, Schedule
-from pcaif_model.models import ModelFile, load_model, save_model, ModelFileError
+from pcaif_model.models import ModelFile, ModelFileError, load_model, save_model
+from pcaif_model.paths import default_model
 from pcaif_model.pcrnn import PCRNN, Posterior
+from pcaif_model.preprocessing import parse_letters
 from pcaif_model.recognition import HypothesisUnit
 from pcaif_ros import topics
-from pcaif_ros.convert import stamp_ns, to_time, Rejected, VectorOut
+from pcaif_ros.convert import Rejected, VectorOut, stamp_ns, to_time
 from pcaif_ros.episodes import EpisodeInfo
 from pcaif_ros.node_base import GraphNode
 from pcaif_ros.node_parameters import PCRNNNodeParameters
 from pcaif_ros.params import StartupError
-from pcaif_model.paths import default_model
 from pcaif_ros.scheduler import AwaitedSteps, Verdict
 from pcaif_ros.status import StatusEvent
 
 __all__ = ["PCRNNNodeBase", "StepUnit"]
 
-StepUnit = Union[PCRNNUnit, HypothesisUnit]  # what a PC-RNN node wraps: the network, or its letter hypotheses
+StepUnit = PCRNNUnit | HypothesisUnit  # what a PC-RNN node wraps: the network, or its letter hypotheses
 
 
 class PCRNNNodeBase(GraphNode, metaclass=ABCMeta):
@@ -84,7 +84,7 @@ class PCRNNNodeBase(GraphNode, metaclass=ABCMeta):
                              f"`letters` (leave `model` empty to get the shipped model that knows them)")
         return mf
 
-    def _load(self, path: str) -> Optional[ModelFile]:
+    def _load(self, path: str) -> ModelFile | None:
         try:
             return self._read_model(path)
         except ValueError as exc:
@@ -92,18 +92,18 @@ class PCRNNNodeBase(GraphNode, metaclass=ABCMeta):
             return None
 
     def _learner(self, enabled: bool, schedule: str, lr_out: float, lr_rec: float,
-                 model: Optional[PCRNN]) -> Optional[LocalLearner]:
+                 model: PCRNN | None) -> LocalLearner | None:
         if not enabled or model is None:
             return None
 
         return LocalLearner(model, LearningRates.uniform(lr_out, lr_rec), cast(Schedule, schedule))  # a declared choice
 
-    def make_unit(self, mf: ModelFile, alpha_h: float, alpha_c: float, learner: Optional[LocalLearner]) -> StepUnit:
+    def make_unit(self, mf: ModelFile, alpha_h: float, alpha_c: float, learner: LocalLearner | None) -> StepUnit:
         """The step-protocol unit this node wraps (the visual node's recognition replaces it)."""
         return PCRNNUnit(mf.model, alpha_h=alpha_h, alpha_c=alpha_c, project=self.project, learner=learner)
 
     def _build_unit(self, mf: ModelFile, alpha_h: float, alpha_c: float,
-                    learner: Optional[LocalLearner]) -> Optional[StepUnit]:
+                    learner: LocalLearner | None) -> StepUnit | None:
         try:
             return self.make_unit(mf, alpha_h, alpha_c, learner)
         except ValueError as exc:
@@ -126,7 +126,7 @@ class PCRNNNodeBase(GraphNode, metaclass=ABCMeta):
             f"{''.join(self.mf.letters)}, target from {topics.topic(self.target_key).name}, timeout {self.timeout} s")
 
     # -- run-time parameters (between episodes) ------------------------------------------------
-    def busy(self) -> Optional[str]:
+    def busy(self) -> str | None:
         info = self.schedule.info
         return f"episode {info.episode} is running (step {self.schedule.t})" if info is not None else None
 
@@ -249,7 +249,7 @@ class PCRNNNodeBase(GraphNode, metaclass=ABCMeta):
             self.get_logger().info(f"saved the learned {self.kind} model to {path} after {self.episodes_done} episodes")
 
 
-def require(node: PCRNNNodeBase, mf: Optional[ModelFile], unit: Optional[StepUnit]) -> tuple[ModelFile, StepUnit]:
+def require(node: PCRNNNodeBase, mf: ModelFile | None, unit: StepUnit | None) -> tuple[ModelFile, StepUnit]:
     """The node's model file and unit, once every parameter is valid and both could be made
     (else StartupError: the node refuses to start)."""
     node.params.check()

@@ -26,9 +26,10 @@ counted) is the issue-17 policy this module is shaped for; the nodes refuse it f
 from __future__ import annotations
 
 import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from enum import Enum
-from typing import Any, Callable, Optional, Sequence
+from typing import Any
 
 from pcaif_ros.episodes import EpisodeInfo, EpisodeStamps
 from pcaif_ros.join import StampJoin
@@ -44,7 +45,7 @@ class Policy(Enum):
     REALTIME = "realtime"  # steps follow the wall clock; late inputs are missed deadlines
 
     @classmethod
-    def parse(cls, text: str) -> "Policy":
+    def parse(cls, text: str) -> Policy:
         try:
             return cls(text)
         except ValueError:
@@ -66,7 +67,7 @@ class Admission:
     key: str
     stamp: int
     reason: str = ""  # why it is foreign
-    step: Optional[int] = None  # READY: the step index in the current episode (None: not known yet)
+    step: int | None = None  # READY: the step index in the current episode (None: not known yet)
     inputs: dict[str, Any] = field(default_factory=dict)  # READY: every input of the step, by key
 
 
@@ -75,8 +76,8 @@ class Overdue:
     """A step that waited longer than the timeout for ``missing`` (``have``: what came)."""
 
     stamp: int
-    step: Optional[int]
-    episode: Optional[EpisodeInfo]
+    step: int | None
+    episode: EpisodeInfo | None
     have: tuple[str, ...] = ()
     missing: tuple[str, ...] = ()
 
@@ -89,7 +90,7 @@ class AwaitedSteps:
         if policy is not Policy.LOCKSTEP:
             raise ValueError(f"the {policy.value} policy is not implemented for this node")
         self.key, self.timeout, self.policy, self.clock = key, float(timeout), policy, clock
-        self.info: Optional[EpisodeInfo] = None
+        self.info: EpisodeInfo | None = None
         self.t = 0
         self.history = EpisodeStamps()
         self.since = clock()
@@ -108,7 +109,7 @@ class AwaitedSteps:
         """Progress: the timeout counts from now."""
         self.since = self.clock()
 
-    def awaited(self) -> Optional[int]:
+    def awaited(self) -> int | None:
         """The stamp of the awaited step (None between episodes)."""
         return self.info.stamp_of(self.t) if self.info is not None else None
 
@@ -121,7 +122,7 @@ class AwaitedSteps:
             return Admission(Verdict.FOREIGN, self.key, stamp, f"stamp {stamp} is no step of this node's episodes so far")
         return Admission(Verdict.STALE, self.key, stamp)
 
-    def advance(self) -> Optional[EpisodeInfo]:
+    def advance(self) -> EpisodeInfo | None:
         """The awaited step ran: await the next; the episode when that was its last step (it ends)."""
         info = self.info
         assert info is not None, "advance() outside an episode"
@@ -132,12 +133,12 @@ class AwaitedSteps:
         self.info = None
         return info
 
-    def abort(self) -> Optional[tuple[EpisodeInfo, int]]:
+    def abort(self) -> tuple[EpisodeInfo, int] | None:
         """End the running episode now: (the episode, the step it was at), or None."""
         info, self.info = self.info, None
         return (info, self.t) if info is not None else None
 
-    def overdue(self) -> Optional[tuple[EpisodeInfo, int]]:
+    def overdue(self) -> tuple[EpisodeInfo, int] | None:
         """The running episode, aborted, when its awaited input did not come within the timeout."""
         if self.info is None or self.clock() - self.since <= self.timeout:
             return None
@@ -153,13 +154,13 @@ class JoinedSteps:
             raise ValueError(f"the {policy.value} policy is not implemented for this node")
         self.keys, self.timeout, self.policy, self.clock = tuple(keys), float(timeout), policy, clock
         self.join = StampJoin(self.keys, clock=clock)
-        self.info: Optional[EpisodeInfo] = None
+        self.info: EpisodeInfo | None = None
         self.history = EpisodeStamps()
         self.tracking = EpisodeTracking()
         self.done_stamp = -1  # stamp of the last step run
         self.last_input = float("-inf")
 
-    def begin(self, info: EpisodeInfo) -> tuple[list[Admission], Optional[EpisodeTally]]:
+    def begin(self, info: EpisodeInfo) -> tuple[list[Admission], EpisodeTally | None]:
         """Episode ``info`` begins. Returns the inputs held before it that are no step of it
         (STALE or FOREIGN, dropped), and the episode's tally if the steps run before its begin
         completed it."""
@@ -192,7 +193,7 @@ class JoinedSteps:
             return Admission(Verdict.WAITING, key, stamp)
         return Admission(Verdict.READY, key, stamp, step=self.step_of(stamp), inputs=inputs)
 
-    def step_of(self, stamp: int) -> Optional[int]:
+    def step_of(self, stamp: int) -> int | None:
         return self.info.step_of(stamp) if self.info is not None else None
 
     def starts_episode(self, stamp: int) -> bool:
@@ -203,7 +204,7 @@ class JoinedSteps:
             return info.step_of(stamp) == 0
         return self.done_stamp < (info.end_ns if info is not None else 0)
 
-    def ran(self, stamp: int, error_sq: float, active: bool) -> Optional[EpisodeTally]:
+    def ran(self, stamp: int, error_sq: float, active: bool) -> EpisodeTally | None:
         """The step at ``stamp`` ran (with its tracking error and whether control fired); the
         episode's tally when it was the episode's last step."""
         self.done_stamp = max(self.done_stamp, stamp)
@@ -215,7 +216,7 @@ class JoinedSteps:
             return Admission(Verdict.FOREIGN, key, stamp, f"stamp {stamp} is no step this controller commanded")
         return Admission(Verdict.STALE, key, stamp)
 
-    def busy(self, held: bool) -> Optional[str]:
+    def busy(self, held: bool) -> str | None:
         """Why the node is in an episode (``held``: a step of it waits for something else), or
         None. Inputs silent for longer than the timeout (an aborted episode's leftovers) do not
         count."""

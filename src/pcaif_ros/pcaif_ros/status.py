@@ -22,7 +22,7 @@ import time
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from enum import Enum
-from typing import Any, Optional
+from typing import Any
 
 __all__ = ["StatusEvent", "StatusMessage", "StatusError", "REQUIRED_FIELDS"]
 
@@ -71,7 +71,7 @@ class StatusMessage(Mapping[str, Any]):
     node: str
     event: StatusEvent
     fields: Mapping[str, Any] = field(default_factory=dict)
-    wall_ns: Optional[int] = None
+    wall_ns: int | None = None
     run_id: str = ""
 
     def __post_init__(self) -> None:
@@ -96,7 +96,7 @@ class StatusMessage(Mapping[str, Any]):
         object.__setattr__(self, "fields", dict(self.fields))
 
     @classmethod
-    def now(cls, node: str, event: StatusEvent, run_id: str = "", **fields: Any) -> "StatusMessage":
+    def now(cls, node: str, event: StatusEvent, run_id: str = "", **fields: Any) -> StatusMessage:
         """An event made now (``wall_ns``: this machine's system clock)."""
         return cls(node, event, fields, time.time_ns(), run_id)
 
@@ -119,7 +119,7 @@ class StatusMessage(Mapping[str, Any]):
         return json.dumps(self.as_dict(), default=str)
 
     @classmethod
-    def from_json(cls, text: str) -> "StatusMessage":
+    def from_json(cls, text: str) -> StatusMessage:
         """Parse and validate one event; :class:`StatusError` naming the problem otherwise."""
         try:
             d = json.loads(text)
@@ -134,7 +134,7 @@ class StatusMessage(Mapping[str, Any]):
         return cls(d["node"], d["event"], fields, d.get("wall_ns"), d.get("run_id", ""))
 
     @classmethod
-    def malformed(cls, reason: str) -> "StatusMessage":
+    def malformed(cls, reason: str) -> StatusMessage:
         """What a tolerant reader keeps of a message it could not read."""
         return cls("?", StatusEvent.MALFORMED, {"reason": reason})
 

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Optional
 
 from pcaif_ros.episodes import EpisodeInfo
 
@@ -53,7 +52,7 @@ class EpisodeTracking:
         """Some controlled steps wait for their episode's begin."""
         return bool(self._held)
 
-    def begin(self, info: EpisodeInfo) -> Optional[EpisodeTally]:
+    def begin(self, info: EpisodeInfo) -> EpisodeTally | None:
         """Episode ``info`` begins: its tally starts from zero and counts its steps controlled
         before; the tally, if that completes the episode."""
         self.tally = EpisodeTally()
@@ -63,8 +62,8 @@ class EpisodeTracking:
             done = self.account(info, stamp, error_sq, active) or done
         return done
 
-    def account(self, info: Optional[EpisodeInfo], stamp: int, error_sq: float,
-                active: bool) -> Optional[EpisodeTally]:
+    def account(self, info: EpisodeInfo | None, stamp: int, error_sq: float,
+                active: bool) -> EpisodeTally | None:
         """Count the step at ``stamp`` (of episode ``info``, the latest begun); the tally when it
         was the episode's last step."""
         if info is None or stamp >= info.end_ns:

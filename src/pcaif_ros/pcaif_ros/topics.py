@@ -26,7 +26,6 @@ on ``episode/begin``. The arm's ``arm/disturbance`` (pₜ) is the tick that gate
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Optional
 
 __all__ = [
     "Topic",
@@ -60,7 +59,7 @@ class Topic:
     subscribers: tuple[str, ...]  # nodes (and tools) that subscribe
     symbol: str  # the paper's symbol
     meaning: str
-    trace: Optional[str] = None  # the signal's name in pcaif_model.episode.TRACE_SIGNALS, if any
+    trace: str | None = None  # the signal's name in pcaif_model.episode.TRACE_SIGNALS, if any
     per_step: bool = True  # one message per step of an episode (False: per episode / event)
     event: bool = False  # an episode event (start, begin, status): pcaif_ros.qos.EVENT_QOS, else STEP_QOS
     stamped: bool = True  # the message has a header stamped with its step (False: ros2_control's commands)
