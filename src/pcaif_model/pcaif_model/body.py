@@ -26,7 +26,7 @@ from pcaif_model.arm import Arm
 from pcaif_model.joint_map import JointMap, default_joint_names
 from pcaif_model.validation import check_array, check_finite_scalar, check_positive_int
 
-__all__ = ["Body", "BodyState", "JointMap", "KinematicBody", "check_command", "check_dt"]
+__all__ = ["ArmBody", "Body", "BodyState", "JointMap", "KinematicBody", "check_dt"]
 
 
 @dataclass(frozen=True)
@@ -68,24 +68,14 @@ def check_dt(dt: float) -> float:
     return dt
 
 
-def check_command(body: Body, theta: np.ndarray, batch: int | None) -> tuple[np.ndarray, int]:
-    """θ (B, J) validated (shape, finite; B = ``batch`` unless None) and clamped into the body's joint
-    ranges; with the number of values clamped."""
-    theta = check_array("joint set-point theta", theta, (batch, len(body.joint_names)))
-    return body.joint_map.clamp(theta)
-
-
-class KinematicBody:
-    """The kinematic arm as a body: position = the set-point, pen = f(θ), both at once; the
-    velocity is the set-point's change over dt, the effort 0."""
+class ArmBody:
+    """What every body of an :class:`Arm` shares: its joint names, its joint map (the arm's) and
+    the count of set-points clamped into the joint ranges (:meth:`_checked`)."""
 
     def __init__(self, arm: Arm | None = None) -> None:
         self.arm = Arm() if arm is None else arm
         self._names = default_joint_names(self.arm.n_joints)
         self._clamped = 0
-        self._time = 0.0
-        self._position: np.ndarray | None = None
-        self._target: np.ndarray | None = None
 
     @property
     def joint_names(self) -> tuple[str, ...]:
@@ -99,6 +89,25 @@ class KinematicBody:
     def clamped(self) -> int:
         return self._clamped
 
+    def _checked(self, theta: np.ndarray, batch: int | None) -> np.ndarray:
+        """θ (B, J) validated (shape, finite; B = ``batch`` unless None) and clamped into the joint
+        ranges, the values clamped counted."""
+        theta = check_array("joint set-point theta", theta, (batch, len(self.joint_names)))
+        theta, n = self.joint_map.clamp(theta)
+        self._clamped += n
+        return theta
+
+
+class KinematicBody(ArmBody):
+    """The kinematic arm as a body: position = the set-point, pen = f(θ), both at once; the
+    velocity is the set-point's change over dt, the effort 0."""
+
+    def __init__(self, arm: Arm | None = None) -> None:
+        super().__init__(arm)
+        self._time = 0.0
+        self._position: np.ndarray | None = None
+        self._target: np.ndarray | None = None
+
     def reset(self, batch: int = 1) -> BodyState:
         batch = check_positive_int("batch", batch)
         self._time = 0.0
@@ -108,8 +117,7 @@ class KinematicBody:
         return BodyState(0.0, self._position, zero, zero, self.arm.pen(self._position))
 
     def command(self, theta: np.ndarray) -> None:
-        self._target, n = check_command(self, theta, None if self._position is None else self._position.shape[0])
-        self._clamped += n
+        self._target = self._checked(theta, None if self._position is None else self._position.shape[0])
 
     def advance(self, dt: float) -> BodyState:
         dt = check_dt(dt)

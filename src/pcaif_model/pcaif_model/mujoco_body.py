@@ -24,8 +24,8 @@ import mujoco
 import numpy as np
 
 from pcaif_model.arm import Arm
-from pcaif_model.body import BodyState, check_command, check_dt
-from pcaif_model.joint_map import JointMap, default_joint_names
+from pcaif_model.body import ArmBody, BodyState, check_dt
+from pcaif_model.joint_map import default_joint_names
 from pcaif_model.parameters import parameter
 from pcaif_model.validation import check_finite_scalar, check_positive_int
 
@@ -139,11 +139,11 @@ def _spec(arm: Arm, config: MujocoBodyConfig) -> tuple[mujoco.MjSpec, str]:
     return spec, f"MJCF file {path}"
 
 
-class MujocoBody:
+class MujocoBody(ArmBody):
     """The arm in MuJoCo as a :class:`~pcaif_model.body.Body` (see the module's docstring)."""
 
     def __init__(self, arm: Arm | None = None, config: MujocoBodyConfig | None = None) -> None:
-        self.arm = Arm() if arm is None else arm
+        super().__init__(arm)
         self.config = MujocoBodyConfig() if config is None else config
         spec, source = _spec(self.arm, self.config)
         spec.option.timestep = self.config.timestep
@@ -165,7 +165,7 @@ class MujocoBody:
             act.set_to_position(kp=self.config.kp, kv=self.config.damping)
         try:
             self.model = spec.compile()
-        except Exception as exc:  # noqa: BLE001
+        except Exception as exc:  # MuJoCo's compiler errors, each named with the file  # noqa: BLE001
             raise MjcfError(f"{source} does not compile with its servos: {exc}") from None
         self._names = tuple(names)
         joints = [self.model.joint(n) for n in names]
@@ -174,20 +174,7 @@ class MujocoBody:
         self._pen = self.model.site(PEN_SITE).id
         self._base = np.asarray(self.arm.config.base)
         self._data: list[mujoco.MjData] = []
-        self._clamped = 0
         self._steps = 0  # physics steps since reset: the body's clock
-
-    @property
-    def joint_names(self) -> tuple[str, ...]:
-        return self._names
-
-    @property
-    def joint_map(self) -> JointMap:
-        return self.arm.joint_map
-
-    @property
-    def clamped(self) -> int:
-        return self._clamped
 
     def reset(self, batch: int = 1) -> BodyState:
         """B arms at rest at θ = the joint offsets (m = 0), the servos holding them there."""
@@ -206,8 +193,7 @@ class MujocoBody:
     def command(self, theta: np.ndarray) -> None:
         if not self._data:
             raise RuntimeError("reset() the MuJoCo body before commanding it")
-        theta, n = check_command(self, theta, len(self._data))
-        self._clamped += n
+        theta = self._checked(theta, len(self._data))
         for d, row in zip(self._data, theta):
             d.ctrl[:] = row
 
