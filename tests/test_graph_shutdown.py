@@ -141,7 +141,7 @@ def test_a_killed_runner_takes_its_nodes_and_recorder_with_it(tmp_path):
             assert time.monotonic() < deadline and runner.poll() is None, "the graph did not start"
             time.sleep(0.1)
         children = child_pids(runner.pid)
-        assert len(children) == 5, children  # four nodes and the recorder
+        assert len(children) == 6, children  # four nodes, the episode server and the recorder
         runner.kill()
         runner.wait()
         deadline = time.monotonic() + 20

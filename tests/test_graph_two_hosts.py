@@ -148,7 +148,7 @@ def test_graph_on_two_hosts_matches_the_core(two_hosts, tmp_path, discovery):
     assert runner.returncode == 0, f"runner on host A:\n{runner.stderr}\nnodes on host B:\n{served}"
     assert serve.returncode == 0, served
     assert "serving visual_pcrnn" in served and "waiting for visual_pcrnn, motor_pcrnn" in runner.stderr
-    assert sorted(p.name for p in (tmp_path / "a").glob("*.log")) == ["aif_controller.log", "arm_sim.log"]
+    assert sorted(p.name for p in (tmp_path / "a").glob("*.log")) == ["aif_controller.log", "arm_sim.log", "episode_server.log"]
     assert sorted(p.name for p in (tmp_path / "b").glob("*.log")) == ["motor_pcrnn.log", "visual_pcrnn.log"]
 
     m = json.loads((tmp_path / "metrics.json").read_text())

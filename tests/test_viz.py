@@ -441,7 +441,11 @@ def test_the_live_view_serves_the_write_actions_feedback_with_its_schema(tmp_pat
     store = get_typestore(Stores.EMPTY)
     store.register(get_types_from_msg(channel["schema"], type_))  # the advertised schema, nothing else
     got = [store.deserialize_cdr(p, type_).feedback for p in fox.messages[name]]
-    want = client.writer.feedback
-    assert [(f.step, f.sensory_error, f.recognized, f.recognized_prob) for f in got] == [
-        (f.step, f.sensory_error, f.recognized, f.recognized_prob) for f in want]
     assert [f.step for f in got] == list(range(STEPS))
+    # the action client drops feedback that arrives after its goal's result (rclpy forgets a goal
+    # once it is done; on a loaded machine up to 7 of the last 40 here): every step it did receive
+    # is what the live view decoded for that step
+    by_step = {f.step: (f.step, f.sensory_error, f.recognized, f.recognized_prob) for f in got}
+    want = [(f.step, f.sensory_error, f.recognized, f.recognized_prob) for f in client.writer.feedback]
+    assert len(want) >= STEPS // 2, f"the action client received {len(want)} of {STEPS} feedback messages"
+    assert want == [by_step[w[0]] for w in want]
