@@ -12,7 +12,7 @@ import json
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import Any, Protocol
 
 import numpy as np
 from rclpy.node import Node
@@ -28,10 +28,18 @@ from pcaif_ros.process import RosProcess
 from pcaif_ros.qos import EVENT_QOS, STEP_QOS
 from pcaif_ros.status import StatusError, StatusEvent, StatusMessage
 
-if TYPE_CHECKING:
-    from pcaif_graph.writer import LetterWriter
 
-__all__ = ["EpisodeResult", "GraphClient"]
+class EpisodeWriter(Protocol):
+    """What starts the client's episodes as goals of the write action
+    (:class:`pcaif_graph.writer.LetterWriter`): send one, poll for its result, wait for it."""
+
+    def send(self, letter: str, index: int | None, steps: int, recognise: bool = False) -> None: ...
+
+    def poll(self) -> Any: ...
+
+    def wait(self, timeout: float) -> Any: ...
+
+__all__ = ["EpisodeResult", "EpisodeWriter", "GraphClient"]
 
 
 @dataclass
@@ -94,7 +102,7 @@ class GraphClient:
         self.node.create_subscription(String, topics.topic("begin").name, self._on_begin, EVENT_QOS)
         self._param_clients: dict = {}
         self.listen = tuple(listen)
-        self.writer: LetterWriter | None = None  # set: episodes are goals of the write action
+        self.writer: EpisodeWriter | None = None  # set: episodes are goals of the write action
         self.steps = 60  # T of a goal (the arm's steps): pcaif graph run sets the arm's
         self.recognise = False  # goals ask for recognition (the visual node runs in mode infer)
         self._buf: dict[str, dict[int, np.ndarray]] = {k: {} for k in self.listen}
