@@ -9,6 +9,7 @@ import os
 import re
 import signal
 import subprocess
+import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager, suppress
@@ -64,6 +65,27 @@ def background(env, *args):
         yield proc
     finally:
         _stop(proc)
+
+
+class Lines:
+    """A background process's stdout read line by line as it comes (a thread), so a test can wait for output."""
+
+    def __init__(self, proc: subprocess.Popen):
+        self.lines: list[str] = []
+        self._thread = threading.Thread(target=self._read, args=(proc.stdout,), daemon=True)
+        self._thread.start()
+
+    def _read(self, stream) -> None:
+        for line in stream:
+            self.lines.append(line)
+
+    def count(self, pattern: str) -> int:
+        return sum(1 for line in list(self.lines) if re.search(pattern, line))
+
+    def text(self) -> str:
+        """Everything it printed: call once the process has ended."""
+        self._thread.join(timeout=10)
+        return "".join(self.lines)
 
 
 def poll(what, check, timeout=60.0):
@@ -144,6 +166,7 @@ def test_an_episode_started_with_topic_pub_matches_the_core(graph):
     errors_topic, tick_topic = f"{NS}/controller/sensory_error_sq", f"{NS}/arm/disturbance"
     with background(env, "topic", "echo", errors_topic, "-n", str(STEPS), "--timeout", "90") as echo, \
             background(env, "topic", "hz", tick_topic) as hz:
+        hz_out = Lines(hz)
         # both listeners subscribed before the episode starts (the controller also subscribes the tick)
         poll("echo subscribed", lambda: observer.subscribers(errors_topic) == 1)
         poll("hz subscribed", lambda: observer.subscribers(tick_topic) == 2)
@@ -153,9 +176,9 @@ def test_an_episode_started_with_topic_pub_matches_the_core(graph):
                                                 "publishing #1: std_msgs.msg.String(data='a')", ""], pub.stdout
         out, err = echo.communicate(timeout=90)
         assert echo.returncode == 0, err
-        time.sleep(0.3)
+        poll("an hz report", lambda: hz_out.count(r"window: ") >= 1 or hz.poll() is not None)
         _stop(hz)
-        rates = hz.stdout.read()
+        rates = hz_out.text()
     docs = [yaml.safe_load(d) for d in out.split("---\n") if d.strip()]
     assert len(docs) == STEPS and all(d["name"] == ["error_sq"] for d in docs)
     stamps = [d["header"]["stamp"]["sec"] * 10**9 + d["header"]["stamp"]["nanosec"] for d in docs]
@@ -190,10 +213,10 @@ def test_node_topic_and_interface_verbs_describe_the_running_graph(graph):
     # a publisher with QoS options and a node name (seen by topic info -v), its rate by topic hz --window,
     # running while the graph is looked at
     test_topic = "/cli_test/qos"
-    t0 = time.monotonic()
     with background(env, "topic", "pub", "-r", "10", "-n", "cli_pub", "--qos-reliability", "best_effort",
                     "--qos-durability", "transient_local", "--qos-depth", "7", test_topic, "std_msgs/msg/String",
                     "data: hello") as pub, background(env, "topic", "hz", test_topic, "--window", "5") as hz:
+        hz_out = Lines(hz)
         # node list: the four nodes and the named publisher (the CLI's own nodes are hidden), -c counts them
         names = sorted([f"{NS}/{n}" for n in NODES] + ["/cli_pub"])
         # node info: exactly the controller's topics of the project's topic table, plus the parameter services
@@ -266,11 +289,12 @@ def test_node_topic_and_interface_verbs_describe_the_running_graph(graph):
         info = got["topic info -v of the CLI's publisher"]
         assert "Endpoint type: PUBLISHER" in info and "Reliability: BEST_EFFORT" in info
         assert "Durability: TRANSIENT_LOCAL" in info
-        time.sleep(max(0.0, 5.0 - (time.monotonic() - t0)))  # hz reports about once a second
+        # hz reports about once a second once it has found the publisher: wait for three reports
+        poll("three hz reports", lambda: hz_out.count(r"window: ") >= 3 or hz.poll() is not None)
         assert hz.poll() is None and pub.poll() is None
         _stop(hz)
         _stop(pub)
-        rates = hz.stdout.read()
+        rates = hz_out.text()
         published = pub.stdout.read()
     assert "publisher: beginning loop\npublishing #1: std_msgs.msg.String(data='hello')\n" in published
     reports = re.findall(r"average rate: (\d+\.\d{3})\n.*window: (\d+)\n", rates)
