@@ -20,7 +20,6 @@ fÌ‚ recovers to within 20 % of the oracle while the old-body controller stays â‰
 
 from __future__ import annotations
 
-import time
 from dataclasses import asdict, replace
 from typing import Any
 
@@ -104,10 +103,8 @@ def adaptation_rate(visual: PCRNN, motor: PCRNN, learned: LearnedForwardModel, n
 
 
 def run(ctx: Context) -> dict[str, Any]:
-    started = time.perf_counter()
-    visual, motor, prov = ctx.models()
-    split = ctx.split(visual.letters)
-    old = ctx.arm(motor)
+    setup = ctx.setup()
+    visual, motor, split, old = setup.visual, setup.motor, setup.split, setup.arm
     if old.n_joints != len(NEW_LINKS):
         raise ValueError(f"the body experiment changes a 3-link arm; this motor model's arm has {old.n_joints} links")
     new = Arm(replace(old.config, link_lengths=NEW_LINKS))
@@ -227,5 +224,5 @@ def run(ctx: Context) -> dict[str, Any]:
         "gains": {k: v for k, v in gains.items() if k != "grid"},
         "example_letters": list(visual.letters),
     }
-    ctx.write_result("body", {"numbers": numbers, "figures": figures, "models": prov}, started)
+    ctx.write_result("body", {"numbers": numbers, "figures": figures, "models": setup.provenance}, setup.started)
     return numbers

@@ -18,7 +18,6 @@ nominal body at the same noise.
 
 from __future__ import annotations
 
-import time
 from dataclasses import replace
 from typing import Any
 
@@ -100,10 +99,8 @@ def source_gains(ctx: Context, visual: PCRNN, motor: PCRNN, arm: Arm, split: Let
 
 
 def run(ctx: Context) -> dict[str, Any]:
-    started = time.perf_counter()
-    visual, motor, prov = ctx.models()
-    split = ctx.split(visual.letters)
-    old = ctx.arm(motor)
+    setup = ctx.setup()
+    visual, motor, split, old = setup.visual, setup.motor, setup.split, setup.arm
     bodies = {"nominal": old, "changed": Arm(replace(old.config, link_lengths=NEW_LINKS))}
     gains = source_gains(ctx, visual.model, motor.model, old, split)
     reps = ctx.size(2, 10)
@@ -168,5 +165,5 @@ def run(ctx: Context) -> dict[str, Any]:
                                                                                errors[b]["forward_model"][str(s)])]
                                                for s in sigmas} for b in bodies},
     }
-    ctx.write_result("sensing", {"numbers": numbers, "figures": figures, "models": prov}, started)
+    ctx.write_result("sensing", {"numbers": numbers, "figures": figures, "models": setup.provenance}, setup.started)
     return numbers
