@@ -20,8 +20,6 @@ from pcaif_apps.experiments import Context, run_experiment
 from pcaif_apps.experiments.cache import CACHE
 from pcaif_apps.experiments.sweep import Run, SweepError, SweepSpec, run_sweep
 
-from graph_util import child_pids
-
 ROOT = Path(__file__).resolve().parents[1]
 MODELS = ROOT / "models"
 PCAIF = Path(sys.executable).with_name("pcaif")
@@ -100,21 +98,25 @@ def _cmdline(pid: int) -> str:
 
 
 def test_a_killed_worker_stops_the_sweep_cleanly(tmp_path, data_path):
-    env = {**os.environ, "OPENBLAS_NUM_THREADS": "1"}
+    # the sweep's workers mark each run they start in a pcaif-sweep-* folder of the temporary directory
+    # (its file, named for the run, holds the worker's pid): the victim is a worker into its first run
+    tmp = tmp_path / "tmp"
+    tmp.mkdir()
+    env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "TMPDIR": str(tmp)}
+    out = tmp_path / "out"
     proc = subprocess.Popen([str(PCAIF), "experiment", "capacity", "--quick", "--letter-counts", "1", "--jobs", "2",
-                             "--data", str(data_path), "--out", str(tmp_path)],
+                             "--data", str(data_path), "--out", str(out)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     try:
-        victim, seen = None, {}
-        deadline = time.monotonic() + 60
+        victim = None
+        deadline = time.monotonic() + 120
         while victim is None and time.monotonic() < deadline and proc.poll() is None:
-            for c in child_pids(proc.pid):
-                if "spawn_main" in _cmdline(c):
-                    seen.setdefault(c, time.monotonic())
-                    if time.monotonic() - seen[c] > 4.0:  # started, imported, and into its first model
-                        victim = c
-            time.sleep(0.2)
-        assert victim is not None, "no worker process of the sweep was seen"
+            for mark in tmp.glob("pcaif-sweep-*/*"):
+                text = mark.read_text()
+                if text.isdigit() and "spawn_main" in _cmdline(int(text)):
+                    victim = int(text)
+            time.sleep(0.1)
+        assert victim is not None, "no worker process of the sweep was seen starting a run"
         os.kill(victim, signal.SIGKILL)
         _, err = proc.communicate(timeout=120)
     finally:
@@ -124,10 +126,11 @@ def test_a_killed_worker_stops_the_sweep_cleanly(tmp_path, data_path):
     assert proc.returncode == 2, err
     assert "a worker process died" in err and "runs held by the workers when it died" in err
     assert "p=1 seed=0" in err and f"pid {victim}" in err
-    result = tmp_path / "capacity.json"
+    result = out / "capacity.json"
     if result.exists():  # the models finished before the kill, marked as a partial run
         assert json.loads(result.read_text())["numbers"]["complete"] is False
-    assert not list(tmp_path.glob("*.tmp"))
+    assert not list(out.glob("*.tmp"))
+    assert not list(tmp.glob("pcaif-sweep-*")), "the sweep left its run marks behind"
 
 
 def _fails(x: float) -> float:
