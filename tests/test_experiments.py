@@ -309,7 +309,8 @@ def test_capacity_ours_competitive_with_the_bptt_baseline(ctx):
 
 @pytest.mark.slow
 def test_appendix_grids_are_written(ctx, tmp_path):
-    out = run_experiment("appendix", Context(out=tmp_path, quick=True, log=lambda s: None))
+    # the module's data set, so that the quick models trained for the module are reused (they are cached by it)
+    out = run_experiment("appendix", Context(out=tmp_path, quick=True, data=ctx.data, log=lambda s: None))
     assert set(out) == {"perturbation", "scaling", "rotation", "impairment"}
     for fig in ("fig13_perturbation_examples.png", "fig14_scaling_examples.png", "fig15_rotation_examples.png",
                 "fig16_impairment_examples.png"):

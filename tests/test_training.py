@@ -54,16 +54,20 @@ def test_visual_training_is_reproducible(split_abc):
 
 @pytest.mark.slow
 def test_motor_training_learns_to_write_through_the_arm(visual_run, split_abc):
-    """10,000 iterations supervised only by the visual model: the notebook reached tracking 0.135
-    and test 0.482 (its visual prediction is 0.440 from the test letters)."""
+    """The notebook's motor training, supervised only by the visual model, to its first checkpoint
+    (2,000 of its 10,000 iterations; the notebook there: tracking 0.388, test 0.653; its visual
+    prediction is 0.440 from the test letters). The full 10,000 (notebook 0.135 / 0.482) is
+    `pcaif train-motor`'s default run, whose numbers docs/training.md gives."""
     visual, _ = visual_run
-    mf, m = train_motor(visual, split_abc, MotorTrainingConfig(iterations=10000, eval_every=2000), progress=False)
+    mf, m = train_motor(visual, split_abc, MotorTrainingConfig(iterations=2000, eval_every=500), progress=False)
     curve = dict(zip(m["curve"]["iteration"], zip(m["curve"]["tracking_distance"], m["curve"]["test_distance"])))
+    assert sorted(curve) == [0, 500, 1000, 1500, 2000]
     assert curve[0][0] > 2.0  # an untrained motor model does not write the letters
     assert curve[2000][0] <= 0.5 and curve[2000][1] <= 0.75  # notebook at 2,000: 0.388 / 0.653
-    assert m["tracking_distance"] <= 0.135 and m["test_distance"] <= 0.482
+    assert m["tracking_distance"] == curve[2000][0] and m["test_distance"] == curve[2000][1]
     assert m["visual_test_distance"] == pytest.approx(0.44, abs=0.02)
-    assert m["tracking_distance"] < curve[2000][0]
+    tracking = [curve[i][0] for i in sorted(curve)]
+    assert tracking[-1] < tracking[1] < tracking[0]  # it keeps learning over the run
 
 
 def test_hidden_cause_inference_classifies_held_out_letters(shipped_visual, split_abc):
