@@ -399,7 +399,8 @@ def test_action_verbs_write_a_letter_through_the_episode_server(graph):
             feedback = [yaml.safe_load(b.split("\n\n")[0]) for b in out.split("Feedback:\n")[1:]]
             assert [f["step"] for f in feedback] == list(range(12))
             result = yaml.safe_load(out.split("Result:\n")[1].split("\n\n")[0])
-            assert result["steps"] == 12 and result["aborted_reason"] == "" and result["recognized"] in "abc"
+            assert result["steps"] == 12 == result["feedback_sent"] and result["aborted_reason"] == ""
+            assert result["recognized"] in "abc"
             time.sleep(1.0)  # the controller's summary on its way to the listener
         summaries = [e for e in _status_summaries(status.stdout.read()) if e.get("episode") == result["episode"]]
         assert summaries and summaries[-1]["tracking_error"] == result["tracking_error"], summaries

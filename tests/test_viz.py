@@ -431,9 +431,9 @@ def test_the_live_view_serves_the_write_actions_feedback_with_its_schema(tmp_pat
         client.steps = STEPS
         r = client.run_episode("c", 0, procs)
         assert r.ok, r.reason
-        deadline = time.monotonic() + 15  # the action's feedback and its result travel apart: the last may lag
-        while len(client.writer.feedback) < STEPS and time.monotonic() < deadline:
-            client.spin_for(0.05)
+        # the result comes after every feedback the server sent: each step's, exactly once, in order
+        assert r.result.feedback_sent == STEPS and client.writer.missing == 0
+        assert [f.step for f in client.writer.feedback] == list(range(STEPS))
         _wait(lambda: fox.count(name) >= STEPS, 15, f"{fox.count(name)} of {STEPS} feedback messages")
         fox.close()
     channel = next(c for c in fox.channels.values() if c["topic"] == name)
@@ -442,10 +442,5 @@ def test_the_live_view_serves_the_write_actions_feedback_with_its_schema(tmp_pat
     store.register(get_types_from_msg(channel["schema"], type_))  # the advertised schema, nothing else
     got = [store.deserialize_cdr(p, type_).feedback for p in fox.messages[name]]
     assert [f.step for f in got] == list(range(STEPS))
-    # the action client drops feedback that arrives after its goal's result (rclpy forgets a goal
-    # once it is done; on a loaded machine up to 7 of the last 40 here): every step it did receive
-    # is what the live view decoded for that step
-    by_step = {f.step: (f.step, f.sensory_error, f.recognized, f.recognized_prob) for f in got}
-    want = [(f.step, f.sensory_error, f.recognized, f.recognized_prob) for f in client.writer.feedback]
-    assert len(want) >= STEPS // 2, f"the action client received {len(want)} of {STEPS} feedback messages"
-    assert want == [by_step[w[0]] for w in want]
+    assert [(f.step, f.sensory_error, f.recognized, f.recognized_prob) for f in got] == [
+        (f.step, f.sensory_error, f.recognized, f.recognized_prob) for f in client.writer.feedback]

@@ -56,8 +56,9 @@ def test_a_goal_writes_the_letter_with_feedback_and_the_topics_numbers(graph):
     res, fb = r.result, client.writer.feedback
     assert client.writer.status == GoalStatus.STATUS_SUCCEEDED and res.aborted_reason == ""
     assert res.episode == 7 and res.steps == r.steps == 30
-    # one feedback per step, in order, carrying the step's ‖eₜ‖ and the visual node's belief
-    assert [f.step for f in fb] == list(range(30))
+    # one feedback per step, exactly once, in order, all before the result, carrying the step's ‖eₜ‖
+    # and the visual node's belief
+    assert [f.step for f in fb] == list(range(30)) and res.feedback_sent == 30 and client.writer.missing == 0
     np.testing.assert_array_equal([f.sensory_error for f in fb], np.sqrt(r.signals["error_sq"][:, 0]))
     c = r.signals["c_v"]
     assert [f.recognized for f in fb] == [LETTERS[k] for k in c.argmax(1)]
@@ -85,6 +86,9 @@ def test_a_cancelled_goal_stops_the_arm_mid_episode(graph):
     assert res is not None and writer.status == GoalStatus.STATUS_CANCELED
     assert "cancelled" in res.aborted_reason and res.episode == 8
     assert 5 <= res.steps < 600 and math.isnan(res.tracking_error)
+    # every step's feedback up to the cancel, once, in order, before the result
+    assert [f.step for f in writer.feedback] == list(range(res.feedback_sent)) and writer.missing == 0
+    assert 5 <= res.feedback_sent <= res.steps
     aborted = [e for e in client.events if e.event is StatusEvent.ABORTED and e.node == "arm_sim" and e.episode == 8]
     assert aborted and "cancelled" in aborted[0]["reason"]
     assert len(client.begins) == begins + 1
@@ -92,6 +96,30 @@ def test_a_cancelled_goal_stops_the_arm_mid_episode(graph):
     client.steps = 20
     r = client.run_episode("c", 9, procs)
     assert r.ok and r.result.steps == 20 and r.result.aborted_reason == "", r.reason
+
+
+def test_a_client_busy_while_the_goal_ends_gets_every_feedback_before_the_result(graph):
+    """The race of issue 19: the client does not spin while the episode runs, so when it next does
+    the result and the feedback are all waiting together. rclpy's action client takes the result
+    first and forgets the goal's feedback callback (up to 7 of 40 steps were lost this way on a
+    loaded machine); the writer still delivers every step's feedback, once, in order, then the
+    result."""
+    procs, client = graph
+    writer = client.writer
+    writer.send("c", 11, steps=30)
+    deadline = time.monotonic() + 30
+    while not writer.accepted:  # accepted, and the result asked for
+        assert writer.poll() is None and time.monotonic() < deadline, "the goal was not accepted"
+        client.spin_for(0.005)
+    before = len(writer.feedback)
+    log = procs.log_dir / "episode_server.log"
+    while "episode 11 'c': 30 steps" not in log.read_text():  # the server ended the goal; the client is busy
+        assert time.monotonic() < deadline, log.read_text()[-2000:]
+        time.sleep(0.02)  # polling the server's log: the client must not spin
+    assert before < 30, "the client had every feedback before the result was sent: the race was not exercised"
+    res = writer.wait(30.0)
+    assert res is not None and writer.status == GoalStatus.STATUS_SUCCEEDED and res.aborted_reason == ""
+    assert [f.step for f in writer.feedback] == list(range(30)) and res.feedback_sent == 30 and writer.missing == 0
 
 
 @pytest.mark.parametrize("letter, steps, episode, why", [
@@ -109,7 +137,7 @@ def test_a_bad_goal_is_refused_naming_the_problem(graph, letter, steps, episode,
     res = client.writer.wait(15.0)
     assert res is not None and client.writer.status == GoalStatus.STATUS_ABORTED
     assert res.aborted_reason.startswith("goal refused: ") and why in res.aborted_reason, res.aborted_reason
-    assert res.episode == -1 and res.steps == 0 and client.writer.feedback == []
+    assert res.episode == -1 and res.steps == 0 and res.feedback_sent == 0 and client.writer.feedback == []
     client.spin_for(0.3)
     assert len(client.begins) == begins  # no episode began
     assert not procs.dead()

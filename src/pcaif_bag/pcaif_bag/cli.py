@@ -104,7 +104,7 @@ def _run(args) -> int:
         print(json.dumps(info, indent=2) if args.json else format_info(info))
         return 0
     if cmd == "plot":
-        from pcaif_bag.inspection import (
+        from pcaif_bag.bag_plot import (
             plot_bag,  # lazy: every pcaif command loads this module; rclpy/rosbags only when used
         )
 
@@ -118,7 +118,7 @@ def _run(args) -> int:
         print(plot_recognition(args.bag, args.out, args.namespace))
         return 0
     if cmd == "export":
-        from pcaif_bag.inspection import (
+        from pcaif_bag.export import (
             export_bag,  # lazy: every pcaif command loads this module; rclpy/rosbags only when used
         )
 

@@ -1,12 +1,10 @@
-"""``pcaif bag info``, ``export`` and ``plot``; :func:`episode_series` turns a graph bag back into
-per-episode arrays (what the tests compare and the plots draw)."""
+"""``pcaif bag info``; :func:`episode_series` turns a graph bag back into per-episode arrays (what
+the tests compare and the plots draw). ``pcaif bag export`` is :mod:`pcaif_bag.export`, ``pcaif bag
+plot`` :mod:`pcaif_bag.bag_plot`."""
 
 from __future__ import annotations
 
 import bisect
-import csv
-import json
-import math
 from pathlib import Path
 from typing import Any
 
@@ -18,7 +16,7 @@ from pcaif_bag.errors import BagError
 from pcaif_bag.typesupport import NS_PER_S
 from pcaif_ros.status import StatusError, StatusEvent, StatusMessage
 
-__all__ = ["bag_info", "format_info", "episode_series", "flatten", "export_bag", "plot_bag", "values_of"]
+__all__ = ["bag_info", "format_info", "episode_series", "values_of"]
 
 
 # -- info ---------------------------------------------------------------------------------------------
@@ -152,165 +150,4 @@ def episode_series(bag: Bag, keys, namespace: str | None = None) -> list[dict]:
             order = np.argsort(stamps[k], kind="stable")
             e[k] = np.asarray([r[j] for j in order]) if r else np.zeros((0, 0))
             e.setdefault("stamps", np.asarray(sorted(stamps[k]), dtype=np.int64))
-    return out
-
-
-# -- export -----------------------------------------------------------------------------------------------
-def flatten(msg, prefix: str = "") -> dict:
-    """Columns of one message: nested fields joined with '.', array items as name[i]."""
-    out: dict = {}
-    fields = getattr(msg, "__dataclass_fields__", None)
-    if fields is None:
-        out[prefix or "value"] = msg
-        return out
-    for name in fields:
-        if name == "__msgtype__":
-            continue
-        v = getattr(msg, name)
-        key = f"{prefix}{name}"
-        if hasattr(v, "__dataclass_fields__"):
-            out.update(flatten(v, key + "."))
-        elif isinstance(v, np.ndarray):
-            for i, x in enumerate(v.reshape(-1)):
-                out[f"{key}[{i}]"] = x.item()
-        elif isinstance(v, (list, tuple)):
-            for i, x in enumerate(v):
-                if hasattr(x, "__dataclass_fields__"):
-                    out.update(flatten(x, f"{key}[{i}]."))
-                else:
-                    out[f"{key}[{i}]"] = x
-        else:
-            out[key] = v
-    if "header.stamp.sec" in out:
-        out = {"stamp_ns": int(out["header.stamp.sec"]) * NS_PER_S + int(out["header.stamp.nanosec"]), **out}
-    return out
-
-
-def _safe_name(topic: str) -> str:
-    return topic.strip("/").replace("/", "__") or "root"
-
-
-def export_bag(path: str | Path, out: str | Path, fmt: str = "csv", topics: list[str] | None = None) -> dict:
-    """One file per topic (``<topic with / as __>.csv`` or ``.npz``) plus ``index.json``."""
-    if fmt not in ("csv", "npz"):
-        raise BagError(f"export format must be csv or npz, got {fmt!r}")
-    out = Path(out)
-    if out.exists() and (not out.is_dir() or any(out.iterdir())):
-        raise BagError(f"{out} exists and is not an empty directory: refusing to overwrite")
-    with Bag(path) as bag:
-        chosen = topics or list(bag.topics)
-        rows: dict[str, list[dict]] = {t: [] for t in chosen}
-        for m in bag.messages(chosen):
-            rows[m.topic].append({"timestamp_ns": m.timestamp, **flatten(bag.deserialize(m))})
-        types = bag.topics
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise BagError(f"cannot create {out}: {exc.strerror or exc}") from None
-    index = {}
-    for t, rs in rows.items():
-        cols: dict[str, None] = {}
-        for r in rs:
-            for c in r:
-                cols.setdefault(c, None)
-        columns = list(cols)
-        fname = _safe_name(t) + "." + fmt
-        if fmt == "csv":
-            with (out / fname).open("w", newline="") as f:
-                w = csv.writer(f)
-                w.writerow(columns)
-                for r in rs:
-                    w.writerow([_csv_value(r.get(c)) for c in columns])
-        else:
-            arrays: dict[str, Any] = {}  # np.savez(**arrays): Any, as savez has keyword parameters too
-            for c in columns:
-                vals = [r.get(c) for r in rs]
-                if all(isinstance(v, (bool, int, float, np.number)) or v is None for v in vals) and \
-                        any(v is not None for v in vals):
-                    if all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) for v in vals):
-                        arrays[c] = np.asarray(vals, dtype=np.int64)
-                    else:
-                        arrays[c] = np.asarray([np.nan if v is None else float(v) for v in vals])
-                else:
-                    arrays[c] = np.asarray(["" if v is None else str(v) for v in vals])
-            np.savez(out / fname, **arrays)
-        index[t] = {"file": fname, "type": types[t], "messages": len(rs), "columns": columns}
-    (out / "index.json").write_text(json.dumps({"bag": str(path), "format": fmt, "topics": index}, indent=2) + "\n")
-    return index
-
-
-def _csv_value(v):
-    if v is None:
-        return ""
-    if isinstance(v, float):
-        return repr(v)  # round-trips exactly
-    return v
-
-
-# -- plot -------------------------------------------------------------------------------------------------
-def plot_bag(path: str | Path, out: str | Path, namespace: str | None = None) -> Path:
-    """What the arm wrote (pen) against the visual prediction (oᵛ, and the controller's goal T(oᵛ)
-    when recorded), one panel per episode, and the error topics over time."""
-    import matplotlib  # lazy: matplotlib only for plots
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt  # lazy: matplotlib only for plots
-
-    keys = ("pen", "o_v", "goal", "teacher", "error_sq", "eps_v", "eps_m")
-    with Bag(path) as bag:
-        eps = episode_series(bag, keys, namespace)
-    traj = [e for e in eps if any(k in e and e[k].size for k in ("pen", "o_v", "teacher"))]
-    if not traj:
-        raise BagError(f"{path}: no pen, visual prediction or teacher trajectory to plot")
-    n = len(traj)
-    cols = min(n, 6)
-    rows_traj = math.ceil(n / cols)
-    err_keys = [k for k in ("error_sq", "eps_v", "eps_m") if any(k in e and e[k].size for e in eps)]
-    fig = plt.figure(figsize=(2.6 * cols, 2.6 * rows_traj + (2.4 if err_keys else 0)), constrained_layout=True)
-    gs = fig.add_gridspec(rows_traj + (1 if err_keys else 0), cols)
-    # (label, color, line style, width, marker): oᵛ and the goal often overlap; a wide pale band
-    # under a thin dotted line with points keeps both visible
-    styles = {"o_v": ("oᵛ visual prediction", "tab:blue", "-", 4.0, "", 0.35),
-              "goal": ("T(oᵛ) goal", "darkgreen", ":", 1.4, "o", 1.0),
-              "teacher": ("demonstration", "tab:gray", "-", 1.5, "", 1.0),
-              "pen": ("pen (what the arm wrote)", "tab:red", "-", 1.5, "", 1.0)}
-    for i, e in enumerate(traj):
-        ax = fig.add_subplot(gs[i // cols, i % cols])
-        for k in ("teacher", "o_v", "goal", "pen"):
-            if k in e and e[k].size:
-                label, color, ls, lw, marker, alpha = styles[k]
-                ax.plot(e[k][:, 0], e[k][:, 1], ls=ls, color=color, lw=lw, marker=marker, ms=2.5, markevery=4,
-                        alpha=alpha, label=label if i == 0 else None)
-        ax.set_title(f"{e.get('letter')} (episode {e.get('episode')})", fontsize=9)
-        ax.set_aspect("equal", adjustable="datalim")
-        ax.tick_params(labelsize=7)
-        ax.set_xlabel("x (canvas units)", fontsize=7)
-        if i % cols == 0:
-            ax.set_ylabel("y (canvas units)", fontsize=7)
-    if traj:
-        fig.legend(loc="outside upper center", ncol=4, fontsize=8)
-    if err_keys:
-        ax = fig.add_subplot(gs[rows_traj, :])
-        offset = 0
-        labels = {"error_sq": "‖e‖² sensory error", "eps_v": "‖εᵛ‖ visual error", "eps_m": "‖εᵐ‖ motor error"}
-        colors = {"error_sq": "tab:purple", "eps_v": "tab:blue", "eps_m": "tab:orange"}
-        for j, e in enumerate(eps):
-            T = max((e[k].shape[0] for k in err_keys if k in e), default=0)
-            for k in err_keys:
-                if k in e and e[k].size:
-                    v = e[k][:, 0] if k == "error_sq" else np.linalg.norm(e[k], axis=1)
-                    ax.plot(offset + np.arange(len(v)), v, color=colors[k], lw=1, label=labels[k] if j == 0 else None)
-            if j:
-                ax.axvline(offset - 0.5, color="0.8", lw=0.8)
-            ax.text(offset + T / 2, 1.0, str(e.get("letter")), transform=ax.get_xaxis_transform(),
-                    ha="center", va="bottom", fontsize=8)
-            offset += T
-        ax.set_yscale("log")
-        ax.set_xlabel("step (episodes one after the other)")
-        ax.set_ylabel("error (log scale)")
-        ax.legend(fontsize=8, loc="upper right")
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
     return out

@@ -7,71 +7,26 @@ namespace) are set aside, not used.
 
 from __future__ import annotations
 
-import importlib
 import json
 import time
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import Any
 
-import numpy as np
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from std_msgs.msg import String
 
+from pcaif_graph.episode_result import EpisodeResult, EpisodeWriter
 from pcaif_graph.processes import NODES, GraphError, GraphProcesses, NodeDied
+from pcaif_graph.step_signals import StepSignals
 from pcaif_ros import topics
-from pcaif_ros.convert import stamp_ns
 from pcaif_ros.episodes import StartRequest
 from pcaif_ros.process import RosProcess
-from pcaif_ros.qos import EVENT_QOS, STEP_QOS
+from pcaif_ros.qos import EVENT_QOS
 from pcaif_ros.status import StatusError, StatusEvent, StatusMessage
 
-
-class EpisodeWriter(Protocol):
-    """What starts the client's episodes as goals of the write action
-    (:class:`pcaif_graph.writer.LetterWriter`): send one, poll for its result, wait for it."""
-
-    def send(self, letter: str, index: int | None, steps: int, recognise: bool = False) -> None: ...
-
-    def poll(self) -> Any: ...
-
-    def wait(self, timeout: float) -> Any: ...
-
 __all__ = ["EpisodeResult", "EpisodeWriter", "GraphClient"]
-
-
-@dataclass
-class EpisodeResult:
-    episode: int
-    letter: str
-    ok: bool
-    steps: int = 0
-    wall_s: float = 0.0
-    latency_us: list = field(default_factory=list)
-    reason: str = ""
-    events: list[StatusMessage] = field(default_factory=list)
-    signals: dict = field(default_factory=dict)  # key -> (T, k) arrays the client listened to
-    lost: int = 0
-    lost_by_topic: dict = field(default_factory=dict)  # listened key -> messages that did not arrive
-    summary: Mapping[str, Any] = field(default_factory=dict)  # the controller's episode summary
-    result: Any = None  # the write action's result (a WriteLetter.Result) when the episode was a goal
-
-    def tracking_error(self) -> float | None:
-        """Mean ‖eₜ‖ = mean ‖oᵐₜ − T(oᵛₜ)‖: how far the motor prediction is from the visual goal
-        (the controller's summary; or from the listened error_sq stream)."""
-        if "tracking_error" in self.summary:
-            return float(self.summary["tracking_error"])
-        e = self.signals.get("error_sq")
-        return float(np.mean(np.sqrt(e[:, 0]))) if e is not None and len(e) else None
-
-    def pen_error(self) -> float | None:
-        """Mean ‖pen − T(oᵛₜ)‖: what the arm wrote against the goal."""
-        pen, goal = self.signals.get("pen"), self.signals.get("goal")
-        if pen is None or goal is None or len(pen) != len(goal) or not len(pen):
-            return None
-        return float(np.mean(np.linalg.norm(pen - goal, axis=1)))
 
 
 class GraphClient:
@@ -105,12 +60,9 @@ class GraphClient:
         self.writer: EpisodeWriter | None = None  # set: episodes are goals of the write action
         self.steps = 60  # T of a goal (the arm's steps): pcaif graph run sets the arm's
         self.recognise = False  # goals ask for recognition (the visual node runs in mode infer)
-        self._buf: dict[str, dict[int, np.ndarray]] = {k: {} for k in self.listen}
+        self.signals = StepSignals(self.node, self.listen)
         # the topics this client reads: the graph is up when their writers have matched it too
         self.reads = {topics.resolve(topics.topic(k).name, self.namespace) for k in ("status", "begin", *self.listen)}
-        for key in self.listen:
-            t = topics.topic(key)
-            self.node.create_subscription(_msg_class(t.type), t.name, self._collector(key, t.type), STEP_QOS)
 
     # -- callbacks ---------------------------------------------------------------------------
     def _on_status(self, msg) -> None:
@@ -139,19 +91,6 @@ class GraphClient:
     def start(self, letter: str, index: int | None = None) -> None:
         """Publish ``episode/start`` for ``letter`` (episode ``index``) with this runner's run id."""
         self.pub_start.publish(String(data=StartRequest(letter, index, self.run_id).to_text()))
-
-    def _collector(self, key: str, type_: str):
-        buf = self._buf[key]
-        if type_.endswith("PointStamped"):
-            def cb(msg):
-                buf[stamp_ns(msg.header.stamp)] = np.array([msg.point.x, msg.point.y])
-        elif type_.endswith("JointState"):
-            def cb(msg):
-                buf[stamp_ns(msg.header.stamp)] = np.array(msg.position, dtype=np.float64)
-        else:
-            def cb(msg):
-                buf[stamp_ns(msg.header.stamp)] = msg
-        return cb
 
     # -- helpers -------------------------------------------------------------------------------
     def spin_for(self, seconds: float) -> None:
@@ -242,8 +181,7 @@ class GraphClient:
 
     def run_episode(self, letter: str, index: int, procs: GraphProcesses | None = None,
                     timeout: float = 30.0, need: Sequence[str] = ("arm_sim", "visual_pcrnn", "motor_pcrnn", "aif_controller")) -> EpisodeResult:
-        for buf in self._buf.values():
-            buf.clear()
+        self.signals.clear()
         first_event, first_begin = len(self.events), len(self.begins)
         if self.writer is not None:
             self.writer.send(letter, index, self.steps, recognise=self.recognise)
@@ -297,7 +235,7 @@ class GraphClient:
         res.events = self.events[first_event:]
         res.summary = done.get("aif_controller", {})
         if self.writer is not None:
-            res.result = self.writer.wait(10.0)
+            res.result = self.writer.wait(30.0)  # the result, once every feedback has arrived
         # this start's begin (episode indices repeat across runs; begin and the done reports come
         # from different writers, so the begin may arrive after them)
         deadline = time.monotonic() + (5.0 if self.listen else 0.0)
@@ -312,31 +250,14 @@ class GraphClient:
             res.lost = res.steps * len(self.listen)  # without its stamps nothing can be assigned
         else:
             stamps = [info["stamp0_ns"] + t * info["dt_ns"] for t in range(info["steps"])]
-            # wait for the rest while it keeps coming: a loaded machine delivers late, not never; a
-            # sample dropped by a full socket buffer is resent after the writer's next heartbeat
-            # (Fast DDS: every 3 s), so give up only after 10 s without any progress
-            have, deadline = -1, 0.0
-            while True:
-                now_have = sum(len([s for s in stamps if s in self._buf[k]]) for k in self.listen)
-                if now_have == len(stamps) * len(self.listen):
-                    break
-                if now_have > have:
-                    have, deadline = now_have, time.monotonic() + 10.0
-                elif time.monotonic() > deadline:
-                    break
-                self.executor.spin_once(timeout_sec=0.01)
+            self.signals.wait(stamps, lambda: self.executor.spin_once(timeout_sec=0.01))
             for k in self.listen:
-                rows = [self._buf[k][s] for s in stamps if s in self._buf[k]]
-                if len(rows) < len(stamps):
-                    res.lost_by_topic[k] = len(stamps) - len(rows)
-                res.lost += len(stamps) - len(rows)
-                res.signals[k] = np.array(rows) if rows else np.zeros((0,))
+                res.signals[k], lost = self.signals.rows(k, stamps)
+                if lost:
+                    res.lost_by_topic[k] = lost
+                res.lost += lost
         return res
 
     def close(self) -> None:
         self.process.close()
 
-
-def _msg_class(type_: str):
-    pkg, _, name = type_.split("/")
-    return getattr(importlib.import_module(f"{pkg}.msg"), name)

@@ -4,11 +4,11 @@ A goal is one episode. The server checks it (a letter the graph's models know, s
 ``recognise`` a visual node in mode infer, a graph that is up), then drives the topic protocol the
 four nodes speak: it publishes ``episode/start`` (letter, episode index, run id, steps), follows
 the arm's ``episode/begin`` for the episode's stamps, sends one feedback per step once the
-controller's ‖eₜ‖² and the visual causes of that step have arrived (step, ‖eₜ‖, the letter of the
-largest cause and that cause), and ends with the result: the controller's tracking error (its
-``summary`` event), the letter recognised at the last step with its probability, the first step
-from which it stayed right. A cancel publishes ``episode/cancel``; the arm aborts the episode and
-the goal ends cancelled. A goal the graph cannot run is accepted and aborted at once with the
+controller's ‖eₜ‖² and the visual causes of that step have arrived, and ends with the result
+(:mod:`pcaif_graph.write_episode` makes both; the result's ``feedback_sent`` says how many
+feedback messages were sent, and the client holds the result back until that many arrived,
+:mod:`pcaif_ros.goal_feedback`). A cancel publishes ``episode/cancel``; the arm aborts the
+episode and the goal ends cancelled. A goal the graph cannot run is accepted and aborted at once with the
 reason in ``aborted_reason`` (a rejection could not say why). One goal runs at a time; another
 one meanwhile is aborted naming the running one.
 
@@ -18,12 +18,10 @@ runner is (``pcaif graph run`` sends its episodes as goals to this server).
 
 from __future__ import annotations
 
-import math
 import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
-import numpy as np
 import rclpy
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
@@ -34,50 +32,22 @@ from rclpy.utilities import get_default_context
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
+from pcaif_graph.write_episode import WriteEpisode, empty_result, goal_problem
 from pcaif_interfaces.action import WriteLetter
-from pcaif_model.data import ALPHABET
 from pcaif_model.parameters import parameter
 from pcaif_model.preprocessing import parse_letters
-from pcaif_model.recognition import first_right_step
 from pcaif_ros import topics
 from pcaif_ros.convert import stamp_ns
 from pcaif_ros.episodes import CancelRequest, EpisodeInfo, StartRequest, check_run_id
 from pcaif_ros.params import Params, StartupError
 from pcaif_ros.process import STOP_PARENT, RosProcess
 from pcaif_ros.qos import EVENT_QOS, FEEDBACK_QOS, STEP_QOS
-from pcaif_ros.status import StatusError, StatusEvent, StatusMessage
+from pcaif_ros.status import StatusError, StatusMessage
 
-__all__ = ["ACTION_NAME", "EpisodeServer", "goal_problem", "main"]
+__all__ = ["ACTION_NAME", "EpisodeServer", "EpisodeServerParameters", "main"]
 
 ACTION_NAME = topics.WRITE.name  # relative: <namespace>/write
 POLL_S = 0.01
-
-
-def goal_problem(goal, letters: str) -> str | None:
-    """Why ``goal`` cannot run on a graph whose models write ``letters`` (None if it can)."""
-    if len(goal.letter) != 1 or goal.letter not in ALPHABET:
-        return f"letter {goal.letter!r} is not a letter of the data set (it has the 20 letters {ALPHABET})"
-    if letters and goal.letter not in letters:
-        return f"letter {goal.letter!r} is not among the letters the graph's models know ({letters})"
-    if goal.steps <= 0:
-        return f"steps must be > 0, got {goal.steps}"
-    if goal.episode < -1:
-        return f"episode must be ≥ 0 (or -1: the arm's next), got {goal.episode}"
-    return None
-
-
-@dataclass
-class _Episode:
-    """What the server has seen of the episode of the running goal."""
-
-    letter: str
-    info: EpisodeInfo | None = None
-    error_sq: dict[int, float] = field(default_factory=dict)  # stamp -> ‖eₜ‖²
-    causes: dict[int, tuple[list[str], list[float]]] = field(default_factory=dict)  # stamp -> (letters, c_v)
-    arm_done: StatusMessage | None = None
-    summary: StatusMessage | None = None
-    aborted: str = ""
-    fed: int = 0  # feedback sent for steps 0 .. fed-1
 
 
 @dataclass(frozen=True)
@@ -115,7 +85,7 @@ class EpisodeServer(Node):
         group = ReentrantCallbackGroup()
         self._lock = threading.Lock()
         self._busy = threading.Lock()  # held by the running goal
-        self._ep: _Episode | None = None
+        self._ep: WriteEpisode | None = None
         self.stopping = threading.Event()  # set on shutdown: a running goal ends at once
         self.pub_start = self.create_publisher(String, topics.topic("start").name, EVENT_QOS)
         self.pub_cancel = self.create_publisher(String, topics.topic("cancel").name, EVENT_QOS)
@@ -142,9 +112,8 @@ class EpisodeServer(Node):
         except ValueError:
             return
         with self._lock:
-            ep = self._ep
-            if ep is not None and ep.info is None and info.run_id == self.run_id and info.letter == ep.letter:
-                ep.info = info
+            if self._ep is not None:
+                self._ep.on_begin(info, self.run_id)
 
     def _on_status(self, msg: String) -> None:
         try:
@@ -152,15 +121,8 @@ class EpisodeServer(Node):
         except StatusError:
             return
         with self._lock:
-            ep = self._ep
-            if ep is None or ep.info is None or ev.run_id != self.run_id or ev.episode != ep.info.episode:
-                return
-            if ev.event is StatusEvent.DONE and ev.node == "arm_sim":
-                ep.arm_done = ev
-            elif ev.event is StatusEvent.SUMMARY and ev.node == "aif_controller":
-                ep.summary = ev
-            elif ev.event is StatusEvent.ABORTED and ev.node == "arm_sim":
-                ep.aborted = str(ev["reason"])
+            if self._ep is not None:
+                self._ep.on_status(ev, self.run_id)
 
     def _on_error_sq(self, msg: JointState) -> None:
         with self._lock:
@@ -228,7 +190,7 @@ class EpisodeServer(Node):
                 why = f"runs in mode {mode!r}" if mode else "does not answer on its parameter services"
                 return self._end(handle, None, f"goal refused: recognise needs the visual node in mode 'infer'; it {why} "
                                  "(pcaif graph run --recognize, or -p mode:=infer)")
-        ep = _Episode(goal.letter)
+        ep = WriteEpisode(goal.letter)
         with self._lock:
             self._ep = ep
         episode = None if goal.episode < 0 else int(goal.episode)
@@ -237,7 +199,7 @@ class EpisodeServer(Node):
         cancelled_at = None
         while True:
             with self._lock:
-                info, aborted, finished = ep.info, ep.aborted, ep.arm_done is not None and ep.summary is not None
+                info, aborted, finished = ep.info, ep.aborted, ep.finished
             self._feed(handle, ep)
             if handle.is_cancel_requested and cancelled_at is None:
                 cancelled_at = time.monotonic()
@@ -258,43 +220,21 @@ class EpisodeServer(Node):
                                  f"({'no begin from the arm' if info is None else f'{ep.fed} of {info.steps} steps'})")
             time.sleep(POLL_S)
 
-    def _feed(self, handle, ep: _Episode) -> None:
+    def _feed(self, handle, ep: WriteEpisode) -> None:
         """Feedback for every next step whose ‖eₜ‖² and causes have arrived, in step order."""
         while True:
             with self._lock:
-                info = ep.info
-                if info is None or ep.fed >= info.steps:
-                    return
-                stamp = info.stamp_of(ep.fed)
-                if stamp not in ep.error_sq or stamp not in ep.causes:
-                    return
-                names, c = ep.causes[stamp]
-                fb = WriteLetter.Feedback(step=ep.fed, sensory_error=math.sqrt(ep.error_sq[stamp]))
-                if c:
-                    k = int(np.argmax(c))
-                    fb.recognized, fb.recognized_prob = names[k], c[k]
-                ep.fed += 1
+                fb = ep.next_feedback()
+            if fb is None:
+                return
             handle.publish_feedback(fb)
 
-    def _end(self, handle, ep: _Episode | None, reason: str, cancel: bool = False) -> WriteLetter.Result:
-        result = WriteLetter.Result(episode=-1, steps=0, tracking_error=math.nan, first_right_step=-1,
-                                    aborted_reason=reason)
-        if ep is not None:
+    def _end(self, handle, ep: WriteEpisode | None, reason: str, cancel: bool = False) -> WriteLetter.Result:
+        if ep is None:
+            result = empty_result(reason)
+        else:
             with self._lock:
-                info = ep.info
-                if info is not None:
-                    result.episode = info.episode
-                    result.steps = int(ep.arm_done["steps"]) if ep.arm_done is not None else ep.fed
-                    if ep.summary is not None and not reason:
-                        result.tracking_error = float(ep.summary["tracking_error"])
-                    rows = [ep.causes[s] for s in (info.stamp_of(t) for t in range(info.steps)) if s in ep.causes]
-                    if rows and rows[-1][1]:
-                        names, c = rows[-1]
-                        k = int(np.argmax(c))
-                        result.recognized, result.recognized_prob = names[k], c[k]
-                        label = names.index(ep.letter) if ep.letter in names else -1
-                        beliefs = np.array([r[1] for r in rows])[None]
-                        result.first_right_step = int(first_right_step(beliefs, np.array([label]))[0])
+                result = ep.result(reason)
         try:
             if cancel:
                 handle.canceled()

@@ -19,6 +19,7 @@ from pcaif_graph.processes import (
 )
 from pcaif_interfaces.action import WriteLetter
 from pcaif_ros import topics
+from pcaif_ros.goal_feedback import GoalFeedback, new_goal_id
 from pcaif_ros.qos import FEEDBACK_QOS
 
 if TYPE_CHECKING:
@@ -49,14 +50,28 @@ class LetterWriter:
     def __init__(self, client: GraphClient) -> None:
         self.client = client
         self.action = ActionClient(client.node, WriteLetter, ACTION_NAME, feedback_sub_qos_profile=FEEDBACK_QOS)
+        # the goal's feedback, read by a subscription of its own: rclpy's client drops what comes after the result
+        self._feedback = GoalFeedback(client.node, WriteLetter, ACTION_NAME, FEEDBACK_QOS, self._on_feedback)
+        self._on_step: Callable[[WriteLetter.Feedback], None] | None = None
         self._goal = None  # the send_goal future
         self._result = None  # the get_result future
-        self.feedback: list = []  # feedback of the running goal
+        self._result_at = 0.0  # when the result arrived (the feedback drains from then on)
         self.status = 0  # the last goal's final GoalStatus (0: unknown / not finished)
+        self.missing = 0  # feedback messages of the last goal that never arrived (0: it got every one)
+
+    @property
+    def feedback(self) -> list[WriteLetter.Feedback]:
+        """The feedback of the running (or last) goal, in arrival order: one per step, in step order."""
+        return self._feedback.received
+
+    def _on_feedback(self, feedback: WriteLetter.Feedback) -> None:
+        if self._on_step is not None:
+            self._on_step(feedback)
 
     def wait_ready(self, procs: GraphProcesses | None, timeout: float = 30.0) -> None:
         deadline = time.monotonic() + timeout
-        while not self.action.server_is_ready():
+        # the feedback reader too: a feedback written before it matched would be lost (volatile)
+        while not self.action.server_is_ready() or self._feedback.subscription.get_publisher_count() < 1:
             if procs is not None:
                 procs.check_alive()
             if time.monotonic() > deadline:
@@ -68,17 +83,20 @@ class LetterWriter:
              on_feedback: Callable | None = None) -> None:
         goal = WriteLetter.Goal(letter=letter, steps=int(steps), episode=-1 if index is None else int(index),
                                 recognise=recognise)
-        self.feedback, self.status = [], 0
+        goal_id = new_goal_id()
+        self._feedback.follow(goal_id)
+        self.status, self.missing, self._on_step, self._result_at = 0, 0, on_feedback, 0.0
+        self._goal, self._result = self.action.send_goal_async(goal, goal_uuid=goal_id), None
 
-        def keep(msg) -> None:
-            self.feedback.append(msg.feedback)
-            if on_feedback is not None:
-                on_feedback(msg.feedback)
-
-        self._goal, self._result = self.action.send_goal_async(goal, feedback_callback=keep), None
+    @property
+    def accepted(self) -> bool:
+        """The server accepted the running goal (and :meth:`poll` has asked for its result)."""
+        return self._result is not None
 
     def poll(self) -> WriteLetter.Result | None:
-        """The goal's result once it has one (None before); spin the client's executor meanwhile."""
+        """The goal's result once it and every feedback its server sent have arrived (None before;
+        spin the client's executor meanwhile). Feedback that did not come within
+        :data:`~pcaif_ros.goal_feedback.DRAIN_TIMEOUT` s of the result is counted in :attr:`missing`."""
         if self._goal is None or not self._goal.done():
             return None
         if self._result is None:
@@ -89,8 +107,13 @@ class LetterWriter:
             self._result = handle.get_result_async()
         if not self._result.done():
             return None
-        self.status = self._result.result().status
-        return self._result.result().result
+        result = self._result.result().result
+        if not self._result_at:
+            self._result_at = time.monotonic()
+        if not self._feedback.drained(result.feedback_sent, since=self._result_at):
+            return None
+        self.status, self.missing = self._result.result().status, self._feedback.missing(result.feedback_sent)
+        return result
 
     def cancel(self) -> None:
         """Ask the server to cancel the running goal (its result then says where it stopped)."""
@@ -99,7 +122,7 @@ class LetterWriter:
         self._goal.result().cancel_goal_async()
 
     def wait(self, timeout: float) -> WriteLetter.Result | None:
-        """The result within ``timeout`` s (None if it did not come)."""
+        """The result within ``timeout`` s, after every feedback (None if it did not come)."""
         deadline = time.monotonic() + timeout
         while True:
             result = self.poll()

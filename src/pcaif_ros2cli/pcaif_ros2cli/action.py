@@ -4,7 +4,10 @@
     ros2 action send_goal /pcaif/write pcaif_interfaces/action/WriteLetter "{letter: a}" --feedback
 
 ``send_goal`` prints the goal, its id, each feedback (``--feedback``), the result and the final
-status; Ctrl-C cancels the goal. Unlike ros2action (which exits 0 whatever the status), it exits 1
+status; Ctrl-C cancels the goal. It reads the feedback with a subscription of its own
+(:mod:`pcaif_ros.goal_feedback`): rclpy's client forgets a goal's feedback once its result has
+come, and a result with ``feedback_sent`` (WriteLetter's) is printed after that many feedback
+messages, so every step's feedback is printed, once, before the result. Unlike ros2action (which exits 0 whatever the status), it exits 1
 when the goal did not succeed (aborted, cancelled, rejected): the result's ``aborted_reason`` says
 why."""
 
@@ -13,6 +16,7 @@ from __future__ import annotations
 import importlib
 import sys
 import time
+from typing import Any
 
 import rclpy
 from action_msgs.msg import GoalStatus
@@ -24,6 +28,7 @@ from rclpy.action import (
 )
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
+from pcaif_ros.goal_feedback import GoalFeedback, new_goal_id
 from pcaif_ros2cli.direct import CliError, DirectNode, add_direct_node_arguments
 from pcaif_ros2cli.message import parse_values, set_message_fields
 from pcaif_ros2cli.tools import to_yaml
@@ -109,21 +114,31 @@ def send_goal_main(args, ros_args) -> int:
         raise CliError(f"Failed to populate field: {exc}") from None
     with DirectNode(args, ros_args, signals=False) as node:
         client = ActionClient(node, action, args.action_name, feedback_sub_qos_profile=FEEDBACK_QOS)
+        # the feedback through a reader of its own: rclpy's client drops what comes after the result
+        shown: list[Any] = []
+        accepted = [False]
+
+        def show() -> None:  # each feedback once, after the goal's acceptance is printed
+            for msg in reader.received[len(shown):] if accepted[0] and args.feedback else ():
+                print(f"Feedback:\n{_indented(msg)}")
+                shown.append(msg)
+
+        reader = GoalFeedback(node, action, args.action_name, FEEDBACK_QOS, lambda msg: show())
         print("Waiting for an action server to become available...")
-        while not client.wait_for_server(timeout_sec=1.0):
-            pass
+        while not client.wait_for_server(timeout_sec=1.0) or reader.subscription.get_publisher_count() < 1:
+            rclpy.spin_once(node, timeout_sec=0.1)
         print(f"Sending goal:\n{_indented(goal)}")
-
-        def feedback(msg) -> None:
-            print(f"Feedback:\n{_indented(msg.feedback)}")
-
-        future = client.send_goal_async(goal, feedback_callback=feedback if args.feedback else None)
+        goal_id = new_goal_id()
+        reader.follow(goal_id)
+        future = client.send_goal_async(goal, goal_uuid=goal_id)
         rclpy.spin_until_future_complete(node, future)
         handle = future.result()
         if not handle.accepted:
             print("Goal was rejected.")
             return 1
         print(f"Goal accepted with ID: {bytes(handle.goal_id.uuid).hex()}\n")
+        accepted[0] = True
+        show()
         result = handle.get_result_async()
         try:
             rclpy.spin_until_future_complete(node, result)
@@ -137,8 +152,18 @@ def send_goal_main(args, ros_args) -> int:
             if not result.done():
                 print("Goal did not end after the cancel request", file=sys.stderr)
                 return 1
-        status = result.result().status
-        print(f"Result:\n{_indented(result.result().result)}")
+        response = result.result()
+        # a result that says how many feedback messages its server sent comes after all of them
+        sent = getattr(response.result, "feedback_sent", None)
+        if sent is not None:
+            arrived = time.monotonic()
+            while not reader.drained(sent, since=arrived):
+                rclpy.spin_once(node, timeout_sec=0.05)
+            if reader.missing(sent):
+                print(f"{reader.missing(sent)} of {sent} feedback messages did not arrive", file=sys.stderr)
+        show()
+        status = response.status
+        print(f"Result:\n{_indented(response.result)}")
         print(f"Goal finished with status: {STATUS.get(status, status)}")
         return 0 if status == GoalStatus.STATUS_SUCCEEDED else 1
 
