@@ -1,6 +1,6 @@
 """Model files: one ``.npz`` holding a PC-RNN's weights, its config, the letters its causes stand
 for, the data preprocessing, the arm (motor models), how a visual model recognises letters
-(:class:`pcaif_model.recognition.RecognitionCalibration`, optional) and a format version.
+(:class:`pcaif_model.recognition_calibration.RecognitionCalibration`, optional) and a format version.
 
 Writes are atomic (a temporary file renamed into place), so an interrupted save never leaves a
 half-written model behind.
@@ -20,7 +20,7 @@ from pcaif_model.npzfile import read_npz, write_npz
 from pcaif_model.pcrnn import PCRNN
 from pcaif_model.pcrnn_parameters import PCRNNConfig, PCRNNWeights
 from pcaif_model.preprocessing import Preprocessing
-from pcaif_model.recognition import RecognitionCalibration
+from pcaif_model.recognition_calibration import RecognitionCalibration
 from pcaif_model.style import StyleCauses
 
 __all__ = ["FORMAT_VERSION", "ModelFile", "ModelFileError", "save_model", "load_model", "calibration_of"]
