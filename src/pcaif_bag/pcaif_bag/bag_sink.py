@@ -9,9 +9,12 @@ import os
 import queue
 import threading
 import time
+from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
-from rosbags.interfaces import Connection
+from rosbags.interfaces import Connection, Qos
+
 from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
 
 from pcaif_bag.errors import RecorderError
@@ -20,7 +23,8 @@ from pcaif_bag.typesupport import ensure_type, typestore
 __all__ = ["BagSink", "STORAGES"]
 
 STORAGES = ("mcap", "sqlite3")
-_STOP = object()
+_STOP: tuple[Any, ...] = ("stop",)  # the writer thread's last item (compared by identity)
+
 
 
 class BagSink:
@@ -29,7 +33,7 @@ class BagSink:
     ``add_topic`` and ``put`` may be called from any thread. Write failures (full disk, I/O
     errors) stop the writing and are kept in ``error``; ``close()`` finalises the bag."""
 
-    def __init__(self, output: str | os.PathLike, storage: str = "mcap", custom: dict | None = None) -> None:
+    def __init__(self, output: str | os.PathLike[str], storage: str = "mcap", custom: Mapping[str, object] | None = None) -> None:
         if storage not in STORAGES:
             raise RecorderError(f"storage must be one of {', '.join(STORAGES)}, got {storage!r}")
         self.path = Path(output).absolute()
@@ -45,7 +49,7 @@ class BagSink:
         self.plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
         self.storage = storage
         self.custom = dict(custom or {})
-        self.queue: queue.SimpleQueue = queue.SimpleQueue()
+        self.queue: queue.SimpleQueue[tuple[Any, ...]] = queue.SimpleQueue()
         self.connections: dict[int, Connection] = {}
         self.counts: dict[str, int] = {}
         self.received = 0
@@ -68,7 +72,7 @@ class BagSink:
             raise self.error
 
     # -- producers ---------------------------------------------------------------------------
-    def add_topic(self, topic: str, msgtype: str, offered_qos: list) -> int:
+    def add_topic(self, topic: str, msgtype: str, offered_qos: Sequence[Qos]) -> int:
         """Register a connection; returns the key to ``put`` its messages with."""
         ensure_type(msgtype, where=f"topic {topic}: ")
         store = typestore()
@@ -80,7 +84,7 @@ class BagSink:
         self.queue.put(("topic", key, topic, msgtype, msgdef, rihs01, list(offered_qos)))
         return key
 
-    def put(self, key: int, timestamp: int, data) -> None:
+    def put(self, key: int, timestamp: int, data: bytes | memoryview) -> None:
         self.received += 1
         self.last_ns = time.time_ns()
         if self.first_ns is None:
@@ -131,7 +135,7 @@ class BagSink:
                 self.error = RecorderError(f"writing the bag {self.path} failed: {type(exc).__name__}: {exc}")
         self._finalise(writer)
 
-    def _finalise(self, writer) -> None:
+    def _finalise(self, writer: Writer) -> None:
         for k, v in self.custom.items():
             writer.set_custom_data(str(k), str(v))
         writer.set_custom_data("pcaif_bag.received", str(self.received))

@@ -18,10 +18,11 @@ import struct
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import cast
+from typing import Any, cast
+
 
 import yaml
-from rosbags.interfaces import ConnectionExtRosbag2
+from rosbags.interfaces import ConnectionExtRosbag2, Qos
 from rosbags.rosbag2 import Reader
 
 from pcaif_bag.errors import BagError
@@ -135,10 +136,10 @@ class Bag:
         return str(self.metadata.get("storage_identifier", ""))
 
     @property
-    def custom_data(self) -> dict:
+    def custom_data(self) -> dict[str, str]:
         return dict(self.metadata.get("custom_data") or {})
 
-    def offered_qos(self, topic: str) -> list:
+    def offered_qos(self, topic: str) -> list[Qos]:
         for c in self.connections:
             if c.topic == topic:
                 return list(cast(ConnectionExtRosbag2, c.ext).offered_qos_profiles)  # a rosbag2 bag
@@ -209,7 +210,7 @@ class Bag:
                     return f"{f}: corrupt MCAP data after {read} messages: {damage}"
         return f"{self._where()}: corrupt data after {read} messages: {_reason(exc)}"
 
-    def deserialize(self, msg: BagMessage):
+    def deserialize(self, msg: BagMessage) -> Any:
         try:
             return self.typestore.deserialize_cdr(msg.data, msg.msgtype)
         except Exception as exc:  # rosbags raises many kinds: each becomes a BagError naming the file  # noqa: BLE001
@@ -236,7 +237,7 @@ class Bag:
     def __enter__(self) -> Bag:
         return self
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, *exc: object) -> None:
         self.close()
 
 
@@ -249,12 +250,12 @@ def _reason(exc: BaseException) -> str:
     return text if type(exc).__name__ in text else f"{text} ({type(exc).__name__})"
 
 
-def episodes(bag: Bag, namespace: str | None = None) -> list[dict]:
+def episodes(bag: Bag, namespace: str | None = None) -> list[dict[str, Any]]:
     """The episodes of a bag: from the arm's ``episode/begin`` announcements (JSON), else from the
     ``episode/start`` requests. Each: {episode, letter, steps, stamp0, time} (time: log time, ns)."""
     begin = bag.graph_topic("begin", namespace, required=False)
     start = bag.graph_topic("start", namespace, required=False)
-    out: list[dict] = []
+    out: list[dict[str, Any]] = []
     if begin is not None:
         for m in bag.messages([begin]):
             text = bag.deserialize(m).data

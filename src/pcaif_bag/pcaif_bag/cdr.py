@@ -25,7 +25,8 @@ def _align(off: int, n: int) -> int:
 def _skip_string(buf: bytes | memoryview, off: int) -> int:
     off = _align(off, 4)
     (length,) = _U32.unpack_from(buf, off)
-    return off + 4 + length
+    return off + 4 + int(length)
+
 
 
 def _header(buf: bytes | memoryview) -> tuple[int, int]:

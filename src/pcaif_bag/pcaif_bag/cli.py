@@ -22,7 +22,8 @@ import sys
 
 from pcaif_bag.errors import BagError
 from pcaif_bag.play_options import add_arguments as add_play_arguments
-from pcaif_ros.argtypes import letters_argument
+from pcaif_ros.argtypes import Registrar, letters_argument
+
 
 __all__ = ["register_commands", "add_arguments", "run"]
 
@@ -74,7 +75,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     q.add_argument("--storage", choices=("mcap", "sqlite3"), default="mcap")
 
 
-def _run(args) -> int:
+def _run(args: argparse.Namespace) -> int:
     cmd = args.bag_command
     if cmd == "record":
         from pcaif_bag.recorder import (
@@ -145,7 +146,7 @@ def _run(args) -> int:
     raise BagError(f"unknown bag command {cmd!r}")
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
     """Errors become one line on stderr and exit code 2, never a bare traceback."""
     try:
         return _run(args)
@@ -166,5 +167,5 @@ def run(args) -> int:
         return 2
 
 
-def register_commands(register) -> None:
+def register_commands(register: Registrar) -> None:
     register("bag", "record, replay, inspect and export rosbag2 bags of the graph", add_arguments, run)

@@ -50,7 +50,7 @@ def dataset_trajectories(letters: Sequence[str], data: str | None = None, per_le
     return out
 
 
-def _qos():
+def _qos() -> list[Qos]:
     inf = QosTime(9223372036, 854775807)
     return [Qos(QosHistory.KEEP_LAST, 1000, QosReliability.RELIABLE, QosDurability.VOLATILE, inf, inf,
                 QosLiveliness.AUTOMATIC, inf, False)]
@@ -58,7 +58,8 @@ def _qos():
 
 def write_demonstrations(out: str | Path, trajectories: list[tuple[str, np.ndarray]], namespace: str = "/pcaif",
                          storage: str = "mcap", period: float = 0.01, start_time: float = 1.0,
-                         custom: dict | None = None) -> dict:
+                         custom: dict[str, str] | None = None) -> dict[str, int]:
+
     """Write the bag; returns {episodes, steps, messages}. Step t of episode e is stamped
     ``start_time + (e·(T+1) + t + 1)·period`` s; its start request is logged one period earlier."""
     out = Path(out)

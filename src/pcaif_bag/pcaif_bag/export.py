@@ -17,9 +17,9 @@ from pcaif_bag.typesupport import NS_PER_S
 __all__ = ["export_bag", "flatten"]
 
 
-def flatten(msg, prefix: str = "") -> dict:
+def flatten(msg: Any, prefix: str = "") -> dict[str, Any]:
     """Columns of one message: nested fields joined with '.', array items as name[i]."""
-    out: dict = {}
+    out: dict[str, Any] = {}
     fields = getattr(msg, "__dataclass_fields__", None)
     if fields is None:
         out[prefix or "value"] = msg
@@ -51,7 +51,8 @@ def _safe_name(topic: str) -> str:
     return topic.strip("/").replace("/", "__") or "root"
 
 
-def export_bag(path: str | Path, out: str | Path, fmt: str = "csv", topics: list[str] | None = None) -> dict:
+def export_bag(path: str | Path, out: str | Path, fmt: str = "csv",
+               topics: list[str] | None = None) -> dict[str, dict[str, Any]]:
     """One file per topic (``<topic with / as __>.csv`` or ``.npz``) plus ``index.json``."""
     if fmt not in ("csv", "npz"):
         raise BagError(f"export format must be csv or npz, got {fmt!r}")
@@ -60,7 +61,7 @@ def export_bag(path: str | Path, out: str | Path, fmt: str = "csv", topics: list
         raise BagError(f"{out} exists and is not an empty directory: refusing to overwrite")
     with Bag(path) as bag:
         chosen = topics or list(bag.topics)
-        rows: dict[str, list[dict]] = {t: [] for t in chosen}
+        rows: dict[str, list[dict[str, Any]]] = {t: [] for t in chosen}
         for m in bag.messages(chosen):
             rows[m.topic].append({"timestamp_ns": m.timestamp, **flatten(bag.deserialize(m))})
         types = bag.topics
@@ -68,7 +69,7 @@ def export_bag(path: str | Path, out: str | Path, fmt: str = "csv", topics: list
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise BagError(f"cannot create {out}: {exc.strerror or exc}") from None
-    index = {}
+    index: dict[str, dict[str, Any]] = {}
     for t, rs in rows.items():
         cols: dict[str, None] = {}
         for r in rs:
@@ -100,7 +101,8 @@ def export_bag(path: str | Path, out: str | Path, fmt: str = "csv", topics: list
     return index
 
 
-def _csv_value(v):
+def _csv_value(v: object) -> object:
+
     if v is None:
         return ""
     if isinstance(v, float):

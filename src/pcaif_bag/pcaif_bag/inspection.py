@@ -6,7 +6,9 @@ from __future__ import annotations
 
 import bisect
 from pathlib import Path
+from collections.abc import Iterable
 from typing import Any
+
 
 import numpy as np
 
@@ -20,7 +22,7 @@ __all__ = ["bag_info", "format_info", "episode_series", "values_of"]
 
 
 # -- info ---------------------------------------------------------------------------------------------
-def bag_info(path: str | Path, verify: bool = True) -> dict:
+def bag_info(path: str | Path, verify: bool = True) -> dict[str, Any]:
     with Bag(path) as bag:
         counts = bag.verify() if verify else bag.counts()
         topics = []
@@ -52,14 +54,14 @@ def bag_info(path: str | Path, verify: bool = True) -> dict:
         }
 
 
-def episode_ends(bag: Bag) -> dict[tuple, str]:
+def episode_ends(bag: Bag) -> dict[tuple[int | None, str], str]:
     """How each episode of the bag ended, by (episode, run id), from the arm's events on
     ``episode/status``: "complete" (its ``done``) or "aborted: <reason>"; an episode with neither
     was interrupted (the recording stopped within it). {} when the bag has no status topic."""
     name = bag.graph_topic("status", None, required=False)
     if name is None:
         return {}
-    out: dict[tuple, str] = {}
+    out: dict[tuple[int | None, str], str] = {}
     for m in bag.messages([name]):
         try:
             ev = StatusMessage.from_json(bag.deserialize(m).data)
@@ -70,13 +72,13 @@ def episode_ends(bag: Bag) -> dict[tuple, str]:
     return out
 
 
-def _unfinished(eps: list[dict]) -> str:
+def _unfinished(eps: list[dict[str, Any]]) -> str:
     n = {k: sum(str(e.get("state", "")).startswith(k) for e in eps) for k in ("interrupted", "aborted")}
     parts = [f"{v} {k}" for k, v in n.items() if v]
     return f" ({', '.join(parts)})" if parts else ""
 
 
-def format_info(info: dict) -> str:
+def format_info(info: dict[str, Any]) -> str:
     lines = [
         f"bag:       {info['path']}",
         f"storage:   {info['storage']} ({', '.join(Path(f).name for f in info['files'])}, {info['size_bytes']} bytes)",
@@ -99,7 +101,7 @@ def format_info(info: dict) -> str:
 
 
 # -- values ----------------------------------------------------------------------------------------------
-def values_of(msg) -> np.ndarray:
+def values_of(msg: Any) -> np.ndarray:
     """The numbers a graph message carries: (x, y) of a PointStamped, ``position`` of a JointState."""
     t = msg.__msgtype__
     if t == "geometry_msgs/msg/PointStamped":
@@ -109,11 +111,11 @@ def values_of(msg) -> np.ndarray:
     raise BagError(f"no numeric values defined for {t}")
 
 
-def _stamp(msg) -> int:
+def _stamp(msg: Any) -> int:
     return int(msg.header.stamp.sec) * NS_PER_S + int(msg.header.stamp.nanosec)
 
 
-def episode_series(bag: Bag, keys, namespace: str | None = None) -> list[dict]:
+def episode_series(bag: Bag, keys: Iterable[str], namespace: str | None = None) -> list[dict[str, Any]]:
     """Per recorded episode: {episode, letter, stamps, <key>: (T, k) array} for the graph topic
     keys asked for (keys absent from the bag are left out). Messages are assigned to episodes by
     header stamp (the arm's ``stamp0`` of each ``episode/begin``), or by log time when the bag has

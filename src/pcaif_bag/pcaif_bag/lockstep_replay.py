@@ -42,7 +42,7 @@ def play_lockstep(replay: ReplayNode) -> None:
     # the bag's episodes and, per episode, the distinct stamps of its steps
     recorded = recorded_episodes(bag, start_topic, stepped, replay.opts.namespace, replay.log.warning)
     qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
-    events: list = []
+    events: list[tuple[str, Any]] = []
 
     def on(kind: str, value: Callable[[Any], object]) -> Callable[[Any], None]:
         return lambda msg: events.append((kind, value(msg)))
@@ -134,7 +134,8 @@ def _status(text: str) -> StatusMessage | None:
     return ev if ev.event in (StatusEvent.DONE, StatusEvent.ABORTED) else None
 
 
-def _wait(replay: ReplayNode, events: list, kinds, what: str):
+def _wait(replay: ReplayNode, events: list[tuple[str, Any]], kinds: str | tuple[str, ...], what: str) -> tuple[str, Any]:
+
     """The first event of one of ``kinds`` (removed from ``events``; others stay)."""
     kinds = (kinds,) if isinstance(kinds, str) else kinds
     deadline = time.monotonic() + replay.opts.step_timeout

@@ -3,6 +3,7 @@ command-line arguments; no ROS import, so the ``pcaif`` command builds its parse
 
 from __future__ import annotations
 
+import argparse
 from dataclasses import dataclass, field
 
 __all__ = ["PlayOptions", "add_arguments"]
@@ -26,7 +27,7 @@ class PlayOptions:
     quiet: bool = False
 
     @classmethod
-    def from_args(cls, args) -> PlayOptions:
+    def from_args(cls, args: argparse.Namespace) -> PlayOptions:
         """The options of ``pcaif bag play`` / ``player`` (:func:`add_arguments`)."""
         return cls(topics=args.topics, remap=args.remap, rate=args.rate, fast=args.fast, step=args.step,
                    lockstep=args.lockstep, namespace=args.namespace, live_namespace=args.live_namespace,
@@ -34,7 +35,7 @@ class PlayOptions:
                    qos_depth=args.qos_depth, keep_stamps=args.keep_stamps, quiet=args.quiet)
 
 
-def add_arguments(ap) -> None:
+def add_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("bag", help="bag directory")
     ap.add_argument("--topics", nargs="+", default=[], metavar="TOPIC",
                     help="topics to publish (absolute, relative to the graph namespace, or keys such as o_v); default all")

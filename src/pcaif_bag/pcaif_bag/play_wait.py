@@ -10,7 +10,10 @@ want it (a bag of 1 s played into nothing took 14.7 s when every topic was waite
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
+
+from rclpy.publisher import Publisher
+
 
 from pcaif_ros.topics import TOPICS, resolve
 
@@ -30,7 +33,7 @@ def expected_readers(name: str, namespaces: Sequence[str]) -> tuple[str, ...]:
     return ()
 
 
-def wait_for_readers(pubs: dict, wanted: Sequence[str], timeout: float, spin: Callable[[float], None]) -> list[str]:
+def wait_for_readers(pubs: Mapping[str, Publisher], wanted: Sequence[str], timeout: float, spin: Callable[[float], None]) -> list[str]:
     """Spin until every publisher of ``wanted`` (names of ``pubs``) has matched a subscriber, at
     most ``timeout`` s; the names still without one."""
     deadline = time.monotonic() + max(timeout, 0.0)

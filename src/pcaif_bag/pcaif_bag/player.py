@@ -20,6 +20,8 @@ import argparse
 import json
 import sys
 import time
+from typing import Any
+
 
 from pcaif_bag.bagio import Bag
 from pcaif_bag.errors import BagError
@@ -58,7 +60,8 @@ def play_timed(replay: ReplayNode) -> None:
         replay.publish(m)
 
 
-def play(path: str, opts: PlayOptions, args: list[str] | None = None, report: dict | None = None) -> dict:
+def play(path: str, opts: PlayOptions, args: list[str] | None = None,
+         report: dict[str, Any] | None = None) -> dict[str, int]:
     """Replay the bag; returns {topic: messages published}. Its own rclpy process
     (:mod:`pcaif_ros.process`; Ctrl-C stays the command's KeyboardInterrupt); at the end every
     reliable subscriber gets everything (at most 5 s). ``report`` (if given) gets the seconds
@@ -76,11 +79,11 @@ def play(path: str, opts: PlayOptions, args: list[str] | None = None, report: di
         return {p.mapping[t]: n for t, n in p.published.items()}
 
 
-def run_cli(args) -> int:
+def run_cli(args: argparse.Namespace) -> int:
     if not (args.rate > 0):
         raise BagError(f"--rate must be > 0, got {args.rate}")
     t0 = time.monotonic()
-    report: dict = {}
+    report: dict[str, Any] = {}
     counts = play(args.bag, PlayOptions.from_args(args), report=report)
     total = sum(counts.values())
     if args.json:

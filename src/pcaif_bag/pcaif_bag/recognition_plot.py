@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -27,7 +28,7 @@ def _cause_names(bag: Bag, namespace: str | None) -> list[str]:
     raise BagError(f"{bag.path}: {topic} holds no message")
 
 
-def recognition_series(path: str | Path, namespace: str | None = None) -> tuple[list[str], list[dict]]:
+def recognition_series(path: str | Path, namespace: str | None = None) -> tuple[list[str], list[dict[str, Any]]]:
     """The causes' letters and, per episode, {episode, letter, written (T, 2), beliefs (T, p),
     recognized, recognized_prob}."""
     with Bag(path) as bag:

@@ -39,10 +39,15 @@ import contextlib
 import json
 import sys
 import time
+from collections.abc import Iterable
 from dataclasses import dataclass
 
+from typing import Any
+
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.impl.rcutils_logger import RcutilsLogger
 from rclpy.node import Node
+
 
 from pcaif_bag.bag_sink import BagSink
 from pcaif_bag.errors import BagError, RecorderError
@@ -56,12 +61,15 @@ ORPHAN_GRACE = 6.0  # s an orphaned recorder waits for the stopping nodes (they 
 LOST_EXIT_CODE = 4  # the bag is finalised but misses messages DDS reported lost
 
 
-def _string_list(value) -> list[str]:
+def _string_list(value: object) -> list[str]:
     if value is None:
         return []
     if isinstance(value, str):
         return [t.strip() for t in value.split(",") if t.strip()]
+    if not isinstance(value, Iterable):
+        raise RecorderError(f"topics must be a list of names or a comma-separated string, got {value!r}")
     return [str(t).strip() for t in value if str(t).strip()]
+
 
 
 @dataclass(frozen=True)
@@ -80,7 +88,7 @@ class RecorderSettings:
 
 def _declare_settings(node: Node) -> RecorderSettings:
     """Declare the node's parameters and check them (RecorderError with the reason)."""
-    def declare(name, default, desc, ptype=None, dynamic=False):
+    def declare(name: str, default: Any, desc: str, ptype: int | None = None, dynamic: bool = False) -> Any:
         d = ParameterDescriptor(description=desc, dynamic_typing=dynamic)
         if ptype is not None:
             d.type = ptype
@@ -118,7 +126,7 @@ def _open_bag(node: Node, settings: RecorderSettings) -> tuple[BagSink, Recorder
     return sink, rec
 
 
-def _record_until_stopped(proc: RosProcess, rec: Recorder, sink: BagSink, period: float, log) -> None:
+def _record_until_stopped(proc: RosProcess, rec: Recorder, sink: BagSink, period: float, log: RcutilsLogger) -> None:
     """Discover topics every ``period`` s and take messages, until a signal or a write error."""
     t_start = time.monotonic()
     next_discovery = 0.0
@@ -145,7 +153,7 @@ def _record_until_stopped(proc: RosProcess, rec: Recorder, sink: BagSink, period
         proc.spin_once(min(0.05, period))
 
 
-def _finish_recording(rec: Recorder, sink: BagSink, log) -> int:
+def _finish_recording(rec: Recorder, sink: BagSink, log: RcutilsLogger) -> int:
     """Take what the subscriptions still hold; the exit code (a write error is raised)."""
     rec.drain()
     if sink.error is not None:
@@ -157,7 +165,7 @@ def _finish_recording(rec: Recorder, sink: BagSink, log) -> int:
     return 0
 
 
-def _close_bag(sink: BagSink, rec: Recorder | None, log, code: int) -> int:
+def _close_bag(sink: BagSink, rec: Recorder | None, log: RcutilsLogger, code: int) -> int:
     """Finalise the bag and print what it holds; the exit code (2 when finalising failed)."""
     sink.close()
     if sink.error is not None and code == 0:

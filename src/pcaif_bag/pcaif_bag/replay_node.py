@@ -95,6 +95,7 @@ class ReplayNode:
         if self.lonely and not self.opts.quiet:
             self.log.warning(f"no subscriber after {timeout} s on {self.lonely}: publishing anyway")
 
-    def publish(self, m: BagMessage, data=None) -> None:
+    def publish(self, m: BagMessage, data: bytes | memoryview | None = None) -> None:
+
         self.pubs[m.topic].publish(bytes(m.data) if data is None else data)
         self.published[m.topic] += 1

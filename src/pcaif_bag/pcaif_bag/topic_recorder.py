@@ -5,9 +5,16 @@ from the publishers', the serialized bytes written unchanged, message-lost event
 from __future__ import annotations
 
 import re
+from collections.abc import Callable, Sequence
+from typing import Any, cast
+
 
 from rclpy.event_handler import SubscriptionEventCallbacks, UnsupportedEventTypeError
+from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.subscription import Subscription
+from rclpy.topic_endpoint_info import TopicEndpointInfo
+
 
 from pcaif_bag.bag_sink import BagSink
 from pcaif_bag.errors import RecorderError, UnknownTypeError
@@ -21,7 +28,7 @@ DEFAULT_EXCLUDE = r"^/(rosout|parameter_events)$"
 class Recorder:
     """Discovery and raw subscriptions of one rclpy node, feeding a :class:`BagSink`."""
 
-    def __init__(self, node, sink: BagSink, topics=(), regex: str = "", exclude: str = DEFAULT_EXCLUDE,
+    def __init__(self, node: Node, sink: BagSink, topics: Sequence[str] = (), regex: str = "", exclude: str = DEFAULT_EXCLUDE,
                  stamp: str = "receive", qos_depth: int = 10000) -> None:
         if stamp not in ("receive", "header"):
             raise RecorderError(f"stamp must be 'receive' or 'header', got {stamp!r}")
@@ -41,7 +48,7 @@ class Recorder:
         self.all_topics = not self.wanted and self.regex is None
         self.stamp = stamp
         self.qos_depth = int(qos_depth)
-        self.subs: dict[str, tuple] = {}  # topic -> (subscription, key, msgtype)
+        self.subs: dict[str, tuple[Subscription, int, str, Any, bool]] = {}  # topic -> (subscription, key, msgtype, class, header stamps)
         self.skipped: dict[str, str] = {}
         self.lost: dict[str, int] = {}  # topic -> messages DDS reported lost on the way here
         self.log = node.get_logger()
@@ -69,7 +76,7 @@ class Recorder:
     def missing(self) -> list[str]:
         return [t for t in self.wanted if t not in self.subs]
 
-    def _subscribe(self, topic: str, msgtype: str, infos: list) -> None:
+    def _subscribe(self, topic: str, msgtype: str, infos: list[TopicEndpointInfo]) -> None:
         try:
             cls = msg_class(msgtype)
             offered = [qos_to_rosbags(i.qos_profile) for i in infos]
@@ -93,10 +100,14 @@ class Recorder:
         put = self.sink.put
         use_header = self.stamp == "header" and has_header(msgtype)
 
-        def on_message(data, info) -> None:
+        def on_message(data: bytes, info: dict[str, int]) -> None:
             put(key, header_stamp_ns(data) if use_header else info["received_timestamp"], data)
 
-        def on_lost(info) -> None:  # DDS knows a sample will never come (the writer no longer has it)
+        # rclpy calls a two-parameter callback with the message info (Subscription.CallbackType
+        # .WithMessageInfo); its annotation names only the one-parameter form
+        callback = cast(Callable[[bytes], None], on_message)
+
+        def on_lost(info: Any) -> None:  # DDS knows a sample will never come (the writer no longer has it)
             if not reliable:  # best effort: gaps are what the publisher chose
                 self.log.warning(f"{topic} (best effort): {info.total_count_change} message(s) lost",
                                  throttle_duration_sec=5.0)
@@ -105,18 +116,18 @@ class Recorder:
             self.log.error(f"{topic}: {info.total_count_change} message(s) lost before reaching the recorder "
                            f"({self.lost[topic]} so far): the bag misses them")
 
-        def on_incompatible(info) -> None:
+        def on_incompatible(info: Any) -> None:
             self.log.warning(f"{topic}: a publisher offers a QoS incompatible with the recorder's "
                              f"(policy {info.last_policy_kind}); its messages are not recorded")
 
         events = SubscriptionEventCallbacks(message_lost=on_lost, incompatible_qos=on_incompatible,
                                             use_default_callbacks=False)
         try:
-            sub = self.node.create_subscription(cls, topic, on_message, qos, raw=True, event_callbacks=events)
+            sub = self.node.create_subscription(cls, topic, callback, qos, raw=True, event_callbacks=events)
         except UnsupportedEventTypeError:  # an RMW without message-lost events: record without them
             self.log.warning(f"{topic}: this RMW does not report lost messages; recording without that check")
             events = SubscriptionEventCallbacks(incompatible_qos=on_incompatible, use_default_callbacks=False)
-            sub = self.node.create_subscription(cls, topic, on_message, qos, raw=True, event_callbacks=events)
+            sub = self.node.create_subscription(cls, topic, callback, qos, raw=True, event_callbacks=events)
         self.subs[topic] = (sub, key, msgtype, cls, use_header)
         self.log.info(f"recording {topic} [{msgtype}] ({len(infos)} publisher(s), "
                       f"{'reliable' if reliable else 'best effort'}{', transient local' if latched else ''})")

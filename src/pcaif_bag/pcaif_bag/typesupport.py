@@ -17,6 +17,7 @@ import struct
 import sys
 from functools import cache, lru_cache
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 from rosbags.interfaces import (
     Nodetype,
@@ -36,6 +37,12 @@ from rosbags.typesys import (
 
 from pcaif_bag.errors import UnknownTypeError
 
+if TYPE_CHECKING:  # rclpy only where a bag meets a live graph (info and export run without it)
+    from rclpy.duration import Duration
+    from rclpy.qos import QoSProfile
+    from rosbags.typesys.store import Typestore
+
+
 __all__ = [
     "typestore",
     "ensure_type",
@@ -52,12 +59,12 @@ _INFINITE_NS = 2**63 - 1
 
 
 @lru_cache(maxsize=1)
-def typestore():
+def typestore() -> Typestore:
     """The process-wide rosbags type store (Jazzy), extended on demand by :func:`ensure_type`."""
     return get_typestore(Stores.ROS2_JAZZY)
 
 
-def _register_from_text(store, msgtype: str, text: str, fmt: str = "msg") -> None:
+def _register_from_text(store: Typestore, msgtype: str, text: str, fmt: str = "msg") -> None:
     if fmt == "idl":
         types = get_types_from_idl(text)
     elif "=" * 80 in text:  # rosbag2 concatenated definition: main type, then "MSG: pkg/Name" blocks
@@ -119,14 +126,14 @@ def _installed_action_file(msgtype: str) -> Path | None:
     return next((c for c in (d / "action" / f"{name}.action" for d in _share_dirs(pkg)) if c.is_file()), None)
 
 
-def action_types(pkg: str, name: str, text: str) -> dict:
+def action_types(pkg: str, name: str, text: str) -> dict[str, Any]:
     """The rosbags type definitions of the action ``pkg/action/name`` from its ``.action`` text."""
     sections = [part for part in text.replace("\r\n", "\n").split("\n---")]
     if len(sections) != 3:
         raise ValueError(f"{pkg}/action/{name}: an action has a goal, a result and a feedback separated by '---', "
                          f"got {len(sections)} sections")
     base = f"{pkg}/action/{name}"
-    types: dict = {}
+    types: dict[str, Any] = {}
     for part, body in zip(("Goal", "Result", "Feedback"), sections):
         types.update(get_types_from_msg(body.lstrip("-").strip("\n") + "\n", f"{base}_{part}"))
     types.update(get_types_from_msg(f"unique_identifier_msgs/UUID goal_id\n{base}_Feedback feedback\n",
@@ -174,7 +181,7 @@ def ensure_type(msgtype: str, msgdef: str | None = None, fmt: str = "msg", where
                                        f"{dep!r}, which is unknown ({exc})") from None
 
 
-def _names_in(kind, spec) -> list[str]:
+def _names_in(kind: Nodetype, spec: Any) -> list[str]:
     if kind == Nodetype.NAME:
         return [spec]
     if kind in (Nodetype.ARRAY, Nodetype.SEQUENCE):
@@ -184,7 +191,7 @@ def _names_in(kind, spec) -> list[str]:
 
 
 @cache
-def msg_class(msgtype: str):
+def msg_class(msgtype: str) -> Any:
     """The rclpy (rosidl Python) class of ``pkg/msg/Name`` (or of an action's message,
     ``pkg/action/Name_Feedback`` …); :class:`UnknownTypeError` if absent."""
     parts = msgtype.split("/")
@@ -208,21 +215,22 @@ def msg_class(msgtype: str):
         ) from None
 
 
-def _ns_to_time(ns: int):
+def _ns_to_time(ns: int) -> QosTime:
     ns = int(ns)
     if ns >= _INFINITE_NS or ns < 0:
         return QosTime(9223372036, 854775807)  # RMW_DURATION_INFINITE, as rosbag2 writes it
     return QosTime(*divmod(ns, NS_PER_S))
 
 
-def _time_to_ns(t) -> int:
+def _time_to_ns(t: QosTime) -> int:
     ns = int(t.sec) * NS_PER_S + int(t.nsec)
     return min(ns, _INFINITE_NS)
 
 
-def qos_to_rosbags(profile):
+def qos_to_rosbags(profile: QoSProfile) -> Qos:
     """rclpy ``QoSProfile`` (as offered by a publisher) -> rosbags ``Qos``."""
-    def enum(cls, value):
+    def enum(cls: Any, value: int) -> Any:
+
         try:
             return cls(int(value))
         except ValueError:
@@ -241,7 +249,7 @@ def qos_to_rosbags(profile):
     )
 
 
-def qos_from_rosbags(qos, min_depth: int = 0):
+def qos_from_rosbags(qos: Qos, min_depth: int = 0) -> QoSProfile:
     """rosbags ``Qos`` (a recorded offered profile) -> rclpy ``QoSProfile`` for a publisher.
     Unknown / system-default policies become reliable, volatile, keep-last; the depth is at least
     ``min_depth`` (a replay publishes faster than the original, so it keeps more)."""
@@ -256,7 +264,7 @@ def qos_from_rosbags(qos, min_depth: int = 0):
         ReliabilityPolicy,
     )
 
-    def pick(cls, value, default):
+    def pick(cls: Any, value: Any, default: Any) -> Any:
         v = int(value.value)
         try:
             p = cls(v)
@@ -264,7 +272,7 @@ def qos_from_rosbags(qos, min_depth: int = 0):
             return default
         return default if p.name in ("UNKNOWN", "SYSTEM_DEFAULT", "BEST_AVAILABLE") else p
 
-    def dur(t):
+    def dur(t: QosTime) -> Duration:
         ns = _time_to_ns(t)
         return Duration(nanoseconds=0) if ns >= _INFINITE_NS else Duration(nanoseconds=ns)
 
@@ -293,7 +301,7 @@ def has_header(msgtype: str) -> bool:
     if not fields:
         return False
     _, (kind, spec) = fields[0]
-    return spec == "std_msgs/msg/Header"
+    return bool(spec == "std_msgs/msg/Header")
 
 
 _STAMP_LE = struct.Struct("<iI")
@@ -306,4 +314,5 @@ def header_stamp_ns(data: bytes | memoryview) -> int:
         raise ValueError(f"a {len(data)}-byte message cannot hold a header")
     little = data[1] & 1  # encapsulation kind: 0x0001 CDR_LE, 0x0000 CDR_BE
     sec, nsec = (_STAMP_LE if little else _STAMP_BE).unpack_from(data, 4)
-    return sec * NS_PER_S + nsec
+    return int(sec) * NS_PER_S + int(nsec)
+

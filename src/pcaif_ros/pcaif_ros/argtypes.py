@@ -4,11 +4,17 @@ they are parsed, so a bad one is a usage error naming it."""
 from __future__ import annotations
 
 import argparse
+from collections.abc import Callable
 
 from pcaif_model.preprocessing import parse_letters
 from pcaif_model.validation import check_finite_scalar
 
-__all__ = ["letters_argument", "finite_float"]
+__all__ = ["Registrar", "letters_argument", "finite_float"]
+
+# what a package that adds ``pcaif`` subcommands is given (pcaif_apps.cli.register): it calls it with
+# the command's name, its help, what adds its arguments and what runs it (its exit status)
+Registrar = Callable[[str, str, Callable[[argparse.ArgumentParser], None], Callable[[argparse.Namespace], int]], None]
+
 
 
 def letters_argument(text: str) -> tuple[str, ...]:
