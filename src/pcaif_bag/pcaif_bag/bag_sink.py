@@ -14,7 +14,6 @@ from pathlib import Path
 from typing import Any
 
 from rosbags.interfaces import Connection, Qos
-
 from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
 
 from pcaif_bag.errors import RecorderError

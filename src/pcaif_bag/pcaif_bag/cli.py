@@ -24,7 +24,6 @@ from pcaif_bag.errors import BagError
 from pcaif_bag.play_options import add_arguments as add_play_arguments
 from pcaif_ros.argtypes import Registrar, letters_argument
 
-
 __all__ = ["register_commands", "add_arguments", "run"]
 
 

@@ -5,10 +5,9 @@ plot`` :mod:`pcaif_bag.bag_plot`."""
 from __future__ import annotations
 
 import bisect
-from pathlib import Path
 from collections.abc import Iterable
+from pathlib import Path
 from typing import Any
-
 
 import numpy as np
 

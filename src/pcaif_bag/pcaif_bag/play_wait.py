@@ -14,7 +14,6 @@ from collections.abc import Callable, Mapping, Sequence
 
 from rclpy.publisher import Publisher
 
-
 from pcaif_ros.topics import TOPICS, resolve
 
 __all__ = ["TIMED_WAIT", "LOCKSTEP_WAIT", "GRAPH_NODES", "expected_readers", "wait_for_readers", "summary_line"]

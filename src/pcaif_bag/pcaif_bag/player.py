@@ -22,7 +22,6 @@ import sys
 import time
 from typing import Any
 
-
 from pcaif_bag.bagio import Bag
 from pcaif_bag.errors import BagError
 from pcaif_bag.lockstep_replay import play_lockstep

@@ -41,13 +41,11 @@ import sys
 import time
 from collections.abc import Iterable
 from dataclasses import dataclass
-
 from typing import Any
 
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.impl.rcutils_logger import RcutilsLogger
 from rclpy.node import Node
-
 
 from pcaif_bag.bag_sink import BagSink
 from pcaif_bag.errors import BagError, RecorderError

@@ -8,13 +8,11 @@ import re
 from collections.abc import Callable, Sequence
 from typing import Any, cast
 
-
 from rclpy.event_handler import SubscriptionEventCallbacks, UnsupportedEventTypeError
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.subscription import Subscription
 from rclpy.topic_endpoint_info import TopicEndpointInfo
-
 
 from pcaif_bag.bag_sink import BagSink
 from pcaif_bag.errors import RecorderError, UnknownTypeError
