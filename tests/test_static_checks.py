@@ -1,7 +1,7 @@
 """Static checks as tests, so that ``scripts/test.sh`` runs them: ``ruff check`` (rules in
-ruff.toml) on src/, tests/ and scripts/, and ``mypy`` (settings in mypy.ini: strict on pcaif_model, pcaif_apps
-and pcaif_ros, the default checks on the node packages, pcaif_bag, pcaif_graph and pcaif_viz). Both run from
-the venv as subprocesses; a failure prints their findings."""
+ruff.toml) on src/, tests/ and scripts/, and ``mypy`` (settings in mypy.ini: strict on pcaif_model, pcaif_apps,
+pcaif_ros, pcaif_bag, pcaif_graph, pcaif_ros2cli and pcaif_viz, the default checks on the node packages). Both run
+from the venv as subprocesses; a failure prints their findings."""
 
 from __future__ import annotations
 

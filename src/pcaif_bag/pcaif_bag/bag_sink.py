@@ -25,7 +25,6 @@ STORAGES = ("mcap", "sqlite3")
 _STOP: tuple[Any, ...] = ("stop",)  # the writer thread's last item (compared by identity)
 
 
-
 class BagSink:
     """Owns the rosbags ``Writer``; a thread writes what the queue brings, in order.
 

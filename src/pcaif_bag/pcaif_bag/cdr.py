@@ -28,7 +28,6 @@ def _skip_string(buf: bytes | memoryview, off: int) -> int:
     return off + 4 + int(length)
 
 
-
 def _header(buf: bytes | memoryview) -> tuple[int, int]:
     """(stamp in ns, offset after std_msgs/Header) of a little-endian CDR payload."""
     sec, nsec = _STAMP.unpack_from(buf, 0)

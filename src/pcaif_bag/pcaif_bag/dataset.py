@@ -59,7 +59,6 @@ def _qos() -> list[Qos]:
 def write_demonstrations(out: str | Path, trajectories: list[tuple[str, np.ndarray]], namespace: str = "/pcaif",
                          storage: str = "mcap", period: float = 0.01, start_time: float = 1.0,
                          custom: dict[str, str] | None = None) -> dict[str, int]:
-
     """Write the bag; returns {episodes, steps, messages}. Step t of episode e is stamped
     ``start_time + (e·(T+1) + t + 1)·period`` s; its start request is logged one period earlier."""
     out = Path(out)

@@ -230,7 +230,6 @@ def _time_to_ns(t: QosTime) -> int:
 def qos_to_rosbags(profile: QoSProfile) -> Qos:
     """rclpy ``QoSProfile`` (as offered by a publisher) -> rosbags ``Qos``."""
     def enum(cls: Any, value: int) -> Any:
-
         try:
             return cls(int(value))
         except ValueError:
@@ -315,4 +314,3 @@ def header_stamp_ns(data: bytes | memoryview) -> int:
     little = data[1] & 1  # encapsulation kind: 0x0001 CDR_LE, 0x0000 CDR_BE
     sec, nsec = (_STAMP_LE if little else _STAMP_BE).unpack_from(data, 4)
     return int(sec) * NS_PER_S + int(nsec)
-

@@ -43,7 +43,7 @@ class BagArchitecture:
             begins = episodes(b)
             status = b.graph_topic("status", required=False)
             # (wall_ns, bag time, node, values) of each parameter change; begin stamp -> wall_ns
-            changes: list[tuple[Any, int, str, dict]] = []
+            changes: list[tuple[Any, int, str, dict[str, Any]]] = []
             begun_wall: dict[Any, Any] = {}
             for m in b.messages([status]) if status else ():
                 try:
@@ -63,7 +63,7 @@ class BagArchitecture:
         self.ordering = "wall clock" if by_wall else "arrival"  # how settings were matched to episodes
         ordered = sorted([(c[0] if by_wall else c[1], c[2], c[3]) for c in changes], key=lambda c: c[0])
         # the settings in force at each episode's begin
-        state: dict[str, dict] = {}
+        state: dict[str, dict[str, Any]] = {}
         self.settings, k = [], 0
         for t in times:
             while k < len(ordered) and ordered[k][0] < t:

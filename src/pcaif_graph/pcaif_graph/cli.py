@@ -33,14 +33,14 @@ from pcaif_graph.parameter_docs import markdown_table, markdown_tables
 from pcaif_graph.preflight import DISCOVERY_WAIT
 from pcaif_model.parameters import spec_of
 from pcaif_ros import topics
-from pcaif_ros.argtypes import letters_argument
+from pcaif_ros.argtypes import Registrar, letters_argument
 from pcaif_ros.node_parameters import PCRNNNodeParameters
 from pcaif_viz.defaults import DEFAULT_HOST, DEFAULT_PORT
 
 __all__ = ["register_commands", "add_arguments", "run"]
 
 
-def register_commands(register) -> None:
+def register_commands(register: Registrar) -> None:
     register("graph", "run the ROS 2 node graph (four processes), print its topic table", add_arguments, run)
 
 
@@ -127,7 +127,7 @@ def _port(text: str) -> int:
     return port
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
     if args.graph_command == "topics":
         if args.namespace:
             for name, type_ in topics.graph_topics(args.namespace, include_teacher=True):
@@ -155,7 +155,7 @@ def run(args) -> int:
     return run_graph(args)
 
 
-def run_graph_experiment(args) -> int:
+def run_graph_experiment(args: argparse.Namespace) -> int:
     """``pcaif graph experiment NAME``: exit 0 when the graph, the bag and the in-process run give
     the same numbers (within --tolerance), 1 when they differ."""
     from pcaif_graph.experiment import (

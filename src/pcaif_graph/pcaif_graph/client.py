@@ -52,10 +52,10 @@ class GraphClient:
         self.foreign = 0  # status events and begins of other runs, ignored
         self.pub_start = self.node.create_publisher(String, topics.topic("start").name, EVENT_QOS)
         self.events: list[StatusMessage] = []  # status events of this run, malformed ones included
-        self.begins: list[dict] = []
+        self.begins: list[dict[str, Any]] = []  # the arm's episode/begin announcements (JSON) of this run
         self.node.create_subscription(String, topics.topic("status").name, self._on_status, EVENT_QOS)
         self.node.create_subscription(String, topics.topic("begin").name, self._on_begin, EVENT_QOS)
-        self._param_clients: dict = {}
+        self._param_clients: dict[str, AsyncParameterClient] = {}
         self.listen = tuple(listen)
         self.writer: EpisodeWriter | None = None  # set: episodes are goals of the write action
         self.steps = 60  # T of a goal (the arm's steps): pcaif graph run sets the arm's
@@ -65,7 +65,7 @@ class GraphClient:
         self.reads = {topics.resolve(topics.topic(k).name, self.namespace) for k in ("status", "begin", *self.listen)}
 
     # -- callbacks ---------------------------------------------------------------------------
-    def _on_status(self, msg) -> None:
+    def _on_status(self, msg: String) -> None:
         try:
             ev = StatusMessage.from_json(msg.data)
         except StatusError as exc:
@@ -73,7 +73,7 @@ class GraphClient:
         if not self._foreign(ev):
             self.events.append(ev)
 
-    def _on_begin(self, msg) -> None:
+    def _on_begin(self, msg: String) -> None:
         try:
             begin = json.loads(msg.data)
         except ValueError:
@@ -133,8 +133,8 @@ class GraphClient:
         missing = [f"{n}: no endpoint report yet" for n in nodes if n not in latest]
         if missing:
             return missing
-        readers: dict[str, set] = {}
-        writers: dict[str, set] = {}
+        readers: dict[str, set[str]] = {}
+        writers: dict[str, set[str]] = {}
         for n, ev in latest.items():
             for name in ev["subscriptions"]:
                 readers.setdefault(name, set()).add(n)
@@ -154,7 +154,7 @@ class GraphClient:
                     out.append(f"{n} reads {name} from {count} of {want} writers")
         return out
 
-    def set_parameters(self, node: str, values: dict, timeout: float = 15.0) -> None:
+    def set_parameters(self, node: str, values: Mapping[str, Any], timeout: float = 15.0) -> None:
         """Set run-time (``dynamic``) parameters of one graph node, atomically, through its
         SetParametersAtomically service (what ``ros2 param set`` calls); only between episodes.
         GraphError with the node's reason when it refuses."""

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import numbers
+from collections.abc import Iterator, Mapping
 from typing import Any
 
 import numpy as np
@@ -14,7 +15,7 @@ __all__ = ["compare_numbers"]
 _EMPTY = "<empty>"
 
 
-def _leaves(x: Any, prefix: str = ""):
+def _leaves(x: Any, prefix: str = "") -> Iterator[tuple[str, Any]]:
     """(path, value) of every leaf; empty containers are leaves too, arrays become lists."""
     if isinstance(x, np.ndarray):
         x = x.tolist()
@@ -36,7 +37,7 @@ def _is_number(x: Any) -> bool:
     return isinstance(x, numbers.Real) and not isinstance(x, (bool, np.bool_))
 
 
-def compare_numbers(a: dict, b: dict) -> dict:
+def compare_numbers(a: Mapping[str, Any], b: Mapping[str, Any]) -> dict[str, Any]:
     """Max |a − b| over the numeric leaves two results share, and the leaves that are missing on
     one side or differ in type or non-numeric value (booleans, strings, None, inf/NaN)."""
     missing = object()

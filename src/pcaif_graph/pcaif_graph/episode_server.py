@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 import rclpy
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.action.server import ServerGoalHandle
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
@@ -158,7 +159,7 @@ class EpisodeServer(Node):
             time.sleep(POLL_S)
         return str(future.result().values[0].string_value) if future.done() else ""
 
-    def _execute(self, handle) -> WriteLetter.Result:
+    def _execute(self, handle: ServerGoalHandle) -> WriteLetter.Result:
         goal = handle.request
         if not self._busy.acquire(blocking=False):
             with self._lock:
@@ -172,7 +173,7 @@ class EpisodeServer(Node):
                 self._ep = None
             self._busy.release()
 
-    def _run(self, handle, goal) -> WriteLetter.Result:
+    def _run(self, handle: ServerGoalHandle, goal: WriteLetter.Goal) -> WriteLetter.Result:
         problem = goal_problem(goal, self.letters)
         if problem:
             return self._end(handle, None, f"goal refused: {problem}")
@@ -220,7 +221,7 @@ class EpisodeServer(Node):
                                  f"({'no begin from the arm' if info is None else f'{ep.fed} of {info.steps} steps'})")
             time.sleep(POLL_S)
 
-    def _feed(self, handle, ep: WriteEpisode) -> None:
+    def _feed(self, handle: ServerGoalHandle, ep: WriteEpisode) -> None:
         """Feedback for every next step whose ‖eₜ‖² and causes have arrived, in step order."""
         while True:
             with self._lock:
@@ -229,7 +230,8 @@ class EpisodeServer(Node):
                 return
             handle.publish_feedback(fb)
 
-    def _end(self, handle, ep: WriteEpisode | None, reason: str, cancel: bool = False) -> WriteLetter.Result:
+    def _end(self, handle: ServerGoalHandle, ep: WriteEpisode | None, reason: str,
+             cancel: bool = False) -> WriteLetter.Result:
         if ep is None:
             result = empty_result(reason)
         else:

@@ -4,7 +4,8 @@ received rows into the trace's signals."""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -31,7 +32,7 @@ def as_trace_signal(key: str, rows: np.ndarray) -> np.ndarray:
     return rows
 
 
-def node_settings(settings: EpisodeSettings) -> dict[str, dict]:
+def node_settings(settings: EpisodeSettings) -> dict[str, dict[str, Any]]:
     """The nodes' run-time parameters for one batch of episodes with ``settings`` (model files
     aside): the one place where the settings' fields become node parameters."""
     p = settings.perturbation
@@ -56,5 +57,5 @@ def episode_indices(labels: np.ndarray, episodes: Sequence[int] | None) -> list[
     return [int(e) for e in episodes]
 
 
-def stack_episodes(episodes: list[dict], keys: Sequence[str]) -> Trace:
+def stack_episodes(episodes: Sequence[Mapping[str, np.ndarray]], keys: Sequence[str]) -> Trace:
     return Trace({k: np.stack([e[k] for e in episodes]) for k in keys})

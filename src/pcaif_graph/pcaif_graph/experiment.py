@@ -47,7 +47,7 @@ __all__ = ["GRAPH_EXPERIMENTS", "GraphArchitecture", "BagArchitecture", "compare
 GRAPH_EXPERIMENTS = RUNNER_EXPERIMENTS  # the experiments whose episodes can run through the graph
 
 
-def _progress(total: int, desc: str):
+def _progress(total: int, desc: str) -> tqdm[Any]:
     return tqdm(total=total, desc=desc, unit="episode", dynamic_ncols=True,
                 mininterval=2.0 if sys.stderr.isatty() else 30.0)
 
@@ -67,7 +67,7 @@ class _CountingRunner(InProcessRunner):
 
 def run_experiment_through_graph(name: str, ctx_factory: Callable[[Path], Any], out: Path, *,
                                  bag: Path | None = None, tolerance: float = 1e-9, prefer_install: bool = True,
-                                 domain_id: int | None = None, log: Callable[[str], None] = print) -> dict:
+                                 domain_id: int | None = None, log: Callable[[str], None] = print) -> dict[str, Any]:
     """Run experiment ``name`` in-process (``out/inprocess``), through the graph recording ``bag``
     (default ``out/graph/bag``; results in ``out/graph``) and from that bag (``out/from_bag``);
     write ``out/<name>_graph_check.json`` with the three numbers compared. ``ctx_factory(dir)``

@@ -6,8 +6,9 @@ from __future__ import annotations
 import os
 import signal
 import threading
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -54,14 +55,14 @@ class GraphArchitecture:
         self.episode_timeout = episode_timeout
         self.log = log
         self._files: dict[int, tuple[PCRNN, str]] = {}  # id(model) -> (model kept alive, file)
-        self._current: dict[str, dict] = {}
+        self._current: dict[str, dict[str, Any]] = {}
         self.procs: GraphProcesses | None = None
         self.client: GraphClient | None = None
         self.calls = 0
         self.episodes = 0
         self.steps = 0
         self.busy_seconds = 0.0
-        self.exit_codes: dict = {}
+        self.exit_codes: dict[str, int | None] = {}
         self.progress = None  # a tqdm bar counting episodes, if set
 
     # -- graph lifetime ---------------------------------------------------------------------------
@@ -72,7 +73,7 @@ class GraphArchitecture:
         arm = {k: ([float(x) for x in v] if isinstance(v, (list, tuple)) else float(v))
                for k, v in (self.motor.arm.to_dict().items() if self.motor.arm else ())}
         timeout = {"timeout": 10.0}  # a loaded machine is slow, not broken
-        params: dict[str, dict] = {"visual_pcrnn": {"model": vfile, "mode": "predict", "alpha_h": 0.0, "publish_markers": False,
+        params: dict[str, dict[str, Any]] = {"visual_pcrnn": {"model": vfile, "mode": "predict", "alpha_h": 0.0, "publish_markers": False,
                                    **timeout},
                   "motor_pcrnn": {"model": mfile, "alpha_h": 0.0, **timeout},
                   "aif_controller": {"alpha_m": 0.0, **arm, "timeout": 8.0},
@@ -99,9 +100,9 @@ class GraphArchitecture:
                  f"{procs.log_dir}" + (f", recording to {self.bag}" if self.bag else ""))
         return self
 
-    def stop(self) -> dict:
+    def stop(self) -> dict[str, int | None]:
         """Stop the nodes, then the recorder (the bag is finalised); their exit codes."""
-        codes: dict = {}
+        codes: dict[str, int | None] = {}
         if self.procs is None:
             return codes
 
@@ -121,7 +122,7 @@ class GraphArchitecture:
     def __enter__(self) -> GraphArchitecture:
         return self.start()
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, *exc: object) -> None:
         self.stop()
 
     # -- one call = one batch of episodes -----------------------------------------------------------
@@ -135,7 +136,7 @@ class GraphArchitecture:
         self._files[id(model)] = (model, str(path))
         return str(path)
 
-    def _set(self, node: str, values: dict) -> None:
+    def _set(self, node: str, values: Mapping[str, Any]) -> None:
         changed = {k: v for k, v in values.items() if self._current[node].get(k) != v}
         assert self.client is not None, "the graph is not started"
         self.client.set_parameters(node, changed)

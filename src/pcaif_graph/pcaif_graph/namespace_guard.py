@@ -8,6 +8,8 @@ import os
 import time
 from collections.abc import Sequence
 
+from rclpy.node import Node
+
 from pcaif_graph.client import GraphClient
 from pcaif_graph.preflight import DISCOVERY_WAIT
 from pcaif_graph.processes import OBSERVER_NODES, GraphError
@@ -23,7 +25,7 @@ SETTLE = 1.0  # s the discovered graph must stay unchanged before "nothing there
 MAX_EXTRA = 10.0  # s of discovery past ``wait`` at most, while what is discovered keeps changing
 
 
-def _snapshot(node) -> tuple:
+def _snapshot(node: Node) -> tuple[tuple[tuple[str, str], ...], tuple[tuple[str, int, int], ...]]:
     """What discovery knows of the whole domain now: the nodes, and the topics with their numbers
     of publishers and subscribers (a change means discovery is still under way)."""
     topics_ = tuple(sorted((t, node.count_publishers(t), node.count_subscribers(t))

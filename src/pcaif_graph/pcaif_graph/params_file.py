@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from collections.abc import Collection, Mapping
 from pathlib import Path
+from typing import Any
 
 import yaml
 
@@ -13,7 +14,7 @@ from pcaif_model.parameters import closest
 __all__ = ["write_params", "merge_user_params"]
 
 
-def write_params(path: Path, per_node: dict[str, dict], namespace: str) -> Path:
+def write_params(path: Path, per_node: Mapping[str, Mapping[str, Any]], namespace: str) -> Path:
     """A ROS params file with one section per node (fully qualified names)."""
     ns = "/" + namespace.strip("/") if namespace.strip("/") else ""
     doc = {f"{ns}/{name}": {"ros__parameters": params} for name, params in per_node.items() if params}
@@ -24,16 +25,16 @@ def write_params(path: Path, per_node: dict[str, dict], namespace: str) -> Path:
 class _NoAliasDumper(yaml.SafeDumper):
     """rcl's params parser refuses YAML aliases, which PyYAML writes for values shared by nodes."""
 
-    def ignore_aliases(self, data) -> bool:
+    def ignore_aliases(self, data: Any) -> bool:
         return True
 
 
-def merge_user_params(path: str | None, declared: Mapping[str, Collection[str]]) -> dict[str, dict]:
+def merge_user_params(path: str | None, declared: Mapping[str, Collection[str]]) -> dict[str, dict[str, Any]]:
     """Sections of a user params file applying to each node of ``declared`` (node -> the names of
     its parameters): '/**', then 'name', '/**/name', '/<ns>/name' (later ones win). A '/**' value
     goes to the nodes that declare it. Refused (ValueError naming the closest valid name): a section
     for no node of the graph, a parameter no node of its section declares."""
-    out: dict[str, dict] = {n: {} for n in declared}
+    out: dict[str, dict[str, Any]] = {n: {} for n in declared}
     if not path:
         return out
     try:

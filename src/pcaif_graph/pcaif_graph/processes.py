@@ -12,9 +12,9 @@ import sys
 import tempfile
 import time
 import uuid
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import IO
+from typing import IO, Any
 
 from pcaif_graph.params_file import write_params
 from pcaif_ros import topics
@@ -68,7 +68,7 @@ def _site_packages(prefix: Path) -> list[str]:
     return [str(p) for p in sorted(prefix.glob("lib/python3*/site-packages"))]
 
 
-def install_env(env: dict | None = None) -> dict:
+def install_env(env: Mapping[str, str] | None = None) -> dict[str, str]:
     """The environment of a sourced install space: AMENT_PREFIX_PATH and PYTHONPATH of every package."""
     env = dict(os.environ if env is None else env)
     inst = install_dir()
@@ -114,8 +114,8 @@ class GraphProcesses:
     only on ``episode/start`` / ``episode/begin`` messages carrying it (give the same id to the
     :class:`~pcaif_graph.client.GraphClient`); "" makes nodes that accept any runner."""
 
-    def __init__(self, params: dict[str, dict], namespace: str = topics.DEFAULT_NAMESPACE,
-                 log_dir: Path | None = None, prefer_install: bool = True, env: dict | None = None,
+    def __init__(self, params: Mapping[str, Mapping[str, Any]], namespace: str = topics.DEFAULT_NAMESPACE,
+                 log_dir: Path | None = None, prefer_install: bool = True, env: Mapping[str, str] | None = None,
                  nodes: Sequence[str] | None = None, domain_id: int | None = None,
                  run_id: str | None = None) -> None:
         self.namespace = "/" + namespace.strip("/")
@@ -131,7 +131,7 @@ class GraphProcesses:
         self.env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
         with_dds_profile(self.env, self.log_dir)  # 0.1 s heartbeats: quick resends and quick shutdowns
         self.names = list(nodes or NODES)
-        self.procs: dict[str, subprocess.Popen] = {}
+        self.procs: dict[str, subprocess.Popen[bytes]] = {}
         self.where: dict[str, str] = {}
         self._logs: dict[str, IO[bytes]] = {}
         self._last: set[str] = set()  # stopped after the others (stop_last)
@@ -143,7 +143,8 @@ class GraphProcesses:
             self.start_process(name, argv + ["--ros-args", "-r", f"__ns:={self.namespace}",
                                              "--params-file", str(self.params_file)], where)
 
-    def start_process(self, name: str, argv: list[str], where: str = "", stop_last: bool = False) -> subprocess.Popen:
+    def start_process(self, name: str, argv: list[str], where: str = "",
+                      stop_last: bool = False) -> subprocess.Popen[bytes]:
         """Start one more process of the graph; ``stop_last``: stop it after all the others (see :meth:`stop`)."""
         log = open(self.log_dir / f"{name}.log", "wb")  # open while the process runs: closed by stop()  # noqa: SIM115
         self._logs[name] = log
@@ -214,9 +215,9 @@ class GraphProcesses:
                 p.kill()
                 p.wait(5)
 
-    def __enter__(self):
+    def __enter__(self) -> GraphProcesses:
         self.start()
         return self
 
-    def __exit__(self, *exc):
+    def __exit__(self, *exc: object) -> None:
         self.stop()

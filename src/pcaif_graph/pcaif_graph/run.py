@@ -4,16 +4,20 @@
 
 from __future__ import annotations
 
+import argparse
 import functools
 import math
 import os
 import signal
 import sys
 import time
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
 from pcaif_graph.client import GraphClient
+from pcaif_graph.episode_result import EpisodeResult
 from pcaif_graph.liveview import start_bridge
 from pcaif_graph.namespace_guard import (
     NAMESPACE_IN_USE,
@@ -25,6 +29,7 @@ from pcaif_graph.processes import GraphError, GraphProcesses, NodeDied, stale_in
 from pcaif_graph.recording import start_recorder
 from pcaif_graph.run_parameters import build_params, read_model, split_nodes
 from pcaif_graph.writer import LetterWriter, start_episode_server
+from pcaif_interfaces.action import WriteLetter
 from pcaif_model.jsonio import write_json
 from pcaif_model.recognition import first_right_step
 from pcaif_ros import topics
@@ -33,7 +38,7 @@ from pcaif_ros.status import StatusEvent
 __all__ = ["build_params", "summarise", "run_graph", "split_nodes"]
 
 
-def _percentiles(values) -> dict:
+def _percentiles(values: Sequence[float]) -> dict[str, float]:
     if not len(values):
         return {}
     a = np.asarray(values, dtype=float) / 1000.0
@@ -41,7 +46,7 @@ def _percentiles(values) -> dict:
             "p99": float(np.percentile(a, 99)), "max": float(a.max()), "mean": float(a.mean())}
 
 
-def recognition(results, letters: tuple[str, ...]) -> dict:
+def recognition(results: Sequence[EpisodeResult], letters: tuple[str, ...]) -> dict[str, Any]:
     """From each episode's visual causes (the listened ``c_v``): the letter recognised at the last
     step, its probability, the first step from which the answer stayed right; the accuracy."""
     per = []
@@ -60,7 +65,7 @@ def recognition(results, letters: tuple[str, ...]) -> dict:
             "recognition": per}
 
 
-def _goal_result(result) -> dict | None:
+def _goal_result(result: WriteLetter.Result | None) -> dict[str, Any] | None:
     """The write action's result as JSON (NaN: None), None for an episode that was no goal."""
     if result is None:
         return None
@@ -68,15 +73,17 @@ def _goal_result(result) -> dict | None:
     return {k: None if isinstance(v, float) and not math.isfinite(v) else v for k, v in out.items()}
 
 
-def summarise(results, wall_total: float, extra: dict | None = None) -> dict:
+def summarise(results: Sequence[EpisodeResult], wall_total: float,
+              extra: Mapping[str, Any] | None = None) -> dict[str, Any]:
     ok = [r for r in results if r.ok]
     steps = sum(r.steps for r in ok)
     busy = sum(r.wall_s for r in ok)
     lat = [x for r in ok for x in r.latency_us]
     per_letter: dict[str, list[float]] = {}
     for r in ok:
-        if r.tracking_error() is not None:
-            per_letter.setdefault(r.letter, []).append(r.tracking_error())
+        err = r.tracking_error()
+        if err is not None:
+            per_letter.setdefault(r.letter, []).append(err)
     rejected = 0
     for r in results:
         for ev in r.events:
@@ -106,7 +113,7 @@ def summarise(results, wall_total: float, extra: dict | None = None) -> dict:
     return out
 
 
-def run_graph(args) -> int:
+def run_graph(args: argparse.Namespace) -> int:
 
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     check_outputs(args)
@@ -115,7 +122,7 @@ def run_graph(args) -> int:
     recognizing = False
     # --quiet silences the progress lines (log), never a warning or an error (say)
     say = functools.partial(print, file=sys.stderr, flush=True)
-    log = (lambda *a: None) if args.quiet else say
+    log: Callable[[str], None] = (lambda *a: None) if args.quiet else say
 
     stale = [] if args.python else stale_install()
     if stale:

@@ -6,10 +6,13 @@ know; which nodes this process starts (``--nodes``)."""
 
 from __future__ import annotations
 
+import argparse
 import functools
 import math
 import os
+from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import yaml
 
@@ -24,7 +27,7 @@ from pcaif_ros.node_parameters import NODE_PARAMETERS_OF_RCLPY
 __all__ = ["build_params", "split_nodes", "read_model"]
 
 
-def split_nodes(args) -> tuple[list[str], list[str]]:
+def split_nodes(args: argparse.Namespace) -> tuple[list[str], list[str]]:
     """(the nodes this process starts, the nodes of the graph that run elsewhere): ``--nodes``
     (default: all four). A graph split across processes or hosts needs one ``--run-id`` for all
     its parts (the nodes act only on starts carrying theirs)."""
@@ -39,7 +42,7 @@ def split_nodes(args) -> tuple[list[str], list[str]]:
     return here, peers
 
 
-def _yaml_value(text: str):
+def _yaml_value(text: str) -> Any:
     """A --set value as the node will get it; NaN and infinities (``nan``, ``.inf``, …) refused
     here, before any node starts."""
     try:
@@ -72,7 +75,7 @@ def read_model(path: str, kind: str) -> ModelFile:
     return _read_model(str(path), kind, (st.st_mtime_ns, st.st_size))
 
 
-def build_params(args) -> dict[str, dict]:
+def build_params(args: argparse.Namespace) -> dict[str, dict[str, Any]]:
     """Per-node parameters: the --params file, then the options (options win)."""
 
     per = merge_user_params(args.params, {n: (*node_specs(n), *NODE_PARAMETERS_OF_RCLPY) for n in NODES})
@@ -125,7 +128,7 @@ def build_params(args) -> dict[str, dict]:
     return per
 
 
-def _check_letters(letters, per: dict[str, dict]) -> None:
+def _check_letters(letters: Sequence[str], per: dict[str, dict[str, Any]]) -> None:
     """Every letter asked for is one the models know (in mode infer the visual model need not
     know it: it tells which of its letters it sees)."""
     foreign = sorted(set(letters) - set(ALPHABET))

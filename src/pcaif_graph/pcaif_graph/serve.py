@@ -8,11 +8,13 @@ namespace (it has no runner of its own to collide); the runner's side does, expe
 
 from __future__ import annotations
 
+import argparse
 import functools
 import os
 import signal
 import sys
 import time
+from collections.abc import Callable
 
 from pcaif_graph.processes import GraphProcesses, NodeDied
 from pcaif_graph.run_parameters import build_params, split_nodes
@@ -20,7 +22,7 @@ from pcaif_graph.run_parameters import build_params, split_nodes
 __all__ = ["serve_nodes"]
 
 
-def serve_nodes(args) -> int:
+def serve_nodes(args: argparse.Namespace) -> int:
     if args.letters:
         raise ValueError("--serve runs no episodes (the runner on the other host does): drop --letters")
     for opt in ("bag", "metrics", "save_motor", "save_visual"):
@@ -33,7 +35,7 @@ def serve_nodes(args) -> int:
     here, peers = split_nodes(args)
     params = build_params(args)
     say = functools.partial(print, file=sys.stderr, flush=True)  # --quiet silences progress, never an error
-    log = (lambda *a: None) if args.quiet else say
+    log: Callable[[str], None] = (lambda *a: None) if args.quiet else say
     procs = GraphProcesses(params, namespace=args.namespace, log_dir=args.log_dir, prefer_install=not args.python,
                            nodes=here, run_id=args.run_id)
     old = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}

@@ -80,7 +80,7 @@ class LetterWriter:
             self.client.spin_for(0.05)
 
     def send(self, letter: str, index: int | None, steps: int, recognise: bool = False,
-             on_feedback: Callable | None = None) -> None:
+             on_feedback: Callable[[WriteLetter.Feedback], None] | None = None) -> None:
         goal = WriteLetter.Goal(letter=letter, steps=int(steps), episode=-1 if index is None else int(index),
                                 recognise=recognise)
         goal_id = new_goal_id()

@@ -16,7 +16,6 @@ __all__ = ["Registrar", "letters_argument", "finite_float"]
 Registrar = Callable[[str, str, Callable[[argparse.ArgumentParser], None], Callable[[argparse.Namespace], int]], None]
 
 
-
 def letters_argument(text: str) -> tuple[str, ...]:
     """argparse type for letters: "a,b,c", "abc", or "all" (the data set's 20 letters)."""
     try:

@@ -10,7 +10,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 from pcaif_ros2cli import action, interface, node, tools, topic
 from pcaif_ros2cli.direct import CliError, split_ros_args
@@ -40,7 +40,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         sys.stdout.reconfigure(line_buffering=True)  # type: ignore[union-attr]
     if len(argv) >= 2 and argv[0] == "topic" and argv[1] in TOOLS:
 
-        return getattr(tools, TOOLS[argv[1]][0])(argv[2:])
+        tool: Callable[[Sequence[str]], int] = getattr(tools, TOOLS[argv[1]][0])
+        return tool(argv[2:])
     own, ros_args = split_ros_args(argv)
     parser = _parser()
     args = parser.parse_args(own)
@@ -51,7 +52,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         args.command_parser.print_help()
         return 0
     try:
-        return args.main(args, ros_args)
+        verb: Callable[[argparse.Namespace, Sequence[str]], int] = args.main
+        return verb(args, ros_args)
     except CliError as exc:
         print(exc, file=sys.stderr)
         return 1

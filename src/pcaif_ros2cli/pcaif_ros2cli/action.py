@@ -13,9 +13,11 @@ why."""
 
 from __future__ import annotations
 
+import argparse
 import importlib
 import sys
 import time
+from collections.abc import Sequence
 from typing import Any
 
 import rclpy
@@ -29,7 +31,7 @@ from rclpy.action import (
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from pcaif_ros.goal_feedback import GoalFeedback, new_goal_id
-from pcaif_ros2cli.direct import CliError, DirectNode, add_direct_node_arguments
+from pcaif_ros2cli.direct import CliError, DirectNode, Verbs, add_direct_node_arguments
 from pcaif_ros2cli.message import parse_values, set_message_fields
 from pcaif_ros2cli.tools import to_yaml
 
@@ -40,7 +42,7 @@ STATUS = {GoalStatus.STATUS_SUCCEEDED: "SUCCEEDED", GoalStatus.STATUS_CANCELED: 
 FEEDBACK_QOS = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE)  # every step's feedback
 
 
-def get_action(identifier: str):
+def get_action(identifier: str) -> Any:
     """The action class of 'pkg/action/Name' (ValueError naming the problem)."""
     parts = identifier.split("/")
     if len(parts) == 2:
@@ -54,11 +56,11 @@ def get_action(identifier: str):
                          "(scripts/build_ws.sh builds pcaif_interfaces)") from None
 
 
-def _indented(msg) -> str:
+def _indented(msg: Any) -> str:
     return "".join(f"    {line}\n" for line in to_yaml(msg).splitlines())
 
 
-def list_main(args, ros_args) -> int:
+def list_main(args: argparse.Namespace, ros_args: Sequence[str]) -> int:
     cli = DirectNode(args, ros_args)
     with cli as node:
         actions = sorted(get_action_names_and_types(node))
@@ -70,7 +72,7 @@ def list_main(args, ros_args) -> int:
     return 0
 
 
-def info_main(args, ros_args) -> int:
+def info_main(args: argparse.Namespace, ros_args: Sequence[str]) -> int:
     """The action's clients and servers (their nodes), as ``ros2 action info``."""
     cli = DirectNode(args, ros_args)
     with cli as node:
@@ -79,9 +81,10 @@ def info_main(args, ros_args) -> int:
         if types is None:
             raise CliError(f"Unable to find action '{name}'")
 
-        def endpoints():
+        def endpoints() -> tuple[list[str], list[str]] | None:
             """(servers, clients) of the action by node, once at least one is known with its node."""
-            servers, clients = [], []
+            servers: list[str] = []
+            clients: list[str] = []
             for n, ns in node.get_node_names_and_namespaces():
                 full = ns.rstrip("/") + "/" + n
                 if any(a == name for a, _ in get_action_server_names_and_types_by_node(node, n, ns)):
@@ -101,7 +104,7 @@ def info_main(args, ros_args) -> int:
     return 0
 
 
-def send_goal_main(args, ros_args) -> int:
+def send_goal_main(args: argparse.Namespace, ros_args: Sequence[str]) -> int:
     try:
         action = get_action(args.action_type)
         values = parse_values(args.goal)
@@ -168,7 +171,7 @@ def send_goal_main(args, ros_args) -> int:
         return 0 if status == GoalStatus.STATUS_SUCCEEDED else 1
 
 
-def add_verbs(sub) -> None:
+def add_verbs(sub: Verbs) -> None:
     p = sub.add_parser("list", help="Output a list of action names", description="Output a list of action names")
     p.add_argument("-t", "--show-types", action="store_true", help="Additionally show the action type")
     p.add_argument("-c", "--count-actions", action="store_true", help="Only display the number of actions discovered")

@@ -1,7 +1,9 @@
 """What every verb of the stand-in shares, as ros2cli's ``DirectNode`` (there is no daemon): a
-hidden node ``_ros2cli_<pid>`` that spins ``--spin-time`` seconds for discovery, and on until the
-graph it sees stayed the same for :data:`SETTLE_S` s, before the verb looks at the graph, the ``--ros-args`` split, message classes from their names, and the error a
-verb ends with (one line on stderr, exit 1, as ros2cli does with a verb's returned message)."""
+hidden node ``_ros2cli_<pid>`` in the project's process harness (:mod:`pcaif_ros.process`) that
+spins ``--spin-time`` seconds for discovery, and on until the graph it sees stayed the same for
+:data:`SETTLE_S` s, before the verb looks at the graph; the ``--ros-args`` split, message classes
+from their names, and the error a verb ends with (one line on stderr, exit 1, as ros2cli does with
+a verb's returned message)."""
 
 from __future__ import annotations
 
@@ -9,15 +11,21 @@ import argparse
 import importlib
 import os
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from typing import Any, Protocol, TypeVar
 
-import rclpy
 from rclpy.expand_topic_name import expand_topic_name
+from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.signals import SignalHandlerOptions
+from rclpy.task import Future
 
-__all__ = ["SETTLE_S", "settled_graph", "CliError", "DirectNode", "add_direct_node_arguments", "split_ros_args", "get_message",
+from pcaif_ros.process import RosArgumentsError, RosProcess
+
+__all__ = ["SETTLE_S", "settled_graph", "CliError", "Verbs", "DirectNode", "add_direct_node_arguments", "split_ros_args", "get_message",
            "message_class_of_topic", "positive_int", "positive_float", "nonnegative_int"]
+
+T = TypeVar("T")
+N = TypeVar("N", int, float)
 
 DEFAULT_SPIN_TIME = 0.5  # ros2cli.node.direct.DEFAULT_TIMEOUT
 # There is no daemon holding the graph, so what a verb sees is what this node discovered in
@@ -25,6 +33,12 @@ DEFAULT_SPIN_TIME = 0.5  # ros2cli.node.direct.DEFAULT_TIMEOUT
 # discovering until it is there, for at most LOOKUP_TIMEOUT s more, before it calls it unknown.
 LOOKUP_TIMEOUT = 5.0
 NODE_NAME_PREFIX = "_ros2cli"  # rclpy's HIDDEN_NODE_PREFIX + 'ros2cli', as ros2cli names its node
+
+
+class Verbs(Protocol):
+    """What a verb module's ``add_verbs`` adds its verbs to (argparse's sub-parsers)."""
+
+    def add_parser(self, name: str, **kwargs: Any) -> argparse.ArgumentParser: ...
 
 
 class CliError(Exception):
@@ -40,9 +54,9 @@ def split_ros_args(argv: Sequence[str]) -> tuple[list[str], list[str]]:
     return argv, []
 
 
-def _checked(convert, ok, message: str):
+def _checked(convert: Callable[[str], N], ok: Callable[[N], bool], message: str) -> Callable[[str], N]:
     """An argparse type: ``convert`` the text, refuse values ``ok`` rejects with ``message``."""
-    def parse(text: str):
+    def parse(text: str) -> N:
         value = convert(text)
         if not ok(value):
             raise argparse.ArgumentTypeError(message)
@@ -69,15 +83,14 @@ ALONE_S = 4.0  # ... and, while this node sees no other node, at least this long
 # first answer of a peer comes again with its next announcement, every 3 s with Fast DDS)
 
 
-def settled_graph(node, wait: float, settle: float = SETTLE_S, alone: float = ALONE_S, limit: float = 10.0,
-                  spin=None):
+def settled_graph(node: Node, wait: float, spin: Callable[[], None], settle: float = SETTLE_S, alone: float = ALONE_S,
+                  limit: float = 10.0) -> list[tuple[str, list[str]]]:
     """The topics (with their types) of the graph once discovery has settled: after at least
     ``wait`` s, when neither the topics nor the nodes changed for ``settle`` s, and, while no other
     node is seen, not before ``alone`` s (a loaded machine may take over a second to answer a new
     participant); at most ``limit`` s in all. There is no daemon that holds the graph, so each call
     discovers it anew; a fixed wait listed a part of it on a busy machine (22, 27 and 2 topics in
-    three calls). ``spin()`` spins the node's executor a little (default: ``rclpy.spin_once``)."""
-    spin = spin or (lambda: rclpy.spin_once(node, timeout_sec=0.05))
+    three calls). ``spin()`` spins the node's process a little."""
     t0 = time.monotonic()
     last, since = None, t0
     me = (node.get_name(), node.get_namespace())
@@ -97,38 +110,53 @@ def settled_graph(node, wait: float, settle: float = SETTLE_S, alone: float = AL
 
 class DirectNode:
     """``with DirectNode(args, ros_args) as node:`` a hidden node, after ``args.spin_time`` s of
-    discovery; shut down on exit."""
+    discovery, in a process of the project's harness (:class:`pcaif_ros.process.RosProcess`: a
+    context of its own, its executor, closed on exit). A verb spins it with :meth:`spin_once` /
+    :meth:`spin_until` and checks :meth:`ok`."""
 
-    def __init__(self, args, ros_args: Sequence[str] = (), node_name: str | None = None,
+    def __init__(self, args: argparse.Namespace, ros_args: Sequence[str] = (), node_name: str | None = None,
                  signals: bool = True) -> None:
-        """``signals=False``: rclpy installs no signal handler (a Ctrl-C is a KeyboardInterrupt and
-        the node stays usable, e.g. to cancel a goal)."""
-        self._rclpy = rclpy
-        rclpy.init(args=["ros2", *ros_args],
-                   signal_handler_options=SignalHandlerOptions.ALL if signals else SignalHandlerOptions.NO)
-        self.node = rclpy.create_node(
-            node_name or f"{NODE_NAME_PREFIX}_{os.getpid()}", start_parameter_services=False,
-            parameter_overrides=[Parameter("use_sim_time", value=bool(getattr(args, "use_sim_time", False)))])
-        settled_graph(self.node, max(0.0, float(getattr(args, "spin_time", DEFAULT_SPIN_TIME))))
+        """``signals=True``: rclpy's signal handlers (a Ctrl-C ends the verb); ``False``: none (a
+        Ctrl-C is a KeyboardInterrupt and the node stays usable, e.g. to cancel a goal)."""
+        try:
+            self.process = RosProcess(["ros2", *ros_args], signals="rclpy" if signals else False,
+                                      watch_parent=False)
+        except RosArgumentsError as exc:
+            raise CliError(str(exc)) from None
+        self.node = self.process.add(Node(
+            node_name or f"{NODE_NAME_PREFIX}_{os.getpid()}", context=self.process.context,
+            start_parameter_services=False,
+            parameter_overrides=[Parameter("use_sim_time", value=bool(getattr(args, "use_sim_time", False)))]))
+        settled_graph(self.node, max(0.0, float(getattr(args, "spin_time", DEFAULT_SPIN_TIME))), self.spin_once)
         self.deadline = time.monotonic() + LOOKUP_TIMEOUT
 
-    def discover(self, found):
+    def spin_once(self, timeout: float = 0.05) -> None:
+        self.process.spin_once(timeout)
+
+    def spin_until(self, future: Future, timeout: float | None = None) -> None:
+        """Spin until ``future`` is done (or ``timeout`` s, or the process is stopping)."""
+        self.process.spin(until=future.done, timeout=timeout, period=0.05)
+
+    def ok(self) -> bool:
+        """The process is not stopping (its context is up)."""
+        return self.process.stopping is None
+
+    def discover(self, found: Callable[[], T | None]) -> T | None:
         """Spin until ``found()`` returns something true (returned), or None at the deadline."""
         while True:
             result = found()
             if result or time.monotonic() >= self.deadline:
                 return result or None
-            self._rclpy.spin_once(self.node, timeout_sec=0.05)
+            self.spin_once(0.05)
 
-    def __enter__(self):
+    def __enter__(self) -> Node:
         return self.node
 
-    def __exit__(self, *exc) -> None:
-        self.node.destroy_node()
-        self._rclpy.try_shutdown()
+    def __exit__(self, *exc: object) -> None:
+        self.process.close()
 
 
-def get_message(identifier: str):
+def get_message(identifier: str) -> Any:
     """The message class of 'pkg/msg/Name' (or 'pkg/Name'), as rosidl_runtime_py.utilities.get_message."""
     parts = identifier.split("/")
     if len(parts) == 2:
@@ -144,7 +172,7 @@ def get_message(identifier: str):
     return cls
 
 
-def message_class_of_topic(node, topic: str):
+def message_class_of_topic(node: Node, topic: str) -> Any:
     """The message class of a topic the graph knows, None if it is not known (yet)."""
 
     try:

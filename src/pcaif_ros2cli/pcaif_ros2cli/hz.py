@@ -8,8 +8,9 @@ from __future__ import annotations
 import argparse
 import math
 import signal
+from collections.abc import Callable, Sequence
+from typing import Any
 
-import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.qos import qos_profile_sensor_data
@@ -65,7 +66,7 @@ class RateMeter:
         if len(self.intervals) > self.window:
             self.intervals.pop(0)
 
-    def report(self):
+    def report(self) -> tuple[float, float, float, float, int] | None:
         """(rate Hz, min s, max s, std dev s, window) when a second has passed since the last one."""
         if not self.intervals:
             return None
@@ -82,35 +83,36 @@ class RateMeter:
                 std * 1e-9, n)
 
 
-def main(args, ros_args) -> int:
-    test = None
+def main(args: argparse.Namespace, ros_args: Sequence[str]) -> int:
+    test: Callable[[Any], object] | None = None
     if args.filter_expr:
         try:
             code = compile(args.filter_expr, "<filter>", "eval")
         except SyntaxError as exc:
             raise CliError(f"invalid --filter expression: {exc.msg}") from None
 
-        def test(m):
+        def test(m: Any) -> object:
             return eval(code, {}, {"m": m})
 
     try:
-        with DirectNode(args, ros_args) as node:
+        cli = DirectNode(args, ros_args)
+        with cli as node:
             cls = message_class_of_topic(node, args.topic_name)
             if cls is None:
                 print(f"WARNING: topic [{args.topic_name}] does not appear to be published yet")
-                while cls is None and rclpy.ok():
-                    rclpy.spin_once(node, timeout_sec=0.1)
+                while cls is None and cli.ok():
+                    cli.spin_once(0.1)
                     cls = message_class_of_topic(node, args.topic_name)
             meter = RateMeter(args.window_size)
             clock = Clock(clock_type=ClockType.SYSTEM_TIME) if args.use_wtime else node.get_clock()
 
-            def cb(msg) -> None:
+            def cb(msg: Any) -> None:
                 if test is None or test(msg):
                     meter.arrived(clock.now().nanoseconds)
 
             node.create_subscription(cls, args.topic_name, cb, qos_profile_sensor_data)
-            while rclpy.ok():
-                rclpy.spin_once(node, timeout_sec=0.1)
+            while cli.ok():
+                cli.spin_once(0.1)
                 r = meter.report()
                 if r is not None:
                     print("average rate: {:.3f}\n\tmin: {:.3f}s max: {:.3f}s std dev: {:.5f}s window: {}".format(*r))

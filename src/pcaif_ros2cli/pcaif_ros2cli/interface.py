@@ -6,10 +6,12 @@ Python prefix, where the PyPI wheels of ROS 2 install their ``share/<package>`` 
 
 from __future__ import annotations
 
+import argparse
 import os
 import sys
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from pathlib import Path
+from typing import Any
 
 from rosidl_adapter.parser import (
     ACTION_REQUEST_RESPONSE_SEPARATOR,
@@ -17,7 +19,7 @@ from rosidl_adapter.parser import (
     parse_message_string,
 )
 
-from pcaif_ros2cli.direct import CliError
+from pcaif_ros2cli.direct import CliError, Verbs
 
 __all__ = ["add_verbs", "interface_path", "show_main"]
 
@@ -54,7 +56,7 @@ class _Line:
         if text not in (SERVICE_REQUEST_RESPONSE_SEPARATOR, ACTION_REQUEST_RESPONSE_SEPARATOR):
             self.spec = parse_message_string(pkg_name=pkg, msg_name=msg, message_string=text)
 
-    def _entry(self):
+    def _entry(self) -> Any:
         if self.spec is None:
             return None
         return (self.spec.fields or self.spec.constants or [None])[0]
@@ -100,7 +102,7 @@ def show(name: str, comments: bool, nested_comments: bool, level: int = 0) -> No
             show(nested, nested_comments, nested_comments, level + 1)
 
 
-def show_main(args, ros_args) -> int:
+def show_main(args: argparse.Namespace, ros_args: Sequence[str]) -> int:
     name = args.type
     if name == "-":
         if sys.stdin.isatty():
@@ -115,7 +117,7 @@ def show_main(args, ros_args) -> int:
     return 0
 
 
-def add_verbs(sub) -> None:
+def add_verbs(sub: Verbs) -> None:
     p = sub.add_parser("show", help="Output the interface definition", description="Output the interface definition")
     comments = p.add_mutually_exclusive_group()
     comments.add_argument("--all-comments", action="store_true",

@@ -24,6 +24,7 @@ import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import IO, Any
 
 import yaml
 
@@ -45,7 +46,7 @@ class LaunchNode:
     name: str
     namespace: str
     param_files: list[str] = field(default_factory=list)
-    params: dict = field(default_factory=dict)
+    params: dict[str, Any] = field(default_factory=dict)
 
 
 def _install() -> Path:
@@ -60,7 +61,7 @@ def _share(pkg: str) -> Path:
 
 
 def _substitute(text: str, args: dict[str, str]) -> str:
-    def sub(m: re.Match) -> str:
+    def sub(m: re.Match[str]) -> str:
         kind, _, value = m.group(1).partition(" ")
         if kind == "var":
             return args[value]
@@ -117,7 +118,7 @@ def _command(node: LaunchNode, tmp: Path) -> list[str]:
     return argv
 
 
-def _pump(stream, prefix: str) -> None:
+def _pump(stream: IO[bytes], prefix: str) -> None:
     for line in iter(stream.readline, b""):
         sys.stdout.write(f"{prefix} {line.decode(errors='replace')}")
         sys.stdout.flush()

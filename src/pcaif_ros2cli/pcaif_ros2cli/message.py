@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import array
 import importlib
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from functools import partial
 from typing import Any
 
@@ -19,7 +19,7 @@ from rosidl_parser.definition import AbstractNestedType, NamespacedType
 __all__ = ["parse_values", "set_message_fields"]
 
 
-def parse_values(text: str) -> dict:
+def parse_values(text: str) -> dict[str, Any]:
     """The YAML argument of ``ros2 topic pub`` as a mapping (ValueError with the reason if not)."""
 
     try:
@@ -36,11 +36,11 @@ def parse_values(text: str) -> dict:
     return values
 
 
-def _slot_types(msg) -> dict:
+def _slot_types(msg: Any) -> dict[str, Any]:
     return dict(zip(msg.get_fields_and_field_types().keys(), msg.SLOT_TYPES))
 
 
-def _element_class(rosidl_type):
+def _element_class(rosidl_type: object) -> Any:
     """The message class of the elements of a sequence / array of messages, else None."""
 
     if isinstance(rosidl_type, AbstractNestedType) and isinstance(rosidl_type.value_type, NamespacedType):
@@ -49,17 +49,17 @@ def _element_class(rosidl_type):
     return None
 
 
-def _qualified(cls) -> str:
+def _qualified(cls: type) -> str:
     return f"{cls.__module__}.{cls.__name__}"
 
 
-def set_message_fields(msg: Any, values: dict, expand_header_auto: bool = False,
-                       expand_time_now: bool = False) -> list[Callable]:
+def set_message_fields(msg: Any, values: Mapping[str, Any], expand_header_auto: bool = False,
+                       expand_time_now: bool = False) -> list[Callable[[Any], None]]:
     """Fill ``msg`` from ``values``; returns the setters of the time fields given as 'auto' / 'now'
     (call each with a builtin_interfaces Time)."""
-    stamps: list[Callable] = []
+    stamps: list[Callable[[Any], None]] = []
 
-    def fill(target, vals) -> None:
+    def fill(target: Any, vals: Any) -> None:
         if not hasattr(vals, "items"):
             raise TypeError(f"Value '{vals}' is expected to be a dictionary but is a {type(vals).__name__}")
         for name, value in vals.items():

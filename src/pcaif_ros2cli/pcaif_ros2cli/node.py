@@ -3,14 +3,17 @@ starting with '_', such as this CLI's own) only with ``-a`` / ``--include-hidden
 
 from __future__ import annotations
 
+import argparse
 import sys
+from collections.abc import Iterable, Sequence
 
 from rclpy.action import (
     get_action_client_names_and_types_by_node,
     get_action_server_names_and_types_by_node,
 )
+from rclpy.node import Node
 
-from pcaif_ros2cli.direct import CliError, DirectNode, add_direct_node_arguments
+from pcaif_ros2cli.direct import CliError, DirectNode, Verbs, add_direct_node_arguments
 
 __all__ = ["add_verbs", "node_names", "list_main", "info_main"]
 
@@ -21,13 +24,13 @@ def _hidden(name: str) -> bool:
     return any(part.startswith(HIDDEN_PREFIX) for part in name.split("/"))
 
 
-def node_names(node, include_hidden: bool = False) -> list[str]:
+def node_names(node: Node, include_hidden: bool = False) -> list[str]:
     """Fully qualified names of the nodes of the graph (duplicates kept)."""
     return [ns + ("" if ns.endswith("/") else "/") + name for name, ns in node.get_node_names_and_namespaces()
             if include_hidden or (name and not name.startswith(HIDDEN_PREFIX))]
 
 
-def list_main(args, ros_args) -> int:
+def list_main(args: argparse.Namespace, ros_args: Sequence[str]) -> int:
     with DirectNode(args, ros_args) as node:
         names = sorted(node_names(node, args.all))
     if args.count_nodes:
@@ -40,12 +43,12 @@ def list_main(args, ros_args) -> int:
     return 0
 
 
-def _section(title: str, names_and_types, include_hidden: bool) -> None:
+def _section(title: str, names_and_types: Iterable[tuple[str, list[str]]], include_hidden: bool) -> None:
     print(f"  {title}:")
     print(*[f"    {n}: {', '.join(t)}" for n, t in names_and_types if include_hidden or not _hidden(n)], sep="\n")
 
 
-def info_main(args, ros_args) -> int:
+def info_main(args: argparse.Namespace, ros_args: Sequence[str]) -> int:
     """The node's subscribers, publishers, service servers and clients, action servers and clients."""
 
     full = args.node_name if args.node_name.startswith("/") else "/" + args.node_name
@@ -70,7 +73,7 @@ def info_main(args, ros_args) -> int:
     return 0
 
 
-def add_verbs(sub) -> None:
+def add_verbs(sub: Verbs) -> None:
     p = sub.add_parser("list", help="Output a list of available nodes", description="Output a list of available nodes")
     p.add_argument("-a", "--all", action="store_true", help="Display all nodes even hidden ones")
     p.add_argument("-c", "--count-nodes", action="store_true", help="Only display the number of nodes discovered")

@@ -16,6 +16,7 @@ from typing import Any
 import yaml
 from rclpy.parameter import Parameter, parameter_value_to_python
 from rclpy.parameter_client import AsyncParameterClient
+from rclpy.task import Future
 
 from pcaif_ros.process import RosProcess
 from pcaif_ros2cli.direct import split_ros_args
@@ -106,7 +107,7 @@ def param_main(argv: Sequence[str] | None = None) -> int:
             print(f"ros2 param: node {a.node} not found (no parameter services within {a.timeout} s)", file=sys.stderr)
             return 2
 
-        def wait(future):
+        def wait(future: Future) -> Any:
             proc.spin(until=future.done, timeout=a.timeout)
             if not future.done():
                 raise TimeoutError(f"{a.node} did not answer within {a.timeout} s")

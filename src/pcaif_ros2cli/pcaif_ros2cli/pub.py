@@ -9,8 +9,8 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from collections.abc import Sequence
 
-import rclpy
 from rclpy.duration import Duration
 
 from pcaif_ros2cli.direct import (
@@ -58,7 +58,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     add_direct_node_arguments(p, daemon=False)
 
 
-def main(args, ros_args) -> int:
+def main(args: argparse.Namespace, ros_args: Sequence[str]) -> int:
     times = 1 if args.once else args.times
     wait_for = args.wait_matching_subscriptions
     if wait_for is None:
@@ -81,7 +81,8 @@ def main(args, ros_args) -> int:
         raise CliError(f"Failed to populate field: {exc}") from None
     qos = qos_profile_from_args(args)
 
-    with DirectNode(args, ros_args, node_name=args.node_name) as node:
+    cli = DirectNode(args, ros_args, node_name=args.node_name)
+    with cli as node:
         pub = node.create_publisher(cls, args.topic_name, qos)
         waited, ticks = 0.0, 0
         while pub.get_subscription_count() < wait_for:
@@ -110,7 +111,7 @@ def main(args, ros_args) -> int:
         if times != 1:
             timer = node.create_timer(1.0 / args.rate, publish)
             while times == 0 or count < times:
-                rclpy.spin_once(node)
+                cli.spin_once(0.1)
             node.destroy_timer(timer)
         # A reliable subscription that the publisher matched may not yet have matched the publisher
         # back (discovery is not symmetric): its first samples then arrive only by retransmission,

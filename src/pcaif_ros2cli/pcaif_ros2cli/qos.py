@@ -12,6 +12,7 @@ from rclpy.qos import (
     QoSHistoryPolicy,
     QoSLivelinessPolicy,
     QoSPresetProfiles,
+    QoSProfile,
     QoSReliabilityPolicy,
 )
 
@@ -35,10 +36,10 @@ def add_qos_arguments(parser: argparse.ArgumentParser, verb: str, default_profil
                         help=f"Quality of service liveliness lease duration setting to {verb} with")
 
 
-def qos_profile_from_args(args):
+def qos_profile_from_args(args: argparse.Namespace) -> QoSProfile:
     """The preset of ``--qos-profile`` (a copy) with the overrides applied, as ros2topic does."""
 
-    profile = copy.copy(QoSPresetProfiles.get_from_short_key(args.qos_profile))
+    profile: QoSProfile = copy.copy(QoSPresetProfiles.get_from_short_key(args.qos_profile))
     if args.qos_history:
         profile.history = QoSHistoryPolicy.get_from_short_key(args.qos_history)
     if args.qos_durability:

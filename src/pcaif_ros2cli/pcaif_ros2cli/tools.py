@@ -10,6 +10,7 @@ import os
 import sys
 import time
 from collections.abc import Sequence
+from typing import Any
 
 import yaml
 from rclpy.executors import ExternalShutdownException
@@ -43,7 +44,7 @@ def list_main(argv: Sequence[str] | None = None) -> int:
     a = p.parse_args(own)
     proc, node = _init(ros_args)
     try:
-        found = settled_graph(node, a.wait, settle=LIST_SETTLE_S, spin=lambda: proc.spin_once(0.05))
+        found = settled_graph(node, a.wait, lambda: proc.spin_once(0.05), settle=LIST_SETTLE_S)
         if a.count_topics:
             print(len(found))
         for name, types in ([] if a.count_topics else found):
@@ -53,10 +54,10 @@ def list_main(argv: Sequence[str] | None = None) -> int:
     return 0
 
 
-def to_yaml(msg) -> str:
+def to_yaml(msg: Any) -> str:
     """YAML of a message (what ``ros2 topic echo`` prints)."""
 
-    def conv(v):
+    def conv(v: Any) -> Any:
         if hasattr(v, "get_fields_and_field_types"):
             return {k: conv(getattr(v, k)) for k in v.get_fields_and_field_types()}
         if isinstance(v, (list, tuple)):
@@ -106,7 +107,7 @@ def echo_main(argv: Sequence[str] | None = None) -> int:
         qos = QoSProfile(depth=100)
         qos.reliability = ReliabilityPolicy.BEST_EFFORT if a.best_effort else ReliabilityPolicy.RELIABLE
 
-        def cb(msg):
+        def cb(msg: Any) -> None:
             nonlocal seen
             seen += 1
             sys.stdout.write(to_yaml(msg) + "---\n")

@@ -4,10 +4,13 @@ the project's first stand-ins (pcaif_ros2cli.tools)."""
 from __future__ import annotations
 
 import argparse
+from collections.abc import Sequence
+
+from rclpy.topic_endpoint_info import TopicEndpointInfo
 
 import pcaif_ros2cli.hz as hz
 import pcaif_ros2cli.pub as pub
-from pcaif_ros2cli.direct import CliError, DirectNode, add_direct_node_arguments
+from pcaif_ros2cli.direct import CliError, DirectNode, Verbs, add_direct_node_arguments
 
 __all__ = ["add_verbs", "info_main", "TOOLS"]
 
@@ -22,7 +25,7 @@ def _add_info_arguments(p: argparse.ArgumentParser) -> None:
     add_direct_node_arguments(p)
 
 
-def info_main(args, ros_args) -> int:
+def info_main(args: argparse.Namespace, ros_args: Sequence[str]) -> int:
     """Type, Publisher count, Subscription count; with -v every endpoint (rclpy's TopicEndpointInfo
     text: node, type, type hash, endpoint type, GID, QoS profile)."""
     cli = DirectNode(args, ros_args)
@@ -37,7 +40,7 @@ def info_main(args, ros_args) -> int:
             print(f"Subscription count: {node.count_subscribers(name)}")
             return 0
 
-        def endpoints():
+        def endpoints() -> tuple[list[TopicEndpointInfo], list[TopicEndpointInfo]] | None:
             """Publishers and subscriptions once every one is known with its node (an endpoint is
             discovered before the node that owns it is)."""
             pubs, subs = node.get_publishers_info_by_topic(name), node.get_subscriptions_info_by_topic(name)
@@ -53,7 +56,7 @@ def info_main(args, ros_args) -> int:
     return 0
 
 
-def add_verbs(sub) -> None:
+def add_verbs(sub: Verbs) -> None:
     """The topic verbs as sub-parsers of ``sub``, each with ``main(args, ros_args)`` as default."""
     for verb, help_, module in (("pub", "Publish a message to a topic", pub),
                                 ("hz", "Print the average publishing rate to screen", hz)):

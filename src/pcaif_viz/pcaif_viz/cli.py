@@ -8,12 +8,13 @@ import argparse
 import os
 import sys
 
+from pcaif_ros.argtypes import Registrar
 from pcaif_viz.defaults import DEFAULT_HOST, DEFAULT_PORT
 
 __all__ = ["register_commands", "add_arguments", "run"]
 
 
-def register_commands(register) -> None:
+def register_commands(register: Registrar) -> None:
     register("viz", "serve a running graph's topics to the Foxglove app (live view over WebSocket)", add_arguments, run)
 
 
@@ -24,7 +25,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help=f"address to bind ({DEFAULT_HOST}: this machine only; 0.0.0.0: every interface)")
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
     from pcaif_viz.bridge import (  # lazy: rclpy and foxglove; pcaif loads this for every command
         BridgeError,
         BridgeSettings,
