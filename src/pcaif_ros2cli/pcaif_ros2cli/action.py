@@ -20,7 +20,6 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
-import rclpy
 from action_msgs.msg import GoalStatus
 from rclpy.action import (
     ActionClient,
@@ -115,7 +114,8 @@ def send_goal_main(args: argparse.Namespace, ros_args: Sequence[str]) -> int:
         set_message_fields(goal, values)
     except Exception as exc:  # reported with its reason  # noqa: BLE001
         raise CliError(f"Failed to populate field: {exc}") from None
-    with DirectNode(args, ros_args, signals=False) as node:
+    cli = DirectNode(args, ros_args, signals=False)
+    with cli as node:
         client = ActionClient(node, action, args.action_name, feedback_sub_qos_profile=FEEDBACK_QOS)
         # the feedback through a reader of its own: rclpy's client drops what comes after the result
         shown: list[Any] = []
@@ -129,12 +129,12 @@ def send_goal_main(args: argparse.Namespace, ros_args: Sequence[str]) -> int:
         reader = GoalFeedback(node, action, args.action_name, FEEDBACK_QOS, lambda msg: show())
         print("Waiting for an action server to become available...")
         while not client.wait_for_server(timeout_sec=1.0) or reader.subscription.get_publisher_count() < 1:
-            rclpy.spin_once(node, timeout_sec=0.1)
+            cli.spin_once(0.1)
         print(f"Sending goal:\n{_indented(goal)}")
         goal_id = new_goal_id()
         reader.follow(goal_id)
         future = client.send_goal_async(goal, goal_uuid=goal_id)
-        rclpy.spin_until_future_complete(node, future)
+        cli.spin_until(future)
         handle = future.result()
         if not handle.accepted:
             print("Goal was rejected.")
@@ -144,14 +144,14 @@ def send_goal_main(args: argparse.Namespace, ros_args: Sequence[str]) -> int:
         show()
         result = handle.get_result_async()
         try:
-            rclpy.spin_until_future_complete(node, result)
+            cli.spin_until(result)
         except KeyboardInterrupt:
             print("Canceling goal...")
             cancel = handle.cancel_goal_async()
-            rclpy.spin_until_future_complete(node, cancel, timeout_sec=5.0)
+            cli.spin_until(cancel, timeout=5.0)
             deadline = time.monotonic() + 5.0
             while not result.done() and time.monotonic() < deadline:
-                rclpy.spin_once(node, timeout_sec=0.1)
+                cli.spin_once(0.1)
             if not result.done():
                 print("Goal did not end after the cancel request", file=sys.stderr)
                 return 1
@@ -161,7 +161,7 @@ def send_goal_main(args: argparse.Namespace, ros_args: Sequence[str]) -> int:
         if sent is not None:
             arrived = time.monotonic()
             while not reader.drained(sent, since=arrived):
-                rclpy.spin_once(node, timeout_sec=0.05)
+                cli.spin_once(0.05)
             if reader.missing(sent):
                 print(f"{reader.missing(sent)} of {sent} feedback messages did not arrive", file=sys.stderr)
         show()
