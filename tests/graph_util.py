@@ -4,6 +4,7 @@ listener on every per-step topic, and the in-process reference run of the same e
 from __future__ import annotations
 
 import os
+import time
 from contextlib import contextmanager
 from dataclasses import asdict
 from pathlib import Path
@@ -39,6 +40,7 @@ from pcaif_model.pcrnn_parameters import PCRNNConfig
 from pcaif_model.precision import PrecisionConfig, Weighting
 from pcaif_model.recognition import HypothesisUnit
 from pcaif_ros import topics
+from pcaif_ros.lifetime import PARENT_ENV
 from visual_pcrnn_node.parameters import VisualPCRNNParameters
 
 from ros_domains import (
@@ -57,6 +59,49 @@ def child_pids(pid: int) -> list[int]:
         if int(fields[1]) == pid:
             out.append(int(stat.parent.name))
     return out
+
+
+def run_processes(log_dir: Path | None = None, runner: int | None = None) -> list[int]:
+    """The processes running now that a ``pcaif graph run`` started: those whose command line or
+    environment names its ``--log-dir`` (the nodes read ``log_dir/params.yaml``, the recorder
+    ``log_dir/recorder_params.yaml``, and every one gets the DDS profile in ``log_dir``), or whose
+    environment names ``runner`` as the process they end with (``pcaif_ros.lifetime``). Found
+    from /proc, so orphans of a runner that exited or was killed are found too."""
+    where = os.fsencode(log_dir) if log_dir is not None else None
+    parent = f"{PARENT_ENV}={runner}".encode() if runner is not None else None
+
+    def ours(item: bytes) -> bool:
+        return item == parent or (where is not None and (item == where or where + b"/" in item))
+
+    out = []
+    for proc in Path("/proc").glob("[0-9]*"):
+        pid = int(proc.name)
+        if pid == os.getpid() or not running(pid):
+            continue
+        try:
+            seen = (proc / "cmdline").read_bytes().split(b"\0") + (proc / "environ").read_bytes().split(b"\0")
+        except OSError:  # gone meanwhile, or not ours
+            continue
+        if any(ours(item) for item in seen if item):
+            out.append(pid)
+    return out
+
+
+def assert_nothing_left(log_dir: Path | None = None, *outputs: Path, runner: int | None = None,
+                        started: bool = False) -> None:
+    """What a refused or killed ``pcaif graph run`` must leave: no process of the run still running
+    (:func:`run_processes`), none of ``outputs`` (its bag directory, its metrics file) written or
+    half-written, and, unless it ``started`` its nodes, no node log in ``log_dir`` (nothing was
+    started)."""
+    deadline = time.monotonic() + 20  # a process of a killed runner sees its parent gone and ends by itself
+    while (left := run_processes(log_dir, runner)) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not left, f"processes of the run are left running: {left}"
+    written = [str(p) for p in outputs if p.exists() or p.is_symlink()]
+    assert not written, f"the run left {written}"
+    if log_dir is not None and not started:
+        logs = sorted(p.name for p in log_dir.glob("*.log"))
+        assert not logs, f"the refused run started processes: {logs}"
 
 
 def running(pid: int) -> bool:

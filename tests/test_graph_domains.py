@@ -18,6 +18,7 @@ from pcaif_graph.namespace_guard import NAMESPACE_IN_USE
 
 from graph_util import (
     STEP_KEYS,
+    assert_nothing_left,
     domain_id,
     graph_signal,
     make_models,
@@ -66,7 +67,7 @@ def test_second_graph_in_a_namespace_refuses_and_one_beside_it_runs_as_alone(tmp
     assert second.returncode == NAMESPACE_IN_USE, err
     assert "already runs in the namespace /pcaif" in err and "--namespace" in err, err
     assert refused_after < 15, refused_after
-    assert not list((tmp_path / "second").glob("*.log")), "the refused run started nodes"
+    assert_nothing_left(tmp_path / "second")  # its metrics file records the refusal (below)
     assert first.poll() is None, "the first run ended before the second one was refused: make it longer"
     assert first.wait(timeout=120) == 0, "".join(lines)
     reader.join(5)

@@ -18,7 +18,7 @@ import pytest
 
 from pcaif_graph.namespace_guard import NAMESPACE_IN_USE
 
-from graph_util import child_pids, domain_id, running
+from graph_util import assert_nothing_left, child_pids, domain_id, running
 
 pytestmark = pytest.mark.graph
 
@@ -37,10 +37,6 @@ def _graph_run(tmp: Path, dom: int, *extra: str, timeout: float = 120) -> tuple[
     return p, time.monotonic() - t0
 
 
-def _nothing_started(tmp: Path) -> None:
-    assert not list((tmp / "logs").glob("*.log")), "the refused run started processes"
-    assert not child_pids(os.getpid()), "processes left running"
-
 
 def test_an_existing_bag_is_refused_before_anything_starts(tmp_path):
     bag = tmp_path / "bag"
@@ -51,8 +47,7 @@ def test_an_existing_bag_is_refused_before_anything_starts(tmp_path):
     assert f"--bag {bag}: exists already; the recorder never overwrites a bag" in p.stderr, p.stderr
     assert took < 20, took  # no node start-up (about 9 s before): refused while parsing
     assert [f.name for f in bag.iterdir()] == ["metadata.yaml"] and (bag / "metadata.yaml").read_text() == "kept: true\n"
-    assert not (tmp_path / "m.json").exists()
-    _nothing_started(tmp_path)
+    assert_nothing_left(tmp_path / "logs", tmp_path / "m.json")
 
 
 def test_a_foxglove_port_in_use_is_refused_before_anything_starts(tmp_path):
@@ -60,11 +55,12 @@ def test_a_foxglove_port_in_use_is_refused_before_anything_starts(tmp_path):
         held.bind(("127.0.0.1", 0))
         held.listen()
         port = held.getsockname()[1]
-        p, took = _graph_run(tmp_path, domain_id(), "--foxglove", str(port), "--quiet")
+        p, took = _graph_run(tmp_path, domain_id(), "--foxglove", str(port), "--quiet", "--bag", str(tmp_path / "bag"),
+                             "--metrics", str(tmp_path / "m.json"))
     assert p.returncode == 2, p.stderr
     assert f"--foxglove {port}: cannot serve on 127.0.0.1:{port}: Address already in use" in p.stderr, p.stderr
     assert took < 20, took
-    _nothing_started(tmp_path)
+    assert_nothing_left(tmp_path / "logs", tmp_path / "bag", tmp_path / "m.json")
 
 
 def _start_arm_by_hand(tmp: Path, dom: int) -> subprocess.Popen:
@@ -92,7 +88,7 @@ def test_every_run_beside_a_hand_started_node_is_refused_and_says_so_even_quiet(
             assert "refusing to start: a graph already runs in the namespace /pcaif" in p.stderr, p.stderr
             assert "node /pcaif/arm_sim" in p.stderr or "publisher(s) of /pcaif/episode/begin" in p.stderr, p.stderr
             assert "--namespace /OTHER" in p.stderr, p.stderr
-            assert not list((try_dir / "logs").glob("*.log")), f"try {i} started processes"
+            assert_nothing_left(try_dir / "logs")  # its metrics file records the refusal (exit_code 5)
         assert [pid for pid in child_pids(os.getpid()) if pid != arm.pid] == []
         assert arm.poll() is None, "the hand-started node stopped"
     finally:

@@ -21,7 +21,14 @@ from pcaif_ros.lifetime import PARENT_ENV, adopt, parent_gone
 from pcaif_ros.node_base import flush_publishers
 from pcaif_ros.qos import STEP_QOS
 
-from graph_util import child_pids, domain_id, make_models, running
+from graph_util import (
+    assert_nothing_left,
+    child_pids,
+    domain_id,
+    make_models,
+    run_processes,
+    running,
+)
 
 pytestmark = pytest.mark.graph
 
@@ -132,7 +139,7 @@ def test_a_killed_runner_takes_its_nodes_and_recorder_with_it(tmp_path):
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id()), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     runner = subprocess.Popen([sys.executable, "-m", "pcaif_apps.cli", "graph", "run", "--letters", "a", "--visual",
                                str(vp), "--motor", str(mp), "--steps", "100000", "--set", "arm_sim.rate=200",
-                               "--bag", str(bag), "--python", "--log-dir", str(logs)],
+                               "--bag", str(bag), "--metrics", str(tmp_path / "m.json"), "--python", "--log-dir", str(logs)],
                               env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     children: list[int] = []
     try:
@@ -142,12 +149,12 @@ def test_a_killed_runner_takes_its_nodes_and_recorder_with_it(tmp_path):
             time.sleep(0.1)
         children = child_pids(runner.pid)
         assert len(children) == 6, children  # four nodes, the episode server and the recorder
+        assert sorted(run_processes(logs, runner.pid)) == sorted([runner.pid, *children])  # what the check below sees
         runner.kill()
         runner.wait()
-        deadline = time.monotonic() + 20
-        while any(running(c) for c in children) and time.monotonic() < deadline:
-            time.sleep(0.1)
-        assert not [c for c in children if running(c)], "processes outlived the killed runner"
+        # the nodes, the server and the recorder end by themselves; no metrics file (the runner had
+        # no chance to write one), and the bag is finalised (below)
+        assert_nothing_left(logs, tmp_path / "m.json", runner=runner.pid, started=True)
     finally:
         for c in children:
             if running(c):

@@ -13,6 +13,8 @@ import pytest
 from pcaif_apps.cli import main
 from pcaif_ros import topics
 
+from graph_util import assert_nothing_left
+
 ROOT = Path(__file__).resolve().parents[1]
 STANDARD = ("std_msgs/", "geometry_msgs/", "sensor_msgs/", "visualization_msgs/")
 
@@ -211,20 +213,26 @@ def test_user_params_files_are_merged_per_node(tmp_path):
         merge_user_params(str(f), declared)
 
 
-def test_graph_run_names_letters_no_model_knows_before_starting_anything(capsys):
+def test_graph_run_names_letters_no_model_knows_before_starting_anything(capsys, tmp_path):
     """Letters outside the data set, or outside the motor model given, are refused with the letters
     named, before any node starts (exit 2)."""
-    assert main(["graph", "run", "--letters", "a,x", "--quiet"]) == 2
+    outputs = ["--log-dir", str(tmp_path / "logs"), "--bag", str(tmp_path / "bag"), "--metrics", str(tmp_path / "m.json")]
+    assert main(["graph", "run", "--letters", "a,x", "--quiet", *outputs]) == 2
     assert "letters x are not letters of the data set" in capsys.readouterr().err
-    assert main(["graph", "run", "--letters", "a,z", "--motor", str(ROOT / "models" / "motor_abc.npz"), "--quiet"]) == 2
+    assert_nothing_left(tmp_path / "logs", tmp_path / "bag", tmp_path / "m.json")
+    assert main(["graph", "run", "--letters", "a,z", "--motor", str(ROOT / "models" / "motor_abc.npz"), "--quiet",
+                 *outputs]) == 2
     assert "letters z are not among the motor model's abc" in capsys.readouterr().err
+    assert_nothing_left(tmp_path / "logs", tmp_path / "bag", tmp_path / "m.json")
 
 
 @pytest.mark.parametrize("value,why", [("nan", "the value must be a finite number"), (".inf", "the value must be a finite number"),
                                        ("-Infinity", "the value must be a finite number"), ("[", "not a YAML value")])
-def test_a_set_value_that_no_node_can_take_is_refused_before_anything_starts(value, why, capsys):
+def test_a_set_value_that_no_node_can_take_is_refused_before_anything_starts(value, why, capsys, tmp_path):
     t0 = time.monotonic()
-    assert main(["graph", "run", "--letters", "a", "--set", f"aif_controller.alpha_m={value}", "--quiet"]) == 2
+    outputs = ["--log-dir", str(tmp_path / "logs"), "--bag", str(tmp_path / "bag"), "--metrics", str(tmp_path / "m.json")]
+    assert main(["graph", "run", "--letters", "a", "--set", f"aif_controller.alpha_m={value}", "--quiet", *outputs]) == 2
     err = capsys.readouterr().err
     assert f"--set aif_controller.alpha_m={value}: {why}" in err, err
     assert time.monotonic() - t0 < 5  # refused while parsing: no node was started and waited for
+    assert_nothing_left(tmp_path / "logs", tmp_path / "bag", tmp_path / "m.json")

@@ -22,6 +22,8 @@ from pcaif_graph.processes import NODES
 from pcaif_model.parameters import check_value, like, parameter, spec_of, specs
 from pcaif_model.training_config import MotorTrainingConfig, VisualTrainingConfig
 
+from graph_util import assert_nothing_left
+
 pytestmark = pytest.mark.unit
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -154,12 +156,14 @@ def test_graph_run_steps_help_names_the_nodes_default():
     (["--set", "aif_controller.weighting=both"], "aif_controller.weighting: must be one of fixed, precision"),
     (["--set", "motor_pcrnn.learn=true"], "motor_pcrnn.learn is renamed: learning is spelled mode:=learn"),
 ])
-def test_graph_run_refuses_a_bad_set_before_anything_starts(args, message, capsys):
+def test_graph_run_refuses_a_bad_set_before_anything_starts(args, message, capsys, tmp_path):
     t0 = time.monotonic()
-    assert main(["graph", "run", "--letters", "a", *args, "--quiet"]) == 2
+    outputs = ["--log-dir", str(tmp_path / "logs"), "--bag", str(tmp_path / "bag"), "--metrics", str(tmp_path / "m.json")]
+    assert main(["graph", "run", "--letters", "a", *args, "--quiet", *outputs]) == 2
     err = capsys.readouterr().err
     assert message in err, err
     assert time.monotonic() - t0 < 5
+    assert_nothing_left(tmp_path / "logs", tmp_path / "bag", tmp_path / "m.json")
 
 
 @pytest.mark.parametrize("text,message", [
@@ -174,9 +178,11 @@ def test_graph_run_refuses_a_bad_set_before_anything_starts(args, message, capsy
 def test_graph_run_refuses_a_bad_params_file_before_anything_starts(text, message, tmp_path, capsys):
     f = tmp_path / "p.yaml"
     f.write_text(text)
-    assert main(["graph", "run", "--letters", "a", "--params", str(f), "--quiet"]) == 2
+    outputs = ["--log-dir", str(tmp_path / "logs"), "--bag", str(tmp_path / "bag"), "--metrics", str(tmp_path / "m.json")]
+    assert main(["graph", "run", "--letters", "a", "--params", str(f), "--quiet", *outputs]) == 2
     err = capsys.readouterr().err
     assert message in err, err
+    assert_nothing_left(tmp_path / "logs", tmp_path / "bag", tmp_path / "m.json")
 
 
 def test_a_params_file_value_for_all_nodes_reaches_those_that_declare_it(tmp_path):
