@@ -5,11 +5,17 @@ from __future__ import annotations
 
 import resource
 import signal
+import sys
 import time
 
 import numpy as np
 import pytest
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 
+from pcaif_bag.typesupport import msg_class
+from pcaif_ros.process import RosProcess
+
+from bag_publisher import topic_name, topic_type
 from bag_support import (
     PUBLISHER,
     PY,
@@ -31,8 +37,29 @@ def _end_processes():
     cleanup()
 
 
+def _listen_until(env: dict, names: list[str], count: int, procs: list, timeout: float = 60.0) -> None:
+    """Subscribe to ``names`` (the bag publisher's topics) in ``env``'s domain and return once each
+    has delivered ``count`` messages (the publisher waits for this listener and the recorder)."""
+    seen = dict.fromkeys(names, 0)
+
+    def counter(name: str):
+        def cb(_msg) -> None:
+            seen[name] += 1
+        return cb
+
+    with RosProcess(domain_id=int(env["ROS_DOMAIN_ID"]), signals=False, watch_parent=False) as proc:
+        node = proc.node("bag_test_listener")
+        qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+        for j, name in enumerate(names):
+            node.create_subscription(msg_class(topic_type(j)), name, counter(name), qos)
+        deadline = time.monotonic() + timeout
+        while min(seen.values()) < count:
+            assert all(p.poll() is None for p in procs), "the recorder or the publisher ended"
+            assert time.monotonic() < deadline, f"messages seen: {seen}"
+            proc.spin_once(0.05)
+
+
 def _expected(j: int, i: int):
-    import sys
 
     sys.path.insert(0, str(ROOT / "tests"))
     from bag_publisher import make_message
@@ -124,9 +151,10 @@ def test_signal_mid_stream_leaves_a_complete_valid_bag(tmp_path, sig):
     env = ros_env()
     bag = tmp_path / "cut"
     rec = start_recorder(env, bag, "regex:=^/bagtest/")
-    pub = spawn([PY, PUBLISHER, "--topics", "3", "--count", "100000", "--rate", "1000"], env)
+    # the publisher starts once the recorder and this test's listener both subscribe to its 3 topics
+    pub = spawn([PY, PUBLISHER, "--topics", "3", "--count", "100000", "--rate", "1000", "--wait-subscribers", "2"], env)
     try:
-        time.sleep(3.5)  # start-up and discovery (about 2 s), then publishing at 3 × 1 kHz
+        _listen_until(env, [topic_name(j) for j in range(3)], 300, [rec, pub])  # mid-stream: 300 of 100000 each
         code, _, err = stop(rec, sig)
     finally:
         pub.kill()

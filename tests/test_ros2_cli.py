@@ -9,6 +9,7 @@ import os
 import re
 import signal
 import subprocess
+import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager, suppress
@@ -390,6 +391,8 @@ def test_action_verbs_write_a_letter_through_the_episode_server(graph):
         assert info.returncode == 0 and info.stdout.splitlines() == [
             f"Action: {NS}/write", "Action clients: 0", "Action servers: 1", f"    {NS}/episode_server"], info.stdout
         with background(env, "topic", "echo", f"{NS}/episode/status", "std_msgs/msg/String") as status:
+            echoed: list[str] = []  # what the listener printed, line by line
+            threading.Thread(target=lambda: echoed.extend(status.stdout), daemon=True).start()
             poll("the status listener", lambda: observer.subscribers(f"{NS}/episode/status") >= 2)
             goal = ros2(env, "action", "send_goal", f"{NS}/write", "pcaif_interfaces/action/WriteLetter",
                         "{letter: b, steps: 12}", "--feedback", timeout=120)
@@ -401,9 +404,14 @@ def test_action_verbs_write_a_letter_through_the_episode_server(graph):
             result = yaml.safe_load(out.split("Result:\n")[1].split("\n\n")[0])
             assert result["steps"] == 12 == result["feedback_sent"] and result["aborted_reason"] == ""
             assert result["recognized"] in "abc"
-            time.sleep(1.0)  # the controller's summary on its way to the listener
-        summaries = [e for e in _status_summaries(status.stdout.read()) if e.get("episode") == result["episode"]]
-        assert summaries and summaries[-1]["tracking_error"] == result["tracking_error"], summaries
+
+            def goal_summaries() -> list[dict]:  # the controller's summaries of the goal's episode echoed so far
+                text = "".join(echoed)
+                whole = text[: text.rfind("---\n") + 4] if "---\n" in text else ""  # complete messages only
+                return [e for e in _status_summaries(whole) if e.get("episode") == result["episode"]]
+
+            summaries = poll("the controller's summary of the goal's episode on episode/status", goal_summaries)
+        assert summaries[-1]["tracking_error"] == result["tracking_error"], summaries
 
         # a Ctrl-C cancels the running goal: the arm aborts the episode, the goal ends CANCELED
         with background(env, "action", "send_goal", f"{NS}/write", "pcaif_interfaces/action/WriteLetter",

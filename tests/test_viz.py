@@ -25,7 +25,9 @@ import websockets
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from pcaif_graph.liveview import start_bridge
+from pcaif_interfaces.action import WriteLetter
 from pcaif_ros import topics
+from pcaif_ros.qos import FEEDBACK_QOS
 
 from graph_util import STEP_KEYS, domain_id, make_models, running_graph
 
@@ -142,6 +144,14 @@ def _values(msg, type_: str) -> np.ndarray:
     return np.asarray(msg.position, dtype=np.float64)
 
 
+PROBE_GOAL = bytes([0xFF] * 16)  # the goal id of the probes of the feedback channel: no goal's
+
+
+def _goal_id(cdr: bytes) -> bytes:
+    """The goal id of a serialized action feedback message (its first field, after the CDR header)."""
+    return cdr[4:20]
+
+
 def _wait(cond, timeout: float, what: str) -> None:
     deadline = time.monotonic() + timeout
     while not cond():
@@ -161,8 +171,9 @@ def test_foxglove_client_sees_every_graph_topic_as_the_graph_published_it(tmp_pa
         assert _listening_addresses(port) == {"127.0.0.1"}  # this machine only, unless asked
         fox = FoxgloveClient(url, set(names.values()))
         _wait(fox.subscribed.is_set, 15, f"not every topic advertised: {fox.error!r} {fox.channels}")
-        time.sleep(0.5)  # the server takes the subscription in
-        # a topic outside the table, published under the namespace: discovered and served too
+        # a topic outside the table, published under the namespace: discovered and served too. Its
+        # first message reaching the client also says that the server has taken in the client's
+        # subscription to the table's topics (one connection's requests are handled in order)
         from std_msgs.msg import String
 
         from pcaif_ros.qos import EVENT_QOS
@@ -425,7 +436,19 @@ def test_the_live_view_serves_the_write_actions_feedback_with_its_schema(tmp_pat
         url = start_bridge(procs, client, topics.DEFAULT_NAMESPACE, _free_port(), prefer_install=False)
         fox = FoxgloveClient(url, {name})
         _wait(fox.subscribed.is_set, 15, f"the feedback topic was not advertised: {fox.error!r} {fox.channels}")
-        time.sleep(0.5)  # the server takes the subscription in
+        # the server has taken in the subscription once a probe (a goal id of no goal) reaches the client
+        probe = WriteLetter.Impl.FeedbackMessage()
+        probe.goal_id.uuid = list(PROBE_GOAL)
+        prober = client.node.create_publisher(WriteLetter.Impl.FeedbackMessage, name, FEEDBACK_QOS)
+        deadline = time.monotonic() + 20
+        while not fox.count(name):
+            assert time.monotonic() < deadline, "a feedback message published beside the server was not served"
+            prober.publish(probe)
+            client.spin_for(0.2)
+        client.node.destroy_publisher(prober)
+
+        def probes() -> int:
+            return sum(_goal_id(p) == PROBE_GOAL for p in fox.messages[name])
         client.writer = LetterWriter(client)
         client.writer.wait_ready(procs, 30.0)
         client.steps = STEPS
@@ -434,13 +457,13 @@ def test_the_live_view_serves_the_write_actions_feedback_with_its_schema(tmp_pat
         # the result comes after every feedback the server sent: each step's, exactly once, in order
         assert r.result.feedback_sent == STEPS and client.writer.missing == 0
         assert [f.step for f in client.writer.feedback] == list(range(STEPS))
-        _wait(lambda: fox.count(name) >= STEPS, 15, f"{fox.count(name)} of {STEPS} feedback messages")
+        _wait(lambda: fox.count(name) - probes() >= STEPS, 15, f"{fox.count(name) - probes()} of {STEPS} feedback messages")
         fox.close()
     channel = next(c for c in fox.channels.values() if c["topic"] == name)
     assert (channel["encoding"], channel["schemaEncoding"], channel["schemaName"]) == ("cdr", "ros2msg", type_)
     store = get_typestore(Stores.EMPTY)
     store.register(get_types_from_msg(channel["schema"], type_))  # the advertised schema, nothing else
-    got = [store.deserialize_cdr(p, type_).feedback for p in fox.messages[name]]
+    got = [store.deserialize_cdr(p, type_).feedback for p in fox.messages[name] if _goal_id(p) != PROBE_GOAL]
     assert [f.step for f in got] == list(range(STEPS))
     assert [(f.step, f.sensory_error, f.recognized, f.recognized_prob) for f in got] == [
         (f.step, f.sensory_error, f.recognized, f.recognized_prob) for f in client.writer.feedback]
