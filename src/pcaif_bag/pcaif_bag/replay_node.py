@@ -8,6 +8,7 @@ import time
 
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
+from pcaif_bag.bag_qos import qos_from_rosbags
 from pcaif_bag.bagio import Bag, BagMessage
 from pcaif_bag.errors import BagError
 from pcaif_bag.play_options import PlayOptions
@@ -17,7 +18,7 @@ from pcaif_bag.play_wait import (
     expected_readers,
     wait_for_readers,
 )
-from pcaif_bag.typesupport import msg_class, qos_from_rosbags
+from pcaif_bag.typesupport import msg_class
 from pcaif_ros.process import RosProcess
 from pcaif_ros.topics import BY_KEY, resolve
 

@@ -14,9 +14,10 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.subscription import Subscription
 from rclpy.topic_endpoint_info import TopicEndpointInfo
 
+from pcaif_bag.bag_qos import qos_to_rosbags
 from pcaif_bag.bag_sink import BagSink
 from pcaif_bag.errors import RecorderError, UnknownTypeError
-from pcaif_bag.typesupport import has_header, header_stamp_ns, msg_class, qos_to_rosbags
+from pcaif_bag.typesupport import has_header, header_stamp_ns, msg_class
 
 __all__ = ["Recorder", "DEFAULT_EXCLUDE"]
 
