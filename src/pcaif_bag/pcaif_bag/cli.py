@@ -22,7 +22,7 @@ import sys
 
 from pcaif_bag.errors import BagError
 from pcaif_bag.play_options import add_arguments as add_play_arguments
-from pcaif_ros.argtypes import letters_argument
+from pcaif_ros.argtypes import Registrar, letters_argument
 
 __all__ = ["register_commands", "add_arguments", "run"]
 
@@ -74,7 +74,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     q.add_argument("--storage", choices=("mcap", "sqlite3"), default="mcap")
 
 
-def _run(args) -> int:
+def _run(args: argparse.Namespace) -> int:
     cmd = args.bag_command
     if cmd == "record":
         from pcaif_bag.recorder import (
@@ -104,7 +104,7 @@ def _run(args) -> int:
         print(json.dumps(info, indent=2) if args.json else format_info(info))
         return 0
     if cmd == "plot":
-        from pcaif_bag.inspection import (
+        from pcaif_bag.bag_plot import (
             plot_bag,  # lazy: every pcaif command loads this module; rclpy/rosbags only when used
         )
 
@@ -118,7 +118,7 @@ def _run(args) -> int:
         print(plot_recognition(args.bag, args.out, args.namespace))
         return 0
     if cmd == "export":
-        from pcaif_bag.inspection import (
+        from pcaif_bag.export import (
             export_bag,  # lazy: every pcaif command loads this module; rclpy/rosbags only when used
         )
 
@@ -145,7 +145,7 @@ def _run(args) -> int:
     raise BagError(f"unknown bag command {cmd!r}")
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
     """Errors become one line on stderr and exit code 2, never a bare traceback."""
     try:
         return _run(args)
@@ -166,5 +166,5 @@ def run(args) -> int:
         return 2
 
 
-def register_commands(register) -> None:
+def register_commands(register: Registrar) -> None:
     register("bag", "record, replay, inspect and export rosbag2 bags of the graph", add_arguments, run)

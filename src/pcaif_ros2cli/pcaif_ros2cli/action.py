@@ -4,17 +4,22 @@
     ros2 action send_goal /pcaif/write pcaif_interfaces/action/WriteLetter "{letter: a}" --feedback
 
 ``send_goal`` prints the goal, its id, each feedback (``--feedback``), the result and the final
-status; Ctrl-C cancels the goal. Unlike ros2action (which exits 0 whatever the status), it exits 1
+status; Ctrl-C cancels the goal. It reads the feedback with a subscription of its own
+(:mod:`pcaif_ros.goal_feedback`): rclpy's client forgets a goal's feedback once its result has
+come, and a result with ``feedback_sent`` (WriteLetter's) is printed after that many feedback
+messages, so every step's feedback is printed, once, before the result. Unlike ros2action (which exits 0 whatever the status), it exits 1
 when the goal did not succeed (aborted, cancelled, rejected): the result's ``aborted_reason`` says
 why."""
 
 from __future__ import annotations
 
+import argparse
 import importlib
 import sys
 import time
+from collections.abc import Sequence
+from typing import Any
 
-import rclpy
 from action_msgs.msg import GoalStatus
 from rclpy.action import (
     ActionClient,
@@ -24,7 +29,8 @@ from rclpy.action import (
 )
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-from pcaif_ros2cli.direct import CliError, DirectNode, add_direct_node_arguments
+from pcaif_ros.goal_feedback import GoalFeedback, new_goal_id
+from pcaif_ros2cli.direct import CliError, DirectNode, Verbs, add_direct_node_arguments
 from pcaif_ros2cli.message import parse_values, set_message_fields
 from pcaif_ros2cli.tools import to_yaml
 
@@ -35,7 +41,7 @@ STATUS = {GoalStatus.STATUS_SUCCEEDED: "SUCCEEDED", GoalStatus.STATUS_CANCELED: 
 FEEDBACK_QOS = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE)  # every step's feedback
 
 
-def get_action(identifier: str):
+def get_action(identifier: str) -> Any:
     """The action class of 'pkg/action/Name' (ValueError naming the problem)."""
     parts = identifier.split("/")
     if len(parts) == 2:
@@ -49,11 +55,11 @@ def get_action(identifier: str):
                          "(scripts/build_ws.sh builds pcaif_interfaces)") from None
 
 
-def _indented(msg) -> str:
+def _indented(msg: Any) -> str:
     return "".join(f"    {line}\n" for line in to_yaml(msg).splitlines())
 
 
-def list_main(args, ros_args) -> int:
+def list_main(args: argparse.Namespace, ros_args: Sequence[str]) -> int:
     cli = DirectNode(args, ros_args)
     with cli as node:
         actions = sorted(get_action_names_and_types(node))
@@ -65,7 +71,7 @@ def list_main(args, ros_args) -> int:
     return 0
 
 
-def info_main(args, ros_args) -> int:
+def info_main(args: argparse.Namespace, ros_args: Sequence[str]) -> int:
     """The action's clients and servers (their nodes), as ``ros2 action info``."""
     cli = DirectNode(args, ros_args)
     with cli as node:
@@ -74,9 +80,10 @@ def info_main(args, ros_args) -> int:
         if types is None:
             raise CliError(f"Unable to find action '{name}'")
 
-        def endpoints():
+        def endpoints() -> tuple[list[str], list[str]] | None:
             """(servers, clients) of the action by node, once at least one is known with its node."""
-            servers, clients = [], []
+            servers: list[str] = []
+            clients: list[str] = []
             for n, ns in node.get_node_names_and_namespaces():
                 full = ns.rstrip("/") + "/" + n
                 if any(a == name for a, _ in get_action_server_names_and_types_by_node(node, n, ns)):
@@ -96,7 +103,7 @@ def info_main(args, ros_args) -> int:
     return 0
 
 
-def send_goal_main(args, ros_args) -> int:
+def send_goal_main(args: argparse.Namespace, ros_args: Sequence[str]) -> int:
     try:
         action = get_action(args.action_type)
         values = parse_values(args.goal)
@@ -107,43 +114,64 @@ def send_goal_main(args, ros_args) -> int:
         set_message_fields(goal, values)
     except Exception as exc:  # reported with its reason  # noqa: BLE001
         raise CliError(f"Failed to populate field: {exc}") from None
-    with DirectNode(args, ros_args, signals=False) as node:
+    cli = DirectNode(args, ros_args, signals=False)
+    with cli as node:
         client = ActionClient(node, action, args.action_name, feedback_sub_qos_profile=FEEDBACK_QOS)
+        # the feedback through a reader of its own: rclpy's client drops what comes after the result
+        shown: list[Any] = []
+        accepted = [False]
+
+        def show() -> None:  # each feedback once, after the goal's acceptance is printed
+            for msg in reader.received[len(shown):] if accepted[0] and args.feedback else ():
+                print(f"Feedback:\n{_indented(msg)}")
+                shown.append(msg)
+
+        reader = GoalFeedback(node, action, args.action_name, FEEDBACK_QOS, lambda msg: show())
         print("Waiting for an action server to become available...")
-        while not client.wait_for_server(timeout_sec=1.0):
-            pass
+        while not client.wait_for_server(timeout_sec=1.0) or reader.subscription.get_publisher_count() < 1:
+            cli.spin_once(0.1)
         print(f"Sending goal:\n{_indented(goal)}")
-
-        def feedback(msg) -> None:
-            print(f"Feedback:\n{_indented(msg.feedback)}")
-
-        future = client.send_goal_async(goal, feedback_callback=feedback if args.feedback else None)
-        rclpy.spin_until_future_complete(node, future)
+        goal_id = new_goal_id()
+        reader.follow(goal_id)
+        future = client.send_goal_async(goal, goal_uuid=goal_id)
+        cli.spin_until(future)
         handle = future.result()
         if not handle.accepted:
             print("Goal was rejected.")
             return 1
         print(f"Goal accepted with ID: {bytes(handle.goal_id.uuid).hex()}\n")
+        accepted[0] = True
+        show()
         result = handle.get_result_async()
         try:
-            rclpy.spin_until_future_complete(node, result)
+            cli.spin_until(result)
         except KeyboardInterrupt:
             print("Canceling goal...")
             cancel = handle.cancel_goal_async()
-            rclpy.spin_until_future_complete(node, cancel, timeout_sec=5.0)
+            cli.spin_until(cancel, timeout=5.0)
             deadline = time.monotonic() + 5.0
             while not result.done() and time.monotonic() < deadline:
-                rclpy.spin_once(node, timeout_sec=0.1)
+                cli.spin_once(0.1)
             if not result.done():
                 print("Goal did not end after the cancel request", file=sys.stderr)
                 return 1
-        status = result.result().status
-        print(f"Result:\n{_indented(result.result().result)}")
+        response = result.result()
+        # a result that says how many feedback messages its server sent comes after all of them
+        sent = getattr(response.result, "feedback_sent", None)
+        if sent is not None:
+            arrived = time.monotonic()
+            while not reader.drained(sent, since=arrived):
+                cli.spin_once(0.05)
+            if reader.missing(sent):
+                print(f"{reader.missing(sent)} of {sent} feedback messages did not arrive", file=sys.stderr)
+        show()
+        status = response.status
+        print(f"Result:\n{_indented(response.result)}")
         print(f"Goal finished with status: {STATUS.get(status, status)}")
         return 0 if status == GoalStatus.STATUS_SUCCEEDED else 1
 
 
-def add_verbs(sub) -> None:
+def add_verbs(sub: Verbs) -> None:
     p = sub.add_parser("list", help="Output a list of action names", description="Output a list of action names")
     p.add_argument("-t", "--show-types", action="store_true", help="Additionally show the action type")
     p.add_argument("-c", "--count-actions", action="store_true", help="Only display the number of actions discovered")
