@@ -8,6 +8,7 @@ from __future__ import annotations
 import json
 import subprocess
 import time
+from collections import Counter
 
 import numpy as np
 import pytest
@@ -130,6 +131,9 @@ def test_replayed_visual_stream_drives_the_motor_side_to_1e_9(graph_bag, tmp_pat
     from pcaif_graph.client import GraphClient
     from pcaif_graph.processes import GraphProcesses
     from pcaif_ros import topics
+    from pcaif_ros.status import StatusEvent
+
+    ENDS = (StatusEvent.DONE, StatusEvent.SUMMARY)
 
     doc = yaml.safe_load(graph_bag["params"].read_text())
     params = {k.rsplit("/", 1)[-1]: v["ros__parameters"] for k, v in doc.items()}  # the run's own parameters
@@ -165,7 +169,14 @@ def test_replayed_visual_stream_drives_the_motor_side_to_1e_9(graph_bag, tmp_pat
         assert r.returncode == 0, r.stdout + r.stderr
         published = json.loads(r.stdout)["published"]
         assert published == {"/pcaif/episode/start": 3, "/pcaif/visual/prediction": graph_bag["metrics"]["steps"]}
-        client.spin_for(0.5)
+        # each node reports an episode's end after its last step's messages (the controller: its summary): the recorder is stopped when
+        # all three have reported the three (it drains what has reached it on SIGINT)
+        deadline = time.monotonic() + 60
+        while (done := Counter(e.node for e in client.events if e["event"] in ENDS)) \
+                != dict.fromkeys(side, 3):
+            assert time.monotonic() < deadline, f"episodes done: {dict(done)}"
+            client.spin_for(0.05)
+        client.spin_for(0.2)
         code, _, err = stop(rec)
         rec = None
         assert code == 0, err
