@@ -36,6 +36,7 @@ from pcaif_model.models import ModelFileError
 from pcaif_model.recognition import InferMethod
 from pcaif_model.training_config import MotorTrainingConfig, VisualTrainingConfig
 from pcaif_ros.argtypes import finite_float, letters_argument
+from pcaif_ros.lifetime import enable_faulthandler
 
 DESCRIPTION = ("The ``pcaif`` command: training, inference and figures (the graph and bag commands live in the\n"
                "ROS packages and are added here when those are installed).")
@@ -141,6 +142,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    enable_faulthandler()
     _load_extensions()
     args = build_parser().parse_args(argv)
     # Ctrl-C interrupts every command, whatever this process inherited: a command started in the

@@ -2,10 +2,14 @@
 cannot stop them: the runner names itself in ``$PCAIF_PARENT_PID``, and a node, the recorder or
 the live-view bridge whose parent is no longer that process shuts down as on SIGTERM (the recorder
 finalising its bag). A node started any other way (``ros2 run``, a launch file) has no such
-variable and lives as long as it is told to."""
+variable and lives as long as it is told to. And a process that crashes in native code says where
+(:func:`enable_faulthandler`)."""
 
 from __future__ import annotations
 
+import contextlib
+import faulthandler
+import io
 import os
 from collections.abc import Callable, MutableMapping
 
@@ -29,3 +33,11 @@ def parent_gone() -> Callable[[], bool]:
         return lambda: False
     expected = int(value)
     return lambda: os.getppid() != expected
+
+
+def enable_faulthandler() -> None:
+    """A crash in native code (rcl, DDS, numpy) prints the Python stack of every thread to stderr (a
+    node's log) instead of ending the process with a bare signal; once per process."""
+    if not faulthandler.is_enabled():
+        with contextlib.suppress(AttributeError, ValueError, io.UnsupportedOperation):  # stderr without a file
+            faulthandler.enable()

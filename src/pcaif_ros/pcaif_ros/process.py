@@ -43,7 +43,7 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
 from pcaif_ros.executor import make_executor
-from pcaif_ros.lifetime import parent_gone
+from pcaif_ros.lifetime import enable_faulthandler, parent_gone
 
 __all__ = ["RosProcess", "RosArgumentsError", "flush_publishers", "FLUSH_TIMEOUT", "STOP_SIGNAL", "STOP_PARENT", "STOP_SHUTDOWN",
            "STOP_DONE", "STOP_TIMEOUT"]
@@ -88,6 +88,7 @@ class RosProcess:
                  executor: bool | Callable[[Context], Executor] = True,
                  context: Context | None = None) -> None:
         self.context = Context() if context is None else context
+        enable_faulthandler()
         try:
             rclpy.init(args=None if args is None else list(args), context=self.context, domain_id=domain_id,
                        signal_handler_options=SignalHandlerOptions.ALL if signals == "rclpy" else SignalHandlerOptions.NO)
