@@ -13,9 +13,11 @@ cd "$ROOT"
 # and OpenBLAS threads that spin waiting for a busy core slow every process down several times
 export OPENBLAS_NUM_THREADS="${OPENBLAS_NUM_THREADS:-1}"
 # the tests run on one worker per core (pytest-xdist; each worker leases ROS domains of its own,
-# tests/ros_domains.py; the graph tests are one group, run one at a time on one worker) unless the
-# arguments choose (-n N, -n 0 for one process, or -p no:xdist)
-workers=(-n "${PCAIF_TEST_WORKERS:-auto}" --dist loadgroup)
+# tests/ros_domains.py), a test file at a time on a worker (--dist loadfile: a file's module-scoped
+# fixtures, a graph or trained models, are made once), unless the arguments choose (-n N, -n 0 for
+# one process, or -p no:xdist). A graph test mostly waits on discovery and its paced steps, so two
+# run side by side.
+workers=(-n "${PCAIF_TEST_WORKERS:-auto}" --dist loadfile)
 for a in "$@"; do
   case "$a" in -n|-n*|--numprocesses*|no:xdist) workers=() ;; esac
 done

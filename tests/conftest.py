@@ -80,15 +80,11 @@ def shipped_motor():
 DATA_FIXTURE = "data_path"
 
 
-@pytest.hookimpl(tryfirst=True)  # before pytest-xdist reads the groups
+@pytest.hookimpl(tryfirst=True)  # the tiers' markers, before -m selects by them
 def pytest_collection_modifyitems(config, items):
     for item in items:
         graph = item.get_closest_marker("graph") is not None
         data = DATA_FIXTURE in getattr(item, "fixturenames", ())
-        if graph:
-            # one graph at a time (a graph is five processes on this 2-core machine), beside the
-            # other worker's numpy tests: `--dist loadgroup` runs a group on one worker
-            item.add_marker(pytest.mark.xdist_group("graph"))
         if data:
             item.add_marker(pytest.mark.data)
         if not graph and not data:
