@@ -22,7 +22,7 @@ from pcaif_graph.processes import NODES, GraphError, GraphProcesses, NodeDied
 from pcaif_graph.step_signals import StepSignals
 from pcaif_ros import topics
 from pcaif_ros.episodes import StartRequest
-from pcaif_ros.process import RosProcess
+from pcaif_ros.process import STOP_SIGNAL, RosProcess
 from pcaif_ros.qos import EVENT_QOS
 from pcaif_ros.status import StatusError, StatusEvent, StatusMessage
 
@@ -41,8 +41,10 @@ class GraphClient:
                  name: str = "pcaif_graph_runner", domain_id: int | None = None, run_id: str = "") -> None:
         # a context of its own: its ROS domain is the one asked for, whatever else this process
         # has initialised (a leftover default context would silently put the runner elsewhere)
-        # (pcaif_ros.process); Ctrl-C is the runner's KeyboardInterrupt, through rclpy's handler
-        self.process = RosProcess(domain_id=domain_id, signals="rclpy", watch_parent=False)
+        # (pcaif_ros.process). SIGINT and SIGTERM are only noted by the process's handler and raised as
+        # KeyboardInterrupt by spin_once, between rclpy calls: raised inside one (rclpy's handler chains
+        # to Python's), it broke a message's conversion or crashed the runner while it stopped
+        self.process = RosProcess(domain_id=domain_id, signals=True, watch_parent=False)
         self.context = self.process.context
         self.node = self.process.add(Node(name, namespace="/" + namespace.strip("/"), context=self.context))
         assert self.process.executor is not None
@@ -93,13 +95,24 @@ class GraphClient:
         self.pub_start.publish(String(data=StartRequest(letter, index, self.run_id).to_text()))
 
     # -- helpers -------------------------------------------------------------------------------
+    def spin_once(self, timeout: float) -> None:
+        """One turn of the executor; a SIGINT or SIGTERM received before or during it is raised here
+        as KeyboardInterrupt (the runner's interrupt), never inside an rclpy call."""
+        self._interrupt_if_signalled()
+        self.executor.spin_once(timeout_sec=timeout)
+        self._interrupt_if_signalled()
+
+    def _interrupt_if_signalled(self) -> None:
+        if self.process.stopping == STOP_SIGNAL:
+            raise KeyboardInterrupt
+
     def spin_for(self, seconds: float) -> None:
         end = time.monotonic() + seconds
         while True:
             left = end - time.monotonic()
             if left <= 0:
                 return
-            self.executor.spin_once(timeout_sec=min(left, 0.05))
+            self.spin_once(min(left, 0.05))
 
     def wait_for_graph(self, procs: GraphProcesses | None, timeout: float = 30.0,
                        nodes: Sequence[str] = tuple(NODES)) -> None:
@@ -174,7 +187,7 @@ class GraphClient:
         while not future.done():
             if time.monotonic() > deadline:
                 raise GraphError(f"{self.namespace}/{node}: no reply to setting {values} within {timeout} s")
-            self.executor.spin_once(timeout_sec=0.02)
+            self.spin_once(0.02)
         result = future.result().result
         if not result.successful:
             raise GraphError(f"{self.namespace}/{node} refused {values}: {result.reason}")
@@ -192,7 +205,7 @@ class GraphClient:
         res = EpisodeResult(episode=index, letter=letter, ok=False)
         info = None
         while True:
-            self.executor.spin_once(timeout_sec=0.02)
+            self.spin_once(0.02)
             if procs is not None:
                 dead = procs.dead()
                 if dead:
@@ -243,14 +256,14 @@ class GraphClient:
             info = next((b for b in self.begins[first_begin:] if b.get("episode") == index), None)
             if info is not None or time.monotonic() >= deadline:
                 break
-            self.executor.spin_once(timeout_sec=0.01)
+            self.spin_once(0.01)
         # collect what we listened to, in step order; count what did not arrive
         self.spin_for(0.0)
         if info is None:
             res.lost = res.steps * len(self.listen)  # without its stamps nothing can be assigned
         else:
             stamps = [info["stamp0_ns"] + t * info["dt_ns"] for t in range(info["steps"])]
-            self.signals.wait(stamps, lambda: self.executor.spin_once(timeout_sec=0.01))
+            self.signals.wait(stamps, lambda: self.spin_once(0.01))
             for k in self.listen:
                 res.signals[k], lost = self.signals.rows(k, stamps)
                 if lost:

@@ -128,4 +128,4 @@ class LetterWriter:
             result = self.poll()
             if result is not None or time.monotonic() > deadline:
                 return result
-            self.client.executor.spin_once(timeout_sec=0.01)
+            self.client.spin_once(0.01)
