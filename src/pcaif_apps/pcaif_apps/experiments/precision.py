@@ -26,7 +26,6 @@ The evaluation episodes run through ``ctx.run`` (in-process, or the node graph).
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable, Sequence
 from typing import Any, cast
 
@@ -200,10 +199,8 @@ def _claim(errors: dict[str, float]) -> dict[str, Any]:
 
 
 def run(ctx: Context) -> dict[str, Any]:
-    started = time.perf_counter()
-    visual, motor, prov = ctx.models()
-    split = ctx.split(visual.letters)
-    arm = ctx.arm(motor)
+    setup = ctx.setup()
+    visual, motor, split, arm = setup.visual, setup.motor, setup.split, setup.arm
     gains = _gains(ctx)
     chosen = precision_config(ctx)
     pc = PrecisionConfig(tau=chosen["tau"], prior_variance=chosen["prior_variance"], prior_weight=chosen["prior_weight"])
@@ -260,5 +257,5 @@ def run(ctx: Context) -> dict[str, Any]:
         "claim_holds": {c: bool(v["within_10pc_of_fixed_tuned"] and v["25pc_better_than_worst"]) for c, v in claim.items()},
         "trust": trust_summary,
     }
-    ctx.write_result("precision", {"numbers": numbers, "figures": figures, "models": prov}, started)
+    ctx.write_result("precision", {"numbers": numbers, "figures": figures, "models": setup.provenance}, setup.started)
     return numbers
