@@ -27,6 +27,12 @@ reading of arm/pen_measured of step t − 1 − ``sensor_delay`` (optionally ``d
 through the forward model, :mod:`pcaif_model.sensing`), and step t waits for it. Both:
 :mod:`aif_controller_node.pen_feedback`; the node subscribes to arm/pen and arm/pen_measured only
 when it uses them. Which input runs which step: :class:`pcaif_ros.scheduler.JoinedSteps`.
+With ``clock`` realtime a step is due by its deadline (the next step's stamp on the wall clock): a
+step whose inputs have not all come by then runs on the latest inputs of the episode (zeros for
+one with none yet), counted as missed and reported on ``/diagnostics``; its command comes after
+the body's window and is not used there. The summary carries the misses. Real time takes the
+analytic forward model and its sensory error (a learned f̂ waiting for arm/pen, or the measured
+error waiting for arm/pen_measured, is refused at start).
 """
 
 from __future__ import annotations
@@ -53,10 +59,18 @@ from aif_controller_node.pen_feedback import (
 )
 from pcaif_model.controller import ActiveInferenceController
 from pcaif_ros import topics
-from pcaif_ros.convert import Rejected, joint_names, point_in, stamp_ns, values_in
+from pcaif_ros.convert import (
+    Rejected,
+    joint_names,
+    point_in,
+    stamp_ns,
+    to_time,
+    values_in,
+)
+from pcaif_ros.diagnostics import DiagnosticsOut
 from pcaif_ros.episodes import EpisodeInfo
 from pcaif_ros.node_base import GraphNode, declare_arm, run_node
-from pcaif_ros.scheduler import JoinedSteps, Verdict
+from pcaif_ros.scheduler import DEADLINE_POLL_S, JoinedSteps, Policy, Verdict
 from pcaif_ros.status import StatusEvent
 from pcaif_ros.tally import EpisodeTally
 
@@ -76,6 +90,10 @@ class AIFControllerNode(GraphNode):
         arm = declare_arm(P, v)
         forward, learning = declare_forward_model(P, v, arm)
         sensing = declare_sensing(P, v, forward)
+        self.policy = Policy.parse(v.clock)
+        if self.policy is Policy.REALTIME and (sensing is not None or learning is not None):
+            P.fail("clock", "clock realtime steps on the analytic forward model's sensory error; sensory_source "
+                   "measured and forward_model learned wait for the arm's pen every step (use clock lockstep)")
         P.check()
         assert arm is not None and cfg is not None and forward is not None  # P.check() refused the start otherwise
         self.feedback = PenFeedback(learning, sensing)  # what a step waits for from the arm's pen
@@ -83,7 +101,13 @@ class AIFControllerNode(GraphNode):
             arm=sensing.error.sensed if sensing is not None else forward, config=cfg)
         self.n_joints = arm.n_joints
         self.names = joint_names(arm.n_joints)
-        self.schedule = JoinedSteps(INPUTS, self.timeout)
+        self.schedule = JoinedSteps(INPUTS, self.timeout, self.policy,
+                                    wall=lambda: int(self.get_clock().now().nanoseconds))
+        self.sizes = {"o_v": 2, "m": arm.n_joints, "p": arm.n_joints}
+        self.diagnostics = DiagnosticsOut(self.publisher("diagnostics"), self.node_name)  # clock realtime only
+        self.realtime = self.policy is Policy.REALTIME
+        if self.realtime:
+            self.create_timer(DEADLINE_POLL_S, self._check_deadlines)
         self.steps = 0
 
         self.outputs = ControllerOutputs(self, self.names, arm.joint_map)
@@ -105,7 +129,7 @@ class AIFControllerNode(GraphNode):
         self.allow_dynamic()
 
     # -- run-time parameters (between episodes) ----------------------------------------------------
-    def busy(self):
+    def busy(self) -> str | None:
         """An episode is running when an input came within ``timeout`` and its steps are not all
         done, or when steps wait for inputs or for their episode's begin. Inputs silent for longer
         than ``timeout`` (an aborted episode's leftovers) do not hold a change back."""
@@ -142,9 +166,25 @@ class AIFControllerNode(GraphNode):
             return
         adm = self.schedule.offer(key, stamp_ns(msg.header.stamp), value)
         if adm.verdict is Verdict.READY:
+            self._check_deadlines(before=adm.stamp)  # real time: the earlier steps not run yet are missed
             self._step(msg.header.stamp, adm.inputs)
+        elif adm.verdict is Verdict.MISSED:
+            self.stale(key, adm.stamp)  # after its step's deadline: the step runs without it
         elif adm.verdict is not Verdict.WAITING:
             self.not_used(adm)
+
+    def _check_deadlines(self, before: int | None = None) -> None:
+        """clock realtime: each step past its deadline (or before ``before``) runs on the latest
+        inputs (a miss)."""
+        for adm in self.schedule.due(before):
+            inputs = {k: adm.inputs.get(k, np.zeros(n)) for k, n in self.sizes.items()}
+            self._control(to_time(adm.stamp), inputs)
+            info = self.schedule.info
+            if info is not None:
+                self.diagnostics.publish(self.schedule.wall(), f"step {adm.step} missed: its inputs were not all "
+                                         "there by its deadline, run on the latest", {
+                                             "episode": info.episode, "step": adm.step,
+                                             "misses": self.schedule.misses}, warn=True)
 
     def _on_pen(self, msg: PointStamped) -> None:
         """The pen of a step this controller commanded: f̂ learns from it, then a held step may run."""
@@ -216,8 +256,14 @@ class AIFControllerNode(GraphNode):
         """The summary report of the episode whose last step was just counted."""
         info = self.schedule.info
         if done is not None and info is not None:
+            timing = {"clock": self.policy.value, "missed": self.schedule.misses} if self.realtime else {}
+            if self.realtime:
+                self.diagnostics.publish(self.schedule.wall(), f"episode {info.episode}: {self.schedule.misses} of "
+                                         f"{info.steps} steps missed", {"episode": info.episode, "steps": info.steps,
+                                                                        "misses": self.schedule.misses},
+                                         warn=self.schedule.misses > 0)
             self.status(StatusEvent.SUMMARY, episode=info.episode, letter=info.letter, steps=done.steps,
-                        **done.summary(), **self.counts.as_dict())
+                        **done.summary(), **timing, **self.counts.as_dict())
 
     def _check_timeout(self) -> None:
         info = self.schedule.info

@@ -30,7 +30,7 @@ class ControllerOutputs:
         names = {"m_star": joint_names, "error_sq": ["error_sq"], "active": ["active"],
                  "precision": list(PRECISION_NAMES), "trust": list(TRUST_NAMES)}
         self._writers = {t.key: (node.publisher(t.key), VectorOut(names[t.key]) if t.type == topics.JSTATE else PointOut())
-                         for t in topics.published_by(topics.C) if not t.event and t.key != "commands"}  # status: GraphNode's
+                         for t in topics.published_by(topics.C) if not t.event and t.key not in ("commands", "diagnostics")}
         self._commands, self._joint_map = node.publisher("commands"), joint_map
 
     def publish(self, stamp: Time, ctrl: ControlOutput) -> None:

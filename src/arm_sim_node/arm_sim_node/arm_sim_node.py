@@ -26,12 +26,14 @@ from __future__ import annotations
 import time
 from dataclasses import replace
 
+import numpy as np
 from rclpy.timer import Timer
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from arm_sim_node.bodies import BodyRefused, describe, ignored, make_body, mujoco_config
 from arm_sim_node.parameters import ArmSimParameters
+from arm_sim_node.realtime import RealtimeArm
 from pcaif_model.arm import Arm
 from pcaif_model.episode import ArmSimulator, PerturbationConfig
 from pcaif_model.mujoco_body import MujocoBody
@@ -51,7 +53,7 @@ from pcaif_ros.convert import (
 from pcaif_ros.episodes import CancelRequest, EpisodeInfo, StartRequest
 from pcaif_ros.node_base import GraphNode, declare_arm, run_node
 from pcaif_ros.params import StartupError
-from pcaif_ros.scheduler import AwaitedSteps, Verdict
+from pcaif_ros.scheduler import AwaitedSteps, Policy, Verdict
 from pcaif_ros.status import StatusEvent
 
 
@@ -102,21 +104,27 @@ class ArmSimNode(GraphNode):
         self.pub_measured, self.out_measured = self.publisher("pen_measured"), PointOut()
         self.pub_marker = self.publisher("pen_marker")
         self.pub_begin = self.publisher("begin")
+        self.pub_diagnostics = self.publisher("diagnostics")  # clock realtime only
         self.subscribe("start", self._on_start)
         self.subscribe("cancel", self._on_cancel)
         self.subscribe("m_star", self._on_m_star)
         self.create_timer(min(0.1, self.timeout / 4.0), self._check_timeout)
         self.schedule = AwaitedSteps("m_star", self.timeout)
+        self.policy = Policy.parse(v.clock)
+        self.realtime = (RealtimeArm(self, v.control_rate, self.mujoco_config.timestep if self.mujoco_config
+                                     else v.physics_step) if self.policy is Policy.REALTIME else None)
         self.counter = 0
         self.last_end_ns = 0
         self._pace_timer: Timer | None = None
         self.get_logger().info(f"arm ready: {arm.n_joints} joints, T={self.steps}, σ²={sigma2}, t₀={t0}, seed={seed}, "
-                               f"rate={self.rate or 'free'}, dt={step_period} s, body {describe(self.mujoco_config)}")
+                               f"rate={self.rate or 'free'}, dt={step_period} s, body {describe(self.mujoco_config)}, "
+                               f"clock {self.policy.value}"
+                               + (f" (control rate {v.control_rate:g} Hz)" if self.realtime else ""))
         self.allow_dynamic()
 
     # -- run-time parameters (between episodes) ----------------------------------------------------
-    def busy(self):
-        info = self.schedule.info
+    def busy(self) -> str | None:
+        info = self.realtime.schedule.info if self.realtime is not None else self.schedule.info
         return f"episode {info.episode} is running" if info is not None else None
 
     def reconfigure(self, values: dict) -> None:
@@ -167,16 +175,20 @@ class ArmSimNode(GraphNode):
         if not self.owns("start", start.run_id):
             return
         letter, index = start.letter, start.episode
-        if self.schedule.running:
+        if self.schedule.running or (self.realtime is not None and self.realtime.schedule.running):
             self._abort(f"superseded by a new start ({msg.data!r})")
         episode = self.counter if index is None else index
         self.counter = episode + 1
-        stamp0 = max(self.get_clock().now().nanoseconds, self.last_end_ns)
+        stamp0 = (self.realtime.stamp0(self.last_end_ns) if self.realtime is not None
+                  else max(self.get_clock().now().nanoseconds, self.last_end_ns))
         steps = self.steps if start.steps is None else start.steps
         info = EpisodeInfo(episode=episode, letter=letter, steps=steps, stamp0_ns=stamp0, dt_ns=self.dt_ns,
                            run_id=self.run_id)
-        self.schedule.begin(info)
-        self.plant.begin([episode], steps)
+        if self.realtime is not None:
+            self.realtime.begin(info)
+        else:
+            self.schedule.begin(info)
+            self.plant.begin([episode], steps)
         self.sensor.begin([episode], steps)
         self.readings = []
         self.last_end_ns = info.end_ns
@@ -186,7 +198,8 @@ class ArmSimNode(GraphNode):
         self.status(StatusEvent.BEGIN, episode=episode, letter=letter, steps=steps, stamp0_ns=stamp0, dt_ns=self.dt_ns)
         self.get_logger().info(f"episode {episode}: letter '{letter}', {steps} steps")
         self.wall0 = time.monotonic()
-        self._tick()
+        if self.realtime is None:
+            self._tick()
 
     def _on_cancel(self, msg: String) -> None:
         try:
@@ -195,7 +208,7 @@ class ArmSimNode(GraphNode):
             self.get_logger().error(str(exc))
             self.status(StatusEvent.ERROR, reason=str(exc))
             return
-        info = self.schedule.info
+        info = self.realtime.schedule.info if self.realtime is not None else self.schedule.info
         if self.owns("cancel", cancel.run_id) and info is not None and info.episode == cancel.episode:
             self._abort("cancelled")
 
@@ -220,6 +233,9 @@ class ArmSimNode(GraphNode):
         except Rejected as exc:
             self.rejected("m_star", exc)
             return
+        if self.realtime is not None:
+            self.not_used(self.realtime.command(stamp_ns(msg.header.stamp), m_star))
+            return
         adm = self.schedule.offer(stamp_ns(msg.header.stamp))
         if adm.verdict is not Verdict.READY:
             self.not_used(adm)
@@ -240,9 +256,22 @@ class ArmSimNode(GraphNode):
                     self._tick()
             else:
                 self._tick()
-        here = msg.header.stamp
+        self.step_outputs(info, t, joints, pen, joint_states=True)
+        if done is not None:
+            wall = time.monotonic() - self.wall0
+            self.status(StatusEvent.DONE, episode=info.episode, letter=info.letter, steps=info.steps, wall_s=wall,
+                        latency_us=self.latency_us, **self.counts.as_dict())
+        else:
+            self.schedule.touch()
+
+    def step_outputs(self, info: EpisodeInfo, t: int, joints: np.ndarray, pen: np.ndarray,
+                     joint_states: bool) -> None:
+        """Step t's results, stamped with its stamp: arm/joint_states, ros2_control's joint_states
+        (lockstep: per step; real time: at the control rate instead), arm/pen, the trace, and the
+        sensor's reading of step t − k on arm/pen_measured."""
+        here = to_time(info.stamp_of(t))
         self.pub_joints.publish(self.out_joints.fill(here, joints[0]))
-        if self.pub_states.heard:
+        if joint_states and self.pub_states.heard:
             st = self.plant.state
             assert st is not None  # executed
             self.pub_states.publish(self.out_states.fill(here, st.position[0], st.velocity[0], st.effort[0]))
@@ -253,15 +282,9 @@ class ArmSimNode(GraphNode):
         s = t - self.sensor.config.delay
         if s >= 0:  # the reading of step s arrives now, stamped with the step it belongs to
             self.pub_measured.publish(self.out_measured.fill(to_time(info.stamp_of(s)), self.readings[s]))
-        if done is not None:
-            wall = time.monotonic() - self.wall0
-            self.status(StatusEvent.DONE, episode=info.episode, letter=info.letter, steps=info.steps, wall_s=wall,
-                        latency_us=self.latency_us, **self.counts.as_dict())
-        else:
-            self.schedule.touch()
 
     def _abort(self, reason: str) -> None:
-        self._aborted(self.schedule.abort(), reason)
+        self._aborted(self.realtime.abort() if self.realtime is not None else self.schedule.abort(), reason)
 
     def _aborted(self, ended: tuple[EpisodeInfo, int] | None, reason: str) -> None:
         assert ended is not None  # aborts happen during an episode

@@ -28,8 +28,12 @@ class ArmSimParameters(NodeParameters):
                             hi=100000.0)
     step_period: float = parameter(1.0 / 60.0, "dt: stamp increment per step (s), and the time the body runs per "
                                    "step; with rate = 1/dt the stamps follow the wall clock; body mujoco: a whole "
-                                   "number of physics_step (refused at start otherwise)", lo=0.0, hi=3600.0,
-                                   open_low=True)
+                                   "number of physics_step (refused at start otherwise); clock realtime: the "
+                                   "letter's rate, each step's deadline", lo=0.0, hi=3600.0, open_low=True)
+    control_rate: float = parameter(200.0, "clock realtime: the body's control rate (Hz): it steps its physics on "
+                                    "the wall clock (physics_step) and publishes joint_states this often, and ticks "
+                                    "each step at the first control tick at or after its stamp (a multiple of "
+                                    "1/step_period keeps them on time)", lo=1.0, hi=10000.0)
     timeout: float = parameter(2.0, "seconds to wait for m*ₜ before aborting the episode", lo=0.0, hi=3600.0,
                                open_low=True)
     publish_markers: bool = parameter(True, "publish arm/pen_trace")

@@ -34,7 +34,7 @@ from pcaif_graph.preflight import DISCOVERY_WAIT
 from pcaif_model.parameters import spec_of
 from pcaif_ros import topics
 from pcaif_ros.argtypes import letters_argument
-from pcaif_ros.node_parameters import PCRNNNodeParameters
+from pcaif_ros.node_parameters import NodeParameters, PCRNNNodeParameters
 from pcaif_viz.defaults import DEFAULT_HOST, DEFAULT_PORT
 
 __all__ = ["register_commands", "add_arguments", "run"]
@@ -66,6 +66,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     r.add_argument("--save-visual", help="write the visual model learned in the graph here on shutdown")
     r.add_argument("--steps", type=int, help=f"T, steps per episode (arm_sim steps; default "
                    f"{spec_of(ArmSimParameters, 'steps').default})")
+    clock = spec_of(NodeParameters, "clock")
+    r.add_argument("--clock", choices=clock.range.choices,
+                   help=f"the nodes' clock (default {clock.default}): lockstep, every step waits for its inputs "
+                        "(parity with the core); realtime, the steps follow the wall clock at the step period, the "
+                        "body never waits, late steps are missed (counted, /diagnostics, the metrics)")
+    r.add_argument("--step-period", type=float, metavar="S",
+                   help=f"dt, the letter's rate: seconds per step (arm_sim step_period; default "
+                        f"{spec_of(ArmSimParameters, 'step_period').default:.4g}; body mujoco: a whole number of "
+                        "physics steps, e.g. 0.01)")
     r.add_argument("--set", action="append", default=[], metavar="NODE.PARAM=VALUE",
                    help="any node parameter, e.g. aif_controller.alpha_m=0.1 (YAML value), repeatable; an unknown "
                         "node or parameter or a bad value is refused before anything starts (pcaif graph params "

@@ -24,6 +24,7 @@ from pcaif_graph.preflight import check_outputs
 from pcaif_graph.processes import GraphError, GraphProcesses, NodeDied, stale_install
 from pcaif_graph.recording import start_recorder
 from pcaif_graph.run_parameters import build_params, read_model, split_nodes
+from pcaif_graph.timing_metrics import deadline_metrics, writing_metrics
 from pcaif_graph.writer import LetterWriter, start_episode_server
 from pcaif_model.jsonio import write_json
 from pcaif_model.recognition import first_right_step
@@ -113,6 +114,7 @@ def run_graph(args) -> int:
     params = build_params(args)
     visual_letters = read_model(params["visual_pcrnn"]["model"], "visual").letters
     recognizing = False
+    realtime = params["arm_sim"].get("clock") == "realtime"
     # --quiet silences the progress lines (log), never a warning or an error (say)
     say = functools.partial(print, file=sys.stderr, flush=True)
     log = (lambda *a: None) if args.quiet else say
@@ -136,6 +138,8 @@ def run_graph(args) -> int:
         listen = {"none": (), "metrics": ("pen", "goal"),
                   "all": tuple(t.key for t in topics.step_topics())}[args.listen]
         recognizing = params["visual_pcrnn"].get("mode") == "infer"
+        if realtime:  # what the body wrote against the command's kinematic writing
+            listen = (*listen, *(k for k in ("pen", "o_m") if k not in listen))
         if recognizing and "c_v" not in listen:
             listen = (*listen, "c_v")
         client = GraphClient(args.namespace, listen=listen, run_id=procs.run_id)
@@ -211,6 +215,12 @@ def run_graph(args) -> int:
         "letters": list(args.letters), "exit_code": code, "interrupted": interrupted,
         "node_exit_codes": exits, "nodes_started_from": procs.where, "params": params,
         "bag": args.bag, "recorder_exit_code": recorder_code, "run_id": procs.run_id})
+    metrics.update(deadline_metrics(results, "realtime" if realtime else "lockstep"))
+    if realtime:
+        metrics.update(writing_metrics(results, read_model(params["visual_pcrnn"]["model"], "visual")))
+        log(f"pcaif graph: real time, {metrics['deadline_misses']['arm_sim']} of {metrics['steps']} steps missed their "
+            f"deadline; the writing {metrics.get('writing_error', float('nan')):.3f} from the commands' kinematic "
+            f"writing; the pen recognised as its letter {metrics.get('pen_recognition_accuracy', float('nan')):.0%}")
     if recognizing:
         metrics.update(recognition(results, visual_letters))
         if metrics["recognition_accuracy"] is not None:

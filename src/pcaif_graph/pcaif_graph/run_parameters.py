@@ -108,6 +108,12 @@ def build_params(args) -> dict[str, dict]:
         if args.steps <= 0:
             raise ValueError(f"--steps must be > 0, got {args.steps}")
         per["arm_sim"]["steps"] = int(args.steps)
+    clock, step_period = getattr(args, "clock", None), getattr(args, "step_period", None)
+    if clock:
+        for n in NODES:
+            per[n]["clock"] = clock
+    if step_period is not None:
+        per["arm_sim"]["step_period"] = step_period  # checked below, as the node checks it
     for item in args.set:
         key, sep, value = item.partition("=")
         node, dot, name = key.partition(".")

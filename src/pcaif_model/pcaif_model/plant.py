@@ -2,7 +2,9 @@
 and a body executing the commands, one step period per step (:mod:`pcaif_model.body`).
 
 :class:`ArmSimulator` is what the arm node wraps and what :class:`pcaif_model.episode.EpisodeRunner`
-steps in-process.
+steps in-process (lockstep: the body's clock is the steps'). :class:`ClockedPlant` runs its body
+on a clock instead (real time: the arm node's wall clock): the body advances in whole physics
+steps to the time it is asked for, and takes each command at the time it comes.
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ from pcaif_model.body import Body, BodyState, KinematicBody, check_dt
 from pcaif_model.parameters import parameter
 from pcaif_model.pcrnn import check_rate
 
-__all__ = ["PerturbationConfig", "perturbation_noise", "ArmSimulator", "DEFAULT_STEP_PERIOD"]
+__all__ = ["PerturbationConfig", "perturbation_noise", "ArmSimulator", "ClockedPlant", "DEFAULT_STEP_PERIOD"]
 
 
 @dataclass(frozen=True)
@@ -110,3 +112,44 @@ class ArmSimulator:
         self.body.command(self.body.joint_map.to_theta(u))
         self.state = self.body.advance(self.step_period)
         return self.state.position, self.state.pen
+
+
+class ClockedPlant:
+    """An :class:`ArmSimulator`'s body on a clock (real time): :meth:`advance_to` steps it, in whole
+    ``physics_step`` s steps and under the set-point it holds, to a time (s since the episode's
+    start); :meth:`command` advances it to the time the command comes, then sends θ(u). Before any
+    command the body holds its rest posture; it holds each command until the next."""
+
+    def __init__(self, plant: ArmSimulator, physics_step: float) -> None:
+        self.plant = plant
+        self.physics_step = check_dt(physics_step)
+        self.steps = 0  # physics steps since the episode's start: the body's clock
+
+    @property
+    def time(self) -> float:
+        """The body's clock (s since the episode's start)."""
+        return self.steps * self.physics_step
+
+    def begin(self, episodes: list[int] | np.ndarray, steps: int) -> BodyState:
+        """The plant's :meth:`ArmSimulator.begin`: the body at rest at time 0."""
+        self.plant.begin(episodes, steps)
+        self.steps = 0
+        assert self.plant.state is not None
+        return self.plant.state
+
+    def advance_to(self, t: float) -> BodyState:
+        """The body's state at time ``t`` (the whole physics steps up to it; none when ``t`` is not
+        later than the body's clock)."""
+        state = self.plant.state
+        if state is None:
+            raise RuntimeError("begin() an episode before advancing the body")
+        n = int(np.floor(t / self.physics_step + 1e-9)) - self.steps
+        if n > 0:
+            state = self.plant.state = self.plant.body.advance(n * self.physics_step)
+            self.steps += n
+        return state
+
+    def command(self, u: np.ndarray, t: float) -> None:
+        """Send the joint command u (B, J) at time ``t``: θ = offset + s·tanh(u) from then on."""
+        self.advance_to(t)
+        self.plant.body.command(self.plant.body.joint_map.to_theta(u))

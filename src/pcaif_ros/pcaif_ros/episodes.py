@@ -149,6 +149,11 @@ class EpisodeStamps:
     def begin(self, info: EpisodeInfo) -> None:
         self._past.append(info)
 
+    @property
+    def last(self) -> EpisodeInfo | None:
+        """The episode begun last, or None."""
+        return self._past[-1] if self._past else None
+
     def foreign(self, stamp: int, current: EpisodeInfo | None, step: int) -> bool:
         """Whether ``stamp`` (not the awaited one, step ``step`` of ``current``) is foreign."""
         if current is not None:

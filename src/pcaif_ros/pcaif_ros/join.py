@@ -45,6 +45,12 @@ class StampJoin:
         self._reported.discard(stamp)
         return sorted(self._pending.pop(stamp, {}))
 
+    def take(self, stamp: int) -> dict[str, Any]:
+        """Forget the partial step ``stamp``; the inputs it had, by key."""
+        self._since.pop(stamp, None)
+        self._reported.discard(stamp)
+        return self._pending.pop(stamp, {})
+
     def drop_before(self, stamp: int) -> int:
         """Forget partial steps older than ``stamp``; returns how many."""
         old = [s for s in self._pending if s < stamp]

@@ -32,6 +32,11 @@ class NodeParameters:
     publisher_events: bool = parameter(False, "rclpy's default QoS-event handlers on every publisher and "
                                        "subscription (each is one more waitable per wake-up); false: only the "
                                        "incompatible-QoS warning of the subscriptions")
+    clock: str = parameter("lockstep", "lockstep: every step waits for its inputs (exact parity with the core); "
+                           "realtime: the steps follow the wall clock at the arm's step_period, the body never "
+                           "waits, a step whose inputs come after its deadline (the next step's stamp) is missed: "
+                           "counted, on /diagnostics, the body holds its last command (all four nodes alike)",
+                           choices=("lockstep", "realtime"))
     profile_dir: str = parameter("", "write the cProfile of the node's spin to PROFILE_DIR/<node>.prof on shutdown "
                                  "(scripts/bench_graph.py --profile); empty: no profile")
 

@@ -10,7 +10,10 @@ After the last step: ``end_episode()`` (episode-schedule learning) and a ``done`
 A begin of another run (``run_id``) is rejected; a target with a stamp of no step of the
 episodes so far (or ahead of the lockstep) is foreign and rejected.
 A target that does not come within ``timeout`` aborts the episode (learning of the aborted
-episode is discarded) with an ``aborted`` status naming the step.
+episode is discarded) with an ``aborted`` status naming the step. With ``clock`` realtime a target
+is due by its step's deadline instead (:mod:`pcaif_ros.scheduler`): a step whose target has not
+come by then runs without it (the posterior of a free run: no error published), counted and
+reported on ``/diagnostics``; the ``done`` status carries the misses.
 """
 
 from __future__ import annotations
@@ -31,11 +34,18 @@ from pcaif_model.preprocessing import parse_letters
 from pcaif_model.recognition import HypothesisUnit
 from pcaif_ros import topics
 from pcaif_ros.convert import Rejected, VectorOut, stamp_ns, to_time
+from pcaif_ros.diagnostics import DiagnosticsOut
 from pcaif_ros.episodes import EpisodeInfo
 from pcaif_ros.node_base import GraphNode
 from pcaif_ros.node_parameters import PCRNNNodeParameters
 from pcaif_ros.params import StartupError
-from pcaif_ros.scheduler import AwaitedSteps, Verdict
+from pcaif_ros.scheduler import (
+    DEADLINE_POLL_S,
+    Admission,
+    AwaitedSteps,
+    Policy,
+    Verdict,
+)
 from pcaif_ros.status import StatusEvent
 
 __all__ = ["PCRNNNodeBase", "StepUnit"]
@@ -113,7 +123,13 @@ class PCRNNNodeBase(GraphNode, metaclass=ABCMeta):
     def _common_io(self) -> None:
         n = self.mf.model.config.n_out
         self.causes_out = VectorOut(list(self.mf.letters))
-        self.schedule = AwaitedSteps(self.target_key, float(self.timeout))
+        self.policy = Policy.parse(self.process_options.clock)
+        self.schedule = AwaitedSteps(self.target_key, float(self.timeout), self.policy,
+                                     wall=lambda: int(self.get_clock().now().nanoseconds))
+        self.diagnostics = DiagnosticsOut(self.publisher("diagnostics"), self.node_name)  # clock realtime only
+        self.realtime = self.policy is Policy.REALTIME
+        if self.realtime:
+            self.create_timer(DEADLINE_POLL_S, self._check_deadline)
         self.episodes_done = 0
         self.prior_pub = self.publisher(self.prior_key)
         self.error_pub = self.publisher(self.error_key)
@@ -123,7 +139,9 @@ class PCRNNNodeBase(GraphNode, metaclass=ABCMeta):
         self.create_timer(min(0.1, self.timeout / 4.0), self._check_timeout)
         self.get_logger().info(
             f"{self.kind} PC-RNN ready: n={self.mf.model.config.n_hidden}, outputs={n}, letters="
-            f"{''.join(self.mf.letters)}, target from {topics.topic(self.target_key).name}, timeout {self.timeout} s")
+            f"{''.join(self.mf.letters)}, target from {topics.topic(self.target_key).name}, "
+            + ("clock realtime (a target after its step's deadline is missed)" if self.realtime else
+               f"timeout {self.timeout} s"))
 
     # -- run-time parameters (between episodes) ------------------------------------------------
     def busy(self) -> str | None:
@@ -212,23 +230,48 @@ class PCRNNNodeBase(GraphNode, metaclass=ABCMeta):
             self.rejected(self.target_key, exc)
             return
         adm = self.schedule.offer(stamp_ns(msg.header.stamp))
-        if adm.verdict is not Verdict.READY:
+        if adm.verdict is Verdict.READY:
+            self._step(adm, target)
+        elif adm.verdict is Verdict.MISSED:
+            self._step(adm, None)  # its deadline passed: the step runs without it
+        else:
             self.not_used(adm)
-            return
+
+    def _check_deadline(self) -> None:
+        """clock realtime: the awaited step, once past its deadline, runs without its target."""
+        adm = self.schedule.due()
+        if adm is not None:
+            self._step(adm, None)
+
+    def _step(self, adm: Admission, target: np.ndarray | None) -> None:
+        """The posterior of the awaited step (towards ``target``; None: a missed step, free), the
+        next step's prior, the step's error and causes; the episode's end after its last step."""
         info = self.schedule.info
-        assert info is not None and adm.step is not None  # READY: the awaited step of the running episode
-        post = self.unit.correct(target[None, :])
+        assert info is not None and adm.step is not None  # READY or MISSED: the awaited step of the running episode
+        post = self.unit.correct(None if target is None else target[None, :])
         if adm.step + 1 < info.steps:
             x = self.unit.predict()
             self.publish_prior(to_time(info.stamp_of(adm.step + 1)), x[0])
-        here = msg.header.stamp
-        self.publish_error(here, cast(np.ndarray, post.eps)[0])  # not None: a target was given
+        here = to_time(adm.stamp)
+        if post.eps is not None:
+            self.publish_error(here, post.eps[0])
         self.causes_pub.publish(self.causes_out.fill(here, post.c[0]))
         self.on_posterior(here, post)
+        if self.realtime and target is None:
+            self.diagnostics.publish(self.schedule.wall(), f"step {adm.step} missed: no target by its deadline, run free",
+                                     {"episode": info.episode, "step": adm.step, "misses": self.schedule.misses}, warn=True)
         if self.schedule.advance() is not None:
             self.unit.end_episode()
             self.episodes_done += 1
-            self.status(StatusEvent.DONE, episode=info.episode, letter=info.letter, steps=info.steps, **self.counts.as_dict())
+            timing = {"clock": self.policy.value, "missed": self.schedule.misses} if self.realtime else {}
+            if self.realtime:
+                self.diagnostics.publish(self.schedule.wall(), f"episode {info.episode}: {self.schedule.misses} of "
+                                         f"{info.steps} steps missed", {"episode": info.episode,
+                                                                        "misses": self.schedule.misses,
+                                                                        "steps": info.steps},
+                                         warn=self.schedule.misses > 0)
+            self.status(StatusEvent.DONE, episode=info.episode, letter=info.letter, steps=info.steps, **timing,
+                        **self.counts.as_dict())
 
     def _check_timeout(self) -> None:
         late = self.schedule.overdue()

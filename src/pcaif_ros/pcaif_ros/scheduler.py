@@ -17,10 +17,18 @@ Two kinds of node, one rule set each:
   their begin are counted for their episode when it comes (:mod:`pcaif_ros.tally`). A step whose
   inputs do not all come within ``timeout`` is reported once, naming what is missing.
 
-:class:`Policy` names the scheduling policy. ``LOCKSTEP`` is the one implemented: every step
-waits for its inputs, so the graph computes exactly what the in-process core does.
-``REALTIME`` (the body on the wall clock, the networks on the latest state, missed deadlines
-counted) is the issue-17 policy this module is shaped for; the nodes refuse it for now.
+:class:`Policy` names the scheduling policy, the nodes' ``clock`` parameter:
+
+- ``LOCKSTEP`` (the default): every step waits for its inputs, so the graph computes exactly what
+  the in-process core does; an input that does not come within ``timeout`` aborts or is reported.
+- ``REALTIME``: the steps follow the wall clock. Step t of an episode is due by its *deadline*,
+  the stamp of step t + 1 (stamp0 + (t + 1)·dt: the stamps are the system clock's, ``wall``, in
+  ns), and nothing waits beyond it. An input of step t that comes after the deadline is *missed*
+  (:attr:`Verdict.MISSED`, counted in ``misses``); :meth:`AwaitedSteps.due` and
+  :meth:`JoinedSteps.due` hand the node the steps whose deadline passed without their inputs, which
+  it runs without them (a PC-RNN: its posterior without a target; the controller: on the latest
+  inputs of the episode). The body's side, which ticks the steps and never waits, is
+  :class:`pcaif_ros.clocked_body.ClockedSteps`. No timeouts: a deadline replaces them.
 """
 
 from __future__ import annotations
@@ -35,9 +43,11 @@ from pcaif_ros.episodes import EpisodeInfo, EpisodeStamps
 from pcaif_ros.join import StampJoin
 from pcaif_ros.tally import EpisodeTally, EpisodeTracking
 
-__all__ = ["Policy", "Verdict", "Admission", "Overdue", "AwaitedSteps", "JoinedSteps"]
+__all__ = ["Policy", "Verdict", "Admission", "Overdue", "AwaitedSteps", "JoinedSteps", "DEADLINE_POLL_S", "WallClock"]
 
 Clock = Callable[[], float]
+WallClock = Callable[[], int]  # the system clock in ns, the stamps' time base (REALTIME's deadlines)
+DEADLINE_POLL_S = 0.005  # REALTIME: how often a node looks for the steps past their deadline (its timer)
 
 
 class Policy(Enum):
@@ -57,6 +67,7 @@ class Verdict(Enum):
     WAITING = "waiting"  # kept: the step waits for its other inputs (or for its episode's begin)
     STALE = "stale"  # a leftover of an earlier step or episode: ignored, counted
     FOREIGN = "foreign"  # cannot come from the graph's own publishers: rejected, counted
+    MISSED = "missed"  # REALTIME: its step's deadline has passed: run the step without it, counted
 
 
 @dataclass(frozen=True)
@@ -86,12 +97,11 @@ class AwaitedSteps:
     """The episode a one-input node is in and the step it awaits (see the module's docstring)."""
 
     def __init__(self, key: str, timeout: float, policy: Policy = Policy.LOCKSTEP,
-                 clock: Clock = time.monotonic) -> None:
-        if policy is not Policy.LOCKSTEP:
-            raise ValueError(f"the {policy.value} policy is not implemented for this node")
-        self.key, self.timeout, self.policy, self.clock = key, float(timeout), policy, clock
+                 clock: Clock = time.monotonic, wall: WallClock = time.time_ns) -> None:
+        self.key, self.timeout, self.policy, self.clock, self.wall = key, float(timeout), policy, clock, wall
         self.info: EpisodeInfo | None = None
         self.t = 0
+        self.misses = 0  # REALTIME: steps of the current episode run without their input
         self.history = EpisodeStamps()
         self.since = clock()
 
@@ -102,7 +112,7 @@ class AwaitedSteps:
     def begin(self, info: EpisodeInfo) -> None:
         """Episode ``info`` begins (an episode still running is dropped): step 0 is awaited."""
         self.history.begin(info)
-        self.info, self.t = info, 0
+        self.info, self.t, self.misses = info, 0, 0
         self.touch()
 
     def touch(self) -> None:
@@ -117,6 +127,9 @@ class AwaitedSteps:
         """An input stamped ``stamp``: READY when it is the awaited step's, else STALE or FOREIGN."""
         info = self.info
         if info is not None and stamp == info.stamp_of(self.t):
+            if self._past_deadline(info):
+                self.misses += 1
+                return Admission(Verdict.MISSED, self.key, stamp, step=self.t)
             return Admission(Verdict.READY, self.key, stamp, step=self.t)
         if self.history.foreign(stamp, info, self.t):
             return Admission(Verdict.FOREIGN, self.key, stamp, f"stamp {stamp} is no step of this node's episodes so far")
@@ -138,9 +151,22 @@ class AwaitedSteps:
         info, self.info = self.info, None
         return (info, self.t) if info is not None else None
 
+    def _past_deadline(self, info: EpisodeInfo) -> bool:
+        return self.policy is Policy.REALTIME and self.wall() > info.stamp_of(self.t + 1)
+
+    def due(self) -> Admission | None:
+        """REALTIME: the awaited step once its deadline has passed without its input (MISSED,
+        counted: the node runs it without the input and advances); None otherwise."""
+        info = self.info
+        if info is None or not self._past_deadline(info):
+            return None
+        self.misses += 1
+        return Admission(Verdict.MISSED, self.key, info.stamp_of(self.t), step=self.t)
+
     def overdue(self) -> tuple[EpisodeInfo, int] | None:
-        """The running episode, aborted, when its awaited input did not come within the timeout."""
-        if self.info is None or self.clock() - self.since <= self.timeout:
+        """LOCKSTEP: the running episode, aborted, when its awaited input did not come within the
+        timeout (REALTIME: never; :meth:`due` instead)."""
+        if self.policy is Policy.REALTIME or self.info is None or self.clock() - self.since <= self.timeout:
             return None
         return self.abort()
 
@@ -149,11 +175,11 @@ class JoinedSteps:
     """The steps of a node that joins several inputs by stamp (see the module's docstring)."""
 
     def __init__(self, keys: Sequence[str], timeout: float, policy: Policy = Policy.LOCKSTEP,
-                 clock: Clock = time.monotonic) -> None:
-        if policy is not Policy.LOCKSTEP:
-            raise ValueError(f"the {policy.value} policy is not implemented for this node")
-        self.keys, self.timeout, self.policy, self.clock = tuple(keys), float(timeout), policy, clock
+                 clock: Clock = time.monotonic, wall: WallClock = time.time_ns) -> None:
+        self.keys, self.timeout, self.policy, self.clock, self.wall = tuple(keys), float(timeout), policy, clock, wall
         self.join = StampJoin(self.keys, clock=clock)
+        self.misses = 0  # REALTIME: steps of the current episode run on the latest inputs (deadline passed)
+        self.latest: dict[str, Any] = {}  # REALTIME: the latest input of each key in the current episode
         self.info: EpisodeInfo | None = None
         self.history = EpisodeStamps()
         self.tracking = EpisodeTracking()
@@ -172,16 +198,22 @@ class JoinedSteps:
                 dropped.append(Admission(Verdict.FOREIGN, key, stamp, f"stamp {stamp} is no step of episode "
                                          f"{info.episode} or before") if foreign else Admission(Verdict.STALE, key, stamp))
         self.history.begin(info)
+        self.misses, self.latest = 0, {}
         return dropped, self.tracking.begin(info)
 
     def offer(self, key: str, stamp: int, value: Any) -> Admission:
         """Input ``key`` of the step at ``stamp``: READY (with the step's inputs) when it completes
-        the step, WAITING when the step waits for more, else STALE or FOREIGN."""
+        the step, WAITING when the step waits for more, else STALE or FOREIGN; REALTIME: MISSED for
+        an input of a step past its deadline (not used: :meth:`due` runs the step)."""
         info = self.info
         if info is not None and stamp < info.end_ns:
             if stamp < info.stamp0_ns and not self.history.foreign(stamp, None, 0):
                 return Admission(Verdict.STALE, key, stamp)  # a late input of an earlier episode
-            if info.step_of(stamp) is None or stamp <= self.done_stamp:
+            step = info.step_of(stamp)
+            if step is not None and self.policy is Policy.REALTIME and self.wall() > stamp + info.dt_ns:
+                self.last_input = self.clock()
+                return Admission(Verdict.MISSED, key, stamp, step=step)
+            if step is None or stamp <= self.done_stamp:
                 return Admission(Verdict.FOREIGN, key, stamp,
                                  f"stamp {stamp} is no step of episode {info.episode} still to control")
         self.last_input = self.clock()
@@ -189,9 +221,30 @@ class JoinedSteps:
             inputs = self.join.add(key, stamp, value)
         except ValueError as exc:
             return Admission(Verdict.FOREIGN, key, stamp, str(exc))
+        if info is not None and info.step_of(stamp) is not None:
+            self.latest[key] = value
         if inputs is None:
             return Admission(Verdict.WAITING, key, stamp)
         return Admission(Verdict.READY, key, stamp, step=self.step_of(stamp), inputs=inputs)
+
+    def due(self, before: int | None = None) -> list[Admission]:
+        """REALTIME: the steps of the current episode that have not run and whose deadline has
+        passed (or that come before the stamp ``before``: a later step is about to run), in step
+        order, each MISSED (counted) with the inputs to run it on: those of the step that came,
+        and the latest of the episode for the others (a key with none yet is absent)."""
+        info = self.info
+        if self.policy is not Policy.REALTIME or info is None:
+            return []
+        now, out = self.wall(), []
+        t = info.step_of(self.done_stamp) if self.done_stamp >= info.stamp0_ns else -1
+        t = (t if t is not None else -1) + 1
+        while t < info.steps and (now > info.stamp_of(t + 1) or (before is not None and info.stamp_of(t) < before)):
+            stamp = info.stamp_of(t)
+            self.misses += 1
+            self.done_stamp = stamp
+            out.append(Admission(Verdict.MISSED, "", stamp, step=t, inputs={**self.latest, **self.join.take(stamp)}))
+            t += 1
+        return out
 
     def step_of(self, stamp: int) -> int | None:
         return self.info.step_of(stamp) if self.info is not None else None
@@ -230,7 +283,9 @@ class JoinedSteps:
         return None
 
     def overdue(self) -> list[Overdue]:
-        """The steps whose inputs did not all come within the timeout, each reported once (they
-        are kept: a late input still completes its step)."""
+        """LOCKSTEP: the steps whose inputs did not all come within the timeout, each reported once
+        (they are kept: a late input still completes its step). REALTIME: none (:meth:`due`)."""
+        if self.policy is Policy.REALTIME:
+            return []
         return [Overdue(stamp, self.step_of(stamp), self.info, tuple(have), tuple(missing))
                 for stamp, have, missing in self.join.expired(self.timeout)]

@@ -4,7 +4,8 @@
 Names are relative (no leading slash): they resolve under the nodes' namespace (``/pcaif`` by
 default with ``pcaif graph run``), so ``--ros-args -r __ns:=/left`` or per-topic remapping works.
 
-Message types are standard ones only (std_msgs, geometry_msgs, sensor_msgs, visualization_msgs):
+Message types are standard ones only (std_msgs, geometry_msgs, sensor_msgs, visualization_msgs,
+diagnostic_msgs):
 
 - ros2_control's two topics keep their own types: ``joint_states`` (sensor_msgs/JointState with
   name, position, velocity and effort) and ``forward_position_controller/commands``
@@ -78,6 +79,7 @@ JSTATE = "sensor_msgs/msg/JointState"
 STRING = "std_msgs/msg/String"
 MARKER = "visualization_msgs/msg/Marker"
 FLOATS = "std_msgs/msg/Float64MultiArray"
+DIAGNOSTICS = "diagnostic_msgs/msg/DiagnosticArray"
 
 V, M, A, C, R = "visual_pcrnn", "motor_pcrnn", "arm_sim", "aif_controller", "graph runner"
 
@@ -156,6 +158,13 @@ TOPICS: tuple[Topic, ...] = (
           "ros2_control's forward_command_controller topic: the joint position set-points θ = offset + "
           "s·tanh(m*ₜ) (rad, in the joints' order) of the command m*ₜ, for a body behind ros2_control; no "
           "header: one message per step, in step order", stamped=False),
+    # -- real time (clock realtime) -------------------------------------------------------------------
+    Topic("diagnostics", "/diagnostics", DIAGNOSTICS, f"{A}, {V}, {M}, {C}", (R,), "",
+          "clock realtime: the ROS convention's diagnostics (absolute name, not under the namespace): the arm's "
+          "status 'arm_sim: step deadlines' per step (values episode, step, latency_ms from the step's tick "
+          "with the measured state to its command, missed 0/1, misses, late_commands; level WARN on a miss), "
+          "and each network node's and the controller's '<node>: step deadlines' on each step it missed and at "
+          "the end of each episode (misses)", per_step=False),
 )
 
 

@@ -1,0 +1,137 @@
+"""The arm node with ``clock`` realtime: the body on the wall clock, never waiting.
+
+At an episode's start the arm announces stamps on the system clock a little ahead (stamp0 = now +
+the first whole number of control periods of at least 20 ms, so the begin reaches every node
+before step 0) and starts a timer at ``control_rate``. Each control tick
+(:class:`~pcaif_ros.clocked_body.ClockedSteps` says which step boundaries the clock has passed):
+
+- at boundary t the body's physics is run to exactly Wₜ = stamp0 + t·dt, step t − 1's results
+  (arm/joint_states, arm/pen, the sensor's reading: the measured state) and the tick pₜ of step t
+  are published, and step t − 1's timing on ``/diagnostics`` (its latency from its tick to its
+  command, or the miss: no command in its window, the body held its last command);
+- then the physics runs on to now, and ros2_control's ``joint_states`` is published, stamped with
+  the body's clock (stamp0 + its physics time).
+
+A command m*ₜ that comes within step t's window is sent to the body at once (the physics is run to
+that moment first); a later one is counted (late) and not used. After boundary T: a ``done``
+status with the latencies (µs), the misses and the late commands; the timer stops until the next
+episode (:class:`pcaif_model.plant.ClockedPlant` runs the body).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import TYPE_CHECKING
+
+import numpy as np
+from rclpy.timer import Timer
+
+from pcaif_model.plant import ClockedPlant
+from pcaif_ros.clocked_body import Boundary, ClockedSteps
+from pcaif_ros.convert import to_time
+from pcaif_ros.diagnostics import DiagnosticsOut
+from pcaif_ros.episodes import EpisodeInfo
+from pcaif_ros.scheduler import Admission, Verdict
+from pcaif_ros.status import StatusEvent
+
+if TYPE_CHECKING:  # the node imports this module: its type only, for the checker
+    from arm_sim_node.arm_sim_node import ArmSimNode
+
+__all__ = ["RealtimeArm", "LEAD_S"]
+
+LEAD_S = 0.02  # at least this long between the begin and step 0
+
+
+class RealtimeArm:
+    """The arm node's real-time episodes (see the module's docstring)."""
+
+    def __init__(self, node: ArmSimNode, control_rate: float, physics_step: float) -> None:
+        self.node = node
+        self.schedule = ClockedSteps("m_star", wall=self.wall)
+        self.plant = ClockedPlant(node.plant, physics_step)
+        self.period_ns = int(round(1e9 / control_rate))
+        self.diagnostics = DiagnosticsOut(node.pub_diagnostics, node.node_name)
+        self.timer: Timer | None = None
+        self.wall0 = 0.0
+
+    def wall(self) -> int:
+        """The system clock (ns), the stamps' time base."""
+        return int(self.node.get_clock().now().nanoseconds)
+
+    def stamp0(self, earliest: int) -> int:
+        """Step 0's stamp for an episode starting now (not before ``earliest``, the last one's end)."""
+        lead = self.period_ns * math.ceil(LEAD_S * 1e9 / self.period_ns)
+        return max(self.wall() + lead - 200_000, earliest)  # the control tick comes just after each boundary
+
+    def begin(self, info: EpisodeInfo) -> None:
+        self.schedule.begin(info)
+        self.plant.begin([info.episode], info.steps)
+        self.wall0 = time.monotonic()
+        self._stop_timer()
+        self.timer = self.node.create_timer(self.period_ns / 1e9, self.control)
+
+    def _stop_timer(self) -> None:
+        if self.timer is not None:
+            self.timer.cancel()
+            self.node.destroy_timer(self.timer)
+            self.timer = None
+
+    def abort(self) -> tuple[EpisodeInfo, int] | None:
+        self._stop_timer()
+        return self.schedule.abort()
+
+    def seconds(self, info: EpisodeInfo, wall_ns: int) -> float:
+        """Time since step 0 (s) of a wall time."""
+        return (wall_ns - info.stamp0_ns) / 1e9
+
+    def control(self) -> None:
+        """One control tick: the boundaries passed, then the body run to now (see the module)."""
+        info = self.schedule.info
+        if info is None:
+            return
+        for b in self.schedule.ticks():
+            self._boundary(info, b)
+        if self.schedule.info is None:
+            return
+        now = self.wall()
+        state = self.plant.advance_to(self.seconds(info, now))
+        node = self.node
+        if node.pub_states.heard and now >= info.stamp0_ns:
+            stamp = to_time(info.stamp0_ns + int(round(self.plant.time * 1e9)))
+            node.pub_states.publish(node.out_states.fill(stamp, state.position[0], state.velocity[0], state.effort[0]))
+
+    def _boundary(self, info: EpisodeInfo, b: Boundary) -> None:
+        node = self.node
+        state = self.plant.advance_to(b.t * info.dt_ns / 1e9)
+        if not b.last:  # the tick first: it starts the step's critical path
+            p = node.plant.disturbance(b.t)[0]
+            node.pub_p.publish(node.out_p.fill(to_time(info.stamp_of(b.t)), p))
+        if b.closed is not None:
+            node.step_outputs(info, b.closed.step, state.position, state.pen, joint_states=False)
+            latency = b.closed.latency_ns
+            values = {"episode": info.episode, "step": b.closed.step,
+                      "latency_ms": f"{latency / 1e6:.3f}" if latency is not None else "",
+                      "missed": int(b.closed.missed), "misses": self.schedule.misses,
+                      "late_commands": self.schedule.late}
+            what = (f"step {b.closed.step}: command {latency / 1e6:.2f} ms after its tick" if latency is not None
+                    else f"step {b.closed.step} missed: no command in its window, the body held its last command")
+            self.diagnostics.publish(b.wall_ns, what, values, warn=b.closed.missed)
+        if not b.last:
+            return
+        self._stop_timer()
+        latency_us = [int(v // 1000) for _, v in sorted(self.schedule.latency_ns.items())]
+        node.status(StatusEvent.DONE, episode=info.episode, letter=info.letter, steps=info.steps,
+                    wall_s=time.monotonic() - self.wall0, latency_us=latency_us, clock="realtime",
+                    missed=self.schedule.misses, late_commands=self.schedule.late, **node.counts.as_dict())
+        if self.schedule.misses:
+            node.get_logger().warning(f"episode {info.episode}: {self.schedule.misses} of {info.steps} steps missed "
+                                      f"their deadline ({self.schedule.late} commands came late)")
+
+    def command(self, stamp: int, m_star: np.ndarray) -> Admission:
+        """A command m*: sent to the body at once when it is in its step's window (READY)."""
+        info = self.schedule.info
+        adm = self.schedule.offer(stamp)
+        if adm.verdict is Verdict.READY and info is not None:
+            self.plant.command(m_star[None, :], self.seconds(info, self.wall()))
+        return adm

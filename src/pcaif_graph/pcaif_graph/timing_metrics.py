@@ -1,0 +1,65 @@
+"""The metrics of a run that depend on its clock and its body (``pcaif graph run``'s JSON):
+
+- :func:`deadline_metrics`: with ``--clock realtime``, the deadline misses each node reported in
+  its episodes' ``done`` / ``summary`` events (the arm: steps with no command in their window and
+  commands that came late; the networks: steps run without their target; the controller: steps
+  run on the latest inputs), summed over the run, and the latency from each step's tick (with the
+  measured state) to its command;
+- :func:`writing_metrics`: what the body wrote (arm/pen) against what the controller's forward
+  model predicted for the command (controller/motor_prediction, oᵐₜ = f(mₜ + pₜ): with
+  ``--recognize``, α_m = 0, the kinematic writing of the motor network's commands), and the letter
+  the visual model's calibrated recognition (:func:`pcaif_model.recognition.recognize`) reads from
+  the pen trajectory, per episode and in all.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from pcaif_model.models import ModelFile, calibration_of
+from pcaif_model.recognition import recognize
+from pcaif_ros.status import StatusEvent
+
+__all__ = ["deadline_metrics", "writing_metrics", "TIMING_NODES"]
+
+TIMING_NODES = ("arm_sim", "visual_pcrnn", "motor_pcrnn", "aif_controller")
+
+
+def deadline_metrics(results: Sequence[Any], clock: str) -> dict[str, Any]:
+    """{"clock", "deadline_misses": {node: steps missed}, "late_commands", "steps_missed_fraction"}."""
+    misses = dict.fromkeys(TIMING_NODES, 0)
+    late = 0
+    for r in results:
+        for ev in r.events:
+            if ev.node in misses and ev.event in (StatusEvent.DONE, StatusEvent.SUMMARY) and "missed" in ev.fields:
+                misses[ev.node] += int(ev.fields["missed"])
+                if ev.node == "arm_sim":
+                    late += int(ev.fields.get("late_commands") or 0)
+    steps = sum(r.steps for r in results if r.ok)
+    return {"clock": clock, "deadline_misses": misses, "late_commands": late,
+            "steps_missed_fraction": misses["arm_sim"] / steps if steps else None}
+
+
+def writing_metrics(results: Sequence[Any], visual: ModelFile) -> dict[str, Any]:
+    """{"writing_error": mean ‖pen − oᵐ‖ over the episodes' steps, "pen_recognition": per episode,
+    "pen_recognition_accuracy"} from the listened ``pen`` and ``o_m`` of the episodes that have
+    every step of both (the others are left out and counted in ``writing_episodes_left_out``)."""
+    rows = [r for r in results if r.ok and len(r.signals.get("pen", ())) == r.steps == len(r.signals.get("o_m", ()))
+            and r.steps > 0]
+    out: dict[str, Any] = {"writing_episodes_left_out": len(results) - len(rows)}
+    if not rows:
+        return out
+    errors = [float(np.mean(np.linalg.norm(r.signals["pen"] - r.signals["o_m"], axis=1))) for r in rows]
+    out["writing_error"] = float(np.mean(errors))
+    per = []
+    for r, err in zip(rows, errors):
+        belief = recognize(visual.model, r.signals["pen"][None].astype(np.float64), calibration_of(visual))[0, -1]
+        k = int(np.argmax(belief))
+        per.append({"episode": r.episode, "letter": r.letter, "recognized": visual.letters[k],
+                    "recognized_prob": float(belief[k]), "writing_error": err})
+    out["pen_recognition"] = per
+    out["pen_recognition_accuracy"] = float(np.mean([p["recognized"] == p["letter"] for p in per]))
+    return out
