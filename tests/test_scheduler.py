@@ -1,5 +1,6 @@
 """The step scheduler without ROS: which input runs a step, which is stale or foreign, when an
-episode begins, ends or times out (pcaif_ros/scheduler.py), on a hand-driven clock."""
+episode begins, ends or times out (pcaif_ros/scheduler.py), on a hand-driven clock. The REALTIME
+policy's tests: tests/test_realtime_scheduler.py."""
 
 from __future__ import annotations
 
@@ -135,5 +136,4 @@ def test_policies():
     assert Policy.parse("lockstep") is Policy.LOCKSTEP and Policy.parse("realtime") is Policy.REALTIME
     with pytest.raises(ValueError, match="clock must be one of lockstep, realtime, got 'wall'"):
         Policy.parse("wall")
-    with pytest.raises(ValueError, match="realtime policy is not implemented"):
-        AwaitedSteps("m_star", 1.0, Policy.REALTIME)
+    assert AwaitedSteps("m_star", 1.0, Policy.REALTIME).policy is Policy.REALTIME

@@ -8,6 +8,8 @@
     parameter_services: true
     # rclpy's default QoS-event handlers on every publisher and subscription (each is one more waitable per wake-up); false: only the incompatible-QoS warning of the subscriptions
     publisher_events: false
+    # lockstep: every step waits for its inputs (exact parity with the core); realtime: the steps follow the wall clock at the arm's step_period, the body never waits, a step whose inputs come after its deadline (the next step's stamp) is missed: counted, on /diagnostics, the body holds its last command (all four nodes alike) [one of lockstep, realtime]
+    clock: lockstep
     # write the cProfile of the node's spin to PROFILE_DIR/<node>.prof on shutdown (scripts/bench_graph.py --profile); empty: no profile
     profile_dir: ''
     # α_m: gain of the visual→motor pathway, gradient step on ‖f(m) − T(oᵛ)‖² per trajectory (0: no control) [≥ 0 and ≤ 100; run time]

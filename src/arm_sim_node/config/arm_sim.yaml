@@ -8,6 +8,8 @@
     parameter_services: true
     # rclpy's default QoS-event handlers on every publisher and subscription (each is one more waitable per wake-up); false: only the incompatible-QoS warning of the subscriptions
     publisher_events: false
+    # lockstep: every step waits for its inputs (exact parity with the core); realtime: the steps follow the wall clock at the arm's step_period, the body never waits, a step whose inputs come after its deadline (the next step's stamp) is missed: counted, on /diagnostics, the body holds its last command (all four nodes alike) [one of lockstep, realtime]
+    clock: lockstep
     # write the cProfile of the node's spin to PROFILE_DIR/<node>.prof on shutdown (scripts/bench_graph.py --profile); empty: no profile
     profile_dir: ''
     # T, steps per episode [integer in [1, 1000000]; run time]
@@ -22,8 +24,10 @@
     perturbation: white
     # real-time pacing: ticks per second (0: as fast as the lockstep allows) [≥ 0 and ≤ 100000]
     rate: 0.0
-    # dt: stamp increment per step (s), and the time the body runs per step; with rate = 1/dt the stamps follow the wall clock; body mujoco: a whole number of physics_step (refused at start otherwise) [> 0 and ≤ 3600]
+    # dt: stamp increment per step (s), and the time the body runs per step; with rate = 1/dt the stamps follow the wall clock; body mujoco: a whole number of physics_step (refused at start otherwise); clock realtime: the letter's rate, each step's deadline [> 0 and ≤ 3600]
     step_period: 0.016666666666666666
+    # clock realtime: the body's control rate (Hz): it steps its physics on the wall clock (physics_step) and publishes joint_states this often, and ticks each step at the first control tick at or after its stamp (a multiple of 1/step_period keeps them on time) [≥ 1 and ≤ 10000]
+    control_rate: 200.0
     # seconds to wait for m*ₜ before aborting the episode [> 0 and ≤ 3600]
     timeout: 2.0
     # publish arm/pen_trace
