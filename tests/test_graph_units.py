@@ -14,7 +14,7 @@ from pcaif_apps.cli import main
 from pcaif_ros import topics
 
 ROOT = Path(__file__).resolve().parents[1]
-STANDARD = ("std_msgs/", "geometry_msgs/", "sensor_msgs/", "visualization_msgs/")
+STANDARD = ("std_msgs/", "geometry_msgs/", "sensor_msgs/", "visualization_msgs/", "diagnostic_msgs/")
 
 
 def test_topic_table_covers_every_signal_with_standard_relative_topics():
@@ -25,7 +25,8 @@ def test_topic_table_covers_every_signal_with_standard_relative_topics():
     names = [t.name for t in topics.TOPICS]
     assert len(set(names)) == len(names)
     for t in topics.TOPICS:
-        assert not t.name.startswith("/") and t.type.startswith(STANDARD), t
+        # relative names, but /diagnostics: the ROS convention's one absolute topic (diagnostic aggregators read it)
+        assert (not t.name.startswith("/") or t.name == "/diagnostics") and t.type.startswith(STANDARD), t
         assert t.type.count("/") == 2 and t.pkg and t.msg
     assert topics.resolve("arm/pen", "/pcaif") == "/pcaif/arm/pen" == topics.resolve("arm/pen", "pcaif/")
     assert topics.resolve("arm/pen", "") == "/arm/pen"
