@@ -151,6 +151,7 @@ def test_the_body_ticks_on_the_clock_times_each_command_and_counts_the_missed_st
     wall.at(1_045)  # a stall of the node: every boundary passed comes at once, in order
     rest = b.ticks()
     assert [x.t for x in rest] == [3, 4] and rest[-1].last and b.misses == 3 and not b.running
+    assert [x.misses for x in rest] == [2, 3]  # each boundary's count, not the call's
     assert b.offer(EP.stamp_of(3)).verdict is Verdict.MISSED and b.late == 2  # after the end
     assert b.offer(EP.stamp_of(3) + 1).verdict is Verdict.FOREIGN  # off the grid
 

@@ -29,8 +29,8 @@ through the forward model, :mod:`pcaif_model.sensing`), and step t waits for it.
 when it uses them. Which input runs which step: :class:`pcaif_ros.scheduler.JoinedSteps`.
 With ``clock`` realtime a step is due by its deadline (the next step's stamp on the wall clock): a
 step whose inputs have not all come by then runs on the latest inputs of the episode (zeros for
-one with none yet), counted as missed and reported on ``/diagnostics``; its command comes after
-the body's window and is not used there. The summary carries the misses. Real time takes the
+one with none yet), counted as missed; its command comes after the body's window and is not used
+there. The summary and a status on ``/diagnostics`` at the end of each episode carry the misses. Real time takes the
 analytic forward model and its sensory error (a learned f̂ waiting for arm/pen, or the measured
 error waiting for arm/pen_measured, is refused at start).
 """
@@ -59,6 +59,7 @@ from aif_controller_node.pen_feedback import (
 )
 from pcaif_model.controller import ActiveInferenceController
 from pcaif_ros import topics
+from pcaif_ros.boundary_timer import BoundaryTimer
 from pcaif_ros.convert import (
     Rejected,
     joint_names,
@@ -70,7 +71,7 @@ from pcaif_ros.convert import (
 from pcaif_ros.diagnostics import DiagnosticsOut
 from pcaif_ros.episodes import EpisodeInfo
 from pcaif_ros.node_base import GraphNode, declare_arm, run_node
-from pcaif_ros.scheduler import DEADLINE_POLL_S, JoinedSteps, Policy, Verdict
+from pcaif_ros.scheduler import JoinedSteps, Policy, Verdict
 from pcaif_ros.status import StatusEvent
 from pcaif_ros.tally import EpisodeTally
 
@@ -104,10 +105,10 @@ class AIFControllerNode(GraphNode):
         self.schedule = JoinedSteps(INPUTS, self.timeout, self.policy,
                                     wall=lambda: int(self.get_clock().now().nanoseconds))
         self.sizes = {"o_v": 2, "m": arm.n_joints, "p": arm.n_joints}
-        self.diagnostics = DiagnosticsOut(self.publisher("diagnostics"), self.node_name)  # clock realtime only
+        self.diagnostics = DiagnosticsOut(self.publisher("diagnostics"), self.node_name,
+                                          ("episode", "steps", "misses"))  # clock realtime only
         self.realtime = self.policy is Policy.REALTIME
-        if self.realtime:
-            self.create_timer(DEADLINE_POLL_S, self._check_deadlines)
+        self.deadlines = BoundaryTimer(self, self._check_deadlines)  # clock realtime
         self.steps = 0
 
         self.outputs = ControllerOutputs(self, self.names, arm.joint_map)
@@ -152,6 +153,8 @@ class AIFControllerNode(GraphNode):
         if not self.owns("begin", info.run_id):
             return
         dropped, done = self.schedule.begin(info)
+        if self.realtime:
+            self.deadlines.start(info)
         for adm in dropped:  # held before this begin, but not a step of it
             self.not_used(adm)
         self._summarise(done)  # with its steps controlled before this begin
@@ -179,12 +182,6 @@ class AIFControllerNode(GraphNode):
         for adm in self.schedule.due(before):
             inputs = {k: adm.inputs.get(k, np.zeros(n)) for k, n in self.sizes.items()}
             self._control(to_time(adm.stamp), inputs)
-            info = self.schedule.info
-            if info is not None:
-                self.diagnostics.publish(self.schedule.wall(), f"step {adm.step} missed: its inputs were not all "
-                                         "there by its deadline, run on the latest", {
-                                             "episode": info.episode, "step": adm.step,
-                                             "misses": self.schedule.misses}, warn=True)
 
     def _on_pen(self, msg: PointStamped) -> None:
         """The pen of a step this controller commanded: f̂ learns from it, then a held step may run."""
@@ -258,6 +255,7 @@ class AIFControllerNode(GraphNode):
         if done is not None and info is not None:
             timing = {"clock": self.policy.value, "missed": self.schedule.misses} if self.realtime else {}
             if self.realtime:
+                self.deadlines.stop()
                 self.diagnostics.publish(self.schedule.wall(), f"episode {info.episode}: {self.schedule.misses} of "
                                          f"{info.steps} steps missed", {"episode": info.episode, "steps": info.steps,
                                                                         "misses": self.schedule.misses},

@@ -41,6 +41,7 @@ if TYPE_CHECKING:  # the node imports this module: its type only, for the checke
 __all__ = ["RealtimeArm", "LEAD_S"]
 
 LEAD_S = 0.02  # at least this long between the begin and step 0
+DIAGNOSTIC_KEYS = ("episode", "step", "latency_ms", "missed", "misses", "late_commands")
 
 
 class RealtimeArm:
@@ -51,7 +52,7 @@ class RealtimeArm:
         self.schedule = ClockedSteps("m_star", wall=self.wall)
         self.plant = ClockedPlant(node.plant, physics_step)
         self.period_ns = int(round(1e9 / control_rate))
-        self.diagnostics = DiagnosticsOut(node.pub_diagnostics, node.node_name)
+        self.diagnostics = DiagnosticsOut(node.pub_diagnostics, node.node_name, DIAGNOSTIC_KEYS)
         self.timer: Timer | None = None
         self.wall0 = 0.0
 
@@ -112,7 +113,7 @@ class RealtimeArm:
             latency = b.closed.latency_ns
             values = {"episode": info.episode, "step": b.closed.step,
                       "latency_ms": f"{latency / 1e6:.3f}" if latency is not None else "",
-                      "missed": int(b.closed.missed), "misses": self.schedule.misses,
+                      "missed": int(b.closed.missed), "misses": b.misses,
                       "late_commands": self.schedule.late}
             what = (f"step {b.closed.step}: command {latency / 1e6:.2f} ms after its tick" if latency is not None
                     else f"step {b.closed.step} missed: no command in its window, the body held its last command")
@@ -131,6 +132,9 @@ class RealtimeArm:
     def command(self, stamp: int, m_star: np.ndarray) -> Admission:
         """A command m*: sent to the body at once when it is in its step's window (READY)."""
         info = self.schedule.info
+        if info is not None:  # the boundaries the clock has passed first (this node's timer may lag the clock)
+            for b in self.schedule.ticks():
+                self._boundary(info, b)
         adm = self.schedule.offer(stamp)
         if adm.verdict is Verdict.READY and info is not None:
             self.plant.command(m_star[None, :], self.seconds(info, self.wall()))

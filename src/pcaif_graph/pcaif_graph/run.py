@@ -99,7 +99,7 @@ def summarise(results, wall_total: float, extra: dict | None = None) -> dict:
         "per_episode": [
             {"episode": r.episode, "letter": r.letter, "ok": r.ok, "steps": r.steps, "wall_s": r.wall_s,
              "steps_per_second": r.steps / r.wall_s if r.wall_s else 0.0, "tracking_error": r.tracking_error(),
-             "pen_error": r.pen_error(), "lost": r.lost, "error": r.reason or None, "goal_result": _goal_result(r.result)}
+             "pen_error": r.pen_error(), "lost": r.lost, "lost_by_topic": r.lost_by_topic, "error": r.reason or None, "goal_result": _goal_result(r.result)}
             for r in results
         ],
     }

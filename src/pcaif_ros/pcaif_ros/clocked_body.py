@@ -37,12 +37,14 @@ class StepTiming:
 @dataclass(frozen=True)
 class Boundary:
     """Boundary ``t`` passed at ``wall_ns``: the tick of step t (t < steps) and the end of step
-    t − 1 (``closed``, None at t = 0); ``last``: t = steps, the episode is over."""
+    t − 1 (``closed``, None at t = 0); ``last``: t = steps, the episode is over; ``misses``: the
+    episode's steps missed up to it."""
 
     t: int
     wall_ns: int
     closed: StepTiming | None
     last: bool
+    misses: int  # the episode's steps missed up to this boundary
 
 
 class ClockedSteps:
@@ -88,7 +90,7 @@ class ClockedSteps:
                 self.misses += closed.missed
             if t < info.steps:
                 self.tick_ns[t] = now
-            out.append(Boundary(t, now, closed, t == info.steps))
+            out.append(Boundary(t, now, closed, t == info.steps, self.misses))
         if self.ticked == info.steps:
             self.info = None
         return out

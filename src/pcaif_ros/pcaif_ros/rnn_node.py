@@ -12,8 +12,8 @@ episodes so far (or ahead of the lockstep) is foreign and rejected.
 A target that does not come within ``timeout`` aborts the episode (learning of the aborted
 episode is discarded) with an ``aborted`` status naming the step. With ``clock`` realtime a target
 is due by its step's deadline instead (:mod:`pcaif_ros.scheduler`): a step whose target has not
-come by then runs without it (the posterior of a free run: no error published), counted and
-reported on ``/diagnostics``; the ``done`` status carries the misses.
+come by then runs without it (the posterior of a free run: no error published), counted; the
+``done`` status and a status on ``/diagnostics`` at the end of each episode carry the misses.
 """
 
 from __future__ import annotations
@@ -33,6 +33,7 @@ from pcaif_model.pcrnn import PCRNN, Posterior
 from pcaif_model.preprocessing import parse_letters
 from pcaif_model.recognition import HypothesisUnit
 from pcaif_ros import topics
+from pcaif_ros.boundary_timer import BoundaryTimer
 from pcaif_ros.convert import Rejected, VectorOut, stamp_ns, to_time
 from pcaif_ros.diagnostics import DiagnosticsOut
 from pcaif_ros.episodes import EpisodeInfo
@@ -40,7 +41,6 @@ from pcaif_ros.node_base import GraphNode
 from pcaif_ros.node_parameters import PCRNNNodeParameters
 from pcaif_ros.params import StartupError
 from pcaif_ros.scheduler import (
-    DEADLINE_POLL_S,
     Admission,
     AwaitedSteps,
     Policy,
@@ -126,10 +126,10 @@ class PCRNNNodeBase(GraphNode, metaclass=ABCMeta):
         self.policy = Policy.parse(self.process_options.clock)
         self.schedule = AwaitedSteps(self.target_key, float(self.timeout), self.policy,
                                      wall=lambda: int(self.get_clock().now().nanoseconds))
-        self.diagnostics = DiagnosticsOut(self.publisher("diagnostics"), self.node_name)  # clock realtime only
+        self.diagnostics = DiagnosticsOut(self.publisher("diagnostics"), self.node_name,
+                                          ("episode", "steps", "misses"))  # clock realtime only
         self.realtime = self.policy is Policy.REALTIME
-        if self.realtime:
-            self.create_timer(DEADLINE_POLL_S, self._check_deadline)
+        self.deadlines = BoundaryTimer(self, self._check_deadline)  # clock realtime
         self.episodes_done = 0
         self.prior_pub = self.publisher(self.prior_key)
         self.error_pub = self.publisher(self.error_key)
@@ -220,6 +220,8 @@ class PCRNNNodeBase(GraphNode, metaclass=ABCMeta):
         self.unit.reset(causes)
         self.on_reset()
         self.schedule.begin(info)
+        if self.realtime:
+            self.deadlines.start(info)
         x = self.unit.predict()
         self.publish_prior(to_time(info.stamp0_ns), x[0])
 
@@ -238,10 +240,11 @@ class PCRNNNodeBase(GraphNode, metaclass=ABCMeta):
             self.not_used(adm)
 
     def _check_deadline(self) -> None:
-        """clock realtime: the awaited step, once past its deadline, runs without its target."""
+        """clock realtime: each step past its deadline, in order, runs without its target."""
         adm = self.schedule.due()
-        if adm is not None:
+        while adm is not None:
             self._step(adm, None)
+            adm = self.schedule.due()
 
     def _step(self, adm: Admission, target: np.ndarray | None) -> None:
         """The posterior of the awaited step (towards ``target``; None: a missed step, free), the
@@ -257,10 +260,8 @@ class PCRNNNodeBase(GraphNode, metaclass=ABCMeta):
             self.publish_error(here, post.eps[0])
         self.causes_pub.publish(self.causes_out.fill(here, post.c[0]))
         self.on_posterior(here, post)
-        if self.realtime and target is None:
-            self.diagnostics.publish(self.schedule.wall(), f"step {adm.step} missed: no target by its deadline, run free",
-                                     {"episode": info.episode, "step": adm.step, "misses": self.schedule.misses}, warn=True)
         if self.schedule.advance() is not None:
+            self.deadlines.stop()
             self.unit.end_episode()
             self.episodes_done += 1
             timing = {"clock": self.policy.value, "missed": self.schedule.misses} if self.realtime else {}

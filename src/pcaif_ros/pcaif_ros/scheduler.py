@@ -43,11 +43,10 @@ from pcaif_ros.episodes import EpisodeInfo, EpisodeStamps
 from pcaif_ros.join import StampJoin
 from pcaif_ros.tally import EpisodeTally, EpisodeTracking
 
-__all__ = ["Policy", "Verdict", "Admission", "Overdue", "AwaitedSteps", "JoinedSteps", "DEADLINE_POLL_S", "WallClock"]
+__all__ = ["Policy", "Verdict", "Admission", "Overdue", "AwaitedSteps", "JoinedSteps", "WallClock"]
 
 Clock = Callable[[], float]
 WallClock = Callable[[], int]  # the system clock in ns, the stamps' time base (REALTIME's deadlines)
-DEADLINE_POLL_S = 0.005  # REALTIME: how often a node looks for the steps past their deadline (its timer)
 
 
 class Policy(Enum):

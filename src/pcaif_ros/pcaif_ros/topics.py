@@ -163,8 +163,8 @@ TOPICS: tuple[Topic, ...] = (
           "clock realtime: the ROS convention's diagnostics (absolute name, not under the namespace): the arm's "
           "status 'arm_sim: step deadlines' per step (values episode, step, latency_ms from the step's tick "
           "with the measured state to its command, missed 0/1, misses, late_commands; level WARN on a miss), "
-          "and each network node's and the controller's '<node>: step deadlines' on each step it missed and at "
-          "the end of each episode (misses)", per_step=False),
+          "and each network node's and the controller's '<node>: step deadlines' at the end of each episode "
+          "(values episode, steps, misses; WARN when some were missed)", per_step=False),
 )
 
 
