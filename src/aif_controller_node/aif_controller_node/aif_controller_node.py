@@ -39,8 +39,10 @@ from __future__ import annotations
 
 from dataclasses import replace
 from functools import partial
+from typing import Any
 
 import numpy as np
+from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PointStamped
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
@@ -136,7 +138,7 @@ class AIFControllerNode(GraphNode):
         than ``timeout`` (an aborted episode's leftovers) do not hold a change back."""
         return self.schedule.busy(self.feedback.busy())
 
-    def reconfigure(self, values: dict) -> None:
+    def reconfigure(self, values: dict[str, Any]) -> None:
         v = self.current((*CONTROLLER_PARAMS, "forward_lr"), values)
         self.controller = ActiveInferenceController(arm=self.controller.arm, config=controller_config(v))
         if self.feedback.learning is not None:
@@ -233,11 +235,11 @@ class AIFControllerNode(GraphNode):
                 self._control(held.stamp, held.inputs)
 
     # -- one control step ---------------------------------------------------------------------
-    def _step(self, stamp, x: dict) -> None:
+    def _step(self, stamp: Time, x: dict[str, np.ndarray]) -> None:
         if self.feedback.admit(self.schedule.info, stamp, stamp_ns(stamp), x):
             self._control(stamp, x)
 
-    def _control(self, stamp, x: dict, fall_back: bool = False) -> None:
+    def _control(self, stamp: Time, x: dict[str, np.ndarray], fall_back: bool = False) -> None:
         ns = stamp_ns(stamp)
         if self.schedule.starts_episode(ns):
             self.controller.begin(1)  # the precisions start again each episode
@@ -287,7 +289,7 @@ class AIFControllerNode(GraphNode):
                         missing=[topics.topic(k).name for k in late_step.missing])
 
 
-def main(args=None) -> int:
+def main(args: list[str] | None = None) -> int:
     return run_node(AIFControllerNode, args)
 
 

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import replace
+from typing import Any
 
 import numpy as np
 from rclpy.timer import Timer
@@ -89,7 +90,7 @@ class ArmSimNode(GraphNode):
             self.get_logger().warning(f"{name} = {getattr(v, name)!r} is ignored: body is 'kinematic'")
         self.mujoco_config = mujoco_config(v) if v.body == "mujoco" else None
         self.sensor = sensor
-        self.readings: list = []  # this episode's sensor readings, by step
+        self.readings: list[np.ndarray] = []  # this episode's sensor readings, by step
         self.dt_ns = int(round(step_period * 1e9))
         if self.dt_ns <= 0:
             raise StartupError(f"bad parameters: step_period: {step_period} s is below 1 ns")
@@ -127,7 +128,7 @@ class ArmSimNode(GraphNode):
         info = self.realtime.schedule.info if self.realtime is not None else self.schedule.info
         return f"episode {info.episode} is running" if info is not None else None
 
-    def reconfigure(self, values: dict) -> None:
+    def reconfigure(self, values: dict[str, Any]) -> None:
         v = self.current(("steps", "sigma2", "t0", "seed", "perturbation", "link_lengths", "sensor_sigma",
                           "sensor_delay", "sensor_seed"), values)
         pert = PerturbationConfig(sigma2=float(v["sigma2"]), t0=int(v["t0"]), seed=int(v["seed"]),
@@ -148,7 +149,7 @@ class ArmSimNode(GraphNode):
         self.sensor = PenSensor(sensor)
         self.steps = int(v["steps"])
 
-    def _body(self, lengths) -> Arm:
+    def _body(self, lengths: Any) -> Arm:
         """The arm with other link lengths (as many as it has joints, finite, > 0), or ValueError."""
         try:
             lengths = tuple(float(x) for x in lengths)
@@ -305,7 +306,7 @@ class ArmSimNode(GraphNode):
                           "see its report on episode/status)")
 
 
-def main(args=None) -> int:
+def main(args: list[str] | None = None) -> int:
     return run_node(ArmSimNode, args)
 
 

@@ -10,6 +10,7 @@ writes (online after every step, or once per episode).
 from __future__ import annotations
 
 import numpy as np
+from builtin_interfaces.msg import Time
 from sensor_msgs.msg import JointState
 
 from motor_pcrnn_node.parameters import MotorPCRNNParameters
@@ -46,17 +47,17 @@ class MotorPCRNNNode(PCRNNNodeBase):
     def target_in(self, msg: JointState) -> np.ndarray:
         return vector_in(msg, len(self.names), topics.topic("m_star").name, self.names)
 
-    def publish_prior(self, stamp, x: np.ndarray) -> None:
+    def publish_prior(self, stamp: Time, x: np.ndarray) -> None:
         self.prior_pub.publish(self.prior_out.fill(stamp, x))
 
-    def publish_error(self, stamp, eps: np.ndarray) -> None:
+    def publish_error(self, stamp: Time, eps: np.ndarray) -> None:
         self.error_pub.publish(self.error_out.fill(stamp, eps))
 
 
 MotorPCRNNNode.node_name = "motor_pcrnn"
 
 
-def main(args=None) -> int:
+def main(args: list[str] | None = None) -> int:
     return run_node(MotorPCRNNNode, args)
 
 

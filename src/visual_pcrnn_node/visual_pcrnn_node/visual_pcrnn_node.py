@@ -105,16 +105,16 @@ class VisualPCRNNNode(PCRNNNodeBase):
     def on_reset(self) -> None:
         self.marker.reset()
 
-    def publish_prior(self, stamp, x: np.ndarray) -> None:
+    def publish_prior(self, stamp: Time, x: np.ndarray) -> None:
         self.prior_pub.publish(self.prior_out.fill(stamp, x))
         if self.markers:
             self.marker_pub.publish(self.marker.append(stamp, x))
 
-    def publish_error(self, stamp, eps: np.ndarray) -> None:
+    def publish_error(self, stamp: Time, eps: np.ndarray) -> None:
         self.error_pub.publish(self.error_out.fill(stamp, eps))
 
 
-def main(args=None) -> int:
+def main(args: list[str] | None = None) -> int:
     return run_node(VisualPCRNNNode, args)
 
 
