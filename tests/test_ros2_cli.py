@@ -198,9 +198,9 @@ def test_node_topic_and_interface_verbs_describe_the_running_graph(graph):
         names = sorted([f"{NS}/{n}" for n in NODES] + ["/cli_pub"])
         # node info: exactly the controller's topics of the project's topic table, plus the parameter services
         ctl = f"{NS}/aif_controller"
-        table = {f"{NS}/{t.name}: {t.type}" for t in topics.TOPICS if "aif_controller" in t.publisher.split(", ")}
+        table = {f"{topics.resolve(t.name, NS)}: {t.type}" for t in topics.TOPICS if "aif_controller" in t.publisher.split(", ")}
         # (the arm's pen and its sensor reading only with a learned forward model / the measured error)
-        subs = {f"{NS}/{t.name}: {t.type}" for t in topics.TOPICS
+        subs = {f"{topics.resolve(t.name, NS)}: {t.type}" for t in topics.TOPICS
                 if "aif_controller" in t.subscribers and t.key not in ("pen", "pen_measured")}
         service = f"{ctl}/set_parameters: rcl_interfaces/srv/SetParameters"
 
