@@ -115,6 +115,7 @@ def run_graph(args) -> int:
     visual_letters = read_model(params["visual_pcrnn"]["model"], "visual").letters
     recognizing = False
     realtime = params["arm_sim"].get("clock") == "realtime"
+    writing = realtime or params["arm_sim"].get("body") == "mujoco"  # a body that may lag its commands
     # --quiet silences the progress lines (log), never a warning or an error (say)
     say = functools.partial(print, file=sys.stderr, flush=True)
     log = (lambda *a: None) if args.quiet else say
@@ -138,7 +139,7 @@ def run_graph(args) -> int:
         listen = {"none": (), "metrics": ("pen", "goal"),
                   "all": tuple(t.key for t in topics.step_topics())}[args.listen]
         recognizing = params["visual_pcrnn"].get("mode") == "infer"
-        if realtime:  # what the body wrote against the command's kinematic writing
+        if writing:  # what the body wrote against the command's kinematic writing
             listen = (*listen, *(k for k in ("pen", "o_m") if k not in listen))
         if recognizing and "c_v" not in listen:
             listen = (*listen, "c_v")
@@ -216,11 +217,12 @@ def run_graph(args) -> int:
         "node_exit_codes": exits, "nodes_started_from": procs.where, "params": params,
         "bag": args.bag, "recorder_exit_code": recorder_code, "run_id": procs.run_id})
     metrics.update(deadline_metrics(results, "realtime" if realtime else "lockstep"))
-    if realtime:
+    if writing:
         metrics.update(writing_metrics(results, read_model(params["visual_pcrnn"]["model"], "visual")))
-        log(f"pcaif graph: real time, {metrics['deadline_misses']['arm_sim']} of {metrics['steps']} steps missed their "
-            f"deadline; the writing {metrics.get('writing_error', float('nan')):.3f} from the commands' kinematic "
-            f"writing; the pen recognised as its letter {metrics.get('pen_recognition_accuracy', float('nan')):.0%}")
+        log(f"pcaif graph: {'real time, ' if realtime else ''}{metrics['deadline_misses']['arm_sim']} of "
+            f"{metrics['steps']} steps missed their deadline; the writing "
+            f"{metrics.get('writing_error', float('nan')):.3f} from the commands' kinematic writing; the pen "
+            f"recognised as its letter {metrics.get('pen_recognition_accuracy', float('nan')):.0%}")
     if recognizing:
         metrics.update(recognition(results, visual_letters))
         if metrics["recognition_accuracy"] is not None:
