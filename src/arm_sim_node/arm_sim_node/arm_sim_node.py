@@ -19,12 +19,12 @@ stamped with the step it belongs to: :mod:`pcaif_model.sensing`). After the last
 per-step latencies. An m*ₜ with a stamp of no step of its episodes (or of a step ahead of the
 lockstep) is foreign and rejected. No m*ₜ within ``timeout``: the episode is aborted (``aborted`` status, error log);
 so is the running episode named by an episode/cancel ("4" or "4 run=ID"; reason: cancelled).
+With ``clock`` realtime the body runs on the wall clock instead and never waits (:mod:`arm_sim_node.realtime`).
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -32,7 +32,14 @@ from rclpy.timer import Timer
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-from arm_sim_node.bodies import BodyRefused, describe, ignored, make_body, mujoco_config
+from arm_sim_node.bodies import (
+    BodyRefused,
+    describe,
+    ignored,
+    make_body,
+    mujoco_config,
+    relinked,
+)
 from arm_sim_node.parameters import ArmSimParameters
 from arm_sim_node.realtime import RealtimeArm
 from pcaif_model.arm import Arm
@@ -112,8 +119,7 @@ class ArmSimNode(GraphNode):
         self.create_timer(min(0.1, self.timeout / 4.0), self._check_timeout)
         self.schedule = AwaitedSteps("m_star", self.timeout)
         self.policy = Policy.parse(v.clock)
-        self.realtime = (RealtimeArm(self, v.control_rate, self.mujoco_config.timestep if self.mujoco_config
-                                     else v.physics_step) if self.policy is Policy.REALTIME else None)
+        self.realtime = RealtimeArm(self, v.control_rate, v.physics_step) if self.policy is Policy.REALTIME else None
         self.counter = 0
         self.last_end_ns = 0
         self._pace_timer: Timer | None = None
@@ -150,19 +156,10 @@ class ArmSimNode(GraphNode):
         self.steps = int(v["steps"])
 
     def _body(self, lengths: Any) -> Arm:
-        """The arm with other link lengths (as many as it has joints, finite, > 0), or ValueError."""
-        try:
-            lengths = tuple(float(x) for x in lengths)
-        except (TypeError, ValueError):
-            raise ValueError(f"link_lengths: expected numbers, got {lengths!r}") from None
-        if len(lengths) != len(self.names):
-            raise ValueError(f"link_lengths: {len(lengths)} values for an arm of {len(self.names)} joints "
-                             "(the body may change its links, not their number)")
-        try:
-            body = Arm(replace(self.plant.arm.config, link_lengths=lengths))
-        except ValueError as exc:
-            raise ValueError(f"link_lengths: {exc}") from None
-        self.get_logger().info(f"body changed: link lengths {self.plant.arm.config.link_lengths} → {lengths}")
+        """The arm with other link lengths (:func:`~arm_sim_node.bodies.relinked`), or ValueError."""
+        body = relinked(self.plant.arm, lengths)
+        self.get_logger().info(f"body changed: link lengths {self.plant.arm.config.link_lengths} → "
+                               f"{body.config.link_lengths}")
         return body
 
     # -- episodes -----------------------------------------------------------------------------

@@ -6,14 +6,15 @@ physics step of 1 ms, not the node's default 1/60 s, which is refused at start n
 
 from __future__ import annotations
 
-from dataclasses import fields
+from dataclasses import fields, replace
+from typing import Any
 
 from arm_sim_node.parameters import ArmSimParameters
 from pcaif_model.arm import Arm
 from pcaif_model.body import Body
 from pcaif_model.mujoco_body import MjcfError, MujocoBody, MujocoBodyConfig
 
-__all__ = ["BodyRefused", "MUJOCO_PARAMETERS", "mujoco_config", "make_body", "describe"]
+__all__ = ["BodyRefused", "MUJOCO_PARAMETERS", "mujoco_config", "make_body", "describe", "relinked"]
 
 MUJOCO_PARAMETERS = ("mjcf", "kp", "kv", "physics_step")  # used by body 'mujoco' only
 _DEFAULTS = {f.name: f.default for f in fields(ArmSimParameters)}
@@ -54,6 +55,22 @@ def make_body(arm: Arm, v: ArmSimParameters) -> Body | None:
         raise BodyRefused("mjcf", str(exc)) from None
     except ValueError as exc:
         raise BodyRefused("body", str(exc)) from None
+
+
+def relinked(arm: Arm, lengths: Any) -> Arm:
+    """``arm`` with other link lengths (as many as it has joints, finite, > 0: a change of body
+    between episodes), or ValueError naming the parameter and the problem."""
+    try:
+        values = tuple(float(x) for x in lengths)
+    except (TypeError, ValueError):
+        raise ValueError(f"link_lengths: expected numbers, got {lengths!r}") from None
+    if len(values) != arm.n_joints:
+        raise ValueError(f"link_lengths: {len(values)} values for an arm of {arm.n_joints} joints "
+                         "(the body may change its links, not their number)")
+    try:
+        return Arm(replace(arm.config, link_lengths=values))
+    except ValueError as exc:
+        raise ValueError(f"link_lengths: {exc}") from None
 
 
 def describe(config: MujocoBodyConfig | None) -> str:

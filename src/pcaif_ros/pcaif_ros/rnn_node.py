@@ -264,15 +264,12 @@ class PCRNNNodeBase(GraphNode, metaclass=ABCMeta):
             self.deadlines.stop()
             self.unit.end_episode()
             self.episodes_done += 1
-            timing = {"clock": self.policy.value, "missed": self.schedule.misses} if self.realtime else {}
+            n, timing = self.schedule.misses, {"clock": self.policy.value, "missed": self.schedule.misses}
             if self.realtime:
-                self.diagnostics.publish(self.schedule.wall(), f"episode {info.episode}: {self.schedule.misses} of "
-                                         f"{info.steps} steps missed", {"episode": info.episode,
-                                                                        "misses": self.schedule.misses,
-                                                                        "steps": info.steps},
-                                         warn=self.schedule.misses > 0)
-            self.status(StatusEvent.DONE, episode=info.episode, letter=info.letter, steps=info.steps, **timing,
-                        **self.counts.as_dict())
+                self.diagnostics.publish(self.schedule.wall(), f"episode {info.episode}: {n} of {info.steps} steps "
+                                         "missed", {"episode": info.episode, "misses": n, "steps": info.steps}, warn=n > 0)
+            self.status(StatusEvent.DONE, episode=info.episode, letter=info.letter, steps=info.steps,
+                        **(timing if self.realtime else {}), **self.counts.as_dict())
 
     def _check_timeout(self) -> None:
         late = self.schedule.overdue()
