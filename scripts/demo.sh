@@ -43,4 +43,15 @@ echo "== 4. a body with dynamics: the MuJoCo arm (position servos kp 100, 10 ms 
 "$PCAIF" write-body --letters a,b,c,d,e,g --kp 100 --step-period 0.01 --out "$OUT/body"
 echo "   figure: $OUT/body/write_body.png"
 
+echo "== 5. real time: the MuJoCo arm runs on the wall clock (20 ms a step) and never waits; the networks and the controller keep its pace, and a late step is missed and counted (per step on /diagnostics)"
+# 20 ms, not the data set's 10 ms: the recorder reads every topic, so every node sends all of its
+# topics (~20 messages a step instead of 5), which a shared 2-core machine cannot do in 10 ms (docs/graph.md#real-time)
+rm -rf "$OUT/realtime"
+mkdir -p "$OUT/realtime"
+ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}" \
+  "$PCAIF" graph run --letters a,b,c,d,e,g --recognize --clock realtime --step-period 0.02 --set arm_sim.body=mujoco \
+  --bag "$OUT/realtime/bag" --metrics "$OUT/realtime/metrics.json"
+"$PCAIF" bag plot "$OUT/realtime/bag" --out "$OUT/realtime/realtime.png"
+echo "   figure: $OUT/realtime/realtime.png   metrics (deadline_misses, latency_ms, writing_error, pen_recognition): $OUT/realtime/metrics.json"
+
 echo "== done: figures and metrics in $OUT"
