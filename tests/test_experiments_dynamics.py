@@ -43,3 +43,14 @@ def test_the_dynamics_model_is_learned_by_babbling_on_the_body_and_gains_are_rec
         assert "train" in cell["choices"][name]["grid"][0]
     assert res["figures"] == ["fig_dynamics.png"] and (res["_dir"] / "fig_dynamics.png").stat().st_size > 10_000
     assert "dynamics" in REGISTRY
+
+
+def test_in_real_time_the_correction_through_the_dynamics_still_writes_within_the_goal(res):
+    """Commands 3 ms into their step (the graph's latency in real time at 10 ms): the open loop
+    lags more than in lockstep, the correction through the dynamics learned on that body does not."""
+    cell = res["numbers"]["cells"]["10 ms, kp 100"]
+    rt, lockstep = cell["realtime"]["3 ms"], cell["scores"]
+    assert rt["latency"] == 0.003 and rt["chosen"]
+    assert rt["open_loop"]["kinematic"] > lockstep["open_loop"]["kinematic"]  # the latency costs open loop
+    assert rt["dynamics"]["kinematic"] <= GOAL_KINEMATIC < rt["open_loop"]["kinematic"]
+    assert rt["dynamics"]["recognition"] >= GOAL_RECOGNITION

@@ -1,6 +1,6 @@
 """The REALTIME policy without ROS, on a hand-driven wall clock (ns): the networks' and the
 controller's deadlines (pcaif_ros/scheduler.py), the body's ticks, windows, latencies and misses
-(pcaif_ros/clocked_body.py), and the body run on a clock (pcaif_model/plant.py ClockedPlant)."""
+(pcaif_ros/clocked_body.py), the body run on a clock and late by a latency (pcaif_model/plant.py)."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ import pytest
 from pcaif_model.arm import Arm
 from pcaif_model.episode import ArmSimulator
 from pcaif_model.mujoco_body import MujocoBody, MujocoBodyConfig
-from pcaif_model.plant import ClockedPlant
+from pcaif_model.plant import ClockedPlant, LateBody
 from pcaif_ros.clocked_body import ClockedSteps
 from pcaif_ros.episodes import EpisodeInfo
 from pcaif_ros.scheduler import AwaitedSteps, JoinedSteps, Policy, Verdict
@@ -175,3 +175,21 @@ def test_the_clocked_plant_runs_the_body_to_each_time_under_the_command_it_holds
     np.testing.assert_array_equal(clocked.plant.state.position, ref.advance(0.010).position)
     before = clocked.plant.state
     assert clocked.advance_to(0.010) is before  # never back in time
+
+
+def test_a_late_body_takes_each_command_its_latency_into_the_step():
+    arm = Arm()
+    late = LateBody(MujocoBody(arm, MujocoBodyConfig(kp=100.0)), latency=0.003)
+    ref = MujocoBody(arm, MujocoBodyConfig(kp=100.0))
+    late.reset(1)
+    ref.reset(1)
+    theta = arm.joint_map.to_theta(np.array([[0.5, -0.3, 0.2]]))
+    late.command(theta)
+    got = late.advance(0.01)
+    ref.advance(0.003)  # the rest posture held 3 ms, then the command 7 ms
+    ref.command(theta)
+    np.testing.assert_array_equal(got.position, ref.advance(0.007).position)
+    np.testing.assert_array_equal(late.advance(0.01).position, ref.advance(0.01).position)  # no new command: held
+    late.command(theta)
+    with pytest.raises(ValueError, match="not within the step"):
+        late.advance(0.002)

@@ -4,7 +4,10 @@ and a body executing the commands, one step period per step (:mod:`pcaif_model.b
 :class:`ArmSimulator` is what the arm node wraps and what :class:`pcaif_model.episode.EpisodeRunner`
 steps in-process (lockstep: the body's clock is the steps'). :class:`ClockedPlant` runs its body
 on a clock instead (real time: the arm node's wall clock): the body advances in whole physics
-steps to the time it is asked for, and takes each command at the time it comes.
+steps to the time it is asked for, and takes each command at the time it comes. :class:`LateBody`
+is the in-process model of that: a body whose every command comes a fixed latency into its step
+(the graph's tick-to-command latency), so the in-process runner can write as the graph does in
+real time.
 """
 
 from __future__ import annotations
@@ -15,10 +18,11 @@ import numpy as np
 
 from pcaif_model.arm import Arm
 from pcaif_model.body import Body, BodyState, KinematicBody, check_dt
+from pcaif_model.joint_map import JointMap
 from pcaif_model.parameters import parameter
 from pcaif_model.pcrnn import check_rate
 
-__all__ = ["PerturbationConfig", "perturbation_noise", "ArmSimulator", "ClockedPlant", "DEFAULT_STEP_PERIOD"]
+__all__ = ["PerturbationConfig", "perturbation_noise", "ArmSimulator", "ClockedPlant", "LateBody", "DEFAULT_STEP_PERIOD"]
 
 
 @dataclass(frozen=True)
@@ -153,3 +157,49 @@ class ClockedPlant:
         """Send the joint command u (B, J) at time ``t``: θ = offset + s·tanh(u) from then on."""
         self.advance_to(t)
         self.plant.body.command(self.plant.body.joint_map.to_theta(u))
+
+
+class LateBody:
+    """A :class:`~pcaif_model.body.Body` whose commands take effect ``latency`` s into the step
+    period that follows them (real time in the graph: the command of step t reaches the body that
+    long after step t's tick): ``advance(dt)`` runs ``latency`` s under the last command, then
+    dt − ``latency`` s under the new one. For a MuJoCo body the latency and dt − latency must be
+    whole numbers of physics steps (its ``advance`` refuses them otherwise)."""
+
+    def __init__(self, body: Body, latency: float) -> None:
+        self.body = body
+        self.latency = float(latency)
+        if not self.latency >= 0:
+            raise ValueError(f"latency must be ≥ 0 s, got {latency}")
+        self._pending: np.ndarray | None = None
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        return self.body.joint_names
+
+    @property
+    def joint_map(self) -> JointMap:
+        return self.body.joint_map
+
+    @property
+    def clamped(self) -> int:
+        return self.body.clamped
+
+    def reset(self, batch: int = 1) -> BodyState:
+        self._pending = None
+        return self.body.reset(batch)
+
+    def command(self, theta: np.ndarray) -> None:
+        self._pending = np.array(theta, dtype=np.float64)
+
+    def advance(self, dt: float) -> BodyState:
+        dt = check_dt(dt)
+        pending, self._pending = self._pending, None
+        if pending is None:
+            return self.body.advance(dt)
+        if self.latency >= dt:
+            raise ValueError(f"a latency of {self.latency} s is not within the step of {dt} s")
+        if self.latency > 0:
+            self.body.advance(self.latency)
+        self.body.command(pending)
+        return self.body.advance(dt - self.latency)

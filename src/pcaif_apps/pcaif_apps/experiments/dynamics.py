@@ -20,6 +20,10 @@ trajectories); the errors reported: mean pen distance to the kinematic writing, 
 prediction and to the test letters, and the visual network's recognition of what was written
 (accuracy of its belief after the last step, shipped calibration). The quick size runs one cell
 (10 ms, kp 100) with the full run's chosen gains as one-point grids.
+
+Each cell also has real-time rows (``realtime``): the same writing with every command reaching the
+body 3 or 5 ms into its step, the graph's latency in real time
+(:mod:`pcaif_apps.experiments.dynamics_realtime`).
 """
 
 from __future__ import annotations
@@ -31,6 +35,7 @@ import numpy as np
 
 from pcaif_apps.experiments.context import Context
 from pcaif_apps.experiments.distance import mean_distance
+from pcaif_apps.experiments.dynamics_realtime import realtime_rows
 from pcaif_apps.experiments.figures import figure, save_figure
 from pcaif_apps.experiments.paths import ALPHABET_MOTOR_FILE, ALPHABET_VISUAL_FILE
 from pcaif_model.arm import Arm, ArmConfig
@@ -139,9 +144,11 @@ def _cell(ctx: Context, w: LetterWriter, split: Any, dt: float, kp: float, ref: 
                                                       "kinematic": float(np.linalg.norm(r[2] - ref["pen"], axis=-1).mean())}
                                                      for r in scored]}
     out["clamped"] = body.clamped
+    realtime = realtime_rows(ctx, w, split, dt, kp, ref, grids["dynamics"], ctx.size(QUICK_BABBLING, FULL_BABBLING),
+                             _scores, _train)
     ctx.log(f"dynamics: {dt * 1000:.0f} ms, kp {kp:g}: " + ", ".join(
         f"{m} {out[m]['kinematic']:.3f}" for m in METHODS[1:]) + f" (recognition {out['dynamics']['recognition']:.2f})")
-    return {"scores": out, "choices": choices, "babbling": info, "kv": cfg.damping}, pens
+    return {"scores": out, "choices": choices, "babbling": info, "kv": cfg.damping, "realtime": realtime}, pens
 
 
 def run(ctx: Context) -> dict[str, Any]:
@@ -171,6 +178,10 @@ def run(ctx: Context) -> dict[str, Any]:
               "dynamics_beats_early": head["dynamics"]["kinematic"] < head["early"]["kinematic"],
               "dynamics_beats_measured": head["dynamics"]["kinematic"] < head["measured"]["kinematic"],
               "open_loop_at_least_half": head["open_loop"]["kinematic"] >= 0.5}
+    rt = cells["10 ms, kp 100"]["realtime"]["3 ms"]  # the graph's p50 latency in real time
+    claims.update({"realtime_dynamics_within_goal_of_kinematic": rt["dynamics"]["kinematic"] <= GOAL_KINEMATIC,
+                   "realtime_recognition_at_least_goal": rt["dynamics"]["recognition"] >= GOAL_RECOGNITION,
+                   "realtime_dynamics_beats_realtime_open_loop": rt["dynamics"]["kinematic"] < rt["open_loop"]["kinematic"]})
     figures = _figure(ctx, cells, periods, kps, examples, visual.letters)
     numbers = {"cells": cells, "claims": claims, "goals": {"kinematic": GOAL_KINEMATIC, "recognition": GOAL_RECOGNITION},
                "methods": list(METHODS), "step_periods": list(periods), "kps": list(kps),
@@ -193,6 +204,10 @@ def _figure(ctx: Context, cells: dict[str, Any], periods: tuple[float, ...], kps
         for method, style in styles.items():
             vals = [cells[f"{dt * 1000:g} ms, kp {kp:g}"]["scores"][method]["kinematic"] for dt in periods]
             ax.plot([dt * 1000 for dt in periods], vals, style, ms=4, label=method.replace("_", " "))
+        for method, style in (("open_loop", "kx:"), ("dynamics", "x:")):  # real time: commands 3 ms late
+            vals = [cells[f"{dt * 1000:g} ms, kp {kp:g}"]["realtime"].get("3 ms", {}).get(method, {}).get(
+                "kinematic", np.nan) for dt in periods]
+            ax.plot([dt * 1000 for dt in periods], vals, style, ms=5, label=f"{method.replace('_', ' ')}, real time")
         ax.axhline(GOAL_KINEMATIC, color="grey", lw=0.8, ls=":")
         ax.set_yscale("log")
         ax.set_title(f"MuJoCo arm, kp {kp:g}", fontsize=9)
