@@ -219,6 +219,7 @@ def run_graph(args) -> int:
     metrics.update(deadline_metrics(results, "realtime" if realtime else "lockstep"))
     if writing:
         metrics.update(writing_metrics(results, read_model(params["visual_pcrnn"]["model"], "visual")))
+    if writing and metrics["steps"]:
         log(f"pcaif graph: {'real time, ' if realtime else ''}{metrics['deadline_misses']['arm_sim']} of "
             f"{metrics['steps']} steps missed their deadline; the writing "
             f"{metrics.get('writing_error', float('nan')):.3f} from the commands' kinematic writing; the pen "
