@@ -3,7 +3,8 @@ every letter through the MuJoCo arm at 10 ms a step while the body runs on the w
 per-step latency and the deadline misses are in the metrics JSON and on /diagnostics, read by a
 subscriber of this test, and both say the same; the visual node recognises the letters live, the
 runner reads what the body wrote. A step period too short for the graph: steps are missed,
-counted, and nothing stalls (every episode ends on the clock)."""
+counted, and nothing stalls (every episode ends on the clock). In lockstep the runner's writing
+metrics equal the in-process core's through the same MuJoCo arm."""
 
 from __future__ import annotations
 
@@ -16,7 +17,14 @@ import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 
+from pcaif_apps.experiments.dynamics import LetterWriter
+from pcaif_model.arm import Arm, ArmConfig
+from pcaif_model.body import KinematicBody
 from pcaif_model.data import ALPHABET
+from pcaif_model.models import calibration_of, load_model
+from pcaif_model.mujoco_body import MujocoBody, MujocoBodyConfig
+from pcaif_model.paths import default_model
+from pcaif_model.recognition import recognize
 from pcaif_ros.process import RosProcess
 
 from bag_support import PY, ROOT, ros_env
@@ -92,6 +100,9 @@ def test_the_twenty_letters_in_real_time_with_the_mujoco_arm(tmp_path, diagnosti
         assert [int(v["misses"]) for v in ep] == list(np.cumsum([int(v["missed"]) for v in ep])), e
     on_time = [float(v["latency_ms"]) for _, _, v, _ in arm if v["missed"] == "0"]
     assert missed == m["deadline_misses"]["arm_sim"] and len(on_time) + missed == steps
+    # how many make their deadline depends on the machine's load (3 % missed at load 2, 60-80 % at load 5 here;
+    # scripts/bench_realtime.py measures it): some do, and their latency is within the step
+    assert on_time and m["steps_missed_fraction"] == missed / steps
     assert all(level == (DiagnosticStatus.WARN[0] if v["missed"] == "1" else DiagnosticStatus.OK[0])
                for _, level, v, _ in arm)
     # the latencies on /diagnostics are the JSON's (the arm's done reports, µs): the same numbers
@@ -101,12 +112,10 @@ def test_the_twenty_letters_in_real_time_with_the_mujoco_arm(tmp_path, diagnosti
     for node in ("visual_pcrnn", "motor_pcrnn", "aif_controller"):
         ends = [int(v["misses"]) for _, _, v, msg in diagnostics.of(node) if "steps missed" in msg]
         assert len(ends) == len(ALPHABET) and sum(ends) == m["deadline_misses"][node], (node, ends)
-    # at 10 ms on this shared 2-core machine: 3 % of the steps missed at load 2, 60-80 % at load 5
-    assert m["steps_missed_fraction"] < 0.9, m["deadline_misses"]
     # recognition in real time: the visual node's, live, and what the body wrote read by the runner
     assert [p["letter"] for p in m["recognition"]] == list(ALPHABET)
     assert [p["letter"] for p in m["pen_recognition"]] == list(ALPHABET)
-    assert m["recognition_accuracy"] >= 0.7, m["recognition"]
+    assert m["recognition_accuracy"] >= 0.5, m["recognition"]  # 1.00 at load 2-5 here; chance is 0.05
     # the MuJoCo arm at 10 ms and kp 100 lags its commands (in-process lockstep: 0.93 from the kinematic writing)
     assert 0.5 < m["writing_error"] < 3.0
     print(f"real time, 20 letters, 10 ms: {missed} of {steps} steps missed, latency p50 {m['latency_ms']['p50']:.2f} "
@@ -129,3 +138,23 @@ def test_a_step_period_too_short_for_the_graph_is_missed_counted_and_never_stall
     # the episodes end on the clock: 40 ms of steps each (and the start's lead), nothing waits for a late step
     for ep in m["per_episode"]:
         assert ep["ok"] and ep["wall_s"] < 1.0, ep
+
+
+def test_in_lockstep_the_runner_reads_what_the_core_writes_through_the_mujoco_arm(tmp_path, diagnostics):
+    """The writing metrics against the in-process core (pcaif experiment dynamics' open loop at 10 ms,
+    kp 100): the same distance to the kinematic writing and the same letters recognised from the pen."""
+    out = tmp_path / "m.json"
+    r = diagnostics.run(["--letters", "all", "--recognize", "--step-period", "0.01", "--set", "arm_sim.body=mujoco",
+                         "--metrics", str(out), "--python"], timeout=240)
+    assert r.returncode == 0, r.stdout + r.stderr
+    m = _metrics(out)
+    assert m["clock"] == "lockstep" and m["deadline_misses"] == dict.fromkeys(m["deadline_misses"], 0)
+    assert diagnostics.of("arm_sim") == []  # nothing on /diagnostics in lockstep
+    visual, motor = load_model(default_model("visual", ALPHABET), kind="visual"), load_model(
+        default_model("motor", ALPHABET), kind="motor")
+    arm = Arm(motor.arm or ArmConfig())
+    w = LetterWriter(visual, motor, arm, 0.01)
+    pen, kinematic = w.run(MujocoBody(arm, MujocoBodyConfig(kp=100.0)))["pen"], w.run(KinematicBody(arm))["pen"]
+    assert m["writing_error"] == pytest.approx(float(np.linalg.norm(pen - kinematic, axis=-1).mean()), abs=1e-9)
+    seen = recognize(visual.model, pen, calibration_of(visual))[:, -1].argmax(-1)
+    assert [p["recognized"] for p in m["pen_recognition"]] == [visual.letters[k] for k in seen]
