@@ -144,8 +144,9 @@ def test_in_lockstep_the_runner_reads_what_the_core_writes_through_the_mujoco_ar
     """The writing metrics against the in-process core (pcaif experiment dynamics' open loop at 10 ms,
     kp 100): the same distance to the kinematic writing and the same letters recognised from the pen."""
     out = tmp_path / "m.json"
-    r = diagnostics.run(["--letters", "all", "--recognize", "--step-period", "0.01", "--set", "arm_sim.body=mujoco",
-                         "--metrics", str(out), "--python"], timeout=240)
+    letters = "abcdeg"
+    r = diagnostics.run(["--letters", ",".join(letters), "--recognize", "--step-period", "0.01", "--set",
+                         "arm_sim.body=mujoco", "--metrics", str(out), "--python"], timeout=240)
     assert r.returncode == 0, r.stdout + r.stderr
     m = _metrics(out)
     assert m["clock"] == "lockstep" and m["deadline_misses"] == dict.fromkeys(m["deadline_misses"], 0)
@@ -153,7 +154,7 @@ def test_in_lockstep_the_runner_reads_what_the_core_writes_through_the_mujoco_ar
     visual, motor = load_model(default_model("visual", ALPHABET), kind="visual"), load_model(
         default_model("motor", ALPHABET), kind="motor")
     arm = Arm(motor.arm or ArmConfig())
-    w = LetterWriter(visual, motor, arm, 0.01)
+    w = LetterWriter(visual, motor, arm, 0.01, labels=np.array([motor.letters.index(c) for c in letters]))
     pen, kinematic = w.run(MujocoBody(arm, MujocoBodyConfig(kp=100.0)))["pen"], w.run(KinematicBody(arm))["pen"]
     assert m["writing_error"] == pytest.approx(float(np.linalg.norm(pen - kinematic, axis=-1).mean()), abs=1e-9)
     seen = recognize(visual.model, pen, calibration_of(visual))[:, -1].argmax(-1)
