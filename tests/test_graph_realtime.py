@@ -91,27 +91,38 @@ def test_the_twenty_letters_in_real_time_with_the_mujoco_arm(tmp_path, diagnosti
     assert m["clock"] == "realtime" and m["episodes_ok"] == len(ALPHABET) and m["steps"] == steps
     assert all(m["params"][n]["clock"] == "realtime" for n in ("arm_sim", "aif_controller", "visual_pcrnn", "motor_pcrnn"))
     assert m["params"]["arm_sim"]["step_period"] == 0.01
-    # every step of the body is accounted: a command in its window (with its latency) or a miss
-    arm = diagnostics.of("arm_sim")
-    assert len(arm) == steps, len(arm)
-    missed = sum(int(v["missed"]) for _, _, v, _ in arm)
-    for e in range(len(ALPHABET)):  # each status's running count is the episode's misses up to its step
-        ep = [v for _, _, v, _ in arm if v["episode"] == str(e)]
-        assert [int(v["misses"]) for v in ep] == list(np.cumsum([int(v["missed"]) for v in ep])), e
-    on_time = [float(v["latency_ms"]) for _, _, v, _ in arm if v["missed"] == "0"]
-    assert missed == m["deadline_misses"]["arm_sim"] and len(on_time) + missed == steps
+    # every step of the body is accounted in the JSON: a command in its window (with its latency) or a miss
+    per = m["per_episode_timing"]
+    assert [p["episode"] for p in per] == list(range(len(ALPHABET)))
+    assert all(p["on_time"] + p["missed"]["arm_sim"] == 60 for p in per), per
+    missed = m["deadline_misses"]["arm_sim"]
+    assert sum(p["missed"]["arm_sim"] for p in per) == missed and m["steps_missed_fraction"] == missed / steps
     # how many make their deadline depends on the machine's load (3 % missed at load 2, 60-80 % at load 5 here;
     # scripts/bench_realtime.py measures it): some do, and their latency is within the step
-    assert on_time and m["steps_missed_fraction"] == missed / steps
-    assert all(level == (DiagnosticStatus.WARN[0] if v["missed"] == "1" else DiagnosticStatus.OK[0])
-               for _, level, v, _ in arm)
-    # the latencies on /diagnostics are the JSON's (the arm's done reports, µs): the same numbers
-    assert m["latency_ms"]["p50"] == pytest.approx(float(np.percentile(on_time, 50)), abs=0.002)
-    assert m["latency_ms"]["max"] == pytest.approx(max(on_time), abs=0.002) and 0 < max(on_time) < 10.0
+    assert sum(p["on_time"] for p in per) > 0 and all(p["latency_ms_max"] is None or 0 < p["latency_ms_max"] < 10.0
+                                                      for p in per)
+    # ... and on /diagnostics, a status per step. The subscriber of this test is discovered by the arm while the
+    # first episodes run (the runner waits for the graph's own readers only): from its first status on, every
+    # step of every episode is there, and says what the JSON says
+    arm = diagnostics.of("arm_sim")
+    first = int(arm[0][2]["episode"]) + 1 if arm and arm[0][2]["step"] != "0" else int(arm[0][2]["episode"])
+    assert first <= 5, f"the test's subscriber matched only in episode {first}"
+    for e in range(first, len(ALPHABET)):
+        ep = [(level, v) for _, level, v, _ in arm if v["episode"] == str(e)]
+        assert [int(v["step"]) for _, v in ep] == list(range(60)), e
+        flags = [int(v["missed"]) for _, v in ep]
+        assert [int(v["misses"]) for _, v in ep] == list(np.cumsum(flags)), e  # the running count, per step
+        assert sum(flags) == per[e]["missed"]["arm_sim"] and int(ep[-1][1]["late_commands"]) == per[e]["late_commands"]
+        assert all(level == (DiagnosticStatus.WARN[0] if f else DiagnosticStatus.OK[0]) for (level, _), f in
+                   zip(ep, flags))
+        lat = [float(v["latency_ms"]) for _, v in ep if v["missed"] == "0"]
+        assert len(lat) == per[e]["on_time"]
+        if lat:  # the µs of the arm's done report, in ms with three decimals on /diagnostics
+            assert max(lat) == pytest.approx(per[e]["latency_ms_max"], abs=0.002)
     # the networks' and the controller's misses: /diagnostics' end-of-episode reports are the JSON's
     for node in ("visual_pcrnn", "motor_pcrnn", "aif_controller"):
-        ends = [int(v["misses"]) for _, _, v, msg in diagnostics.of(node) if "steps missed" in msg]
-        assert len(ends) == len(ALPHABET) and sum(ends) == m["deadline_misses"][node], (node, ends)
+        ends = {int(v["episode"]): int(v["misses"]) for _, _, v, msg in diagnostics.of(node) if "steps missed" in msg}
+        assert all(ends[e] == per[e]["missed"][node] for e in range(first, len(ALPHABET))), (node, ends)
     # recognition in real time: the visual node's, live, and what the body wrote read by the runner
     assert [p["letter"] for p in m["recognition"]] == list(ALPHABET)
     assert [p["letter"] for p in m["pen_recognition"]] == list(ALPHABET)
@@ -125,19 +136,23 @@ def test_the_twenty_letters_in_real_time_with_the_mujoco_arm(tmp_path, diagnosti
 
 def test_a_step_period_too_short_for_the_graph_is_missed_counted_and_never_stalls(tmp_path, diagnostics):
     out = tmp_path / "m.json"
-    r = diagnostics.run(["--letters", "a,b", "--clock", "realtime", "--step-period", "0.001", "--steps", "40",
+    r = diagnostics.run(["--letters", "a,b,c,d", "--clock", "realtime", "--step-period", "0.001", "--steps", "400",
                          "--set", "arm_sim.body=mujoco", "--set", "arm_sim.control_rate=1000", "--metrics", str(out), "--python"],
                         timeout=120)
     assert r.returncode == 0, r.stdout + r.stderr
     m = _metrics(out)
-    assert m["episodes_ok"] == 2 and m["steps"] == 80
+    assert m["episodes_ok"] == 4 and m["steps"] == 1600
     # 1 ms is shorter than a step's round trip through four processes: steps are missed, and counted
-    assert m["deadline_misses"]["arm_sim"] > 0 and m["late_commands"] >= 0
-    warned = [s for s in diagnostics.of("arm_sim") if s[1] == DiagnosticStatus.WARN[0]]
-    assert len(warned) == m["deadline_misses"]["arm_sim"] and len(diagnostics.of("arm_sim")) == 80
-    # the episodes end on the clock: 40 ms of steps each (and the start's lead), nothing waits for a late step
+    assert m["deadline_misses"]["arm_sim"] > 0
+    # on /diagnostics (the last episode: this test's subscriber is discovered while the first ones run), a
+    # status per step, WARN for each step missed
+    last = m["per_episode_timing"][-1]
+    got = [s for s in diagnostics.of("arm_sim") if s[2]["episode"] == str(last["episode"])]
+    assert [int(s[2]["step"]) for s in got] == list(range(400))
+    assert sum(s[1] == DiagnosticStatus.WARN[0] for s in got) == last["missed"]["arm_sim"] > 0
+    # the episodes end on the clock: 0.4 s of steps each (and the start's lead), nothing waits for a late step
     for ep in m["per_episode"]:
-        assert ep["ok"] and ep["wall_s"] < 1.0, ep
+        assert ep["ok"] and ep["wall_s"] < 1.5, ep
 
 
 def test_in_lockstep_the_runner_reads_what_the_core_writes_through_the_mujoco_arm(tmp_path, diagnostics):

@@ -29,18 +29,26 @@ TIMING_NODES = ("arm_sim", "visual_pcrnn", "motor_pcrnn", "aif_controller")
 
 
 def deadline_metrics(results: Sequence[Any], clock: str) -> dict[str, Any]:
-    """{"clock", "deadline_misses": {node: steps missed}, "late_commands", "steps_missed_fraction"}."""
+    """{"clock", "deadline_misses": {node: steps missed}, "late_commands", "steps_missed_fraction",
+    "per_episode_timing": [{episode, missed: {node: n}, late_commands, on_time, latency_ms_max}]}."""
     misses = dict.fromkeys(TIMING_NODES, 0)
     late = 0
+    per = []
     for r in results:
+        ep: dict[str, Any] = {"episode": r.episode, "missed": {}, "late_commands": 0, "on_time": len(r.latency_us),
+                              "latency_ms_max": max(r.latency_us) / 1000.0 if r.latency_us else None}
         for ev in r.events:
-            if ev.node in misses and ev.event in (StatusEvent.DONE, StatusEvent.SUMMARY) and "missed" in ev.fields:
+            if ev.node in misses and ev.event in (StatusEvent.DONE, StatusEvent.SUMMARY) and "missed" in ev.fields \
+                    and ev.episode == r.episode:
                 misses[ev.node] += int(ev.fields["missed"])
+                ep["missed"][ev.node] = int(ev.fields["missed"])
                 if ev.node == "arm_sim":
-                    late += int(ev.fields.get("late_commands") or 0)
+                    ep["late_commands"] = int(ev.fields.get("late_commands") or 0)
+                    late += ep["late_commands"]
+        per.append(ep)
     steps = sum(r.steps for r in results if r.ok)
     return {"clock": clock, "deadline_misses": misses, "late_commands": late,
-            "steps_missed_fraction": misses["arm_sim"] / steps if steps else None}
+            "steps_missed_fraction": misses["arm_sim"] / steps if steps else None, "per_episode_timing": per}
 
 
 def writing_metrics(results: Sequence[Any], visual: ModelFile) -> dict[str, Any]:
