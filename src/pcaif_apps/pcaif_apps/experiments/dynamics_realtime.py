@@ -1,6 +1,6 @@
 """The real-time rows of ``pcaif experiment dynamics``: the in-process model of the graph in real
 time (docs/graph.md#real-time). There, each command reaches the body a few milliseconds into its
-step (the tick-to-command latency: p50 2.8 ms, p90 5.5 ms at 10 ms a step with the MuJoCo arm on
+step (the tick-to-command latency: p50 2.5–2.8 ms, p90 5.3–5.5 ms at 10 ms a step with the MuJoCo arm on
 this 2-core machine), and the body holds the last command until then. Here the same body is
 wrapped in :class:`pcaif_model.plant.LateBody` with that latency, and the 20 letters are written
 open loop and with the correction through the body's dynamics. The dynamics model is learned by
