@@ -27,14 +27,22 @@ reading of arm/pen_measured of step t − 1 − ``sensor_delay`` (optionally ``d
 through the forward model, :mod:`pcaif_model.sensing`), and step t waits for it. Both:
 :mod:`aif_controller_node.pen_feedback`; the node subscribes to arm/pen and arm/pen_measured only
 when it uses them. Which input runs which step: :class:`pcaif_ros.scheduler.JoinedSteps`.
+With ``clock`` realtime a step is due by its deadline (the next step's stamp on the wall clock): a
+step whose inputs have not all come by then runs on the latest inputs of the episode (zeros for
+one with none yet), counted as missed; its command comes after the body's window and is not used
+there. The summary and a status on ``/diagnostics`` at the end of each episode carry the misses. Real time takes the
+analytic forward model and its sensory error (a learned f̂ waiting for arm/pen, or the measured
+error waiting for arm/pen_measured, is refused at start).
 """
 
 from __future__ import annotations
 
 from dataclasses import replace
 from functools import partial
+from typing import Any
 
 import numpy as np
+from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PointStamped
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
@@ -53,10 +61,19 @@ from aif_controller_node.pen_feedback import (
 )
 from pcaif_model.controller import ActiveInferenceController
 from pcaif_ros import topics
-from pcaif_ros.convert import Rejected, joint_names, point_in, stamp_ns, values_in
+from pcaif_ros.boundary_timer import BoundaryTimer
+from pcaif_ros.convert import (
+    Rejected,
+    joint_names,
+    point_in,
+    stamp_ns,
+    to_time,
+    values_in,
+)
+from pcaif_ros.diagnostics import DiagnosticsOut
 from pcaif_ros.episodes import EpisodeInfo
 from pcaif_ros.node_base import GraphNode, declare_arm, run_node
-from pcaif_ros.scheduler import JoinedSteps, Verdict
+from pcaif_ros.scheduler import JoinedSteps, Policy, Verdict
 from pcaif_ros.status import StatusEvent
 from pcaif_ros.tally import EpisodeTally
 
@@ -76,6 +93,10 @@ class AIFControllerNode(GraphNode):
         arm = declare_arm(P, v)
         forward, learning = declare_forward_model(P, v, arm)
         sensing = declare_sensing(P, v, forward)
+        self.policy = Policy.parse(v.clock)
+        if self.policy is Policy.REALTIME and (sensing is not None or learning is not None):
+            P.fail("clock", "clock realtime steps on the analytic forward model's sensory error; sensory_source "
+                   "measured and forward_model learned wait for the arm's pen every step (use clock lockstep)")
         P.check()
         assert arm is not None and cfg is not None and forward is not None  # P.check() refused the start otherwise
         self.feedback = PenFeedback(learning, sensing)  # what a step waits for from the arm's pen
@@ -83,7 +104,13 @@ class AIFControllerNode(GraphNode):
             arm=sensing.error.sensed if sensing is not None else forward, config=cfg)
         self.n_joints = arm.n_joints
         self.names = joint_names(arm.n_joints)
-        self.schedule = JoinedSteps(INPUTS, self.timeout)
+        self.schedule = JoinedSteps(INPUTS, self.timeout, self.policy,
+                                    wall=lambda: int(self.get_clock().now().nanoseconds))
+        self.sizes = {"o_v": 2, "m": arm.n_joints, "p": arm.n_joints}
+        self.diagnostics = DiagnosticsOut(self.publisher("diagnostics"), self.node_name,
+                                          ("episode", "steps", "misses"))  # clock realtime only
+        self.realtime = self.policy is Policy.REALTIME
+        self.deadlines = BoundaryTimer(self, self._check_deadlines)  # clock realtime
         self.steps = 0
 
         self.outputs = ControllerOutputs(self, self.names, arm.joint_map)
@@ -105,13 +132,13 @@ class AIFControllerNode(GraphNode):
         self.allow_dynamic()
 
     # -- run-time parameters (between episodes) ----------------------------------------------------
-    def busy(self):
+    def busy(self) -> str | None:
         """An episode is running when an input came within ``timeout`` and its steps are not all
         done, or when steps wait for inputs or for their episode's begin. Inputs silent for longer
         than ``timeout`` (an aborted episode's leftovers) do not hold a change back."""
         return self.schedule.busy(self.feedback.busy())
 
-    def reconfigure(self, values: dict) -> None:
+    def reconfigure(self, values: dict[str, Any]) -> None:
         v = self.current((*CONTROLLER_PARAMS, "forward_lr"), values)
         self.controller = ActiveInferenceController(arm=self.controller.arm, config=controller_config(v))
         if self.feedback.learning is not None:
@@ -128,6 +155,8 @@ class AIFControllerNode(GraphNode):
         if not self.owns("begin", info.run_id):
             return
         dropped, done = self.schedule.begin(info)
+        if self.realtime:
+            self.deadlines.start(info)
         for adm in dropped:  # held before this begin, but not a step of it
             self.not_used(adm)
         self._summarise(done)  # with its steps controlled before this begin
@@ -142,9 +171,19 @@ class AIFControllerNode(GraphNode):
             return
         adm = self.schedule.offer(key, stamp_ns(msg.header.stamp), value)
         if adm.verdict is Verdict.READY:
+            self._check_deadlines(before=adm.stamp)  # real time: the earlier steps not run yet are missed
             self._step(msg.header.stamp, adm.inputs)
+        elif adm.verdict is Verdict.MISSED:
+            self.stale(key, adm.stamp)  # after its step's deadline: the step runs without it
         elif adm.verdict is not Verdict.WAITING:
             self.not_used(adm)
+
+    def _check_deadlines(self, before: int | None = None) -> None:
+        """clock realtime: each step past its deadline (or before ``before``) runs on the latest
+        inputs (a miss)."""
+        for adm in self.schedule.due(before):
+            inputs = {k: adm.inputs.get(k, np.zeros(n)) for k, n in self.sizes.items()}
+            self._control(to_time(adm.stamp), inputs)
 
     def _on_pen(self, msg: PointStamped) -> None:
         """The pen of a step this controller commanded: f̂ learns from it, then a held step may run."""
@@ -196,11 +235,11 @@ class AIFControllerNode(GraphNode):
                 self._control(held.stamp, held.inputs)
 
     # -- one control step ---------------------------------------------------------------------
-    def _step(self, stamp, x: dict) -> None:
+    def _step(self, stamp: Time, x: dict[str, np.ndarray]) -> None:
         if self.feedback.admit(self.schedule.info, stamp, stamp_ns(stamp), x):
             self._control(stamp, x)
 
-    def _control(self, stamp, x: dict, fall_back: bool = False) -> None:
+    def _control(self, stamp: Time, x: dict[str, np.ndarray], fall_back: bool = False) -> None:
         ns = stamp_ns(stamp)
         if self.schedule.starts_episode(ns):
             self.controller.begin(1)  # the precisions start again each episode
@@ -216,8 +255,15 @@ class AIFControllerNode(GraphNode):
         """The summary report of the episode whose last step was just counted."""
         info = self.schedule.info
         if done is not None and info is not None:
+            timing = {"clock": self.policy.value, "missed": self.schedule.misses} if self.realtime else {}
+            if self.realtime:
+                self.deadlines.stop()
+                self.diagnostics.publish(self.schedule.wall(), f"episode {info.episode}: {self.schedule.misses} of "
+                                         f"{info.steps} steps missed", {"episode": info.episode, "steps": info.steps,
+                                                                        "misses": self.schedule.misses},
+                                         warn=self.schedule.misses > 0)
             self.status(StatusEvent.SUMMARY, episode=info.episode, letter=info.letter, steps=done.steps,
-                        **done.summary(), **self.counts.as_dict())
+                        **done.summary(), **timing, **self.counts.as_dict())
 
     def _check_timeout(self) -> None:
         info = self.schedule.info
@@ -243,7 +289,7 @@ class AIFControllerNode(GraphNode):
                         missing=[topics.topic(k).name for k in late_step.missing])
 
 
-def main(args=None) -> int:
+def main(args: list[str] | None = None) -> int:
     return run_node(AIFControllerNode, args)
 
 

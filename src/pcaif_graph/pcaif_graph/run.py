@@ -28,6 +28,7 @@ from pcaif_graph.preflight import check_outputs
 from pcaif_graph.processes import GraphError, GraphProcesses, NodeDied, stale_install
 from pcaif_graph.recording import start_recorder
 from pcaif_graph.run_parameters import build_params, read_model, split_nodes
+from pcaif_graph.timing_metrics import deadline_metrics, writing_metrics
 from pcaif_graph.writer import LetterWriter, start_episode_server
 from pcaif_interfaces.action import WriteLetter
 from pcaif_model.jsonio import write_json
@@ -105,7 +106,7 @@ def summarise(results: Sequence[EpisodeResult], wall_total: float,
         "per_episode": [
             {"episode": r.episode, "letter": r.letter, "ok": r.ok, "steps": r.steps, "wall_s": r.wall_s,
              "steps_per_second": r.steps / r.wall_s if r.wall_s else 0.0, "tracking_error": r.tracking_error(),
-             "pen_error": r.pen_error(), "lost": r.lost, "error": r.reason or None, "goal_result": _goal_result(r.result)}
+             "pen_error": r.pen_error(), "lost": r.lost, "lost_by_topic": r.lost_by_topic, "error": r.reason or None, "goal_result": _goal_result(r.result)}
             for r in results
         ],
     }
@@ -120,6 +121,8 @@ def run_graph(args: argparse.Namespace) -> int:
     params = build_params(args)
     visual_letters = read_model(params["visual_pcrnn"]["model"], "visual").letters
     recognizing = False
+    realtime = params["arm_sim"].get("clock") == "realtime"
+    writing = realtime or params["arm_sim"].get("body") == "mujoco"  # a body that may lag its commands
     # --quiet silences the progress lines (log), never a warning or an error (say)
     say = functools.partial(print, file=sys.stderr, flush=True)
     log: Callable[[str], None] = (lambda *a: None) if args.quiet else say
@@ -143,6 +146,8 @@ def run_graph(args: argparse.Namespace) -> int:
         listen = {"none": (), "metrics": ("pen", "goal"),
                   "all": tuple(t.key for t in topics.step_topics())}[args.listen]
         recognizing = params["visual_pcrnn"].get("mode") == "infer"
+        if writing:  # what the body wrote against the command's kinematic writing
+            listen = (*listen, *(k for k in ("pen", "o_m") if k not in listen))
         if recognizing and "c_v" not in listen:
             listen = (*listen, "c_v")
         client = GraphClient(args.namespace, listen=listen, run_id=procs.run_id)
@@ -218,6 +223,14 @@ def run_graph(args: argparse.Namespace) -> int:
         "letters": list(args.letters), "exit_code": code, "interrupted": interrupted,
         "node_exit_codes": exits, "nodes_started_from": procs.where, "params": params,
         "bag": args.bag, "recorder_exit_code": recorder_code, "run_id": procs.run_id})
+    metrics.update(deadline_metrics(results, "realtime" if realtime else "lockstep"))
+    if writing:
+        metrics.update(writing_metrics(results, read_model(params["visual_pcrnn"]["model"], "visual")))
+    if writing and metrics["steps"]:
+        log(f"pcaif graph: {'real time, ' if realtime else ''}{metrics['deadline_misses']['arm_sim']} of "
+            f"{metrics['steps']} steps missed their deadline; the writing "
+            f"{metrics.get('writing_error', float('nan')):.3f} from the commands' kinematic writing; the pen "
+            f"recognised as its letter {metrics.get('pen_recognition_accuracy', float('nan')):.0%}")
     if recognizing:
         metrics.update(recognition(results, visual_letters))
         if metrics["recognition_accuracy"] is not None:
