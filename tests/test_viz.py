@@ -7,7 +7,6 @@ numbers). A port in use: a clear error and a non-zero exit, alone and through ``
 
 from __future__ import annotations
 
-import asyncio
 import json
 import os
 import signal
@@ -15,13 +14,11 @@ import socket
 import struct
 import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
 
 import numpy as np
 import pytest
-import websockets
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from pcaif_graph.liveview import start_bridge
@@ -29,18 +26,12 @@ from pcaif_interfaces.action import WriteLetter
 from pcaif_ros import topics
 from pcaif_ros.qos import FEEDBACK_QOS
 
+from foxglove_client import SUBPROTOCOLS, FoxgloveClient, free_port
 from graph_util import STEP_KEYS, domain_id, make_models, running_graph
 
 pytestmark = pytest.mark.graph
 ROOT = Path(__file__).resolve().parents[1]
-SUBPROTOCOLS = ["foxglove.sdk.v1", "foxglove.websocket.v1"]
 STEPS = 40
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 def _listening_addresses(port: int) -> set[str]:
@@ -52,61 +43,6 @@ def _listening_addresses(port: int) -> set[str]:
         if state == "0A" and int(p, 16) == port:
             out.add(socket.inet_ntoa(struct.pack("<I", int(addr, 16))))
     return out
-
-
-class FoxgloveClient:
-    """A Foxglove WebSocket client in a thread of its own: collects the advertised channels,
-    subscribes to all of them, and keeps every message data frame (per topic, in arrival order)."""
-
-    def __init__(self, url: str, expect_topics: set[str]) -> None:
-        self.url, self.expect = url, expect_topics
-        self.subprotocol = None
-        self.server_info: dict = {}
-        self.channels: dict[int, dict] = {}
-        self.messages: dict[str, list[bytes]] = {}
-        self.subscribed = threading.Event()
-        self.error: BaseException | None = None
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=lambda: asyncio.run(self._main()), daemon=True)
-        self._thread.start()
-
-    async def _main(self) -> None:
-        try:
-            async with websockets.connect(self.url, subprotocols=SUBPROTOCOLS, max_size=None) as ws:
-                self.subprotocol = ws.subprotocol
-                by_sub: dict[int, tuple[int, str]] = {}  # subscription id -> (channel id, topic)
-                while not self._stop.is_set():
-                    try:
-                        frame = await asyncio.wait_for(ws.recv(), 0.1)
-                    except asyncio.TimeoutError:
-                        continue
-                    if isinstance(frame, str):
-                        msg = json.loads(frame)
-                        if msg["op"] == "serverInfo":
-                            self.server_info = msg
-                        elif msg["op"] == "advertise":
-                            self.channels.update({c["id"]: c for c in msg["channels"]})
-                            if self.expect <= {c["topic"] for c in self.channels.values()}:
-                                # every channel advertised so far, then each one advertised later
-                                new = sorted(set(self.channels) - {c for c, _ in by_sub.values()})
-                                subs = [{"id": len(by_sub) + i, "channelId": cid} for i, cid in enumerate(new)]
-                                by_sub.update({s["id"]: (s["channelId"], self.channels[s["channelId"]]["topic"])
-                                               for s in subs})
-                                await ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))
-                                self.subscribed.set()
-                        continue
-                    op, sub_id, _log_time = struct.unpack_from("<BIQ", frame)
-                    if op == 1:  # message data: opcode, subscription id, log time, payload
-                        self.messages.setdefault(by_sub[sub_id][1], []).append(bytes(frame[13:]))
-        except BaseException as exc:  # reported by the test  # noqa: BLE001
-            self.error = exc
-
-    def count(self, topic: str) -> int:
-        return len(self.messages.get(topic, ()))
-
-    def close(self) -> None:
-        self._stop.set()
-        self._thread.join(10)
 
 
 def _mask_frame(payload: bytes, opcode: int = 0x1) -> bytes:
@@ -163,7 +99,7 @@ def test_foxglove_client_sees_every_graph_topic_as_the_graph_published_it(tmp_pa
     vp, mp = make_models(tmp_path)
     params = {"visual_pcrnn": {"model": str(vp)}, "motor_pcrnn": {"model": str(mp)},
               "aif_controller": {"timeout": 0.5}, "arm_sim": {"steps": STEPS, "timeout": 2.0}}
-    port = _free_port()
+    port = free_port()
     names = {t.name: topics.resolve(t.name) for t in topics.TOPICS}
     with running_graph(params, tmp_path, listen=STEP_KEYS) as (procs, client):
         url = start_bridge(procs, client, topics.DEFAULT_NAMESPACE, port, prefer_install=False)
@@ -301,7 +237,7 @@ def test_a_port_in_use_is_a_clear_error_and_a_non_zero_exit(built, tmp_path):
     assert bad.returncode == 2 and "a port is in [1, 65535]" in bad.stderr, bad.stderr
     # and with the port free: the bridge from the install space (ros2 run's entry point), stopped cleanly with the
     # graph; a `pcaif viz` already watching the namespace is an observer, not another graph (no exit 5), and sees it
-    env, free, other = _env(), _free_port(), _free_port()
+    env, free, other = _env(), free_port(), free_port()
     watcher = subprocess.Popen([sys.executable, "-m", "pcaif_apps.cli", "viz", "--port", str(other)], env=env,
                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
@@ -352,6 +288,8 @@ def test_the_shipped_layout_is_the_generated_one_and_plots_real_fields():
         return [tree] if isinstance(tree, str) else leaves(tree["first"]) + leaves(tree["second"])
     assert sorted(leaves(shipped["layout"])) == sorted(shipped["configById"])
     assert {k.split("!")[0] for k in shipped["configById"]} == {"Plot", "3D", "StateTransitions"}
+    three_d = shipped["configById"]["3D!canvas"]
+    assert three_d["topics"]["/pcaif/arm/scene"]["visible"] and three_d["followTf"] == topics.FRAME_ID  # the arm
     # every message path names a graph topic and a field of its type that is a number or a string
     store = get_typestore(Stores.ROS2_JAZZY)
     by_name = {topics.resolve(t.name): t for t in topics.TOPICS}
@@ -359,8 +297,8 @@ def test_the_shipped_layout_is_the_generated_one_and_plots_real_fields():
     for cfg in shipped["configById"].values():
         for s in cfg.get("paths", []):
             paths += [s["value"]] + ([s["xValuePath"]] if "xValuePath" in s else [])
-        for name in cfg.get("topics", {}):
-            assert by_name[name].type == "visualization_msgs/msg/Marker", name
+        for name in cfg.get("topics", {}):  # the 3D panel: the arm's scene and the graph's markers
+            assert name == "/pcaif/arm/scene" or by_name[name].type == "visualization_msgs/msg/Marker", name
     assert len(paths) >= 15
     numeric = {"float64", "string"}
     seen = set()
@@ -379,7 +317,7 @@ def test_a_client_that_never_reads_loses_messages_not_the_graph(tmp_path):
     steps = 800
     params = {"visual_pcrnn": {"model": str(vp)}, "motor_pcrnn": {"model": str(mp)},
               "aif_controller": {"timeout": 0.5}, "arm_sim": {"steps": steps, "timeout": 2.0}}
-    port = _free_port()
+    port = free_port()
     names = {topics.resolve(t.name) for t in topics.TOPICS}
     with running_graph(params, tmp_path, listen=("pen",)) as (procs, client):
         url = start_bridge(procs, client, topics.DEFAULT_NAMESPACE, port, prefer_install=False)
@@ -433,7 +371,7 @@ def test_the_live_view_serves_the_write_actions_feedback_with_its_schema(tmp_pat
     name, type_ = topics.resolve(topics.WRITE.feedback_topic), topics.WRITE.feedback_type
     with running_graph(params, tmp_path, listen=()) as (procs, client):
         start_episode_server(procs, client, "abc", prefer_install=False)
-        url = start_bridge(procs, client, topics.DEFAULT_NAMESPACE, _free_port(), prefer_install=False)
+        url = start_bridge(procs, client, topics.DEFAULT_NAMESPACE, free_port(), prefer_install=False)
         fox = FoxgloveClient(url, {name})
         _wait(fox.subscribed.is_set, 15, f"the feedback topic was not advertised: {fox.error!r} {fox.channels}")
         # the server has taken in the subscription once a probe (a goal id of no goal) reaches the client

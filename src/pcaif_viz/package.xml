@@ -14,6 +14,7 @@
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>
+  <exec_depend>pcaif_model</exec_depend>
   <exec_depend>pcaif_ros</exec_depend>
   <!-- foxglove-sdk (the Foxglove WebSocket server) comes from PyPI: pinned in requirements.txt -->
 

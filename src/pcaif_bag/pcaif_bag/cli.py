@@ -4,7 +4,7 @@ point group (``bag = pcaif_bag.cli:register_commands``).
     pcaif bag record --out DIR [--storage sqlite3] [--topics T ...] [--regex R]   (the recorder node)
     pcaif bag play DIR [--topics ...] [--remap A:=B] [--rate R | --fast | --step | --lockstep]
     pcaif bag info DIR [--json]
-    pcaif bag plot DIR --out FIG.png
+    pcaif bag plot DIR --out FIG.png [--postures N [--link-lengths L ...] [--base X Y]]
     pcaif bag export DIR --format csv|npz --out DIR2
     pcaif bag from-dataset --letters a,b,c --out DIR [--data FILE --per-letter 20]
 
@@ -45,10 +45,17 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     q.add_argument("--json", action="store_true", help="print JSON")
     q.add_argument("--no-verify", action="store_true", help="trust metadata.yaml instead of reading every message")
 
-    q = sub.add_parser("plot", help="what the arm wrote against the visual prediction, per letter; error topics")
+    q = sub.add_parser("plot", help="what the arm wrote against the visual prediction, per letter; error topics "
+                       "(--postures N: the arm's links at N instants of each episode over the pen trace)")
     q.add_argument("bag")
     q.add_argument("--out", required=True, help="figure file (.png)")
     q.add_argument("--namespace", help="namespace of the graph topics (default: detected)")
+    q.add_argument("--postures", type=int, metavar="N",
+                   help="draw the arm's posture (from joint_states) at N instants per episode instead; "
+                        "the numbers drawn go beside the figure (.json)")
+    q.add_argument("--link-lengths", type=float, nargs="+", metavar="L",
+                   help="the drawn arm's link lengths (default: the arm's, 6 4 2)")
+    q.add_argument("--base", type=float, nargs=2, metavar=("X", "Y"), help="the drawn arm's base (default: -6 -6)")
 
     q = sub.add_parser("plot-recognition", help="per episode, the written letter, the letter the visual network "
                        "recognised and the letters' probabilities over time")
@@ -102,6 +109,21 @@ def _run(args: argparse.Namespace) -> int:
 
         info = bag_info(args.bag, verify=not args.no_verify)
         print(json.dumps(info, indent=2) if args.json else format_info(info))
+        return 0
+    if cmd == "plot" and args.postures is not None:
+        from pcaif_bag.posture_plot import (
+            plot_postures,  # lazy: matplotlib and rosbags only when used
+        )
+        from pcaif_model.arm import ArmConfig
+
+        default = ArmConfig()
+        lengths = tuple(args.link_lengths or default.link_lengths)
+        try:
+            config = ArmConfig(link_lengths=lengths, base=tuple(args.base) if args.base else default.base,
+                               joint_offsets=(0.0,) * len(lengths))  # θ is measured: the offsets play no part
+        except ValueError as exc:
+            raise BagError(f"--link-lengths / --base: {exc}") from None
+        print(plot_postures(args.bag, args.out, args.postures, args.namespace, config))
         return 0
     if cmd == "plot":
         from pcaif_bag.bag_plot import (

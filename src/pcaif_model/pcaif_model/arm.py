@@ -96,11 +96,17 @@ class Arm:
         return self.joint_map.to_theta(m)
 
     def link_points(self, m: np.ndarray) -> np.ndarray:
-        """(B, J + 1, 2): the base, every joint and the pen, for drawing the arm."""
-        phi = self.joint_angles(m) @ self._cum
+        """(B, J + 1, 2): the base, every joint and the pen, for drawing the arm at commands m."""
+        return self.joint_points(self.joint_angles(m))
+
+    def joint_points(self, theta: np.ndarray) -> np.ndarray:
+        """(B, J + 1, 2): the base, every joint and the pen at joint angles θ (B, J) (a body's
+        measured joints): link j runs from point j to point j + 1."""
+        theta = check_array("joint angles theta", theta, (None, self.n_joints))
+        phi = theta @ self._cum
         steps = self._lengths[:, None] * np.stack([np.cos(phi), np.sin(phi)], axis=-1)
         pts = np.cumsum(steps, axis=1) + self._base
-        base = np.broadcast_to(self._base, (m.shape[0], 1, 2))
+        base = np.broadcast_to(self._base, (theta.shape[0], 1, 2))
         return np.concatenate([base, pts], axis=1)
 
     def pen(self, theta: np.ndarray) -> np.ndarray:

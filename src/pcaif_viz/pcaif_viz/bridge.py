@@ -22,12 +22,19 @@ for that client alone; a client whose control messages (advertisements, status) 
 is disconnected. Logging into a channel never waits for a client, and the ROS subscriptions keep
 their history (reliable, keep-last ``qos_depth``) whatever the clients do.
 
+The arm itself: one more channel, ``arm/scene`` (``foxglove.SceneUpdate``, protobuf, the SDK's
+typed channel): from every ``joint_states`` message the links and the pen by forward kinematics of
+the arm of ``link_lengths`` and ``base``, and the pen's trace of the episode
+(:mod:`pcaif_viz.arm_scene`). A joint state it cannot draw (a joint missing, not finite) is
+counted and said once; the bridge goes on.
+
 Exit codes: 0 stopped by SIGINT / SIGTERM; 2 a bad parameter or the port cannot be bound (the
 message says which and why); 1 anything else.
 """
 
 from __future__ import annotations
 
+import json
 import sys
 import time
 from collections.abc import Callable
@@ -35,12 +42,20 @@ from dataclasses import dataclass
 from typing import Any
 
 import foxglove
+from foxglove.channels import SceneUpdateChannel
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
 
+from pcaif_model.arm import Arm, ArmConfig
+from pcaif_model.joint_map import default_joint_names
 from pcaif_ros import topics
+from pcaif_ros.convert import stamp_ns
 from pcaif_ros.process import STOP_PARENT, RosProcess
+from pcaif_ros.qos import EVENT_QOS, STEP_QOS
+from pcaif_viz.arm_scene import SCENE_TOPIC, ArmScene, scene_update
 from pcaif_viz.defaults import DEFAULT_HOST, DEFAULT_PORT
 from pcaif_viz.schemas import SchemaError, msg_class, ros2msg_schema
 
@@ -63,8 +78,14 @@ class BridgeSettings:
     discovery_period: float = 0.5
     qos_depth: int = 1000
     backlog: int = 1024
+    link_lengths: tuple[float, ...] = ArmConfig().link_lengths
+    base: tuple[float, float] = ArmConfig().base
 
     def __post_init__(self) -> None:
+        try:
+            self.arm  # noqa: B018  (checks the geometry: ValueError naming the problem)
+        except ValueError as exc:
+            raise BridgeError(f"link_lengths / base: {exc}") from None
         if not self.namespace.startswith("/"):
             raise BridgeError(f"namespace must be absolute (start with '/'), got {self.namespace!r}")
         if not (0 <= int(self.port) <= 65535):
@@ -75,6 +96,12 @@ class BridgeSettings:
             raise BridgeError(f"discovery_period must be in [0.01, 60] s, got {self.discovery_period}")
         if int(self.qos_depth) < 1 or int(self.backlog) < 1:
             raise BridgeError(f"qos_depth and backlog must be ≥ 1, got {self.qos_depth} and {self.backlog}")
+
+    @property
+    def arm(self) -> Arm:
+        """The arm drawn (only link lengths and base matter for measured joint angles θ)."""
+        lengths = tuple(self.link_lengths)
+        return Arm(ArmConfig(link_lengths=lengths, base=self.base, joint_offsets=(0.0,) * len(lengths)))
 
     @property
     def prefix(self) -> str:
@@ -105,6 +132,14 @@ class FoxgloveBridge:
             self._bridge(name, type_)
         for action in topics.ACTIONS:  # an action's feedback (its _action topics are hidden to discover())
             self._bridge(topics.resolve(action.feedback_topic, settings.namespace), action.feedback_type)
+        self.scene = ArmScene(settings.arm, default_joint_names(len(settings.link_lengths)))
+        self.scene_channel = SceneUpdateChannel(topics.resolve(SCENE_TOPIC, settings.namespace), context=self.context)
+        self.undrawn = 0
+        ns = settings.namespace
+        self._subs.append(node.create_subscription(JointState, topics.resolve(topics.topic("joint_states").name, ns),
+                                                   self._draw_arm, STEP_QOS))
+        self._subs.append(node.create_subscription(String, topics.resolve(topics.topic("begin").name, ns),
+                                                   self._episode_begins, EVENT_QOS))
 
     @property
     def url(self) -> str:
@@ -150,6 +185,22 @@ class FoxgloveBridge:
 
         return on_message
 
+    def _draw_arm(self, msg: JointState) -> None:
+        try:
+            posture = self.scene.update(list(msg.name), list(msg.position), stamp_ns(msg.header.stamp))
+        except ValueError as exc:
+            self.undrawn += 1
+            if self.undrawn == 1:
+                self.log.warning(f"cannot draw the arm from joint_states (counting, not saying again): {exc}")
+            return
+        self.scene_channel.log(scene_update(posture, topics.FRAME_ID), log_time=time.time_ns())
+
+    def _episode_begins(self, msg: String) -> None:
+        try:
+            self.scene.begin(int(json.loads(msg.data)["stamp0_ns"]))
+        except (ValueError, KeyError, TypeError) as exc:
+            self.log.warning(f"episode/begin without a stamp0_ns ({exc!r}): the pen trace goes on")
+
     def close(self) -> None:
         self.server.stop()
 
@@ -169,6 +220,8 @@ def declare_settings(node: Node) -> BridgeSettings:
         discovery_period=declare("discovery_period", "seconds between discoveries of new topics"),
         qos_depth=declare("qos_depth", "history depth of the ROS subscriptions (reliable, keep-last)"),
         backlog=declare("backlog", "messages queued per WebSocket client before its oldest is dropped"),
+        link_lengths=tuple(declare("link_lengths", "the drawn arm's link lengths (canvas units), as the arm's")),
+        base=tuple(declare("base", "the drawn arm's base (x, y) in frame canvas, as the arm's")),
     )
 
 
@@ -192,7 +245,7 @@ def run(args: list[str] | None = None, settings: BridgeSettings | None = None) -
             proc.spin_once(0.05)
         if why == STOP_PARENT:
             log.warning("the graph runner that started this bridge is gone: stopping")
-        log.info(f"stopping: {bridge.forwarded} messages forwarded")
+        log.info(f"stopping: {bridge.forwarded} messages forwarded, {bridge.undrawn} joint states not drawn")
     except BridgeError as exc:
         log.error(str(exc))
         code = 2

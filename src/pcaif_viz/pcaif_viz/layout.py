@@ -1,9 +1,10 @@
 """The Foxglove layout of the live view (``docs/foxglove/pcaif.json``), made from the topic table:
 
 - the canvas: what the arm wrote (``arm/pen``) and the visual prediction (``visual/prediction``)
-  as y against x, with the controller's goal T(oᵛₜ); beside it the 3D panel, seen from above,
-  with the two LINE_STRIP markers (``arm/pen_trace``, ``visual/prediction_marker``) in frame
-  ``canvas``;
+  as y against x, with the controller's goal T(oᵛₜ); beside it the 3D panel, seen from above, in
+  frame ``canvas``: the arm itself, its links, joints and pen with the pen's trace of the episode
+  (the bridge's ``arm/scene`` SceneUpdate, :mod:`pcaif_viz.arm_scene`), and the two LINE_STRIP
+  markers (``arm/pen_trace``, ``visual/prediction_marker``);
 - the errors over time: the visual error εᵛ, the motor error εᵐ (per joint), the sensory error e
   and its squared norm ‖e‖²;
 - the causes as bars: the visual and motor hidden causes against the letter's index in the latest
@@ -27,6 +28,7 @@ from typing import Any
 import foxglove.layouts as fl
 
 from pcaif_ros import topics
+from pcaif_viz.arm_scene import SCENE_TOPIC
 
 __all__ = ["build_layout", "main"]
 
@@ -75,10 +77,11 @@ def build_layout(namespace: str = topics.DEFAULT_NAMESPACE) -> dict[str, Any]:
             show_legend=True, legend_display="top"), "Canvas: pen and visual prediction"),
         "3D!canvas": _config(fl.ThreeDeeConfig(
             follow_tf=topics.FRAME_ID, fixed_frame=topics.FRAME_ID,
-            camera_state=fl.ThreeDeeCameraState(perspective=False, distance=12.0, phi=0.0, theta_offset=0.0,
-                                                target=(0.0, 0.0, 0.0)),
-            topics={topics.resolve(topics.topic(k).name, namespace): fl.BaseRendererRosMarkerTopicSettings(visible=True)
-                    for k in ("pen_marker", "visual_marker")}), "Canvas (markers, frame canvas)"),
+            camera_state=fl.ThreeDeeCameraState(perspective=False, distance=20.0, phi=0.0, theta_offset=0.0,
+                                                target=(-3.0, -3.0, 0.0)),  # the arm from its base (−6, −6) to the letters
+            topics={topics.resolve(SCENE_TOPIC, namespace): fl.BaseRendererSceneUpdateTopicSettings(visible=True)}
+            | {topics.resolve(topics.topic(k).name, namespace): fl.BaseRendererRosMarkerTopicSettings(visible=True)
+               for k in ("pen_marker", "visual_marker")}), "The arm, its pen trace and oᵛ (3D, frame canvas)"),
         "Plot!visual_error": _config(over_time(
             [series("eps_v", "point.x", "εᵛ x"), series("eps_v", "point.y", "εᵛ y")], "visual error"),
             "Visual prediction error εᵛ"),

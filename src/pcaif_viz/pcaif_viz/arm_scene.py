@@ -1,0 +1,126 @@
+"""The arm itself in Foxglove's 3D panel: from each ``joint_states`` message (the body's measured
+joints θ, ros2_control's joint_state_broadcaster topic), the arm's posture by forward kinematics
+(:meth:`pcaif_model.arm.Arm.joint_points`: base, every joint and the pen) and the pen's trace of
+the current episode, drawn as one ``foxglove.SceneUpdate`` in frame ``canvas``:
+
+- entity ``arm``: the links as one LINE_STRIP (base → joint 2 → … → pen), a sphere at the base and
+  at every joint, and a red sphere at the pen;
+- entity ``pen_trace``: the pen's positions since the episode began (``episode/begin``'s
+  ``stamp0_ns``), one per ``joint_states`` message, as a LINE_STRIP.
+
+Both carry the joint state's header stamp, so the 3D panel shows the arm at the step it was in.
+The geometry (link lengths, base) is the bridge's ``link_lengths`` and ``base`` parameters, the
+arm's defaults unless set: the same as the arm's when the graph runs with its defaults."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from foxglove.messages import (
+    Color,
+    LinePrimitive,
+    LinePrimitiveLineType,
+    Point3,
+    Pose,
+    Quaternion,
+    SceneEntity,
+    SceneUpdate,
+    SpherePrimitive,
+    Timestamp,
+    Vector3,
+)
+
+from pcaif_model.arm import Arm
+
+__all__ = ["SCENE_TOPIC", "ArmPosture", "ArmScene", "scene_update"]
+
+SCENE_TOPIC = "arm/scene"  # relative, under the bridge's namespace: a Foxglove channel, not a ROS topic
+NS_PER_S = 1_000_000_000
+
+LINK_COLOR = Color(r=0.35, g=0.35, b=0.4, a=1.0)
+JOINT_COLOR = Color(r=0.15, g=0.15, b=0.2, a=1.0)
+PEN_COLOR = Color(r=0.9, g=0.2, b=0.1, a=1.0)
+LINK_WIDTH, JOINT_SIZE, PEN_SIZE, TRACE_WIDTH = 0.25, 0.45, 0.5, 0.08  # canvas units
+
+
+@dataclass(frozen=True)
+class ArmPosture:
+    """One joint state drawn: ``points`` (J + 1, 2) the base, the joints and the pen; ``trace``
+    (K, 2) the pen's positions in the episode so far (the last one is this pen)."""
+
+    stamp_ns: int
+    points: np.ndarray
+    trace: np.ndarray
+
+    @property
+    def pen(self) -> np.ndarray:
+        return self.points[-1]
+
+
+class ArmScene:
+    """Joint states in, postures out: the joints put in the arm's order by name, forward
+    kinematics, and the trace of the episode that ``begin`` announced."""
+
+    def __init__(self, arm: Arm, joint_names: Sequence[str]) -> None:
+        if len(joint_names) != arm.n_joints:
+            raise ValueError(f"{len(joint_names)} joint names {list(joint_names)} for an arm of {arm.n_joints} links")
+        self.arm = arm
+        self.joint_names = tuple(joint_names)
+        self._stamp0 = -1
+        self._trace: list[tuple[int, np.ndarray]] = []  # (stamp, pen)
+
+    def begin(self, stamp0_ns: int) -> None:
+        """An episode begins at ``stamp0_ns``: the trace keeps only the pens stamped from then on."""
+        self._stamp0 = int(stamp0_ns)
+        self._trace = [(s, p) for s, p in self._trace if s >= self._stamp0]
+
+    def update(self, names: Sequence[str], positions: Sequence[float], stamp_ns: int) -> ArmPosture:
+        """The posture of one joint state (``names`` empty: the positions are in the arm's order);
+        ValueError naming a joint the message lacks, or a value that is not finite."""
+        theta = np.asarray(positions, dtype=np.float64)
+        if len(names):
+            index = {n: i for i, n in enumerate(names)}
+            missing = [n for n in self.joint_names if n not in index]
+            if missing or len(names) != len(theta):
+                raise ValueError(f"joint_states names {list(names)} with {len(theta)} positions: "
+                                 f"need {list(self.joint_names)}")
+            theta = theta[[index[n] for n in self.joint_names]]
+        elif len(theta) != self.arm.n_joints:
+            raise ValueError(f"joint_states has {len(theta)} positions and no names for an arm of {self.arm.n_joints}")
+        if not np.all(np.isfinite(theta)):
+            raise ValueError(f"joint_states positions are not finite: {theta.tolist()}")
+        points = self.arm.joint_points(theta[None])[0]
+        stamp = int(stamp_ns)
+        self._trace = [(s, p) for s, p in self._trace if s >= self._stamp0 and s < stamp]
+        self._trace.append((stamp, points[-1]))
+        return ArmPosture(stamp, points, np.array([p for _, p in self._trace]))
+
+
+def _point(xy: np.ndarray) -> Point3:
+    return Point3(x=float(xy[0]), y=float(xy[1]), z=0.0)
+
+
+def _sphere(xy: np.ndarray, size: float, color: Color) -> SpherePrimitive:
+    return SpherePrimitive(pose=Pose(position=Vector3(x=float(xy[0]), y=float(xy[1]), z=0.0),
+                                     orientation=Quaternion(x=0.0, y=0.0, z=0.0, w=1.0)),
+                           size=Vector3(x=size, y=size, z=size), color=color)
+
+
+def _strip(points: np.ndarray, width: float, color: Color) -> LinePrimitive:
+    return LinePrimitive(type=LinePrimitiveLineType.LineStrip, thickness=width, scale_invariant=False,
+                         points=[_point(p) for p in points], color=color,
+                         pose=Pose(position=Vector3(x=0.0, y=0.0, z=0.0), orientation=Quaternion(x=0.0, y=0.0, z=0.0, w=1.0)))
+
+
+def scene_update(posture: ArmPosture, frame_id: str) -> SceneUpdate:
+    """The SceneUpdate of one posture (entities ``arm`` and ``pen_trace``, replacing the last ones)."""
+    stamp = Timestamp(posture.stamp_ns // NS_PER_S, posture.stamp_ns % NS_PER_S)
+    arm = SceneEntity(timestamp=stamp, frame_id=frame_id, id="arm",
+                      lines=[_strip(posture.points, LINK_WIDTH, LINK_COLOR)],
+                      spheres=[_sphere(p, JOINT_SIZE, JOINT_COLOR) for p in posture.points[:-1]]
+                      + [_sphere(posture.pen, PEN_SIZE, PEN_COLOR)])
+    trace = SceneEntity(timestamp=stamp, frame_id=frame_id, id="pen_trace",
+                        lines=[_strip(posture.trace, TRACE_WIDTH, PEN_COLOR)])
+    return SceneUpdate(entities=[arm, trace])

@@ -1,0 +1,107 @@
+"""The arm in the live view's 3D panel: a real Foxglove WebSocket client beside a running graph
+decodes the bridge's ``arm/scene`` channel (foxglove.SceneUpdate, protobuf, with the descriptor the
+server advertised, as the Foxglove app does) and the ``joint_states`` channel (CDR, with the
+advertised ros2msg schema). Per message, the links end where the forward kinematics of those
+joint angles puts the joints and the pen (to 1e-9), the pen is what the arm published on
+``arm/pen``, and the trace is the episode's pens so far."""
+
+from __future__ import annotations
+
+import base64
+import json
+import time
+
+import numpy as np
+import pytest
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+from pcaif_graph.liveview import start_bridge
+from pcaif_model.arm import Arm, ArmConfig
+from pcaif_ros import topics
+
+from foxglove_client import FoxgloveClient, free_port, protobuf_class
+from graph_util import STEP_KEYS, make_models, running_graph
+
+pytestmark = pytest.mark.graph
+STEPS = 30
+SCENE = "/pcaif/arm/scene"
+TOL = 1e-9
+
+
+def _wait(cond, timeout: float, what) -> None:
+    deadline = time.monotonic() + timeout
+    while not cond():
+        assert time.monotonic() < deadline, what()
+        time.sleep(0.05)
+
+
+def _fk_points(theta: np.ndarray) -> np.ndarray:
+    """Base, joints and pen (J + 1, 2) of the default arm at θ, each joint as the pen of the arm
+    cut after it (Arm.pen's code path, not the joint_points the bridge draws with)."""
+    cfg = ArmConfig()
+    pts = [np.asarray(cfg.base)]
+    for k in range(1, cfg.n_joints + 1):
+        cut = ArmConfig(link_lengths=cfg.link_lengths[:k], base=cfg.base, joint_offsets=cfg.joint_offsets[:k])
+        pts.append(Arm(cut).pen(theta[None, :k])[0])
+    return np.array(pts)
+
+
+def test_the_scene_draws_the_arm_where_its_forward_kinematics_puts_it(tmp_path):
+    vp, mp = make_models(tmp_path)
+    params = {"visual_pcrnn": {"model": str(vp)}, "motor_pcrnn": {"model": str(mp)},
+              "aif_controller": {"timeout": 0.5}, "arm_sim": {"steps": STEPS, "timeout": 2.0, "sigma2": 0.2}}
+    js_name = topics.resolve(topics.topic("joint_states").name)
+    with running_graph(params, tmp_path, listen=STEP_KEYS) as (procs, client):
+        url = start_bridge(procs, client, topics.DEFAULT_NAMESPACE, free_port(), prefer_install=False)
+        fox = FoxgloveClient(url, {SCENE, js_name, topics.resolve(topics.topic("begin").name)})
+        _wait(fox.subscribed.is_set, 15, lambda: f"scene not advertised: {fox.error!r} {fox.channels}")
+        time.sleep(0.5)  # the subscription reaches the server before the first episode's messages
+        results = [client.run_episode(letter, i, procs) for i, letter in enumerate("ab")]
+        assert all(r.ok for r in results), [r.reason for r in results]
+        _wait(lambda: fox.count(SCENE) >= 2 * STEPS and fox.count(js_name) >= 2 * STEPS, 15,
+              lambda: f"scene {fox.count(SCENE)}, joint_states {fox.count(js_name)} of {2 * STEPS}")
+        procs.check_alive()
+        fox.close()
+    assert fox.error is None, repr(fox.error)
+    by_topic = {c["topic"]: c for c in fox.channels.values()}
+    assert by_topic[SCENE]["schemaName"] == "foxglove.SceneUpdate"
+    c = by_topic[SCENE]
+    assert (c["encoding"], c["schemaEncoding"]) == ("protobuf", "protobuf"), c
+    scene_cls = protobuf_class(c["schemaName"], base64.b64decode(c["schema"]))  # what it advertised, nothing else
+    store = get_typestore(Stores.EMPTY)
+    store.register(get_types_from_msg(by_topic[js_name]["schema"], "sensor_msgs/msg/JointState"))
+    states = [store.deserialize_cdr(p, "sensor_msgs/msg/JointState") for p in fox.messages[js_name]]
+    theta_at = {s.header.stamp.sec * 10**9 + s.header.stamp.nanosec: np.asarray(s.position) for s in states}
+    assert [list(s.name) for s in states[:1]] == [list(topics.JOINT_NAMES)]
+    begin_name = topics.resolve(topics.topic("begin").name)
+    store.register(get_types_from_msg(by_topic[begin_name]["schema"], "std_msgs/msg/String"))
+    begins = [json.loads(store.deserialize_cdr(p, "std_msgs/msg/String").data) for p in fox.messages[begin_name]]
+    assert [b["letter"] for b in begins] == ["a", "b"]
+    pen_at = {}  # stamp -> (episode, step, pen the arm published)
+    for i, (b, r) in enumerate(zip(begins, results)):
+        for t in range(STEPS):
+            pen_at[b["stamp0_ns"] + t * b["dt_ns"]] = (i, t, r.signals["pen"][t])
+    scenes = [scene_cls.FromString(p) for p in fox.messages[SCENE]]
+    assert len(scenes) == 2 * STEPS
+    moved = 0.0
+    for msg in scenes:
+        ents = {e.id: e for e in msg.entities}
+        assert set(ents) == {"arm", "pen_trace"}
+        arm, trace = ents["arm"], ents["pen_trace"]
+        stamp = arm.timestamp.seconds * 10**9 + arm.timestamp.nanos
+        assert arm.frame_id == trace.frame_id == topics.FRAME_ID
+        theta = theta_at[stamp]  # the joint state this scene was drawn from
+        want = _fk_points(theta)
+        links = np.array([[p.x, p.y, p.z] for p in arm.lines[0].points])
+        np.testing.assert_allclose(links[:, :2], want, rtol=0, atol=TOL)
+        assert np.all(links[:, 2] == 0.0)
+        joints = np.array([[s.pose.position.x, s.pose.position.y] for s in arm.spheres])
+        np.testing.assert_allclose(joints, want, rtol=0, atol=TOL)  # base, joints and (last) the pen
+        episode, step, pen = pen_at[stamp]
+        np.testing.assert_allclose(want[-1], pen, rtol=0, atol=TOL)  # the pen the arm published on arm/pen
+        drawn = np.array([[p.x, p.y] for p in trace.lines[0].points])
+        r = results[episode]
+        np.testing.assert_allclose(drawn, r.signals["pen"][:step + 1], rtol=0, atol=TOL,
+                                   err_msg=f"trace of episode {episode} at step {step}")
+        moved = max(moved, float(np.abs(theta - theta_at[begins[episode]["stamp0_ns"]]).max()))
+    assert moved > 0.1  # the arm moved during the episodes: the postures drawn differ
