@@ -56,7 +56,7 @@ class ArmPosture:
 
     @property
     def pen(self) -> np.ndarray:
-        return self.points[-1]
+        return np.asarray(self.points[-1])
 
 
 class ArmScene:

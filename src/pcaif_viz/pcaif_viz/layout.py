@@ -69,6 +69,10 @@ def build_layout(namespace: str = topics.DEFAULT_NAMESPACE) -> dict[str, Any]:
                              min_y_value=0.0, max_y_value=1.0, show_legend=True, legend_display="top")
 
     joints = topics.JOINT_NAMES
+    three_d: dict[str, fl.BaseRendererTopicSettings] = {  # the arm (the bridge's scene), then the graph's markers
+        topics.resolve(SCENE_TOPIC, namespace): fl.BaseRendererSceneUpdateTopicSettings(visible=True)}
+    for k in ("pen_marker", "visual_marker"):
+        three_d[topics.resolve(topics.topic(k).name, namespace)] = fl.BaseRendererRosMarkerTopicSettings(visible=True)
     panels: dict[str, dict[str, Any]] = {
         "Plot!canvas": _config(fl.PlotConfig(
             paths=[xy("pen", "pen (what the arm wrote)", "#e6331a"), xy("o_v", "visual prediction oᵛ", "#1f77b4"),
@@ -79,9 +83,7 @@ def build_layout(namespace: str = topics.DEFAULT_NAMESPACE) -> dict[str, Any]:
             follow_tf=topics.FRAME_ID, fixed_frame=topics.FRAME_ID,
             camera_state=fl.ThreeDeeCameraState(perspective=False, distance=20.0, phi=0.0, theta_offset=0.0,
                                                 target=(-3.0, -3.0, 0.0)),  # the arm from its base (−6, −6) to the letters
-            topics={topics.resolve(SCENE_TOPIC, namespace): fl.BaseRendererSceneUpdateTopicSettings(visible=True)}
-            | {topics.resolve(topics.topic(k).name, namespace): fl.BaseRendererRosMarkerTopicSettings(visible=True)
-               for k in ("pen_marker", "visual_marker")}), "The arm, its pen trace and oᵛ (3D, frame canvas)"),
+            topics=three_d), "The arm, its pen trace and oᵛ (3D, frame canvas)"),
         "Plot!visual_error": _config(over_time(
             [series("eps_v", "point.x", "εᵛ x"), series("eps_v", "point.y", "εᵛ y")], "visual error"),
             "Visual prediction error εᵛ"),
