@@ -3,7 +3,9 @@ decodes the bridge's ``arm/scene`` channel (foxglove.SceneUpdate, protobuf, with
 server advertised, as the Foxglove app does) and the ``joint_states`` channel (CDR, with the
 advertised ros2msg schema). Per message, the links end where the forward kinematics of those
 joint angles puts the joints and the pen (to 1e-9), the pen is what the arm published on
-``arm/pen``, and the trace is the episode's pens so far."""
+``arm/pen``, and the trace is the episode's pens so far. The ``arm/transforms`` channel
+(foxglove.FrameTransforms), composed canvas → shoulder → elbow → wrist → pen, puts each frame's
+origin on the same points."""
 
 from __future__ import annotations
 
@@ -25,6 +27,7 @@ from graph_util import STEP_KEYS, make_models, running_graph
 pytestmark = pytest.mark.graph
 STEPS = 30
 SCENE = "/pcaif/arm/scene"
+TF = "/pcaif/arm/transforms"
 TOL = 1e-9
 
 
@@ -53,21 +56,25 @@ def test_the_scene_draws_the_arm_where_its_forward_kinematics_puts_it(tmp_path):
     js_name = topics.resolve(topics.topic("joint_states").name)
     with running_graph(params, tmp_path, listen=STEP_KEYS) as (procs, client):
         url = start_bridge(procs, client, topics.DEFAULT_NAMESPACE, free_port(), prefer_install=False)
-        fox = FoxgloveClient(url, {SCENE, js_name, topics.resolve(topics.topic("begin").name)})
+        fox = FoxgloveClient(url, {SCENE, TF, js_name, topics.resolve(topics.topic("begin").name)})
         _wait(fox.subscribed.is_set, 15, lambda: f"scene not advertised: {fox.error!r} {fox.channels}")
         time.sleep(0.5)  # the subscription reaches the server before the first episode's messages
         results = [client.run_episode(letter, i, procs) for i, letter in enumerate("ab")]
         assert all(r.ok for r in results), [r.reason for r in results]
-        _wait(lambda: fox.count(SCENE) >= 2 * STEPS and fox.count(js_name) >= 2 * STEPS, 15,
-              lambda: f"scene {fox.count(SCENE)}, joint_states {fox.count(js_name)} of {2 * STEPS}")
+        _wait(lambda: min(fox.count(SCENE), fox.count(TF), fox.count(js_name)) >= 2 * STEPS, 15,
+              lambda: f"scene {fox.count(SCENE)}, tf {fox.count(TF)}, joint_states {fox.count(js_name)} of {2 * STEPS}")
         procs.check_alive()
         fox.close()
     assert fox.error is None, repr(fox.error)
     by_topic = {c["topic"]: c for c in fox.channels.values()}
     assert by_topic[SCENE]["schemaName"] == "foxglove.SceneUpdate"
-    c = by_topic[SCENE]
-    assert (c["encoding"], c["schemaEncoding"]) == ("protobuf", "protobuf"), c
-    scene_cls = protobuf_class(c["schemaName"], base64.b64decode(c["schema"]))  # what it advertised, nothing else
+    decoders = {}
+    for name in (SCENE, TF):
+        c = by_topic[name]
+        assert (c["encoding"], c["schemaEncoding"]) == ("protobuf", "protobuf"), c
+        decoders[name] = protobuf_class(c["schemaName"], base64.b64decode(c["schema"]))  # what it advertised alone
+    assert by_topic[TF]["schemaName"] == "foxglove.FrameTransforms"
+    scene_cls = decoders[SCENE]
     store = get_typestore(Stores.EMPTY)
     store.register(get_types_from_msg(by_topic[js_name]["schema"], "sensor_msgs/msg/JointState"))
     states = [store.deserialize_cdr(p, "sensor_msgs/msg/JointState") for p in fox.messages[js_name]]
@@ -105,3 +112,19 @@ def test_the_scene_draws_the_arm_where_its_forward_kinematics_puts_it(tmp_path):
                                    err_msg=f"trace of episode {episode} at step {step}")
         moved = max(moved, float(np.abs(theta - theta_at[begins[episode]["stamp0_ns"]]).max()))
     assert moved > 0.1  # the arm moved during the episodes: the postures drawn differ
+
+    # the frames: canvas → shoulder → elbow → wrist → pen, composed, put each frame's origin on its joint
+    tfs = [decoders[TF].FromString(p) for p in fox.messages[TF]]
+    assert len(tfs) == 2 * STEPS
+    chain = [(topics.FRAME_ID, "shoulder"), ("shoulder", "elbow"), ("elbow", "wrist"), ("wrist", "pen")]
+    for msg in tfs:
+        assert [(t.parent_frame_id, t.child_frame_id) for t in msg.transforms] == chain
+        stamp = msg.transforms[0].timestamp.seconds * 10**9 + msg.transforms[0].timestamp.nanos
+        want = _fk_points(theta_at[stamp])
+        origin, angle = np.zeros(2), 0.0
+        for k, t in enumerate(msg.transforms):
+            assert t.translation.z == 0.0 and t.rotation.x == t.rotation.y == 0.0
+            step = np.array([t.translation.x, t.translation.y])
+            origin = origin + np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]]) @ step
+            angle += 2.0 * np.arctan2(t.rotation.z, t.rotation.w)
+            np.testing.assert_allclose(origin, want[k], rtol=0, atol=TOL, err_msg=t.child_frame_id)

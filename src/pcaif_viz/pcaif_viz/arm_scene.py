@@ -9,6 +9,11 @@ the current episode, drawn as one ``foxglove.SceneUpdate`` in frame ``canvas``:
   ``stamp0_ns``), one per ``joint_states`` message, as a LINE_STRIP.
 
 Both carry the joint state's header stamp, so the 3D panel shows the arm at the step it was in.
+
+The same joint state as a ``foxglove.FrameTransforms``, the arm's frames as robot_state_publisher
+would give them: ``canvas`` → ``shoulder`` (at the base, rotated by θ₀), each joint's frame → the
+next (at the link's length along x, rotated by the next θ), the last joint's → ``pen`` (at the
+last link's length, not rotated); x along each link, z out of the canvas.
 The geometry (link lengths, base) is the bridge's ``link_lengths`` and ``base`` parameters, the
 arm's defaults unless set: the same as the arm's when the graph runs with its defaults."""
 
@@ -20,6 +25,8 @@ from dataclasses import dataclass
 import numpy as np
 from foxglove.messages import (
     Color,
+    FrameTransform,
+    FrameTransforms,
     LinePrimitive,
     LinePrimitiveLineType,
     Point3,
@@ -34,9 +41,13 @@ from foxglove.messages import (
 
 from pcaif_model.arm import Arm
 
-__all__ = ["SCENE_TOPIC", "ArmPosture", "ArmScene", "scene_update"]
+__all__ = ["SCENE_TOPIC", "TRANSFORMS_TOPIC", "PEN_FRAME", "ArmPosture", "ArmScene", "scene_update",
+           "frame_transforms"]
 
-SCENE_TOPIC = "arm/scene"  # relative, under the bridge's namespace: a Foxglove channel, not a ROS topic
+# relative, under the bridge's namespace: Foxglove channels, not ROS topics
+SCENE_TOPIC = "arm/scene"
+TRANSFORMS_TOPIC = "arm/transforms"
+PEN_FRAME = "pen"
 NS_PER_S = 1_000_000_000
 
 LINK_COLOR = Color(r=0.35, g=0.35, b=0.4, a=1.0)
@@ -47,10 +58,12 @@ LINK_WIDTH, JOINT_SIZE, PEN_SIZE, TRACE_WIDTH = 0.25, 0.45, 0.5, 0.08  # canvas 
 
 @dataclass(frozen=True)
 class ArmPosture:
-    """One joint state drawn: ``points`` (J + 1, 2) the base, the joints and the pen; ``trace``
-    (K, 2) the pen's positions in the episode so far (the last one is this pen)."""
+    """One joint state drawn: ``theta`` (J,) its joint angles in the arm's order; ``points``
+    (J + 1, 2) the base, the joints and the pen; ``trace`` (K, 2) the pen's positions in the
+    episode so far (the last one is this pen)."""
 
     stamp_ns: int
+    theta: np.ndarray
     points: np.ndarray
     trace: np.ndarray
 
@@ -95,7 +108,7 @@ class ArmScene:
         stamp = int(stamp_ns)
         self._trace = [(s, p) for s, p in self._trace if s >= self._stamp0 and s < stamp]
         self._trace.append((stamp, points[-1]))
-        return ArmPosture(stamp, points, np.array([p for _, p in self._trace]))
+        return ArmPosture(stamp, theta, points, np.array([p for _, p in self._trace]))
 
 
 def _point(xy: np.ndarray) -> Point3:
@@ -114,9 +127,28 @@ def _strip(points: np.ndarray, width: float, color: Color) -> LinePrimitive:
                          pose=Pose(position=Vector3(x=0.0, y=0.0, z=0.0), orientation=Quaternion(x=0.0, y=0.0, z=0.0, w=1.0)))
 
 
+def _stamp(ns: int) -> Timestamp:
+    return Timestamp(ns // NS_PER_S, ns % NS_PER_S)
+
+
+def frame_transforms(posture: ArmPosture, arm: Arm, joint_names: Sequence[str], frame_id: str) -> FrameTransforms:
+    """The arm's frames at one posture (see the module docstring), stamped with it."""
+    stamp = _stamp(posture.stamp_ns)
+    lengths = arm.config.link_lengths
+    parents = [frame_id, *joint_names]
+    children = [*joint_names, PEN_FRAME]
+    origins = [arm.config.base, *((length, 0.0) for length in lengths)]
+    angles = [*(float(t) for t in posture.theta), 0.0]
+    return FrameTransforms(transforms=[
+        FrameTransform(timestamp=stamp, parent_frame_id=parent, child_frame_id=child,
+                       translation=Vector3(x=float(xy[0]), y=float(xy[1]), z=0.0),
+                       rotation=Quaternion(x=0.0, y=0.0, z=float(np.sin(a / 2)), w=float(np.cos(a / 2))))
+        for parent, child, xy, a in zip(parents, children, origins, angles)])
+
+
 def scene_update(posture: ArmPosture, frame_id: str) -> SceneUpdate:
     """The SceneUpdate of one posture (entities ``arm`` and ``pen_trace``, replacing the last ones)."""
-    stamp = Timestamp(posture.stamp_ns // NS_PER_S, posture.stamp_ns % NS_PER_S)
+    stamp = _stamp(posture.stamp_ns)
     arm = SceneEntity(timestamp=stamp, frame_id=frame_id, id="arm",
                       lines=[_strip(posture.points, LINK_WIDTH, LINK_COLOR)],
                       spheres=[_sphere(p, JOINT_SIZE, JOINT_COLOR) for p in posture.points[:-1]]

@@ -22,10 +22,11 @@ for that client alone; a client whose control messages (advertisements, status) 
 is disconnected. Logging into a channel never waits for a client, and the ROS subscriptions keep
 their history (reliable, keep-last ``qos_depth``) whatever the clients do.
 
-The arm itself: one more channel, ``arm/scene`` (``foxglove.SceneUpdate``, protobuf, the SDK's
-typed channel): from every ``joint_states`` message the links and the pen by forward kinematics of
-the arm of ``link_lengths`` and ``base``, and the pen's trace of the episode
-(:mod:`pcaif_viz.arm_scene`). A joint state it cannot draw (a joint missing, not finite) is
+The arm itself: two more channels, the SDK's typed ones (protobuf), from every ``joint_states``
+message by forward kinematics of the arm of ``link_lengths`` and ``base``
+(:mod:`pcaif_viz.arm_scene`): ``arm/scene`` (``foxglove.SceneUpdate``: the links, the joints, the
+pen and the pen's trace of the episode) and ``arm/transforms`` (``foxglove.FrameTransforms``: a
+frame per joint and the pen's). A joint state it cannot draw (a joint missing, not finite) is
 counted and said once; the bridge goes on.
 
 Exit codes: 0 stopped by SIGINT / SIGTERM; 2 a bad parameter or the port cannot be bound (the
@@ -42,7 +43,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import foxglove
-from foxglove.channels import SceneUpdateChannel
+from foxglove.channels import FrameTransformsChannel, SceneUpdateChannel
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -55,7 +56,13 @@ from pcaif_ros import topics
 from pcaif_ros.convert import stamp_ns
 from pcaif_ros.process import STOP_PARENT, RosProcess
 from pcaif_ros.qos import EVENT_QOS, STEP_QOS
-from pcaif_viz.arm_scene import SCENE_TOPIC, ArmScene, scene_update
+from pcaif_viz.arm_scene import (
+    SCENE_TOPIC,
+    TRANSFORMS_TOPIC,
+    ArmScene,
+    frame_transforms,
+    scene_update,
+)
 from pcaif_viz.defaults import DEFAULT_HOST, DEFAULT_PORT
 from pcaif_viz.schemas import SchemaError, msg_class, ros2msg_schema
 
@@ -134,6 +141,8 @@ class FoxgloveBridge:
             self._bridge(topics.resolve(action.feedback_topic, settings.namespace), action.feedback_type)
         self.scene = ArmScene(settings.arm, default_joint_names(len(settings.link_lengths)))
         self.scene_channel = SceneUpdateChannel(topics.resolve(SCENE_TOPIC, settings.namespace), context=self.context)
+        self.tf_channel = FrameTransformsChannel(topics.resolve(TRANSFORMS_TOPIC, settings.namespace),
+                                                 context=self.context)
         self.undrawn = 0
         ns = settings.namespace
         self._subs.append(node.create_subscription(JointState, topics.resolve(topics.topic("joint_states").name, ns),
@@ -193,7 +202,10 @@ class FoxgloveBridge:
             if self.undrawn == 1:
                 self.log.warning(f"cannot draw the arm from joint_states (counting, not saying again): {exc}")
             return
-        self.scene_channel.log(scene_update(posture, topics.FRAME_ID), log_time=time.time_ns())
+        now = time.time_ns()
+        self.scene_channel.log(scene_update(posture, topics.FRAME_ID), log_time=now)
+        self.tf_channel.log(frame_transforms(posture, self.scene.arm, self.scene.joint_names, topics.FRAME_ID),
+                            log_time=now)
 
     def _episode_begins(self, msg: String) -> None:
         try:
