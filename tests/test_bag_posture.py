@@ -114,3 +114,38 @@ def test_bad_posture_options_and_a_bag_without_joint_states_are_clear_errors(gra
     assert r.returncode == 0, r.stderr
     _fails_clearly(pcaif("bag", "plot", demo, "--out", out, "--postures", "3"), str(demo), "joint_states")
     assert not out.exists() and not out.with_suffix(".json").exists()
+
+
+def test_joint_states_named_in_another_order_are_drawn_in_the_arms_order(graph_bag, tmp_path):
+    """The same run rewritten with each joint state's joints listed wrist, shoulder, elbow (names
+    and values alike, as another body might publish them): the same postures are drawn."""
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    js_name = topics.resolve(topics.topic("joint_states").name)
+    keep = {js_name} | {topics.resolve(topics.topic(k).name) for k in ("pen", "begin")}
+    perm = [2, 0, 1]
+    shuffled = tmp_path / "shuffled"
+    with Bag(graph_bag["bag"]) as bag, Writer(shuffled, version=9, storage_plugin=StoragePlugin.MCAP) as w:
+        conns = {}
+        for m in bag.messages(sorted(keep)):
+            if m.topic not in conns:
+                conns[m.topic] = w.add_connection(m.topic, m.msgtype, typestore=store)
+            data = m.data
+            if m.topic == js_name:
+                msg = store.deserialize_cdr(data, m.msgtype)
+                msg.name = [msg.name[i] for i in perm]
+                msg.position = np.asarray(msg.position)[perm]
+                data = store.serialize_cdr(msg, m.msgtype)
+            w.write(conns[m.topic], m.timestamp, data)
+    with Bag(shuffled) as bag:
+        first = bag.deserialize(next(iter(bag.messages([js_name]))))
+        assert list(first.name) == ["wrist", "shoulder", "elbow"]
+    figs = {}
+    for name, path in (("recorded", graph_bag["bag"]), ("shuffled", shuffled)):
+        r = pcaif("bag", "plot", path, "--out", tmp_path / f"{name}.png", "--postures", INSTANTS)
+        assert r.returncode == 0, r.stdout + r.stderr
+        figs[name] = json.loads((tmp_path / f"{name}.json").read_text())["episodes"]
+    for a, b in zip(figs["recorded"], figs["shuffled"]):
+        assert a["joint_points"] == b["joint_points"] and a["steps"] == b["steps"]

@@ -3,6 +3,7 @@ the recorded ``joint_states`` (the body's measured joints θ) by forward kinemat
 (:meth:`pcaif_model.arm.Arm.joint_points`): the links at N instants spread evenly over the
 episode (first and last step included), over the pen's trace (``arm/pen`` when recorded, else the
 forward kinematics of every joint state). One panel per episode, the legend outside the data.
+The joints are taken by name (the first joint state's names; none: in the arm's order).
 
 The numbers drawn are written beside the figure (same name, ``.json``): per episode the steps
 drawn, their stamps, the points of every posture (base, joints, pen) and the recorded pen at those
@@ -21,6 +22,7 @@ from pcaif_bag.bagio import Bag
 from pcaif_bag.errors import BagError
 from pcaif_bag.inspection import episode_series
 from pcaif_model.arm import Arm, ArmConfig
+from pcaif_model.joint_map import default_joint_names
 from pcaif_model.jsonio import write_json
 
 __all__ = ["EpisodePostures", "episode_postures", "plot_postures"]
@@ -53,6 +55,7 @@ def episode_postures(path: str | Path, instants: int, arm: Arm, namespace: str |
         raise BagError(f"--postures must be ≥ 1 (instants per episode), got {instants}")
     with Bag(path) as bag:
         eps = episode_series(bag, ("joint_states", "pen"), namespace)
+        order = _joint_order(bag, namespace, default_joint_names(arm.n_joints))
     out = []
     for e in eps:
         theta = e.get("joint_states")
@@ -61,6 +64,7 @@ def episode_postures(path: str | Path, instants: int, arm: Arm, namespace: str |
         if theta.shape[1] != arm.n_joints:
             raise BagError(f"{path}: joint_states of episode {e.get('episode')} have {theta.shape[1]} joints, "
                            f"the arm drawn has {arm.n_joints} links (--link-lengths)")
+        theta = theta[:, order]  # the arm's joint order
         steps = np.unique(np.linspace(0, len(theta) - 1, instants).round().astype(int))
         pen = e.get("pen")
         recorded = pen if pen is not None and pen.shape[0] == len(theta) else None
@@ -71,6 +75,24 @@ def episode_postures(path: str | Path, instants: int, arm: Arm, namespace: str |
     if not out:
         raise BagError(f"{path}: no joint_states recorded: no posture to draw")
     return out
+
+
+def _joint_order(bag: Bag, namespace: str | None, names: tuple[str, ...]) -> list[int]:
+    """Where each of the arm's joints is in the bag's joint states (their first message's names;
+    no names: the arm's order)."""
+    topic = bag.graph_topic("joint_states", namespace, required=False)
+    first = next(iter(bag.messages([topic])), None) if topic else None
+    recorded = list(bag.deserialize(first).name) if first is not None else []
+    if not recorded:
+        return list(range(len(names)))
+    if len(recorded) != len(names):
+        raise BagError(f"{bag.path}: joint_states have {len(recorded)} joints {recorded}, the arm drawn has "
+                       f"{len(names)} links (--link-lengths)")
+    missing = [n for n in names if n not in recorded]
+    if missing:
+        raise BagError(f"{bag.path}: joint_states name the joints {recorded}, the arm drawn has {list(names)} "
+                       f"({missing} missing)")
+    return [recorded.index(n) for n in names]
 
 
 def plot_postures(path: str | Path, out: str | Path, instants: int = 5, namespace: str | None = None,
