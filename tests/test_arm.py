@@ -33,6 +33,12 @@ def test_forward_agrees_with_link_points():
     # links keep their lengths whatever the posture
     seg = np.linalg.norm(np.diff(arm.link_points(m), axis=1), axis=-1)
     np.testing.assert_allclose(seg, np.broadcast_to([6, 4, 2], seg.shape))
+    # at measured joint angles θ (a body's joint_states): the same points, the pen that pen(θ) gives
+    theta = arm.joint_angles(m)
+    np.testing.assert_array_equal(arm.joint_points(theta), arm.link_points(m))
+    np.testing.assert_allclose(arm.joint_points(theta)[:, -1], arm.pen(theta), atol=1e-12)
+    with pytest.raises(ValueError, match="joint angles theta"):
+        arm.joint_points(theta[:, :2])
 
 
 def test_joint_range_is_bounded_by_the_tanh_squashing():
