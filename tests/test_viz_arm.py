@@ -29,6 +29,7 @@ STEPS = 30
 SCENE = "/pcaif/arm/scene"
 TF = "/pcaif/arm/transforms"
 TOL = 1e-9
+LINKS = [(5.0, 4.5, 2.5), (6.5, 3.5, 2.0)]  # the arm's links in each episode: not the bridge's defaults (6, 4, 2)
 
 
 def _wait(cond, timeout: float, what) -> None:
@@ -38,10 +39,10 @@ def _wait(cond, timeout: float, what) -> None:
         time.sleep(0.05)
 
 
-def _fk_points(theta: np.ndarray) -> np.ndarray:
-    """Base, joints and pen (J + 1, 2) of the default arm at θ, each joint as the pen of the arm
-    cut after it (Arm.pen's code path, not the joint_points the bridge draws with)."""
-    cfg = ArmConfig()
+def _fk_points(theta: np.ndarray, links: tuple[float, ...]) -> np.ndarray:
+    """Base, joints and pen (J + 1, 2) of the arm of ``links`` at θ, each joint as the pen of the
+    arm cut after it (Arm.pen's code path, not the joint_points the bridge draws with)."""
+    cfg = ArmConfig(link_lengths=links)
     pts = [np.asarray(cfg.base)]
     for k in range(1, cfg.n_joints + 1):
         cut = ArmConfig(link_lengths=cfg.link_lengths[:k], base=cfg.base, joint_offsets=cfg.joint_offsets[:k])
@@ -52,14 +53,17 @@ def _fk_points(theta: np.ndarray) -> np.ndarray:
 def test_the_scene_draws_the_arm_where_its_forward_kinematics_puts_it(tmp_path):
     vp, mp = make_models(tmp_path)
     params = {"visual_pcrnn": {"model": str(vp)}, "motor_pcrnn": {"model": str(mp)},
-              "aif_controller": {"timeout": 0.5}, "arm_sim": {"steps": STEPS, "timeout": 2.0, "sigma2": 0.2}}
+              "aif_controller": {"timeout": 0.5},
+              "arm_sim": {"steps": STEPS, "timeout": 2.0, "sigma2": 0.2, "link_lengths": list(LINKS[0])}}
     js_name = topics.resolve(topics.topic("joint_states").name)
     with running_graph(params, tmp_path, listen=STEP_KEYS) as (procs, client):
         url = start_bridge(procs, client, topics.DEFAULT_NAMESPACE, free_port(), prefer_install=False)
         fox = FoxgloveClient(url, {SCENE, TF, js_name, topics.resolve(topics.topic("begin").name)})
         _wait(fox.subscribed.is_set, 15, lambda: f"scene not advertised: {fox.error!r} {fox.channels}")
         time.sleep(0.5)  # the subscription reaches the server before the first episode's messages
-        results = [client.run_episode(letter, i, procs) for i, letter in enumerate("ab")]
+        results = [client.run_episode("a", 0, procs)]
+        client.set_parameters("arm_sim", {"link_lengths": list(LINKS[1])})  # a change of body between episodes
+        results.append(client.run_episode("b", 1, procs))
         assert all(r.ok for r in results), [r.reason for r in results]
         _wait(lambda: min(fox.count(SCENE), fox.count(TF), fox.count(js_name)) >= 2 * STEPS, 15,
               lambda: f"scene {fox.count(SCENE)}, tf {fox.count(TF)}, joint_states {fox.count(js_name)} of {2 * STEPS}")
@@ -98,13 +102,13 @@ def test_the_scene_draws_the_arm_where_its_forward_kinematics_puts_it(tmp_path):
         stamp = arm.timestamp.seconds * 10**9 + arm.timestamp.nanos
         assert arm.frame_id == trace.frame_id == topics.FRAME_ID
         theta = theta_at[stamp]  # the joint state this scene was drawn from
-        want = _fk_points(theta)
+        episode, step, pen = pen_at[stamp]
+        want = _fk_points(theta, LINKS[episode])
         links = np.array([[p.x, p.y, p.z] for p in arm.lines[0].points])
         np.testing.assert_allclose(links[:, :2], want, rtol=0, atol=TOL)
         assert np.all(links[:, 2] == 0.0)
         joints = np.array([[s.pose.position.x, s.pose.position.y] for s in arm.spheres])
         np.testing.assert_allclose(joints, want, rtol=0, atol=TOL)  # base, joints and (last) the pen
-        episode, step, pen = pen_at[stamp]
         np.testing.assert_allclose(want[-1], pen, rtol=0, atol=TOL)  # the pen the arm published on arm/pen
         drawn = np.array([[p.x, p.y] for p in trace.lines[0].points])
         r = results[episode]
@@ -120,7 +124,7 @@ def test_the_scene_draws_the_arm_where_its_forward_kinematics_puts_it(tmp_path):
     for msg in tfs:
         assert [(t.parent_frame_id, t.child_frame_id) for t in msg.transforms] == chain
         stamp = msg.transforms[0].timestamp.seconds * 10**9 + msg.transforms[0].timestamp.nanos
-        want = _fk_points(theta_at[stamp])
+        want = _fk_points(theta_at[stamp], LINKS[pen_at[stamp][0]])
         origin, angle = np.zeros(2), 0.0
         for k, t in enumerate(msg.transforms):
             assert t.translation.z == 0.0 and t.rotation.x == t.rotation.y == 0.0

@@ -84,6 +84,12 @@ class ArmScene:
         self._stamp0 = -1
         self._trace: list[tuple[int, np.ndarray]] = []  # (stamp, pen)
 
+    def set_arm(self, arm: Arm, joint_names: Sequence[str]) -> None:
+        """Draw another arm from the next joint state on (a change of body; the trace drawn so far stays)."""
+        if len(joint_names) != arm.n_joints:
+            raise ValueError(f"{len(joint_names)} joint names {list(joint_names)} for an arm of {arm.n_joints} links")
+        self.arm, self.joint_names = arm, tuple(joint_names)
+
     def begin(self, stamp0_ns: int) -> None:
         """An episode begins at ``stamp0_ns``: the trace keeps only the pens stamped from then on."""
         self._stamp0 = int(stamp0_ns)

@@ -56,6 +56,7 @@ from pcaif_ros import topics
 from pcaif_ros.convert import stamp_ns
 from pcaif_ros.process import STOP_PARENT, RosProcess
 from pcaif_ros.qos import EVENT_QOS, STEP_QOS
+from pcaif_viz.arm_geometry import ArmGeometry, arm_of
 from pcaif_viz.arm_scene import (
     SCENE_TOPIC,
     TRANSFORMS_TOPIC,
@@ -87,12 +88,9 @@ class BridgeSettings:
     backlog: int = 1024
     link_lengths: tuple[float, ...] = ArmConfig().link_lengths
     base: tuple[float, float] = ArmConfig().base
+    arm_node: str = "arm_sim"
 
     def __post_init__(self) -> None:
-        try:
-            self.arm  # noqa: B018  (checks the geometry: ValueError naming the problem)
-        except ValueError as exc:
-            raise BridgeError(f"link_lengths / base: {exc}") from None
         if not self.namespace.startswith("/"):
             raise BridgeError(f"namespace must be absolute (start with '/'), got {self.namespace!r}")
         if not (0 <= int(self.port) <= 65535):
@@ -103,12 +101,22 @@ class BridgeSettings:
             raise BridgeError(f"discovery_period must be in [0.01, 60] s, got {self.discovery_period}")
         if int(self.qos_depth) < 1 or int(self.backlog) < 1:
             raise BridgeError(f"qos_depth and backlog must be ≥ 1, got {self.qos_depth} and {self.backlog}")
+        try:
+            self.arm  # noqa: B018  (checks the geometry: ValueError naming the problem)
+        except ValueError as exc:
+            raise BridgeError(f"link_lengths / base: {exc}") from None
+        if not self.arm_node:
+            raise BridgeError("arm_node must not be empty (the arm node whose geometry is drawn: arm_sim)")
 
     @property
     def arm(self) -> Arm:
-        """The arm drawn (only link lengths and base matter for measured joint angles θ)."""
-        lengths = tuple(self.link_lengths)
-        return Arm(ArmConfig(link_lengths=lengths, base=self.base, joint_offsets=(0.0,) * len(lengths)))
+        """The arm drawn until the arm node says otherwise (:mod:`pcaif_viz.arm_geometry`)."""
+        return arm_of(self.link_lengths, self.base)
+
+    @property
+    def arm_node_name(self) -> str:
+        """The arm node's fully qualified name (``arm_node`` resolved under the namespace)."""
+        return self.arm_node if self.arm_node.startswith("/") else self.prefix + self.arm_node
 
     @property
     def prefix(self) -> str:
@@ -144,6 +152,8 @@ class FoxgloveBridge:
         self.tf_channel = FrameTransformsChannel(topics.resolve(TRANSFORMS_TOPIC, settings.namespace),
                                                  context=self.context)
         self.undrawn = 0
+        self.geometry = ArmGeometry(node, settings.arm_node_name, settings.arm,
+                                    lambda arm: self.scene.set_arm(arm, default_joint_names(arm.n_joints)))
         ns = settings.namespace
         self._subs.append(node.create_subscription(JointState, topics.resolve(topics.topic("joint_states").name, ns),
                                                    self._draw_arm, STEP_QOS))
@@ -155,7 +165,9 @@ class FoxgloveBridge:
         return f"ws://{self.settings.host}:{self.server.port}"
 
     def discover(self) -> None:
-        """Bridge the topics published under the namespace that are not bridged yet."""
+        """Bridge the topics published under the namespace that are not bridged yet (and ask the
+        arm node for its geometry once it is there)."""
+        self.geometry.poll()
         for name, types in self.node.get_topic_names_and_types():
             if name in self.channels or name in self.skipped or not name.startswith(self.settings.prefix):
                 continue
@@ -234,6 +246,8 @@ def declare_settings(node: Node) -> BridgeSettings:
         backlog=declare("backlog", "messages queued per WebSocket client before its oldest is dropped"),
         link_lengths=tuple(declare("link_lengths", "the drawn arm's link lengths (canvas units), as the arm's")),
         base=tuple(declare("base", "the drawn arm's base (x, y) in frame canvas, as the arm's")),
+        arm_node=declare("arm_node", "the arm node whose link_lengths and base the drawn arm follows (relative: "
+                                     "under the namespace)"),
     )
 
 

@@ -1,0 +1,92 @@
+"""The geometry of the arm the live view draws, kept equal to the arm node's: its ``link_lengths``
+and ``base`` parameters, asked once through its ``get_parameters`` service when it appears, and
+followed on ``/parameter_events`` (the ROS convention for parameter changes: ``link_lengths`` is
+dynamic on ``arm_sim``, a change of body between episodes). Until the arm answers, and for an arm
+node that has no such parameters (another body), the bridge's own ``link_lengths`` and ``base``.
+A value that does not make an arm (a wrong number of links, a length ≤ 0) is said and ignored."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from typing import Any
+
+from rcl_interfaces.msg import ParameterEvent, ParameterType
+from rcl_interfaces.srv import GetParameters
+from rclpy.node import Node
+from rclpy.qos import qos_profile_parameter_events
+
+from pcaif_model.arm import Arm, ArmConfig
+
+__all__ = ["GEOMETRY_PARAMETERS", "ArmGeometry", "arm_of"]
+
+GEOMETRY_PARAMETERS = ("link_lengths", "base")
+
+
+def arm_of(link_lengths: Sequence[float], base: Sequence[float]) -> Arm:
+    """The arm drawn (only link lengths and base matter for measured joint angles θ); ValueError
+    naming the problem."""
+    lengths = tuple(float(v) for v in link_lengths)
+    return Arm(ArmConfig(link_lengths=lengths, base=tuple(float(v) for v in base),  # type: ignore[arg-type]
+                         joint_offsets=(0.0,) * len(lengths)))
+
+
+class ArmGeometry:
+    """Calls ``on_change(arm)`` whenever the arm node ``arm_node`` (fully qualified) reports link
+    lengths or a base other than the ones drawn."""
+
+    def __init__(self, node: Node, arm_node: str, arm: Arm, on_change: Callable[[Arm], None]) -> None:
+        self.node, self.arm_node, self.arm, self.on_change = node, arm_node, arm, on_change
+        self.log = node.get_logger()
+        self.asked = False
+        self._client = node.create_client(GetParameters, f"{arm_node}/get_parameters")
+        self._sub = node.create_subscription(ParameterEvent, "/parameter_events", self._event,
+                                             qos_profile_parameter_events)
+
+    def poll(self) -> None:
+        """Ask the arm node for its geometry once its service is there (non-blocking)."""
+        if self.asked or not self._client.service_is_ready():
+            return
+        self.asked = True
+        future = self._client.call_async(GetParameters.Request(names=list(GEOMETRY_PARAMETERS)))
+        future.add_done_callback(self._answered)
+
+    def _answered(self, future: Any) -> None:
+        response = future.result()
+        if response is None:
+            return
+        values = {name: _array(v) for name, v in zip(GEOMETRY_PARAMETERS, response.values)}
+        self._update({k: v for k, v in values.items() if v is not None})
+
+    def _event(self, event: ParameterEvent) -> None:
+        if event.node != self.arm_node:
+            return
+        values = {p.name: _array(p.value) for p in [*event.new_parameters, *event.changed_parameters]
+                  if p.name in GEOMETRY_PARAMETERS}
+        self._update({k: v for k, v in values.items() if v is not None})
+
+    def _update(self, values: dict[str, list[float]]) -> None:
+        if not values:
+            return
+        cfg = self.arm.config
+        lengths, base = values.get("link_lengths", cfg.link_lengths), values.get("base", cfg.base)
+        try:
+            arm = arm_of(lengths, base)
+        except ValueError as exc:
+            self.log.warning(f"{self.arm_node}'s link_lengths {list(lengths)} / base {list(base)}: {exc}; "
+                             f"still drawing the arm of links {list(cfg.link_lengths)}")
+            return
+        if (arm.config.link_lengths, arm.config.base) == (cfg.link_lengths, cfg.base):
+            return
+        self.arm = arm
+        self.log.info(f"drawing the arm of {self.arm_node}: links {list(arm.config.link_lengths)}, "
+                      f"base {list(arm.config.base)}")
+        self.on_change(arm)
+
+
+def _array(value: Any) -> list[float] | None:
+    """A parameter value's numbers (double or integer array), None for any other type."""
+    if value.type == ParameterType.PARAMETER_DOUBLE_ARRAY:
+        return [float(v) for v in value.double_array_value]
+    if value.type == ParameterType.PARAMETER_INTEGER_ARRAY:
+        return [float(v) for v in value.integer_array_value]
+    return None
