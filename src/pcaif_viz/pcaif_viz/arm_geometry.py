@@ -7,6 +7,7 @@ A value that does not make an arm (a wrong number of links, a length ≤ 0) is s
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -37,7 +38,7 @@ class ArmGeometry:
     def __init__(self, node: Node, arm_node: str, arm: Arm, on_change: Callable[[Arm], None]) -> None:
         self.node, self.arm_node, self.arm, self.on_change = node, arm_node, arm, on_change
         self.log = node.get_logger()
-        self.asked = False
+        self.asked = self.answered = False
         self._client = node.create_client(GetParameters, f"{arm_node}/get_parameters")
         self._sub = node.create_subscription(ParameterEvent, "/parameter_events", self._event,
                                              qos_profile_parameter_events)
@@ -50,7 +51,19 @@ class ArmGeometry:
         future = self._client.call_async(GetParameters.Request(names=list(GEOMETRY_PARAMETERS)))
         future.add_done_callback(self._answered)
 
+    def wait(self, spin: Callable[[float], None], timeout: float) -> bool:
+        """Ask, and spin until the arm answered or ``timeout`` s passed; whether it answered."""
+        deadline = time.monotonic() + timeout
+        while not self.answered and time.monotonic() < deadline:
+            self.poll()
+            spin(0.05)
+        if not self.answered:
+            self.log.info(f"no geometry from {self.arm_node} within {timeout:g} s: drawing the arm of links "
+                          f"{list(self.arm.config.link_lengths)} until it gives one")
+        return self.answered
+
     def _answered(self, future: Any) -> None:
+        self.answered = True
         response = future.result()
         if response is None:
             return

@@ -39,24 +39,21 @@ import json
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
 from typing import Any
 
 import foxglove
 from foxglove.channels import FrameTransformsChannel, SceneUpdateChannel
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-from pcaif_model.arm import Arm, ArmConfig
 from pcaif_model.joint_map import default_joint_names
 from pcaif_ros import topics
 from pcaif_ros.convert import stamp_ns
 from pcaif_ros.process import STOP_PARENT, RosProcess
 from pcaif_ros.qos import EVENT_QOS, STEP_QOS
-from pcaif_viz.arm_geometry import ArmGeometry, arm_of
+from pcaif_viz.arm_geometry import ArmGeometry
 from pcaif_viz.arm_scene import (
     SCENE_TOPIC,
     TRANSFORMS_TOPIC,
@@ -64,6 +61,7 @@ from pcaif_viz.arm_scene import (
     frame_transforms,
     scene_update,
 )
+from pcaif_viz.bridge_settings import BridgeError, BridgeSettings, declare_settings
 from pcaif_viz.defaults import DEFAULT_HOST, DEFAULT_PORT
 from pcaif_viz.schemas import SchemaError, msg_class, ros2msg_schema
 
@@ -72,62 +70,12 @@ __all__ = ["BridgeError", "BridgeSettings", "FoxgloveBridge", "main", "DEFAULT_P
 SUBPROTOCOL = "foxglove.sdk.v1"
 
 
-class BridgeError(RuntimeError):
-    """The bridge cannot start: a bad parameter, or the port cannot be bound."""
-
-
-@dataclass(frozen=True)
-class BridgeSettings:
-    """The bridge node's parameters."""
-
-    namespace: str = topics.DEFAULT_NAMESPACE
-    host: str = DEFAULT_HOST
-    port: int = DEFAULT_PORT
-    discovery_period: float = 0.5
-    qos_depth: int = 1000
-    backlog: int = 1024
-    link_lengths: tuple[float, ...] = ArmConfig().link_lengths
-    base: tuple[float, float] = ArmConfig().base
-    arm_node: str = "arm_sim"
-
-    def __post_init__(self) -> None:
-        if not self.namespace.startswith("/"):
-            raise BridgeError(f"namespace must be absolute (start with '/'), got {self.namespace!r}")
-        if not (0 <= int(self.port) <= 65535):
-            raise BridgeError(f"port must be in [0, 65535] (0: any free port), got {self.port}")
-        if not self.host:
-            raise BridgeError("host must not be empty (127.0.0.1: this machine only; 0.0.0.0: every interface)")
-        if not (0.01 <= float(self.discovery_period) <= 60.0):
-            raise BridgeError(f"discovery_period must be in [0.01, 60] s, got {self.discovery_period}")
-        if int(self.qos_depth) < 1 or int(self.backlog) < 1:
-            raise BridgeError(f"qos_depth and backlog must be ≥ 1, got {self.qos_depth} and {self.backlog}")
-        try:
-            self.arm  # noqa: B018  (checks the geometry: ValueError naming the problem)
-        except ValueError as exc:
-            raise BridgeError(f"link_lengths / base: {exc}") from None
-        if not self.arm_node:
-            raise BridgeError("arm_node must not be empty (the arm node whose geometry is drawn: arm_sim)")
-
-    @property
-    def arm(self) -> Arm:
-        """The arm drawn until the arm node says otherwise (:mod:`pcaif_viz.arm_geometry`)."""
-        return arm_of(self.link_lengths, self.base)
-
-    @property
-    def arm_node_name(self) -> str:
-        """The arm node's fully qualified name (``arm_node`` resolved under the namespace)."""
-        return self.arm_node if self.arm_node.startswith("/") else self.prefix + self.arm_node
-
-    @property
-    def prefix(self) -> str:
-        return "/" + self.namespace.strip("/") + "/" if self.namespace.strip("/") else "/"
-
-
 class FoxgloveBridge:
     """Raw ROS subscriptions of one node feeding Foxglove channels of one SDK context; the
     WebSocket server on that context."""
 
-    def __init__(self, node: Node, settings: BridgeSettings) -> None:
+    def __init__(self, node: Node, settings: BridgeSettings, spin: Callable[[float], None] | None = None) -> None:
+        """``spin``: to wait (up to ``arm_wait`` s) for the arm's geometry before subscribing."""
         self.node = node
         self.settings = settings
         self.log = node.get_logger()
@@ -143,10 +91,6 @@ class FoxgloveBridge:
                 context=self.context, supported_encodings=["cdr"], message_backlog_size=int(settings.backlog))
         except RuntimeError as exc:  # the SDK's FoxgloveError: e.g. "Failed to bind port: Address already in use"
             raise BridgeError(f"cannot serve on {settings.host}:{settings.port}: {exc}") from None
-        for name, type_ in topics.graph_topics(settings.namespace, include_teacher=True):
-            self._bridge(name, type_)
-        for action in topics.ACTIONS:  # an action's feedback (its _action topics are hidden to discover())
-            self._bridge(topics.resolve(action.feedback_topic, settings.namespace), action.feedback_type)
         self.scene = ArmScene(settings.arm, default_joint_names(len(settings.link_lengths)))
         self.scene_channel = SceneUpdateChannel(topics.resolve(SCENE_TOPIC, settings.namespace), context=self.context)
         self.tf_channel = FrameTransformsChannel(topics.resolve(TRANSFORMS_TOPIC, settings.namespace),
@@ -154,6 +98,12 @@ class FoxgloveBridge:
         self.undrawn = 0
         self.geometry = ArmGeometry(node, settings.arm_node_name, settings.arm,
                                     lambda arm: self.scene.set_arm(arm, default_joint_names(arm.n_joints)))
+        if spin is not None:  # before subscribing: a runner that waits for the bridge's readers waits for this too
+            self.geometry.wait(spin, float(settings.arm_wait))
+        for name, type_ in topics.graph_topics(settings.namespace, include_teacher=True):
+            self._bridge(name, type_)
+        for action in topics.ACTIONS:  # an action's feedback (its _action topics are hidden to discover())
+            self._bridge(topics.resolve(action.feedback_topic, settings.namespace), action.feedback_type)
         ns = settings.namespace
         self._subs.append(node.create_subscription(JointState, topics.resolve(topics.topic("joint_states").name, ns),
                                                    self._draw_arm, STEP_QOS))
@@ -229,28 +179,6 @@ class FoxgloveBridge:
         self.server.stop()
 
 
-def declare_settings(node: Node) -> BridgeSettings:
-    """Declare the node's parameters and check them (BridgeError with the reason)."""
-    d = BridgeSettings.__dataclass_fields__
-
-    def declare(name: str, desc: str) -> Any:
-        return node.declare_parameter(name, d[name].default, ParameterDescriptor(description=desc, read_only=True)).value
-
-    return BridgeSettings(
-        namespace=declare("namespace", "the graph's namespace: its topic table resolved under it, and every topic "
-                                       "published below it"),
-        host=declare("host", "address the WebSocket server binds (127.0.0.1: this machine only)"),
-        port=declare("port", "TCP port of the WebSocket server (0: any free port)"),
-        discovery_period=declare("discovery_period", "seconds between discoveries of new topics"),
-        qos_depth=declare("qos_depth", "history depth of the ROS subscriptions (reliable, keep-last)"),
-        backlog=declare("backlog", "messages queued per WebSocket client before its oldest is dropped"),
-        link_lengths=tuple(declare("link_lengths", "the drawn arm's link lengths (canvas units), as the arm's")),
-        base=tuple(declare("base", "the drawn arm's base (x, y) in frame canvas, as the arm's")),
-        arm_node=declare("arm_node", "the arm node whose link_lengths and base the drawn arm follows (relative: "
-                                     "under the namespace)"),
-    )
-
-
 def run(args: list[str] | None = None, settings: BridgeSettings | None = None) -> int:
     """The bridge until SIGINT / SIGTERM (``settings``: instead of the node's parameters)."""
     proc = RosProcess(args)
@@ -259,7 +187,7 @@ def run(args: list[str] | None = None, settings: BridgeSettings | None = None) -
     bridge: FoxgloveBridge | None = None
     code = 0
     try:
-        bridge = FoxgloveBridge(node, settings or declare_settings(node))
+        bridge = FoxgloveBridge(node, settings or declare_settings(node), proc.spin_once)
         log.info(f"serving {len(bridge.channels)} topics of {bridge.settings.namespace} on {bridge.url} "
                  f"(Foxglove: Open connection → Foxglove WebSocket → {bridge.url})")
         next_discovery = 0.0
