@@ -53,3 +53,22 @@ def test_a_joint_state_it_cannot_draw_is_refused_naming_the_problem(names, posit
     with pytest.raises(ValueError) as exc:
         scene.update(names, positions, 0)
     assert needle in str(exc.value)
+
+
+def test_the_trace_keeps_the_latest_pens_and_restarts_where_stamps_go_back(monkeypatch):
+    import pcaif_viz.arm_scene as arm_scene
+
+    monkeypatch.setattr(arm_scene, "MAX_TRACE", 4)
+    arm = Arm(ArmConfig())
+    scene = ArmScene(arm, NAMES)
+    thetas = arm.joint_angles(np.random.default_rng(1).normal(size=(7, 3)))
+    pens = arm.pen(thetas)
+    for t in range(6):
+        posture = scene.update([], thetas[t], 10 + t)
+    np.testing.assert_array_equal(posture.trace, pens[2:6])  # the latest 4
+    posture = scene.update([], thetas[6], 13)  # stamps went back to step 3: the trace before it, then this pen
+    np.testing.assert_array_equal(posture.trace, np.vstack([pens[2:3], pens[6:7]]))
+    scene.begin(20)
+    posture = scene.update([], thetas[0], 19)  # late, of the episode before: drawn, not traced
+    np.testing.assert_array_equal(posture.pen, pens[0])
+    assert posture.trace.shape == (0, 2)

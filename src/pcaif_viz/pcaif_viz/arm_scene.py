@@ -6,7 +6,8 @@ the current episode, drawn as one ``foxglove.SceneUpdate`` in frame ``canvas``:
 - entity ``arm``: the links as one LINE_STRIP (base → joint 2 → … → pen), a sphere at the base and
   at every joint, and a red sphere at the pen;
 - entity ``pen_trace``: the pen's positions since the episode began (``episode/begin``'s
-  ``stamp0_ns``), one per ``joint_states`` message, as a LINE_STRIP.
+  ``stamp0_ns``), one per ``joint_states`` message, as a LINE_STRIP (the latest
+  :data:`MAX_TRACE` of them).
 
 Both carry the joint state's header stamp, so the 3D panel shows the arm at the step it was in.
 
@@ -50,6 +51,7 @@ TRANSFORMS_TOPIC = "arm/transforms"
 PEN_FRAME = "pen"
 NS_PER_S = 1_000_000_000
 
+MAX_TRACE = 10_000  # pens kept in the trace (the latest): a body that publishes for long between begins
 LINK_COLOR = Color(r=0.35, g=0.35, b=0.4, a=1.0)
 JOINT_COLOR = Color(r=0.15, g=0.15, b=0.2, a=1.0)
 PEN_COLOR = Color(r=0.9, g=0.2, b=0.1, a=1.0)
@@ -112,9 +114,12 @@ class ArmScene:
             raise ValueError(f"joint_states positions are not finite: {theta.tolist()}")
         points = self.arm.joint_points(theta[None])[0]
         stamp = int(stamp_ns)
-        self._trace = [(s, p) for s, p in self._trace if s >= self._stamp0 and s < stamp]
-        self._trace.append((stamp, points[-1]))
-        return ArmPosture(stamp, theta, points, np.array([p for _, p in self._trace]))
+        if stamp >= self._stamp0:  # (a late joint state of the episode before is drawn, not traced)
+            while self._trace and self._trace[-1][0] >= stamp:  # stamps that went back: the trace from here on
+                self._trace.pop()
+            self._trace.append((stamp, points[-1]))
+            del self._trace[:-MAX_TRACE]
+        return ArmPosture(stamp, theta, points, np.array([p for _, p in self._trace]).reshape(-1, 2))
 
 
 def _point(xy: np.ndarray) -> Point3:
