@@ -22,25 +22,46 @@ for that client alone; a client whose control messages (advertisements, status) 
 is disconnected. Logging into a channel never waits for a client, and the ROS subscriptions keep
 their history (reliable, keep-last ``qos_depth``) whatever the clients do.
 
+The arm itself: two more channels, the SDK's typed ones (protobuf), from every ``joint_states``
+message by forward kinematics of the arm of ``link_lengths`` and ``base``
+(:mod:`pcaif_viz.arm_scene`): ``arm/scene`` (``foxglove.SceneUpdate``: the links, the joints, the
+pen and the pen's trace of the episode) and ``arm/transforms`` (``foxglove.FrameTransforms``: a
+frame per joint and the pen's). A joint state it cannot draw (a joint missing, not finite) is
+counted and said once; the bridge goes on.
+
 Exit codes: 0 stopped by SIGINT / SIGTERM; 2 a bad parameter or the port cannot be bound (the
 message says which and why); 1 anything else.
 """
 
 from __future__ import annotations
 
+import json
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
 from typing import Any
 
 import foxglove
-from rcl_interfaces.msg import ParameterDescriptor
+from foxglove.channels import FrameTransformsChannel, SceneUpdateChannel
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
 
+from pcaif_model.joint_map import default_joint_names
 from pcaif_ros import topics
+from pcaif_ros.convert import stamp_ns
 from pcaif_ros.process import STOP_PARENT, RosProcess
+from pcaif_ros.qos import EVENT_QOS, STEP_QOS
+from pcaif_viz.arm_geometry import ArmGeometry
+from pcaif_viz.arm_scene import (
+    SCENE_TOPIC,
+    TRANSFORMS_TOPIC,
+    ArmScene,
+    frame_transforms,
+    scene_update,
+)
+from pcaif_viz.bridge_settings import BridgeError, BridgeSettings, declare_settings
 from pcaif_viz.defaults import DEFAULT_HOST, DEFAULT_PORT
 from pcaif_viz.schemas import SchemaError, msg_class, ros2msg_schema
 
@@ -49,43 +70,12 @@ __all__ = ["BridgeError", "BridgeSettings", "FoxgloveBridge", "main", "DEFAULT_P
 SUBPROTOCOL = "foxglove.sdk.v1"
 
 
-class BridgeError(RuntimeError):
-    """The bridge cannot start: a bad parameter, or the port cannot be bound."""
-
-
-@dataclass(frozen=True)
-class BridgeSettings:
-    """The bridge node's parameters."""
-
-    namespace: str = topics.DEFAULT_NAMESPACE
-    host: str = DEFAULT_HOST
-    port: int = DEFAULT_PORT
-    discovery_period: float = 0.5
-    qos_depth: int = 1000
-    backlog: int = 1024
-
-    def __post_init__(self) -> None:
-        if not self.namespace.startswith("/"):
-            raise BridgeError(f"namespace must be absolute (start with '/'), got {self.namespace!r}")
-        if not (0 <= int(self.port) <= 65535):
-            raise BridgeError(f"port must be in [0, 65535] (0: any free port), got {self.port}")
-        if not self.host:
-            raise BridgeError("host must not be empty (127.0.0.1: this machine only; 0.0.0.0: every interface)")
-        if not (0.01 <= float(self.discovery_period) <= 60.0):
-            raise BridgeError(f"discovery_period must be in [0.01, 60] s, got {self.discovery_period}")
-        if int(self.qos_depth) < 1 or int(self.backlog) < 1:
-            raise BridgeError(f"qos_depth and backlog must be ≥ 1, got {self.qos_depth} and {self.backlog}")
-
-    @property
-    def prefix(self) -> str:
-        return "/" + self.namespace.strip("/") + "/" if self.namespace.strip("/") else "/"
-
-
 class FoxgloveBridge:
     """Raw ROS subscriptions of one node feeding Foxglove channels of one SDK context; the
     WebSocket server on that context."""
 
-    def __init__(self, node: Node, settings: BridgeSettings) -> None:
+    def __init__(self, node: Node, settings: BridgeSettings, spin: Callable[[float], None] | None = None) -> None:
+        """``spin``: to wait (up to ``arm_wait`` s) for the arm's geometry before subscribing."""
         self.node = node
         self.settings = settings
         self.log = node.get_logger()
@@ -101,17 +91,33 @@ class FoxgloveBridge:
                 context=self.context, supported_encodings=["cdr"], message_backlog_size=int(settings.backlog))
         except RuntimeError as exc:  # the SDK's FoxgloveError: e.g. "Failed to bind port: Address already in use"
             raise BridgeError(f"cannot serve on {settings.host}:{settings.port}: {exc}") from None
+        self.scene = ArmScene(settings.arm, default_joint_names(len(settings.link_lengths)))
+        self.scene_channel = SceneUpdateChannel(topics.resolve(SCENE_TOPIC, settings.namespace), context=self.context)
+        self.tf_channel = FrameTransformsChannel(topics.resolve(TRANSFORMS_TOPIC, settings.namespace),
+                                                 context=self.context)
+        self.undrawn = 0
+        self.geometry = ArmGeometry(node, settings.arm_node_name, settings.arm,
+                                    lambda arm: self.scene.set_arm(arm, default_joint_names(arm.n_joints)))
+        if spin is not None:  # before subscribing: a runner that waits for the bridge's readers waits for this too
+            self.geometry.wait(spin, float(settings.arm_wait))
         for name, type_ in topics.graph_topics(settings.namespace, include_teacher=True):
             self._bridge(name, type_)
         for action in topics.ACTIONS:  # an action's feedback (its _action topics are hidden to discover())
             self._bridge(topics.resolve(action.feedback_topic, settings.namespace), action.feedback_type)
+        ns = settings.namespace
+        self._subs.append(node.create_subscription(JointState, topics.resolve(topics.topic("joint_states").name, ns),
+                                                   self._draw_arm, STEP_QOS))
+        self._subs.append(node.create_subscription(String, topics.resolve(topics.topic("begin").name, ns),
+                                                   self._episode_begins, EVENT_QOS))
 
     @property
     def url(self) -> str:
         return f"ws://{self.settings.host}:{self.server.port}"
 
     def discover(self) -> None:
-        """Bridge the topics published under the namespace that are not bridged yet."""
+        """Bridge the topics published under the namespace that are not bridged yet (and ask the
+        arm node for its geometry once it is there)."""
+        self.geometry.poll()
         for name, types in self.node.get_topic_names_and_types():
             if name in self.channels or name in self.skipped or not name.startswith(self.settings.prefix):
                 continue
@@ -150,26 +156,27 @@ class FoxgloveBridge:
 
         return on_message
 
+    def _draw_arm(self, msg: JointState) -> None:
+        try:
+            posture = self.scene.update(list(msg.name), list(msg.position), stamp_ns(msg.header.stamp))
+        except ValueError as exc:
+            self.undrawn += 1
+            if self.undrawn == 1:
+                self.log.warning(f"cannot draw the arm from joint_states (counting, not saying again): {exc}")
+            return
+        now = time.time_ns()
+        self.scene_channel.log(scene_update(posture, topics.FRAME_ID), log_time=now)
+        self.tf_channel.log(frame_transforms(posture, self.scene.arm, self.scene.joint_names, topics.FRAME_ID),
+                            log_time=now)
+
+    def _episode_begins(self, msg: String) -> None:
+        try:
+            self.scene.begin(int(json.loads(msg.data)["stamp0_ns"]))
+        except (ValueError, KeyError, TypeError) as exc:
+            self.log.warning(f"episode/begin without a stamp0_ns ({exc!r}): the pen trace goes on")
+
     def close(self) -> None:
         self.server.stop()
-
-
-def declare_settings(node: Node) -> BridgeSettings:
-    """Declare the node's parameters and check them (BridgeError with the reason)."""
-    d = BridgeSettings.__dataclass_fields__
-
-    def declare(name: str, desc: str) -> Any:
-        return node.declare_parameter(name, d[name].default, ParameterDescriptor(description=desc, read_only=True)).value
-
-    return BridgeSettings(
-        namespace=declare("namespace", "the graph's namespace: its topic table resolved under it, and every topic "
-                                       "published below it"),
-        host=declare("host", "address the WebSocket server binds (127.0.0.1: this machine only)"),
-        port=declare("port", "TCP port of the WebSocket server (0: any free port)"),
-        discovery_period=declare("discovery_period", "seconds between discoveries of new topics"),
-        qos_depth=declare("qos_depth", "history depth of the ROS subscriptions (reliable, keep-last)"),
-        backlog=declare("backlog", "messages queued per WebSocket client before its oldest is dropped"),
-    )
 
 
 def run(args: list[str] | None = None, settings: BridgeSettings | None = None) -> int:
@@ -180,7 +187,7 @@ def run(args: list[str] | None = None, settings: BridgeSettings | None = None) -
     bridge: FoxgloveBridge | None = None
     code = 0
     try:
-        bridge = FoxgloveBridge(node, settings or declare_settings(node))
+        bridge = FoxgloveBridge(node, settings or declare_settings(node), proc.spin_once)
         log.info(f"serving {len(bridge.channels)} topics of {bridge.settings.namespace} on {bridge.url} "
                  f"(Foxglove: Open connection → Foxglove WebSocket → {bridge.url})")
         next_discovery = 0.0
@@ -192,7 +199,7 @@ def run(args: list[str] | None = None, settings: BridgeSettings | None = None) -
             proc.spin_once(0.05)
         if why == STOP_PARENT:
             log.warning("the graph runner that started this bridge is gone: stopping")
-        log.info(f"stopping: {bridge.forwarded} messages forwarded")
+        log.info(f"stopping: {bridge.forwarded} messages forwarded, {bridge.undrawn} joint states not drawn")
     except BridgeError as exc:
         log.error(str(exc))
         code = 2
