@@ -129,6 +129,10 @@ class RosProcess:
     def request_stop(self, why: str = STOP_DONE) -> None:
         self._stop.append(why)
 
+    def clear_stop(self, why: str) -> None:
+        """Forget the requests ``why`` (a signal that was handled), so that spinning goes on."""
+        self._stop = [w for w in self._stop if w != why]
+
     @property
     def stopping(self) -> str | None:
         """Why this process should stop now (a signal, its parent gone, rclpy shut down), or None."""

@@ -19,7 +19,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.task import Future
 
-from pcaif_ros.process import RosArgumentsError, RosProcess
+from pcaif_ros.process import STOP_SIGNAL, RosArgumentsError, RosProcess
 
 __all__ = ["SETTLE_S", "settled_graph", "CliError", "Verbs", "DirectNode", "add_direct_node_arguments", "split_ros_args", "get_message",
            "message_class_of_topic", "positive_int", "positive_float", "nonnegative_int"]
@@ -116,10 +116,14 @@ class DirectNode:
 
     def __init__(self, args: argparse.Namespace, ros_args: Sequence[str] = (), node_name: str | None = None,
                  signals: bool = True) -> None:
-        """``signals=True``: rclpy's signal handlers (a Ctrl-C ends the verb); ``False``: none (a
-        Ctrl-C is a KeyboardInterrupt and the node stays usable, e.g. to cancel a goal)."""
+        """``signals=True``: rclpy's signal handlers (a Ctrl-C ends the verb: rclpy shuts the context
+        down); ``False``: the process's own handler only notes a Ctrl-C, and :meth:`spin_once` /
+        :meth:`spin_until` raise it as KeyboardInterrupt between rclpy calls, never inside one (where
+        rclpy's executor would keep it in a task's future, losing it), the node staying usable, e.g.
+        to cancel a goal."""
+        self.interruptible = not signals
         try:
-            self.process = RosProcess(["ros2", *ros_args], signals="rclpy" if signals else False,
+            self.process = RosProcess(["ros2", *ros_args], signals="rclpy" if signals else True,
                                       watch_parent=False)
         except RosArgumentsError as exc:
             raise CliError(str(exc)) from None
@@ -131,11 +135,19 @@ class DirectNode:
         self.deadline = time.monotonic() + LOOKUP_TIMEOUT
 
     def spin_once(self, timeout: float = 0.05) -> None:
+        self._interrupt_if_signalled()
         self.process.spin_once(timeout)
+        self._interrupt_if_signalled()
 
     def spin_until(self, future: Future, timeout: float | None = None) -> None:
         """Spin until ``future`` is done (or ``timeout`` s, or the process is stopping)."""
         self.process.spin(until=future.done, timeout=timeout, period=0.05)
+        self._interrupt_if_signalled()
+
+    def _interrupt_if_signalled(self) -> None:
+        if self.interruptible and self.process.stopping == STOP_SIGNAL:
+            self.process.clear_stop(STOP_SIGNAL)  # one Ctrl-C, one interrupt: the verb goes on spinning after it
+            raise KeyboardInterrupt
 
     def ok(self) -> bool:
         """The process is not stopping (its context is up)."""
