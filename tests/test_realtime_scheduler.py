@@ -4,9 +4,6 @@ controller's deadlines (pcaif_ros/scheduler.py), the body's ticks, windows, late
 
 from __future__ import annotations
 
-import subprocess
-import sys
-
 import numpy as np
 import pytest
 
@@ -34,13 +31,6 @@ class Wall:
 
     def __call__(self) -> int:
         return self.ns
-
-
-def test_the_body_side_loads_no_ros():
-    code = ("import sys, pcaif_ros.clocked_body; "
-            "print(sorted(m for m in sys.modules if m.startswith(('rclpy', 'rosidl')) or m.endswith('_msgs')))")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
-    assert out.strip() == "[]", out
 
 
 def test_a_network_runs_a_step_on_time_with_its_target_and_without_it_after_its_deadline():

@@ -27,8 +27,9 @@ FIRST = EpisodeInfo(episode=0, letter="a", steps=3, stamp0_ns=1_000, dt_ns=10)
 SECOND = EpisodeInfo(episode=1, letter="b", steps=2, stamp0_ns=1_030, dt_ns=10)
 
 
-def test_the_scheduler_loads_no_ros():
-    code = ("import sys, pcaif_ros.scheduler; "
+@pytest.mark.parametrize("module", ["pcaif_ros.scheduler", "pcaif_ros.clocked_body"])
+def test_the_scheduler_and_the_body_side_load_no_ros(module):
+    code = (f"import sys, {module}; "
             "print(sorted(m for m in sys.modules if m.startswith(('rclpy', 'rosidl')) or m.endswith('_msgs')))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]", out

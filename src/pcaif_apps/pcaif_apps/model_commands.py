@@ -9,6 +9,7 @@ import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 from pcaif_apps import plots
 from pcaif_apps.config_options import config_from, config_over
@@ -31,7 +32,7 @@ from pcaif_model.forward_model import (
     save_forward_model,
 )
 from pcaif_model.jsonio import write_json
-from pcaif_model.models import load_model, save_model
+from pcaif_model.models import ModelFile, load_model, save_model
 from pcaif_model.recognition import InferMethod, calibrate
 from pcaif_model.training_config import (
     ALPHABET_VISUAL,
@@ -71,6 +72,14 @@ def visual_recipe(args: argparse.Namespace) -> VisualTrainingConfig:
     return config_over(args, base, VISUAL_OPTIONS)
 
 
+def _save(args: argparse.Namespace, mf: ModelFile, metrics: dict[str, Any]) -> None:
+    """The trained model to ``--out`` (with the command that made it), its metrics to ``--metrics``."""
+    mf.info["command"] = " ".join(["pcaif"] + sys.argv[1:])
+    save_model(args.out, mf)
+    metrics["model"] = str(args.out)
+    write_json(args.metrics, metrics)
+
+
 def cmd_train_visual(args: argparse.Namespace) -> int:
     cfg = visual_recipe(args)
     split = load_split(args, args.letters)
@@ -78,12 +87,9 @@ def cmd_train_visual(args: argparse.Namespace) -> int:
         mf, metrics = train_style_visual(split, StyleTrainingConfig(cfg, args.style_alpha_c), progress=not args.quiet)
     else:
         mf, metrics = train_visual(split, cfg, progress=not args.quiet)
-    mf.info["command"] = " ".join(["pcaif"] + sys.argv[1:])
     mf.recognition = calibrate(mf.model, split.train, split.train_labels)
     metrics["recognition"] = mf.recognition.info
-    save_model(args.out, mf)
-    metrics["model"] = str(args.out)
-    write_json(args.metrics, metrics)
+    _save(args, mf, metrics)
     print(f"visual model {args.out}: final MSE {metrics['final_mse']:.4f}, "
           f"{metrics['iterations_per_second']:.1f} it/s")
     return 0
@@ -94,11 +100,8 @@ def cmd_train_motor(args: argparse.Namespace) -> int:
     cfg = config_from(args, MotorTrainingConfig, MOTOR_OPTIONS)
     split = load_split(args, visual.letters)
     mf, metrics = train_motor(visual, split, cfg, progress=not args.quiet)
-    mf.info["command"] = " ".join(["pcaif"] + sys.argv[1:])
     mf.info["visual_model"] = str(args.visual)
-    save_model(args.out, mf)
-    metrics["model"] = str(args.out)
-    write_json(args.metrics, metrics)
+    _save(args, mf, metrics)
     print(f"motor model {args.out}: tracking {metrics['tracking_distance']:.3f}, test {metrics['test_distance']:.3f} "
           f"(visual prediction to test: {metrics['visual_test_distance']:.3f}), {metrics['iterations_per_second']:.1f} it/s")
     return 0
