@@ -1,6 +1,7 @@
 """Before a graph starts: is its namespace already used by another graph of the same ROS domain?
 Two graphs in one namespace would share ``episode/start`` and every step topic, so ``pcaif graph
-run`` refuses to start (exit status 5) and names ``--namespace``."""
+run`` refuses to start (exit status 5) and names ``--namespace``. A runner on this machine is
+known by its lease (:mod:`~pcaif_graph.namespace_lease`), anything else by discovery."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ from collections.abc import Sequence
 from rclpy.node import Node
 
 from pcaif_graph.client import GraphClient
+from pcaif_graph.namespace_lease import lease_namespace
 from pcaif_graph.preflight import DISCOVERY_WAIT
 from pcaif_graph.processes import OBSERVER_NODES, GraphError
 from pcaif_ros import topics
@@ -83,9 +85,19 @@ class NamespaceInUse(GraphError):
 
 
 def refuse_if_in_use(client: GraphClient, wait: float, peers: Sequence[str] = ()) -> None:
-    """Raise :class:`NamespaceInUse` when :func:`graph_in_namespace` finds a graph (``wait`` ≤ 0:
-    no check)."""
-    found = graph_in_namespace(client, wait, peers) if wait > 0 else []
+    """Raise :class:`NamespaceInUse` when another runner on this machine holds the namespace's lease
+    (:mod:`~pcaif_graph.namespace_lease`; else the client holds it until it closes) or
+    :func:`graph_in_namespace` finds a graph (``wait`` ≤ 0: no check)."""
+    if wait <= 0:
+        return
+    lease = lease_namespace(client.context.get_domain_id(), client.namespace)
+    if isinstance(lease, str):
+        found = [f"its lease ({lease})"]
+    else:
+        client.process.on_close(lease.release)
+        found = graph_in_namespace(client, wait, peers)
+        if found:
+            lease.release()
     if found:
         raise NamespaceInUse(
             f"a graph already runs in the namespace {client.namespace} of this ROS domain "
