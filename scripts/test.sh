@@ -12,12 +12,12 @@ cd "$ROOT"
 # one BLAS thread per process: the graph tests run five numpy processes at once on this 2-core machine,
 # and OpenBLAS threads that spin waiting for a busy core slow every process down several times
 export OPENBLAS_NUM_THREADS="${OPENBLAS_NUM_THREADS:-1}"
-# the tests run on one worker per core (pytest-xdist; each worker leases ROS domains of its own,
-# tests/ros_domains.py), a test file at a time on a worker (--dist loadfile: a file's module-scoped
-# fixtures, a graph or trained models, are made once), unless the arguments choose (-n N, -n 0 for
-# one process, or -p no:xdist). A graph test mostly waits on discovery and its paced steps, so two
-# run side by side.
-workers=(-n "${PCAIF_TEST_WORKERS:-auto}" --dist loadfile)
+# the tests run on one pytest-xdist worker per core and one more (each worker leases ROS domains of
+# its own, tests/ros_domains.py), a test file at a time on a worker (--dist loadfile: a file's
+# module-scoped fixtures, a graph or trained models, are made once), unless the arguments choose
+# (-n N, -n 0 for one process, or -p no:xdist). A graph test mostly waits on discovery and its paced
+# steps (the graph tests on two workers used 0.95 of a core), so the extra worker fills the wait.
+workers=(-n "${PCAIF_TEST_WORKERS:-$(( $(nproc) + 1 ))}" --dist loadfile)
 for a in "$@"; do
   case "$a" in -n|-n*|--numprocesses*|no:xdist) workers=() ;; esac
 done
