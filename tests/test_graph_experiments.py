@@ -110,6 +110,7 @@ def _graph_experiment(name: str, out: Path) -> dict:
         assert (out / part / f"{name}.json").is_file()
         assert list((out / part).glob("*.png")), part
     assert all(code == 0 for code in report["node_exit_codes"].values()), report["node_exit_codes"]
+    assert "episode_server" in report["node_exit_codes"]  # the episodes were goals of the write action
     return report
 
 

@@ -24,6 +24,7 @@ from pcaif_graph.episode_signals import (
 from pcaif_graph.namespace_guard import DISCOVERY_WAIT, refuse_if_in_use
 from pcaif_graph.processes import GraphError, GraphProcesses
 from pcaif_graph.recording import start_recorder
+from pcaif_graph.writer import LetterWriter, start_episode_server
 from pcaif_model.arm import Arm
 from pcaif_model.episode import Trace
 from pcaif_model.models import ModelFile, save_model
@@ -86,6 +87,11 @@ class GraphArchitecture:
             refuse_if_in_use(client, DISCOVERY_WAIT)
             procs.start()
             client.wait_for_graph(procs, 60.0)
+            # episodes are goals of the write action, as with pcaif graph run (the server publishes the
+            # starts, which the bag records for the replay)
+            start_episode_server(procs, client, "".join(self.visual.letters), self.prefer_install)
+            client.writer = LetterWriter(client)
+            client.writer.wait_ready(procs, 60.0)
             if self.bag is not None:
                 start_recorder(procs, client, str(self.bag), self.namespace, self.prefer_install,
                                keys=RECORDED_KEYS)
