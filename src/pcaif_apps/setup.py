@@ -22,6 +22,7 @@ setup(
     entry_points={
         "console_scripts": ["pcaif = pcaif_apps.cli:main"],
         "pcaif.commands": ["data = pcaif_apps.fetch:register_commands",
-                           "write-body = pcaif_apps.body_writing:register_commands"],
+                           "write-body = pcaif_apps.body_writing:register_commands",
+                           "babble-body = pcaif_apps.body_babbling:register_commands"],
     },
 )

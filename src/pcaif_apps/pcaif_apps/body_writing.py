@@ -22,7 +22,8 @@ from pcaif_apps.experiments.figures import figure, save_figure
 from pcaif_apps.experiments.paths import ALPHABET_MOTOR_FILE, ALPHABET_VISUAL_FILE
 from pcaif_model.arm import Arm, ArmConfig
 from pcaif_model.body import KinematicBody
-from pcaif_model.body_dynamics import DynamicsForwardModel, babble_dynamics
+from pcaif_model.body_dynamics import DynamicsForwardModel
+from pcaif_model.dynamics_file import learn_body_dynamics
 from pcaif_model.jsonio import write_json
 from pcaif_model.models import calibration_of, load_model
 from pcaif_model.mujoco_body import MujocoBody, MujocoBodyConfig
@@ -61,8 +62,8 @@ def run(args: argparse.Namespace) -> int:
     writer = LetterWriter(visual, motor, arm, args.step_period, labels)
     pens = {"kinematic": writer.run(KinematicBody(arm))["pen"], "open_loop": writer.run(MujocoBody(arm, config))["pen"]}
     print(f"write-body: babbling on the MuJoCo arm (kp {args.kp:g}, {args.step_period * 1000:g} ms a step) ...", flush=True)
-    dynamics, babbling = babble_dynamics(MujocoBody(arm, config), arm, args.step_period, FULL_BABBLING)
-    model = DynamicsForwardModel(arm, dynamics)
+    learned = learn_body_dynamics(arm, config, args.step_period, config=FULL_BABBLING)
+    model, babbling = DynamicsForwardModel(arm, learned.dynamics), learned.info
     pens["corrected"] = writer.run(MujocoBody(arm, config), alpha_m=args.alpha_m, iterations=args.iterations,
                                    alpha_h_m=args.alpha_h_m, dynamics=model)["pen"]
     result: dict[str, Any] = {"letters": letters, "kp": args.kp, "kv": config.damping, "step_period": args.step_period,

@@ -41,11 +41,8 @@ from pcaif_apps.experiments.paths import ALPHABET_MOTOR_FILE, ALPHABET_VISUAL_FI
 from pcaif_model.arm import Arm, ArmConfig
 from pcaif_model.babbling import BabblingConfig
 from pcaif_model.body import Body, KinematicBody
-from pcaif_model.body_dynamics import (
-    DynamicsConfig,
-    DynamicsForwardModel,
-    babble_dynamics,
-)
+from pcaif_model.body_dynamics import DynamicsConfig, DynamicsForwardModel
+from pcaif_model.dynamics_file import learn_body_dynamics
 from pcaif_model.controller import ActiveInferenceController, ControllerConfig
 from pcaif_model.episode import ArmSimulator, EpisodeRunner, PCRNNUnit
 from pcaif_model.models import ModelFile, calibration_of, load_model
@@ -129,9 +126,9 @@ def _cell(ctx: Context, w: LetterWriter, split: Any, dt: float, kp: float, ref: 
         "early": [(k, w.early(body, ref["m"], k)) for k in grids["early"]],
         "measured": [(a, w.run(body, alpha_m=a, measured=True)["pen"]) for a in grids["measured"]]}
     t0 = time.perf_counter()
-    dyn, info = babble_dynamics(MujocoBody(w.arm, cfg), w.arm, dt, ctx.size(QUICK_BABBLING, FULL_BABBLING))
-    info["seconds"] = time.perf_counter() - t0
-    fm = DynamicsForwardModel(w.arm, dyn)
+    learned = learn_body_dynamics(w.arm, cfg, dt, config=ctx.size(QUICK_BABBLING, FULL_BABBLING))
+    info = {**learned.info, "seconds": time.perf_counter() - t0}
+    fm = DynamicsForwardModel(w.arm, learned.dynamics)
     tried["dynamics"] = [(g, w.run(body, alpha_m=g[0], iterations=g[1], alpha_h_m=g[2], dynamics=fm)["pen"])
                          for g in grids["dynamics"]]
     out: dict[str, Any] = {"open_loop": _scores(pens["open_loop"], ref, w.labels, split, w.visual)}

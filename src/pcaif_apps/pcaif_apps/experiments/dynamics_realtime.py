@@ -14,11 +14,8 @@ from typing import Any
 import numpy as np
 
 from pcaif_apps.experiments.context import Context
-from pcaif_model.body_dynamics import (
-    DynamicsConfig,
-    DynamicsForwardModel,
-    babble_dynamics,
-)
+from pcaif_model.body_dynamics import DynamicsConfig, DynamicsForwardModel
+from pcaif_model.dynamics_file import learn_body_dynamics
 from pcaif_model.mujoco_body import MujocoBody, MujocoBodyConfig
 from pcaif_model.plant import LateBody
 
@@ -41,8 +38,8 @@ def realtime_rows(ctx: Context, w: Any, split: Any, dt: float, kp: float, ref: d
         cfg = MujocoBodyConfig(kp=kp)
         body = LateBody(MujocoBody(w.arm, cfg), latency)
         open_loop = w.run(body)["pen"]
-        dyn, info = babble_dynamics(LateBody(MujocoBody(w.arm, cfg), latency), w.arm, dt, babbling)
-        fm = DynamicsForwardModel(w.arm, dyn)
+        learned = learn_body_dynamics(w.arm, cfg, dt, latency, babbling)
+        fm, info = DynamicsForwardModel(w.arm, learned.dynamics), learned.info
         tried = [(g, w.run(body, alpha_m=g[0], iterations=g[1], alpha_h_m=g[2], dynamics=fm)["pen"]) for g in grid]
         best = min(tried, key=lambda r: train(r[1], w.labels, split))
         out[f"{latency * 1000:g} ms"] = {

@@ -1,0 +1,93 @@
+"""A body's learned dynamics, learned once and kept in a file: the one code path from a MuJoCo
+body's description to the controller's dynamics model.
+
+:func:`learn_body_dynamics` babbles on the MuJoCo arm of an :class:`~pcaif_model.arm.Arm` and a
+:class:`~pcaif_model.mujoco_body.MujocoBodyConfig` (its MJCF, servo gains, physics step), one step
+period per step, each command arriving ``latency`` s into its step (0: lockstep; the graph's
+tick-to-command latency in real time: :class:`~pcaif_model.plant.LateBody`), and returns the
+linear model of :mod:`pcaif_model.body_dynamics` with what was learned on (``pcaif write-body``,
+``pcaif experiment dynamics`` and ``pcaif babble-body`` all call it). :func:`save_dynamics` /
+:func:`load_dynamics` keep it in a ``.npz`` (``pcaif babble-body --out``; the controller node's
+``forward_model`` = dynamics reads it from ``forward_model_file``). The file names the body's
+joints, so the controller reads ``joint_states`` by name.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from pcaif_model.arm import Arm, ArmConfig
+from pcaif_model.body import Body
+from pcaif_model.body_dynamics import BodyDynamicsModel, DynamicsConfig, babble_dynamics
+from pcaif_model.mujoco_body import MujocoBody, MujocoBodyConfig
+from pcaif_model.npzfile import read_npz, write_npz
+from pcaif_model.plant import LateBody
+
+__all__ = ["DynamicsFile", "DynamicsFileError", "learn_body_dynamics", "save_dynamics", "load_dynamics"]
+
+MAGIC = "pcaif-body-dynamics"
+FORMAT_VERSION = 1
+
+
+class DynamicsFileError(ValueError):
+    """A dynamics file is missing, corrupt, of another format version or inconsistent."""
+
+
+@dataclass
+class DynamicsFile:
+    """The learned dynamics, the arm and the body's joints they were babbled on, the body's
+    description (kp, kv, timestep, mjcf, latency) and the babbling's measures."""
+
+    dynamics: BodyDynamicsModel
+    arm: ArmConfig
+    joint_names: tuple[str, ...]
+    body: dict[str, Any] = field(default_factory=dict[str, Any])
+    info: dict[str, Any] = field(default_factory=dict[str, Any])
+
+
+def learn_body_dynamics(arm: Arm, body: MujocoBodyConfig, step_period: float, latency: float = 0.0,
+                        config: DynamicsConfig | None = None) -> DynamicsFile:
+    """Babble on a fresh MuJoCo body of ``arm`` and ``body`` (commands ``latency`` s late) and
+    learn its dynamics over ``step_period`` (see the module's docstring)."""
+    mujoco_body = MujocoBody(arm, body)
+    babbled: Body = LateBody(mujoco_body, latency) if latency > 0 else mujoco_body
+    model, info = babble_dynamics(babbled, arm, step_period, config)
+    described = {"kp": body.kp, "kv": body.damping, "timestep": body.timestep, "mjcf": body.mjcf,
+                 "integrator": body.integrator, "latency": float(latency)}
+    return DynamicsFile(dynamics=model, arm=arm.config, joint_names=tuple(mujoco_body.joint_names), body=described,
+                        info=info)
+
+
+def save_dynamics(path: str | os.PathLike[str], df: DynamicsFile) -> Path:
+    if df.dynamics.n_joints != df.arm.n_joints or len(df.joint_names) != df.arm.n_joints:
+        raise ValueError(f"dynamics of {df.dynamics.n_joints} joints, {len(df.joint_names)} joint names, for an arm "
+                         f"of {df.arm.n_joints}")
+    meta = {"magic": MAGIC, "format_version": FORMAT_VERSION, "step_period": df.dynamics.step_period,
+            "arm": df.arm.to_dict(), "joint_names": list(df.joint_names), "body": df.body, "info": df.info}
+    return write_npz(path, meta, {"weights": df.dynamics.w})
+
+
+def load_dynamics(path: str | os.PathLike[str]) -> DynamicsFile:
+    """Read and validate a dynamics file (a clear :class:`DynamicsFileError` otherwise)."""
+    path = Path(path)
+    arrays, meta = read_npz(path, DynamicsFileError, "body dynamics")
+    if meta.get("magic") != MAGIC:
+        raise DynamicsFileError(f"{path} is not a pcaif body dynamics file (pcaif babble-body writes them; a learned "
+                                "forward model of `pcaif babble` goes with forward_model = learned)")
+    if meta.get("format_version") != FORMAT_VERSION:
+        raise DynamicsFileError(f"{path} has body dynamics format version {meta.get('format_version')}, this pcaif "
+                                f"reads version {FORMAT_VERSION}")
+    try:
+        arm_meta: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in meta["arm"].items()}
+        arm = ArmConfig(**arm_meta)
+        names = tuple(str(n) for n in meta["joint_names"])
+        dynamics = BodyDynamicsModel(arm.n_joints, float(meta["step_period"]), arrays["weights"])
+    except (KeyError, TypeError, ValueError) as exc:
+        raise DynamicsFileError(f"{path}: inconsistent body dynamics file: {exc}") from None
+    if len(names) != arm.n_joints:
+        raise DynamicsFileError(f"{path}: {len(names)} joint names for an arm of {arm.n_joints} joints")
+    return DynamicsFile(dynamics=dynamics, arm=arm, joint_names=names, body=dict(meta.get("body") or {}),
+                        info=dict(meta.get("info") or {}))
