@@ -17,10 +17,12 @@ from aif_controller_node.parameters import AIFControllerParameters
 from arm_sim_node.parameters import ArmSimParameters
 from motor_pcrnn_node.parameters import MotorPCRNNParameters
 from pcaif_model.arm import Arm, ArmConfig
+from pcaif_model.body_dynamics import DynamicsForwardModel
 from pcaif_model.controller import (
     ActiveInferenceController,
     ControllerConfig,
 )
+from pcaif_model.dynamics_file import load_dynamics
 from pcaif_model.episode import (
     ArmSimulator,
     EpisodeRunner,
@@ -167,12 +169,16 @@ def reference(params: dict, letters, steps: int) -> list[dict[str, np.ndarray]]:
         rotation=c["rotation"], weighting=Weighting(c["weighting"]),
         precision=PrecisionConfig(tau=c["precision_tau"], prior_variance=c["precision_prior_variance"],
                                   prior_weight=c["precision_prior_weight"])))
+    dynamics = None
+    if c["forward_model"] == "dynamics":  # the controller's forward model through the body's learned dynamics
+        dynamics = DynamicsForwardModel(arm, load_dynamics(c["forward_model_file"]).dynamics)
+        ctrl = ActiveInferenceController(dynamics, ctrl.config)
     a = {**asdict(ArmSimParameters()), **params["arm_sim"]}
     body = (MujocoBody(arm, MujocoBodyConfig(kp=a["kp"], kv=a["kv"], timestep=a["physics_step"], mjcf=a["mjcf"]))
             if a["body"] == "mujoco" else None)
     plant = ArmSimulator(arm, PerturbationConfig(a["sigma2"], a["t0"], a["seed"], a["perturbation"]), body=body,
                          step_period=a["step_period"])
-    runner = EpisodeRunner(visual, motor, ctrl, plant)
+    runner = EpisodeRunner(visual, motor, ctrl, plant, dynamics=dynamics)
     out = []
     for i, letter in enumerate(letters):
         cv = vmf.model.uniform_causes(1) if mode == "infer" else vmf.model.one_hot([vmf.label(letter)])

@@ -108,8 +108,8 @@ def test_bad_mjcf_files_are_refused_at_start_naming_the_file_and_what_is_missing
 
 
 def test_ros2_control_topics_carry_the_joint_states_and_the_commands_of_each_step(tmp_path):
-    """joint_states: the body's joints (names, position = arm/joint_states, velocity, effort) stamped with
-    the step's stamp; forward_position_controller/commands: θ(m*ₜ) of the joint map, one per step."""
+    """joint_states: the body at rest at the begin, then its joints (names, position = arm/joint_states,
+    velocity, effort) stamped with the step's stamp; forward_position_controller/commands: θ(m*ₜ) of the joint map, one per step."""
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64MultiArray
 
@@ -129,10 +129,14 @@ def test_ros2_control_topics_carry_the_joint_states_and_the_commands_of_each_ste
         r = client.run_episode("a", 0, procs, timeout=60)
         client.spin_for(0.5)  # the last step's messages
     assert r.ok and r.steps == steps, r.reason
-    assert len(states) == steps and len(commands) == steps, (len(states), len(commands))
+    assert len(states) == steps + 1 and len(commands) == steps, (len(states), len(commands))
     begin_stamps = [s.header.stamp.sec * 10**9 + s.header.stamp.nanosec for s in states]
-    assert np.all(np.diff(begin_stamps) == 10_000_000)  # one per step, the step's stamp (dt = 10 ms)
+    # the body at rest, one step period before step 0, then one per step, the step's stamp (dt = 10 ms)
+    assert np.all(np.diff(begin_stamps) == 10_000_000)
     assert all(list(s.name) == ["shoulder", "elbow", "wrist"] for s in states)
+    rest, states = states[0], states[1:]
+    np.testing.assert_array_equal(rest.position, Arm().joint_map.offsets)
+    assert not np.any(rest.velocity)
     pos = np.array([s.position for s in states])
     np.testing.assert_array_equal(pos, graph_signal(r, "joints"))
     vel, eff = np.array([s.velocity for s in states]), np.array([s.effort for s in states])

@@ -26,13 +26,17 @@ waits for the pen of step t). With ``sensory_source`` = measured, the sensory er
 reading of arm/pen_measured of step t − 1 − ``sensor_delay`` (optionally ``delay_compensation``
 through the forward model, :mod:`pcaif_model.sensing`), and step t waits for it. Both:
 :mod:`aif_controller_node.pen_feedback`; the node subscribes to arm/pen and arm/pen_measured only
-when it uses them. Which input runs which step: :class:`pcaif_ros.scheduler.JoinedSteps`.
+when it uses them. With ``forward_model`` = dynamics, the controller's forward model predicts the
+pen through the body's dynamics learned by ``pcaif babble-body`` (``forward_model_file``) from the
+body's state on ros2_control's joint_states (lockstep: the state after step t − 1, or at rest,
+and step t waits for it; real time: the latest one): :mod:`aif_controller_node.body_states`.
+Which input runs which step: :class:`pcaif_ros.scheduler.JoinedSteps`.
 With ``clock`` realtime a step is due by its deadline (the next step's stamp on the wall clock): a
 step whose inputs have not all come by then runs on the latest inputs of the episode (zeros for
 one with none yet), counted as missed; its command comes after the body's window and is not used
 there. The summary and a status on ``/diagnostics`` at the end of each episode carry the misses. Real time takes the
 analytic forward model and its sensory error (a learned f̂ waiting for arm/pen, or the measured
-error waiting for arm/pen_measured, is refused at start).
+error waiting for arm/pen_measured, is refused at start), or the dynamics from the latest joint_states.
 """
 
 from __future__ import annotations
@@ -47,6 +51,8 @@ from geometry_msgs.msg import PointStamped
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
+from aif_controller_node.arm_inputs import ArmInputs
+from aif_controller_node.body_states import declare_dynamics
 from aif_controller_node.controller_params import (
     CONTROLLER_PARAMS,
     controller_config,
@@ -65,7 +71,6 @@ from pcaif_ros.boundary_timer import BoundaryTimer
 from pcaif_ros.convert import (
     Rejected,
     joint_names,
-    point_in,
     stamp_ns,
     to_time,
     values_in,
@@ -94,12 +99,14 @@ class AIFControllerNode(GraphNode):
         forward, learning = declare_forward_model(P, v, arm)
         sensing = declare_sensing(P, v, forward)
         self.policy = Policy.parse(v.clock)
+        body = declare_dynamics(P, v, arm, lockstep=self.policy is Policy.LOCKSTEP)
+        forward = body.model if body is not None else forward
         if self.policy is Policy.REALTIME and (sensing is not None or learning is not None):
             P.fail("clock", "clock realtime steps on the analytic forward model's sensory error; sensory_source "
                    "measured and forward_model learned wait for the arm's pen every step (use clock lockstep)")
         P.check()
         assert arm is not None and cfg is not None and forward is not None  # P.check() refused the start otherwise
-        self.feedback = PenFeedback(learning, sensing)  # what a step waits for from the arm's pen
+        self.feedback = PenFeedback(learning, sensing, body)  # what a step waits for from the arm
         self.controller = ActiveInferenceController(
             arm=sensing.error.sensed if sensing is not None else forward, config=cfg)
         self.n_joints = arm.n_joints
@@ -117,17 +124,14 @@ class AIFControllerNode(GraphNode):
         for key in INPUTS:
             self.subscribe(key, partial(self._on_input, key))
         self.subscribe("begin", self._on_begin)
-        # the arm's pen only where it is used (else the arm would send it, and this node be woken by it,
-        # every step for nothing): with a learned f̂ (arm/pen) and with the measured sensory error
-        if self.feedback.learning is not None:
-            self.subscribe("pen", self._on_pen)
-        if self.feedback.sensing is not None:
-            self.subscribe("pen_measured", self._on_measured)
+        self.arm_inputs = ArmInputs(self)  # arm/pen, arm/pen_measured, joint_states: where they are used
         self.create_timer(min(0.1, self.timeout / 4.0), self._check_timeout)
         self.get_logger().info(f"controller ready: α_m={cfg.alpha_m}, threshold={cfg.threshold}, iterations={cfg.iterations}, "
                                f"scale={cfg.scale}, rotation={cfg.rotation}, weighting={cfg.weighting.value}, {arm.n_joints} joints, "
                                "forward model "
-                               + ("learned (online from arm/pen)" if learning else "analytic")
+                               + ("learned (online from arm/pen)" if learning else
+                                  f"through the body's dynamics ({v.forward_model_file}, from joint_states)" if body
+                                  else "analytic")
                                + (f", sensory error from arm/pen_measured ({sensing.error.config})" if sensing else ""))
         self.allow_dynamic()
 
@@ -160,7 +164,7 @@ class AIFControllerNode(GraphNode):
         for adm in dropped:  # held before this begin, but not a step of it
             self.not_used(adm)
         self._summarise(done)  # with its steps controlled before this begin
-        self._release()  # a step waiting for its episode's begin (the measured error needs its step index)
+        self.release_held()  # a step waiting for its episode's begin (the measured error needs its step index)
 
     def _on_input(self, key: str, msg: PointStamped | JointState) -> None:
         """One of a step's inputs (oᵛₜ, mₜ, pₜ): validated, joined by stamp, the step run when complete."""
@@ -185,49 +189,7 @@ class AIFControllerNode(GraphNode):
             inputs = {k: adm.inputs.get(k, np.zeros(n)) for k, n in self.sizes.items()}
             self._control(to_time(adm.stamp), inputs)
 
-    def _on_pen(self, msg: PointStamped) -> None:
-        """The pen of a step this controller commanded: f̂ learns from it, then a held step may run."""
-        learning = self.feedback.learning
-        if learning is None:  # the analytic forward model learns nothing
-            return
-        pen = self._point("pen", msg)
-        if pen is None:
-            return
-        stamp = stamp_ns(msg.header.stamp)
-        try:
-            learning.observe(stamp, pen)
-        except KeyError:
-            self.not_used(self.schedule.feedback("pen", stamp))
-            return
-        except ValueError as exc:  # f̂ diverged: it keeps its last weights
-            self.get_logger().error(str(exc))
-            self.status(StatusEvent.ERROR, reason=str(exc))
-        self._release()
-
-    def _on_measured(self, msg: PointStamped) -> None:
-        """A pen reading (stamped with the step it belongs to): kept for the step that needs it."""
-        sensing = self.feedback.sensing
-        if sensing is None:  # the forward model's sensory error reads no sensor
-            return
-        y = self._point("pen_measured", msg)
-        if y is None:
-            return
-        stamp = stamp_ns(msg.header.stamp)
-        if stamp > self.schedule.done_stamp:
-            self.not_used(self.schedule.feedback("pen_measured", stamp))
-            return
-        sensing.error.received(stamp, y[None, :])
-        self._release()
-
-    def _point(self, key: str, msg: PointStamped) -> np.ndarray | None:
-        """The (x, y) of a pen message on the topic ``key``; None when it is rejected (counted)."""
-        try:
-            return point_in(msg, topics.topic(key).name)
-        except Rejected as exc:
-            self.rejected(key, exc)
-            return None
-
-    def _release(self) -> None:
+    def release_held(self) -> None:
         """Run the held step if what it waited for has come."""
         if self.feedback.held is not None:
             held = self.feedback.release(self.schedule.info, stamp_ns(self.feedback.held.stamp))

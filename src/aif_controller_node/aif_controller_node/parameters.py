@@ -33,9 +33,10 @@ class AIFControllerParameters(NodeParameters):
                                lo=0.0, hi=3600.0, open_low=True)
     forward_model: str = parameter(ForwardModelKind.ANALYTIC, "the controller's f: 'analytic', the arm's kinematics "
                                    "(link_lengths, ...); 'learned', the network of forward_model_file, adapting "
-                                   "online from arm/pen")
-    forward_model_file: str = parameter("", "learned forward model file (.npz, `pcaif babble`); forward_model = "
-                                        "learned only")
+                                   "online from arm/pen; 'dynamics', the kinematics through the body's learned "
+                                   "dynamics of forward_model_file, from the latest joint_states")
+    forward_model_file: str = parameter("", "forward_model = learned: the learned forward model file (.npz, `pcaif "
+                                        "babble`); dynamics: the body dynamics file (.npz, `pcaif babble-body`)")
     forward_lr: float = parameter(ADAPTATION_LR, "online learning rate of the learned f̂ from arm/pen (0: frozen)",
                                   lo=0.0, hi=10.0, dynamic=True)
     sensory_source: str = like(SensingConfig, "source")

@@ -8,6 +8,8 @@ from arm/pen_measured (the parameters that choose them, and what a step waits fo
   in-process): it waits for that pen (the arm publishes the tick pₜ₊₁ before yₜ).
 - :class:`PenSensing`: the measured sensory error (:class:`pcaif_model.sensing.MeasuredError`),
   keyed by stamps: step t waits for arm/pen_measured of step t − 1 − k.
+- :class:`~aif_controller_node.body_states.BodyStates`: the forward model through the body's
+  dynamics; in lockstep step t waits for the joint_states after step t − 1.
 
 :class:`HeldStep` is the one step held back until what it waits for has come.
 """
@@ -20,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from aif_controller_node.body_states import BodyStates
 from aif_controller_node.parameters import AIFControllerParameters
 from pcaif_model.arm import Arm
 from pcaif_model.forward_model import (
@@ -96,12 +99,14 @@ class PenSensing:
 
 
 class PenFeedback:
-    """The learning and the sensing of one controller (either may be None) and the one step held
-    back until what it waits for (arm/pen, arm/pen_measured, the episode's begin) has come."""
+    """The learning, the sensing and the body states of one controller (each may be None) and the
+    one step held back until what it waits for (arm/pen, arm/pen_measured, joint_states, the
+    episode's begin) has come."""
 
-    def __init__(self, learning: PenLearning | None, sensing: PenSensing | None) -> None:
+    def __init__(self, learning: PenLearning | None, sensing: PenSensing | None, body: BodyStates | None = None) -> None:
         self.learning = learning
         self.sensing = sensing
+        self.body = body
         self.held: HeldStep | None = None
 
     def busy(self) -> bool:
@@ -124,6 +129,11 @@ class PenFeedback:
             key = self.reading_key(info, stamp)
             if key is not None and not self.sensing.has(key):
                 return "pen_measured"
+        if self.body is not None and self.body.lockstep:
+            if info is None or info.step_of(stamp) is None:
+                return "begin"
+            if self.body.waits(info, stamp):
+                return "joint_states"
         return None
 
     def admit(self, info: EpisodeInfo | None, stamp: Any, stamp_ns: int, inputs: dict[str, np.ndarray]) -> bool:
@@ -155,6 +165,8 @@ class PenFeedback:
     def before_control(self, info: EpisodeInfo | None, stamp_ns: int, m: np.ndarray, fall_back: bool) -> None:
         if self.sensing is not None:
             self.sensing.prepare(m, None if fall_back else self.reading_key(info, stamp_ns))
+        if self.body is not None:
+            self.body.prepare(info, stamp_ns)
 
     def after_control(self, stamp_ns: int, m_star: np.ndarray) -> None:
         """m*(1, J) was sent with ``stamp_ns``."""
@@ -170,8 +182,8 @@ def declare_forward_model(P: Params, v: AIFControllerParameters,
     arm, or the learned f̂) and, for f̂, its learning from arm/pen. (None, None) on bad values
     (collected in ``P``)."""
     kind, fm_file, forward_lr = v.forward_model, v.forward_model_file, v.forward_lr
-    if kind != ForwardModelKind.LEARNED.value:
-        if fm_file:
+    if kind != ForwardModelKind.LEARNED.value:  # dynamics: aif_controller_node.body_states
+        if fm_file and kind != ForwardModelKind.DYNAMICS.value:
             P.fail("forward_model_file", f"given ({fm_file!r}) but forward_model is {kind!r}: set forward_model:=learned")
         return arm, None
     if not fm_file:

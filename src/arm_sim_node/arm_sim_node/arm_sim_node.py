@@ -12,7 +12,8 @@ seed, the kind, T and the body's link lengths can be set between episodes), choo
 the episode's stamps (stamp0 + t·dt) and announces them on episode/begin, then ticks step 0 by
 publishing arm/disturbance p₀. Each motor/target m*ₜ with step t's stamp is executed: it publishes
 arm/disturbance pₜ₊₁ (the tick of the next step; optionally paced at ``rate`` Hz), then
-arm/joint_states, ros2_control's joint_states (name, position, velocity, effort), arm/pen, arm/pen_trace
+arm/joint_states, ros2_control's joint_states (name, position, velocity, effort; also the body at rest
+at each begin, stamped one step period before step 0), arm/pen, arm/pen_trace
 and the pen sensor's reading of step t − k on
 arm/pen_measured (noise σ = ``sensor_sigma`` seeded by [sensor_seed, episode], k = ``sensor_delay``;
 stamped with the step it belongs to: :mod:`pcaif_model.sensing`). After the last step: a ``done`` status with the
@@ -177,8 +178,8 @@ class ArmSimNode(GraphNode):
             self._abort(f"superseded by a new start ({msg.data!r})")
         episode = self.counter if index is None else index
         self.counter = episode + 1
-        stamp0 = (self.realtime.stamp0(self.last_end_ns) if self.realtime is not None
-                  else max(self.get_clock().now().nanoseconds, self.last_end_ns))
+        stamp0 = (self.realtime.stamp0(self.last_end_ns) if self.realtime is not None  # the rest state's stamp
+                  else max(self.get_clock().now().nanoseconds, self.last_end_ns + self.dt_ns))  # follows the last's
         steps = self.steps if start.steps is None else start.steps
         info = EpisodeInfo(episode=episode, letter=letter, steps=steps, stamp0_ns=stamp0, dt_ns=self.dt_ns,
                            run_id=self.run_id)
@@ -193,11 +194,20 @@ class ArmSimNode(GraphNode):
         self.marker.reset()
         self.latency_us: list[int] = []
         self.pub_begin.publish(String(data=info.to_json()))
+        self._rest_state(info)
         self.status(StatusEvent.BEGIN, episode=episode, letter=letter, steps=steps, stamp0_ns=stamp0, dt_ns=self.dt_ns)
         self.get_logger().info(f"episode {episode}: letter '{letter}', {steps} steps")
         self.wall0 = time.monotonic()
         if self.realtime is None:
             self._tick()
+
+    def _rest_state(self, info: EpisodeInfo) -> None:
+        """joint_states of the body at rest, before step 0: stamped one step period before it in
+        lockstep (the state "after step −1"), with the body's clock (step 0's stamp) in real time."""
+        st = self.plant.state
+        if st is not None and self.pub_states.heard:
+            stamp = info.stamp0_ns if self.realtime is not None else info.stamp0_ns - info.dt_ns
+            self.pub_states.publish(self.out_states.fill(to_time(stamp), st.position[0], st.velocity[0], st.effort[0]))
 
     def _on_cancel(self, msg: String) -> None:
         try:

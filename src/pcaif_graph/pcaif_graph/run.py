@@ -28,9 +28,10 @@ from pcaif_graph.preflight import check_outputs
 from pcaif_graph.processes import GraphError, GraphProcesses, NodeDied, stale_install
 from pcaif_graph.recording import start_recorder
 from pcaif_graph.run_parameters import build_params, read_model, split_nodes
-from pcaif_graph.timing_metrics import deadline_metrics, writing_metrics
+from pcaif_graph.timing_metrics import WRITING_KEYS, deadline_metrics, writing_metrics
 from pcaif_graph.writer import LetterWriter, start_episode_server
 from pcaif_interfaces.action import WriteLetter
+from pcaif_model.arm import Arm, ArmConfig
 from pcaif_model.jsonio import write_json
 from pcaif_model.recognition import first_right_step
 from pcaif_ros import topics
@@ -147,7 +148,7 @@ def run_graph(args: argparse.Namespace) -> int:
                   "all": tuple(t.key for t in topics.step_topics())}[args.listen]
         recognizing = params["visual_pcrnn"].get("mode") == "infer"
         if writing:  # what the body wrote against the command's kinematic writing
-            listen = (*listen, *(k for k in ("pen", "o_m") if k not in listen))
+            listen = (*listen, *(k for k in WRITING_KEYS if k not in listen))
         if recognizing and "c_v" not in listen:
             listen = (*listen, "c_v")
         client = GraphClient(args.namespace, listen=listen, run_id=procs.run_id)
@@ -225,7 +226,9 @@ def run_graph(args: argparse.Namespace) -> int:
         "bag": args.bag, "recorder_exit_code": recorder_code, "run_id": procs.run_id})
     metrics.update(deadline_metrics(results, "realtime" if realtime else "lockstep"))
     if writing:
-        metrics.update(writing_metrics(results, read_model(params["visual_pcrnn"]["model"], "visual")))
+        motor = read_model(params["motor_pcrnn"]["model"], "motor")
+        metrics.update(writing_metrics(results, read_model(params["visual_pcrnn"]["model"], "visual"),
+                                       Arm(motor.arm or ArmConfig())))
     if writing and metrics["steps"]:
         log(f"pcaif graph: {'real time, ' if realtime else ''}{metrics['deadline_misses']['arm_sim']} of "
             f"{metrics['steps']} steps missed their deadline; the writing "

@@ -5,9 +5,11 @@
   commands that came late; the networks: steps run without their target; the controller: steps
   run on the latest inputs), summed over the run, and the latency from each step's tick (with the
   measured state) to its command;
-- :func:`writing_metrics`: what the body wrote (arm/pen) against what the controller's forward
-  model predicted for the command (controller/motor_prediction, oᵐₜ = f(mₜ + pₜ): with
-  ``--recognize``, α_m = 0, the kinematic writing of the motor network's commands), and the letter
+- :func:`writing_metrics`: what the body wrote (arm/pen) against the kinematic writing of the
+  motor network's commands, f(θ(mₜ + pₜ)) from motor/prediction and arm/disturbance through the
+  controller's arm (what ``pcaif experiment dynamics`` calls the distance to the kinematic writing:
+  with α_m = 0 it is oᵐₜ; with the correction through the body's dynamics oᵐₜ is that prediction
+  instead, and the pen should come close to f(θ(mₜ + pₜ)) because of it), and the letter
   the visual model's calibrated recognition (:func:`pcaif_model.recognition.recognize`) reads from
   the pen trajectory, per episode and in all.
 """
@@ -19,11 +21,12 @@ from typing import Any
 
 import numpy as np
 
+from pcaif_model.arm import Arm
 from pcaif_model.models import ModelFile, calibration_of
 from pcaif_model.recognition import recognize
 from pcaif_ros.status import StatusEvent
 
-__all__ = ["deadline_metrics", "writing_metrics", "TIMING_NODES"]
+__all__ = ["deadline_metrics", "writing_metrics", "TIMING_NODES", "WRITING_KEYS"]
 
 TIMING_NODES = ("arm_sim", "visual_pcrnn", "motor_pcrnn", "aif_controller")
 
@@ -51,16 +54,20 @@ def deadline_metrics(results: Sequence[Any], clock: str) -> dict[str, Any]:
             "steps_missed_fraction": misses["arm_sim"] / steps if steps else None, "per_episode_timing": per}
 
 
-def writing_metrics(results: Sequence[Any], visual: ModelFile) -> dict[str, Any]:
-    """{"writing_error": mean ‖pen − oᵐ‖ over the episodes' steps, "pen_recognition": per episode,
-    "pen_recognition_accuracy"} from the listened ``pen`` and ``o_m`` of the episodes that have
-    every step of both (the others are left out and counted in ``writing_episodes_left_out``)."""
-    rows = [r for r in results if r.ok and len(r.signals.get("pen", ())) == r.steps == len(r.signals.get("o_m", ()))
-            and r.steps > 0]
+WRITING_KEYS = ("pen", "m", "p")  # what the runner listens to for writing_metrics
+
+
+def writing_metrics(results: Sequence[Any], visual: ModelFile, arm: Arm) -> dict[str, Any]:
+    """{"writing_error": mean ‖pen − f(θ(m + p))‖ over the episodes' steps, "pen_recognition": per
+    episode, "pen_recognition_accuracy"} from the listened :data:`WRITING_KEYS` of the episodes that
+    have every step of each (the others are left out and counted in ``writing_episodes_left_out``)."""
+    rows = [r for r in results if r.ok and r.steps > 0
+            and all(len(r.signals.get(k, ())) == r.steps for k in WRITING_KEYS)]
     out: dict[str, Any] = {"writing_episodes_left_out": len(results) - len(rows)}
     if not rows:
         return out
-    errors = [float(np.mean(np.linalg.norm(r.signals["pen"] - r.signals["o_m"], axis=1))) for r in rows]
+    kinematic = [arm.pen(arm.joint_map.to_theta(r.signals["m"] + r.signals["p"])) for r in rows]
+    errors = [float(np.mean(np.linalg.norm(r.signals["pen"] - k, axis=1))) for r, k in zip(rows, kinematic)]
     out["writing_error"] = float(np.mean(errors))
     per = []
     for r, err in zip(rows, errors):

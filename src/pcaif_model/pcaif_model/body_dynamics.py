@@ -13,7 +13,8 @@ it predicts the pen one step period after sending it, from the body's latest mea
 
 so the active-inference correction m*ₜ = mₜ − α_m·∇ₘ‖ô(mₜ) − T(oᵛₜ)‖² is computed on the predicted
 consequence of the command being sent (:class:`~pcaif_model.controller.ActiveInferenceController`
-runs unchanged). The runner tells it each new body state (:meth:`DynamicsForwardModel.observe`).
+runs unchanged). The runner tells it each new body state (:meth:`DynamicsForwardModel.observe`); the
+controller node, the joint states the body sends (:mod:`aif_controller_node.body_states`).
 """
 
 from __future__ import annotations
@@ -133,7 +134,12 @@ class DynamicsForwardModel:
 
     def observe(self, state: BodyState) -> None:
         """The body's state after the last step (or at rest): the start of the next prediction."""
-        self._x = np.concatenate([state.position, state.velocity], axis=1)
+        self.observe_joints(state.position, state.velocity)
+
+    def observe_joints(self, position: np.ndarray, velocity: np.ndarray) -> None:
+        """:meth:`observe` from the joints' positions and velocities (B, J) alone (what a body
+        behind ros2_control sends on ``joint_states``)."""
+        self._x = np.concatenate([position, velocity], axis=1)
 
     def forward_and_jacobian(self, m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         if self._x is None:

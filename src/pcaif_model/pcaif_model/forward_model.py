@@ -63,10 +63,12 @@ class ForwardModel(Protocol):
 
 
 class ForwardModelKind(str, enum.Enum):
-    """Which forward model the controller uses: the arm's kinematics or the learned network."""
+    """Which forward model the controller uses: the arm's kinematics, the learned network, or the
+    arm's kinematics through the body's learned dynamics (:mod:`pcaif_model.body_dynamics`)."""
 
     ANALYTIC = "analytic"
     LEARNED = "learned"
+    DYNAMICS = "dynamics"
 
     @classmethod
     def parse(cls, value: Any) -> ForwardModelKind:

@@ -37,6 +37,7 @@ __all__ = [
     "RejectCounter",
     "message_type",
     "values_in",
+    "joint_states_in",
 ]
 
 NS = 1_000_000_000
@@ -161,6 +162,27 @@ def vector_in(msg: JointState, n: int, what: str, names: Sequence[str] | None = 
     if names is not None and len(msg.name) and list(msg.name) != list(names):
         raise Rejected(f"{what} names {list(msg.name)}, expected {list(names)}")
     return arr
+
+
+def joint_states_in(msg: JointState, names: Sequence[str], what: str = "joint_states") -> tuple[np.ndarray, np.ndarray]:
+    """(position, velocity), each (len(names),) in the order of ``names``, of a ros2_control
+    joint_states message that names its joints in any order (others ignored); rejects a joint
+    missing, positions or velocities of another length than the names, and non-finite values."""
+    got = list(msg.name)
+    missing = [n for n in names if n not in got]
+    if missing:
+        raise Rejected(f"{what} names {got}, without {missing}")
+    order = [got.index(n) for n in names]
+    out = []
+    for field in ("position", "velocity"):
+        values = getattr(msg, field)
+        if len(values) != len(got):
+            raise Rejected(f"{what} has {len(values)} {field} values for {len(got)} joints")
+        arr = np.asarray(values, dtype=np.float64)[order]
+        if not np.isfinite(arr).all():
+            raise Rejected(f"{what} {field} contains {int((~np.isfinite(arr)).sum())} non-finite value(s)")
+        out.append(arr)
+    return out[0], out[1]
 
 
 def values_in(msg: PointStamped | JointState, what: str, names: Sequence[str]) -> np.ndarray:

@@ -150,10 +150,12 @@ TOPICS: tuple[Topic, ...] = (
           "controller's sensory error with sensory_source measured; it subscribes only then)", per_step=False),
     Topic("pen_marker", "arm/pen_trace", MARKER, A, (), "f(u₀..ₜ)", "LINE_STRIP of what the arm wrote so far"),
     # -- ros2_control's topics (joint_state_broadcaster, forward_command_controller) -------------------
-    Topic("joint_states", "joint_states", JSTATE, A, (), "θₜ, θ̇ₜ, τₜ",
+    Topic("joint_states", "joint_states", JSTATE, A, (C,), "θₜ, θ̇ₜ, τₜ",
           "ros2_control's joint_state_broadcaster topic: the body's joints after step t, name, position (rad), "
           "velocity (rad/s) and effort (N·m) (the kinematic body: the change of θ over the step period, effort 0), "
-          "stamped with step t's stamp"),
+          "stamped with step t's stamp, and the body at rest at each episode's begin, stamped one step period "
+          "before step 0 (real time: at the control rate and at rest, stamped with the body's clock); the "
+          "controller subscribes when its forward_model is dynamics"),
     Topic("commands", "forward_position_controller/commands", FLOATS, C, (), "θ(m*ₜ)",
           "ros2_control's forward_command_controller topic: the joint position set-points θ = offset + "
           "s·tanh(m*ₜ) (rad, in the joints' order) of the command m*ₜ, for a body behind ros2_control; no "

@@ -42,8 +42,8 @@ from pcaif_model.arm import Arm, ArmConfig
 from pcaif_model.babbling import BabblingConfig
 from pcaif_model.body import Body, KinematicBody
 from pcaif_model.body_dynamics import DynamicsConfig, DynamicsForwardModel
-from pcaif_model.dynamics_file import learn_body_dynamics
 from pcaif_model.controller import ActiveInferenceController, ControllerConfig
+from pcaif_model.dynamics_file import learn_body_dynamics
 from pcaif_model.episode import ArmSimulator, EpisodeRunner, PCRNNUnit
 from pcaif_model.models import ModelFile, calibration_of, load_model
 from pcaif_model.mujoco_body import MujocoBody, MujocoBodyConfig

@@ -1,0 +1,92 @@
+"""What the controller takes from the arm besides a step's tick, only where it uses it (else the
+arm would send it, and the node be woken by it, every step for nothing): arm/pen with a learned f̂,
+arm/pen_measured with the measured sensory error, and ros2_control's joint_states with the
+forward model through the body's dynamics (:mod:`aif_controller_node.pen_feedback`,
+:mod:`aif_controller_node.body_states`). Each message is validated (a bad one rejected and
+counted) and kept; then the step held back for it, if any, runs."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+from geometry_msgs.msg import PointStamped
+from sensor_msgs.msg import JointState
+
+from pcaif_ros import topics
+from pcaif_ros.convert import Rejected, joint_states_in, point_in, stamp_ns
+from pcaif_ros.status import StatusEvent
+
+if TYPE_CHECKING:  # the node imports this module: its type only, for the checker
+    from aif_controller_node.aif_controller_node import AIFControllerNode
+
+__all__ = ["ArmInputs"]
+
+
+class ArmInputs:
+    """The node's subscriptions to arm/pen, arm/pen_measured and joint_states (as it needs them)."""
+
+    def __init__(self, node: AIFControllerNode) -> None:
+        self.node = node
+        feedback = node.feedback
+        if feedback.learning is not None:
+            node.subscribe("pen", self._on_pen)
+        if feedback.sensing is not None:
+            node.subscribe("pen_measured", self._on_measured)
+        if feedback.body is not None:
+            node.subscribe("joint_states", self._on_joint_states)
+
+    def _on_pen(self, msg: PointStamped) -> None:
+        """The pen of a step this controller commanded: f̂ learns from it, then a held step may run."""
+        node, learning = self.node, self.node.feedback.learning
+        if learning is None:  # the analytic forward model learns nothing
+            return
+        pen = self._point("pen", msg)
+        if pen is None:
+            return
+        stamp = stamp_ns(msg.header.stamp)
+        try:
+            learning.observe(stamp, pen)
+        except KeyError:
+            node.not_used(node.schedule.feedback("pen", stamp))
+            return
+        except ValueError as exc:  # f̂ diverged: it keeps its last weights
+            node.get_logger().error(str(exc))
+            node.status(StatusEvent.ERROR, reason=str(exc))
+        node.release_held()
+
+    def _on_measured(self, msg: PointStamped) -> None:
+        """A pen reading (stamped with the step it belongs to): kept for the step that needs it."""
+        node, sensing = self.node, self.node.feedback.sensing
+        if sensing is None:  # the forward model's sensory error reads no sensor
+            return
+        y = self._point("pen_measured", msg)
+        if y is None:
+            return
+        stamp = stamp_ns(msg.header.stamp)
+        if stamp > node.schedule.done_stamp:
+            node.not_used(node.schedule.feedback("pen_measured", stamp))
+            return
+        sensing.error.received(stamp, y[None, :])
+        node.release_held()
+
+    def _on_joint_states(self, msg: JointState) -> None:
+        """The body's joints (by the names of the dynamics file): kept by stamp for the step they start."""
+        node, body = self.node, self.node.feedback.body
+        if body is None:
+            return
+        try:
+            position, velocity = joint_states_in(msg, body.joint_names, topics.topic("joint_states").name)
+        except Rejected as exc:
+            node.rejected("joint_states", exc)
+            return
+        body.received(stamp_ns(msg.header.stamp), position, velocity)
+        node.release_held()
+
+    def _point(self, key: str, msg: PointStamped) -> np.ndarray | None:
+        """The (x, y) of a pen message on the topic ``key``; None when it is rejected (counted)."""
+        try:
+            return point_in(msg, topics.topic(key).name)
+        except Rejected as exc:
+            self.node.rejected(key, exc)
+            return None
