@@ -121,10 +121,12 @@ class AIFControllerNode(GraphNode):
         self.steps = 0
 
         self.outputs = ControllerOutputs(self, self.names, arm.joint_map)
+        # arm/pen, arm/pen_measured, joint_states where they are used; created first, so that the
+        # executor (pcaif_ros.executor) takes a joint state ready with a step's inputs before them
+        self.arm_inputs = ArmInputs(self)
         for key in INPUTS:
             self.subscribe(key, partial(self._on_input, key))
         self.subscribe("begin", self._on_begin)
-        self.arm_inputs = ArmInputs(self)  # arm/pen, arm/pen_measured, joint_states: where they are used
         self.create_timer(min(0.1, self.timeout / 4.0), self._check_timeout)
         self.get_logger().info(f"controller ready: α_m={cfg.alpha_m}, threshold={cfg.threshold}, iterations={cfg.iterations}, "
                                f"scale={cfg.scale}, rotation={cfg.rotation}, weighting={cfg.weighting.value}, {arm.n_joints} joints, "

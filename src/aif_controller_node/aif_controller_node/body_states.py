@@ -9,8 +9,9 @@ As ``EpisodeRunner`` tells its dynamics model the plant's state at rest and afte
 - lockstep: step t starts from the state after step t − 1 (stamped with step t − 1's stamp; for
   step 0 the body at rest, which the arm sends at the episode's begin stamped one step period
   before step 0), and waits for it, so the graph computes what the core does;
-- real time: step t starts from the latest joint state of its episode the controller has (its
-  stamp not before step 0's: the body at rest or later), without waiting.
+- real time: step t starts from the body's state at its boundary (stamped with step t's stamp:
+  the arm sends it just before the tick pₜ) when it has come, else from the latest joint state of
+  its episode the controller has (the body at rest or later), without waiting.
 """
 
 from __future__ import annotations
@@ -60,13 +61,15 @@ class BodyStates:
         return self.lockstep and self.needed(info, stamp) not in self.states
 
     def prepare(self, info: EpisodeInfo | None, stamp: int) -> None:
-        """Start the prediction of the step of ``stamp`` from its state (lockstep), or from the
-        latest of its episode (real time, or a lockstep step that gave up waiting); with none,
+        """Start the prediction of the step of ``stamp`` from its state (lockstep; real time: the
+        state at its boundary), or from the latest of its episode (real time, or a lockstep step that gave up waiting); with none,
         from the latest state received at all; with none at all, the body at rest (θ = the joint
         offsets, at rest: :class:`pcaif_model.body.Body`)."""
         key: int | None = None
         if info is not None and self.lockstep and self.needed(info, stamp) in self.states:
             key = self.needed(info, stamp)
+        elif not self.lockstep and stamp in self.states:  # real time: the body at the step's boundary
+            key = stamp
         elif self.states:
             current = [s for s in self.states if info is None or s >= info.stamp0_ns - info.dt_ns]
             key = max(current) if current else max(self.states)

@@ -9,8 +9,10 @@ before step 0) and starts a timer at ``control_rate``. Each control tick
   (arm/joint_states, arm/pen, the sensor's reading: the measured state) and the tick pₜ of step t
   are published, and step t − 1's timing on ``/diagnostics`` (its latency from its tick to its
   command, or the miss: no command in its window, the body held its last command);
-- then the physics runs on to now, and ros2_control's ``joint_states`` is published, stamped with
-  the body's clock (stamp0 + its physics time).
+- ros2_control's ``joint_states`` of the body at Wₜ is published just before that tick (the state
+  the controller's correction through the body's dynamics starts step t from); then the physics
+  runs on to now, and ``joint_states`` is published again if the body's clock moved, stamped with
+  it (stamp0 + its physics time). At the begin the body at rest, stamped stamp0.
 
 A command m*ₜ that comes within step t's window is sent to the body at once (the physics is run to
 that moment first); a later one is counted (late) and not used. After boundary T: a ``done``
@@ -27,6 +29,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from rclpy.timer import Timer
 
+from pcaif_model.body import BodyState
 from pcaif_model.plant import ClockedPlant
 from pcaif_ros.clocked_body import Boundary, ClockedSteps
 from pcaif_ros.convert import to_time
@@ -55,6 +58,7 @@ class RealtimeArm:
         self.diagnostics = DiagnosticsOut(node.pub_diagnostics, node.node_name, DIAGNOSTIC_KEYS)
         self.timer: Timer | None = None
         self.wall0 = 0.0
+        self.states_stamp = 0  # the stamp of the last joint_states sent
 
     def wall(self) -> int:
         """The system clock (ns), the stamps' time base."""
@@ -68,6 +72,7 @@ class RealtimeArm:
     def begin(self, info: EpisodeInfo) -> None:
         self.schedule.begin(info)
         self.plant.begin([info.episode], info.steps)
+        self.states_stamp = info.stamp0_ns  # the body at rest, stamped step 0's stamp, comes with the begin
         self.wall0 = time.monotonic()
         self._stop_timer()
         self.timer = self.node.create_timer(self.period_ns / 1e9, self.control)
@@ -97,15 +102,23 @@ class RealtimeArm:
             return
         now = self.wall()
         state = self.plant.advance_to(self.seconds(info, now))
+        if now >= info.stamp0_ns:
+            self._joint_states(info, state)
+
+    def _joint_states(self, info: EpisodeInfo, state: BodyState) -> None:
+        """ros2_control's joint_states of the body now, stamped with its clock (once per physics time)."""
         node = self.node
-        if node.pub_states.heard and now >= info.stamp0_ns:
-            stamp = to_time(info.stamp0_ns + int(round(self.plant.time * 1e9)))
-            node.pub_states.publish(node.out_states.fill(stamp, state.position[0], state.velocity[0], state.effort[0]))
+        stamp = info.stamp0_ns + int(round(self.plant.time * 1e9))
+        if node.pub_states.heard and stamp > self.states_stamp:
+            self.states_stamp = stamp
+            node.pub_states.publish(node.out_states.fill(to_time(stamp), state.position[0], state.velocity[0],
+                                                         state.effort[0]))
 
     def _boundary(self, info: EpisodeInfo, b: Boundary) -> None:
         node = self.node
         state = self.plant.advance_to(b.t * info.dt_ns / 1e9)
-        if not b.last:  # the tick first: it starts the step's critical path
+        if not b.last:  # the state at Wₜ, then the tick: it starts the step's critical path
+            self._joint_states(info, state)
             p = node.plant.disturbance(b.t)[0]
             node.pub_p.publish(node.out_p.fill(to_time(info.stamp_of(b.t)), p))
         if b.closed is not None:

@@ -1,0 +1,57 @@
+"""The correction through the body's dynamics in real time (``pcaif graph run --clock realtime
+--step-period 0.01``, the MuJoCo arm at kp 100): the shipped 20-letter models write a few letters
+open loop (α_m = 0) and with the controller's ``forward_model:=dynamics`` (a dynamics file babbled
+here with commands 3 ms late, the graph's p50 tick-to-command latency; the gains the dynamics
+experiment chose on the training letters, docs/figures/dynamics.json: α_m 10, 10 iterations, the
+motor network's α_h 0), each step starting from the latest joint state. The corrected writing is
+nearer the commands' kinematic writing by a margin measured on this machine (docs/graph.md)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+
+import pytest
+
+from pcaif_apps.experiments.dynamics import QUICK_BABBLING
+from pcaif_model.arm import Arm
+from pcaif_model.dynamics_file import learn_body_dynamics, save_dynamics
+from pcaif_model.models import load_model
+from pcaif_model.mujoco_body import MujocoBodyConfig
+from pcaif_model.paths import default_model
+
+from bag_support import PY, ROOT, ros_env
+
+pytestmark = [pytest.mark.graph, pytest.mark.slow]
+
+LETTERS = "b,c,e"
+ALPHA_M, ITERATIONS, ALPHA_H_M = 10.0, 10, 0.0  # docs/figures/dynamics.json, 10 ms, kp 100, real time 3 ms
+MARGIN = 0.7  # corrected ≤ 0.7 × open loop; measured here: 0.29–0.40 of open loop's 0.95–1.0 (docs/graph.md)
+
+
+def _run(tmp_path, name: str, extra: list[str]) -> dict:
+    out = tmp_path / f"{name}.json"
+    args = ["--letters", LETTERS, "--clock", "realtime", "--step-period", "0.01", "--set", "arm_sim.body=mujoco",
+            "--set", f"motor_pcrnn.alpha_h={ALPHA_H_M}", "--metrics", str(out), "--python", "--quiet",
+            "--log-dir", str(tmp_path / f"logs_{name}"), *extra]
+    p = subprocess.run([PY, "-m", "pcaif_apps.cli", "graph", "run", *args], env=ros_env(), cwd=ROOT,
+                       capture_output=True, text=True, timeout=180)
+    assert p.returncode == 0, p.stdout + p.stderr
+    return dict(json.loads(out.read_text()))
+
+
+def test_the_correction_through_the_dynamics_writes_nearer_the_kinematic_writing_in_real_time(tmp_path):
+    motor = load_model(default_model("motor", LETTERS.split(",")), kind="motor")  # the shipped 20-letter model
+    dyn = save_dynamics(tmp_path / "dynamics.npz", learn_body_dynamics(Arm(motor.arm), MujocoBodyConfig(kp=100.0),
+                                                                        0.01, 0.003, QUICK_BABBLING))
+    open_loop = _run(tmp_path, "open_loop", ["--set", "aif_controller.alpha_m=0"])
+    corrected = _run(tmp_path, "corrected", [
+        "--set", "aif_controller.forward_model=dynamics", "--set", f"aif_controller.forward_model_file={dyn}",
+        "--set", f"aif_controller.alpha_m={ALPHA_M}", "--set", f"aif_controller.iterations={ITERATIONS}"])
+    for m in (open_loop, corrected):
+        assert m["episodes_ok"] == 3 and m["writing_episodes_left_out"] == 0, m
+    summary = {n: (round(m["writing_error"], 3), m["pen_recognition_accuracy"], m["deadline_misses"]["arm_sim"])
+               for n, m in (("open loop", open_loop), ("corrected", corrected))}
+    print(f"real time, 10 ms, kp 100, letters {LETTERS}: (writing error, pens recognised, steps missed) {summary}")
+    assert open_loop["writing_error"] > 0.5, summary  # the body lags its commands: a case for the correction
+    assert corrected["writing_error"] < MARGIN * open_loop["writing_error"], summary
