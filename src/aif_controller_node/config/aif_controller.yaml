@@ -32,9 +32,9 @@
     precision_prior_weight: 1.0
     # seconds to wait for the missing inputs of a step before reporting them [> 0 and ≤ 3600]
     timeout: 1.5
-    # the controller's f: 'analytic', the arm's kinematics (link_lengths, ...); 'learned', the network of forward_model_file, adapting online from arm/pen [one of analytic, learned]
+    # the controller's f: 'analytic', the arm's kinematics (link_lengths, ...); 'learned', the network of forward_model_file, adapting online from arm/pen; 'dynamics', the kinematics through the body's learned dynamics of forward_model_file, from the latest joint_states [one of analytic, learned, dynamics]
     forward_model: analytic
-    # learned forward model file (.npz, `pcaif babble`); forward_model = learned only
+    # forward_model = learned: the learned forward model file (.npz, `pcaif babble`); dynamics: the body dynamics file (.npz, `pcaif babble-body`)
     forward_model_file: ''
     # online learning rate of the learned f̂ from arm/pen (0: frozen) [≥ 0 and ≤ 10; run time]
     forward_lr: 0.01
