@@ -154,8 +154,8 @@ TOPICS: tuple[Topic, ...] = (
           "ros2_control's joint_state_broadcaster topic: the body's joints after step t, name, position (rad), "
           "velocity (rad/s) and effort (N·m) (the kinematic body: the change of θ over the step period, effort 0), "
           "stamped with step t's stamp, and the body at rest at each episode's begin, stamped one step period "
-          "before step 0 (real time: at the control rate and at rest, stamped with the body's clock); the "
-          "controller subscribes when its forward_model is dynamics"),
+          "before step 0 (real time: at each boundary, at the control rate and at rest, stamped with the body's "
+          "clock); the controller subscribes when its forward_model is dynamics", per_step=False),
     Topic("commands", "forward_position_controller/commands", FLOATS, C, (), "θ(m*ₜ)",
           "ros2_control's forward_command_controller topic: the joint position set-points θ = offset + "
           "s·tanh(m*ₜ) (rad, in the joints' order) of the command m*ₜ, for a body behind ros2_control; no "
