@@ -1,9 +1,9 @@
 """The correction through the body's dynamics in real time (``pcaif graph run --clock realtime
 --step-period 0.01``, the MuJoCo arm at kp 100): the shipped 20-letter models write a few letters
 open loop (α_m = 0) and with the controller's ``forward_model:=dynamics`` (a dynamics file babbled
-here with commands 3 ms late, the graph's p50 tick-to-command latency; the gains the dynamics
-experiment chose on the training letters, docs/figures/dynamics.json: α_m 10, 10 iterations, the
-motor network's α_h 0), each step starting from the latest joint state. On the letters whose episodes kept their
+here with commands 3 ms late, the graph's p50 tick-to-command latency; one gradient step a step
+with the α_m chosen for it on the training letters, α_m 30, and the motor network's α_h 0), each
+step starting from the latest joint state. On the letters whose episodes kept their
 deadlines (at most 10 % of the steps missed, in both runs), the corrected writing is nearer the
 commands' kinematic writing by a margin measured on this machine (docs/graph.md); when none did
 (the machine's load), the test says so and skips."""
@@ -27,7 +27,10 @@ from bag_support import PY, ROOT, ros_env
 pytestmark = [pytest.mark.graph, pytest.mark.slow]
 
 LETTERS = "b,c,e"
-ALPHA_M, ITERATIONS, ALPHA_H_M = 10.0, 10, 0.0  # docs/figures/dynamics.json, 10 ms, kp 100, real time 3 ms
+# chosen on the training letters for one gradient step a step, 10 ms, kp 100, commands 3 ms late
+# (scripts/realtime_gains.py, docs/figures/realtime/dynamics_gains.json); the motor network's α_h as the
+# dynamics experiment chose it (docs/figures/dynamics.json)
+ALPHA_M, ITERATIONS, ALPHA_H_M = 30.0, 1, 0.0
 MARGIN = 0.7  # corrected ≤ 0.7 × open loop; measured here: 0.29–0.40 of open loop's 0.95–1.0 (docs/graph.md)
 
 
