@@ -12,7 +12,12 @@ from pcaif_apps.cli import main
 from pcaif_model.arm import Arm
 from pcaif_model.babbling import BabblingConfig
 from pcaif_model.body_dynamics import DynamicsConfig
-from pcaif_model.dynamics_file import DynamicsFileError, learn_body_dynamics, load_dynamics, save_dynamics
+from pcaif_model.dynamics_file import (
+    DynamicsFileError,
+    learn_body_dynamics,
+    load_dynamics,
+    save_dynamics,
+)
 from pcaif_model.mujoco_body import MujocoBodyConfig
 from pcaif_ros.convert import Rejected, joint_states_in
 
