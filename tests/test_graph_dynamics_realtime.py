@@ -1,0 +1,76 @@
+"""The correction through the body's dynamics in real time (``pcaif graph run --clock realtime
+--step-period 0.01``, the MuJoCo arm at kp 100): the shipped 20-letter models write a few letters
+open loop (α_m = 0) and with the controller's ``forward_model:=dynamics`` (a dynamics file babbled
+here with commands 3 ms late, the graph's p50 tick-to-command latency; one gradient step a step
+with the α_m chosen for it on the training letters, α_m 30, and the motor network's α_h 0), each
+step starting from the latest joint state. On the letters whose episodes kept their
+deadlines (at most 10 % of the steps missed, in both runs), the corrected writing is nearer the
+commands' kinematic writing by a margin measured on this machine (docs/graph.md); when none did
+(the machine's load), the test says so and skips."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+
+import pytest
+
+from pcaif_apps.experiments.dynamics import QUICK_BABBLING
+from pcaif_model.arm import Arm
+from pcaif_model.dynamics_file import learn_body_dynamics, save_dynamics
+from pcaif_model.models import load_model
+from pcaif_model.mujoco_body import MujocoBodyConfig
+from pcaif_model.paths import default_model
+
+from bag_support import PY, ROOT, ros_env
+
+pytestmark = [pytest.mark.graph, pytest.mark.slow]
+
+LETTERS = "b,c,e"
+# chosen on the training letters for one gradient step a step, 10 ms, kp 100, commands 3 ms late
+# (scripts/realtime_gains.py, docs/figures/realtime/dynamics_gains.json); the motor network's α_h as the
+# dynamics experiment chose it (docs/figures/dynamics.json)
+ALPHA_M, ITERATIONS, ALPHA_H_M = 30.0, 1, 0.0
+MARGIN = 0.7  # corrected ≤ 0.7 × open loop; measured here: 0.29–0.40 of open loop's 0.95–1.0 (docs/graph.md)
+
+
+def _run(tmp_path, name: str, extra: list[str]) -> dict:
+    out = tmp_path / f"{name}.json"
+    args = ["--letters", LETTERS, "--clock", "realtime", "--step-period", "0.01", "--set", "arm_sim.body=mujoco",
+            "--set", f"motor_pcrnn.alpha_h={ALPHA_H_M}", "--metrics", str(out), "--python", "--quiet",
+            "--log-dir", str(tmp_path / f"logs_{name}"), *extra]
+    p = subprocess.run([PY, "-m", "pcaif_apps.cli", "graph", "run", *args], env=ros_env(), cwd=ROOT,
+                       capture_output=True, text=True, timeout=180)
+    assert p.returncode == 0, p.stdout + p.stderr
+    return dict(json.loads(out.read_text()))
+
+
+def test_the_correction_through_the_dynamics_writes_nearer_the_kinematic_writing_in_real_time(tmp_path):
+    motor = load_model(default_model("motor", LETTERS.split(",")), kind="motor")  # the shipped 20-letter model
+    dyn = save_dynamics(tmp_path / "dynamics.npz", learn_body_dynamics(Arm(motor.arm), MujocoBodyConfig(kp=100.0),
+                                                                        0.01, 0.003, QUICK_BABBLING))
+    open_loop = _run(tmp_path, "open_loop", ["--set", "aif_controller.alpha_m=0"])
+    corrected = _run(tmp_path, "corrected", [
+        "--set", "aif_controller.forward_model=dynamics", "--set", f"aif_controller.forward_model_file={dyn}",
+        "--set", f"aif_controller.alpha_m={ALPHA_M}", "--set", f"aif_controller.iterations={ITERATIONS}"])
+    for m in (open_loop, corrected):
+        assert m["episodes_ok"] == 3 and m["writing_episodes_left_out"] == 0, m
+    summary = {n: (round(m["writing_error"], 3), m["pen_recognition_accuracy"], m["deadline_misses"]["arm_sim"])
+               for n, m in (("open loop", open_loop), ("corrected", corrected))}
+    print(f"real time, 10 ms, kp 100, letters {LETTERS}: (writing error, pens recognised, steps missed) {summary}")
+    # the claim is the correction's on a graph that keeps its deadlines: the letters whose episodes missed at
+    # most 10 % of their steps in both runs (a missed step holds the body's last command; under the load of
+    # other work on the 2 cores the graph misses 40-85 % of them, and then corrects worse than open loop)
+    on_time = [i for i in range(3) if all(m["per_episode_timing"][i]["missed"].get("arm_sim", 0) <= 6
+                                          for m in (open_loop, corrected))]
+    if not on_time:
+        pytest.skip(f"the graph missed its deadlines (steps missed per episode, open loop / corrected: "
+                    f"{[[m['per_episode_timing'][i]['missed'].get('arm_sim') for i in range(3)] for m in (open_loop, corrected)]})")
+
+    def error(m: dict) -> float:
+        return sum(m["pen_recognition"][i]["writing_error"] for i in on_time) / len(on_time)
+
+    print(f"on time: letters {[LETTERS.split(',')[i] for i in on_time]}, corrected {error(corrected):.3f}, open loop "
+          f"{error(open_loop):.3f}")
+    assert error(open_loop) > 0.5, summary  # the body lags its commands: a case for the correction
+    assert error(corrected) < MARGIN * error(open_loop), (on_time, error(corrected), error(open_loop), summary)
