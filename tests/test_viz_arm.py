@@ -92,8 +92,10 @@ def test_the_scene_draws_the_arm_where_its_forward_kinematics_puts_it(tmp_path):
     for i, (b, r) in enumerate(zip(begins, results)):
         for t in range(STEPS):
             pen_at[b["stamp0_ns"] + t * b["dt_ns"]] = (i, t, r.signals["pen"][t])
+    # the arm sends its rest state before each episode (stamped one step before step 0): drawn, not traced
+    rest_at = {b["stamp0_ns"] - b["dt_ns"]: i for i, b in enumerate(begins)}
     scenes = [scene_cls.FromString(p) for p in fox.messages[SCENE]]
-    assert len(scenes) == 2 * STEPS
+    assert len(scenes) == 2 * (STEPS + 1)
     moved = 0.0
     for msg in scenes:
         ents = {e.id: e for e in msg.entities}
@@ -102,6 +104,11 @@ def test_the_scene_draws_the_arm_where_its_forward_kinematics_puts_it(tmp_path):
         stamp = arm.timestamp.seconds * 10**9 + arm.timestamp.nanos
         assert arm.frame_id == trace.frame_id == topics.FRAME_ID
         theta = theta_at[stamp]  # the joint state this scene was drawn from
+        if stamp in rest_at:
+            links = np.array([[p.x, p.y] for p in arm.lines[0].points])
+            np.testing.assert_allclose(links, _fk_points(theta, LINKS[rest_at[stamp]]), rtol=0, atol=TOL)
+            assert not any(s == stamp for s in pen_at)  # a rest state is no step of the trace
+            continue
         episode, step, pen = pen_at[stamp]
         want = _fk_points(theta, LINKS[episode])
         links = np.array([[p.x, p.y, p.z] for p in arm.lines[0].points])
@@ -119,12 +126,12 @@ def test_the_scene_draws_the_arm_where_its_forward_kinematics_puts_it(tmp_path):
 
     # the frames: canvas → shoulder → elbow → wrist → pen, composed, put each frame's origin on its joint
     tfs = [decoders[TF].FromString(p) for p in fox.messages[TF]]
-    assert len(tfs) == 2 * STEPS
+    assert len(tfs) == 2 * (STEPS + 1)
     chain = [(topics.FRAME_ID, "shoulder"), ("shoulder", "elbow"), ("elbow", "wrist"), ("wrist", "pen")]
     for msg in tfs:
         assert [(t.parent_frame_id, t.child_frame_id) for t in msg.transforms] == chain
         stamp = msg.transforms[0].timestamp.seconds * 10**9 + msg.transforms[0].timestamp.nanos
-        want = _fk_points(theta_at[stamp], LINKS[pen_at[stamp][0]])
+        want = _fk_points(theta_at[stamp], LINKS[rest_at[stamp] if stamp in rest_at else pen_at[stamp][0]])
         origin, angle = np.zeros(2), 0.0
         for k, t in enumerate(msg.transforms):
             assert t.translation.z == 0.0 and t.rotation.x == t.rotation.y == 0.0

@@ -117,13 +117,17 @@ def _stamp(msg: Any) -> int:
 def episode_series(bag: Bag, keys: Iterable[str], namespace: str | None = None) -> list[dict[str, Any]]:
     """Per recorded episode: {episode, letter, stamps, <key>: (T, k) array} for the graph topic
     keys asked for (keys absent from the bag are left out). Messages are assigned to episodes by
-    header stamp (the arm's ``stamp0`` of each ``episode/begin``), or by log time when the bag has
-    no begin announcements."""
+    header stamp (the arm's ``stamp0`` of each ``episode/begin``, up to its last step), or by log
+    time when the bag has no begin announcements."""
     eps = episodes(bag, namespace)
     if not eps:
         raise BagError(f"{bag.path}: no episodes found (no episode/begin or episode/start messages)")
     by_stamp = all("stamp0" in e for e in eps)
     bounds = [int(e["stamp0"]) if by_stamp else int(e["time"]) for e in eps]
+    # an announced episode's steps are stamped stamp0 + t·dt, t < steps: what lies outside (the arm's
+    # rest state before an episode, stamped one step before its first) belongs to no episode's series
+    ends = [int(e["stamp0"]) + int(e["steps"]) * int(e["dt_ns"]) if by_stamp and "dt_ns" in e and "steps" in e
+            else None for e in eps]
     names = {}
     for k in keys:
         name = bag.graph_topic(k, namespace, required=False)
@@ -140,7 +144,8 @@ def episode_series(bag: Bag, keys: Iterable[str], namespace: str | None = None) 
             fast = _stamp(msg), values_of(msg)
         stamp, values = fast
         i = bisect.bisect_right(bounds, stamp if by_stamp else m.timestamp) - 1
-        if i < 0:
+        end = ends[i] if i >= 0 else None
+        if i < 0 or (end is not None and stamp >= end):
             continue
         k = names[m.topic]
         out[i]["_rows"][k].append(values)
