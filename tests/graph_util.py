@@ -194,3 +194,22 @@ def graph_signal(result, key: str) -> np.ndarray:
     if key in ("error_sq", "active"):
         return arr[:, 0]
     return arr
+
+
+BODY_SIGNALS = ("o_v", "m", "p", "m_star", "o_m", "goal", "error", "error_sq", "joints", "pen", "c_m", "eps_m")
+
+
+def assert_graph_equals_core(results, ref, steps: int, signals=BODY_SIGNALS, tol: float = 1e-9,
+                             what: str = "") -> float:
+    """Every episode ran whole with nothing lost, and each signal the graph gave equals the core's to
+    ``tol``; the largest difference."""
+    worst = 0.0
+    for i, (r, want) in enumerate(zip(results, ref, strict=True)):
+        assert r.ok and r.steps == steps and r.lost == 0, r.reason
+        for key in signals:
+            got, exp = graph_signal(r, key), want[key].astype(np.float64)
+            assert got.shape == exp.shape, (key, got.shape, exp.shape)
+            diff = float(np.max(np.abs(got - exp)))
+            worst = max(worst, diff)
+            assert diff <= tol, f"{what}episode {i}, {key}: max |graph − core| = {diff:.3e}"
+    return worst

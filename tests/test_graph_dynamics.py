@@ -19,11 +19,16 @@ from pcaif_model.body_dynamics import DynamicsConfig
 from pcaif_model.dynamics_file import learn_body_dynamics, save_dynamics
 from pcaif_model.mujoco_body import MujocoBodyConfig
 
-from graph_util import domain_id, graph_signal, make_models, reference, running_graph
+from graph_util import (
+    assert_graph_equals_core,
+    domain_id,
+    make_models,
+    reference,
+    running_graph,
+)
 
 pytestmark = pytest.mark.graph
 PY = sys.executable
-SIGNALS = ("o_v", "m", "p", "m_star", "o_m", "goal", "error", "error_sq", "joints", "pen", "c_m", "eps_m")
 QUICK = DynamicsConfig(babbling=BabblingConfig(steps=600, batch=4, seed=0))
 
 
@@ -47,15 +52,7 @@ def test_graph_matches_the_core_with_the_correction_through_the_dynamics(tmp_pat
         results = [client.run_episode(letter, i, procs, timeout=60) for i, letter in enumerate(letters)]
     ref = reference(params, letters, steps)
     open_loop = reference({**params, "aif_controller": {"alpha_m": 0.0}}, letters, steps)
-    worst = 0.0
-    for i, (r, want) in enumerate(zip(results, ref)):
-        assert r.ok and r.steps == steps and r.lost == 0, r.reason
-        for key in SIGNALS:
-            got, exp = graph_signal(r, key), want[key].astype(np.float64)
-            assert got.shape == exp.shape, (key, got.shape, exp.shape)
-            diff = float(np.max(np.abs(got - exp)))
-            worst = max(worst, diff)
-            assert diff <= 1e-9, f"episode {i}, {key}: max |graph − core| = {diff:.3e}"
+    worst = assert_graph_equals_core(results, ref, steps)
     # the correction works: the MuJoCo arm's pen nearer the goal T(oᵛ) than open loop (random models: the
     # motor network's own writing is not the visual network's)
     def gap(tr) -> float:

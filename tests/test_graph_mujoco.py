@@ -15,11 +15,17 @@ import pytest
 from pcaif_model.arm import Arm
 from pcaif_model.mujoco_body import MujocoBodyConfig, arm_mjcf
 
-from graph_util import domain_id, graph_signal, make_models, reference, running_graph
+from graph_util import (
+    assert_graph_equals_core,
+    domain_id,
+    graph_signal,
+    make_models,
+    reference,
+    running_graph,
+)
 
 pytestmark = pytest.mark.graph
 PY = sys.executable
-SIGNALS = ("o_v", "m", "p", "m_star", "o_m", "goal", "error", "error_sq", "joints", "pen", "c_m", "eps_m")
 
 
 def _user_file(tmp_path) -> str:
@@ -55,16 +61,9 @@ def test_graph_matches_the_core_with_the_mujoco_body(case, tmp_path):
     with running_graph(params, tmp_path) as (procs, client):
         results = [client.run_episode(letter, i, procs, timeout=60) for i, letter in enumerate(letters)]
     ref = reference(params, letters, steps)
-    worst, lag = 0.0, []
+    worst, lag = assert_graph_equals_core(results, ref, steps, tol=1e-12, what=f"{case}: "), []
     kinematic = Arm()
-    for i, (r, want) in enumerate(zip(results, ref)):
-        assert r.ok and r.steps == steps and r.lost == 0, r.reason
-        for key in SIGNALS:
-            got, exp = graph_signal(r, key), want[key].astype(np.float64)
-            assert got.shape == exp.shape, (key, got.shape, exp.shape)
-            diff = float(np.max(np.abs(got - exp)))
-            worst = max(worst, diff)
-            assert diff <= 1e-12, f"{case}: episode {i}, {key}: max |graph − core| = {diff:.3e}"
+    for r in results:
         # the body is the MuJoCo arm, not the kinematics: the pen lags what m* asks for
         asked = kinematic.pen(kinematic.joint_map.to_theta(graph_signal(r, "m_star")))
         lag.append(float(np.mean(np.linalg.norm(graph_signal(r, "pen") - asked, axis=1))))

@@ -23,13 +23,16 @@ from pcaif_model.arm import Arm, ArmConfig
 from pcaif_model.body import Body
 from pcaif_model.body_dynamics import BodyDynamicsModel, DynamicsConfig, babble_dynamics
 from pcaif_model.mujoco_body import MujocoBody, MujocoBodyConfig
-from pcaif_model.npzfile import read_npz, write_npz
+from pcaif_model.npzfile import FileFormat, read_npz, write_npz
 from pcaif_model.plant import LateBody
 
 __all__ = ["DynamicsFile", "DynamicsFileError", "learn_body_dynamics", "save_dynamics", "load_dynamics"]
 
 MAGIC = "pcaif-body-dynamics"
 FORMAT_VERSION = 1
+FORMAT = FileFormat("body dynamics", MAGIC, FORMAT_VERSION,
+                    other_hint="pcaif babble-body writes them; a learned forward model of `pcaif babble` goes with "
+                               "forward_model = learned")
 
 
 class DynamicsFileError(ValueError):
@@ -73,13 +76,7 @@ def save_dynamics(path: str | os.PathLike[str], df: DynamicsFile) -> Path:
 def load_dynamics(path: str | os.PathLike[str]) -> DynamicsFile:
     """Read and validate a dynamics file (a clear :class:`DynamicsFileError` otherwise)."""
     path = Path(path)
-    arrays, meta = read_npz(path, DynamicsFileError, "body dynamics")
-    if meta.get("magic") != MAGIC:
-        raise DynamicsFileError(f"{path} is not a pcaif body dynamics file (pcaif babble-body writes them; a learned "
-                                "forward model of `pcaif babble` goes with forward_model = learned)")
-    if meta.get("format_version") != FORMAT_VERSION:
-        raise DynamicsFileError(f"{path} has body dynamics format version {meta.get('format_version')}, this pcaif "
-                                f"reads version {FORMAT_VERSION}")
+    arrays, meta = read_npz(path, DynamicsFileError, FORMAT)
     try:
         arm_meta: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in meta["arm"].items()}
         arm = ArmConfig(**arm_meta)

@@ -30,7 +30,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from pcaif_model.arm import ArmConfig
-from pcaif_model.npzfile import read_npz, write_npz
+from pcaif_model.npzfile import FileFormat, read_npz, write_npz
 from pcaif_model.validation import check_array, check_finite_scalar, check_positive_int
 
 __all__ = [
@@ -47,6 +47,8 @@ __all__ = [
 
 FORMAT_VERSION = 1
 MAGIC = "pcaif-forward-model"
+FORMAT = FileFormat("forward model", MAGIC, FORMAT_VERSION,
+                    other_hint="a PC-RNN model file? those are read with pcaif_model.models.load_model")
 ARRAYS = ("w1", "b1", "w2", "b2")
 # the online learning rate of f̂ while writing: the body experiment's choice on the training letters
 # (grid 0.005, 0.01, 0.02, 0.05 with the shipped models; see docs/figures/body/body.json)
@@ -197,13 +199,7 @@ def save_forward_model(path: str | os.PathLike[str], ff: ForwardModelFile) -> Pa
 def load_forward_model(path: str | os.PathLike[str]) -> ForwardModelFile:
     """Read and validate a forward-model file (a clear :class:`ForwardModelFileError` otherwise)."""
     path = Path(path)
-    arrays, meta = read_npz(path, ForwardModelFileError, "forward model")
-    if meta.get("magic") != MAGIC:
-        raise ForwardModelFileError(f"{path} is not a pcaif forward model file (a PC-RNN model file? those are "
-                                    "read with pcaif_model.models.load_model)")
-    if meta.get("format_version") != FORMAT_VERSION:
-        raise ForwardModelFileError(f"{path} has forward model format version {meta.get('format_version')}, "
-                                    f"this pcaif reads version {FORMAT_VERSION}")
+    arrays, meta = read_npz(path, ForwardModelFileError, FORMAT)
     try:
         config = ForwardModelConfig(**meta["config"])
         arm_meta: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in meta["arm"].items()}

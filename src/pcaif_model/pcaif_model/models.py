@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from pcaif_model.arm import ArmConfig
-from pcaif_model.npzfile import read_npz, write_npz
+from pcaif_model.npzfile import FileFormat, read_npz, write_npz
 from pcaif_model.pcrnn import PCRNN
 from pcaif_model.pcrnn_parameters import PCRNNConfig, PCRNNWeights
 from pcaif_model.preprocessing import Preprocessing
@@ -27,6 +27,7 @@ __all__ = ["FORMAT_VERSION", "ModelFile", "ModelFileError", "save_model", "load_
 
 FORMAT_VERSION = 1
 MAGIC = "pcaif-model"
+FORMAT = FileFormat("model", MAGIC, FORMAT_VERSION, version_hint="retrain it or use the pcaif that wrote it")
 
 
 class ModelFileError(ValueError):
@@ -86,14 +87,7 @@ def save_model(path: str | os.PathLike[str], mf: ModelFile) -> Path:
 def load_model(path: str | os.PathLike[str], kind: str | None = None) -> ModelFile:
     """Read a model file; ``kind`` checks it is a visual or a motor model."""
     path = Path(path)
-    arrays, meta = read_npz(path, ModelFileError, "model")
-    if meta.get("magic") != MAGIC:
-        raise ModelFileError(f"{path} is not a pcaif model file")
-    if meta.get("format_version") != FORMAT_VERSION:
-        raise ModelFileError(
-            f"{path} has model format version {meta.get('format_version')}, this pcaif reads version "
-            f"{FORMAT_VERSION}: retrain it or use the pcaif that wrote it"
-        )
+    arrays, meta = read_npz(path, ModelFileError, FORMAT)
     if kind is not None and meta.get("kind") != kind:
         raise ModelFileError(f"{path} holds a {meta.get('kind')} model, expected a {kind} model")
     try:

@@ -9,12 +9,13 @@ import os
 import tempfile
 import zipfile
 from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-__all__ = ["write_npz", "read_npz"]
+__all__ = ["FileFormat", "write_npz", "read_npz"]
 
 
 def write_npz(path: str | os.PathLike[str], meta: Mapping[str, Any], arrays: Mapping[str, np.ndarray]) -> Path:
@@ -35,9 +36,22 @@ def write_npz(path: str | os.PathLike[str], meta: Mapping[str, Any], arrays: Map
     return path
 
 
-def read_npz(path: str | os.PathLike[str], error: type[Exception], what: str) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
-    """(arrays, meta) of the file at ``path``; ``error`` naming the problem (``what``: "model",
-    "forward model") when it is missing, unreadable, or its metadata missing or corrupt."""
+@dataclass(frozen=True)
+class FileFormat:
+    """What a pcaif .npz file of one kind says it is (its ``meta``'s magic and format version), and
+    how the errors name it."""
+
+    what: str  # "model", "forward model", ...
+    magic: str
+    version: int
+    other_hint: str = ""  # after "… is not a pcaif <what> file": what it may be instead
+    version_hint: str = ""  # after a version mismatch: what to do
+
+
+def read_npz(path: str | os.PathLike[str], error: type[Exception], fmt: FileFormat) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+    """(arrays, meta) of the file at ``path``; ``error`` naming the problem when it is missing,
+    unreadable, its metadata missing or corrupt, or it is not of ``fmt`` (magic, version)."""
+    what = fmt.what
     path = Path(path)
     if not path.is_file():
         raise error(f"{what} file not found: {path}")
@@ -56,4 +70,9 @@ def read_npz(path: str | os.PathLike[str], error: type[Exception], what: str) ->
         raise error(f"{path}: corrupt metadata ({exc})") from None
     if not isinstance(meta, dict):
         raise error(f"{path}: corrupt metadata (not a JSON object)")
+    if meta.get("magic") != fmt.magic:
+        raise error(f"{path} is not a pcaif {what} file" + (f" ({fmt.other_hint})" if fmt.other_hint else ""))
+    if meta.get("format_version") != fmt.version:
+        raise error(f"{path} has {what} format version {meta.get('format_version')}, this pcaif reads version "
+                    f"{fmt.version}" + (f": {fmt.version_hint}" if fmt.version_hint else ""))
     return arrays, meta
