@@ -58,7 +58,10 @@ def _read(bag_dir):
         pen = {_stamp(m): np.array([m.point.x, m.point.y]) for m in got["pen"]}
         out.append({"letter": e["letter"], "names": [list(js[s].name) for s in stamps],
                     "theta": np.array([js[s].position for s in stamps]), "pen": np.array([pen[s] for s in stamps]),
-                    "commands": np.array([m.data for m in got["commands"][i * e["steps"]:(i + 1) * e["steps"]]])})
+                    "commands": np.array([m.data for m in got["commands"][i * e["steps"]:(i + 1) * e["steps"]]]),
+                    "rest_and_steps": [e["stamp0"] - e["dt_ns"], *stamps]})
+    # every joint state is an episode's rest state (stamped one step before its first) or one of its steps
+    assert sorted(_stamp(m) for m in got["joint_states"]) == sorted(s for e in out for s in e["rest_and_steps"])
     return out
 
 
@@ -66,7 +69,7 @@ def test_bags_record_joint_states_and_commands_and_the_postures_drawn_are_the_ar
     recorded = _read(graph_bag["bag"])
     assert [e["letter"] for e in recorded] == LETTERS.split(",")
     assert sum(len(e["commands"]) for e in recorded) == graph_bag["metrics"]["steps"]  # every step's command
-    for e in recorded:  # one joint state and one command per step; the kinematic body executes the set-point
+    for e in recorded:  # one joint state (besides the rest state) and one command per step; the kinematic body executes the set-point
         assert e["theta"].shape == e["commands"].shape == (len(e["pen"]), 3)
         assert all(n == list(topics.JOINT_NAMES) for n in e["names"])
         np.testing.assert_array_equal(e["theta"], e["commands"])

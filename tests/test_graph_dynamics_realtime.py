@@ -61,8 +61,8 @@ def test_the_correction_through_the_dynamics_writes_nearer_the_kinematic_writing
     # the claim is the correction's on a graph that keeps its deadlines: the letters whose episodes missed at
     # most 10 % of their steps in both runs (a missed step holds the body's last command; under the load of
     # other work on the 2 cores the graph misses 40-85 % of them, and then corrects worse than open loop)
-    on_time = [i for i in range(3) if all(m["per_episode_timing"][i]["missed"].get("arm_sim", 0) <= 6
-                                          for m in (open_loop, corrected))]
+    on_time = [i for i in range(3) if all(m["per_episode_timing"][i]["missed"].get("arm_sim", 0)
+                                          <= 0.1 * m["per_episode"][i]["steps"] for m in (open_loop, corrected))]
     if not on_time:
         pytest.skip(f"the graph missed its deadlines (steps missed per episode, open loop / corrected: "
                     f"{[[m['per_episode_timing'][i]['missed'].get('arm_sim') for i in range(3)] for m in (open_loop, corrected)]})")

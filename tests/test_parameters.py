@@ -155,6 +155,9 @@ def test_graph_run_steps_help_names_the_nodes_default():
     (["--set", "arm_sim.steps=1.5"], "arm_sim.steps: wrong type (expected an integer, got 1.5)"),
     (["--set", "aif_controller.weighting=both"], "aif_controller.weighting: must be one of fixed, precision"),
     (["--set", "motor_pcrnn.learn=true"], "motor_pcrnn.learn is renamed: learning is spelled mode:=learn"),
+    (["--clock", "realtime", "--step-period", "0.0125"],
+     "step_period 0.0125 s is no whole number of control periods (control_rate 200 Hz: 0.005 s)"),
+    (["--clock", "realtime", "--step-period", "0.001"], "take step_period 0.005 s (k/control_rate) or control_rate 1000 Hz"),
 ])
 def test_graph_run_refuses_a_bad_set_before_anything_starts(args, message, capsys, tmp_path):
     t0 = time.monotonic()

@@ -117,6 +117,28 @@ def test_a_later_step_that_completes_first_resolves_the_earlier_ones_as_missed()
     assert earlier.step == 0 and earlier.inputs["m"] == "m0" and j.misses == 1
 
 
+def test_steps_of_the_next_episode_run_ahead_of_its_begin_leave_the_finished_one_alone():
+    wall = Wall(1_001)
+    j = JoinedSteps(("o_v", "m", "p"), timeout=1.0, policy=Policy.REALTIME, wall=wall)
+    j.begin(EP)
+    for t in range(EP.steps):
+        wall.at(1_001 + 10 * t)
+        for key in ("o_v", "m", "p"):
+            adm = j.offer(key, EP.stamp_of(t), key)
+        assert adm.verdict is Verdict.READY
+        j.ran(adm.stamp, 0.0, False)
+    wall.at(1_101)  # the next episode's first step completes before its begin arrives: it runs
+    for key in ("o_v", "m", "p"):
+        adm = j.offer(key, NEXT.stamp_of(0), key)
+    assert adm.verdict is Verdict.READY
+    j.ran(adm.stamp, 0.0, False)
+    wall.at(1_111)
+    for key in ("o_v", "m", "p"):
+        adm = j.offer(key, NEXT.stamp_of(1), key)
+    assert adm.verdict is Verdict.READY
+    assert j.due(before=adm.stamp) == [] and j.misses == 0  # the finished episode is not run again
+
+
 def test_the_body_ticks_on_the_clock_times_each_command_and_counts_the_missed_steps():
     wall = Wall()
     b = ClockedSteps("m_star", wall=wall)

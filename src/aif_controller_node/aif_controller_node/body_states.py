@@ -40,7 +40,6 @@ class BodyStates:
         self.joint_names = joint_names
         self.lockstep = lockstep
         self.states: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # stamp -> (position, velocity)
-        self.latest: int | None = None  # the largest stamp received
 
     @property
     def step_period(self) -> float:
@@ -48,7 +47,6 @@ class BodyStates:
 
     def received(self, stamp: int, position: np.ndarray, velocity: np.ndarray) -> None:
         self.states[stamp] = (position, velocity)
-        self.latest = stamp if self.latest is None else max(self.latest, stamp)
         for old in sorted(self.states)[:-KEEP]:
             del self.states[old]
 

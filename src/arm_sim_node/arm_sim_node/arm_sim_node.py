@@ -48,6 +48,7 @@ from pcaif_model.episode import ArmSimulator, PerturbationConfig
 from pcaif_model.mujoco_body import MujocoBody
 from pcaif_model.sensing import PenSensor, SensorConfig
 from pcaif_ros import topics
+from pcaif_ros.clocked_body import check_control_grid
 from pcaif_ros.convert import (
     JointStatesOut,
     LineStripOut,
@@ -120,6 +121,11 @@ class ArmSimNode(GraphNode):
         self.create_timer(min(0.1, self.timeout / 4.0), self._check_timeout)
         self.schedule = AwaitedSteps("m_star", self.timeout)
         self.policy = Policy.parse(v.clock)
+        if self.policy is Policy.REALTIME:
+            try:
+                check_control_grid(step_period, v.control_rate)
+            except ValueError as exc:
+                raise StartupError(f"bad parameters: {exc}") from None
         self.realtime = RealtimeArm(self, v.control_rate, v.physics_step) if self.policy is Policy.REALTIME else None
         self.counter = 0
         self.last_end_ns = 0

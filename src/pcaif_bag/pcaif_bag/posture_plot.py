@@ -131,8 +131,10 @@ def plot_postures(path: str | Path, out: str | Path, instants: int = 5, namespac
     fig.legend(loc="outside upper center", ncol=4, fontsize=8)
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
+    try:
+        fig.savefig(out, dpi=110)
+    finally:
+        plt.close(fig)
     write_json(out.with_suffix(".json"), {"bag": str(path), "arm": arm.config.to_dict(), "instants": instants,
                                           "episodes": [e.to_dict() for e in eps]})
     return out

@@ -4,8 +4,6 @@
 from __future__ import annotations
 
 import os
-import signal
-import threading
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -84,7 +82,7 @@ class GraphArchitecture:
         try:
             client = self.client = GraphClient(self.namespace, listen=TRACE_KEYS, domain_id=self.domain_id,
                                                run_id=procs.run_id)
-            refuse_if_in_use(client, DISCOVERY_WAIT)
+            procs.hold(refuse_if_in_use(client, DISCOVERY_WAIT, holder="pcaif graph experiment"))
             procs.start()
             client.wait_for_graph(procs, 60.0)
             # episodes are goals of the write action, as with pcaif graph run (the server publishes the
@@ -112,17 +110,13 @@ class GraphArchitecture:
         if self.procs is None:
             return codes
 
-        # a second Ctrl-C must not leave the nodes running (they have sessions of their own)
-        old = signal.signal(signal.SIGINT, signal.SIG_IGN) if threading.current_thread() is threading.main_thread() else None
         try:
             if self.client is not None:
                 self.client.close()
         finally:
-            codes.update(self.procs.stop())
+            codes.update(self.procs.stop())  # (a second Ctrl-C meanwhile is ignored; then the lease goes)
             self.procs = self.client = None
             self.exit_codes = codes
-            if old is not None:
-                signal.signal(signal.SIGINT, old)
         return codes
 
     def __enter__(self) -> GraphArchitecture:

@@ -12,7 +12,7 @@ from collections.abc import Sequence
 from rclpy.node import Node
 
 from pcaif_graph.client import GraphClient
-from pcaif_graph.namespace_lease import lease_namespace
+from pcaif_graph.namespace_lease import NamespaceLease, lease_namespace
 from pcaif_graph.preflight import DISCOVERY_WAIT
 from pcaif_graph.processes import OBSERVER_NODES, GraphError
 from pcaif_ros import topics
@@ -84,22 +84,24 @@ class NamespaceInUse(GraphError):
     """Another graph uses the namespace (the message names what was seen and ``--namespace``)."""
 
 
-def refuse_if_in_use(client: GraphClient, wait: float, peers: Sequence[str] = ()) -> None:
+def refuse_if_in_use(client: GraphClient, wait: float, peers: Sequence[str] = (),
+                     holder: str = "pcaif graph run") -> NamespaceLease | None:
     """Raise :class:`NamespaceInUse` when another runner on this machine holds the namespace's lease
-    (:mod:`~pcaif_graph.namespace_lease`; else the client holds it until it closes) or
-    :func:`graph_in_namespace` finds a graph (``wait`` ≤ 0: no check)."""
+    (:mod:`~pcaif_graph.namespace_lease`) or :func:`graph_in_namespace` finds a graph; else the
+    lease, which the caller keeps until its graph has stopped (``wait`` ≤ 0: no check, no lease)."""
     if wait <= 0:
-        return
-    lease = lease_namespace(client.context.get_domain_id(), client.namespace)
-    if isinstance(lease, str):
+        return None
+    lease = lease_namespace(client.context.get_domain_id(), client.namespace, holder)
+    held = None if isinstance(lease, str) else lease
+    if held is None:
         found = [f"its lease ({lease})"]
     else:
-        client.process.on_close(lease.release)
         found = graph_in_namespace(client, wait, peers)
         if found:
-            lease.release()
+            held.release()
     if found:
         raise NamespaceInUse(
             f"a graph already runs in the namespace {client.namespace} of this ROS domain "
             f"(ROS_DOMAIN_ID={os.environ.get('ROS_DOMAIN_ID', '0')}): {'; '.join(found)}. Start this one beside "
             "it with --namespace /OTHER (or in another ROS_DOMAIN_ID), or stop the other one first")
+    return held

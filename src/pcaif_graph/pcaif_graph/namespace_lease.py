@@ -1,7 +1,7 @@
 """This machine's lease of a graph's namespace in its ROS domain. A runner (``pcaif graph run``,
 ``pcaif graph experiment``) holds an exclusive lock on a file named for the ROS domain id and the
-namespace, under the system's temporary folder, for as long as it lives; the operating system lets
-go of it when the process ends, however it ends. A second runner on this machine is therefore
+namespace, under the system's temporary folder, until its graph has stopped; the operating system
+lets go of it when the process ends, however it ends. A second runner on this machine is therefore
 refused at once and for certain, whatever DDS discovery has seen by then (on a loaded machine it
 can take longer than the guard's wait). Graphs on other hosts and nodes started by hand hold no
 lease: discovery finds those (:mod:`pcaif_graph.namespace_guard`)."""
@@ -38,9 +38,9 @@ def _path(domain_id: int, namespace: str) -> Path:
     return LEASES / f"domain{domain_id}-{name}.lock"
 
 
-def lease_namespace(domain_id: int, namespace: str) -> NamespaceLease | str:
-    """The lease of ``namespace`` in ROS domain ``domain_id``, or, when another process holds it,
-    who that is ("pcaif graph run, pid N")."""
+def lease_namespace(domain_id: int, namespace: str, holder: str = "pcaif graph run") -> NamespaceLease | str:
+    """The lease of ``namespace`` in ROS domain ``domain_id`` for ``holder`` (the command, as the
+    next one is told), or, when another process holds it, who that is ("pcaif graph run, pid N")."""
     LEASES.mkdir(parents=True, exist_ok=True)
     path = _path(domain_id, namespace)
     f = open(path, "a+")  # held open (the lease) while the runner lives  # noqa: SIM115
@@ -53,6 +53,6 @@ def lease_namespace(domain_id: int, namespace: str) -> NamespaceLease | str:
         return f"{holder} on this machine holds it"
     f.seek(0)
     f.truncate()
-    f.write(f"pcaif graph run, pid {os.getpid()}\n")
+    f.write(f"{holder}, pid {os.getpid()}\n")
     f.flush()
     return NamespaceLease(path, f)

@@ -10,12 +10,14 @@ import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 import uuid
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import IO, Any
 
+from pcaif_graph.namespace_lease import NamespaceLease
 from pcaif_graph.params_file import write_params
 from pcaif_ros import topics
 from pcaif_ros.dds_profile import with_dds_profile
@@ -135,6 +137,7 @@ class GraphProcesses:
         self.where: dict[str, str] = {}
         self._logs: dict[str, IO[bytes]] = {}
         self._last: set[str] = set()  # stopped after the others (stop_last)
+        self._lease: NamespaceLease | None = None  # held until the graph has stopped (hold)
 
     def start(self) -> None:
         for name in self.names:
@@ -194,13 +197,28 @@ class GraphProcesses:
         processes started with ``stop_last`` (the recorder) are stopped after the others have
         exited (SIGKILL after ``last_timeout``: a large bag takes a while to finalise): a stopping
         node first waits for its last messages to be acknowledged, so the recorder still receives
-        what was in flight."""
-        self._stop_wave([n for n in self.procs if n not in self._last], timeout)
-        self._stop_wave([n for n in self.procs if n in self._last], last_timeout)
-        for log in self._logs.values():
-            log.close()
-        self._logs.clear()
+        what was in flight. A stop is not interrupted: SIGINT and SIGTERM are ignored meanwhile (in
+        the main thread), since a second Ctrl-C would leave nodes running. The namespace's lease
+        (:meth:`hold`) is let go last."""
+        main = threading.current_thread() is threading.main_thread()
+        previous = {sig: signal.signal(sig, signal.SIG_IGN) for sig in (signal.SIGINT, signal.SIGTERM)} if main else {}
+        try:
+            self._stop_wave([n for n in self.procs if n not in self._last], timeout)
+            self._stop_wave([n for n in self.procs if n in self._last], last_timeout)
+            for log in self._logs.values():
+                log.close()
+            self._logs.clear()
+        finally:
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
+            if self._lease is not None:
+                self._lease.release()
+                self._lease = None
         return {n: p.returncode for n, p in self.procs.items()}
+
+    def hold(self, lease: NamespaceLease | None) -> None:
+        """Keep the namespace's lease (:mod:`~pcaif_graph.namespace_lease`) until the graph has stopped."""
+        self._lease = lease
 
     def _stop_wave(self, names: list[str], timeout: float) -> None:
         procs = [self.procs[n] for n in names]

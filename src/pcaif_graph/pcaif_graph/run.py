@@ -152,7 +152,7 @@ def run_graph(args: argparse.Namespace) -> int:
         if recognizing and "c_v" not in listen:
             listen = (*listen, "c_v")
         client = GraphClient(args.namespace, listen=listen, run_id=procs.run_id)
-        refuse_if_in_use(client, args.discovery_wait, peers)
+        procs.hold(refuse_if_in_use(client, args.discovery_wait, peers))
         procs.start()
         log(f"pcaif graph: nodes starting ({', '.join(f'{n} from {w}' for n, w in procs.where.items())}); "
             f"logs in {procs.log_dir}" + (f"; waiting for {', '.join(peers)} (run id {procs.run_id})" if peers else ""))
@@ -207,10 +207,10 @@ def run_graph(args: argparse.Namespace) -> int:
         interrupted = True
         code = 130
     finally:
-        signal.signal(signal.SIGTERM, old)
         if client is not None:
-            client.close()
-        exits = procs.stop()  # the nodes, then the recorder (it finalises the bag)
+            client.close()  # (its process puts back the handlers it found: the SIGTERM one above)
+        signal.signal(signal.SIGTERM, old)
+        exits = procs.stop()  # the nodes, then the recorder (it finalises the bag); then the lease
         bad = {n: c for n, c in exits.items() if c not in (0, -2, 130) and n != "pcaif_recorder"}
         if bad and code == 0:
             say(f"pcaif graph: nodes exited with {bad}")

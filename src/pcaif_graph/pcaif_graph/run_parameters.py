@@ -22,6 +22,7 @@ from pcaif_graph.processes import NODES
 from pcaif_model.data import ALPHABET
 from pcaif_model.models import ModelFile, load_model
 from pcaif_model.paths import default_model
+from pcaif_ros.clocked_body import check_control_grid
 from pcaif_ros.node_parameters import NODE_PARAMETERS_OF_RCLPY
 
 __all__ = ["build_params", "split_nodes", "read_model"]
@@ -130,6 +131,10 @@ def build_params(args: argparse.Namespace) -> dict[str, dict[str, Any]]:
     for node, values in per.items():  # every value as the node will check it: a bad one stops us here
         for name, value in values.items():
             values[name] = check_parameter(node, name, value, f"--params {args.params}" if args.params else "options")
+    arm, arm_specs = per["arm_sim"], node_specs("arm_sim")
+    if arm.get("clock", arm_specs["clock"].default) == "realtime":  # as the arm checks it at its start
+        check_control_grid(float(arm.get("step_period", arm_specs["step_period"].default)),
+                           float(arm.get("control_rate", arm_specs["control_rate"].default)))
     _check_letters(args.letters, per)
     return per
 

@@ -19,7 +19,20 @@ from dataclasses import dataclass
 from pcaif_ros.episodes import EpisodeInfo, EpisodeStamps
 from pcaif_ros.scheduler import Admission, Verdict, WallClock
 
-__all__ = ["Boundary", "StepTiming", "ClockedSteps"]
+__all__ = ["Boundary", "StepTiming", "ClockedSteps", "check_control_grid"]
+
+
+def check_control_grid(step_period: float, control_rate: float) -> None:
+    """The step's boundaries must fall on control ticks: ``step_period`` a whole number of control
+    periods (1/``control_rate``); else a ValueError naming both and what would do (each step's tick
+    would come up to a control period late)."""
+    periods = step_period * control_rate
+    if round(periods) < 1 or abs(periods - round(periods)) > 1e-6 * periods:
+        k = max(1, round(periods))
+        raise ValueError(f"clock realtime: step_period {step_period:g} s is no whole number of control periods "
+                         f"(control_rate {control_rate:g} Hz: {1.0 / control_rate:g} s), so each step's tick would come "
+                         f"up to a control period late; take step_period {k / control_rate:g} s (k/control_rate) or "
+                         f"control_rate {k / step_period:g} Hz (k/step_period)")
 
 
 @dataclass(frozen=True)

@@ -193,7 +193,8 @@ class RosProcess:
                 rclpy.try_shutdown(context=self.context)
         finally:
             for sig, handler in self._previous.items():
-                signal.signal(sig, handler)
+                if signal.getsignal(sig) == self._on_signal:  # a handler set since is its setter's to undo
+                    signal.signal(sig, handler)
 
     def __enter__(self) -> RosProcess:
         return self

@@ -206,6 +206,8 @@ class PCRNNNodeBase(GraphNode, metaclass=ABCMeta):
         if not self.owns("begin", info.run_id):
             return
         abandoned = self.schedule.abort()
+        if self.realtime:
+            self.deadlines.stop()  # the episode before is over, whether or not this one can be run
         if abandoned is not None:
             self.get_logger().warning(f"episode {abandoned[0].episode} abandoned at step {abandoned[1]}: "
                                       f"episode {info.episode} begins")

@@ -235,6 +235,8 @@ class JoinedSteps:
         if self.policy is not Policy.REALTIME or info is None:
             return []
         now, out = self.wall(), []
+        if self.done_stamp >= info.end_ns:
+            return []  # a step past the episode has run (the next episode's, ahead of its begin): all is done
         t = info.step_of(self.done_stamp) if self.done_stamp >= info.stamp0_ns else -1
         t = (t if t is not None else -1) + 1
         while t < info.steps and (now > info.stamp_of(t + 1) or (before is not None and info.stamp_of(t) < before)):
