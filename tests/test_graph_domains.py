@@ -47,7 +47,9 @@ def test_second_graph_in_a_namespace_refuses_and_one_beside_it_runs_as_alone(tmp
         argv = [sys.executable, "-m", "pcaif_apps.cli", "graph", "run", "--letters", ",".join(letters),
                 "--visual", str(vp), "--motor", str(mp), "--steps", str(steps), "--metrics",
                 str(tmp_path / f"{name}.json"), "--log-dir", str(tmp_path / name), *extra]
-        for s in SETTINGS + ["arm_sim.rate=50.0"]:  # paced (the numbers do not depend on it): ~9 s of episodes
+        # paced (the numbers do not depend on it): ~23 s of episodes, so that the first still runs when the
+        # second, started after its first episode, has come up (a loaded machine took over 9 s for that)
+        for s in SETTINGS + ["arm_sim.rate=20.0"]:
             argv += ["--set", s]
         return subprocess.Popen(argv, env=env, stderr=subprocess.PIPE, text=True)
 
@@ -64,7 +66,9 @@ def test_second_graph_in_a_namespace_refuses_and_one_beside_it_runs_as_alone(tmp
     second = graph_run("second")
     err = second.communicate(timeout=60)[1]
     refused_after = time.monotonic() - t0
-    assert second.returncode == NAMESPACE_IN_USE, err
+    first_ran = first.poll() is None
+    assert second.returncode == NAMESPACE_IN_USE, (f"(the first run was {'still' if first_ran else 'no longer'} "
+                                                   f"running after {refused_after:.1f} s) {err}")
     assert "already runs in the namespace /pcaif" in err and "--namespace" in err, err
     assert refused_after < 15, refused_after
     assert_nothing_left(tmp_path / "second")  # its metrics file records the refusal (below)

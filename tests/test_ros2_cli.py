@@ -222,9 +222,10 @@ def test_node_topic_and_interface_verbs_describe_the_running_graph(graph):
         # node info: exactly the controller's topics of the project's topic table, plus the parameter services
         ctl = f"{NS}/aif_controller"
         table = {f"{topics.resolve(t.name, NS)}: {t.type}" for t in topics.TOPICS if "aif_controller" in t.publisher.split(", ")}
-        # (the arm's pen and its sensor reading only with a learned forward model / the measured error)
+        # (the arm's pen and its sensor reading only with a learned forward model / the measured error, the
+        # joint states only with the forward model through the dynamics)
         subs = {f"{topics.resolve(t.name, NS)}: {t.type}" for t in topics.TOPICS
-                if "aif_controller" in t.subscribers and t.key not in ("pen", "pen_measured")}
+                if "aif_controller" in t.subscribers and t.key not in ("pen", "pen_measured", "joint_states")}
         service = f"{ctl}/set_parameters: rcl_interfaces/srv/SetParameters"
 
         def node_info():  # the node's endpoints are discovered one by one: until all are there

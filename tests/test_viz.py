@@ -390,18 +390,33 @@ def test_the_live_view_serves_the_write_actions_feedback_with_its_schema(tmp_pat
         client.writer = LetterWriter(client)
         client.writer.wait_ready(procs, 30.0)
         client.steps = STEPS
-        r = client.run_episode("c", 0, procs)
+        # the probe proves the bridge's reader, not that it has matched the episode server's writer: a
+        # goal's feedback reaching the client does (a warm-up goal, again until one has, on a loaded machine)
+        for episode in range(3):
+            assert client.run_episode("a", episode, procs).ok
+            deadline = time.monotonic() + 3.0
+            while fox.count(name) == probes() and time.monotonic() < deadline:
+                time.sleep(0.05)
+            if fox.count(name) > probes():
+                break
+        else:
+            raise AssertionError("no feedback of the episode server reached the live view's client in 3 goals")
+        r = client.run_episode("c", episode + 1, procs)
         assert r.ok, r.reason
         # the result comes after every feedback the server sent: each step's, exactly once, in order
         assert r.result.feedback_sent == STEPS and client.writer.missing == 0
         assert [f.step for f in client.writer.feedback] == list(range(STEPS))
-        _wait(lambda: fox.count(name) - probes() >= STEPS, 15, f"{fox.count(name) - probes()} of {STEPS} feedback messages")
+        goal = bytes(client.writer.goal_id.uuid)
+
+        def of_goal() -> list[bytes]:
+            return [p for p in list(fox.messages[name]) if _goal_id(p) == goal]
+        _wait(lambda: len(of_goal()) >= STEPS, 15, f"{len(of_goal())} of {STEPS} feedback messages")
         fox.close()
     channel = next(c for c in fox.channels.values() if c["topic"] == name)
     assert (channel["encoding"], channel["schemaEncoding"], channel["schemaName"]) == ("cdr", "ros2msg", type_)
     store = get_typestore(Stores.EMPTY)
     store.register(get_types_from_msg(channel["schema"], type_))  # the advertised schema, nothing else
-    got = [store.deserialize_cdr(p, type_).feedback for p in fox.messages[name] if _goal_id(p) != PROBE_GOAL]
+    got = [store.deserialize_cdr(p, type_).feedback for p in of_goal()]
     assert [f.step for f in got] == list(range(STEPS))
     assert [(f.step, f.sensory_error, f.recognized, f.recognized_prob) for f in got] == [
         (f.step, f.sensory_error, f.recognized, f.recognized_prob) for f in client.writer.feedback]

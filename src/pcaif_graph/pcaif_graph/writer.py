@@ -83,7 +83,7 @@ class LetterWriter:
              on_feedback: Callable[[WriteLetter.Feedback], None] | None = None) -> None:
         goal = WriteLetter.Goal(letter=letter, steps=int(steps), episode=-1 if index is None else int(index),
                                 recognise=recognise)
-        goal_id = new_goal_id()
+        self.goal_id = goal_id = new_goal_id()  # the current goal's (its feedback and result carry it)
         self._feedback.follow(goal_id)
         self.status, self.missing, self._on_step, self._result_at = 0, 0, on_feedback, 0.0
         self._goal, self._result = self.action.send_goal_async(goal, goal_uuid=goal_id), None
