@@ -31,6 +31,7 @@ LETTERS = "b,c,e"
 # (scripts/realtime_gains.py, docs/figures/realtime/dynamics_gains.json); the motor network's α_h as the
 # dynamics experiment chose it (docs/figures/dynamics.json)
 ALPHA_M, ITERATIONS, ALPHA_H_M = 30.0, 1, 0.0
+ATTEMPTS = 3
 MARGIN = 0.7  # corrected ≤ 0.7 × open loop; measured here: 0.29–0.40 of open loop's 0.95–1.0 (docs/graph.md)
 
 
@@ -49,23 +50,30 @@ def test_the_correction_through_the_dynamics_writes_nearer_the_kinematic_writing
     motor = load_model(default_model("motor", LETTERS.split(",")), kind="motor")  # the shipped 20-letter model
     dyn = save_dynamics(tmp_path / "dynamics.npz", learn_body_dynamics(Arm(motor.arm), MujocoBodyConfig(kp=100.0),
                                                                         0.01, 0.003, QUICK_BABBLING))
-    open_loop = _run(tmp_path, "open_loop", ["--set", "aif_controller.alpha_m=0"])
-    corrected = _run(tmp_path, "corrected", [
-        "--set", "aif_controller.forward_model=dynamics", "--set", f"aif_controller.forward_model_file={dyn}",
-        "--set", f"aif_controller.alpha_m={ALPHA_M}", "--set", f"aif_controller.iterations={ITERATIONS}"])
-    for m in (open_loop, corrected):
-        assert m["episodes_ok"] == 3 and m["writing_episodes_left_out"] == 0, m
-    summary = {n: (round(m["writing_error"], 3), m["pen_recognition_accuracy"], m["deadline_misses"]["arm_sim"])
-               for n, m in (("open loop", open_loop), ("corrected", corrected))}
-    print(f"real time, 10 ms, kp 100, letters {LETTERS}: (writing error, pens recognised, steps missed) {summary}")
     # the claim is the correction's on a graph that keeps its deadlines: the letters whose episodes missed at
     # most 10 % of their steps in both runs (a missed step holds the body's last command; under the load of
-    # other work on the 2 cores the graph misses 40-85 % of them, and then corrects worse than open loop)
-    on_time = [i for i in range(3) if all(m["per_episode_timing"][i]["missed"].get("arm_sim", 0)
-                                          <= 0.1 * m["per_episode"][i]["steps"] for m in (open_loop, corrected))]
-    if not on_time:
-        pytest.skip(f"the graph missed its deadlines (steps missed per episode, open loop / corrected: "
-                    f"{[[m['per_episode_timing'][i]['missed'].get('arm_sim') for i in range(3)] for m in (open_loop, corrected)]})")
+    # other work on the 2 cores the graph misses 40-85 % of them, and then corrects worse than open loop).
+    # A load spike passes: the pair of runs is made again, up to ATTEMPTS times, until some letters kept them.
+    misses = []
+    for attempt in range(ATTEMPTS):
+        open_loop = _run(tmp_path, f"open_loop{attempt}", ["--set", "aif_controller.alpha_m=0"])
+        corrected = _run(tmp_path, f"corrected{attempt}", [
+            "--set", "aif_controller.forward_model=dynamics", "--set", f"aif_controller.forward_model_file={dyn}",
+            "--set", f"aif_controller.alpha_m={ALPHA_M}", "--set", f"aif_controller.iterations={ITERATIONS}"])
+        for m in (open_loop, corrected):
+            assert m["episodes_ok"] == 3 and m["writing_episodes_left_out"] == 0, m
+        summary = {n: (round(m["writing_error"], 3), m["pen_recognition_accuracy"], m["deadline_misses"]["arm_sim"])
+                   for n, m in (("open loop", open_loop), ("corrected", corrected))}
+        print(f"real time, 10 ms, kp 100, letters {LETTERS}: (writing error, pens recognised, steps missed) {summary}")
+        on_time = [i for i in range(3) if all(m["per_episode_timing"][i]["missed"].get("arm_sim", 0)
+                                              <= 0.1 * m["per_episode"][i]["steps"] for m in (open_loop, corrected))]
+        if on_time:
+            break
+        misses.append([[m["per_episode_timing"][i]["missed"].get("arm_sim") for i in range(3)]
+                       for m in (open_loop, corrected)])
+    else:
+        pytest.skip(f"the graph missed its deadlines in {ATTEMPTS} attempts (steps missed per episode, open loop / "
+                    f"corrected: {misses})")
 
     def error(m: dict) -> float:
         return sum(m["pen_recognition"][i]["writing_error"] for i in on_time) / len(on_time)
