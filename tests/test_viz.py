@@ -329,7 +329,10 @@ def test_a_client_that_never_reads_loses_messages_not_the_graph(tmp_path):
         r = client.run_episode("a", 0, procs, timeout=60)
         assert r.ok, r.reason
         per_step = [topics.resolve(t.name) for t in topics.step_topics()]
-        _wait(lambda: all(fox.count(n) >= steps for n in per_step), 20, "the reading client did not get everything")
+        # (the bridge also draws the arm for every joint state, its whole pen trace each time, which takes a
+        # loaded machine's bridge a while at 800 steps: the wait is for everything, not for a speed)
+        _wait(lambda: all(fox.count(n) >= steps for n in per_step), 90,
+              f"the reading client did not get everything: {min(fox.count(n) for n in per_step)} of {steps}")
         procs.check_alive()
         got = sum(fox.count(n) for n in per_step)
         fox.close()
