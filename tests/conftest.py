@@ -64,6 +64,15 @@ def split_abc(dataset):
 
 
 @pytest.fixture(scope="session")
+def quick_model_cache(tmp_path_factory, worker_id) -> Path:
+    """One folder for the whole run, shared by the pytest-xdist workers: the quick models of the
+    experiment tests are trained once (by the first worker to need them) and read back by the others
+    (``Context(model_cache=...)``, pcaif_apps.experiments.model_cache)."""
+    base = tmp_path_factory.getbasetemp()
+    return (base if worker_id == "master" else base.parent) / "quick_models"
+
+
+@pytest.fixture(scope="session")
 def shipped_visual():
     from pcaif_model.models import load_model
 

@@ -31,6 +31,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--progress", action="store_true",
                    help="progress bars while training models, and of the runs of a sweep when stderr is no terminal")
     p.add_argument("--data", help="Character Trajectories .mat file (default: $PCAIF_DATA or the shared data)")
+    p.add_argument("--model-cache", metavar="DIR",
+                   help="--quick: keep the small models it trains in DIR and read them back in later runs "
+                        "(keyed by the data file, the letters, the recipes and the commit)")
     p.add_argument("--jobs", type=int, default=1,
                    help="local worker processes for the independent runs (seeds, letter counts, gain grids): "
                         "1 (default, reproducible timing) runs them here, 0 uses every core")
@@ -55,7 +58,8 @@ def run(args: argparse.Namespace) -> int:
             raise ValueError(f"--letter-counts must be between 1 and 20, got {counts}")
     sweep = SweepSpec(jobs=args.jobs, dask=args.dask, connect_timeout=args.dask_timeout)
     ctx = Context(out=Path(args.out), quick=args.quick, visual=args.visual, motor=args.motor, seeds=args.seeds,
-                  data=args.data, progress=args.progress, letter_counts=counts, sweep=sweep)
+                  data=args.data, progress=args.progress, letter_counts=counts, sweep=sweep,
+                  model_cache=args.model_cache)
     t0 = time.perf_counter()
     run_experiment(args.name, ctx)
     print(f"experiment {args.name}: {time.perf_counter() - t0:.1f} s, results in {args.out}")

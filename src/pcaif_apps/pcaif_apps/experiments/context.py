@@ -14,6 +14,7 @@ from typing import Any, TypeVar, cast
 import numpy as np
 
 from pcaif_apps.experiments.cache import CACHE
+from pcaif_apps.experiments.model_cache import ModelCache
 from pcaif_apps.experiments.paths import DEFAULT_MOTOR, DEFAULT_VISUAL, git_head
 from pcaif_apps.experiments.runner import InProcessRunner
 from pcaif_apps.experiments.sweep import Run, SweepSpec, run_sweep
@@ -29,6 +30,7 @@ from pcaif_model.data import (
     LetterSplit,
     letter_split,
     load_character_trajectories,
+    resolve_data_path,
 )
 from pcaif_model.episode import Trace
 from pcaif_model.jsonio import write_json
@@ -82,6 +84,7 @@ class Context:
     data: str | None = None
     progress: bool = False
     letter_counts: Sequence[int] | None = None  # capacity: the letter counts to run (default: its grid)
+    model_cache: str | None = None  # a folder where the quick models are kept for other runs (model_cache.py)
     log: Callable[[str], None] = field(default=lambda s: print(s, file=sys.stderr, flush=True))
     # what runs the evaluation episodes of the perturbation and impairment experiments: in-process
     # by default; pcaif_graph.experiment gives the node graph and a bag replay
@@ -153,16 +156,27 @@ class Context:
     def quick_models(self, letters: Sequence[str]) -> tuple[ModelFile, ModelFile, dict[str, Any]]:
         key = ("quick_models", self.data, tuple(letters))
         if key not in CACHE:
-            split = self.split(letters)
-            t0 = time.perf_counter()
-            visual, vm = train_visual(split, QUICK_VISUAL, progress=False)
-            motor, mm = train_motor(visual, split, QUICK_MOTOR, progress=False)
-            prov = {"visual": "trained here", "motor": "trained here", "trained_here": True,
-                    "visual_training": asdict(QUICK_VISUAL), "motor_training": asdict(QUICK_MOTOR),
-                    "visual_final_mse": vm["final_mse"], "motor_test_distance": mm["test_distance"],
-                    "training_seconds": time.perf_counter() - t0}
-            CACHE[key] = (visual, motor, prov)
+            CACHE[key] = self._train_quick(letters) if self.model_cache is None else ModelCache(self.model_cache).get_or_make(
+                self._quick_key(letters), lambda: self._train_quick(letters))
         return cast(_Models, CACHE[key])
+
+    def _train_quick(self, letters: Sequence[str]) -> _Models:
+        split = self.split(letters)
+        t0 = time.perf_counter()
+        visual, vm = train_visual(split, QUICK_VISUAL, progress=False)
+        motor, mm = train_motor(visual, split, QUICK_MOTOR, progress=False)
+        return visual, motor, {
+            "visual": "trained here", "motor": "trained here", "trained_here": True,
+            "visual_training": asdict(QUICK_VISUAL), "motor_training": asdict(QUICK_MOTOR),
+            "visual_final_mse": vm["final_mse"], "motor_test_distance": mm["test_distance"],
+            "training_seconds": time.perf_counter() - t0}
+
+    def _quick_key(self, letters: Sequence[str]) -> dict[str, Any]:
+        """What the quick models of ``letters`` are made from (the model cache's key)."""
+        data = resolve_data_path(self.data).resolve()
+        st = data.stat()
+        return {"data": str(data), "data_size": st.st_size, "data_mtime_ns": st.st_mtime_ns, "letters": list(letters),
+                "visual_training": asdict(QUICK_VISUAL), "motor_training": asdict(QUICK_MOTOR), "git": git_head()}
 
     def arm(self, motor: ModelFile) -> Arm:
         return Arm(motor.arm or ArmConfig())

@@ -1,0 +1,79 @@
+"""Recognition and style at quick size (`pcaif experiment recognition --quick`, `pcaif experiment
+style --quick`): each trains its own small visual networks; the references (the template with no
+network, the prototypes) are recomputed here."""
+
+import numpy as np
+import pytest
+from experiment_util import figures_exist, quick_context, result
+
+from pcaif_apps.experiments.style import SEEN, references
+from pcaif_model.recognition import ALPHA_H_GRID
+from pcaif_model.template import Template
+
+
+@pytest.fixture(scope="module")
+def ctx(tmp_path_factory, data_path, quick_model_cache):  # data_path: skipped, naming `pcaif data fetch`, without it
+    return quick_context(tmp_path_factory, data_path, quick_model_cache)
+
+
+@pytest.mark.slow
+def test_recognition_of_more_letters_by_the_letter_hypotheses(ctx):
+    """Quick run (3 and 8 letters, small models trained here): the hypotheses recognise 8 letters
+    where the paper's gradient descent on the causes does not, better as more of each letter is
+    seen, at the level of the template with no network (recomputed here; the network is not above
+    it) on the file-order split and two shuffles; training accuracies are cross-fitted only; α_h's
+    sensitivity covers its grid."""
+
+    res = result(ctx, "recognition")
+    figures_exist(ctx, res)
+    n = res["numbers"]
+    rows = {len(r["letters"]): r for r in n["rows"]}
+    assert set(rows) == {3, 8}
+    eight = rows[8]["variants"]
+    default = eight["hypotheses, learned precision"]
+    assert rows[3]["variants"]["hypotheses, learned precision"]["accuracy"] >= 0.95
+    assert default["accuracy"] >= 0.95
+    assert default["accuracy"] > eight["gradient, 5 presentations"]["accuracy"] + 0.3
+    at = default["accuracy_at"]
+    assert at["0.25"] <= at["0.5"] <= at["1"]
+    split = ctx.split(tuple(rows[8]["letters"]))
+    template = Template.fit(split.train, split.train_labels, 8).accuracy(split.test, split.test_labels)
+    assert rows[8]["references"]["template"] == template
+    assert default["accuracy"] >= template["1"] - 0.03, (default["accuracy"], template)
+    # training accuracies: cross-fitted where something was fitted, none otherwise
+    assert eight["hypotheses, unit precision"]["train_accuracy_cross_fitted"] is None
+    assert 0.9 <= default["train_accuracy_cross_fitted"] <= 1.0
+    # the file-order split and two shuffles, each with the default, the template and DTW
+    splits = n["splits"]
+    assert [s["split_seed"] for s in splits] == [None, 1, 2]
+    for s in splits:
+        assert s["default"]["1"] >= s["template"]["1"] - 0.03, s
+    assert n["robustness"]["max_difference_from_file_order"] <= 0.05
+    sens = n["alpha_h_sensitivity"]
+    assert [r["alpha_h"] for r in sens] == list(ALPHA_H_GRID) and sum(r["chosen"] for r in sens) == 1
+
+
+def test_style_continuation_and_recognition(ctx):
+    """`pcaif experiment style --quick` (a, b, c; small networks trained here): the references are
+    recomputed here; the networks told the letter continue its second half closer than the
+    letter's prototype (they use the half they saw), the settings are the training split's choice
+    (the chosen point's training distance recomputed), and the style network still recognises the
+    letters as the template does."""
+
+    res = result(ctx, "style")
+    figures_exist(ctx, res)
+    n = res["numbers"]
+    split = ctx.split(tuple(n["letters"]))
+    refs = {k: float(v.mean()) for k, v in references(split).items()}
+    assert refs == pytest.approx(n["references"], rel=1e-12)
+    protos = np.stack([split.train[split.train_labels == c].mean(0) for c in range(3)])[split.test_labels]
+    shifted = protos[:, SEEN:] - protos[:, SEEN - 1:SEEN] + split.test[:, SEEN - 1:SEEN]
+    assert n["references"]["prototype, shifted to the last seen point"] == pytest.approx(
+        float(np.linalg.norm(shifted - split.test[:, SEEN:], axis=-1).mean()), rel=1e-12)
+    v = n["variants"]
+    for name in ("one-hot network, told the letter", "style network, told the letter, from the centre"):
+        assert v[name]["distance"] < n["references"]["prototype"], (name, v[name]["distance"])
+        grid = v[name]["choice"]["grid"]
+        assert v[name]["choice"]["train_distance"] == min(g["train_distance"] for g in grid)
+    assert v["style network, infers the letter"]["letter_accuracy_from_the_prefix"] >= 0.9
+    assert n["recognition"]["style network"]["1"] >= n["recognition"]["template"]["1"] - 0.02
