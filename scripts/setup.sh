@@ -14,6 +14,10 @@ if ! "$PY" -c 'import sys; sys.exit(0 if (3, 10) <= sys.version_info[:2] <= (3, 
   log "Python 3.10 to 3.13 is needed (the ROS 2 Jazzy wheels); $PY is $("$PY" --version 2>&1)"
   exit 1
 fi
+if [ -x "$VENV/bin/python" ] && ! "$VENV/bin/python" -m pip --version >/dev/null 2>&1; then
+  log "$VENV has no pip (an interrupted set-up left it half-made): making it again"
+  rm -rf "$VENV"
+fi
 if [ ! -x "$VENV/bin/python" ]; then
   log "creating $VENV"
   "$PY" -m venv "$VENV"

@@ -123,7 +123,7 @@ class AIFControllerNode(GraphNode):
         self.outputs = ControllerOutputs(self, self.names, arm.joint_map)
         # arm/pen, arm/pen_measured, joint_states where they are used; created first, so that the
         # executor (pcaif_ros.executor) takes a joint state ready with a step's inputs before them
-        self.arm_inputs = ArmInputs(self)
+        self.arm_inputs = ArmInputs(self, self.feedback, self.schedule, self.release_held)
         for key in INPUTS:
             self.subscribe(key, partial(self._on_input, key))
         self.subscribe("begin", self._on_begin)

@@ -7,28 +7,30 @@ counted) and kept; then the step held back for it, if any, runs."""
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from collections.abc import Callable
 
 import numpy as np
 from geometry_msgs.msg import PointStamped
 from sensor_msgs.msg import JointState
 
+from aif_controller_node.pen_feedback import PenFeedback
 from pcaif_ros import topics
 from pcaif_ros.convert import Rejected, joint_states_in, point_in, stamp_ns
+from pcaif_ros.node_base import GraphNode
+from pcaif_ros.scheduler import JoinedSteps
 from pcaif_ros.status import StatusEvent
-
-if TYPE_CHECKING:  # the node imports this module: its type only, for the checker
-    from aif_controller_node.aif_controller_node import AIFControllerNode
 
 __all__ = ["ArmInputs"]
 
 
 class ArmInputs:
-    """The node's subscriptions to arm/pen, arm/pen_measured and joint_states (as it needs them)."""
+    """The node's subscriptions to arm/pen, arm/pen_measured and joint_states (as ``feedback``
+    needs them); what they bring is kept in ``feedback``, then ``release_held`` runs the step
+    ``schedule`` held back for it."""
 
-    def __init__(self, node: AIFControllerNode) -> None:
-        self.node = node
-        feedback = node.feedback
+    def __init__(self, node: GraphNode, feedback: PenFeedback, schedule: JoinedSteps,
+                 release_held: Callable[[], None]) -> None:
+        self.node, self.feedback, self.schedule, self.release_held = node, feedback, schedule, release_held
         if feedback.learning is not None:
             node.subscribe("pen", self._on_pen)
         if feedback.sensing is not None:
@@ -38,7 +40,7 @@ class ArmInputs:
 
     def _on_pen(self, msg: PointStamped) -> None:
         """The pen of a step this controller commanded: f̂ learns from it, then a held step may run."""
-        node, learning = self.node, self.node.feedback.learning
+        node, learning = self.node, self.feedback.learning
         if learning is None:  # the analytic forward model learns nothing
             return
         pen = self._point("pen", msg)
@@ -48,31 +50,31 @@ class ArmInputs:
         try:
             learning.observe(stamp, pen)
         except KeyError:
-            node.not_used(node.schedule.feedback("pen", stamp))
+            node.not_used(self.schedule.feedback("pen", stamp))
             return
         except ValueError as exc:  # f̂ diverged: it keeps its last weights
             node.get_logger().error(str(exc))
             node.status(StatusEvent.ERROR, reason=str(exc))
-        node.release_held()
+        self.release_held()
 
     def _on_measured(self, msg: PointStamped) -> None:
         """A pen reading (stamped with the step it belongs to): kept for the step that needs it."""
-        node, sensing = self.node, self.node.feedback.sensing
+        node, sensing = self.node, self.feedback.sensing
         if sensing is None:  # the forward model's sensory error reads no sensor
             return
         y = self._point("pen_measured", msg)
         if y is None:
             return
         stamp = stamp_ns(msg.header.stamp)
-        if stamp > node.schedule.done_stamp:
-            node.not_used(node.schedule.feedback("pen_measured", stamp))
+        if stamp > self.schedule.done_stamp:
+            node.not_used(self.schedule.feedback("pen_measured", stamp))
             return
         sensing.error.received(stamp, y[None, :])
-        node.release_held()
+        self.release_held()
 
     def _on_joint_states(self, msg: JointState) -> None:
         """The body's joints (by the names of the dynamics file): kept by stamp for the step they start."""
-        node, body = self.node, self.node.feedback.body
+        node, body = self.node, self.feedback.body
         if body is None:
             return
         try:
@@ -81,7 +83,7 @@ class ArmInputs:
             node.rejected("joint_states", exc)
             return
         body.received(stamp_ns(msg.header.stamp), position, velocity)
-        node.release_held()
+        self.release_held()
 
     def _point(self, key: str, msg: PointStamped) -> np.ndarray | None:
         """The (x, y) of a pen message on the topic ``key``; None when it is rejected (counted)."""

@@ -28,11 +28,11 @@ from __future__ import annotations
 import time
 from typing import Any
 
-import numpy as np
 from rclpy.timer import Timer
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
+from arm_sim_node.arm_outputs import ArmOutputs
 from arm_sim_node.bodies import (
     BodyRefused,
     describe,
@@ -49,17 +49,7 @@ from pcaif_model.mujoco_body import MujocoBody
 from pcaif_model.sensing import PenSensor, SensorConfig
 from pcaif_ros import topics
 from pcaif_ros.clocked_body import check_control_grid
-from pcaif_ros.convert import (
-    JointStatesOut,
-    LineStripOut,
-    PointOut,
-    Rejected,
-    VectorOut,
-    joint_names,
-    stamp_ns,
-    to_time,
-    vector_in,
-)
+from pcaif_ros.convert import Rejected, joint_names, stamp_ns, vector_in
 from pcaif_ros.episodes import CancelRequest, EpisodeInfo, StartRequest
 from pcaif_ros.node_base import GraphNode, declare_arm, run_node
 from pcaif_ros.params import StartupError
@@ -98,23 +88,13 @@ class ArmSimNode(GraphNode):
         for name in ignored(v):
             self.get_logger().warning(f"{name} = {getattr(v, name)!r} is ignored: body is 'kinematic'")
         self.mujoco_config = mujoco_config(v) if v.body == "mujoco" else None
-        self.sensor = sensor
-        self.readings: list[np.ndarray] = []  # this episode's sensor readings, by step
         self.dt_ns = int(round(step_period * 1e9))
         if self.dt_ns <= 0:
             raise StartupError(f"bad parameters: step_period: {step_period} s is below 1 ns")
         self.plant = ArmSimulator(arm, pert, body=body, step_period=step_period)
         self.names = joint_names(arm.n_joints)
-        self.out_p, self.out_joints, self.out_pen = VectorOut(self.names), VectorOut(self.names), PointOut()
-        self.marker = LineStripOut("pen_trace", 1, (0.9, 0.2, 0.1))
-        self.pub_p = self.publisher("p")
-        self.pub_joints = self.publisher("joints")
-        self.pub_states, self.out_states = self.publisher("joint_states"), JointStatesOut(self.plant.body.joint_names)
-        self.pub_pen = self.publisher("pen")
-        self.pub_measured, self.out_measured = self.publisher("pen_measured"), PointOut()
-        self.pub_marker = self.publisher("pen_marker")
+        self.outputs = ArmOutputs(self, self.plant, self.names, sensor, self.markers)
         self.pub_begin = self.publisher("begin")
-        self.pub_diagnostics = self.publisher("diagnostics")  # clock realtime only
         self.subscribe("start", self._on_start)
         self.subscribe("cancel", self._on_cancel)
         self.subscribe("m_star", self._on_m_star)
@@ -126,7 +106,8 @@ class ArmSimNode(GraphNode):
                 check_control_grid(step_period, v.control_rate)
             except ValueError as exc:
                 raise StartupError(f"bad parameters: {exc}") from None
-        self.realtime = RealtimeArm(self, v.control_rate, v.physics_step) if self.policy is Policy.REALTIME else None
+        self.realtime = (RealtimeArm(self, self.plant, self.outputs, v.control_rate, v.physics_step)
+                         if self.policy is Policy.REALTIME else None)
         self.counter = 0
         self.last_end_ns = 0
         self._pace_timer: Timer | None = None
@@ -159,7 +140,7 @@ class ArmSimNode(GraphNode):
         self.plant.arm = arm
         if new_body is not None:
             self.plant.body = new_body
-        self.sensor = PenSensor(sensor)
+        self.outputs.sensor = PenSensor(sensor)
         self.steps = int(v["steps"])
 
     def _body(self, lengths: Any) -> Arm:
@@ -194,26 +175,16 @@ class ArmSimNode(GraphNode):
         else:
             self.schedule.begin(info)
             self.plant.begin([episode], steps)
-        self.sensor.begin([episode], steps)
-        self.readings = []
+        self.outputs.begin(episode, steps)
         self.last_end_ns = info.end_ns
-        self.marker.reset()
         self.latency_us: list[int] = []
         self.pub_begin.publish(String(data=info.to_json()))
-        self._rest_state(info)
+        self.outputs.rest_state(info, realtime=self.realtime is not None)
         self.status(StatusEvent.BEGIN, episode=episode, letter=letter, steps=steps, stamp0_ns=stamp0, dt_ns=self.dt_ns)
         self.get_logger().info(f"episode {episode}: letter '{letter}', {steps} steps")
         self.wall0 = time.monotonic()
         if self.realtime is None:
             self._tick()
-
-    def _rest_state(self, info: EpisodeInfo) -> None:
-        """joint_states of the body at rest, before step 0: stamped one step period before it in
-        lockstep (the state "after step −1"), with the body's clock (step 0's stamp) in real time."""
-        st = self.plant.state
-        if st is not None and self.pub_states.heard:
-            stamp = info.stamp0_ns if self.realtime is not None else info.stamp0_ns - info.dt_ns
-            self.pub_states.publish(self.out_states.fill(to_time(stamp), st.position[0], st.velocity[0], st.effort[0]))
 
     def _on_cancel(self, msg: String) -> None:
         try:
@@ -235,8 +206,7 @@ class ArmSimNode(GraphNode):
         info, t = self.schedule.info, self.schedule.t
         if info is None:
             return
-        p = self.plant.disturbance(t)[0]
-        self.pub_p.publish(self.out_p.fill(to_time(info.stamp_of(t)), p))
+        self.outputs.tick(info, t)
         self.schedule.touch()
         if t == 0:
             self.step_start = time.monotonic()
@@ -270,32 +240,13 @@ class ArmSimNode(GraphNode):
                     self._tick()
             else:
                 self._tick()
-        self.step_outputs(info, t, joints, pen, joint_states=True)
+        self.outputs.step(info, t, joints, pen, joint_states=True)
         if done is not None:
             wall = time.monotonic() - self.wall0
             self.status(StatusEvent.DONE, episode=info.episode, letter=info.letter, steps=info.steps, wall_s=wall,
                         latency_us=self.latency_us, **self.counts.as_dict())
         else:
             self.schedule.touch()
-
-    def step_outputs(self, info: EpisodeInfo, t: int, joints: np.ndarray, pen: np.ndarray,
-                     joint_states: bool) -> None:
-        """Step t's results, stamped with its stamp: arm/joint_states, ros2_control's joint_states
-        (lockstep: per step; real time: at the control rate instead), arm/pen, the trace, and the
-        sensor's reading of step t − k on arm/pen_measured."""
-        here = to_time(info.stamp_of(t))
-        self.pub_joints.publish(self.out_joints.fill(here, joints[0]))
-        if joint_states and self.pub_states.heard:
-            st = self.plant.state
-            assert st is not None  # executed
-            self.pub_states.publish(self.out_states.fill(here, st.position[0], st.velocity[0], st.effort[0]))
-        self.pub_pen.publish(self.out_pen.fill(here, pen[0]))
-        if self.markers:
-            self.pub_marker.publish(self.marker.append(here, pen[0]))
-        self.readings.append(self.sensor.measure(t, pen)[0])
-        s = t - self.sensor.config.delay
-        if s >= 0:  # the reading of step s arrives now, stamped with the step it belongs to
-            self.pub_measured.publish(self.out_measured.fill(to_time(info.stamp_of(s)), self.readings[s]))
 
     def _abort(self, reason: str) -> None:
         self._aborted(self.realtime.abort() if self.realtime is not None else self.schedule.abort(), reason)

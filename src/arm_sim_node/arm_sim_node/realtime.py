@@ -24,22 +24,20 @@ from __future__ import annotations
 
 import math
 import time
-from typing import TYPE_CHECKING
 
 import numpy as np
 from rclpy.timer import Timer
 
+from arm_sim_node.arm_outputs import ArmOutputs
 from pcaif_model.body import BodyState
+from pcaif_model.episode import ArmSimulator
 from pcaif_model.plant import ClockedPlant
 from pcaif_ros.clocked_body import Boundary, ClockedSteps
-from pcaif_ros.convert import to_time
 from pcaif_ros.diagnostics import DiagnosticsOut
 from pcaif_ros.episodes import EpisodeInfo
+from pcaif_ros.node_base import GraphNode
 from pcaif_ros.scheduler import Admission, Verdict
 from pcaif_ros.status import StatusEvent
-
-if TYPE_CHECKING:  # the node imports this module: its type only, for the checker
-    from arm_sim_node.arm_sim_node import ArmSimNode
 
 __all__ = ["RealtimeArm", "LEAD_S"]
 
@@ -48,14 +46,16 @@ DIAGNOSTIC_KEYS = ("episode", "step", "latency_ms", "missed", "misses", "late_co
 
 
 class RealtimeArm:
-    """The arm node's real-time episodes (see the module's docstring)."""
+    """The arm node's real-time episodes (see the module's docstring): ``node``'s clock and
+    timers, ``plant`` run on the wall clock, ``outputs`` publish what it does."""
 
-    def __init__(self, node: ArmSimNode, control_rate: float, physics_step: float) -> None:
-        self.node = node
+    def __init__(self, node: GraphNode, plant: ArmSimulator, outputs: ArmOutputs, control_rate: float,
+                 physics_step: float) -> None:
+        self.node, self.outputs = node, outputs
         self.schedule = ClockedSteps("m_star", wall=self.wall)
-        self.plant = ClockedPlant(node.plant, physics_step)
+        self.plant = ClockedPlant(plant, physics_step)
         self.period_ns = int(round(1e9 / control_rate))
-        self.diagnostics = DiagnosticsOut(node.pub_diagnostics, node.node_name, DIAGNOSTIC_KEYS)
+        self.diagnostics = DiagnosticsOut(outputs.pub_diagnostics, node.node_name, DIAGNOSTIC_KEYS)
         self.timer: Timer | None = None
         self.wall0 = 0.0
         self.states_stamp = 0  # the stamp of the last joint_states sent
@@ -107,22 +107,19 @@ class RealtimeArm:
 
     def _joint_states(self, info: EpisodeInfo, state: BodyState) -> None:
         """ros2_control's joint_states of the body now, stamped with its clock (once per physics time)."""
-        node = self.node
         stamp = info.stamp0_ns + int(round(self.plant.time * 1e9))
-        if node.pub_states.heard and stamp > self.states_stamp:
+        if self.outputs.pub_states.heard and stamp > self.states_stamp:
             self.states_stamp = stamp
-            node.pub_states.publish(node.out_states.fill(to_time(stamp), state.position[0], state.velocity[0],
-                                                         state.effort[0]))
+            self.outputs.joint_states(stamp, state)
 
     def _boundary(self, info: EpisodeInfo, b: Boundary) -> None:
         node = self.node
         state = self.plant.advance_to(b.t * info.dt_ns / 1e9)
         if not b.last:  # the state at Wₜ, then the tick: it starts the step's critical path
             self._joint_states(info, state)
-            p = node.plant.disturbance(b.t)[0]
-            node.pub_p.publish(node.out_p.fill(to_time(info.stamp_of(b.t)), p))
+            self.outputs.tick(info, b.t)
         if b.closed is not None:
-            node.step_outputs(info, b.closed.step, state.position, state.pen, joint_states=False)
+            self.outputs.step(info, b.closed.step, state.position, state.pen, joint_states=False)
             latency = b.closed.latency_ns
             values = {"episode": info.episode, "step": b.closed.step,
                       "latency_ms": f"{latency / 1e6:.3f}" if latency is not None else "",

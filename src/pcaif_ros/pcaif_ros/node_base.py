@@ -8,7 +8,7 @@ import cProfile
 import os
 import time
 from collections.abc import Callable, Iterable
-from typing import Any, Protocol, cast
+from typing import Any, ClassVar, Protocol, cast
 
 import rclpy
 from rcl_interfaces.msg import SetParametersResult
@@ -49,6 +49,8 @@ __all__ = ["GraphNode", "Writer", "run_node", "StartupError", "declare_arm", "fl
 
 class GraphNode(Node):
     """A node of the graph: Params helper ``self.params``, ``status()``, ``rejected()``."""
+
+    node_name: ClassVar[str]  # each node's default name (its class sets it)
 
     def __init__(self, name: str) -> None:
         super().__init__(name, start_parameter_services=False)  # started below unless parameter_services is false

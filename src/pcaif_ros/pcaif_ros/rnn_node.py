@@ -56,7 +56,6 @@ StepUnit = PCRNNUnit | HypothesisUnit  # what a PC-RNN node wraps: the network, 
 class PCRNNNodeBase(GraphNode, metaclass=ABCMeta):
     kind = ""  # "visual" or "motor"
     target_key = ""  # topic key of the target stream
-    node_name: str
     # set by the subclasses' __init__ (through require())
     mf: ModelFile
     unit: StepUnit
