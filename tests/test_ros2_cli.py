@@ -474,10 +474,15 @@ def test_action_verbs_write_a_letter_through_the_episode_server(graph):
 
 @pytest.mark.graph
 def test_topic_list_waits_for_discovery_to_settle(graph):
-    """Ten calls in a row list the same topics, the subscribed-only ones included (episode/start and
-    episode/cancel have only the arm as a reader when no runner is up)."""
+    """Ten calls at once (ten discoveries of the graph side by side) list the same topics, the
+    subscribed-only ones included (episode/start and episode/cancel have only the arm as a reader
+    when no runner is up)."""
     env, _ = graph
-    lists = [ros2(env, "topic", "list").stdout for _ in range(10)]
+    procs = [subprocess.Popen([ROS2, "topic", "list"], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+             for _ in range(10)]
+    outs = [p.communicate(timeout=120) for p in procs]
+    assert all(p.returncode == 0 for p in procs), [err for _, err in outs]
+    lists = [out for out, _ in outs]
     assert len(set(lists)) == 1, [len(x.splitlines()) for x in lists]
     names = lists[0].split()
     assert {f"{NS}/episode/start", f"{NS}/episode/cancel", f"{NS}/motor/target", f"{NS}/arm/pen"} <= set(names), names

@@ -112,7 +112,7 @@ class AIFControllerNode(GraphNode):
         self.n_joints = arm.n_joints
         self.names = joint_names(arm.n_joints)
         self.schedule = JoinedSteps(INPUTS, self.timeout, self.policy,
-                                    wall=lambda: int(self.get_clock().now().nanoseconds))
+                                    wall=self.wall_ns)
         self.sizes = {"o_v": 2, "m": arm.n_joints, "p": arm.n_joints}
         self.diagnostics = DiagnosticsOut(self.publisher("diagnostics"), self.node_name,
                                           ("episode", "steps", "misses"))  # clock realtime only

@@ -166,7 +166,7 @@ class ArmSimNode(GraphNode):
         episode = self.counter if index is None else index
         self.counter = episode + 1
         stamp0 = (self.realtime.stamp0(self.last_end_ns) if self.realtime is not None  # the rest state's stamp
-                  else max(self.get_clock().now().nanoseconds, self.last_end_ns + self.dt_ns))  # follows the last's
+                  else max(self.wall_ns(), self.last_end_ns + self.dt_ns))  # follows the last's
         steps = self.steps if start.steps is None else start.steps
         info = EpisodeInfo(episode=episode, letter=letter, steps=steps, stamp0_ns=stamp0, dt_ns=self.dt_ns,
                            run_id=self.run_id)

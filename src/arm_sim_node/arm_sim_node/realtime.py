@@ -62,7 +62,7 @@ class RealtimeArm:
 
     def wall(self) -> int:
         """The system clock (ns), the stamps' time base."""
-        return int(self.node.get_clock().now().nanoseconds)
+        return self.node.wall_ns()
 
     def stamp0(self, earliest: int) -> int:
         """Step 0's stamp for an episode starting now (not before ``earliest``, the last one's end)."""

@@ -9,10 +9,10 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-from rclpy.node import Node
 from rclpy.timer import Timer
 
 from pcaif_ros.episodes import EpisodeInfo
+from pcaif_ros.node_base import GraphNode
 
 __all__ = ["BoundaryTimer", "MARGIN_NS"]
 
@@ -22,7 +22,7 @@ MARGIN_NS = 200_000  # fire this long after each boundary (the deadline is passe
 class BoundaryTimer:
     """Calls ``callback`` just after each boundary of the episode given to :meth:`start`."""
 
-    def __init__(self, node: Node, callback: Callable[[], None]) -> None:
+    def __init__(self, node: GraphNode, callback: Callable[[], None]) -> None:
         self.node, self.callback = node, callback
         self.timer: Timer | None = None
         self.period = 0.0
@@ -31,7 +31,7 @@ class BoundaryTimer:
         """Fire after each deadline of ``info`` from step 1's stamp on (until :meth:`stop`)."""
         self.stop()
         self.period = info.dt_ns / 1e9
-        delay = (info.stamp_of(1) + MARGIN_NS - self.node.get_clock().now().nanoseconds) / 1e9
+        delay = (info.stamp_of(1) + MARGIN_NS - self.node.wall_ns()) / 1e9
         self.timer = self.node.create_timer(max(delay, 1e-4), self._first)
 
     def _first(self) -> None:

@@ -192,6 +192,10 @@ class GraphNode(Node):
         if "_endpoints" in self.__dict__:
             self._endpoints.append(endpoint)
 
+    def wall_ns(self) -> int:
+        """The node's clock now (ns): the time base of the stamps, and of real time's deadlines."""
+        return int(self.get_clock().now().nanoseconds)
+
     def status(self, event: StatusEvent, **fields: Any) -> None:
         """Publish an ``episode/status`` event of this node (with its run id, stamped now)."""
         self._status_msg.data = StatusMessage.now(self.get_name(), event, self.run_id, **fields).to_json()

@@ -124,7 +124,7 @@ class PCRNNNodeBase(GraphNode, metaclass=ABCMeta):
         self.causes_out = VectorOut(list(self.mf.letters))
         self.policy = Policy.parse(self.process_options.clock)
         self.schedule = AwaitedSteps(self.target_key, float(self.timeout), self.policy,
-                                     wall=lambda: int(self.get_clock().now().nanoseconds))
+                                     wall=self.wall_ns)
         self.diagnostics = DiagnosticsOut(self.publisher("diagnostics"), self.node_name,
                                           ("episode", "steps", "misses"))  # clock realtime only
         self.realtime = self.policy is Policy.REALTIME
