@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 
 from pcaif_model.arm import Arm, ArmConfig
+from pcaif_model.reach import reach_distance
 
 
 def test_rest_posture_puts_the_pen_where_letters_start():
@@ -52,17 +53,17 @@ def test_reach_distance_is_zero_inside_the_workspace_and_the_nearest_posture_out
     arm = Arm(ArmConfig(link_lengths=links, joint_offsets=tuple(np.linspace(0, 1, len(links)))))
     rng = np.random.default_rng(2)
     reachable = arm.forward(rng.normal(size=(50, len(links))))
-    np.testing.assert_allclose(arm.reach_distance(reachable), 0.0, atol=1e-3)
+    np.testing.assert_allclose(reach_distance(arm, reachable), 0.0, atol=1e-3)
     # points beyond the joint ranges: none of 200,000 random postures comes closer than the answer
     far = reachable * 1.6 + rng.normal(scale=2.0, size=reachable.shape)
-    d = arm.reach_distance(far)
+    d = reach_distance(arm, far)
     postures = arm.forward(np.arctanh(rng.uniform(-1, 1, size=(200_000, len(links))) * (1 - 1e-12)))
     sampled = np.array([np.min(np.linalg.norm(postures - point, axis=-1)) for point in far])
     assert np.all(d <= sampled + 1e-9) and d.max() > 1.0
     with pytest.raises(ValueError, match="non-finite"):
-        arm.reach_distance(np.array([[0.0, np.nan]]))
+        reach_distance(arm, np.array([[0.0, np.nan]]))
     with pytest.raises(ValueError, match="grid_points"):
-        arm.reach_distance(reachable, grid_points=0)
+        reach_distance(arm, reachable, grid_points=0)
 
 
 @pytest.mark.parametrize(

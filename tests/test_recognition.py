@@ -17,6 +17,7 @@ from pcaif_model.controller import ActiveInferenceController, ControllerConfig
 from pcaif_model.data import ALPHABET, letter_split, load_character_trajectories
 from pcaif_model.episode import EpisodeRunner, PCRNNUnit
 from pcaif_model.models import ModelFileError, load_model, save_model
+from pcaif_model.reach import reach_distance
 from pcaif_model.recognition import (
     HypothesisUnit,
     InferMethod,
@@ -176,7 +177,7 @@ def test_the_shipped_alphabet_motor_model_writes_the_20_letters_near_the_arms_re
     drawn, labels = arm_writing(visual, motor)
     o_v = predict_visual(visual.model, labels, visual.preprocessing.steps)
     tracking = np.linalg.norm(drawn - o_v, axis=-1).mean(axis=1)
-    floor = Arm(motor.arm).reach_distance(o_v.reshape(-1, 2)).reshape(o_v.shape[:2]).mean(axis=1)
+    floor = reach_distance(Arm(motor.arm), o_v.reshape(-1, 2)).reshape(o_v.shape[:2]).mean(axis=1)
     assert tracking.mean() <= 0.12, tracking.mean()
     assert np.all(tracking >= floor - 1e-9)
     metrics = json.loads((MODELS / "motor_all.json").read_text())

@@ -25,6 +25,7 @@ from pcaif_model.learning import LearningRates, LocalLearner
 from pcaif_model.models import ModelFile
 from pcaif_model.pcrnn import PCRNN
 from pcaif_model.pcrnn_parameters import PCRNNConfig
+from pcaif_model.reach import reach_distance
 from pcaif_model.training_config import (
     ALPHABET_MOTOR,
     ALPHABET_VISUAL,
@@ -204,7 +205,7 @@ def train_motor(
     seconds = time.perf_counter() - t0
     last = evals[-1]
     # how close any writer through this arm could come to oᵛ: the floor of the tracking distance
-    floor = arm.reach_distance(o_v_letters.reshape(-1, 2)).reshape(p, steps).mean(axis=1)
+    floor = reach_distance(arm, o_v_letters.reshape(-1, 2)).reshape(p, steps).mean(axis=1)
     for i, c in enumerate(visual.letters):
         last["per_letter"][c]["tracking_floor"] = float(floor[i])
     metrics = {

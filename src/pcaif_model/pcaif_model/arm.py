@@ -13,14 +13,13 @@ f(0) = (0, 0), where every letter starts. (The paper's text gives the base as (�
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Literal, cast, overload
+from typing import Any, Literal, overload
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from pcaif_model.joint_map import JointMap
 from pcaif_model.parameters import parameter
-from pcaif_model.validation import check_array, check_finite_scalar, check_positive_int
+from pcaif_model.validation import check_array, check_finite_scalar
 
 __all__ = ["ArmConfig", "Arm"]
 
@@ -155,30 +154,3 @@ class Arm:
         tail_x = np.cumsum(cx[:, ::-1], axis=1)[:, ::-1]
         tail_y = np.cumsum(sy[:, ::-1], axis=1)[:, ::-1]
         return pos, np.stack([-tail_y * dtheta, tail_x * dtheta], axis=1)
-
-    def reach_distance(self, points: np.ndarray, grid_points: int = 200_000, steps: int = 2000) -> np.ndarray:
-        """Distance from each point (N, 2) to the nearest pen position the arm can reach with its
-        bounded joints (θ = offset + s·u, u ∈ [−1, 1]): the nearest posture of a grid over u, then
-        projected gradient descent on ‖f − point‖² from it. No writer through this arm can come
-        closer to those points: the floor of its tracking error."""
-        points = check_array("points", points, (None, 2))
-        check_positive_int("grid_points", grid_points)
-        if isinstance(steps, bool) or not isinstance(steps, int) or steps < 0:
-            raise ValueError(f"steps must be an integer ≥ 0, got {steps!r}")
-        n = self.n_joints
-        axis = np.linspace(-1.0, 1.0, max(3, int(round(grid_points ** (1.0 / n)))))
-        grid = np.stack(np.meshgrid(*([axis] * n), indexing="ij"), axis=-1).reshape(-1, n)
-        best, nearest = cKDTree(self._pen(grid, None)[0]).query(points)
-        u = prev = grid[nearest]
-        # step: 1 / a bound on the curvature of ½‖f − point‖² in u: with the links' tail sums Tᵢ,
-        # ‖∂f/∂u‖² ≤ s²·ΣTᵢ² and ‖∂²f/∂u²‖ ≤ s²·ΣTᵢ, times the largest residual ‖point − base‖ + ΣL
-        tails = np.cumsum(self._lengths[::-1])[::-1]
-        r_max = np.linalg.norm(points - self._base, axis=1) + float(np.sum(self._lengths))
-        step = 1.0 / (self.config.joint_scale**2 * (float(np.sum(tails**2)) + r_max * float(np.sum(tails))))[:, None]
-        for k in range(steps):  # accelerated projected gradient (Nesterov's momentum, FISTA-style)
-            y = np.clip(u + (k / (k + 3.0)) * (u - prev), -1.0, 1.0)
-            pos, jac = self._pen(y, self.config.joint_scale)
-            assert jac is not None
-            prev, u = u, np.clip(y - step * np.einsum("bij,bi->bj", jac, pos - points), -1.0, 1.0)
-            best = np.minimum(best, np.linalg.norm(self._pen(u, None)[0] - points, axis=1))
-        return cast(np.ndarray, best)
