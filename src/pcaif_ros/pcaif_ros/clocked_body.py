@@ -124,10 +124,11 @@ class ClockedSteps:
                              f"(the clock is at step {self.ticked})")
         if step in self.latency_ns:
             return Admission(Verdict.STALE, self.key, stamp)
-        if step < self.ticked or self.wall() >= info.stamp_of(step + 1):  # its window has closed
+        now = self.wall()  # one reading: the latency is that of the moment the window is checked
+        if step < self.ticked or now >= info.stamp_of(step + 1):  # its window has closed
             self.late += 1
             return Admission(Verdict.MISSED, self.key, stamp, step=step)
-        self.latency_ns[step] = self.wall() - self.tick_ns[step]
+        self.latency_ns[step] = now - self.tick_ns[step]
         return Admission(Verdict.READY, self.key, stamp, step=step)
 
     def _last_steps(self, stamp: int) -> bool:

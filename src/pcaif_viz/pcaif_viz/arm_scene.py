@@ -20,6 +20,7 @@ arm's defaults unless set: the same as the arm's when the graph runs with its de
 
 from __future__ import annotations
 
+import bisect
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -62,16 +63,22 @@ LINK_WIDTH, JOINT_SIZE, PEN_SIZE, TRACE_WIDTH = 0.25, 0.45, 0.5, 0.08  # canvas 
 class ArmPosture:
     """One joint state drawn: ``theta`` (J,) its joint angles in the arm's order; ``points``
     (J + 1, 2) the base, the joints and the pen; ``trace`` (K, 2) the pen's positions in the
-    episode so far (the last one is this pen)."""
+    episode so far (the last one is this pen), also as the scene's points (``trace_points``,
+    made once per pen: a drawing costs no Python object per point of a long trace)."""
 
     stamp_ns: int
     theta: np.ndarray
     points: np.ndarray
-    trace: np.ndarray
+    trace_points: tuple[Point3, ...]
+    trace_pens: tuple[np.ndarray, ...]
 
     @property
     def pen(self) -> np.ndarray:
         return np.asarray(self.points[-1])
+
+    @property
+    def trace(self) -> np.ndarray:
+        return np.array(self.trace_pens, dtype=np.float64).reshape(-1, 2)
 
 
 class ArmScene:
@@ -84,7 +91,9 @@ class ArmScene:
         self.arm = arm
         self.joint_names = tuple(joint_names)
         self._stamp0 = -1
-        self._trace: list[tuple[int, np.ndarray]] = []  # (stamp, pen)
+        self._stamps: list[int] = []  # the trace: the pens' stamps and the pens, as the scene's points
+        self._pens: list[np.ndarray] = []
+        self._points: list[Point3] = []
 
     def set_arm(self, arm: Arm, joint_names: Sequence[str]) -> None:
         """Draw another arm from the next joint state on (a change of body; the trace drawn so far stays)."""
@@ -95,7 +104,8 @@ class ArmScene:
     def begin(self, stamp0_ns: int) -> None:
         """An episode begins at ``stamp0_ns``: the trace keeps only the pens stamped from then on."""
         self._stamp0 = int(stamp0_ns)
-        self._trace = [(s, p) for s, p in self._trace if s >= self._stamp0]
+        keep = bisect.bisect_left(self._stamps, self._stamp0)  # the stamps rise along the trace
+        del self._stamps[:keep], self._pens[:keep], self._points[:keep]
 
     def update(self, names: Sequence[str], positions: Sequence[float], stamp_ns: int) -> ArmPosture:
         """The posture of one joint state (``names`` empty: the positions are in the arm's order);
@@ -115,11 +125,14 @@ class ArmScene:
         points = self.arm.joint_points(theta[None])[0]
         stamp = int(stamp_ns)
         if stamp >= self._stamp0:  # (a late joint state of the episode before is drawn, not traced)
-            while self._trace and self._trace[-1][0] >= stamp:  # stamps that went back: the trace from here on
-                self._trace.pop()
-            self._trace.append((stamp, points[-1]))
-            del self._trace[:-MAX_TRACE]
-        return ArmPosture(stamp, theta, points, np.array([p for _, p in self._trace]).reshape(-1, 2))
+            cut = bisect.bisect_left(self._stamps, stamp)  # stamps that went back: the trace from here on
+            del self._stamps[cut:], self._pens[cut:], self._points[cut:]
+            self._stamps.append(stamp)
+            self._pens.append(points[-1])
+            self._points.append(_point(points[-1]))
+            del self._stamps[:-MAX_TRACE], self._pens[:-MAX_TRACE], self._points[:-MAX_TRACE]
+        # (a drawing makes no Python object per point of the trace: its points are made once, as they come)
+        return ArmPosture(stamp, theta, points, tuple(self._points), tuple(self._pens))
 
 
 def _point(xy: np.ndarray) -> Point3:
@@ -132,9 +145,9 @@ def _sphere(xy: np.ndarray, size: float, color: Color) -> SpherePrimitive:
                            size=Vector3(x=size, y=size, z=size), color=color)
 
 
-def _strip(points: np.ndarray, width: float, color: Color) -> LinePrimitive:
+def _strip(points: np.ndarray | tuple[Point3, ...], width: float, color: Color) -> LinePrimitive:
     return LinePrimitive(type=LinePrimitiveLineType.LineStrip, thickness=width, scale_invariant=False,
-                         points=[_point(p) for p in points], color=color,
+                         points=list(points) if isinstance(points, tuple) else [_point(p) for p in points], color=color,
                          pose=Pose(position=Vector3(x=0.0, y=0.0, z=0.0), orientation=Quaternion(x=0.0, y=0.0, z=0.0, w=1.0)))
 
 
@@ -165,5 +178,5 @@ def scene_update(posture: ArmPosture, frame_id: str) -> SceneUpdate:
                       spheres=[_sphere(p, JOINT_SIZE, JOINT_COLOR) for p in posture.points[:-1]]
                       + [_sphere(posture.pen, PEN_SIZE, PEN_COLOR)])
     trace = SceneEntity(timestamp=stamp, frame_id=frame_id, id="pen_trace",
-                        lines=[_strip(posture.trace, TRACE_WIDTH, PEN_COLOR)])
+                        lines=[_strip(posture.trace_points, TRACE_WIDTH, PEN_COLOR)])
     return SceneUpdate(entities=[arm, trace])
