@@ -69,7 +69,7 @@ def test_the_model_imports_no_application_module() -> None:
 def test_a_node_module_loads_no_application_package(node: str) -> None:
     code = (f"import sys, {node}.{node}\n"
             "print(' '.join(m for m in ('matplotlib', 'tqdm', 'dask', 'distributed', 'pcaif_apps', 'pcaif_graph', "
-            "'scipy') if m in sys.modules))")  # scipy: half a second of CPU at every node's start, for nothing
+            "'scipy', 'mujoco') if m in sys.modules))")  # scipy, mujoco (body mujoco only): 0.4-0.6 s of CPU at every start
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip() == "", f"importing {node} loads {proc.stdout.strip()}"

@@ -38,6 +38,7 @@ from arm_sim_node.bodies import (
     describe,
     ignored,
     make_body,
+    mujoco_body,
     mujoco_config,
     relinked,
 )
@@ -45,7 +46,6 @@ from arm_sim_node.parameters import ArmSimParameters
 from arm_sim_node.realtime import RealtimeArm
 from pcaif_model.arm import Arm
 from pcaif_model.episode import ArmSimulator, PerturbationConfig
-from pcaif_model.mujoco_body import MujocoBody
 from pcaif_model.sensing import PenSensor, SensorConfig
 from pcaif_ros import topics
 from pcaif_ros.clocked_body import check_control_grid
@@ -135,7 +135,7 @@ class ArmSimNode(GraphNode):
         if arm is not self.plant.arm and self.mujoco_config is not None:
             if self.mujoco_config.mjcf:
                 raise ValueError(f"link_lengths: the MJCF file {self.mujoco_config.mjcf} fixes the body's links")
-            new_body = MujocoBody(arm, self.mujoco_config)
+            new_body = mujoco_body(arm, self.mujoco_config)
         self.plant.perturbation = pert
         self.plant.arm = arm
         if new_body is not None:

@@ -12,9 +12,9 @@ from typing import Any
 from arm_sim_node.parameters import ArmSimParameters
 from pcaif_model.arm import Arm
 from pcaif_model.body import Body
-from pcaif_model.mujoco_body import MjcfError, MujocoBody, MujocoBodyConfig
+from pcaif_model.mujoco_config import MjcfError, MujocoBodyConfig
 
-__all__ = ["BodyRefused", "MUJOCO_PARAMETERS", "mujoco_config", "make_body", "describe", "relinked"]
+__all__ = ["BodyRefused", "MUJOCO_PARAMETERS", "mujoco_config", "make_body", "mujoco_body", "describe", "relinked"]
 
 MUJOCO_PARAMETERS = ("mjcf", "kp", "kv", "physics_step")  # used by body 'mujoco' only
 _DEFAULTS = {f.name: f.default for f in fields(ArmSimParameters)}
@@ -50,11 +50,19 @@ def make_body(arm: Arm, v: ArmSimParameters) -> Body | None:
                           f"physics per step, which must be a whole multiple of physics_step = {v.physics_step} s "
                           "(e.g. step_period:=0.01)") from None
     try:
-        return MujocoBody(arm, config)
+        return mujoco_body(arm, config)
     except MjcfError as exc:  # names the file and what is missing
         raise BodyRefused("mjcf", str(exc)) from None
     except ValueError as exc:
         raise BodyRefused("body", str(exc)) from None
+
+
+def mujoco_body(arm: Arm, config: MujocoBodyConfig) -> Body:
+    """The MuJoCo body of ``arm`` (MuJoCo is loaded here, at the first one: a kinematic arm node
+    never loads it, 0.4 s of CPU at every start)."""
+    from pcaif_model.mujoco_body import MujocoBody
+
+    return MujocoBody(arm, config)
 
 
 def relinked(arm: Arm, lengths: Any) -> Arm:

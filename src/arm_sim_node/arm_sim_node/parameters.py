@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 from pcaif_model.arm import ArmConfig
 from pcaif_model.episode import PerturbationConfig
-from pcaif_model.mujoco_body import MujocoBodyConfig
+from pcaif_model.mujoco_config import MujocoBodyConfig
 from pcaif_model.parameters import like, parameter
 from pcaif_model.sensing import SensorConfig
 from pcaif_ros.node_parameters import NodeParameters

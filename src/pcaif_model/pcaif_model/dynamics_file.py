@@ -2,7 +2,7 @@
 body's description to the controller's dynamics model.
 
 :func:`learn_body_dynamics` babbles on the MuJoCo arm of an :class:`~pcaif_model.arm.Arm` and a
-:class:`~pcaif_model.mujoco_body.MujocoBodyConfig` (its MJCF, servo gains, physics step), one step
+:class:`~pcaif_model.mujoco_config.MujocoBodyConfig` (its MJCF, servo gains, physics step), one step
 period per step, each command arriving ``latency`` s into its step (0: lockstep; the graph's
 tick-to-command latency in real time: :class:`~pcaif_model.plant.LateBody`), and returns the
 linear model of :mod:`pcaif_model.body_dynamics` with what was learned on (``pcaif write-body``,
@@ -22,7 +22,7 @@ from typing import Any
 from pcaif_model.arm import Arm, ArmConfig
 from pcaif_model.body import Body
 from pcaif_model.body_dynamics import BodyDynamicsModel, DynamicsConfig, babble_dynamics
-from pcaif_model.mujoco_body import MujocoBody, MujocoBodyConfig
+from pcaif_model.mujoco_config import MujocoBodyConfig
 from pcaif_model.npzfile import FileFormat, read_npz, write_npz
 from pcaif_model.plant import LateBody
 
@@ -55,6 +55,9 @@ def learn_body_dynamics(arm: Arm, body: MujocoBodyConfig, step_period: float, la
                         config: DynamicsConfig | None = None) -> DynamicsFile:
     """Babble on a fresh MuJoCo body of ``arm`` and ``body`` (commands ``latency`` s late) and
     learn its dynamics over ``step_period`` (see the module's docstring)."""
+    # MuJoCo only where a body is simulated: the controller reading a dynamics file never loads it
+    from pcaif_model.mujoco_body import MujocoBody
+
     mujoco_body = MujocoBody(arm, body)
     babbled: Body = LateBody(mujoco_body, latency) if latency > 0 else mujoco_body
     model, info = babble_dynamics(babbled, arm, step_period, config)
