@@ -1,13 +1,11 @@
 """How close an arm can come to given points: the floor of any writer's tracking error through it
-(an analysis of the body, used by training reports and tests; the nodes never need it, so scipy's
-k-d tree stays out of their imports)."""
+(an analysis of the body, used by training reports and tests; scipy's k-d tree is loaded when it runs)."""
 
 from __future__ import annotations
 
 from typing import cast
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from pcaif_model.arm import Arm
 from pcaif_model.validation import check_array, check_positive_int
@@ -20,6 +18,9 @@ def reach_distance(arm: Arm, points: np.ndarray, grid_points: int = 200_000, ste
     bounded joints (θ = offset + s·u, u ∈ [−1, 1]): the nearest posture of a grid over u, then
     projected gradient descent on ‖f − point‖² from it. No writer through this arm can come
     closer to those points: the floor of its tracking error."""
+    # lazy, as data.py's .mat reader: scipy loads in 0.4 s, and every pcaif command imports this module
+    from scipy.spatial import cKDTree
+
     points = check_array("points", points, (None, 2))
     check_positive_int("grid_points", grid_points)
     if isinstance(steps, bool) or not isinstance(steps, int) or steps < 0:
