@@ -5,7 +5,8 @@ the lockstep episode protocol strictly needs.
          episode/start                          std_msgs/String ("a 0 run=ID")
     out: joint_states                           sensor_msgs/JointState (name, position, velocity, effort)
          episode/begin                          std_msgs/String, the episode's stamps (EpisodeInfo JSON;
-                                                stamp0 after the last episode's end: stamps never repeat)
+                                                stamp0 a step period after the last episode's end: stamps
+                                                never repeat)
          arm/disturbance                        the tick of each step (p = 0: no perturbation)
          episode/status                         rejected commands, and done at the episode's end
 
@@ -13,7 +14,9 @@ Every command is checked (pcaif_model.position_commands): a wrong length, NaN or
 rejected, counted and reported, the body holds its last set-point and keeps waiting for the step's
 command (commands carry no stamp, so a rejected one is no step's); values outside the joint ranges
 are clamped and counted. A valid command is the awaited step's: the body runs one step period
-towards it, publishes joint_states stamped with the step, then the next tick.
+towards it, publishes joint_states stamped with the step, then the next tick. At each begin it
+sends joint_states of the body at rest, stamped one step period before step 0, as arm_sim_node does
+in lockstep: the state a controller with forward_model = dynamics starts step 0 from.
 
     python tests/external_body.py --run-id ID [--body kinematic|mujoco] [--step-period S] [--readers N]
 """
@@ -78,13 +81,19 @@ class ExternalBody(Node):
         if start.run_id != self.run_id:
             return
         self.info = EpisodeInfo(episode=start.episode or 0, letter=start.letter, steps=start.steps or 20,
-                                stamp0_ns=max(self.get_clock().now().nanoseconds, self.last_end_ns), dt_ns=self.dt_ns, run_id=self.run_id)
-        self.last_end_ns = self.info.end_ns  # stamps never repeat: the next episode starts after this one
-        self.body.reset(1)
+                                stamp0_ns=max(self.get_clock().now().nanoseconds, self.last_end_ns + self.dt_ns),
+                                dt_ns=self.dt_ns, run_id=self.run_id)
+        self.last_end_ns = self.info.end_ns  # stamps never repeat: the next episode (and its rest state) after this one
+        rest = self.body.reset(1)
         self.commands.reset()
         self.t = 0
         self.pub["begin"].publish(String(data=self.info.to_json()))
+        self._joint_states(self.info.stamp0_ns - self.dt_ns, rest)  # the body at rest, "after step −1"
         self._tick()
+
+    def _joint_states(self, stamp_ns: int, state) -> None:
+        self.pub["joint_states"].publish(self.out_states.fill(to_time(stamp_ns), state.position[0], state.velocity[0],
+                                                              state.effort[0]))
 
     def _tick(self) -> None:
         assert self.info is not None
@@ -102,10 +111,7 @@ class ExternalBody(Node):
         if info is None:
             return
         self.body.command(out.theta[None, :])
-        state = self.body.advance(self.step_period)
-        stamp = to_time(info.stamp_of(self.t))
-        self.pub["joint_states"].publish(self.out_states.fill(stamp, state.position[0], state.velocity[0],
-                                                              state.effort[0]))
+        self._joint_states(info.stamp_of(self.t), self.body.advance(self.step_period))
         self.t += 1
         if self.t < info.steps:
             self._tick()

@@ -1,7 +1,10 @@
 """An external body in place of arm_sim_node: a process that speaks only ros2_control's topics
 (joint_states out, forward_position_controller/commands in) plus the episode protocol
 (tests/external_body.py) is driven through episodes by the visual, motor and controller nodes;
-bad commands are rejected, counted and the body holds its last set-point."""
+bad commands are rejected, counted and the body holds its last set-point. The commands are the
+core's (EpisodeRunner with the same body), also with the controller's correction through the
+body's learned dynamics, which starts each step from the body's joint_states (the external body's
+rest state at each begin, then its state after each step)."""
 
 from __future__ import annotations
 
@@ -15,8 +18,12 @@ import numpy as np
 import pytest
 
 from pcaif_model.arm import Arm
+from pcaif_model.babbling import BabblingConfig
+from pcaif_model.body_dynamics import DynamicsConfig
+from pcaif_model.dynamics_file import learn_body_dynamics, save_dynamics
+from pcaif_model.mujoco_config import MujocoBodyConfig
 
-from graph_util import domain_id, make_models
+from graph_util import domain_id, make_models, reference
 
 pytestmark = pytest.mark.graph
 HERE = Path(__file__).resolve().parent
@@ -36,8 +43,8 @@ def _ended(client, first):
     return {e.node: e for e in client.events[first:] if e.event in (StatusEvent.DONE, StatusEvent.SUMMARY)}
 
 
-@pytest.mark.parametrize("body", ["kinematic", "mujoco"])
-def test_an_external_body_on_ros2_control_topics_is_driven_through_episodes(body, tmp_path):
+@pytest.mark.parametrize("body, forward_model", [("kinematic", "analytic"), ("mujoco", "analytic"), ("mujoco", "dynamics")])
+def test_an_external_body_on_ros2_control_topics_is_driven_through_episodes(body, forward_model, tmp_path):
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64MultiArray, String
 
@@ -49,8 +56,14 @@ def test_an_external_body_on_ros2_control_topics_is_driven_through_episodes(body
 
     vp, mp = make_models(tmp_path, n_hidden=30, seed=5)
     steps, slack = 20, {"timeout": 10.0}
+    controller: dict = {"timeout": 8.0}
+    if forward_model == "dynamics":  # the external body's MuJoCo arm (kp 100, 1 ms physics), babbled at its step period
+        dyn = learn_body_dynamics(Arm(), MujocoBodyConfig(kp=100.0), 0.01,
+                                  config=DynamicsConfig(babbling=BabblingConfig(steps=600, batch=4, seed=0)))
+        controller |= {"forward_model": "dynamics", "forward_model_file": str(save_dynamics(tmp_path / "dyn.npz", dyn)),
+                       "alpha_m": 1.0, "iterations": 5}
     params = {"visual_pcrnn": {"model": str(vp), **slack}, "motor_pcrnn": {"model": str(mp), **slack},
-              "aif_controller": {"timeout": 8.0}}
+              "aif_controller": controller}
     dom = domain_id()
     procs = GraphProcesses(params, log_dir=tmp_path / "logs", prefer_install=False, domain_id=dom, nodes=NODES)
     procs.start()
@@ -92,7 +105,16 @@ def test_an_external_body_on_ros2_control_topics_is_driven_through_episodes(body
         if client is not None:
             client.close()
         procs.exit_codes = procs.stop()
-    assert len(states) == 2 * steps and len(m_star) == 2 * steps, (len(states), len(m_star))
+    assert len(states) == 2 * (steps + 1) and len(m_star) == 2 * steps, (len(states), len(m_star))
+    stamp_of = lambda msg: msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec  # noqa: E731
+    commanded = {stamp_of(m) for m in m_star}
+    rest = [s for s in states if stamp_of(s) not in commanded]  # the body at rest, sent with each begin
+    states = [s for s in states if stamp_of(s) in commanded]
+    assert len(rest) == 2 and all(np.array_equal(r.position, Arm().joint_map.to_theta(np.zeros((1, 3)))[0]) for r in rest)
+    # the commands are the core's, with the same body in EpisodeRunner
+    ref = reference({**params, "arm_sim": {"body": body, "step_period": 0.01, "kp": 100.0, "sigma2": 0.0}}, "ab", steps)
+    sent = np.array([m.position for m in m_star]).reshape(2, steps, 3)
+    assert max(float(np.abs(sent[i] - ref[i]["m_star"]).max()) for i in range(2)) == 0.0
     pos = np.array([s.position for s in states])
     asked = Arm().joint_map.to_theta(np.array([m.position for m in m_star]))
     lag = float(np.max(np.abs(pos - asked)))
