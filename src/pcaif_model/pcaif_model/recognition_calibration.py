@@ -22,7 +22,7 @@ from pcaif_model.letter_evidence import (
 from pcaif_model.pcrnn import PCRNN, check_rate
 from pcaif_model.validation import check_array
 
-__all__ = ["ALPHA_H_GRID", "SHRINKAGE_GRID", "TEMPERATURES", "RecognitionCalibration", "calibrate"]
+__all__ = ["ALPHA_H_GRID", "SHRINKAGE_GRID", "TEMPERATURES", "RecognitionCalibration", "calibrate", "hypothesis_errors"]
 
 
 @dataclass(frozen=True)
@@ -65,7 +65,7 @@ class RecognitionCalibration:
         return {"alpha_h": float(self.alpha_h), "temperature": float(self.temperature), "info": self.info}
 
 
-def _errors(model: PCRNN, trajectories: np.ndarray, alpha_h: float) -> np.ndarray:
+def hypothesis_errors(model: PCRNN, trajectories: np.ndarray, alpha_h: float) -> np.ndarray:
     """Prior errors εₖ,ₜ of every hypothesis copy, (B, p, T, k)."""
     batch, steps, k = trajectories.shape
     p = model.config.n_causes
@@ -119,7 +119,7 @@ def calibrate(
     halves = folds(labels, p)
     search, best = [], None
     for ah in alpha_h:
-        errors = _errors(model, trajectories, ah)
+        errors = hypothesis_errors(model, trajectories, ah)
         for lam in shrinkage:
             energies = []
             for fit, held in (halves, halves[::-1]):

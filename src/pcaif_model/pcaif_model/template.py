@@ -5,10 +5,17 @@ shrinkage 0.5 towards the pooled variance, floor 1e-2); a trajectory is recognis
 of the lowest accumulated free energy, online (the answer at step t has seen steps 0..t).
 
 Whatever the visual network claims for recognition is stated against this row.
+
+With a ``transform`` (:mod:`pcaif_model.letter_transform`), each letter hypothesis also infers a
+continuous style cause online, the size (and slant) its letter is written at, and its free energy
+is the evidence with that cause integrated out; the variances are then those left after each
+training trajectory's own transform. :func:`select_transform` chooses the transform and its prior
+on the training split by cross-fitting.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, cast
 
@@ -22,28 +29,39 @@ from pcaif_model.letter_evidence import (
     free_energy,
     letter_variance,
 )
+from pcaif_model.letter_transform import (
+    TransformKind,
+    fit_transform,
+    transformed_free_energy,
+)
 from pcaif_model.validation import check_array
 
-__all__ = ["Template", "cross_fitted_accuracy"]
+__all__ = ["Template", "cross_fitted_accuracy", "TRANSFORM_GRID", "select_transform"]
 
 
 @dataclass(frozen=True)
 class Template:
-    """Per-letter means (p, T, k) and variances (p, T, k)."""
+    """Per-letter means (p, T, k) and variances (p, T, k); optionally the transform each
+    hypothesis infers (its kind and prior variance)."""
 
     means: np.ndarray
     variance: np.ndarray
+    transform: TransformKind | None = None
+    prior_variance: float = 0.0
 
     @classmethod
     def fit(cls, trajectories: np.ndarray, labels: np.ndarray, p: int, shrinkage: float = SHRINKAGE,
-            floor: float = VARIANCE_FLOOR) -> Template:
+            floor: float = VARIANCE_FLOOR, transform: TransformKind | None = None,
+            prior_variance: float = 0.0) -> Template:
         trajectories = check_array("trajectories", trajectories, (None, None, None))
         labels = np.asarray(labels, dtype=int)
         missing = [c for c in range(p) if not np.any(labels == c)]
         if missing:
             raise ValueError(f"no training trajectory for letter indices {missing}: a template needs at least one")
         means = np.stack([trajectories[labels == c].mean(axis=0) for c in range(p)])
-        return cls(means=means, variance=letter_variance(trajectories - means[labels], labels, p, shrinkage, floor))
+        own = means[labels] if transform is None else fit_transform(means[labels], trajectories, transform, prior_variance)
+        return cls(means=means, variance=letter_variance(trajectories - own, labels, p, shrinkage, floor),
+                   transform=transform, prior_variance=prior_variance)
 
     @property
     def n_letters(self) -> int:
@@ -53,6 +71,9 @@ class Template:
         """Fₖ(t) (B, p, T) of every letter hypothesis."""
         p, steps, k = self.means.shape
         trajectories = check_array("trajectories", trajectories, (None, steps, k))
+        if self.transform is not None:
+            predictions = np.broadcast_to(self.means[None], (len(trajectories), p, steps, k))
+            return transformed_free_energy(predictions, trajectories, self.variance, self.transform, self.prior_variance)
         errors = self.means[None] - trajectories[:, None]  # (B, p, T, k)
         return free_energy(errors, self.variance)
 
@@ -66,14 +87,36 @@ class Template:
 
 
 def cross_fitted_accuracy(trajectories: np.ndarray, labels: np.ndarray, p: int, shrinkage: float = SHRINKAGE,
-                          floor: float = VARIANCE_FLOOR) -> dict[str, Any]:
+                          floor: float = VARIANCE_FLOOR, transform: TransformKind | None = None,
+                          prior_variance: float = 0.0) -> dict[str, Any]:
     """The template's accuracy on the training split by 2-fold cross-fitting (means and variances
     from one half of each letter's trajectories, scored on the other half)."""
     labels = np.asarray(labels, dtype=int)
     hits: dict[str, float] = {}
     fs = folds(labels, p)
     for fit, held in (fs, fs[::-1]):
-        acc = Template.fit(trajectories[fit], labels[fit], p, shrinkage, floor).accuracy(trajectories[held], labels[held])
+        tpl = Template.fit(trajectories[fit], labels[fit], p, shrinkage, floor, transform, prior_variance)
+        acc = tpl.accuracy(trajectories[held], labels[held])
         for key, value in acc.items():
             hits[key] = hits.get(key, 0.0) + value * int(held.sum())
     return {key: value / len(labels) for key, value in hits.items()}
+
+
+# the transforms and prior variances select_transform chooses from (None: no transform)
+TRANSFORM_GRID: tuple[tuple[TransformKind | None, float], ...] = ((None, 0.0),) + tuple(
+    (kind, v) for kind in TransformKind for v in (0.001, 0.003, 0.01, 0.03))
+
+
+def select_transform(trajectories: np.ndarray, labels: np.ndarray, p: int,
+                     grid: Sequence[tuple[TransformKind | None, float]] = TRANSFORM_GRID) -> tuple[Template, list[dict[str, Any]]]:
+    """The template with the transform of ``grid`` of the best cross-fitted mean accuracy over the
+    early fractions (the calibration's score; the first of equals), fitted on all ``trajectories``,
+    and every candidate's score."""
+    search: list[dict[str, Any]] = []
+    for kind, v in grid:
+        acc = cross_fitted_accuracy(trajectories, labels, p, transform=kind, prior_variance=v)
+        search.append({"transform": None if kind is None else kind.value, "prior_variance": v, "accuracy": acc,
+                       "mean_accuracy": float(np.mean(list(acc.values())))})
+    best = max(range(len(grid)), key=lambda i: search[i]["mean_accuracy"])
+    kind, v = grid[best]
+    return Template.fit(trajectories, labels, p, transform=kind, prior_variance=v), search

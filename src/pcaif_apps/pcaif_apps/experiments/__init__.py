@@ -43,6 +43,10 @@ REGISTRY: dict[str, tuple[str, Callable[[Context], dict[str, Any]]]] = {
     "rotation": ("fig. 10 (+15): rotated visual prediction, with and without control", _lazy("transforms", "run_rotation")),
     "recognition": ("the whole alphabet: recognition accuracy vs letters and fraction seen, variants, DTW / Euclidean 1-NN",
                     _lazy("recognition")),
+    "recognition-splits": ("only the default, the template and DTW on the file-order split and shuffled splits "
+                           "(part of recognition: a visual model trained on each)", _lazy("recognition", "run_splits")),
+    "recognition-transform": ("recognition with a style cause (size, slant) inferred inside each letter hypothesis: "
+                              "template and network hypotheses with and without it", _lazy("recognition_transform")),
     "impairment": ("fig. 12 (+16): impaired visual RNN, with and without motor→visual correction", _lazy("impairment")),
     "precision": ("both pathways at once, weighted by learned precisions, vs the paper's fixed gains",
                   _lazy("precision")),

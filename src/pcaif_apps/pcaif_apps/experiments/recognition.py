@@ -33,6 +33,7 @@ from pcaif_apps.experiments.context import Context
 from pcaif_apps.experiments.figures import figure, save_figure
 from pcaif_apps.experiments.paths import ALPHABET_VISUAL_FILE, DEFAULT_VISUAL
 from pcaif_apps.experiments.recognition_references import references
+from pcaif_apps.experiments.sweep import Run
 from pcaif_apps.infer import recognition_metrics
 from pcaif_apps.training import ALPHABET_VISUAL, VisualTrainingConfig, train_visual
 from pcaif_model.cause_inference import infer_causes
@@ -171,18 +172,61 @@ def run(ctx: Context) -> dict[str, Any]:
     letters_l = str(largest["letters"])
     mf_l, _ = _visual(ctx, letters_l, None)
     sensitivity = alpha_h_sensitivity(mf_l, ctx.split(tuple(letters_l)))
-    splits = [_split_row(ctx, letters_l, None, largest["variants"]["hypotheses, learned precision"], largest["references"])]
-    for seed in SHUFFLED_SPLIT_SEEDS:
-        ctx.log(f"recognition: {letters_l}, split seed {seed}")
-        splits.append(_split_row(ctx, letters_l, seed))
-    file_order = splits[0]["default"]["1"]
-    robustness = {"letters": letters_l, "max_difference_from_file_order": max(abs(s["default"]["1"] - file_order) for s in splits),
-                  "default_minus_template": [s["default"]["1"] - s["template"]["1"] for s in splits]}
+    splits = _splits(ctx, letters_l, _split_row(ctx, letters_l, None, largest["variants"]["hypotheses, learned precision"],
+                                                  largest["references"]))
     figures += _figures(ctx, rows)
-    numbers = {"rows": rows, "splits": splits, "robustness": robustness, "alpha_h_sensitivity": sensitivity,
+    numbers = {"rows": rows, "splits": splits, "robustness": _robustness(letters_l, splits), "alpha_h_sensitivity": sensitivity,
                "fractions": list(EARLY_FRACTIONS)}
     ctx.write_result("recognition", {"numbers": numbers, "figures": figures}, started)
     return numbers
+
+
+def _splits(ctx: Context, letters: str, file_order: dict[str, Any]) -> list[dict[str, Any]]:
+    """The file-order row, then one per shuffled split (a visual model trained and calibrated on
+    each; ``--jobs`` trains them in parallel)."""
+    ctx.log(f"recognition: {letters}, split seeds {', '.join(map(str, SHUFFLED_SPLIT_SEEDS))}")
+    runs = [Run(f"split seed {seed}", _shuffled_split_row, (ctx.out, ctx.quick, ctx.data, ctx.progress, letters, seed))
+            for seed in SHUFFLED_SPLIT_SEEDS]
+    return [file_order, *ctx.map("recognition splits", runs)]
+
+
+def _shuffled_split_row(out: Any, quick: bool, data: str | None, progress: bool, letters: str, seed: int) -> dict[str, Any]:
+    """:func:`_split_row` of one shuffled split, in a sweep's worker (a context made of what it needs)."""
+    return _split_row(Context(out=out, quick=quick, data=data, progress=progress), letters, seed)
+
+
+def _robustness(letters: str, splits: list[dict[str, Any]]) -> dict[str, Any]:
+    file_order = splits[0]["default"]["1"]
+    return {"letters": letters, "max_difference_from_file_order": max(abs(s["default"]["1"] - file_order) for s in splits),
+            "default_minus_template": [s["default"]["1"] - s["template"]["1"] for s in splits]}
+
+
+def run_splits(ctx: Context) -> dict[str, Any]:
+    """Only the default, the template and DTW on the file-order split and the shuffled splits, at
+    the largest letter count (the part of ``recognition`` that trains a visual model per split);
+    ``recognition_splits.json`` and a figure."""
+    started = time.perf_counter()
+    letters = LETTER_SETS[ctx.size(8, 20)]
+    splits = _splits(ctx, letters, _split_row(ctx, letters, None))
+    numbers = {"splits": splits, "robustness": _robustness(letters, splits), "fractions": list(EARLY_FRACTIONS)}
+    figures = [_splits_figure(ctx, splits, letters)]
+    ctx.write_result("recognition_splits", {"numbers": numbers, "figures": figures}, started)
+    return numbers
+
+
+def _splits_figure(ctx: Context, splits: list[dict[str, Any]], letters: str) -> str:
+    fig, axes = figure(1, size=3.6)
+    ax = axes[0, 0]
+    names = ["file order" if s["split_seed"] is None else f"split seed {s['split_seed']}" for s in splits]
+    for i, (key, label) in enumerate((("default", "hypotheses (default)"), ("template", "template, no network"),
+                                      ("dtw", "DTW 1-NN"))):
+        ax.bar(np.arange(len(splits)) + (i - 1) * 0.27, [s[key]["1"] for s in splits], 0.27, color=f"C{i}", label=label)
+    ax.set_xticks(range(len(splits)), names)
+    ax.set_ylim(0.9, 1.0)
+    ax.set_ylabel(f"test accuracy, {len(letters)} letters, whole letter")
+    ax.legend(fontsize=6)
+    ax.grid(alpha=0.3, axis="y")
+    return save_figure(fig, ctx.path("recognition_splits.png"))
 
 
 REFERENCE_STYLES = (("template", "k-", "template (no network)"), ("dtw", "k--", "DTW 1-NN"),

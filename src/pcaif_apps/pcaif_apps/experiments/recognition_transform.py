@@ -1,0 +1,151 @@
+"""Recognition with a continuous style cause inside each letter hypothesis
+(:mod:`pcaif_model.letter_transform`: the size, and the slant, a letter is written at, inferred
+online; the hypothesis' free energy is the evidence with it integrated out), against the same
+recognizers without it, at the largest letter count:
+
+- the template (:mod:`pcaif_model.template`), with and without the transform, on the file-order
+  split and on the shuffled splits of the recognition experiment;
+- the visual network's hypotheses (one clamped copy per letter, their priors corrected by α_h),
+  with and without the transform, on the file-order split with the shipped model.
+
+Every setting (the transform's kind and prior variance; for the network also α_h) is chosen on the
+training split by 2-fold cross-fitting, by the calibration's score (the mean accuracy after 25, 50,
+75 and 100 % of each letter); test trajectories are only classified. The shrinkage of the
+variances is 0.5 (the template's) for every row here.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+
+from pcaif_apps.experiments.context import Context
+from pcaif_apps.experiments.figures import figure, save_figure
+from pcaif_apps.experiments.paths import ALPHABET_VISUAL_FILE
+from pcaif_apps.experiments.recognition import (
+    LETTER_SETS,
+    SHUFFLED_SPLIT_SEEDS,
+    _visual,
+)
+from pcaif_model.data import LetterSplit, letter_split
+from pcaif_model.letter_evidence import (
+    accuracy_at_steps,
+    folds,
+    free_energy,
+    letter_variance,
+)
+from pcaif_model.letter_transform import (
+    TransformKind,
+    fit_transform,
+    transformed_free_energy,
+)
+from pcaif_model.models import load_model
+from pcaif_model.recognition_calibration import hypothesis_errors
+from pcaif_model.template import (
+    TRANSFORM_GRID,
+    Template,
+    cross_fitted_accuracy,
+    select_transform,
+)
+
+NETWORK_ALPHA_H = (0.0, 0.001, 0.003, 0.01, 0.03, 0.1)
+
+
+def template_rows(split: LetterSplit) -> dict[str, Any]:
+    """The template without and with the transform chosen on the training split."""
+    p = len(split.letters)
+    plain = Template.fit(split.train, split.train_labels, p)
+    chosen, search = select_transform(split.train, split.train_labels, p)
+    return {"template": {"test": plain.accuracy(split.test, split.test_labels),
+                         "train_cross_fitted": cross_fitted_accuracy(split.train, split.train_labels, p)},
+            "template + transform": {"test": chosen.accuracy(split.test, split.test_labels),
+                                     "transform": None if chosen.transform is None else chosen.transform.value,
+                                     "prior_variance": chosen.prior_variance, "search": search}}
+
+
+def _energy(pred: np.ndarray, obs: np.ndarray, own_pred: np.ndarray, own_obs: np.ndarray, own_labels: np.ndarray,
+            p: int, kind: TransformKind | None, v: float) -> np.ndarray:
+    """F (B, p, T) of predictions ``pred`` (B, p, T, 2) for ``obs``, the variances from the fitting
+    trajectories' own-letter predictions (after their own transform)."""
+    own = own_pred if kind is None else fit_transform(own_pred, own_obs, kind, v)
+    var = letter_variance(own_obs - own, own_labels, p)
+    if kind is None:
+        return free_energy(pred - obs[:, None], var)
+    return transformed_free_energy(pred, obs, var, kind, v)
+
+
+def network_rows(model: Any, split: LetterSplit, progress: Any) -> dict[str, Any]:
+    """The network's hypotheses with (α_h, transform) and with α_h alone chosen by cross-fitting."""
+    p, yl = len(split.letters), split.train_labels
+    halves = folds(yl, p)
+    search: list[dict[str, Any]] = []
+    test: dict[tuple[Any, ...], dict[str, float]] = {}
+    for ah in NETWORK_ALPHA_H:
+        progress(f"recognition-transform: network hypotheses, alpha_h {ah:g}")
+        ptr = hypothesis_errors(model, split.train, ah) + split.train[:, None]
+        pte = hypothesis_errors(model, split.test, ah) + split.test[:, None]
+        own = ptr[np.arange(len(yl)), yl]
+        for kind, v in TRANSFORM_GRID:
+            hits: dict[str, float] = {}
+            for fit, held in (halves, halves[::-1]):
+                acc = accuracy_at_steps(_energy(ptr[held], split.train[held], own[fit], split.train[fit], yl[fit], p, kind, v),
+                                        yl[held])
+                for key, value in acc.items():
+                    hits[key] = hits.get(key, 0.0) + value * int(held.sum()) / len(yl)
+            search.append({"alpha_h": ah, "transform": None if kind is None else kind.value, "prior_variance": v,
+                           "accuracy": hits, "mean_accuracy": float(np.mean(list(hits.values())))})
+            test[(ah, kind, v)] = accuracy_at_steps(_energy(pte, split.test, own, split.train, yl, p, kind, v),
+                                                    split.test_labels)
+    out: dict[str, Any] = {}
+    for name, rows in (("hypotheses", [r for r in search if r["transform"] is None]), ("hypotheses + transform", search)):
+        best = max(rows, key=lambda r: r["mean_accuracy"])
+        kind = None if best["transform"] is None else TransformKind(best["transform"])
+        out[name] = {"test": test[(best["alpha_h"], kind, best["prior_variance"])], "alpha_h": best["alpha_h"],
+                     "transform": best["transform"], "prior_variance": best["prior_variance"],
+                     "train_cross_fitted": best["accuracy"]}
+    out["search"] = [dict(r, test=test[(r["alpha_h"], None if r["transform"] is None else TransformKind(r["transform"]),
+                                          r["prior_variance"])]) for r in search]
+    return out
+
+
+def run(ctx: Context) -> dict[str, Any]:
+    started = time.perf_counter()
+    letters = LETTER_SETS[ctx.size(8, 20)]
+    splits = []
+    for seed in (None, *SHUFFLED_SPLIT_SEEDS):
+        ctx.log(f"recognition-transform: template, split seed {seed}")
+        split = ctx.split(tuple(letters)) if seed is None else letter_split(ctx.dataset(), tuple(letters), seed=seed)
+        splits.append({"split_seed": seed, **template_rows(split)})
+    if ctx.quick or not ALPHABET_VISUAL_FILE.is_file():
+        mf, src = _visual(ctx, letters, None)
+    else:
+        mf, src = load_model(ALPHABET_VISUAL_FILE, kind="visual"), {"source": str(ALPHABET_VISUAL_FILE)}
+    network = {"model": src, **network_rows(mf.model, ctx.split(tuple(letters)), ctx.log)}
+    numbers = {"letters": letters, "splits": splits, "network_file_order": network}
+    figures = [_figure(ctx, splits, network)]
+    ctx.write_result("recognition_transform", {"numbers": numbers, "figures": figures}, started)
+    return numbers
+
+
+def _figure(ctx: Context, splits: list[dict[str, Any]], network: dict[str, Any]) -> str:
+    fig, axes = figure(2, size=3.4)
+    names = ["file order" if s["split_seed"] is None else f"split seed {s['split_seed']}" for s in splits]
+    for i, key in enumerate(("template", "template + transform")):
+        axes[0, 0].bar(np.arange(len(splits)) + (i - 0.5) * 0.4, [s[key]["test"]["1"] for s in splits], 0.4,
+                       color=f"C{i}", label=key)
+    axes[0, 0].set_xticks(range(len(splits)), names)
+    axes[0, 0].set_ylim(0.9, 1.0)
+    axes[0, 0].set_ylabel("test accuracy, whole letter")
+    fr = [float(k) for k in splits[0]["template"]["test"]]
+    for i, key in enumerate(("template", "template + transform")):
+        axes[0, 1].plot(fr, list(splits[0][key]["test"].values()), "o-", color=f"C{i}", label=f"{key} (file order)")
+    for i, key in enumerate(("hypotheses", "hypotheses + transform")):
+        axes[0, 1].plot(fr, list(network[key]["test"].values()), "s--", color=f"C{i + 2}", label=f"network {key}")
+    axes[0, 1].set_xlabel("fraction of the letter seen")
+    axes[0, 1].set_ylabel("test accuracy, file order")
+    for ax in axes[0]:
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=6)
+    return save_figure(fig, ctx.path("recognition_transform.png"))
