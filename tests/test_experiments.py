@@ -105,6 +105,30 @@ def test_recognition_of_more_letters_by_the_letter_hypotheses(ctx):
     assert [r["alpha_h"] for r in sens] == list(ALPHA_H_GRID) and sum(r["chosen"] for r in sens) == 1
 
 
+@pytest.mark.slow
+def test_recognition_with_a_style_cause_inside_each_hypothesis(ctx):
+    """`recognition-transform --quick` (8 letters; the recognition test's small model, α_h 0 and 0.01): the template
+    rows are recomputed here on every split, the size-and-slant cause chosen on the training split
+    keeps the template's level, and the network's hypotheses with and without it recognise the 8
+    letters."""
+    from pcaif_model.data import letter_split
+    from pcaif_model.template import Template, select_transform
+
+    n = run_experiment("recognition-transform", ctx)
+    assert json.loads((ctx.out / "recognition_transform.json").read_text())["numbers"]["letters"] == n["letters"]
+    assert [s["split_seed"] for s in n["splits"]] == [None, 1, 2]
+    for s in n["splits"]:
+        seed = s["split_seed"]
+        split = ctx.split(tuple(n["letters"])) if seed is None else letter_split(ctx.dataset(), tuple(n["letters"]), seed=seed)
+        plain = Template.fit(split.train, split.train_labels, 8).accuracy(split.test, split.test_labels)
+        chosen, _ = select_transform(split.train, split.train_labels, 8)
+        assert s["template"]["test"] == plain
+        assert s["template + transform"]["test"] == chosen.accuracy(split.test, split.test_labels)
+        assert s["template + transform"]["test"]["1"] >= plain["1"] - 0.02, s
+    net = n["network_file_order"]
+    assert net["hypotheses"]["test"]["1"] >= 0.9 and net["hypotheses + transform"]["test"]["1"] >= 0.9
+
+
 def test_sandbox_control_learning_and_perturbation(ctx):
     n = result(ctx, "sandbox")["numbers"]
     ctrl = n["controlled_final_distance"]

@@ -51,6 +51,7 @@ from pcaif_model.template import (
 )
 
 NETWORK_ALPHA_H = (0.0, 0.001, 0.003, 0.01, 0.03, 0.1)
+QUICK_NETWORK_ALPHA_H = (0.0, 0.01)
 
 
 def template_rows(split: LetterSplit) -> dict[str, Any]:
@@ -76,13 +77,13 @@ def _energy(pred: np.ndarray, obs: np.ndarray, own_pred: np.ndarray, own_obs: np
     return transformed_free_energy(pred, obs, var, kind, v)
 
 
-def network_rows(model: Any, split: LetterSplit, progress: Any) -> dict[str, Any]:
+def network_rows(model: Any, split: LetterSplit, progress: Any, alphas: tuple[float, ...] = NETWORK_ALPHA_H) -> dict[str, Any]:
     """The network's hypotheses with (α_h, transform) and with α_h alone chosen by cross-fitting."""
     p, yl = len(split.letters), split.train_labels
     halves = folds(yl, p)
     search: list[dict[str, Any]] = []
     test: dict[tuple[Any, ...], dict[str, float]] = {}
-    for ah in NETWORK_ALPHA_H:
+    for ah in alphas:
         progress(f"recognition-transform: network hypotheses, alpha_h {ah:g}")
         ptr = hypothesis_errors(model, split.train, ah) + split.train[:, None]
         pte = hypothesis_errors(model, split.test, ah) + split.test[:, None]
@@ -122,7 +123,8 @@ def run(ctx: Context) -> dict[str, Any]:
         mf, src = _visual(ctx, letters, None)
     else:
         mf, src = load_model(ALPHABET_VISUAL_FILE, kind="visual"), {"source": str(ALPHABET_VISUAL_FILE)}
-    network = {"model": src, **network_rows(mf.model, ctx.split(tuple(letters)), ctx.log)}
+    network = {"model": src, **network_rows(mf.model, ctx.split(tuple(letters)), ctx.log,
+                                                     ctx.size(QUICK_NETWORK_ALPHA_H, NETWORK_ALPHA_H))}
     numbers = {"letters": letters, "splits": splits, "network_file_order": network}
     figures = [_figure(ctx, splits, network)]
     ctx.write_result("recognition_transform", {"numbers": numbers, "figures": figures}, started)
