@@ -13,8 +13,14 @@ from pcaif_model.letter_transform import (
     TransformKind,
     fit_transform,
     transformed_free_energy,
+    warp_tempo,
 )
-from pcaif_model.template import Template, cross_fitted_accuracy, select_transform
+from pcaif_model.template import (
+    TRANSFORM_GRID,
+    Template,
+    cross_fitted_accuracy,
+    select_transform,
+)
 
 
 def _turn(x: np.ndarray, scale: float, angle: float) -> np.ndarray:
@@ -66,6 +72,20 @@ def test_the_fitted_transform_recovers_size_and_slant():
     assert not np.allclose(fit_transform(x, y, TransformKind.SCALE, 1e6), y, atol=1e-2)
 
 
+def test_a_tempo_warps_the_time_of_a_letter_with_its_ends_fixed():
+    rng = np.random.default_rng(4)
+    x = rng.normal(size=(3, 25, 2))
+    assert np.array_equal(warp_tempo(x, 1.0), x)
+    for gamma in (0.8, 1.25):
+        w = warp_tempo(x, gamma)
+        assert np.allclose(w[:, [0, -1]], x[:, [0, -1]])
+    ramp = np.broadcast_to(np.arange(25.0)[None, :, None], (1, 25, 2))
+    fast, slow = warp_tempo(ramp, 0.8)[0, :, 0], warp_tempo(ramp, 1.25)[0, :, 0]
+    assert np.all(np.diff(fast) > 0) and np.all(fast[1:-1] > ramp[0, 1:-1, 0]) and np.all(slow[1:-1] < ramp[0, 1:-1, 0])
+    with pytest.raises(ValueError, match="tempo"):
+        warp_tempo(x, 0.0)
+
+
 def test_bad_input_is_refused():
     pred, obs, var = np.zeros((2, 3, 5, 2)), np.zeros((2, 5, 2)), np.ones((3, 5, 2))
     with pytest.raises(ValueError, match="prior variance"):
@@ -106,14 +126,25 @@ def test_a_style_cause_finds_the_letter_that_size_hides():
 
 @pytest.mark.slow
 def test_the_template_with_a_style_cause_on_the_twenty_letters(dataset):
-    """The 20 letters, file order: the transform chosen on the training split (cross-fitted) is the
-    similarity (size and slant), better than the plain template on the training split's
-    cross-fitted score and 0.98 on the test split, against the plain template's 0.970."""
+    """The 20 letters, file order. Size and slant: the transform chosen on the training split
+    (cross-fitted, no tempo) is the similarity, better than the plain template on the training
+    split's cross-fitted score and 0.98 on the test split, against the plain template's 0.970.
+    A tempo on top raises the training score and the accuracy after half of each letter, not the
+    accuracy on the whole letter."""
     split = letter_split(dataset, tuple(ALPHABET))
-    chosen, search = select_transform(split.train, split.train_labels, 20)
+    grid = [g for g in TRANSFORM_GRID if g[2] == (1.0,)]
+    chosen, search = select_transform(split.train, split.train_labels, 20, grid)
     assert chosen.transform is TransformKind.SIMILARITY and chosen.prior_variance == 0.003
     plain_cf = cross_fitted_accuracy(split.train, split.train_labels, 20)
     assert search[0]["transform"] is None and search[0]["accuracy"] == plain_cf
     assert max(r["mean_accuracy"] for r in search) > search[0]["mean_accuracy"] + 0.01
-    assert chosen.accuracy(split.test, split.test_labels)["1"] == pytest.approx(0.98, abs=1e-9)
-    assert Template.fit(split.train, split.train_labels, 20).accuracy(split.test, split.test_labels)["1"] == pytest.approx(0.97)
+    styled = chosen.accuracy(split.test, split.test_labels)
+    plain = Template.fit(split.train, split.train_labels, 20).accuracy(split.test, split.test_labels)
+    assert styled["1"] == pytest.approx(0.98, abs=1e-9) and plain["1"] == pytest.approx(0.97)
+    tempo = (0.9, 1.0, 1.1)
+    cf_tempo = cross_fitted_accuracy(split.train, split.train_labels, 20, transform=TransformKind.SIMILARITY,
+                                     prior_variance=0.003, tempi=tempo)
+    assert np.mean(list(cf_tempo.values())) > max(r["mean_accuracy"] for r in search) + 0.01
+    with_tempo = Template.fit(split.train, split.train_labels, 20, transform=TransformKind.SIMILARITY,
+                              prior_variance=0.003, tempi=tempo).accuracy(split.test, split.test_labels)
+    assert with_tempo["0.5"] > styled["0.5"] + 0.02 and abs(with_tempo["1"] - styled["1"]) <= 0.005

@@ -17,6 +17,10 @@ evidence: each coordinate of x*ₜ is scored under the prediction made from the 
 (r the residual of the posterior mean, S its covariance, h the coordinate's regressor), which is
 −log p(x*₀..ₜ | k) up to a constant: a hypothesis pays for the flexibility of its cause (Occam's
 factor). With ``prior_variance`` → 0 it is the plain free energy of :func:`letter_evidence.free_energy`.
+
+A tempo (:func:`warp_tempo`) is the other style cause here: the letter written faster at its start
+and slower at its end, or the reverse, as a time warp of the prediction with its ends fixed,
+τ(t) = (T − 1)·(t / (T − 1))^γ; a hypothesis averages its evidence over a small grid of γ.
 """
 
 from __future__ import annotations
@@ -28,7 +32,7 @@ import numpy as np
 
 from pcaif_model.validation import check_array
 
-__all__ = ["TransformKind", "transformed_free_energy", "fit_transform"]
+__all__ = ["TransformKind", "transformed_free_energy", "fit_transform", "warp_tempo"]
 
 
 class TransformKind(str, enum.Enum):
@@ -115,3 +119,18 @@ def fit_transform(predictions: np.ndarray, observed: np.ndarray, kind: Transform
         for j in range(2):
             out[:, t, j] = np.einsum("ra,ra->r", _regressor(kind, x[:, t], j), theta)
     return out
+
+
+def warp_tempo(trajectories: np.ndarray, gamma: float) -> np.ndarray:
+    """``trajectories`` (N, T, k) at tempo γ: x(τ(t)), τ(t) = (T − 1)·(t / (T − 1))^γ, linearly
+    interpolated (γ = 1: unchanged; γ < 1: the start is gone through faster)."""
+    trajectories = check_array("trajectories", trajectories, (None, None, None))
+    if not (np.isfinite(gamma) and gamma > 0):
+        raise ValueError(f"a tempo γ must be finite and > 0, got {gamma}")
+    steps = trajectories.shape[1]
+    grid = np.arange(steps, dtype=float)
+    tau = (steps - 1) * (grid / max(steps - 1, 1)) ** gamma
+    lo = np.minimum(np.floor(tau).astype(int), steps - 1)
+    hi = np.minimum(lo + 1, steps - 1)
+    w = (tau - lo)[None, :, None]
+    return cast(np.ndarray, (1.0 - w) * trajectories[:, lo] + w * trajectories[:, hi])

@@ -9,8 +9,10 @@ Whatever the visual network claims for recognition is stated against this row.
 With a ``transform`` (:mod:`pcaif_model.letter_transform`), each letter hypothesis also infers a
 continuous style cause online, the size (and slant) its letter is written at, and its free energy
 is the evidence with that cause integrated out; the variances are then those left after each
-training trajectory's own transform. :func:`select_transform` chooses the transform and its prior
-on the training split by cross-fitting.
+training trajectory's own transform. With ``tempi`` (γ of :func:`letter_transform.warp_tempo`)
+each hypothesis also averages its evidence over those tempos (a uniform prior on them), and the
+variances are those left at each training trajectory's best tempo. :func:`select_transform`
+chooses the transform, its prior and the tempos on the training split by cross-fitting.
 """
 
 from __future__ import annotations
@@ -33,6 +35,7 @@ from pcaif_model.letter_transform import (
     TransformKind,
     fit_transform,
     transformed_free_energy,
+    warp_tempo,
 )
 from pcaif_model.validation import check_array
 
@@ -48,20 +51,28 @@ class Template:
     variance: np.ndarray
     transform: TransformKind | None = None
     prior_variance: float = 0.0
+    tempi: tuple[float, ...] = (1.0,)
 
     @classmethod
     def fit(cls, trajectories: np.ndarray, labels: np.ndarray, p: int, shrinkage: float = SHRINKAGE,
             floor: float = VARIANCE_FLOOR, transform: TransformKind | None = None,
-            prior_variance: float = 0.0) -> Template:
+            prior_variance: float = 0.0, tempi: tuple[float, ...] = (1.0,)) -> Template:
         trajectories = check_array("trajectories", trajectories, (None, None, None))
         labels = np.asarray(labels, dtype=int)
         missing = [c for c in range(p) if not np.any(labels == c)]
         if missing:
             raise ValueError(f"no training trajectory for letter indices {missing}: a template needs at least one")
         means = np.stack([trajectories[labels == c].mean(axis=0) for c in range(p)])
-        own = means[labels] if transform is None else fit_transform(means[labels], trajectories, transform, prior_variance)
-        return cls(means=means, variance=letter_variance(trajectories - own, labels, p, shrinkage, floor),
-                   transform=transform, prior_variance=prior_variance)
+        residuals = []
+        for gamma in tempi:
+            own = warp_tempo(means, gamma)[labels]
+            if transform is not None:
+                own = fit_transform(own, trajectories, transform, prior_variance)
+            residuals.append(trajectories - own)
+        res = np.stack(residuals)  # (G, N, T, k); each trajectory at its best tempo
+        best = np.argmin(np.sum(res ** 2, axis=(2, 3)), axis=0)
+        return cls(means=means, variance=letter_variance(res[best, np.arange(len(labels))], labels, p, shrinkage, floor),
+                   transform=transform, prior_variance=prior_variance, tempi=tuple(float(g) for g in tempi))
 
     @property
     def n_letters(self) -> int:
@@ -71,11 +82,21 @@ class Template:
         """Fₖ(t) (B, p, T) of every letter hypothesis."""
         p, steps, k = self.means.shape
         trajectories = check_array("trajectories", trajectories, (None, steps, k))
-        if self.transform is not None:
-            predictions = np.broadcast_to(self.means[None], (len(trajectories), p, steps, k))
-            return transformed_free_energy(predictions, trajectories, self.variance, self.transform, self.prior_variance)
-        errors = self.means[None] - trajectories[:, None]  # (B, p, T, k)
-        return free_energy(errors, self.variance)
+        energies = []
+        for gamma in self.tempi:
+            means = self.means if gamma == 1.0 else warp_tempo(self.means, gamma)
+            if self.transform is not None:
+                predictions = np.broadcast_to(means[None], (len(trajectories), p, steps, k))
+                energies.append(transformed_free_energy(predictions, trajectories, self.variance, self.transform,
+                                                        self.prior_variance))
+            else:
+                energies.append(free_energy(means[None] - trajectories[:, None], self.variance))
+        if len(energies) == 1:
+            return energies[0]
+        # the evidence averaged over the tempos: −log mean_γ exp(−F_γ)
+        stacked = -np.stack(energies)
+        top = stacked.max(axis=0)
+        return cast(np.ndarray, -(top + np.log(np.mean(np.exp(stacked - top), axis=0))))
 
     def accuracy(self, trajectories: np.ndarray, labels: np.ndarray) -> dict[str, float]:
         """Accuracy after each of the early fractions of the trajectory."""
@@ -88,35 +109,39 @@ class Template:
 
 def cross_fitted_accuracy(trajectories: np.ndarray, labels: np.ndarray, p: int, shrinkage: float = SHRINKAGE,
                           floor: float = VARIANCE_FLOOR, transform: TransformKind | None = None,
-                          prior_variance: float = 0.0) -> dict[str, Any]:
+                          prior_variance: float = 0.0, tempi: tuple[float, ...] = (1.0,)) -> dict[str, Any]:
     """The template's accuracy on the training split by 2-fold cross-fitting (means and variances
     from one half of each letter's trajectories, scored on the other half)."""
     labels = np.asarray(labels, dtype=int)
     hits: dict[str, float] = {}
     fs = folds(labels, p)
     for fit, held in (fs, fs[::-1]):
-        tpl = Template.fit(trajectories[fit], labels[fit], p, shrinkage, floor, transform, prior_variance)
+        tpl = Template.fit(trajectories[fit], labels[fit], p, shrinkage, floor, transform, prior_variance, tempi)
         acc = tpl.accuracy(trajectories[held], labels[held])
         for key, value in acc.items():
             hits[key] = hits.get(key, 0.0) + value * int(held.sum())
     return {key: value / len(labels) for key, value in hits.items()}
 
 
-# the transforms and prior variances select_transform chooses from (None: no transform)
-TRANSFORM_GRID: tuple[tuple[TransformKind | None, float], ...] = ((None, 0.0),) + tuple(
+# the transforms, prior variances and tempo grids select_transform chooses from (None: no transform)
+TEMPO_GRIDS: tuple[tuple[float, ...], ...] = ((1.0,), (0.9, 1.0, 1.1), (0.8, 0.9, 1.0, 1.1, 1.25))
+_TRANSFORMS: tuple[tuple[TransformKind | None, float], ...] = ((None, 0.0),) + tuple(
     (kind, v) for kind in TransformKind for v in (0.001, 0.003, 0.01, 0.03))
+TRANSFORM_GRID: tuple[tuple[TransformKind | None, float, tuple[float, ...]], ...] = tuple(
+    (kind, v, tempi) for tempi in TEMPO_GRIDS for kind, v in _TRANSFORMS)
 
 
 def select_transform(trajectories: np.ndarray, labels: np.ndarray, p: int,
-                     grid: Sequence[tuple[TransformKind | None, float]] = TRANSFORM_GRID) -> tuple[Template, list[dict[str, Any]]]:
-    """The template with the transform of ``grid`` of the best cross-fitted mean accuracy over the
-    early fractions (the calibration's score; the first of equals), fitted on all ``trajectories``,
-    and every candidate's score."""
+                     grid: Sequence[tuple[TransformKind | None, float, tuple[float, ...]]] = TRANSFORM_GRID,
+                     ) -> tuple[Template, list[dict[str, Any]]]:
+    """The template with the transform and tempos of ``grid`` of the best cross-fitted mean
+    accuracy over the early fractions (the calibration's score; the first of equals), fitted on
+    all ``trajectories``, and every candidate's score."""
     search: list[dict[str, Any]] = []
-    for kind, v in grid:
-        acc = cross_fitted_accuracy(trajectories, labels, p, transform=kind, prior_variance=v)
-        search.append({"transform": None if kind is None else kind.value, "prior_variance": v, "accuracy": acc,
-                       "mean_accuracy": float(np.mean(list(acc.values())))})
+    for kind, v, tempi in grid:
+        acc = cross_fitted_accuracy(trajectories, labels, p, transform=kind, prior_variance=v, tempi=tempi)
+        search.append({"transform": None if kind is None else kind.value, "prior_variance": v, "tempi": list(tempi),
+                       "accuracy": acc, "mean_accuracy": float(np.mean(list(acc.values())))})
     best = max(range(len(grid)), key=lambda i: search[i]["mean_accuracy"])
-    kind, v = grid[best]
-    return Template.fit(trajectories, labels, p, transform=kind, prior_variance=v), search
+    kind, v, tempi = grid[best]
+    return Template.fit(trajectories, labels, p, transform=kind, prior_variance=v, tempi=tempi), search

@@ -3,10 +3,11 @@
 online; the hypothesis' free energy is the evidence with it integrated out), against the same
 recognizers without it, at the largest letter count:
 
-- the template (:mod:`pcaif_model.template`), with and without the transform, on the file-order
-  split and on the shuffled splits of the recognition experiment;
+- the template (:mod:`pcaif_model.template`), with and without the transform and a tempo (a time
+  warp, its evidence averaged over a grid of γ), on the file-order split and on the shuffled
+  splits of the recognition experiment;
 - the visual network's hypotheses (one clamped copy per letter, their priors corrected by α_h),
-  with and without the transform, on the file-order split with the shipped model.
+  with and without the transform (no tempo), on the file-order split with the shipped model.
 
 Every setting (the transform's kind and prior variance; for the network also α_h) is chosen on the
 training split by 2-fold cross-fitting, by the calibration's score (the mean accuracy after 25, 50,
@@ -54,16 +55,22 @@ NETWORK_ALPHA_H = (0.0, 0.001, 0.003, 0.01, 0.03, 0.1)
 QUICK_NETWORK_ALPHA_H = (0.0, 0.01)
 
 
+def _chosen(split: LetterSplit, grid: Any) -> dict[str, Any]:
+    chosen, search = select_transform(split.train, split.train_labels, len(split.letters), grid)
+    return {"test": chosen.accuracy(split.test, split.test_labels),
+            "transform": None if chosen.transform is None else chosen.transform.value,
+            "prior_variance": chosen.prior_variance, "tempi": list(chosen.tempi), "search": search}
+
+
 def template_rows(split: LetterSplit) -> dict[str, Any]:
-    """The template without and with the transform chosen on the training split."""
+    """The template without a style cause, with the size and slant chosen on the training split
+    (no tempo), and with the transform and tempos chosen on the training split from the whole grid."""
     p = len(split.letters)
     plain = Template.fit(split.train, split.train_labels, p)
-    chosen, search = select_transform(split.train, split.train_labels, p)
     return {"template": {"test": plain.accuracy(split.test, split.test_labels),
                          "train_cross_fitted": cross_fitted_accuracy(split.train, split.train_labels, p)},
-            "template + transform": {"test": chosen.accuracy(split.test, split.test_labels),
-                                     "transform": None if chosen.transform is None else chosen.transform.value,
-                                     "prior_variance": chosen.prior_variance, "search": search}}
+            "template + transform": _chosen(split, [g for g in TRANSFORM_GRID if g[2] == (1.0,)]),
+            "template + transform + tempo": _chosen(split, TRANSFORM_GRID)}
 
 
 def _energy(pred: np.ndarray, obs: np.ndarray, own_pred: np.ndarray, own_obs: np.ndarray, own_labels: np.ndarray,
@@ -88,7 +95,7 @@ def network_rows(model: Any, split: LetterSplit, progress: Any, alphas: tuple[fl
         ptr = hypothesis_errors(model, split.train, ah) + split.train[:, None]
         pte = hypothesis_errors(model, split.test, ah) + split.test[:, None]
         own = ptr[np.arange(len(yl)), yl]
-        for kind, v in TRANSFORM_GRID:
+        for kind, v in [(kind, v) for kind, v, tempi in TRANSFORM_GRID if tempi == (1.0,)]:
             hits: dict[str, float] = {}
             for fit, held in (halves, halves[::-1]):
                 acc = accuracy_at_steps(_energy(ptr[held], split.train[held], own[fit], split.train[fit], yl[fit], p, kind, v),
@@ -131,20 +138,23 @@ def run(ctx: Context) -> dict[str, Any]:
     return numbers
 
 
+ROWS = ("template", "template + transform", "template + transform + tempo")
+
+
 def _figure(ctx: Context, splits: list[dict[str, Any]], network: dict[str, Any]) -> str:
     fig, axes = figure(2, size=3.4)
     names = ["file order" if s["split_seed"] is None else f"split seed {s['split_seed']}" for s in splits]
-    for i, key in enumerate(("template", "template + transform")):
-        axes[0, 0].bar(np.arange(len(splits)) + (i - 0.5) * 0.4, [s[key]["test"]["1"] for s in splits], 0.4,
+    for i, key in enumerate(ROWS):
+        axes[0, 0].bar(np.arange(len(splits)) + (i - 1) * 0.27, [s[key]["test"]["1"] for s in splits], 0.27,
                        color=f"C{i}", label=key)
     axes[0, 0].set_xticks(range(len(splits)), names)
     axes[0, 0].set_ylim(0.9, 1.0)
     axes[0, 0].set_ylabel("test accuracy, whole letter")
     fr = [float(k) for k in splits[0]["template"]["test"]]
-    for i, key in enumerate(("template", "template + transform")):
+    for i, key in enumerate(ROWS):
         axes[0, 1].plot(fr, list(splits[0][key]["test"].values()), "o-", color=f"C{i}", label=f"{key} (file order)")
     for i, key in enumerate(("hypotheses", "hypotheses + transform")):
-        axes[0, 1].plot(fr, list(network[key]["test"].values()), "s--", color=f"C{i + 2}", label=f"network {key}")
+        axes[0, 1].plot(fr, list(network[key]["test"].values()), "s--", color=f"C{i + 3}", label=f"network {key}")
     axes[0, 1].set_xlabel("fraction of the letter seen")
     axes[0, 1].set_ylabel("test accuracy, file order")
     for ax in axes[0]:
