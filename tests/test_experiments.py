@@ -112,7 +112,7 @@ def test_recognition_with_a_style_cause_inside_each_hypothesis(ctx):
     keeps the template's level, and the network's hypotheses with and without it recognise the 8
     letters."""
     from pcaif_model.data import letter_split
-    from pcaif_model.template import Template, select_transform
+    from pcaif_model.template import TRANSFORM_GRID, Template, select_transform
 
     n = run_experiment("recognition-transform", ctx)
     assert json.loads((ctx.out / "recognition_transform.json").read_text())["numbers"]["letters"] == n["letters"]
@@ -121,10 +121,12 @@ def test_recognition_with_a_style_cause_inside_each_hypothesis(ctx):
         seed = s["split_seed"]
         split = ctx.split(tuple(n["letters"])) if seed is None else letter_split(ctx.dataset(), tuple(n["letters"]), seed=seed)
         plain = Template.fit(split.train, split.train_labels, 8).accuracy(split.test, split.test_labels)
-        chosen, _ = select_transform(split.train, split.train_labels, 8)
         assert s["template"]["test"] == plain
-        assert s["template + transform"]["test"] == chosen.accuracy(split.test, split.test_labels)
-        assert s["template + transform"]["test"]["1"] >= plain["1"] - 0.02, s
+        for key, grid in (("template + transform", [g for g in TRANSFORM_GRID if g[2] == (1.0,)]),
+                          ("template + transform + tempo", TRANSFORM_GRID)):
+            chosen, _ = select_transform(split.train, split.train_labels, 8, grid)
+            assert s[key]["test"] == chosen.accuracy(split.test, split.test_labels)
+            assert s[key]["test"]["1"] >= plain["1"] - 0.02, (key, s[key]["test"], plain)
     net = n["network_file_order"]
     assert net["hypotheses"]["test"]["1"] >= 0.9 and net["hypotheses + transform"]["test"]["1"] >= 0.9
 
