@@ -127,6 +127,8 @@ def warp_tempo(trajectories: np.ndarray, gamma: float) -> np.ndarray:
     trajectories = check_array("trajectories", trajectories, (None, None, None))
     if not (np.isfinite(gamma) and gamma > 0):
         raise ValueError(f"a tempo γ must be finite and > 0, got {gamma}")
+    if gamma == 1.0:
+        return trajectories.copy()
     steps = trajectories.shape[1]
     grid = np.arange(steps, dtype=float)
     tau = (steps - 1) * (grid / max(steps - 1, 1)) ** gamma
