@@ -128,7 +128,7 @@ def warp_tempo(trajectories: np.ndarray, gamma: float) -> np.ndarray:
     if not (np.isfinite(gamma) and gamma > 0):
         raise ValueError(f"a tempo γ must be finite and > 0, got {gamma}")
     if gamma == 1.0:
-        return trajectories.copy()
+        return cast(np.ndarray, trajectories.copy())
     steps = trajectories.shape[1]
     grid = np.arange(steps, dtype=float)
     tau = (steps - 1) * (grid / max(steps - 1, 1)) ** gamma
