@@ -1,14 +1,19 @@
-"""Recognition and style at quick size (`pcaif experiment recognition --quick`, `pcaif experiment
-style --quick`): each trains its own small visual networks; the references (the template with no
+"""Recognition and style at quick size (`pcaif experiment recognition --quick`, `recognition-transform
+--quick`, `pcaif experiment style --quick`): each trains its own small visual networks (the
+transform experiment reuses the recognition experiment's); the references (the template with no
 network, the prototypes) are recomputed here."""
+
+import json
 
 import numpy as np
 import pytest
 from experiment_util import figures_exist, quick_context, result
 
+from pcaif_apps.experiments import run_experiment
 from pcaif_apps.experiments.style import SEEN, references
+from pcaif_model.data import letter_split
 from pcaif_model.recognition import ALPHA_H_GRID
-from pcaif_model.template import Template
+from pcaif_model.template import TRANSFORM_GRID, Template, select_transform
 
 
 @pytest.fixture(scope="module")
@@ -77,3 +82,26 @@ def test_style_continuation_and_recognition(ctx):
         assert v[name]["choice"]["train_distance"] == min(g["train_distance"] for g in grid)
     assert v["style network, infers the letter"]["letter_accuracy_from_the_prefix"] >= 0.9
     assert n["recognition"]["style network"]["1"] >= n["recognition"]["template"]["1"] - 0.02
+
+
+@pytest.mark.slow
+def test_recognition_with_a_style_cause_inside_each_hypothesis(ctx):
+    """`recognition-transform --quick` (8 letters; the recognition test's small model, α_h 0 and 0.01): the template
+    rows are recomputed here on every split, the size-and-slant cause chosen on the training split
+    keeps the template's level, and the network's hypotheses with and without it recognise the 8
+    letters."""
+    n = run_experiment("recognition-transform", ctx)
+    assert json.loads((ctx.out / "recognition_transform.json").read_text())["numbers"]["letters"] == n["letters"]
+    assert [s["split_seed"] for s in n["splits"]] == [None, 1, 2]
+    for s in n["splits"]:
+        seed = s["split_seed"]
+        split = ctx.split(tuple(n["letters"])) if seed is None else letter_split(ctx.dataset(), tuple(n["letters"]), seed=seed)
+        plain = Template.fit(split.train, split.train_labels, 8).accuracy(split.test, split.test_labels)
+        assert s["template"]["test"] == plain
+        for key, grid in (("template + transform", [g for g in TRANSFORM_GRID if g[2] == (1.0,)]),
+                          ("template + transform + tempo", TRANSFORM_GRID)):
+            chosen, _ = select_transform(split.train, split.train_labels, 8, grid)
+            assert s[key]["test"] == chosen.accuracy(split.test, split.test_labels)
+            assert s[key]["test"]["1"] >= plain["1"] - 0.02, (key, s[key]["test"], plain)
+    net = n["network_file_order"]
+    assert net["hypotheses"]["test"]["1"] >= 0.9 and net["hypotheses + transform"]["test"]["1"] >= 0.9
