@@ -10,7 +10,16 @@ babbles them), for 1, 3 and 10 gradient steps a step: α_m minimising the mean d
 training letters at each budget. Writes JSON (``--out``, default
 docs/figures/realtime/dynamics_gains.json); about a minute.
 
+With ``--latency-aware`` the model is the one for every latency (:mod:`pcaif_model.latency_dynamics`,
+``pcaif babble-body --latency-aware``: from the joints' effort, told the latency of each command,
+as the controller's ``latency_compensation`` is in real time), and the choice is made on the
+letters written with every command 3, 5 and 7 ms late (the graph's arrival times at 10 ms: p50 about
+3 ms at a light load, 5 ms at a heavy one), the mean of the three. Today's model is measured at
+the same latencies, with the gains chosen the same way, for comparison. Default JSON:
+docs/figures/realtime/dynamics_gains_latency.json; about 3 minutes.
+
     .venv/bin/python scripts/realtime_gains.py
+    .venv/bin/python scripts/realtime_gains.py --latency-aware
 """
 
 from __future__ import annotations
@@ -30,6 +39,7 @@ from pcaif_model.body import KinematicBody
 from pcaif_model.body_dynamics import DynamicsForwardModel
 from pcaif_model.dynamics_file import learn_body_dynamics
 from pcaif_model.jsonio import write_json
+from pcaif_model.latency_dynamics import LatencyForwardModel
 from pcaif_model.models import load_model
 from pcaif_model.mujoco_body import MujocoBody, MujocoBodyConfig
 from pcaif_model.plant import LateBody
@@ -37,13 +47,19 @@ from pcaif_model.plant import LateBody
 ROOT = Path(__file__).resolve().parents[1]
 BUDGETS = (1, 3, 10)
 LATENCY, STEP_PERIOD, KP = 0.003, 0.01, 100.0
+AWARE_LATENCIES, AWARE_BUDGETS = (0.003, 0.005, 0.007), (1, 3)
 
 
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--out", default=str(ROOT / "docs/figures/realtime/dynamics_gains.json"))
+    p.add_argument("--out", help="JSON to write (default: docs/figures/realtime/dynamics_gains.json, with "
+                   "--latency-aware dynamics_gains_latency.json)")
     p.add_argument("--data", help="data set file (default: ../shared/data or $PCAIF_DATA)")
+    p.add_argument("--latency-aware", action="store_true", help="the model for every latency (see above)")
     args = p.parse_args()
+    if args.latency_aware:
+        return latency_aware(args.out or str(ROOT / "docs/figures/realtime/dynamics_gains_latency.json"), args.data)
+    args.out = args.out or str(ROOT / "docs/figures/realtime/dynamics_gains.json")
     ctx = Context(out=Path(args.out).parent, data=args.data)
     visual, motor = load_model(ALPHABET_VISUAL_FILE, "visual"), load_model(ALPHABET_MOTOR_FILE, "motor")
     arm, split = Arm(motor.arm), ctx.split(visual.letters)
@@ -68,6 +84,51 @@ def main() -> int:
                                        "training letters; 'kinematic': the distance to the kinematic writing"})
     for n, r in chosen.items():
         print(f"{n} steps a step: α_m {r['alpha_m']:g} (train {r['train']:.4f}, {r['kinematic']:.3f} from the kinematic)")
+    return 0
+
+
+def latency_aware(out: str, data: str | None) -> int:
+    """Today's model (babbled 3 ms late) and the model for every latency, each per budget with α_m
+    chosen on the training letters averaged over AWARE_LATENCIES; the distances at each latency."""
+    ctx = Context(out=Path(out).parent, data=data)
+    visual, motor = load_model(ALPHABET_VISUAL_FILE, "visual"), load_model(ALPHABET_MOTOR_FILE, "motor")
+    arm, split = Arm(motor.arm), ctx.split(visual.letters)
+    writer = LetterWriter(visual, motor, arm, STEP_PERIOD)
+    kinematic = writer.run(KinematicBody(arm))["pen"]
+    body = MujocoBodyConfig(kp=KP)
+    learned = learn_body_dynamics(arm, body, STEP_PERIOD, LATENCY, FULL_BABBLING, latency_aware=True)
+    assert learned.latency is not None
+    today = DynamicsForwardModel(arm, learned.dynamics)
+    rows: list[dict[str, Any]] = []
+    for model in ("today", "latency_aware"):
+        for iterations in AWARE_BUDGETS:
+            for alpha_m in ALPHA_M_GRID:
+                row: dict[str, Any] = {"model": model, "alpha_m": alpha_m, "iterations": iterations, "at": {}}
+                for late in AWARE_LATENCIES:
+                    fm = today if model == "today" else LatencyForwardModel(arm, learned.latency, late)
+                    pen = writer.run(LateBody(MujocoBody(arm, body), late), alpha_m=alpha_m, iterations=iterations,
+                                     dynamics=fm)["pen"]
+                    ok = bool(np.isfinite(pen).all())
+                    row["at"][f"{late * 1000:g} ms"] = {
+                        "train": float(mean_distance(pen, writer.labels, split, which="train")["mean"]) if ok else None,
+                        "kinematic": float(np.linalg.norm(pen - kinematic, axis=-1).mean()) if ok else None}
+                trains = [v["train"] for v in row["at"].values()]
+                row["train"] = float(np.mean(trains)) if None not in trains else None
+                rows.append(row)
+                print(f"{model}, {iterations} steps, α_m {alpha_m:g}: train {row['train']}", flush=True)
+    open_loop = {f"{late * 1000:g} ms": float(np.linalg.norm(writer.run(LateBody(MujocoBody(arm, body), late))["pen"]
+                                                              - kinematic, axis=-1).mean()) for late in AWARE_LATENCIES}
+    chosen = {f"{m}, {n}": min((r for r in rows if r["model"] == m and r["iterations"] == n and r["train"] is not None),
+                               key=lambda r: r["train"]) for m in ("today", "latency_aware") for n in AWARE_BUDGETS}
+    write_json(out, {"chosen": chosen, "rows": rows, "open_loop_kinematic": open_loop,
+                     "latencies": list(AWARE_LATENCIES), "step_period": STEP_PERIOD, "kp": KP,
+                     "babbling": {k: v for k, v in learned.info.items() if k != "config"},
+                     "selection": "per model and budget of gradient steps, α_m minimising the mean distance to the "
+                                  "training letters, averaged over the latencies; 'kinematic': the distance to the "
+                                  "kinematic writing"})
+    for name, r in chosen.items():
+        print(f"{name} steps a step: α_m {r['alpha_m']:g} (train {r['train']:.4f}); from the kinematic: "
+              + ", ".join(f"{k} {v['kinematic']:.3f}" for k, v in r["at"].items()))
     return 0
 
 

@@ -14,7 +14,13 @@ from geometry_msgs.msg import PointStamped
 from sensor_msgs.msg import JointState
 
 from pcaif_ros import topics
-from pcaif_ros.convert import Rejected, joint_states_in, point_in, stamp_ns
+from pcaif_ros.convert import (
+    Rejected,
+    joint_states_effort_in,
+    joint_states_in,
+    point_in,
+    stamp_ns,
+)
 from pcaif_ros.status import StatusEvent
 
 if TYPE_CHECKING:  # the node imports this module: its type only, for the checker
@@ -76,11 +82,13 @@ class ArmInputs:
         if body is None:
             return
         try:
-            position, velocity = joint_states_in(msg, body.joint_names, topics.topic("joint_states").name)
+            what = topics.topic("joint_states").name
+            joints = (joint_states_effort_in(msg, body.joint_names, what) if body.efforts
+                      else joint_states_in(msg, body.joint_names, what))
         except Rejected as exc:
             node.rejected("joint_states", exc)
             return
-        body.received(stamp_ns(msg.header.stamp), position, velocity)
+        body.received(stamp_ns(msg.header.stamp), *joints)
         node.release_held()
 
     def _point(self, key: str, msg: PointStamped) -> np.ndarray | None:

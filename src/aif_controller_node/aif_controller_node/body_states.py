@@ -12,9 +12,17 @@ As ``EpisodeRunner`` tells its dynamics model the plant's state at rest and afte
 - real time: step t starts from the body's state at its boundary (stamped with step t's stamp:
   the arm sends it just before the tick pₜ) when it has come, else from the latest joint state of
   its episode the controller has (the body at rest or later), without waiting.
+
+With ``latency_compensation`` (real time, a file of ``pcaif babble-body --latency-aware``) the
+prediction is :class:`pcaif_model.latency_dynamics.LatencyForwardModel`'s, from the state's
+position, velocity and effort, for the command reaching the body the time since the state's stamp
+plus ``latency_margin`` after it (the wall clock when the step's control starts: the stamps are the
+system clock's).
 """
 
 from __future__ import annotations
+
+from collections.abc import Callable
 
 import numpy as np
 
@@ -23,6 +31,7 @@ from pcaif_model.arm import Arm
 from pcaif_model.body_dynamics import DynamicsForwardModel
 from pcaif_model.dynamics_file import DynamicsFileError, load_dynamics
 from pcaif_model.forward_model import ForwardModelKind
+from pcaif_model.latency_dynamics import LatencyForwardModel
 from pcaif_model.sensing import SensorySource
 from pcaif_ros.episodes import EpisodeInfo
 from pcaif_ros.params import Params
@@ -32,21 +41,41 @@ __all__ = ["BodyStates", "declare_dynamics"]
 KEEP = 16  # joint states kept (by stamp): a step needs the one just before it
 
 
+class LatencyCompensation:
+    """The latency a step's command is expected to reach the body with: the wall clock ``wall``
+    (ns) minus the stamp of the state the step starts from, plus ``margin`` s."""
+
+    def __init__(self, wall: Callable[[], int], margin: float) -> None:
+        self.wall, self.margin = wall, float(margin)
+
+    def latency(self, stamp: int) -> float:
+        return (self.wall() - stamp) / 1e9 + self.margin
+
+
 class BodyStates:
     """The joint states received (by stamp) and the dynamics forward model they start."""
 
-    def __init__(self, model: DynamicsForwardModel, joint_names: tuple[str, ...], lockstep: bool) -> None:
+    def __init__(self, model: DynamicsForwardModel | LatencyForwardModel, joint_names: tuple[str, ...], lockstep: bool,
+                 compensation: LatencyCompensation | None = None) -> None:
         self.model = model
         self.joint_names = joint_names
         self.lockstep = lockstep
-        self.states: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # stamp -> (position, velocity)
+        self.compensation = compensation  # with a LatencyForwardModel
+        self.states: dict[int, tuple[np.ndarray, ...]] = {}  # stamp -> (position, velocity[, effort])
+        self.latencies: list[float] = []  # the expected latency of each step's command (s), with compensation
+
+    @property
+    def efforts(self) -> bool:
+        """Whether the model needs the joints' efforts."""
+        return isinstance(self.model, LatencyForwardModel)
 
     @property
     def step_period(self) -> float:
         return self.model.dynamics.step_period
 
-    def received(self, stamp: int, position: np.ndarray, velocity: np.ndarray) -> None:
-        self.states[stamp] = (position, velocity)
+    def received(self, stamp: int, *joints: np.ndarray) -> None:
+        """A state: position, velocity (and effort, when :attr:`efforts`) (J,) each."""
+        self.states[stamp] = joints
         for old in sorted(self.states)[:-KEEP]:
             del self.states[old]
 
@@ -73,15 +102,24 @@ class BodyStates:
             key = max(current) if current else max(self.states)
         if key is None:
             rest = np.asarray(self.model.arm.joint_map.offsets, dtype=np.float64)
-            self.model.observe_joints(rest[None, :], np.zeros((1, rest.size)))
-            return
-        position, velocity = self.states[key]
-        self.model.observe_joints(position[None, :], velocity[None, :])
+            joints: tuple[np.ndarray, ...] = (rest, np.zeros(rest.size), np.zeros(rest.size))
+        else:
+            joints = self.states[key]
+        if isinstance(self.model, LatencyForwardModel):
+            if self.compensation is not None:
+                late = self.compensation.latency(stamp if key is None else key)
+                self.model.expect(late)
+                self.latencies.append(late)
+            self.model.observe_joints(*(j[None, :] for j in joints[:3]))
+        else:
+            self.model.observe_joints(joints[0][None, :], joints[1][None, :])
 
 
-def declare_dynamics(P: Params, v: AIFControllerParameters, arm: Arm | None, lockstep: bool) -> BodyStates | None:
+def declare_dynamics(P: Params, v: AIFControllerParameters, arm: Arm | None, lockstep: bool,
+                     wall: Callable[[], int]) -> BodyStates | None:
     """The forward model through the dynamics of ``forward_model_file`` when ``forward_model`` is
-    dynamics (else None; None too on a bad file, the reason collected in ``P``)."""
+    dynamics (else None; None too on a bad file, the reason collected in ``P``); with
+    ``latency_compensation``, through its model for every latency, on the wall clock ``wall`` (ns)."""
     if v.forward_model != ForwardModelKind.DYNAMICS.value:
         return None
     if not v.forward_model_file:
@@ -102,4 +140,15 @@ def declare_dynamics(P: Params, v: AIFControllerParameters, arm: Arm | None, loc
         P.fail("sensory_source", "forward_model = dynamics predicts the pen from joint_states; it takes the forward "
                "model's sensory error (sensory_source forward_model)")
         return None
+    if v.latency_compensation:
+        if lockstep:
+            P.fail("latency_compensation", "latency_compensation is for clock realtime (in lockstep every command "
+                   "reaches the body at its step's start)")
+            return None
+        if df.latency is None:
+            P.fail("latency_compensation", f"{v.forward_model_file} has no model for every latency (babble it with "
+                   "pcaif babble-body --latency-aware)")
+            return None
+        return BodyStates(LatencyForwardModel(arm, df.latency), df.joint_names, lockstep,
+                          LatencyCompensation(wall, v.latency_margin))
     return BodyStates(DynamicsForwardModel(arm, df.dynamics), df.joint_names, lockstep)

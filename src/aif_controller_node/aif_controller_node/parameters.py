@@ -10,6 +10,7 @@ from dataclasses import dataclass
 from pcaif_model.arm import ArmConfig
 from pcaif_model.controller import ControllerConfig
 from pcaif_model.forward_model import ADAPTATION_LR, ForwardModelKind
+from pcaif_model.latency_dynamics import LATENCY_MARGIN
 from pcaif_model.parameters import like, parameter
 from pcaif_model.precision import PrecisionConfig
 from pcaif_model.sensing import SensingConfig
@@ -37,6 +38,12 @@ class AIFControllerParameters(NodeParameters):
                                    "dynamics of forward_model_file, from the latest joint_states")
     forward_model_file: str = parameter("", "forward_model = learned: the learned forward model file (.npz, `pcaif "
                                         "babble`); dynamics: the body dynamics file (.npz, `pcaif babble-body`)")
+    latency_compensation: bool = parameter(False, "forward_model = dynamics, clock realtime: predict through the "
+                                           "file's model for every latency (pcaif babble-body --latency-aware), "
+                                           "from the joints' effort and the time since the state's stamp")
+    latency_margin: float = parameter(LATENCY_MARGIN, "latency_compensation: seconds from the start of a step's "
+                                      "control to its command reaching the body (added to the time since the "
+                                      "state's stamp)", lo=0.0, hi=1.0)
     forward_lr: float = parameter(ADAPTATION_LR, "online learning rate of the learned f̂ from arm/pen (0: frozen)",
                                   lo=0.0, hi=10.0, dynamic=True)
     sensory_source: str = like(SensingConfig, "source")

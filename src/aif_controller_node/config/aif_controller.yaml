@@ -36,6 +36,10 @@
     forward_model: analytic
     # forward_model = learned: the learned forward model file (.npz, `pcaif babble`); dynamics: the body dynamics file (.npz, `pcaif babble-body`)
     forward_model_file: ''
+    # forward_model = dynamics, clock realtime: predict through the file's model for every latency (pcaif babble-body --latency-aware), from the joints' effort and the time since the state's stamp
+    latency_compensation: false
+    # latency_compensation: seconds from the start of a step's control to its command reaching the body (added to the time since the state's stamp) [≥ 0 and ≤ 1]
+    latency_margin: 0.001
     # online learning rate of the learned f̂ from arm/pen (0: frozen) [≥ 0 and ≤ 10; run time]
     forward_lr: 0.01
     # the sensory error: 'forward_model', f(m̃) − T(oᵛ) (the paper's); 'measured', the latest reading of arm/pen_measured in place of f(m̃) [one of forward_model, measured]

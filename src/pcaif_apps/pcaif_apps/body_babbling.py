@@ -5,7 +5,9 @@ the generated model, servo gains kp / kv, the physics step; the model is learned
 period, with each command arriving ``--latency`` s into its step (0 for lockstep; the graph's
 tick-to-command latency in real time, docs/graph.md). The babbling is the one ``pcaif write-body``
 and ``pcaif experiment dynamics`` use (:func:`pcaif_model.dynamics_file.learn_body_dynamics`,
-their 2000 steps × 8 streams, seed 0)."""
+their 2000 steps × 8 streams, seed 0). ``--latency-aware`` adds the model for a command arriving at
+any whole number of physics steps into its step, from the body's effort
+(:mod:`pcaif_model.latency_dynamics`; the controller's ``latency_compensation`` in real time)."""
 
 from __future__ import annotations
 
@@ -40,6 +42,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    "(s; default 0.01)")
     p.add_argument("--latency", type=finite_float, default=0.0, help="each command arrives this long into its step "
                    "(s, whole physics steps; 0: lockstep; real time at 10 ms: 0.003, the graph's p50)")
+    p.add_argument("--latency-aware", action="store_true", help="also learn the model for every latency, from the "
+                   "joints' effort (the controller's latency_compensation in real time; babbles twice as long)")
     p.add_argument("--steps", type=int, default=b.steps, help=f"babbling steps per stream (default {b.steps})")
     p.add_argument("--batch", type=int, default=b.batch, help=f"babbling streams (default {b.batch}; half fit, half "
                    "measure)")
@@ -58,13 +62,15 @@ def run(args: argparse.Namespace) -> int:
                                                      seed=args.seed))
     print(f"babble-body: {args.batch} streams × {args.steps} steps on the MuJoCo arm (kp {args.kp:g}, "
           f"{args.step_period * 1000:g} ms a step, commands {args.latency * 1000:g} ms late) ...", flush=True)
-    learned = learn_body_dynamics(arm, body, args.step_period, args.latency, config)
+    learned = learn_body_dynamics(arm, body, args.step_period, args.latency, config, latency_aware=args.latency_aware)
     learned.info["wall_seconds"] = time.perf_counter() - started
     learned.info["motor"] = str(args.motor)
     path = save_dynamics(args.out, learned)
     i = learned.info
     print(f"babble-body: held-out θ error {i['held_out_rms_theta']:.2e} rad, pen {i['held_out_pen_error']:.4f} "
-          f"(the pen moves {i['held_out_pen_step']:.3f} a step); wrote {path}")
+          f"(the pen moves {i['held_out_pen_step']:.3f} a step)"
+          + (f"; every latency ({i['latency_models']} models): θ {i['latency_held_out_rms_theta']:.2e} rad, pen "
+             f"{i['latency_held_out_pen_error']:.4f}" if args.latency_aware else "") + f"; wrote {path}")
     return 0
 
 

@@ -28,6 +28,7 @@ from pcaif_model.arm import Arm
 from pcaif_model.body_dynamics import DynamicsForwardModel
 from pcaif_model.controller import ActiveInferenceController
 from pcaif_model.forward_model import LearnedForwardModel
+from pcaif_model.latency_dynamics import LatencyForwardModel
 from pcaif_model.learning import LocalLearner
 from pcaif_model.pcrnn import PCRNN, PCRNNState, Posterior, Prior, check_rate
 from pcaif_model.plant import (
@@ -191,7 +192,7 @@ class EpisodeRunner:
         plant: ArmSimulator | None = None,
         forward_learner: LearnedForwardModel | None = None,
         sensing: SensoryChannel | None = None,
-        dynamics: DynamicsForwardModel | None = None,
+        dynamics: DynamicsForwardModel | LatencyForwardModel | None = None,
     ) -> None:
         """``forward_learner``: a learned forward model that takes one SGD step per step from the
         executed command and the pen the plant reports (the controller's f̂, adapting online).

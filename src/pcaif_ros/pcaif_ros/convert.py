@@ -38,6 +38,7 @@ __all__ = [
     "message_type",
     "values_in",
     "joint_states_in",
+    "joint_states_effort_in",
 ]
 
 NS = 1_000_000_000
@@ -168,13 +169,25 @@ def joint_states_in(msg: JointState, names: Sequence[str], what: str = "joint_st
     """(position, velocity), each (len(names),) in the order of ``names``, of a ros2_control
     joint_states message that names its joints in any order (others ignored); rejects a joint
     missing, positions or velocities of another length than the names, and non-finite values."""
+    position, velocity = _joint_fields(msg, names, what, ("position", "velocity"))
+    return position, velocity
+
+
+def joint_states_effort_in(msg: JointState, names: Sequence[str], what: str = "joint_states"
+                           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(position, velocity, effort) as :func:`joint_states_in`, the efforts required too."""
+    position, velocity, effort = _joint_fields(msg, names, what, ("position", "velocity", "effort"))
+    return position, velocity, effort
+
+
+def _joint_fields(msg: JointState, names: Sequence[str], what: str, fields: tuple[str, ...]) -> list[np.ndarray]:
     got = list(msg.name)
     missing = [n for n in names if n not in got]
     if missing:
         raise Rejected(f"{what} names {got}, without {missing}")
     order = [got.index(n) for n in names]
     out = []
-    for field in ("position", "velocity"):
+    for field in fields:
         values = getattr(msg, field)
         if len(values) != len(got):
             raise Rejected(f"{what} has {len(values)} {field} values for {len(got)} joints")
@@ -182,7 +195,7 @@ def joint_states_in(msg: JointState, names: Sequence[str], what: str = "joint_st
         if not np.isfinite(arr).all():
             raise Rejected(f"{what} {field} contains {int((~np.isfinite(arr)).sum())} non-finite value(s)")
         out.append(arr)
-    return out[0], out[1]
+    return out
 
 
 def values_in(msg: PointStamped | JointState, what: str, names: Sequence[str]) -> np.ndarray:
