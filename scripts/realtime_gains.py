@@ -14,9 +14,14 @@ With ``--latency-aware`` the model is the one for every latency (:mod:`pcaif_mod
 ``pcaif babble-body --latency-aware``: from the joints' effort, told the latency of each command,
 as the controller's ``latency_compensation`` is in real time), and the choice is made on the
 letters written with every command 3, 5 and 7 ms late (the graph's arrival times at 10 ms: p50 about
-3 ms at a light load, 5 ms at a heavy one), the mean of the three. Today's model is measured at
-the same latencies, with the gains chosen the same way, for comparison. Default JSON:
-docs/figures/realtime/dynamics_gains_latency.json; about 3 minutes.
+3 ms at a light load, 5 ms at a heavy one) and 2 % of the steps missed at random (SELECTION_MISSES:
+the graph's runs at load 2–6 missed 1.4–3 %; a gain chosen without misses is fragile to them), the
+mean of the three. Today's model is measured at
+the same latencies, with the gains chosen the same way, for comparison. Then, with the chosen
+gains, the letters are written again with a fraction of the steps missed at random (MISSES: the
+command of a missed step is not used, the body holds the one before all step, as in the graph),
+to measure what the graph's missed deadlines cost. Default JSON:
+docs/figures/realtime/dynamics_gains_latency.json; about 4 minutes.
 
     .venv/bin/python scripts/realtime_gains.py
     .venv/bin/python scripts/realtime_gains.py --latency-aware
@@ -48,6 +53,22 @@ ROOT = Path(__file__).resolve().parents[1]
 BUDGETS = (1, 3, 10)
 LATENCY, STEP_PERIOD, KP = 0.003, 0.01, 100.0
 AWARE_LATENCIES, AWARE_BUDGETS = (0.003, 0.005, 0.007), (1, 3)
+MISSES = (0.0, 0.01, 0.02, 0.05, 0.1)
+SELECTION_MISSES = 0.02
+
+
+class MissingBody(LateBody):
+    """A late body whose commands are each lost with probability ``fraction`` (seeded): a missed
+    step of the graph, the body holding its last command throughout."""
+
+    def __init__(self, body: MujocoBody, latency: float, fraction: float, seed: int = 5) -> None:
+        super().__init__(body, latency)
+        self.fraction, self.rng = fraction, np.random.default_rng(seed)
+
+    def advance(self, dt: float) -> Any:
+        if self._pending is not None and self.rng.random() < self.fraction:
+            self._pending = None
+        return super().advance(dt)
 
 
 def main() -> int:
@@ -106,8 +127,8 @@ def latency_aware(out: str, data: str | None) -> int:
                 row: dict[str, Any] = {"model": model, "alpha_m": alpha_m, "iterations": iterations, "at": {}}
                 for late in AWARE_LATENCIES:
                     fm = today if model == "today" else LatencyForwardModel(arm, learned.latency, late)
-                    pen = writer.run(LateBody(MujocoBody(arm, body), late), alpha_m=alpha_m, iterations=iterations,
-                                     dynamics=fm)["pen"]
+                    pen = writer.run(MissingBody(MujocoBody(arm, body), late, SELECTION_MISSES), alpha_m=alpha_m,
+                                     iterations=iterations, dynamics=fm)["pen"]
                     ok = bool(np.isfinite(pen).all())
                     row["at"][f"{late * 1000:g} ms"] = {
                         "train": float(mean_distance(pen, writer.labels, split, which="train")["mean"]) if ok else None,
@@ -120,12 +141,24 @@ def latency_aware(out: str, data: str | None) -> int:
                                                               - kinematic, axis=-1).mean()) for late in AWARE_LATENCIES}
     chosen = {f"{m}, {n}": min((r for r in rows if r["model"] == m and r["iterations"] == n and r["train"] is not None),
                                key=lambda r: r["train"]) for m in ("today", "latency_aware") for n in AWARE_BUDGETS}
-    write_json(out, {"chosen": chosen, "rows": rows, "open_loop_kinematic": open_loop,
+    missed: dict[str, Any] = {}
+    for name, r in chosen.items():
+        for late in (0.003, 0.005):
+            for fraction in MISSES:
+                fm = today if r["model"] == "today" else LatencyForwardModel(arm, learned.latency, late)
+                pen = writer.run(MissingBody(MujocoBody(arm, body), late, fraction), alpha_m=r["alpha_m"],
+                                 iterations=r["iterations"], dynamics=fm)["pen"]
+                missed.setdefault(name, {}).setdefault(f"{late * 1000:g} ms", {})[f"{fraction:g}"] = float(
+                    np.linalg.norm(pen - kinematic, axis=-1).mean()) if np.isfinite(pen).all() else None
+        print(f"{name}, steps missed {MISSES}: {missed[name]}", flush=True)
+    write_json(out, {"chosen": chosen, "rows": rows, "open_loop_kinematic": open_loop, "missed": missed,
                      "latencies": list(AWARE_LATENCIES), "step_period": STEP_PERIOD, "kp": KP,
                      "babbling": {k: v for k, v in learned.info.items() if k != "config"},
+                     "selection_misses": SELECTION_MISSES,
                      "selection": "per model and budget of gradient steps, α_m minimising the mean distance to the "
-                                  "training letters, averaged over the latencies; 'kinematic': the distance to the "
-                                  "kinematic writing"})
+                                  "training letters, averaged over the latencies, with selection_misses of the steps "
+                                  "missed at random; 'kinematic': the distance to the kinematic writing; 'missed': "
+                                  "with the chosen gains, by the fraction of the steps missed"})
     for name, r in chosen.items():
         print(f"{name} steps a step: α_m {r['alpha_m']:g} (train {r['train']:.4f}); from the kinematic: "
               + ", ".join(f"{k} {v['kinematic']:.3f}" for k, v in r["at"].items()))

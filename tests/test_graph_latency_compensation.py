@@ -1,0 +1,85 @@
+"""The correction through the body's dynamics with the controller's ``latency_compensation`` in real
+time (``pcaif graph run --clock realtime --step-period 0.01``, the MuJoCo arm at kp 100): the shipped
+20-letter models write a few letters open loop (α_m = 0), with today's correction (a dynamics file
+babbled with commands 3 ms late, one gradient step a step, α_m 30) and with the latency-compensated
+one (a file of ``pcaif babble-body --latency-aware``: a model for every latency from the joints'
+effort; the controller predicts for the time since the state's stamp plus ``latency_margin``; the
+gains chosen on the training letters, docs/figures/realtime/dynamics_gains_latency.json), in the
+same test. On the letters whose episodes kept their deadlines (at most 10 % of the steps missed in
+the three runs), the compensated writing is nearer the commands' kinematic writing than open loop
+by a margin, and than today's correction; when no letter kept them (the machine's load), the
+three runs are made again, up to ATTEMPTS times, then the test says so and skips."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+
+import pytest
+
+from pcaif_apps.experiments.dynamics import QUICK_BABBLING
+from pcaif_model.arm import Arm
+from pcaif_model.dynamics_file import learn_body_dynamics, save_dynamics
+from pcaif_model.models import load_model
+from pcaif_model.mujoco_body import MujocoBodyConfig
+from pcaif_model.paths import default_model
+
+from bag_support import PY, ROOT, ros_env
+
+pytestmark = [pytest.mark.graph, pytest.mark.slow]
+
+LETTERS = "b,c,e"
+TODAY = ["--set", "aif_controller.alpha_m=30.0", "--set", "aif_controller.iterations=1"]  # tests/test_graph_dynamics_realtime.py
+COMPENSATED = ["--set", "aif_controller.alpha_m=30.0", "--set", "aif_controller.iterations=1",
+               "--set", "aif_controller.latency_compensation=true"]
+ATTEMPTS = 3
+MARGIN = 0.7  # compensated ≤ 0.7 × open loop
+
+
+def _run(tmp_path, name: str, extra: list[str]) -> dict:
+    out = tmp_path / f"{name}.json"
+    args = ["--letters", LETTERS, "--clock", "realtime", "--step-period", "0.01", "--set", "arm_sim.body=mujoco",
+            "--set", "motor_pcrnn.alpha_h=0.0", "--metrics", str(out), "--python", "--quiet",
+            "--log-dir", str(tmp_path / f"logs_{name}"), *extra]
+    p = subprocess.run([PY, "-m", "pcaif_apps.cli", "graph", "run", *args], env=ros_env(), cwd=ROOT,
+                       capture_output=True, text=True, timeout=180)
+    assert p.returncode == 0, p.stdout + p.stderr
+    return dict(json.loads(out.read_text()))
+
+
+def test_latency_compensation_writes_nearer_the_kinematic_writing_than_todays_correction(tmp_path):
+    motor = load_model(default_model("motor", LETTERS.split(",")), kind="motor")  # the shipped 20-letter model
+    arm, body = Arm(motor.arm), MujocoBodyConfig(kp=100.0)
+    today = save_dynamics(tmp_path / "today.npz", learn_body_dynamics(arm, body, 0.01, 0.003, QUICK_BABBLING))
+    aware = save_dynamics(tmp_path / "aware.npz", learn_body_dynamics(arm, body, 0.01, 0.003, QUICK_BABBLING,
+                                                                      latency_aware=True))
+    dynamics = ["--set", "aif_controller.forward_model=dynamics"]
+    misses = []
+    for attempt in range(ATTEMPTS):
+        runs = {"open loop": _run(tmp_path, f"open_loop{attempt}", ["--set", "aif_controller.alpha_m=0"]),
+                "today": _run(tmp_path, f"today{attempt}", [*dynamics, "--set",
+                                                            f"aif_controller.forward_model_file={today}", *TODAY]),
+                "compensated": _run(tmp_path, f"compensated{attempt}", [
+                    *dynamics, "--set", f"aif_controller.forward_model_file={aware}", *COMPENSATED])}
+        for m in runs.values():
+            assert m["episodes_ok"] == 3 and m["writing_episodes_left_out"] == 0, m
+        summary = {n: (round(m["writing_error"], 3), m["pen_recognition_accuracy"], m["deadline_misses"]["arm_sim"])
+                   for n, m in runs.items()}
+        print(f"real time, 10 ms, kp 100, letters {LETTERS}: (writing error, pens recognised, steps missed) {summary}")
+        on_time = [i for i in range(3) if all(m["per_episode_timing"][i]["missed"].get("arm_sim", 0)
+                                              <= 0.1 * m["per_episode"][i]["steps"] for m in runs.values())]
+        if on_time:
+            break
+        misses.append({n: [m["per_episode_timing"][i]["missed"].get("arm_sim") for i in range(3)]
+                       for n, m in runs.items()})
+    else:
+        pytest.skip(f"the graph missed its deadlines in {ATTEMPTS} attempts (steps missed per episode: {misses})")
+
+    def error(m: dict) -> float:
+        return sum(m["pen_recognition"][i]["writing_error"] for i in on_time) / len(on_time)
+
+    errors = {n: round(error(m), 3) for n, m in runs.items()}
+    print(f"on time: letters {[LETTERS.split(',')[i] for i in on_time]}: {errors}")
+    assert errors["open loop"] > 0.5, summary  # the body lags its commands: a case for the correction
+    assert errors["compensated"] < MARGIN * errors["open loop"], (on_time, errors, summary)
+    assert errors["compensated"] < errors["today"], (on_time, errors, summary)
