@@ -32,7 +32,7 @@ LETTERS = "b,c,e"
 TODAY = ["--set", "aif_controller.alpha_m=30.0", "--set", "aif_controller.iterations=1"]  # tests/test_graph_dynamics_realtime.py
 COMPENSATED = ["--set", "aif_controller.alpha_m=30.0", "--set", "aif_controller.iterations=1",
                "--set", "aif_controller.latency_compensation=true"]
-ATTEMPTS = 3
+ATTEMPTS = 2
 MARGIN = 0.7  # compensated ≤ 0.7 × open loop
 
 

@@ -17,6 +17,8 @@ from pcaif_ros.node_base import GraphNode
 
 __all__ = ["ControllerOutputs"]
 
+FIRST = ("m_star", "visual_target")  # published first (with the commands): the next step waits for them
+
 
 class ControllerOutputs:
     """The writers of motor/target (m*ₜ, the visual→motor pathway), visual/target (T⁻¹(oᵐₜ), the
@@ -34,12 +36,20 @@ class ControllerOutputs:
         self._commands, self._joint_map = node.publisher("commands"), joint_map
 
     def publish(self, stamp: Time, ctrl: ControlOutput) -> None:
-        """Publish step ``stamp``'s outputs (batch row 0)."""
-        for key, (pub, out) in self._writers.items():
-            if not pub.heard:
-                continue
-            value = np.asarray(getattr(ctrl, key), dtype=np.float64)
-            pub.publish(out.fill(stamp, value.reshape(value.shape[0], -1)[0]))
+        """Publish step ``stamp``'s outputs (batch row 0): first what the next step waits for (m*ₜ
+        to the arm and the motor network, the commands to a body behind ros2_control, T⁻¹(oᵐₜ) to
+        the visual network: in real time each publish before them delays them), then the rest."""
+        self._publish(stamp, ctrl, "m_star")
         if self._commands.heard:
             theta = self._joint_map.to_theta(np.asarray(ctrl.m_star, dtype=np.float64)[0])
             self._commands.publish(Float64MultiArray(data=[float(v) for v in theta]))
+        self._publish(stamp, ctrl, "visual_target")
+        for key in self._writers:
+            if key not in FIRST:
+                self._publish(stamp, ctrl, key)
+
+    def _publish(self, stamp: Time, ctrl: ControlOutput, key: str) -> None:
+        pub, out = self._writers[key]
+        if pub.heard:
+            value = np.asarray(getattr(ctrl, key), dtype=np.float64)
+            pub.publish(out.fill(stamp, value.reshape(value.shape[0], -1)[0]))
