@@ -1,11 +1,12 @@
-"""The correction through the body's dynamics with the controller's ``latency_compensation`` in real
-time (``pcaif graph run --clock realtime --step-period 0.01``, the MuJoCo arm at kp 100): the shipped
-20-letter models write a few letters open loop (α_m = 0), with today's correction (a dynamics file
-babbled with commands 3 ms late, one gradient step a step, α_m 30) and with the latency-compensated
-one (a file of ``pcaif babble-body --latency-aware``: a model for every latency from the joints'
-effort; the controller predicts for the time since the state's stamp plus ``latency_margin``; the
-gains chosen on the training letters, docs/figures/realtime/dynamics_gains_latency.json), in the
-same test. On the letters whose episodes kept their deadlines (at most 10 % of the steps missed in
+"""The correction through the body's dynamics in real time as docs/graph.md#latency-compensation
+recommends (``pcaif graph run --clock realtime --step-period 0.01``, the MuJoCo arm at kp 100): the
+shipped 20-letter models write a few letters open loop (α_m = 0), with today's correction (a
+dynamics file babbled with commands 3 ms late, one gradient step a step, α_m 30) and with the
+latency-compensated one (a file of ``pcaif babble-body --latency-aware``: a model for every latency
+from the joints' effort, the controller's ``latency_compensation``; three gradient steps a step at
+α_m 10, chosen on the training letters with late commands and 2 % of the steps missed,
+docs/figures/realtime/dynamics_gains_latency.json; the arm's ``control_rate`` at the step rate, so
+that the controller takes one joint state a step), in the same test. On the letters whose episodes kept their deadlines (at most 10 % of the steps missed in
 the three runs), the compensated writing is nearer the commands' kinematic writing than open loop
 by a margin, and than today's correction; when no letter kept them (the machine's load), the
 three runs are made again, up to ATTEMPTS times, then the test says so and skips."""
@@ -30,10 +31,10 @@ pytestmark = [pytest.mark.graph, pytest.mark.slow]
 
 LETTERS = "b,c,e"
 TODAY = ["--set", "aif_controller.alpha_m=30.0", "--set", "aif_controller.iterations=1"]  # tests/test_graph_dynamics_realtime.py
-COMPENSATED = ["--set", "aif_controller.alpha_m=30.0", "--set", "aif_controller.iterations=1",
-               "--set", "aif_controller.latency_compensation=true"]
+COMPENSATED = ["--set", "aif_controller.alpha_m=10.0", "--set", "aif_controller.iterations=3",
+               "--set", "aif_controller.latency_compensation=true", "--set", "arm_sim.control_rate=100"]
 ATTEMPTS = 2
-MARGIN = 0.7  # compensated ≤ 0.7 × open loop
+MARGIN = 0.7  # compensated ≤ 0.7 × open loop; measured (20 letters, docs/graph.md): 0.314 against 0.999–1.075
 
 
 def _run(tmp_path, name: str, extra: list[str]) -> dict:
@@ -47,7 +48,7 @@ def _run(tmp_path, name: str, extra: list[str]) -> dict:
     return dict(json.loads(out.read_text()))
 
 
-def test_latency_compensation_writes_nearer_the_kinematic_writing_than_todays_correction(tmp_path):
+def test_the_compensated_correction_writes_nearer_the_kinematic_writing_than_todays(tmp_path):
     motor = load_model(default_model("motor", LETTERS.split(",")), kind="motor")  # the shipped 20-letter model
     arm, body = Arm(motor.arm), MujocoBodyConfig(kp=100.0)
     today = save_dynamics(tmp_path / "today.npz", learn_body_dynamics(arm, body, 0.01, 0.003, QUICK_BABBLING))

@@ -5,9 +5,16 @@ the forward model's Jacobian, the file, and the correction through it on late co
 import numpy as np
 import pytest
 
+from pcaif_apps.experiments.dynamics import QUICK_BABBLING, LetterWriter
+from pcaif_apps.experiments.paths import ALPHABET_MOTOR_FILE, ALPHABET_VISUAL_FILE
 from pcaif_model.arm import Arm
 from pcaif_model.babbling import BabblingConfig, babbling_commands
-from pcaif_model.body_dynamics import DynamicsConfig, babble_dynamics
+from pcaif_model.body import KinematicBody
+from pcaif_model.body_dynamics import (
+    DynamicsConfig,
+    DynamicsForwardModel,
+    babble_dynamics,
+)
 from pcaif_model.dynamics_file import learn_body_dynamics, load_dynamics, save_dynamics
 from pcaif_model.latency_dynamics import (
     LatencyDynamicsModel,
@@ -15,6 +22,7 @@ from pcaif_model.latency_dynamics import (
     VaryingLateBody,
     babble_latency_dynamics,
 )
+from pcaif_model.models import load_model
 from pcaif_model.mujoco_body import MujocoBody, MujocoBodyConfig
 from pcaif_model.plant import LateBody
 
@@ -109,3 +117,27 @@ def test_the_file_keeps_the_model_for_every_latency_and_reads_files_without_it(t
         LatencyDynamicsModel(3, 0.01, 0.003, aware.latency.w)
     with pytest.raises(ValueError, match="latency dynamics weights"):
         LatencyDynamicsModel(3, 0.01, 0.001, aware.latency.w[:5])
+
+
+def test_with_commands_6_ms_late_the_latency_aware_correction_writes_nearer_the_kinematic_writing():
+    """In-process (the graph's real time with every command 6 ms late: LateBody), the shipped 20-letter
+    models write 6 letters through the MuJoCo arm (kp 100, 10 ms) with one gradient step a step at the
+    graph's α_m 30: through the model for every latency (told the latency) nearer the kinematic writing
+    than through today's model babbled 3 ms late, and both far nearer than open loop. Measured: 0.367
+    against 0.451, open loop 1.102."""
+    visual, motor = load_model(ALPHABET_VISUAL_FILE, "visual"), load_model(ALPHABET_MOTOR_FILE, "motor")
+    arm, late, cfg = Arm(motor.arm), 0.006, MujocoBodyConfig(kp=100.0)
+    w = LetterWriter(visual, motor, arm, DT, labels=np.arange(0, 20, 3)[:6])
+    kinematic = w.run(KinematicBody(arm))["pen"]
+    learned = learn_body_dynamics(arm, cfg, DT, 0.003, QUICK_BABBLING, latency_aware=True)
+    assert learned.latency is not None
+
+    def distance(**kw) -> float:
+        pen = w.run(LateBody(MujocoBody(arm, cfg), late), **kw)["pen"]
+        return float(np.linalg.norm(pen - kinematic, axis=-1).mean())
+
+    open_loop = distance()
+    today = distance(alpha_m=30.0, dynamics=DynamicsForwardModel(arm, learned.dynamics))
+    aware = distance(alpha_m=30.0, dynamics=LatencyForwardModel(arm, learned.latency, late))
+    print(f"6 ms late: open loop {open_loop:.3f}, today's model {today:.3f}, latency-aware {aware:.3f}")
+    assert aware < 0.9 * today < 0.9 * open_loop, (aware, today, open_loop)
