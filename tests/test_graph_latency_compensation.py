@@ -34,7 +34,7 @@ TODAY = ["--set", "aif_controller.alpha_m=30.0", "--set", "aif_controller.iterat
 COMPENSATED = ["--set", "aif_controller.alpha_m=10.0", "--set", "aif_controller.iterations=3",
                "--set", "aif_controller.latency_compensation=true", "--set", "arm_sim.control_rate=100"]
 ATTEMPTS = 2
-MARGIN = 0.7  # compensated ≤ 0.7 × open loop; measured (20 letters, docs/graph.md): 0.314 against 0.999–1.075
+MARGIN = 0.7  # compensated ≤ 0.7 × open loop; measured here (b, c, e): 0.243, today's 0.344, open loop 0.959
 
 
 def _run(tmp_path, name: str, extra: list[str]) -> dict:
