@@ -64,12 +64,13 @@ def split_abc(dataset):
 
 
 @pytest.fixture(scope="session")
-def quick_model_cache(tmp_path_factory, worker_id) -> Path:
+def quick_model_cache(tmp_path_factory) -> Path:
     """One folder for the whole run, shared by the pytest-xdist workers: the quick models of the
     experiment tests are trained once (by the first worker to need them) and read back by the others
-    (``Context(model_cache=...)``, pcaif_apps.experiments.model_cache)."""
+    (``Context(model_cache=...)``, pcaif_apps.experiments.model_cache). A worker's base folder is
+    one of the run's (``.../popen-gwN``); without workers (-n 0, -p no:xdist) it is the run's."""
     base = tmp_path_factory.getbasetemp()
-    return (base if worker_id == "master" else base.parent) / "quick_models"
+    return (base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base) / "quick_models"
 
 
 @pytest.fixture(scope="session")
