@@ -19,7 +19,6 @@ from pcaif_model.dynamics_file import learn_body_dynamics, load_dynamics, save_d
 from pcaif_model.latency_dynamics import (
     LatencyDynamicsModel,
     LatencyForwardModel,
-    VaryingLateBody,
     babble_latency_dynamics,
 )
 from pcaif_model.models import load_model
@@ -35,7 +34,7 @@ DT = 0.01
 def test_a_varying_late_body_at_one_latency_is_the_late_body():
     arm = Arm()
     theta = arm.joint_map.to_theta(babbling_commands(BabblingConfig(steps=30, batch=2, seed=3), arm.n_joints))
-    a, b = LateBody(MujocoBody(arm), 0.004), VaryingLateBody(MujocoBody(arm), lambda: 0.004)
+    a, b = LateBody(MujocoBody(arm), 0.004), LateBody(MujocoBody(arm), lambda: 0.004)
     a.reset(2), b.reset(2)
     for t in range(30):
         a.command(theta[t]), b.command(theta[t])

@@ -14,7 +14,7 @@ comes later than it was babbled with. Here the model is, for each latency k phys
 with τₜ the joints' effort at Wₜ: a position servo's effort kp·(hₜ − θ) − kv·θ̇ says which set-point
 the body holds, so the model needs no memory of the commands sent, and a missed command is seen as
 it is. Every W_k is learned by least squares on one motor babbling whose commands arrive at a random
-whole number of physics steps into each step (:class:`VaryingLateBody`).
+whole number of physics steps into each step (:class:`~pcaif_model.plant.LateBody` with a latency drawn each step).
 
 :class:`LatencyForwardModel` is the controller's forward model through it: told the body's state
 at the step's boundary (:meth:`~LatencyForwardModel.observe`) and when its command will reach the
@@ -24,66 +24,20 @@ boundary and ``latency_margin``), it predicts the pen at the end of the step and
 
 from __future__ import annotations
 
-from collections.abc import Callable
-
 import numpy as np
 
 from pcaif_model.arm import Arm
 from pcaif_model.babbling import BabblingConfig, babbling_commands
 from pcaif_model.body import Body, BodyState, check_dt
 from pcaif_model.body_dynamics import DynamicsConfig
-from pcaif_model.joint_map import JointMap
+from pcaif_model.plant import LateBody
 from pcaif_model.validation import check_array
 
-__all__ = ["VaryingLateBody", "LatencyDynamicsModel", "babble_latency_dynamics", "LatencyForwardModel", "LATENCY_MARGIN"]
+__all__ = ["LatencyDynamicsModel", "babble_latency_dynamics", "LatencyForwardModel", "LATENCY_MARGIN"]
 
 # s from the start of a step's control to its command reaching the body, in the graph on a loaded
 # 2-core machine (the controller's computing and publishing, the transport; docs/graph.md)
 LATENCY_MARGIN = 0.001
-
-
-class VaryingLateBody:
-    """A :class:`~pcaif_model.body.Body` whose each command takes effect ``latency()`` s into the
-    step that follows it (a whole number of the body's physics steps below the step period; the
-    callable is asked once a step, after the command). :attr:`last_latency` is the one used."""
-
-    def __init__(self, body: Body, latency: Callable[[], float]) -> None:
-        self.body = body
-        self.latency = latency
-        self._pending: np.ndarray | None = None
-        self.last_latency = 0.0
-
-    @property
-    def joint_names(self) -> tuple[str, ...]:
-        return self.body.joint_names
-
-    @property
-    def joint_map(self) -> JointMap:
-        return self.body.joint_map
-
-    @property
-    def clamped(self) -> int:
-        return self.body.clamped
-
-    def reset(self, batch: int = 1) -> BodyState:
-        self._pending = None
-        return self.body.reset(batch)
-
-    def command(self, theta: np.ndarray) -> None:
-        self._pending = np.array(theta, dtype=np.float64)
-
-    def advance(self, dt: float) -> BodyState:
-        dt = check_dt(dt)
-        pending, self._pending = self._pending, None
-        if pending is None:
-            return self.body.advance(dt)
-        late = self.last_latency = float(self.latency())
-        if not 0.0 <= late < dt:
-            raise ValueError(f"a latency of {late} s is not within the step of {dt} s")
-        if late > 0:
-            self.body.advance(late)
-        self.body.command(pending)
-        return self.body.advance(dt - late)
 
 
 def _features(x: np.ndarray, c: np.ndarray) -> np.ndarray:
@@ -137,7 +91,7 @@ def babble_latency_dynamics(body: Body, arm: Arm, step_period: float, physics_st
     k = int(round(dt / check_dt(physics_step)))
     lags = np.random.default_rng([int(cfg.seed), 17]).integers(0, k, size=cfg.steps)
     draws = iter(lags * physics_step)
-    late = VaryingLateBody(body, lambda: float(next(draws)))
+    late = LateBody(body, lambda: float(next(draws)))
     theta = late.joint_map.to_theta(babbling_commands(cfg, j))  # (T, B, J)
     state = late.reset(cfg.batch)
     xs, nxt = [], []

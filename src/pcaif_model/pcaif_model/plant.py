@@ -12,6 +12,7 @@ real time.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -163,14 +164,18 @@ class LateBody:
     """A :class:`~pcaif_model.body.Body` whose commands take effect ``latency`` s into the step
     period that follows them (real time in the graph: the command of step t reaches the body that
     long after step t's tick): ``advance(dt)`` runs ``latency`` s under the last command, then
-    dt − ``latency`` s under the new one. For a MuJoCo body the latency and dt − latency must be
-    whole numbers of physics steps (its ``advance`` refuses them otherwise)."""
+    dt − ``latency`` s under the new one. ``latency`` is a number of seconds, or a callable asked
+    once a step, after the command (a latency that varies: babbling for every latency,
+    :mod:`pcaif_model.latency_dynamics`); :attr:`last_latency` is the one used last. For a MuJoCo
+    body the latency and dt − latency must be whole numbers of physics steps (its ``advance``
+    refuses them otherwise)."""
 
-    def __init__(self, body: Body, latency: float) -> None:
+    def __init__(self, body: Body, latency: float | Callable[[], float]) -> None:
         self.body = body
-        self.latency = float(latency)
-        if not self.latency >= 0:
+        if not callable(latency) and not float(latency) >= 0:
             raise ValueError(f"latency must be ≥ 0 s, got {latency}")
+        self.latency = latency
+        self.last_latency = 0.0
         self._pending: np.ndarray | None = None
 
     @property
@@ -197,9 +202,10 @@ class LateBody:
         pending, self._pending = self._pending, None
         if pending is None:
             return self.body.advance(dt)
-        if self.latency >= dt:
-            raise ValueError(f"a latency of {self.latency} s is not within the step of {dt} s")
-        if self.latency > 0:
-            self.body.advance(self.latency)
+        late = self.last_latency = float(self.latency()) if callable(self.latency) else float(self.latency)
+        if not 0.0 <= late < dt:
+            raise ValueError(f"a latency of {late} s is not within the step of {dt} s")
+        if late > 0:
+            self.body.advance(late)
         self.body.command(pending)
-        return self.body.advance(dt - self.latency)
+        return self.body.advance(dt - late)
