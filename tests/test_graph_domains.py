@@ -70,8 +70,8 @@ def test_second_graph_in_a_namespace_refuses_and_one_beside_it_runs_as_alone(tmp
     assert second.returncode == NAMESPACE_IN_USE, (f"(the first run was {'still' if first_ran else 'no longer'} "
                                                    f"running after {refused_after:.1f} s) {err}")
     assert "already runs in the namespace /pcaif" in err and "--namespace" in err, err
-    # promptly: well before the first run's ~23 s end (a loaded machine took 17 s to bring the second up)
-    assert refused_after < 30, refused_after
+    # promptly: while the first still runs (its ~23 s of episodes; a loaded machine took 17 s to bring the second up),
+    # asserted below
     assert_nothing_left(tmp_path / "second")  # its metrics file records the refusal (below)
     assert first.poll() is None, "the first run ended before the second one was refused: make it longer"
     assert first.wait(timeout=120) == 0, "".join(lines)

@@ -48,7 +48,7 @@ def _run(tmp_path, name: str, extra: list[str]) -> dict:
     return dict(json.loads(out.read_text()))
 
 
-def test_the_compensated_correction_writes_nearer_the_kinematic_writing_than_todays(tmp_path):
+def test_the_compensated_correction_writes_well_below_open_loop_and_not_behind_todays(tmp_path):
     motor = load_model(default_model("motor", LETTERS.split(",")), kind="motor")  # the shipped 20-letter model
     arm, body = Arm(motor.arm), MujocoBodyConfig(kp=100.0)
     today = save_dynamics(tmp_path / "today.npz", learn_body_dynamics(arm, body, 0.01, 0.003, QUICK_BABBLING))

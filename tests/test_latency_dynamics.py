@@ -31,7 +31,7 @@ SMALL = DynamicsConfig(babbling=BabblingConfig(steps=2000, batch=4, seed=0))
 DT = 0.01
 
 
-def test_a_varying_late_body_at_one_latency_is_the_late_body():
+def test_a_late_body_with_a_latency_drawn_each_step_is_the_constant_one_when_the_draws_are():
     arm = Arm()
     theta = arm.joint_map.to_theta(babbling_commands(BabblingConfig(steps=30, batch=2, seed=3), arm.n_joints))
     a, b = LateBody(MujocoBody(arm), 0.004), LateBody(MujocoBody(arm), lambda: 0.004)

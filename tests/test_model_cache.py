@@ -24,20 +24,21 @@ def pair(seed=0):
     return vis, mot, {"trained_here": True, "seed": seed}
 
 
-def make_slowly(folder, marks):
+def make_slowly(folder, marks, both_started):
     def make():
         (folder / f"made_by_{multiprocessing.current_process().pid}").touch()
         time.sleep(0.5)  # the other process asks meanwhile: it must wait, not train beside it
         return pair()
 
+    both_started.wait(60)  # the two ask at once: the second asks while the first makes the pair
     vis, mot, prov = ModelCache(folder).get_or_make(KEY, make)
     marks.put((vis.model.weights.as_dict(), mot.model.weights.as_dict(), prov))
 
 
 def test_racing_processes_make_a_pair_once_and_read_the_same_weights(tmp_path):
     ctx = multiprocessing.get_context("spawn")
-    marks = ctx.Queue()
-    procs = [ctx.Process(target=make_slowly, args=(tmp_path, marks)) for _ in range(2)]
+    marks, both_started = ctx.Queue(), ctx.Barrier(2)
+    procs = [ctx.Process(target=make_slowly, args=(tmp_path, marks, both_started)) for _ in range(2)]
     for p in procs:
         p.start()
     got = [marks.get(timeout=60) for _ in procs]

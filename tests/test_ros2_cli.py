@@ -478,9 +478,13 @@ def test_topic_list_waits_for_discovery_to_settle(graph):
     subscribed-only ones included (episode/start and episode/cancel have only the arm as a reader
     when no runner is up)."""
     env, _ = graph
-    procs = [subprocess.Popen([ROS2, "topic", "list"], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-             for _ in range(10)]
-    outs = [p.communicate(timeout=120) for p in procs]
+    procs = [subprocess.Popen([ROS2, "topic", "list"], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                              start_new_session=True) for _ in range(10)]
+    try:
+        outs = [p.communicate(timeout=120) for p in procs]
+    finally:
+        for p in procs:
+            _stop(p)
     assert all(p.returncode == 0 for p in procs), [err for _, err in outs]
     lists = [out for out, _ in outs]
     assert len(set(lists)) == 1, [len(x.splitlines()) for x in lists]

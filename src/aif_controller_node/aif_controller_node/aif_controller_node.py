@@ -100,7 +100,7 @@ class AIFControllerNode(GraphNode):
         sensing = declare_sensing(P, v, forward)
         self.policy = Policy.parse(v.clock)
         body = declare_dynamics(P, v, arm, lockstep=self.policy is Policy.LOCKSTEP,
-                                wall=lambda: int(self.get_clock().now().nanoseconds))
+                                wall=self.wall_ns)
         forward = body.model if body is not None else forward
         if self.policy is Policy.REALTIME and (sensing is not None or learning is not None):
             P.fail("clock", "clock realtime steps on the analytic forward model's sensory error; sensory_source "

@@ -43,7 +43,8 @@ KEEP = 16  # joint states kept (by stamp): a step needs the one just before it
 
 class LatencyCompensation:
     """The latency a step's command is expected to reach the body with: the wall clock ``wall``
-    (ns) minus the stamp of the state the step starts from, plus ``margin`` s."""
+    (ns) minus the step's stamp (its boundary: the model for every latency is indexed by the time
+    into the step), plus ``margin`` s."""
 
     def __init__(self, wall: Callable[[], int], margin: float) -> None:
         self.wall, self.margin = wall, float(margin)
@@ -62,7 +63,6 @@ class BodyStates:
         self.lockstep = lockstep
         self.compensation = compensation  # with a LatencyForwardModel
         self.states: dict[int, tuple[np.ndarray, ...]] = {}  # stamp -> (position, velocity[, effort])
-        self.latencies: list[float] = []  # the expected latency of each step's command (s), with compensation
 
     @property
     def efforts(self) -> bool:
@@ -106,10 +106,8 @@ class BodyStates:
         else:
             joints = self.states[key]
         if isinstance(self.model, LatencyForwardModel):
-            if self.compensation is not None:
-                late = self.compensation.latency(stamp if key is None else key)
-                self.model.expect(late)
-                self.latencies.append(late)
+            if self.compensation is not None:  # into this step, also when it starts from an older state
+                self.model.expect(self.compensation.latency(stamp))
             self.model.observe_joints(*(j[None, :] for j in joints[:3]))
         else:
             self.model.observe_joints(joints[0][None, :], joints[1][None, :])
@@ -121,6 +119,9 @@ def declare_dynamics(P: Params, v: AIFControllerParameters, arm: Arm | None, loc
     dynamics (else None; None too on a bad file, the reason collected in ``P``); with
     ``latency_compensation``, through its model for every latency, on the wall clock ``wall`` (ns)."""
     if v.forward_model != ForwardModelKind.DYNAMICS.value:
+        if v.latency_compensation:
+            P.fail("latency_compensation", "latency_compensation needs forward_model = dynamics (a dynamics file of "
+                   "pcaif babble-body --latency-aware)")
         return None
     if not v.forward_model_file:
         P.fail("forward_model_file", "forward_model = dynamics needs a body dynamics file (pcaif babble-body)")

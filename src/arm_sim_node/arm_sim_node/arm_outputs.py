@@ -64,7 +64,8 @@ class ArmOutputs:
         sensor's reading of step t − k on arm/pen_measured."""
         here = to_time(info.stamp_of(t))
         self.pub_joints.publish(self.out_joints.fill(here, joints[0]))
-        if joint_states and self.plant.state is not None:
+        if joint_states:
+            assert self.plant.state is not None  # executed
             self.joint_states(info.stamp_of(t), self.plant.state)
         self.pub_pen.publish(self.out_pen.fill(here, pen[0]))
         if self.markers:

@@ -1,7 +1,7 @@
 """The arm simulator node's parameters: defaults, ranges and descriptions (the one source of its
 declarations, ``config/arm_sim.yaml`` and the docs' table), most of them the model's
 (:class:`~pcaif_model.episode.PerturbationConfig`, :class:`~pcaif_model.sensing.SensorConfig`,
-:class:`~pcaif_model.arm.ArmConfig`, :class:`~pcaif_model.mujoco_body.MujocoBodyConfig`)."""
+:class:`~pcaif_model.arm.ArmConfig`, :class:`~pcaif_model.mujoco_config.MujocoBodyConfig`)."""
 
 from __future__ import annotations
 

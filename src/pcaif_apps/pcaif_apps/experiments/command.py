@@ -32,7 +32,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="progress bars while training models, and of the runs of a sweep when stderr is no terminal")
     p.add_argument("--data", help="Character Trajectories .mat file (default: $PCAIF_DATA or the shared data)")
     p.add_argument("--model-cache", metavar="DIR",
-                   help="--quick: keep the small models it trains in DIR and read them back in later runs "
+                   help="--quick: keep the small a, b, c models it trains in DIR and read them back in later runs "
                         "(keyed by the data file, the letters, the recipes and the commit)")
     p.add_argument("--jobs", type=int, default=1,
                    help="local worker processes for the independent runs (seeds, letter counts, gain grids): "

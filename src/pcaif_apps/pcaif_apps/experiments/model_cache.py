@@ -1,7 +1,8 @@
 """A folder of trained quick models, shared by processes: the first process to need a pair trains
 and saves it, the others (after waiting for it, not training beside it) read it back. A pair is
-keyed by what made it: the data file (path, size, modification time), the letters and the
-training recipes, so that a change to any of them trains a new pair. The files are model files
+keyed by what made it: the data file (path, size, modification time), the letters, the training
+recipes and the commit, so that a change to any of them trains a new pair (uncommitted changes to
+the training code are not seen: clear the folder after such a change). The files are model files
 (:mod:`pcaif_model.models`, float64 kept exactly), written atomically; a corrupt entry is trained
 again rather than used.
 
