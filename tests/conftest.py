@@ -99,20 +99,6 @@ def pytest_collection_modifyitems(config, items):
             item.add_marker(pytest.mark.data)
         if not graph and not data:
             item.add_marker(pytest.mark.unit)
-    # the longest files first (the workers take files in this order): a run then does not end on one
-    # of them with the other workers idle
-    items.sort(key=lambda item: LONGEST_FIRST.index(item.path.name) if item.path.name in LONGEST_FIRST
-               else len(LONGEST_FIRST))
-
-
-# measured on a fresh clone (s, a quiet 2-core machine): their tests train models or run sweeps
-LONGEST_FIRST = ("test_experiments_recognition.py",  # 170
-                 "test_experiments.py",  # 144
-                 "test_experiments_capacity.py",  # 124
-                 "test_training.py",  # 122
-                 "test_graph_cli.py",  # 119
-                 "test_ros2_cli.py",  # 96
-                 "test_graph_experiments.py")  # 81
 
 
 UNIT_DATA = "/nonexistent/unit-tests-have-no-data-set.mat"

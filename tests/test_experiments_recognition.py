@@ -11,7 +11,6 @@ from experiment_util import figures_exist, quick_context, result
 
 from pcaif_apps.experiments import run_experiment
 from pcaif_apps.experiments.style import SEEN, references
-from pcaif_model.data import letter_split
 from pcaif_model.recognition import ALPHA_H_GRID
 from pcaif_model.template import TRANSFORM_GRID, Template, select_transform
 
@@ -95,7 +94,7 @@ def test_recognition_with_a_style_cause_inside_each_hypothesis(ctx):
     assert [s["split_seed"] for s in n["splits"]] == [None, 1, 2]
     for s in n["splits"]:
         seed = s["split_seed"]
-        split = ctx.split(tuple(n["letters"])) if seed is None else letter_split(ctx.dataset(), tuple(n["letters"]), seed=seed)
+        split = ctx.split(tuple(n["letters"]), seed)
         plain = Template.fit(split.train, split.train_labels, 8).accuracy(split.test, split.test_labels)
         assert s["template"]["test"] == plain
         for key, grid in (("template + transform", [g for g in TRANSFORM_GRID if g[2] == (1.0,)]),

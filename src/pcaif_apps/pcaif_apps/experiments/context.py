@@ -122,10 +122,11 @@ class Context:
             CACHE[key] = load_character_trajectories(self.data)
         return cast(CharacterDataset, CACHE[key])
 
-    def split(self, letters: Sequence[str]) -> LetterSplit:
-        key = ("split", self.data, tuple(letters))
+    def split(self, letters: Sequence[str], seed: int | None = None) -> LetterSplit:
+        """The letters' train/test split: the file order, or shuffled by ``seed``."""
+        key = ("split", self.data, tuple(letters), seed)
         if key not in CACHE:
-            CACHE[key] = letter_split(self.dataset(), tuple(letters))
+            CACHE[key] = letter_split(self.dataset(), tuple(letters), seed=seed)
         return cast(LetterSplit, CACHE[key])
 
     # -- models -------------------------------------------------------------------------------

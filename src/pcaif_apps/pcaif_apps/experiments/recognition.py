@@ -37,7 +37,7 @@ from pcaif_apps.experiments.sweep import Run
 from pcaif_apps.infer import recognition_metrics
 from pcaif_apps.training import ALPHABET_VISUAL, VisualTrainingConfig, train_visual
 from pcaif_model.cause_inference import infer_causes
-from pcaif_model.data import ALPHABET, LetterSplit, letter_split
+from pcaif_model.data import ALPHABET, LetterSplit
 from pcaif_model.letter_evidence import SHRINKAGE, folds
 from pcaif_model.models import ModelFile, load_model
 from pcaif_model.recognition import (
@@ -68,7 +68,7 @@ def _visual(ctx: Context, letters: str, split_seed: int | None) -> tuple[ModelFi
     key = ("recognition_visual", ctx.quick, ctx.data, letters, split_seed)
     if key not in CACHE:
         cfg = QUICK_RECOGNITION_VISUAL if ctx.quick else ALPHABET_VISUAL
-        split = letter_split(ctx.dataset(), tuple(letters), seed=split_seed)
+        split = ctx.split(tuple(letters), split_seed)
         t0 = time.perf_counter()
         mf, met = train_visual(split, cfg, progress=ctx.progress)
         mf.recognition = calibrate(mf.model, split.train, split.train_labels)
@@ -146,7 +146,7 @@ def _row(res: dict[str, Any], train_accuracy: float | None, settings: dict[str, 
 def _split_row(ctx: Context, letters: str, seed: int | None, default: dict[str, Any] | None = None,
                refs: dict[str, Any] | None = None) -> dict[str, Any]:
     """The default, the template and DTW on one split (``seed`` None: file order)."""
-    split = ctx.split(tuple(letters)) if seed is None else letter_split(ctx.dataset(), tuple(letters), seed=seed)
+    split = ctx.split(tuple(letters), seed)
     mf, src = _visual(ctx, letters, seed)
     assert mf.recognition is not None  # _visual calibrates every model it trains
     acc = default["accuracy_at"] if default is not None else accuracy_at(recognize(mf.model, split.test, mf.recognition),

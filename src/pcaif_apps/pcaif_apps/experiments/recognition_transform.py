@@ -30,7 +30,7 @@ from pcaif_apps.experiments.recognition import (
     SHUFFLED_SPLIT_SEEDS,
     _visual,
 )
-from pcaif_model.data import LetterSplit, letter_split
+from pcaif_model.data import LetterSplit
 from pcaif_model.letter_evidence import (
     accuracy_at_steps,
     folds,
@@ -124,7 +124,7 @@ def run(ctx: Context) -> dict[str, Any]:
     splits = []
     for seed in (None, *SHUFFLED_SPLIT_SEEDS):
         ctx.log(f"recognition-transform: template, split seed {seed}")
-        split = ctx.split(tuple(letters)) if seed is None else letter_split(ctx.dataset(), tuple(letters), seed=seed)
+        split = ctx.split(tuple(letters), seed)
         splits.append({"split_seed": seed, **template_rows(split)})
     if ctx.quick or not ALPHABET_VISUAL_FILE.is_file():
         mf, src = _visual(ctx, letters, None)
