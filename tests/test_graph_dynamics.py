@@ -81,3 +81,15 @@ def test_a_bad_dynamics_file_is_refused_at_start_naming_it(tmp_path):
     other = _dynamics(tmp_path, Arm(ArmConfig(link_lengths=(5.0, 4.0, 2.0))), MujocoBodyConfig(), 0.01)
     out = _refused(["-p", "forward_model:=dynamics", "-p", f"forward_model_file:={other}"])
     assert "dynamics babbled on the arm" in out and "5.0" in out, out
+
+
+def test_latency_compensation_without_what_it_needs_is_refused_at_start_naming_it(tmp_path):
+    """It needs the dynamics forward model, clock realtime and a file with the model for every latency."""
+    out = _refused(["-p", "latency_compensation:=true"])
+    assert "latency_compensation needs forward_model = dynamics" in out, out
+    plain = _dynamics(tmp_path, Arm(), MujocoBodyConfig(kp=100.0), 0.01)
+    on = ["-p", "forward_model:=dynamics", "-p", f"forward_model_file:={plain}", "-p", "latency_compensation:=true"]
+    out = _refused(on)
+    assert "latency_compensation is for clock realtime" in out, out
+    out = _refused([*on, "-p", "clock:=realtime"])
+    assert "has no model for every latency" in out and "--latency-aware" in out, out
