@@ -111,3 +111,15 @@ def wait_until(pred, timeout: float, what: str, interval: float = 0.05):
             return v
         time.sleep(interval)
     raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+
+
+def realtime_run(tmp_path: Path, name: str, letters: str, extra: list[str]) -> dict:
+    """`pcaif graph run` of ``letters`` in real time (10 ms a step, the MuJoCo arm; ``extra``
+    options after these) to its metrics JSON, which it returns; a failed run fails the test."""
+    out = tmp_path / f"{name}.json"
+    args = ["--letters", letters, "--clock", "realtime", "--step-period", "0.01", "--set", "arm_sim.body=mujoco",
+            "--metrics", str(out), "--python", "--quiet", "--log-dir", str(tmp_path / f"logs_{name}"), *extra]
+    p = subprocess.run([PY, "-m", "pcaif_apps.cli", "graph", "run", *args], env=ros_env(), cwd=ROOT,
+                       capture_output=True, text=True, timeout=180)
+    assert p.returncode == 0, p.stdout + p.stderr
+    return dict(json.loads(out.read_text()))

@@ -10,9 +10,6 @@ commands' kinematic writing by a margin measured on this machine (docs/graph.md)
 
 from __future__ import annotations
 
-import json
-import subprocess
-
 import pytest
 
 from pcaif_apps.experiments.dynamics import QUICK_BABBLING
@@ -22,7 +19,7 @@ from pcaif_model.models import load_model
 from pcaif_model.mujoco_body import MujocoBodyConfig
 from pcaif_model.paths import default_model
 
-from bag_support import PY, ROOT, ros_env
+from bag_support import realtime_run
 
 pytestmark = [pytest.mark.graph, pytest.mark.slow]
 
@@ -36,14 +33,7 @@ MARGIN = 0.7  # corrected ≤ 0.7 × open loop; measured here: 0.29–0.40 of op
 
 
 def _run(tmp_path, name: str, extra: list[str]) -> dict:
-    out = tmp_path / f"{name}.json"
-    args = ["--letters", LETTERS, "--clock", "realtime", "--step-period", "0.01", "--set", "arm_sim.body=mujoco",
-            "--set", f"motor_pcrnn.alpha_h={ALPHA_H_M}", "--metrics", str(out), "--python", "--quiet",
-            "--log-dir", str(tmp_path / f"logs_{name}"), *extra]
-    p = subprocess.run([PY, "-m", "pcaif_apps.cli", "graph", "run", *args], env=ros_env(), cwd=ROOT,
-                       capture_output=True, text=True, timeout=180)
-    assert p.returncode == 0, p.stdout + p.stderr
-    return dict(json.loads(out.read_text()))
+    return realtime_run(tmp_path, name, LETTERS, ["--set", f"motor_pcrnn.alpha_h={ALPHA_H_M}", *extra])
 
 
 def test_the_correction_through_the_dynamics_writes_nearer_the_kinematic_writing_in_real_time(tmp_path):

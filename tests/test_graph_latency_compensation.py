@@ -13,9 +13,6 @@ three runs are made again, up to ATTEMPTS times, then the test says so and skips
 
 from __future__ import annotations
 
-import json
-import subprocess
-
 import pytest
 
 from pcaif_apps.experiments.dynamics import QUICK_BABBLING
@@ -25,7 +22,7 @@ from pcaif_model.models import load_model
 from pcaif_model.mujoco_body import MujocoBodyConfig
 from pcaif_model.paths import default_model
 
-from bag_support import PY, ROOT, ros_env
+from bag_support import realtime_run
 
 pytestmark = [pytest.mark.graph, pytest.mark.slow]
 
@@ -38,14 +35,7 @@ MARGIN = 0.7  # compensated ≤ 0.7 × open loop; measured here (b, c, e): 0.243
 
 
 def _run(tmp_path, name: str, extra: list[str]) -> dict:
-    out = tmp_path / f"{name}.json"
-    args = ["--letters", LETTERS, "--clock", "realtime", "--step-period", "0.01", "--set", "arm_sim.body=mujoco",
-            "--set", "motor_pcrnn.alpha_h=0.0", "--metrics", str(out), "--python", "--quiet",
-            "--log-dir", str(tmp_path / f"logs_{name}"), *extra]
-    p = subprocess.run([PY, "-m", "pcaif_apps.cli", "graph", "run", *args], env=ros_env(), cwd=ROOT,
-                       capture_output=True, text=True, timeout=180)
-    assert p.returncode == 0, p.stdout + p.stderr
-    return dict(json.loads(out.read_text()))
+    return realtime_run(tmp_path, name, LETTERS, ["--set", "motor_pcrnn.alpha_h=0.0", *extra])
 
 
 def test_the_compensated_correction_writes_well_below_open_loop_and_not_behind_todays(tmp_path):
