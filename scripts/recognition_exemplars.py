@@ -18,7 +18,7 @@ from scipy.special import logsumexp
 
 from pcaif_model.data import ALPHABET, letter_split, load_character_trajectories
 from pcaif_model.jsonio import write_json
-from pcaif_model.letter_evidence import accuracy_at_steps, folds
+from pcaif_model.letter_evidence import accuracy_at_steps, cross_fitted
 from pcaif_model.template import Template
 
 BETAS = (1.0, 3.0, 10.0, 30.0, 100.0, 300.0, 1000.0)
@@ -40,14 +40,10 @@ def main() -> None:
     args = ap.parse_args()
     split = letter_split(load_character_trajectories(args.data), tuple(ALPHABET))
     p, yl = len(split.letters), split.train_labels
-    halves = folds(yl, p)
     rows = []
     for beta in BETAS:
-        cf: dict[str, float] = {}
-        for fit, held in (halves, halves[::-1]):
-            acc = accuracy_at_steps(mixture_energy(split.train[fit], yl[fit], split.train[held], p, beta), yl[held])
-            for key, value in acc.items():
-                cf[key] = cf.get(key, 0.0) + value * int(held.sum()) / len(yl)
+        cf = cross_fitted(lambda fit, held, beta=beta: accuracy_at_steps(
+            mixture_energy(split.train[fit], yl[fit], split.train[held], p, beta), yl[held]), yl, p)
         test = accuracy_at_steps(mixture_energy(split.train, yl, split.test, p, beta), split.test_labels)
         rows.append({"beta": beta, "train_cross_fitted": cf, "mean_cross_fitted": float(np.mean(list(cf.values()))),
                      "test": test})

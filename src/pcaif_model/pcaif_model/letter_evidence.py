@@ -13,7 +13,7 @@ network's hypotheses, :mod:`pcaif_model.recognition`, and the template with no n
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import cast
 
 import numpy as np
@@ -57,6 +57,20 @@ def folds(labels: np.ndarray, p: int) -> list[np.ndarray]:
         idx = np.flatnonzero(labels == c)
         rank[idx] = np.arange(len(idx))
     return [rank % 2 == 0, rank % 2 == 1]
+
+
+def cross_fitted(accuracy_of: Callable[[np.ndarray, np.ndarray], dict[str, float]], labels: np.ndarray,
+                 p: int) -> dict[str, float]:
+    """2-fold cross-fitting on a training split: ``accuracy_of(fit, held)`` (settings fitted on
+    one half of each letter's trajectories, :func:`folds`, scored on the other) both ways, weighted
+    by the size of the half scored."""
+    labels = np.asarray(labels, dtype=int)
+    hits: dict[str, float] = {}
+    halves = folds(labels, p)
+    for fit, held in (halves, halves[::-1]):
+        for key, value in accuracy_of(fit, held).items():
+            hits[key] = hits.get(key, 0.0) + value * int(held.sum())
+    return {key: value / len(labels) for key, value in hits.items()}
 
 
 def accuracy_at_steps(energy: np.ndarray, labels: np.ndarray, fractions: Sequence[float] = EARLY_FRACTIONS) -> dict[str, float]:

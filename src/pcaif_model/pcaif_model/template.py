@@ -27,7 +27,7 @@ from pcaif_model.letter_evidence import (
     SHRINKAGE,
     VARIANCE_FLOOR,
     accuracy_at_steps,
-    folds,
+    cross_fitted,
     free_energy,
     letter_variance,
 )
@@ -113,14 +113,12 @@ def cross_fitted_accuracy(trajectories: np.ndarray, labels: np.ndarray, p: int, 
     """The template's accuracy on the training split by 2-fold cross-fitting (means and variances
     from one half of each letter's trajectories, scored on the other half)."""
     labels = np.asarray(labels, dtype=int)
-    hits: dict[str, float] = {}
-    fs = folds(labels, p)
-    for fit, held in (fs, fs[::-1]):
+
+    def accuracy_of(fit: np.ndarray, held: np.ndarray) -> dict[str, float]:
         tpl = Template.fit(trajectories[fit], labels[fit], p, shrinkage, floor, transform, prior_variance, tempi)
-        acc = tpl.accuracy(trajectories[held], labels[held])
-        for key, value in acc.items():
-            hits[key] = hits.get(key, 0.0) + value * int(held.sum())
-    return {key: value / len(labels) for key, value in hits.items()}
+        return tpl.accuracy(trajectories[held], labels[held])
+
+    return cross_fitted(accuracy_of, labels, p)
 
 
 # the transforms, prior variances and tempo grids select_transform chooses from (None: no transform)

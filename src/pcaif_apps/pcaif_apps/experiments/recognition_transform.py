@@ -18,6 +18,7 @@ variances is 0.5 (the template's) for every row here.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -33,7 +34,7 @@ from pcaif_apps.experiments.recognition import (
 from pcaif_model.data import LetterSplit
 from pcaif_model.letter_evidence import (
     accuracy_at_steps,
-    folds,
+    cross_fitted,
     free_energy,
     letter_variance,
 )
@@ -84,10 +85,19 @@ def _energy(pred: np.ndarray, obs: np.ndarray, own_pred: np.ndarray, own_obs: np
     return transformed_free_energy(pred, obs, var, kind, v)
 
 
+def _scored_on_held(ptr: np.ndarray, own: np.ndarray, train: np.ndarray, yl: np.ndarray, p: int,
+                    kind: TransformKind | None, v: float) -> Callable[[np.ndarray, np.ndarray], dict[str, float]]:
+    """The cross-fitting's score: the hypotheses' accuracy on the held half, their variances (and
+    the transform's) from the fitted half."""
+    def accuracy_of(fit: np.ndarray, held: np.ndarray) -> dict[str, float]:
+        return accuracy_at_steps(_energy(ptr[held], train[held], own[fit], train[fit], yl[fit], p, kind, v), yl[held])
+
+    return accuracy_of
+
+
 def network_rows(model: Any, split: LetterSplit, progress: Any, alphas: tuple[float, ...] = NETWORK_ALPHA_H) -> dict[str, Any]:
     """The network's hypotheses with (α_h, transform) and with α_h alone chosen by cross-fitting."""
     p, yl = len(split.letters), split.train_labels
-    halves = folds(yl, p)
     search: list[dict[str, Any]] = []
     test: dict[tuple[Any, ...], dict[str, float]] = {}
     for ah in alphas:
@@ -96,12 +106,7 @@ def network_rows(model: Any, split: LetterSplit, progress: Any, alphas: tuple[fl
         pte = hypothesis_errors(model, split.test, ah) + split.test[:, None]
         own = ptr[np.arange(len(yl)), yl]
         for kind, v in [(kind, v) for kind, v, tempi in TRANSFORM_GRID if tempi == (1.0,)]:
-            hits: dict[str, float] = {}
-            for fit, held in (halves, halves[::-1]):
-                acc = accuracy_at_steps(_energy(ptr[held], split.train[held], own[fit], split.train[fit], yl[fit], p, kind, v),
-                                        yl[held])
-                for key, value in acc.items():
-                    hits[key] = hits.get(key, 0.0) + value * int(held.sum()) / len(yl)
+            hits = cross_fitted(_scored_on_held(ptr, own, split.train, yl, p, kind, v), yl, p)
             search.append({"alpha_h": ah, "transform": None if kind is None else kind.value, "prior_variance": v,
                            "accuracy": hits, "mean_accuracy": float(np.mean(list(hits.values())))})
             test[(ah, kind, v)] = accuracy_at_steps(_energy(pte, split.test, own, split.train, yl, p, kind, v),
