@@ -10,6 +10,8 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
+
 from ros_domains import domain_id
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -123,3 +125,33 @@ def realtime_run(tmp_path: Path, name: str, letters: str, extra: list[str]) -> d
                        capture_output=True, text=True, timeout=180)
     assert p.returncode == 0, p.stdout + p.stderr
     return dict(json.loads(out.read_text()))
+
+
+def realtime_runs_on_time(tmp_path: Path, letters: str, configs: dict[str, list[str]],
+                          attempts: int) -> tuple[dict[str, dict], list[int], dict]:
+    """Each configuration (name → options) run in real time (:func:`realtime_run`, every episode
+    complete), the set made again up to ``attempts`` times until some letters kept their deadlines
+    (at most 10 % of their steps missed) in every run: (the metrics by name, those letters'
+    indices, a summary by name); when none did, the test skips, naming the misses (a missed step
+    holds the body's last command: a loaded machine's numbers are not the correction's)."""
+    n, misses = len(letters.split(",")), []
+    for attempt in range(attempts):
+        runs = {name: realtime_run(tmp_path, f"{name.replace(' ', '_')}{attempt}", letters, extra)
+                for name, extra in configs.items()}
+        for m in runs.values():
+            assert m["episodes_ok"] == n and m["writing_episodes_left_out"] == 0, m
+        summary = {name: (round(m["writing_error"], 3), m["pen_recognition_accuracy"], m["deadline_misses"]["arm_sim"])
+                   for name, m in runs.items()}
+        print(f"real time, letters {letters}: (writing error, pens recognised, steps missed) {summary}")
+        on_time = [i for i in range(n) if all(m["per_episode_timing"][i]["missed"].get("arm_sim", 0)
+                                              <= 0.1 * m["per_episode"][i]["steps"] for m in runs.values())]
+        if on_time:
+            return runs, on_time, summary
+        misses.append({name: [m["per_episode_timing"][i]["missed"].get("arm_sim") for i in range(n)]
+                       for name, m in runs.items()})
+    pytest.skip(f"the graph missed its deadlines in {attempts} attempts (steps missed per episode: {misses})")
+
+
+def writing_error_on(m: dict, letters: list[int]) -> float:
+    """The mean writing error of a run's episodes ``letters`` (from its metrics)."""
+    return sum(m["pen_recognition"][i]["writing_error"] for i in letters) / len(letters)

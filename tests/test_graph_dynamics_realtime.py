@@ -19,7 +19,7 @@ from pcaif_model.models import load_model
 from pcaif_model.mujoco_body import MujocoBodyConfig
 from pcaif_model.paths import default_model
 
-from bag_support import realtime_run
+from bag_support import realtime_runs_on_time, writing_error_on
 
 pytestmark = [pytest.mark.graph, pytest.mark.slow]
 
@@ -32,8 +32,8 @@ ATTEMPTS = 3
 MARGIN = 0.7  # corrected ≤ 0.7 × open loop; measured here: 0.29–0.40 of open loop's 0.95–1.0 (docs/graph.md)
 
 
-def _run(tmp_path, name: str, extra: list[str]) -> dict:
-    return realtime_run(tmp_path, name, LETTERS, ["--set", f"motor_pcrnn.alpha_h={ALPHA_H_M}", *extra])
+def _extra(extra: list[str]) -> list[str]:
+    return ["--set", f"motor_pcrnn.alpha_h={ALPHA_H_M}", *extra]
 
 
 def test_the_correction_through_the_dynamics_writes_nearer_the_kinematic_writing_in_real_time(tmp_path):
@@ -44,29 +44,15 @@ def test_the_correction_through_the_dynamics_writes_nearer_the_kinematic_writing
     # most 10 % of their steps in both runs (a missed step holds the body's last command; under the load of
     # other work on the 2 cores the graph misses 40-85 % of them, and then corrects worse than open loop).
     # A load spike passes: the pair of runs is made again, up to ATTEMPTS times, until some letters kept them.
-    misses = []
-    for attempt in range(ATTEMPTS):
-        open_loop = _run(tmp_path, f"open_loop{attempt}", ["--set", "aif_controller.alpha_m=0"])
-        corrected = _run(tmp_path, f"corrected{attempt}", [
-            "--set", "aif_controller.forward_model=dynamics", "--set", f"aif_controller.forward_model_file={dyn}",
-            "--set", f"aif_controller.alpha_m={ALPHA_M}", "--set", f"aif_controller.iterations={ITERATIONS}"])
-        for m in (open_loop, corrected):
-            assert m["episodes_ok"] == 3 and m["writing_episodes_left_out"] == 0, m
-        summary = {n: (round(m["writing_error"], 3), m["pen_recognition_accuracy"], m["deadline_misses"]["arm_sim"])
-                   for n, m in (("open loop", open_loop), ("corrected", corrected))}
-        print(f"real time, 10 ms, kp 100, letters {LETTERS}: (writing error, pens recognised, steps missed) {summary}")
-        on_time = [i for i in range(3) if all(m["per_episode_timing"][i]["missed"].get("arm_sim", 0)
-                                              <= 0.1 * m["per_episode"][i]["steps"] for m in (open_loop, corrected))]
-        if on_time:
-            break
-        misses.append([[m["per_episode_timing"][i]["missed"].get("arm_sim") for i in range(3)]
-                       for m in (open_loop, corrected)])
-    else:
-        pytest.skip(f"the graph missed its deadlines in {ATTEMPTS} attempts (steps missed per episode, open loop / "
-                    f"corrected: {misses})")
+    runs, on_time, summary = realtime_runs_on_time(tmp_path, LETTERS, {
+        "open loop": _extra(["--set", "aif_controller.alpha_m=0"]),
+        "corrected": _extra(["--set", "aif_controller.forward_model=dynamics", "--set",
+                             f"aif_controller.forward_model_file={dyn}", "--set", f"aif_controller.alpha_m={ALPHA_M}",
+                             "--set", f"aif_controller.iterations={ITERATIONS}"])}, ATTEMPTS)
+    open_loop, corrected = runs["open loop"], runs["corrected"]
 
     def error(m: dict) -> float:
-        return sum(m["pen_recognition"][i]["writing_error"] for i in on_time) / len(on_time)
+        return writing_error_on(m, on_time)
 
     print(f"on time: letters {[LETTERS.split(',')[i] for i in on_time]}, corrected {error(corrected):.3f}, open loop "
           f"{error(open_loop):.3f}")

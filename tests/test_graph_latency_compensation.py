@@ -22,7 +22,7 @@ from pcaif_model.models import load_model
 from pcaif_model.mujoco_body import MujocoBodyConfig
 from pcaif_model.paths import default_model
 
-from bag_support import realtime_run
+from bag_support import realtime_runs_on_time, writing_error_on
 
 pytestmark = [pytest.mark.graph, pytest.mark.slow]
 
@@ -34,8 +34,8 @@ ATTEMPTS = 2
 MARGIN = 0.7  # compensated ≤ 0.7 × open loop; measured here (b, c, e): 0.243, today's 0.344, open loop 0.959
 
 
-def _run(tmp_path, name: str, extra: list[str]) -> dict:
-    return realtime_run(tmp_path, name, LETTERS, ["--set", "motor_pcrnn.alpha_h=0.0", *extra])
+def _extra(extra: list[str]) -> list[str]:
+    return ["--set", "motor_pcrnn.alpha_h=0.0", *extra]
 
 
 def test_the_compensated_correction_writes_well_below_open_loop_and_not_behind_todays(tmp_path):
@@ -45,29 +45,14 @@ def test_the_compensated_correction_writes_well_below_open_loop_and_not_behind_t
     aware = save_dynamics(tmp_path / "aware.npz", learn_body_dynamics(arm, body, 0.01, 0.003, QUICK_BABBLING,
                                                                       latency_aware=True))
     dynamics = ["--set", "aif_controller.forward_model=dynamics"]
-    misses = []
-    for attempt in range(ATTEMPTS):
-        runs = {"open loop": _run(tmp_path, f"open_loop{attempt}", ["--set", "aif_controller.alpha_m=0"]),
-                "today": _run(tmp_path, f"today{attempt}", [*dynamics, "--set",
-                                                            f"aif_controller.forward_model_file={today}", *TODAY]),
-                "compensated": _run(tmp_path, f"compensated{attempt}", [
-                    *dynamics, "--set", f"aif_controller.forward_model_file={aware}", *COMPENSATED])}
-        for m in runs.values():
-            assert m["episodes_ok"] == 3 and m["writing_episodes_left_out"] == 0, m
-        summary = {n: (round(m["writing_error"], 3), m["pen_recognition_accuracy"], m["deadline_misses"]["arm_sim"])
-                   for n, m in runs.items()}
-        print(f"real time, 10 ms, kp 100, letters {LETTERS}: (writing error, pens recognised, steps missed) {summary}")
-        on_time = [i for i in range(3) if all(m["per_episode_timing"][i]["missed"].get("arm_sim", 0)
-                                              <= 0.1 * m["per_episode"][i]["steps"] for m in runs.values())]
-        if on_time:
-            break
-        misses.append({n: [m["per_episode_timing"][i]["missed"].get("arm_sim") for i in range(3)]
-                       for n, m in runs.items()})
-    else:
-        pytest.skip(f"the graph missed its deadlines in {ATTEMPTS} attempts (steps missed per episode: {misses})")
+    runs, on_time, summary = realtime_runs_on_time(tmp_path, LETTERS, {
+        "open loop": _extra(["--set", "aif_controller.alpha_m=0"]),
+        "today": _extra([*dynamics, "--set", f"aif_controller.forward_model_file={today}", *TODAY]),
+        "compensated": _extra([*dynamics, "--set", f"aif_controller.forward_model_file={aware}", *COMPENSATED])},
+        ATTEMPTS)
 
     def error(m: dict) -> float:
-        return sum(m["pen_recognition"][i]["writing_error"] for i in on_time) / len(on_time)
+        return writing_error_on(m, on_time)
 
     errors = {n: round(error(m), 3) for n, m in runs.items()}
     print(f"on time: letters {[LETTERS.split(',')[i] for i in on_time]}: {errors}")
