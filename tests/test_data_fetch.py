@@ -165,13 +165,15 @@ def test_checksum_is_checked_and_printed(server, home, capsys):
     assert "argument --sha256: a SHA-256 is 64 hexadecimal digits" in capsys.readouterr().err
 
 
+# Named by route alone: savemat stamps the time into GOOD, so its length can differ by a byte
+# between pytest-xdist workers, and the workers must collect the same test ids.
 @pytest.mark.parametrize("route, message", [
-    ("truncated.zip", f"truncated download, {len(GOOD) // 2} of {len(GOOD)} bytes (Content-Length)"),
-    ("missing.zip", "HTTP 404 Not Found"),
-    ("error.zip", "HTTP 500 Internal Server Error"),
-    ("corrupt.zip", "not a readable zip archive (BadZipFile"),
-    ("no-member.zip", "the archive has no mixoutALL_shifted.mat (it holds: trajectories.names)"),
-    ("not-matlab.zip", "member mixoutALL_shifted.mat as a MATLAB file"),
+    pytest.param("truncated.zip", f"truncated download, {len(GOOD) // 2} of {len(GOOD)} bytes (Content-Length)", id="truncated.zip"),
+    pytest.param("missing.zip", "HTTP 404 Not Found", id="missing.zip"),
+    pytest.param("error.zip", "HTTP 500 Internal Server Error", id="error.zip"),
+    pytest.param("corrupt.zip", "not a readable zip archive (BadZipFile", id="corrupt.zip"),
+    pytest.param("no-member.zip", "the archive has no mixoutALL_shifted.mat (it holds: trajectories.names)", id="no-member.zip"),
+    pytest.param("not-matlab.zip", "member mixoutALL_shifted.mat as a MATLAB file", id="not-matlab.zip"),
 ])
 def test_failures_are_one_line_and_leave_nothing(server, home, capsys, route, message):
     out_dir = home / "new" / "folder"
