@@ -1,5 +1,5 @@
 """The capacity experiment at quick size (`pcaif experiment capacity --quick`): ours against the
-MTRNN and RNN+FM baselines, each trained here, on 1 and 3 letters."""
+MTRNN and RNN+FM baselines, each trained here, on 3 letters."""
 
 import numpy as np
 import pytest

@@ -125,8 +125,10 @@ def test_impairment_through_the_graph_and_its_bag_gives_the_in_process_numbers(t
     assert report["agree"]
     assert report["graph_vs_inprocess"]["max_abs_difference"] <= 1e-9
     assert report["bag_vs_graph"]["max_abs_difference"] <= 1e-9
-    assert report["graph_vs_inprocess"]["leaves"] > 40 and not report["graph_vs_inprocess"]["mismatched"]
     graph = json.loads((tmp_path / "graph" / "impairment.json").read_text())["numbers"]
+    # compared: at least the two curves and their spreads at every σᵢ² and the gain grid's points
+    least = 4 * len(graph["sigma_i2"]) + 2 * len(graph["gain_grid"])
+    assert report["graph_vs_inprocess"]["leaves"] >= least and not report["graph_vs_inprocess"]["mismatched"]
     # the paper's claim, on the graph's own numbers: correction from the motor RNN helps the impaired model
     k = graph["sigma_i2"].index(0.1)
     assert graph["curves"]["corrected"][k] < graph["curves"]["uncorrected"][k]

@@ -59,7 +59,7 @@ COMPETITIVE_MAX_RATIO = 2.0
 def settings(ctx: Context) -> dict[str, Any]:
     quick = ctx.quick
     return {
-        "letter_counts": [int(p) for p in (ctx.letter_counts or ctx.size((1, 3), (1, 2, 4, 8, 12, 16, 20)))],
+        "letter_counts": [int(p) for p in (ctx.letter_counts or ctx.size((3,), (1, 2, 4, 8, 12, 16, 20)))],
         "seeds": ctx.n_seeds(1, 3),
         "visual": asdict(VisualTrainingConfig(n_hidden=50, iterations=300 if quick else 2000,
                                               halve_every=150 if quick else 1000, precision="float64")),

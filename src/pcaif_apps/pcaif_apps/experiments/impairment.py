@@ -27,6 +27,7 @@ from pcaif_model.pcrnn import PCRNN
 from pcaif_model.settings import EpisodeBatchRunner, EpisodeSettings
 
 SIGMA_I2 = (0.0, 0.02, 0.04, 0.06, 0.08, 0.1)
+QUICK_SIGMA_I2 = (0.0, 0.04, 0.1)  # --quick: none, the smallest the claim is made at, the largest
 
 
 def evaluate(runner: EpisodeBatchRunner, visual: PCRNN, motor: PCRNN, arm: Arm, labels: np.ndarray, split: LetterSplit,
@@ -52,15 +53,16 @@ def run(ctx: Context) -> dict[str, Any]:
     p = len(visual.letters)
     labels = setup.labels()
     reps = ctx.n_seeds(3, 20)  # impaired models per σᵢ²
+    sigmas = ctx.size(QUICK_SIGMA_I2, SIGMA_I2)
     curves: dict[str, list[Any]] = {"corrected": [], "uncorrected": []}
     spread: dict[str, list[Any]] = {"corrected": [], "uncorrected": []}
     ex: dict[str, list[Any]] = {"corrected": [], "uncorrected": [], "motor": []}
     motor_err = None
     runs = [Run(f"sigma_i2={s2:g} model={k}", evaluate, (ctx.runner, visual.model, motor.model, arm, labels, split, s2, k,
                                                          gain["alpha_h_v"]))
-            for s2 in SIGMA_I2 for k in range(reps if s2 > 0 else 1)]
+            for s2 in sigmas for k in range(reps if s2 > 0 else 1)]
     results = iter(ctx.map("impairment", runs, episodes=True))
-    for s2 in SIGMA_I2:
+    for s2 in sigmas:
         res = [next(results) for _ in range(reps if s2 > 0 else 1)]
         for name in curves:
             errs = [r[name] for r in res]
@@ -71,7 +73,7 @@ def run(ctx: Context) -> dict[str, Any]:
         if motor_err is None:
             motor_err = mean_distance(res[0]["o_m"], labels, split)["mean"]
     figures = []
-    k01 = SIGMA_I2.index(0.1)
+    k01 = sigmas.index(0.1)
     fig, axes = figure(3, size=3.0)
     for col, li in enumerate(range(min(2, p))):
         ax = axes[0, col]
@@ -85,27 +87,27 @@ def run(ctx: Context) -> dict[str, Any]:
     ax = axes[0, 2]
     for name, style in (("uncorrected", "o-"), ("corrected", "s-")):
         m, sd = np.array(curves[name]), np.array(spread[name])
-        ax.plot(SIGMA_I2, m, style, label=f"{name}")
-        ax.fill_between(SIGMA_I2, m - sd, m + sd, alpha=0.2)
+        ax.plot(sigmas, m, style, label=f"{name}")
+        ax.fill_between(sigmas, m - sd, m + sd, alpha=0.2)
     ax.axhline(motor_err, color="tab:blue", ls=":", label="motor RNN drawing")
     ax.set_xlabel("σᵢ²")
     ax.set_ylabel("mean distance to test letters")
     ax.legend(fontsize=7)
     ax.grid(alpha=0.3)
     figures.append(save_figure(fig, ctx.path("fig12_impairment.png")))
-    fig, axes = figure(p, len(SIGMA_I2), size=1.6)
-    examples_grid(axes, SIGMA_I2, lambda v: f"σᵢ²={v:.2f}", visual.letters, ex["motor"], ex["corrected"],
+    fig, axes = figure(p, len(sigmas), size=1.6)
+    examples_grid(axes, sigmas, lambda v: f"σᵢ²={v:.2f}", visual.letters, ex["motor"], ex["corrected"],
                   ex["uncorrected"])
     figures.append(save_figure(fig, ctx.path("fig16_impairment_examples.png"), dpi=65))
     numbers = {
-        "sigma_i2": list(SIGMA_I2),
+        "sigma_i2": list(sigmas),
         "impaired_models_per_sigma": reps,
         "gain": {k: v for k, v in gain.items() if k != "grid"},
         "gain_grid": gain["grid"],
         "curves": curves,
         "std_over_models": spread,
         "motor_drawing_error": motor_err,
-        "correction_reduces_error": {str(s): bool(c < u) for s, c, u in zip(SIGMA_I2, curves["corrected"], curves["uncorrected"])},
+        "correction_reduces_error": {str(s): bool(c < u) for s, c, u in zip(sigmas, curves["corrected"], curves["uncorrected"])},
     }
     ctx.write_result("impairment", {"numbers": numbers, "figures": figures, "models": setup.provenance}, setup.started)
     return numbers

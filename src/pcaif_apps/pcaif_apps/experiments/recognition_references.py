@@ -27,7 +27,11 @@ def nearest_neighbour(split: LetterSplit, fractions: tuple[float, ...] = EARLY_F
         t = max(int(round(f * steps)), 1)
         train = np.ascontiguousarray(split.train[:, :t], dtype=np.double)
         test = np.ascontiguousarray(split.test[:, :t], dtype=np.double)
-        dtw = np.array([[dtw_ndim.distance_fast(a, b) for b in train] for a in test])
+        # one C call for the test × train block (the same numbers as a distance_fast per pair, a
+        # third of the time); one thread: the experiments run their own processes side by side
+        both = np.concatenate([test, train])
+        dtw = dtw_ndim.distance_matrix_fast(both, block=((0, len(test)), (len(test), len(both))),
+                                            parallel=False, only_triu=False)[:len(test), len(test):]
         euc = np.linalg.norm((test[:, None] - train[None]).reshape(len(test), len(train), -1), axis=-1)
         out["dtw"][f"{f:g}"] = float(np.mean(split.train_labels[dtw.argmin(1)] == split.test_labels))
         out["euclidean"][f"{f:g}"] = float(np.mean(split.train_labels[euc.argmin(1)] == split.test_labels))
