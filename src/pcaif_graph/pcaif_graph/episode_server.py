@@ -4,7 +4,8 @@ A goal is one episode. The server checks it (a letter the graph's models know, s
 ``recognise`` a visual node in mode infer, a graph that is up), then drives the topic protocol the
 four nodes speak: it publishes ``episode/start`` (letter, episode index, run id, steps), follows
 the arm's ``episode/begin`` for the episode's stamps, sends one feedback per step once the
-controller's ‖eₜ‖² and the visual causes of that step have arrived, and ends with the result
+controller's ‖eₜ‖² and the visual causes of that step have arrived (a step whose numbers have not
+come ``FEEDBACK_GRACE_S`` after the episode finished is left out, with a warning), and ends with the result
 (:mod:`pcaif_graph.write_episode` makes both; the result's ``feedback_sent`` says how many
 feedback messages were sent, and the client holds the result back until that many arrived,
 :mod:`pcaif_ros.goal_feedback`). A cancel publishes ``episode/cancel``; the arm aborts the
@@ -33,7 +34,12 @@ from rclpy.utilities import get_default_context
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-from pcaif_graph.write_episode import WriteEpisode, empty_result, goal_problem
+from pcaif_graph.write_episode import (
+    FEEDBACK_GRACE_S,
+    WriteEpisode,
+    empty_result,
+    goal_problem,
+)
 from pcaif_interfaces.action import WriteLetter
 from pcaif_model.parameters import parameter
 from pcaif_model.preprocessing import parse_letters
@@ -197,7 +203,7 @@ class EpisodeServer(Node):
         episode = None if goal.episode < 0 else int(goal.episode)
         self.pub_start.publish(String(data=StartRequest(goal.letter, episode, self.run_id, int(goal.steps)).to_text()))
         t0 = time.monotonic()
-        cancelled_at = None
+        cancelled_at = finished_at = None
         while True:
             with self._lock:
                 info, aborted, finished = ep.info, ep.aborted, ep.finished
@@ -212,8 +218,15 @@ class EpisodeServer(Node):
                 return self._end(handle, ep, aborted)
             if self.stopping.is_set() or not self.context.ok():
                 return self._end(handle, ep, "the episode server is shutting down")
-            if finished and info is not None and (ep.fed == info.steps or time.monotonic() - t0 > self.episode_timeout):
-                return self._end(handle, ep, "")
+            if finished and info is not None:
+                finished_at = finished_at if finished_at is not None else time.monotonic()
+                if ep.fed < info.steps and time.monotonic() - finished_at > FEEDBACK_GRACE_S:
+                    self._feed(handle, ep, give_up=True)
+                    self.get_logger().warning(f"episode {info.episode}: no sensory error or causes for step(s) "
+                                              f"{ep.skipped} within {FEEDBACK_GRACE_S:g} s of its end: their "
+                                              "feedback is left out")
+                if ep.fed == info.steps:
+                    return self._end(handle, ep, "")
             if time.monotonic() - t0 > self.episode_timeout:
                 if info is not None:
                     self.pub_cancel.publish(String(data=CancelRequest(info.episode, self.run_id).to_text()))
@@ -221,11 +234,12 @@ class EpisodeServer(Node):
                                  f"({'no begin from the arm' if info is None else f'{ep.fed} of {info.steps} steps'})")
             time.sleep(POLL_S)
 
-    def _feed(self, handle: ServerGoalHandle, ep: WriteEpisode) -> None:
-        """Feedback for every next step whose ‖eₜ‖² and causes have arrived, in step order."""
+    def _feed(self, handle: ServerGoalHandle, ep: WriteEpisode, give_up: bool = False) -> None:
+        """Feedback for every next step whose ‖eₜ‖² and causes have arrived, in step order
+        (``give_up``: past the steps whose numbers will not come)."""
         while True:
             with self._lock:
-                fb = ep.next_feedback()
+                fb = ep.next_feedback(give_up)
             if fb is None:
                 return
             handle.publish_feedback(fb)

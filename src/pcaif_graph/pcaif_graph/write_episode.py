@@ -18,7 +18,12 @@ from pcaif_model.recognition import first_right_step
 from pcaif_ros.episodes import EpisodeInfo
 from pcaif_ros.status import StatusEvent, StatusMessage
 
-__all__ = ["WriteEpisode", "empty_result", "goal_problem"]
+__all__ = ["WriteEpisode", "empty_result", "goal_problem", "FEEDBACK_GRACE_S"]
+
+# How long after its episode finished (the arm done, the controller's summary in) a goal still waits
+# for the ‖eₜ‖² and causes of steps it has no feedback for. They were published before the summary;
+# a sample lost on the way is resent at the writer's next heartbeat (0.1 s in the graph's DDS profile).
+FEEDBACK_GRACE_S = 2.0
 
 
 def goal_problem(goal: WriteLetter.Goal, letters: str) -> str | None:
@@ -45,7 +50,9 @@ class WriteEpisode:
     arm_done: StatusMessage | None = None
     summary: StatusMessage | None = None
     aborted: str = ""
-    fed: int = 0  # feedback sent for steps 0 .. fed-1
+    fed: int = 0  # the steps 0 .. fed-1 are dealt with: their feedback sent, or given up (skipped)
+    sent: int = 0  # feedback messages sent
+    skipped: list[int] = field(default_factory=list)  # steps whose numbers never came (given up)
 
     @property
     def finished(self) -> bool:
@@ -68,14 +75,21 @@ class WriteEpisode:
         elif ev.event is StatusEvent.ABORTED and ev.node == "arm_sim":
             self.aborted = str(ev["reason"])
 
-    def next_feedback(self) -> WriteLetter.Feedback | None:
+    def next_feedback(self, give_up: bool = False) -> WriteLetter.Feedback | None:
         """The feedback of step :attr:`fed` once its ‖eₜ‖² and causes have arrived (counted as
-        sent), None before; steps go in order."""
+        sent), None before; steps go in order. ``give_up``: the episode is over and what has not
+        come will not (:data:`FEEDBACK_GRACE_S` after it finished): a step without its numbers is
+        skipped (listed in :attr:`skipped`) and the next one with them is sent."""
         info = self.info
+        while info is not None and self.fed < info.steps:
+            stamp = info.stamp_of(self.fed)
+            if stamp in self.error_sq and stamp in self.causes:
+                break
+            if not give_up:
+                return None
+            self.skipped.append(self.fed)
+            self.fed += 1
         if info is None or self.fed >= info.steps:
-            return None
-        stamp = info.stamp_of(self.fed)
-        if stamp not in self.error_sq or stamp not in self.causes:
             return None
         names, c = self.causes[stamp]
         fb = WriteLetter.Feedback(step=self.fed, sensory_error=math.sqrt(self.error_sq[stamp]))
@@ -83,6 +97,7 @@ class WriteEpisode:
             k = int(np.argmax(c))
             fb.recognized, fb.recognized_prob = names[k], c[k]
         self.fed += 1
+        self.sent += 1
         return fb
 
     def result(self, reason: str) -> WriteLetter.Result:
@@ -90,7 +105,7 @@ class WriteEpisode:
         the controller's tracking error, the letter recognised at the last step with its
         probability, the first step from which it stayed right, the feedback sent."""
         result = empty_result(reason)
-        result.feedback_sent = self.fed  # a client holds the result back until it has them all
+        result.feedback_sent = self.sent  # a client holds the result back until it has them all
         info = self.info
         if info is None:
             return result
