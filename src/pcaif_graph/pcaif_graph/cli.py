@@ -71,6 +71,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help=f"the nodes' clock (default {clock.default}): lockstep, every step waits for its inputs "
                         "(parity with the core); realtime, the steps follow the wall clock at the step period, the "
                         "body never waits, late steps are missed (counted, /diagnostics, the metrics)")
+    prio = spec_of(NodeParameters, "thread_priority")
+    r.add_argument("--thread-priority", type=int, metavar="N",
+                   help=f"with --clock realtime: the four nodes' SCHED_FIFO priority, 1-{int(prio.range.hi or 99)} "
+                        f"(ros2_control's controller_manager: 50), 0 the OS's default (default {prio.default}); "
+                        "the nodes' thread_priority, lock_memory and cpu_affinity can also be --set")
     r.add_argument("--step-period", type=float, metavar="S",
                    help=f"dt, the letter's rate: seconds per step (arm_sim step_period; default "
                         f"{spec_of(ArmSimParameters, 'step_period').default:.4g}; body mujoco: a whole number of "

@@ -118,6 +118,10 @@ def build_params(args: argparse.Namespace) -> dict[str, dict[str, Any]]:
             per[n]["clock"] = clock
     if step_period is not None:
         per["arm_sim"]["step_period"] = step_period  # checked below, as the node checks it
+    priority = getattr(args, "thread_priority", None)
+    if priority is not None:
+        for n in NODES:
+            per[n]["thread_priority"] = priority  # checked below, as the nodes check it
     for item in args.set:
         key, sep, value = item.partition("=")
         node, dot, name = key.partition(".")

@@ -40,6 +40,11 @@ from pcaif_ros.process import (
     flush_publishers,
 )
 from pcaif_ros.qos import qos_of
+from pcaif_ros.realtime_scheduling import (
+    SchedulingRequest,
+    apply_scheduling,
+    parse_cpus,
+)
 from pcaif_ros.scheduler import Admission, Verdict
 from pcaif_ros.status import StatusEvent, StatusMessage
 from pcaif_ros.writer import Writer
@@ -63,12 +68,31 @@ class GraphNode(Node):
             check_run_id(self.run_id)
         except ValueError as exc:
             self.params.fail("run_id", str(exc))
+        self._schedule_realtime(self.process_options)
         self.counts = RejectCounter()
         self._endpoints: list[Any] = []  # every publisher and subscription, for the readiness report
         self._matched: tuple[Any, ...] | None = None
         self._status_pub = self.publisher("status")
         self._status_msg = String()
         self.create_timer(0.1, self._report_endpoints)
+
+    def _schedule_realtime(self, v: NodeParameters) -> None:
+        """clock realtime: the process's threads at ``thread_priority`` (SCHED_FIFO), its memory
+        locked, its CPUs (:mod:`pcaif_ros.realtime_scheduling`); what the OS refuses is a warning."""
+        try:
+            req = SchedulingRequest(v.thread_priority, v.lock_memory, parse_cpus(v.cpu_affinity))
+        except ValueError as exc:
+            self.params.fail("cpu_affinity", str(exc).removeprefix("cpu_affinity: "))
+            return
+        if v.clock != "realtime" or req.empty:
+            return
+        failed = apply_scheduling(req)
+        for why in failed:
+            self.get_logger().warning(why)
+        if not failed:
+            what = [f"SCHED_FIFO {req.priority}" if req.priority else "the OS's default priority"]
+            what += ["memory locked"] * req.lock_memory + [f"CPUs {','.join(map(str, req.cpus))}"] * bool(req.cpus)
+            self.get_logger().info("real-time scheduling: " + ", ".join(what))
 
     def _report_endpoints(self) -> None:
         """Readiness handshake: whenever the number of peers matched on any of this node's

@@ -37,6 +37,15 @@ class NodeParameters:
                            "waits, a step whose inputs come after its deadline (the next step's stamp) is missed: "
                            "counted, on /diagnostics, the body holds its last command (all four nodes alike)",
                            choices=("lockstep", "realtime"))
+    thread_priority: int = parameter(0, "clock realtime: SCHED_FIFO priority (1-99) of every thread of the node's "
+                                     "process, as ros2_control's controller_manager runs its loop (its default: 50); "
+                                     "0: the OS's default scheduler. When the OS refuses (no CAP_SYS_NICE, ulimit -r), "
+                                     "the node warns naming what failed and runs on (pcaif_ros/realtime_scheduling.py)",
+                                     lo=0, hi=99)
+    lock_memory: bool = parameter(False, "clock realtime: lock the process's memory in RAM (mlockall), so that no step "
+                                  "waits for a page fault; refused by the OS: a warning")
+    cpu_affinity: str = parameter("", "clock realtime: the CPUs the node's process may run on, comma-separated "
+                                  "('1', '0,1'); empty: all it has; refused by the OS: a warning")
     profile_dir: str = parameter("", "write the cProfile of the node's spin to PROFILE_DIR/<node>.prof on shutdown "
                                  "(scripts/bench_graph.py --profile); empty: no profile")
 
