@@ -77,9 +77,21 @@ def main() -> int:
                    "--latency-aware dynamics_gains_latency.json)")
     p.add_argument("--data", help="data set file (default: ../shared/data or $PCAIF_DATA)")
     p.add_argument("--latency-aware", action="store_true", help="the model for every latency (see above)")
+    p.add_argument("--latencies", type=float, nargs="+", default=list(AWARE_LATENCIES), metavar="S",
+                   help=f"with --latency-aware: the command latencies (s) the choice averages over (default "
+                        f"{' '.join(f'{v:g}' for v in AWARE_LATENCIES)})")
+    p.add_argument("--budgets", type=int, nargs="+", default=list(AWARE_BUDGETS), metavar="N",
+                   help=f"with --latency-aware: the gradient steps a step (default {' '.join(map(str, AWARE_BUDGETS))})")
+    p.add_argument("--selection-misses", type=float, default=SELECTION_MISSES, metavar="F",
+                   help=f"with --latency-aware: the fraction of the steps missed at random while choosing (default "
+                        f"{SELECTION_MISSES:g}; the graph at thread_priority 50 missed none)")
     args = p.parse_args()
     if args.latency_aware:
-        return latency_aware(args.out or str(ROOT / "docs/figures/realtime/dynamics_gains_latency.json"), args.data)
+        if not all(0.0 <= v < STEP_PERIOD for v in args.latencies) or not all(n >= 1 for n in args.budgets) \
+                or not 0.0 <= args.selection_misses < 1.0:
+            p.error(f"--latencies in [0, {STEP_PERIOD:g}) s, --budgets ≥ 1, --selection-misses in [0, 1)")
+        return latency_aware(args.out or str(ROOT / "docs/figures/realtime/dynamics_gains_latency.json"), args.data,
+                             tuple(args.latencies), tuple(args.budgets), args.selection_misses)
     args.out = args.out or str(ROOT / "docs/figures/realtime/dynamics_gains.json")
     ctx = Context(out=Path(args.out).parent, data=args.data)
     visual, motor = load_model(ALPHABET_VISUAL_FILE, "visual"), load_model(ALPHABET_MOTOR_FILE, "motor")
@@ -108,9 +120,11 @@ def main() -> int:
     return 0
 
 
-def latency_aware(out: str, data: str | None) -> int:
+def latency_aware(out: str, data: str | None, latencies: tuple[float, ...] = AWARE_LATENCIES,
+                  budgets: tuple[int, ...] = AWARE_BUDGETS, selection_misses: float = SELECTION_MISSES) -> int:
     """Today's model (babbled 3 ms late) and the model for every latency, each per budget with α_m
-    chosen on the training letters averaged over AWARE_LATENCIES; the distances at each latency."""
+    chosen on the training letters averaged over ``latencies`` with ``selection_misses`` of the
+    steps missed; the distances at each latency."""
     ctx = Context(out=Path(out).parent, data=data)
     visual, motor = load_model(ALPHABET_VISUAL_FILE, "visual"), load_model(ALPHABET_MOTOR_FILE, "motor")
     arm, split = Arm(motor.arm), ctx.split(visual.letters)
@@ -122,12 +136,12 @@ def latency_aware(out: str, data: str | None) -> int:
     today = DynamicsForwardModel(arm, learned.dynamics)
     rows: list[dict[str, Any]] = []
     for model in ("today", "latency_aware"):
-        for iterations in AWARE_BUDGETS:
+        for iterations in budgets:
             for alpha_m in ALPHA_M_GRID:
                 row: dict[str, Any] = {"model": model, "alpha_m": alpha_m, "iterations": iterations, "at": {}}
-                for late in AWARE_LATENCIES:
+                for late in latencies:
                     fm = today if model == "today" else LatencyForwardModel(arm, learned.latency, late)
-                    pen = writer.run(MissingBody(MujocoBody(arm, body), late, SELECTION_MISSES), alpha_m=alpha_m,
+                    pen = writer.run(MissingBody(MujocoBody(arm, body), late, selection_misses), alpha_m=alpha_m,
                                      iterations=iterations, dynamics=fm)["pen"]
                     ok = bool(np.isfinite(pen).all())
                     row["at"][f"{late * 1000:g} ms"] = {
@@ -138,12 +152,12 @@ def latency_aware(out: str, data: str | None) -> int:
                 rows.append(row)
                 print(f"{model}, {iterations} steps, α_m {alpha_m:g}: train {row['train']}", flush=True)
     open_loop = {f"{late * 1000:g} ms": float(np.linalg.norm(writer.run(LateBody(MujocoBody(arm, body), late))["pen"]
-                                                              - kinematic, axis=-1).mean()) for late in AWARE_LATENCIES}
+                                                              - kinematic, axis=-1).mean()) for late in latencies}
     chosen = {f"{m}, {n}": min((r for r in rows if r["model"] == m and r["iterations"] == n and r["train"] is not None),
-                               key=lambda r: r["train"]) for m in ("today", "latency_aware") for n in AWARE_BUDGETS}
+                               key=lambda r: r["train"]) for m in ("today", "latency_aware") for n in budgets}
     missed: dict[str, Any] = {}
     for name, r in chosen.items():
-        for late in (0.003, 0.005):
+        for late in latencies[:2]:
             for fraction in MISSES:
                 fm = today if r["model"] == "today" else LatencyForwardModel(arm, learned.latency, late)
                 pen = writer.run(MissingBody(MujocoBody(arm, body), late, fraction), alpha_m=r["alpha_m"],
@@ -152,9 +166,9 @@ def latency_aware(out: str, data: str | None) -> int:
                     np.linalg.norm(pen - kinematic, axis=-1).mean()) if np.isfinite(pen).all() else None
         print(f"{name}, steps missed {MISSES}: {missed[name]}", flush=True)
     write_json(out, {"chosen": chosen, "rows": rows, "open_loop_kinematic": open_loop, "missed": missed,
-                     "latencies": list(AWARE_LATENCIES), "step_period": STEP_PERIOD, "kp": KP,
+                     "latencies": list(latencies), "step_period": STEP_PERIOD, "kp": KP,
                      "babbling": {k: v for k, v in learned.info.items() if k != "config"},
-                     "selection_misses": SELECTION_MISSES,
+                     "selection_misses": selection_misses,
                      "selection": "per model and budget of gradient steps, α_m minimising the mean distance to the "
                                   "training letters, averaged over the latencies, with selection_misses of the steps "
                                   "missed at random; 'kinematic': the distance to the kinematic writing; 'missed': "
