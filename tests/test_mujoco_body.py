@@ -12,6 +12,7 @@ from pcaif_model.mujoco_body import (
     MujocoBodyConfig,
     arm_mjcf,
     default_kv,
+    mjcf_links,
 )
 
 pytestmark = pytest.mark.unit
@@ -82,6 +83,29 @@ def test_a_users_mjcf_file_drives_like_the_generated_model(tmp_path):
     m = np.random.default_rng(1).normal(size=(2, 4, 3))
     for a, b in zip(_drive(body, arm, m, 0.01), _drive(MujocoBody(arm), arm, m, 0.01)):
         np.testing.assert_array_equal(a.pen, b.pen)
+
+
+def test_a_users_mjcf_file_is_the_planar_arm_of_its_joints_and_pen(tmp_path):
+    """mjcf_links (the live view draws the body of a file with it): the links and the first joint's
+    place of the file, so that the arm of those links puts the pen where MuJoCo puts it."""
+    arm = Arm(ArmConfig(link_lengths=(5.5, 3.5, 3.0), base=(-1.0, 0.5)))
+    moved = arm_mjcf(arm, MujocoBodyConfig()).replace('<body name="link1" pos="0.0 0 0">',
+                                                       '<body name="link1" pos="0.1 -0.05 0">')
+    path = _file(tmp_path, moved)
+    lengths, (x0, y0) = mjcf_links(path)
+    np.testing.assert_allclose(lengths, (5.5, 3.5, 3.0), rtol=0, atol=1e-12)
+    assert (x0, y0) == pytest.approx((2.0, -1.0), abs=1e-12)  # 0.1 m and -0.05 m at 0.05 m a unit
+    drawn = Arm(ArmConfig(link_lengths=lengths, base=(arm.config.base[0] + x0, arm.config.base[1] + y0),
+                          joint_offsets=(0.0,) * 3))
+    body = MujocoBody(arm, MujocoBodyConfig(mjcf=path, kp=5000.0))
+    for state in _drive(body, arm, np.random.default_rng(2).normal(size=(1, 5, 3)), 0.2):
+        np.testing.assert_allclose(drawn.pen(state.position), state.pen, rtol=0, atol=1e-9)
+    bent = moved.replace('<body name="link2" pos="0.275 0 0">', '<body name="link2" pos="0.275 0.02 0">')
+    with pytest.raises(MjcfError, match="not a chain along \\+x") as info:
+        mjcf_links(_file(tmp_path, bent))
+    assert path in str(info.value)
+    with pytest.raises(MjcfError, match="no site named 'pen'"):
+        mjcf_links(_file(tmp_path, moved.replace('<site name="pen"', '<site name="tip"')))
 
 
 def _file(tmp_path, text):

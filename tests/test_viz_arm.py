@@ -19,6 +19,7 @@ from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from pcaif_graph.liveview import start_bridge
 from pcaif_model.arm import Arm, ArmConfig
+from pcaif_model.mujoco_body import MujocoBodyConfig, arm_mjcf
 from pcaif_ros import topics
 
 from foxglove_client import FoxgloveClient, free_port, protobuf_class
@@ -30,6 +31,7 @@ SCENE = "/pcaif/arm/scene"
 TF = "/pcaif/arm/transforms"
 TOL = 1e-9
 LINKS = [(5.0, 4.5, 2.5), (6.5, 3.5, 2.0)]  # the arm's links in each episode: not the bridge's defaults (6, 4, 2)
+MJCF_LINKS = (5.5, 3.5, 3.0)  # a user's MJCF file's links (the arm node's link_lengths: the defaults)
 
 
 def _wait(cond, timeout: float, what) -> None:
@@ -139,3 +141,47 @@ def test_the_scene_draws_the_arm_where_its_forward_kinematics_puts_it(tmp_path):
             origin = origin + np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]]) @ step
             angle += 2.0 * np.arctan2(t.rotation.z, t.rotation.w)
             np.testing.assert_allclose(origin, want[k], rtol=0, atol=TOL, err_msg=t.child_frame_id)
+
+
+def test_the_scene_draws_the_body_of_a_users_mjcf_file(tmp_path):
+    """The arm node's body is MuJoCo of a user's MJCF file whose links (MJCF_LINKS) are not its
+    ``link_lengths`` (the defaults, as the bridge's): the scene draws the file's arm, so the pen it
+    draws is where MuJoCo put the pen (what the arm published on arm/pen)."""
+    mjcf = tmp_path / "arm.xml"
+    mjcf.write_text(arm_mjcf(Arm(ArmConfig(link_lengths=MJCF_LINKS)), MujocoBodyConfig()))
+    vp, mp = make_models(tmp_path)
+    params = {"visual_pcrnn": {"model": str(vp)}, "motor_pcrnn": {"model": str(mp)},
+              "aif_controller": {"timeout": 0.5},
+              "arm_sim": {"steps": STEPS, "timeout": 2.0, "sigma2": 0.2, "body": "mujoco", "mjcf": str(mjcf)}}
+    js_name = topics.resolve(topics.topic("joint_states").name)
+    with running_graph(params, tmp_path, listen=STEP_KEYS) as (procs, client):
+        url = start_bridge(procs, client, topics.DEFAULT_NAMESPACE, free_port(), prefer_install=False)
+        fox = FoxgloveClient(url, {SCENE, js_name, topics.resolve(topics.topic("begin").name)})
+        _wait(fox.subscribed.is_set, 15, lambda: f"scene not advertised: {fox.error!r} {fox.channels}")
+        time.sleep(0.5)  # the subscription reaches the server before the episode's messages
+        r = client.run_episode("a", 0, procs)
+        assert r.ok, r.reason
+        _wait(lambda: min(fox.count(SCENE), fox.count(js_name)) >= STEPS, 15,
+              lambda: f"scene {fox.count(SCENE)}, joint_states {fox.count(js_name)} of {STEPS}")
+        fox.close()
+    assert fox.error is None, repr(fox.error)
+    by_topic = {c["topic"]: c for c in fox.channels.values()}
+    scene_cls = protobuf_class(by_topic[SCENE]["schemaName"], base64.b64decode(by_topic[SCENE]["schema"]))
+    store = get_typestore(Stores.EMPTY)
+    store.register(get_types_from_msg(by_topic[js_name]["schema"], "sensor_msgs/msg/JointState"))
+    theta_at = {s.header.stamp.sec * 10**9 + s.header.stamp.nanosec: np.asarray(s.position) for s in
+                (store.deserialize_cdr(p, "sensor_msgs/msg/JointState") for p in fox.messages[js_name])}
+    begin_name = topics.resolve(topics.topic("begin").name)
+    store.register(get_types_from_msg(by_topic[begin_name]["schema"], "std_msgs/msg/String"))
+    begin = json.loads(store.deserialize_cdr(fox.messages[begin_name][0], "std_msgs/msg/String").data)
+    drawn_steps = 0
+    for msg in (scene_cls.FromString(p) for p in fox.messages[SCENE]):
+        arm = next(e for e in msg.entities if e.id == "arm")
+        stamp = arm.timestamp.seconds * 10**9 + arm.timestamp.nanos
+        links = np.array([[p.x, p.y] for p in arm.lines[0].points])
+        np.testing.assert_allclose(links, _fk_points(theta_at[stamp], MJCF_LINKS), rtol=0, atol=TOL)
+        step = (stamp - begin["stamp0_ns"]) // begin["dt_ns"]
+        if step >= 0:  # not the rest state: the pen drawn is MuJoCo's pen of that step
+            np.testing.assert_allclose(links[-1], r.signals["pen"][step], rtol=0, atol=1e-9)
+            drawn_steps += 1
+    assert drawn_steps == STEPS

@@ -10,8 +10,8 @@
     publisher_events: false
     # lockstep: every step waits for its inputs (exact parity with the core); realtime: the steps follow the wall clock at the arm's step_period, the body never waits, a step whose inputs come after its deadline (the next step's stamp) is missed: counted, on /diagnostics, the body holds its last command (all four nodes alike) [one of lockstep, realtime]
     clock: lockstep
-    # clock realtime: SCHED_FIFO priority (1-99) of every thread of the node's process, as ros2_control's controller_manager runs its loop (its default: 50); 0: the OS's default scheduler. When the OS refuses (no CAP_SYS_NICE, ulimit -r), the node warns naming what failed and runs on (pcaif_ros/realtime_scheduling.py) [integer in [0, 99]]
-    thread_priority: 0
+    # clock realtime: SCHED_FIFO priority (1-99) of every thread of the node's process, as ros2_control's controller_manager runs its loop (the same default); 0: the OS's default scheduler. When the OS refuses (no CAP_SYS_NICE, ulimit -r), the node warns naming what failed and runs on (pcaif_ros/realtime_scheduling.py) [integer in [0, 99]]
+    thread_priority: 50
     # clock realtime: lock the process's memory in RAM (mlockall), so that no step waits for a page fault; refused by the OS: a warning
     lock_memory: false
     # clock realtime: the CPUs the node's process may run on, comma-separated ('1', '0,1'); empty: all it has; refused by the OS: a warning

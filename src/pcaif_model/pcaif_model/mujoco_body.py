@@ -27,7 +27,7 @@ from pcaif_model.joint_map import default_joint_names
 from pcaif_model.mujoco_config import MjcfError, MujocoBodyConfig, default_kv
 from pcaif_model.validation import check_positive_int
 
-__all__ = ["MujocoBodyConfig", "MujocoBody", "MjcfError", "arm_mjcf", "default_kv"]
+__all__ = ["MujocoBodyConfig", "MujocoBody", "MjcfError", "arm_mjcf", "default_kv", "mjcf_links"]
 
 PEN_SITE = "pen"
 
@@ -68,6 +68,33 @@ def _spec(arm: Arm, config: MujocoBodyConfig) -> tuple[mujoco.MjSpec, str]:
     except Exception as exc:  # noqa: BLE001 - MuJoCo raises ValueError or its own errors
         raise MjcfError(f"MJCF file {path} does not parse: {exc}") from None
     return spec, f"MJCF file {path}"
+
+
+def mjcf_links(path: str, unit: float = MujocoBodyConfig().unit,
+               joint_names: tuple[str, ...] = ()) -> tuple[tuple[float, ...], tuple[float, float]]:
+    """The planar arm a user's MJCF file is: (link lengths, the first joint's place) in canvas
+    units (metres / ``unit``), from its hinge joints' anchors (``joint_names``, or every hinge in
+    the file's order) and its ``pen`` site at qpos = 0, where the links must lie along +x in the
+    plane, as in the generated model (then the file's pen at θ is the arm's forward kinematics).
+    MjcfError naming the file and what does not fit."""
+    spec, source = _spec(Arm(), MujocoBodyConfig(mjcf=path))
+    model = spec.compile()
+    hinges = [model.joint(i).name for i in range(model.njnt) if model.jnt_type[i] == mujoco.mjtJoint.mjJNT_HINGE]
+    names = joint_names or tuple(hinges)
+    missing = [n for n in names if n not in hinges]
+    if missing or not names:
+        raise MjcfError(f"{source} has no hinge joint named {', '.join(missing) or '(none)'}")
+    if PEN_SITE not in [model.site(i).name for i in range(model.nsite)]:
+        raise MjcfError(f"{source} has no site named {PEN_SITE!r} (the pen)")
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    points = np.array([*(data.xanchor[model.joint(n).id] for n in names), data.site_xpos[model.site(PEN_SITE).id]])
+    step = np.diff(points, axis=0)
+    if np.any(step[:, 0] <= 0) or np.abs(step[:, 1:]).max() > 1e-9 * np.abs(step[:, 0]).max():
+        raise MjcfError(f"{source}: at qpos = 0 its joints and pen are not a chain along +x in the plane "
+                        f"(joints and pen at {points.round(6).tolist()} m), so it cannot be drawn as the planar arm")
+    lengths = tuple(float(v) for v in step[:, 0] / unit)
+    return lengths, (float(points[0, 0] / unit), float(points[0, 1] / unit))
 
 
 class MujocoBody(ArmBody):

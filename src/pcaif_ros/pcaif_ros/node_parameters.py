@@ -37,8 +37,8 @@ class NodeParameters:
                            "waits, a step whose inputs come after its deadline (the next step's stamp) is missed: "
                            "counted, on /diagnostics, the body holds its last command (all four nodes alike)",
                            choices=("lockstep", "realtime"))
-    thread_priority: int = parameter(0, "clock realtime: SCHED_FIFO priority (1-99) of every thread of the node's "
-                                     "process, as ros2_control's controller_manager runs its loop (its default: 50); "
+    thread_priority: int = parameter(50, "clock realtime: SCHED_FIFO priority (1-99) of every thread of the node's "
+                                     "process, as ros2_control's controller_manager runs its loop (the same default); "
                                      "0: the OS's default scheduler. When the OS refuses (no CAP_SYS_NICE, ulimit -r), "
                                      "the node warns naming what failed and runs on (pcaif_ros/realtime_scheduling.py)",
                                      lo=0, hi=99)
