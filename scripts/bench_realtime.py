@@ -107,7 +107,12 @@ def figure(runs: list[dict], path: Path, busy: bool) -> None:
     x = range(len(names))
     axes[0].bar(x, [100 * (r["steps_missed_fraction"] or 0.0) for r in runs], color="tab:red")
     axes[0].set_ylabel("steps missed (%)")
-    axes[1].bar(x, [r["writing_error"] for r in runs], color="tab:blue")
+    errors = [r["writing_error"] for r in runs]
+    top = min(max(errors), 1.5) * 1.15
+    axes[1].bar(x, [min(e, top) for e in errors], color="tab:blue")
+    for i, e in enumerate(errors):  # the value of each bar (a bar beyond the axis is cut, its value says how far)
+        axes[1].text(i, min(e, top), f"{e:.3f}", ha="center", va="bottom", fontsize=6)
+    axes[1].set_ylim(0, top * 1.08)
     axes[1].axhline(0.15, color="grey", lw=0.8, ls=":")
     axes[1].set_ylabel("distance to the kinematic writing (goal 0.15)")
     w = 0.4
@@ -135,9 +140,14 @@ def main() -> int:
     ap.add_argument("--repeats", type=int, default=1, help="runs of each case, one case after the other (default 1)")
     ap.add_argument("--busy", action="store_true", help="keep both cores busy (two spinning processes at nice 0) "
                     "during the runs: the machine under load")
+    ap.add_argument("--plot-only", action="store_true", help="draw the figure again from the JSON in --out")
     args = ap.parse_args()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    name = "realtime_busy" if args.busy else "realtime"
+    if args.plot_only:
+        figure(json.loads((out / f"{name}.json").read_text())["runs"], out / f"{name}.png", args.busy)
+        return 0
     runs = []
     spinners = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(2 if args.busy else 0)]
     try:
@@ -155,7 +165,6 @@ def main() -> int:
         for sp in spinners:
             sp.terminate()
             sp.wait()
-    name = "realtime_busy" if args.busy else "realtime"
     (out / f"{name}.json").write_text(json.dumps({"runs": runs, "letters": args.letters, "busy": args.busy,
                                                   "command": "scripts/bench_realtime.py"
                                                              + (" --busy" if args.busy else "")}, indent=1))

@@ -46,7 +46,7 @@ def test_under_load_the_fifo_graph_keeps_its_deadlines_and_writes_near_the_kinem
     spinners = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(2)]
     try:
         m = realtime_run(tmp_path, "fifo", LETTERS, [
-            "--thread-priority", "50", "--set", "arm_sim.control_rate=100", "--set", f"arm_sim.cpu_affinity={no_cpu}",
+            "--thread-priority", "50", "--set", "arm_sim.control_rate=100", "--set", f"arm_sim.cpu_affinity='{no_cpu}'",  # a string (YAML: quoted)
             "--set", "aif_controller.forward_model=dynamics", "--set", f"aif_controller.forward_model_file={dyn}",
             "--set", "aif_controller.alpha_m=10", "--set", "aif_controller.iterations=10",
             "--set", "motor_pcrnn.alpha_h=0"])

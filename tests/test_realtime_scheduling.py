@@ -26,13 +26,13 @@ CHILD = textwrap.dedent("""
         os.setgroups([]); os.setgid(65534); os.setuid(65534)   # no CAP_SYS_NICE, rtprio limit of the user
     before = threading.Event(); stop = threading.Event()
     t = threading.Thread(target=lambda: (before.set(), stop.wait())); t.start(); before.wait()
-    failed = apply_scheduling(SchedulingRequest(req["priority"], req["lock_memory"], tuple(req["cpus"])))
+    done = apply_scheduling(SchedulingRequest(req["priority"], req["lock_memory"], tuple(req["cpus"])))
     after = []
     t2 = threading.Thread(target=lambda: after.append(os.sched_getscheduler(0))); t2.start(); t2.join()
     threads = {tid: [os.sched_getscheduler(int(tid)), os.sched_getparam(int(tid)).sched_priority]
                for tid in os.listdir("/proc/self/task")}
     stop.set(); t.join()
-    print(json.dumps({"failed": failed, "threads": threads, "made_after": after[0],
+    print(json.dumps({"applied": done.applied, "failed": done.failed, "threads": threads, "made_after": after[0],
                       "cpus": sorted(os.sched_getaffinity(0))}))
 """)
 
@@ -63,17 +63,18 @@ def test_the_request_is_validated():
 @pytest.mark.skipif(not _fifo_allowed(), reason="this OS refuses SCHED_FIFO to this user (chrt -f 10 true fails)")
 def test_every_thread_runs_fifo_at_the_priority_and_threads_made_later_inherit_it():
     out = _child(priority=10)
-    assert out["failed"] == []
+    assert out["failed"] == [] and out["applied"] == ["SCHED_FIFO 10"]
     assert len(out["threads"]) >= 2  # the main thread and the one made before
     assert all(v == [os.SCHED_FIFO, 10] for v in out["threads"].values()), out["threads"]
     assert out["made_after"] == os.SCHED_FIFO
     plain = _child()  # priority 0: the OS's default scheduler, untouched
-    assert all(v[0] == os.SCHED_OTHER for v in plain["threads"].values())
+    assert all(v[0] == os.SCHED_OTHER for v in plain["threads"].values()) and plain["applied"] == []
 
 
 @pytest.mark.skipif(os.geteuid() != 0, reason="needs root to become a user without CAP_SYS_NICE")
 def test_what_the_os_refuses_is_named_and_the_process_runs_on():
-    out = _child(priority=50, nobody=True)
+    out = _child(priority=50, nobody=True, cpus=(min(os.sched_getaffinity(0)),))
+    assert out["applied"] == [f"CPUs {min(os.sched_getaffinity(0))}"]  # what the OS allows is applied all the same
     assert len(out["failed"]) == 1 and out["failed"][0].startswith("thread_priority 50 (SCHED_FIFO) refused by the OS")
     assert "ulimit -r" in out["failed"][0]
     assert all(v[0] == os.SCHED_OTHER for v in out["threads"].values())
@@ -87,3 +88,4 @@ def test_the_cpus_and_the_memory_lock_are_applied():
     cpu = min(os.sched_getaffinity(0))
     out = _child(cpus=(cpu,), lock_memory=os.geteuid() == 0)
     assert out["failed"] == [] and out["cpus"] == [cpu]
+    assert out["applied"] == [f"CPUs {cpu}"] + ["memory locked"] * (os.geteuid() == 0)

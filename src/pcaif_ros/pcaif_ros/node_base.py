@@ -86,13 +86,11 @@ class GraphNode(Node):
             return
         if v.clock != "realtime" or req.empty:
             return
-        failed = apply_scheduling(req)
-        for why in failed:
+        done = apply_scheduling(req)
+        for why in done.failed:
             self.get_logger().warning(why)
-        if not failed:
-            what = [f"SCHED_FIFO {req.priority}" if req.priority else "the OS's default priority"]
-            what += ["memory locked"] * req.lock_memory + [f"CPUs {','.join(map(str, req.cpus))}"] * bool(req.cpus)
-            self.get_logger().info("real-time scheduling: " + ", ".join(what))
+        if done.applied:
+            self.get_logger().info("real-time scheduling: " + ", ".join(done.applied))
 
     def _report_endpoints(self) -> None:
         """Readiness handshake: whenever the number of peers matched on any of this node's

@@ -11,7 +11,8 @@ networks' steps and the controller's command are not queued behind other work on
 
 The OS may refuse (no ``CAP_SYS_NICE`` or an ``RLIMIT_RTPRIO`` below the priority, no
 ``CAP_IPC_LOCK`` for a memory lock, a CPU not in the process's set): :func:`apply_scheduling`
-returns what failed and why, the node logs it as a warning and runs on with the OS's defaults.
+returns what it applied and what failed and why; the node logs the first as information, the
+second as warnings, and runs on with the OS's defaults for those.
 Linux keeps 5 % of each second for normal threads (``/proc/sys/kernel/sched_rt_runtime_us``), so
 a FIFO node that spun would not lock the machine up. No ROS import.
 """
@@ -25,7 +26,7 @@ import os
 from collections.abc import Callable
 from dataclasses import dataclass
 
-__all__ = ["SchedulingRequest", "apply_scheduling", "parse_cpus", "process_threads"]
+__all__ = ["SchedulingRequest", "SchedulingOutcome", "apply_scheduling", "parse_cpus", "process_threads"]
 
 MCL_CURRENT, MCL_FUTURE = 1, 2  # <sys/mman.h>
 
@@ -86,27 +87,40 @@ def _why(exc: OSError) -> str:
     return os.strerror(exc.errno) if exc.errno else str(exc)
 
 
-def apply_scheduling(req: SchedulingRequest) -> list[str]:
-    """Apply ``req`` to every thread of this process; what the OS refused, one sentence each
-    naming the setting and the reason (empty: all applied)."""
+@dataclass(frozen=True)
+class SchedulingOutcome:
+    """What :func:`apply_scheduling` did: the settings applied (in words, e.g. 'SCHED_FIFO 50') and
+    what the OS refused, one sentence each naming the setting and the reason."""
+
+    applied: tuple[str, ...]
+    failed: tuple[str, ...]
+
+
+def apply_scheduling(req: SchedulingRequest) -> SchedulingOutcome:
+    """Apply ``req`` to every thread of this process; nothing is raised for what the OS refuses."""
+    applied: list[str] = []
     failed: list[str] = []
     if req.cpus:
         try:
             _each_thread(lambda tid: os.sched_setaffinity(tid, set(req.cpus)))
+            applied.append(f"CPUs {','.join(map(str, req.cpus))}")
         except OSError as exc:
             failed.append(f"cpu_affinity {','.join(map(str, req.cpus))} refused by the OS ({_why(exc)}; "
                           f"this process may use CPUs {sorted(os.sched_getaffinity(0))})")
     if req.lock_memory:
         libc = ctypes.CDLL(ctypes.util.find_library("c"), use_errno=True)
-        if libc.mlockall(MCL_CURRENT | MCL_FUTURE) != 0:
+        if libc.mlockall(MCL_CURRENT | MCL_FUTURE) == 0:
+            applied.append("memory locked")
+        else:
             err = ctypes.get_errno()
             failed.append(f"lock_memory refused by the OS (mlockall: {os.strerror(err)}; needs CAP_IPC_LOCK or a "
                           "memlock limit above the process's size, ulimit -l)")
     if req.priority > 0:
         try:
             _each_thread(lambda tid: os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(req.priority)))
+            applied.append(f"SCHED_FIFO {req.priority}")
         except OSError as exc:
             failed.append(f"thread_priority {req.priority} (SCHED_FIFO) refused by the OS ({_why(exc)}; needs "
                           f"CAP_SYS_NICE or an rtprio limit ≥ {req.priority}, ulimit -r); the node runs at the "
                           "default priority")
-    return failed
+    return SchedulingOutcome(tuple(applied), tuple(failed))
