@@ -152,7 +152,8 @@ def test_the_scene_draws_the_body_of_a_users_mjcf_file(tmp_path):
     vp, mp = make_models(tmp_path)
     params = {"visual_pcrnn": {"model": str(vp)}, "motor_pcrnn": {"model": str(mp)},
               "aif_controller": {"timeout": 0.5},
-              "arm_sim": {"steps": STEPS, "timeout": 2.0, "sigma2": 0.2, "body": "mujoco", "mjcf": str(mjcf)}}
+              "arm_sim": {"steps": STEPS, "timeout": 2.0, "sigma2": 0.2, "body": "mujoco", "mjcf": str(mjcf),
+                          "step_period": 0.01}}
     js_name = topics.resolve(topics.topic("joint_states").name)
     with running_graph(params, tmp_path, listen=STEP_KEYS) as (procs, client):
         url = start_bridge(procs, client, topics.DEFAULT_NAMESPACE, free_port(), prefer_install=False)
@@ -161,8 +162,8 @@ def test_the_scene_draws_the_body_of_a_users_mjcf_file(tmp_path):
         time.sleep(0.5)  # the subscription reaches the server before the episode's messages
         r = client.run_episode("a", 0, procs)
         assert r.ok, r.reason
-        _wait(lambda: min(fox.count(SCENE), fox.count(js_name)) >= STEPS, 15,
-              lambda: f"scene {fox.count(SCENE)}, joint_states {fox.count(js_name)} of {STEPS}")
+        _wait(lambda: min(fox.count(SCENE), fox.count(js_name)) >= STEPS + 1, 15,  # the rest state and each step
+              lambda: f"scene {fox.count(SCENE)}, joint_states {fox.count(js_name)} of {STEPS + 1}")
         fox.close()
     assert fox.error is None, repr(fox.error)
     by_topic = {c["topic"]: c for c in fox.channels.values()}
