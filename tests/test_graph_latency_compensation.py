@@ -31,7 +31,8 @@ TODAY = ["--set", "aif_controller.alpha_m=30.0", "--set", "aif_controller.iterat
 COMPENSATED = ["--set", "aif_controller.alpha_m=10.0", "--set", "aif_controller.iterations=3",
                "--set", "aif_controller.latency_compensation=true", "--set", "arm_sim.control_rate=100"]
 ATTEMPTS = 2
-MARGIN = 0.7  # compensated ≤ 0.7 × open loop; measured here (b, c, e): 0.243, today's 0.344, open loop 0.959
+MARGIN = 0.7  # compensated ≤ 0.7 × open loop; measured here (b, c, e) under SCHED_FIFO 50 (the nodes' default
+# thread_priority): 0.162, today's 0.170, open loop 0.924, none missed; the default scheduler: 0.243, 0.344, 0.959
 
 
 def _extra(extra: list[str]) -> list[str]:

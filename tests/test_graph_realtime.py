@@ -97,8 +97,10 @@ def test_the_twenty_letters_in_real_time_with_the_mujoco_arm(tmp_path, diagnosti
     assert all(p["on_time"] + p["missed"]["arm_sim"] == 60 for p in per), per
     missed = m["deadline_misses"]["arm_sim"]
     assert sum(p["missed"]["arm_sim"] for p in per) == missed and m["steps_missed_fraction"] == missed / steps
-    # how many make their deadline depends on the machine's load (3 % missed at load 2, 60-80 % at load 5 here;
-    # scripts/bench_realtime.py measures it): some do, and their latency is within the step
+    # how many make their deadline depends on the machine's load and on the OS granting the nodes SCHED_FIFO (their
+    # thread_priority 50: 0 missed at load 4-13 here; the default scheduler: 3 % at load 2, 60-80 % at load 5;
+    # scripts/bench_realtime.py measures it, tests/test_graph_thread_priority.py asserts it): some do, and their
+    # latency is within the step
     assert sum(p["on_time"] for p in per) > 0 and all(p["latency_ms_max"] is None or 0 < p["latency_ms_max"] < 10.0
                                                       for p in per)
     # ... and on /diagnostics, a status per step. The subscriber of this test is discovered by the arm while the
