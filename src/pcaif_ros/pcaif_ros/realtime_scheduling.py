@@ -23,6 +23,7 @@ import contextlib
 import ctypes
 import ctypes.util
 import os
+import threading
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -73,7 +74,7 @@ def process_threads() -> list[int]:
     try:
         return sorted(int(t) for t in os.listdir("/proc/self/task"))
     except OSError:
-        return [os.gettid()]
+        return [threading.get_native_id()]
 
 
 def _each_thread(action: Callable[[int], None]) -> None:
