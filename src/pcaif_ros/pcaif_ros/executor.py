@@ -10,9 +10,10 @@ condition, which wakes the next wait at once: two wake-ups per message. Measured
 
 :class:`LockstepExecutor` keeps one wait set for as long as the nodes' entities stay the same
 (holding their handles, as rclpy does for the length of one wait), passes the timeout to the
-wait itself, and takes and calls ready subscriptions directly, in the order the nodes created
-them. Everything else that becomes ready (services such as the parameter services, timers,
-clients, guard conditions, QoS events, and tasks) is left to the base class's
+wait itself, and calls ready timers (first, as rclpy does) and takes and calls ready
+subscriptions directly, in the order the nodes created them. Everything else that becomes ready
+(services such as the parameter services, clients, guard conditions, QoS events, and tasks) is
+left to the base class's
 :meth:`~rclpy.executors.SingleThreadedExecutor.spin_once`, unchanged. It is single-threaded and
 ignores callback groups for subscriptions (every callback runs in the spinning thread, one at a
 time, which is what a mutually exclusive group would give).
@@ -71,6 +72,7 @@ class LockstepExecutor(SingleThreadedExecutor):
         self._ws: Any = None  # an rclpy WaitSet (the C extension's, untyped)
         self._subs: list[Subscription] = []
         self._sub_handles: list[Any] = []
+        self._timers: list[Any] = []  # (timer, handle) of the nodes' timers, run by the fast path too
         self._others: list[Any] = []  # (kind, handle) of everything the fast path does not run
         self._adders: list[tuple[Any, Any]] = []  # (the wait set's add_<kind>, handle) of the same
         self._waitables: list[Any] = []
@@ -103,7 +105,7 @@ class LockstepExecutor(SingleThreadedExecutor):
             self._held.close()
         self._held, self._ws, self._key = None, None, None
         self._subs, self._sub_handles, self._others, self._waitables = [], [], [], []
-        self._adders = []
+        self._timers, self._adders = [], []
         self._node_guards = []
         self._release_pending = False
 
@@ -144,6 +146,8 @@ class LockstepExecutor(SingleThreadedExecutor):
                                   counts["service"], counts["event"], self._context.handle)
         self._held, self._key = stack, key
         self._subs, self._sub_handles, self._others, self._waitables = subs, sub_handles, others, waitables
+        timers = [t for n in nodes for t in n.timers]
+        self._timers = [(t, h) for t, (_, h) in zip(timers, [o for o in others if o[0] == "timer"])]
         self._adders = [(getattr(self._ws, "add_" + kind), h) for kind, h in others]
         self._node_guards = [g for n in nodes for g in n.guards]
         return True
@@ -209,8 +213,21 @@ class LockstepExecutor(SingleThreadedExecutor):
             if g.handle.pointer in guards:
                 g._executor_triggered = True
         ready = set(ws.get_ready_entities("subscription"))
-        others = (any(ws.get_ready_entities(kind) for kind in ("timer", "client", "service"))
+        timers_ready = set(ws.get_ready_entities("timer"))
+        others = (any(ws.get_ready_entities(kind) for kind in ("client", "service"))
                   or any(w.is_ready(ws) for w in self._waitables))
+        # timers first, as rclpy's executor runs them: called here, they cost a wake-up like a message
+        # (through rclpy's spin_once a timer waited for a wait set of every entity built again: about
+        # 1 ms, by which the real-time arm's boundary came late)
+        for k, (tmr, h) in enumerate([(t, h) for t, h in self._timers if h.pointer in timers_ready]):
+            if k and self._changed and self._entities_key(nodes) != key:
+                others = True  # a callback changed the entities: rclpy's wait finds the rest still ready
+                break
+            if inspect.iscoroutinefunction(tmr.callback):
+                others = True  # an async callback: rclpy's executor runs it as a task
+                continue
+            h.call_timer()
+            tmr.callback()
         due = [(sub, h) for sub, h in zip(self._subs, self._sub_handles) if h.pointer in ready]
         for k, (sub, h) in enumerate(due):
             if k and self._changed and self._entities_key(nodes) != key:
