@@ -154,10 +154,10 @@ def main() -> int:
         with tempfile.TemporaryDirectory() as tmp:
             dynamics = babble(Path(tmp))
             for _ in range(args.repeats):
-                for name, case in CASES.items():
-                    r = run_case(name, case, args.letters, Path(tmp), dynamics)
+                for case_name, case in CASES.items():
+                    r = run_case(case_name, case, args.letters, Path(tmp), dynamics)
                     runs.append(r)
-                    print(f"{name}: {r['deadline_misses']['arm_sim']} of {r['steps']} steps missed, latency p50 "
+                    print(f"{case_name}: {r['deadline_misses']['arm_sim']} of {r['steps']} steps missed, latency p50 "
                           f"{r['latency_ms'].get('p50', float('nan')):.2f} ms; writing {r['writing_error']:.3f}; "
                           f"the pen recognised {r['recognition_of_the_pen']:.2f}; load {r['load_before']:.1f}",
                           flush=True)
