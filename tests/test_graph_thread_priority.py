@@ -6,8 +6,10 @@ dynamics_gains_fifo.json), and keep their deadlines: the four nodes say they run
 most MISSED of the steps are missed, and the writing is near the kinematic writing. What the OS
 refuses is a warning and the node runs on: the arm is asked for a CPU this machine does not have.
 
-Measured here with the spinners (scripts/bench_realtime.py --busy runs the 20 letters): the default
-scheduler missed 30 % of 1200 steps (0.822 from the kinematic writing); SCHED_FIFO 50, none (0.167)."""
+Measured here with the spinners (scripts/bench_realtime.py --busy runs the 20 letters, 3 steps a step):
+at a load of 6-12 from the other engineers' work the default scheduler missed 30-41 % of 1200 steps
+(0.822-1.165 from the kinematic writing), SCHED_FIFO 50 0-2 (0.167-0.171); at a load of 2-4, 4 % and
+none (0.235, 0.159)."""
 
 from __future__ import annotations
 
@@ -30,8 +32,8 @@ pytestmark = [pytest.mark.graph, pytest.mark.slow]
 
 LETTERS = "b,c,e"
 NODES = ("arm_sim", "aif_controller", "visual_pcrnn", "motor_pcrnn")
-MISSED = 0.05  # of the steps; measured here with the spinners: 0 (the default scheduler: 30 %)
-WRITING = 0.3  # from the kinematic writing; measured here: 0.13-0.17 (open loop 0.96, the default scheduler 0.82)
+MISSED = 0.05  # of the steps; measured here with the spinners: 0 of 180 (the default scheduler, 20 letters: 4-41 %)
+WRITING = 0.3  # from the kinematic writing; measured here: 0.140 (20 letters: 0.124-0.206; open loop 0.95)
 
 
 def _fifo_allowed() -> bool:
