@@ -45,7 +45,8 @@ def test_under_load_the_fifo_graph_keeps_its_deadlines_and_writes_near_the_kinem
     dyn = save_dynamics(tmp_path / "dyn.npz", learn_body_dynamics(Arm(motor.arm), MujocoBodyConfig(kp=100.0), 0.01,
                                                                  0.003, QUICK_BABBLING))
     no_cpu = max(os.sched_getaffinity(0)) + 64
-    spinners = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(2)]
+    fifo = _fifo_allowed()  # where the OS refuses FIFO, the load would only slow the rest of the suite
+    spinners = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(2 if fifo else 0)]
     try:
         m = realtime_run(tmp_path, "fifo", LETTERS, [
             "--thread-priority", "50", "--set", "arm_sim.control_rate=100", "--set", f"arm_sim.cpu_affinity='{no_cpu}'",  # a string (YAML: quoted)
@@ -59,7 +60,7 @@ def test_under_load_the_fifo_graph_keeps_its_deadlines_and_writes_near_the_kinem
     logs = {n: (tmp_path / "logs_fifo" / f"{n}.log").read_text() for n in NODES}
     # what the OS refuses is named, and the node runs on (the run completed: realtime_run checks it)
     assert f"cpu_affinity {no_cpu} refused by the OS" in logs["arm_sim"]
-    if not _fifo_allowed():
+    if not fifo:
         assert all("thread_priority 50 (SCHED_FIFO) refused by the OS" in t for t in logs.values()), logs
         pytest.skip("this OS refuses SCHED_FIFO to this user: the nodes warned and ran at the default priority")
     assert all("real-time scheduling: SCHED_FIFO 50" in t for t in logs.values()), logs
