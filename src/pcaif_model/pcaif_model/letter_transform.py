@@ -32,7 +32,7 @@ import numpy as np
 
 from pcaif_model.validation import check_array
 
-__all__ = ["TransformKind", "transformed_free_energy", "fit_transform", "warp_tempo"]
+__all__ = ["TransformKind", "transformed_free_energy", "fit_transform", "map_transform", "apply_transform", "warp_tempo"]
 
 
 class TransformKind(str, enum.Enum):
@@ -102,6 +102,13 @@ def fit_transform(predictions: np.ndarray, observed: np.ndarray, kind: Transform
     """A(θ̂)·x (B, T, 2): each trajectory's prediction (B, T, 2) under its MAP transform from the
     whole trajectory (unit noise, the prior as a ridge towards the identity); what the variance of
     the hypotheses with a transform is estimated from."""
+    return apply_transform(predictions, map_transform(predictions, observed, kind, prior_variance), kind)
+
+
+def map_transform(predictions: np.ndarray, observed: np.ndarray, kind: TransformKind,
+                  prior_variance: float) -> np.ndarray:
+    """θ̂ (B, q): the MAP transform of each prediction (B, T, 2) towards what is observed (B, T, 2),
+    unit noise and the prior N(identity, v·I)."""
     predictions, observed = _check(predictions[:, None], observed, prior_variance)
     kind = TransformKind(kind)
     x = predictions[:, 0]
@@ -113,11 +120,16 @@ def fit_transform(predictions: np.ndarray, observed: np.ndarray, kind: Transform
             h = _regressor(kind, x[:, t], j)
             a += np.einsum("ra,rb->rab", h, h)
             b += h * observed[:, t, j:j + 1]
-    theta = np.linalg.solve(a, b[..., None])[..., 0]
-    out = np.empty_like(x)
-    for t in range(x.shape[1]):
+    return cast(np.ndarray, np.linalg.solve(a, b[..., None])[..., 0])
+
+
+def apply_transform(predictions: np.ndarray, theta: np.ndarray, kind: TransformKind) -> np.ndarray:
+    """A(θ)·x (B, T, 2) of predictions (B, T, 2) under transforms θ (B, q)."""
+    kind = TransformKind(kind)
+    out = np.empty_like(predictions)
+    for t in range(predictions.shape[1]):
         for j in range(2):
-            out[:, t, j] = np.einsum("ra,ra->r", _regressor(kind, x[:, t], j), theta)
+            out[:, t, j] = np.einsum("ra,ra->r", _regressor(kind, predictions[:, t], j), theta)
     return out
 
 

@@ -1,0 +1,104 @@
+"""The continuation from a mixture of styles (:mod:`pcaif_model.style_mixture`) in the style
+experiment: its settings chosen on the training split, cross-fitted, and the conditional with no
+network it is measured against.
+
+- **Cross-fitting.** The style network's learned vectors were learned on the training
+  trajectories, so a training trajectory's own vector would continue it from memory. The choice
+  is made on the training trajectories with each one's own vector left out of its mixture (the
+  other 19 of its letter); the test letters are continued from all 20.
+- **The conditional with no network** (the bound): the same mixture with the letter's training
+  trajectories themselves as the components (each moved to the last seen point, its size and slant
+  fitted on the seen half), the same grid, chosen leaving each training trajectory out of its own.
+"""
+
+from __future__ import annotations
+
+import itertools
+from typing import Any
+
+import numpy as np
+
+from pcaif_model.data import LetterSplit
+from pcaif_model.pcrnn import PCRNN
+from pcaif_model.style import StyleCauses, check_prefix, continuation_distance
+from pcaif_model.style_mixture import (
+    CHUNK,
+    MixtureSettings,
+    allowed_components,
+    mix,
+    mixture_runs,
+)
+
+__all__ = ["MIXTURE_GRID", "choose_mixture", "exemplar_continuation", "choose_exemplars"]
+
+# σ of the weights × v of the similarity (0: none) × α_h, α_c of each component while it sees
+MIXTURE_GRID = {"noise": (0.5, 0.75, 1.0, 1.5, 2.0, 3.0), "transform_variance": (0.0, 0.003, 0.01, 0.03),
+                "alpha_h": (0.0, 0.03, 0.1), "alpha_c": (0.0, 0.1)}
+
+
+def _rates() -> list[tuple[float, float]]:
+    """(α_h, α_c) pairs of the grid; the cause update needs the state's correction (α_h > 0)."""
+    return [(ah, ac) for ah, ac in itertools.product(MIXTURE_GRID["alpha_h"], MIXTURE_GRID["alpha_c"])
+            if ah > 0 or ac == 0]
+
+
+def _grid_distances(runs_of: Any, prefix: np.ndarray, truth: np.ndarray, allowed: np.ndarray) -> dict[tuple[float, float], float]:
+    """Mean continuation distance for every (σ, v) from the runs ``runs_of(slice)`` (B', N, T, k)."""
+    sums: dict[tuple[float, float], float] = {}
+    for lo in range(0, len(prefix), CHUNK):
+        sl = slice(lo, lo + CHUNK)
+        runs = runs_of(sl)
+        for noise, v in itertools.product(MIXTURE_GRID["noise"], MIXTURE_GRID["transform_variance"]):
+            cont, _ = mix(runs, prefix[sl], allowed[sl], noise, v)
+            sums[(noise, v)] = sums.get((noise, v), 0.0) + float(continuation_distance(cont, truth[sl]).sum())
+    return {key: total / len(prefix) for key, total in sums.items()}
+
+
+def choose_mixture(model: PCRNN, style: StyleCauses, split: LetterSplit, seen: int,
+                   rates: list[tuple[float, float]] | None = None) -> dict[str, Any]:
+    """The mixture's settings of the lowest mean continuation distance on the training
+    trajectories, each one's own learned vector left out (the grid's every point in ``grid``)."""
+    train = split.train
+    prefix = check_prefix(train[:, :seen], train.shape[1], model.config.n_out)
+    own = np.arange(len(train)) if len(style.labels) == len(train) else None
+    allowed = allowed_components(style, len(train), split.train_labels, own)
+    grid = []
+    for ah, ac in rates if rates is not None else _rates():
+        dists = _grid_distances(lambda sl, ah=ah, ac=ac: mixture_runs(model, style.causes, prefix[sl], train.shape[1], allowed[sl], ah, ac),
+                                prefix, train[:, seen:], allowed)
+        grid += [{"noise": nz, "transform_variance": v, "alpha_h": ah, "alpha_c": ac, "train_distance": d}
+                 for (nz, v), d in dists.items()]
+    best = min(grid, key=lambda g: g["train_distance"])
+    return {"settings": {k: best[k] for k in ("noise", "transform_variance", "alpha_h", "alpha_c")},
+            "train_distance": best["train_distance"], "cross_fitted": own is not None, "grid": grid}
+
+
+def _exemplar_runs(split: LetterSplit, batch: int) -> np.ndarray:
+    return np.broadcast_to(split.train[None], (batch, *split.train.shape))
+
+
+def exemplar_continuation(split: LetterSplit, observed: np.ndarray, labels: np.ndarray, seen: int,
+                          settings: MixtureSettings, exclude: np.ndarray | None = None) -> np.ndarray:
+    """The conditional with no network: continuations (B, T − t₀, 2) of ``observed`` (B, T, 2)
+    from the mixture of their letters' training trajectories."""
+    style = StyleCauses(causes=np.eye(len(split.letters))[split.train_labels], labels=split.train_labels)
+    allowed = allowed_components(style, len(observed), labels, exclude)
+    out = np.empty((len(observed), observed.shape[1] - seen, 2))
+    for lo in range(0, len(observed), CHUNK):
+        sl = slice(lo, lo + CHUNK)
+        out[sl], _ = mix(_exemplar_runs(split, len(observed[sl])), observed[sl, :seen], allowed[sl],
+                         settings.noise, settings.transform_variance)
+    return out
+
+
+def choose_exemplars(split: LetterSplit, seen: int) -> dict[str, Any]:
+    """The bound's settings (σ, v) of the lowest mean distance on the training trajectories, each
+    left out of its own mixture."""
+    style = StyleCauses(causes=np.eye(len(split.letters))[split.train_labels], labels=split.train_labels)
+    allowed = allowed_components(style, len(split.train), split.train_labels, np.arange(len(split.train)))
+    dists = _grid_distances(lambda sl: _exemplar_runs(split, len(split.train[sl])), split.train[:, :seen],
+                            split.train[:, seen:], allowed)
+    grid = [{"noise": nz, "transform_variance": v, "train_distance": d} for (nz, v), d in dists.items()]
+    best = min(grid, key=lambda g: g["train_distance"])
+    return {"settings": {"noise": best["noise"], "transform_variance": best["transform_variance"]},
+            "train_distance": best["train_distance"], "cross_fitted": True, "grid": grid}
