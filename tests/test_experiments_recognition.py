@@ -11,7 +11,15 @@ from experiment_util import figures_exist, quick_context, result
 
 from pcaif_apps.experiments import run_experiment
 from pcaif_apps.experiments.style import SEEN, references
+from pcaif_apps.experiments.style_mixture import (
+    DEFAULT_VARIANT,
+    EXEMPLAR_VARIANT,
+    VARIANTS,
+    choose_exemplars,
+    exemplar_continuation,
+)
 from pcaif_model.recognition import ALPHA_H_GRID
+from pcaif_model.style_mixture import MixtureSettings
 from pcaif_model.template import TRANSFORM_GRID, Template, select_transform
 
 
@@ -81,6 +89,19 @@ def test_style_continuation_and_recognition(ctx):
         assert v[name]["choice"]["train_distance"] == min(g["train_distance"] for g in grid)
     assert v["style network, infers the letter"]["letter_accuracy_from_the_prefix"] >= 0.9
     assert n["recognition"]["style network"]["1"] >= n["recognition"]["template"]["1"] - 0.02
+    # the default: the mixture of the causes fitted to each training trajectory, below the shifted
+    # prototype, at the level of the conditional with no network (recomputed here)
+    shifted = n["references"]["prototype, shifted to the last seen point"]
+    default = v[DEFAULT_VARIANT]
+    assert n["default"] == DEFAULT_VARIANT and default["distance"] < shifted, (default["distance"], shifted)
+    assert default["choice"]["cross_fitted"] and default["fitted_causes_mse"] < 0.05
+    assert default["choice"]["train_distance"] == min(g["train_distance"] for g in default["choice"]["grid"])
+    bound = choose_exemplars(split, SEEN)
+    assert bound["settings"] == v[EXEMPLAR_VARIANT]["choice"]["settings"]
+    cont = exemplar_continuation(split, split.test, split.test_labels, SEEN, MixtureSettings(**bound["settings"]))
+    assert v[EXEMPLAR_VARIANT]["distance"] == pytest.approx(float(np.linalg.norm(cont - split.test[:, SEEN:], axis=-1).mean()), rel=1e-12)
+    assert v[EXEMPLAR_VARIANT]["distance"] < shifted and default["distance"] <= v[EXEMPLAR_VARIANT]["distance"] + 0.03
+    assert v[VARIANTS[2]]["letter_accuracy_from_the_prefix"] >= 0.9
 
 
 @pytest.mark.slow

@@ -11,6 +11,7 @@ import pytest
 from pcaif_model.pcrnn import PCRNN
 from pcaif_model.pcrnn_parameters import PCRNNConfig
 from pcaif_model.style import StyleCauses, continue_free, observe
+from pcaif_model.style_fit import fit_style_causes
 from pcaif_model.style_mixture import (
     MixtureSettings,
     allowed_components,
@@ -87,3 +88,17 @@ def test_the_mixture_refuses_bad_input():
     res = continue_from_mixture(model, style, prefix, 12, MixtureSettings(alpha_h=0.1), labels=None)
     assert res.continuation.shape == (2, 7, 2) and np.allclose(res.weights.sum(1), 1.0)
     assert set(res.letters.tolist()) <= {0, 1}
+
+
+def test_causes_fitted_to_trajectories_the_network_made_reproduce_them():
+    """fit_style_causes: from the one-hot, damped Gauss–Newton steps on the free run's error find
+    causes whose free run is the trajectory the network made from hidden causes."""
+    model = PCRNN.random(PCRNNConfig(n_hidden=16, n_causes=3, n_out=2, n_factors=8), 4)
+    labels = np.array([0, 1, 2, 1])
+    hidden = model.one_hot(labels) + 0.3 * np.random.default_rng(1).standard_normal((4, 3))
+    made = component_runs(model, hidden, np.zeros((4, 0, 2)), 15, 0.0, 0.0)
+    start = component_runs(model, model.one_hot(labels), np.zeros((4, 0, 2)), 15, 0.0, 0.0)
+    fitted = fit_style_causes(model, made, labels, iterations=30)
+    back = component_runs(model, fitted.causes, np.zeros((4, 0, 2)), 15, 0.0, 0.0)
+    assert np.mean((back - made) ** 2) < 1e-3 * np.mean((start - made) ** 2)
+    np.testing.assert_array_equal(fitted.labels, labels)

@@ -2,7 +2,14 @@
 
 After the first ``SEEN`` of 60 steps of a test letter have been seen online and the causes
 inferred (:mod:`pcaif_model.continuation`), the network's free run of the rest against the true
-rest: the mean distance per step. Variants:
+rest: the mean distance per step. The default
+(:data:`pcaif_apps.experiments.style_mixture.DEFAULT_VARIANT`): one cause vector fitted to each
+training trajectory on the one-hot network, its weights fixed (:mod:`pcaif_model.style_fit`), and
+the letter continued from the mixture of its letter's fitted causes (:mod:`pcaif_model.style_mixture`:
+weights from each component's error on the seen half, each moved to the last seen point and
+sized and slanted); its ablations, the same over every letter (inferring it), the mixture over the
+style network's learned causes, and the conditional with no network are in
+:mod:`pcaif_apps.experiments.style_mixture`. The earlier variants:
 
 - ``one-hot network, told the letter``: the visual network of one-hot causes
   (:func:`pcaif_apps.training.train_visual`), its hidden state corrected towards the prefix (α_h);
@@ -26,6 +33,7 @@ beside the template with no network.
 
 from __future__ import annotations
 
+import copy
 import itertools
 import time
 from typing import Any, cast
@@ -35,11 +43,7 @@ import numpy as np
 from pcaif_apps.experiments.context import Context
 from pcaif_apps.experiments.figures import figure, save_figure
 from pcaif_apps.experiments.paths import ALPHABET_VISUAL_FILE
-from pcaif_apps.experiments.style_mixture import (
-    choose_exemplars,
-    choose_mixture,
-    exemplar_continuation,
-)
+from pcaif_apps.experiments.style_mixture import DEFAULT_VARIANT, mixture_variants
 from pcaif_apps.style_training import StyleTrainingConfig, train_style_visual
 from pcaif_apps.training import train_visual
 from pcaif_model.continuation import ContinuationSettings, continue_letters
@@ -47,23 +51,14 @@ from pcaif_model.data import ALPHABET, LetterSplit
 from pcaif_model.models import ModelFile, load_model
 from pcaif_model.recognition import accuracy_at, calibrate, recognize
 from pcaif_model.style import StyleCauses, continuation_distance
-from pcaif_model.style_mixture import MixtureSettings, continue_from_mixture
 from pcaif_model.template import Template
 from pcaif_model.training_config import ALPHABET_VISUAL, VisualTrainingConfig
 
-__all__ = ["run", "references", "SEEN", "INFERENCE_GRID", "STYLE_ALPHA_C", "DEFAULT_VARIANT", "MIXTURE_VARIANTS",
-           "EXEMPLAR_VARIANT"]
+__all__ = ["run", "references", "SEEN", "INFERENCE_GRID", "STYLE_ALPHA_C"]
 
 SEEN = 30
 QUICK_VISUAL = VisualTrainingConfig(iterations=1000, n_hidden=100, halve_every=500, seed=0)
 STYLE_ALPHA_C = 3.0  # the per-trajectory causes' rate while training (quick abc: 3 beat 30, docs/style.md)
-MIXTURE_VARIANTS = ("style network, told the letter, mixture of its learned causes",
-                    "the same without size and slant",
-                    "the same with free-running components (α_h = 0)",
-                    "style network, mixture of every letter's learned causes (infers the letter)",
-                    "one-hot network, told the letter, moved and sized (one component per letter)")
-DEFAULT_VARIANT = MIXTURE_VARIANTS[0]
-EXEMPLAR_VARIANT = "no network: mixture of the letter's training trajectories (the conditional's bound)"
 INFERENCE_GRID = {"alpha_h": (0.0, 0.03, 0.1, 0.3), "alpha_c": (0.0, 0.1, 1.0), "presentations": (1, 3)}
 
 
@@ -105,6 +100,9 @@ def _models(ctx: Context, split: LetterSplit) -> tuple[ModelFile, ModelFile, dic
     if not ctx.quick and ALPHABET_VISUAL_FILE.is_file():
         onehot = load_model(ALPHABET_VISUAL_FILE, kind="visual")
         prov["one_hot"] = str(ALPHABET_VISUAL_FILE)
+    elif ctx.quick and tuple(split.letters) == ("a", "b", "c"):
+        onehot = copy.copy(ctx.quick_models(split.letters)[0])  # the run's quick visual model (the model cache's)
+        prov["one_hot"] = "the quick a, b, c visual model (Context.quick_models)"
     else:
         onehot, _ = train_visual(split, cfg, progress=ctx.progress)
         prov["one_hot"] = "trained here"
@@ -158,7 +156,7 @@ def run(ctx: Context) -> dict[str, Any]:
         variants[name] = {"distance": float(d.mean()), "choice": chosen,
                           "letter_accuracy_from_the_prefix": float(np.mean(used == split.test_labels))}
         examples[name] = pred
-    variants = {**_mixtures(ctx, split, onehot, style, examples), **variants}
+    variants = {**mixture_variants(ctx, split, onehot, style, SEEN, examples), **variants}
     recognition = {"template": Template.fit(split.train, split.train_labels, len(letters)).accuracy(split.test, split.test_labels)}
     for name, mf in (("one-hot network", onehot), ("style network", style)):
         cal = mf.recognition or calibrate(mf.model, split.train, split.train_labels)
@@ -173,44 +171,6 @@ def run(ctx: Context) -> dict[str, Any]:
     figures = [_figure(ctx, split, examples, refs)]
     ctx.write_result("style", {"numbers": numbers, "figures": figures}, started)
     return numbers
-
-
-def _mixtures(ctx: Context, split: LetterSplit, onehot: ModelFile, style: ModelFile,
-              examples: dict[str, np.ndarray]) -> dict[str, Any]:
-    """The mixture variants (:mod:`pcaif_apps.experiments.style_mixture`), the default first, and
-    the conditional with no network; each chosen on the training split, cross-fitted."""
-    steps = split.test.shape[1]
-    rest, prefix = split.test[:, SEEN:], split.test[:, :SEEN]
-    assert style.style is not None
-    out: dict[str, Any] = {}
-    ctx.log("style: choosing the mixture of styles")
-    chosen = choose_mixture(style.model, style.style, split, SEEN)
-    letters = StyleCauses(causes=np.eye(len(split.letters)), labels=np.arange(len(split.letters)))
-    onehot_choice = choose_mixture(onehot.model, letters, split, SEEN)
-    restricted = {  # the default's ablations: the best grid point without one of its parts
-        MIXTURE_VARIANTS[1]: lambda g: g["transform_variance"] == 0.0,
-        MIXTURE_VARIANTS[2]: lambda g: g["alpha_h"] == 0.0,
-    }
-    runs: list[tuple[str, Any, StyleCauses, dict[str, Any], bool]] = [(DEFAULT_VARIANT, style.model, style.style, chosen, True)]
-    for name, keep in restricted.items():
-        best = min((g for g in chosen["grid"] if keep(g)), key=lambda g: g["train_distance"])
-        runs.append((name, style.model, style.style, {"settings": {k: best[k] for k in MixtureSettings.__dataclass_fields__},
-                                                      "train_distance": best["train_distance"]}, True))
-    runs.append((MIXTURE_VARIANTS[3], style.model, style.style, chosen, False))
-    runs.append((MIXTURE_VARIANTS[4], onehot.model, letters, onehot_choice, True))
-    for name, model, causes, choice, told in runs:
-        ctx.log(f"style: {name}")
-        res = continue_from_mixture(model, causes, prefix, steps, MixtureSettings(**choice["settings"]),
-                                    split.test_labels if told else None)
-        d = continuation_distance(res.continuation, rest)
-        out[name] = {"distance": float(d.mean()), "choice": choice if name != MIXTURE_VARIANTS[3] else {"as": DEFAULT_VARIANT},
-                     "letter_accuracy_from_the_prefix": float(np.mean(res.letters == split.test_labels))}
-        examples[name] = res.continuation
-    bound = choose_exemplars(split, SEEN)
-    cont = exemplar_continuation(split, split.test, split.test_labels, SEEN, MixtureSettings(**bound["settings"]))
-    out[EXEMPLAR_VARIANT] = {"distance": float(continuation_distance(cont, rest).mean()), "choice": bound,
-                             "letter_accuracy_from_the_prefix": 1.0}
-    return out
 
 
 def _figure(ctx: Context, split: LetterSplit, examples: dict[str, np.ndarray], refs: dict[str, np.ndarray]) -> str:

@@ -18,28 +18,36 @@ from typing import Any
 
 import numpy as np
 
+from pcaif_apps.experiments.context import Context
 from pcaif_model.data import LetterSplit
+from pcaif_model.models import ModelFile
 from pcaif_model.pcrnn import PCRNN
 from pcaif_model.style import StyleCauses, check_prefix, continuation_distance
+from pcaif_model.style_fit import fit_style_causes
 from pcaif_model.style_mixture import (
     CHUNK,
     MixtureSettings,
     allowed_components,
+    component_runs,
+    continue_from_mixture,
     mix,
     mixture_runs,
 )
 
-__all__ = ["MIXTURE_GRID", "choose_mixture", "exemplar_continuation", "choose_exemplars"]
+__all__ = ["MIXTURE_GRID", "RATES", "VARIANTS", "DEFAULT_VARIANT", "EXEMPLAR_VARIANT", "choose_mixture",
+           "exemplar_continuation", "choose_exemplars", "mixture_variants"]
 
-# σ of the weights × v of the similarity (0: none) × α_h, α_c of each component while it sees
-MIXTURE_GRID = {"noise": (0.5, 0.75, 1.0, 1.5, 2.0, 3.0), "transform_variance": (0.0, 0.003, 0.01, 0.03),
-                "alpha_h": (0.0, 0.03, 0.1), "alpha_c": (0.0, 0.1)}
-
-
-def _rates() -> list[tuple[float, float]]:
-    """(α_h, α_c) pairs of the grid; the cause update needs the state's correction (α_h > 0)."""
-    return [(ah, ac) for ah, ac in itertools.product(MIXTURE_GRID["alpha_h"], MIXTURE_GRID["alpha_c"])
-            if ah > 0 or ac == 0]
+# σ of the weights × v of the similarity (0: none); (α_h, α_c) of each component while it sees
+# (the cause update needs the state's correction, α_h > 0)
+MIXTURE_GRID = {"noise": (0.5, 0.75, 1.0, 1.5, 2.0, 3.0), "transform_variance": (0.0, 0.003, 0.01, 0.03)}
+RATES = ((0.0, 0.0), (0.01, 0.0), (0.03, 0.0), (0.03, 0.1))
+VARIANTS = ("one-hot network, causes fitted to each training trajectory, told the letter, mixture",
+            "the same without size and slant",
+            "the same, mixture of every letter's (infers the letter)",
+            "style network, told the letter, mixture of its learned causes",
+            "one-hot network, told the letter, moved and sized (one component per letter)")
+DEFAULT_VARIANT = VARIANTS[0]
+EXEMPLAR_VARIANT = "no network: mixture of the letter's training trajectories (the conditional's bound)"
 
 
 def _grid_distances(runs_of: Any, prefix: np.ndarray, truth: np.ndarray, allowed: np.ndarray) -> dict[tuple[float, float], float]:
@@ -55,7 +63,7 @@ def _grid_distances(runs_of: Any, prefix: np.ndarray, truth: np.ndarray, allowed
 
 
 def choose_mixture(model: PCRNN, style: StyleCauses, split: LetterSplit, seen: int,
-                   rates: list[tuple[float, float]] | None = None) -> dict[str, Any]:
+                   rates: tuple[tuple[float, float], ...] | None = None) -> dict[str, Any]:
     """The mixture's settings of the lowest mean continuation distance on the training
     trajectories, each one's own learned vector left out (the grid's every point in ``grid``)."""
     train = split.train
@@ -63,7 +71,7 @@ def choose_mixture(model: PCRNN, style: StyleCauses, split: LetterSplit, seen: i
     own = np.arange(len(train)) if len(style.labels) == len(train) else None
     allowed = allowed_components(style, len(train), split.train_labels, own)
     grid = []
-    for ah, ac in rates if rates is not None else _rates():
+    for ah, ac in rates if rates is not None else RATES:
         dists = _grid_distances(lambda sl, ah=ah, ac=ac: mixture_runs(model, style.causes, prefix[sl], train.shape[1], allowed[sl], ah, ac),
                                 prefix, train[:, seen:], allowed)
         grid += [{"noise": nz, "transform_variance": v, "alpha_h": ah, "alpha_c": ac, "train_distance": d}
@@ -102,3 +110,47 @@ def choose_exemplars(split: LetterSplit, seen: int) -> dict[str, Any]:
     best = min(grid, key=lambda g: g["train_distance"])
     return {"settings": {"noise": best["noise"], "transform_variance": best["transform_variance"]},
             "train_distance": best["train_distance"], "cross_fitted": True, "grid": grid}
+
+
+def mixture_variants(ctx: Context, split: LetterSplit, onehot: ModelFile, style: ModelFile, seen: int,
+                     examples: dict[str, np.ndarray]) -> dict[str, Any]:
+    """The mixture variants (:data:`VARIANTS`, the default first) and the conditional with no
+    network, each chosen on the training split, cross-fitted; their continuations go to
+    ``examples``."""
+    steps = split.test.shape[1]
+    rest, prefix = split.test[:, seen:], split.test[:, :seen]
+    assert style.style is not None
+    ctx.log("style: fitting the one-hot network's causes to each training trajectory")
+    fitted = fit_style_causes(onehot.model, split.train, split.train_labels)
+    letters = StyleCauses(causes=np.eye(len(split.letters)), labels=np.arange(len(split.letters)))
+    ctx.log("style: choosing the mixtures' settings")
+    chosen = choose_mixture(onehot.model, fitted, split, seen)
+    plain = min((g for g in chosen["grid"] if g["transform_variance"] == 0.0), key=lambda g: g["train_distance"])
+    plain_choice = {"settings": {k: plain[k] for k in MixtureSettings.__dataclass_fields__},
+                    "train_distance": plain["train_distance"]}
+    runs = [(VARIANTS[0], onehot.model, fitted, chosen, True), (VARIANTS[1], onehot.model, fitted, plain_choice, True),
+            (VARIANTS[2], onehot.model, fitted, chosen, False),
+            (VARIANTS[3], style.model, style.style, choose_mixture(style.model, style.style, split, seen), True),
+            (VARIANTS[4], onehot.model, letters, choose_mixture(onehot.model, letters, split, seen), True)]
+    out: dict[str, Any] = {}
+    for name, model, causes, choice, told in runs:
+        ctx.log(f"style: {name}")
+        res = continue_from_mixture(model, causes, prefix, steps, MixtureSettings(**choice["settings"]),
+                                    split.test_labels if told else None)
+        out[name] = {"distance": float(continuation_distance(res.continuation, rest).mean()),
+                     "choice": choice if told else {"as": VARIANTS[0]},
+                     "letter_accuracy_from_the_prefix": float(np.mean(res.letters == split.test_labels))}
+        examples[name] = res.continuation
+    out[VARIANTS[0]]["fitted_causes_mse"] = _fit_mse(onehot.model, fitted, split.train)
+    bound = choose_exemplars(split, seen)
+    cont = exemplar_continuation(split, split.test, split.test_labels, seen, MixtureSettings(**bound["settings"]))
+    out[EXEMPLAR_VARIANT] = {"distance": float(continuation_distance(cont, rest).mean()), "choice": bound,
+                             "letter_accuracy_from_the_prefix": 1.0}
+    examples[EXEMPLAR_VARIANT] = cont
+    return out
+
+
+def _fit_mse(model: PCRNN, causes: StyleCauses, trajectories: np.ndarray) -> float:
+    """Mean squared error of the network's free runs from the fitted causes to their trajectories."""
+    runs = component_runs(model, causes.causes, np.zeros((len(trajectories), 0, 2)), trajectories.shape[1], 0.0, 0.0)
+    return float(np.mean((runs - trajectories) ** 2))
