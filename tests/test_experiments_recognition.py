@@ -94,7 +94,7 @@ def test_style_continuation_and_recognition(ctx):
     shifted = n["references"]["prototype, shifted to the last seen point"]
     default = v[DEFAULT_VARIANT]
     assert n["default"] == DEFAULT_VARIANT and default["distance"] < shifted, (default["distance"], shifted)
-    assert default["choice"]["cross_fitted"] and default["fitted_causes_mse"] < 0.05
+    assert default["choice"]["cross_fitted"] and default["fitted_causes_mse"] < 0.5 * default["one_hot_causes_mse"]
     assert default["choice"]["train_distance"] == min(g["train_distance"] for g in default["choice"]["grid"])
     bound = choose_exemplars(split, SEEN)
     assert bound["settings"] == v[EXEMPLAR_VARIANT]["choice"]["settings"]

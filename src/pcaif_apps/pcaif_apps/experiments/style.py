@@ -58,7 +58,10 @@ __all__ = ["run", "references", "SEEN", "INFERENCE_GRID", "STYLE_ALPHA_C"]
 
 SEEN = 30
 QUICK_VISUAL = VisualTrainingConfig(iterations=1000, n_hidden=100, halve_every=500, seed=0)
-STYLE_ALPHA_C = 3.0  # the per-trajectory causes' rate while training (quick abc: 3 beat 30, docs/style.md)
+# the per-trajectory causes' rate while training, (quick a, b, c; 20 letters), chosen on training
+# MSE (docs/style.md): on a, b, c 3 beat 30; on 20 letters 3 oscillated (MSE 0.51–0.53 at
+# iterations 1400–1800, the one-hot network 0.31), 1 follows the one-hot network's curve
+STYLE_ALPHA_C = (3.0, 1.0)
 INFERENCE_GRID = {"alpha_h": (0.0, 0.03, 0.1, 0.3), "alpha_c": (0.0, 0.1, 1.0), "presentations": (1, 3)}
 
 
@@ -95,7 +98,8 @@ def _models(ctx: Context, split: LetterSplit) -> tuple[ModelFile, ModelFile, dic
     """(one-hot network, style network, provenance): full runs take the shipped 20-letter model as
     the one-hot network and train the style network with its recipe."""
     cfg = ctx.size(QUICK_VISUAL, ALPHABET_VISUAL)
-    prov: dict[str, Any] = {"recipe": cfg.__dict__, "style_alpha_c": STYLE_ALPHA_C}
+    alpha_c = ctx.size(*STYLE_ALPHA_C)
+    prov: dict[str, Any] = {"recipe": cfg.__dict__, "style_alpha_c": alpha_c}
     t0 = time.perf_counter()
     if not ctx.quick and ALPHABET_VISUAL_FILE.is_file():
         onehot = load_model(ALPHABET_VISUAL_FILE, kind="visual")
@@ -108,7 +112,7 @@ def _models(ctx: Context, split: LetterSplit) -> tuple[ModelFile, ModelFile, dic
         prov["one_hot"] = "trained here"
     onehot.style = StyleCauses(causes=onehot.model.one_hot(split.train_labels), labels=split.train_labels)  # its causes: the labels
     ctx.log("style: training the style network")
-    style, met = train_style_visual(split, StyleTrainingConfig(cfg, STYLE_ALPHA_C), progress=ctx.progress)
+    style, met = train_style_visual(split, StyleTrainingConfig(cfg, alpha_c), progress=ctx.progress)
     prov.update({"style_final_mse": met["final_mse"], "style_cause_spread": float(np.mean(met["cause_spread"])),
                  "training_seconds": time.perf_counter() - t0})
     return onehot, style, prov

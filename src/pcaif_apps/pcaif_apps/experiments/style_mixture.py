@@ -142,6 +142,8 @@ def mixture_variants(ctx: Context, split: LetterSplit, onehot: ModelFile, style:
                      "letter_accuracy_from_the_prefix": float(np.mean(res.letters == split.test_labels))}
         examples[name] = res.continuation
     out[VARIANTS[0]]["fitted_causes_mse"] = _fit_mse(onehot.model, fitted, split.train)
+    out[VARIANTS[0]]["one_hot_causes_mse"] = _fit_mse(onehot.model, StyleCauses(
+        causes=np.eye(len(split.letters))[split.train_labels], labels=split.train_labels), split.train)
     bound = choose_exemplars(split, seen)
     cont = exemplar_continuation(split, split.test, split.test_labels, seen, MixtureSettings(**bound["settings"]))
     out[EXEMPLAR_VARIANT] = {"distance": float(continuation_distance(cont, rest).mean()), "choice": bound,
