@@ -66,11 +66,14 @@ def test_recognition_of_more_letters_by_the_letter_hypotheses(ctx):
 
 
 def test_style_continuation_and_recognition(ctx):
-    """`pcaif experiment style --quick` (a, b, c; small networks trained here): the references are
-    recomputed here; the networks told the letter continue its second half closer than the
-    letter's prototype (they use the half they saw), the settings are the training split's choice
-    (the chosen point's training distance recomputed), and the style network still recognises the
-    letters as the template does."""
+    """`pcaif experiment style --quick` (a, b, c; the run's quick visual network and a small style
+    network trained here): the references are recomputed here; the networks told the letter
+    continue its second half closer than the letter's prototype (they use the half they saw), the
+    settings are the training split's choice (the chosen point's training distance recomputed),
+    and the style network still recognises the letters as the template does. The default, the
+    mixture of causes fitted to each training trajectory, is below the shifted prototype and within
+    0.03 of the conditional with no network (its choice and distance recomputed here), and inferring
+    the letter from the half seen costs it nothing."""
 
     res = result(ctx, "style")
     figures_exist(ctx, res)
@@ -102,6 +105,7 @@ def test_style_continuation_and_recognition(ctx):
     assert v[EXEMPLAR_VARIANT]["distance"] == pytest.approx(float(np.linalg.norm(cont - split.test[:, SEEN:], axis=-1).mean()), rel=1e-12)
     assert v[EXEMPLAR_VARIANT]["distance"] < shifted and default["distance"] <= v[EXEMPLAR_VARIANT]["distance"] + 0.03
     assert v[VARIANTS[2]]["letter_accuracy_from_the_prefix"] >= 0.9
+    assert v[VARIANTS[2]]["distance"] <= default["distance"] + 0.01
 
 
 @pytest.mark.slow

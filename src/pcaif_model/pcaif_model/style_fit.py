@@ -14,6 +14,7 @@ mixture of them.
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import cast
 
 import numpy as np
 
@@ -35,7 +36,8 @@ def minimise_free_energy(predict: Callable[[np.ndarray], np.ndarray], target: np
 
     def energy(c: np.ndarray, pred: np.ndarray) -> np.ndarray:
         d = c - mean
-        return np.sum((target - pred) ** 2, axis=1) / (2 * noise ** 2) + 0.5 * np.einsum("bi,bij,bj->b", d, precision, d)
+        return cast(np.ndarray, np.sum((target - pred) ** 2, axis=1) / (2 * noise ** 2)
+                    + 0.5 * np.einsum("bi,bij,bj->b", d, precision, d))
 
     c = start.copy()
     pred = predict(c)
@@ -54,7 +56,7 @@ def minimise_free_energy(predict: Callable[[np.ndarray], np.ndarray], target: np
         ok = new_f < f
         c[ok], pred[ok], f[ok] = new[ok], new_pred[ok], new_f[ok]
         damping = np.where(ok, damping / 3, damping * 4)
-    return c
+    return cast(np.ndarray, c)
 
 
 def fit_style_causes(model: PCRNN, trajectories: np.ndarray, labels: np.ndarray, iterations: int = 12) -> StyleCauses:
@@ -65,7 +67,7 @@ def fit_style_causes(model: PCRNN, trajectories: np.ndarray, labels: np.ndarray,
     p = model.config.n_causes
 
     def predict(c: np.ndarray) -> np.ndarray:
-        return component_runs(model, c, np.zeros((len(c), 0, k)), steps, 0.0, 0.0).reshape(len(c), -1)
+        return cast(np.ndarray, component_runs(model, c, np.zeros((len(c), 0, k)), steps, 0.0, 0.0).reshape(len(c), -1))
 
     start = model.one_hot(labels).astype(float)
     causes = minimise_free_energy(predict, trajectories.reshape(n, -1), start, start, np.zeros((n, p, p)), 1.0, iterations)

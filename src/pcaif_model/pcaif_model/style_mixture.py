@@ -26,7 +26,6 @@ training trajectories, their own learned vector, so that a choice made there is 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import cast
 
 import numpy as np
 
@@ -134,7 +133,7 @@ def mixture_runs(model: PCRNN, causes: np.ndarray, prefix: np.ndarray, steps: in
     k = model.config.n_out
     if alpha_h == 0.0:
         free = component_runs(model, causes, np.zeros((n, 0, k)), steps, 0.0, 0.0)
-        return cast(np.ndarray, np.broadcast_to(free[None], (batch, n, steps, k)))
+        return np.broadcast_to(free[None], (batch, n, steps, k))
     rows, cols = np.nonzero(allowed)
     out = np.zeros((batch, n, steps, k))
     out[rows, cols] = component_runs(model, causes[cols], prefix[rows], steps, alpha_h, alpha_c)
