@@ -43,7 +43,11 @@ import numpy as np
 from pcaif_apps.experiments.context import Context
 from pcaif_apps.experiments.figures import figure, save_figure
 from pcaif_apps.experiments.paths import ALPHABET_VISUAL_FILE
-from pcaif_apps.experiments.style_mixture import DEFAULT_VARIANT, mixture_variants
+from pcaif_apps.experiments.style_mixture import (
+    DEFAULT_VARIANT,
+    EXEMPLAR_VARIANT,
+    mixture_variants,
+)
 from pcaif_apps.style_training import StyleTrainingConfig, train_style_visual
 from pcaif_apps.training import train_visual
 from pcaif_model.continuation import ContinuationSettings, continue_letters
@@ -179,7 +183,8 @@ def run(ctx: Context) -> dict[str, Any]:
 
 def _figure(ctx: Context, split: LetterSplit, examples: dict[str, np.ndarray], refs: dict[str, np.ndarray]) -> str:
     """One test letter per panel (the first of four letters): seen half, true rest, the shifted
-    prototype's and the networks' continuations."""
+    prototype's, the conditional with no network's and the networks' continuations (the default
+    and the one-hot network whose state follows the seen half; the JSON has every variant)."""
     p = len(split.letters)
     fig, axes = figure(min(p, 4), size=3.0)
     protos = np.stack([split.train[split.train_labels == c].mean(axis=0) for c in range(p)])
@@ -190,9 +195,9 @@ def _figure(ctx: Context, split: LetterSplit, examples: dict[str, np.ndarray], r
         ax.plot(traj[:SEEN, 0], traj[:SEEN, 1], "k-", lw=2, label="seen (first half)")
         ax.plot(traj[SEEN - 1:, 0], traj[SEEN - 1:, 1], "k:", lw=2, label="true second half")
         ax.plot(shifted[:, 0], shifted[:, 1], color="0.6", label="prototype, shifted")
-        for k, (name, pred) in enumerate(examples.items()):
-            ax.plot(pred[i, :, 0], pred[i, :, 1], color=f"C{k}", label=name)
+        for k, name in enumerate((DEFAULT_VARIANT, EXEMPLAR_VARIANT, "one-hot network, told the letter")):
+            ax.plot(examples[name][i, :, 0], examples[name][i, :, 1], color=f"C{k}", label=name)
         ax.set_aspect("equal")
         ax.set_title(f"test letter {split.letters[c]}", fontsize=9)
-    axes[0, 0].legend(fontsize=5)
+    axes[0, 0].legend(fontsize=5, framealpha=0.6)
     return save_figure(fig, ctx.path("style_continuation.png"))
