@@ -42,10 +42,11 @@ CHUNK = 40  # prefixes mixed at a time
 @dataclass(frozen=True)
 class MixtureSettings:
     """σ of the components' weights, v of the similarity's prior (0: none), and the rates of each
-    component's hidden-state correction and cause update while the prefix is seen."""
+    component's hidden-state correction and cause update while the prefix is seen. The defaults:
+    the 20-letter choice on the training split (``pcaif experiment style``, docs/style.md)."""
 
     noise: float = 1.5
-    transform_variance: float = 0.01
+    transform_variance: float = 0.003
     alpha_h: float = 0.0
     alpha_c: float = 0.0
 
