@@ -2,7 +2,14 @@
 
 After the first ``SEEN`` of 60 steps of a test letter have been seen online and the causes
 inferred (:mod:`pcaif_model.continuation`), the network's free run of the rest against the true
-rest: the mean distance per step. Variants:
+rest: the mean distance per step. The default
+(:data:`pcaif_apps.experiments.style_mixture.DEFAULT_VARIANT`): one cause vector fitted to each
+training trajectory on the one-hot network, its weights fixed (:mod:`pcaif_model.style_fit`), and
+the letter continued from the mixture of its letter's fitted causes (:mod:`pcaif_model.style_mixture`:
+weights from each component's error on the seen half, each moved to the last seen point and
+sized and slanted); its ablations, the same over every letter (inferring it), the mixture over the
+style network's learned causes, and the conditional with no network are in
+:mod:`pcaif_apps.experiments.style_mixture`. The earlier variants:
 
 - ``one-hot network, told the letter``: the visual network of one-hot causes
   (:func:`pcaif_apps.training.train_visual`), its hidden state corrected towards the prefix (α_h);
@@ -26,6 +33,7 @@ beside the template with no network.
 
 from __future__ import annotations
 
+import copy
 import itertools
 import time
 from typing import Any, cast
@@ -35,6 +43,11 @@ import numpy as np
 from pcaif_apps.experiments.context import Context
 from pcaif_apps.experiments.figures import figure, save_figure
 from pcaif_apps.experiments.paths import ALPHABET_VISUAL_FILE
+from pcaif_apps.experiments.style_mixture import (
+    DEFAULT_VARIANT,
+    EXEMPLAR_VARIANT,
+    mixture_variants,
+)
 from pcaif_apps.style_training import StyleTrainingConfig, train_style_visual
 from pcaif_apps.training import train_visual
 from pcaif_model.continuation import ContinuationSettings, continue_letters
@@ -49,7 +62,10 @@ __all__ = ["run", "references", "SEEN", "INFERENCE_GRID", "STYLE_ALPHA_C"]
 
 SEEN = 30
 QUICK_VISUAL = VisualTrainingConfig(iterations=1000, n_hidden=100, halve_every=500, seed=0)
-STYLE_ALPHA_C = 3.0  # the per-trajectory causes' rate while training (quick abc: 3 beat 30, docs/style.md)
+# the per-trajectory causes' rate while training, (quick a, b, c; 20 letters), chosen on training
+# MSE (docs/style.md): on a, b, c 3 beat 30; on 20 letters 3 oscillated (MSE 0.51–0.53 at
+# iterations 1400–1800, the one-hot network 0.31), 1 follows the one-hot network's curve
+STYLE_ALPHA_C = (3.0, 1.0)
 INFERENCE_GRID = {"alpha_h": (0.0, 0.03, 0.1, 0.3), "alpha_c": (0.0, 0.1, 1.0), "presentations": (1, 3)}
 
 
@@ -86,17 +102,21 @@ def _models(ctx: Context, split: LetterSplit) -> tuple[ModelFile, ModelFile, dic
     """(one-hot network, style network, provenance): full runs take the shipped 20-letter model as
     the one-hot network and train the style network with its recipe."""
     cfg = ctx.size(QUICK_VISUAL, ALPHABET_VISUAL)
-    prov: dict[str, Any] = {"recipe": cfg.__dict__, "style_alpha_c": STYLE_ALPHA_C}
+    alpha_c = ctx.size(*STYLE_ALPHA_C)
+    prov: dict[str, Any] = {"recipe": cfg.__dict__, "style_alpha_c": alpha_c}
     t0 = time.perf_counter()
     if not ctx.quick and ALPHABET_VISUAL_FILE.is_file():
         onehot = load_model(ALPHABET_VISUAL_FILE, kind="visual")
         prov["one_hot"] = str(ALPHABET_VISUAL_FILE)
+    elif ctx.quick and tuple(split.letters) == ("a", "b", "c"):
+        onehot = copy.copy(ctx.quick_models(split.letters)[0])  # the run's quick visual model (the model cache's)
+        prov["one_hot"] = "the quick a, b, c visual model (Context.quick_models)"
     else:
         onehot, _ = train_visual(split, cfg, progress=ctx.progress)
         prov["one_hot"] = "trained here"
     onehot.style = StyleCauses(causes=onehot.model.one_hot(split.train_labels), labels=split.train_labels)  # its causes: the labels
     ctx.log("style: training the style network")
-    style, met = train_style_visual(split, StyleTrainingConfig(cfg, STYLE_ALPHA_C), progress=ctx.progress)
+    style, met = train_style_visual(split, StyleTrainingConfig(cfg, alpha_c), progress=ctx.progress)
     prov.update({"style_final_mse": met["final_mse"], "style_cause_spread": float(np.mean(met["cause_spread"])),
                  "training_seconds": time.perf_counter() - t0})
     return onehot, style, prov
@@ -144,6 +164,7 @@ def run(ctx: Context) -> dict[str, Any]:
         variants[name] = {"distance": float(d.mean()), "choice": chosen,
                           "letter_accuracy_from_the_prefix": float(np.mean(used == split.test_labels))}
         examples[name] = pred
+    variants = {**mixture_variants(ctx, split, onehot, style, SEEN, examples), **variants}
     recognition = {"template": Template.fit(split.train, split.train_labels, len(letters)).accuracy(split.test, split.test_labels)}
     for name, mf in (("one-hot network", onehot), ("style network", style)):
         cal = mf.recognition or calibrate(mf.model, split.train, split.train_labels)
@@ -151,7 +172,9 @@ def run(ctx: Context) -> dict[str, Any]:
     shifted = float(refs["prototype, shifted to the last seen point"].mean())
     numbers = {"letters": letters, "seen_steps": SEEN, "steps": steps, "models": prov,
                "references": {k: float(v.mean()) for k, v in refs.items()}, "variants": variants,
+               "default": DEFAULT_VARIANT,
                "best_told": min(variants[k]["distance"] for k in variants if "told" in k) / shifted - 1.0,
+               "default_against_the_shifted_prototype": variants[DEFAULT_VARIANT]["distance"] / shifted - 1.0,
                "recognition": recognition}
     figures = [_figure(ctx, split, examples, refs)]
     ctx.write_result("style", {"numbers": numbers, "figures": figures}, started)
@@ -160,7 +183,8 @@ def run(ctx: Context) -> dict[str, Any]:
 
 def _figure(ctx: Context, split: LetterSplit, examples: dict[str, np.ndarray], refs: dict[str, np.ndarray]) -> str:
     """One test letter per panel (the first of four letters): seen half, true rest, the shifted
-    prototype's and the networks' continuations."""
+    prototype's, the conditional with no network's and the networks' continuations (the default
+    and the one-hot network whose state follows the seen half; the JSON has every variant)."""
     p = len(split.letters)
     fig, axes = figure(min(p, 4), size=3.0)
     protos = np.stack([split.train[split.train_labels == c].mean(axis=0) for c in range(p)])
@@ -171,9 +195,9 @@ def _figure(ctx: Context, split: LetterSplit, examples: dict[str, np.ndarray], r
         ax.plot(traj[:SEEN, 0], traj[:SEEN, 1], "k-", lw=2, label="seen (first half)")
         ax.plot(traj[SEEN - 1:, 0], traj[SEEN - 1:, 1], "k:", lw=2, label="true second half")
         ax.plot(shifted[:, 0], shifted[:, 1], color="0.6", label="prototype, shifted")
-        for k, (name, pred) in enumerate(examples.items()):
-            ax.plot(pred[i, :, 0], pred[i, :, 1], color=f"C{k}", label=name)
+        for k, name in enumerate((DEFAULT_VARIANT, EXEMPLAR_VARIANT, "one-hot network, told the letter")):
+            ax.plot(examples[name][i, :, 0], examples[name][i, :, 1], color=f"C{k}", label=name)
         ax.set_aspect("equal")
         ax.set_title(f"test letter {split.letters[c]}", fontsize=9)
-    axes[0, 0].legend(fontsize=5)
+    axes[0, 0].legend(fontsize=5, framealpha=0.6)
     return save_figure(fig, ctx.path("style_continuation.png"))
