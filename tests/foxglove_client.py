@@ -60,11 +60,10 @@ class FoxgloveClient:
             async with websockets.connect(self.url, subprotocols=SUBPROTOCOLS, max_size=None) as ws:
                 self.subprotocol = ws.subprotocol
                 by_sub: dict[int, tuple[int, str]] = {}  # subscription id -> (channel id, topic)
-                while not self._stop.is_set():
-                    try:
-                        frame = await asyncio.wait_for(ws.recv(), 0.1)
-                    except asyncio.TimeoutError:
-                        continue
+                watch = asyncio.create_task(self._close_when_stopped(ws))
+                # one recv per frame, no timeout task each (a task per frame made a loaded test
+                # process read slower than the bridge sends); close() ends the loop
+                async for frame in ws:
                     if isinstance(frame, str):
                         msg = json.loads(frame)
                         if msg["op"] == "serverInfo":
@@ -84,8 +83,17 @@ class FoxgloveClient:
                     if op == 1:  # message data: opcode, subscription id, log time, payload
                         self.messages.setdefault(by_sub[sub_id][1], []).append(bytes(frame[13:]))
                         self.log_times.setdefault(by_sub[sub_id][1], []).append(log_time)
+                watch.cancel()
+        except websockets.ConnectionClosed as exc:  # the server's close, or ours from close()
+            if not self._stop.is_set():
+                self.error = exc
         except BaseException as exc:  # reported by the test  # noqa: BLE001
             self.error = exc
+
+    async def _close_when_stopped(self, ws: websockets.ClientConnection) -> None:
+        while not self._stop.is_set():
+            await asyncio.sleep(0.05)
+        await ws.close()
 
     def count(self, topic: str) -> int:
         return len(self.messages.get(topic, ()))

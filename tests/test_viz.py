@@ -317,8 +317,9 @@ def test_a_client_that_never_reads_loses_messages_not_the_graph(tmp_path):
     steps = 800
     params = {"visual_pcrnn": {"model": str(vp)}, "motor_pcrnn": {"model": str(mp)},
               "aif_controller": {"timeout": 0.5},
-              # paced at 200 steps/s (4 s): the reading client keeps up on a loaded machine, the stalled one never reads
-              "arm_sim": {"steps": steps, "timeout": 2.0, "rate": 200.0}}
+              # paced at 100 steps/s (8 s; ~2,500 messages/s to each client): the reading client keeps up on
+              # a loaded machine (at 200 it got 389 and 482 of 800 at load 4-9), the stalled one never reads
+              "arm_sim": {"steps": steps, "timeout": 2.0, "rate": 100.0}}
     port = free_port()
     names = {topics.resolve(t.name) for t in topics.TOPICS}
     with running_graph(params, tmp_path, listen=("pen",)) as (procs, client):
