@@ -222,9 +222,10 @@ class EpisodeServer(Node):
                 finished_at = finished_at if finished_at is not None else time.monotonic()
                 if ep.fed < info.steps and time.monotonic() - finished_at > FEEDBACK_GRACE_S:
                     self._feed(handle, ep, give_up=True)
-                    self.get_logger().warning(f"episode {info.episode}: no sensory error or causes for step(s) "
-                                              f"{ep.skipped} within {FEEDBACK_GRACE_S:g} s of its end: their "
-                                              "feedback is left out")
+                    if ep.skipped:  # (none if the last numbers came in just now)
+                        self.get_logger().warning(f"episode {info.episode}: no sensory error or causes for step(s) "
+                                                  f"{ep.skipped} within {FEEDBACK_GRACE_S:g} s of its end: their "
+                                                  "feedback is left out")
                 if ep.fed == info.steps:
                     return self._end(handle, ep, "")
             if time.monotonic() - t0 > self.episode_timeout:
