@@ -18,6 +18,7 @@ from pcaif_apps.experiments.style_mixture import (
     choose_exemplars,
     exemplar_continuation,
 )
+from pcaif_apps.training import free_run_motor
 from pcaif_model.recognition import ALPHA_H_GRID
 from pcaif_model.style_mixture import MixtureSettings
 from pcaif_model.template import TRANSFORM_GRID, Template, select_transform
@@ -106,6 +107,30 @@ def test_style_continuation_and_recognition(ctx):
     assert v[EXEMPLAR_VARIANT]["distance"] < shifted and default["distance"] <= v[EXEMPLAR_VARIANT]["distance"] + 0.03
     assert v[VARIANTS[2]]["letter_accuracy_from_the_prefix"] >= 0.9
     assert v[VARIANTS[2]]["distance"] <= default["distance"] + 0.01
+
+
+def test_the_motor_network_writes_the_inferred_continuation_through_the_arm(ctx):
+    """The motor side of `pcaif experiment style --quick`: the motor network, told the letter,
+    writes through the arm with the seen half then the default's continuation as the controller's
+    goal. Its second half is nearer the true one than the same arm and controller writing the
+    shifted prototype, and than the motor network uncorrected (recomputed here as its free run
+    through the arm's forward kinematics); α_m and its gradient steps are the training split's
+    choice."""
+    n = result(ctx, "style")["numbers"]
+    w = n["writing"]
+    choice = w["choice"]
+    assert choice["train_distance"] == min(g["train_distance"] for g in choice["grid"])
+    assert (choice["alpha_m"], choice["iterations"]) in {(g["alpha_m"], g["iterations"]) for g in choice["grid"]}
+    ours, shifted = w["the visual network's continuation"], w["the prototype shifted to the last seen point"]
+    free = w["uncorrected (the motor network's own writing)"]
+    split = ctx.split(tuple(n["letters"]))
+    motor = ctx.quick_models(split.letters)[1]
+    _, drawn = free_run_motor(motor.model, split.test_labels, split.test.shape[1], ctx.arm(motor))
+    assert free["distance_to_the_true_second_half"] == pytest.approx(
+        float(np.linalg.norm(drawn[:, SEEN:] - split.test[:, SEEN:], axis=-1).mean()), abs=1e-9)
+    assert ours["distance_to_the_true_second_half"] < free["distance_to_the_true_second_half"], w
+    assert ours["distance_to_the_true_second_half"] < shifted["distance_to_the_true_second_half"], w
+    assert ours["distance_to_its_goal"] < free["distance_to_its_goal"], w  # the correction follows the goal
 
 
 @pytest.mark.slow

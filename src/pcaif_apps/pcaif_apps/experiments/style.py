@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import copy
 import itertools
+import textwrap
 import time
 from typing import Any, cast
 
@@ -48,11 +49,13 @@ from pcaif_apps.experiments.style_mixture import (
     EXEMPLAR_VARIANT,
     mixture_variants,
 )
+from pcaif_apps.experiments.style_writing import write_continuations
 from pcaif_apps.style_training import StyleTrainingConfig, train_style_visual
 from pcaif_apps.training import train_visual
 from pcaif_model.continuation import ContinuationSettings, continue_letters
 from pcaif_model.data import ALPHABET, LetterSplit
 from pcaif_model.models import ModelFile, load_model
+from pcaif_model.paths import default_model
 from pcaif_model.recognition import accuracy_at, calibrate, recognize
 from pcaif_model.style import StyleCauses, continuation_distance
 from pcaif_model.template import Template
@@ -165,6 +168,9 @@ def run(ctx: Context) -> dict[str, Any]:
                           "letter_accuracy_from_the_prefix": float(np.mean(used == split.test_labels))}
         examples[name] = pred
     variants = {**mixture_variants(ctx, split, onehot, style, SEEN, examples), **variants}
+    ctx.log("style: the motor network writes the default's continuation through the arm")
+    motor = ctx.quick_models(split.letters)[1] if ctx.quick else load_model(default_model("motor", letters), kind="motor")
+    writing = write_continuations(motor, ctx.arm(motor), split, SEEN, examples[DEFAULT_VARIANT])
     recognition = {"template": Template.fit(split.train, split.train_labels, len(letters)).accuracy(split.test, split.test_labels)}
     for name, mf in (("one-hot network", onehot), ("style network", style)):
         cal = mf.recognition or calibrate(mf.model, split.train, split.train_labels)
@@ -175,7 +181,7 @@ def run(ctx: Context) -> dict[str, Any]:
                "default": DEFAULT_VARIANT,
                "best_told": min(variants[k]["distance"] for k in variants if "told" in k) / shifted - 1.0,
                "default_against_the_shifted_prototype": variants[DEFAULT_VARIANT]["distance"] / shifted - 1.0,
-               "recognition": recognition}
+               "recognition": recognition, "writing": writing}
     figures = [_figure(ctx, split, examples, refs)]
     ctx.write_result("style", {"numbers": numbers, "figures": figures}, started)
     return numbers
@@ -186,7 +192,7 @@ def _figure(ctx: Context, split: LetterSplit, examples: dict[str, np.ndarray], r
     prototype's, the conditional with no network's and the networks' continuations (the default
     and the one-hot network whose state follows the seen half; the JSON has every variant)."""
     p = len(split.letters)
-    fig, axes = figure(min(p, 4), size=3.0)
+    fig, axes = figure(min(p, 4) + 1, size=3.0)  # the last panel holds the legend
     protos = np.stack([split.train[split.train_labels == c].mean(axis=0) for c in range(p)])
     for col, c in enumerate(range(0, p, max(p // 4, 1))[:4]):
         i = int(np.flatnonzero(split.test_labels == c)[0])
@@ -199,5 +205,8 @@ def _figure(ctx: Context, split: LetterSplit, examples: dict[str, np.ndarray], r
             ax.plot(examples[name][i, :, 0], examples[name][i, :, 1], color=f"C{k}", label=name)
         ax.set_aspect("equal")
         ax.set_title(f"test letter {split.letters[c]}", fontsize=9)
-    axes[0, 0].legend(fontsize=5, framealpha=0.6)
+    legend = axes[0, -1]
+    legend.axis("off")
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    legend.legend(handles, [textwrap.fill(t, 34) for t in labels], loc="center", fontsize=6, frameon=False)
     return save_figure(fig, ctx.path("style_continuation.png"))
