@@ -58,7 +58,8 @@ REGISTRY: dict[str, tuple[str, Callable[[Context], dict[str, Any]]]] = {
                  "set-points sent early, today's correction on the measured pen, the correction through a learned "
                  "model of the body's dynamics", _lazy("dynamics")),
     "style": ("causes that capture style: a test letter continued from its first half, and recognised, "
-              "by a mixture of the styles fitted to each training letter on the network, and other variants, against prototypes and a no-network conditional", _lazy("style")),
+              "by a mixture of the styles fitted to each training letter on the network, and other variants, against prototypes and a no-network conditional; "
+              "the motor network writing the continuation through the arm", _lazy("style")),
     "appendix": ("figs. 13-16: example grids (runs perturbation, scaling, rotation, impairment)", _appendix),
 }
 # the experiments whose evaluation episodes go through ``ctx.run`` (in-process, the graph, a bag)
