@@ -17,6 +17,7 @@ import os
 from pathlib import Path
 
 import pytest
+from experiment_util import quick_context
 
 ROOT = Path(__file__).resolve().parents[1]
 MODELS = ROOT / "models"
@@ -71,6 +72,13 @@ def quick_model_cache(tmp_path_factory) -> Path:
     one of the run's (``.../popen-gwN``); without workers (-n 0, -p no:xdist) it is the run's."""
     base = tmp_path_factory.getbasetemp()
     return (base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base) / "quick_models"
+
+
+@pytest.fixture(scope="module")
+def ctx(tmp_path_factory, data_path, quick_model_cache):
+    """The quick experiments' run context of a test file (tests/experiment_util.py): its own output
+    folder, the run's model cache; skipped, naming `pcaif data fetch`, without the data set."""
+    return quick_context(tmp_path_factory, data_path, quick_model_cache)
 
 
 @pytest.fixture(scope="session")

@@ -10,16 +10,11 @@ import json
 
 import numpy as np
 import pytest
-from experiment_util import figures_exist, quick_context, result
+from experiment_util import figures_exist, result
 
 from pcaif_apps.cli import main
 from pcaif_apps.experiments import REGISTRY, Context, run_experiment
 from pcaif_apps.experiments.gains import ALPHA_M_GRID, control_gain_error
-
-
-@pytest.fixture(scope="module")
-def ctx(tmp_path_factory, data_path, quick_model_cache):  # data_path: skipped, naming `pcaif data fetch`, without it
-    return quick_context(tmp_path_factory, data_path, quick_model_cache)
 
 
 @pytest.mark.slow

@@ -3,12 +3,7 @@ MTRNN and RNN+FM baselines, each trained here, on 3 letters."""
 
 import numpy as np
 import pytest
-from experiment_util import figures_exist, quick_context, result
-
-
-@pytest.fixture(scope="module")
-def ctx(tmp_path_factory, data_path, quick_model_cache):  # data_path: skipped, naming `pcaif data fetch`, without it
-    return quick_context(tmp_path_factory, data_path, quick_model_cache)
+from experiment_util import figures_exist, result
 
 
 @pytest.mark.slow

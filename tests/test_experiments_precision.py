@@ -4,7 +4,7 @@ training letters are recomputed here."""
 
 import numpy as np
 import pytest
-from experiment_util import figures_exist, quick_context, result
+from experiment_util import figures_exist, result
 
 from pcaif_apps.experiments.precision import (
     fixed_settings,
@@ -13,11 +13,6 @@ from pcaif_apps.experiments.precision import (
 )
 from pcaif_apps.experiments.sensing import source_gain_error
 from pcaif_model.precision import PrecisionConfig
-
-
-@pytest.fixture(scope="module")
-def ctx(tmp_path_factory, data_path, quick_model_cache):  # data_path: skipped, naming `pcaif data fetch`, without it
-    return quick_context(tmp_path_factory, data_path, quick_model_cache)
 
 
 @pytest.mark.slow

@@ -7,7 +7,7 @@ import json
 
 import numpy as np
 import pytest
-from experiment_util import figures_exist, quick_context, result
+from experiment_util import figures_exist, result
 
 from pcaif_apps.experiments import run_experiment
 from pcaif_apps.experiments.style import SEEN, references
@@ -22,11 +22,6 @@ from pcaif_apps.training import free_run_motor
 from pcaif_model.recognition import ALPHA_H_GRID
 from pcaif_model.style_mixture import MixtureSettings
 from pcaif_model.template import TRANSFORM_GRID, Template, select_transform
-
-
-@pytest.fixture(scope="module")
-def ctx(tmp_path_factory, data_path, quick_model_cache):  # data_path: skipped, naming `pcaif data fetch`, without it
-    return quick_context(tmp_path_factory, data_path, quick_model_cache)
 
 
 @pytest.mark.slow
