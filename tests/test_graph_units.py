@@ -57,8 +57,10 @@ def test_messages_are_validated_before_use():
         vector_in,
     )
 
+    from pcaif_ros.cdr import read_joint_state, read_point
+
     names = ["shoulder", "elbow", "wrist"]
-    out = VectorOut(names).fill(to_time(123_000_000_456), np.array([0.1, -0.2, 0.3]))
+    out = read_joint_state(VectorOut(names).fill(to_time(123_000_000_456), np.array([0.1, -0.2, 0.3])))
     np.testing.assert_array_equal(vector_in(out, 3, "m", names), [0.1, -0.2, 0.3])
     assert stamp_ns(out.header.stamp) == 123_000_000_456
     with pytest.raises(Rejected, match="has 2 values, expected 3"):
@@ -67,7 +69,7 @@ def test_messages_are_validated_before_use():
         vector_in(JointState(position=[1.0, math.nan, 2.0]), 3, "m")
     with pytest.raises(Rejected, match="names"):
         vector_in(JointState(name=["a", "b", "c"], position=[1.0, 2.0, 3.0]), 3, "m", names)
-    p = PointOut().fill(to_time(5), np.array([1.5, -2.0]))
+    p = read_point(PointOut().fill(to_time(5), np.array([1.5, -2.0])))
     np.testing.assert_array_equal(point_in(p, "o_v"), [1.5, -2.0])
     bad = PointStamped()
     bad.point.y = math.inf

@@ -161,6 +161,7 @@ class AIFControllerNode(GraphNode):
             return
         if not self.owns("begin", info.run_id):
             return
+        self.refresh_writers()
         dropped, done = self.schedule.begin(info)
         if self.realtime:
             self.deadlines.start(info)

@@ -175,6 +175,7 @@ class ArmSimNode(GraphNode):
         else:
             self.schedule.begin(info)
             self.plant.begin([episode], steps)
+        self.refresh_writers()
         self.outputs.begin(episode, steps)
         self.last_end_ns = info.end_ns
         self.latency_us: list[int] = []

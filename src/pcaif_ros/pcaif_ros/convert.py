@@ -2,9 +2,11 @@
 
 Incoming messages are checked before anything uses them: a NaN / inf value, a wrong number of
 components, or (for JointState) names that do not match are a :class:`Rejected` error; the node
-counts it, logs it and never lets the value into the computation. Outgoing messages are
-pre-allocated once per topic and refilled (publishing serialises immediately), which keeps the
-per-step cost low.
+counts it, logs it and never lets the value into the computation. They are the messages or, on the
+nodes' step topics, their views read from the bytes (:mod:`pcaif_ros.cdr`). The step messages a
+node sends (:class:`PointOut`, :class:`VectorOut`) are the bytes of the message, written into a
+template made once per topic; the others are messages pre-allocated once per topic and refilled
+(publishing serialises immediately).
 """
 
 from __future__ import annotations
@@ -21,10 +23,19 @@ from geometry_msgs.msg import Point, PointStamped
 from sensor_msgs.msg import JointState
 from visualization_msgs.msg import Marker
 
+from pcaif_ros.cdr import (
+    JointStateTemplate,
+    JointStateView,
+    PointTemplate,
+    PointView,
+    Stamp,
+)
 from pcaif_ros.topics import FRAME_ID, JOINT_NAMES, Topic
 
 __all__ = [
     "Rejected",
+    "Stamp",
+    "as_time",
     "stamp_ns",
     "to_time",
     "PointOut",
@@ -48,8 +59,13 @@ class Rejected(ValueError):
     """An incoming message that must not be used (the reason says why)."""
 
 
-def stamp_ns(stamp: Time) -> int:
+def stamp_ns(stamp: Stamp) -> int:
     return int(stamp.sec) * NS + int(stamp.nanosec)
+
+
+def as_time(stamp: Stamp) -> Time:
+    """A ``builtin_interfaces/msg/Time`` (what a message object's field takes)."""
+    return stamp if isinstance(stamp, Time) else Time(sec=stamp.sec, nanosec=stamp.nanosec)
 
 
 def to_time(ns: int) -> Time:
@@ -66,34 +82,33 @@ def joint_names(n: int) -> list[str]:
 
 
 class PointOut:
-    """A reusable PointStamped (z = 0) for a planar quantity."""
+    """The bytes of a PointStamped (z = 0) for a planar quantity, from a template."""
 
     def __init__(self, frame_id: str = FRAME_ID) -> None:
-        self.msg = PointStamped()
-        self.msg.header.frame_id = frame_id
+        self._template = PointTemplate(frame_id)
 
-    def fill(self, stamp: Time, xy: np.ndarray) -> PointStamped:
-        self.msg.header.stamp = stamp
-        p = self.msg.point
-        p.x = float(xy[0])
-        p.y = float(xy[1])
-        return self.msg
+    def fill(self, stamp: Stamp, xy: np.ndarray) -> bytes:
+        return self._template.fill(stamp, float(xy[0]), float(xy[1]))
 
 
 class VectorOut:
-    """A reusable JointState carrying a named float64 vector in ``position``."""
+    """The bytes of a JointState carrying a named float64 vector in ``position``, from a template
+    (one per set of names: :meth:`rename`)."""
 
     def __init__(self, names: Sequence[str], frame_id: str = "") -> None:
-        self.msg = JointState()
-        self.msg.header.frame_id = frame_id
-        self.msg.name = list(names)
-        self.n = len(names)
+        self._frame_id = frame_id
+        self._templates: dict[tuple[str, ...], JointStateTemplate] = {}
+        self.rename(names)
 
-    def fill(self, stamp: Time, values: np.ndarray) -> JointState:
-        self.msg.header.stamp = stamp
-        v = np.ascontiguousarray(values, dtype=np.float64).reshape(-1)
-        self.msg.position = array.array("d", v.tobytes())
-        return self.msg
+    def rename(self, names: Sequence[str]) -> None:
+        """Name the components ``names`` from the next message on."""
+        key = tuple(names)
+        if key not in self._templates:
+            self._templates[key] = JointStateTemplate(key, self._frame_id)
+        self._template, self.n = self._templates[key], len(key)
+
+    def fill(self, stamp: Stamp, values: np.ndarray) -> bytes:
+        return self._template.fill(stamp, values)
 
 
 class JointStatesOut:
@@ -104,8 +119,8 @@ class JointStatesOut:
         self.msg = JointState()
         self.msg.name = list(names)
 
-    def fill(self, stamp: Time, position: np.ndarray, velocity: np.ndarray, effort: np.ndarray) -> JointState:
-        self.msg.header.stamp = stamp
+    def fill(self, stamp: Stamp, position: np.ndarray, velocity: np.ndarray, effort: np.ndarray) -> JointState:
+        self.msg.header.stamp = as_time(stamp)
         for field, v in (("position", position), ("velocity", velocity), ("effort", effort)):
             setattr(self.msg, field, array.array("d", np.ascontiguousarray(v, dtype=np.float64).reshape(-1).tobytes()))
         return self.msg
@@ -130,8 +145,8 @@ class LineStripOut:
     def reset(self) -> None:
         self.msg.points = []
 
-    def append(self, stamp: Time, xy: np.ndarray) -> Marker:
-        self.msg.header.stamp = stamp
+    def append(self, stamp: Stamp, xy: np.ndarray) -> Marker:
+        self.msg.header.stamp = as_time(stamp)
         self.msg.points.append(Point(x=float(xy[0]), y=float(xy[1]), z=0.0))
         return self.msg
 
@@ -142,7 +157,7 @@ def _finite(values: Sequence[float], what: str) -> None:
             raise Rejected(f"{what} contains a non-finite value ({v})")
 
 
-def point_in(msg: PointStamped, what: str) -> np.ndarray:
+def point_in(msg: PointStamped | PointView, what: str) -> np.ndarray:
     """(2,) array of a planar PointStamped; rejects non-finite coordinates and z ≠ 0."""
     p = msg.point
     _finite((p.x, p.y, p.z), what)
@@ -151,7 +166,7 @@ def point_in(msg: PointStamped, what: str) -> np.ndarray:
     return np.array([p.x, p.y])
 
 
-def vector_in(msg: JointState, n: int, what: str, names: Sequence[str] | None = None) -> np.ndarray:
+def vector_in(msg: JointState | JointStateView, n: int, what: str, names: Sequence[str] | None = None) -> np.ndarray:
     """(n,) array of a JointState's ``position``; rejects a wrong length, non-finite values, and
     (when ``names`` is given and the message names its components) other names."""
     pos = msg.position
@@ -165,7 +180,7 @@ def vector_in(msg: JointState, n: int, what: str, names: Sequence[str] | None = 
     return arr
 
 
-def joint_states_in(msg: JointState, names: Sequence[str], what: str = "joint_states") -> tuple[np.ndarray, np.ndarray]:
+def joint_states_in(msg: JointState | JointStateView, names: Sequence[str], what: str = "joint_states") -> tuple[np.ndarray, np.ndarray]:
     """(position, velocity), each (len(names),) in the order of ``names``, of a ros2_control
     joint_states message that names its joints in any order (others ignored); rejects a joint
     missing, positions or velocities of another length than the names, and non-finite values."""
@@ -173,14 +188,14 @@ def joint_states_in(msg: JointState, names: Sequence[str], what: str = "joint_st
     return position, velocity
 
 
-def joint_states_effort_in(msg: JointState, names: Sequence[str], what: str = "joint_states"
+def joint_states_effort_in(msg: JointState | JointStateView, names: Sequence[str], what: str = "joint_states"
                            ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(position, velocity, effort) as :func:`joint_states_in`, the efforts required too."""
     position, velocity, effort = _joint_fields(msg, names, what, ("position", "velocity", "effort"))
     return position, velocity, effort
 
 
-def _joint_fields(msg: JointState, names: Sequence[str], what: str, fields: tuple[str, ...]) -> list[np.ndarray]:
+def _joint_fields(msg: JointState | JointStateView, names: Sequence[str], what: str, fields: tuple[str, ...]) -> list[np.ndarray]:
     got = list(msg.name)
     missing = [n for n in names if n not in got]
     if missing:
@@ -198,10 +213,11 @@ def _joint_fields(msg: JointState, names: Sequence[str], what: str, fields: tupl
     return out
 
 
-def values_in(msg: PointStamped | JointState, what: str, names: Sequence[str]) -> np.ndarray:
+def values_in(msg: PointStamped | JointState | PointView | JointStateView, what: str,
+              names: Sequence[str]) -> np.ndarray:
     """The values a step message carries: the (x, y) of a point, or the vector named ``names``
     of a JointState (validated as by :func:`point_in` and :func:`vector_in`)."""
-    if isinstance(msg, PointStamped):
+    if isinstance(msg, PointStamped | PointView):
         return point_in(msg, what)
     return vector_in(msg, len(names), what, names)
 

@@ -18,6 +18,13 @@ left to the base class's
 ignores callback groups for subscriptions (every callback runs in the spinning thread, one at a
 time, which is what a mutually exclusive group would give).
 
+The services (a node's seven parameter and type-description services) and the waitables (QoS
+event handlers) are waited on at most every :data:`SERVICE_POLL_S`, not on every wake-up: each
+entity in a wait set costs Fast DDS's ``rmw_wait`` an attach and a detach, and with them a step's
+waits cost a node about a fifth more (``scripts/bench_floor.py``: 845 → 962 steps/s for four
+processes that only pass the graph's messages on). A request stays ready until it is taken, so it
+is served within that period; a wait that leaves them out never lasts longer than the period.
+
 rclpy has no public wait-set API (its ``rclpy.executors`` builds one per wait through the C
 extension), so this executor reaches the extension's ``WaitSet`` through
 ``rclpy.impl.implementation_singleton``, the one private name it uses. When that name is gone or
@@ -32,6 +39,7 @@ from __future__ import annotations
 import inspect
 import os
 import threading
+import time
 from contextlib import ExitStack
 from typing import Any
 
@@ -42,7 +50,9 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.subscription import Subscription
 
-__all__ = ["LockstepExecutor", "make_executor", "private_wait_set"]
+__all__ = ["LockstepExecutor", "SERVICE_POLL_S", "make_executor", "private_wait_set"]
+
+SERVICE_POLL_S = 0.01  # services and QoS events are waited on at least this often (≤ 10 ms to serve a request)
 
 _WAIT_SET_METHODS = ("clear_entities", "add_subscription", "add_timer", "add_client", "add_service",
                      "add_guard_condition", "wait", "get_ready_entities")
@@ -75,6 +85,8 @@ class LockstepExecutor(SingleThreadedExecutor):
         self._timers: list[Any] = []  # (timer, handle) of the nodes' timers, run by the fast path too
         self._others: list[Any] = []  # (kind, handle) of everything the fast path does not run
         self._adders: list[tuple[Any, Any]] = []  # (the wait set's add_<kind>, handle) of the same
+        self._lean_adders: list[tuple[Any, Any]] = []  # the same without the services
+        self._next_full = 0.0  # time.monotonic() from which the next wait includes services and waitables
         self._waitables: list[Any] = []
         self._node_guards: list[Any] = []  # the nodes' guard conditions in the wait set
         self._lock = threading.Lock()  # shutdown() / remove_node() may come from another thread
@@ -105,7 +117,7 @@ class LockstepExecutor(SingleThreadedExecutor):
             self._held.close()
         self._held, self._ws, self._key = None, None, None
         self._subs, self._sub_handles, self._others, self._waitables = [], [], [], []
-        self._timers, self._adders = [], []
+        self._timers, self._adders, self._lean_adders = [], [], []
         self._node_guards = []
         self._release_pending = False
 
@@ -149,6 +161,7 @@ class LockstepExecutor(SingleThreadedExecutor):
         timers = [t for n in nodes for t in n.timers]
         self._timers = [(t, h) for t, (_, h) in zip(timers, [o for o in others if o[0] == "timer"])]
         self._adders = [(getattr(self._ws, "add_" + kind), h) for kind, h in others]
+        self._lean_adders = [(getattr(self._ws, "add_" + kind), h) for kind, h in others if kind != "service"]
         self._node_guards = [g for n in nodes for g in n.guards]
         return True
 
@@ -176,6 +189,8 @@ class LockstepExecutor(SingleThreadedExecutor):
             return super().spin_once(timeout_sec)
         nodes = self.get_nodes()
         key = self._current_key(nodes)
+        now = time.monotonic()
+        full = now >= self._next_full  # services and waitables in this wait
         with self._lock:
             if key != self._key and not self._rebuild(nodes, key):
                 ws = None
@@ -184,14 +199,20 @@ class LockstepExecutor(SingleThreadedExecutor):
                 ws.clear_entities()
                 for h in self._sub_handles:
                     ws.add_subscription(h)
-                for add, h in self._adders:
+                for add, h in self._adders if full else self._lean_adders:
                     add(h)
-                for w in self._waitables:
-                    w.add_to_wait_set(ws)
+                if full:
+                    for w in self._waitables:
+                        w.add_to_wait_set(ws)
                 self._waiting = True
         if ws is None:
             return super().spin_once(timeout_sec)
+        if full:
+            self._next_full = now + SERVICE_POLL_S
         timeout_ns = -1 if timeout_sec is None or timeout_sec < 0 else int(timeout_sec * 1e9)
+        if not full:  # what this wait leaves out is waited on again after the period at the latest
+            poll_ns = max(0, int((self._next_full - now) * 1e9))
+            timeout_ns = poll_ns if timeout_ns < 0 else min(timeout_ns, poll_ns)
         try:
             ws.wait(timeout_ns)
         finally:
@@ -215,7 +236,7 @@ class LockstepExecutor(SingleThreadedExecutor):
         ready = set(ws.get_ready_entities("subscription"))
         timers_ready = set(ws.get_ready_entities("timer"))
         others = (any(ws.get_ready_entities(kind) for kind in ("client", "service"))
-                  or any(w.is_ready(ws) for w in self._waitables))
+                  or (full and any(w.is_ready(ws) for w in self._waitables)))
         # timers first, as rclpy's executor runs them: called here, they cost a wake-up like a message
         # (through rclpy's spin_once a timer waited for a wait set of every entity built again: about
         # 1 ms, by which the real-time arm's boundary came late)

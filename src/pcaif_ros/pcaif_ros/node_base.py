@@ -28,6 +28,7 @@ from std_msgs.msg import String
 
 from pcaif_model.arm import Arm, ArmConfig
 from pcaif_ros import topics
+from pcaif_ros.cdr import CdrError, JointStateReader, PointReader
 from pcaif_ros.convert import RejectCounter, Rejected, message_type
 from pcaif_ros.episodes import check_run_id
 from pcaif_ros.node_parameters import NodeParameters
@@ -48,6 +49,9 @@ from pcaif_ros.realtime_scheduling import (
 from pcaif_ros.scheduler import Admission, Verdict
 from pcaif_ros.status import StatusEvent, StatusMessage
 from pcaif_ros.writer import Writer
+
+_READERS: dict[str, Callable[[], Callable[[bytes, str], Any]]] = {topics.POINT: PointReader,
+                                                                  topics.JSTATE: JointStateReader}
 
 __all__ = ["GraphNode", "Writer", "run_node", "StartupError", "declare_arm", "flush_publishers"]
 
@@ -197,12 +201,35 @@ class GraphNode(Node):
     def publisher(self, key: str) -> Writer:
         """A writer of the table's topic ``key`` (its relative name, its type, its QoS)."""
         t = topics.topic(key)
-        return Writer(self.create_publisher(message_type(t), t.name, qos_of(t)))
+        writer = Writer(self.create_publisher(message_type(t), t.name, qos_of(t)))
+        self.__dict__.setdefault("_writers", []).append(writer)
+        return writer
+
+    def refresh_writers(self) -> None:
+        """Each writer counts its matched readers again before its next message (at an episode's
+        begin: a reader matched before it gets the whole episode)."""
+        for writer in self.__dict__.get("_writers", ()):
+            writer.refresh()
 
     def subscribe(self, key: str, callback: Callable[[Any], None]) -> Subscription:
-        """A reader of the table's topic ``key`` (its relative name, its type, its QoS)."""
+        """A reader of the table's topic ``key`` (its relative name, its type, its QoS). A
+        PointStamped or JointState topic is taken as bytes and handed to ``callback`` as its view
+        (:mod:`pcaif_ros.cdr`); bytes that are not its CDR are rejected (:meth:`rejected`)."""
         t = topics.topic(key)
-        return self.create_subscription(message_type(t), t.name, callback, qos_of(t))
+        reader = _READERS.get(t.type)
+        if reader is None:
+            return self.create_subscription(message_type(t), t.name, callback, qos_of(t))
+        read = reader()  # one per subscription: it keeps the layout of its topic's messages
+
+        def on_bytes(data: bytes) -> None:
+            try:
+                view = read(data, t.name)
+            except CdrError as exc:
+                self.rejected(key, Rejected(str(exc)))
+                return
+            callback(view)
+
+        return self.create_subscription(message_type(t), t.name, on_bytes, qos_of(t), raw=True)
 
     def _publisher_events(self) -> bool:
         """The ``publisher_events`` parameter (false for rclpy's own endpoints, made before it is read)."""

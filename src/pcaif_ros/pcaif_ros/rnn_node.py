@@ -204,6 +204,7 @@ class PCRNNNodeBase(GraphNode, metaclass=ABCMeta):
             return
         if not self.owns("begin", info.run_id):
             return
+        self.refresh_writers()
         abandoned = self.schedule.abort()
         if self.realtime:
             self.deadlines.stop()  # the episode before is over, whether or not this one can be run

@@ -91,7 +91,7 @@ class VisualPCRNNNode(PCRNNNodeBase):
     def on_posterior(self, stamp: Time, post: Posterior) -> None:
         c = post.c[0]
         k = int(np.argmax(c))
-        self.recognized_out.msg.name = [self.mf.letters[k]]
+        self.recognized_out.rename([self.mf.letters[k]])
         self.recognized_pub.publish(self.recognized_out.fill(stamp, c[k : k + 1]))
 
     def causes_for(self, letter: str) -> np.ndarray:
