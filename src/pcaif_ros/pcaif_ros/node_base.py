@@ -48,7 +48,7 @@ from pcaif_ros.realtime_scheduling import (
 )
 from pcaif_ros.scheduler import Admission, Verdict
 from pcaif_ros.status import StatusEvent, StatusMessage
-from pcaif_ros.writer import Writer
+from pcaif_ros.writer import HEARD_REFRESH_S, Writer
 
 _READERS: dict[str, Callable[[], Callable[[bytes, str], Any]]] = {topics.POINT: PointReader,
                                                                   topics.JSTATE: JointStateReader}
@@ -201,7 +201,7 @@ class GraphNode(Node):
     def publisher(self, key: str) -> Writer:
         """A writer of the table's topic ``key`` (its relative name, its type, its QoS)."""
         t = topics.topic(key)
-        writer = Writer(self.create_publisher(message_type(t), t.name, qos_of(t)))
+        writer = Writer(self.create_publisher(message_type(t), t.name, qos_of(t)), 0.0 if t.event else HEARD_REFRESH_S)
         self.__dict__.setdefault("_writers", []).append(writer)
         return writer
 

@@ -19,26 +19,28 @@ class Writer:
     (25–30 µs of CPU for a small message here, ~120 µs for a 60-point Marker) of every per-step
     topic that no one listens to: every topic stays available to whoever subscribes.
 
-    The count of matched readers is asked of the middleware at most every
-    :data:`HEARD_REFRESH_S` (a few µs each time, for every writer of a node on every step
-    otherwise) and again after :meth:`refresh`, which the nodes call at each episode's begin: a
-    reader matched before an episode begins gets all of it, one that matches during an episode
-    gets its messages from at most 0.1 s later, about as long as its discovery takes."""
+    A per-step topic's writer (``trust_s`` = :data:`HEARD_REFRESH_S`) asks the middleware for the
+    count of matched readers at most every 0.1 s (a few µs each time, for every writer of a node
+    on every step otherwise) and again after :meth:`refresh`, which the nodes call at each
+    episode's begin: a reader matched before an episode begins gets all of it, one that matches
+    during an episode gets its messages from at most 0.1 s later, about as long as its discovery
+    takes. An event topic's writer (``trust_s`` = 0: status, begin) asks every time."""
 
-    __slots__ = ("pub", "_heard", "_until")
+    __slots__ = ("pub", "_heard", "_until", "_trust_s")
 
-    def __init__(self, pub: Publisher) -> None:
+    def __init__(self, pub: Publisher, trust_s: float = HEARD_REFRESH_S) -> None:
         self.pub = pub
         self._heard = False
         self._until = 0.0  # time.monotonic() until which _heard holds
+        self._trust_s = trust_s
 
     @property
     def heard(self) -> bool:
-        """Whether some reader is matched (as of at most :data:`HEARD_REFRESH_S` ago)."""
+        """Whether some reader is matched (as of at most ``trust_s`` ago)."""
         now = time.monotonic()
         if now >= self._until:
             self._heard = self.pub.get_subscription_count() > 0
-            self._until = now + HEARD_REFRESH_S
+            self._until = now + self._trust_s
         return self._heard
 
     def refresh(self) -> None:
