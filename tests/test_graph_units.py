@@ -47,6 +47,7 @@ def test_messages_are_validated_before_use():
     from geometry_msgs.msg import PointStamped
     from sensor_msgs.msg import JointState
 
+    from pcaif_ros.cdr import read_joint_state, read_point
     from pcaif_ros.convert import (
         PointOut,
         Rejected,
@@ -56,8 +57,6 @@ def test_messages_are_validated_before_use():
         to_time,
         vector_in,
     )
-
-    from pcaif_ros.cdr import read_joint_state, read_point
 
     names = ["shoulder", "elbow", "wrist"]
     out = read_joint_state(VectorOut(names).fill(to_time(123_000_000_456), np.array([0.1, -0.2, 0.3])))

@@ -11,7 +11,14 @@ import numpy as np
 from pcaif_model.body import BodyState
 from pcaif_model.episode import ArmSimulator
 from pcaif_model.sensing import PenSensor
-from pcaif_ros.convert import JointStatesOut, LineStripOut, PointOut, VectorOut, to_time
+from pcaif_ros.convert import (
+    JointStatesOut,
+    LineStripOut,
+    PointOut,
+    VectorOut,
+    to_stamp,
+    to_time,
+)
 from pcaif_ros.episodes import EpisodeInfo
 from pcaif_ros.node_base import GraphNode
 
@@ -43,7 +50,7 @@ class ArmOutputs:
 
     def tick(self, info: EpisodeInfo, t: int) -> None:
         """pₜ, the tick of step t (the disturbance of the motor output at step t)."""
-        self.pub_p.publish(self.out_p.fill(to_time(info.stamp_of(t)), self.plant.disturbance(t)[0]))
+        self.pub_p.publish(self.out_p.fill(to_stamp(info.stamp_of(t)), self.plant.disturbance(t)[0]))
 
     def joint_states(self, stamp_ns: int, state: BodyState) -> None:
         """ros2_control's joint_states of ``state`` (only while it has a reader)."""
@@ -62,7 +69,7 @@ class ArmOutputs:
         """Step t's results, stamped with its stamp: arm/joint_states, ros2_control's joint_states
         (lockstep: per step; real time: at the control rate instead), arm/pen, the trace, and the
         sensor's reading of step t − k on arm/pen_measured."""
-        here = to_time(info.stamp_of(t))
+        here = to_stamp(info.stamp_of(t))
         self.pub_joints.publish(self.out_joints.fill(here, joints[0]))
         if joint_states:
             assert self.plant.state is not None  # executed
@@ -73,4 +80,4 @@ class ArmOutputs:
         self.readings.append(self.sensor.measure(t, pen)[0])
         s = t - self.sensor.config.delay
         if s >= 0:  # the reading of step s arrives now, stamped with the step it belongs to
-            self.pub_measured.publish(self.out_measured.fill(to_time(info.stamp_of(s)), self.readings[s]))
+            self.pub_measured.publish(self.out_measured.fill(to_stamp(info.stamp_of(s)), self.readings[s]))

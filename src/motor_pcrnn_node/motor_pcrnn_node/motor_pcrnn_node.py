@@ -10,12 +10,11 @@ writes (online after every step, or once per episode).
 from __future__ import annotations
 
 import numpy as np
-from builtin_interfaces.msg import Time
 from sensor_msgs.msg import JointState
 
 from motor_pcrnn_node.parameters import MotorPCRNNParameters
 from pcaif_ros import topics
-from pcaif_ros.convert import VectorOut, joint_names, vector_in
+from pcaif_ros.convert import Stamp, VectorOut, joint_names, vector_in
 from pcaif_ros.node_base import run_node
 from pcaif_ros.rnn_node import PCRNNNodeBase, require
 
@@ -47,10 +46,10 @@ class MotorPCRNNNode(PCRNNNodeBase):
     def target_in(self, msg: JointState) -> np.ndarray:
         return vector_in(msg, len(self.names), topics.topic("m_star").name, self.names)
 
-    def publish_prior(self, stamp: Time, x: np.ndarray) -> None:
+    def publish_prior(self, stamp: Stamp, x: np.ndarray) -> None:
         self.prior_pub.publish(self.prior_out.fill(stamp, x))
 
-    def publish_error(self, stamp: Time, eps: np.ndarray) -> None:
+    def publish_error(self, stamp: Stamp, eps: np.ndarray) -> None:
         self.error_pub.publish(self.error_out.fill(stamp, eps))
 
 

@@ -82,6 +82,7 @@ class LockstepExecutor(SingleThreadedExecutor):
         self._ws: Any = None  # an rclpy WaitSet (the C extension's, untyped)
         self._subs: list[Subscription] = []
         self._sub_handles: list[Any] = []
+        self._sub_table: list[tuple[Subscription, Any, int, bool, bool]] = []
         self._timers: list[Any] = []  # (timer, handle) of the nodes' timers, run by the fast path too
         self._others: list[Any] = []  # (kind, handle) of everything the fast path does not run
         self._adders: list[tuple[Any, Any]] = []  # (the wait set's add_<kind>, handle) of the same
@@ -117,6 +118,7 @@ class LockstepExecutor(SingleThreadedExecutor):
             self._held.close()
         self._held, self._ws, self._key = None, None, None
         self._subs, self._sub_handles, self._others, self._waitables = [], [], [], []
+        self._sub_table = []
         self._timers, self._adders, self._lean_adders = [], [], []
         self._node_guards = []
         self._release_pending = False
@@ -158,6 +160,10 @@ class LockstepExecutor(SingleThreadedExecutor):
                                   counts["service"], counts["event"], self._context.handle)
         self._held, self._key = stack, key
         self._subs, self._sub_handles, self._others, self._waitables = subs, sub_handles, others, waitables
+        # what each message needs looked up, once: (subscription, handle, its pointer, async, message only)
+        self._sub_table = [(sub, h, h.pointer, inspect.iscoroutinefunction(sub.callback),
+                            sub._callback_type is Subscription.CallbackType.MessageOnly)
+                           for sub, h in zip(subs, sub_handles)]
         timers = [t for n in nodes for t in n.timers]
         self._timers = [(t, h) for t, (_, h) in zip(timers, [o for o in others if o[0] == "timer"])]
         self._adders = [(getattr(self._ws, "add_" + kind), h) for kind, h in others]
@@ -249,16 +255,19 @@ class LockstepExecutor(SingleThreadedExecutor):
                 continue
             h.call_timer()
             tmr.callback()
-        due = [(sub, h) for sub, h in zip(self._subs, self._sub_handles) if h.pointer in ready]
-        for k, (sub, h) in enumerate(due):
-            if k and self._changed and self._entities_key(nodes) != key:
+        first = True
+        for sub, h, pointer, is_async, message_only in self._sub_table:
+            if pointer not in ready:
+                continue
+            if not first and self._changed and self._entities_key(nodes) != key:
                 break  # a callback changed the entities: the rest are still ready for the next wait
-            if inspect.iscoroutinefunction(sub.callback):
+            first = False
+            if is_async:
                 others = True  # an async callback: rclpy's executor runs it as a task
                 continue
             info = h.take_message(sub.msg_type, sub.raw)
             if info is not None:
-                if sub._callback_type is Subscription.CallbackType.MessageOnly:
+                if message_only:
                     sub.callback(info[0])
                 else:
                     sub.callback(*info)

@@ -50,6 +50,7 @@ __all__ = ["RosProcess", "RosArgumentsError", "flush_publishers", "FLUSH_TIMEOUT
 
 FLUSH_TIMEOUT = 5.0  # seconds a stopping node waits, in all, for its reliable readers to acknowledge
 STOP_SIGNAL, STOP_PARENT, STOP_SHUTDOWN, STOP_DONE, STOP_TIMEOUT = "signal", "parent gone", "shutdown", "done", "timeout"
+STOP_CHECK_S = 0.01  # spinning looks at the parent process and rclpy's context this often, not on every wake-up
 
 N = TypeVar("N", bound=Node)
 
@@ -155,10 +156,15 @@ class RosProcess:
         """Spin until :attr:`stopping`, ``until()`` is true, or ``timeout`` s; why it returned
         (one of the ``STOP_*`` strings)."""
         deadline = None if timeout is None else time.monotonic() + timeout
+        checked = 0.0  # the parent and rclpy's context are looked at every STOP_CHECK_S (a stop request at once)
         while True:
-            why = self.stopping
-            if why:
-                return why
+            if self._stop:
+                return self._stop[0]
+            if time.monotonic() - checked >= STOP_CHECK_S:
+                why = self.stopping
+                if why:
+                    return why
+                checked = time.monotonic()
             if until is not None and until():
                 return STOP_DONE
             if deadline is not None and time.monotonic() >= deadline:

@@ -22,7 +22,6 @@ from abc import ABCMeta, abstractmethod
 from typing import Any, cast
 
 import numpy as np
-from builtin_interfaces.msg import Time
 from std_msgs.msg import String
 
 from pcaif_model.episode import PCRNNUnit
@@ -34,7 +33,7 @@ from pcaif_model.preprocessing import parse_letters
 from pcaif_model.recognition import HypothesisUnit
 from pcaif_ros import topics
 from pcaif_ros.boundary_timer import BoundaryTimer
-from pcaif_ros.convert import Rejected, VectorOut, stamp_ns, to_time
+from pcaif_ros.convert import Rejected, Stamp, VectorOut, stamp_ns, to_stamp
 from pcaif_ros.diagnostics import DiagnosticsOut
 from pcaif_ros.episodes import EpisodeInfo
 from pcaif_ros.node_base import GraphNode
@@ -181,17 +180,17 @@ class PCRNNNodeBase(GraphNode, metaclass=ABCMeta):
         """The target x*ₜ carried by a target message, validated (raises Rejected)."""
 
     @abstractmethod
-    def publish_prior(self, stamp: Time, x: np.ndarray) -> None:
+    def publish_prior(self, stamp: Stamp, x: np.ndarray) -> None:
         """Publish the prior prediction xₜ (oᵛₜ or mₜ) with the step's stamp."""
 
     @abstractmethod
-    def publish_error(self, stamp: Time, eps: np.ndarray) -> None:
+    def publish_error(self, stamp: Stamp, eps: np.ndarray) -> None:
         """Publish the prediction error εₜ with the step's stamp."""
 
     def on_reset(self) -> None:
         pass
 
-    def on_posterior(self, stamp: Time, post: Posterior) -> None:
+    def on_posterior(self, stamp: Stamp, post: Posterior) -> None:
         """After a step's posterior was published (stamp: the step's)."""
 
     # -- episode -------------------------------------------------------------------------------
@@ -225,7 +224,7 @@ class PCRNNNodeBase(GraphNode, metaclass=ABCMeta):
         if self.realtime:
             self.deadlines.start(info)
         x = self.unit.predict()
-        self.publish_prior(to_time(info.stamp0_ns), x[0])
+        self.publish_prior(to_stamp(info.stamp0_ns), x[0])
 
     def _on_target(self, msg: Any) -> None:
         try:
@@ -256,8 +255,8 @@ class PCRNNNodeBase(GraphNode, metaclass=ABCMeta):
         post = self.unit.correct(None if target is None else target[None, :])
         if adm.step + 1 < info.steps:
             x = self.unit.predict()
-            self.publish_prior(to_time(info.stamp_of(adm.step + 1)), x[0])
-        here = to_time(adm.stamp)
+            self.publish_prior(to_stamp(info.stamp_of(adm.step + 1)), x[0])
+        here = to_stamp(adm.stamp)
         if post.eps is not None:
             self.publish_error(here, post.eps[0])
         self.causes_pub.publish(self.causes_out.fill(here, post.c[0]))

@@ -19,7 +19,6 @@ pathway (0: the visual model runs free).
 from __future__ import annotations
 
 import numpy as np
-from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PointStamped
 
 from pcaif_model.episode import PCRNNUnit
@@ -28,7 +27,7 @@ from pcaif_model.models import ModelFile, calibration_of
 from pcaif_model.pcrnn import Posterior
 from pcaif_model.recognition import HypothesisUnit, InferMethod
 from pcaif_ros import topics
-from pcaif_ros.convert import LineStripOut, PointOut, VectorOut, point_in
+from pcaif_ros.convert import LineStripOut, PointOut, Stamp, VectorOut, point_in
 from pcaif_ros.node_base import run_node
 from pcaif_ros.rnn_node import PCRNNNodeBase, StepUnit, require
 from visual_pcrnn_node.parameters import VisualPCRNNParameters
@@ -88,7 +87,7 @@ class VisualPCRNNNode(PCRNNNodeBase):
             return HypothesisUnit(mf.model, calibration_of(mf))
         return PCRNNUnit(mf.model, alpha_h=alpha_h, alpha_c=alpha_c, project=self.project, learner=learner)
 
-    def on_posterior(self, stamp: Time, post: Posterior) -> None:
+    def on_posterior(self, stamp: Stamp, post: Posterior) -> None:
         c = post.c[0]
         k = int(np.argmax(c))
         self.recognized_out.rename([self.mf.letters[k]])
@@ -105,12 +104,12 @@ class VisualPCRNNNode(PCRNNNodeBase):
     def on_reset(self) -> None:
         self.marker.reset()
 
-    def publish_prior(self, stamp: Time, x: np.ndarray) -> None:
+    def publish_prior(self, stamp: Stamp, x: np.ndarray) -> None:
         self.prior_pub.publish(self.prior_out.fill(stamp, x))
         if self.markers:
             self.marker_pub.publish(self.marker.append(stamp, x))
 
-    def publish_error(self, stamp: Time, eps: np.ndarray) -> None:
+    def publish_error(self, stamp: Stamp, eps: np.ndarray) -> None:
         self.error_pub.publish(self.error_out.fill(stamp, eps))
 
 
