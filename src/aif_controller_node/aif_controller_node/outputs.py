@@ -52,4 +52,4 @@ class ControllerOutputs:
         pub, out = self._writers[key]
         if pub.heard:
             value = np.asarray(getattr(ctrl, key), dtype=np.float64)
-            pub.publish(out.fill(stamp, value.reshape(value.shape[0], -1)[0]))
+            pub.send(out, stamp, value.reshape(value.shape[0], -1)[0])

@@ -50,7 +50,7 @@ class ArmOutputs:
 
     def tick(self, info: EpisodeInfo, t: int) -> None:
         """pₜ, the tick of step t (the disturbance of the motor output at step t)."""
-        self.pub_p.publish(self.out_p.fill(to_stamp(info.stamp_of(t)), self.plant.disturbance(t)[0]))
+        self.pub_p.send(self.out_p, to_stamp(info.stamp_of(t)), self.plant.disturbance(t)[0])
 
     def joint_states(self, stamp_ns: int, state: BodyState) -> None:
         """ros2_control's joint_states of ``state`` (only while it has a reader)."""
@@ -70,14 +70,14 @@ class ArmOutputs:
         (lockstep: per step; real time: at the control rate instead), arm/pen, the trace, and the
         sensor's reading of step t − k on arm/pen_measured."""
         here = to_stamp(info.stamp_of(t))
-        self.pub_joints.publish(self.out_joints.fill(here, joints[0]))
+        self.pub_joints.send(self.out_joints, here, joints[0])
         if joint_states:
             assert self.plant.state is not None  # executed
             self.joint_states(info.stamp_of(t), self.plant.state)
-        self.pub_pen.publish(self.out_pen.fill(here, pen[0]))
+        self.pub_pen.send(self.out_pen, here, pen[0])
         if self.markers:
             self.pub_marker.publish(self.marker.append(here, pen[0]))
         self.readings.append(self.sensor.measure(t, pen)[0])
         s = t - self.sensor.config.delay
         if s >= 0:  # the reading of step s arrives now, stamped with the step it belongs to
-            self.pub_measured.publish(self.out_measured.fill(to_stamp(info.stamp_of(s)), self.readings[s]))
+            self.pub_measured.send(self.out_measured, to_stamp(info.stamp_of(s)), self.readings[s])

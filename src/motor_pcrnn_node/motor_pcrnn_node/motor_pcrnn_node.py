@@ -47,10 +47,10 @@ class MotorPCRNNNode(PCRNNNodeBase):
         return vector_in(msg, len(self.names), topics.topic("m_star").name, self.names)
 
     def publish_prior(self, stamp: Stamp, x: np.ndarray) -> None:
-        self.prior_pub.publish(self.prior_out.fill(stamp, x))
+        self.prior_pub.send(self.prior_out, stamp, x)
 
     def publish_error(self, stamp: Stamp, eps: np.ndarray) -> None:
-        self.error_pub.publish(self.error_out.fill(stamp, eps))
+        self.error_pub.send(self.error_out, stamp, eps)
 
 
 MotorPCRNNNode.node_name = "motor_pcrnn"

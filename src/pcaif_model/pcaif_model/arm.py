@@ -145,12 +145,17 @@ class Arm:
 
     def _pen_theta(self, theta: np.ndarray, dtheta: np.ndarray | float | None) -> tuple[np.ndarray, np.ndarray | None]:
         phi = theta @ self._cum
-        cx = self._lengths * np.cos(phi)
-        sy = self._lengths * np.sin(phi)
-        pos = self._base + np.stack([cx.sum(axis=1), sy.sum(axis=1)], axis=1)
+        # the link vectors (B, 2, J), x then y, written in place (np.stack costs more than the
+        # arithmetic at the graph's batch of one)
+        links = np.empty((phi.shape[0], 2, phi.shape[1]))
+        np.multiply(self._lengths, np.cos(phi), out=links[:, 0])
+        np.multiply(self._lengths, np.sin(phi), out=links[:, 1])
+        pos = self._base + links.sum(axis=2)
         if dtheta is None:
             return pos, None
         # ∂φⱼ/∂θᵢ = 1 for j ≥ i: tail sums of the link vectors, times dθᵢ
-        tail_x = np.cumsum(cx[:, ::-1], axis=1)[:, ::-1]
-        tail_y = np.cumsum(sy[:, ::-1], axis=1)[:, ::-1]
-        return pos, np.stack([-tail_y * dtheta, tail_x * dtheta], axis=1)
+        tails = np.cumsum(links[:, :, ::-1], axis=2)[:, :, ::-1]
+        jac = np.empty_like(links)
+        np.multiply(-tails[:, 1], dtheta, out=jac[:, 0])
+        np.multiply(tails[:, 0], dtheta, out=jac[:, 1])
+        return pos, jac

@@ -90,6 +90,7 @@ class LockstepExecutor(SingleThreadedExecutor):
         self._next_full = 0.0  # time.monotonic() from which the next wait includes services and waitables
         self._waitables: list[Any] = []
         self._node_guards: list[Any] = []  # the nodes' guard conditions in the wait set
+        self._calls: list[str] = []  # "client", "service": the kinds of entity the wait set has
         self._lock = threading.Lock()  # shutdown() / remove_node() may come from another thread
         self._waiting = False
         self._release_pending = False
@@ -120,7 +121,7 @@ class LockstepExecutor(SingleThreadedExecutor):
         self._subs, self._sub_handles, self._others, self._waitables = [], [], [], []
         self._sub_table = []
         self._timers, self._adders, self._lean_adders = [], [], []
-        self._node_guards = []
+        self._node_guards, self._calls = [], []
         self._release_pending = False
 
     def _rebuild(self, nodes: list[Node], key: tuple[Any, ...]) -> bool:
@@ -169,6 +170,7 @@ class LockstepExecutor(SingleThreadedExecutor):
         self._adders = [(getattr(self._ws, "add_" + kind), h) for kind, h in others]
         self._lean_adders = [(getattr(self._ws, "add_" + kind), h) for kind, h in others if kind != "service"]
         self._node_guards = [g for n in nodes for g in n.guards]
+        self._calls = [kind for kind in ("client", "service") if any(k == kind for k, _ in others)]
         return True
 
     def wake(self) -> None:
@@ -234,14 +236,15 @@ class LockstepExecutor(SingleThreadedExecutor):
         # guard conditions are taken by the wait: mark them for rclpy to re-trigger, as its own wait
         # does (before any callback runs, so that one raising does not lose them); the executor's
         # own guard (nodes added, a handler done) needs no callback
-        guards = set(ws.get_ready_entities("guard_condition"))
         node_guards = self._node_guards
-        for g in node_guards:
-            if g.handle.pointer in guards:
-                g._executor_triggered = True
+        if node_guards:
+            guards = set(ws.get_ready_entities("guard_condition"))
+            for g in node_guards:
+                if g.handle.pointer in guards:
+                    g._executor_triggered = True
         ready = set(ws.get_ready_entities("subscription"))
-        timers_ready = set(ws.get_ready_entities("timer"))
-        others = (any(ws.get_ready_entities(kind) for kind in ("client", "service"))
+        timers_ready = set(ws.get_ready_entities("timer")) if self._timers else set()
+        others = (any(ws.get_ready_entities(kind) for kind in self._calls if full or kind == "client")
                   or (full and any(w.is_ready(ws) for w in self._waitables)))
         # timers first, as rclpy's executor runs them: called here, they cost a wake-up like a message
         # (through rclpy's spin_once a timer waited for a wait set of every entity built again: about

@@ -259,7 +259,7 @@ class PCRNNNodeBase(GraphNode, metaclass=ABCMeta):
         here = to_stamp(adm.stamp)
         if post.eps is not None:
             self.publish_error(here, post.eps[0])
-        self.causes_pub.publish(self.causes_out.fill(here, post.c[0]))
+        self.causes_pub.send(self.causes_out, here, post.c[0])
         self.on_posterior(here, post)
         if self.schedule.advance() is not None:
             self.deadlines.stop()

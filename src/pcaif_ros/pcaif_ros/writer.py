@@ -3,13 +3,20 @@
 from __future__ import annotations
 
 import time
-from typing import Any
+from typing import Any, Protocol
 
 from rclpy.publisher import Publisher
 
-__all__ = ["HEARD_REFRESH_S", "Writer"]
+__all__ = ["HEARD_REFRESH_S", "Template", "Writer"]
 
 HEARD_REFRESH_S = 0.1  # how long a writer trusts its last count of matched readers
+
+
+class Template(Protocol):
+    """What makes a step topic's message from its stamp and values (``pcaif_ros.convert``'s
+    PointOut, VectorOut)."""
+
+    def fill(self, stamp: Any, values: Any) -> Any: ...
 
 
 class Writer:
@@ -50,3 +57,9 @@ class Writer:
     def publish(self, msg: Any) -> None:
         if self.heard:
             self.pub.publish(msg)
+
+    def send(self, out: Template, stamp: Any, values: Any) -> None:
+        """Step ``stamp``'s ``values`` made into a message by ``out`` and published, while some
+        reader is matched (made into nothing otherwise)."""
+        if self.heard:
+            self.pub.publish(out.fill(stamp, values))

@@ -88,10 +88,11 @@ class VisualPCRNNNode(PCRNNNodeBase):
         return PCRNNUnit(mf.model, alpha_h=alpha_h, alpha_c=alpha_c, project=self.project, learner=learner)
 
     def on_posterior(self, stamp: Stamp, post: Posterior) -> None:
-        c = post.c[0]
-        k = int(np.argmax(c))
-        self.recognized_out.rename([self.mf.letters[k]])
-        self.recognized_pub.publish(self.recognized_out.fill(stamp, c[k : k + 1]))
+        if self.recognized_pub.heard:  # the letter named only for a reader
+            c = post.c[0]
+            k = int(np.argmax(c))
+            self.recognized_out.rename([self.mf.letters[k]])
+            self.recognized_pub.send(self.recognized_out, stamp, c[k : k + 1])
 
     def causes_for(self, letter: str) -> np.ndarray:
         if self.mode == "infer":
@@ -105,12 +106,12 @@ class VisualPCRNNNode(PCRNNNodeBase):
         self.marker.reset()
 
     def publish_prior(self, stamp: Stamp, x: np.ndarray) -> None:
-        self.prior_pub.publish(self.prior_out.fill(stamp, x))
+        self.prior_pub.send(self.prior_out, stamp, x)
         if self.markers:
             self.marker_pub.publish(self.marker.append(stamp, x))
 
     def publish_error(self, stamp: Stamp, eps: np.ndarray) -> None:
-        self.error_pub.publish(self.error_out.fill(stamp, eps))
+        self.error_pub.send(self.error_out, stamp, eps)
 
 
 def main(args: list[str] | None = None) -> int:
