@@ -49,6 +49,7 @@ from pcaif_apps.experiments.style_mixture import (
     EXEMPLAR_VARIANT,
     mixture_variants,
 )
+from pcaif_apps.experiments.style_motor import style_motor_rows
 from pcaif_apps.experiments.style_writing import write_continuations
 from pcaif_apps.style_training import StyleTrainingConfig, train_style_visual
 from pcaif_apps.training import train_visual
@@ -58,6 +59,8 @@ from pcaif_model.models import ModelFile, load_model
 from pcaif_model.paths import default_model
 from pcaif_model.recognition import accuracy_at, calibrate, recognize
 from pcaif_model.style import StyleCauses, continuation_distance
+from pcaif_model.style_fit import fit_style_causes
+from pcaif_model.style_mixture import MixtureSettings
 from pcaif_model.template import Template
 from pcaif_model.training_config import ALPHABET_VISUAL, VisualTrainingConfig
 
@@ -167,10 +170,15 @@ def run(ctx: Context) -> dict[str, Any]:
         variants[name] = {"distance": float(d.mean()), "choice": chosen,
                           "letter_accuracy_from_the_prefix": float(np.mean(used == split.test_labels))}
         examples[name] = pred
-    variants = {**mixture_variants(ctx, split, onehot, style, SEEN, examples), **variants}
+    ctx.log("style: fitting the one-hot network's causes to each training trajectory")
+    fitted = fit_style_causes(onehot.model, split.train, split.train_labels)
+    variants = {**mixture_variants(ctx, split, onehot, style, fitted, SEEN, examples), **variants}
     ctx.log("style: the motor network writes the default's continuation through the arm")
     motor = ctx.quick_models(split.letters)[1] if ctx.quick else load_model(default_model("motor", letters), kind="motor")
     writing = write_continuations(motor, ctx.arm(motor), split, SEEN, examples[DEFAULT_VARIANT])
+    writing["style causes passed to the motor network"] = style_motor_rows(
+        ctx, split, SEEN, onehot, fitted, MixtureSettings(**variants[DEFAULT_VARIANT]["choice"]["settings"]), motor,
+        examples[DEFAULT_VARIANT])
     recognition = {"template": Template.fit(split.train, split.train_labels, len(letters)).accuracy(split.test, split.test_labels)}
     for name, mf in (("one-hot network", onehot), ("style network", style)):
         cal = mf.recognition or calibrate(mf.model, split.train, split.train_labels)

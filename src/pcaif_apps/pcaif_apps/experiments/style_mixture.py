@@ -23,7 +23,6 @@ from pcaif_model.data import LetterSplit
 from pcaif_model.models import ModelFile
 from pcaif_model.pcrnn import PCRNN
 from pcaif_model.style import StyleCauses, check_prefix, continuation_distance
-from pcaif_model.style_fit import fit_style_causes
 from pcaif_model.style_mixture import (
     CHUNK,
     MixtureSettings,
@@ -112,16 +111,14 @@ def choose_exemplars(split: LetterSplit, seen: int) -> dict[str, Any]:
             "train_distance": best["train_distance"], "cross_fitted": True, "grid": grid}
 
 
-def mixture_variants(ctx: Context, split: LetterSplit, onehot: ModelFile, style: ModelFile, seen: int,
-                     examples: dict[str, np.ndarray]) -> dict[str, Any]:
-    """The mixture variants (:data:`VARIANTS`, the default first) and the conditional with no
-    network, each chosen on the training split, cross-fitted; their continuations go to
-    ``examples``."""
+def mixture_variants(ctx: Context, split: LetterSplit, onehot: ModelFile, style: ModelFile, fitted: StyleCauses,
+                     seen: int, examples: dict[str, np.ndarray]) -> dict[str, Any]:
+    """The mixture variants (:data:`VARIANTS`, the default first; ``fitted``: the one-hot
+    network's causes fitted to each training trajectory) and the conditional with no network,
+    each chosen on the training split, cross-fitted; their continuations go to ``examples``."""
     steps = split.test.shape[1]
     rest, prefix = split.test[:, seen:], split.test[:, :seen]
     assert style.style is not None
-    ctx.log("style: fitting the one-hot network's causes to each training trajectory")
-    fitted = fit_style_causes(onehot.model, split.train, split.train_labels)
     letters = StyleCauses(causes=np.eye(len(split.letters)), labels=np.arange(len(split.letters)))
     ctx.log("style: choosing the mixtures' settings")
     chosen = choose_mixture(onehot.model, fitted, split, seen)

@@ -23,7 +23,8 @@ from pcaif_model.episode import EpisodeRunner, PCRNNUnit, ReplayUnit
 from pcaif_model.models import ModelFile
 from pcaif_model.style import continuation_distance
 
-__all__ = ["ALPHA_M_GRID", "ITERATIONS_GRID", "MOTOR_ALPHA_H", "choose_controller", "write_continuations"]
+__all__ = ["ALPHA_M_GRID", "ITERATIONS_GRID", "MOTOR_ALPHA_H", "choose_controller", "write_continuations", "write",
+           "motor_labels"]
 
 # α_m per trajectory and gradient steps a step: with one step the correction cannot build up (the
 # motor network's state barely follows m*), and above α_m ≈ 0.02 ten steps diverge
@@ -32,16 +33,16 @@ ITERATIONS_GRID = (1, 10, 30)
 MOTOR_ALPHA_H = 1e-4  # the motor network's posterior gain towards m*, as in training and the graph
 
 
-def _write(motor: ModelFile, arm: Arm, goals: np.ndarray, letters: np.ndarray, config: ControllerConfig) -> np.ndarray:
-    """The pen (B, T, 2) of the motor network of each letter (one-hot causes) writing through
-    ``arm`` with the controller's goal ``goals`` (B, T, 2)."""
+def write(motor: ModelFile, arm: Arm, goals: np.ndarray, causes: np.ndarray, config: ControllerConfig) -> np.ndarray:
+    """The pen (B, T, 2) of the motor network from ``causes`` (B, p) writing through ``arm`` with
+    the controller's goal ``goals`` (B, T, 2)."""
     runner = EpisodeRunner(ReplayUnit(goals), PCRNNUnit(motor.model, alpha_h=MOTOR_ALPHA_H),
                            ActiveInferenceController(arm, config))
-    trace = runner.run(np.zeros((len(goals), 1)), motor.model.one_hot(letters), steps=goals.shape[1])
+    trace = runner.run(np.zeros((len(goals), 1)), causes, steps=goals.shape[1])
     return np.asarray(trace["pen"])
 
 
-def _motor_labels(motor: ModelFile, split: LetterSplit, labels: np.ndarray) -> np.ndarray:
+def motor_labels(motor: ModelFile, split: LetterSplit, labels: np.ndarray) -> np.ndarray:
     """The motor model's cause index of each split label."""
     names = list(motor.letters)
     missing = [c for c in split.letters if c not in names]
@@ -50,15 +51,18 @@ def _motor_labels(motor: ModelFile, split: LetterSplit, labels: np.ndarray) -> n
     return np.array([names.index(split.letters[k]) for k in labels])
 
 
-def choose_controller(motor: ModelFile, arm: Arm, split: LetterSplit, seen: int) -> dict[str, Any]:
+def choose_controller(motor: ModelFile, arm: Arm, split: LetterSplit, seen: int,
+                      causes: np.ndarray | None = None) -> dict[str, Any]:
     """α_m and the gradient steps a step (:data:`ALPHA_M_GRID` × :data:`ITERATIONS_GRID`) whose
     writing of the training trajectories (each its own goal) comes closest to them on the second
-    half."""
-    letters = _motor_labels(motor, split, split.train_labels)
+    half; the motor network's causes ``causes`` (one row per training trajectory), else its
+    letters' one-hot."""
+    if causes is None:
+        causes = motor.model.one_hot(motor_labels(motor, split, split.train_labels))
     grid = []
     for a in ALPHA_M_GRID:
         for it in ITERATIONS_GRID:
-            pen = _write(motor, arm, split.train, letters, ControllerConfig(alpha_m=a, iterations=it))
+            pen = write(motor, arm, split.train, causes, ControllerConfig(alpha_m=a, iterations=it))
             grid.append({"alpha_m": a, "iterations": it,
                          "train_distance": float(continuation_distance(pen[:, seen:], split.train[:, seen:]).mean())})
     best = min(grid, key=lambda g: g["train_distance"])
@@ -74,7 +78,7 @@ def write_continuations(motor: ModelFile, arm: Arm, split: LetterSplit, seen: in
     same with the shifted prototype as the continuation, and uncorrected."""
     choice = choose_controller(motor, arm, split, seen)
     chosen = ControllerConfig(alpha_m=choice["alpha_m"], iterations=choice["iterations"])
-    letters = _motor_labels(motor, split, split.test_labels)
+    letters = motor_labels(motor, split, split.test_labels)
     prefix, rest = split.test[:, :seen], split.test[:, seen:]
     p = len(split.letters)
     protos = np.stack([split.train[split.train_labels == c].mean(axis=0) for c in range(p)])[split.test_labels]
@@ -83,7 +87,7 @@ def write_continuations(motor: ModelFile, arm: Arm, split: LetterSplit, seen: in
     for name, cont, config in (("the visual network's continuation", continuation, chosen),
                                ("the prototype shifted to the last seen point", shifted, chosen),
                                ("uncorrected (the motor network's own writing)", continuation, ControllerConfig(alpha_m=0.0))):
-        pen = _write(motor, arm, np.concatenate([prefix, cont], axis=1), letters, config)[:, seen:]
+        pen = write(motor, arm, np.concatenate([prefix, cont], axis=1), motor.model.one_hot(letters), config)[:, seen:]
         out[name] = {"distance_to_the_true_second_half": float(continuation_distance(pen, rest).mean()),
                      "distance_to_its_goal": float(continuation_distance(pen, cont).mean())}
     return out
