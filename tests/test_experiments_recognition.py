@@ -18,9 +18,12 @@ from pcaif_apps.experiments.style_mixture import (
     choose_exemplars,
     exemplar_continuation,
 )
+from pcaif_apps.experiments.style_motor import STYLE_MOTOR, style_motor_model
 from pcaif_apps.training import free_run_motor
 from pcaif_model.recognition import ALPHA_H_GRID
-from pcaif_model.style_mixture import MixtureSettings
+from pcaif_model.style_fit import fit_style_causes
+from pcaif_model.style_mixture import MixtureSettings, continue_from_mixture
+from pcaif_model.style_motor import motor_writing, passed_causes, style_causes_of
 from pcaif_model.template import TRANSFORM_GRID, Template, select_transform
 
 
@@ -126,6 +129,46 @@ def test_the_motor_network_writes_the_inferred_continuation_through_the_arm(ctx)
     assert ours["distance_to_the_true_second_half"] < free["distance_to_the_true_second_half"], w
     assert ours["distance_to_the_true_second_half"] < shifted["distance_to_the_true_second_half"], w
     assert ours["distance_to_its_goal"] < free["distance_to_its_goal"], w  # the correction follows the goal
+
+
+def test_the_inferred_style_passed_to_the_motor_network_as_its_causes(ctx):
+    """Issue 18's motor route in `pcaif experiment style --quick`: the motor network with one cause
+    vector per training trajectory (fitted to the visual network's per-style predictions) is passed
+    the causes of the visual posterior after the first half of each test letter. Recomputed here
+    (the motor model trained again, the visual network's causes fitted again): its own writing from the
+    passed causes (uncorrected) is nearer the true second halves than the same network's from the
+    letter's one-hot causes or its centre, the causes passed differ from one test letter to the
+    next, and the passing, its σ and the controller are the training split's choice."""
+    n = result(ctx, "style")["numbers"]
+    w = n["writing"]["style causes passed to the motor network"]
+    choice = w["choice"]
+    assert choice["train_distance"] == min(g["train_distance"] for g in choice["grid"])
+    assert choice["controller"]["train_distance"] == min(g["train_distance"] for g in choice["controller"]["grid"])
+    split = ctx.split(tuple(n["letters"]))
+    visual, quick_motor, _ = ctx.quick_models(split.letters)
+    fitted = fit_style_causes(visual.model, split.train, split.train_labels)
+    motor, training = style_motor_model(visual, fitted, quick_motor, STYLE_MOTOR[0])
+    assert training["tracking_fitted"] < training["tracking_one_hot"]  # the fitted causes follow the styles
+    for key in ("tracking_one_hot", "tracking_fitted", "tracking_trained", "cause_spread"):
+        assert training[key] == pytest.approx(w["motor_training"][key], rel=1e-9), key
+    assert training["kept"] == w["motor_training"]["kept"]
+    settings = MixtureSettings(**{**n["variants"][DEFAULT_VARIANT]["choice"]["settings"], "noise": choice["noise"]})
+    steps, rest = split.test.shape[1], split.test[:, SEEN:]
+    weights = continue_from_mixture(visual.model, fitted, split.test[:, :SEEN], steps, settings, split.test_labels).weights
+    causes = passed_causes(weights, style_causes_of(motor, len(fitted.causes)), choice["passing"])
+    arm = ctx.arm(motor)
+
+    def distance(c):
+        return float(np.linalg.norm(motor_writing(motor.model, arm, c, steps)[:, SEEN:] - rest, axis=-1).mean())
+
+    ours = distance(causes)
+    assert ours == pytest.approx(w["uncorrected, from the passed causes"]["distance_to_the_true_second_half"], abs=1e-9)
+    onehot = distance(motor.model.one_hot(split.test_labels))
+    centre = distance(motor.style.centres[split.test_labels])
+    assert ours < onehot and ours < centre, (ours, onehot, centre)
+    assert len(np.unique(causes.round(9), axis=0)) == len(causes)  # one style per test letter
+    # the correction towards the visual continuation brings the writing nearer the truth
+    assert w["corrected, from the passed causes"]["distance_to_the_true_second_half"] < ours
 
 
 @pytest.mark.slow

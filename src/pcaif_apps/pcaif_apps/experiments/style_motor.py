@@ -37,7 +37,7 @@ from pcaif_apps.style_motor_training import StyleMotorConfig, train_style_motor
 from pcaif_model.arm import Arm
 from pcaif_model.controller import ControllerConfig
 from pcaif_model.data import LetterSplit
-from pcaif_model.models import ModelFile, save_model
+from pcaif_model.models import ModelFile
 from pcaif_model.style import StyleCauses, continuation_distance
 from pcaif_model.style_mixture import (
     MixtureSettings,
@@ -52,13 +52,12 @@ from pcaif_model.style_motor import (
 )
 from pcaif_model.training_config import ALPHABET_MOTOR
 
-__all__ = ["STYLE_MOTOR", "PASSING_NOISE", "MOTOR_FILE", "choose_passing", "style_motor_rows"]
+__all__ = ["STYLE_MOTOR", "PASSING_NOISE", "style_motor_model", "choose_passing", "style_motor_rows"]
 
-# the motor recipe each size's motor model was trained with, and the local-rule iterations after
-# the fit (quick; 20 letters)
-STYLE_MOTOR = (StyleMotorConfig(QUICK_MOTOR, iterations=0), StyleMotorConfig(ALPHABET_MOTOR, iterations=0))
+# the motor recipe each size's motor model was trained with, and the local-rule iterations tried
+# after the fit (quick; 20 letters), kept only where they lower the tracking error (style_motor_rows)
+STYLE_MOTOR = (StyleMotorConfig(QUICK_MOTOR, iterations=100), StyleMotorConfig(ALPHABET_MOTOR, iterations=100))
 PASSING_NOISE = MIXTURE_GRID["noise"]  # σ of the posterior whose weights are passed (the MAP does not depend on it)
-MOTOR_FILE = "motor_style.npz"  # the style motor model, in the run's folder
 
 
 def _passed(visual: ModelFile, fitted: StyleCauses, motor: StyleCauses, observed: np.ndarray, labels: np.ndarray,
@@ -88,13 +87,22 @@ def choose_passing(visual: ModelFile, fitted: StyleCauses, motor: ModelFile, spl
                          "out), to the training trajectory's second half"}
 
 
+def style_motor_model(visual: ModelFile, fitted: StyleCauses, motor: ModelFile,
+                      cfg: StyleMotorConfig) -> tuple[ModelFile, dict[str, Any]]:
+    """The style motor model (:func:`train_style_motor`) and its metrics; the local rules'
+    iterations are kept only if they bring the writing nearer the per-style predictions than the
+    fit alone (the training criterion, on the training split)."""
+    styled, training = train_style_motor(visual, fitted, motor, cfg)
+    training["kept"] = "trained" if training["tracking_trained"] < training["tracking_fitted"] else "fit only"
+    return (styled if training["kept"] == "trained" else replace(styled, model=motor.model)), training
+
+
 def style_motor_rows(ctx: Context, split: LetterSplit, seen: int, visual: ModelFile, fitted: StyleCauses,
                      settings: MixtureSettings, motor: ModelFile, continuation: np.ndarray) -> dict[str, Any]:
     """The motor route's rows (``numbers.writing``): the style motor model trained, the passing and
     the controller chosen on the training split, the test letters written through the arm."""
     ctx.log("style: training the motor network on the visual network's per-style predictions")
-    styled, training = train_style_motor(visual, fitted, motor, ctx.size(*STYLE_MOTOR))
-    save_model(ctx.path(MOTOR_FILE), styled)
+    styled, training = style_motor_model(visual, fitted, motor, ctx.size(*STYLE_MOTOR))
     arm = ctx.arm(styled)
     ctx.log("style: choosing how the inferred style is passed to the motor network")
     choice = choose_passing(visual, fitted, styled, split, seen, settings, arm)
