@@ -1,7 +1,7 @@
 """Recognition and style at quick size (`pcaif experiment recognition --quick`, `recognition-transform
---quick`, `pcaif experiment style --quick`): each trains its own small visual networks (the
-transform experiment reuses the recognition experiment's); the references (the template with no
-network, the prototypes) are recomputed here."""
+--quick`, `recognition-styles --quick`, `pcaif experiment style --quick`): each trains its own small
+visual networks (the transform and styles experiments reuse the recognition experiment's); the
+references (the template with no network, the prototypes) are recomputed here."""
 
 import json
 
@@ -10,6 +10,8 @@ import pytest
 from experiment_util import figures_exist, result
 
 from pcaif_apps.experiments import run_experiment
+from pcaif_apps.experiments.recognition import _visual
+from pcaif_apps.experiments.recognition_styles import style_runs
 from pcaif_apps.experiments.style import SEEN, references
 from pcaif_apps.experiments.style_mixture import (
     DEFAULT_VARIANT,
@@ -24,6 +26,7 @@ from pcaif_model.recognition import ALPHA_H_GRID
 from pcaif_model.style_fit import fit_style_causes
 from pcaif_model.style_mixture import MixtureSettings, continue_from_mixture
 from pcaif_model.style_motor import motor_writing, passed_causes, style_causes_of
+from pcaif_model.style_recognition import StyleHypotheses, mixture_mean_template
 from pcaif_model.template import TRANSFORM_GRID, Template, select_transform
 
 
@@ -192,3 +195,35 @@ def test_recognition_with_a_style_cause_inside_each_hypothesis(ctx):
             assert s[key]["test"]["1"] >= plain["1"] - 0.02, (key, s[key]["test"], plain)
     net = n["network_file_order"]
     assert net["hypotheses"]["test"]["1"] >= 0.9 and net["hypotheses + transform"]["test"]["1"] >= 0.9
+
+
+def test_recognition_by_one_hypothesis_per_style(ctx):
+    """`recognition-styles --quick` (8 letters, the recognition test's small networks): on the
+    file-order split and two shuffles, the chosen setting's test accuracy and the template's are
+    recomputed here (the styles fitted again on each split's network), the choice is the
+    criterion's on the training scores alone, and the 8 letters are recognised on every split,
+    within 0.02 of the file order and of the template."""
+    n = run_experiment("recognition-styles", ctx)
+    assert json.loads((ctx.out / "recognition_styles.json").read_text())["numbers"]["letters"] == n["letters"]
+    assert [s["split_seed"] for s in n["splits"]] == [None, 1, 2]
+    p = len(n["letters"])
+    for s in n["splits"]:
+        split = ctx.split(tuple(n["letters"]), s["split_seed"])
+        model = _visual(ctx, n["letters"], s["split_seed"])[0].model
+        runs = style_runs(model, split)
+        row = s["rows"][s["chosen"]]
+        scores = [(r["train_cross_fitted"]["1"], np.mean(list(r["train_cross_fitted"].values()))) for r in s["rows"]]
+        assert scores[s["chosen"]] == max(scores)
+        if row["hypotheses"] == "one per style":
+            chosen = StyleHypotheses.fit(runs, split.train, split.train_labels, p, row["beta"], row["prior_variance"],
+                                         row["shrinkage"])
+        else:
+            chosen = mixture_mean_template(runs, split.train, split.train_labels, p, row["prior_variance"],
+                                           row["shrinkage"])
+        assert chosen.accuracy(split.test, split.test_labels) == s["styles"] == row["test"]
+        template = Template.fit(split.train, split.train_labels, p).accuracy(split.test, split.test_labels)
+        assert s["template"] == template
+        assert s["styles"]["1"] >= 0.98 and s["styles"]["1"] >= template["1"] - 0.02, s
+    whole = [s["styles"]["1"] for s in n["splits"]]
+    assert max(abs(w - whole[0]) for w in whole) <= 0.02
+    assert n["robustness"]["max_difference_from_file_order"] == max(abs(w - whole[0]) for w in whole)

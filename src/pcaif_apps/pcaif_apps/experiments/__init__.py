@@ -47,6 +47,9 @@ REGISTRY: dict[str, tuple[str, Callable[[Context], dict[str, Any]]]] = {
                            "(part of recognition: a visual model trained on each)", _lazy("recognition", "run_splits")),
     "recognition-transform": ("recognition with a style cause (size, slant) inferred inside each letter hypothesis: "
                               "template and network hypotheses with and without it", _lazy("recognition_transform")),
+    "recognition-styles": ("recognition by one hypothesis per style (every training trajectory's fitted causes, size and "
+                           "slant inferred inside) against the default and the template, on the file-order split and "
+                           "shuffled splits", _lazy("recognition_styles")),
     "impairment": ("fig. 12 (+16): impaired visual RNN, with and without motor→visual correction", _lazy("impairment")),
     "precision": ("both pathways at once, weighted by learned precisions, vs the paper's fixed gains",
                   _lazy("precision")),
