@@ -139,7 +139,7 @@ def run(ctx: Context) -> dict[str, Any]:
 
 def _figure(ctx: Context, splits: list[dict[str, Any]], letters: str) -> str:
     fig, axes = figure(2, size=3.4)
-    names = ["file order" if s["split_seed"] is None else f"split seed {s['split_seed']}" for s in splits]
+    names = ["file\norder" if s["split_seed"] is None else f"split\nseed {s['split_seed']}" for s in splits]
     keys = (("styles", "one hypothesis per style (chosen)"), ("default", "the network's hypotheses (default)"),
             ("template", "template, no network"))
     for i, (key, label) in enumerate(keys):
@@ -153,7 +153,7 @@ def _figure(ctx: Context, splits: list[dict[str, Any]], letters: str) -> str:
         axes[0, 1].plot(fr, list(splits[0][key].values()), "o-", color=f"C{i}", label=label)
     axes[0, 1].set_xlabel("fraction of the letter seen")
     axes[0, 1].set_ylabel("test accuracy, file order")
+    axes[0, 1].legend(fontsize=6)  # the same colours as the bars
     for ax in axes[0]:
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=6)
     return save_figure(fig, ctx.path("recognition_styles.png"))
