@@ -87,7 +87,7 @@ def test_big_endian_cdr_reads() -> None:
 
 def test_bytes_that_are_not_a_message_are_refused_by_name() -> None:
     good = JointStateTemplate(["shoulder", "elbow", "wrist"]).fill(Time(sec=1, nanosec=2), np.ones(3))
-    for n in range(len(good) - 4):  # every truncation (but the trailing empty sequences' padding)
+    for n in range(len(good)):  # every truncation
         with pytest.raises(CdrError, match="JointState"):
             read_joint_state(good[:n])
     point = PointTemplate("canvas").fill(Time(sec=1, nanosec=2), 1.0, 2.0)
@@ -130,6 +130,19 @@ def test_a_topics_reader_reads_what_the_full_reader_reads_whatever_comes() -> No
     for n in range(len(stream[-1])):  # the cached layout does not let a truncated message through
         with pytest.raises(CdrError, match="motor/target"):
             reader(stream[-1][:n], "motor/target")
+    # a writer that puts something into a padding byte (CDR allows it): the message after it, of
+    # its names with plain padding, is not read with the names of the one before
+    renamed = JointStateTemplate(["shoulder", "elbow", "wrisT"]).fill(_stamp(), np.full(3, 2.0))
+    def is_padding(i: int) -> bool:
+        try:
+            return _same_joint_state(read_joint_state(renamed[:i] + b"\x55" + renamed[i + 1:]), read_joint_state(renamed))
+        except CdrError:
+            return False
+
+    padding = next(i for i in range(4, len(renamed)) if renamed[i] == 0 and is_padding(i))
+    for data in (stream[0], renamed[:padding] + b"\x55" + renamed[padding + 1:], renamed):
+        assert _same_joint_state(reader(data), read_joint_state(data))
+    assert reader(renamed).name == ("shoulder", "elbow", "wrisT")
     canvas, other = PointTemplate("canvas"), PointTemplate("other")
     points = [canvas.fill(_stamp(), 1.0, 2.0), canvas.fill(_stamp(), 3.0, 4.0), other.fill(_stamp(), 5.0, 6.0),
               canvas.fill(_stamp(), 7.0, 8.0)]

@@ -78,6 +78,8 @@ def test_a_motor_model_without_style_causes_or_of_other_dimensions_is_refused():
         style_causes_of(styled, 4)
     with pytest.raises(ValueError, match=r"motor causes has shape \(3, 3\), expected \(any, 2\)"):
         motor_writing(motor.model, ARM, np.eye(3), 5)
+    with pytest.raises(ValueError, match=r"\(2,\) labels for 3 targets: one label per target"):
+        fit_motor_causes(motor.model, ARM, np.zeros((3, 5, 2)), np.array([0, 1]))
     cfg = StyleMotorConfig(MotorTrainingConfig(iterations=10), iterations=1)
     with pytest.raises(ValueError, match="visual style causes have 3 entries, the visual model 2 causes"):
         train_style_motor(visual, StyleCauses(causes=np.eye(3), labels=np.arange(3)), motor, cfg)

@@ -87,6 +87,8 @@ def test_each_trajectory_is_compared_with_its_nearest_other_style_of_its_letter(
     (dict(labels=np.array([0, 0, 0, 0, 0, 0, 0, 1])), "a letter with a single style"),
     (dict(labels=np.zeros(8, dtype=int)), r"letters \[1\] have no style"),
     (dict(runs=np.zeros((3, T, 2))), "do not pair up"),
+    (dict(labels=np.array([0, 1, 0, 1, 2, 2, 0, 1])), r"labels outside \[0, 2\): \[2\]"),
+    (dict(variance=np.ones((2, T - 1, 2))), r"variance \(2, 29, 2\) is not \(p, 30, 2\)"),
 ])
 def test_bad_hypotheses_are_refused_naming_the_problem(change, message):
     styles, labels = _letters(np.random.default_rng(3))

@@ -22,7 +22,7 @@ from pcaif_model.learning import LearningRates, LocalLearner
 from pcaif_model.models import ModelFile
 from pcaif_model.parameters import parameter
 from pcaif_model.style import StyleCauses
-from pcaif_model.style_mixture import component_runs
+from pcaif_model.style_mixture import free_runs
 from pcaif_model.style_motor import fit_motor_causes, motor_writing
 from pcaif_model.training_config import MotorTrainingConfig
 from pcaif_model.validation import check_positive_int
@@ -72,7 +72,7 @@ def train_style_motor(visual: ModelFile, visual_style: StyleCauses, motor: Model
     steps = visual.preprocessing.steps
     arm = Arm(motor.arm or ArmConfig())
     t0 = time.perf_counter()
-    targets = component_runs(visual.model, visual_style.causes, np.zeros((len(visual_style.causes), 0, 2)), steps, 0.0, 0.0)
+    targets = free_runs(visual.model, visual_style.causes, steps)
     labels = visual_style.labels
     onehot = motor.model.one_hot(labels)
     fitted = fit_motor_causes(motor.model, arm, targets, labels, cfg.fit_iterations)

@@ -20,7 +20,7 @@ import numpy as np
 
 from pcaif_model.pcrnn import PCRNN
 from pcaif_model.style import StyleCauses
-from pcaif_model.style_mixture import component_runs
+from pcaif_model.style_mixture import free_runs
 
 __all__ = ["minimise_free_energy", "fit_style_causes", "STEP"]
 
@@ -67,7 +67,7 @@ def fit_style_causes(model: PCRNN, trajectories: np.ndarray, labels: np.ndarray,
     p = model.config.n_causes
 
     def predict(c: np.ndarray) -> np.ndarray:
-        return cast(np.ndarray, component_runs(model, c, np.zeros((len(c), 0, k)), steps, 0.0, 0.0).reshape(len(c), -1))
+        return free_runs(model, c, steps).reshape(len(c), -1)
 
     start = model.one_hot(labels).astype(float)
     causes = minimise_free_energy(predict, trajectories.reshape(n, -1), start, start, np.zeros((n, p, p)), 1.0, iterations)

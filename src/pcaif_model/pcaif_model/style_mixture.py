@@ -33,7 +33,7 @@ from pcaif_model.letter_transform import TransformKind, apply_transform, map_tra
 from pcaif_model.pcrnn import PCRNN, check_rate
 from pcaif_model.style import StyleCauses, check_prefix
 
-__all__ = ["MixtureSettings", "MixtureContinuation", "component_runs", "mix", "allowed_components", "mixture_runs",
+__all__ = ["MixtureSettings", "MixtureContinuation", "component_runs", "free_runs", "mix", "allowed_components", "mixture_runs",
            "continue_from_mixture"]
 
 CHUNK = 40  # prefixes mixed at a time
@@ -81,6 +81,11 @@ def component_runs(model: PCRNN, causes: np.ndarray, prefix: np.ndarray, steps: 
                                alpha_c if seen else 0.0)
         state = model.advance(pr, post)
     return np.stack(out, axis=1)
+
+
+def free_runs(model: PCRNN, causes: np.ndarray, steps: int) -> np.ndarray:
+    """The network's free runs (R, steps, k) from ``causes`` (R, p), seeing nothing."""
+    return component_runs(model, causes, np.zeros((len(causes), 0, model.config.n_out)), steps, 0.0, 0.0)
 
 
 def mix(runs: np.ndarray, prefix: np.ndarray, allowed: np.ndarray, noise: float,
@@ -133,7 +138,7 @@ def mixture_runs(model: PCRNN, causes: np.ndarray, prefix: np.ndarray, steps: in
     batch, n = allowed.shape
     k = model.config.n_out
     if alpha_h == 0.0:
-        free = component_runs(model, causes, np.zeros((n, 0, k)), steps, 0.0, 0.0)
+        free = free_runs(model, causes, steps)
         return np.broadcast_to(free[None], (batch, n, steps, k))
     rows, cols = np.nonzero(allowed)
     out = np.zeros((batch, n, steps, k))

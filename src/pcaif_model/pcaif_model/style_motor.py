@@ -29,7 +29,7 @@ from pcaif_model.models import ModelFile
 from pcaif_model.pcrnn import PCRNN
 from pcaif_model.style import StyleCauses
 from pcaif_model.style_fit import minimise_free_energy
-from pcaif_model.style_mixture import component_runs
+from pcaif_model.style_mixture import free_runs
 from pcaif_model.validation import check_array
 
 __all__ = ["PASSING", "motor_writing", "fit_motor_causes", "passed_causes", "style_causes_of"]
@@ -40,7 +40,7 @@ PASSING = ("mean", "map")  # the posterior-weighted mean of the components' caus
 def motor_writing(motor: PCRNN, arm: Arm, causes: np.ndarray, steps: int) -> np.ndarray:
     """What the motor network draws running free from ``causes`` (B, p): f(m) (B, steps, 2)."""
     causes = check_array("motor causes", causes, (None, motor.config.n_causes))
-    m = component_runs(motor, causes, np.zeros((len(causes), 0, motor.config.n_out)), steps, 0.0, 0.0)
+    m = free_runs(motor, causes, steps)
     return cast(np.ndarray, arm.forward(m.reshape(-1, m.shape[-1])).reshape(len(causes), steps, 2))
 
 
@@ -50,6 +50,9 @@ def fit_motor_causes(motor: PCRNN, arm: Arm, targets: np.ndarray, labels: np.nda
     from its letter's one-hot (``labels`` (N,)), the causes whose writing f(m) comes closest to it."""
     targets = check_array("the visual per-style predictions", targets, (None, None, 2))
     n, steps, _ = targets.shape
+    labels = np.asarray(labels)
+    if labels.shape != (n,):
+        raise ValueError(f"motor causes: {labels.shape} labels for {n} targets: one label per target")
     start = motor.one_hot(labels).astype(float)
     causes = minimise_free_energy(lambda c: motor_writing(motor, arm, c, steps).reshape(len(c), -1),
                                   targets.reshape(n, -1), start, start, np.zeros((n, start.shape[1], start.shape[1])),

@@ -41,8 +41,10 @@ CHUNK = 20  # observed trajectories scored at once (memory: CHUNK × styles × T
 
 
 def _check(runs: np.ndarray, labels: np.ndarray, p: int) -> None:
-    if runs.ndim != 3 or len(runs) != len(labels):
+    if runs.ndim != 3 or labels.ndim != 1 or len(runs) != len(labels):
         raise ValueError(f"styles: runs {runs.shape} and labels {labels.shape} do not pair up")
+    if len(labels) and (labels.min() < 0 or labels.max() >= p):
+        raise ValueError(f"styles: labels outside [0, {p}): {sorted(set(labels[(labels < 0) | (labels >= p)].tolist()))}")
     missing = sorted(set(range(p)) - set(np.unique(labels).tolist()))
     if missing:
         raise ValueError(f"styles: letters {missing} have no style (each of the {p} letters needs two or more)")
@@ -80,6 +82,8 @@ class StyleHypotheses:
         if not (self.prior_variance > 0 and np.isfinite(self.prior_variance)):
             raise ValueError(f"styles: prior_variance must be a positive number, got {self.prior_variance}")
         _check(self.runs, self.labels, len(self.variance))
+        if self.variance.shape[1:] != self.runs.shape[1:]:
+            raise ValueError(f"styles: variance {self.variance.shape} is not (p, {self.runs.shape[1]}, {self.runs.shape[2]})")
 
     @classmethod
     def fit(cls, runs: np.ndarray, trajectories: np.ndarray, labels: np.ndarray, p: int, beta: float,

@@ -8,7 +8,8 @@ did. What changes is inside the four nodes: rclpy builds a Python message object
 it takes (a JointState is four objects, with a setter and its checks per field) and converts
 one to C for every message it publishes; with a step's handful of small messages that was about a
 third of what a node's step cost above the middleware itself (``scripts/bench_floor.py``: four
-processes passing the graph's messages on, 845 steps/s as messages, 1,152 as bytes). The nodes
+processes passing the graph's messages on, 845 steps/s as messages and 1,152 as bytes on the loaded
+machine of 2026-12-24, 1,518 and 2,362 on the idle one of 2026-12-25). The nodes
 publish the bytes of a message (rclpy's ``publish`` of ``bytes``) from a template made once per
 topic (the names and the frame never change, so only the stamp and the values are written), and
 subscribe with ``raw=True``, reading the bytes into :class:`PointView` and :class:`JointStateView`:
@@ -308,7 +309,13 @@ class JointStateReader:
             for name in view.name:
                 b.string(name)
             at = b.f64s(len(view.position))
-            self._prefix = (_LE + b.body)[12:at]
-            if bytes(data[12:at]) == self._prefix:
-                self._layout = (view.header, view.name, at, len(view.position))
+            prefix = (_LE + b.body)[12:at]
+            # the fast path only for bytes laid out as this reader would write them (CDR lets a
+            # writer put anything in its padding): else every message of that layout is read in full
+            if bytes(data[12:at]) == prefix:
+                self._prefix, self._layout = prefix, (view.header, view.name, at, len(view.position))
+            else:
+                self._prefix, self._layout = b"", None
+        else:
+            self._prefix, self._layout = b"", None
         return view

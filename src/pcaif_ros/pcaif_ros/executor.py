@@ -22,7 +22,7 @@ The services (a node's seven parameter and type-description services) and the wa
 event handlers) are waited on at most every :data:`SERVICE_POLL_S`, not on every wake-up: each
 entity in a wait set costs Fast DDS's ``rmw_wait`` an attach and a detach, and with them a step's
 waits cost a node about a fifth more (``scripts/bench_floor.py``: 845 → 962 steps/s for four
-processes that only pass the graph's messages on). A request stays ready until it is taken, so it
+processes that only pass the graph's messages on, on the loaded machine of 2026-12-24). A request stays ready until it is taken, so it
 is served within that period; a wait that leaves them out never lasts longer than the period.
 
 rclpy has no public wait-set API (its ``rclpy.executors`` builds one per wait through the C

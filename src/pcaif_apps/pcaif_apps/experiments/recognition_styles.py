@@ -38,7 +38,7 @@ from pcaif_model.letter_evidence import cross_fitted
 from pcaif_model.pcrnn import PCRNN
 from pcaif_model.recognition import accuracy_at, recognize
 from pcaif_model.style_fit import fit_style_causes
-from pcaif_model.style_mixture import component_runs
+from pcaif_model.style_mixture import free_runs
 from pcaif_model.style_recognition import (
     StyleHypotheses,
     mixture_mean_template,
@@ -58,8 +58,7 @@ CRITERION = "cross-fitted accuracy on the whole letter, then the mean over 25/50
 def style_runs(model: PCRNN, split: LetterSplit) -> np.ndarray:
     """The free runs (N, T, 2) of the causes fitted to each training trajectory."""
     causes = fit_style_causes(model, split.train, split.train_labels).causes
-    steps, k = split.train.shape[1:]
-    return np.asarray(component_runs(model, causes, np.zeros((len(causes), 0, k)), steps, 0.0, 0.0))
+    return free_runs(model, causes, split.train.shape[1])
 
 
 def chosen_row(rows: list[dict[str, Any]]) -> int:

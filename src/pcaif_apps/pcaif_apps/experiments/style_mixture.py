@@ -27,8 +27,8 @@ from pcaif_model.style_mixture import (
     CHUNK,
     MixtureSettings,
     allowed_components,
-    component_runs,
     continue_from_mixture,
+    free_runs,
     mix,
     mixture_runs,
 )
@@ -151,5 +151,5 @@ def mixture_variants(ctx: Context, split: LetterSplit, onehot: ModelFile, style:
 
 def _fit_mse(model: PCRNN, causes: StyleCauses, trajectories: np.ndarray) -> float:
     """Mean squared error of the network's free runs from the fitted causes to their trajectories."""
-    runs = component_runs(model, causes.causes, np.zeros((len(trajectories), 0, 2)), trajectories.shape[1], 0.0, 0.0)
+    runs = free_runs(model, causes.causes, trajectories.shape[1])
     return float(np.mean((runs - trajectories) ** 2))

@@ -41,8 +41,8 @@ from pcaif_model.models import ModelFile
 from pcaif_model.style import StyleCauses, continuation_distance
 from pcaif_model.style_mixture import (
     MixtureSettings,
-    component_runs,
     continue_from_mixture,
+    free_runs,
 )
 from pcaif_model.style_motor import (
     PASSING,
@@ -122,9 +122,8 @@ def style_motor_rows(ctx: Context, split: LetterSplit, seen: int, visual: ModelF
         return {"distance_to_the_true_second_half": float(continuation_distance(pen[:, seen:], rest).mean()),
                 "distance_to_the_visual_continuation": float(continuation_distance(pen[:, seen:], continuation).mean())}
 
-    free = component_runs(visual.model, visual_causes, np.zeros((len(visual_causes), 0, 2)), steps, 0.0, 0.0)
-    spread = [float(np.mean(np.sum((causes[split.test_labels == c] - causes[split.test_labels == c].mean(0)) ** 2, axis=1)))
-              for c in range(len(split.letters))]
+    free = free_runs(visual.model, visual_causes, steps)
+    spread = StyleCauses(causes=causes, labels=split.test_labels).spread()
     return {
         "motor_training": training, "choice": {**choice, "controller": controller},
         "passed_causes_spread_within_a_letter": float(np.mean(spread)),
