@@ -15,7 +15,7 @@ import pytest
 import rclpy
 from std_msgs.msg import String
 
-from pcaif_graph.processes import GraphProcesses
+from pcaif_graph.processes import GraphProcesses, kill_with_stacks
 from pcaif_ros.dds_profile import PROFILE_ENV, PROFILE_XML, with_dds_profile
 from pcaif_ros.lifetime import PARENT_ENV, adopt, parent_gone
 from pcaif_ros.node_base import flush_publishers
@@ -177,3 +177,31 @@ def test_only_processes_the_runner_started_watch_their_parent(monkeypatch):
     env: dict[str, str] = {}
     adopt(env)
     assert env == {PARENT_ENV: str(os.getpid())}
+
+
+HUNG = """
+import signal, time
+from pcaif_ros.lifetime import enable_faulthandler
+enable_faulthandler()
+signal.signal(signal.SIGINT, signal.SIG_IGN)
+def stuck_in_shutdown():
+    print("ready", flush=True)
+    time.sleep(60)
+stuck_in_shutdown()
+"""
+
+
+def test_a_node_that_does_not_stop_says_where_it_hung_before_it_is_killed(tmp_path):
+    """A node that did not stop in time is killed (GraphProcesses.stop, stop_one); first it is
+    asked for its threads' stacks, which land in its log and name the function it hung in."""
+    log = tmp_path / "hung.log"
+    with open(log, "w") as fh:
+        p = subprocess.Popen([sys.executable, "-c", HUNG], stdout=subprocess.PIPE, stderr=fh, text=True)
+        assert p.stdout is not None and p.stdout.readline().strip() == "ready"
+        p.send_signal(signal.SIGINT)  # ignored, as by a node stuck in its shutdown
+        with pytest.raises(subprocess.TimeoutExpired):
+            p.wait(0.5)
+        kill_with_stacks(p)
+    assert p.returncode == -signal.SIGKILL
+    text = log.read_text()
+    assert "stuck_in_shutdown" in text, text

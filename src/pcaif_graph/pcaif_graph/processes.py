@@ -5,6 +5,7 @@ liveness and clean shutdown.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import subprocess
@@ -21,9 +22,9 @@ from pcaif_graph.namespace_lease import NamespaceLease
 from pcaif_graph.params_file import write_params
 from pcaif_ros import topics
 from pcaif_ros.dds_profile import with_dds_profile
-from pcaif_ros.lifetime import adopt
+from pcaif_ros.lifetime import DUMP_SIGNAL, adopt
 
-__all__ = ["NODES", "RECORDER", "BRIDGE", "EPISODE_SERVER", "OBSERVER_NODES", "GraphError", "NodeDied", "project_root", "install_dir", "install_env", "node_command",
+__all__ = ["NODES", "RECORDER", "BRIDGE", "EPISODE_SERVER", "OBSERVER_NODES", "GraphError", "NodeDied", "kill_with_stacks", "project_root", "install_dir", "install_env", "node_command",
            "stale_install", "GraphProcesses"]
 
 # node name -> (package, executable)
@@ -108,6 +109,18 @@ def stale_install() -> list[str]:
     return out
 
 
+def kill_with_stacks(p: subprocess.Popen[Any]) -> None:
+    """Kill a process that did not stop when asked, first asking it for every thread's stack
+    (:data:`~pcaif_ros.lifetime.DUMP_SIGNAL`, into its log): where it hung."""
+    with contextlib.suppress(ProcessLookupError):
+        p.send_signal(DUMP_SIGNAL)
+        with contextlib.suppress(subprocess.TimeoutExpired):
+            p.wait(1.0)
+    if p.poll() is None:
+        p.kill()
+        p.wait(5)
+
+
 class GraphProcesses:
     """The four nodes as child processes (own session each, so Ctrl-C reaches the runner first and
     it shuts the graph down in order). Output goes to ``log_dir/<node>.log``.
@@ -185,8 +198,7 @@ class GraphProcesses:
                 p.send_signal(signal.SIGINT)
                 p.wait(timeout)
             except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait(5)
+                kill_with_stacks(p)
         log = self._logs.pop(name, None)
         if log:
             log.close()
@@ -230,8 +242,7 @@ class GraphProcesses:
             try:
                 p.wait(max(0.1, deadline - time.monotonic()))
             except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait(5)
+                kill_with_stacks(p)
 
     def __enter__(self) -> GraphProcesses:
         self.start()
