@@ -24,13 +24,15 @@ in lockstep: the state a controller with forward_model = dynamics starts step 0 
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 import time
 
 import numpy as np
 import rclpy
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
 
@@ -134,17 +136,27 @@ def main(argv=None) -> int:
     p.add_argument("--step-period", type=float, default=0.01)
     p.add_argument("--readers", type=int, default=3, help="readers of episode/begin to wait for (3 nodes, +1 runner)")
     a, ros_args = p.parse_known_args(argv)
-    rclpy.init(args=["external_body", *ros_args])
+    # SIGINT and SIGTERM only note the request, and the loop looks at it at least every 50 ms: a
+    # signal that rclpy's own handler turns into a guard condition was once not seen by a spin that
+    # waits without a timeout, and the body never stopped
+    stop: list[int] = []
+    rclpy.init(args=["external_body", *ros_args], signal_handler_options=SignalHandlerOptions.NO)
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda signum, frame: stop.append(signum))
     node = ExternalBody(a.run_id, a.body, a.step_period, a.readers)
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
     deadline = time.monotonic() + 60
-    while not node.ready() and time.monotonic() < deadline:
-        rclpy.spin_once(node, timeout_sec=0.05)
+    while not stop and not node.ready() and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.05)
     print("external body ready" if node.ready() else "external body: the graph never matched", flush=True)
     try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
+        while not stop and rclpy.ok():
+            executor.spin_once(timeout_sec=0.05)
+    except ExternalShutdownException:
         pass
     finally:
+        executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
     return 0

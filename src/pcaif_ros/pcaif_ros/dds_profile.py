@@ -1,18 +1,9 @@
-"""The Fast DDS profile the graph's processes run with (Fast DDS reads the file named by
-``FASTRTPS_DEFAULT_PROFILES_FILE``); everything else (history, reliability, durability) stays what
-the ROS QoS of each endpoint says.
-
-- A writer heartbeat every 0.1 s instead of Fast DDS's 3 s. A reliable reader acknowledges, and
-  asks for what it missed, only when a heartbeat comes: with 3 s, a sample dropped on a loaded
-  machine reaches its reader seconds late, and a node that waits at shutdown for its readers to
-  acknowledge (``node_base.flush_publishers``) waits up to 3 s.
-- A writer ignores a reader's request to resend a sample for 5 ms after sending it (the nack
-  suppression, 0 by default). Fast DDS restarts that timer for every sample to every reliable reader
-  in another process; at 0 it has always expired, so each restart wakes the writer's event thread,
-  one thread switch per delivery. At 5 ms the timer is still running at the next step's sample and
-  the restart is free: the graph's CPU per step falls by about a tenth
-  (``scripts/bench_graph.py``, alternating runs, docs/graph.md). A lost sample is still asked for
-  at the next heartbeat, as before."""
+"""The Fast DDS profile the graph's processes run with: a writer heartbeat every 0.1 s instead of
+Fast DDS's 3 s. A reliable reader acknowledges, and asks for what it missed, only when a heartbeat
+comes: with 3 s, a sample dropped on a loaded machine reaches its reader seconds late, and a node
+that waits at shutdown for its readers to acknowledge (``node_base.flush_publishers``) waits up to
+3 s. Everything else (history, reliability, durability) stays what the ROS QoS of each endpoint
+says; Fast DDS reads the file named by ``FASTRTPS_DEFAULT_PROFILES_FILE``."""
 
 from __future__ import annotations
 
@@ -20,11 +11,10 @@ import os
 from collections.abc import MutableMapping
 from pathlib import Path
 
-__all__ = ["PROFILE_ENV", "HEARTBEAT_PERIOD_NS", "NACK_SUPPRESSION_NS", "PROFILE_XML", "with_dds_profile"]
+__all__ = ["PROFILE_ENV", "HEARTBEAT_PERIOD_NS", "PROFILE_XML", "with_dds_profile"]
 
 PROFILE_ENV = "FASTRTPS_DEFAULT_PROFILES_FILE"
 HEARTBEAT_PERIOD_NS = 100_000_000
-NACK_SUPPRESSION_NS = 5_000_000
 PROFILE_XML = f"""<?xml version="1.0" encoding="UTF-8" ?>
 <!-- written by pcaif_ros.dds_profile: the default writer of every participant of the graph -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
@@ -34,10 +24,6 @@ PROFILE_XML = f"""<?xml version="1.0" encoding="UTF-8" ?>
         <sec>0</sec>
         <nanosec>{HEARTBEAT_PERIOD_NS}</nanosec>
       </heartbeatPeriod>
-      <nackSupressionDuration>
-        <sec>0</sec>
-        <nanosec>{NACK_SUPPRESSION_NS}</nanosec>
-      </nackSupressionDuration>
     </times>
   </data_writer>
 </profiles>
