@@ -25,12 +25,17 @@ CHILD = textwrap.dedent("""
     if req.pop("nobody"):
         os.setgroups([]); os.setgid(65534); os.setuid(65534)   # no CAP_SYS_NICE, rtprio limit of the user
     before = threading.Event(); stop = threading.Event()
-    t = threading.Thread(target=lambda: (before.set(), stop.wait())); t.start(); before.wait()
+    t = threading.Thread(target=lambda: (before.set(), stop.wait()), daemon=True); t.start(); before.wait()
     done = apply_scheduling(SchedulingRequest(req["priority"], req["lock_memory"], tuple(req["cpus"])))
     after = []
     t2 = threading.Thread(target=lambda: after.append(os.sched_getscheduler(0))); t2.start(); t2.join()
-    threads = {tid: [os.sched_getscheduler(int(tid)), os.sched_getparam(int(tid)).sched_priority]
-               for tid in os.listdir("/proc/self/task")}
+    def policy(tid):  # None for a thread that ended since the listing (t2's id can outlive its join briefly)
+        try:
+            return [os.sched_getscheduler(int(tid)), os.sched_getparam(int(tid)).sched_priority]
+        except ProcessLookupError:
+            return None
+    threads = {tid: policy(tid) for tid in os.listdir("/proc/self/task")}
+    threads = {tid: v for tid, v in threads.items() if v is not None}
     stop.set(); t.join()
     print(json.dumps({"applied": done.applied, "failed": done.failed, "threads": threads, "made_after": after[0],
                       "cpus": sorted(os.sched_getaffinity(0))}))
