@@ -64,6 +64,7 @@ def in_process_step_time(vpath: str, mpath: str, letters, steps: int, repeats: i
 
 def main(argv=None) -> int:
     from pcaif_graph.client import GraphClient
+    from pcaif_graph.cpu_placement import Placement
     from pcaif_graph.processes import GraphProcesses
     from pcaif_model.paths import default_model
 
@@ -81,6 +82,9 @@ def main(argv=None) -> int:
                         "(costs a delivery per topic and step)")
     p.add_argument("--no-param-services", action="store_true",
                    help="start the nodes without parameter services (parameter_services:=false)")
+    p.add_argument("--cpu-affinity", choices=[m.value for m in Placement], default=Placement.SPREAD.value,
+                   help="where the nodes' processes run (pcaif graph run --cpu-affinity; default spread, the "
+                        "lockstep's default there)")
     p.add_argument("--profile", help="folder: profile each node's spin with cProfile (<node>.prof)")
     p.add_argument("--json", help="write the results here")
     a = p.parse_args(argv)
@@ -98,7 +102,7 @@ def main(argv=None) -> int:
     if a.profile:
         Path(a.profile).mkdir(parents=True, exist_ok=True)
     procs = GraphProcesses(params, log_dir=Path(tempfile.mkdtemp(prefix="pcaif_bench_")), domain_id=a.domain_id,
-                           prefer_install=not a.python, env=env)
+                           prefer_install=not a.python, env=env, placement=Placement(a.cpu_affinity))
     procs.start()
     from pcaif_ros import topics
 
@@ -144,6 +148,7 @@ def main(argv=None) -> int:
         "machine_seconds": machine, "steal_fraction": machine["steal"] / max(1e-9, sum(machine.values())),
         "wall_ms_per_step": 1000.0 * busy / steps if steps else None,
         "markers": not a.no_markers, "parameter_services": not a.no_param_services,
+        "cpu_affinity": procs.cpu_affinity,
     }
     print(f"graph: {out['graph_steps_per_second']:.0f} steps/s over {steps} steps ({len(ok)}/{len(results)} episodes), "
           f"{out['graph_steps_per_second_incl_episode_start']:.0f} steps/s including episode starts")
@@ -156,9 +161,12 @@ def main(argv=None) -> int:
     print(f"lost messages: {out['lost_messages']} (checked on {len(listen)} topics"
           f"{'' if listen else '; every episode completing means no lockstep message was lost'}), "
           f"rejected: {rejected}, stale: {stale}")
-    print(f"where a graph step's {out['wall_ms_per_step']:.3f} ms go (CPU ms per step per process; 2 cores shared):")
+    print(f"where a graph step's {out['wall_ms_per_step']:.3f} ms go (CPU ms per step per process; "
+          f"{len(os.sched_getaffinity(0))} CPUs shared):")
     for n, c in out["cpu_ms_per_step"].items():
-        print(f"  {n:24s} {c:.3f}  (of which in the kernel {out['system_cpu_ms_per_step'][n]:.3f})")
+        where = procs.cpu_affinity.get(n)
+        on = "" if where is None else f", on CPU {where}" if where else ", on any CPU"
+        print(f"  {n:24s} {c:.3f}  (of which in the kernel {out['system_cpu_ms_per_step'][n]:.3f}{on})")
     total = sum(out["cpu_ms_per_step"].values())
     print(f"  {'total CPU':24s} {total:.3f}  (= {total / out['wall_ms_per_step']:.2f} cores busy on average)")
     print(f"machine while running: {machine['busy']:.1f} s busy, {machine['idle']:.1f} s idle, {machine['steal']:.1f} s "

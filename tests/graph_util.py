@@ -114,6 +114,19 @@ def running(pid: int) -> bool:
         return False
 
 
+def thread_cpus(pid: int) -> dict[int, str]:
+    """Each thread's allowed CPUs (``Cpus_allowed_list`` of /proc/PID/task/TID/status, e.g. "1" or "0-1")."""
+    out = {}
+    for task in Path(f"/proc/{pid}/task").iterdir():
+        try:
+            status = (task / "status").read_text()
+        except OSError:
+            continue  # the thread ended meanwhile
+        out[int(task.name)] = next(line.split(":", 1)[1].strip() for line in status.splitlines()
+                                   if line.startswith("Cpus_allowed_list:"))
+    return out
+
+
 def make_models(tmp: Path, n_hidden: int = 40, seed: int = 0, letters=("a", "b", "c")) -> tuple[Path, Path]:
     """Random-weight visual and motor models (parity does not need trained weights)."""
     v = PCRNN.random(PCRNNConfig(n_hidden=n_hidden, n_causes=len(letters), n_out=2), seed)

@@ -1,12 +1,15 @@
 """The key test: the four-process graph and the in-process EpisodeRunner, same models, parameters
-and seeds, agree at every step on every signal to 1e-9."""
+and seeds, agree at every step on every signal to 1e-9; every thread of each node's process runs
+on the CPU the runner gave it (the lockstep's default, ``pcaif_graph/cpu_placement.py``)."""
 
 from __future__ import annotations
+
+import os
 
 import numpy as np
 import pytest
 
-from graph_util import graph_signal, make_models, reference, running_graph
+from graph_util import graph_signal, make_models, reference, running_graph, thread_cpus
 
 pytestmark = pytest.mark.graph
 
@@ -61,6 +64,10 @@ def test_graph_matches_episode_runner(case, tmp_path):
     letters, steps = list(cfg["letters"]), cfg["arm"]["steps"]
     with running_graph(params, tmp_path) as (procs, client):
         results = [client.run_episode(letter, i, procs, timeout=60) for i, letter in enumerate(letters)]
+        pinned = {n: set(thread_cpus(p.pid).values()) for n, p in procs.procs.items()}
+    if len(os.sched_getaffinity(0)) > 1:  # the lockstep's default: every thread of a node on its one CPU
+        assert all(procs.cpu_affinity[n] for n in pinned), procs.cpu_affinity
+        assert pinned == {n: {procs.cpu_affinity[n]} for n in pinned}, pinned
     for r in results:
         assert r.ok, r.reason
         assert r.steps == steps and r.lost == 0

@@ -80,6 +80,22 @@ def test_messages_are_validated_before_use():
         point_in(bad, "o_v")
 
 
+def test_a_line_strip_sent_from_the_middle_of_an_episode_holds_the_whole_line():
+    from pcaif_ros.convert import LineStripOut, to_stamp
+
+    line = LineStripOut("pen_trace", 1, (0.9, 0.2, 0.1))
+    xy = np.array([[0.0, 1.0], [2.0, 3.0], [4.0, 5.0]])
+    line.append(xy[0])
+    line.append(xy[1])  # no reader yet: kept as numbers
+    first = line.message(to_stamp(7))
+    assert [(p.x, p.y, p.z) for p in first.points] == [(0.0, 1.0, 0.0), (2.0, 3.0, 0.0)]
+    line.append(xy[2])
+    msg = line.message(to_stamp(9))
+    assert np.array_equal([[p.x, p.y] for p in msg.points], xy) and msg.header.stamp.nanosec == 9
+    line.reset()
+    assert list(line.message(to_stamp(10)).points) == []
+
+
 def test_exact_stamp_join_and_timeouts():
     from pcaif_ros.join import StampJoin
 

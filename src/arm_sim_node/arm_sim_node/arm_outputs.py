@@ -76,7 +76,9 @@ class ArmOutputs:
             self.joint_states(info.stamp_of(t), self.plant.state)
         self.pub_pen.send(self.out_pen, here, pen[0])
         if self.markers:
-            self.pub_marker.publish(self.marker.append(here, pen[0]))
+            self.marker.append(pen[0])
+            if self.pub_marker.heard:
+                self.pub_marker.publish(self.marker.message(here))
         self.readings.append(self.sensor.measure(t, pen)[0])
         s = t - self.sensor.config.delay
         if s >= 0:  # the reading of step s arrives now, stamped with the step it belongs to

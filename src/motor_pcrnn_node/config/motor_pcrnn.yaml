@@ -14,7 +14,7 @@
     thread_priority: 50
     # clock realtime: lock the process's memory in RAM (mlockall), so that no step waits for a page fault; refused by the OS: a warning
     lock_memory: false
-    # clock realtime: the CPUs the node's process may run on, comma-separated ('1', '0,1'); empty: all it has; refused by the OS: a warning
+    # the CPUs the node's process may run on, comma-separated ('1', '0,1'), in both clocks; empty: all it has (pcaif graph run fills it in the lockstep: --cpu-affinity); refused by the OS: a warning
     cpu_affinity: ''
     # write the cProfile of the node's spin to PROFILE_DIR/<node>.prof on shutdown (scripts/bench_graph.py --profile); empty: no profile
     profile_dir: ''

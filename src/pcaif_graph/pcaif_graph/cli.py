@@ -28,6 +28,7 @@ from pathlib import Path
 
 from arm_sim_node.parameters import ArmSimParameters
 from pcaif_apps.experiments import RUNNER_EXPERIMENTS, Context
+from pcaif_graph.cpu_placement import Placement
 from pcaif_graph.node_parameters import NODE_PARAMETERS
 from pcaif_graph.parameter_docs import markdown_table, markdown_tables
 from pcaif_graph.preflight import DISCOVERY_WAIT
@@ -76,6 +77,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help=f"with --clock realtime: the four nodes' SCHED_FIFO priority, 1-{int(prio.range.hi or 99)} "
                         f"(ros2_control's controller_manager: 50), 0 the OS's default (default {prio.default}); "
                         "the nodes' thread_priority, lock_memory and cpu_affinity can also be --set")
+    r.add_argument("--cpu-affinity", choices=[p.value for p in Placement],
+                   help="spread: each node's process on one CPU, round robin over this process's CPUs "
+                        "(controller and visual, arm and motor share one with two CPUs); none: where the kernel "
+                        "puts them (default: spread with --clock lockstep, none in real time; a node's own "
+                        "cpu_affinity from --set or --params is kept; pcaif_graph/cpu_placement.py)")
     r.add_argument("--step-period", type=float, metavar="S",
                    help=f"dt, the letter's rate: seconds per step (arm_sim step_period; default "
                         f"{spec_of(ArmSimParameters, 'step_period').default:.4g}; body mujoco: a whole number of "

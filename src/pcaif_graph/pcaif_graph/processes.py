@@ -18,6 +18,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import IO, Any
 
+from pcaif_graph.cpu_placement import Placement, place
 from pcaif_graph.namespace_lease import NamespaceLease
 from pcaif_graph.params_file import write_params
 from pcaif_ros import topics
@@ -127,17 +128,25 @@ class GraphProcesses:
 
     ``run_id`` (default: a fresh uuid4 hex) is written into every node's parameters: the nodes act
     only on ``episode/start`` / ``episode/begin`` messages carrying it (give the same id to the
-    :class:`~pcaif_graph.client.GraphClient`); "" makes nodes that accept any runner."""
+    :class:`~pcaif_graph.client.GraphClient`); "" makes nodes that accept any runner.
+
+    ``placement`` pins each node's process to CPUs (its ``cpu_affinity`` parameter, unless it has
+    its own; :mod:`pcaif_graph.cpu_placement`); the default spreads the lockstep's nodes over the
+    CPUs and leaves real-time ones where the kernel puts them. ``cpu_affinity`` holds what each
+    node got ("": any CPU)."""
 
     def __init__(self, params: Mapping[str, Mapping[str, Any]], namespace: str = topics.DEFAULT_NAMESPACE,
                  log_dir: Path | None = None, prefer_install: bool = True, env: Mapping[str, str] | None = None,
                  nodes: Sequence[str] | None = None, domain_id: int | None = None,
-                 run_id: str | None = None) -> None:
+                 run_id: str | None = None, placement: Placement | None = None) -> None:
         self.namespace = "/" + namespace.strip("/")
         self.log_dir = Path(log_dir or tempfile.mkdtemp(prefix="pcaif_graph_"))
         self.log_dir.mkdir(parents=True, exist_ok=True)
         self.run_id = uuid.uuid4().hex if run_id is None else run_id
-        per_node = {n: {**v, "run_id": self.run_id} if n in NODES else v for n, v in params.items()}
+        self.names = list(nodes or NODES)
+        given = {n: {**v, "run_id": self.run_id} if n in NODES else v for n, v in params.items()}
+        per_node = place({**{n: {} for n in self.names}, **given}, placement)
+        self.cpu_affinity = {n: str(per_node[n].get("cpu_affinity", "")) for n in self.names}
         self.params_file = write_params(self.log_dir / "params.yaml", per_node, self.namespace)
         self.prefer_install = prefer_install
         self.env = install_env(env) if prefer_install else dict(os.environ if env is None else env)
@@ -145,7 +154,6 @@ class GraphProcesses:
             self.env["ROS_DOMAIN_ID"] = str(int(domain_id))
         self.env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
         with_dds_profile(self.env, self.log_dir)  # 0.1 s heartbeats: quick resends and quick shutdowns
-        self.names = list(nodes or NODES)
         self.procs: dict[str, subprocess.Popen[bytes]] = {}
         self.where: dict[str, str] = {}
         self._logs: dict[str, IO[bytes]] = {}

@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from pcaif_graph.client import GraphClient
+from pcaif_graph.cpu_placement import placement_of
 from pcaif_graph.episode_result import EpisodeResult
 from pcaif_graph.liveview import start_bridge
 from pcaif_graph.namespace_guard import (
@@ -134,7 +135,7 @@ def run_graph(args: argparse.Namespace) -> int:
             "code of the last build (scripts/build_ws.sh rebuilds; --python runs src/)")
     here, peers = split_nodes(args)
     procs = GraphProcesses(params, namespace=args.namespace, log_dir=args.log_dir, prefer_install=not args.python,
-                           nodes=here, run_id=args.run_id)
+                           nodes=here, run_id=args.run_id, placement=placement_of(args))
     results = []
     code = 0
     client = None
@@ -223,7 +224,8 @@ def run_graph(args: argparse.Namespace) -> int:
     metrics = summarise(results, time.monotonic() - t_start, {
         "letters": list(args.letters), "exit_code": code, "interrupted": interrupted,
         "node_exit_codes": exits, "nodes_started_from": procs.where, "params": params,
-        "bag": args.bag, "recorder_exit_code": recorder_code, "run_id": procs.run_id})
+        "bag": args.bag, "recorder_exit_code": recorder_code, "run_id": procs.run_id,
+        "cpu_affinity": procs.cpu_affinity})
     metrics.update(deadline_metrics(results, "realtime" if realtime else "lockstep"))
     if writing:
         motor = read_model(params["motor_pcrnn"]["model"], "motor")

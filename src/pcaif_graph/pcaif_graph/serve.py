@@ -16,6 +16,7 @@ import sys
 import time
 from collections.abc import Callable
 
+from pcaif_graph.cpu_placement import placement_of
 from pcaif_graph.processes import GraphProcesses, NodeDied
 from pcaif_graph.run_parameters import build_params, split_nodes
 
@@ -37,7 +38,7 @@ def serve_nodes(args: argparse.Namespace) -> int:
     say = functools.partial(print, file=sys.stderr, flush=True)  # --quiet silences progress, never an error
     log: Callable[[str], None] = (lambda *a: None) if args.quiet else say
     procs = GraphProcesses(params, namespace=args.namespace, log_dir=args.log_dir, prefer_install=not args.python,
-                           nodes=here, run_id=args.run_id)
+                           nodes=here, run_id=args.run_id, placement=placement_of(args))
     old = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
     # SIGINT too: a shell starts background jobs with it ignored, and Python then leaves it so
     signal.signal(signal.SIGINT, signal.default_int_handler)

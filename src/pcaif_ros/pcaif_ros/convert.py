@@ -136,7 +136,10 @@ class JointStatesOut:
 
 
 class LineStripOut:
-    """A reusable visualization_msgs/Marker LINE_STRIP that grows by one point per step."""
+    """A reusable visualization_msgs/Marker LINE_STRIP that grows by one point per step. The
+    points are kept as numbers (:meth:`append`) and made into the message's Points only when it is
+    sent (:meth:`message`): a trace that no one reads costs no message objects, and a reader that
+    comes during an episode still gets the whole line."""
 
     def __init__(self, ns: str, marker_id: int, rgb: tuple[float, float, float], width: float = 0.08,
                  frame_id: str = FRAME_ID) -> None:
@@ -150,13 +153,22 @@ class LineStripOut:
         m.scale.x = width
         m.color.r, m.color.g, m.color.b, m.color.a = float(rgb[0]), float(rgb[1]), float(rgb[2]), 1.0
         self.msg = m
+        self._pending: list[tuple[float, float]] = []  # appended since the last message
 
     def reset(self) -> None:
         self.msg.points = []
+        self._pending = []
 
-    def append(self, stamp: Stamp, xy: np.ndarray) -> Marker:
+    def append(self, xy: np.ndarray) -> None:
+        """One more point (x, y) at the end of the line."""
+        self._pending.append((float(xy[0]), float(xy[1])))
+
+    def message(self, stamp: Stamp) -> Marker:
+        """The line so far, stamped ``stamp``."""
         self.msg.header.stamp = as_time(stamp)
-        self.msg.points.append(Point(x=float(xy[0]), y=float(xy[1]), z=0.0))
+        if self._pending:
+            self.msg.points.extend(Point(x=x, y=y, z=0.0) for x, y in self._pending)
+            self._pending = []
         return self.msg
 
 

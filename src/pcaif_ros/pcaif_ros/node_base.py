@@ -72,7 +72,7 @@ class GraphNode(Node):
             check_run_id(self.run_id)
         except ValueError as exc:
             self.params.fail("run_id", str(exc))
-        self._schedule_realtime(self.process_options)
+        self._schedule(self.process_options)
         self.counts = RejectCounter()
         self._endpoints: list[Any] = []  # every publisher and subscription, for the readiness report
         self._matched: tuple[Any, ...] | None = None
@@ -80,27 +80,35 @@ class GraphNode(Node):
         self._status_msg = String()
         self.create_timer(0.1, self._report_endpoints)
 
-    def _schedule_realtime(self, v: NodeParameters) -> None:
-        """clock realtime: the process's threads at ``thread_priority`` (SCHED_FIFO), its memory
-        locked, its CPUs (:mod:`pcaif_ros.realtime_scheduling`); what the OS refuses is a warning."""
+    def _schedule(self, v: NodeParameters) -> None:
+        """The process's CPUs (``cpu_affinity``, in both clocks) and, with clock realtime, its
+        threads at ``thread_priority`` (SCHED_FIFO) and its memory locked
+        (:mod:`pcaif_ros.realtime_scheduling`); what the OS refuses is a warning."""
         try:
-            req = SchedulingRequest(v.thread_priority, v.lock_memory, parse_cpus(v.cpu_affinity))
+            cpus = parse_cpus(v.cpu_affinity)
         except ValueError as exc:
             self.params.fail("cpu_affinity", str(exc).removeprefix("cpu_affinity: "))
             return
-        if v.clock != "realtime" or req.empty:
+        realtime = v.clock == "realtime"
+        req = SchedulingRequest(v.thread_priority, v.lock_memory, cpus) if realtime else SchedulingRequest(cpus=cpus)
+        if req.empty:
             return
         done = apply_scheduling(req)
         for why in done.failed:
             self.get_logger().warning(why)
         if done.applied:
-            self.get_logger().info("real-time scheduling: " + ", ".join(done.applied))
+            self.get_logger().info(("real-time scheduling: " if realtime else "scheduling: ") + ", ".join(done.applied))
 
     def _report_endpoints(self) -> None:
         """Readiness handshake: whenever the number of peers matched on any of this node's
         endpoints changes, publish an ``endpoints`` status with the counts. The runner starts the
         first episode only when every node's own writers and readers have matched their peers
-        (a step message written before its reader matched would be lost: volatile QoS)."""
+        (a step message written before its reader matched would be lost: volatile QoS). While an
+        episode runs the counts wait for its end: every reader of the reports (the runner's
+        ``wait_for_graph``, an observer's start) reads them between episodes, and the count costs
+        a few percent of a node's CPU at the graph's speed."""
+        if self.busy() is not None:
+            return
         pubs = {e.topic_name: e.get_subscription_count() for e in self._endpoints if hasattr(e, "get_subscription_count")}
         subs = {e.topic_name: e.get_publisher_count() for e in self._endpoints if hasattr(e, "get_publisher_count")}
         key = (tuple(sorted(pubs.items())), tuple(sorted(subs.items())))

@@ -44,8 +44,9 @@ class NodeParameters:
                                      lo=0, hi=99)
     lock_memory: bool = parameter(False, "clock realtime: lock the process's memory in RAM (mlockall), so that no step "
                                   "waits for a page fault; refused by the OS: a warning")
-    cpu_affinity: str = parameter("", "clock realtime: the CPUs the node's process may run on, comma-separated "
-                                  "('1', '0,1'); empty: all it has; refused by the OS: a warning")
+    cpu_affinity: str = parameter("", "the CPUs the node's process may run on, comma-separated ('1', '0,1'), in "
+                                  "both clocks; empty: all it has (pcaif graph run fills it in the lockstep: "
+                                  "--cpu-affinity); refused by the OS: a warning")
     profile_dir: str = parameter("", "write the cProfile of the node's spin to PROFILE_DIR/<node>.prof on shutdown "
                                  "(scripts/bench_graph.py --profile); empty: no profile")
 

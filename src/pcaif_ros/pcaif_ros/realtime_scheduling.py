@@ -12,7 +12,8 @@ networks' steps and the controller's command are not queued behind other work on
 The OS may refuse (no ``CAP_SYS_NICE`` or an ``RLIMIT_RTPRIO`` below the priority, no
 ``CAP_IPC_LOCK`` for a memory lock, a CPU not in the process's set): :func:`apply_scheduling`
 returns what it applied and what failed and why; the node logs the first as information, the
-second as warnings, and runs on with the OS's defaults for those.
+second as warnings, and runs on with the OS's defaults for those. ``cpu_affinity`` alone applies
+in the lockstep too (where ``pcaif graph run`` gives each node one CPU by default).
 Linux keeps 5 % of each second for normal threads (``/proc/sys/kernel/sched_rt_runtime_us``), so
 a FIFO node that spun would not lock the machine up. No ROS import.
 """

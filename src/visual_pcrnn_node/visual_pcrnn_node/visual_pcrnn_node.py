@@ -108,7 +108,9 @@ class VisualPCRNNNode(PCRNNNodeBase):
     def publish_prior(self, stamp: Stamp, x: np.ndarray) -> None:
         self.prior_pub.send(self.prior_out, stamp, x)
         if self.markers:
-            self.marker_pub.publish(self.marker.append(stamp, x))
+            self.marker.append(x)
+            if self.marker_pub.heard:
+                self.marker_pub.publish(self.marker.message(stamp))
 
     def publish_error(self, stamp: Stamp, eps: np.ndarray) -> None:
         self.error_pub.send(self.error_out, stamp, eps)
