@@ -32,6 +32,15 @@ def test_spread_gives_every_node_its_own_cpu_when_there_are_enough():
     assert three["aif_controller"] != three["arm_sim"] != three["visual_pcrnn"] != three["aif_controller"]
 
 
+def test_a_part_of_a_split_graph_deals_its_own_nodes_and_another_domain_mirrors_the_pairing():
+    assert spread([0, 1], names=("visual_pcrnn", "motor_pcrnn")) == {"visual_pcrnn": 0, "motor_pcrnn": 1}
+    assert spread([0, 1], names=("aif_controller", "visual_pcrnn")) == {"aif_controller": 0, "visual_pcrnn": 1}
+    assert spread([0, 1], first=1) == {"aif_controller": 1, "arm_sim": 0, "visual_pcrnn": 1, "motor_pcrnn": 0}
+    assert spread([0, 1, 2, 3], first=6) == {"aif_controller": 2, "arm_sim": 3, "visual_pcrnn": 0, "motor_pcrnn": 1}
+    part = place({"arm_sim": {}, "aif_controller": {}}, None, cpus=[0, 1], names=("arm_sim", "aif_controller"))
+    assert part == {"arm_sim": {"cpu_affinity": "1"}, "aif_controller": {"cpu_affinity": "0"}}
+
+
 def test_spread_refuses_no_cpu():
     with pytest.raises(ValueError, match="no CPU"):
         spread([])

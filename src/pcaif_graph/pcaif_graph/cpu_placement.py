@@ -16,7 +16,9 @@ times:
 of :data:`SPREAD_ORDER`. With two CPUs, the controller shares one with the visual network and the
 arm shares the other with the motor network, the best of the three pairings measured: the arm and
 the motor node get m*ₜ first, the visual node its target after it. With four CPUs or more, every
-node gets a CPU of its own.
+node gets a CPU of its own. A part of a graph split over hosts (``--nodes``) deals its own nodes
+the same way, and the round robin starts at the CPU of index ROS_DOMAIN_ID (modulo the CPUs), so
+graphs in two domains on one machine mirror each other instead of stacking up.
 
 By default the spread applies to the lockstep only. In real time the CPUs belong to the real-time
 set-up, with ``thread_priority`` and ``lock_memory``, and are chosen per node, as for ros2_control's
@@ -28,7 +30,7 @@ from __future__ import annotations
 
 import enum
 import os
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 __all__ = ["Placement", "SPREAD_ORDER", "spread", "place", "placement_of"]
@@ -44,29 +46,33 @@ class Placement(enum.Enum):
     NONE = "none"
 
 
-def spread(cpus: list[int]) -> dict[str, int]:
-    """Each node's CPU, round robin over ``cpus`` (sorted) in the order of :data:`SPREAD_ORDER`. A
-    node keeps its slot in a graph split over processes or hosts (``--nodes``): each part places
-    its nodes as the whole graph would."""
+def spread(cpus: list[int], names: Sequence[str] = SPREAD_ORDER, first: int = 0) -> dict[str, int]:
+    """Each of the nodes ``names`` (those this process starts) on one CPU, round robin over
+    ``cpus`` (sorted) in the order of :data:`SPREAD_ORDER`, from the CPU at index ``first``
+    (modulo their number): graphs in different ROS domains start at different CPUs, so two on one
+    machine do not stack their controllers on the same CPU."""
     if not cpus:
         raise ValueError("spread: no CPU to place the nodes on")
     ordered = sorted(cpus)
-    return {name: ordered[k % len(ordered)] for k, name in enumerate(SPREAD_ORDER)}
+    here = [name for name in SPREAD_ORDER if name in names]
+    return {name: ordered[(first + k) % len(ordered)] for k, name in enumerate(here)}
 
 
 def place(params: Mapping[str, Mapping[str, Any]], placement: Placement | None,
-          cpus: list[int] | None = None) -> dict[str, dict[str, Any]]:
-    """``params`` (per node) with ``cpu_affinity`` filled in by ``placement`` for every node that
-    has none of its own. ``None`` means ``SPREAD`` for the nodes whose clock is the lockstep and
-    nothing for the real-time ones. ``cpus``: those to spread over (default: the CPUs this process
-    may use); with one CPU there is nothing to spread, and the parameters come back unchanged."""
+          cpus: list[int] | None = None, names: Sequence[str] = SPREAD_ORDER,
+          first: int = 0) -> dict[str, dict[str, Any]]:
+    """``params`` (per node) with ``cpu_affinity`` filled in by ``placement`` for every node of
+    ``names`` that has none of its own (:func:`spread`, from ``first``). ``None`` means ``SPREAD``
+    for the nodes whose clock is the lockstep and nothing for the real-time ones. ``cpus``: those
+    to spread over (default: the CPUs this process may use); with one CPU there is nothing to
+    spread, and the parameters come back unchanged."""
     out = {name: dict(values) for name, values in params.items()}
     if placement is Placement.NONE:
         return out
     available = sorted(os.sched_getaffinity(0)) if cpus is None else sorted(cpus)
     if len(available) < 2:
         return out
-    slots = spread(available)
+    slots = spread(available, names, first)
     for name, values in out.items():
         if name not in slots or str(values.get("cpu_affinity", "") or "").strip():
             continue

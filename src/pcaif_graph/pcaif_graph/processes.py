@@ -110,6 +110,13 @@ def stale_install() -> list[str]:
     return out
 
 
+def _domain_of(env: Mapping[str, str]) -> int:
+    """The ROS domain id the processes will use (0 when unset or not a number: the nodes refuse
+    a bad one themselves)."""
+    text = env.get("ROS_DOMAIN_ID", "").strip()
+    return int(text) if text.isdigit() else 0
+
+
 def kill_with_stacks(p: subprocess.Popen[Any]) -> None:
     """Kill a process that did not stop when asked, first asking it for every thread's stack
     (:data:`~pcaif_ros.lifetime.DUMP_SIGNAL`, into its log): where it hung."""
@@ -144,14 +151,15 @@ class GraphProcesses:
         self.log_dir.mkdir(parents=True, exist_ok=True)
         self.run_id = uuid.uuid4().hex if run_id is None else run_id
         self.names = list(nodes or NODES)
-        given = {n: {**v, "run_id": self.run_id} if n in NODES else v for n, v in params.items()}
-        per_node = place({**{n: {} for n in self.names}, **given}, placement)
-        self.cpu_affinity = {n: str(per_node[n].get("cpu_affinity", "")) for n in self.names}
-        self.params_file = write_params(self.log_dir / "params.yaml", per_node, self.namespace)
         self.prefer_install = prefer_install
         self.env = install_env(env) if prefer_install else dict(os.environ if env is None else env)
         if domain_id is not None:
             self.env["ROS_DOMAIN_ID"] = str(int(domain_id))
+        given = {n: {**v, "run_id": self.run_id} if n in NODES else v for n, v in params.items()}
+        per_node = place({**{n: {} for n in self.names}, **given}, placement, names=self.names,
+                         first=_domain_of(self.env))
+        self.cpu_affinity = {n: str(per_node[n].get("cpu_affinity", "")) for n in self.names}
+        self.params_file = write_params(self.log_dir / "params.yaml", per_node, self.namespace)
         self.env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
         with_dds_profile(self.env, self.log_dir)  # 0.1 s heartbeats: quick resends and quick shutdowns
         self.procs: dict[str, subprocess.Popen[bytes]] = {}

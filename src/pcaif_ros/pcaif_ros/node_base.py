@@ -106,7 +106,8 @@ class GraphNode(Node):
         (a step message written before its reader matched would be lost: volatile QoS). While an
         episode runs the counts wait for its end: every reader of the reports (the runner's
         ``wait_for_graph``, an observer's start) reads them between episodes, and the count costs
-        a few percent of a node's CPU at the graph's speed."""
+        a few percent of a node's CPU at the graph's speed. After an aborted episode they resume
+        once the node has given it up (its ``timeout``)."""
         if self.busy() is not None:
             return
         pubs = {e.topic_name: e.get_subscription_count() for e in self._endpoints if hasattr(e, "get_subscription_count")}

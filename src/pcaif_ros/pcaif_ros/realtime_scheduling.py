@@ -79,10 +79,19 @@ def process_threads() -> list[int]:
 
 
 def _each_thread(action: Callable[[int], None]) -> None:
-    """``action(tid)`` on every thread of the process; a thread that ended meanwhile is skipped."""
-    for tid in process_threads():
-        with contextlib.suppress(ProcessLookupError):
-            action(tid)
+    """``action(tid)`` on every thread of the process, listed again until no new one appears (a
+    thread started meanwhile by one not yet reached would otherwise keep the old setting; one
+    started later by a thread already reached inherits it); a thread that ended meanwhile is
+    skipped."""
+    done: set[int] = set()
+    while True:
+        new = [tid for tid in process_threads() if tid not in done]
+        if not new:
+            return
+        for tid in new:
+            with contextlib.suppress(ProcessLookupError):
+                action(tid)
+        done.update(new)
 
 
 def _why(exc: OSError) -> str:
