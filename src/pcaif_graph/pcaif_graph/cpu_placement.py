@@ -7,10 +7,12 @@ thread and then the executor's. A process whose threads share one CPU hands the 
 that CPU. When the kernel places each thread where it likes, the handover often crosses CPUs,
 and sometimes the whole graph settles into a slow placement.
 
-Measured with ``scripts/bench_graph.py --episodes 100`` on this 2-CPU machine, alternating nine
-times:
-- unpinned: 383–1,009 steps/s;
-- spread: 932–1,251 steps/s.
+Measured on this 2-CPU machine (docs/graph.md, "Speed"):
+- pinned by hand the same way, ``scripts/bench_graph.py --episodes 100`` alternating: unpinned
+  383–1,009 steps/s over nine runs, spread 932–1,251 over ten;
+- ``bench_graph.py --cpu-affinity none|spread`` alternating five times on a slower hour: medians
+  819 and 846.
+The median moves little; the slow placements (383 and 637 unpinned, 800 at worst spread) go.
 
 ``SPREAD`` gives each node one CPU, round robin over the CPUs this process may use, in the order
 of :data:`SPREAD_ORDER`. With two CPUs, the controller shares one with the visual network and the
