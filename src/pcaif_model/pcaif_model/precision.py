@@ -40,7 +40,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pcaif_model.parameters import parameter
-from pcaif_model.validation import check_array, check_finite_scalar
+from pcaif_model.validation import all_finite, check_array, check_finite_scalar
 
 __all__ = ["Weighting", "PrecisionConfig", "PrecisionEstimator", "PathwayPrecision", "PRECISION_NAMES",
            "TRUST_NAMES"]
@@ -139,8 +139,8 @@ class PrecisionEstimator:
             raise RuntimeError(f"{self.name} precision: begin() before update()")
         if type(error) is not np.ndarray or error.shape != self._s.shape:
             error = check_array(f"{self.name} error", error, self._s.shape)
-        finite = np.isfinite(error)
-        if not finite.all():
+        if not all_finite(error):
+            finite = np.isfinite(error)
             cols = np.flatnonzero(~finite.all(axis=0))
             names = [self.components[c] if self.components else str(c) for c in cols]
             raise ValueError(f"{self.name} error is not finite (NaN or inf) in {', '.join(names)}")

@@ -23,6 +23,7 @@ from geometry_msgs.msg import Point, PointStamped
 from sensor_msgs.msg import JointState
 from visualization_msgs.msg import Marker
 
+from pcaif_model.validation import all_finite
 from pcaif_ros.cdr import (
     JointStateTemplate,
     JointStateView,
@@ -194,7 +195,7 @@ def vector_in(msg: JointState | JointStateView, n: int, what: str, names: Sequen
     if len(pos) != n:
         raise Rejected(f"{what} has {len(pos)} values, expected {n}")
     arr = np.frombuffer(pos, dtype=np.float64).copy() if isinstance(pos, array.array) else np.array(pos, dtype=np.float64)
-    if not np.isfinite(arr).all():
+    if not all_finite(arr):
         raise Rejected(f"{what} contains {int((~np.isfinite(arr)).sum())} non-finite value(s)")
     if names is not None and len(msg.name) and list(msg.name) != list(names):
         raise Rejected(f"{what} names {list(msg.name)}, expected {list(names)}")
@@ -228,7 +229,7 @@ def _joint_fields(msg: JointState | JointStateView, names: Sequence[str], what: 
         if len(values) != len(got):
             raise Rejected(f"{what} has {len(values)} {field} values for {len(got)} joints")
         arr = np.asarray(values, dtype=np.float64)[order]
-        if not np.isfinite(arr).all():
+        if not all_finite(arr):
             raise Rejected(f"{what} {field} contains {int((~np.isfinite(arr)).sum())} non-finite value(s)")
         out.append(arr)
     return out
