@@ -15,7 +15,7 @@ SMALL_ARRAY = 48  # up to this many values, math.isfinite over a list beats nump
 
 def all_finite(arr: np.ndarray) -> bool:
     """Whether every value of a real array is finite (no NaN, no ±inf). The graph checks a few
-    small arrays per message: below :data:`SMALL_ARRAY` values this takes about 0.4 µs here,
+    small arrays per message: up to :data:`SMALL_ARRAY` values this takes about 0.4 µs here,
     against 1.6–1.9 µs for ``np.isfinite(arr).all()``."""
     if arr.size <= SMALL_ARRAY:
         return all(map(math.isfinite, arr.ravel().tolist()))
